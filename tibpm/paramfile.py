@@ -1,0 +1,166 @@
+"""Law parameter files (TOML), no Taichi.
+
+A parameter file holds one bond law and its parameters, in SI units (Pa, Pa·s)::
+
+    # written by tibpm calibrate ...
+    law = "maxwell"
+    [params]
+    k = [3067.0, 13890.0, 3980000.0, 4065.6]
+    mu = [3711.0, 108.7, 63.1, 373.4]
+    k_e = 7422.8
+    [meta]
+    rmsd_pct = 0.05
+
+``read_params`` validates with ``tibpm.analysis.viscoelastic.check_params``; ``write_params``
+writes floats with ``repr`` so that ``read_params(write_params(p)) == p`` exactly.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import tomllib
+from typing import Any, Mapping
+
+import numpy as np
+
+from tibpm.analysis.viscoelastic import check_params
+
+__all__ = ["ParamFileError", "read_params", "read_param_file", "write_params"]
+
+_TOP_KEYS = ("law", "params", "meta")
+
+
+class ParamFileError(ValueError):
+    """A parameter file that cannot be read or does not hold a valid law."""
+
+
+def read_param_file(path: str | os.PathLike) -> tuple[str, dict[str, Any], dict[str, Any]]:
+    """Read a parameter file: ``(law, params, meta)`` (``meta`` is {} when absent).
+
+    Raises ``ParamFileError`` (a ``ValueError``) naming the file and the bad key.
+    """
+    path = os.fspath(path)
+    try:
+        with open(path, "rb") as fh:
+            doc = tomllib.load(fh)
+    except OSError as exc:
+        raise ParamFileError(f"{path}: cannot read parameter file: {exc.strerror or exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParamFileError(f"{path}: not valid TOML: {exc}") from None
+    for key in doc:
+        if key not in _TOP_KEYS:
+            raise ParamFileError(f"{path}: unknown top-level key {key!r}; "
+                                 f"expected {', '.join(_TOP_KEYS)}")
+    if "law" not in doc:
+        raise ParamFileError(f"{path}: missing key 'law'")
+    if "params" not in doc:
+        raise ParamFileError(f"{path}: missing table [params]")
+    law, params, meta = doc["law"], doc["params"], doc.get("meta", {})
+    if not isinstance(params, dict):
+        raise ParamFileError(f"{path}: 'params' must be a table, got {params!r}")
+    if not isinstance(meta, dict):
+        raise ParamFileError(f"{path}: 'meta' must be a table, got {meta!r}")
+    try:
+        params = check_params(law, params)
+    except ValueError as exc:
+        raise ParamFileError(f"{path}: {exc}") from None
+    return law, params, meta
+
+
+def read_params(path: str | os.PathLike) -> tuple[str, dict[str, Any]]:
+    """Read a parameter file and return ``(law, params)``, validated and normalised."""
+    law, params, _ = read_param_file(path)
+    return law, params
+
+
+# --------------------------------------------------------------------------- writing
+
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f",
+            "\r": "\\r"}
+
+
+def _toml_string(s: str) -> str:
+    out = []
+    for ch in s:
+        if ch in _ESCAPES:
+            out.append(_ESCAPES[ch])
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04X}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
+def _toml_key(key: Any) -> str:
+    key = str(key)
+    return key if _BARE_KEY.match(key) else _toml_string(key)
+
+
+def _toml_float(x: float) -> str:
+    if math.isnan(x):
+        return "nan"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    r = repr(float(x))  # shortest repr that round-trips; always has '.', 'e', or both
+    return r
+
+
+def _toml_value(v: Any, where: str) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return _toml_float(float(v))
+    if isinstance(v, str):
+        return _toml_string(v)
+    if isinstance(v, np.ndarray):
+        v = v.tolist()
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x, where) for x in v) + "]"
+    if isinstance(v, Mapping):
+        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(x, where)}"
+                               for k, x in v.items()) + "}"
+    if v is None:
+        raise ParamFileError(f"{where}: None cannot be written to TOML")
+    raise ParamFileError(f"{where}: cannot write a {type(v).__name__} ({v!r}) to TOML")
+
+
+def _table(lines: list[str], name: str, table: Mapping[str, Any], where: str) -> None:
+    lines.append(f"[{name}]")
+    for key, value in table.items():
+        if value is None:
+            continue  # TOML has no null: leave the key out
+        lines.append(f"{_toml_key(key)} = {_toml_value(value, f'{where}: {name}.{key}')}")
+
+
+def write_params(path: str | os.PathLike, law: str, params: Mapping[str, Any],
+                 meta: Mapping[str, Any] | None = None, *, comment: str | None = None) -> None:
+    """Write a law and its parameters to a TOML parameter file.
+
+    Parameters
+    ----------
+    path : file to write (overwritten).
+    law, params : validated with ``check_params`` first; floats written exactly (repr).
+    meta : optional table of extra information (numbers, strings, booleans, lists, tables;
+        keys whose value is None are left out).
+    comment : optional first line(s), written as TOML comments (default
+        "written by tibpm").
+    """
+    path = os.fspath(path)
+    try:
+        p = check_params(law, params)
+    except ValueError as exc:
+        raise ParamFileError(f"{path}: {exc}") from None
+    lines = [f"# {line}" for line in (comment or "written by tibpm").splitlines()]
+    lines.append(f"law = {_toml_string(law)}")
+    _table(lines, "params", p, path)
+    if meta:
+        _table(lines, "meta", meta, path)
+    text = "\n".join(lines) + "\n"
+    tomllib.loads(text)  # never write a file we could not read back
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(text)
