@@ -1,0 +1,85 @@
+"""Generalized Maxwell bond law (N arms k_i, μ_i plus a spring k_e) and the elastic law.
+
+The elastic law is the generalized Maxwell law with no arm and k_e = k: one channel update
+serves both.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import taichi as ti
+
+from .base import BondLaw, arm_coefficients, split_arms_for_stability
+
+
+class MaxwellLaw(BondLaw):
+    """σ = k_e ε + Σ σ_i,  σ̇_i/k_i + σ_i/μ_i = ε̇.
+
+    History per channel: the N arm stresses, then the spring stress (when k_e > 0).
+    Coefficients: ``[a_1..a_N, b_1..b_N, k_e]`` with each arm advanced as
+    s_i' = a_i s_i + b_i Δe (see :func:`tibpm.laws.base.arm_coefficients` for the exponential
+    and trapezoidal derivations) and the spring as s_e' = s_e + k_e Δe.
+    """
+
+    name = "maxwell"
+
+    def __init__(self, params, integrator="auto"):
+        super().__init__(params, integrator)
+        self.k = np.asarray(self.arm_moduli()[0], dtype=float)
+        self.mu = np.asarray(self.arm_moduli()[1], dtype=float)
+        self.k_e = float(self.spring_modulus())
+        self.n_arms = len(self.k)
+        self.has_spring = self.k_e > 0.0 or self.n_arms == 0
+        self.history_per_channel = self.n_arms + (1 if self.has_spring else 0)
+
+    def arm_moduli(self):
+        return self.params["k"], self.params["mu"]
+
+    def spring_modulus(self):
+        return self.params["k_e"]
+
+    def coefficients(self, dt):
+        a, b = arm_coefficients(self.k, self.mu, dt, self.integrator)
+        return np.concatenate([a, b, [self.k_e]])
+
+    def stability_terms(self, dt):
+        spring, dashpot = split_arms_for_stability(self.k, self.mu, dt, self.integrator)
+        return spring + self.k_e, dashpot
+
+    def make_channel_funcs(self, hist, coef):
+        n_arms = self.n_arms
+        has_spring = self.has_spring
+
+        @ti.func
+        def update(b, off, stride, de):
+            s = 0.0
+            for arm in ti.static(range(n_arms)):
+                h = coef[arm] * hist[b, off + arm * stride] + coef[n_arms + arm] * de
+                hist[b, off + arm * stride] = h
+                s += h
+            if ti.static(has_spring):
+                h = hist[b, off + n_arms * stride] + coef[2 * n_arms] * de
+                hist[b, off + n_arms * stride] = h
+                s += h
+            return s
+
+        @ti.func
+        def stress(b, off, stride):
+            s = 0.0
+            for arm in ti.static(range(n_arms + (1 if has_spring else 0))):
+                s += hist[b, off + arm * stride]
+            return s
+
+        return update, stress
+
+
+class ElasticLaw(MaxwellLaw):
+    """Linear elastic bond, σ = k ε: the generalized Maxwell law with no arm and k_e = k."""
+
+    name = "elastic"
+
+    def arm_moduli(self):
+        return [], []
+
+    def spring_modulus(self):
+        return self.params["k"]

@@ -1,0 +1,410 @@
+"""Taichi state and kernels of a bonded particle simulation.
+
+:class:`Simulation` allocates the particle and bond fields of one :class:`BondedSystem` when it
+is built (never at import) and compiles one step kernel containing only the force terms the
+scene asked for: the normal bond channel always; the tangential, bending and twisting channels
+and periodic minimum images only when switched on (``ti.static`` flags). Δt, plate motions and
+law coefficients are kernel arguments or fields, so changing them never recompiles.
+
+Integration is velocity Verlet for translation and rotation. Bond deformation is incremental:
+the normal channel uses the change of bond length, the tangential channel the relative velocity
+of the two surface points at the contact point (times Δt), the bending and twisting channels the
+relative angular velocity; vector histories are turned into the new plane normal to the bond
+each step (projection with the magnitude kept).
+"""
+
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import taichi as ti
+
+from .laws.base import BondLaw
+from .system import BondedSystem
+
+
+class InstabilityError(RuntimeError):
+    """The run went unstable: non-finite state, or kinetic energy growing without bound."""
+
+    def __init__(self, step: int, time: float, dt: float, dt_estimate: float, reason: str):
+        self.step, self.time, self.dt, self.dt_estimate = step, time, dt, dt_estimate
+        super().__init__(
+            f"unstable at step {step} (t = {time:.6g} s): {reason}; time step Δt = {dt:.4g} s, "
+            f"stable estimate {dt_estimate:.4g} s (Δt/estimate = {dt / dt_estimate:.3g}). "
+            f"Lower time.safety_factor or raise the mass scaling.")
+
+
+@dataclass
+class GroupMotion:
+    """Prescribed motion of a particle group: displacement
+    d(t) = amplitude · sin(ω t + phase) + velocity · t (m), relative to the reference positions."""
+
+    amplitude: tuple = (0.0, 0.0, 0.0)
+    omega: float = 0.0
+    velocity: tuple = (0.0, 0.0, 0.0)
+    phase: float = 0.0
+
+
+class Simulation:
+    """One bonded sample on Taichi.
+
+    system: the sample. law: a :class:`BondLaw`. alpha: tangential factor α (every k, μ of the
+    shear and twist channels times α). tangential, moments: switch the shear force and the
+    bending/twisting moments on. n_groups: groups 0..n_groups−1; ``motions[g]`` makes group g
+    prescribed. dt: time step (s).
+    """
+
+    def __init__(self, system: BondedSystem, law: BondLaw, dt: float, *, alpha: float = 1.0,
+                 tangential: bool = True, moments: bool = False, motions=None,
+                 atomic_accumulate: bool = True):
+        self.system = system
+        self.law = law
+        self.alpha = float(alpha)
+        self.tangential = bool(tangential)
+        self.moments = bool(moments)
+        self.motions = dict(motions or {})
+        n, nb = system.n_particles, system.n_bonds
+        self.n_groups = int(max(system.group.max(initial=0), max(self.motions, default=0)) + 1)
+        hpc = law.history_per_channel
+        self.layout = {"normal": 1}
+        cursor = 1 + hpc
+        if self.tangential:
+            self.layout["tangential"] = cursor
+            cursor += 3 * hpc
+        if self.moments:
+            self.layout["bending"] = cursor
+            cursor += 3 * hpc
+            self.layout["twisting"] = cursor
+            cursor += hpc
+        self.history_size = cursor
+
+        vec = ti.types.vector(3, ti.f64)
+        self.x = ti.Vector.field(3, ti.f64, n)
+        self.x_ref = ti.Vector.field(3, ti.f64, n)
+        self.v = ti.Vector.field(3, ti.f64, n)
+        self.f = ti.Vector.field(3, ti.f64, n)
+        self.radius = ti.field(ti.f64, n)
+        self.inv_mass = ti.field(ti.f64, n)
+        self.group = ti.field(ti.i32, n)
+        rot = self.tangential or self.moments
+        if rot:
+            self.w = ti.Vector.field(3, ti.f64, n)
+            self.torque = ti.Vector.field(3, ti.f64, n)
+            self.inv_inertia = ti.field(ti.f64, n)
+        self.bond_ij = ti.Vector.field(2, ti.i32, nb)
+        self.bond_geom = ti.Vector.field(2, ti.f64, nb)  # (rest length, bond radius)
+        self.hist = ti.field(ti.f64, (nb, self.history_size))
+        coef0 = law.coefficients(dt)
+        self.coef = ti.field(ti.f64, len(coef0))
+        g = self.n_groups
+        self.g_prescribed = ti.field(ti.i32, g)
+        self.g_amp = ti.Vector.field(3, ti.f64, g)
+        self.g_vel = ti.Vector.field(3, ti.f64, g)
+        self.g_omega = ti.field(ti.f64, g)
+        self.g_phase = ti.field(ti.f64, g)
+        self.g_force = ti.Vector.field(3, ti.f64, g)
+        self.box = ti.Vector.field(3, ti.f64, ())
+        self.scalars = ti.field(ti.f64, 4)  # kinetic energy, max |v|, non-finite count
+
+        self.x.from_numpy(system.position)
+        self.x_ref.from_numpy(system.position)
+        self.radius.from_numpy(system.radius)
+        self.group.from_numpy(system.group.astype(np.int32))
+        self.bond_ij.from_numpy(np.stack([system.bond_i, system.bond_j], 1).astype(np.int32))
+        self.bond_geom.from_numpy(np.stack([system.rest_length, system.bond_radius], 1))
+        self.box[None] = system.box_size.tolist()
+        self.set_masses(system.mass, system.inertia)
+        for gi, m in self.motions.items():
+            self.set_motion(gi, m)
+        self.set_dt(dt)
+        self._build_kernels(vec, rot, atomic_accumulate)
+        self.reset()
+
+    # ----------------------------------------------------------------- parameters
+    def set_masses(self, mass, inertia):
+        """Masses (N,) kg and moments of inertia (N,) kg·m² (prescribed groups ignore them)."""
+        self.mass = np.asarray(mass, float)
+        self.inertia = np.asarray(inertia, float)
+        self.inv_mass.from_numpy(1.0 / self.mass)
+        if self.tangential or self.moments:
+            self.inv_inertia.from_numpy(1.0 / self.inertia)
+
+    def set_dt(self, dt: float):
+        self.dt = float(dt)
+        self.coef.from_numpy(np.asarray(self.law.coefficients(self.dt), dtype=float))
+
+    def set_motion(self, group: int, motion: GroupMotion):
+        if not 0 < group < self.n_groups:
+            raise ValueError(f"group {group}: prescribed groups are 1..{self.n_groups - 1}")
+        self.motions[group] = motion
+        self.g_prescribed[group] = 1
+        self.g_amp[group] = list(map(float, motion.amplitude))
+        self.g_vel[group] = list(map(float, motion.velocity))
+        self.g_omega[group] = float(motion.omega)
+        self.g_phase[group] = float(motion.phase)
+
+    def reset(self):
+        """Back to the reference configuration at rest, t = 0, all bond history zero."""
+        self.step_count = 0
+        self.time = 0.0
+        self.x.from_numpy(self.system.position)
+        self.v.fill(0.0)
+        self.f.fill(0.0)
+        if self.tangential or self.moments:
+            self.w.fill(0.0)
+            self.torque.fill(0.0)
+        self.hist.fill(0.0)
+        self._place_prescribed(0.0)
+
+    # ----------------------------------------------------------------- kernels
+    def _build_kernels(self, vec, rot, atomic_accumulate):
+        x, x_ref, v, f, radius, inv_mass, group = (self.x, self.x_ref, self.v, self.f,
+                                                   self.radius, self.inv_mass, self.group)
+        w = self.w if rot else None
+        torque = self.torque if rot else None
+        inv_inertia = self.inv_inertia if rot else None
+        bond_ij, bond_geom, hist, coef = self.bond_ij, self.bond_geom, self.hist, self.coef
+        g_prescribed, g_amp, g_vel, g_omega, g_phase, g_force = (
+            self.g_prescribed, self.g_amp, self.g_vel, self.g_omega, self.g_phase, self.g_force)
+        box, scalars = self.box, self.scalars
+        update, stress = self.law.make_channel_funcs(hist, coef)
+        hpc = self.law.history_per_channel
+        tangential, moments = self.tangential, self.moments
+        periodic = [bool(p) for p in self.system.periodic]
+        any_periodic = any(periodic)
+        off_n = 1
+        off_t = self.layout.get("tangential", 0)
+        off_b = self.layout.get("bending", 0)
+        off_tw = self.layout.get("twisting", 0)
+        alpha = self.alpha
+        nb = self.system.n_bonds
+        pi = math.pi
+
+        @ti.func
+        def displacement(gi, t):
+            return g_amp[gi] * ti.sin(g_omega[gi] * t + g_phase[gi]) + g_vel[gi] * t
+
+        @ti.func
+        def turn_into_plane(b, off, n):
+            # every history vector of a vector channel into the plane normal to n
+            for h in ti.static(range(hpc)):
+                base = off + 3 * h
+                old = vec(hist[b, base], hist[b, base + 1], hist[b, base + 2])
+                new = old - old.dot(n) * n
+                norm_new = new.norm()
+                if norm_new > 0.0:
+                    new *= old.norm() / norm_new
+                for c in ti.static(range(3)):
+                    hist[b, base + c] = new[c]
+
+        @ti.func
+        def vector_channel(b, off, de):
+            s = vec(0.0, 0.0, 0.0)
+            for c in ti.static(range(3)):
+                s[c] = update(b, off + c, 3, de[c])
+            return s
+
+        @ti.func
+        def bond_force(b, dt):
+            i = bond_ij[b][0]
+            j = bond_ij[b][1]
+            rest = bond_geom[b][0]
+            rb = bond_geom[b][1]
+            d = x[j] - x[i]
+            if ti.static(any_periodic):
+                for a in ti.static(range(3)):
+                    if ti.static(periodic[a]):
+                        d[a] -= box[None][a] * ti.round(d[a] / box[None][a])
+            dist = d.norm()
+            n = d / dist
+            area = pi * rb * rb
+            ext = dist - rest
+            de_n = ext - hist[b, 0]
+            hist[b, 0] = ext
+            s_n = update(b, off_n, 1, de_n)
+            force_i = (area / rest * s_n) * n
+            torque_i = vec(0.0, 0.0, 0.0)
+            torque_j = vec(0.0, 0.0, 0.0)
+            if ti.static(tangential):
+                a_i = dist * radius[i] / (radius[i] + radius[j])
+                a_j = dist - a_i
+                v_rel = (v[j] + w[j].cross(-a_j * n)) - (v[i] + w[i].cross(a_i * n))
+                du_t = (v_rel - v_rel.dot(n) * n) * dt
+                turn_into_plane(b, off_t, n)
+                f_t = (alpha * area / rest) * vector_channel(b, off_t, du_t)
+                force_i += f_t
+                torque_i += (a_i * n).cross(f_t)
+                torque_j += (a_j * n).cross(f_t)
+            if ti.static(moments):
+                inertia_b = 0.25 * pi * rb * rb * rb * rb
+                dw = w[j] - w[i]
+                dw_n = dw.dot(n)
+                turn_into_plane(b, off_b, n)
+                m_b = (inertia_b / rest) * vector_channel(b, off_b, (dw - dw_n * n) * dt)
+                m_t = (alpha * 2.0 * inertia_b / rest) * update(b, off_tw, 1, dw_n * dt) * n
+                torque_i += m_b + m_t
+                torque_j -= m_b + m_t
+            f[i] += force_i
+            f[j] -= force_i
+            if ti.static(tangential or moments):
+                torque[i] += torque_i
+                torque[j] += torque_j
+
+        @ti.func
+        def kick(p, dt):
+            if g_prescribed[group[p]] == 0:
+                v[p] += (0.5 * dt * inv_mass[p]) * f[p]
+                if ti.static(rot):
+                    w[p] += (0.5 * dt * inv_inertia[p]) * torque[p]
+
+        @ti.kernel
+        def step(dt: ti.f64, t_new: ti.f64):
+            for p in x:
+                gi = group[p]
+                if g_prescribed[gi] == 1:
+                    x_new = x_ref[p] + displacement(gi, t_new)
+                    v[p] = (x_new - x[p]) / dt
+                    x[p] = x_new
+                else:
+                    kick(p, dt)
+                    x[p] += dt * v[p]
+                f[p] = vec(0.0, 0.0, 0.0)
+                if ti.static(rot):
+                    torque[p] = vec(0.0, 0.0, 0.0)
+            for b in range(nb):
+                bond_force(b, dt)
+            for p in x:
+                kick(p, dt)
+
+        @ti.kernel
+        def place_prescribed(t: ti.f64):
+            for p in x:
+                gi = group[p]
+                if g_prescribed[gi] == 1:
+                    x[p] = x_ref[p] + displacement(gi, t)
+
+        @ti.kernel
+        def sum_group_forces():
+            for gi in g_force:
+                g_force[gi] = vec(0.0, 0.0, 0.0)
+            for p in x:
+                g_force[group[p]] += f[p]
+
+        @ti.kernel
+        def diagnostics():
+            for k in range(4):
+                scalars[k] = 0.0
+            for p in x:
+                if g_prescribed[group[p]] == 0:
+                    ke = 0.5 * v[p].norm_sqr() / inv_mass[p]
+                    if ti.static(rot):
+                        ke += 0.5 * w[p].norm_sqr() / inv_inertia[p]
+                    scalars[0] += ke
+                    ti.atomic_max(scalars[1], v[p].norm())
+                    if not (ke >= 0.0 and ke < 1e300):
+                        scalars[2] += 1.0
+
+        @ti.kernel
+        def normal_stress_of_bonds(out: ti.types.ndarray()):
+            for b in range(nb):
+                out[b] = stress(b, off_n, 1)
+
+        self._step_kernel = step
+        self._place_prescribed = place_prescribed
+        self._sum_group_forces = sum_group_forces
+        self._diagnostics = diagnostics
+        self._normal_stress = normal_stress_of_bonds
+
+    # ----------------------------------------------------------------- stepping
+    def step(self, n: int = 1):
+        """Advance ``n`` steps of Δt (one kernel launch each)."""
+        dt, step_kernel = self.dt, self._step_kernel
+        base_count, base_time = self.step_count, self.time
+        for k in range(1, n + 1):
+            step_kernel(dt, base_time + k * dt)
+        self.step_count = base_count + n
+        self.time = base_time + n * dt
+
+    def group_forces(self) -> np.ndarray:
+        """(n_groups, 3) N: the sum of bond forces on each group's particles at the last step
+        (for a prescribed group, minus the force its drive exerts on the sample)."""
+        self._sum_group_forces()
+        return self.g_force.to_numpy()
+
+    def diagnostics(self) -> dict:
+        """Kinetic energy (J) and largest speed (m/s) of the free particles, non-finite count."""
+        self._diagnostics()
+        s = self.scalars.to_numpy()
+        return {"kinetic_energy": float(s[0]), "max_speed": float(s[1]),
+                "non_finite": int(s[2])}
+
+    def bond_normal_force(self) -> np.ndarray:
+        """(B,) N: the normal force of every bond, positive in tension."""
+        out = np.zeros(self.system.n_bonds)
+        self._normal_stress(out)
+        area = np.pi * self.system.bond_radius ** 2
+        return out * area / self.system.rest_length
+
+    def state(self) -> dict:
+        """Copies of the particle state: position, velocity (N, 3), force (N, 3), and when
+        rotation is on, angular velocity and torque (N, 3)."""
+        out = {"position": self.x.to_numpy(), "velocity": self.v.to_numpy(),
+               "force": self.f.to_numpy()}
+        if self.tangential or self.moments:
+            out["angular_velocity"] = self.w.to_numpy()
+            out["torque"] = self.torque.to_numpy()
+        return out
+
+    def bytes_per_bond(self) -> int:
+        """Bytes of per-bond state: indices, geometry and law history (f64)."""
+        return 2 * 4 + 2 * 8 + 8 * self.history_size
+
+    def force_terms(self) -> list[str]:
+        """The force terms compiled into the step kernel."""
+        terms = [f"bond normal force ({self.law.describe()})"]
+        if self.tangential:
+            terms.append(f"bond tangential force (α = {self.alpha})")
+        if self.moments:
+            terms += [f"bond bending moment (α = {self.alpha} on twist)", "bond twisting moment"]
+        if self.motions:
+            terms.append("prescribed motion of groups " + ", ".join(map(str, sorted(self.motions))))
+        if any(self.system.periodic):
+            axes = "".join("xyz"[a] for a in range(3) if self.system.periodic[a])
+            terms.append(f"periodic minimum image along {axes}")
+        return terms
+
+    def run(self, n_steps: int, every: int, on_sample=None, check_every: int = 50,
+            dt_estimate=None, growth_limit: float = 1e8):
+        """Advance ``n_steps``, calling ``on_sample(sim)`` every ``every`` steps (and at the
+        end), and checking stability every ``check_every`` steps.
+
+        Raises :class:`InstabilityError` on non-finite state or when the kinetic energy grows
+        by more than ``growth_limit`` over the largest value seen in the first checks plus the
+        energy scale of the prescribed motions.
+        """
+        dt_estimate = dt_estimate or self.dt
+        done = 0
+        ke_ref = None
+        check_every = max(1, min(check_every, every))
+        next_sample = every
+        while done < n_steps:
+            chunk = min(check_every, n_steps - done, next_sample - done)
+            self.step(chunk)
+            done += chunk
+            d = self.diagnostics()
+            ke = d["kinetic_energy"]
+            if d["non_finite"] or not math.isfinite(ke):
+                raise InstabilityError(self.step_count, self.time, self.dt, dt_estimate,
+                                       "non-finite particle state")
+            if ke_ref is None:
+                ke_ref = max(ke, 1e-300)
+            elif ke > growth_limit * ke_ref and ke > 1e-30:
+                raise InstabilityError(self.step_count, self.time, self.dt, dt_estimate,
+                                       f"kinetic energy grew from {ke_ref:.3g} J to {ke:.3g} J")
+            else:
+                ke_ref = max(ke_ref, min(ke, ke_ref * 10.0))
+            if done == next_sample or done == n_steps:
+                if on_sample is not None:
+                    on_sample(self)
+                next_sample += every

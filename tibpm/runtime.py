@@ -1,0 +1,54 @@
+"""The one place that starts Taichi.
+
+Every scene runner, the CLI and the test-suite fixture call :func:`init_taichi`; nothing else in
+tibpm calls ``ti.init``. Calling ``ti.init`` a second time resets every field, so repeated calls
+with the same settings are no-ops here, and a call with different settings is refused.
+"""
+
+from __future__ import annotations
+
+ARCHS = ("cpu", "cuda", "vulkan", "gpu")
+_state: dict = {}
+
+
+def init_taichi(arch: str = "cpu", precision: str = "f64", cpu_threads: int | None = None,
+                debug: bool = False) -> str:
+    """Start Taichi once; return the arch name actually in use.
+
+    arch: one of ``cpu``, ``cuda``, ``vulkan``, ``gpu`` (Taichi picks a GPU backend).
+    precision: ``f64`` (default) or ``f32`` for the default float type.
+    """
+    if arch not in ARCHS:
+        raise ValueError(f"arch = {arch!r}: expected one of {', '.join(ARCHS)}")
+    if precision not in ("f64", "f32"):
+        raise ValueError(f"precision = {precision!r}: expected 'f64' or 'f32'")
+    key = (arch, precision, cpu_threads, debug)
+    if _state:
+        if _state["key"] != key:
+            raise RuntimeError(
+                f"Taichi already started with arch={_state['key'][0]!r}, "
+                f"precision={_state['key'][1]!r}; one process runs one Taichi configuration")
+        return _state["arch"]
+    import taichi as ti
+
+    kwargs = dict(default_fp=ti.f64 if precision == "f64" else ti.f32, default_ip=ti.i32,
+                  debug=debug, log_level=ti.WARN, offline_cache=True)
+    if cpu_threads:
+        kwargs["cpu_max_num_threads"] = int(cpu_threads)
+    ti_arch = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan, "gpu": ti.gpu}[arch]
+    ti.init(arch=ti_arch, **kwargs)
+    actual = str(ti.lang.impl.current_cfg().arch).split(".")[-1]
+    if arch in ("cuda", "vulkan") and actual != ("cuda" if arch == "cuda" else "vulkan"):
+        raise RuntimeError(f"arch = {arch!r} was asked for but Taichi started on {actual!r}")
+    _state.update(key=key, arch=actual, precision=precision)
+    return actual
+
+
+def taichi_info() -> dict:
+    """Arch, precision and Taichi version of the running Taichi, or {} before it starts."""
+    if not _state:
+        return {}
+    import taichi as ti
+
+    return {"arch": _state["arch"], "precision": _state["precision"],
+            "taichi_version": ".".join(map(str, ti.__version__))}
