@@ -1,0 +1,95 @@
+"""One bond under a prescribed strain history, through the scenes' own Taichi channel update.
+
+:func:`bond_response` runs the ``update`` function that :meth:`BondLaw.make_channel_funcs`
+returns (the very function the step kernel of :class:`tibpm.model.Simulation` calls) over a
+one-bond history field, serially over the strain increments. The strain is dimensionless, so
+the channel's generalised strain increment is Δε and its generalised stress is the stress (Pa).
+
+The compiled kernel is cached per law *shape* (law name and the static layout of its update:
+history size, coefficient count, arm count, spring or not); the coefficients and the strain go
+through a field and an ndarray, so a loop over parameter sets or Δt (a calibration, an error
+table) compiles once per shape.
+"""
+
+import numpy as np
+
+from .base import BondLaw
+
+_KERNELS: dict = {}
+
+
+def _law_object(law, params, integrator) -> BondLaw:
+    if isinstance(law, BondLaw):
+        if params is not None:
+            return type(law)(params, integrator if integrator else law.integrator)
+        if integrator and integrator != law.integrator:
+            return type(law)(law.params, integrator)
+        return law
+    from . import make_law
+
+    return make_law(law, params, integrator or "exponential")
+
+
+def _shape_key(law: BondLaw, n_coef: int):
+    return (law.name, int(law.history_per_channel), int(n_coef),
+            getattr(law, "n_arms", None), getattr(law, "has_spring", None))
+
+
+def _kernel_for(law: BondLaw, n_coef: int):
+    """(hist field, coef field, kernel(strain ndarray, out ndarray, n)) for this law shape."""
+    key = _shape_key(law, n_coef)
+    entry = _KERNELS.get(key)
+    if entry is not None:
+        return entry
+    import taichi as ti
+
+    hist = ti.field(ti.f64, (1, max(1, law.history_per_channel)))
+    coef = ti.field(ti.f64, max(1, n_coef))
+    update, _stress = law.make_channel_funcs(hist, coef)
+    hpc = law.history_per_channel
+
+    @ti.kernel
+    def run(strain: ti.types.ndarray(dtype=ti.f64, ndim=1),
+            out: ti.types.ndarray(dtype=ti.f64, ndim=1), n: ti.i32):
+        for h in range(hpc):
+            hist[0, h] = 0.0
+        ti.loop_config(serialize=True)
+        for step in range(1, n):
+            out[step] = update(0, 0, 1, strain[step] - strain[step - 1])
+
+    entry = (hist, coef, run)
+    _KERNELS[key] = entry
+    return entry
+
+
+def bond_response(law, params, strain, dt, integrator: str = "exponential") -> np.ndarray:
+    """Stress history (Pa) of one bond channel under a prescribed strain history.
+
+    law: a law name (``"elastic"``, ``"maxwell"``, ``"burgers"``) with ``params``, or a
+    :class:`BondLaw` (``params`` None to keep its own). strain: (n,) dimensionless strain, one
+    value per step of ``dt`` (s); strain[0] is the reference (unstrained, zero history).
+    integrator: ``"exponential"`` or ``"trapezoidal"``. Returns (n,) stress, out[0] = 0.
+
+    Between two samples the update sees one increment Δε; the exponential update is exact for
+    the piecewise-linear strain history the samples define, the trapezoidal one second-order.
+    """
+    from ..runtime import init_taichi, _state
+
+    if not _state:
+        init_taichi()
+    obj = _law_object(law, params, integrator)
+    eps = np.ascontiguousarray(np.asarray(strain, dtype=np.float64).ravel())
+    if eps.size == 0:
+        return np.zeros(0)
+    if not np.all(np.isfinite(eps)):
+        raise ValueError("strain must be finite")
+    dt = float(dt)
+    if not (dt > 0.0 and np.isfinite(dt)):
+        raise ValueError(f"dt = {dt!r}: must be a finite step > 0 s")
+    c = np.asarray(obj.coefficients(dt), dtype=np.float64)
+    hist, coef, run = _kernel_for(obj, c.size)
+    if c.size:
+        coef.from_numpy(c)
+    out = np.zeros(eps.size, dtype=np.float64)
+    run(eps, out, int(eps.size))
+    return out
