@@ -808,11 +808,14 @@ def _describe(res: FitResult, title: str) -> list[str]:
     return lines
 
 
+_RG1, _RG2 = "RMSD G'", "RMSD G''"
+
+
 def _range_table(results: list[tuple[str, FitResult]]) -> list[str]:
     law = results[0][1].law
     if law == "burgers":
         head = f"  {'omega range [rad/s]':>22} {'mu_m [Pa s]':>12} {'mu_k [Pa s]':>12} " \
-               f"{'k_m [Pa]':>12} {'k_k [Pa]':>12} {"RMSD G'":>8} {"RMSD G''":>8}"
+               f"{'k_m [Pa]':>12} {'k_k [Pa]':>12} {_RG1:>8} {_RG2:>8}"
         rows = [head]
         for label, r in results:
             p = r.params
@@ -820,8 +823,8 @@ def _range_table(results: list[tuple[str, FitResult]]) -> list[str]:
                         f"{_fmt(p['k_m']):>12} {_fmt(p['k_k']):>12} {r.rmsd_storage_pct:7.3g}% "
                         f"{r.rmsd_loss_pct:7.3g}%")
         return rows
-    rows = [f"  {'omega range [rad/s]':>22} {'arms':>4} {'eta0 [Pa s]':>12} {'RMSD G`':>8} "
-            f"{'RMSD G``':>8}"]
+    rows = [f"  {'omega range [rad/s]':>22} {'arms':>4} {'eta0 [Pa s]':>12} {_RG1:>8} "
+            f"{_RG2:>8}"]
     for label, r in results:
         rows.append(f"  {label:>22} {r.arms:>4} {_fmt(r.zero_shear_viscosity):>12} "
                     f"{r.rmsd_storage_pct:7.3g}% {r.rmsd_loss_pct:7.3g}%")
