@@ -373,10 +373,14 @@ def _finish_maxwell(theta: np.ndarray, proj: _Projection, data_lo_w: float, data
     tau = np.exp(theta)
     k = c[:n]
     k_e = float(c[n]) if proj.fit_k_e else 0.0
-    keep = k > 0
+    # an arm whose largest contribution to any data point is below 1e-9 of the datum is null
+    mat, _, _, _, _ = proj.solve(theta)
+    contrib = np.max(np.abs(mat[:, :n] * k[None, :]), axis=0) if n else np.zeros(0)
+    keep = (k > 0) & (contrib > 1e-9)
     flags: list[str] = []
     if not np.all(keep):
-        flags.append(f"{int(np.sum(~keep))} of {n} arms came out with k = 0 and were dropped")
+        flags.append(f"{int(np.sum(~keep))} of {n} arms came out with k = 0 (or a contribution "
+                     "below 1e-9 of the data) and were dropped")
     order = np.argsort(-tau[keep])  # slowest arm first
     kk, tt = k[keep][order], tau[keep][order]
     params = check_params("maxwell", {"k": kk.tolist(), "mu": (kk * tt).tolist(), "k_e": k_e})
