@@ -57,13 +57,17 @@ class Simulation:
 
     def __init__(self, system: BondedSystem, law: BondLaw, dt: float, *, alpha: float = 1.0,
                  tangential: bool = True, moments: bool = False, motions=None,
-                 atomic_accumulate: bool = True):
+                 atomic_accumulate: bool = True, serial_below: int = 4000):
         self.system = system
         self.law = law
         self.alpha = float(alpha)
         self.tangential = bool(tangential)
         self.moments = bool(moments)
         self.motions = dict(motions or {})
+        from .runtime import taichi_info
+
+        self.serial = (system.n_bonds < serial_below
+                       and taichi_info().get("arch", "x64") in ("x64", "arm64", "cpu"))
         n, nb = system.n_particles, system.n_bonds
         self.n_groups = int(max(system.group.max(initial=0), max(self.motions, default=0)) + 1)
         hpc = law.history_per_channel
@@ -258,24 +262,44 @@ class Simulation:
                 if ti.static(rot):
                     w[p] += (0.5 * dt * inv_inertia[p]) * torque[p]
 
+        @ti.func
+        def kick_drift(p, dt, t_new):
+            gi = group[p]
+            if g_prescribed[gi] == 1:
+                x_new = x_ref[p] + displacement(gi, t_new)
+                v[p] = (x_new - x[p]) / dt
+                x[p] = x_new
+            else:
+                kick(p, dt)
+                x[p] += dt * v[p]
+            f[p] = vec(0.0, 0.0, 0.0)
+            if ti.static(rot):
+                torque[p] = vec(0.0, 0.0, 0.0)
+
+        n_particles = self.system.n_particles
+
         @ti.kernel
         def step(dt: ti.f64, t_new: ti.f64):
-            for p in x:
-                gi = group[p]
-                if g_prescribed[gi] == 1:
-                    x_new = x_ref[p] + displacement(gi, t_new)
-                    v[p] = (x_new - x[p]) / dt
-                    x[p] = x_new
-                else:
-                    kick(p, dt)
-                    x[p] += dt * v[p]
-                f[p] = vec(0.0, 0.0, 0.0)
-                if ti.static(rot):
-                    torque[p] = vec(0.0, 0.0, 0.0)
+            for p in range(n_particles):
+                kick_drift(p, dt, t_new)
             for b in range(nb):
                 bond_force(b, dt)
-            for p in x:
+            for p in range(n_particles):
                 kick(p, dt)
+
+        @ti.kernel
+        def step_serial(dt: ti.f64, t0: ti.f64, n: ti.i32):
+            # several steps in one launch, on one thread: for small samples, where the cost of
+            # starting parallel loops exceeds the work
+            ti.loop_config(serialize=True)
+            for k in range(n):
+                t_new = t0 + (k + 1) * dt
+                for p in range(n_particles):
+                    kick_drift(p, dt, t_new)
+                for b in range(nb):
+                    bond_force(b, dt)
+                for p in range(n_particles):
+                    kick(p, dt)
 
         @ti.kernel
         def place_prescribed(t: ti.f64):
@@ -311,6 +335,7 @@ class Simulation:
                 out[b] = stress(b, off_n, 1)
 
         self._step_kernel = step
+        self._step_serial = step_serial
         self._place_prescribed = place_prescribed
         self._sum_group_forces = sum_group_forces
         self._diagnostics = diagnostics
@@ -318,11 +343,15 @@ class Simulation:
 
     # ----------------------------------------------------------------- stepping
     def step(self, n: int = 1):
-        """Advance ``n`` steps of Δt (one kernel launch each)."""
+        """Advance ``n`` steps of Δt: one parallel kernel launch per step, or for small
+        samples (fewer than ``serial_below`` bonds, CPU) all n steps in one serial launch."""
         dt, step_kernel = self.dt, self._step_kernel
         base_count, base_time = self.step_count, self.time
-        for k in range(1, n + 1):
-            step_kernel(dt, base_time + k * dt)
+        if self.serial:
+            self._step_serial(dt, base_time, n)
+        else:
+            for k in range(1, n + 1):
+                step_kernel(dt, base_time + k * dt)
         self.step_count = base_count + n
         self.time = base_time + n * dt
 

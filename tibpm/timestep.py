@@ -10,8 +10,8 @@ eigenvalue): Ω_p² = Σ_b max_channel ω², Γ_p = Σ_b max_channel γ. Velocit
 viscous term is stable for Δt < 2/(√(Ω² + Γ²/4) + Γ/2) (→ 2/Ω without damping, → 2/Γ for a
 pure dashpot). For two particles and one bond this is exact.
 
-With the exponential update an arm whose τ is below Δt acts as a dashpot, so the estimate is
-iterated on Δt until the split of arms into springs and dashpots no longer changes.
+The law's stiffness that an explicit step sees can depend on Δt (with the exponential update
+an arm whose τ is far below Δt acts as a dashpot): see the laws' ``stability_terms``.
 """
 
 from __future__ import annotations
@@ -57,17 +57,34 @@ def critical_time_step(system: BondedSystem, law: BondLaw, *, alpha: float = 1.0
                        tangential: bool = True, moments: bool = False,
                        prescribed_groups=()) -> float:
     """The largest stable Δt (s) of velocity Verlet for this sample and law, before any
-    safety factor. Particles of ``prescribed_groups`` move kinematically (infinite mass)."""
+    safety factor. Particles of ``prescribed_groups`` move kinematically (infinite mass).
+
+    The law's stiffness as an explicit step sees it depends on Δt (an arm with τ ≪ Δt acts as
+    a dashpot), so Δt is the root of Δt/Δt_crit(terms(Δt)) = 1, found by bisection in log Δt
+    (the ratio grows with Δt).
+    """
     prescribed = np.isin(system.group, list(prescribed_groups))
     args = (alpha, tangential, moments, prescribed)
-    dt = _critical_for_terms(system, *law.stability_terms(0.0), *args)
-    seen = []
-    for _ in range(40):
-        new = _critical_for_terms(system, *law.stability_terms(dt), *args)
-        if np.isclose(new, dt, rtol=1e-12):
-            return new
-        if any(np.isclose(new, s, rtol=1e-12) for s in seen):
-            return min(new, dt)  # a two-cycle between splits: keep the safer value
-        seen.append(dt)
-        dt = new
-    return dt
+
+    def ratio(dt):
+        return dt / _critical_for_terms(system, *law.stability_terms(dt), *args)
+
+    lo = _critical_for_terms(system, *law.stability_terms(0.0), *args)  # glassy: a lower bound
+    if not np.isfinite(lo):
+        return lo
+    if ratio(lo) >= 1.0:
+        return lo
+    hi = 2.0 * lo
+    while ratio(hi) < 1.0:
+        lo, hi = hi, 2.0 * hi
+        if hi > 1e12 * lo:
+            return float("inf")
+    for _ in range(200):
+        mid = np.sqrt(lo * hi)
+        if ratio(mid) < 1.0:
+            lo = mid
+        else:
+            hi = mid
+        if hi / lo - 1.0 < 1e-12:
+            break
+    return float(lo)

@@ -1,0 +1,122 @@
+"""Pieces every scene runner shares: packing → bonded system, law, time step, progress."""
+
+from __future__ import annotations
+
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from ..packing import cubic_lattice, fcc_lattice, random_packing
+from ..scene import SCENE_DIR, Scene, SceneError
+from ..system import BondedSystem, build_system
+
+
+def packaged_defaults(name: str) -> dict:
+    """The packaged scene file ``tibpm/scenes/NAME.toml`` as a dict (the runner's defaults)."""
+    with open(SCENE_DIR / f"{name}.toml", "rb") as fh:
+        data = tomllib.load(fh)
+    data.pop("scene", None)
+    data.pop("description", None)
+    return data
+
+
+def check_packing(scene: Scene, periodic=(False, False, False)):
+    """Cross-key checks of [packing] and [bonds] that need more than one key."""
+    pk = scene["packing"]
+    kind = pk["kind"]
+    need = {"cubic": ("cells", "radius"), "fcc": ("cells", "radius"),
+            "random": ("box", "radius", "solid_fraction")}[kind]
+    for key in need:
+        if key not in pk:
+            raise SceneError(f"packing.{key}: required for packing.kind = {kind!r}")
+    if scene["bonds"].get("radius_mode") == "fraction" and "radius_fraction" not in scene["bonds"]:
+        raise SceneError("bonds.radius_fraction: required for bonds.radius_mode = 'fraction'")
+
+
+def make_packing(scene: Scene, periodic=(False, False, False)):
+    """(positions (N, 3) m, radii (N,) m, box (2, 3) m) of the scene's [packing]."""
+    pk = scene["packing"]
+    if pk["kind"] == "cubic":
+        return cubic_lattice(pk["cells"], pk["radius"])
+    if pk["kind"] == "fcc":
+        return fcc_lattice(pk["cells"], pk["radius"])
+    return random_packing(pk["box"], pk["solid_fraction"], pk["radius"],
+                          pk.get("radius_std", 0.0), pk.get("seed", 0), periodic)
+
+
+def make_system(scene: Scene, position, radius, box, group=None,
+                periodic=(False, False, False)) -> BondedSystem:
+    b = scene["bonds"]
+    system = build_system(position, radius, scene["material"]["density"], b["lambda"], box,
+                          periodic, group, b.get("radius_mode", "area_matched"),
+                          b.get("radius_fraction", 1.0))
+    if system.n_bonds == 0:
+        raise SceneError(f"bonds.lambda = {b['lambda']}: the packing has no bond at this λ")
+    return system
+
+
+def make_law(scene: Scene):
+    from ..laws import make_law as _make_law
+
+    return _make_law(scene.law_name, scene.law_params, scene["law"].get("integrator", "auto"))
+
+
+def bond_flags(scene: Scene) -> dict:
+    b = scene["bonds"]
+    return {"alpha": b.get("alpha", 1.0), "tangential": b.get("tangential", True),
+            "moments": b.get("moments", False)}
+
+
+def force_terms(scene: Scene, plates: str = "", periodic: str = "") -> list[str]:
+    """The force terms a scene compiles and runs, for ``tibpm scene describe``."""
+    f = bond_flags(scene)
+    p = scene.law_params
+    pars = ", ".join(f"{k}={v}" for k, v in p.items())
+    integ = scene["law"].get("integrator", "auto")
+    if integ == "auto":
+        integ = "auto → exponential"
+    terms = [f"bond normal force: law {scene.law_name} ({integ} update; {pars})"]
+    if f["tangential"]:
+        terms.append(f"bond tangential force: same law, every k and μ × α = {f['alpha']}")
+    if f["moments"]:
+        terms.append("bond bending moment (I = πR_b⁴/4) and twisting moment (J = 2I, × α)")
+    if plates:
+        terms.append(plates)
+    if periodic:
+        terms.append(f"periodic minimum image along {periodic}")
+    terms.append("not compiled: gravity, wall and particle contacts, "
+                 + ("" if f["tangential"] else "tangential force, ")
+                 + ("" if f["moments"] else "bending/twisting moments, ")
+                 + ("" if periodic else "periodic images"))
+    terms[-1] = terms[-1].rstrip(", ")
+    return terms
+
+
+class Progress:
+    """One line per stage with elapsed time and an estimate of what is left (to stderr)."""
+
+    def __init__(self, total_work: float, enabled: bool = True, stream=None):
+        self.total = float(total_work)
+        self.done = 0.0
+        self.start = time.perf_counter()
+        self.enabled = enabled
+        self.stream = stream or sys.stderr
+
+    def advance(self, work: float, message: str):
+        self.done += work
+        elapsed = time.perf_counter() - self.start
+        left = elapsed * (self.total - self.done) / self.done if self.done > 0 else float("nan")
+        if self.enabled:
+            print(f"[{self.done / self.total * 100:5.1f} %] {message}  elapsed {elapsed:6.1f} s,"
+                  f" about {max(left, 0):6.1f} s left", file=self.stream, flush=True)
+
+    @property
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.start
+
+
+def output_path(out_dir, name: str) -> Path:
+    return Path(out_dir) / f"{name}.nc"

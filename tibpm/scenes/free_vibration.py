@@ -1,0 +1,91 @@
+"""Scene ``free_vibration``: a bonded sample released from a uniform stretch along x, no plates.
+
+The smallest scene (two particles and one bond by default). Records the kinetic energy and the
+mean bond strain against time; with two particles the oscillation period is
+2π/√(y(1/m_i + 1/m_j)), y = kA/L.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..scene import Scene, Spec
+from . import common
+
+NAME = "free_vibration"
+RUN_SCHEMA = {
+    "stretch": Spec("float", "initial uniform strain along x", gt=-0.5, lt=0.5),
+    "duration": Spec("float", "simulated time", "s", gt=0),
+    "samples": Spec("int", "number of recorded samples", ge=2),
+}
+DEFAULTS = common.packaged_defaults(NAME)
+
+
+def check(scene: Scene):
+    common.check_packing(scene)
+
+
+def force_terms(scene: Scene) -> list[str]:
+    return common.force_terms(scene)
+
+
+def build(scene: Scene):
+    """(system, law, dt, dt_critical): the sample, its law and the time step."""
+    from ..timestep import critical_time_step
+
+    x, r, box = common.make_packing(scene)
+    system = common.make_system(scene, x, r, box)
+    law = common.make_law(scene)
+    flags = common.bond_flags(scene)
+    dt_crit = critical_time_step(system, law, **flags)
+    return system, law, scene["time"]["safety_factor"] * dt_crit, dt_crit
+
+
+def run(scene: Scene, out_dir, progress: bool = True):
+    """Run the scene; write ``OUT/free_vibration.nc``; return its path. On instability the
+    record up to then is written and :class:`tibpm.model.InstabilityError` is raised."""
+    import xarray as xr
+
+    from ..model import InstabilityError, Simulation
+    from ..record import provenance, variable, write_record
+
+    t0 = time.perf_counter()
+    system, law, dt, dt_crit = build(scene)
+    sim = Simulation(system, law, dt, **common.bond_flags(scene))
+    stretch = scene["run"]["stretch"]
+    x0 = system.position
+    stretched = x0.copy()
+    stretched[:, 0] = x0[:, 0].min() + (x0[:, 0] - x0[:, 0].min()) * (1.0 + stretch)
+    sim.x.from_numpy(stretched)
+    n_steps = max(1, int(round(scene["run"]["duration"] / dt)))
+    every = max(1, n_steps // scene["run"]["samples"])
+    times, energy, strain = [], [], []
+    i, j, L0 = system.bond_i, system.bond_j, system.rest_length
+
+    def sample(s):
+        pos = s.x.to_numpy()
+        times.append(s.time)
+        energy.append(s.diagnostics()["kinetic_energy"])
+        strain.append(float(np.mean(np.linalg.norm(pos[j] - pos[i], axis=1) / L0 - 1.0)))
+
+    sample(sim)
+    reporter = common.Progress(n_steps, progress)
+    status = "complete"
+    try:
+        sim.run(n_steps, every, sample, dt_estimate=dt_crit)
+    except InstabilityError as exc:
+        status = f"unstable: {exc}"
+        raise
+    finally:
+        reporter.advance(sim.step_count, f"{sim.step_count} of {n_steps} steps")
+        ds = xr.Dataset(
+            {"kinetic_energy": variable("time", energy, "J", "kinetic energy of the particles"),
+             "mean_bond_strain": variable("time", strain, "1", "mean bond strain (L − L0)/L0")},
+            coords={"time": variable("time", times, "s", "time")},
+            attrs=provenance(scene, law, time.perf_counter() - t0, status=status,
+                             time_step_s=dt, critical_time_step_s=dt_crit, steps=sim.step_count,
+                             particles=system.n_particles, bonds=system.n_bonds))
+        path = write_record(ds, common.output_path(out_dir, NAME))
+    return path

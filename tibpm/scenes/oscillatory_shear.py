@@ -1,0 +1,309 @@
+"""Scene ``oscillatory_shear``: the oscillatory rheometer, G′ and G″ over a frequency sweep.
+
+A slab of bonded particles between a bottom plate layer held fixed and a top plate layer moved
+as γ(t) = γ₀ sin ωt along x (``mode = "shear"``) or along z (``mode = "compression"``, giving
+E′, E″), periodic in x and y. The stress is σ(t) = −F_top/A_plate (F_top: the bond forces on
+the top plate, A_plate the periodic cell area) and the strain γ = u_top/H (H: distance between
+the plate layers).
+
+For each ω the masses are scaled by a factor S so that the sample's lowest eigenfrequency ω₁
+sits at ``quasi_static_ratio`` × ω (quasi-static: inertia adds an error of order (ω/ω₁)²), with
+ω₁ = (π/H)·√(β|G*_law(ω)|/ρ_eff) the first standing shear (or compression) wave between the
+plates. S, Δt and the steps are recorded. The sample's own inertia lowers the apparent
+storage modulus by ω² Σ_p m_p ζ_p² H/A to leading order (ζ_p = height above the bottom plate
+over H: the quasi-static, affine mode shape; the continuum value is ρω²H²/3); with
+``inertia_correction`` (default) this term is added back, leaving an error of order (ω/ω₁)⁴,
+so a modest ω₁/ω keeps both the error and the steps per period small. The micro–macro factor β is measured first by an
+elastic run of the same packing; the record holds G*_sim, the law's G*, and the relative error
+|G*_sim/β − G*_law|/|G*_law|.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..scene import Scene, SceneError, Spec
+from . import common
+
+NAME = "oscillatory_shear"
+RUN_SCHEMA = {
+    "mode": Spec("str", "plate motion", choices=("shear", "compression")),
+    "omega": Spec("floats", "angular frequencies of the sweep", "rad/s", gt=0),
+    "strain_amplitude": Spec("float", "strain amplitude γ₀", gt=0, lt=0.1),
+    "periods": Spec("float", "simulated periods per frequency", gt=0),
+    "skip_periods": Spec("float", "start-up periods left out of the fit", ge=0),
+    "samples_per_period": Spec("int", "stress samples per period", ge=8),
+    "quasi_static_ratio": Spec("float", "target ω₁/ω of the mass scaling", gt=1),
+    "max_steps_per_period": Spec("int", "upper bound on steps per period", ge=16),
+    "beta_reference_omega": Spec("float", "frequency of the elastic β run", "rad/s", gt=0),
+    "inertia_correction": Spec("bool", "add back the sample's leading-order inertia "
+                                       "ω² Σ m ζ² H/A to the storage modulus"),
+}
+DEFAULTS = common.packaged_defaults(NAME)
+PLATE_BOTTOM, PLATE_TOP = 1, 2
+
+
+def check(scene: Scene):
+    common.check_packing(scene, (True, True, False))
+    run = scene["run"]
+    if run["periods"] - run["skip_periods"] < 1.0:
+        raise SceneError(f"run.periods = {run['periods']}: must exceed run.skip_periods "
+                         f"= {run['skip_periods']} by at least one whole period")
+    if run["mode"] == "shear" and not scene["bonds"].get("tangential", True):
+        raise SceneError("bonds.tangential = false: shear needs tangential bond forces "
+                         "(a bonded lattice has no shear stiffness without them)")
+    pk = scene["packing"]
+    if pk["kind"] != "random" and pk["cells"][2] < 3:
+        raise SceneError(f"packing.cells = {pk['cells']}: need at least 3 layers along z "
+                         "(two plates and the sample)")
+
+
+def force_terms(scene: Scene) -> list[str]:
+    axis = "x" if scene["run"]["mode"] == "shear" else "z"
+    return common.force_terms(
+        scene, plates=f"prescribed plates: bottom layer fixed, top layer γ₀ sin ωt along {axis}; "
+                      "reaction force on each plate recorded", periodic="xy")
+
+
+# ----------------------------------------------------------------------------- building
+def build_slab(scene: Scene):
+    """(system, H, plate_area): the slab with plate groups 1 (bottom) and 2 (top)."""
+    periodic = (True, True, False)
+    x, r, box = common.make_packing(scene, periodic)
+    pk = scene["packing"]
+    if pk["kind"] == "random":
+        d = 2 * pk["radius"]
+        z = x[:, 2]
+        group = np.where(z < z.min() + d, PLATE_BOTTOM, np.where(z > z.max() - d, PLATE_TOP, 0))
+    else:
+        z = np.round((x[:, 2] - x[:, 2].min()) / (x[:, 2].max() - x[:, 2].min() + 1e-300) * 1e6)
+        group = np.where(z == 0, PLATE_BOTTOM, np.where(z == z.max(), PLATE_TOP, 0))
+    system = common.make_system(scene, x, r, box, group, periodic)
+    h = x[group == PLATE_TOP, 2].mean() - x[group == PLATE_BOTTOM, 2].mean()
+    size = system.box_size
+    return system, float(h), float(size[0] * size[1])
+
+
+def relaxation_times(law_name: str, params: dict) -> list[float]:
+    from ..analysis.viscoelastic import burgers_to_maxwell
+
+    if law_name == "elastic":
+        return []
+    p = burgers_to_maxwell(params) if law_name == "burgers" else params
+    return [m / k for k, m in zip(p["k"], p["mu"])]
+
+
+class Rheometer:
+    """One slab and its law on Taichi; :meth:`measure` runs one frequency."""
+
+    def __init__(self, scene: Scene, system, h, area, law):
+        from ..model import GroupMotion, Simulation
+        from ..timestep import critical_time_step
+
+        self.scene, self.system, self.h, self.area, self.law = scene, system, h, area, law
+        self.flags = common.bond_flags(scene)
+        self.axis = 0 if scene["run"]["mode"] == "shear" else 2
+        self.critical = lambda sys_: critical_time_step(
+            sys_, law, prescribed_groups=(PLATE_BOTTOM, PLATE_TOP), **self.flags)
+        dt0 = scene["time"]["safety_factor"] * self.critical(system)
+        self.sim = Simulation(system, law, dt0, motions={PLATE_BOTTOM: GroupMotion(),
+                                                          PLATE_TOP: GroupMotion()},
+                              **self.flags)
+        free = system.group == 0
+        self.density_eff = float(system.mass[free].sum() / (area * h))
+        z = system.position[:, 2]
+        zeta = (z - z[system.group == PLATE_BOTTOM].mean()) / h
+        self.mode_mass = float(np.sum(system.mass[free] * zeta[free] ** 2))  # kg
+
+    def measure(self, omega: float, modulus_scale: float):
+        """Run one frequency. modulus_scale: β|G*_law(ω)| in Pa (sets the mass scaling)."""
+        from ..model import GroupMotion
+
+        run = self.scene["run"]
+        sim, system = self.sim, self.system
+        # mass scaling: first standing wave between the plates at quasi_static_ratio × ω
+        omega1_target = run["quasi_static_ratio"] * omega
+        rho_target = modulus_scale * (math.pi / (self.h * omega1_target)) ** 2
+        scale = rho_target / self.density_eff
+        scaled = system.scale_density(scale)
+        dt_crit = self.critical(scaled)
+        dt = self.scene["time"]["safety_factor"] * dt_crit
+        period = 2 * math.pi / omega
+        spp = run["samples_per_period"]
+        steps_per_period = max(spp, int(math.ceil(period / dt / spp)) * spp)
+        if steps_per_period > run["max_steps_per_period"]:
+            raise SceneError(
+                f"run.max_steps_per_period = {run['max_steps_per_period']}: ω = {omega} rad/s "
+                f"needs {steps_per_period} steps per period at the quasi-static mass scaling")
+        dt = period / steps_per_period
+        sim.set_masses(scaled.mass, scaled.inertia)
+        sim.set_dt(dt)
+        amp = [0.0, 0.0, 0.0]
+        amp[self.axis] = run["strain_amplitude"] * self.h
+        sim.set_motion(PLATE_TOP, GroupMotion(amplitude=tuple(amp), omega=omega))
+        sim.reset()
+        n_samples = int(round(run["periods"] * spp))
+        every = steps_per_period // spp
+        times, stress = [0.0], [0.0]
+
+        def sample(s):
+            times.append(s.time)
+            stress.append(-s.group_forces()[PLATE_TOP, self.axis] / self.area)
+
+        sim.run(n_samples * every, every, sample, dt_estimate=dt_crit)
+        times, stress = np.array(times), np.array(stress)
+        strain = run["strain_amplitude"] * np.sin(omega * times)
+        inertia = omega ** 2 * scale * self.mode_mass * self.h / self.area
+        return {"time": times, "stress": stress, "strain": strain, "mass_scaling": scale,
+                "inertia_correction": inertia if run["inertia_correction"] else 0.0,
+                "time_step": dt, "critical_time_step": dt_crit,
+                "steps": n_samples * every, "steps_per_period": steps_per_period,
+                "omega1": omega1_target}
+
+
+def fit(result, omega, run, taus):
+    from ..analysis.oscillation import fit_moduli
+
+    period = 2 * math.pi / omega
+    t0 = run["skip_periods"] * period
+    whole = math.floor(run["periods"] - run["skip_periods"] + 1e-9)
+    return fit_moduli(result["time"], result["stress"], omega, run["strain_amplitude"], taus,
+                      window=(t0, t0 + whole * period))
+
+
+def measure_beta(scene: Scene, system, h, area, progress=None) -> tuple[float, float]:
+    """β = G′_sim/k of an elastic run (k = 1 MPa) of the same packing at
+    ``run.beta_reference_omega``; returns (β, wall time s)."""
+    from ..laws import make_law
+
+    t0 = time.perf_counter()
+    k_ref = 1.0e6
+    rheo = Rheometer(scene, system, h, area, make_law("elastic", {"k": k_ref}))
+    run = scene["run"]
+    omega = run["beta_reference_omega"]
+    # first guess of β for the mass scaling: the cubic-lattice uniaxial value; one more pass
+    # with the measured β keeps the quasi-static ratio as asked
+    beta = float(np.mean(np.pi * system.bond_radius ** 2 / system.rest_length ** 2))
+    for _ in range(2):
+        res = rheo.measure(omega, beta * k_ref)
+        g1, _, _ = fit(res, omega, run, [])
+        g1 += res["inertia_correction"]
+        beta = g1 / k_ref
+    return beta, time.perf_counter() - t0
+
+
+def run(scene: Scene, out_dir, progress: bool = True, echo=print):
+    """Run the sweep; write ``OUT/oscillatory_shear.nc``; return its path."""
+    import xarray as xr
+
+    from ..analysis.viscoelastic import complex_modulus
+    from ..model import InstabilityError
+    from ..record import provenance, variable, write_record
+
+    t_start = time.perf_counter()
+    run_cfg = scene["run"]
+    omegas = np.asarray(run_cfg["omega"], float)
+    system, h, area = build_slab(scene)
+    law = common.make_law(scene)
+    taus = relaxation_times(scene.law_name, law.params)
+    g_law = complex_modulus(scene.law_name, law.params, omegas)
+    reporter = common.Progress(len(omegas) + 1, progress)
+    beta, beta_wall = measure_beta(scene, system, h, area)
+    reporter.advance(1, f"micro-macro factor β = {beta:.6g} (elastic run, {system.n_particles} "
+                        f"particles, {system.n_bonds} bonds)")
+    rheo = Rheometer(scene, system, h, area, law)
+    rows = []
+    status = "complete"
+    try:
+        for n, omega in enumerate(omegas):
+            t0 = time.perf_counter()
+            res = rheo.measure(float(omega), beta * abs(g_law[n]))
+            gp, gpp, resid = fit(res, float(omega), run_cfg, taus)
+            gp += res["inertia_correction"]
+            res.update(storage=gp, loss=gpp, residual=resid, wall=time.perf_counter() - t0)
+            rows.append(res)
+            err = abs(complex(gp, gpp) / beta - g_law[n]) / abs(g_law[n])
+            reporter.advance(1, f"ω = {omega:9.4g} rad/s: G′ = {gp / beta:10.5g} Pa, "
+                                f"G″ = {gpp / beta:10.5g} Pa (÷β), error {err * 100:6.3f} %")
+    except InstabilityError as exc:
+        status = f"unstable: {exc}"
+        raise
+    finally:
+        done = len(rows)
+        ds = make_record(scene, law, rows, omegas[:done], g_law[:done], beta, beta_wall,
+                         system, h, area, status, time.perf_counter() - t_start, xr, variable,
+                         provenance)
+        path = write_record(ds, common.output_path(out_dir, NAME))
+    if echo is not None:
+        from ..analysis.records import moduli_table
+
+        echo(moduli_table(ds))
+    return path
+
+
+def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, area, status,
+                wall, xr, variable, provenance):
+    mode = scene["run"]["mode"]
+    sym = ("G", "shear") if mode == "shear" else ("E", "uniaxial-strain")
+    n_s = max((len(r["time"]) for r in rows), default=0)
+
+    def series(key):
+        out = np.full((len(rows), n_s), np.nan)
+        for n, r in enumerate(rows):
+            out[n, :len(r[key])] = r[key]
+        return out
+
+    def per(key):
+        return np.array([r[key] for r in rows], float)
+
+    gp, gpp = per("storage"), per("loss")
+    g_sim = (gp + 1j * gpp) / beta if rows else np.zeros(0, complex)
+    err = np.abs(g_sim - g_law) / np.abs(g_law) if rows else np.zeros(0)
+    ds = xr.Dataset(
+        {
+            "storage_modulus": variable("omega", gp, "Pa", f"simulated storage modulus {sym[0]}′ "
+                                        f"({sym[1]}) of the bonded sample"),
+            "loss_modulus": variable("omega", gpp, "Pa", f"simulated loss modulus {sym[0]}″ "
+                                     f"({sym[1]}) of the bonded sample"),
+            "storage_modulus_law": variable("omega", g_law.real, "Pa",
+                                            "storage modulus of the bond law (analytic)"),
+            "loss_modulus_law": variable("omega", g_law.imag, "Pa",
+                                         "loss modulus of the bond law (analytic)"),
+            "relative_error": variable("omega", err, "1",
+                                       "|G*_sim/β − G*_law| / |G*_law|"),
+            "micro_macro_factor": variable((), beta, "1",
+                                           "micro-macro factor β = G_sim/G_law (elastic run)"),
+            "mass_scaling": variable("omega", per("mass_scaling"), "1",
+                                     "density scaling factor S of the run"),
+            "time_step": variable("omega", per("time_step"), "s", "time step Δt"),
+            "critical_time_step": variable("omega", per("critical_time_step"), "s",
+                                           "stable time-step estimate (no safety factor)"),
+            "steps": variable("omega", per("steps"), "1", "time steps of the run"),
+            "steps_per_period": variable("omega", per("steps_per_period"), "1",
+                                         "time steps per period"),
+            "lowest_eigenfrequency": variable("omega", per("omega1"), "rad/s",
+                                              "estimated lowest eigenfrequency ω₁ of the "
+                                              "mass-scaled sample"),
+            "omega_over_eigenfrequency": variable("omega", omegas / per("omega1")
+                                                  if rows else np.zeros(0), "1",
+                                                  "ω/ω₁: inertia error is of order (ω/ω₁)²"),
+            "inertia_correction": variable("omega", per("inertia_correction"), "Pa",
+                                           "sample inertia ω² Σ m ζ² H/A added to the storage "
+                                           "modulus (0 when switched off)"),
+            "fit_residual": variable("omega", per("residual"), "1",
+                                     "rms fit residual over stress amplitude"),
+            "wall_time": variable("omega", per("wall"), "s", "wall time of the frequency"),
+            "time": variable(("omega", "sample"), series("time"), "s", "time"),
+            "strain": variable(("omega", "sample"), series("strain"), "1",
+                               "imposed strain γ(t) (shear) or ε(t) (compression)"),
+            "stress": variable(("omega", "sample"), series("stress"), "Pa",
+                               "plate stress σ(t) = −F_top/A_plate"),
+        },
+        coords={"omega": variable("omega", omegas, "rad/s", "angular frequency")},
+        attrs=provenance(scene, law, wall, status=status, mode=mode, particles=system.n_particles,
+                         bonds=system.n_bonds, plate_distance_m=h, plate_area_m2=area,
+                         beta_wall_time_s=beta_wall))
+    return ds
