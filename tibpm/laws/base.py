@@ -67,32 +67,58 @@ def arm_coefficients(k, mu, dt, integrator):
     """
     k = np.asarray(k, dtype=float)
     mu = np.asarray(mu, dtype=float)
-    inv_mu = np.where(np.isinf(mu), 0.0, 1.0 / np.where(np.isinf(mu), 1.0, mu))
+    with np.errstate(over="ignore", divide="ignore"):
+        inv_mu = np.where(np.isinf(mu), 0.0, 1.0 / np.where(np.isinf(mu), 1.0, mu))
     if integrator == "exponential":
         z = dt * k * inv_mu
         a = np.exp(-z)
         small = z < 1e-8
         zs = np.where(small, 1.0, z)
-        b = np.where(small, k * (1.0 - 0.5 * z), k * (-np.expm1(-z)) / zs)
+        with np.errstate(over="ignore", invalid="ignore"):
+            b = np.where(small, k * (1.0 - 0.5 * z), k * (-np.expm1(-z)) / zs)
         return a, b
     if integrator == "trapezoidal":
-        h = 0.5 * dt * inv_mu
+        h = 0.5 * dt * inv_mu  # inf for a subnormal μ: b = 0, a = −1 (no inf/inf)
         inv_k = 1.0 / k
-        return (inv_k - h) / (inv_k + h), 1.0 / (inv_k + h)
+        b = 1.0 / (inv_k + h)
+        return 2.0 * inv_k * b - 1.0, b
     raise ValueError(f"integrator = {integrator!r}: expected one of {', '.join(INTEGRATORS)}")
 
 
-def split_arms_for_stability(k, mu, dt, integrator):
-    """(spring modulus, dashpot viscosity) of Maxwell arms as an explicit step sees them.
+def flip_stiffness(k, mu, dt, integrator):
+    """Modulus (Pa) of Maxwell arms at the step-to-step flip mode: what an explicit step sees.
 
-    Trapezoidal: every arm's glassy stiffness k_i counts as a spring, whatever τ_i is.
-    Exponential: an arm with τ_i < Δt answers within the step like a dashpot μ_i; the others
-    count as springs k_i.
+    Velocity Verlet goes unstable where an eigenvalue of its step map leaves the unit circle at
+    −1 (the force flips sign every step). In that mode the strain is e^n = (−1)^n E and an arm
+    updated as s' = a s + b Δe carries s^n = (−1)^n S with −S = a S − 2b E, i.e. it acts exactly
+    as a spring of modulus K = S/E = 2b/(1 + a). So Verlet with any number of arms and springs
+    loses stability where the network of these springs does, at Δt = 2/ω_max(K): exact for one
+    bond between two particles.
+
+    Trapezoidal: K = k_i, the glassy stiffness, whatever τ_i is.
+    Exponential: with z = Δt/τ_i, K = k_i tanh(z/2)/(z/2), which goes from k_i (τ_i ≫ Δt) to
+    2μ_i/Δt (τ_i ≪ Δt; the Verlet limit 2/ω then reads Δt < 2m/c_i, the dashpot limit).
     """
     k = np.asarray(k, dtype=float)
     mu = np.asarray(mu, dtype=float)
-    if integrator == "trapezoidal" or len(k) == 0:
-        return float(k.sum()), 0.0
-    tau = mu / k
-    fast = tau < dt
-    return float(k[~fast].sum()), float(mu[fast].sum())
+    if integrator == "trapezoidal" or k.size == 0:
+        return k.copy()
+    if integrator != "exponential":
+        raise ValueError(f"integrator = {integrator!r}: expected one of {', '.join(INTEGRATORS)}")
+    if float(dt) == 0.0:
+        return k.copy()
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        h = 0.5 * float(dt) * (k / mu)  # z/2: 0 for μ = inf, inf for μ → 0
+        small = h < 1e-4
+        hs = np.where(small, 1.0, h)
+        ratio = np.where(small, 1.0 - h * h / 3.0, np.tanh(hs) / hs)
+    return k * ratio
+
+
+def split_arms_for_stability(k, mu, dt, integrator):
+    """(spring modulus, dashpot viscosity) of Maxwell arms as an explicit step sees them:
+    (Σ :func:`flip_stiffness`, 0). Exact at the flip mode for both updates (an arm with
+    τ_i ≪ Δt under the exponential update contributes 2μ_i/Δt, its dashpot limit); no separate
+    dashpot term is needed.
+    """
+    return float(np.sum(flip_stiffness(k, mu, dt, integrator))), 0.0

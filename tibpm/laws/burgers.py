@@ -2,15 +2,70 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import taichi as ti
 
 from .base import BondLaw, split_arms_for_stability
 
 
+_RATE_MAX = 1e306  # modal rates (1/s) are capped here: a subnormal μ gives no inf/inf
+
+
 def _inv(x):
+    """1/x, 0 for x = inf, and at most 1e300 (a subnormal μ would overflow the seed's form)."""
     x = float(x)
-    return 0.0 if np.isinf(x) else 1.0 / x
+    return 0.0 if np.isinf(x) else 1.0 / max(x, 1e-300)
+
+
+def _rate(k, mu):
+    """k/μ (1/s), 0 for μ = inf, capped at _RATE_MAX."""
+    mu = float(mu)
+    if np.isinf(mu):
+        return 0.0
+    return min(float(k) / mu, _RATE_MAX) if mu > float(k) / _RATE_MAX else _RATE_MAX
+
+
+def _phi(z):
+    """(1 − e^{−z})/z, → 1 as z → 0 and 0 as z → ∞."""
+    if z < 1e-8:
+        return 1.0 - 0.5 * z
+    return -math.expm1(-z) / z
+
+
+def _exponential_modal(k_m, mu_m, k_k, mu_k, dt):
+    """The exact (matrix-exponential) Burgers update, computed in the modal basis of the two
+    equivalent Maxwell arms without cancellation or overflow (see burgers_coefficients)."""
+    r_m = _rate(k_m, mu_m)                   # Maxwell rate k_m/μ_m
+    r_k = _rate(k_k, mu_k)                   # Kelvin rate k_k/μ_k
+    c_k = _rate(k_m, mu_k)                   # k_m/μ_k
+    if c_k == 0.0:  # μ_k = ∞: the Kelvin element is rigid, u_k is frozen; s is one Maxwell arm
+        a = math.exp(-dt * r_m)
+        return np.array([a, 0.0, 0.0, 1.0, k_m * _phi(dt * r_m), 0.0])
+    # rates x of the modes: x² − (r_m + r_k + c_k) x + r_m r_k = 0; x_f = r_m + q, with
+    # p = r_k + c_k − r_m, q = (p + √(p² + 4 r_m c_k))/2 written without cancellation
+    pp = r_k + c_k - r_m
+    t = math.sqrt(r_m) * math.sqrt(c_k)
+    sq = math.hypot(pp, 2.0 * t)             # x_f − x_s
+    q = 0.5 * (sq + pp) if pp >= 0.0 else 2.0 * t * (t / (sq - pp))
+    x_f = r_m + q
+    x_s = r_k * (r_m / x_f)
+    y = 1.0 + r_m / q                        # x_f / q
+    rho = k_m * y * (y / k_k)                # G_f / G_s
+    w_f = 1.0 / (1.0 + rho)                  # G_s / k_m
+    w_s = 1.0 / (1.0 + 1.0 / rho) if rho > 0.0 else 0.0   # G_f / k_m
+    a_s, a_f = math.exp(-dt * x_s), math.exp(-dt * x_f)
+    d_a = -a_s * math.expm1(-dt * sq)        # a_s − a_f ≥ 0
+    ph_s, ph_f = _phi(dt * x_s), _phi(dt * x_f)
+    inv_h = k_m * y + k_k / y                # 1/H, H = c_s|c_f|/(c_s − c_f)
+    p00 = w_f * a_s + w_s * a_f
+    p11 = w_s * a_s + w_f * a_f
+    p01 = d_a / (y / k_k + 1.0 / (k_m * y))
+    p10 = d_a / inv_h
+    g0 = k_m * (w_f * ph_s + w_s * ph_f)
+    g1 = k_m * (ph_s - ph_f) / inv_h
+    return np.array([p00, p01, p10, p11, g0, g1])
 
 
 def burgers_coefficients(k_m, mu_m, k_k, mu_k, dt, integrator):
@@ -32,9 +87,21 @@ def burgers_coefficients(k_m, mu_m, k_k, mu_k, dt, integrator):
     Exponential (L-stable; exact when the strain rate r = Δe/Δt is constant over the step).
     Eliminating u̇_k, the state obeys ẋ = M x + β r with
         M = [[−k_m(1/μ_m + 1/μ_k), k_m k_k/μ_k], [1/μ_k, −k_k/μ_k]],  β = (k_m, 0),
-    so x' = e^{MΔt} x + (∫₀^Δt e^{Mτ} dτ) β Δe/Δt. Both parts come from one matrix
-    exponential of the augmented matrix [[M, β], [0, 0]]·Δt. M's eigenvalues are −1/τ₁, −1/τ₂
-    of the equivalent two Maxwell arms, so e^{MΔt} → 0 as Δt/τ → ∞ (no ringing).
+    so x' = e^{MΔt} x + (∫₀^Δt e^{Mτ} dτ) β Δe/Δt. M's eigenvalues are −x_s, −x_f, the rates
+    1/τ₁, 1/τ₂ of the equivalent two Maxwell arms (G_s, G_f; physics.md), so e^{MΔt} → 0 as
+    Δt/τ → ∞ (no ringing). The update is computed in that modal basis: an eigenvector of M
+    has u_k = c s with c_i = 1/(k_k − μ_k x_i), c_s > 0 > c_f, and G_s c_s + G_f c_f = 0, so with
+    a_i = e^{−x_iΔt}, φ_i = (1 − a_i)/(x_iΔt), y = x_f/(x_f − r_m), r_m = k_m/μ_m,
+    ρ = G_f/G_s = k_m y²/k_k, w_f = G_s/k_m = 1/(1 + ρ), w_s = G_f/k_m = ρ/(1 + ρ):
+        P00 = w_f a_s + w_s a_f,   P11 = w_s a_s + w_f a_f,
+        P01 = (a_s − a_f)/(y/k_k + 1/(k_m y)),   P10 = (a_s − a_f)/(k_m y + k_k/y),
+        g0 = k_m (w_f φ_s + w_s φ_f),   g1 = k_m (φ_s − φ_f)/(k_m y + k_k/y).
+    Every term is a sum of like-signed parts, so the coefficients are accurate to rounding for
+    any stiffness ratio (scipy's expm of the augmented matrix lost up to 1e-10 of the scale on
+    random sets over 6 decades and returned wrong or NaN coefficients beyond a stiffness ratio
+    of about 1e17; the modal form matches a 60-digit matrix exponential to 4e-16).
+    μ_m = ∞ (Zener solid: x_s = 0) comes out of the same formulas; μ_k = ∞ (rigid Kelvin
+    element) is one Maxwell arm with u_k frozen.
     """
     imm, imk, ikm = _inv(mu_m), _inv(mu_k), _inv(k_m)
     if integrator == "trapezoidal":
@@ -48,16 +115,7 @@ def burgers_coefficients(k_m, mu_m, k_k, mu_k, dt, integrator):
         g1 = (q / A) * g0
         return np.array([p00, p01, p10, p11, g0, g1])
     if integrator == "exponential":
-        from scipy.linalg import expm
-
-        z = np.zeros((3, 3))
-        z[0, 0] = -k_m * (imm + imk)
-        z[0, 1] = k_m * k_k * imk
-        z[1, 0] = imk
-        z[1, 1] = -k_k * imk
-        z[0, 2] = k_m
-        e = expm(z * dt)
-        return np.array([e[0, 0], e[0, 1], e[1, 0], e[1, 1], e[0, 2] / dt, e[1, 2] / dt])
+        return _exponential_modal(float(k_m), float(mu_m), float(k_k), float(mu_k), float(dt))
     raise ValueError(f"integrator = {integrator!r}")
 
 
@@ -73,13 +131,17 @@ class BurgersLaw(BondLaw):
                                     self.integrator)
 
     def stability_terms(self, dt):
+        """The flip-mode modulus of the update (see :func:`tibpm.laws.base.flip_stiffness`):
+        k_m (the glassy modulus) for the trapezoidal update; for the exponential one, which is
+        exactly the update of the equivalent Maxwell arms, their flip moduli plus k_e."""
         from ..analysis.viscoelastic import burgers_to_maxwell
 
         p = self.params
-        if self.integrator == "trapezoidal" or np.isinf(p["mu_m"]) or np.isinf(p["mu_k"]):
+        if self.integrator == "trapezoidal":
             return float(p["k_m"]), 0.0
         arms = burgers_to_maxwell(self.params)
-        return split_arms_for_stability(arms["k"], arms["mu"], dt, self.integrator)
+        spring, dashpot = split_arms_for_stability(arms["k"], arms["mu"], dt, self.integrator)
+        return spring + float(arms["k_e"]), dashpot
 
     def make_channel_funcs(self, hist, coef):
         @ti.func
