@@ -84,6 +84,20 @@ def test_fewer_arms_do_worse_and_fit_is_global():
     assert r3.cost <= r3_many.cost * (1 + 1e-6)
 
 
+def test_global_stage_spectrum_start_finds_the_relaxation_times():
+    # the dense-grid NNLS spectrum that seeds the local fits already sits near material 1's
+    # three in-range relaxation times (the fourth, 1.6e-5 s, is a dashpot over the data)
+    from tibpm.analysis import calibrate as cal
+
+    w, gp, gpp = material1(20)
+    proj = cal._Projection(w, gp, gpp, True)
+    lo, hi, _, _ = cal._bounds(w)
+    start = np.exp(cal._spectrum_start(proj, 4, lo, hi))
+    true = np.sort(np.array(M1["mu"]) / np.array(M1["k"]))
+    for t in true[1:]:
+        assert np.min(np.abs(np.log(start / t))) < math.log(2.0), (start, t)
+
+
 def test_noise_robustness_ten_seeds():
     w, gp, gpp = material1(20)
     values = []
