@@ -386,6 +386,7 @@ def run_lammps_block(bonds_target: int, steps: int, ranks: int = 1,
             raise RuntimeError("no mpiexec found for a multi-rank LAMMPS run "
                                "(pip install mpich into the LAMMPS venv)")
         cmd = [loc["mpiexec"], "-n", str(ranks)] + cmd
+    load_before = os.getloadavg()[0]
     t0 = time.perf_counter()
     try:
         proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True,
@@ -427,6 +428,7 @@ def run_lammps_block(bonds_target: int, steps: int, ranks: int = 1,
         "comm_pct": lp["pct"].get("Comm"),
         "neigh_builds": lp["pct"].get("neigh_builds"),
         "process_wall_s": total,
+        "loadavg_1min_before": load_before,   # the machine is shared: noise hint
         "lammps_version": parsed["version"],
         "dt": DT,
     }
@@ -442,14 +444,16 @@ def _machine() -> str:
         return f"?, {os.cpu_count()} logical CPUs"
 
 
-SWEEP_STEPS = {10_000: 2000, 100_000: 300, 1_000_000: 50}
+# timed steps per (style, size): loops of roughly 2-10 s each on this machine
+SWEEP_STEPS = {"rotational": {10_000: 2000, 100_000: 300, 1_000_000: 50},
+               "spring": {10_000: 20_000, 100_000: 3000, 1_000_000: 400}}
 
 
 def sweep(repeats: int, styles, sizes, ranks_list, lattice: str) -> list[dict]:
     rows = []
     for style in styles:
         for size in sizes:
-            steps = SWEEP_STEPS.get(size, max(20, int(2e8 // size // 10)))
+            steps = SWEEP_STEPS[style].get(size, max(20, int(5e6 // size)))
             for ranks in ranks_list:
                 runs = []
                 for _ in range(repeats):
