@@ -156,8 +156,7 @@ def main(argv=None) -> int:
     L.append("")
     L.append(f"μ′(10): mean {np.mean(mus):.1f}, range {min(mus):.1f}–{max(mus):.1f} Pa·s, largest "
              f"deviation {max(devs):.2f} % (test bound 3 %). Σμ: mean {np.mean(etas):.0f}, "
-             f"range {min(etas):.0f}–{max(etas):.0f} Pa·s. The slight low bias of μ′ is that of the "
-             "seed's cost, whose residuals divide by the noisy data.")
+             f"range {min(etas):.0f}–{max(etas):.0f} Pa·s.")
     L.append("")
 
     # ---------------------------------------------------------------- timing
