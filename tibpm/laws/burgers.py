@@ -10,7 +10,7 @@ import taichi as ti
 from .base import BondLaw, split_arms_for_stability
 
 
-_RATE_MAX = 1e306  # modal rates (1/s) are capped here: a subnormal μ gives no inf/inf
+_RATE_MAX = 1e306  # modal rates (1/s) stay below this: a subnormal μ gives no inf/inf
 
 
 def _inv(x):
@@ -19,12 +19,11 @@ def _inv(x):
     return 0.0 if np.isinf(x) else 1.0 / max(x, 1e-300)
 
 
-def _rate(k, mu):
-    """k/μ (1/s), 0 for μ = inf, capped at _RATE_MAX."""
+def _floor_mu(mu, k_max):
+    """μ raised, if need be, so that k/μ ≤ _RATE_MAX for every k ≤ k_max (one floor per
+    dashpot keeps the ratios of the rates that share it: k_k/μ_k and k_m/μ_k)."""
     mu = float(mu)
-    if np.isinf(mu):
-        return 0.0
-    return min(float(k) / mu, _RATE_MAX) if mu > float(k) / _RATE_MAX else _RATE_MAX
+    return max(mu, float(k_max) / _RATE_MAX)
 
 
 def _phi(z):
@@ -37,9 +36,11 @@ def _phi(z):
 def _exponential_modal(k_m, mu_m, k_k, mu_k, dt):
     """The exact (matrix-exponential) Burgers update, computed in the modal basis of the two
     equivalent Maxwell arms without cancellation or overflow (see burgers_coefficients)."""
-    r_m = _rate(k_m, mu_m)                   # Maxwell rate k_m/μ_m
-    r_k = _rate(k_k, mu_k)                   # Kelvin rate k_k/μ_k
-    c_k = _rate(k_m, mu_k)                   # k_m/μ_k
+    mu_m = _floor_mu(mu_m, k_m)
+    mu_k = _floor_mu(mu_k, max(k_m, k_k))
+    r_m = k_m / mu_m                         # Maxwell rate k_m/μ_m (0 for μ_m = ∞)
+    r_k = k_k / mu_k                         # Kelvin rate k_k/μ_k
+    c_k = k_m / mu_k                         # k_m/μ_k
     if c_k == 0.0:  # μ_k = ∞: the Kelvin element is rigid, u_k is frozen; s is one Maxwell arm
         a = math.exp(-dt * r_m)
         return np.array([a, 0.0, 0.0, 1.0, k_m * _phi(dt * r_m), 0.0])

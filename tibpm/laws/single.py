@@ -93,3 +93,78 @@ def bond_response(law, params, strain, dt, integrator: str = "exponential") -> n
     out = np.zeros(eps.size, dtype=np.float64)
     run(eps, out, int(eps.size))
     return out
+
+
+def _creep_kernel_for(law: BondLaw, n_coef: int):
+    """(hist, coef, kernel(stress ndarray, out ndarray, n)) of the stress-controlled driver."""
+    key = ("creep",) + _shape_key(law, n_coef)
+    entry = _KERNELS.get(key)
+    if entry is not None:
+        return entry
+    import taichi as ti
+
+    hpc = max(1, law.history_per_channel)
+    hist = ti.field(ti.f64, (1, hpc))
+    saved = ti.field(ti.f64, hpc)
+    coef = ti.field(ti.f64, max(1, n_coef))
+    update, _stress = law.make_channel_funcs(hist, coef)
+
+    @ti.func
+    def save():
+        for h in ti.static(range(hpc)):
+            saved[h] = hist[0, h]
+
+    @ti.func
+    def restore():
+        for h in ti.static(range(hpc)):
+            hist[0, h] = saved[h]
+
+    @ti.kernel
+    def run(stress: ti.types.ndarray(dtype=ti.f64, ndim=1),
+            out: ti.types.ndarray(dtype=ti.f64, ndim=1), n: ti.i32):
+        for h in range(hpc):
+            hist[0, h] = 0.0
+        ti.loop_config(serialize=True)
+        for step in range(1, n):
+            save()
+            s0 = update(0, 0, 1, 0.0)
+            restore()
+            s1 = update(0, 0, 1, 1.0)
+            restore()
+            de = (stress[step] - s0) / (s1 - s0)  # the update is linear in Δε
+            update(0, 0, 1, de)
+            out[step] = out[step - 1] + de
+
+    entry = (hist, coef, run)
+    _KERNELS[key] = entry
+    return entry
+
+
+def bond_creep_response(law, params, stress, dt, integrator: str = "exponential") -> np.ndarray:
+    """Strain history of one bond channel whose stress is prescribed (a dead load).
+
+    stress: (n,) Pa, one target per step of ``dt`` (stress[0], the unloaded start, is ignored).
+    Each step solves the strain increment that brings the channel's stress exactly to the
+    target, from the same Taichi ``update`` the scenes run (it is linear in Δε: two trial
+    updates from the saved history give offset and slope). Returns (n,) strain, out[0] = 0.
+    A constant stress σ₀ gives the law's discrete creep, ε ≈ σ₀ J(t).
+    """
+    from ..runtime import init_taichi, _state
+
+    if not _state:
+        init_taichi()
+    obj = _law_object(law, params, integrator)
+    sig = np.ascontiguousarray(np.asarray(stress, dtype=np.float64).ravel())
+    if sig.size == 0:
+        return np.zeros(0)
+    if not np.all(np.isfinite(sig)):
+        raise ValueError("stress must be finite")
+    dt = float(dt)
+    if not (dt > 0.0 and np.isfinite(dt)):
+        raise ValueError(f"dt = {dt!r}: must be a finite step > 0 s")
+    c = np.asarray(obj.coefficients(dt), dtype=np.float64)
+    hist, coef, run = _creep_kernel_for(obj, c.size)
+    coef.from_numpy(c)
+    out = np.zeros(sig.size, dtype=np.float64)
+    run(sig, out, int(sig.size))
+    return out
