@@ -428,6 +428,10 @@ def test_read_table_units_sorting_and_columns(tmp_path):
     r.write_text("1 2 3\n0.5 1 1\n")
     d = read_rheo(r, omega_unit="Hz", modulus_unit="kPa")
     assert d.omega[0] == pytest.approx(np.pi) and d.storage[0] == 1e3
+    e = tmp_path / "eu.csv"
+    e.write_text("omega [rad/s];G' [Pa];G'' [Pa]\r\n1,5;2,5;3\r\n2;3;4\r\n")
+    d = read_rheo(e)
+    np.testing.assert_array_equal(d.storage, [2.5, 3.0])
     s = tmp_path / "commented.txt"
     s.write_text("# omega [rad/s] G' [MPa] G'' [MPa]\n1 2 3\n")
     assert read_rheo(s).storage[0] == 2e6

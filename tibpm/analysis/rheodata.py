@@ -129,7 +129,7 @@ def _kind(name: str) -> str | None:
 # --------------------------------------------------------------------------- tables
 
 def _delimiter(line: str) -> str | None:
-    for d in (",", ";", "\t"):
+    for d in (";", ",", "\t"):  # ';' first: '1,5;2,5' is semicolon-separated, decimal comma
         if d in line:
             return d
     return None  # whitespace
@@ -273,6 +273,7 @@ def _read_table(path: str, omega_unit: str | None, modulus_unit: str | None, dro
         start += 1
     # find the header (or the first data line)
     cols = None
+    header_delim = "unset"
     last_comment = None
     i = start
     while i < len(lines):
@@ -300,6 +301,7 @@ def _read_table(path: str, omega_unit: str | None, modulus_unit: str | None, dro
                     f"{path}: line {i + 1}: header {s[:80]!r} names no known column "
                     "(expected omega [rad/s] or freq [Hz], G', G'')")
             meta["header"] = fields
+            header_delim = delim
             i += 1
         break
     if cols is None:
@@ -319,7 +321,7 @@ def _read_table(path: str, omega_unit: str | None, modulus_unit: str | None, dro
                               "using the option", UserWarning, stacklevel=3)
     meta["units_factor"] = {"omega": wf, "storage": gpf, "loss": gppf}
     need = max(c[0] for c in cols.values()) + 1
-    delim = None
+    delim = None if header_delim == "unset" else header_delim
     for j in range(i, len(lines)):
         s = lines[j].strip()
         where = f"line {j + 1}"
@@ -332,16 +334,17 @@ def _read_table(path: str, omega_unit: str | None, modulus_unit: str | None, dro
             rows.bad_row(where, f"{len(fields)} column(s), need {need}: {s[:60]!r}")
             continue
         vals = {}
-        try:
-            for name, key, fac in (("omega", "omega", wf), ("G'", "storage", gpf),
-                                   ("G''", "loss", gppf)):
-                raw = fields[cols[key][0]]
-                try:
-                    vals[name] = _to_float(raw, delim == ";") * fac
-                except ValueError:
-                    raise ValueError(f"non-numeric {name} value {raw!r}") from None
-        except ValueError as exc:
-            rows.bad_row(where, str(exc))
+        problem = None
+        for name, key, fac in (("omega", "omega", wf), ("G'", "storage", gpf),
+                               ("G''", "loss", gppf)):
+            raw = fields[cols[key][0]]
+            try:
+                vals[name] = _to_float(raw, delim == ";") * fac
+            except ValueError:
+                problem = f"non-numeric {name} value {raw!r}"
+                break
+        if problem is not None:
+            rows.bad_row(where, problem)
             continue
         rows.add(where, vals)
     return rows.finish(None, meta)
