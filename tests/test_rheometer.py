@@ -1,0 +1,153 @@
+"""The oscillatory rheometer (scene ``oscillatory_shear``) against the laws' analytic moduli.
+
+Facts checked (physics.md, "Micro to macro" and "Oscillatory test"):
+- in the quasi-static linear regime G*_sim = β · G*_law for every ω (correspondence principle),
+  so |G*_sim/β − G*_law| / |G*_law| ≤ 1 % on a small lattice, in shear and in compression,
+  for material 1 (generalized Maxwell) and the first Burgers set fitted to it (0.6–1.9 rad/s);
+- in compression on the cubic lattice β = πR_b²/L² (1 with area-matched bonds, π/16 with
+  R_b = r/2, L = 2r) within 0.5 %;
+- the record is self-describing (units and long_name on every variable) and ``tibpm analyze``
+  prints the table and writes the plot; the scene compiles no gravity or wall term.
+"""
+
+import math
+import time
+import tomllib
+
+import numpy as np
+import pytest
+
+SMALL = [4, 4, 5]
+OMEGAS = [0.6, 19.5, 632.0]          # rad/s: the ends and the middle of the default sweep
+BOUND = 0.01                          # 1 % on |G*_sim/β − G*_law| / |G*_law|
+BETA_TOL = 0.005                      # 0.5 % on β in compression
+BURGERS_1 = {"name": "burgers", "mu_m": 1.325e5, "mu_k": 1.55e4, "k_m": 1.36e4, "k_k": 3.24e4}
+
+
+def _scene(mode="shear", law=None, omegas=OMEGAS, bonds=None):
+    """The packaged scene on the small lattice. The law table is replaced as a whole (a
+    ``--set law.name=burgers`` override would keep the scene file's Maxwell k and μ)."""
+    from tibpm.scene import find_scene, validate_scene
+
+    with open(find_scene("oscillatory_shear"), "rb") as fh:
+        data = tomllib.load(fh)
+    data["packing"]["cells"] = list(SMALL)
+    data["run"]["omega"] = list(omegas)
+    data["run"]["mode"] = mode
+    if law is not None:
+        data["law"] = dict(law)
+    if bonds:
+        data["bonds"].update(bonds)
+    return validate_scene(data)
+
+
+def _run(scene, out):
+    import xarray as xr
+
+    from tibpm.scenes import oscillatory_shear as osc
+
+    t0 = time.perf_counter()
+    path = osc.run(scene, out, progress=False, echo=None)
+    wall = time.perf_counter() - t0
+    return path, xr.open_dataset(path).load(), wall
+
+
+def _errors(ds):
+    beta = float(ds.micro_macro_factor)
+    g_sim = (ds.storage_modulus.values + 1j * ds.loss_modulus.values) / beta
+    g_law = ds.storage_modulus_law.values + 1j * ds.loss_modulus_law.values
+    return np.abs(g_sim - g_law) / np.abs(g_law)
+
+
+@pytest.fixture(scope="module")
+def material1_shear(taichi, tmp_path_factory):
+    out = tmp_path_factory.mktemp("m1_shear")
+    return _run(_scene("shear"), out)
+
+
+def _check_bound(ds, label):
+    err = _errors(ds)
+    assert ds.sizes["omega"] == len(OMEGAS)
+    assert np.all(np.isfinite(err)), f"{label}: non-finite moduli {err}"
+    # the record's own error column is the same quantity
+    np.testing.assert_allclose(ds.relative_error.values, err, rtol=1e-9, atol=1e-15)
+    worst = int(np.argmax(err))
+    assert err.max() <= BOUND, (f"{label}: error {err[worst] * 100:.3f} % at ω = "
+                                f"{OMEGAS[worst]} rad/s exceeds {BOUND * 100:.1f} % "
+                                f"(all: {np.round(err * 100, 4)} %)")
+
+
+def test_material1_shear_within_1_percent_under_60_s(material1_shear):
+    _, ds, wall = material1_shear
+    _check_bound(ds, "material 1, shear")
+    assert ds.attrs["law"] == "maxwell" and ds.attrs["mode"] == "shear"
+    # the issue's budget: three frequencies on a small lattice, Taichi compilation included
+    assert wall < 60.0, f"run took {wall:.1f} s (limit 60 s)"
+    assert float(ds.attrs["wall_time_s"]) < 60.0
+
+
+def test_material1_compression_within_1_percent_and_beta_area_matched(taichi, tmp_path):
+    _, ds, _ = _run(_scene("compression"), tmp_path)
+    _check_bound(ds, "material 1, compression")
+    assert ds.attrs["mode"] == "compression"
+    # area-matched bonds on the cubic lattice: πR_b² = L², β = 1
+    beta = float(ds.micro_macro_factor)
+    assert abs(beta - 1.0) <= BETA_TOL, f"β = {beta:.6f}, expected 1 within 0.5 %"
+
+
+@pytest.mark.parametrize("mode", ["shear", "compression"])
+def test_burgers_first_set_within_1_percent(taichi, tmp_path, mode):
+    _, ds, _ = _run(_scene(mode, law=BURGERS_1), tmp_path)
+    assert ds.attrs["law"] == "burgers"
+    _check_bound(ds, f"Burgers 0.6–1.9 set, {mode}")
+
+
+def test_beta_in_compression_is_bond_area_over_length_squared(taichi, tmp_path):
+    # R_b = 0.5 r, L = 2r (touching spheres): β = π (r/2)² / (2r)² = π/16
+    sc = _scene("compression", omegas=[19.5],
+                bonds={"radius_mode": "fraction", "radius_fraction": 0.5})
+    _, ds, _ = _run(sc, tmp_path)
+    beta = float(ds.micro_macro_factor)
+    expected = math.pi * 0.5 ** 2 / 2.0 ** 2
+    assert abs(beta / expected - 1) <= BETA_TOL, f"β = {beta:.6f}, expected π/16 = {expected:.6f}"
+    assert _errors(ds).max() <= BOUND
+
+
+def test_record_units_long_names_and_analyze(material1_shear, tmp_path, capsys):
+    from tibpm.cli import main
+
+    path, ds, _ = material1_shear
+    for name in list(ds.data_vars) + list(ds.coords):
+        attrs = ds[name].attrs
+        assert attrs.get("units"), f"{name}: no units"
+        assert attrs.get("long_name"), f"{name}: no long_name"
+    assert ds["storage_modulus"].attrs["units"] == "Pa"
+    assert ds["omega"].attrs["units"] == "rad/s"
+    for key in ("wall_time_s", "particles", "bonds", "law", "law_parameters", "scene_toml"):
+        assert key in ds.attrs, f"attribute {key} missing"
+
+    png = tmp_path / "moduli.png"
+    assert main(["analyze", str(path), "--plot", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert "micro-macro factor" in out and "error [%]" in out
+    rows = [ln for ln in out.splitlines() if ln.split() and ln.split()[0] in ("0.6", "19.5")]
+    assert len(rows) == 2, out
+    assert f"{float(ds.storage_modulus[0]) / float(ds.micro_macro_factor):.6g}" in out
+    assert png.exists() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert png.stat().st_size > 5000
+
+
+def test_describe_compiles_no_gravity_or_wall(capsys):
+    from tibpm.cli import main
+
+    assert main(["scene", "describe", "oscillatory_shear"]) == 0
+    out = capsys.readouterr().out
+    lines = out.split("# force terms compiled and run:", 1)[1].splitlines()
+    terms = [ln.strip("# -").strip() for ln in lines if ln.strip().startswith("#   -")]
+    compiled = [t for t in terms if not t.startswith("not compiled")]
+    assert any(t.startswith("bond normal force") for t in compiled), terms
+    assert any("prescribed plates" in t for t in compiled), terms
+    for t in compiled:
+        assert "gravity" not in t.lower() and "wall" not in t.lower(), t
+    skipped = [t for t in terms if t.startswith("not compiled")]
+    assert skipped and "gravity" in skipped[0] and "wall" in skipped[0]
