@@ -1,0 +1,63 @@
+"""The packaged notebook ``tibpm/notebooks/moduli.ipynb`` runs on a fresh record (no jupyter:
+every code cell is executed in order in one namespace, matplotlib on Agg)."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+NOTEBOOK = Path(__file__).resolve().parents[1] / "tibpm" / "notebooks" / "moduli.ipynb"
+
+
+def test_notebook_is_packaged_nbformat4():
+    from importlib.resources import files
+
+    nb = json.loads(files("tibpm").joinpath("notebooks/moduli.ipynb").read_text("utf-8"))
+    assert nb["nbformat"] == 4
+    assert any(c["cell_type"] == "code" for c in nb["cells"])
+
+
+def test_notebook_runs_on_a_record(taichi, tmp_path, monkeypatch, capsys):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from tibpm.scene import load_scene
+    from tibpm.scenes import oscillatory_shear as osc
+
+    sc = load_scene("oscillatory_shear", ["packing.cells=[4, 4, 4]", "run.omega=[1.0, 10.0]"])
+    path = osc.run(sc, tmp_path, progress=False, echo=None)
+    capsys.readouterr()
+    monkeypatch.setenv("TIBPM_RECORD", str(path))
+    monkeypatch.chdir(tmp_path)          # the default path must not be what is read
+    plt.close("all")
+
+    nb = json.loads(NOTEBOOK.read_text("utf-8"))
+    namespace = {"__name__": "__main__"}
+    for n, cell in enumerate(c for c in nb["cells"] if c["cell_type"] == "code"):
+        src = "".join(cell["source"]) if isinstance(cell["source"], list) else cell["source"]
+        exec(compile(src, f"moduli.ipynb[code cell {n}]", "exec"), namespace)
+    out = capsys.readouterr().out
+
+    ds = namespace["ds"]
+    beta = float(ds.micro_macro_factor)
+    assert "micro-macro factor" in out and "error [%]" in out
+    for n in range(2):   # both frequencies' G′/β and G″/β as the table prints them
+        assert f"{float(ds.storage_modulus[n]) / beta:14.6g}".strip() in out
+        assert f"{float(ds.loss_modulus[n]) / beta:14.6g}".strip() in out
+    assert "largest error" in out
+
+    figs = [plt.figure(i) for i in plt.get_fignums()]
+    assert len(figs) == 1
+    ax = figs[0].axes[0]
+    assert ax.get_xscale() == "log" and ax.get_yscale() == "log"
+    lines = ax.get_lines()
+    assert len(lines) == 4          # G′, G″ law curves and G′, G″ simulated / β points
+    sim = [ln for ln in lines if ln.get_marker() in ("o", "s")]
+    np.testing.assert_allclose(sorted(sim[0].get_xdata()), [1.0, 10.0])
+    np.testing.assert_allclose(sim[0].get_ydata(), ds.storage_modulus.values / beta)
+    png = tmp_path / "nb.png"
+    figs[0].savefig(png)
+    assert png.stat().st_size > 5000
+    plt.close("all")
