@@ -1,0 +1,290 @@
+"""Scene ``size_convergence``: the oscillating compression test at several resolutions.
+
+One sample volume V ≈ N·d³ is built at each resolution (N particles of diameter d, given by
+``run.particles`` and ``run.diameters``) and tested as in ``oscillatory_shear`` with
+``mode = "compression"``: bottom plate layer fixed, top plate layer moved along z as
+ε(t) = ε₀ sin ωt, periodic in x and y (uniaxial strain), at one low ω with the quasi-static
+mass scaling. The law is elastic (``elastic``, or ``burgers`` with μ_m = μ_k = ∞), so the
+sample's modulus σ/ε = E′ is one number per resolution.
+
+Counting: N is every particle, the two plate layers included.
+
+* ``packing.kind = "cubic"``: spacing d, cells nx = ny = round(N^(1/3)), nz = round(N/nx²)
+  (172 → 6×6×5 = 180, 666 → 9×9×8 = 648, 1688 → 12×12×12 = 1728); the bottom and top z layers
+  are the plates. With area-matched bonds (πR_b² = L²) the analytic modulus is
+  k·⟨πR_b²/L²⟩ = k (k = k_m), the value the error is taken against.
+* ``packing.kind = "random"``: a cubic box of volume N·(π/6)d³/φ (= N·d³ at φ = π/6, the
+  default), so it holds exactly N particles; plates are the particles within d of the bottom
+  and top. No closed form: ``modulus_analytic`` is NaN and the record gives the convergence
+  with resolution and a Richardson estimate of the limit.
+
+Richardson (resolution h = d; M(h) = M∞ + C·h^p): from the three finest resolutions the
+observed order p solves (M₁−M₂)/(M₂−M₃) = (h₁^p−h₂^p)/(h₂^p−h₃^p); the limit follows from the
+two finest. The first-order estimate (p = 1, from the two finest) is recorded too.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+
+import numpy as np
+
+from ..scene import Scene, SceneError, Spec
+from . import common
+
+NAME = "size_convergence"
+RUN_SCHEMA = {
+    "particles": Spec("ints", "nominal particle counts, plates included", ge=8),
+    "diameters": Spec("floats", "particle diameter of each resolution", "m", gt=0),
+    "omega": Spec("float", "angular frequency of the test", "rad/s", gt=0),
+    "strain_amplitude": Spec("float", "strain amplitude ε₀", gt=0, lt=0.1),
+    "periods": Spec("float", "simulated periods", gt=0),
+    "skip_periods": Spec("float", "start-up periods left out of the fit", ge=0),
+    "samples_per_period": Spec("int", "stress samples per period", ge=8),
+    "quasi_static_ratio": Spec("float", "target ω₁/ω of the mass scaling", gt=1),
+    "max_steps_per_period": Spec("int", "upper bound on steps per period", ge=16),
+    "inertia_correction": Spec("bool", "add back the sample's leading-order inertia "
+                                       "ω² Σ m ζ² H/A to the modulus"),
+}
+DEFAULTS = common.packaged_defaults(NAME)
+DERIVED_PACKING_KEYS = ("cells", "radius", "box")
+
+
+def elastic_modulus(scene: Scene) -> float:
+    """The law's (frequency-independent) modulus: k (elastic) or k_m (elastic Burgers)."""
+    p = scene.law_params
+    return float(p["k"] if scene.law_name == "elastic" else p["k_m"])
+
+
+def check(scene: Scene):
+    run = scene["run"]
+    if len(run["particles"]) != len(run["diameters"]):
+        raise SceneError(f"run.diameters = {run['diameters']}: expected one diameter per entry "
+                         f"of run.particles = {run['particles']}")
+    if run["periods"] - run["skip_periods"] < 1.0:
+        raise SceneError(f"run.periods = {run['periods']}: must exceed run.skip_periods "
+                         f"= {run['skip_periods']} by at least one whole period")
+    pk = scene["packing"]
+    if pk["kind"] not in ("cubic", "random"):
+        raise SceneError(f"packing.kind = {pk['kind']!r}: expected 'cubic' or 'random'")
+    for key in DERIVED_PACKING_KEYS:
+        if key in pk:
+            raise SceneError(f"packing.{key} = {pk[key]!r}: set by run.particles and "
+                             "run.diameters in this scene; leave it out")
+    if pk["kind"] == "random" and "solid_fraction" not in pk:
+        raise SceneError("packing.solid_fraction: required for packing.kind = 'random'")
+    p = scene.law_params
+    if scene.law_name == "maxwell" or (scene.law_name == "burgers" and (
+            math.isfinite(p["mu_m"]) or math.isfinite(p["mu_k"]))):
+        raise SceneError(f"law.name = {scene.law_name!r}: this scene needs an elastic bond "
+                         "(law 'elastic', or 'burgers' with mu_m = inf and mu_k = inf)")
+    for n, d in zip(run["particles"], run["diameters"]):
+        if pk["kind"] == "cubic" and cubic_cells(n)[2] < 3:
+            raise SceneError(f"run.particles = {n}: a cubic lattice needs at least 3 layers")
+
+
+def force_terms(scene: Scene) -> list[str]:
+    return common.force_terms(
+        scene, plates="prescribed plates: bottom layer fixed, top layer ε₀ sin ωt along z; "
+                      "reaction force on the top plate recorded", periodic="xy")
+
+
+# ----------------------------------------------------------------------------- resolutions
+def cubic_cells(n: int) -> list[int]:
+    """(nx, ny, nz) with nx = ny = round(n^(1/3)), nz = round(n/nx²): nx·ny·nz ≈ n."""
+    nx = max(1, int(round(n ** (1.0 / 3.0))))
+    return [nx, nx, max(1, int(round(n / nx ** 2)))]
+
+
+def resolution_scene(scene: Scene, n: int, d: float) -> Scene:
+    """A copy of ``scene`` with the packing of one resolution and the rheometer's run keys."""
+    sections = copy.deepcopy(scene.sections)
+    pk = sections["packing"]
+    pk["radius"] = 0.5 * d
+    if pk["kind"] == "cubic":
+        pk["cells"] = cubic_cells(n)
+    else:
+        side = (n * math.pi / 6.0 * d ** 3 / pk["solid_fraction"]) ** (1.0 / 3.0)
+        pk["box"] = [side, side, side]
+    sections["run"] = dict(sections["run"], mode="compression", omega=[scene["run"]["omega"]])
+    sub = Scene(scene.runner, scene.description, sections, scene.source, scene.law_name,
+                scene.law_params)
+    return sub
+
+
+def richardson(h, m) -> tuple[float, float, float]:
+    """(limit with the observed order, observed order p, first-order limit) from the three
+    finest (smallest h) of resolutions h with values m; NaN where undefined."""
+    h, m = np.asarray(h, float), np.asarray(m, float)
+    order = np.argsort(h)[::-1]
+    h, m = h[order], m[order]
+    nan = float("nan")
+    if len(h) < 2:
+        return nan, nan, nan
+    h2, h3, m2, m3 = h[-2], h[-1], m[-2], m[-1]
+    first = float((h2 * m3 - h3 * m2) / (h2 - h3))
+    if len(h) < 3:
+        return nan, nan, first
+    h1, m1 = h[-3], m[-3]
+    if (m1 - m2) * (m2 - m3) <= 0 or m2 == m3:
+        return nan, nan, first
+    ratio = (m1 - m2) / (m2 - m3)
+
+    def g(p):
+        return (h1 ** p - h2 ** p) / (h2 ** p - h3 ** p) - ratio
+
+    lo, hi = 1e-3, 20.0
+    if g(lo) * g(hi) > 0:
+        return nan, nan, first
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if g(lo) * g(mid) <= 0:
+            hi = mid
+        else:
+            lo = mid
+    p = 0.5 * (lo + hi)
+    limit = m3 - (m2 - m3) * h3 ** p / (h2 ** p - h3 ** p)
+    return float(limit), float(p), first
+
+
+def measure_one(scene: Scene, n: int, d: float) -> dict:
+    """Build one resolution and run the compression test; a dict of its results."""
+    from .oscillatory_shear import Rheometer, build_slab, fit
+
+    t0 = time.perf_counter()
+    sub = resolution_scene(scene, n, d)
+    system, h, area = build_slab(sub)
+    law = common.make_law(sub)
+    k = elastic_modulus(scene)
+    rheo = Rheometer(sub, system, h, area, law)
+    omega = scene["run"]["omega"]
+    # the mass scaling wants the sample modulus: the cubic lattice's k⟨πR_b²/L²⟩ as a guess
+    beta_guess = float(np.mean(np.pi * system.bond_radius ** 2 / system.rest_length ** 2))
+    res = rheo.measure(omega, beta_guess * k)
+    storage, loss, resid = fit(res, omega, sub["run"], [])
+    storage += res["inertia_correction"]
+    if scene["packing"]["kind"] == "cubic":
+        analytic = k * beta_guess
+    else:
+        analytic = float("nan")
+    return {"particles": system.n_particles, "particles_nominal": n, "diameter": d,
+            "bonds": system.n_bonds, "free_particles": int(np.sum(system.group == 0)),
+            "plate_distance": h, "plate_area": area, "modulus": storage, "loss": loss,
+            "residual": resid, "analytic": analytic, "inertia": res["inertia_correction"],
+            "mass_scaling": res["mass_scaling"], "time_step": res["time_step"],
+            "steps": res["steps"], "omega1": res["omega1"], "wall": time.perf_counter() - t0}
+
+
+def run(scene: Scene, out_dir, progress: bool = True, echo=print):
+    """Run every resolution; write ``OUT/size_convergence.nc``; return its path."""
+    from ..record import write_record
+
+    t_start = time.perf_counter()
+    run_cfg = scene["run"]
+    pairs = list(zip(run_cfg["particles"], run_cfg["diameters"]))
+    reporter = common.Progress(sum(n for n, _ in pairs), progress)
+    rows = []
+    status = "complete"
+    try:
+        for n, d in pairs:
+            row = measure_one(scene, n, d)
+            rows.append(row)
+            err = row["modulus"] / row["analytic"] - 1 if math.isfinite(row["analytic"]) \
+                else float("nan")
+            reporter.advance(n, f"N = {row['particles']} (d = {d * 1e3:.4g} mm, "
+                                f"{row['bonds']} bonds): σ/ε = {row['modulus']:.6g} Pa, "
+                                f"error {err * 100:.4f} %, {row['steps']} steps, "
+                                f"{row['wall']:.1f} s")
+    except Exception as exc:
+        status = f"failed: {exc}"
+        raise
+    finally:
+        ds = make_record(scene, rows, status, time.perf_counter() - t_start)
+        path = write_record(ds, common.output_path(out_dir, NAME))
+    if echo is not None:
+        echo(table(ds))
+    return path
+
+
+def make_record(scene, rows, status, wall):
+    import xarray as xr
+
+    from ..record import provenance, variable
+
+    def per(key):
+        return np.array([r[key] for r in rows], float)
+
+    mod, ana = per("modulus"), per("analytic")
+    err = np.where(np.isfinite(ana), np.abs(mod - ana) / np.where(ana != 0, ana, 1), np.nan) \
+        if rows else np.zeros(0)
+    limit, order, first = richardson(per("diameter"), mod) if rows else (np.nan,) * 3
+    diff = np.diff(mod) if len(rows) > 1 else np.zeros(0)
+    dim = "particles"
+    k = elastic_modulus(scene)
+    ds = xr.Dataset(
+        {
+            "modulus": variable(dim, mod, "Pa", "sample modulus σ/ε (uniaxial strain, E′ of "
+                                "the fit, inertia added back)"),
+            "modulus_analytic": variable(dim, ana, "Pa", "analytic modulus k·⟨πR_b²/L²⟩ of "
+                                         "the cubic lattice (NaN: no closed form)"),
+            "relative_error": variable(dim, err, "1", "|σ/ε − analytic| / analytic"),
+            "loss_modulus": variable(dim, per("loss"), "Pa",
+                                     "loss modulus E″ of the fit (0 for an elastic bond)"),
+            "bonds": variable(dim, per("bonds"), "1", "number of bonds"),
+            "particles_nominal": variable(dim, per("particles_nominal"), "1",
+                                          "nominal particle count asked for"),
+            "free_particles": variable(dim, per("free_particles"), "1",
+                                       "particles between the plates (not prescribed)"),
+            "diameter": variable(dim, per("diameter"), "m", "particle diameter d"),
+            "plate_distance": variable(dim, per("plate_distance"), "m",
+                                       "distance H between the plate layers"),
+            "plate_area": variable(dim, per("plate_area"), "m2", "periodic cell area A"),
+            "wall_time": variable(dim, per("wall"), "s",
+                                  "wall time of the resolution (build, compile and run)"),
+            "steps": variable(dim, per("steps"), "1", "time steps of the run"),
+            "time_step": variable(dim, per("time_step"), "s", "time step Δt"),
+            "mass_scaling": variable(dim, per("mass_scaling"), "1", "density scaling factor S"),
+            "lowest_eigenfrequency": variable(dim, per("omega1"), "rad/s",
+                                              "target lowest eigenfrequency ω₁ of the "
+                                              "mass-scaled sample"),
+            "inertia_correction": variable(dim, per("inertia"), "Pa",
+                                           "sample inertia ω² Σ m ζ² H/A added to σ/ε"),
+            "fit_residual": variable(dim, per("residual"), "1",
+                                     "rms fit residual over stress amplitude"),
+            "modulus_change": variable("step", diff, "Pa",
+                                       "change of σ/ε from one resolution to the next finer"),
+            "modulus_limit": variable((), limit, "Pa", "Richardson estimate of σ/ε at d → 0 "
+                                      "(observed order, three finest resolutions)"),
+            "richardson_order": variable((), order, "1", "observed order p of M(d) = M∞ + C d^p"),
+            "modulus_limit_first_order": variable((), first, "Pa", "Richardson estimate of σ/ε "
+                                                  "at d → 0 assuming order 1 (two finest)"),
+            "law_modulus": variable((), k, "Pa", "bond law modulus (k or k_m)"),
+        },
+        coords={dim: variable(dim, per("particles").astype(int) if rows else np.zeros(0, int),
+                              "1", "number of particles, plates included")},
+        attrs=provenance(scene, None, wall, status=status, packing=scene["packing"]["kind"],
+                         omega_rad_s=scene["run"]["omega"]))
+    return ds
+
+
+def table(ds) -> str:
+    """Plain-text table of a size_convergence record."""
+    lines = [f"packing {ds.attrs.get('packing', '?')}, law modulus "
+             f"{float(ds['law_modulus']):.6g} Pa, ω = {ds.attrs.get('omega_rad_s', '?')} rad/s",
+             f"{'N':>6} {'d [mm]':>7} {'bonds':>6} {'σ/ε [Pa]':>11} {'analytic':>10} "
+             f"{'error [%]':>10} {'residual':>8} {'steps':>6} {'wall [s]':>8}"]
+    for n in range(ds.sizes["particles"]):
+        lines.append(
+            f"{int(ds['particles'][n]):6d} {float(ds['diameter'][n]) * 1e3:7.3f} "
+            f"{int(ds['bonds'][n]):6d} {float(ds['modulus'][n]):11.6g} "
+            f"{float(ds['modulus_analytic'][n]):10.6g} "
+            f"{float(ds['relative_error'][n]) * 100:10.4f} {float(ds['fit_residual'][n]):8.4f} "
+            f"{int(ds['steps'][n]):6d} {float(ds['wall_time'][n]):8.2f}")
+    ch = ", ".join(f"{float(c):+.5g}" for c in ds["modulus_change"].values)
+    lines.append(f"change per refinement [Pa]: {ch or '-'}")
+    lines.append(f"Richardson limit: {float(ds['modulus_limit']):.6g} Pa (observed order "
+                 f"{float(ds['richardson_order']):.3g}); first order: "
+                 f"{float(ds['modulus_limit_first_order']):.6g} Pa")
+    return "\n".join(lines)
