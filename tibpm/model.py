@@ -230,11 +230,20 @@ class Simulation:
             force_i = (area / rest * s_n) * n
             torque_i = vec(0.0, 0.0, 0.0)
             torque_j = vec(0.0, 0.0, 0.0)
+            n_mid = n
+            dist_mid = dist
+            if ti.static(tangential or moments):
+                # the velocities are those of the middle of the step: pair them with the bond
+                # axis of mid-step, which makes a rigid turn of θ per step exact to O(θ³)
+                d_mid = d - (0.5 * dt) * (v[j] - v[i])
+                dist_mid = d_mid.norm()
+                n_mid = d_mid / dist_mid
             if ti.static(tangential):
-                a_i = dist * radius[i] / (radius[i] + radius[j])
-                a_j = dist - a_i
-                v_rel = (v[j] + w[j].cross(-a_j * n)) - (v[i] + w[i].cross(a_i * n))
-                du_t = (v_rel - v_rel.dot(n) * n) * dt
+                a_i = dist_mid * radius[i] / (radius[i] + radius[j])
+                a_j = dist_mid - a_i
+                v_rel = (v[j] + w[j].cross(-a_j * n_mid)) - (v[i] + w[i].cross(a_i * n_mid))
+                du_t = (v_rel - v_rel.dot(n_mid) * n_mid) * dt
+                du_t -= du_t.dot(n) * n
                 turn_into_plane(b, off_t, n)
                 f_t = (alpha * area / rest) * vector_channel(b, off_t, du_t)
                 force_i += f_t
@@ -243,9 +252,11 @@ class Simulation:
             if ti.static(moments):
                 inertia_b = 0.25 * pi * rb * rb * rb * rb
                 dw = w[j] - w[i]
-                dw_n = dw.dot(n)
+                dw_n = dw.dot(n_mid)
+                dth_b = (dw - dw_n * n_mid) * dt
+                dth_b -= dth_b.dot(n) * n
                 turn_into_plane(b, off_b, n)
-                m_b = (inertia_b / rest) * vector_channel(b, off_b, (dw - dw_n * n) * dt)
+                m_b = (inertia_b / rest) * vector_channel(b, off_b, dth_b)
                 m_t = (alpha * 2.0 * inertia_b / rest) * update(b, off_tw, 1, dw_n * dt) * n
                 torque_i += m_b + m_t
                 torque_j -= m_b + m_t
@@ -302,6 +313,16 @@ class Simulation:
                     kick(p, dt)
 
         @ti.kernel
+        def compute_forces(dt: ti.f64):
+            # bond forces of the current positions and velocities, without moving anything
+            for p in range(n_particles):
+                f[p] = vec(0.0, 0.0, 0.0)
+                if ti.static(rot):
+                    torque[p] = vec(0.0, 0.0, 0.0)
+            for b in range(nb):
+                bond_force(b, dt)
+
+        @ti.kernel
         def place_prescribed(t: ti.f64):
             for p in x:
                 gi = group[p]
@@ -336,6 +357,7 @@ class Simulation:
 
         self._step_kernel = step
         self._step_serial = step_serial
+        self.compute_forces = lambda: compute_forces(self.dt)
         self._place_prescribed = place_prescribed
         self._sum_group_forces = sum_group_forces
         self._diagnostics = diagnostics

@@ -1,17 +1,12 @@
 """Stable time-step estimate of velocity Verlet on a bonded sample.
 
-For each bond and channel the two-body eigenfrequency is ω² = y·(inverse mass), with
-y = g·k_spring (g the channel's geometry factor, k_spring the spring modulus the law presents
-to an explicit step) and the inverse mass of the channel:
-normal 1/m_i + 1/m_j; tangential 1/m_i + 1/m_j + a_i²/I_i + a_j²/I_j (a the lever arms to the
-contact point); bending and twisting 1/I_i + 1/I_j. A dashpot c = g·μ_dash gives the rate
-γ = c·(inverse mass). Per particle the bonds add up (Gershgorin's bound on the largest
-eigenvalue): Ω_p² = Σ_b max_channel ω², Γ_p = Σ_b max_channel γ. Velocity Verlet with a
-viscous term is stable for Δt < 2/(√(Ω² + Γ²/4) + Γ/2) (→ 2/Ω without damping, → 2/Γ for a
-pure dashpot). For two particles and one bond this is exact.
-
-The law's stiffness that an explicit step sees can depend on Δt (with the exponential update
-an arm whose τ is far below Δt acts as a dashpot): see the laws' ``stability_terms``.
+Verlet is stable while Δt < 2/ω_max. Every bond channel follows the same law, so the stiffness
+the explicit step sees is the law's modulus K(Δt) (its ``stability_terms``: the flip-mode
+modulus, which depends on Δt when an arm's τ is near or below Δt) times one geometric operator:
+ω_max² = λ_max·K(Δt), λ_max the largest eigenvalue of M⁻¹K_unit for unit-modulus bonds, found
+by power iteration on the linearised bond mechanics (:func:`unit_stiffness_eigenvalue`). For two
+particles and one bond this is exact. A dashpot term Γ = λ_max·μ, if a law reports one, enters
+as 2/(√(Ω² + Γ²/4) + Γ/2).
 """
 
 from __future__ import annotations
@@ -22,35 +17,93 @@ from .laws.base import BondLaw
 from .system import BondedSystem
 
 
-def _critical_for_terms(system: BondedSystem, spring: float, dashpot: float, alpha: float,
-                        tangential: bool, moments: bool, prescribed: np.ndarray) -> float:
+def unit_stiffness_eigenvalue(system: BondedSystem, *, alpha: float = 1.0,
+                              tangential: bool = True, moments: bool = False,
+                              prescribed=None, iterations: int = 300, seed: int = 0) -> float:
+    """λ_max of M⁻¹K for bonds of unit modulus (k = 1 Pa), in 1/(s²·Pa).
+
+    K is the linearised bond stiffness at rest (normal g_n n nᵀ; tangential g_t on the
+    contact-point displacement in the bond plane, coupling translation and rotation through the
+    lever arms; bending g_b and twisting g_tw on the relative rotation), applied matrix-free;
+    M holds the masses and moments of inertia; prescribed particles carry no degree of freedom.
+    Power iteration with the Rayleigh quotient; a 2 % margin is added unless it converged.
+    """
     i, j = system.bond_i, system.bond_j
-    L, rb = system.rest_length, system.bond_radius
-    free = ~prescribed
-    inv_m = np.where(free, 1.0 / system.mass, 0.0)
-    inv_i = np.where(free, 1.0 / system.inertia, 0.0)
+    L, rb, r = system.rest_length, system.bond_radius, system.radius
+    d = system.position[j] - system.position[i]
+    if np.any(system.periodic):
+        size = system.box_size
+        d = d - np.where(system.periodic, np.round(d / size) * size, 0.0)
+    nvec = d / np.linalg.norm(d, axis=1)[:, None]
     area = np.pi * rb ** 2
     inertia_b = 0.25 * np.pi * rb ** 4
-    channels = [(area / L, inv_m[i] + inv_m[j])]
-    if tangential:
-        r = system.radius
-        a_i = L * r[i] / (r[i] + r[j])
-        a_j = L - a_i
-        channels.append((alpha * area / L,
-                         inv_m[i] + inv_m[j] + a_i ** 2 * inv_i[i] + a_j ** 2 * inv_i[j]))
-    if moments:
-        channels.append((inertia_b / L, inv_i[i] + inv_i[j]))
-        channels.append((alpha * 2 * inertia_b / L, inv_i[i] + inv_i[j]))
-    omega2 = np.max([g * spring * inv for g, inv in channels], axis=0)
-    rate = np.max([g * dashpot * inv for g, inv in channels], axis=0)
+    g_n, g_t = area / L, alpha * area / L
+    g_b, g_tw = inertia_b / L, alpha * 2 * inertia_b / L
+    a_i = L * r[i] / (r[i] + r[j])
+    a_j = L - a_i
     n = system.n_particles
-    om2_p = np.bincount(i, omega2, n) + np.bincount(j, omega2, n)
-    rate_p = np.bincount(i, rate, n) + np.bincount(j, rate, n)
-    denom = np.sqrt(om2_p + 0.25 * rate_p ** 2) + 0.5 * rate_p
-    denom = denom[free & (denom > 0)]
-    if denom.size == 0:
-        return float("inf")
-    return float(2.0 / denom.max())
+    free = np.ones(n, bool) if prescribed is None else ~prescribed
+    rot = tangential or moments
+    inv_m = np.where(free, 1.0 / system.mass, 0.0)[:, None]
+    inv_i = np.where(free, 1.0 / system.inertia, 0.0)[:, None]
+
+    def dot(a, b):
+        return np.einsum("ij,ij->i", a, b)[:, None]
+
+    def restoring(u, th):
+        du = u[j] - u[i]
+        fb = (g_n[:, None] * dot(du, nvec)) * nvec
+        f = np.zeros_like(u)
+        t = np.zeros_like(u)
+        tb_i = np.zeros_like(du)
+        tb_j = np.zeros_like(du)
+        if tangential:
+            delta = du - a_j[:, None] * np.cross(th[j], nvec) - a_i[:, None] * np.cross(th[i], nvec)
+            ft = g_t[:, None] * (delta - dot(delta, nvec) * nvec)
+            fb = fb + ft
+            tb_i += a_i[:, None] * np.cross(nvec, ft)
+            tb_j += a_j[:, None] * np.cross(nvec, ft)
+        if moments:
+            dth = th[j] - th[i]
+            ax = dot(dth, nvec)
+            mom = g_b[:, None] * (dth - ax * nvec) + (g_tw[:, None] * ax) * nvec
+            tb_i += mom
+            tb_j -= mom
+        np.add.at(f, i, fb)
+        np.add.at(f, j, -fb)
+        if rot:
+            np.add.at(t, i, tb_i)
+            np.add.at(t, j, tb_j)
+        return f, t
+
+    rng = np.random.default_rng(seed)
+    u = rng.standard_normal((n, 3)) * np.sqrt(inv_m)
+    th = rng.standard_normal((n, 3)) * np.sqrt(inv_i) if rot else np.zeros((n, 3))
+    lam_old, lam = 0.0, 0.0
+    for it in range(iterations):
+        f, t = restoring(u, th)
+        energy = -(np.sum(f * u) + np.sum(t * th))          # zᵀ K z
+        norm = np.sum(u * u / np.where(inv_m > 0, inv_m, np.inf)) + (
+            np.sum(th * th / np.where(inv_i > 0, inv_i, np.inf)) if rot else 0.0)  # zᵀ M z
+        if norm == 0.0:
+            return 0.0
+        lam = energy / norm
+        u, th = -f * inv_m, -t * inv_i
+        scale = np.sqrt(np.sum(u * u) + np.sum(th * th))
+        if scale == 0.0:
+            return 0.0
+        u, th = u / scale, th / scale
+        if it > 3 and abs(lam - lam_old) <= 1e-12 * abs(lam):
+            return float(lam)
+        lam_old = lam
+    return float(lam * 1.02)
+
+
+def _critical_for_terms(lam_unit: float, spring: float, dashpot: float) -> float:
+    """2/(√(Ω² + Γ²/4) + Γ/2) with Ω² = λ·spring, Γ = λ·dashpot (s)."""
+    om2, rate = lam_unit * spring, lam_unit * dashpot
+    denom = np.sqrt(om2 + 0.25 * rate ** 2) + 0.5 * rate
+    return float(2.0 / denom) if denom > 0 else float("inf")
 
 
 def critical_time_step(system: BondedSystem, law: BondLaw, *, alpha: float = 1.0,
@@ -64,12 +117,14 @@ def critical_time_step(system: BondedSystem, law: BondLaw, *, alpha: float = 1.0
     (the ratio grows with Δt).
     """
     prescribed = np.isin(system.group, list(prescribed_groups))
-    args = (alpha, tangential, moments, prescribed)
+    lam = unit_stiffness_eigenvalue(system, alpha=alpha, tangential=tangential,
+                                    moments=moments, prescribed=prescribed)
+    args = (lam,)
 
     def ratio(dt):
-        return dt / _critical_for_terms(system, *law.stability_terms(dt), *args)
+        return dt / _critical_for_terms(*args, *law.stability_terms(dt))
 
-    lo = _critical_for_terms(system, *law.stability_terms(0.0), *args)  # glassy: a lower bound
+    lo = _critical_for_terms(*args, *law.stability_terms(0.0))  # glassy: a lower bound
     if not np.isfinite(lo):
         return lo
     if ratio(lo) >= 1.0:

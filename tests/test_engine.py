@@ -1,0 +1,258 @@
+"""Engine core (issue 2): packings, bonds, the elastic bond, Verlet, stability, scenes, CLI."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tibpm.laws import make_law
+from tibpm.neighbours import brute_force_bonds, find_bonds
+from tibpm.packing import cubic_lattice, random_packing
+from tibpm.system import build_system
+from tibpm.timestep import critical_time_step
+
+R = 0.5e-3
+RHO = 1000.0
+K = 1.0e6
+
+
+def two_particles(stretch=0.01):
+    x = np.array([[0.0, 0, 0], [2 * R, 0, 0]])
+    system = build_system(x, [R, R], RHO, 1.05, np.array([[-R] * 3, [3 * R, R, R]]))
+    return system
+
+
+# ----------------------------------------------------------------------------- packings
+def test_cubic_lattice_interior_coordination_is_six():
+    x, r, box = cubic_lattice((6, 6, 6), R)
+    system = build_system(x, r, RHO, 1.05, box)
+    idx = np.arange(len(x)).reshape(6, 6, 6)
+    interior = idx[1:-1, 1:-1, 1:-1].ravel()
+    assert np.all(system.coordination()[interior] == 6)
+    assert system.n_bonds == 3 * 36 * 5
+
+
+@pytest.mark.parametrize("periodic", [(False, False, False), (True, True, False)])
+def test_cell_list_bonds_equal_brute_force_on_random_packing(periodic):
+    size = np.array([0.008, 0.008, 0.006])
+    x, r, _ = random_packing(size, 0.5, 0.3e-3, 0.05e-3, seed=3, periodic=periodic)
+    assert len(x) > 500
+    a = find_bonds(x, r, 1.1, size, periodic)
+    b = brute_force_bonds(x, r, 1.1, size, periodic)
+    assert len(a[0]) > len(x)  # a connected packing, not an empty comparison
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    np.testing.assert_array_equal(a[2], b[2])
+
+
+def test_random_packing_is_reproducible_and_hits_solid_fraction():
+    size = [0.006] * 3
+    x1, r1, _ = random_packing(size, 0.45, 0.3e-3, 0.03e-3, seed=7)
+    x2, r2, _ = random_packing(size, 0.45, 0.3e-3, 0.03e-3, seed=7)
+    np.testing.assert_array_equal(x1, x2)
+    phi = np.sum(4 / 3 * np.pi * r1 ** 3) / np.prod(size)
+    assert abs(phi - 0.45) < 1e-9
+
+
+# ----------------------------------------------------------------------------- one bond
+def test_two_particle_period_matches_analytic(taichi):
+    """Δt = T/1000: Verlet's period error is (ωΔt)²/24 ≈ 2e-6, far below the 1e-4 asked."""
+    from tibpm.model import Simulation
+
+    system = two_particles()
+    law = make_law("elastic", {"k": K})
+    y = K * np.pi * system.bond_radius[0] ** 2 / system.rest_length[0]
+    omega = math.sqrt(y * (1 / system.mass[0] + 1 / system.mass[1]))
+    period = 2 * math.pi / omega
+    dt = period / 1000
+    sim = Simulation(system, law, dt, tangential=False)
+    x0 = system.position.copy()
+    x0[1, 0] += 0.01 * 2 * R
+    sim.x.from_numpy(x0)
+    ext = []
+    for _ in range(5200):
+        sim.step(1)
+        pos = sim.x.to_numpy()
+        ext.append(pos[1, 0] - pos[0, 0] - 2 * R)
+    ext = np.array(ext)
+    t = dt * np.arange(1, len(ext) + 1)
+    up = np.nonzero((ext[:-1] < 0) & (ext[1:] >= 0))[0]
+    crossings = t[up] - ext[up] * dt / (ext[up + 1] - ext[up])
+    measured = np.mean(np.diff(crossings))
+    assert len(crossings) >= 4
+    assert abs(measured / period - 1) < 1e-4
+
+
+def test_two_particle_energy_has_no_secular_drift_at_estimated_dt(taichi):
+    """At Δt = 0.7 × the estimate, the sampled energy of Verlet is exactly
+    c + a·cos(2ω̃t) + b·sin(2ω̃t) with ω̃ = (2/Δt)·asin(ωΔt/2); its period mean c, fitted over the
+    first and over the last of 100 periods, must agree to 1e-6 (a drift would separate them)."""
+    from tibpm.model import Simulation
+
+    system = two_particles()
+    law = make_law("elastic", {"k": K})
+    dt_est = critical_time_step(system, law, tangential=False)
+    y = K * np.pi * system.bond_radius[0] ** 2 / system.rest_length[0]
+    mu_inv = 1 / system.mass[0] + 1 / system.mass[1]
+    omega = math.sqrt(y * mu_inv)
+    assert abs(dt_est * omega / 2 - 1) < 1e-12  # the estimate is exact for one bond
+    dt = 0.7 * dt_est
+    sim = Simulation(system, law, dt, tangential=False)
+    x0 = system.position.copy()
+    x0[1, 0] += 0.01 * 2 * R
+    sim.x.from_numpy(x0)
+    period = 2 * math.pi / omega
+    n = int(100 * period / dt) + 2
+    energy = []
+    for _ in range(n):
+        sim.step(1)
+        st = sim.state()
+        ext = st["position"][1, 0] - st["position"][0, 0] - 2 * R
+        ke = 0.5 * np.sum(system.mass[:, None] * st["velocity"] ** 2)
+        energy.append(ke + 0.5 * y * ext ** 2)
+    energy = np.array(energy)
+    t = dt * np.arange(1, n + 1)
+    om_num = 2 / dt * math.asin(omega * dt / 2)
+
+    def period_mean(sel):
+        basis = np.stack([np.ones(sel.sum()), np.cos(2 * om_num * t[sel]),
+                          np.sin(2 * om_num * t[sel])], 1)
+        return np.linalg.lstsq(basis, energy[sel], rcond=None)[0][0]
+
+    first = period_mean(t <= period)
+    last = period_mean((t > 99 * period) & (t <= 100 * period))
+    assert abs(last / first - 1) < 1e-6
+
+
+def test_every_bond_force_is_zero_at_step_zero(taichi):
+    from tibpm.model import Simulation
+
+    size = np.array([0.004] * 3)
+    x, r, box = random_packing(size, 0.5, 0.3e-3, 0.04e-3, seed=1)
+    system = build_system(x, r, RHO, 1.1, box)
+    law = make_law("maxwell", {"k": [1e4, 1e6], "mu": [10.0, 1.0], "k_e": 1e3})
+    sim = Simulation(system, law, 1e-7, tangential=True, moments=True)
+    sim.compute_forces()
+    assert np.all(sim.bond_normal_force() == 0.0)
+    st = sim.state()
+    assert np.all(st["force"] == 0.0) and np.all(st["torque"] == 0.0)
+    sim.step(1)
+    st = sim.state()
+    assert np.all(st["force"] == 0.0) and np.all(st["torque"] == 0.0)
+
+
+def test_rigid_motion_makes_no_bond_force(taichi):
+    """A bonded cluster translated by 10 bond lengths and turned by 0.01 rad about a skew axis
+    in 1000 kinematic steps: every force and torque stays below 1e-9 of what 1 % strain makes.
+    (The bond deformation is incremental; its error for a rigid turn θ in N steps is of order
+    θ³/N², here 1e-12 of a bond length.)"""
+    from tibpm.model import Simulation
+
+    x, r, box = cubic_lattice((3, 3, 3), R)
+    system = build_system(x, r, RHO, 1.05, box)
+    law = make_law("elastic", {"k": K})
+    n = 1000
+    dt = 1e-6
+    sim = Simulation(system, law, dt, tangential=True, moments=True)
+    axis = np.array([1.0, 2.0, 3.0]) / math.sqrt(14)
+    theta_total, shift = 0.01, np.array([10 * 2 * R, -5 * 2 * R, 3 * 2 * R])
+    c = x.mean(0)
+    omega = theta_total / (n * dt)
+
+    def placed(k):
+        th = theta_total * k / n
+        kx = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+        rot = np.eye(3) + math.sin(th) * kx + (1 - math.cos(th)) * kx @ kx
+        return (x - c) @ rot.T + c + shift * k / n
+
+    prev = placed(0)
+    worst_f = worst_t = 0.0
+    for k in range(1, n + 1):
+        new = placed(k)
+        sim.x.from_numpy(new)
+        sim.v.from_numpy((new - prev) / dt)
+        sim.w.from_numpy(np.tile(axis * omega, (len(x), 1)))
+        sim.compute_forces()
+        st = sim.state()
+        worst_f = max(worst_f, np.abs(st["force"]).max())
+        worst_t = max(worst_t, np.abs(st["torque"]).max())
+        prev = new
+    f_one_percent = K * np.pi * system.bond_radius[0] ** 2 / (2 * R) * 0.01 * 2 * R
+    assert worst_f < 1e-9 * f_one_percent
+    assert worst_t < 1e-9 * f_one_percent * R
+
+
+# ----------------------------------------------------------------------------- scenes and CLI
+def test_scene_at_three_times_critical_step_is_caught(taichi, tmp_path):
+    import xarray as xr
+
+    from tibpm.model import InstabilityError
+    from tibpm.scene import load_scene
+    from tibpm.scenes import free_vibration
+
+    block = ["packing.cells=[3, 3, 3]", "bonds.tangential=true", "bonds.moments=true",
+             "run.duration=0.05"]
+    scene = load_scene("free_vibration", block + ["time.safety_factor=3.0"])
+    with pytest.raises(InstabilityError) as err:
+        free_vibration.run(scene, tmp_path / "bad", progress=False)
+    assert "unstable at step" in str(err.value) and "estimate" in str(err.value)
+    kept = xr.open_dataset(tmp_path / "bad" / "free_vibration.nc")
+    assert kept.attrs["status"].startswith("unstable")
+    kept.close()
+    scene = load_scene("free_vibration", block)
+    path = free_vibration.run(scene, tmp_path / "good", progress=False)
+    with xr.open_dataset(path) as ds:
+        assert ds.attrs["status"] == "complete"
+        assert np.all(np.isfinite(ds.kinetic_energy))
+
+
+BAD_SCENES = {
+    "packing.radius": ("radius = 0.5e-3", "radius = -0.001"),
+    "bonds.lambda": ("lambda = 1.05", "lambda = 0.9"),
+    "material.density": ("density = 1000.0", "density = 0.0"),
+    "packing.cells": ("cells = [2, 1, 1]", 'cells = "two"'),
+    "bonds.lamda": ("lambda = 1.05", "lamda = 1.05"),
+}
+
+
+@pytest.mark.parametrize("key", list(BAD_SCENES))
+def test_bad_scene_file_names_the_key(tmp_path, capsys, key):
+    from tibpm.cli import main
+    from tibpm.scene import SCENE_DIR
+
+    good, bad = BAD_SCENES[key]
+    text = (SCENE_DIR / "free_vibration.toml").read_text()
+    assert good in text
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(good, bad))
+    code = main(["scene", "run", str(path), "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert key in err and "Traceback" not in err
+    assert not (tmp_path / "free_vibration.nc").exists()
+
+
+def test_set_override_and_describe(capsys):
+    from tibpm.cli import main
+
+    assert main(["scene", "describe", "free_vibration", "--set", "law.k=2.0e6"]) == 0
+    out = capsys.readouterr().out
+    assert "k = [2000000.0]" in out and "k=2000000.0" in out and "bond normal force" in out
+    assert main(["scene", "describe", "free_vibration", "--set", "law.k=-1"]) == 2
+
+
+def test_interrupted_write_leaves_no_file(tmp_path, monkeypatch):
+    import xarray as xr
+
+    from tibpm.record import write_record
+
+    ds = xr.Dataset({"a": ("x", np.arange(3.0), {"units": "1", "long_name": "a"})})
+
+    def boom(self, path, **kw):
+        open(path, "wb").write(b"partial")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", boom)
+    with pytest.raises(KeyboardInterrupt):
+        write_record(ds, tmp_path / "r.nc")
+    assert list(tmp_path.iterdir()) == []
