@@ -1,0 +1,185 @@
+"""Rheometer accuracy against cost: G′/G″ error vs wall time over lattice size, steps per period
+(``run.quasi_static_ratio``, ``time.safety_factor``) and integrator (exponential, trapezoidal).
+
+    python benchmarks/rheometer_error.py                 # writes results/rheometer_error.{md,png}
+    python benchmarks/rheometer_error.py --sizes 4,6,8,10,12,16
+
+Every run is the packaged ``oscillatory_shear`` scene (material 1, shear) at the three
+frequencies 0.6, 19.5 and 632 rad/s on a cubic n×n×n lattice; one warm-up run compiles the
+kernels first, so the wall times are those of the sweep (β run included), not of compilation.
+The error of a run is the largest over ω of |G′sim/β − G′law|/G′law, of the same for G″, and of
+|G*sim/β − G*law|/|G*law|. The table is rewritten after every run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+OMEGAS = [0.6, 19.5, 632.0]
+COMMAND = "python benchmarks/rheometer_error.py"
+
+
+def configs(sizes, base_n):
+    # small lattices and the variations first, the costly lattices last (the table is
+    # rewritten after every run, so a cut-short benchmark still leaves its results)
+    out = [("lattice", n, {}) for n in sizes if n <= base_n]
+    for qs in (5.0, 10.0, 40.0):
+        out.append(("steps/period", base_n, {"run.quasi_static_ratio": qs}))
+    for sf in (0.35, 0.9):
+        out.append(("steps/period", base_n, {"time.safety_factor": sf}))
+    for n in sorted({sizes[0], base_n}):
+        out.append(("integrator", n, {"law.integrator": "trapezoidal",
+                                      "run.max_steps_per_period": 1000000}))
+    out.append(("integrator", base_n, {"law.integrator": "trapezoidal",
+                                       "run.quasi_static_ratio": 10.0,
+                                       "run.max_steps_per_period": 1000000}))
+    out += [("lattice", n, {}) for n in sizes if n > base_n]
+    return out
+
+
+def one_run(n, settings, out_dir):
+    import xarray as xr
+
+    from tibpm.model import InstabilityError
+    from tibpm.scene import SceneError, load_scene
+    from tibpm.scenes import oscillatory_shear as osc
+
+    ov = [f"packing.cells=[{n}, {n}, {n}]", f"run.omega={OMEGAS!r}"]
+    ov += [f"{k}={v!r}" if not isinstance(v, str) else f'{k}="{v}"' for k, v in settings.items()]
+    sc = load_scene("oscillatory_shear", ov)
+    t0, c0 = time.perf_counter(), time.process_time()
+    try:
+        path = osc.run(sc, out_dir, progress=False, echo=None)
+    except (InstabilityError, SceneError) as exc:
+        return {"status": f"failed: {str(exc).splitlines()[0][:80]}",
+                "wall": time.perf_counter() - t0, "cpu": time.process_time() - c0}
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    ds = xr.open_dataset(path).load()
+    beta = float(ds.micro_macro_factor)
+    gp, gpp = ds.storage_modulus.values / beta, ds.loss_modulus.values / beta
+    lp, lpp = ds.storage_modulus_law.values, ds.loss_modulus_law.values
+    return {"status": "ok", "wall": wall, "cpu": cpu, "particles": int(ds.attrs["particles"]),
+            "beta": beta, "err_gp": float(np.max(np.abs(gp - lp) / lp)),
+            "err_gpp": float(np.max(np.abs(gpp - lpp) / lpp)),
+            "err": float(np.max(ds.relative_error.values)),
+            "spp": (int(ds.steps_per_period.min()), int(ds.steps_per_period.max())),
+            "steps": int(ds.steps.sum()),
+            "integrator": "trapezoidal" if settings.get("law.integrator") == "trapezoidal"
+            else "exponential",
+            "qs": settings.get("run.quasi_static_ratio", 20.0),
+            "sf": settings.get("time.safety_factor", 0.7)}
+
+
+def write_md(rows, path, note):
+    lines = [
+        "# Rheometer error against wall time",
+        "",
+        f"Regenerate: `{COMMAND}` (from the repository root, venv active; "
+        "writes this file and `results/rheometer_error.png`).",
+        "",
+        "Packaged `oscillatory_shear` scene (material 1, generalized Maxwell, shear), cubic "
+        "n×n×n lattice, ω = 0.6, 19.5, 632 rad/s, 3 periods each (1 skipped). Errors are the "
+        "largest over the three ω of |G′sim/β − G′law|/G′law, |G″sim/β − G″law|/G″law and "
+        "|G*sim/β − G*law|/|G*law|. Wall time: the whole sweep including the elastic β run, "
+        "kernels already compiled (one warm-up run per integrator first); CPU time: this process, all threads. "
+        "Defaults: quasi_static_ratio 20 (ω₁/ω), safety_factor 0.7, exponential update.",
+        "",
+        note,
+        "",
+        "| family | n³ | particles | integrator | ω₁/ω | safety | steps/period | steps | "
+        "wall [s] | CPU [s] | G′ err [%] | G″ err [%] | G* err [%] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for fam, n, r in rows:
+        if r["status"] != "ok":
+            lines.append(f"| {fam} | {n}³ | | | | | | | {r['wall']:.1f} | {r['cpu']:.1f} | "
+                         f"{r['status']} | | |")
+            continue
+        lines.append(
+            f"| {fam} | {n}³ | {r['particles']} | {r['integrator']} | {r['qs']:g} | {r['sf']:g} "
+            f"| {r['spp'][0]}–{r['spp'][1]} | {r['steps']} | {r['wall']:.1f} | {r['cpu']:.1f} | "
+            f"{r['err_gp'] * 100:.4f} | {r['err_gpp'] * 100:.4f} | {r['err'] * 100:.4f} |")
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def plot(rows, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), sharey=True)
+    style = {"lattice": ("C0", "o"), "steps/period": ("C1", "s"), "integrator": ("C2", "^")}
+    for ax, key, name in ((axes[0], "err_gp", "G′"), (axes[1], "err_gpp", "G″")):
+        for fam, (color, marker) in style.items():
+            pts = [(r["wall"], r[key] * 100, n, r) for f, n, r in rows
+                   if f == fam and r["status"] == "ok"]
+            if not pts:
+                continue
+            ax.loglog([p[0] for p in pts], [p[1] for p in pts], marker, color=color,
+                      linestyle="-" if fam == "lattice" else "none", label=fam)
+            for w, e, n, r in pts:
+                tag = f"{n}³"
+                if fam == "steps/period":
+                    tag += f" ω₁/ω={r['qs']:g}" if r["qs"] != 20.0 else f" sf={r['sf']:g}"
+                elif fam == "integrator":
+                    tag += " trap" + (f" ω₁/ω={r['qs']:g}" if r["qs"] != 20.0 else "")
+                ax.annotate(tag, (w, e), fontsize=6, xytext=(3, 2), textcoords="offset points")
+        ax.set_xlabel("wall time of the sweep [s]")
+        ax.set_title(f"{name}: max error over ω = 0.6, 19.5, 632 rad/s")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel("relative error [%]")
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--sizes", default="4,6,8,10,12", help="lattice sizes n (n×n×n cells)")
+    ap.add_argument("--base", type=int, default=6, help="lattice size of the step and "
+                                                         "integrator variations")
+    ap.add_argument("--out", default=str(ROOT / "results"), help="directory for md and png")
+    ap.add_argument("--work", default=str(ROOT / "out" / "rheometer_error"),
+                    help="directory for the records")
+    args = ap.parse_args(argv)
+    sizes = [int(s) for s in args.sizes.split(",")]
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    md, png = out / "rheometer_error.md", out / "rheometer_error.png"
+
+    from tibpm.runtime import init_taichi
+
+    init_taichi(arch="cpu", precision="f64")
+    t_all = time.perf_counter()
+    for k, warm in enumerate(({}, {"law.integrator": "trapezoidal",
+                                   "run.max_steps_per_period": 1000000})):
+        one_run(sizes[0], warm, Path(args.work) / f"warmup{k}")   # compiles both updates
+    rows = []
+    load = os.getloadavg()
+    for k, (fam, n, settings) in enumerate(configs(sizes, args.base)):
+        r = one_run(n, settings, Path(args.work) / f"run{k:02d}")
+        rows.append((fam, n, r))
+        print(f"{fam:13s} {n:3d}³ {settings} -> {r['status']}, {r['wall']:.1f} s"
+              + (f", G* err {r['err'] * 100:.4f} %" if r["status"] == "ok" else ""),
+              file=sys.stderr, flush=True)
+        note = (f"Machine: {os.cpu_count()} CPU cores, Taichi CPU backend, f64; load average "
+                f"at the start {load[0]:.1f} (other processes shared the cores, so wall times "
+                f"are inflated; CPU time is the steadier cost figure). Benchmark wall time "
+                f"{time.perf_counter() - t_all:.0f} s.")
+        write_md(rows, md, note)
+        plot(rows, png)
+    print(f"wrote {md} and {png}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
