@@ -9,6 +9,11 @@ The compiled kernel is cached per law *shape* (law name and the static layout of
 history size, coefficient count, arm count, spring or not); the coefficients and the strain go
 through a field and an ndarray, so a loop over parameter sets or Δt (a calibration, an error
 table) compiles once per shape.
+
+:func:`bond_creep_response` is the stress-controlled counterpart (a dead load on one bond:
+each step's strain increment is solved from the same update, which is linear in Δε).
+
+(No ``from __future__ import annotations`` here: Taichi reads the kernels' annotations.)
 """
 
 import numpy as np
