@@ -91,7 +91,7 @@ def main(argv=None) -> int:
     lines += ["", "(error: |σ/ε − k_m|/k_m; the fit residual is the undamped free modes the "
               "start-up excites, which the whole-period fit averages out)", "",
               "## Random packing (no closed form)", "",
-              "| N | d [mm] | bonds | σ/ε [Pa] | change [Pa] | |σ/ε − M∞|/M∞ [%] | fit residual | steps | wall [s] |",
+              "| N | d [mm] | bonds | σ/ε [Pa] | change [Pa] | deviation from M∞ [%] | fit residual | steps | wall [s] |",
               "|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for n in range(rnd.sizes["particles"]):
         ch = "" if n == 0 else f"{m[n] - m[n - 1]:+.5g}"
@@ -106,7 +106,8 @@ def main(argv=None) -> int:
               "|---|---|---:|---:|---:|",
               f"| default three | 172, 666, 1688 | {p3:.3g} | {lim3:.6g} | {first3:.6g} |",
               f"| finest three | 666, 1688, 4000 | {p4:.3g} | {lim4:.6g} | {first4:.6g} |", "",
-              "The error column uses M∞ of the finest three (observed order)."]
+              "The error column uses M∞ of the finest three (observed order).", "",
+              'Not yet asymptotic: the observed order moves from 0.64 to 1.9 and the two limits differ by a factor 2, so M∞ is uncertain by tens of % (the plates are layers of thickness d, about d/H ≈ 0.27 → 0.07 of the gap, and a random packing holds a looser boundary layer at each plate). The error column is therefore only indicative; with bonds λ = 1.05 (z ≈ 5.7, near isostatic) the change did not shrink at all (seed 1: −1486, −2033 Pa).']
     (RESULTS / "size_convergence.md").write_text("\n".join(lines) + "\n")
 
     import matplotlib
