@@ -113,6 +113,7 @@ def main(argv=None) -> int:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
     for a, x_c, x_r, lab in ((ax[0], cub["particles"].values, rnd["particles"].values,
@@ -122,6 +123,7 @@ def main(argv=None) -> int:
         a.loglog(x_c, np.maximum(cub_err, 1e-8), "o-", label="cubic lattice: vs k_m")
         a.loglog(x_r, np.maximum(rnd_err, 1e-8), "s-", label="random packing: vs Richardson M∞")
         a.set_xlabel(lab)
+        a.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         a.set_ylabel("relative modulus error")
         a.grid(True, which="both", alpha=0.3)
     ax[0].legend(fontsize=8)
