@@ -130,9 +130,10 @@ def critical_time_step(system: BondedSystem, law: BondLaw, *, alpha: float = 1.0
     if ratio(lo) >= 1.0:
         return lo
     hi = 2.0 * lo
+    lo0 = lo
     while ratio(hi) < 1.0:
         lo, hi = hi, 2.0 * hi
-        if hi > 1e12 * lo:
+        if hi > 1e12 * lo0:
             return float("inf")
     for _ in range(200):
         mid = np.sqrt(lo * hi)

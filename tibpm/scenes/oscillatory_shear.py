@@ -118,8 +118,10 @@ class Rheometer:
         zeta = (z - z[system.group == PLATE_BOTTOM].mean()) / h
         self.mode_mass = float(np.sum(system.mass[free] * zeta[free] ** 2))  # kg
 
-    def measure(self, omega: float, modulus_scale: float):
-        """Run one frequency. modulus_scale: β|G*_law(ω)| in Pa (sets the mass scaling)."""
+    def measure(self, omega: float, modulus_scale: float, every_step: bool = False):
+        """Run one frequency. modulus_scale: β|G*_law(ω)| in Pa (sets the mass scaling).
+        every_step: sample the stress at every step instead of ``samples_per_period`` times a
+        period (for undamped laws, whose free modes would alias onto ω)."""
         from ..model import GroupMotion
 
         run = self.scene["run"]
@@ -139,6 +141,8 @@ class Rheometer:
                 f"run.max_steps_per_period = {run['max_steps_per_period']}: ω = {omega} rad/s "
                 f"needs {steps_per_period} steps per period at the quasi-static mass scaling")
         dt = period / steps_per_period
+        if every_step:
+            spp = steps_per_period
         sim.set_masses(scaled.mass, scaled.inertia)
         sim.set_dt(dt)
         amp = [0.0, 0.0, 0.0]
@@ -188,7 +192,7 @@ def measure_beta(scene: Scene, system, h, area, progress=None) -> tuple[float, f
     # with the measured β keeps the quasi-static ratio as asked
     beta = float(np.mean(np.pi * system.bond_radius ** 2 / system.rest_length ** 2))
     for _ in range(2):
-        res = rheo.measure(omega, beta * k_ref)
+        res = rheo.measure(omega, beta * k_ref, every_step=True)
         g1, _, _ = fit(res, omega, run, [])
         g1 += res["inertia_correction"]
         beta = g1 / k_ref
