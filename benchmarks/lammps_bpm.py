@@ -105,6 +105,8 @@ COMM_CUTOFF = 2.0 * DIAMETER  # ghost cutoff; LAMMPS' bond estimate is 1.6 d
 BOLTZMANN_SI = 1.380649e-23
 
 LAWS = {"rotational": "bpm/rotational", "spring": "bpm/spring"}
+# the matching tibpm law label, for the comparison table
+TIBPM_LAW = {"rotational": "bpm-rotational", "spring": "elastic-normal"}
 DEFAULT_VENV_PYTHON = "/work/lmp-venv/bin/python"
 
 
@@ -416,6 +418,7 @@ def run_lammps_block(bonds_target: int, steps: int, ranks: int = 1,
     return {
         "code": "lammps",
         "law": LAWS[style],
+        "tibpm_law": TIBPM_LAW[style],
         "lattice": lattice,
         "bonds": bonds,
         "particles": lp["atoms"],
