@@ -151,17 +151,20 @@ class Rheometer:
         sim.reset()
         n_samples = int(round(run["periods"] * spp))
         every = steps_per_period // spp
-        times, stress = [0.0], [0.0]
+        times, stress, plate_force = [0.0], [0.0], [np.zeros((2, 3))]
 
         def sample(s):
+            forces = s.group_forces()
             times.append(s.time)
-            stress.append(-s.group_forces()[PLATE_TOP, self.axis] / self.area)
+            stress.append(-forces[PLATE_TOP, self.axis] / self.area)
+            plate_force.append(forces[[PLATE_BOTTOM, PLATE_TOP]])
 
         sim.run(n_samples * every, every, sample, dt_estimate=dt_crit)
         times, stress = np.array(times), np.array(stress)
         strain = run["strain_amplitude"] * np.sin(omega * times)
         inertia = omega ** 2 * scale * self.mode_mass * self.h / self.area
         return {"time": times, "stress": stress, "strain": strain, "mass_scaling": scale,
+                "plate_force": np.array(plate_force),
                 "inertia_correction": inertia if run["inertia_correction"] else 0.0,
                 "time_step": dt, "critical_time_step": dt_crit,
                 "steps": n_samples * every, "steps_per_period": steps_per_period,
@@ -255,7 +258,8 @@ def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, are
     n_s = max((len(r["time"]) for r in rows), default=0)
 
     def series(key):
-        out = np.full((len(rows), n_s), np.nan)
+        shape = rows[0][key].shape[1:] if rows else ()
+        out = np.full((len(rows), n_s) + shape, np.nan)
         for n, r in enumerate(rows):
             out[n, :len(r[key])] = r[key]
         return out
@@ -305,8 +309,13 @@ def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, are
                                "imposed strain γ(t) (shear) or ε(t) (compression)"),
             "stress": variable(("omega", "sample"), series("stress"), "Pa",
                                "plate stress σ(t) = −F_top/A_plate"),
+            "plate_force": variable(("omega", "sample", "plate", "axis"), series("plate_force"),
+                                    "N", "sum of the bond forces on each plate (the negative "
+                                    "of the force the plate's drive exerts on the sample)"),
         },
-        coords={"omega": variable("omega", omegas, "rad/s", "angular frequency")},
+        coords={"omega": variable("omega", omegas, "rad/s", "angular frequency"),
+                "plate": ("plate", np.array(["bottom", "top"]), {"long_name": "plate", "units": "1"}),
+                "axis": ("axis", np.array(["x", "y", "z"]), {"long_name": "Cartesian axis", "units": "1"})},
         attrs=provenance(scene, law, wall, status=status, mode=mode, particles=system.n_particles,
                          bonds=system.n_bonds, plate_distance_m=h, plate_area_m2=area,
                          beta_wall_time_s=beta_wall))
