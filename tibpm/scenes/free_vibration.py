@@ -78,6 +78,9 @@ def run(scene: Scene, out_dir, progress: bool = True):
     except InstabilityError as exc:
         status = f"unstable: {exc}"
         raise
+    except BaseException as exc:  # Ctrl-C or an error: keep what was measured, say so
+        status = f"interrupted: {type(exc).__name__}: {exc}"
+        raise
     finally:
         reporter.advance(sim.step_count, f"{sim.step_count} of {n_steps} steps")
         ds = xr.Dataset(

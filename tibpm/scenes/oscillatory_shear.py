@@ -238,6 +238,9 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
     except InstabilityError as exc:
         status = f"unstable: {exc}"
         raise
+    except BaseException as exc:  # Ctrl-C or an error: keep what was measured, say so
+        status = f"interrupted: {type(exc).__name__}: {exc}"
+        raise
     finally:
         done = len(rows)
         ds = make_record(scene, law, rows, omegas[:done], g_law[:done], beta, beta_wall,

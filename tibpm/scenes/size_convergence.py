@@ -197,7 +197,7 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
                                 f"{row['bonds']} bonds): σ/ε = {row['modulus']:.6g} Pa, "
                                 f"error {err * 100:.4f} %, {row['steps']} steps, "
                                 f"{row['wall']:.1f} s")
-    except Exception as exc:
+    except BaseException as exc:  # an error or Ctrl-C: keep what was measured, say so
         status = f"failed: {exc}"
         raise
     finally:
