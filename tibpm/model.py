@@ -57,7 +57,8 @@ class Simulation:
 
     def __init__(self, system: BondedSystem, law: BondLaw, dt: float, *, alpha: float = 1.0,
                  tangential: bool = True, moments: bool = False, motions=None,
-                 atomic_accumulate: bool = True, serial_below: int = 4000):
+                 atomic_accumulate: bool | None = None, hist_layout: str = "auto",
+                 serial_below: int = 4000):
         self.system = system
         self.law = law
         self.alpha = float(alpha)
@@ -66,8 +67,21 @@ class Simulation:
         self.motions = dict(motions or {})
         from .runtime import taichi_info
 
-        self.serial = (system.n_bonds < serial_below
-                       and taichi_info().get("arch", "x64") in ("x64", "arm64", "cpu"))
+        on_cpu = taichi_info().get("arch", "x64") in ("x64", "arm64", "cpu")
+        self.serial = system.n_bonds < serial_below and on_cpu
+        # force accumulation: atomic adds into the particles' force and torque from the bond
+        # loop, or (gather) per-bond force buffers summed per particle over a CSR list of its
+        # bonds; the bond-history layout: per bond contiguous ("bond", (B, H) row-major) or per
+        # history slot contiguous ("channel"). Defaults: the measured winners (benchmarks/
+        # bench_bonds.py, results/performance.md) for the arch.
+        if atomic_accumulate is None:
+            atomic_accumulate = not on_cpu
+        if hist_layout == "auto":
+            hist_layout = "bond" if on_cpu else "channel"
+        if hist_layout not in ("bond", "channel"):
+            raise ValueError(f"hist_layout = {hist_layout!r}: expected 'auto', 'bond' or 'channel'")
+        self.accumulate = "atomic" if atomic_accumulate else "gather"
+        self.hist_layout = hist_layout
         n, nb = system.n_particles, system.n_bonds
         self.n_groups = int(max(system.group.max(initial=0), max(self.motions, default=0)) + 1)
         hpc = law.history_per_channel
@@ -98,7 +112,27 @@ class Simulation:
             self.inv_inertia = ti.field(ti.f64, n)
         self.bond_ij = ti.Vector.field(2, ti.i32, nb)
         self.bond_geom = ti.Vector.field(2, ti.f64, nb)  # (rest length, bond radius)
-        self.hist = ti.field(ti.f64, (nb, self.history_size))
+        if hist_layout == "bond":
+            self.hist = ti.field(ti.f64, (nb, self.history_size))
+        else:
+            self.hist = ti.field(ti.f64)
+            ti.root.dense(ti.j, self.history_size).dense(ti.i, nb).place(self.hist)
+        if self.accumulate == "gather":
+            self.bond_force_buf = ti.Vector.field(3, ti.f64, nb)  # force on i (j gets minus)
+            if rot:
+                self.bond_torque_i = ti.Vector.field(3, ti.f64, nb)
+                self.bond_torque_j = ti.Vector.field(3, ti.f64, nb)
+            # CSR list of each particle's bonds: entry 2 b + (0 if the particle is i, 1 if j)
+            ends = np.concatenate([system.bond_i, system.bond_j])
+            code = np.concatenate([2 * np.arange(nb), 2 * np.arange(nb) + 1])
+            order = np.argsort(ends, kind="stable")
+            start = np.zeros(n + 1, np.int64)
+            np.cumsum(np.bincount(ends, minlength=n), out=start[1:])
+            self.adj_start = ti.field(ti.i32, n + 1)
+            self.adj = ti.field(ti.i32, max(1, 2 * nb))
+            self.adj_start.from_numpy(start.astype(np.int32))
+            if nb:
+                self.adj.from_numpy(code[order].astype(np.int32))
         coef0 = law.coefficients(dt)
         self.coef = ti.field(ti.f64, len(coef0))
         g = self.n_groups
@@ -183,6 +217,12 @@ class Simulation:
         off_tw = self.layout.get("twisting", 0)
         alpha = self.alpha
         nb = self.system.n_bonds
+        gather = self.accumulate == "gather"
+        bond_force_buf = self.bond_force_buf if gather else None
+        bond_torque_i = self.bond_torque_i if gather and rot else None
+        bond_torque_j = self.bond_torque_j if gather and rot else None
+        adj_start = self.adj_start if gather else None
+        adj = self.adj if gather else None
         pi = math.pi
 
         @ti.func
@@ -260,11 +300,37 @@ class Simulation:
                 m_t = (alpha * 2.0 * inertia_b / rest) * update(b, off_tw, 1, dw_n * dt) * n
                 torque_i += m_b + m_t
                 torque_j -= m_b + m_t
-            f[i] += force_i
-            f[j] -= force_i
-            if ti.static(tangential or moments):
-                torque[i] += torque_i
-                torque[j] += torque_j
+            if ti.static(gather):
+                bond_force_buf[b] = force_i
+                if ti.static(tangential or moments):
+                    bond_torque_i[b] = torque_i
+                    bond_torque_j[b] = torque_j
+            else:
+                f[i] += force_i
+                f[j] -= force_i
+                if ti.static(tangential or moments):
+                    torque[i] += torque_i
+                    torque[j] += torque_j
+
+        @ti.func
+        def gather_forces(p):
+            # the particle's force and torque: the sum over its bonds' buffers (gather mode)
+            fp = vec(0.0, 0.0, 0.0)
+            tp = vec(0.0, 0.0, 0.0)
+            for e in range(adj_start[p], adj_start[p + 1]):
+                code = adj[e]
+                b = code >> 1
+                if code & 1 == 0:
+                    fp += bond_force_buf[b]
+                    if ti.static(rot):
+                        tp += bond_torque_i[b]
+                else:
+                    fp -= bond_force_buf[b]
+                    if ti.static(rot):
+                        tp += bond_torque_j[b]
+            f[p] = fp
+            if ti.static(rot):
+                torque[p] = tp
 
         @ti.func
         def kick(p, dt):
@@ -283,9 +349,16 @@ class Simulation:
             else:
                 kick(p, dt)
                 x[p] += dt * v[p]
-            f[p] = vec(0.0, 0.0, 0.0)
-            if ti.static(rot):
-                torque[p] = vec(0.0, 0.0, 0.0)
+            if ti.static(not gather):
+                f[p] = vec(0.0, 0.0, 0.0)
+                if ti.static(rot):
+                    torque[p] = vec(0.0, 0.0, 0.0)
+
+        @ti.func
+        def end_kick(p, dt):
+            if ti.static(gather):
+                gather_forces(p)
+            kick(p, dt)
 
         n_particles = self.system.n_particles
 
@@ -296,7 +369,7 @@ class Simulation:
             for b in range(nb):
                 bond_force(b, dt)
             for p in range(n_particles):
-                kick(p, dt)
+                end_kick(p, dt)
 
         @ti.kernel
         def step_serial(dt: ti.f64, t0: ti.f64, n: ti.i32):
@@ -310,7 +383,7 @@ class Simulation:
                 for b in range(nb):
                     bond_force(b, dt)
                 for p in range(n_particles):
-                    kick(p, dt)
+                    end_kick(p, dt)
 
         @ti.kernel
         def compute_forces(dt: ti.f64):
@@ -321,6 +394,9 @@ class Simulation:
                     torque[p] = vec(0.0, 0.0, 0.0)
             for b in range(nb):
                 bond_force(b, dt)
+            if ti.static(gather):
+                for p in range(n_particles):
+                    gather_forces(p)
 
         @ti.kernel
         def place_prescribed(t: ti.f64):
@@ -408,8 +484,12 @@ class Simulation:
         return out
 
     def bytes_per_bond(self) -> int:
-        """Bytes of per-bond state: indices, geometry and law history (f64)."""
-        return 2 * 4 + 2 * 8 + 8 * self.history_size
+        """Bytes of per-bond state: indices, geometry and law history (f64), and in gather mode
+        the per-bond force (and torque) buffers and the two CSR entries (i32)."""
+        size = 2 * 4 + 2 * 8 + 8 * self.history_size
+        if self.accumulate == "gather":
+            size += 8 * (9 if (self.tangential or self.moments) else 3) + 2 * 4
+        return size
 
     def force_terms(self) -> list[str]:
         """The force terms compiled into the step kernel."""
