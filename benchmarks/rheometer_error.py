@@ -35,11 +35,9 @@ def configs(sizes, base_n):
     for sf in (0.35, 0.9):
         out.append(("steps/period", base_n, {"time.safety_factor": sf}))
     for n in sorted({sizes[0], base_n}):
-        out.append(("integrator", n, {"law.integrator": "trapezoidal",
-                                      "run.max_steps_per_period": 1000000}))
+        out.append(("integrator", n, {"law.integrator": "trapezoidal"}))
     out.append(("integrator", base_n, {"law.integrator": "trapezoidal",
-                                       "run.quasi_static_ratio": 10.0,
-                                       "run.max_steps_per_period": 1000000}))
+                                       "run.quasi_static_ratio": 10.0}))
     out += [("lattice", n, {}) for n in sizes if n > base_n]
     return out
 
@@ -51,7 +49,9 @@ def one_run(n, settings, out_dir):
     from tibpm.scene import SceneError, load_scene
     from tibpm.scenes import oscillatory_shear as osc
 
-    ov = [f"packing.cells=[{n}, {n}, {n}]", f"run.omega={OMEGAS!r}"]
+    # no cap on the steps per period: the small-step variations would exceed the default
+    ov = [f"packing.cells=[{n}, {n}, {n}]", f"run.omega={OMEGAS!r}",
+          "run.max_steps_per_period=1000000"]
     ov += [f"{k}={v!r}" if not isinstance(v, str) else f'{k}="{v}"' for k, v in settings.items()]
     sc = load_scene("oscillatory_shear", ov)
     t0, c0 = time.perf_counter(), time.process_time()
@@ -160,8 +160,7 @@ def main(argv=None):
 
     init_taichi(arch="cpu", precision="f64")
     t_all = time.perf_counter()
-    for k, warm in enumerate(({}, {"law.integrator": "trapezoidal",
-                                   "run.max_steps_per_period": 1000000})):
+    for k, warm in enumerate(({}, {"law.integrator": "trapezoidal"})):
         one_run(sizes[0], warm, Path(args.work) / f"warmup{k}")   # compiles both updates
     rows = []
     load = os.getloadavg()
