@@ -14,7 +14,9 @@ The error of a run is the largest over ω of |G′sim/β − G′law|/G′law, o
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -88,7 +90,7 @@ def write_md(rows, path, note):
         "n×n×n lattice, ω = 0.6, 19.5, 632 rad/s, 3 periods each (1 skipped). Errors are the "
         "largest over the three ω of |G′sim/β − G′law|/G′law, |G″sim/β − G″law|/G″law and "
         "|G*sim/β − G*law|/|G*law|. Wall time: the whole sweep including the elastic β run, "
-        "kernels already compiled (one warm-up run per integrator first); CPU time: this process, all threads. "
+        "kernels already compiled (each run in its own process, after a one-frequency warm-up run on 4³); CPU time: this process, all threads. "
         "Defaults: quasi_static_ratio 20 (ω₁/ω), safety_factor 0.7, exponential update.",
         "",
         note,
@@ -144,28 +146,42 @@ def plot(rows, path):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--sizes", default="4,6,8,10,12", help="lattice sizes n (n×n×n cells)")
+    ap.add_argument("--sizes", default="4,6,8,10", help="lattice sizes n (n×n×n cells)")
     ap.add_argument("--base", type=int, default=6, help="lattice size of the step and "
                                                          "integrator variations")
     ap.add_argument("--out", default=str(ROOT / "results"), help="directory for md and png")
     ap.add_argument("--work", default=str(ROOT / "out" / "rheometer_error"),
                     help="directory for the records")
+    ap.add_argument("--one", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.one:
+        from tibpm.runtime import init_taichi
+
+        init_taichi(arch="cpu", precision="f64")
+        n, settings = json.loads(args.one)
+        warm = {"run.omega": [632.0]}
+        if settings.get("law.integrator"):
+            warm["law.integrator"] = settings["law.integrator"]
+        one_run(4, warm, Path(args.work) / "warmup")      # compiles the kernels
+        print(json.dumps(one_run(n, settings, Path(args.work))))
+        return 0
     sizes = [int(s) for s in args.sizes.split(",")]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     md, png = out / "rheometer_error.md", out / "rheometer_error.png"
 
-    from tibpm.runtime import init_taichi
-
-    init_taichi(arch="cpu", precision="f64")
     t_all = time.perf_counter()
-    for k, warm in enumerate(({}, {"law.integrator": "trapezoidal"})):
-        one_run(sizes[0], warm, Path(args.work) / f"warmup{k}")   # compiles both updates
     rows = []
     load = os.getloadavg()
     for k, (fam, n, settings) in enumerate(configs(sizes, args.base)):
-        r = one_run(n, settings, Path(args.work) / f"run{k:02d}")
+        # one process per run: a process that builds some twenty Simulations fails to compile
+        # a kernel (Taichi IndexError in transform_as_kernel), see results/rheometer_error.md
+        cmd = [sys.executable, __file__, "--one", json.dumps([n, settings]),
+               "--work", str(Path(args.work) / f"run{k:02d}")]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
+        r = json.loads(lines[-1]) if lines else {
+            "status": f"crashed: {proc.stderr.strip().splitlines()[-1][:80]}", "wall": 0, "cpu": 0}
         rows.append((fam, n, r))
         print(f"{fam:13s} {n:3d}³ {settings} -> {r['status']}, {r['wall']:.1f} s"
               + (f", G* err {r['err'] * 100:.4f} %" if r["status"] == "ok" else ""),
