@@ -24,6 +24,32 @@ from .laws.base import BondLaw
 from .system import BondedSystem
 
 
+#: Step-kernel code choices (all on by default; switched off only to measure their gain, see
+#: benchmarks/bench_bonds.py --ablate): ``fuse``: the closing half-kick of a step shares the
+#: particle loop with the next step's kick and drift (two parallel loops per step, not three);
+#: ``hoist_coef``: the law coefficients are read once per bond, not once per channel update;
+#: ``one_sqrt``: turning a history vector into the new bond plane takes one square root.
+TUNING = {"fuse": True, "hoist_coef": True, "one_sqrt": True}
+
+
+class _HoistedCoefficients:
+    """Stands for the coefficient field in a law's channel update: inside the bond function
+    it hands out the values loaded once into a local vector (a Taichi field read after a
+    history store must be re-read: the compiler cannot tell the fields apart)."""
+
+    def __init__(self, field, size):
+        self.field, self.size, self.local = field, size, None
+
+    def bind(self, local):
+        self.local = local
+        return 0
+
+    def __getitem__(self, k):
+        from taichi.lang import impl
+
+        return impl.subscript(None, self.local, k)
+
+
 class InstabilityError(RuntimeError):
     """The run went unstable: non-finite state, or kinetic energy growing without bound."""
 
@@ -206,7 +232,16 @@ class Simulation:
         g_prescribed, g_amp, g_vel, g_omega, g_phase, g_force = (
             self.g_prescribed, self.g_amp, self.g_vel, self.g_omega, self.g_phase, self.g_force)
         box, scalars = self.box, self.scalars
-        update, stress = self.law.make_channel_funcs(hist, coef)
+        tuning = dict(TUNING)
+        hoist = tuning["hoist_coef"] and coef.shape[0] > 0
+        coef_src = _HoistedCoefficients(coef, coef.shape[0]) if hoist else coef
+        update, stress = self.law.make_channel_funcs(hist, coef_src)
+        if hoist:
+            # the stress readout (outside the bond function) reads the field itself
+            _, stress = self.law.make_channel_funcs(hist, coef)
+        one_sqrt = tuning["one_sqrt"]
+        n_coef = coef.shape[0]
+        self.fused = fuse = tuning["fuse"]
         hpc = self.law.history_per_channel
         tangential, moments = self.tangential, self.moments
         periodic = [bool(p) for p in self.system.periodic]
@@ -236,9 +271,14 @@ class Simulation:
                 base = off + 3 * h
                 old = vec(hist[b, base], hist[b, base + 1], hist[b, base + 2])
                 new = old - old.dot(n) * n
-                norm_new = new.norm()
-                if norm_new > 0.0:
-                    new *= old.norm() / norm_new
+                if ti.static(one_sqrt):
+                    norm2_new = new.norm_sqr()
+                    if norm2_new > 0.0:
+                        new *= ti.sqrt(old.norm_sqr() / norm2_new)
+                else:
+                    norm_new = new.norm()
+                    if norm_new > 0.0:
+                        new *= old.norm() / norm_new
                 for c in ti.static(range(3)):
                     hist[b, base + c] = new[c]
 
@@ -251,6 +291,9 @@ class Simulation:
 
         @ti.func
         def bond_force(b, dt):
+            if ti.static(hoist):
+                coef_local = ti.Vector([coef[k] for k in ti.static(range(n_coef))], dt=ti.f64)
+                ti.static(coef_src.bind(coef_local))
             i = bond_ij[b][0]
             j = bond_ij[b][1]
             rest = bond_geom[b][0]
@@ -372,6 +415,22 @@ class Simulation:
                 end_kick(p, dt)
 
         @ti.kernel
+        def step_open(dt: ti.f64, t_new: ti.f64, close_previous: ti.i32):
+            # one step left open: the closing half-kick (and force gather) is done by the next
+            # call's particle loop (close_previous = 1) or by close_step
+            for p in range(n_particles):
+                if close_previous:
+                    end_kick(p, dt)
+                kick_drift(p, dt, t_new)
+            for b in range(nb):
+                bond_force(b, dt)
+
+        @ti.kernel
+        def close_step(dt: ti.f64):
+            for p in range(n_particles):
+                end_kick(p, dt)
+
+        @ti.kernel
         def step_serial(dt: ti.f64, t0: ti.f64, n: ti.i32):
             # several steps in one launch, on one thread: for small samples, where the cost of
             # starting parallel loops exceeds the work
@@ -432,6 +491,8 @@ class Simulation:
                 out[b] = stress(b, off_n, 1)
 
         self._step_kernel = step
+        self._step_open = step_open
+        self._close_step = close_step
         self._step_serial = step_serial
         self.compute_forces = lambda: compute_forces(self.dt)
         self._place_prescribed = place_prescribed
@@ -447,6 +508,11 @@ class Simulation:
         base_count, base_time = self.step_count, self.time
         if self.serial:
             self._step_serial(dt, base_time, n)
+        elif self.fused and n > 0:
+            step_open = self._step_open
+            for k in range(1, n + 1):
+                step_open(dt, base_time + k * dt, 0 if k == 1 else 1)
+            self._close_step(dt)
         else:
             for k in range(1, n + 1):
                 step_kernel(dt, base_time + k * dt)
