@@ -239,6 +239,14 @@ def test_set_override_and_describe(capsys):
     out = capsys.readouterr().out
     assert "k = [2000000.0]" in out and "k=2000000.0" in out and "bond normal force" in out
     assert main(["scene", "describe", "free_vibration", "--set", "law.k=-1"]) == 2
+    capsys.readouterr()
+    # switching the law drops the old law's parameters and asks for the new ones by name
+    assert main(["scene", "describe", "free_vibration", "--set", "law.name=burgers"]) == 2
+    assert "k_m" in capsys.readouterr().err
+    burgers = ["law.name=burgers", "law.k_m=1e4", "law.mu_m=1e3", "law.k_k=1e4", "law.mu_k=1e2"]
+    assert main(["scene", "describe", "free_vibration"]
+                + [a for s in burgers for a in ("--set", s)]) == 0
+    assert "law burgers" in capsys.readouterr().out
 
 
 def test_interrupted_write_leaves_no_file(tmp_path, monkeypatch):

@@ -227,6 +227,14 @@ def load_scene(name_or_path: str, overrides=()) -> Scene:
         data.setdefault(parts[0], {})
         if not isinstance(data[parts[0]], dict):
             raise SceneError(f"--set {key}: {parts[0]} is not a section")
+        law = data.get("law", {})
+        if key in ("law.name", "law.file") and isinstance(law, dict) and law.get(parts[1]) != value:
+            # another law: the file's parameters belong to the old one; give the new ones
+            # with further --set law.KEY=VALUE (or law.file)
+            for k in [k for k in law if k not in LAW_META_KEYS]:
+                law.pop(k)
+            if key == "law.file":
+                law.pop("name", None)
         data[parts[0]][parts[1]] = value
     return validate_scene(data, str(path))
 
