@@ -28,8 +28,10 @@ from .system import BondedSystem
 #: benchmarks/bench_bonds.py --ablate): ``fuse``: the closing half-kick of a step shares the
 #: particle loop with the next step's kick and drift (two parallel loops per step, not three);
 #: ``hoist_coef``: the law coefficients are read once per bond, not once per channel update;
-#: ``one_sqrt``: turning a history vector into the new bond plane takes one square root.
-TUNING = {"fuse": True, "hoist_coef": True, "one_sqrt": True}
+#: ``one_sqrt``: turning a history vector into the new bond plane takes one square root;
+#: ``few_div``: reciprocals of the lengths and the lever-arm fraction r_i/(r_i + r_j) kept per
+#: bond, so that the bond function multiplies where it divided.
+TUNING = {"fuse": True, "hoist_coef": True, "one_sqrt": True, "few_div": True, "batch": 8}
 
 
 class _HoistedCoefficients:
@@ -137,17 +139,19 @@ class Simulation:
             self.torque = ti.Vector.field(3, ti.f64, n)
             self.inv_inertia = ti.field(ti.f64, n)
         self.bond_ij = ti.Vector.field(2, ti.i32, nb)
-        self.bond_geom = ti.Vector.field(2, ti.f64, nb)  # (rest length, bond radius)
+        # (rest length, bond radius, r_i / (r_i + r_j), 1 / rest length)
+        self.bond_geom = ti.Vector.field(4, ti.f64, nb)
         if hist_layout == "bond":
             self.hist = ti.field(ti.f64, (nb, self.history_size))
         else:
             self.hist = ti.field(ti.f64)
             ti.root.dense(ti.j, self.history_size).dense(ti.i, nb).place(self.hist)
         if self.accumulate == "gather":
-            self.bond_force_buf = ti.Vector.field(3, ti.f64, nb)  # force on i (j gets minus)
+            buf_layout = ti.Layout.SOA if hist_layout == "channel" else ti.Layout.AOS
+            self.bond_force_buf = ti.Vector.field(3, ti.f64, nb, layout=buf_layout)  # force on i (j gets minus)
             if rot:
-                self.bond_torque_i = ti.Vector.field(3, ti.f64, nb)
-                self.bond_torque_j = ti.Vector.field(3, ti.f64, nb)
+                self.bond_torque_i = ti.Vector.field(3, ti.f64, nb, layout=buf_layout)
+                self.bond_torque_j = ti.Vector.field(3, ti.f64, nb, layout=buf_layout)
             # CSR list of each particle's bonds: entry 2 b + (0 if the particle is i, 1 if j)
             ends = np.concatenate([system.bond_i, system.bond_j])
             code = np.concatenate([2 * np.arange(nb), 2 * np.arange(nb) + 1])
@@ -176,7 +180,9 @@ class Simulation:
         self.radius.from_numpy(system.radius)
         self.group.from_numpy(system.group.astype(np.int32))
         self.bond_ij.from_numpy(np.stack([system.bond_i, system.bond_j], 1).astype(np.int32))
-        self.bond_geom.from_numpy(np.stack([system.rest_length, system.bond_radius], 1))
+        r_i, r_j = system.radius[system.bond_i], system.radius[system.bond_j]
+        self.bond_geom.from_numpy(np.stack([system.rest_length, system.bond_radius,
+                                            r_i / (r_i + r_j), 1.0 / system.rest_length], 1))
         self.box[None] = system.box_size.tolist()
         self.set_masses(system.mass, system.inertia)
         for gi, m in self.motions.items():
@@ -240,6 +246,8 @@ class Simulation:
             # the stress readout (outside the bond function) reads the field itself
             _, stress = self.law.make_channel_funcs(hist, coef)
         one_sqrt = tuning["one_sqrt"]
+        few_div = tuning["few_div"]
+        batch = int(tuning.get("batch", 1))
         n_coef = coef.shape[0]
         self.fused = fuse = tuning["fuse"]
         hpc = self.law.history_per_channel
@@ -273,7 +281,11 @@ class Simulation:
                 new = old - old.dot(n) * n
                 if ti.static(one_sqrt):
                     norm2_new = new.norm_sqr()
-                    if norm2_new > 0.0:
+                    if ti.static(batch > 1):
+                        ok = norm2_new > 0.0
+                        new *= ti.sqrt(ti.select(ok, old.norm_sqr(), 1.0)
+                                       / ti.select(ok, norm2_new, 1.0))
+                    elif norm2_new > 0.0:
                         new *= ti.sqrt(old.norm_sqr() / norm2_new)
                 else:
                     norm_new = new.norm()
@@ -296,21 +308,26 @@ class Simulation:
                 ti.static(coef_src.bind(coef_local))
             i = bond_ij[b][0]
             j = bond_ij[b][1]
-            rest = bond_geom[b][0]
-            rb = bond_geom[b][1]
+            geom = bond_geom[b]
+            rest = geom[0]
+            rb = geom[1]
             d = x[j] - x[i]
             if ti.static(any_periodic):
                 for a in ti.static(range(3)):
                     if ti.static(periodic[a]):
                         d[a] -= box[None][a] * ti.round(d[a] / box[None][a])
             dist = d.norm()
-            n = d / dist
             area = pi * rb * rb
+            n = d / dist
+            g_n = area / rest
+            if ti.static(few_div):
+                n = d * (1.0 / dist)
+                g_n = area * geom[3]
             ext = dist - rest
             de_n = ext - hist[b, 0]
             hist[b, 0] = ext
             s_n = update(b, off_n, 1, de_n)
-            force_i = (area / rest * s_n) * n
+            force_i = (g_n * s_n) * n
             torque_i = vec(0.0, 0.0, 0.0)
             torque_j = vec(0.0, 0.0, 0.0)
             n_mid = n
@@ -320,18 +337,28 @@ class Simulation:
                 # axis of mid-step, which makes a rigid turn of θ per step exact to O(θ³)
                 d_mid = d - (0.5 * dt) * (v[j] - v[i])
                 dist_mid = d_mid.norm()
-                n_mid = d_mid / dist_mid
+                if ti.static(few_div):
+                    n_mid = d_mid * (1.0 / dist_mid)
+                else:
+                    n_mid = d_mid / dist_mid
             if ti.static(tangential):
                 a_i = dist_mid * radius[i] / (radius[i] + radius[j])
+                if ti.static(few_div):
+                    a_i = dist_mid * geom[2]
                 a_j = dist_mid - a_i
                 v_rel = (v[j] + w[j].cross(-a_j * n_mid)) - (v[i] + w[i].cross(a_i * n_mid))
                 du_t = (v_rel - v_rel.dot(n_mid) * n_mid) * dt
                 du_t -= du_t.dot(n) * n
                 turn_into_plane(b, off_t, n)
-                f_t = (alpha * area / rest) * vector_channel(b, off_t, du_t)
+                f_t = (alpha * g_n) * vector_channel(b, off_t, du_t)
                 force_i += f_t
-                torque_i += (a_i * n).cross(f_t)
-                torque_j += (a_j * n).cross(f_t)
+                if ti.static(few_div):
+                    arm = n.cross(f_t)
+                    torque_i += a_i * arm
+                    torque_j += a_j * arm
+                else:
+                    torque_i += (a_i * n).cross(f_t)
+                    torque_j += (a_j * n).cross(f_t)
             if ti.static(moments):
                 inertia_b = 0.25 * pi * rb * rb * rb * rb
                 dw = w[j] - w[i]
@@ -339,8 +366,11 @@ class Simulation:
                 dth_b = (dw - dw_n * n_mid) * dt
                 dth_b -= dth_b.dot(n) * n
                 turn_into_plane(b, off_b, n)
-                m_b = (inertia_b / rest) * vector_channel(b, off_b, dth_b)
-                m_t = (alpha * 2.0 * inertia_b / rest) * update(b, off_tw, 1, dw_n * dt) * n
+                g_b = inertia_b / rest
+                if ti.static(few_div):
+                    g_b = inertia_b * geom[3]
+                m_b = g_b * vector_channel(b, off_b, dth_b)
+                m_t = (alpha * 2.0 * g_b) * update(b, off_tw, 1, dw_n * dt) * n
                 torque_i += m_b + m_t
                 torque_j -= m_b + m_t
             if ti.static(gather):
@@ -422,8 +452,15 @@ class Simulation:
                 if close_previous:
                     end_kick(p, dt)
                 kick_drift(p, dt, t_new)
-            for b in range(nb):
-                bond_force(b, dt)
+            if ti.static(batch > 1):
+                for q in range(nb // batch):
+                    for l in ti.static(range(batch)):
+                        bond_force(q * batch + l, dt)
+                for b in range(nb // batch * batch, nb):
+                    bond_force(b, dt)
+            else:
+                for b in range(nb):
+                    bond_force(b, dt)
 
         @ti.kernel
         def close_step(dt: ti.f64):
@@ -552,7 +589,7 @@ class Simulation:
     def bytes_per_bond(self) -> int:
         """Bytes of per-bond state: indices, geometry and law history (f64), and in gather mode
         the per-bond force (and torque) buffers and the two CSR entries (i32)."""
-        size = 2 * 4 + 2 * 8 + 8 * self.history_size
+        size = 2 * 4 + 4 * 8 + 8 * self.history_size
         if self.accumulate == "gather":
             size += 8 * (9 if (self.tangential or self.moments) else 3) + 2 * 4
         return size
