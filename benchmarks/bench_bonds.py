@@ -1,0 +1,428 @@
+#!/usr/bin/env python3
+"""Bond throughput of tibpm against LAMMPS BPM on a bonded block (issue 7).
+
+A block of touching spheres on a simple cubic (or fcc) lattice, bonded to its nearest
+neighbours, vibrates from a small random velocity. Measured: bond-steps per second =
+bonds x steps / wall time of the stepping alone (after compilation and a warm-up, ``ti.sync()``
+before the clock stops), best of a few repeats, for
+
+* tibpm, elastic law with all four components (normal, tangential, bending, twisting);
+* tibpm, the 4-arm Maxwell law of material 1 with all four components;
+* LAMMPS bond_style bpm/rotational on 1 and 2 MPI ranks, the same block
+  (``benchmarks/lammps_bpm.py``), when LAMMPS is available,
+
+and the ratio tibpm / LAMMPS for every size. The block is the one of lammps_bpm.py: radius
+0.5 mm, density 1000 kg/m^3, bond radius = particle radius, E = 1 MPa, G = E/2.5 (tibpm:
+k = E, alpha = G/E = 0.4), dt = 1 us, Gaussian initial velocity of 1 cm/s per component.
+
+Also printed: the bytes of state per bond (``Simulation.bytes_per_bond``), a model of the bytes
+moved per bond-step (every byte of bond and particle state read once, and written once where the
+step changes it), the memory bandwidth of this machine (numpy copy and triad on as many
+threads as cores, arrays larger than the last-level cache) and the fraction of the
+bandwidth limit (bandwidth / bytes per bond-step) each law reaches.
+
+Each tibpm size and law runs in its own subprocess (Taichi fields are freed only by ti.reset).
+
+Usage::
+
+    python benchmarks/bench_bonds.py                      # table, 1e4 .. 1e6 bonds
+    python benchmarks/bench_bonds.py --json               # the rows as JSON objects
+    python benchmarks/bench_bonds.py --arch cuda --no-lammps --json
+    python benchmarks/bench_bonds.py --ablate --sizes 1e5 --no-lammps   # gain of each choice
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import re
+import subprocess
+import sys
+import threading
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path.insert(0, ROOT)
+
+from benchmarks import lammps_bpm as lb  # noqa: E402  (the shared block definition)
+
+LAWS = ("elastic", "maxwell")
+
+
+# ---------------------------------------------------------------- machine, bandwidth
+def machine() -> dict:
+    model = "?"
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
+        m = re.search(r"Model name:\s*(.*)", out)
+        model = m.group(1).strip() if m else model
+    except OSError:
+        pass
+    return {"cpu_model": model, "logical_cpus": os.cpu_count(), "python": platform.python_version(),
+            "platform": platform.platform()}
+
+
+def stream_bandwidth(mib_per_array: int = 512, threads: int | None = None, repeats: int = 5) -> dict:
+    """STREAM-like copy (a = b, 16 B per element) and triad (a = b + s c, 24 B per element,
+    done as two numpy passes that move 40 B) in GB/s, best of ``repeats``, with the arrays split
+    over ``threads`` threads (numpy releases the GIL in these loops). Counted as STREAM does:
+    without the write-allocate read."""
+    import numpy as np
+
+    threads = threads or os.cpu_count() or 1
+    n = mib_per_array * 2 ** 20 // 8
+    a, b, c = np.zeros(n), np.ones(n), np.full(n, 2.0)
+    parts = [slice(k * n // threads, (k + 1) * n // threads) for k in range(threads)]
+
+    def run(job):
+        ts = [threading.Thread(target=job, args=(s,)) for s in parts]
+        t0 = time.perf_counter()
+        for t in ts:
+            t.start()
+        for t in ts:
+            t.join()
+        return time.perf_counter() - t0
+
+    def copy(s):
+        np.copyto(a[s], b[s])
+
+    def triad(s):
+        np.multiply(c[s], 3.0, out=a[s])
+        np.add(a[s], b[s], out=a[s])
+
+    best_copy = min(run(copy) for _ in range(repeats))
+    best_triad = min(run(triad) for _ in range(repeats))
+    return {"threads": threads, "mib_per_array": mib_per_array,
+            "copy_GBps": 16 * n / best_copy / 1e9, "triad_GBps": 40 * n / best_triad / 1e9}
+
+
+# ---------------------------------------------------------------- bytes moved model
+def bytes_moved_per_bond_step(sim) -> float:
+    """Compulsory memory traffic of one step per bond: every byte of state read once, and
+    written once where the step changes it.
+
+    Bond: history read + written (8 H each), indices (8) and geometry (16) read; gather mode:
+    force and torque buffers written (72) and read (72), two CSR entries (8). Particles (per
+    particle, times particles/bond): x, v, w, f, torque read and written (5 x 48), radius,
+    inverse mass and inertia (24) and group (4) read."""
+    nb, npart = sim.system.n_bonds, sim.system.n_particles
+    rot = sim.tangential or sim.moments
+    bond = 16 * sim.history_size + 8 + 16
+    if sim.accumulate == "gather":
+        buf = 8 * (9 if rot else 3)
+        bond += 2 * buf + 8
+    vecs = 5 if rot else 3
+    particle = 48 * vecs + 8 + 8 + (8 if rot else 0) + 4
+    return bond + particle * npart / nb
+
+
+# ---------------------------------------------------------------- tibpm worker
+def block_system(bonds_target: int, lattice: str):
+    import numpy as np
+
+    from tibpm.packing import cubic_lattice, fcc_lattice
+    from tibpm.system import build_system
+
+    n, particles, bonds = lb.choose_size(bonds_target, lattice)
+    if lattice == "cubic":
+        x, r, box = cubic_lattice((n, n, n), lb.RADIUS)
+    else:
+        x, r, box = fcc_lattice((n, n, n), lb.RADIUS)
+    system = build_system(x, r, lb.DENSITY, lb.BOND_CUTOFF_FACTOR, box,
+                          radius_mode="fraction", radius_fraction=lb.BOND_RADIUS / lb.RADIUS)
+    if system.n_bonds != bonds or system.n_particles != particles:
+        print(f"# note: tibpm block {system.n_particles} particles / {system.n_bonds} bonds, "
+              f"LAMMPS block {particles} / {bonds}", file=sys.stderr)
+    v = np.random.default_rng(lb.SEED).normal(0.0, lb.V_RMS, (system.n_particles, 3))
+    v -= v.mean(0)
+    return system, v
+
+
+def make_law(name: str):
+    from tibpm.analysis.viscoelastic import MATERIAL_1
+    from tibpm.laws import make_law as _make
+
+    if name == "elastic":
+        return _make("elastic", {"k": lb.YOUNG})
+    if name == "maxwell":
+        return _make("maxwell", MATERIAL_1)
+    raise ValueError(name)
+
+
+def worker(args) -> dict:
+    import numpy as np
+
+    from tibpm.runtime import init_taichi
+
+    arch = init_taichi(args.arch, "f64")
+    import taichi as ti
+
+    import tibpm.model as model
+    from tibpm.timestep import critical_time_step
+
+    for kv in args.tuning or []:
+        k, v = kv.split("=")
+        model.TUNING[k] = v.lower() in ("1", "true", "on", "yes")
+    t0 = time.perf_counter()
+    system, v0 = block_system(args.bonds, args.lattice)
+    law = make_law(args.law)
+    alpha = lb.SHEAR_MODULUS / lb.YOUNG
+    # stable step of a small block of the same lattice (the bulk limit; the block's is lower)
+    small, _ = block_system(2000, args.lattice)
+    dt_crit = critical_time_step(small, law, alpha=alpha, tangential=True, moments=True)
+    dt = lb.DT
+    if dt > 0.5 * dt_crit:
+        raise RuntimeError(f"dt = {dt} s is above half the stable step {dt_crit:.3g} s")
+    kw = {}
+    if args.accumulate != "auto":
+        kw["atomic_accumulate"] = args.accumulate == "atomic"
+    sim = model.Simulation(system, law, dt, alpha=alpha, tangential=True, moments=True,
+                           hist_layout=args.hist_layout, serial_below=args.serial_below, **kw)
+    sim.v.from_numpy(v0)
+    build_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    sim.step(2)
+    ti.sync()
+    compile_s = time.perf_counter() - t0
+    # warm-up, and a step count that makes one timed loop last about --loop-s seconds
+    t0 = time.perf_counter()
+    sim.step(5)
+    ti.sync()
+    per_step = max((time.perf_counter() - t0) / 5, 1e-7)
+    steps = args.steps or int(min(args.max_steps, max(args.min_steps, args.loop_s / per_step)))
+    sim.step(max(5, steps // 10))
+    ti.sync()
+    rates, walls = [], []
+    for _ in range(args.repeats):
+        t0 = time.perf_counter()
+        sim.step(steps)
+        ti.sync()
+        wall = time.perf_counter() - t0
+        walls.append(wall)
+        rates.append(system.n_bonds * steps / wall)
+    diag = sim.diagnostics()
+    if diag["non_finite"] or not math.isfinite(diag["kinetic_energy"]):
+        raise RuntimeError(f"non-finite state after the run: {diag}")
+    best = max(rates)
+    return {
+        "code": "tibpm", "law": args.law, "lattice": args.lattice, "bonds": system.n_bonds,
+        "particles": system.n_particles, "ranks": 1, "arch": arch,
+        "threads": os.cpu_count() if arch == "x64" else None,
+        "accumulate": sim.accumulate, "hist_layout": sim.hist_layout, "fused": sim.fused,
+        "serial": sim.serial, "tuning": dict(model.TUNING),
+        "steps": steps, "repeats": args.repeats, "wall_s": min(walls),
+        "bond_steps_per_s": best, "worst_bond_steps_per_s": min(rates),
+        "median_bond_steps_per_s": float(np.median(rates)),
+        "ns_per_bond_step": 1e9 / best,
+        "bytes_per_bond": sim.bytes_per_bond(),
+        "history_per_bond": sim.history_size,
+        "bytes_moved_per_bond_step": bytes_moved_per_bond_step(sim),
+        "dt": dt, "dt_crit_estimate": dt_crit, "build_s": build_s, "compile_s": compile_s,
+        "loadavg_1min_before": os.getloadavg()[0],
+        "kinetic_energy_end": diag["kinetic_energy"],
+    }
+
+
+def run_worker(bonds: int, law: str, args, tuning=()) -> dict:
+    cmd = [sys.executable, os.path.abspath(__file__), "--worker", "--bonds", str(bonds),
+           "--law", law, "--lattice", args.lattice, "--arch", args.arch,
+           "--repeats", str(args.repeats), "--loop-s", str(args.loop_s),
+           "--min-steps", str(args.min_steps), "--max-steps", str(args.max_steps),
+           "--accumulate", args.accumulate, "--hist-layout", args.hist_layout,
+           "--serial-below", str(args.serial_below)]
+    if args.steps:
+        cmd += ["--steps", str(args.steps)]
+    for t in tuning:
+        cmd += ["--tuning", t]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
+    if proc.returncode != 0 or not lines:
+        raise RuntimeError(f"tibpm worker failed ({bonds} bonds, {law}):\n"
+                           + (proc.stdout + proc.stderr)[-3000:])
+    return json.loads(lines[-1])
+
+
+# ---------------------------------------------------------------- lammps
+def lammps_steps(bonds: int) -> int:
+    """Timed steps: about 3e7 bond-steps (roughly 15-30 s at LAMMPS' rate here)."""
+    return int(min(3000, max(30, 3e7 / bonds)))
+
+
+def run_lammps(bonds: int, ranks: int, lattice: str) -> dict | None:
+    try:
+        return lb.run_lammps_block(bonds, lammps_steps(bonds), ranks, lattice, "rotational")
+    except RuntimeError as exc:
+        print(f"# LAMMPS skipped ({bonds} bonds, {ranks} ranks): {str(exc).splitlines()[0]}",
+              file=sys.stderr)
+        return None
+
+
+# ---------------------------------------------------------------- report
+def fmt_table(rows, bw) -> str:
+    out = ["| code | law | bonds | ranks/threads | steps | bond-steps/s | ns/bond-step | "
+           "B/bond state | B/bond-step moved | % of BW limit | vs LAMMPS 1 rank | "
+           "vs LAMMPS 2 ranks |",
+           "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        par = f"{r['ranks']} rank" + ("s" if r["ranks"] > 1 else "")
+        if r["code"] == "tibpm":
+            par = (f"{r['threads']} threads" if r.get("threads") else r["arch"])
+        frac = r.get("bandwidth_fraction")
+        out.append(
+            f"| {r['code']} | {r['law']} | {r['bonds']} | {par} | {r['steps']} | "
+            f"{r['bond_steps_per_s']:.3e} | {1e9 / r['bond_steps_per_s']:.1f} | "
+            f"{r.get('bytes_per_bond', '') or ''} | "
+            f"{('%.0f' % r['bytes_moved_per_bond_step']) if r.get('bytes_moved_per_bond_step') else ''} | "
+            f"{('%.0f %%' % (100 * frac)) if frac else ''} | "
+            f"{('%.2f' % r['ratio_lammps_1']) if r.get('ratio_lammps_1') else ''} | "
+            f"{('%.2f' % r['ratio_lammps_2']) if r.get('ratio_lammps_2') else ''} |")
+    return "\n".join(out)
+
+
+def checks(rows) -> list[str]:
+    """The issue's floors, from the rows of this run."""
+    lines = []
+    t = [r for r in rows if r["code"] == "tibpm"]
+    for law, floor in (("elastic", 3.0), ("maxwell", 1.5)):
+        for r in t:
+            if r["law"] == law and r["bonds"] >= 90_000 and r.get("ratio_lammps_2"):
+                ok = r["ratio_lammps_2"] >= floor
+                lines.append(f"{law} {r['bonds']} bonds: tibpm / LAMMPS(2 ranks) = "
+                             f"{r['ratio_lammps_2']:.2f} (floor {floor}) {'MET' if ok else 'NOT MET'}")
+    for law in LAWS:
+        lr = sorted((r for r in t if r["law"] == law), key=lambda r: r["bonds"])
+        if len(lr) >= 2:
+            c = [1e9 / r["bond_steps_per_s"] for r in lr]
+            spread = max(c) / min(c) - 1.0
+            lines.append(f"{law}: cost per bond-step {min(c):.1f} .. {max(c):.1f} ns from "
+                         f"{lr[0]['bonds']} to {lr[-1]['bonds']} bonds, spread {100 * spread:.0f} % "
+                         f"(linear within 20 %: {'MET' if spread <= 0.2 else 'NOT MET'})")
+    for r in t:
+        if r.get("bandwidth_fraction"):
+            lines.append(f"{r['law']} {r['bonds']} bonds: {r['bytes_per_bond']} B/bond state, "
+                         f"{r['bytes_moved_per_bond_step']:.0f} B moved per bond-step, limit "
+                         f"{r['bandwidth_limit_bond_steps_per_s']:.3e} bond-steps/s, reached "
+                         f"{100 * r['bandwidth_fraction']:.0f} %")
+    return lines
+
+
+def parse_sizes(text: str) -> list[int]:
+    return [int(float(s)) for s in text.split(",") if s.strip()]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--sizes", default="1e4,1e5,1e6", help="target bond counts, comma separated")
+    ap.add_argument("--laws", default="elastic,maxwell")
+    ap.add_argument("--lattice", choices=["cubic", "fcc"], default="cubic")
+    ap.add_argument("--arch", default="cpu", choices=["cpu", "cuda", "vulkan", "gpu"])
+    ap.add_argument("--ranks", default="1,2", help="LAMMPS MPI ranks, comma separated")
+    ap.add_argument("--no-lammps", action="store_true")
+    ap.add_argument("--json", action="store_true", help="print the rows as JSON objects, one a line")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--loop-s", type=float, default=2.0, help="target seconds per timed loop")
+    ap.add_argument("--steps", type=int, default=0, help="fixed timed steps (default: from --loop-s)")
+    ap.add_argument("--min-steps", type=int, default=20)
+    ap.add_argument("--max-steps", type=int, default=2000)
+    ap.add_argument("--accumulate", choices=["auto", "atomic", "gather"], default="auto")
+    ap.add_argument("--hist-layout", choices=["auto", "bond", "channel"], default="auto")
+    ap.add_argument("--serial-below", type=int, default=4000)
+    ap.add_argument("--ablate", action="store_true",
+                    help="also time each code choice switched off (accumulate, layout, TUNING)")
+    ap.add_argument("--no-bandwidth", action="store_true")
+    # worker mode (one size, one law, this process)
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--bonds", type=int, default=100_000, help=argparse.SUPPRESS)
+    ap.add_argument("--law", default="elastic", help=argparse.SUPPRESS)
+    ap.add_argument("--tuning", action="append", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+
+    if args.worker:
+        print(json.dumps(worker(args)), flush=True)
+        return 0
+
+    t_start = time.perf_counter()
+    info = machine()
+    bw = None if args.no_bandwidth or args.arch != "cpu" else stream_bandwidth()
+    bw_GBps = max(bw["copy_GBps"], bw["triad_GBps"]) if bw else None
+    sizes, laws = parse_sizes(args.sizes), [s for s in args.laws.split(",") if s]
+    ranks_list = [int(r) for r in args.ranks.split(",") if r]
+    rows = []
+    have_lammps = not args.no_lammps
+    if have_lammps:
+        try:
+            lb.locate_lammps()
+        except RuntimeError as exc:
+            print(f"# LAMMPS not available: {str(exc)[:200]}", file=sys.stderr)
+            have_lammps = False
+    for size in sizes:
+        size_rows = []
+        for law in laws:
+            r = run_worker(size, law, args)
+            size_rows.append(r)
+            print(f"# {r['code']} {law} {r['bonds']} bonds: {r['bond_steps_per_s']:.3e} "
+                  f"bond-steps/s", file=sys.stderr, flush=True)
+            if args.ablate:
+                variants = [("accumulate=atomic", dict(accumulate="atomic"), ()),
+                            ("accumulate=gather", dict(accumulate="gather"), ()),
+                            ("hist_layout=bond", dict(hist_layout="bond"), ()),
+                            ("hist_layout=channel", dict(hist_layout="channel"), ())]
+                variants += [(f"{k}=off", {}, (f"{k}=0",)) for k in ("fuse", "hoist_coef", "one_sqrt")]
+                for name, over, tuning in variants:
+                    a2 = argparse.Namespace(**{**vars(args), **over})
+                    rv = run_worker(size, law, a2, tuning)
+                    rv["variant"] = name
+                    rv["ratio_to_default"] = rv["bond_steps_per_s"] / r["bond_steps_per_s"]
+                    size_rows.append(rv)
+                    print(f"#   {name}: {rv['bond_steps_per_s']:.3e} "
+                          f"({rv['ratio_to_default']:.3f} x default)", file=sys.stderr, flush=True)
+        lam = {}
+        if have_lammps:
+            for ranks in ranks_list:
+                lr = run_lammps(size, ranks, args.lattice)
+                if lr:
+                    lam[ranks] = lr
+                    size_rows.append(lr)
+                    print(f"# lammps {ranks} ranks {lr['bonds']} bonds: "
+                          f"{lr['bond_steps_per_s']:.3e} bond-steps/s", file=sys.stderr, flush=True)
+        for r in size_rows:
+            if r["code"] == "tibpm":
+                for ranks, lr in lam.items():
+                    r[f"ratio_lammps_{ranks}"] = r["bond_steps_per_s"] / lr["bond_steps_per_s"]
+                if bw_GBps:
+                    lim = bw_GBps * 1e9 / r["bytes_moved_per_bond_step"]
+                    r["bandwidth_GBps"] = bw_GBps
+                    r["bandwidth_limit_bond_steps_per_s"] = lim
+                    r["bandwidth_fraction"] = r["bond_steps_per_s"] / lim
+        rows += size_rows
+    main_rows = [r for r in rows if "variant" not in r]
+    if args.json:
+        for r in rows:
+            print(json.dumps(r))
+        return 0
+    print(f"machine: {info['cpu_model']}, {info['logical_cpus']} logical CPUs; "
+          f"python {info['python']}")
+    if bw:
+        print(f"memory bandwidth (numpy, {bw['threads']} threads, {bw['mib_per_array']} MiB "
+              f"arrays): copy {bw['copy_GBps']:.1f} GB/s, triad {bw['triad_GBps']:.1f} GB/s")
+    lam_rows = [r for r in rows if r["code"] == "lammps"]
+    if lam_rows:
+        print(f"LAMMPS {lam_rows[0]['lammps_version']}, bond_style bpm/rotational")
+    print(fmt_table(main_rows, bw))
+    for line in checks(main_rows):
+        print("- " + line)
+    if args.ablate:
+        print("\nablation (each choice switched away from the default, same size and law):")
+        for r in rows:
+            if "variant" in r:
+                print(f"- {r['law']} {r['bonds']} bonds, {r['variant']}: "
+                      f"{r['bond_steps_per_s']:.3e} bond-steps/s = {r['ratio_to_default']:.3f} x default")
+    print(f"\n(total benchmark time {time.perf_counter() - t_start:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
