@@ -30,8 +30,14 @@ from .system import BondedSystem
 #: ``hoist_coef``: the law coefficients are read once per bond, not once per channel update;
 #: ``one_sqrt``: turning a history vector into the new bond plane takes one square root;
 #: ``few_div``: reciprocals of the lengths and the lever-arm fraction r_i/(r_i + r_j) kept per
-#: bond, so that the bond function multiplies where it divided.
-TUNING = {"fuse": True, "hoist_coef": True, "one_sqrt": True, "few_div": True, "batch": 8}
+#: bond, so that the bond function multiplies where it divided; ``batch``: bonds per iteration
+#: of the bond loop (unrolled straight-line code the compiler interleaves and partly
+#: vectorises); ``lanes``: below ``lanes_below`` bonds on a CPU, all steps of a call in one
+#: launch, one task per thread with spin barriers between the phases (work handed out in
+#: chunks of ``p_chunk`` particles and ``b_chunk`` batches) instead of the thread pool's
+#: start and wait for every parallel loop of every step.
+TUNING = {"fuse": True, "hoist_coef": True, "one_sqrt": True, "few_div": True, "batch": 8,
+          "lanes": True, "lanes_below": 50_000, "p_chunk": 512, "b_chunk": 64}
 
 
 class _HoistedCoefficients:
@@ -86,7 +92,7 @@ class Simulation:
     def __init__(self, system: BondedSystem, law: BondLaw, dt: float, *, alpha: float = 1.0,
                  tangential: bool = True, moments: bool = False, motions=None,
                  atomic_accumulate: bool | None = None, hist_layout: str = "auto",
-                 serial_below: int = 4000):
+                 lanes: bool | None = None, serial_below: int = 4000):
         self.system = system
         self.law = law
         self.alpha = float(alpha)
@@ -106,7 +112,7 @@ class Simulation:
             atomic_accumulate = not on_cpu
         if hist_layout == "auto":
             hist_layout = "bond" if on_cpu else "channel"
-        if hist_layout not in ("bond", "channel"):
+        if hist_layout not in ("bond", "channel", "block"):
             raise ValueError(f"hist_layout = {hist_layout!r}: expected 'auto', 'bond' or 'channel'")
         self.accumulate = "atomic" if atomic_accumulate else "gather"
         self.hist_layout = hist_layout
@@ -143,9 +149,13 @@ class Simulation:
         self.bond_geom = ti.Vector.field(4, ti.f64, nb)
         if hist_layout == "bond":
             self.hist = ti.field(ti.f64, (nb, self.history_size))
-        else:
+        elif hist_layout == "channel":
             self.hist = ti.field(ti.f64)
             ti.root.dense(ti.j, self.history_size).dense(ti.i, nb).place(self.hist)
+        else:  # blocks of 8 bonds, per block slot-major (8 consecutive bonds per cache line)
+            self.hist = ti.field(ti.f64)
+            ti.root.dense(ti.i, max(1, -(-nb // 8))).dense(ti.j, self.history_size).dense(
+                ti.i, 8).place(self.hist)
         if self.accumulate == "gather":
             buf_layout = ti.Layout.SOA if hist_layout == "channel" else ti.Layout.AOS
             self.bond_force_buf = ti.Vector.field(3, ti.f64, nb, layout=buf_layout)  # force on i (j gets minus)
@@ -188,7 +198,25 @@ class Simulation:
         for gi, m in self.motions.items():
             self.set_motion(gi, m)
         self.set_dt(dt)
+        threads = int(getattr(ti.lang.impl.current_cfg(), "cpu_max_num_threads", 1) or 1)
+        if lanes is None:  # measured: lanes win below a few 1e4 bonds, the pool above
+            lanes = TUNING["lanes"] and system.n_bonds < TUNING["lanes_below"]
+        want_lanes = bool(lanes) and on_cpu and threads >= 2 and not self.serial
+        self._lanes = threads if want_lanes else 1
+        # barrier arrivals (slot 0), chunk counters of 3 phases (slots 8, 16, 24)
+        self._sync = ti.field(ti.i64, 32)
+        self._sync_err = ti.field(ti.i32, ())
         self._build_kernels(vec, rot, atomic_accumulate)
+        self.lanes_ok = False
+        if want_lanes:
+            self._sync.fill(0)
+            self._sync_err[None] = 0
+            self._probe_lanes(1 << 27)
+            self.lanes_ok = self._sync_err[None] == 0
+            self._sync.fill(0)
+            self._sync_err[None] = 0
+        self._barriers = 0
+        self._phases = 0
         self.reset()
 
     # ----------------------------------------------------------------- parameters
@@ -248,6 +276,8 @@ class Simulation:
         one_sqrt = tuning["one_sqrt"]
         few_div = tuning["few_div"]
         batch = int(tuning.get("batch", 1))
+        n_full = self.system.n_bonds // batch
+        n_batches = -(-self.system.n_bonds // batch)
         n_coef = coef.shape[0]
         self.fused = fuse = tuning["fuse"]
         hpc = self.law.history_per_channel
@@ -453,11 +483,15 @@ class Simulation:
                     end_kick(p, dt)
                 kick_drift(p, dt, t_new)
             if ti.static(batch > 1):
-                for q in range(nb // batch):
-                    for l in ti.static(range(batch)):
-                        bond_force(q * batch + l, dt)
-                for b in range(nb // batch * batch, nb):
-                    bond_force(b, dt)
+                # whole batches unrolled (straight-line code over 8 bonds, which the compiler
+                # interleaves and partly vectorises); the last iteration takes the remainder
+                for q in range(n_batches):
+                    if q < n_full:
+                        for l in ti.static(range(batch)):
+                            bond_force(q * batch + l, dt)
+                    else:
+                        for b in range(n_full * batch, nb):
+                            bond_force(b, dt)
             else:
                 for b in range(nb):
                     bond_force(b, dt)
@@ -527,6 +561,114 @@ class Simulation:
             for b in range(nb):
                 out[b] = stress(b, off_n, 1)
 
+        # ---- several steps in one launch on all CPU threads: one task per thread ("lane"),
+        # the phases of a step (particles, bonds) separated by a spin barrier on a counter,
+        # work inside a phase handed out in chunks from a per-phase counter (load balance).
+        # Saves the thread-pool wake-up and the launch of every parallel loop of every step.
+        n_lanes = self._lanes
+        sync, sync_err = self._sync, self._sync_err
+        p_chunk, b_chunk = TUNING["p_chunk"], TUNING["b_chunk"]  # particles; batches of bonds
+        n_pchunks = -(-n_particles // p_chunk)
+        n_bchunks = -(-n_batches // b_chunk) if batch > 1 else -(-nb // (b_chunk * 8))
+        spin_limit = 1 << 34
+        # one lane per task of the range-for: Taichi's CPU backend hands out range-for
+        # iterations in tasks of 512 (its adaptive block size, 512..1024 iterations), so lane k
+        # is iteration 512 k; the probe at construction checks that the lanes do run at once
+        lane_grain = 512
+
+        @ti.func
+        def barrier(target):
+            ti.atomic_add(sync[0], ti.i64(1))
+            spins = ti.i64(0)
+            while ti.atomic_add(sync[0], ti.i64(0)) < target * n_lanes:
+                spins += 1
+                if spins > ti.i64(spin_limit):
+                    sync_err[None] = 1
+                    break
+
+        @ti.func
+        def open_phase(m, lane):
+            # lane 0 clears the chunk counter of phase m + 1 (last used by phase m - 2, which
+            # every lane has left)
+            if lane == 0:
+                ti.atomic_min(sync[ti.i32(8 * (1 + (m + 1) % 3))], ti.i64(0))
+
+        @ti.func
+        def grab(m):
+            # the next chunk of phase m (counters 64 bytes apart: no false sharing)
+            return ti.i32(ti.atomic_add(sync[ti.i32(8 * (1 + m % 3))], ti.i64(1)))
+
+        @ti.func
+        def bond_chunk(c, dt):
+            if ti.static(batch > 1):
+                for q in range(c * b_chunk, ti.min((c + 1) * b_chunk, n_batches)):
+                    if q < n_full:
+                        for l in ti.static(range(batch)):
+                            bond_force(q * batch + l, dt)
+                    else:
+                        for b in range(n_full * batch, nb):
+                            bond_force(b, dt)
+            else:
+                for b in range(c * b_chunk * 8, ti.min((c + 1) * b_chunk * 8, nb)):
+                    bond_force(b, dt)
+
+        @ti.kernel
+        def step_lanes(dt: ti.f64, t0: ti.f64, n: ti.i32, close_first: ti.i32,
+                       bar0: ti.i64, phase0: ti.i64):
+            for it in range(n_lanes * lane_grain):
+                if it % lane_grain != 0:
+                    continue
+                lane = it // lane_grain
+                m = phase0
+                bar = bar0
+                for k in range(n):
+                    t_new = t0 + (k + 1) * dt
+                    close = k > 0 or close_first != 0
+                    open_phase(m, lane)
+                    while True:
+                        c = grab(m)
+                        if c >= n_pchunks:
+                            break
+                        for p in range(c * p_chunk, ti.min((c + 1) * p_chunk, n_particles)):
+                            if close:
+                                end_kick(p, dt)
+                            kick_drift(p, dt, t_new)
+                    m += 1
+                    bar += 1
+                    barrier(bar)
+                    open_phase(m, lane)
+                    while True:
+                        c = grab(m)
+                        if c >= n_bchunks:
+                            break
+                        bond_chunk(c, dt)
+                    m += 1
+                    bar += 1
+                    barrier(bar)
+                open_phase(m, lane)
+                while True:
+                    c = grab(m)
+                    if c >= n_pchunks:
+                        break
+                    for p in range(c * p_chunk, ti.min((c + 1) * p_chunk, n_particles)):
+                        end_kick(p, dt)
+
+        @ti.kernel
+        def probe_lanes(limit: ti.i64):
+            # do n_lanes tasks run at once? each waits (bounded) for all to arrive
+            for it in range(n_lanes * lane_grain):
+                if it % lane_grain != 0:
+                    continue
+                ti.atomic_add(sync[0], ti.i64(1))
+                spins = ti.i64(0)
+                while ti.atomic_add(sync[0], ti.i64(0)) < n_lanes:
+                    spins += 1
+                    if spins > limit:
+                        sync_err[None] = 1
+                        break
+
+        self._step_lanes = step_lanes
+        self._probe_lanes = probe_lanes
         self._step_kernel = step
         self._step_open = step_open
         self._close_step = close_step
@@ -545,6 +687,13 @@ class Simulation:
         base_count, base_time = self.step_count, self.time
         if self.serial:
             self._step_serial(dt, base_time, n)
+        elif self.lanes_ok and n > 0:
+            self._step_lanes(dt, base_time, n, 0, self._barriers, self._phases)
+            self._barriers += 2 * n
+            self._phases += 2 * n + 1
+            if self._sync_err[None]:
+                raise RuntimeError("step kernel: a thread waited too long at a barrier (are "
+                                   "all CPU threads running?); construct with lanes=False")
         elif self.fused and n > 0:
             step_open = self._step_open
             for k in range(1, n + 1):
