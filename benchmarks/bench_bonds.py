@@ -4,7 +4,7 @@
 A block of touching spheres on a simple cubic (or fcc) lattice, bonded to its nearest
 neighbours, vibrates from a small random velocity. Measured: bond-steps per second =
 bonds x steps / wall time of the stepping alone (after compilation and a warm-up, ``ti.sync()``
-before the clock stops), best of a few repeats, for
+before the clock stops), best of several timed samples, for
 
 * tibpm, elastic law with all four components (normal, tangential, bending, twisting);
 * tibpm, the 4-arm Maxwell law of material 1 with all four components;
@@ -152,7 +152,25 @@ def make_law(name: str):
     raise ValueError(name)
 
 
-def worker(args) -> dict:
+#: code choices switched away from the default, one at a time (``--ablate``); "original" is
+#: the step kernel before issue 7 (atomic adds, three parallel loops per step, one bond per
+#: iteration, one launch per step)
+ABLATION = [
+    ("original", {"atomic_accumulate": True, "lanes": False},
+     {"fuse": False, "hoist_coef": False, "one_sqrt": False, "few_div": False, "batch": 1}),
+    ("atomic adds", {"atomic_accumulate": True}, {}),
+    ("hist channel-major", {"hist_layout": "channel"}, {}),
+    ("hist 8-bond blocks", {"hist_layout": "block"}, {}),
+    ("lanes flipped", {"lanes": "flip"}, {}),
+    ("batch 1", {}, {"batch": 1}),
+    ("no fuse", {}, {"fuse": False}),
+    ("no hoist_coef", {}, {"hoist_coef": False}),
+    ("no one_sqrt", {}, {"one_sqrt": False}),
+    ("no few_div", {}, {"few_div": False}),
+]
+
+
+def worker(args) -> list[dict]:
     import numpy as np
 
     from tibpm.runtime import init_taichi
@@ -163,9 +181,7 @@ def worker(args) -> dict:
     import tibpm.model as model
     from tibpm.timestep import critical_time_step
 
-    for kv in args.tuning or []:
-        k, v = kv.split("=")
-        model.TUNING[k] = v.lower() in ("1", "true", "on", "yes")
+    default_tuning = dict(model.TUNING)
     t0 = time.perf_counter()
     system, v0 = block_system(args.bonds, args.lattice)
     law = make_law(args.law)
@@ -176,69 +192,93 @@ def worker(args) -> dict:
     dt = lb.DT
     if dt > 0.5 * dt_crit:
         raise RuntimeError(f"dt = {dt} s is above half the stable step {dt_crit:.3g} s")
-    kw = {}
-    if args.accumulate != "auto":
-        kw["atomic_accumulate"] = args.accumulate == "atomic"
-    sim = model.Simulation(system, law, dt, alpha=alpha, tangential=True, moments=True,
-                           hist_layout=args.hist_layout, serial_below=args.serial_below, **kw)
-    sim.v.from_numpy(v0)
     build_s = time.perf_counter() - t0
+
+    base_kw = {"hist_layout": args.hist_layout, "serial_below": args.serial_below}
+    if args.accumulate != "auto":
+        base_kw["atomic_accumulate"] = args.accumulate == "atomic"
+    variants = [("default", {}, {})] + (ABLATION if args.ablate else [])
+    sims = []
+    for name, kw, tuning in variants:
+        model.TUNING.clear()
+        model.TUNING.update(default_tuning)
+        model.TUNING.update(tuning)
+        kw = {**base_kw, **kw}
+        if kw.get("lanes") == "flip":
+            kw["lanes"] = not sims[0][1].lanes_ok
+        t0 = time.perf_counter()
+        sim = model.Simulation(system, law, dt, alpha=alpha, tangential=True, moments=True, **kw)
+        sim.v.from_numpy(v0)
+        sim.step(2)
+        ti.sync()
+        compile_s = time.perf_counter() - t0
+        sims.append((name, sim, dict(model.TUNING), compile_s))
+    model.TUNING.clear()
+    model.TUNING.update(default_tuning)
+    # warm-up, and steps per sample so that one sample lasts about --sample-s seconds
+    sim0 = sims[0][1]
     t0 = time.perf_counter()
-    sim.step(2)
-    ti.sync()
-    compile_s = time.perf_counter() - t0
-    # warm-up, and a step count that makes one timed loop last about --loop-s seconds
-    t0 = time.perf_counter()
-    sim.step(5)
+    sim0.step(5)
     ti.sync()
     per_step = max((time.perf_counter() - t0) / 5, 1e-7)
-    steps = args.steps or int(min(args.max_steps, max(args.min_steps, args.loop_s / per_step)))
-    sim.step(max(5, steps // 10))
+    steps = args.steps or int(min(args.max_steps, max(args.min_steps, args.sample_s / per_step)))
+    for _, sim, _, _ in sims:
+        sim.step(max(5, steps // 5))
     ti.sync()
-    rates, walls = [], []
-    for _ in range(args.repeats):
-        t0 = time.perf_counter()
-        sim.step(steps)
-        ti.sync()
-        wall = time.perf_counter() - t0
-        walls.append(wall)
-        rates.append(system.n_bonds * steps / wall)
-    diag = sim.diagnostics()
-    if diag["non_finite"] or not math.isfinite(diag["kinetic_energy"]):
-        raise RuntimeError(f"non-finite state after the run: {diag}")
-    best = max(rates)
-    return {
-        "code": "tibpm", "law": args.law, "lattice": args.lattice, "bonds": system.n_bonds,
-        "particles": system.n_particles, "ranks": 1, "arch": arch,
-        "threads": os.cpu_count() if arch == "x64" else None,
-        "accumulate": sim.accumulate, "hist_layout": sim.hist_layout, "fused": sim.fused,
-        "serial": sim.serial, "tuning": dict(model.TUNING),
-        "steps": steps, "repeats": args.repeats, "wall_s": min(walls),
-        "bond_steps_per_s": best, "worst_bond_steps_per_s": min(rates),
-        "median_bond_steps_per_s": float(np.median(rates)),
-        "ns_per_bond_step": 1e9 / best,
-        "bytes_per_bond": sim.bytes_per_bond(),
-        "history_per_bond": sim.history_size,
-        "bytes_moved_per_bond_step": bytes_moved_per_bond_step(sim),
-        "dt": dt, "dt_crit_estimate": dt_crit, "build_s": build_s, "compile_s": compile_s,
-        "loadavg_1min_before": os.getloadavg()[0],
-        "kinetic_energy_end": diag["kinetic_energy"],
-    }
+    rates = [[] for _ in sims]
+    walls = [[] for _ in sims]
+    for rnd in range(args.samples):  # interleaved, the order rotated: every variant sees
+        for kk in range(len(sims)):   # the same machine noise
+            k = (kk + rnd) % len(sims)
+            sim = sims[k][1]
+            t0 = time.perf_counter()
+            sim.step(steps)
+            ti.sync()
+            wall = time.perf_counter() - t0
+            walls[k].append(wall)
+            rates[k].append(system.n_bonds * steps / wall)
+    rows = []
+    for k, (name, sim, tuning, compile_s) in enumerate(sims):
+        diag = sim.diagnostics()
+        if diag["non_finite"] or not math.isfinite(diag["kinetic_energy"]):
+            raise RuntimeError(f"non-finite state after the run ({name}): {diag}")
+        best = max(rates[k])
+        rows.append({
+            "code": "tibpm", "law": args.law, "lattice": args.lattice, "bonds": system.n_bonds,
+            "particles": system.n_particles, "ranks": 1, "arch": arch,
+            "threads": os.cpu_count() if arch == "x64" else None, "variant": name,
+            "accumulate": sim.accumulate, "hist_layout": sim.hist_layout, "fused": sim.fused,
+            "lanes": sim.lanes_ok, "serial": sim.serial, "tuning": tuning,
+            "steps": steps, "samples": args.samples, "timed_steps": steps * args.samples,
+            "wall_s": min(walls[k]),
+            "bond_steps_per_s": best, "worst_bond_steps_per_s": min(rates[k]),
+            "median_bond_steps_per_s": float(np.median(rates[k])),
+            "ratio_to_default": best / max(rates[0]),
+            "median_ratio_to_default": float(np.median(rates[k]) / np.median(rates[0])),
+            "ns_per_bond_step": 1e9 / best,
+            "bytes_per_bond": sim.bytes_per_bond(),
+            "history_per_bond": sim.history_size,
+            "bytes_moved_per_bond_step": bytes_moved_per_bond_step(sim),
+            "dt": dt, "dt_crit_estimate": dt_crit, "build_s": build_s, "compile_s": compile_s,
+            "loadavg_1min": os.getloadavg()[0],
+            "kinetic_energy_end": diag["kinetic_energy"],
+        })
+    return rows
 
 
-def run_worker(bonds: int, law: str, args, tuning=()) -> dict:
+def run_worker(bonds: int, law: str, args) -> list[dict]:
     cmd = [sys.executable, os.path.abspath(__file__), "--worker", "--bonds", str(bonds),
            "--law", law, "--lattice", args.lattice, "--arch", args.arch,
-           "--repeats", str(args.repeats), "--loop-s", str(args.loop_s),
+           "--samples", str(args.samples), "--sample-s", str(args.sample_s),
            "--min-steps", str(args.min_steps), "--max-steps", str(args.max_steps),
            "--accumulate", args.accumulate, "--hist-layout", args.hist_layout,
            "--serial-below", str(args.serial_below)]
     if args.steps:
         cmd += ["--steps", str(args.steps)]
-    for t in tuning:
-        cmd += ["--tuning", t]
+    if args.ablate:
+        cmd += ["--ablate"]
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
-    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("[{")]
     if proc.returncode != 0 or not lines:
         raise RuntimeError(f"tibpm worker failed ({bonds} bonds, {law}):\n"
                            + (proc.stdout + proc.stderr)[-3000:])
@@ -262,7 +302,7 @@ def run_lammps(bonds: int, ranks: int, lattice: str) -> dict | None:
 
 # ---------------------------------------------------------------- report
 def fmt_table(rows, bw) -> str:
-    out = ["| code | law | bonds | ranks/threads | steps | bond-steps/s | ns/bond-step | "
+    out = ["| code | law | bonds | ranks/threads | timed steps | bond-steps/s | ns/bond-step | "
            "B/bond state | B/bond-step moved | % of BW limit | vs LAMMPS 1 rank | "
            "vs LAMMPS 2 ranks |",
            "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
@@ -272,7 +312,7 @@ def fmt_table(rows, bw) -> str:
             par = (f"{r['threads']} threads" if r.get("threads") else r["arch"])
         frac = r.get("bandwidth_fraction")
         out.append(
-            f"| {r['code']} | {r['law']} | {r['bonds']} | {par} | {r['steps']} | "
+            f"| {r['code']} | {r['law']} | {r['bonds']} | {par} | {r.get('timed_steps', r['steps'])} | "
             f"{r['bond_steps_per_s']:.3e} | {1e9 / r['bond_steps_per_s']:.1f} | "
             f"{r.get('bytes_per_bond', '') or ''} | "
             f"{('%.0f' % r['bytes_moved_per_bond_step']) if r.get('bytes_moved_per_bond_step') else ''} | "
@@ -315,29 +355,31 @@ def parse_sizes(text: str) -> list[int]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--sizes", default="1e4,1e5,1e6", help="target bond counts, comma separated")
+    ap.add_argument("--sizes", default="1e4,3e4,1e5,3e5,1e6", help="target bond counts, comma separated")
     ap.add_argument("--laws", default="elastic,maxwell")
     ap.add_argument("--lattice", choices=["cubic", "fcc"], default="cubic")
     ap.add_argument("--arch", default="cpu", choices=["cpu", "cuda", "vulkan", "gpu"])
     ap.add_argument("--ranks", default="1,2", help="LAMMPS MPI ranks, comma separated")
     ap.add_argument("--no-lammps", action="store_true")
     ap.add_argument("--json", action="store_true", help="print the rows as JSON objects, one a line")
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--loop-s", type=float, default=2.0, help="target seconds per timed loop")
-    ap.add_argument("--steps", type=int, default=0, help="fixed timed steps (default: from --loop-s)")
-    ap.add_argument("--min-steps", type=int, default=20)
+    ap.add_argument("--samples", type=int, default=6,
+                    help="timed samples per tibpm variant (best reported, median kept)")
+    ap.add_argument("--sample-s", type=float, default=0.5, help="target seconds per sample")
+    ap.add_argument("--steps", type=int, default=0, help="fixed steps per sample (default: from --sample-s)")
+    ap.add_argument("--lammps-repeats", type=int, default=2, help="LAMMPS runs per size and ranks (best kept)")
+    ap.add_argument("--min-steps", type=int, default=3)
     ap.add_argument("--max-steps", type=int, default=2000)
     ap.add_argument("--accumulate", choices=["auto", "atomic", "gather"], default="auto")
-    ap.add_argument("--hist-layout", choices=["auto", "bond", "channel"], default="auto")
+    ap.add_argument("--hist-layout", choices=["auto", "bond", "channel", "block"], default="auto")
     ap.add_argument("--serial-below", type=int, default=4000)
     ap.add_argument("--ablate", action="store_true",
-                    help="also time each code choice switched off (accumulate, layout, TUNING)")
+                    help="also time each code choice switched away from the default, interleaved "
+                         "in the same process (the gain of each)")
     ap.add_argument("--no-bandwidth", action="store_true")
     # worker mode (one size, one law, this process)
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--bonds", type=int, default=100_000, help=argparse.SUPPRESS)
     ap.add_argument("--law", default="elastic", help=argparse.SUPPRESS)
-    ap.add_argument("--tuning", action="append", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
 
     if args.worker:
@@ -361,33 +403,33 @@ def main(argv=None) -> int:
     for size in sizes:
         size_rows = []
         for law in laws:
-            r = run_worker(size, law, args)
-            size_rows.append(r)
+            wrows = run_worker(size, law, args)
+            size_rows += wrows
+            r = wrows[0]
             print(f"# {r['code']} {law} {r['bonds']} bonds: {r['bond_steps_per_s']:.3e} "
-                  f"bond-steps/s", file=sys.stderr, flush=True)
-            if args.ablate:
-                variants = [("accumulate=atomic", dict(accumulate="atomic"), ()),
-                            ("accumulate=gather", dict(accumulate="gather"), ()),
-                            ("hist_layout=bond", dict(hist_layout="bond"), ()),
-                            ("hist_layout=channel", dict(hist_layout="channel"), ())]
-                variants += [(f"{k}=off", {}, (f"{k}=0",)) for k in ("fuse", "hoist_coef", "one_sqrt")]
-                for name, over, tuning in variants:
-                    a2 = argparse.Namespace(**{**vars(args), **over})
-                    rv = run_worker(size, law, a2, tuning)
-                    rv["variant"] = name
-                    rv["ratio_to_default"] = rv["bond_steps_per_s"] / r["bond_steps_per_s"]
-                    size_rows.append(rv)
-                    print(f"#   {name}: {rv['bond_steps_per_s']:.3e} "
-                          f"({rv['ratio_to_default']:.3f} x default)", file=sys.stderr, flush=True)
+                  f"bond-steps/s (lanes {r['lanes']})", file=sys.stderr, flush=True)
+            for rv in wrows[1:]:
+                print(f"#   {rv['variant']}: {rv['bond_steps_per_s']:.3e} "
+                      f"({rv['ratio_to_default']:.3f} x default, median "
+                      f"{rv['median_ratio_to_default']:.3f} x)", file=sys.stderr, flush=True)
         lam = {}
         if have_lammps:
-            for ranks in ranks_list:
-                lr = run_lammps(size, ranks, args.lattice)
-                if lr:
-                    lam[ranks] = lr
-                    size_rows.append(lr)
-                    print(f"# lammps {ranks} ranks {lr['bonds']} bonds: "
-                          f"{lr['bond_steps_per_s']:.3e} bond-steps/s", file=sys.stderr, flush=True)
+            runs = {ranks: [] for ranks in ranks_list}
+            for _ in range(args.lammps_repeats):
+                for ranks in ranks_list:
+                    lr = run_lammps(size, ranks, args.lattice)
+                    if lr:
+                        runs[ranks].append(lr)
+            for ranks, rl in runs.items():
+                if rl:
+                    best = max(rl, key=lambda q: q["bond_steps_per_s"])
+                    best = {**best, "repeats": len(rl), "variant": "default",
+                            "worst_bond_steps_per_s": min(q["bond_steps_per_s"] for q in rl)}
+                    lam[ranks] = best
+                    size_rows.append(best)
+                    print(f"# lammps {ranks} ranks {best['bonds']} bonds: "
+                          f"{best['bond_steps_per_s']:.3e} bond-steps/s (best of {len(rl)})",
+                          file=sys.stderr, flush=True)
         for r in size_rows:
             if r["code"] == "tibpm":
                 for ranks, lr in lam.items():
@@ -398,7 +440,7 @@ def main(argv=None) -> int:
                     r["bandwidth_limit_bond_steps_per_s"] = lim
                     r["bandwidth_fraction"] = r["bond_steps_per_s"] / lim
         rows += size_rows
-    main_rows = [r for r in rows if "variant" not in r]
+    main_rows = [r for r in rows if r.get("variant", "default") == "default"]
     if args.json:
         for r in rows:
             print(json.dumps(r))
@@ -415,11 +457,14 @@ def main(argv=None) -> int:
     for line in checks(main_rows):
         print("- " + line)
     if args.ablate:
-        print("\nablation (each choice switched away from the default, same size and law):")
+        print("\nablation (one code choice switched away from the default, interleaved samples "
+              "in one process; best and median ratio to the default):")
+        print("| law | bonds | variant | bond-steps/s | x default (best) | x default (median) |")
+        print("|---|---:|---|---:|---:|---:|")
         for r in rows:
-            if "variant" in r:
-                print(f"- {r['law']} {r['bonds']} bonds, {r['variant']}: "
-                      f"{r['bond_steps_per_s']:.3e} bond-steps/s = {r['ratio_to_default']:.3f} x default")
+            if r["code"] == "tibpm" and r.get("variant") != "default":
+                print(f"| {r['law']} | {r['bonds']} | {r['variant']} | {r['bond_steps_per_s']:.3e} | "
+                      f"{r['ratio_to_default']:.3f} | {r['median_ratio_to_default']:.3f} |")
     print(f"\n(total benchmark time {time.perf_counter() - t_start:.0f} s)")
     return 0
 
