@@ -355,18 +355,19 @@ def parse_sizes(text: str) -> list[int]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--sizes", default="1e4,3e4,1e5,3e5,1e6", help="target bond counts, comma separated")
+    ap.add_argument("--sizes", default="1e4,1e5,3e5,1e6", help="target bond counts, comma separated")
     ap.add_argument("--laws", default="elastic,maxwell")
     ap.add_argument("--lattice", choices=["cubic", "fcc"], default="cubic")
     ap.add_argument("--arch", default="cpu", choices=["cpu", "cuda", "vulkan", "gpu"])
     ap.add_argument("--ranks", default="1,2", help="LAMMPS MPI ranks, comma separated")
     ap.add_argument("--no-lammps", action="store_true")
     ap.add_argument("--json", action="store_true", help="print the rows as JSON objects, one a line")
-    ap.add_argument("--samples", type=int, default=6,
+    ap.add_argument("--samples", type=int, default=5,
                     help="timed samples per tibpm variant (best reported, median kept)")
-    ap.add_argument("--sample-s", type=float, default=0.5, help="target seconds per sample")
+    ap.add_argument("--sample-s", type=float, default=0.4, help="target seconds per sample")
     ap.add_argument("--steps", type=int, default=0, help="fixed steps per sample (default: from --sample-s)")
-    ap.add_argument("--lammps-repeats", type=int, default=2, help="LAMMPS runs per size and ranks (best kept)")
+    ap.add_argument("--rounds", type=int, default=2,
+                    help="rounds of (tibpm, LAMMPS) per size; each code keeps its best round")
     ap.add_argument("--min-steps", type=int, default=3)
     ap.add_argument("--max-steps", type=int, default=2000)
     ap.add_argument("--accumulate", choices=["auto", "atomic", "gather"], default="auto")
@@ -401,35 +402,48 @@ def main(argv=None) -> int:
             print(f"# LAMMPS not available: {str(exc)[:200]}", file=sys.stderr)
             have_lammps = False
     for size in sizes:
-        size_rows = []
-        for law in laws:
-            wrows = run_worker(size, law, args)
-            size_rows += wrows
-            r = wrows[0]
-            print(f"# {r['code']} {law} {r['bonds']} bonds: {r['bond_steps_per_s']:.3e} "
-                  f"bond-steps/s (lanes {r['lanes']})", file=sys.stderr, flush=True)
-            for rv in wrows[1:]:
-                print(f"#   {rv['variant']}: {rv['bond_steps_per_s']:.3e} "
-                      f"({rv['ratio_to_default']:.3f} x default, median "
-                      f"{rv['median_ratio_to_default']:.3f} x)", file=sys.stderr, flush=True)
-        lam = {}
-        if have_lammps:
-            runs = {ranks: [] for ranks in ranks_list}
-            for _ in range(args.lammps_repeats):
+        # rounds: tibpm (each law) then LAMMPS (each rank count), repeated; each code keeps its
+        # best round, so that both get the same chances at a quiet machine
+        tib = {law: [] for law in laws}
+        runs = {ranks: [] for ranks in ranks_list}
+        for rnd in range(args.rounds):
+            for law in laws:
+                wrows = run_worker(size, law, args if rnd == 0 else
+                                   argparse.Namespace(**{**vars(args), "ablate": False}))
+                tib[law].append(wrows)
+                r = wrows[0]
+                print(f"# round {rnd + 1}: tibpm {law} {r['bonds']} bonds: "
+                      f"{r['bond_steps_per_s']:.3e} bond-steps/s (median "
+                      f"{r['median_bond_steps_per_s']:.3e}, lanes {r['lanes']})",
+                      file=sys.stderr, flush=True)
+                for rv in wrows[1:]:
+                    print(f"#   {rv['variant']}: {rv['bond_steps_per_s']:.3e} "
+                          f"({rv['ratio_to_default']:.3f} x default, median "
+                          f"{rv['median_ratio_to_default']:.3f} x)", file=sys.stderr, flush=True)
+            if have_lammps:
                 for ranks in ranks_list:
                     lr = run_lammps(size, ranks, args.lattice)
                     if lr:
                         runs[ranks].append(lr)
-            for ranks, rl in runs.items():
-                if rl:
-                    best = max(rl, key=lambda q: q["bond_steps_per_s"])
-                    best = {**best, "repeats": len(rl), "variant": "default",
-                            "worst_bond_steps_per_s": min(q["bond_steps_per_s"] for q in rl)}
-                    lam[ranks] = best
-                    size_rows.append(best)
-                    print(f"# lammps {ranks} ranks {best['bonds']} bonds: "
-                          f"{best['bond_steps_per_s']:.3e} bond-steps/s (best of {len(rl)})",
-                          file=sys.stderr, flush=True)
+                        print(f"# round {rnd + 1}: lammps {ranks} ranks {lr['bonds']} bonds: "
+                              f"{lr['bond_steps_per_s']:.3e} bond-steps/s", file=sys.stderr,
+                              flush=True)
+        size_rows = []
+        for law in laws:
+            best = max(tib[law], key=lambda w: w[0]["bond_steps_per_s"])
+            main = {**best[0], "rounds": len(tib[law]),
+                    "round_rates": [w[0]["bond_steps_per_s"] for w in tib[law]]}
+            size_rows.append(main)
+            size_rows += tib[law][0][1:]  # the ablation rows (first round)
+        lam = {}
+        for ranks, rl in runs.items():
+            if rl:
+                best = max(rl, key=lambda q: q["bond_steps_per_s"])
+                best = {**best, "rounds": len(rl), "variant": "default",
+                        "round_rates": [q["bond_steps_per_s"] for q in rl],
+                        "worst_bond_steps_per_s": min(q["bond_steps_per_s"] for q in rl)}
+                lam[ranks] = best
+                size_rows.append(best)
         for r in size_rows:
             if r["code"] == "tibpm":
                 for ranks, lr in lam.items():

@@ -29,15 +29,19 @@ from .system import BondedSystem
 #: particle loop with the next step's kick and drift (two parallel loops per step, not three);
 #: ``hoist_coef``: the law coefficients are read once per bond, not once per channel update;
 #: ``one_sqrt``: turning a history vector into the new bond plane takes one square root;
-#: ``few_div``: reciprocals of the lengths and the lever-arm fraction r_i/(r_i + r_j) kept per
+#: ``few_div``: the geometry factor A/L and the lever-arm fraction r_i/(r_i + r_j) kept per
 #: bond, so that the bond function multiplies where it divided; ``batch``: bonds per iteration
 #: of the bond loop (unrolled straight-line code the compiler interleaves and partly
 #: vectorises); ``lanes``: below ``lanes_below`` bonds on a CPU, all steps of a call in one
 #: launch, one task per thread with spin barriers between the phases (work handed out in
 #: chunks of ``p_chunk`` particles and ``b_chunk`` batches) instead of the thread pool's
-#: start and wait for every parallel loop of every step.
+#: start and wait for every parallel loop of every step; ``arms_vector``: the plane turn of the
+#: history vectors of all arms of a channel as one vector operation; ``regs``: within a call,
+#: the gathered force and torque stay in registers between the closing and the opening
+#: half-kick (stored once, by the last loop).
 TUNING = {"fuse": True, "hoist_coef": True, "one_sqrt": True, "few_div": True, "batch": 8,
-          "lanes": True, "lanes_below": 50_000, "p_chunk": 512, "b_chunk": 64}
+          "lanes": True, "lanes_below": 50_000, "p_chunk": 512, "b_chunk": 64,
+          "arms_vector": True, "regs": True}
 
 
 class _HoistedCoefficients:
@@ -145,7 +149,7 @@ class Simulation:
             self.torque = ti.Vector.field(3, ti.f64, n)
             self.inv_inertia = ti.field(ti.f64, n)
         self.bond_ij = ti.Vector.field(2, ti.i32, nb)
-        # (rest length, bond radius, r_i / (r_i + r_j), 1 / rest length)
+        # (rest length L, bond radius R_b, r_i / (r_i + r_j), A / L = π R_b² / L)
         self.bond_geom = ti.Vector.field(4, ti.f64, nb)
         if hist_layout == "bond":
             self.hist = ti.field(ti.f64, (nb, self.history_size))
@@ -192,7 +196,9 @@ class Simulation:
         self.bond_ij.from_numpy(np.stack([system.bond_i, system.bond_j], 1).astype(np.int32))
         r_i, r_j = system.radius[system.bond_i], system.radius[system.bond_j]
         self.bond_geom.from_numpy(np.stack([system.rest_length, system.bond_radius,
-                                            r_i / (r_i + r_j), 1.0 / system.rest_length], 1))
+                                            r_i / (r_i + r_j),
+                                            np.pi * system.bond_radius ** 2
+                                            / system.rest_length], 1))
         self.box[None] = system.box_size.tolist()
         self.set_masses(system.mass, system.inertia)
         for gi, m in self.motions.items():
@@ -275,6 +281,8 @@ class Simulation:
             _, stress = self.law.make_channel_funcs(hist, coef)
         one_sqrt = tuning["one_sqrt"]
         few_div = tuning["few_div"]
+        arms_vector = tuning["arms_vector"]
+        regs = tuning["regs"]
         batch = int(tuning.get("batch", 1))
         n_full = self.system.n_bonds // batch
         n_batches = -(-self.system.n_bonds // batch)
@@ -305,7 +313,25 @@ class Simulation:
         @ti.func
         def turn_into_plane(b, off, n):
             # every history vector of a vector channel into the plane normal to n
-            for h in ti.static(range(hpc)):
+            if ti.static(arms_vector and one_sqrt and hpc > 1):
+                # all arms at once: the squared norms, then the hpc divisions and square
+                # roots as one vector operation (which the compiler packs into SIMD)
+                o2 = ti.Vector([0.0] * hpc, dt=ti.f64)
+                n2 = ti.Vector([0.0] * hpc, dt=ti.f64)
+                dn = ti.Vector([0.0] * hpc, dt=ti.f64)
+                for h in ti.static(range(hpc)):
+                    base = off + 3 * h
+                    old = vec(hist[b, base], hist[b, base + 1], hist[b, base + 2])
+                    dn[h] = old.dot(n)
+                    o2[h] = old.norm_sqr()
+                    n2[h] = (old - dn[h] * n).norm_sqr()
+                ok = n2 > 0.0
+                scale = ti.sqrt(ti.select(ok, o2, 1.0) / ti.select(ok, n2, 1.0))
+                for h in ti.static(range(hpc)):
+                    base = off + 3 * h
+                    for c in ti.static(range(3)):
+                        hist[b, base + c] = (hist[b, base + c] - dn[h] * n[c]) * scale[h]
+            for h in ti.static(range(0 if (arms_vector and one_sqrt and hpc > 1) else hpc)):
                 base = off + 3 * h
                 old = vec(hist[b, base], hist[b, base + 1], hist[b, base + 2])
                 new = old - old.dot(n) * n
@@ -352,7 +378,7 @@ class Simulation:
             g_n = area / rest
             if ti.static(few_div):
                 n = d * (1.0 / dist)
-                g_n = area * geom[3]
+                g_n = geom[3]
             ext = dist - rest
             de_n = ext - hist[b, 0]
             hist[b, 0] = ext
@@ -398,7 +424,7 @@ class Simulation:
                 turn_into_plane(b, off_b, n)
                 g_b = inertia_b / rest
                 if ti.static(few_div):
-                    g_b = inertia_b * geom[3]
+                    g_b = geom[3] * (0.25 * rb * rb)
                 m_b = g_b * vector_channel(b, off_b, dth_b)
                 m_t = (alpha * 2.0 * g_b) * update(b, off_tw, 1, dw_n * dt) * n
                 torque_i += m_b + m_t
@@ -416,7 +442,7 @@ class Simulation:
                     torque[j] += torque_j
 
         @ti.func
-        def gather_forces(p):
+        def gathered(p):
             # the particle's force and torque: the sum over its bonds' buffers (gather mode)
             fp = vec(0.0, 0.0, 0.0)
             tp = vec(0.0, 0.0, 0.0)
@@ -431,6 +457,11 @@ class Simulation:
                     fp -= bond_force_buf[b]
                     if ti.static(rot):
                         tp += bond_torque_j[b]
+            return fp, tp
+
+        @ti.func
+        def gather_forces(p):
+            fp, tp = gathered(p)
             f[p] = fp
             if ti.static(rot):
                 torque[p] = tp
@@ -441,6 +472,34 @@ class Simulation:
                 v[p] += (0.5 * dt * inv_mass[p]) * f[p]
                 if ti.static(rot):
                     w[p] += (0.5 * dt * inv_inertia[p]) * torque[p]
+
+        @ti.func
+        def kick_with(p, dt, fp, tp):
+            if g_prescribed[group[p]] == 0:
+                v[p] += (0.5 * dt * inv_mass[p]) * fp
+                if ti.static(rot):
+                    w[p] += (0.5 * dt * inv_inertia[p]) * tp
+
+        @ti.func
+        def close_open(p, dt, t_new, close):
+            # gather mode, fused: the closing half-kick of the previous step and this step's
+            # kick and drift with the gathered force and torque kept in registers (stored to
+            # f, torque only by the closing loop of a call)
+            fp = f[p]
+            tp = vec(0.0, 0.0, 0.0)
+            if ti.static(rot):
+                tp = torque[p]
+            if close:
+                fp, tp = gathered(p)
+                kick_with(p, dt, fp, tp)
+            gi = group[p]
+            if g_prescribed[gi] == 1:
+                x_new = x_ref[p] + displacement(gi, t_new)
+                v[p] = (x_new - x[p]) / dt
+                x[p] = x_new
+            else:
+                kick_with(p, dt, fp, tp)
+                x[p] += dt * v[p]
 
         @ti.func
         def kick_drift(p, dt, t_new):
@@ -479,9 +538,12 @@ class Simulation:
             # one step left open: the closing half-kick (and force gather) is done by the next
             # call's particle loop (close_previous = 1) or by close_step
             for p in range(n_particles):
-                if close_previous:
-                    end_kick(p, dt)
-                kick_drift(p, dt, t_new)
+                if ti.static(gather and regs):
+                    close_open(p, dt, t_new, close_previous != 0)
+                else:
+                    if close_previous:
+                        end_kick(p, dt)
+                    kick_drift(p, dt, t_new)
             if ti.static(batch > 1):
                 # whole batches unrolled (straight-line code over 8 bonds, which the compiler
                 # interleaves and partly vectorises); the last iteration takes the remainder
@@ -630,9 +692,12 @@ class Simulation:
                         if c >= n_pchunks:
                             break
                         for p in range(c * p_chunk, ti.min((c + 1) * p_chunk, n_particles)):
-                            if close:
-                                end_kick(p, dt)
-                            kick_drift(p, dt, t_new)
+                            if ti.static(gather and regs):
+                                close_open(p, dt, t_new, close)
+                            else:
+                                if close:
+                                    end_kick(p, dt)
+                                kick_drift(p, dt, t_new)
                     m += 1
                     bar += 1
                     barrier(bar)
