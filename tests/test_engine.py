@@ -264,3 +264,16 @@ def test_interrupted_write_leaves_no_file(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         write_record(ds, tmp_path / "r.nc")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_scene_name_finds_the_checkout_scenes_folder(monkeypatch):
+    """NAME finds ./scenes/NAME.toml first; the repository's scenes/ holds user scenes."""
+    from pathlib import Path
+
+    from tibpm.scene import load_scene
+
+    monkeypatch.chdir(Path(__file__).resolve().parents[1])
+    scene = load_scene("rheometer_burgers")
+    assert scene.runner == "oscillatory_shear" and scene.law_name == "burgers"
+    assert scene.source.endswith("scenes/rheometer_burgers.toml")
+    assert load_scene("rheometer_compression")["run"]["mode"] == "compression"
