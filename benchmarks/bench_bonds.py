@@ -349,6 +349,30 @@ def checks(rows) -> list[str]:
     return lines
 
 
+def report(rows, info, bw, ablate) -> None:
+    main_rows = [r for r in rows if r.get("variant", "default") == "default"]
+    print(f"machine: {info['cpu_model']}, {info['logical_cpus']} logical CPUs; "
+          f"python {info['python']}")
+    if bw:
+        print(f"memory bandwidth (numpy, {bw['threads']} threads, {bw['mib_per_array']} MiB "
+              f"arrays): copy {bw['copy_GBps']:.1f} GB/s, triad {bw['triad_GBps']:.1f} GB/s")
+    lam_rows = [r for r in rows if r["code"] == "lammps"]
+    if lam_rows:
+        print(f"LAMMPS {lam_rows[0]['lammps_version']}, bond_style bpm/rotational")
+    print(fmt_table(main_rows, bw))
+    for line in checks(main_rows):
+        print("- " + line)
+    if ablate:
+        print("\nablation (one code choice switched away from the default, interleaved samples "
+              "in one process; best and median ratio to the default):")
+        print("| law | bonds | variant | bond-steps/s | x default (best) | x default (median) |")
+        print("|---|---:|---|---:|---:|---:|")
+        for r in rows:
+            if r["code"] == "tibpm" and r.get("variant") != "default":
+                print(f"| {r['law']} | {r['bonds']} | {r['variant']} | {r['bond_steps_per_s']:.3e} | "
+                      f"{r['ratio_to_default']:.3f} | {r['median_ratio_to_default']:.3f} |")
+
+
 def parse_sizes(text: str) -> list[int]:
     return [int(float(s)) for s in text.split(",") if s.strip()]
 
@@ -377,6 +401,9 @@ def main(argv=None) -> int:
                     help="also time each code choice switched away from the default, interleaved "
                          "in the same process (the gain of each)")
     ap.add_argument("--no-bandwidth", action="store_true")
+    ap.add_argument("--save", metavar="FILE", help="also write the rows as JSON lines to FILE")
+    ap.add_argument("--from-json", metavar="FILE",
+                    help="print the table and checks of rows saved by --json or --save")
     # worker mode (one size, one law, this process)
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--bonds", type=int, default=100_000, help=argparse.SUPPRESS)
@@ -385,6 +412,12 @@ def main(argv=None) -> int:
 
     if args.worker:
         print(json.dumps(worker(args)), flush=True)
+        return 0
+
+    if args.from_json:
+        rows = [json.loads(ln) for ln in open(args.from_json) if ln.startswith("{")]
+        report(rows, rows[0].get("machine", machine()), rows[0].get("stream"), args.ablate
+               or any(r.get("variant", "default") != "default" for r in rows))
         return 0
 
     t_start = time.perf_counter()
@@ -454,31 +487,17 @@ def main(argv=None) -> int:
                     r["bandwidth_limit_bond_steps_per_s"] = lim
                     r["bandwidth_fraction"] = r["bond_steps_per_s"] / lim
         rows += size_rows
-    main_rows = [r for r in rows if r.get("variant", "default") == "default"]
+    for r in rows:
+        r["machine"], r["stream"] = info, bw
+    if args.save:
+        with open(args.save, "w") as fh:
+            for r in rows:
+                fh.write(json.dumps(r) + "\n")
     if args.json:
         for r in rows:
             print(json.dumps(r))
         return 0
-    print(f"machine: {info['cpu_model']}, {info['logical_cpus']} logical CPUs; "
-          f"python {info['python']}")
-    if bw:
-        print(f"memory bandwidth (numpy, {bw['threads']} threads, {bw['mib_per_array']} MiB "
-              f"arrays): copy {bw['copy_GBps']:.1f} GB/s, triad {bw['triad_GBps']:.1f} GB/s")
-    lam_rows = [r for r in rows if r["code"] == "lammps"]
-    if lam_rows:
-        print(f"LAMMPS {lam_rows[0]['lammps_version']}, bond_style bpm/rotational")
-    print(fmt_table(main_rows, bw))
-    for line in checks(main_rows):
-        print("- " + line)
-    if args.ablate:
-        print("\nablation (one code choice switched away from the default, interleaved samples "
-              "in one process; best and median ratio to the default):")
-        print("| law | bonds | variant | bond-steps/s | x default (best) | x default (median) |")
-        print("|---|---:|---|---:|---:|---:|")
-        for r in rows:
-            if r["code"] == "tibpm" and r.get("variant") != "default":
-                print(f"| {r['law']} | {r['bonds']} | {r['variant']} | {r['bond_steps_per_s']:.3e} | "
-                      f"{r['ratio_to_default']:.3f} | {r['median_ratio_to_default']:.3f} |")
+    report(rows, info, bw, args.ablate)
     print(f"\n(total benchmark time {time.perf_counter() - t_start:.0f} s)")
     return 0
 

@@ -35,13 +35,15 @@ from .system import BondedSystem
 #: vectorises); ``lanes``: below ``lanes_below`` bonds on a CPU, all steps of a call in one
 #: launch, one task per thread with spin barriers between the phases (work handed out in
 #: chunks of ``p_chunk`` particles and ``b_chunk`` batches) instead of the thread pool's
-#: start and wait for every parallel loop of every step; ``arms_vector``: the plane turn of the
+#: start and wait for every parallel loop of every step (if the lanes wait more than
+#: ``lanes_spin_budget`` spins per barrier, another load shares the cores: the next
+#: ``lanes_cooldown`` calls take the pool path); ``arms_vector``: the plane turn of the
 #: history vectors of all arms of a channel as one vector operation; ``regs``: within a call,
 #: the gathered force and torque stay in registers between the closing and the opening
 #: half-kick (stored once, by the last loop).
 TUNING = {"fuse": True, "hoist_coef": True, "one_sqrt": True, "few_div": True, "batch": 8,
           "lanes": True, "lanes_below": 50_000, "p_chunk": 512, "b_chunk": 64,
-          "arms_vector": True, "regs": True}
+          "arms_vector": True, "regs": True, "lanes_spin_budget": 20_000, "lanes_cooldown": 20}
 
 
 class _HoistedCoefficients:
@@ -106,6 +108,7 @@ class Simulation:
         from .runtime import taichi_info
 
         on_cpu = taichi_info().get("arch", "x64") in ("x64", "arm64", "cpu")
+        self._on_cpu = on_cpu
         self.serial = system.n_bonds < serial_below and on_cpu
         # force accumulation: atomic adds into the particles' force and torque from the bond
         # loop, or (gather) per-bond force buffers summed per particle over a CSR list of its
@@ -209,8 +212,9 @@ class Simulation:
             lanes = TUNING["lanes"] and system.n_bonds < TUNING["lanes_below"]
         want_lanes = bool(lanes) and on_cpu and threads >= 2 and not self.serial
         self._lanes = threads if want_lanes else 1
-        # barrier arrivals (slot 0), chunk counters of 3 phases (slots 8, 16, 24)
-        self._sync = ti.field(ti.i64, 32)
+        # barrier arrivals (slot 0), chunk counters of 3 phases (slots 8, 16, 24), total spins
+        # at barriers (slot 32)
+        self._sync = ti.field(ti.i64, 40)
         self._sync_err = ti.field(ti.i32, ())
         self._build_kernels(vec, rot, atomic_accumulate)
         self.lanes_ok = False
@@ -223,6 +227,8 @@ class Simulation:
             self._sync_err[None] = 0
         self._barriers = 0
         self._phases = 0
+        self._spins_seen = 0
+        self._lanes_cooldown = 0
         self.reset()
 
     # ----------------------------------------------------------------- parameters
@@ -283,7 +289,7 @@ class Simulation:
         few_div = tuning["few_div"]
         arms_vector = tuning["arms_vector"]
         regs = tuning["regs"]
-        batch = int(tuning.get("batch", 1))
+        batch = int(tuning.get("batch", 1)) if self._on_cpu else 1  # GPU: a bond per thread
         n_full = self.system.n_bonds // batch
         n_batches = -(-self.system.n_bonds // batch)
         n_coef = coef.shape[0]
@@ -645,8 +651,9 @@ class Simulation:
             while ti.atomic_add(sync[0], ti.i64(0)) < target * n_lanes:
                 spins += 1
                 if spins > ti.i64(spin_limit):
-                    sync_err[None] = 1
+                    spins += ti.i64(1 << 50)  # flags the error to step()
                     break
+            ti.atomic_add(sync[32], spins)  # total wait, read by step() after each call
 
         @ti.func
         def open_phase(m, lane):
@@ -746,19 +753,30 @@ class Simulation:
 
     # ----------------------------------------------------------------- stepping
     def step(self, n: int = 1):
-        """Advance ``n`` steps of Δt: one parallel kernel launch per step, or for small
-        samples (fewer than ``serial_below`` bonds, CPU) all n steps in one serial launch."""
+        """Advance ``n`` steps of Δt: one parallel kernel launch per step (plus one closing
+        loop), or on a CPU all n steps in one launch: serially for small samples (fewer than
+        ``serial_below`` bonds), on all threads with barriers between phases ("lanes") below
+        ``TUNING["lanes_below"]`` bonds."""
         dt, step_kernel = self.dt, self._step_kernel
         base_count, base_time = self.step_count, self.time
+        cooling = self._lanes_cooldown > 0
+        if cooling:
+            self._lanes_cooldown -= 1
         if self.serial:
             self._step_serial(dt, base_time, n)
-        elif self.lanes_ok and n > 0:
+        elif self.lanes_ok and n > 0 and not cooling:
             self._step_lanes(dt, base_time, n, 0, self._barriers, self._phases)
             self._barriers += 2 * n
             self._phases += 2 * n + 1
-            if self._sync_err[None]:
+            spins = int(self._sync[32])
+            if spins >= 1 << 50:
                 raise RuntimeError("step kernel: a thread waited too long at a barrier (are "
                                    "all CPU threads running?); construct with lanes=False")
+            waited, self._spins_seen = spins - self._spins_seen, spins
+            if waited > TUNING["lanes_spin_budget"] * 2 * n * self._lanes:
+                # another load shares the cores (a spinning lane then waits for a descheduled
+                # one): take the thread-pool path for a while, then try again
+                self._lanes_cooldown = TUNING["lanes_cooldown"]
         elif self.fused and n > 0:
             step_open = self._step_open
             for k in range(1, n + 1):
