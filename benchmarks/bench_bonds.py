@@ -217,6 +217,8 @@ def worker(args) -> list[dict]:
     model.TUNING.update(default_tuning)
     # warm-up, and steps per sample so that one sample lasts about --sample-s seconds
     sim0 = sims[0][1]
+    sim0.step(5)  # a call of several steps (compiles what step(2) did not)
+    ti.sync()
     t0 = time.perf_counter()
     sim0.step(5)
     ti.sync()
