@@ -157,7 +157,9 @@ def make_law(name: str):
 #: iteration, one launch per step)
 ABLATION = [
     ("original", {"atomic_accumulate": True, "lanes": False},
-     {"fuse": False, "hoist_coef": False, "one_sqrt": False, "few_div": False, "batch": 1}),
+     {"fuse": False, "hoist_coef": False, "one_sqrt": False, "few_div": False, "batch": 1,
+      "simd": 0}),
+    ("no SIMD lanes (batch 8)", {"hist_layout": "bond"}, {"simd": 0}),
     ("atomic adds", {"atomic_accumulate": True}, {}),
     ("hist channel-major", {"hist_layout": "channel"}, {}),
     ("hist 8-bond blocks", {"hist_layout": "block"}, {}),

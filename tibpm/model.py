@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import taichi as ti
 
-from .laws.base import BondLaw
+from .laws.base import BondLaw, held
 from .system import BondedSystem
 
 
@@ -43,7 +43,8 @@ from .system import BondedSystem
 #: half-kick (stored once, by the last loop).
 TUNING = {"fuse": True, "hoist_coef": True, "one_sqrt": True, "few_div": True, "batch": 8,
           "lanes": True, "lanes_below": 50_000, "p_chunk": 512, "b_chunk": 64,
-          "arms_vector": True, "regs": True, "lanes_spin_budget": 20_000, "lanes_cooldown": 20}
+          "arms_vector": True, "regs": True, "lanes_spin_budget": 20_000, "lanes_cooldown": 20,
+          "simd": 8, "simd_max_history": 16}
 
 
 class _HoistedCoefficients:
@@ -62,6 +63,48 @@ class _HoistedCoefficients:
         from taichi.lang import impl
 
         return impl.subscript(None, self.local, k)
+
+
+# ---- arithmetic on "lane vectors": a 3-vector of W bonds is a list of 3 Taichi W-vectors
+# (x, y and z of each bond). Plain Python, run at compile time inside the kernels: the same
+# operation on W bonds side by side, which LLVM's SLP vectoriser packs into SIMD instructions.
+_lv = held  # every intermediate W-vector held in a local variable
+
+
+def _lv_dot(a, b):
+    return _lv(a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
+
+
+def _lv_cross(a, b):
+    return [_lv(a[1] * b[2] - a[2] * b[1]), _lv(a[2] * b[0] - a[0] * b[2]),
+            _lv(a[0] * b[1] - a[1] * b[0])]
+
+
+def _lv_axpy(s, a, b):
+    """s a + b (s a W-vector or a scalar)."""
+    return [_lv(s * a[c] + b[c]) for c in range(3)]
+
+
+def _lv_scale(s, a):
+    return [_lv(s * a[c]) for c in range(3)]
+
+
+def _lv_sub(a, b):
+    return [_lv(a[c] - b[c]) for c in range(3)]
+
+
+def _lv_reject(a, n):
+    """a minus its component along the unit vectors n."""
+    return _lv_axpy(-_lv_dot(a, n), n, a)
+
+
+import warnings as _warnings
+
+# the compile-time helpers above and the laws' ``advance``/``stress_of`` are plain Python on
+# purpose; Taichi warns about every call of such a function from a kernel
+_warnings.filterwarnings("ignore", category=SyntaxWarning,
+                         message=r'.*Calling non-taichi function "(_lv\w*|advance|stress_of|'
+                                 r'lane_forces|lane_vector_channel)"')
 
 
 class InstabilityError(RuntimeError):
@@ -117,12 +160,6 @@ class Simulation:
         # bench_bonds.py, results/performance.md) for the arch.
         if atomic_accumulate is None:
             atomic_accumulate = not on_cpu
-        if hist_layout == "auto":
-            hist_layout = "bond" if on_cpu else "channel"
-        if hist_layout not in ("bond", "channel", "block"):
-            raise ValueError(f"hist_layout = {hist_layout!r}: expected 'auto', 'bond' or 'channel'")
-        self.accumulate = "atomic" if atomic_accumulate else "gather"
-        self.hist_layout = hist_layout
         n, nb = system.n_particles, system.n_bonds
         self.n_groups = int(max(system.group.max(initial=0), max(self.motions, default=0)) + 1)
         hpc = law.history_per_channel
@@ -137,6 +174,17 @@ class Simulation:
             self.layout["twisting"] = cursor
             cursor += hpc
         self.history_size = cursor
+        # bonds side by side in SIMD lanes (CPU, gather mode, short histories: with long ones
+        # the W bonds' histories overflow the registers), their history in 8-bond blocks
+        self.simd = (int(TUNING["simd"]) if on_cpu and not atomic_accumulate
+                     and self.history_size <= TUNING["simd_max_history"] else 0)
+        if hist_layout == "auto":
+            hist_layout = ("block" if self.simd > 1 else "bond") if on_cpu else "channel"
+        if hist_layout not in ("bond", "channel", "block"):
+            raise ValueError(f"hist_layout = {hist_layout!r}: expected 'auto', 'bond', 'channel' or "
+                             "'block'")
+        self.accumulate = "atomic" if atomic_accumulate else "gather"
+        self.hist_layout = hist_layout
 
         vec = ti.types.vector(3, ti.f64)
         self.x = ti.Vector.field(3, ti.f64, n)
@@ -290,6 +338,9 @@ class Simulation:
         arms_vector = tuning["arms_vector"]
         regs = tuning["regs"]
         batch = int(tuning.get("batch", 1)) if self._on_cpu else 1  # GPU: a bond per thread
+        if self.simd > 1:
+            batch = self.simd
+        history_size = self.history_size
         n_full = self.system.n_bonds // batch
         n_batches = -(-self.system.n_bonds // batch)
         n_coef = coef.shape[0]
@@ -447,6 +498,116 @@ class Simulation:
                     torque[i] += torque_i
                     torque[j] += torque_j
 
+        simd = self.simd
+        law = self.law
+
+        def lane_forces(xi, xj, vi, vj, wi, wj, hist_in, geom, c_law, box_v, dt):
+            # bond_force's arithmetic on W bonds side by side (plain Python on W-vectors, run
+            # at compile time): loaded values in, (history, force, torques) out
+            rest, rb, frac, g_n = geom
+            d = _lv_sub(xj, xi)
+            for a in range(3):
+                if periodic[a]:
+                    d[a] = _lv(d[a] - box_v[a] * ti.round(d[a] / box_v[a]))
+            hist_out = list(hist_in)
+            dist = _lv(ti.sqrt(_lv_dot(d, d)))
+            n = _lv_scale(_lv(1.0 / dist), d)
+            ext = _lv(dist - rest)
+            hist_out[0] = ext
+            new, s_n = law.advance(hist_in[off_n:off_n + hpc], ext - hist_in[0], c_law)
+            hist_out[off_n:off_n + hpc] = new
+            force = _lv_scale(_lv(g_n * s_n), n)
+            zero = 0.0 * dist
+            torque_i = torque_j = [zero, zero, zero]
+            if tangential or moments:
+                d_mid = _lv_axpy(-0.5 * dt, _lv_sub(vj, vi), d)
+                dist_mid = _lv(ti.sqrt(_lv_dot(d_mid, d_mid)))
+                n_mid = _lv_scale(_lv(1.0 / dist_mid), d_mid)
+            if tangential:
+                a_i = _lv(dist_mid * frac)
+                a_j = _lv(dist_mid - a_i)
+                v_rel = _lv_sub(_lv_axpy(1.0, vj, _lv_cross(wj, _lv_scale(-a_j, n_mid))),
+                                _lv_axpy(1.0, vi, _lv_cross(wi, _lv_scale(a_i, n_mid))))
+                du_t = _lv_reject(_lv_scale(dt, _lv_reject(v_rel, n_mid)), n)
+                s_t = lane_vector_channel(hist_in, hist_out, off_t, n, du_t, c_law)
+                f_t = _lv_scale(_lv(alpha * g_n), s_t)
+                force = _lv_axpy(1.0, f_t, force)
+                arm = _lv_cross(n, f_t)
+                torque_i = _lv_scale(a_i, arm)
+                torque_j = _lv_scale(a_j, arm)
+            if moments:
+                dw = _lv_sub(wj, wi)
+                dw_n = _lv_dot(dw, n_mid)
+                dth_b = _lv_reject(_lv_scale(dt, _lv_axpy(-dw_n, n_mid, dw)), n)
+                s_b = lane_vector_channel(hist_in, hist_out, off_b, n, dth_b, c_law)
+                new, s_tw = law.advance(hist_in[off_tw:off_tw + hpc], dw_n * dt, c_law)
+                hist_out[off_tw:off_tw + hpc] = new
+                g_b = _lv(g_n * (0.25 * rb * rb))
+                m = _lv_axpy(_lv(alpha * 2.0 * g_b * s_tw), n, _lv_scale(g_b, s_b))
+                torque_i = _lv_axpy(1.0, m, torque_i)
+                torque_j = _lv_sub(torque_j, m)
+            return hist_out, force, torque_i, torque_j
+
+        def lane_vector_channel(hist_in, hist_out, off, n, de, c_law):
+            # turn_into_plane and vector_channel on W bonds: the history vectors (slots
+            # off + 3 h + c) into the plane normal to n, magnitude kept, then advanced by de
+            turned = []
+            for h in range(hpc):
+                old = hist_in[off + 3 * h:off + 3 * h + 3]
+                new = _lv_reject(old, n)
+                n2 = _lv_dot(new, new)
+                ok = n2 > 0.0
+                scale = _lv(ti.sqrt(ti.select(ok, _lv_dot(old, old), 1.0)
+                                    / ti.select(ok, n2, 1.0)))
+                turned.append(_lv_scale(scale, new))
+            s = []
+            for c in range(3):
+                new, s_c = law.advance([turned[h][c] for h in range(hpc)], de[c], c_law)
+                for h in range(hpc):
+                    hist_out[off + 3 * h + c] = new[h]
+                s.append(s_c)
+            return s
+
+        particle_fields = (x, v, w) if rot else (x, v, v)
+
+        @ti.func
+        def bond_lanes(q, dt):
+            # bond_force of the W bonds q W .. q W + W - 1 side by side: every input loaded
+            # first, the arithmetic on W-vectors, every result stored last (no store between
+            # two loads the compiler cannot tell apart, so that it packs the arithmetic)
+            c_law = [coef[k] for k in ti.static(range(n_coef))]
+            bs = [q * simd + l for l in ti.static(range(simd))]
+            ii = [bond_ij[bs[l]][0] for l in ti.static(range(simd))]
+            jj = [bond_ij[bs[l]][1] for l in ti.static(range(simd))]
+            geom = [ti.Vector([bond_geom[bs[l]][k] for l in ti.static(range(simd))], dt=ti.f64)
+                    for k in ti.static(range(4))]
+            hist_in = [ti.Vector([hist[bs[l], k] for l in ti.static(range(simd))], dt=ti.f64)
+                       for k in ti.static(range(history_size))]
+            at_i = [[ti.Vector([fld[ii[l]][c] for l in ti.static(range(simd))], dt=ti.f64)
+                     for c in ti.static(range(3))] for fld in ti.static(particle_fields)]
+            at_j = [[ti.Vector([fld[jj[l]][c] for l in ti.static(range(simd))], dt=ti.f64)
+                     for c in ti.static(range(3))] for fld in ti.static(particle_fields)]
+            box_v = [box[None][a] for a in ti.static(range(3))]
+            hist_out, force, torque_i, torque_j = lane_forces(
+                at_i[0], at_j[0], at_i[1], at_j[1], at_i[2], at_j[2], hist_in, geom, c_law,
+                box_v, dt)
+            for l in ti.static(range(simd)):
+                for k in ti.static(range(history_size)):
+                    hist[bs[l], k] = hist_out[k][l]
+                bond_force_buf[bs[l]] = vec(force[0][l], force[1][l], force[2][l])
+                if ti.static(rot):
+                    bond_torque_i[bs[l]] = vec(torque_i[0][l], torque_i[1][l], torque_i[2][l])
+                    bond_torque_j[bs[l]] = vec(torque_j[0][l], torque_j[1][l], torque_j[2][l])
+
+        @ti.func
+        def bond_group(q, dt):
+            # the batch q of bonds: side by side (simd) or unrolled one after the other
+            if ti.static(simd > 1):
+                bond_lanes(q, dt)
+            else:
+                for l in ti.static(range(batch)):
+                    bond_force(q * batch + l, dt)
+
         @ti.func
         def gathered(p):
             # the particle's force and torque: the sum over its bonds' buffers (gather mode)
@@ -555,14 +716,31 @@ class Simulation:
                 # interleaves and partly vectorises); the last iteration takes the remainder
                 for q in range(n_batches):
                     if q < n_full:
-                        for l in ti.static(range(batch)):
-                            bond_force(q * batch + l, dt)
+                        bond_group(q, dt)
                     else:
                         for b in range(n_full * batch, nb):
                             bond_force(b, dt)
             else:
                 for b in range(nb):
                     bond_force(b, dt)
+
+        # the two phases of a pool step alone (benchmarks/bench_bonds.py --phases times them)
+        @ti.kernel
+        def bonds_only(dt: ti.f64):
+            for q in range(n_batches):
+                if q < n_full:
+                    bond_group(q, dt)
+                else:
+                    for b in range(n_full * batch, nb):
+                        bond_force(b, dt)
+
+        @ti.kernel
+        def particles_only(dt: ti.f64, t_new: ti.f64):
+            for p in range(n_particles):
+                close_open(p, dt, t_new, True)
+
+        self._bonds_only = bonds_only if batch > 1 else None
+        self._particles_only = particles_only if gather and regs else None
 
         @ti.kernel
         def close_step(dt: ti.f64):
@@ -672,8 +850,7 @@ class Simulation:
             if ti.static(batch > 1):
                 for q in range(c * b_chunk, ti.min((c + 1) * b_chunk, n_batches)):
                     if q < n_full:
-                        for l in ti.static(range(batch)):
-                            bond_force(q * batch + l, dt)
+                        bond_group(q, dt)
                     else:
                         for b in range(n_full * batch, nb):
                             bond_force(b, dt)

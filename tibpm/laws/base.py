@@ -7,6 +7,14 @@ import numpy as np
 INTEGRATORS = ("exponential", "trapezoidal")
 
 
+def held(e):
+    """A Taichi value held in a local variable: for the plain-Python arithmetic of
+    :meth:`BondLaw.advance`, whose expressions would otherwise be re-emitted at every use."""
+    from taichi.lang import impl
+
+    return impl.expr_init(e)
+
+
 class BondLaw:
     """A linear viscoelastic bond law.
 
@@ -42,11 +50,44 @@ class BondLaw:
         at step ``dt``: what sets the stable time step."""
         raise NotImplementedError
 
+    def advance(self, h: list, de, coef) -> tuple[list, object]:
+        """One step of one channel, written as plain arithmetic on Taichi values (called at
+        compile time inside kernels, so the same code serves one bond or a vector of bonds):
+        ``h`` the channel's ``history_per_channel`` values (scalars, or vectors holding that slot
+        of several bonds), ``de`` the strain increment (m or rad, same shape), ``coef`` the
+        step coefficients (indexable, scalars). Returns (new history values, new generalised
+        stress); nothing is read or written here."""
+        raise NotImplementedError
+
+    def stress_of(self, h: list):
+        """The generalised stress held by a channel's history values ``h``."""
+        raise NotImplementedError
+
     def make_channel_funcs(self, hist, coef):
         """Taichi functions ``update(b, off, stride, de) -> s`` (advance one channel of bond b,
         whose history scalar h sits at ``hist[b, off + h*stride]``, by the strain increment
-        ``de``, returning the new generalised stress) and ``stress(b, off, stride) -> s``."""
-        raise NotImplementedError
+        ``de``, returning the new generalised stress) and ``stress(b, off, stride) -> s``, both
+        built on :meth:`advance` and :meth:`stress_of`."""
+        import taichi as ti
+
+        hpc = self.history_per_channel
+        advance, stress_of = self.advance, self.stress_of
+        n_coef = coef.shape[0] if hasattr(coef, "shape") else coef.size
+
+        @ti.func
+        def update(b, off, stride, de):
+            c = [coef[k] for k in ti.static(range(n_coef))]
+            h = [hist[b, off + k * stride] for k in ti.static(range(hpc))]
+            new, s = advance(h, de, c)
+            for k in ti.static(range(hpc)):
+                hist[b, off + k * stride] = new[k]
+            return s
+
+        @ti.func
+        def stress(b, off, stride):
+            return stress_of([hist[b, off + k * stride] for k in ti.static(range(hpc))])
+
+        return update, stress
 
     def describe(self) -> str:
         pars = ", ".join(f"{k}={v}" for k, v in self.params.items())

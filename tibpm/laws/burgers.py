@@ -7,7 +7,7 @@ import math
 import numpy as np
 import taichi as ti
 
-from .base import BondLaw, split_arms_for_stability
+from .base import BondLaw, held, split_arms_for_stability
 
 
 _RATE_MAX = 1e306  # modal rates (1/s) stay below this: a subnormal μ gives no inf/inf
@@ -144,18 +144,11 @@ class BurgersLaw(BondLaw):
         spring, dashpot = split_arms_for_stability(arms["k"], arms["mu"], dt, self.integrator)
         return spring + float(arms["k_e"]), dashpot
 
-    def make_channel_funcs(self, hist, coef):
-        @ti.func
-        def update(b, off, stride, de):
-            s = hist[b, off]
-            u = hist[b, off + stride]
-            s_new = coef[0] * s + coef[1] * u + coef[4] * de
-            hist[b, off + stride] = coef[2] * s + coef[3] * u + coef[5] * de
-            hist[b, off] = s_new
-            return s_new
+    def advance(self, h, de, coef):
+        s, u = h
+        s_new = held(coef[0] * s + coef[1] * u + coef[4] * de)
+        u_new = held(coef[2] * s + coef[3] * u + coef[5] * de)
+        return [s_new, u_new], s_new
 
-        @ti.func
-        def stress(b, off, stride):
-            return hist[b, off]
-
-        return update, stress
+    def stress_of(self, h):
+        return h[0]

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import taichi as ti
 
-from .base import BondLaw, arm_coefficients, split_arms_for_stability
+from .base import BondLaw, held, arm_coefficients, split_arms_for_stability
 
 
 class MaxwellLaw(BondLaw):
@@ -46,31 +46,18 @@ class MaxwellLaw(BondLaw):
         spring, dashpot = split_arms_for_stability(self.k, self.mu, dt, self.integrator)
         return spring + self.k_e, dashpot
 
-    def make_channel_funcs(self, hist, coef):
-        n_arms = self.n_arms
-        has_spring = self.has_spring
+    def advance(self, h, de, coef):
+        n = self.n_arms
+        new = [held(coef[arm] * h[arm] + coef[n + arm] * de) for arm in range(n)]
+        if self.has_spring:
+            new.append(held(h[n] + coef[2 * n] * de))
+        return new, self.stress_of(new)
 
-        @ti.func
-        def update(b, off, stride, de):
-            s = 0.0
-            for arm in ti.static(range(n_arms)):
-                h = coef[arm] * hist[b, off + arm * stride] + coef[n_arms + arm] * de
-                hist[b, off + arm * stride] = h
-                s += h
-            if ti.static(has_spring):
-                h = hist[b, off + n_arms * stride] + coef[2 * n_arms] * de
-                hist[b, off + n_arms * stride] = h
-                s += h
-            return s
-
-        @ti.func
-        def stress(b, off, stride):
-            s = 0.0
-            for arm in ti.static(range(n_arms + (1 if has_spring else 0))):
-                s += hist[b, off + arm * stride]
-            return s
-
-        return update, stress
+    def stress_of(self, h):
+        s = h[0]
+        for value in h[1:]:
+            s = s + value
+        return s
 
 
 class ElasticLaw(MaxwellLaw):
