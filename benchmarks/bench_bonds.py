@@ -157,7 +157,7 @@ def make_law(name: str):
 #: iteration, one launch per step)
 ABLATION = [
     ("original", {"atomic_accumulate": True, "lanes": False},
-     {"fuse": False, "hoist_coef": False, "one_sqrt": False, "few_div": False, "batch": 1,
+     {"fuse": False, "hoist_coef": False, "few_div": False, "batch": 1,
       "simd": 0}),
     ("no SIMD lanes (batch 8)", {"hist_layout": "bond"}, {"simd": 0}),
     ("atomic adds", {"atomic_accumulate": True}, {}),
@@ -167,7 +167,6 @@ ABLATION = [
     ("batch 1", {}, {"batch": 1}),
     ("no fuse", {}, {"fuse": False}),
     ("no hoist_coef", {}, {"hoist_coef": False}),
-    ("no one_sqrt", {}, {"one_sqrt": False}),
     ("no few_div", {}, {"few_div": False}),
 ]
 

@@ -182,6 +182,52 @@ def test_rigid_motion_makes_no_bond_force(taichi):
     assert worst_t < 1e-9 * f_one_percent * R
 
 
+def test_shear_and_bending_history_turn_with_the_bond(taichi):
+    """A bond holding a shear force and a bending moment (stress 1e5 Pa in y and z) turned
+    rigidly by 0.5 rad about z, normal to the bond, in 2000 kinematic steps: force and moment
+    are the turned ones to 1e-6 (the history turns with the smallest rotation from the old to
+    the new axis, exact for this turn; a projection onto the new plane with the magnitude
+    kept is off by 2.5e-5 here). The remaining error is the chord-velocity error of the
+    kinematic turn, ~3e-8 of a bond length."""
+    from tibpm.model import Simulation
+
+    system = two_particles()
+    law = make_law("elastic", {"k": K})
+    n, dt, theta = 2000, 1e-6, 0.5
+    sim = Simulation(system, law, dt, alpha=0.4, tangential=True, moments=True)
+    hist = sim.hist.to_numpy()
+    stress = np.array([0.0, 1.0e5, 2.0e5])
+    hist[0, sim.layout["tangential"]:sim.layout["tangential"] + 3] = stress
+    hist[0, sim.layout["bending"]:sim.layout["bending"] + 3] = stress[[0, 2, 1]]
+    sim.hist.from_numpy(hist)
+    x0 = system.position
+    c = x0.mean(0)
+    omega = theta / (n * dt)
+
+    def placed(k):
+        th = theta * k / n
+        rot = np.array([[math.cos(th), -math.sin(th), 0], [math.sin(th), math.cos(th), 0],
+                        [0, 0, 1]])
+        return (x0 - c) @ rot.T + c, rot
+
+    prev, _ = placed(0)
+    sim.compute_forces()
+    st0 = sim.state()
+    for k in range(1, n + 1):
+        new, rot = placed(k)
+        sim.x.from_numpy(new)
+        sim.v.from_numpy((new - prev) / dt)
+        sim.w.from_numpy(np.tile([0.0, 0.0, omega], (2, 1)))
+        sim.compute_forces()
+        prev = new
+    st = sim.state()
+    f_want = rot @ st0["force"][0]
+    t_want = rot @ st0["torque"][0]
+    assert np.linalg.norm(st0["force"][0]) > 0 and np.linalg.norm(st0["torque"][0]) > 0
+    assert np.linalg.norm(st["force"][0] - f_want) < 1e-6 * np.linalg.norm(f_want)
+    assert np.linalg.norm(st["torque"][0] - t_want) < 1e-6 * np.linalg.norm(t_want)
+
+
 # ----------------------------------------------------------------------------- scenes and CLI
 def test_scene_at_three_times_critical_step_is_caught(taichi, tmp_path):
     import xarray as xr

@@ -10,7 +10,8 @@ Integration is velocity Verlet for translation and rotation. Bond deformation is
 the normal channel uses the change of bond length, the tangential channel the relative velocity
 of the two surface points at the contact point (times Δt), the bending and twisting channels the
 relative angular velocity; vector histories are turned into the new plane normal to the bond
-each step (projection with the magnitude kept).
+each step: turned with the bond by the smallest rotation that takes the bond axis of the last step
+(stored per bond) to the new one.
 """
 
 
@@ -28,7 +29,6 @@ from .system import BondedSystem
 #: benchmarks/bench_bonds.py --ablate): ``fuse``: the closing half-kick of a step shares the
 #: particle loop with the next step's kick and drift (two parallel loops per step, not three);
 #: ``hoist_coef``: the law coefficients are read once per bond, not once per channel update;
-#: ``one_sqrt``: turning a history vector into the new bond plane takes one square root;
 #: ``few_div``: the geometry factor A/L and the lever-arm fraction r_i/(r_i + r_j) kept per
 #: bond, so that the bond function multiplies where it divided; ``batch``: bonds per iteration
 #: of the bond loop (unrolled straight-line code the compiler interleaves and partly
@@ -37,13 +37,14 @@ from .system import BondedSystem
 #: chunks of ``p_chunk`` particles and ``b_chunk`` batches) instead of the thread pool's
 #: start and wait for every parallel loop of every step (if the lanes wait more than
 #: ``lanes_spin_budget`` spins per barrier, another load shares the cores: the next
-#: ``lanes_cooldown`` calls take the pool path); ``arms_vector``: the plane turn of the
-#: history vectors of all arms of a channel as one vector operation; ``regs``: within a call,
+#: ``lanes_cooldown`` calls take the pool path); ``regs``: within a call,
 #: the gathered force and torque stay in registers between the closing and the opening
-#: half-kick (stored once, by the last loop).
-TUNING = {"fuse": True, "hoist_coef": True, "one_sqrt": True, "few_div": True, "batch": 8,
+#: half-kick (stored once, by the last loop); ``simd``: bonds side by side in the bond loop
+#: (W = 8 lanes: every input loaded first, the arithmetic on W-vectors, every store last) when
+#: the history has at most ``simd_max_history`` slots (longer ones overflow the registers).
+TUNING = {"fuse": True, "hoist_coef": True, "few_div": True, "batch": 8,
           "lanes": True, "lanes_below": 50_000, "p_chunk": 512, "b_chunk": 64,
-          "arms_vector": True, "regs": True, "lanes_spin_budget": 20_000, "lanes_cooldown": 20,
+          "regs": True, "lanes_spin_budget": 20_000, "lanes_cooldown": 20,
           "simd": 8, "simd_max_history": 16}
 
 
@@ -173,6 +174,11 @@ class Simulation:
             cursor += 3 * hpc
             self.layout["twisting"] = cursor
             cursor += hpc
+        if self.tangential or self.moments:
+            # the bond axis at the end of the last step (unit vector): the vector histories
+            # are turned from its plane into the new one
+            self.layout["axis"] = cursor
+            cursor += 3
         self.history_size = cursor
         # bonds side by side in SIMD lanes (CPU, gather mode, short histories: with long ones
         # the W bonds' histories overflow the registers), their history in 8-bond blocks
@@ -314,6 +320,8 @@ class Simulation:
             self.torque.fill(0.0)
         self.hist.fill(0.0)
         self._place_prescribed(0.0)
+        if "axis" in self.layout:
+            self._init_axis()
 
     # ----------------------------------------------------------------- kernels
     def _build_kernels(self, vec, rot, atomic_accumulate):
@@ -333,9 +341,7 @@ class Simulation:
         if hoist:
             # the stress readout (outside the bond function) reads the field itself
             _, stress = self.law.make_channel_funcs(hist, coef)
-        one_sqrt = tuning["one_sqrt"]
         few_div = tuning["few_div"]
-        arms_vector = tuning["arms_vector"]
         regs = tuning["regs"]
         batch = int(tuning.get("batch", 1)) if self._on_cpu else 1  # GPU: a bond per thread
         if self.simd > 1:
@@ -353,6 +359,7 @@ class Simulation:
         off_t = self.layout.get("tangential", 0)
         off_b = self.layout.get("bending", 0)
         off_tw = self.layout.get("twisting", 0)
+        off_ax = self.layout.get("axis", 0)
         alpha = self.alpha
         nb = self.system.n_bonds
         gather = self.accumulate == "gather"
@@ -368,44 +375,26 @@ class Simulation:
             return g_amp[gi] * ti.sin(g_omega[gi] * t + g_phase[gi]) + g_vel[gi] * t
 
         @ti.func
-        def turn_into_plane(b, off, n):
-            # every history vector of a vector channel into the plane normal to n
-            if ti.static(arms_vector and one_sqrt and hpc > 1):
-                # all arms at once: the squared norms, then the hpc divisions and square
-                # roots as one vector operation (which the compiler packs into SIMD)
-                o2 = ti.Vector([0.0] * hpc, dt=ti.f64)
-                n2 = ti.Vector([0.0] * hpc, dt=ti.f64)
-                dn = ti.Vector([0.0] * hpc, dt=ti.f64)
-                for h in ti.static(range(hpc)):
-                    base = off + 3 * h
-                    old = vec(hist[b, base], hist[b, base + 1], hist[b, base + 2])
-                    dn[h] = old.dot(n)
-                    o2[h] = old.norm_sqr()
-                    n2[h] = (old - dn[h] * n).norm_sqr()
-                ok = n2 > 0.0
-                scale = ti.sqrt(ti.select(ok, o2, 1.0) / ti.select(ok, n2, 1.0))
-                for h in ti.static(range(hpc)):
-                    base = off + 3 * h
-                    for c in ti.static(range(3)):
-                        hist[b, base + c] = (hist[b, base + c] - dn[h] * n[c]) * scale[h]
-            for h in ti.static(range(0 if (arms_vector and one_sqrt and hpc > 1) else hpc)):
+        def turn_into_plane(b, off, n, turn):
+            # every history vector v of a vector channel (v normal to the old axis a) turned
+            # with the bond, by the smallest rotation taking a to n:
+            # R v = v - (v.n) (a + n) / (1 + a.n), see plane_turn
+            for h in ti.static(range(hpc)):
                 base = off + 3 * h
                 old = vec(hist[b, base], hist[b, base + 1], hist[b, base + 2])
-                new = old - old.dot(n) * n
-                if ti.static(one_sqrt):
-                    norm2_new = new.norm_sqr()
-                    if ti.static(batch > 1):
-                        ok = norm2_new > 0.0
-                        new *= ti.sqrt(ti.select(ok, old.norm_sqr(), 1.0)
-                                       / ti.select(ok, norm2_new, 1.0))
-                    elif norm2_new > 0.0:
-                        new *= ti.sqrt(old.norm_sqr() / norm2_new)
-                else:
-                    norm_new = new.norm()
-                    if norm_new > 0.0:
-                        new *= old.norm() / norm_new
+                new = old - (old.dot(n) * turn[3]) * vec(turn[0], turn[1], turn[2])
                 for c in ti.static(range(3)):
                     hist[b, base + c] = new[c]
+
+        @ti.func
+        def plane_turn(b, n):
+            # (a + n, 1 / (1 + a.n)) of the old bond axis a (stored) and the new one n, and
+            # n stored in a's place
+            a = vec(hist[b, off_ax], hist[b, off_ax + 1], hist[b, off_ax + 2])
+            for c in ti.static(range(3)):
+                hist[b, off_ax + c] = n[c]
+            s_an = a + n
+            return ti.Vector([s_an[0], s_an[1], s_an[2], 1.0 / (1.0 + a.dot(n))], dt=ti.f64)
 
         @ti.func
         def vector_channel(b, off, de):
@@ -445,7 +434,9 @@ class Simulation:
             torque_j = vec(0.0, 0.0, 0.0)
             n_mid = n
             dist_mid = dist
+            turn = ti.Vector([0.0, 0.0, 0.0, 0.0], dt=ti.f64)
             if ti.static(tangential or moments):
+                turn = plane_turn(b, n)
                 # the velocities are those of the middle of the step: pair them with the bond
                 # axis of mid-step, which makes a rigid turn of θ per step exact to O(θ³)
                 d_mid = d - (0.5 * dt) * (v[j] - v[i])
@@ -462,7 +453,7 @@ class Simulation:
                 v_rel = (v[j] + w[j].cross(-a_j * n_mid)) - (v[i] + w[i].cross(a_i * n_mid))
                 du_t = (v_rel - v_rel.dot(n_mid) * n_mid) * dt
                 du_t -= du_t.dot(n) * n
-                turn_into_plane(b, off_t, n)
+                turn_into_plane(b, off_t, n, turn)
                 f_t = (alpha * g_n) * vector_channel(b, off_t, du_t)
                 force_i += f_t
                 if ti.static(few_div):
@@ -478,7 +469,7 @@ class Simulation:
                 dw_n = dw.dot(n_mid)
                 dth_b = (dw - dw_n * n_mid) * dt
                 dth_b -= dth_b.dot(n) * n
-                turn_into_plane(b, off_b, n)
+                turn_into_plane(b, off_b, n, turn)
                 g_b = inertia_b / rest
                 if ti.static(few_div):
                     g_b = geom[3] * (0.25 * rb * rb)
@@ -520,6 +511,9 @@ class Simulation:
             zero = 0.0 * dist
             torque_i = torque_j = [zero, zero, zero]
             if tangential or moments:
+                axis_old = hist_in[off_ax:off_ax + 3]
+                hist_out[off_ax:off_ax + 3] = n
+                turn = (_lv_axpy(1.0, axis_old, n), _lv(1.0 / (1.0 + _lv_dot(axis_old, n))))
                 d_mid = _lv_axpy(-0.5 * dt, _lv_sub(vj, vi), d)
                 dist_mid = _lv(ti.sqrt(_lv_dot(d_mid, d_mid)))
                 n_mid = _lv_scale(_lv(1.0 / dist_mid), d_mid)
@@ -529,7 +523,7 @@ class Simulation:
                 v_rel = _lv_sub(_lv_axpy(1.0, vj, _lv_cross(wj, _lv_scale(-a_j, n_mid))),
                                 _lv_axpy(1.0, vi, _lv_cross(wi, _lv_scale(a_i, n_mid))))
                 du_t = _lv_reject(_lv_scale(dt, _lv_reject(v_rel, n_mid)), n)
-                s_t = lane_vector_channel(hist_in, hist_out, off_t, n, du_t, c_law)
+                s_t = lane_vector_channel(hist_in, hist_out, off_t, n, turn, du_t, c_law)
                 f_t = _lv_scale(_lv(alpha * g_n), s_t)
                 force = _lv_axpy(1.0, f_t, force)
                 arm = _lv_cross(n, f_t)
@@ -539,7 +533,7 @@ class Simulation:
                 dw = _lv_sub(wj, wi)
                 dw_n = _lv_dot(dw, n_mid)
                 dth_b = _lv_reject(_lv_scale(dt, _lv_axpy(-dw_n, n_mid, dw)), n)
-                s_b = lane_vector_channel(hist_in, hist_out, off_b, n, dth_b, c_law)
+                s_b = lane_vector_channel(hist_in, hist_out, off_b, n, turn, dth_b, c_law)
                 new, s_tw = law.advance(hist_in[off_tw:off_tw + hpc], dw_n * dt, c_law)
                 hist_out[off_tw:off_tw + hpc] = new
                 g_b = _lv(g_n * (0.25 * rb * rb))
@@ -548,18 +542,13 @@ class Simulation:
                 torque_j = _lv_sub(torque_j, m)
             return hist_out, force, torque_i, torque_j
 
-        def lane_vector_channel(hist_in, hist_out, off, n, de, c_law):
+        def lane_vector_channel(hist_in, hist_out, off, n, turn, de, c_law):
             # turn_into_plane and vector_channel on W bonds: the history vectors (slots
-            # off + 3 h + c) into the plane normal to n, magnitude kept, then advanced by de
+            # off + 3 h + c) turned with the bond (turn: a + n, 1 / (1 + a.n)), then advanced
             turned = []
             for h in range(hpc):
                 old = hist_in[off + 3 * h:off + 3 * h + 3]
-                new = _lv_reject(old, n)
-                n2 = _lv_dot(new, new)
-                ok = n2 > 0.0
-                scale = _lv(ti.sqrt(ti.select(ok, _lv_dot(old, old), 1.0)
-                                    / ti.select(ok, n2, 1.0)))
-                turned.append(_lv_scale(scale, new))
+                turned.append(_lv_axpy(_lv(-_lv_dot(old, n) * turn[1]), turn[0], old))
             s = []
             for c in range(3):
                 new, s_c = law.advance([turned[h][c] for h in range(hpc)], de[c], c_law)
@@ -773,6 +762,26 @@ class Simulation:
             if ti.static(gather):
                 for p in range(n_particles):
                     gather_forces(p)
+
+        @ti.func
+        def bond_vector(b):
+            # x_j - x_i (m), the minimum image on periodic axes
+            d = x[bond_ij[b][1]] - x[bond_ij[b][0]]
+            if ti.static(any_periodic):
+                for a in ti.static(range(3)):
+                    if ti.static(periodic[a]):
+                        d[a] -= box[None][a] * ti.round(d[a] / box[None][a])
+            return d
+
+        @ti.kernel
+        def init_axis():
+            # the bond axes of the present positions into the history (no bond force yet)
+            for b in range(nb):
+                n = bond_vector(b).normalized()
+                for c in ti.static(range(3)):
+                    hist[b, off_ax + c] = n[c]
+
+        self._init_axis = init_axis
 
         @ti.kernel
         def place_prescribed(t: ti.f64):

@@ -1,0 +1,1053 @@
+"""Taichi state and kernels of a bonded particle simulation.
+
+:class:`Simulation` allocates the particle and bond fields of one :class:`BondedSystem` when it
+is built (never at import) and compiles one step kernel containing only the force terms the
+scene asked for: the normal bond channel always; the tangential, bending and twisting channels
+and periodic minimum images only when switched on (``ti.static`` flags). Δt, plate motions and
+law coefficients are kernel arguments or fields, so changing them never recompiles.
+
+Integration is velocity Verlet for translation and rotation. Bond deformation is incremental:
+the normal channel uses the change of bond length, the tangential channel the relative velocity
+of the two surface points at the contact point (times Δt), the bending and twisting channels the
+relative angular velocity; vector histories are turned into the new plane normal to the bond
+each step (projection with the magnitude kept).
+"""
+
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import taichi as ti
+
+from .laws.base import BondLaw, held
+from .system import BondedSystem
+
+
+#: Step-kernel code choices (all on by default; switched off only to measure their gain, see
+#: benchmarks/bench_bonds.py --ablate): ``fuse``: the closing half-kick of a step shares the
+#: particle loop with the next step's kick and drift (two parallel loops per step, not three);
+#: ``hoist_coef``: the law coefficients are read once per bond, not once per channel update;
+#: ``one_sqrt``: turning a history vector into the new bond plane takes one square root;
+#: ``few_div``: the geometry factor A/L and the lever-arm fraction r_i/(r_i + r_j) kept per
+#: bond, so that the bond function multiplies where it divided; ``batch``: bonds per iteration
+#: of the bond loop (unrolled straight-line code the compiler interleaves and partly
+#: vectorises); ``lanes``: below ``lanes_below`` bonds on a CPU, all steps of a call in one
+#: launch, one task per thread with spin barriers between the phases (work handed out in
+#: chunks of ``p_chunk`` particles and ``b_chunk`` batches) instead of the thread pool's
+#: start and wait for every parallel loop of every step (if the lanes wait more than
+#: ``lanes_spin_budget`` spins per barrier, another load shares the cores: the next
+#: ``lanes_cooldown`` calls take the pool path); ``arms_vector``: the plane turn of the
+#: history vectors of all arms of a channel as one vector operation; ``regs``: within a call,
+#: the gathered force and torque stay in registers between the closing and the opening
+#: half-kick (stored once, by the last loop).
+TUNING = {"fuse": True, "hoist_coef": True, "one_sqrt": True, "few_div": True, "batch": 8,
+          "lanes": True, "lanes_below": 50_000, "p_chunk": 512, "b_chunk": 64,
+          "arms_vector": True, "regs": True, "lanes_spin_budget": 20_000, "lanes_cooldown": 20,
+          "simd": 8, "simd_max_history": 16}
+
+
+class _HoistedCoefficients:
+    """Stands for the coefficient field in a law's channel update: inside the bond function
+    it hands out the values loaded once into a local vector (a Taichi field read after a
+    history store must be re-read: the compiler cannot tell the fields apart)."""
+
+    def __init__(self, field, size):
+        self.field, self.size, self.local = field, size, None
+
+    def bind(self, local):
+        self.local = local
+        return 0
+
+    def __getitem__(self, k):
+        from taichi.lang import impl
+
+        return impl.subscript(None, self.local, k)
+
+
+# ---- arithmetic on "lane vectors": a 3-vector of W bonds is a list of 3 Taichi W-vectors
+# (x, y and z of each bond). Plain Python, run at compile time inside the kernels: the same
+# operation on W bonds side by side, which LLVM's SLP vectoriser packs into SIMD instructions.
+_lv = held  # every intermediate W-vector held in a local variable
+
+
+def _lv_dot(a, b):
+    return _lv(a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
+
+
+def _lv_cross(a, b):
+    return [_lv(a[1] * b[2] - a[2] * b[1]), _lv(a[2] * b[0] - a[0] * b[2]),
+            _lv(a[0] * b[1] - a[1] * b[0])]
+
+
+def _lv_axpy(s, a, b):
+    """s a + b (s a W-vector or a scalar)."""
+    return [_lv(s * a[c] + b[c]) for c in range(3)]
+
+
+def _lv_scale(s, a):
+    return [_lv(s * a[c]) for c in range(3)]
+
+
+def _lv_sub(a, b):
+    return [_lv(a[c] - b[c]) for c in range(3)]
+
+
+def _lv_reject(a, n):
+    """a minus its component along the unit vectors n."""
+    return _lv_axpy(-_lv_dot(a, n), n, a)
+
+
+import warnings as _warnings
+
+# the compile-time helpers above and the laws' ``advance``/``stress_of`` are plain Python on
+# purpose; Taichi warns about every call of such a function from a kernel
+_warnings.filterwarnings("ignore", category=SyntaxWarning,
+                         message=r'.*Calling non-taichi function "(_lv\w*|advance|stress_of|'
+                                 r'lane_forces|lane_vector_channel)"')
+
+
+class InstabilityError(RuntimeError):
+    """The run went unstable: non-finite state, or kinetic energy growing without bound."""
+
+    def __init__(self, step: int, time: float, dt: float, dt_estimate: float, reason: str):
+        self.step, self.time, self.dt, self.dt_estimate = step, time, dt, dt_estimate
+        super().__init__(
+            f"unstable at step {step} (t = {time:.6g} s): {reason}; time step Δt = {dt:.4g} s, "
+            f"stable estimate {dt_estimate:.4g} s (Δt/estimate = {dt / dt_estimate:.3g}). "
+            f"Lower time.safety_factor or raise the mass scaling.")
+
+
+@dataclass
+class GroupMotion:
+    """Prescribed motion of a particle group: displacement
+    d(t) = amplitude · sin(ω t + phase) + velocity · t (m), relative to the reference positions."""
+
+    amplitude: tuple = (0.0, 0.0, 0.0)
+    omega: float = 0.0
+    velocity: tuple = (0.0, 0.0, 0.0)
+    phase: float = 0.0
+
+
+class Simulation:
+    """One bonded sample on Taichi.
+
+    system: the sample. law: a :class:`BondLaw`. alpha: tangential factor α (every k, μ of the
+    shear and twist channels times α). tangential, moments: switch the shear force and the
+    bending/twisting moments on. n_groups: groups 0..n_groups−1; ``motions[g]`` makes group g
+    prescribed. dt: time step (s).
+    """
+
+    def __init__(self, system: BondedSystem, law: BondLaw, dt: float, *, alpha: float = 1.0,
+                 tangential: bool = True, moments: bool = False, motions=None,
+                 atomic_accumulate: bool | None = None, hist_layout: str = "auto",
+                 lanes: bool | None = None, serial_below: int = 4000):
+        self.system = system
+        self.law = law
+        self.alpha = float(alpha)
+        self.tangential = bool(tangential)
+        self.moments = bool(moments)
+        self.motions = dict(motions or {})
+        from .runtime import taichi_info
+
+        on_cpu = taichi_info().get("arch", "x64") in ("x64", "arm64", "cpu")
+        self._on_cpu = on_cpu
+        self.serial = system.n_bonds < serial_below and on_cpu
+        # force accumulation: atomic adds into the particles' force and torque from the bond
+        # loop, or (gather) per-bond force buffers summed per particle over a CSR list of its
+        # bonds; the bond-history layout: per bond contiguous ("bond", (B, H) row-major) or per
+        # history slot contiguous ("channel"). Defaults: the measured winners (benchmarks/
+        # bench_bonds.py, results/performance.md) for the arch.
+        if atomic_accumulate is None:
+            atomic_accumulate = not on_cpu
+        n, nb = system.n_particles, system.n_bonds
+        self.n_groups = int(max(system.group.max(initial=0), max(self.motions, default=0)) + 1)
+        hpc = law.history_per_channel
+        self.layout = {"normal": 1}
+        cursor = 1 + hpc
+        if self.tangential:
+            self.layout["tangential"] = cursor
+            cursor += 3 * hpc
+        if self.moments:
+            self.layout["bending"] = cursor
+            cursor += 3 * hpc
+            self.layout["twisting"] = cursor
+            cursor += hpc
+        self.history_size = cursor
+        # bonds side by side in SIMD lanes (CPU, gather mode, short histories: with long ones
+        # the W bonds' histories overflow the registers), their history in 8-bond blocks
+        self.simd = (int(TUNING["simd"]) if on_cpu and not atomic_accumulate
+                     and self.history_size <= TUNING["simd_max_history"] else 0)
+        if hist_layout == "auto":
+            hist_layout = ("block" if self.simd > 1 else "bond") if on_cpu else "channel"
+        if hist_layout not in ("bond", "channel", "block"):
+            raise ValueError(f"hist_layout = {hist_layout!r}: expected 'auto', 'bond', 'channel' or "
+                             "'block'")
+        self.accumulate = "atomic" if atomic_accumulate else "gather"
+        self.hist_layout = hist_layout
+
+        vec = ti.types.vector(3, ti.f64)
+        self.x = ti.Vector.field(3, ti.f64, n)
+        self.x_ref = ti.Vector.field(3, ti.f64, n)
+        self.v = ti.Vector.field(3, ti.f64, n)
+        self.f = ti.Vector.field(3, ti.f64, n)
+        self.radius = ti.field(ti.f64, n)
+        self.inv_mass = ti.field(ti.f64, n)
+        self.group = ti.field(ti.i32, n)
+        rot = self.tangential or self.moments
+        if rot:
+            self.w = ti.Vector.field(3, ti.f64, n)
+            self.torque = ti.Vector.field(3, ti.f64, n)
+            self.inv_inertia = ti.field(ti.f64, n)
+        self.bond_ij = ti.Vector.field(2, ti.i32, nb)
+        # (rest length L, bond radius R_b, r_i / (r_i + r_j), A / L = π R_b² / L)
+        self.bond_geom = ti.Vector.field(4, ti.f64, nb)
+        if hist_layout == "bond":
+            self.hist = ti.field(ti.f64, (nb, self.history_size))
+        elif hist_layout == "channel":
+            self.hist = ti.field(ti.f64)
+            ti.root.dense(ti.j, self.history_size).dense(ti.i, nb).place(self.hist)
+        else:  # blocks of 8 bonds, per block slot-major (8 consecutive bonds per cache line)
+            self.hist = ti.field(ti.f64)
+            ti.root.dense(ti.i, max(1, -(-nb // 8))).dense(ti.j, self.history_size).dense(
+                ti.i, 8).place(self.hist)
+        if self.accumulate == "gather":
+            buf_layout = ti.Layout.SOA if hist_layout == "channel" else ti.Layout.AOS
+            self.bond_force_buf = ti.Vector.field(3, ti.f64, nb, layout=buf_layout)  # force on i (j gets minus)
+            if rot:
+                self.bond_torque_i = ti.Vector.field(3, ti.f64, nb, layout=buf_layout)
+                self.bond_torque_j = ti.Vector.field(3, ti.f64, nb, layout=buf_layout)
+            # CSR list of each particle's bonds: entry 2 b + (0 if the particle is i, 1 if j)
+            ends = np.concatenate([system.bond_i, system.bond_j])
+            code = np.concatenate([2 * np.arange(nb), 2 * np.arange(nb) + 1])
+            order = np.argsort(ends, kind="stable")
+            start = np.zeros(n + 1, np.int64)
+            np.cumsum(np.bincount(ends, minlength=n), out=start[1:])
+            self.adj_start = ti.field(ti.i32, n + 1)
+            self.adj = ti.field(ti.i32, max(1, 2 * nb))
+            self.adj_start.from_numpy(start.astype(np.int32))
+            if nb:
+                self.adj.from_numpy(code[order].astype(np.int32))
+        coef0 = law.coefficients(dt)
+        self.coef = ti.field(ti.f64, len(coef0))
+        g = self.n_groups
+        self.g_prescribed = ti.field(ti.i32, g)
+        self.g_amp = ti.Vector.field(3, ti.f64, g)
+        self.g_vel = ti.Vector.field(3, ti.f64, g)
+        self.g_omega = ti.field(ti.f64, g)
+        self.g_phase = ti.field(ti.f64, g)
+        self.g_force = ti.Vector.field(3, ti.f64, g)
+        self.box = ti.Vector.field(3, ti.f64, ())
+        self.scalars = ti.field(ti.f64, 4)  # kinetic energy, max |v|, non-finite count
+
+        self.x.from_numpy(system.position)
+        self.x_ref.from_numpy(system.position)
+        self.radius.from_numpy(system.radius)
+        self.group.from_numpy(system.group.astype(np.int32))
+        self.bond_ij.from_numpy(np.stack([system.bond_i, system.bond_j], 1).astype(np.int32))
+        r_i, r_j = system.radius[system.bond_i], system.radius[system.bond_j]
+        self.bond_geom.from_numpy(np.stack([system.rest_length, system.bond_radius,
+                                            r_i / (r_i + r_j),
+                                            np.pi * system.bond_radius ** 2
+                                            / system.rest_length], 1))
+        self.box[None] = system.box_size.tolist()
+        self.set_masses(system.mass, system.inertia)
+        for gi, m in self.motions.items():
+            self.set_motion(gi, m)
+        self.set_dt(dt)
+        threads = int(getattr(ti.lang.impl.current_cfg(), "cpu_max_num_threads", 1) or 1)
+        if lanes is None:  # measured: lanes win below a few 1e4 bonds, the pool above
+            lanes = TUNING["lanes"] and system.n_bonds < TUNING["lanes_below"]
+        want_lanes = bool(lanes) and on_cpu and threads >= 2 and not self.serial
+        self._lanes = threads if want_lanes else 1
+        # barrier arrivals (slot 0), chunk counters of 3 phases (slots 8, 16, 24), total spins
+        # at barriers (slot 32)
+        self._sync = ti.field(ti.i64, 40)
+        self._sync_err = ti.field(ti.i32, ())
+        self._build_kernels(vec, rot, atomic_accumulate)
+        self.lanes_ok = False
+        if want_lanes:
+            self._sync.fill(0)
+            self._sync_err[None] = 0
+            self._probe_lanes(1 << 27)
+            self.lanes_ok = self._sync_err[None] == 0
+            self._sync.fill(0)
+            self._sync_err[None] = 0
+        self._barriers = 0
+        self._phases = 0
+        self._spins_seen = 0
+        self._lanes_cooldown = 0
+        self.reset()
+
+    # ----------------------------------------------------------------- parameters
+    def set_masses(self, mass, inertia):
+        """Masses (N,) kg and moments of inertia (N,) kg·m² (prescribed groups ignore them)."""
+        self.mass = np.asarray(mass, float)
+        self.inertia = np.asarray(inertia, float)
+        self.inv_mass.from_numpy(1.0 / self.mass)
+        if self.tangential or self.moments:
+            self.inv_inertia.from_numpy(1.0 / self.inertia)
+
+    def set_dt(self, dt: float):
+        self.dt = float(dt)
+        self.coef.from_numpy(np.asarray(self.law.coefficients(self.dt), dtype=float))
+
+    def set_motion(self, group: int, motion: GroupMotion):
+        if not 0 < group < self.n_groups:
+            raise ValueError(f"group {group}: prescribed groups are 1..{self.n_groups - 1}")
+        self.motions[group] = motion
+        self.g_prescribed[group] = 1
+        self.g_amp[group] = list(map(float, motion.amplitude))
+        self.g_vel[group] = list(map(float, motion.velocity))
+        self.g_omega[group] = float(motion.omega)
+        self.g_phase[group] = float(motion.phase)
+
+    def reset(self):
+        """Back to the reference configuration at rest, t = 0, all bond history zero."""
+        self.step_count = 0
+        self.time = 0.0
+        self.x.from_numpy(self.system.position)
+        self.v.fill(0.0)
+        self.f.fill(0.0)
+        if self.tangential or self.moments:
+            self.w.fill(0.0)
+            self.torque.fill(0.0)
+        self.hist.fill(0.0)
+        self._place_prescribed(0.0)
+
+    # ----------------------------------------------------------------- kernels
+    def _build_kernels(self, vec, rot, atomic_accumulate):
+        x, x_ref, v, f, radius, inv_mass, group = (self.x, self.x_ref, self.v, self.f,
+                                                   self.radius, self.inv_mass, self.group)
+        w = self.w if rot else None
+        torque = self.torque if rot else None
+        inv_inertia = self.inv_inertia if rot else None
+        bond_ij, bond_geom, hist, coef = self.bond_ij, self.bond_geom, self.hist, self.coef
+        g_prescribed, g_amp, g_vel, g_omega, g_phase, g_force = (
+            self.g_prescribed, self.g_amp, self.g_vel, self.g_omega, self.g_phase, self.g_force)
+        box, scalars = self.box, self.scalars
+        tuning = dict(TUNING)
+        hoist = tuning["hoist_coef"] and coef.shape[0] > 0
+        coef_src = _HoistedCoefficients(coef, coef.shape[0]) if hoist else coef
+        update, stress = self.law.make_channel_funcs(hist, coef_src)
+        if hoist:
+            # the stress readout (outside the bond function) reads the field itself
+            _, stress = self.law.make_channel_funcs(hist, coef)
+        one_sqrt = tuning["one_sqrt"]
+        few_div = tuning["few_div"]
+        arms_vector = tuning["arms_vector"]
+        regs = tuning["regs"]
+        batch = int(tuning.get("batch", 1)) if self._on_cpu else 1  # GPU: a bond per thread
+        if self.simd > 1:
+            batch = self.simd
+        history_size = self.history_size
+        n_full = self.system.n_bonds // batch
+        n_batches = -(-self.system.n_bonds // batch)
+        n_coef = coef.shape[0]
+        self.fused = fuse = tuning["fuse"]
+        hpc = self.law.history_per_channel
+        tangential, moments = self.tangential, self.moments
+        periodic = [bool(p) for p in self.system.periodic]
+        any_periodic = any(periodic)
+        off_n = 1
+        off_t = self.layout.get("tangential", 0)
+        off_b = self.layout.get("bending", 0)
+        off_tw = self.layout.get("twisting", 0)
+        alpha = self.alpha
+        nb = self.system.n_bonds
+        gather = self.accumulate == "gather"
+        bond_force_buf = self.bond_force_buf if gather else None
+        bond_torque_i = self.bond_torque_i if gather and rot else None
+        bond_torque_j = self.bond_torque_j if gather and rot else None
+        adj_start = self.adj_start if gather else None
+        adj = self.adj if gather else None
+        pi = math.pi
+
+        @ti.func
+        def displacement(gi, t):
+            return g_amp[gi] * ti.sin(g_omega[gi] * t + g_phase[gi]) + g_vel[gi] * t
+
+        @ti.func
+        def turn_into_plane(b, off, n):
+            # every history vector of a vector channel into the plane normal to n
+            if ti.static(arms_vector and one_sqrt and hpc > 1):
+                # all arms at once: the squared norms, then the hpc divisions and square
+                # roots as one vector operation (which the compiler packs into SIMD)
+                o2 = ti.Vector([0.0] * hpc, dt=ti.f64)
+                n2 = ti.Vector([0.0] * hpc, dt=ti.f64)
+                dn = ti.Vector([0.0] * hpc, dt=ti.f64)
+                for h in ti.static(range(hpc)):
+                    base = off + 3 * h
+                    old = vec(hist[b, base], hist[b, base + 1], hist[b, base + 2])
+                    dn[h] = old.dot(n)
+                    o2[h] = old.norm_sqr()
+                    n2[h] = (old - dn[h] * n).norm_sqr()
+                ok = n2 > 0.0
+                scale = ti.sqrt(ti.select(ok, o2, 1.0) / ti.select(ok, n2, 1.0))
+                for h in ti.static(range(hpc)):
+                    base = off + 3 * h
+                    for c in ti.static(range(3)):
+                        hist[b, base + c] = (hist[b, base + c] - dn[h] * n[c]) * scale[h]
+            for h in ti.static(range(0 if (arms_vector and one_sqrt and hpc > 1) else hpc)):
+                base = off + 3 * h
+                old = vec(hist[b, base], hist[b, base + 1], hist[b, base + 2])
+                new = old - old.dot(n) * n
+                if ti.static(one_sqrt):
+                    norm2_new = new.norm_sqr()
+                    if ti.static(batch > 1):
+                        ok = norm2_new > 0.0
+                        new *= ti.sqrt(ti.select(ok, old.norm_sqr(), 1.0)
+                                       / ti.select(ok, norm2_new, 1.0))
+                    elif norm2_new > 0.0:
+                        new *= ti.sqrt(old.norm_sqr() / norm2_new)
+                else:
+                    norm_new = new.norm()
+                    if norm_new > 0.0:
+                        new *= old.norm() / norm_new
+                for c in ti.static(range(3)):
+                    hist[b, base + c] = new[c]
+
+        @ti.func
+        def vector_channel(b, off, de):
+            s = vec(0.0, 0.0, 0.0)
+            for c in ti.static(range(3)):
+                s[c] = update(b, off + c, 3, de[c])
+            return s
+
+        @ti.func
+        def bond_force(b, dt):
+            if ti.static(hoist):
+                coef_local = ti.Vector([coef[k] for k in ti.static(range(n_coef))], dt=ti.f64)
+                ti.static(coef_src.bind(coef_local))
+            i = bond_ij[b][0]
+            j = bond_ij[b][1]
+            geom = bond_geom[b]
+            rest = geom[0]
+            rb = geom[1]
+            d = x[j] - x[i]
+            if ti.static(any_periodic):
+                for a in ti.static(range(3)):
+                    if ti.static(periodic[a]):
+                        d[a] -= box[None][a] * ti.round(d[a] / box[None][a])
+            dist = d.norm()
+            area = pi * rb * rb
+            n = d / dist
+            g_n = area / rest
+            if ti.static(few_div):
+                n = d * (1.0 / dist)
+                g_n = geom[3]
+            ext = dist - rest
+            de_n = ext - hist[b, 0]
+            hist[b, 0] = ext
+            s_n = update(b, off_n, 1, de_n)
+            force_i = (g_n * s_n) * n
+            torque_i = vec(0.0, 0.0, 0.0)
+            torque_j = vec(0.0, 0.0, 0.0)
+            n_mid = n
+            dist_mid = dist
+            if ti.static(tangential or moments):
+                # the velocities are those of the middle of the step: pair them with the bond
+                # axis of mid-step, which makes a rigid turn of θ per step exact to O(θ³)
+                d_mid = d - (0.5 * dt) * (v[j] - v[i])
+                dist_mid = d_mid.norm()
+                if ti.static(few_div):
+                    n_mid = d_mid * (1.0 / dist_mid)
+                else:
+                    n_mid = d_mid / dist_mid
+            if ti.static(tangential):
+                a_i = dist_mid * radius[i] / (radius[i] + radius[j])
+                if ti.static(few_div):
+                    a_i = dist_mid * geom[2]
+                a_j = dist_mid - a_i
+                v_rel = (v[j] + w[j].cross(-a_j * n_mid)) - (v[i] + w[i].cross(a_i * n_mid))
+                du_t = (v_rel - v_rel.dot(n_mid) * n_mid) * dt
+                du_t -= du_t.dot(n) * n
+                turn_into_plane(b, off_t, n)
+                f_t = (alpha * g_n) * vector_channel(b, off_t, du_t)
+                force_i += f_t
+                if ti.static(few_div):
+                    arm = n.cross(f_t)
+                    torque_i += a_i * arm
+                    torque_j += a_j * arm
+                else:
+                    torque_i += (a_i * n).cross(f_t)
+                    torque_j += (a_j * n).cross(f_t)
+            if ti.static(moments):
+                inertia_b = 0.25 * pi * rb * rb * rb * rb
+                dw = w[j] - w[i]
+                dw_n = dw.dot(n_mid)
+                dth_b = (dw - dw_n * n_mid) * dt
+                dth_b -= dth_b.dot(n) * n
+                turn_into_plane(b, off_b, n)
+                g_b = inertia_b / rest
+                if ti.static(few_div):
+                    g_b = geom[3] * (0.25 * rb * rb)
+                m_b = g_b * vector_channel(b, off_b, dth_b)
+                m_t = (alpha * 2.0 * g_b) * update(b, off_tw, 1, dw_n * dt) * n
+                torque_i += m_b + m_t
+                torque_j -= m_b + m_t
+            if ti.static(gather):
+                bond_force_buf[b] = force_i
+                if ti.static(tangential or moments):
+                    bond_torque_i[b] = torque_i
+                    bond_torque_j[b] = torque_j
+            else:
+                f[i] += force_i
+                f[j] -= force_i
+                if ti.static(tangential or moments):
+                    torque[i] += torque_i
+                    torque[j] += torque_j
+
+        simd = self.simd
+        law = self.law
+
+        def lane_forces(xi, xj, vi, vj, wi, wj, hist_in, geom, c_law, box_v, dt):
+            # bond_force's arithmetic on W bonds side by side (plain Python on W-vectors, run
+            # at compile time): loaded values in, (history, force, torques) out
+            rest, rb, frac, g_n = geom
+            d = _lv_sub(xj, xi)
+            for a in range(3):
+                if periodic[a]:
+                    d[a] = _lv(d[a] - box_v[a] * ti.round(d[a] / box_v[a]))
+            hist_out = list(hist_in)
+            dist = _lv(ti.sqrt(_lv_dot(d, d)))
+            n = _lv_scale(_lv(1.0 / dist), d)
+            ext = _lv(dist - rest)
+            hist_out[0] = ext
+            new, s_n = law.advance(hist_in[off_n:off_n + hpc], ext - hist_in[0], c_law)
+            hist_out[off_n:off_n + hpc] = new
+            force = _lv_scale(_lv(g_n * s_n), n)
+            zero = 0.0 * dist
+            torque_i = torque_j = [zero, zero, zero]
+            if tangential or moments:
+                d_mid = _lv_axpy(-0.5 * dt, _lv_sub(vj, vi), d)
+                dist_mid = _lv(ti.sqrt(_lv_dot(d_mid, d_mid)))
+                n_mid = _lv_scale(_lv(1.0 / dist_mid), d_mid)
+            if tangential:
+                a_i = _lv(dist_mid * frac)
+                a_j = _lv(dist_mid - a_i)
+                v_rel = _lv_sub(_lv_axpy(1.0, vj, _lv_cross(wj, _lv_scale(-a_j, n_mid))),
+                                _lv_axpy(1.0, vi, _lv_cross(wi, _lv_scale(a_i, n_mid))))
+                du_t = _lv_reject(_lv_scale(dt, _lv_reject(v_rel, n_mid)), n)
+                s_t = lane_vector_channel(hist_in, hist_out, off_t, n, du_t, c_law)
+                f_t = _lv_scale(_lv(alpha * g_n), s_t)
+                force = _lv_axpy(1.0, f_t, force)
+                arm = _lv_cross(n, f_t)
+                torque_i = _lv_scale(a_i, arm)
+                torque_j = _lv_scale(a_j, arm)
+            if moments:
+                dw = _lv_sub(wj, wi)
+                dw_n = _lv_dot(dw, n_mid)
+                dth_b = _lv_reject(_lv_scale(dt, _lv_axpy(-dw_n, n_mid, dw)), n)
+                s_b = lane_vector_channel(hist_in, hist_out, off_b, n, dth_b, c_law)
+                new, s_tw = law.advance(hist_in[off_tw:off_tw + hpc], dw_n * dt, c_law)
+                hist_out[off_tw:off_tw + hpc] = new
+                g_b = _lv(g_n * (0.25 * rb * rb))
+                m = _lv_axpy(_lv(alpha * 2.0 * g_b * s_tw), n, _lv_scale(g_b, s_b))
+                torque_i = _lv_axpy(1.0, m, torque_i)
+                torque_j = _lv_sub(torque_j, m)
+            return hist_out, force, torque_i, torque_j
+
+        def lane_vector_channel(hist_in, hist_out, off, n, de, c_law):
+            # turn_into_plane and vector_channel on W bonds: the history vectors (slots
+            # off + 3 h + c) into the plane normal to n, magnitude kept, then advanced by de
+            turned = []
+            for h in range(hpc):
+                old = hist_in[off + 3 * h:off + 3 * h + 3]
+                new = _lv_reject(old, n)
+                n2 = _lv_dot(new, new)
+                ok = n2 > 0.0
+                scale = _lv(ti.sqrt(ti.select(ok, _lv_dot(old, old), 1.0)
+                                    / ti.select(ok, n2, 1.0)))
+                turned.append(_lv_scale(scale, new))
+            s = []
+            for c in range(3):
+                new, s_c = law.advance([turned[h][c] for h in range(hpc)], de[c], c_law)
+                for h in range(hpc):
+                    hist_out[off + 3 * h + c] = new[h]
+                s.append(s_c)
+            return s
+
+        particle_fields = (x, v, w) if rot else (x, v, v)
+
+        @ti.func
+        def bond_lanes(q, dt):
+            # bond_force of the W bonds q W .. q W + W - 1 side by side: every input loaded
+            # first, the arithmetic on W-vectors, every result stored last (no store between
+            # two loads the compiler cannot tell apart, so that it packs the arithmetic)
+            c_law = [coef[k] for k in ti.static(range(n_coef))]
+            bs = [q * simd + l for l in ti.static(range(simd))]
+            ii = [bond_ij[bs[l]][0] for l in ti.static(range(simd))]
+            jj = [bond_ij[bs[l]][1] for l in ti.static(range(simd))]
+            geom = [ti.Vector([bond_geom[bs[l]][k] for l in ti.static(range(simd))], dt=ti.f64)
+                    for k in ti.static(range(4))]
+            hist_in = [ti.Vector([hist[bs[l], k] for l in ti.static(range(simd))], dt=ti.f64)
+                       for k in ti.static(range(history_size))]
+            at_i = [[ti.Vector([fld[ii[l]][c] for l in ti.static(range(simd))], dt=ti.f64)
+                     for c in ti.static(range(3))] for fld in ti.static(particle_fields)]
+            at_j = [[ti.Vector([fld[jj[l]][c] for l in ti.static(range(simd))], dt=ti.f64)
+                     for c in ti.static(range(3))] for fld in ti.static(particle_fields)]
+            box_v = [box[None][a] for a in ti.static(range(3))]
+            hist_out, force, torque_i, torque_j = lane_forces(
+                at_i[0], at_j[0], at_i[1], at_j[1], at_i[2], at_j[2], hist_in, geom, c_law,
+                box_v, dt)
+            for l in ti.static(range(simd)):
+                for k in ti.static(range(history_size)):
+                    hist[bs[l], k] = hist_out[k][l]
+                bond_force_buf[bs[l]] = vec(force[0][l], force[1][l], force[2][l])
+                if ti.static(rot):
+                    bond_torque_i[bs[l]] = vec(torque_i[0][l], torque_i[1][l], torque_i[2][l])
+                    bond_torque_j[bs[l]] = vec(torque_j[0][l], torque_j[1][l], torque_j[2][l])
+
+        @ti.func
+        def bond_group(q, dt):
+            # the batch q of bonds: side by side (simd) or unrolled one after the other
+            if ti.static(simd > 1):
+                bond_lanes(q, dt)
+            else:
+                for l in ti.static(range(batch)):
+                    bond_force(q * batch + l, dt)
+
+        @ti.func
+        def gathered(p):
+            # the particle's force and torque: the sum over its bonds' buffers (gather mode)
+            fp = vec(0.0, 0.0, 0.0)
+            tp = vec(0.0, 0.0, 0.0)
+            for e in range(adj_start[p], adj_start[p + 1]):
+                code = adj[e]
+                b = code >> 1
+                if code & 1 == 0:
+                    fp += bond_force_buf[b]
+                    if ti.static(rot):
+                        tp += bond_torque_i[b]
+                else:
+                    fp -= bond_force_buf[b]
+                    if ti.static(rot):
+                        tp += bond_torque_j[b]
+            return fp, tp
+
+        @ti.func
+        def gather_forces(p):
+            fp, tp = gathered(p)
+            f[p] = fp
+            if ti.static(rot):
+                torque[p] = tp
+
+        @ti.func
+        def kick(p, dt):
+            if g_prescribed[group[p]] == 0:
+                v[p] += (0.5 * dt * inv_mass[p]) * f[p]
+                if ti.static(rot):
+                    w[p] += (0.5 * dt * inv_inertia[p]) * torque[p]
+
+        @ti.func
+        def kick_with(p, dt, fp, tp):
+            if g_prescribed[group[p]] == 0:
+                v[p] += (0.5 * dt * inv_mass[p]) * fp
+                if ti.static(rot):
+                    w[p] += (0.5 * dt * inv_inertia[p]) * tp
+
+        @ti.func
+        def close_open(p, dt, t_new, close):
+            # gather mode, fused: the closing half-kick of the previous step and this step's
+            # kick and drift with the gathered force and torque kept in registers (stored to
+            # f, torque only by the closing loop of a call)
+            fp = f[p]
+            tp = vec(0.0, 0.0, 0.0)
+            if ti.static(rot):
+                tp = torque[p]
+            if close:
+                fp, tp = gathered(p)
+                kick_with(p, dt, fp, tp)
+            gi = group[p]
+            if g_prescribed[gi] == 1:
+                x_new = x_ref[p] + displacement(gi, t_new)
+                v[p] = (x_new - x[p]) / dt
+                x[p] = x_new
+            else:
+                kick_with(p, dt, fp, tp)
+                x[p] += dt * v[p]
+
+        @ti.func
+        def kick_drift(p, dt, t_new):
+            gi = group[p]
+            if g_prescribed[gi] == 1:
+                x_new = x_ref[p] + displacement(gi, t_new)
+                v[p] = (x_new - x[p]) / dt
+                x[p] = x_new
+            else:
+                kick(p, dt)
+                x[p] += dt * v[p]
+            if ti.static(not gather):
+                f[p] = vec(0.0, 0.0, 0.0)
+                if ti.static(rot):
+                    torque[p] = vec(0.0, 0.0, 0.0)
+
+        @ti.func
+        def end_kick(p, dt):
+            if ti.static(gather):
+                gather_forces(p)
+            kick(p, dt)
+
+        n_particles = self.system.n_particles
+
+        @ti.kernel
+        def step(dt: ti.f64, t_new: ti.f64):
+            for p in range(n_particles):
+                kick_drift(p, dt, t_new)
+            for b in range(nb):
+                bond_force(b, dt)
+            for p in range(n_particles):
+                end_kick(p, dt)
+
+        @ti.kernel
+        def step_open(dt: ti.f64, t_new: ti.f64, close_previous: ti.i32):
+            # one step left open: the closing half-kick (and force gather) is done by the next
+            # call's particle loop (close_previous = 1) or by close_step
+            for p in range(n_particles):
+                if ti.static(gather and regs):
+                    close_open(p, dt, t_new, close_previous != 0)
+                else:
+                    if close_previous:
+                        end_kick(p, dt)
+                    kick_drift(p, dt, t_new)
+            if ti.static(batch > 1):
+                # whole batches unrolled (straight-line code over 8 bonds, which the compiler
+                # interleaves and partly vectorises); the last iteration takes the remainder
+                for q in range(n_batches):
+                    if q < n_full:
+                        bond_group(q, dt)
+                    else:
+                        for b in range(n_full * batch, nb):
+                            bond_force(b, dt)
+            else:
+                for b in range(nb):
+                    bond_force(b, dt)
+
+        # the two phases of a pool step alone (benchmarks/bench_bonds.py --phases times them)
+        @ti.kernel
+        def bonds_only(dt: ti.f64):
+            for q in range(n_batches):
+                if q < n_full:
+                    bond_group(q, dt)
+                else:
+                    for b in range(n_full * batch, nb):
+                        bond_force(b, dt)
+
+        @ti.kernel
+        def particles_only(dt: ti.f64, t_new: ti.f64):
+            for p in range(n_particles):
+                close_open(p, dt, t_new, True)
+
+        self._bonds_only = bonds_only if batch > 1 else None
+        self._particles_only = particles_only if gather and regs else None
+
+        @ti.kernel
+        def close_step(dt: ti.f64):
+            for p in range(n_particles):
+                end_kick(p, dt)
+
+        @ti.kernel
+        def step_serial(dt: ti.f64, t0: ti.f64, n: ti.i32):
+            # several steps in one launch, on one thread: for small samples, where the cost of
+            # starting parallel loops exceeds the work
+            ti.loop_config(serialize=True)
+            for k in range(n):
+                t_new = t0 + (k + 1) * dt
+                for p in range(n_particles):
+                    kick_drift(p, dt, t_new)
+                for b in range(nb):
+                    bond_force(b, dt)
+                for p in range(n_particles):
+                    end_kick(p, dt)
+
+        @ti.kernel
+        def compute_forces(dt: ti.f64):
+            # bond forces of the current positions and velocities, without moving anything
+            for p in range(n_particles):
+                f[p] = vec(0.0, 0.0, 0.0)
+                if ti.static(rot):
+                    torque[p] = vec(0.0, 0.0, 0.0)
+            for b in range(nb):
+                bond_force(b, dt)
+            if ti.static(gather):
+                for p in range(n_particles):
+                    gather_forces(p)
+
+        @ti.kernel
+        def place_prescribed(t: ti.f64):
+            for p in x:
+                gi = group[p]
+                if g_prescribed[gi] == 1:
+                    x[p] = x_ref[p] + displacement(gi, t)
+
+        @ti.kernel
+        def sum_group_forces():
+            for gi in g_force:
+                g_force[gi] = vec(0.0, 0.0, 0.0)
+            for p in x:
+                g_force[group[p]] += f[p]
+
+        @ti.kernel
+        def diagnostics():
+            for k in range(4):
+                scalars[k] = 0.0
+            for p in x:
+                if g_prescribed[group[p]] == 0:
+                    ke = 0.5 * v[p].norm_sqr() / inv_mass[p]
+                    if ti.static(rot):
+                        ke += 0.5 * w[p].norm_sqr() / inv_inertia[p]
+                    scalars[0] += ke
+                    ti.atomic_max(scalars[1], v[p].norm())
+                    if not (ke >= 0.0 and ke < 1e300):
+                        scalars[2] += 1.0
+
+        @ti.kernel
+        def normal_stress_of_bonds(out: ti.types.ndarray()):
+            for b in range(nb):
+                out[b] = stress(b, off_n, 1)
+
+        # ---- several steps in one launch on all CPU threads: one task per thread ("lane"),
+        # the phases of a step (particles, bonds) separated by a spin barrier on a counter,
+        # work inside a phase handed out in chunks from a per-phase counter (load balance).
+        # Saves the thread-pool wake-up and the launch of every parallel loop of every step.
+        n_lanes = self._lanes
+        sync, sync_err = self._sync, self._sync_err
+        p_chunk, b_chunk = TUNING["p_chunk"], TUNING["b_chunk"]  # particles; batches of bonds
+        n_pchunks = -(-n_particles // p_chunk)
+        n_bchunks = -(-n_batches // b_chunk) if batch > 1 else -(-nb // (b_chunk * 8))
+        spin_limit = 1 << 34
+        # one lane per task of the range-for: Taichi's CPU backend hands out range-for
+        # iterations in tasks of 512 (its adaptive block size, 512..1024 iterations), so lane k
+        # is iteration 512 k; the probe at construction checks that the lanes do run at once
+        lane_grain = 512
+
+        @ti.func
+        def barrier(target):
+            ti.atomic_add(sync[0], ti.i64(1))
+            spins = ti.i64(0)
+            while ti.atomic_add(sync[0], ti.i64(0)) < target * n_lanes:
+                spins += 1
+                if spins > ti.i64(spin_limit):
+                    spins += ti.i64(1 << 50)  # flags the error to step()
+                    break
+            ti.atomic_add(sync[32], spins)  # total wait, read by step() after each call
+
+        @ti.func
+        def open_phase(m, lane):
+            # lane 0 clears the chunk counter of phase m + 1 (last used by phase m - 2, which
+            # every lane has left)
+            if lane == 0:
+                ti.atomic_min(sync[ti.i32(8 * (1 + (m + 1) % 3))], ti.i64(0))
+
+        @ti.func
+        def grab(m):
+            # the next chunk of phase m (counters 64 bytes apart: no false sharing)
+            return ti.i32(ti.atomic_add(sync[ti.i32(8 * (1 + m % 3))], ti.i64(1)))
+
+        @ti.func
+        def bond_chunk(c, dt):
+            if ti.static(batch > 1):
+                for q in range(c * b_chunk, ti.min((c + 1) * b_chunk, n_batches)):
+                    if q < n_full:
+                        bond_group(q, dt)
+                    else:
+                        for b in range(n_full * batch, nb):
+                            bond_force(b, dt)
+            else:
+                for b in range(c * b_chunk * 8, ti.min((c + 1) * b_chunk * 8, nb)):
+                    bond_force(b, dt)
+
+        @ti.kernel
+        def step_lanes(dt: ti.f64, t0: ti.f64, n: ti.i32, close_first: ti.i32,
+                       bar0: ti.i64, phase0: ti.i64):
+            for it in range(n_lanes * lane_grain):
+                if it % lane_grain != 0:
+                    continue
+                lane = it // lane_grain
+                m = phase0
+                bar = bar0
+                for k in range(n):
+                    t_new = t0 + (k + 1) * dt
+                    close = k > 0 or close_first != 0
+                    open_phase(m, lane)
+                    while True:
+                        c = grab(m)
+                        if c >= n_pchunks:
+                            break
+                        for p in range(c * p_chunk, ti.min((c + 1) * p_chunk, n_particles)):
+                            if ti.static(gather and regs):
+                                close_open(p, dt, t_new, close)
+                            else:
+                                if close:
+                                    end_kick(p, dt)
+                                kick_drift(p, dt, t_new)
+                    m += 1
+                    bar += 1
+                    barrier(bar)
+                    open_phase(m, lane)
+                    while True:
+                        c = grab(m)
+                        if c >= n_bchunks:
+                            break
+                        bond_chunk(c, dt)
+                    m += 1
+                    bar += 1
+                    barrier(bar)
+                open_phase(m, lane)
+                while True:
+                    c = grab(m)
+                    if c >= n_pchunks:
+                        break
+                    for p in range(c * p_chunk, ti.min((c + 1) * p_chunk, n_particles)):
+                        end_kick(p, dt)
+
+        @ti.kernel
+        def probe_lanes(limit: ti.i64):
+            # do n_lanes tasks run at once? each waits (bounded) for all to arrive
+            for it in range(n_lanes * lane_grain):
+                if it % lane_grain != 0:
+                    continue
+                ti.atomic_add(sync[0], ti.i64(1))
+                spins = ti.i64(0)
+                while ti.atomic_add(sync[0], ti.i64(0)) < n_lanes:
+                    spins += 1
+                    if spins > limit:
+                        sync_err[None] = 1
+                        break
+
+        self._step_lanes = step_lanes
+        self._probe_lanes = probe_lanes
+        self._step_kernel = step
+        self._step_open = step_open
+        self._close_step = close_step
+        self._step_serial = step_serial
+        self.compute_forces = lambda: compute_forces(self.dt)
+        self._place_prescribed = place_prescribed
+        self._sum_group_forces = sum_group_forces
+        self._diagnostics = diagnostics
+        self._normal_stress = normal_stress_of_bonds
+
+    # ----------------------------------------------------------------- stepping
+    def step(self, n: int = 1):
+        """Advance ``n`` steps of Δt: one parallel kernel launch per step (plus one closing
+        loop), or on a CPU all n steps in one launch: serially for small samples (fewer than
+        ``serial_below`` bonds), on all threads with barriers between phases ("lanes") below
+        ``TUNING["lanes_below"]`` bonds."""
+        dt, step_kernel = self.dt, self._step_kernel
+        base_count, base_time = self.step_count, self.time
+        cooling = self._lanes_cooldown > 0
+        if cooling:
+            self._lanes_cooldown -= 1
+        if self.serial:
+            self._step_serial(dt, base_time, n)
+        elif self.lanes_ok and n > 0 and not cooling:
+            self._step_lanes(dt, base_time, n, 0, self._barriers, self._phases)
+            self._barriers += 2 * n
+            self._phases += 2 * n + 1
+            spins = int(self._sync[32])
+            if spins >= 1 << 50:
+                raise RuntimeError("step kernel: a thread waited too long at a barrier (are "
+                                   "all CPU threads running?); construct with lanes=False")
+            waited, self._spins_seen = spins - self._spins_seen, spins
+            if waited > TUNING["lanes_spin_budget"] * 2 * n * self._lanes:
+                # another load shares the cores (a spinning lane then waits for a descheduled
+                # one): take the thread-pool path for a while, then try again
+                self._lanes_cooldown = TUNING["lanes_cooldown"]
+        elif self.fused and n > 0:
+            step_open = self._step_open
+            for k in range(1, n + 1):
+                step_open(dt, base_time + k * dt, 0 if k == 1 else 1)
+            self._close_step(dt)
+        else:
+            for k in range(1, n + 1):
+                step_kernel(dt, base_time + k * dt)
+        self.step_count = base_count + n
+        self.time = base_time + n * dt
+
+    def group_forces(self) -> np.ndarray:
+        """(n_groups, 3) N: the sum of bond forces on each group's particles at the last step
+        (for a prescribed group, minus the force its drive exerts on the sample)."""
+        self._sum_group_forces()
+        return self.g_force.to_numpy()
+
+    def diagnostics(self) -> dict:
+        """Kinetic energy (J) and largest speed (m/s) of the free particles, non-finite count."""
+        self._diagnostics()
+        s = self.scalars.to_numpy()
+        return {"kinetic_energy": float(s[0]), "max_speed": float(s[1]),
+                "non_finite": int(s[2])}
+
+    def bond_normal_force(self) -> np.ndarray:
+        """(B,) N: the normal force of every bond, positive in tension."""
+        out = np.zeros(self.system.n_bonds)
+        self._normal_stress(out)
+        area = np.pi * self.system.bond_radius ** 2
+        return out * area / self.system.rest_length
+
+    def state(self) -> dict:
+        """Copies of the particle state: position, velocity (N, 3), force (N, 3), and when
+        rotation is on, angular velocity and torque (N, 3)."""
+        out = {"position": self.x.to_numpy(), "velocity": self.v.to_numpy(),
+               "force": self.f.to_numpy()}
+        if self.tangential or self.moments:
+            out["angular_velocity"] = self.w.to_numpy()
+            out["torque"] = self.torque.to_numpy()
+        return out
+
+    def bytes_per_bond(self) -> int:
+        """Bytes of per-bond state: indices, geometry and law history (f64), and in gather mode
+        the per-bond force (and torque) buffers and the two CSR entries (i32)."""
+        size = 2 * 4 + 4 * 8 + 8 * self.history_size
+        if self.accumulate == "gather":
+            size += 8 * (9 if (self.tangential or self.moments) else 3) + 2 * 4
+        return size
+
+    def force_terms(self) -> list[str]:
+        """The force terms compiled into the step kernel."""
+        terms = [f"bond normal force ({self.law.describe()})"]
+        if self.tangential:
+            terms.append(f"bond tangential force (α = {self.alpha})")
+        if self.moments:
+            terms += [f"bond bending moment (α = {self.alpha} on twist)", "bond twisting moment"]
+        if self.motions:
+            terms.append("prescribed motion of groups " + ", ".join(map(str, sorted(self.motions))))
+        if any(self.system.periodic):
+            axes = "".join("xyz"[a] for a in range(3) if self.system.periodic[a])
+            terms.append(f"periodic minimum image along {axes}")
+        return terms
+
+    def run(self, n_steps: int, every: int, on_sample=None, check_every: int = 50,
+            dt_estimate=None, growth_limit: float = 1e8):
+        """Advance ``n_steps``, calling ``on_sample(sim)`` every ``every`` steps (and at the
+        end), and checking stability every ``check_every`` steps.
+
+        Raises :class:`InstabilityError` on non-finite state or when the kinetic energy grows
+        by more than ``growth_limit`` over the largest value seen in the first checks plus the
+        energy scale of the prescribed motions.
+        """
+        dt_estimate = dt_estimate or self.dt
+        done = 0
+        ke_ref = None
+        check_every = max(1, min(check_every, every))
+        next_sample = every
+        while done < n_steps:
+            chunk = min(check_every, n_steps - done, next_sample - done)
+            self.step(chunk)
+            done += chunk
+            d = self.diagnostics()
+            ke = d["kinetic_energy"]
+            if d["non_finite"] or not math.isfinite(ke):
+                raise InstabilityError(self.step_count, self.time, self.dt, dt_estimate,
+                                       "non-finite particle state")
+            if ke_ref is None:
+                ke_ref = max(ke, 1e-300)
+            elif ke > growth_limit * ke_ref and ke > 1e-30:
+                raise InstabilityError(self.step_count, self.time, self.dt, dt_estimate,
+                                       f"kinetic energy grew from {ke_ref:.3g} J to {ke:.3g} J")
+            else:
+                ke_ref = max(ke_ref, min(ke, ke_ref * 10.0))
+            if done == next_sample or done == n_steps:
+                if on_sample is not None:
+                    on_sample(self)
+                next_sample += every
