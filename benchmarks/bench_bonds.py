@@ -218,7 +218,9 @@ def worker(args) -> list[dict]:
     model.TUNING.update(default_tuning)
     # warm-up, and steps per sample so that one sample lasts about --sample-s seconds
     sim0 = sims[0][1]
-    sim0.step(5)  # a call of several steps (compiles what step(2) did not)
+    for _, sim, _, _ in sims:  # calls of several steps: the first calls of the lanes and of
+        for _ in range(4):     # the pool path compile them (tibpm.model.Simulation.step)
+            sim.step(3)
     ti.sync()
     t0 = time.perf_counter()
     sim0.step(5)

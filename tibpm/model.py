@@ -16,6 +16,7 @@ each step: turned with the bond by the smallest rotation that takes the bond axi
 
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,16 +36,17 @@ from .system import BondedSystem
 #: vectorises); ``lanes``: below ``lanes_below`` bonds on a CPU, all steps of a call in one
 #: launch, one task per thread with spin barriers between the phases (work handed out in
 #: chunks of ``p_chunk`` particles and ``b_chunk`` batches) instead of the thread pool's
-#: start and wait for every parallel loop of every step (if the lanes wait more than
-#: ``lanes_spin_budget`` spins per barrier, another load shares the cores: the next
-#: ``lanes_cooldown`` calls take the pool path); ``regs``: within a call,
+#: start and wait for every parallel loop of every step (when another load shares the cores, a
+#: spinning lane waits for a descheduled one: the wall time per step of both paths is kept, the
+#: faster one taken, and the other timed again every ``lanes_explore`` calls); ``regs``:
+#: within a call,
 #: the gathered force and torque stay in registers between the closing and the opening
 #: half-kick (stored once, by the last loop); ``simd``: bonds side by side in the bond loop
 #: (W = 8 lanes: every input loaded first, the arithmetic on W-vectors, every store last) when
 #: the history has at most ``simd_max_history`` slots (longer ones overflow the registers).
 TUNING = {"fuse": True, "hoist_coef": True, "few_div": True, "batch": 8,
           "lanes": True, "lanes_below": 50_000, "p_chunk": 512, "b_chunk": 64,
-          "regs": True, "lanes_spin_budget": 20_000, "lanes_cooldown": 20,
+          "regs": True, "lanes_explore": 32,
           "simd": 8, "simd_max_history": 16}
 
 
@@ -281,8 +283,9 @@ class Simulation:
             self._sync_err[None] = 0
         self._barriers = 0
         self._phases = 0
-        self._spins_seen = 0
-        self._lanes_cooldown = 0
+        self._path_cost = {"lanes": None, "pool": None}  # s per step, smoothed over calls
+        self._path_runs = {"lanes": 0, "pool": 0}  # the first call of each compiles it
+        self._calls = 0
         self.reset()
 
     # ----------------------------------------------------------------- parameters
@@ -945,24 +948,17 @@ class Simulation:
         ``TUNING["lanes_below"]`` bonds."""
         dt, step_kernel = self.dt, self._step_kernel
         base_count, base_time = self.step_count, self.time
-        cooling = self._lanes_cooldown > 0
-        if cooling:
-            self._lanes_cooldown -= 1
+        path = self._choose_path() if (self.lanes_ok and n > 0 and not self.serial) else None
+        clock = time.perf_counter()
         if self.serial:
             self._step_serial(dt, base_time, n)
-        elif self.lanes_ok and n > 0 and not cooling:
+        elif path == "lanes":
             self._step_lanes(dt, base_time, n, 0, self._barriers, self._phases)
             self._barriers += 2 * n
             self._phases += 2 * n + 1
-            spins = int(self._sync[32])
-            if spins >= 1 << 50:
+            if int(self._sync[32]) >= 1 << 50:
                 raise RuntimeError("step kernel: a thread waited too long at a barrier (are "
                                    "all CPU threads running?); construct with lanes=False")
-            waited, self._spins_seen = spins - self._spins_seen, spins
-            if waited > TUNING["lanes_spin_budget"] * 2 * n * self._lanes:
-                # another load shares the cores (a spinning lane then waits for a descheduled
-                # one): take the thread-pool path for a while, then try again
-                self._lanes_cooldown = TUNING["lanes_cooldown"]
         elif self.fused and n > 0:
             step_open = self._step_open
             for k in range(1, n + 1):
@@ -971,8 +967,28 @@ class Simulation:
         else:
             for k in range(1, n + 1):
                 step_kernel(dt, base_time + k * dt)
+        if path is not None:  # CPU kernels return when done: the wall time is the step's
+            self._path_runs[path] += 1
+            if self._path_runs[path] > 1:
+                cost = (time.perf_counter() - clock) / n
+                old = self._path_cost[path]
+                self._path_cost[path] = cost if old is None else 0.7 * old + 0.3 * cost
         self.step_count = base_count + n
         self.time = base_time + n * dt
+
+    def _choose_path(self) -> str:
+        """Lanes or the thread pool for the next call: the one with the smaller wall time per
+        step so far; the other is timed again every ``TUNING["lanes_explore"]`` calls."""
+        self._calls += 1
+        lanes, pool = self._path_cost["lanes"], self._path_cost["pool"]
+        if lanes is None:
+            return "lanes"
+        if pool is None:
+            return "pool"  # (twice: the first call compiles)
+        best = "lanes" if lanes <= pool else "pool"
+        if self._calls % TUNING["lanes_explore"] == 0:
+            return "pool" if best == "lanes" else "lanes"
+        return best
 
     def group_forces(self) -> np.ndarray:
         """(n_groups, 3) N: the sum of bond forces on each group's particles at the last step
