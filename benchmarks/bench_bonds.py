@@ -152,7 +152,8 @@ def make_law(name: str):
     raise ValueError(name)
 
 
-#: code choices switched away from the default, one at a time (``--ablate``); "original" is
+#: code choices switched away from the default, one at a time (``--ablate``; the choices of the
+#: one-bond code with the SIMD lanes off, which the elastic law uses by default); "original" is
 #: the step kernel before issue 7 (atomic adds, three parallel loops per step, one bond per
 #: iteration, one launch per step)
 ABLATION = [
@@ -164,10 +165,10 @@ ABLATION = [
     ("hist channel-major", {"hist_layout": "channel"}, {}),
     ("hist 8-bond blocks", {"hist_layout": "block"}, {}),
     ("lanes flipped", {"lanes": "flip"}, {}),
-    ("batch 1", {}, {"batch": 1}),
+    ("batch 1 (no SIMD lanes)", {"hist_layout": "bond"}, {"batch": 1, "simd": 0}),
     ("no fuse", {}, {"fuse": False}),
-    ("no hoist_coef", {}, {"hoist_coef": False}),
-    ("no few_div", {}, {"few_div": False}),
+    ("no hoist_coef (no SIMD lanes)", {"hist_layout": "bond"}, {"hoist_coef": False, "simd": 0}),
+    ("no few_div (no SIMD lanes)", {"hist_layout": "bond"}, {"few_div": False, "simd": 0}),
 ]
 
 

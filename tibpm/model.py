@@ -592,6 +592,15 @@ class Simulation:
                     bond_torque_j[bs[l]] = vec(torque_j[0][l], torque_j[1][l], torque_j[2][l])
 
         @ti.func
+        def batch_or_rest(q, dt):
+            # batch q of the bond loop: a whole batch, or (the last one) the remainder
+            if q < n_full:
+                bond_group(q, dt)
+            else:
+                for b in range(n_full * batch, nb):
+                    bond_force(b, dt)
+
+        @ti.func
         def bond_group(q, dt):
             # the batch q of bonds: side by side (simd) or unrolled one after the other
             if ti.static(simd > 1):
@@ -704,27 +713,17 @@ class Simulation:
                         end_kick(p, dt)
                     kick_drift(p, dt, t_new)
             if ti.static(batch > 1):
-                # whole batches unrolled (straight-line code over 8 bonds, which the compiler
-                # interleaves and partly vectorises); the last iteration takes the remainder
                 for q in range(n_batches):
-                    if q < n_full:
-                        bond_group(q, dt)
-                    else:
-                        for b in range(n_full * batch, nb):
-                            bond_force(b, dt)
+                    batch_or_rest(q, dt)
             else:
                 for b in range(nb):
                     bond_force(b, dt)
 
-        # the two phases of a pool step alone (benchmarks/bench_bonds.py --phases times them)
+        # the two phases of a pool step alone (benchmarks/bench_phases.py times them)
         @ti.kernel
         def bonds_only(dt: ti.f64):
             for q in range(n_batches):
-                if q < n_full:
-                    bond_group(q, dt)
-                else:
-                    for b in range(n_full * batch, nb):
-                        bond_force(b, dt)
+                batch_or_rest(q, dt)
 
         @ti.kernel
         def particles_only(dt: ti.f64, t_new: ti.f64):
@@ -861,11 +860,7 @@ class Simulation:
         def bond_chunk(c, dt):
             if ti.static(batch > 1):
                 for q in range(c * b_chunk, ti.min((c + 1) * b_chunk, n_batches)):
-                    if q < n_full:
-                        bond_group(q, dt)
-                    else:
-                        for b in range(n_full * batch, nb):
-                            bond_force(b, dt)
+                    batch_or_rest(q, dt)
             else:
                 for b in range(c * b_chunk * 8, ti.min((c + 1) * b_chunk * 8, nb)):
                     bond_force(b, dt)
