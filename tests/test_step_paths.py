@@ -63,7 +63,9 @@ def test_parallel_paths_match_the_serial_one(taichi, sample, law_name):
     paths = {"pool": dict(serial_below=0, lanes=False),
              "lanes": dict(serial_below=0, lanes=True)}
     if law_name == "elastic":
-        paths["atomic adds"] = dict(serial_below=0, lanes=False, atomic_accumulate=True)
+        # the GPU defaults, on the CPU: atomic adds, history slot-major
+        paths["atomic adds"] = dict(serial_below=0, lanes=False, atomic_accumulate=True,
+                                    hist_layout="channel")
     for name, kw in paths.items():
         sim, got = run(system, v0, w0, law_name, **kw)
         if name == "pool" and law_name == "elastic":
