@@ -74,3 +74,22 @@ def test_parallel_paths_match_the_serial_one(taichi, sample, law_name):
             scale = np.abs(want).max()
             err = np.abs(got[key] - want).max()
             assert err <= RTOL * scale, f"{name}, {key}: max error {err:.3g} of {scale:.3g}"
+
+
+def test_path_choice_takes_the_faster_and_retimes_the_other():
+    """Lanes or pool per call: both timed first, then the faster one, the other every
+    ``lanes_explore`` calls (so a load that comes or goes is noticed)."""
+    from types import SimpleNamespace
+
+    from tibpm.model import TUNING
+
+    state = SimpleNamespace(_calls=0, _path_cost={"lanes": None, "pool": None})
+    choose = lambda: Simulation._choose_path(state)  # noqa: E731
+    assert choose() == "lanes"
+    state._path_cost["lanes"] = 2e-3
+    assert choose() == "pool"
+    state._path_cost["pool"] = 1e-3
+    picks = [choose() for _ in range(4 * TUNING["lanes_explore"])]
+    assert picks.count("lanes") == 4 and picks.count("pool") == len(picks) - 4
+    state._path_cost["pool"] = 3e-3
+    assert choose() == "lanes"
