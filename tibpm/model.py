@@ -39,9 +39,8 @@ from .system import BondedSystem
 #: start and wait for every parallel loop of every step (when another load shares the cores, a
 #: spinning lane waits for a descheduled one: the wall time per step of both paths is kept, the
 #: faster one taken, and the other timed again every ``lanes_explore`` calls); ``regs``:
-#: within a call,
-#: the gathered force and torque stay in registers between the closing and the opening
-#: half-kick (stored once, by the last loop); ``simd``: bonds side by side in the bond loop
+#: within a call, the gathered force and torque stay in registers between the closing and the
+#: opening half-kick (stored once, by the last loop); ``simd``: bonds side by side in the bond loop
 #: (W = 8 lanes: every input loaded first, the arithmetic on W-vectors, every store last) when
 #: the history has at most ``simd_max_history`` slots (longer ones overflow the registers).
 TUNING = {"fuse": True, "hoist_coef": True, "few_div": True, "batch": 8,
@@ -353,7 +352,7 @@ class Simulation:
         n_full = self.system.n_bonds // batch
         n_batches = -(-self.system.n_bonds // batch)
         n_coef = coef.shape[0]
-        self.fused = fuse = tuning["fuse"]
+        self.fused = tuning["fuse"]
         hpc = self.law.history_per_channel
         tangential, moments = self.tangential, self.moments
         periodic = [bool(p) for p in self.system.periodic]
@@ -407,6 +406,16 @@ class Simulation:
             return s
 
         @ti.func
+        def bond_vector(b):
+            # x_j - x_i (m), the minimum image on periodic axes
+            d = x[bond_ij[b][1]] - x[bond_ij[b][0]]
+            if ti.static(any_periodic):
+                for a in ti.static(range(3)):
+                    if ti.static(periodic[a]):
+                        d[a] -= box[None][a] * ti.round(d[a] / box[None][a])
+            return d
+
+        @ti.func
         def bond_force(b, dt):
             if ti.static(hoist):
                 coef_local = ti.Vector([coef[k] for k in ti.static(range(n_coef))], dt=ti.f64)
@@ -416,11 +425,7 @@ class Simulation:
             geom = bond_geom[b]
             rest = geom[0]
             rb = geom[1]
-            d = x[j] - x[i]
-            if ti.static(any_periodic):
-                for a in ti.static(range(3)):
-                    if ti.static(periodic[a]):
-                        d[a] -= box[None][a] * ti.round(d[a] / box[None][a])
+            d = bond_vector(b)
             dist = d.norm()
             area = pi * rb * rb
             n = d / dist
@@ -765,16 +770,6 @@ class Simulation:
                 for p in range(n_particles):
                     gather_forces(p)
 
-        @ti.func
-        def bond_vector(b):
-            # x_j - x_i (m), the minimum image on periodic axes
-            d = x[bond_ij[b][1]] - x[bond_ij[b][0]]
-            if ti.static(any_periodic):
-                for a in ti.static(range(3)):
-                    if ti.static(periodic[a]):
-                        d[a] -= box[None][a] * ti.round(d[a] / box[None][a])
-            return d
-
         @ti.kernel
         def init_axis():
             # the bond axes of the present positions into the history (no bond force yet)
@@ -865,6 +860,24 @@ class Simulation:
                 for b in range(c * b_chunk * 8, ti.min((c + 1) * b_chunk * 8, nb)):
                     bond_force(b, dt)
 
+        @ti.func
+        def particle_phase(m, dt, t_new, close, last: ti.template()):
+            # the particles in chunks: the closing half-kick only (last), or the closing
+            # half-kick (when close) with the next kick and drift
+            while True:
+                c = grab(m)
+                if c >= n_pchunks:
+                    break
+                for p in range(c * p_chunk, ti.min((c + 1) * p_chunk, n_particles)):
+                    if ti.static(last):
+                        end_kick(p, dt)
+                    elif ti.static(gather and regs):
+                        close_open(p, dt, t_new, close)
+                    else:
+                        if close:
+                            end_kick(p, dt)
+                        kick_drift(p, dt, t_new)
+
         @ti.kernel
         def step_lanes(dt: ti.f64, t0: ti.f64, n: ti.i32, close_first: ti.i32,
                        bar0: ti.i64, phase0: ti.i64):
@@ -878,17 +891,7 @@ class Simulation:
                     t_new = t0 + (k + 1) * dt
                     close = k > 0 or close_first != 0
                     open_phase(m, lane)
-                    while True:
-                        c = grab(m)
-                        if c >= n_pchunks:
-                            break
-                        for p in range(c * p_chunk, ti.min((c + 1) * p_chunk, n_particles)):
-                            if ti.static(gather and regs):
-                                close_open(p, dt, t_new, close)
-                            else:
-                                if close:
-                                    end_kick(p, dt)
-                                kick_drift(p, dt, t_new)
+                    particle_phase(m, dt, t_new, close, False)
                     m += 1
                     bar += 1
                     barrier(bar)
@@ -902,12 +905,7 @@ class Simulation:
                     bar += 1
                     barrier(bar)
                 open_phase(m, lane)
-                while True:
-                    c = grab(m)
-                    if c >= n_pchunks:
-                        break
-                    for p in range(c * p_chunk, ti.min((c + 1) * p_chunk, n_particles)):
-                        end_kick(p, dt)
+                particle_phase(m, dt, t0 + n * dt, True, True)
 
         @ti.kernel
         def probe_lanes(limit: ti.i64):
