@@ -33,7 +33,7 @@ def main(argv=None) -> int:
     init_taichi("cpu")
     import bench_bonds as bb
 
-    print(f"| law | bonds | particles | phase | ns/bond best | ns/bond median |")
+    print("| law | bonds | particles | phase | ns/bond best | ns/bond median |")
     print("|---|---:|---:|---|---:|---:|")
     for size in [int(float(s)) for s in args.sizes.split(",")]:
         system, v0 = bb.block_system(size, "cubic")

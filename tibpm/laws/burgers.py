@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import taichi as ti
 
 from .base import BondLaw, held, split_arms_for_stability
 

@@ -7,7 +7,6 @@ serves both.
 from __future__ import annotations
 
 import numpy as np
-import taichi as ti
 
 from .base import BondLaw, held, arm_coefficients, split_arms_for_stability
 
