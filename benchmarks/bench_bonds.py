@@ -104,16 +104,18 @@ def bytes_moved_per_bond_step(sim) -> float:
     """Compulsory memory traffic of one step per bond: every byte of state read once, and
     written once where the step changes it.
 
-    Bond: history read + written (8 H each), indices (8) and geometry (16) read; gather mode:
-    force and torque buffers written (72) and read (72), two CSR entries (8). Particles (per
-    particle, times particles/bond): x, v, w, f, torque read and written (5 x 48), radius,
-    inverse mass and inertia (24) and group (4) read."""
+    Bond: history read + written (8 H each), indices (8) and geometry (32) read; gather mode:
+    force and torque buffers written (72) and read (72), two CSR entries (8); sweep mode: the
+    crossing code (4). Particles (per particle, times particles/bond): x, v, w, f, torque read
+    and written (5 x 48), radius, inverse mass and inertia (24) and group (4) read."""
     nb, npart = sim.system.n_bonds, sim.system.n_particles
     rot = sim.tangential or sim.moments
-    bond = 16 * sim.history_size + 8 + 16
+    bond = 16 * sim.history_size + 8 + 32
     if sim.accumulate == "gather":
         buf = 8 * (9 if rot else 3)
         bond += 2 * buf + 8
+    elif sim.accumulate == "sweep":
+        bond += 4
     vecs = 5 if rot else 3
     particle = 48 * vecs + 8 + 8 + (8 if rot else 0) + 4
     return bond + particle * npart / nb
@@ -157,16 +159,18 @@ def make_law(name: str):
 #: the step kernel before issue 7 (atomic adds, three parallel loops per step, one bond per
 #: iteration, one launch per step)
 ABLATION = [
-    ("original", {"atomic_accumulate": True, "lanes": False},
+    ("original", {"accumulate": "atomic", "lanes": False},
      {"fuse": False, "hoist_coef": False, "few_div": False, "batch": 1,
       "simd": 0}),
+    ("gather (per-bond buffers, lanes or pool)", {"accumulate": "gather"}, {}),
+    ("gather, pool path only", {"accumulate": "gather", "lanes": False}, {}),
     ("no SIMD lanes (batch 8)", {"hist_layout": "bond"}, {"simd": 0}),
-    ("atomic adds", {"atomic_accumulate": True}, {}),
+    ("SIMD lanes, bond arrays per bond", {}, {"lane_blocks": False}),
+    ("atomic adds", {"accumulate": "atomic"}, {}),
     ("hist channel-major", {"hist_layout": "channel"}, {}),
     ("hist 8-bond blocks", {"hist_layout": "block"}, {}),
-    ("lanes flipped", {"lanes": "flip"}, {}),
     ("batch 1 (no SIMD lanes)", {"hist_layout": "bond"}, {"batch": 1, "simd": 0}),
-    ("no fuse", {}, {"fuse": False}),
+    ("gather, pool path, no fuse", {"accumulate": "gather", "lanes": False}, {"fuse": False}),
     ("no hoist_coef (no SIMD lanes)", {"hist_layout": "bond"}, {"hoist_coef": False, "simd": 0}),
     ("no few_div (no SIMD lanes)", {"hist_layout": "bond"}, {"few_div": False, "simd": 0}),
 ]
@@ -198,16 +202,16 @@ def worker(args) -> list[dict]:
 
     base_kw = {"hist_layout": args.hist_layout, "serial_below": args.serial_below}
     if args.accumulate != "auto":
-        base_kw["atomic_accumulate"] = args.accumulate == "atomic"
-    variants = [("default", {}, {})] + (ABLATION if args.ablate else [])
+        base_kw["accumulate"] = args.accumulate
+    chosen = [v for v in ABLATION
+              if not args.variants or any(w in v[0] for w in args.variants.split(","))]
+    variants = [("default", {}, {})] + (chosen if args.ablate else [])
     sims = []
     for name, kw, tuning in variants:
         model.TUNING.clear()
         model.TUNING.update(default_tuning)
         model.TUNING.update(tuning)
         kw = {**base_kw, **kw}
-        if kw.get("lanes") == "flip":
-            kw["lanes"] = not sims[0][1].lanes_ok
         t0 = time.perf_counter()
         sim = model.Simulation(system, law, dt, alpha=alpha, tangential=True, moments=True, **kw)
         sim.v.from_numpy(v0)
@@ -283,6 +287,8 @@ def run_worker(bonds: int, law: str, args) -> list[dict]:
         cmd += ["--steps", str(args.steps)]
     if args.ablate:
         cmd += ["--ablate"]
+    if args.variants:
+        cmd += ["--variants", args.variants]
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("[{")]
     if proc.returncode != 0 or not lines:
@@ -400,12 +406,16 @@ def main(argv=None) -> int:
                     help="rounds of (tibpm, LAMMPS) per size; each code keeps its best round")
     ap.add_argument("--min-steps", type=int, default=3)
     ap.add_argument("--max-steps", type=int, default=2000)
-    ap.add_argument("--accumulate", choices=["auto", "atomic", "gather"], default="auto")
+    ap.add_argument("--accumulate", choices=["auto", "sweep", "atomic", "gather"],
+                    default="auto")
     ap.add_argument("--hist-layout", choices=["auto", "bond", "channel", "block"], default="auto")
     ap.add_argument("--serial-below", type=int, default=4000)
     ap.add_argument("--ablate", action="store_true",
                     help="also time each code choice switched away from the default, interleaved "
                          "in the same process (the gain of each)")
+    ap.add_argument("--variants", default="",
+                    help="with --ablate: only the choices whose name contains one of these "
+                         "comma-separated words")
     ap.add_argument("--no-bandwidth", action="store_true")
     ap.add_argument("--save", metavar="FILE", help="also write the rows as JSON lines to FILE")
     ap.add_argument("--from-json", metavar="FILE",

@@ -1,10 +1,12 @@
 """The step kernel's code paths give the same motion (issue 7).
 
 Small samples step serially on one thread (``serial_below``), which is where the physics tests
-run; large ones take the thread pool with bonds in batches (side by side in SIMD lanes for short
-histories), below ``TUNING["lanes_below"]`` bonds one launch per call with spin barriers, and on
-GPUs atomic adds. Each path is compared with the serial one on the same sample: random radii,
-a periodic axis, a prescribed oscillating plate, random initial velocities and spins, all four
+run; large ones on a CPU take the sweep (tibpm/sweep.py: domains of bonds on all threads, forces
+added straight into the particles, halo particles after a barrier), or with
+``accumulate="gather"`` per-bond buffers, on the thread pool or in one launch with spin barriers
+("lanes"); GPUs add atomically. Bonds go in batches (side by side in SIMD lanes for short
+histories). Each path is compared with the serial one on the same sample: random radii, a
+periodic axis, a prescribed oscillating plate, random initial velocities and spins, all four
 force components, a bond count that leaves a partial batch.
 """
 
@@ -12,7 +14,7 @@ import numpy as np
 import pytest
 
 from tibpm.laws import make_law
-from tibpm.model import GroupMotion, Simulation
+from tibpm.model import TUNING, GroupMotion, Simulation
 from tibpm.packing import random_packing
 from tibpm.system import build_system
 
@@ -60,15 +62,29 @@ def test_parallel_paths_match_the_serial_one(taichi, sample, law_name):
     assert system.n_bonds > 1000 and system.n_bonds % 8 != 0
     _, ref = run(system, v0, w0, law_name, serial_below=10 ** 9)
     assert np.abs(ref["f"]).max() > 0.0
-    paths = {"pool": dict(serial_below=0, lanes=False),
-             "lanes": dict(serial_below=0, lanes=True)}
+    paths = {"sweep": dict(serial_below=0),
+             "sweep, 6 domains": dict(serial_below=0),
+             "gather, pool": dict(serial_below=0, accumulate="gather", lanes=False),
+             "gather, lanes": dict(serial_below=0, accumulate="gather", lanes=True)}
     if law_name == "elastic":
         # the GPU defaults, on the CPU: atomic adds, history slot-major
-        paths["atomic adds"] = dict(serial_below=0, lanes=False, atomic_accumulate=True,
+        paths["atomic adds"] = dict(serial_below=0, lanes=False, accumulate="atomic",
                                     hist_layout="channel")
     for name, kw in paths.items():
-        sim, got = run(system, v0, w0, law_name, **kw)
-        if name == "pool" and law_name == "elastic":
+        many = name == "sweep, 6 domains"  # chunks of 64 bonds, 6 domains: halo particles
+        saved = dict(TUNING)
+        TUNING.update(sweep_domains=6, sweep_chunk=64) if many else None
+        try:
+            sim, got = run(system, v0, w0, law_name, **kw)
+        finally:
+            TUNING.clear()
+            TUNING.update(saved)
+        if name.startswith("sweep"):
+            assert sim.accumulate == "sweep" and sim.lanes_ok
+            if many:
+                plan = sim.sweep_plan
+                assert plan.n_domains == 6 and len(plan.halo) > 0 and plan.n_slots > 0
+        if name == "gather, pool" and law_name == "elastic":
             assert sim.simd == 8 and sim.hist_layout == "block"
         for key, want in ref.items():
             scale = np.abs(want).max()
@@ -93,3 +109,63 @@ def test_path_choice_takes_the_faster_and_retimes_the_other():
     assert picks.count("lanes") == 4 and picks.count("pool") == len(picks) - 4
     state._path_cost["pool"] = 3e-3
     assert choose() == "lanes"
+
+
+def check_plan(plan, bond_i, bond_j, n_particles):
+    """The sweep plan's promises, checked by brute force."""
+    nb, chunk = len(bond_i), plan.chunk
+    dom_of_chunk = np.repeat(np.arange(plan.n_domains), np.diff(plan.domain_chunks))
+    assert len(dom_of_chunk) == plan.n_chunks
+    bond_dom = dom_of_chunk[np.arange(nb) // chunk]
+    done_chunk = np.repeat(np.arange(plan.n_chunks), np.diff(plan.done_start))
+    # every particle advanced exactly once: after a chunk, or as a halo particle
+    assert sorted(np.concatenate([plan.done, plan.halo]).tolist()) == list(range(n_particles))
+    bonds_of = [[] for _ in range(n_particles)]
+    for b, (i, j) in enumerate(zip(bond_i, bond_j)):
+        bonds_of[i].append(b)
+        bonds_of[j].append(b)
+    for p, k in zip(plan.done, done_chunk):
+        # a particle advanced after chunk k: all its bonds in k's domain, in chunks <= k
+        for b in bonds_of[p]:
+            assert bond_dom[b] == dom_of_chunk[k] and b // chunk <= k
+            assert plan.cross_code[b] < 0 or -1 in plan.cross_slots[plan.cross_code[b]]
+    slots = {}
+    for b in np.flatnonzero(plan.cross_code >= 0):
+        for end, s in zip((bond_i[b], bond_j[b]), plan.cross_slots[plan.cross_code[b]]):
+            if s >= 0:
+                slots[s] = end
+    assert sorted(slots) == list(range(plan.n_slots))
+    for e, p in enumerate(plan.halo):
+        mine = range(plan.halo_start[e], plan.halo_start[e + 1])
+        assert len(mine) > 0 and all(slots[s] == p for s in mine)
+        # its direct bonds lie in one domain, the domain of its last bond
+        direct = [b for b in bonds_of[p]
+                  if plan.cross_code[b] < 0
+                  or plan.cross_slots[plan.cross_code[b]][0 if bond_i[b] == p else 1] < 0]
+        assert {bond_dom[b] for b in direct} <= {bond_dom[max(bonds_of[p])]}
+        assert len(direct) + len(mine) == len(bonds_of[p])
+
+
+@pytest.mark.parametrize("order", ["sorted", "shuffled"])
+def test_sweep_plan_keeps_its_promises(order):
+    from tibpm.sweep import choose_plan, plan_sweep
+
+    rng = np.random.default_rng(3)
+    n = 700
+    i = rng.integers(0, n - 1, 3000)
+    j = np.minimum(n - 1, i + 1 + rng.integers(0, 40, 3000))
+    j[:20] = rng.integers(0, n, 20)  # a few long bonds (a periodic wrap)
+    j[:20][j[:20] == i[:20]] = (i[:20][j[:20] == i[:20]] + 1) % n
+    if order == "sorted":
+        k = np.argsort(np.minimum(i, j), kind="stable")
+        i, j = i[k], j[k]
+    for domains in (1, 3, 5):
+        plan = plan_sweep(i, j, n + 5, domains, chunk=64)  # 5 bondless particles
+        assert plan.n_domains == domains
+        check_plan(plan, i, j, n + 5)
+    plan = choose_plan(i, j, n, threads=2, chunk=64)
+    check_plan(plan, i, j, n)
+    if order == "sorted":
+        assert plan.n_domains >= 2 and plan.halo_fraction(n) <= 0.1
+    with pytest.raises(ValueError, match="chunk = 60"):
+        plan_sweep(i, j, n, 2, chunk=60)

@@ -42,11 +42,17 @@ from .system import BondedSystem
 #: within a call, the gathered force and torque stay in registers between the closing and the
 #: opening half-kick (stored once, by the last loop); ``simd``: bonds side by side in the bond loop
 #: (W = 8 lanes: every input loaded first, the arithmetic on W-vectors, every store last) when
-#: the history has at most ``simd_max_history`` slots (longer ones overflow the registers).
+#: the history has at most ``simd_max_history`` slots (longer ones overflow the registers);
+#: ``lane_blocks``: with the SIMD lanes, the bond indices, geometry (and gather buffers) in
+#: 8-bond blocks, component-major (a component of a batch is one vector load: the compiler
+#: then packs the lanes into AVX vectors, not the x, y of one bond); ``sweep_chunk``: bonds per
+#: chunk of the sweep step (tibpm/sweep.py; the particles a chunk completes are advanced right
+#: after it); ``sweep_domains``: domains of the sweep (None: chosen by ``choose_plan``).
 TUNING = {"fuse": True, "hoist_coef": True, "few_div": True, "batch": 8,
           "lanes": True, "lanes_below": 50_000, "p_chunk": 512, "b_chunk": 64,
           "regs": True, "lanes_explore": 32,
-          "simd": 8, "simd_max_history": 16}
+          "simd": 8, "simd_max_history": 16, "lane_blocks": True, "sweep_chunk": 512,
+          "sweep_domains": None}
 
 
 class _HoistedCoefficients:
@@ -143,7 +149,8 @@ class Simulation:
     def __init__(self, system: BondedSystem, law: BondLaw, dt: float, *, alpha: float = 1.0,
                  tangential: bool = True, moments: bool = False, motions=None,
                  atomic_accumulate: bool | None = None, hist_layout: str = "auto",
-                 lanes: bool | None = None, serial_below: int = 4000):
+                 lanes: bool | None = None, serial_below: int = 4000,
+                 accumulate: str | None = None):
         self.system = system
         self.law = law
         self.alpha = float(alpha)
@@ -160,8 +167,21 @@ class Simulation:
         # bonds; the bond-history layout: per bond contiguous ("bond", (B, H) row-major) or per
         # history slot contiguous ("channel"). Defaults: the measured winners (benchmarks/
         # bench_bonds.py, results/performance.md) for the arch.
-        if atomic_accumulate is None:
-            atomic_accumulate = not on_cpu
+        # accumulate: "sweep" (CPU default, tibpm/sweep.py: forces added straight into the
+        # particles, each particle advanced right after its last bond), "gather" (per-bond
+        # buffers summed per particle) or "atomic" (GPU default); atomic_accumulate=True/False
+        # is the older spelling of "atomic"/"gather"
+        if accumulate is None:
+            if atomic_accumulate is None:
+                accumulate = "sweep" if on_cpu else "atomic"
+            else:
+                accumulate = "atomic" if atomic_accumulate else "gather"
+        if accumulate not in ("sweep", "gather", "atomic"):
+            raise ValueError(f"accumulate = {accumulate!r}: expected 'sweep', 'gather' or "
+                             "'atomic'")
+        if accumulate == "sweep" and not on_cpu:
+            raise ValueError("accumulate = 'sweep' runs on a CPU arch only; use 'atomic'")
+        atomic_accumulate = accumulate == "atomic"
         n, nb = system.n_particles, system.n_bonds
         self.n_groups = int(max(system.group.max(initial=0), max(self.motions, default=0)) + 1)
         hpc = law.history_per_channel
@@ -190,7 +210,7 @@ class Simulation:
         if hist_layout not in ("bond", "channel", "block"):
             raise ValueError(f"hist_layout = {hist_layout!r}: expected 'auto', 'bond', 'channel' or "
                              "'block'")
-        self.accumulate = "atomic" if atomic_accumulate else "gather"
+        self.accumulate = accumulate
         self.hist_layout = hist_layout
 
         vec = ti.types.vector(3, ti.f64)
@@ -206,9 +226,23 @@ class Simulation:
             self.w = ti.Vector.field(3, ti.f64, n)
             self.torque = ti.Vector.field(3, ti.f64, n)
             self.inv_inertia = ti.field(ti.f64, n)
-        self.bond_ij = ti.Vector.field(2, ti.i32, nb)
+        # bond arrays in 8-bond blocks (SIMD lanes): per block component-major, so that a
+        # component of the 8 bonds of a batch is 8 consecutive numbers (one vector load or
+        # store); otherwise one vector per bond
+        self.bond_blocks = self.simd > 1 and TUNING["lane_blocks"]
+        n_blocks = max(1, -(-nb // 8))
+
+        def bond_array(dtype, width):
+            if self.bond_blocks:
+                arr = ti.field(dtype)
+                ti.root.dense(ti.i, n_blocks).dense(ti.j, width).dense(ti.i, 8).place(arr)
+                return arr
+            return ti.Vector.field(width, dtype, nb)
+
+        self._bond_array = bond_array
+        self.bond_ij = bond_array(ti.i32, 2)
         # (rest length L, bond radius R_b, r_i / (r_i + r_j), A / L = π R_b² / L)
-        self.bond_geom = ti.Vector.field(4, ti.f64, nb)
+        self.bond_geom = bond_array(ti.f64, 4)
         if hist_layout == "bond":
             self.hist = ti.field(ti.f64, (nb, self.history_size))
         elif hist_layout == "channel":
@@ -220,10 +254,16 @@ class Simulation:
                 ti.i, 8).place(self.hist)
         if self.accumulate == "gather":
             buf_layout = ti.Layout.SOA if hist_layout == "channel" else ti.Layout.AOS
-            self.bond_force_buf = ti.Vector.field(3, ti.f64, nb, layout=buf_layout)  # force on i (j gets minus)
+
+            def buffer():
+                if self.bond_blocks and TUNING.get("buffer_blocks", True):
+                    return bond_array(ti.f64, 3)
+                return ti.Vector.field(3, ti.f64, nb, layout=buf_layout)
+
+            self.bond_force_buf = buffer()  # force on i (j gets minus)
             if rot:
-                self.bond_torque_i = ti.Vector.field(3, ti.f64, nb, layout=buf_layout)
-                self.bond_torque_j = ti.Vector.field(3, ti.f64, nb, layout=buf_layout)
+                self.bond_torque_i = buffer()
+                self.bond_torque_j = buffer()
             # CSR list of each particle's bonds: entry 2 b + (0 if the particle is i, 1 if j)
             ends = np.concatenate([system.bond_i, system.bond_j])
             code = np.concatenate([2 * np.arange(nb), 2 * np.arange(nb) + 1])
@@ -235,6 +275,38 @@ class Simulation:
             self.adj_start.from_numpy(start.astype(np.int32))
             if nb:
                 self.adj.from_numpy(code[order].astype(np.int32))
+        threads = int(getattr(ti.lang.impl.current_cfg(), "cpu_max_num_threads", 1) or 1)
+        self.sweep_plan = None
+        if accumulate == "sweep":
+            from .sweep import choose_plan
+
+            if TUNING.get("sweep_domains"):
+                from .sweep import plan_sweep
+
+                plan = plan_sweep(system.bond_i, system.bond_j, n, TUNING["sweep_domains"],
+                                  chunk=TUNING["sweep_chunk"])
+            else:
+                plan = choose_plan(system.bond_i, system.bond_j, n, threads,
+                                   chunk=TUNING["sweep_chunk"])
+            self.sweep_plan = plan
+
+            def index_field(values, width=1):
+                fld = (ti.field(ti.i32, max(1, len(values))) if width == 1 else
+                       ti.Vector.field(width, ti.i32, max(1, len(values))))
+                if len(values):
+                    fld.from_numpy(values)
+                return fld
+
+            self.sw_domain_chunks = index_field(plan.domain_chunks)
+            self.sw_done_start = index_field(plan.done_start)
+            self.sw_done = index_field(plan.done)
+            self.sw_halo = index_field(plan.halo)
+            self.sw_halo_start = index_field(plan.halo_start)
+            self.sw_cross_code = index_field(plan.cross_code)
+            self.sw_cross_slots = index_field(plan.cross_slots, 2)
+            self.cross_f = ti.Vector.field(3, ti.f64, max(1, plan.n_slots))
+            if rot:
+                self.cross_t = ti.Vector.field(3, ti.f64, max(1, plan.n_slots))
         coef0 = law.coefficients(dt)
         self.coef = ti.field(ti.f64, len(coef0))
         g = self.n_groups
@@ -251,21 +323,21 @@ class Simulation:
         self.x_ref.from_numpy(system.position)
         self.radius.from_numpy(system.radius)
         self.group.from_numpy(system.group.astype(np.int32))
-        self.bond_ij.from_numpy(np.stack([system.bond_i, system.bond_j], 1).astype(np.int32))
         r_i, r_j = system.radius[system.bond_i], system.radius[system.bond_j]
-        self.bond_geom.from_numpy(np.stack([system.rest_length, system.bond_radius,
-                                            r_i / (r_i + r_j),
-                                            np.pi * system.bond_radius ** 2
-                                            / system.rest_length], 1))
+        self._fill_bond_array(self.bond_ij, np.stack([system.bond_i, system.bond_j],
+                                                     1).astype(np.int32))
+        self._fill_bond_array(self.bond_geom, np.stack(
+            [system.rest_length, system.bond_radius, r_i / (r_i + r_j),
+             np.pi * system.bond_radius ** 2 / system.rest_length], 1))
         self.box[None] = system.box_size.tolist()
         self.set_masses(system.mass, system.inertia)
         for gi, m in self.motions.items():
             self.set_motion(gi, m)
         self.set_dt(dt)
-        threads = int(getattr(ti.lang.impl.current_cfg(), "cpu_max_num_threads", 1) or 1)
         if lanes is None:  # measured: lanes win below a few 1e4 bonds, the pool above
             lanes = TUNING["lanes"] and system.n_bonds < TUNING["lanes_below"]
-        want_lanes = bool(lanes) and on_cpu and threads >= 2 and not self.serial
+        want_lanes = ((bool(lanes) or accumulate == "sweep") and on_cpu and threads >= 2
+                      and not self.serial)
         self._lanes = threads if want_lanes else 1
         # barrier arrivals (slot 0), chunk counters of 3 phases (slots 8, 16, 24), total spins
         # at barriers (slot 32)
@@ -286,6 +358,15 @@ class Simulation:
         self._path_runs = {"lanes": 0, "pool": 0}  # the first call of each compiles it
         self._calls = 0
         self.reset()
+
+    def _fill_bond_array(self, arr, values: np.ndarray):
+        """Copy (B, width) values into a bond array (the blocks padded to a multiple of 8)."""
+        if self.bond_blocks:
+            padded = np.zeros((arr.shape[0],) + values.shape[1:], values.dtype)
+            padded[:len(values)] = values
+            arr.from_numpy(padded)
+        elif len(values):
+            arr.from_numpy(values)
 
     # ----------------------------------------------------------------- parameters
     def set_masses(self, mass, inertia):
@@ -365,12 +446,96 @@ class Simulation:
         alpha = self.alpha
         nb = self.system.n_bonds
         gather = self.accumulate == "gather"
+        sweep = self.accumulate == "sweep"
+        cross_code = self.sw_cross_code if sweep else None
+        cross_slots = self.sw_cross_slots if sweep else None
+        cross_f = self.cross_f if sweep else None
+        cross_t = self.cross_t if sweep and rot else None
         bond_force_buf = self.bond_force_buf if gather else None
         bond_torque_i = self.bond_torque_i if gather and rot else None
         bond_torque_j = self.bond_torque_j if gather and rot else None
         adj_start = self.adj_start if gather else None
         adj = self.adj if gather else None
         pi = math.pi
+        blocks = self.bond_blocks
+
+        # ---- the bond arrays, in 8-bond blocks (bond_blocks) or a vector per bond
+        @ti.func
+        def bond_ends(b):
+            i, j = 0, 0
+            if ti.static(blocks):
+                i, j = bond_ij[b, 0], bond_ij[b, 1]
+            else:
+                i, j = bond_ij[b][0], bond_ij[b][1]
+            return i, j
+
+        @ti.func
+        def geometry(b):
+            g = ti.Vector([0.0, 0.0, 0.0, 0.0], dt=ti.f64)
+            if ti.static(blocks):
+                g = ti.Vector([bond_geom[b, k] for k in ti.static(range(4))], dt=ti.f64)
+            else:
+                g = bond_geom[b]
+            return g
+
+        buf_blocks = blocks and TUNING.get("buffer_blocks", True)
+
+        @ti.func
+        def load3(buf: ti.template(), b):
+            r = vec(0.0, 0.0, 0.0)
+            if ti.static(buf_blocks):
+                r = vec(buf[b, 0], buf[b, 1], buf[b, 2])
+            else:
+                r = buf[b]
+            return r
+
+        @ti.func
+        def store3(buf: ti.template(), b, value):
+            if ti.static(buf_blocks):
+                for c in ti.static(range(3)):
+                    buf[b, c] = value[c]
+            else:
+                buf[b] = value
+
+        @ti.func
+        def deliver(b, i, j, force_i, torque_i, torque_j, crossing: ti.template()):
+            # a bond's force on i (minus it on j) and its torques on i and j to the particles:
+            # into the bond's buffers (gather), added atomically (atomic), or (sweep) added
+            # straight, except (crossing) the ends that belong to a later domain, which go to
+            # their crossing slots (tibpm/sweep.py)
+            if ti.static(gather):
+                store3(bond_force_buf, b, force_i)
+                if ti.static(rot):
+                    store3(bond_torque_i, b, torque_i)
+                    store3(bond_torque_j, b, torque_j)
+            elif ti.static(sweep):
+                slot_i, slot_j = -1, -1
+                if ti.static(crossing):
+                    code = cross_code[b]
+                    if code >= 0:
+                        slot_i, slot_j = cross_slots[code][0], cross_slots[code][1]
+                if slot_i < 0:
+                    f[i] = f[i] + force_i
+                    if ti.static(rot):
+                        torque[i] = torque[i] + torque_i
+                else:
+                    cross_f[slot_i] = force_i
+                    if ti.static(rot):
+                        cross_t[slot_i] = torque_i
+                if slot_j < 0:
+                    f[j] = f[j] - force_i
+                    if ti.static(rot):
+                        torque[j] = torque[j] + torque_j
+                else:
+                    cross_f[slot_j] = -force_i
+                    if ti.static(rot):
+                        cross_t[slot_j] = torque_j
+            else:
+                f[i] += force_i
+                f[j] -= force_i
+                if ti.static(rot):
+                    torque[i] += torque_i
+                    torque[j] += torque_j
 
         @ti.func
         def displacement(gi, t):
@@ -408,7 +573,8 @@ class Simulation:
         @ti.func
         def bond_vector(b):
             # x_j - x_i (m), the minimum image on periodic axes
-            d = x[bond_ij[b][1]] - x[bond_ij[b][0]]
+            i, j = bond_ends(b)
+            d = x[j] - x[i]
             if ti.static(any_periodic):
                 for a in ti.static(range(3)):
                     if ti.static(periodic[a]):
@@ -416,13 +582,12 @@ class Simulation:
             return d
 
         @ti.func
-        def bond_force(b, dt):
+        def bond_force(b, dt, crossing: ti.template()):
             if ti.static(hoist):
                 coef_local = ti.Vector([coef[k] for k in ti.static(range(n_coef))], dt=ti.f64)
                 ti.static(coef_src.bind(coef_local))
-            i = bond_ij[b][0]
-            j = bond_ij[b][1]
-            geom = bond_geom[b]
+            i, j = bond_ends(b)
+            geom = geometry(b)
             rest = geom[0]
             rb = geom[1]
             d = bond_vector(b)
@@ -485,17 +650,7 @@ class Simulation:
                 m_t = (alpha * 2.0 * g_b) * update(b, off_tw, 1, dw_n * dt) * n
                 torque_i += m_b + m_t
                 torque_j -= m_b + m_t
-            if ti.static(gather):
-                bond_force_buf[b] = force_i
-                if ti.static(tangential or moments):
-                    bond_torque_i[b] = torque_i
-                    bond_torque_j[b] = torque_j
-            else:
-                f[i] += force_i
-                f[j] -= force_i
-                if ti.static(tangential or moments):
-                    torque[i] += torque_i
-                    torque[j] += torque_j
+            deliver(b, i, j, force_i, torque_i, torque_j, crossing)
 
         simd = self.simd
         law = self.law
@@ -568,15 +723,17 @@ class Simulation:
         particle_fields = (x, v, w) if rot else (x, v, v)
 
         @ti.func
-        def bond_lanes(q, dt):
+        def bond_lanes(q, dt, crossing: ti.template()):
             # bond_force of the W bonds q W .. q W + W - 1 side by side: every input loaded
             # first, the arithmetic on W-vectors, every result stored last (no store between
             # two loads the compiler cannot tell apart, so that it packs the arithmetic)
             c_law = [coef[k] for k in ti.static(range(n_coef))]
             bs = [q * simd + l for l in ti.static(range(simd))]
-            ii = [bond_ij[bs[l]][0] for l in ti.static(range(simd))]
-            jj = [bond_ij[bs[l]][1] for l in ti.static(range(simd))]
-            geom = [ti.Vector([bond_geom[bs[l]][k] for l in ti.static(range(simd))], dt=ti.f64)
+            ends = [bond_ends(bs[l]) for l in ti.static(range(simd))]
+            ii = [ends[l][0] for l in ti.static(range(simd))]
+            jj = [ends[l][1] for l in ti.static(range(simd))]
+            geoms = [geometry(bs[l]) for l in ti.static(range(simd))]
+            geom = [ti.Vector([geoms[l][k] for l in ti.static(range(simd))], dt=ti.f64)
                     for k in ti.static(range(4))]
             hist_in = [ti.Vector([hist[bs[l], k] for l in ti.static(range(simd))], dt=ti.f64)
                        for k in ti.static(range(history_size))]
@@ -591,28 +748,39 @@ class Simulation:
             for l in ti.static(range(simd)):
                 for k in ti.static(range(history_size)):
                     hist[bs[l], k] = hist_out[k][l]
-                bond_force_buf[bs[l]] = vec(force[0][l], force[1][l], force[2][l])
+            if ti.static(gather):
+                for l in ti.static(range(simd)):
+                    store3(bond_force_buf, bs[l], vec(force[0][l], force[1][l], force[2][l]))
                 if ti.static(rot):
-                    bond_torque_i[bs[l]] = vec(torque_i[0][l], torque_i[1][l], torque_i[2][l])
-                    bond_torque_j[bs[l]] = vec(torque_j[0][l], torque_j[1][l], torque_j[2][l])
+                    for l in ti.static(range(simd)):
+                        store3(bond_torque_i, bs[l],
+                               vec(torque_i[0][l], torque_i[1][l], torque_i[2][l]))
+                    for l in ti.static(range(simd)):
+                        store3(bond_torque_j, bs[l],
+                               vec(torque_j[0][l], torque_j[1][l], torque_j[2][l]))
+            else:
+                for l in ti.static(range(simd)):
+                    deliver(bs[l], ii[l], jj[l], vec(force[0][l], force[1][l], force[2][l]),
+                            vec(torque_i[0][l], torque_i[1][l], torque_i[2][l]),
+                            vec(torque_j[0][l], torque_j[1][l], torque_j[2][l]), crossing)
 
         @ti.func
-        def batch_or_rest(q, dt):
+        def batch_or_rest(q, dt, crossing: ti.template()):
             # batch q of the bond loop: a whole batch, or (the last one) the remainder
             if q < n_full:
-                bond_group(q, dt)
+                bond_group(q, dt, crossing)
             else:
                 for b in range(n_full * batch, nb):
-                    bond_force(b, dt)
+                    bond_force(b, dt, crossing)
 
         @ti.func
-        def bond_group(q, dt):
+        def bond_group(q, dt, crossing: ti.template()):
             # the batch q of bonds: side by side (simd) or unrolled one after the other
             if ti.static(simd > 1):
-                bond_lanes(q, dt)
+                bond_lanes(q, dt, crossing)
             else:
                 for l in ti.static(range(batch)):
-                    bond_force(q * batch + l, dt)
+                    bond_force(q * batch + l, dt, crossing)
 
         @ti.func
         def gathered(p):
@@ -623,13 +791,13 @@ class Simulation:
                 code = adj[e]
                 b = code >> 1
                 if code & 1 == 0:
-                    fp += bond_force_buf[b]
+                    fp += load3(bond_force_buf, b)
                     if ti.static(rot):
-                        tp += bond_torque_i[b]
+                        tp += load3(bond_torque_i, b)
                 else:
-                    fp -= bond_force_buf[b]
+                    fp -= load3(bond_force_buf, b)
                     if ti.static(rot):
-                        tp += bond_torque_j[b]
+                        tp += load3(bond_torque_j, b)
             return fp, tp
 
         @ti.func
@@ -702,7 +870,7 @@ class Simulation:
             for p in range(n_particles):
                 kick_drift(p, dt, t_new)
             for b in range(nb):
-                bond_force(b, dt)
+                bond_force(b, dt, False)
             for p in range(n_particles):
                 end_kick(p, dt)
 
@@ -719,23 +887,23 @@ class Simulation:
                     kick_drift(p, dt, t_new)
             if ti.static(batch > 1):
                 for q in range(n_batches):
-                    batch_or_rest(q, dt)
+                    batch_or_rest(q, dt, False)
             else:
                 for b in range(nb):
-                    bond_force(b, dt)
+                    bond_force(b, dt, False)
 
         # the two phases of a pool step alone (benchmarks/bench_phases.py times them)
         @ti.kernel
         def bonds_only(dt: ti.f64):
             for q in range(n_batches):
-                batch_or_rest(q, dt)
+                batch_or_rest(q, dt, False)
 
         @ti.kernel
         def particles_only(dt: ti.f64, t_new: ti.f64):
             for p in range(n_particles):
                 close_open(p, dt, t_new, True)
 
-        self._bonds_only = bonds_only if batch > 1 else None
+        self._bonds_only = bonds_only if batch > 1 and gather else None
         self._particles_only = particles_only if gather and regs else None
 
         @ti.kernel
@@ -753,7 +921,7 @@ class Simulation:
                 for p in range(n_particles):
                     kick_drift(p, dt, t_new)
                 for b in range(nb):
-                    bond_force(b, dt)
+                    bond_force(b, dt, False)
                 for p in range(n_particles):
                     end_kick(p, dt)
 
@@ -764,8 +932,13 @@ class Simulation:
                 f[p] = vec(0.0, 0.0, 0.0)
                 if ti.static(rot):
                     torque[p] = vec(0.0, 0.0, 0.0)
-            for b in range(nb):
-                bond_force(b, dt)
+            if ti.static(sweep):  # straight adds: one thread
+                ti.loop_config(serialize=True)
+                for b in range(nb):
+                    bond_force(b, dt, False)
+            else:
+                for b in range(nb):
+                    bond_force(b, dt, False)
             if ti.static(gather):
                 for p in range(n_particles):
                     gather_forces(p)
@@ -855,10 +1028,10 @@ class Simulation:
         def bond_chunk(c, dt):
             if ti.static(batch > 1):
                 for q in range(c * b_chunk, ti.min((c + 1) * b_chunk, n_batches)):
-                    batch_or_rest(q, dt)
+                    batch_or_rest(q, dt, False)
             else:
                 for b in range(c * b_chunk * 8, ti.min((c + 1) * b_chunk * 8, nb)):
-                    bond_force(b, dt)
+                    bond_force(b, dt, False)
 
         @ti.func
         def particle_phase(m, dt, t_new, close, last: ti.template()):
@@ -923,6 +1096,15 @@ class Simulation:
 
         self._step_lanes = step_lanes
         self._probe_lanes = probe_lanes
+        self._step_sweep = None
+        if sweep:
+            self._step_sweep = self._build_sweep_kernel(
+                vec, rot, locals_=dict(
+                    barrier=barrier, open_phase=open_phase, grab=grab,
+                    displacement=displacement, batch_or_rest=batch_or_rest,
+                    bond_force=bond_force, n_lanes=n_lanes, lane_grain=lane_grain,
+                    p_chunk=p_chunk, n_particles=n_particles, batch=batch,
+                    n_batches=n_batches, nb=nb))
         self._step_kernel = step
         self._step_open = step_open
         self._close_step = close_step
@@ -933,6 +1115,139 @@ class Simulation:
         self._diagnostics = diagnostics
         self._normal_stress = normal_stress_of_bonds
 
+    def _build_sweep_kernel(self, vec, rot, locals_):
+        """The sweep step (tibpm/sweep.py) on all threads: n steps in one launch, per step a
+        sweep of the domains (bonds chunk by chunk, each followed by the particles it
+        completes), a barrier, the halo particles, a barrier."""
+        L = locals_
+        barrier, open_phase, grab = L["barrier"], L["open_phase"], L["grab"]
+        displacement, batch_or_rest, bond_force = (L["displacement"], L["batch_or_rest"],
+                                                   L["bond_force"])
+        n_lanes, lane_grain, p_chunk = L["n_lanes"], L["lane_grain"], L["p_chunk"]
+        n_particles, batch, n_batches, nb = (L["n_particles"], L["batch"], L["n_batches"],
+                                             L["nb"])
+        x, x_ref, v, f, group, inv_mass = (self.x, self.x_ref, self.v, self.f, self.group,
+                                           self.inv_mass)
+        w = self.w if rot else None
+        torque = self.torque if rot else None
+        inv_inertia = self.inv_inertia if rot else None
+        g_prescribed = self.g_prescribed
+        plan = self.sweep_plan
+        domain_chunks, done_start, done = self.sw_domain_chunks, self.sw_done_start, self.sw_done
+        halo, halo_start = self.sw_halo, self.sw_halo_start
+        cross_f = self.cross_f
+        cross_t = self.cross_t if rot else None
+        n_domains, n_halo, chunk = plan.n_domains, len(plan.halo), plan.chunk
+        n_pchunks = -(-n_particles // p_chunk)
+        h_chunk = 256
+        n_hchunks = -(-n_halo // h_chunk)
+        batches_per_chunk = chunk // batch if batch > 1 else 0
+
+        @ti.func
+        def kick_with(p, dt, fp, tp):
+            if g_prescribed[group[p]] == 0:
+                v[p] = v[p] + (0.5 * dt * inv_mass[p]) * fp
+                if ti.static(rot):
+                    w[p] = w[p] + (0.5 * dt * inv_inertia[p]) * tp
+
+        @ti.func
+        def advance(p, dt, t_new, close, open_next):
+            # the closing half-kick of the step just computed (close) and (open_next) the
+            # next step's half-kick and drift, the force sums cleared for its bonds; every
+            # update a plain load and store (one thread owns p)
+            fp = f[p]
+            tp = vec(0.0, 0.0, 0.0)
+            if ti.static(rot):
+                tp = torque[p]
+            if close:
+                kick_with(p, dt, fp, tp)
+            if open_next:
+                gi = group[p]
+                if g_prescribed[gi] == 1:
+                    x_new = x_ref[p] + displacement(gi, t_new)
+                    v[p] = (x_new - x[p]) / dt
+                    x[p] = x_new
+                else:
+                    kick_with(p, dt, fp, tp)
+                    x[p] = x[p] + dt * v[p]
+                f[p] = vec(0.0, 0.0, 0.0)
+                if ti.static(rot):
+                    torque[p] = vec(0.0, 0.0, 0.0)
+
+        @ti.func
+        def sweep_domain(d, dt, t_new, open_next):
+            for k in range(domain_chunks[d], domain_chunks[d + 1]):
+                if ti.static(batch > 1):
+                    for q in range(k * batches_per_chunk,
+                                   ti.min((k + 1) * batches_per_chunk, n_batches)):
+                        batch_or_rest(q, dt, True)
+                else:
+                    for b in range(k * chunk, ti.min((k + 1) * chunk, nb)):
+                        bond_force(b, dt, True)
+                for e in range(done_start[k], done_start[k + 1]):
+                    advance(done[e], dt, t_new, True, open_next)
+
+        @ti.func
+        def halo_chunk(c, dt, t_new, open_next):
+            for e in range(c * h_chunk, ti.min((c + 1) * h_chunk, n_halo)):
+                p = halo[e]
+                fp = f[p]
+                tp = vec(0.0, 0.0, 0.0)
+                if ti.static(rot):
+                    tp = torque[p]
+                for slot in range(halo_start[e], halo_start[e + 1]):
+                    fp += cross_f[slot]
+                    if ti.static(rot):
+                        tp += cross_t[slot]
+                f[p] = fp
+                if ti.static(rot):
+                    torque[p] = tp
+                advance(p, dt, t_new, True, open_next)
+
+        @ti.kernel
+        def step_sweep(dt: ti.f64, t0: ti.f64, n: ti.i32, bar0: ti.i64, phase0: ti.i64):
+            # from a closed state at t0 (forces of the positions in f, torque): the first
+            # half-kick and drift of all particles, then n steps of (sweep, halo)
+            for it in range(n_lanes * lane_grain):
+                if it % lane_grain != 0:
+                    continue
+                lane = it // lane_grain
+                m = phase0
+                bar = bar0
+                open_phase(m, lane)
+                while True:
+                    c = grab(m)
+                    if c >= n_pchunks:
+                        break
+                    for p in range(c * p_chunk, ti.min((c + 1) * p_chunk, n_particles)):
+                        advance(p, dt, t0 + dt, False, True)
+                m += 1
+                bar += 1
+                barrier(bar)
+                for k in range(n):
+                    t_next = t0 + (k + 2) * dt
+                    open_next = k < n - 1
+                    open_phase(m, lane)
+                    while True:
+                        d = grab(m)
+                        if d >= n_domains:
+                            break
+                        sweep_domain(d, dt, t_next, open_next)
+                    m += 1
+                    bar += 1
+                    barrier(bar)
+                    open_phase(m, lane)
+                    while True:
+                        c = grab(m)
+                        if c >= n_hchunks:
+                            break
+                        halo_chunk(c, dt, t_next, open_next)
+                    m += 1
+                    bar += 1
+                    barrier(bar)
+
+        return step_sweep
+
     # ----------------------------------------------------------------- stepping
     def step(self, n: int = 1):
         """Advance ``n`` steps of Δt: one parallel kernel launch per step (plus one closing
@@ -941,10 +1256,21 @@ class Simulation:
         ``TUNING["lanes_below"]`` bonds."""
         dt, step_kernel = self.dt, self._step_kernel
         base_count, base_time = self.step_count, self.time
-        path = self._choose_path() if (self.lanes_ok and n > 0 and not self.serial) else None
+        sweep = self.accumulate == "sweep"
+        path = (self._choose_path() if (self.lanes_ok and n > 0 and not self.serial
+                                        and not sweep) else None)
         clock = time.perf_counter()
-        if self.serial:
+        if self.serial or (sweep and not self.lanes_ok):
             self._step_serial(dt, base_time, n)
+        elif sweep:
+            if n > 0:
+                self._step_sweep(dt, base_time, n, self._barriers, self._phases)
+                self._barriers += 1 + 2 * n
+                self._phases += 1 + 2 * n
+                if int(self._sync[32]) >= 1 << 50:
+                    raise RuntimeError("step kernel: a thread waited too long at a barrier "
+                                       "(are all CPU threads running?); construct with "
+                                       "accumulate='gather'")
         elif path == "lanes":
             self._step_lanes(dt, base_time, n, 0, self._barriers, self._phases)
             self._barriers += 2 * n
@@ -1019,6 +1345,8 @@ class Simulation:
         size = 2 * 4 + 4 * 8 + 8 * self.history_size
         if self.accumulate == "gather":
             size += 8 * (9 if (self.tangential or self.moments) else 3) + 2 * 4
+        if self.accumulate == "sweep":
+            size += 4  # the crossing code
         return size
 
     def force_terms(self) -> list[str]:
