@@ -143,7 +143,9 @@ class Simulation:
     system: the sample. law: a :class:`BondLaw`. alpha: tangential factor α (every k, μ of the
     shear and twist channels times α). tangential, moments: switch the shear force and the
     bending/twisting moments on. n_groups: groups 0..n_groups−1; ``motions[g]`` makes group g
-    prescribed. dt: time step (s).
+    prescribed. dt: time step (s). accumulate: how bond forces reach the particles, "sweep"
+    (CPU default), "gather" or "atomic" (GPU default); the others are measured in
+    benchmarks/bench_bonds.py and give the same motion to rounding.
     """
 
     def __init__(self, system: BondedSystem, law: BondLaw, dt: float, *, alpha: float = 1.0,
@@ -1250,10 +1252,11 @@ class Simulation:
 
     # ----------------------------------------------------------------- stepping
     def step(self, n: int = 1):
-        """Advance ``n`` steps of Δt: one parallel kernel launch per step (plus one closing
-        loop), or on a CPU all n steps in one launch: serially for small samples (fewer than
-        ``serial_below`` bonds), on all threads with barriers between phases ("lanes") below
-        ``TUNING["lanes_below"]`` bonds."""
+        """Advance ``n`` steps of Δt. On a CPU: serially on one thread for small samples
+        (fewer than ``serial_below`` bonds), else (``accumulate="sweep"``) all n steps in one
+        launch on all threads (tibpm/sweep.py); with ``accumulate="gather"`` one launch per
+        call with barriers between phases ("lanes") or one per step (the thread pool),
+        whichever measured faster. On a GPU one launch per step (plus a closing loop)."""
         dt, step_kernel = self.dt, self._step_kernel
         base_count, base_time = self.step_count, self.time
         sweep = self.accumulate == "sweep"
