@@ -1,5 +1,6 @@
 """Where a step's time goes: the bond loop and the particle loop of the thread-pool step, each
-timed alone and interleaved with the whole step, on the benchmark block of bench_bonds.py.
+timed alone and interleaved with the whole step, on the benchmark block of bench_bonds.py
+(the gather mode: `accumulate="gather"`; the default sweep step has no separate loops).
 
     python benchmarks/bench_phases.py --sizes 1e5,3e5 --law elastic
 
@@ -38,7 +39,7 @@ def main(argv=None) -> int:
     for size in [int(float(s)) for s in args.sizes.split(",")]:
         system, v0 = bb.block_system(size, "cubic")
         sim = Simulation(system, bb.make_law(args.law), 1e-6, alpha=0.4, tangential=True,
-                         moments=True, lanes=False)
+                         moments=True, lanes=False, accumulate="gather")
         sim.v.from_numpy(v0)
         if sim._bonds_only is None or sim._particles_only is None:
             raise SystemExit("needs the gather mode with batches (a CPU arch)")
