@@ -63,7 +63,7 @@ def test_parallel_paths_match_the_serial_one(taichi, sample, law_name):
     _, ref = run(system, v0, w0, law_name, serial_below=10 ** 9)
     assert np.abs(ref["f"]).max() > 0.0
     paths = {"sweep": dict(serial_below=0),
-             "sweep, 6 domains": dict(serial_below=0),
+             "sweep, 6 domains": dict(serial_below=0, accumulate="sweep"),
              "gather, pool": dict(serial_below=0, accumulate="gather", lanes=False),
              "gather, lanes": dict(serial_below=0, accumulate="gather", lanes=True)}
     if law_name == "elastic":
@@ -169,3 +169,31 @@ def test_sweep_plan_keeps_its_promises(order):
         assert plan.n_domains >= 2 and plan.halo_fraction(n) <= 0.1
     with pytest.raises(ValueError, match="chunk = 60"):
         plan_sweep(i, j, n, 2, chunk=60)
+
+
+def test_unordered_particles_take_the_gather_step(taichi, sample):
+    """A sample numbered at random (bonded particles far apart in index) would leave most
+    particles in the sweep's halo: by default it takes the gather step; asked for, the sweep."""
+    system, _, _ = sample
+    from tibpm.system import build_system
+
+    rng = np.random.default_rng(2)
+    perm = rng.permutation(system.n_particles)
+    box = np.array([np.zeros(3), system.box_size])
+    shuffled = build_system(system.position[perm], system.radius[perm], 1000.0, 1.1, box,
+                            periodic=tuple(system.periodic))
+    law = make_law("elastic", LAWS["elastic"])
+    saved = dict(TUNING)
+    TUNING["sweep_chunk"] = 64  # several domains on this small sample
+    try:
+        default = Simulation(shuffled, law, 2e-7, serial_below=0)
+        asked = Simulation(shuffled, law, 2e-7, serial_below=0, accumulate="sweep")
+        ordered = Simulation(system, law, 2e-7, serial_below=0)
+    finally:
+        TUNING.clear()
+        TUNING.update(saved)
+    assert default.accumulate == "gather" and default.sweep_plan is None
+    assert asked.accumulate == "sweep"
+    assert asked.sweep_plan.halo_fraction(shuffled.n_particles) > TUNING["sweep_max_halo"]
+    assert ordered.accumulate == "sweep"
+    assert ordered.sweep_plan.halo_fraction(system.n_particles) <= TUNING["sweep_max_halo"]

@@ -47,12 +47,14 @@ from .system import BondedSystem
 #: 8-bond blocks, component-major (a component of a batch is one vector load: the compiler
 #: then packs the lanes into AVX vectors, not the x, y of one bond); ``sweep_chunk``: bonds per
 #: chunk of the sweep step (tibpm/sweep.py; the particles a chunk completes are advanced right
-#: after it); ``sweep_domains``: domains of the sweep (None: chosen by ``choose_plan``).
+#: after it); ``sweep_domains``: domains of the sweep (None: chosen by ``choose_plan``);
+#: ``sweep_max_halo``: by default, a sample whose plan leaves more than this fraction of the
+#: particles in the halo (particles numbered far from their bonded neighbours) takes "gather".
 TUNING = {"fuse": True, "hoist_coef": True, "few_div": True, "batch": 8,
           "lanes": True, "lanes_below": 50_000, "p_chunk": 512, "b_chunk": 64,
           "regs": True, "lanes_explore": 32,
           "simd": 8, "simd_max_history": 16, "lane_blocks": True, "sweep_chunk": 512,
-          "sweep_domains": None}
+          "sweep_domains": None, "sweep_max_halo": 0.3}
 
 
 class _HoistedCoefficients:
@@ -173,6 +175,7 @@ class Simulation:
         # particles, each particle advanced right after its last bond), "gather" (per-bond
         # buffers summed per particle) or "atomic" (GPU default); atomic_accumulate=True/False
         # is the older spelling of "atomic"/"gather"
+        chosen = accumulate is None and atomic_accumulate is None
         if accumulate is None:
             if atomic_accumulate is None:
                 accumulate = "sweep" if on_cpu else "atomic"
@@ -183,6 +186,24 @@ class Simulation:
                              "'atomic'")
         if accumulate == "sweep" and not on_cpu:
             raise ValueError("accumulate = 'sweep' runs on a CPU arch only; use 'atomic'")
+        threads = int(getattr(ti.lang.impl.current_cfg(), "cpu_max_num_threads", 1) or 1)
+        self.sweep_plan = None
+        if accumulate == "sweep":
+            from .sweep import choose_plan, plan_sweep
+
+            if TUNING.get("sweep_domains"):
+                plan = plan_sweep(system.bond_i, system.bond_j, system.n_particles,
+                                  TUNING["sweep_domains"], chunk=TUNING["sweep_chunk"])
+            else:
+                plan = choose_plan(system.bond_i, system.bond_j, system.n_particles, threads,
+                                   chunk=TUNING["sweep_chunk"])
+            if (chosen and not system.n_bonds < serial_below
+                    and plan.halo_fraction(system.n_particles) > TUNING["sweep_max_halo"]):
+                # particles numbered far from their bonded neighbours: the sweep would
+                # advance most of them after the barrier, out of the cache
+                accumulate = "gather"
+            else:
+                self.sweep_plan = plan
         atomic_accumulate = accumulate == "atomic"
         n, nb = system.n_particles, system.n_bonds
         self.n_groups = int(max(system.group.max(initial=0), max(self.motions, default=0)) + 1)
@@ -277,20 +298,8 @@ class Simulation:
             self.adj_start.from_numpy(start.astype(np.int32))
             if nb:
                 self.adj.from_numpy(code[order].astype(np.int32))
-        threads = int(getattr(ti.lang.impl.current_cfg(), "cpu_max_num_threads", 1) or 1)
-        self.sweep_plan = None
         if accumulate == "sweep":
-            from .sweep import choose_plan
-
-            if TUNING.get("sweep_domains"):
-                from .sweep import plan_sweep
-
-                plan = plan_sweep(system.bond_i, system.bond_j, n, TUNING["sweep_domains"],
-                                  chunk=TUNING["sweep_chunk"])
-            else:
-                plan = choose_plan(system.bond_i, system.bond_j, n, threads,
-                                   chunk=TUNING["sweep_chunk"])
-            self.sweep_plan = plan
+            plan = self.sweep_plan
 
             def index_field(values, width=1):
                 fld = (ti.field(ti.i32, max(1, len(values))) if width == 1 else

@@ -45,7 +45,10 @@ def random_packing(box_size, solid_fraction: float, radius_mean: float,
 
     Particles are placed uniformly at random and then pushed apart by repeated overlap removal
     (a soft-sphere relaxation on a cell list) until the largest overlap is below 1 % of the
-    mean radius. Reproducible from ``seed``.
+    mean radius. Reproducible from ``seed``. The particles are numbered along the box (slabs of
+    one largest diameter across its longest axis, rows across the next), so that bonded
+    particles have nearby indices: the step sweeps them while they are in the cache
+    (tibpm/sweep.py).
     """
     from .neighbours import candidate_pairs
 
@@ -76,5 +79,14 @@ def random_packing(box_size, solid_fraction: float, radius_mean: float,
         np.add.at(disp, j, push)
         x += 0.6 * disp
         x = np.where(periodic, np.mod(x, size), np.clip(x, r[:, None], size - r[:, None]))
+    order = spatial_order(x, 2.0 * r.max(), size)
     box = np.array([np.zeros(3), size])
-    return x, r, box
+    return x[order], r[order], box
+
+
+def spatial_order(x: np.ndarray, cell: float, size) -> np.ndarray:
+    """(N,) permutation numbering the positions x (N, 3) m slab by slab: cells of edge ``cell``
+    (m), the longest axis of the box ``size`` (3,) m slowest, the shortest fastest."""
+    axes = np.argsort(np.asarray(size, dtype=float))  # shortest first
+    c = np.floor(np.asarray(x) / cell).astype(np.int64)
+    return np.lexsort(tuple(c[:, a] for a in axes))
