@@ -819,50 +819,55 @@ class Simulation:
                 torque[p] = tp
 
         @ti.func
-        def kick(p, dt):
-            if g_prescribed[group[p]] == 0:
-                v[p] += (0.5 * dt * inv_mass[p]) * f[p]
-                if ti.static(rot):
-                    w[p] += (0.5 * dt * inv_inertia[p]) * torque[p]
+        def force_of(p):
+            # the particle's force and torque sums (f, torque)
+            fp = f[p]
+            tp = vec(0.0, 0.0, 0.0)
+            if ti.static(rot):
+                tp = torque[p]
+            return fp, tp
 
+        # particle updates with plain loads and stores: one loop iteration (one thread) owns p
         @ti.func
         def kick_with(p, dt, fp, tp):
             if g_prescribed[group[p]] == 0:
-                v[p] += (0.5 * dt * inv_mass[p]) * fp
+                v[p] = v[p] + (0.5 * dt * inv_mass[p]) * fp
                 if ti.static(rot):
-                    w[p] += (0.5 * dt * inv_inertia[p]) * tp
+                    w[p] = w[p] + (0.5 * dt * inv_inertia[p]) * tp
+
+        @ti.func
+        def kick(p, dt):
+            fp, tp = force_of(p)
+            kick_with(p, dt, fp, tp)
+
+        @ti.func
+        def open_step(p, dt, t_new, fp, tp):
+            # a step's first half-kick and drift to t_new (a prescribed particle: placed on
+            # its path at t_new, its velocity the mean of the step)
+            gi = group[p]
+            if g_prescribed[gi] == 1:
+                x_new = x_ref[p] + displacement(gi, t_new)
+                v[p] = (x_new - x[p]) / dt
+                x[p] = x_new
+            else:
+                kick_with(p, dt, fp, tp)
+                x[p] = x[p] + dt * v[p]
 
         @ti.func
         def close_open(p, dt, t_new, close):
             # gather mode, fused: the closing half-kick of the previous step and this step's
             # kick and drift with the gathered force and torque kept in registers (stored to
             # f, torque only by the closing loop of a call)
-            fp = f[p]
-            tp = vec(0.0, 0.0, 0.0)
-            if ti.static(rot):
-                tp = torque[p]
+            fp, tp = force_of(p)
             if close:
                 fp, tp = gathered(p)
                 kick_with(p, dt, fp, tp)
-            gi = group[p]
-            if g_prescribed[gi] == 1:
-                x_new = x_ref[p] + displacement(gi, t_new)
-                v[p] = (x_new - x[p]) / dt
-                x[p] = x_new
-            else:
-                kick_with(p, dt, fp, tp)
-                x[p] += dt * v[p]
+            open_step(p, dt, t_new, fp, tp)
 
         @ti.func
         def kick_drift(p, dt, t_new):
-            gi = group[p]
-            if g_prescribed[gi] == 1:
-                x_new = x_ref[p] + displacement(gi, t_new)
-                v[p] = (x_new - x[p]) / dt
-                x[p] = x_new
-            else:
-                kick(p, dt)
-                x[p] += dt * v[p]
+            fp, tp = force_of(p)
+            open_step(p, dt, t_new, fp, tp)
             if ti.static(not gather):
                 f[p] = vec(0.0, 0.0, 0.0)
                 if ti.static(rot):
@@ -1111,8 +1116,8 @@ class Simulation:
         if sweep:
             self._step_sweep = self._build_sweep_kernel(
                 vec, rot, locals_=dict(
-                    barrier=barrier, open_phase=open_phase, grab=grab,
-                    displacement=displacement, batch_or_rest=batch_or_rest,
+                    barrier=barrier, open_phase=open_phase, grab=grab, force_of=force_of,
+                    kick_with=kick_with, open_step=open_step, batch_or_rest=batch_or_rest,
                     bond_force=bond_force, n_lanes=n_lanes, lane_grain=lane_grain,
                     p_chunk=p_chunk, n_particles=n_particles, batch=batch,
                     n_batches=n_batches, nb=nb))
@@ -1132,17 +1137,13 @@ class Simulation:
         completes), a barrier, the halo particles, a barrier."""
         L = locals_
         barrier, open_phase, grab = L["barrier"], L["open_phase"], L["grab"]
-        displacement, batch_or_rest, bond_force = (L["displacement"], L["batch_or_rest"],
-                                                   L["bond_force"])
+        force_of, kick_with, open_step = L["force_of"], L["kick_with"], L["open_step"]
+        batch_or_rest, bond_force = L["batch_or_rest"], L["bond_force"]
         n_lanes, lane_grain, p_chunk = L["n_lanes"], L["lane_grain"], L["p_chunk"]
         n_particles, batch, n_batches, nb = (L["n_particles"], L["batch"], L["n_batches"],
                                              L["nb"])
-        x, x_ref, v, f, group, inv_mass = (self.x, self.x_ref, self.v, self.f, self.group,
-                                           self.inv_mass)
-        w = self.w if rot else None
+        f = self.f
         torque = self.torque if rot else None
-        inv_inertia = self.inv_inertia if rot else None
-        g_prescribed = self.g_prescribed
         plan = self.sweep_plan
         domain_chunks, done_start, done = self.sw_domain_chunks, self.sw_done_start, self.sw_done
         halo, halo_start = self.sw_halo, self.sw_halo_start
@@ -1155,32 +1156,14 @@ class Simulation:
         batches_per_chunk = chunk // batch if batch > 1 else 0
 
         @ti.func
-        def kick_with(p, dt, fp, tp):
-            if g_prescribed[group[p]] == 0:
-                v[p] = v[p] + (0.5 * dt * inv_mass[p]) * fp
-                if ti.static(rot):
-                    w[p] = w[p] + (0.5 * dt * inv_inertia[p]) * tp
-
-        @ti.func
         def advance(p, dt, t_new, close, open_next):
             # the closing half-kick of the step just computed (close) and (open_next) the
-            # next step's half-kick and drift, the force sums cleared for its bonds; every
-            # update a plain load and store (one thread owns p)
-            fp = f[p]
-            tp = vec(0.0, 0.0, 0.0)
-            if ti.static(rot):
-                tp = torque[p]
+            # next step's half-kick and drift, the force sums cleared for its bonds
+            fp, tp = force_of(p)
             if close:
                 kick_with(p, dt, fp, tp)
             if open_next:
-                gi = group[p]
-                if g_prescribed[gi] == 1:
-                    x_new = x_ref[p] + displacement(gi, t_new)
-                    v[p] = (x_new - x[p]) / dt
-                    x[p] = x_new
-                else:
-                    kick_with(p, dt, fp, tp)
-                    x[p] = x[p] + dt * v[p]
+                open_step(p, dt, t_new, fp, tp)
                 f[p] = vec(0.0, 0.0, 0.0)
                 if ti.static(rot):
                     torque[p] = vec(0.0, 0.0, 0.0)
@@ -1215,47 +1198,41 @@ class Simulation:
                     torque[p] = tp
                 advance(p, dt, t_new, True, open_next)
 
+        @ti.func
+        def phase(kind: ti.template(), m, bar, lane, dt, t_next, open_next):
+            # phase m of the launch, its work handed out in pieces, ended by barrier bar:
+            # kind 0 the first half-kick and drift of every particle (chunks), 1 the sweep of
+            # the domains, 2 the halo particles (chunks)
+            open_phase(m, lane)
+            pieces = ti.static([n_pchunks, n_domains, n_hchunks][kind])
+            while True:
+                c = grab(m)
+                if c >= pieces:
+                    break
+                if ti.static(kind == 0):
+                    for p in range(c * p_chunk, ti.min((c + 1) * p_chunk, n_particles)):
+                        advance(p, dt, t_next, False, True)
+                elif ti.static(kind == 1):
+                    sweep_domain(c, dt, t_next, open_next)
+                else:
+                    halo_chunk(c, dt, t_next, open_next)
+            barrier(bar)
+
         @ti.kernel
         def step_sweep(dt: ti.f64, t0: ti.f64, n: ti.i32, bar0: ti.i64, phase0: ti.i64):
             # from a closed state at t0 (forces of the positions in f, torque): the first
-            # half-kick and drift of all particles, then n steps of (sweep, halo)
+            # half-kick and drift of all particles, then n steps of (sweep, halo); phases
+            # phase0 .. phase0 + 2n, barriers bar0 + 1 .. bar0 + 2n + 1
             for it in range(n_lanes * lane_grain):
                 if it % lane_grain != 0:
                     continue
                 lane = it // lane_grain
-                m = phase0
-                bar = bar0
-                open_phase(m, lane)
-                while True:
-                    c = grab(m)
-                    if c >= n_pchunks:
-                        break
-                    for p in range(c * p_chunk, ti.min((c + 1) * p_chunk, n_particles)):
-                        advance(p, dt, t0 + dt, False, True)
-                m += 1
-                bar += 1
-                barrier(bar)
+                phase(0, phase0, bar0 + 1, lane, dt, t0 + dt, True)
                 for k in range(n):
                     t_next = t0 + (k + 2) * dt
                     open_next = k < n - 1
-                    open_phase(m, lane)
-                    while True:
-                        d = grab(m)
-                        if d >= n_domains:
-                            break
-                        sweep_domain(d, dt, t_next, open_next)
-                    m += 1
-                    bar += 1
-                    barrier(bar)
-                    open_phase(m, lane)
-                    while True:
-                        c = grab(m)
-                        if c >= n_hchunks:
-                            break
-                        halo_chunk(c, dt, t_next, open_next)
-                    m += 1
-                    bar += 1
-                    barrier(bar)
+                    phase(1, phase0 + 1 + 2 * k, bar0 + 2 + 2 * k, lane, dt, t_next, open_next)
+                    phase(2, phase0 + 2 + 2 * k, bar0 + 3 + 2 * k, lane, dt, t_next, open_next)
 
         return step_sweep
 
