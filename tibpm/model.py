@@ -279,7 +279,7 @@ class Simulation:
             buf_layout = ti.Layout.SOA if hist_layout == "channel" else ti.Layout.AOS
 
             def buffer():
-                if self.bond_blocks and TUNING.get("buffer_blocks", True):
+                if self.bond_blocks:
                     return bond_array(ti.f64, 3)
                 return ti.Vector.field(3, ti.f64, nb, layout=buf_layout)
 
@@ -489,12 +489,10 @@ class Simulation:
                 g = bond_geom[b]
             return g
 
-        buf_blocks = blocks and TUNING.get("buffer_blocks", True)
-
         @ti.func
         def load3(buf: ti.template(), b):
             r = vec(0.0, 0.0, 0.0)
-            if ti.static(buf_blocks):
+            if ti.static(blocks):
                 r = vec(buf[b, 0], buf[b, 1], buf[b, 2])
             else:
                 r = buf[b]
@@ -502,7 +500,7 @@ class Simulation:
 
         @ti.func
         def store3(buf: ti.template(), b, value):
-            if ti.static(buf_blocks):
+            if ti.static(blocks):
                 for c in ti.static(range(3)):
                     buf[b, c] = value[c]
             else:
