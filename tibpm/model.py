@@ -166,15 +166,14 @@ class Simulation:
         on_cpu = taichi_info().get("arch", "x64") in ("x64", "arm64", "cpu")
         self._on_cpu = on_cpu
         self.serial = system.n_bonds < serial_below and on_cpu
-        # force accumulation: atomic adds into the particles' force and torque from the bond
-        # loop, or (gather) per-bond force buffers summed per particle over a CSR list of its
-        # bonds; the bond-history layout: per bond contiguous ("bond", (B, H) row-major) or per
-        # history slot contiguous ("channel"). Defaults: the measured winners (benchmarks/
-        # bench_bonds.py, results/performance.md) for the arch.
-        # accumulate: "sweep" (CPU default, tibpm/sweep.py: forces added straight into the
-        # particles, each particle advanced right after its last bond), "gather" (per-bond
-        # buffers summed per particle) or "atomic" (GPU default); atomic_accumulate=True/False
-        # is the older spelling of "atomic"/"gather"
+        # force accumulation: "sweep" (CPU default, tibpm/sweep.py: forces added straight into
+        # the particles, each particle advanced right after its last bond), "gather" (per-bond
+        # force buffers summed per particle over a CSR list of its bonds) or "atomic" (atomic
+        # adds from the bond loop, GPU default); atomic_accumulate=True/False is the older
+        # spelling of "atomic"/"gather". The bond-history layout: per bond contiguous ("bond",
+        # (B, H) row-major), per history slot contiguous ("channel") or in 8-bond blocks
+        # ("block"). Defaults: the measured winners (benchmarks/bench_bonds.py,
+        # results/performance.md) for the arch.
         chosen = accumulate is None and atomic_accumulate is None
         if accumulate is None:
             if atomic_accumulate is None:
@@ -204,7 +203,6 @@ class Simulation:
                 accumulate = "gather"
             else:
                 self.sweep_plan = plan
-        atomic_accumulate = accumulate == "atomic"
         n, nb = system.n_particles, system.n_bonds
         self.n_groups = int(max(system.group.max(initial=0), max(self.motions, default=0)) + 1)
         hpc = law.history_per_channel
@@ -224,9 +222,9 @@ class Simulation:
             self.layout["axis"] = cursor
             cursor += 3
         self.history_size = cursor
-        # bonds side by side in SIMD lanes (CPU, gather mode, short histories: with long ones
+        # bonds side by side in SIMD lanes (CPU, not atomic, short histories: with long ones
         # the W bonds' histories overflow the registers), their history in 8-bond blocks
-        self.simd = (int(TUNING["simd"]) if on_cpu and not atomic_accumulate
+        self.simd = (int(TUNING["simd"]) if on_cpu and accumulate != "atomic"
                      and self.history_size <= TUNING["simd_max_history"] else 0)
         if hist_layout == "auto":
             hist_layout = ("block" if self.simd > 1 else "bond") if on_cpu else "channel"
@@ -253,16 +251,18 @@ class Simulation:
         # component of the 8 bonds of a batch is 8 consecutive numbers (one vector load or
         # store); otherwise one vector per bond
         self.bond_blocks = self.simd > 1 and TUNING["lane_blocks"]
-        n_blocks = max(1, -(-nb // 8))
+
+        def block_field(dtype, width):
+            # (B, width) indexed [b, k], stored in blocks of 8 bonds, component-major per block
+            arr = ti.field(dtype)
+            ti.root.dense(ti.i, max(1, -(-nb // 8))).dense(ti.j, width).dense(ti.i, 8).place(arr)
+            return arr
 
         def bond_array(dtype, width):
             if self.bond_blocks:
-                arr = ti.field(dtype)
-                ti.root.dense(ti.i, n_blocks).dense(ti.j, width).dense(ti.i, 8).place(arr)
-                return arr
+                return block_field(dtype, width)
             return ti.Vector.field(width, dtype, nb)
 
-        self._bond_array = bond_array
         self.bond_ij = bond_array(ti.i32, 2)
         # (rest length L, bond radius R_b, r_i / (r_i + r_j), A / L = π R_b² / L)
         self.bond_geom = bond_array(ti.f64, 4)
@@ -272,9 +272,7 @@ class Simulation:
             self.hist = ti.field(ti.f64)
             ti.root.dense(ti.j, self.history_size).dense(ti.i, nb).place(self.hist)
         else:  # blocks of 8 bonds, per block slot-major (8 consecutive bonds per cache line)
-            self.hist = ti.field(ti.f64)
-            ti.root.dense(ti.i, max(1, -(-nb // 8))).dense(ti.j, self.history_size).dense(
-                ti.i, 8).place(self.hist)
+            self.hist = block_field(ti.f64, self.history_size)
         if self.accumulate == "gather":
             buf_layout = ti.Layout.SOA if hist_layout == "channel" else ti.Layout.AOS
 
@@ -354,7 +352,7 @@ class Simulation:
         # at barriers (slot 32)
         self._sync = ti.field(ti.i64, 40)
         self._sync_err = ti.field(ti.i32, ())
-        self._build_kernels(vec, rot, atomic_accumulate)
+        self._build_kernels(vec, rot)
         self.lanes_ok = False
         if want_lanes:
             self._sync.fill(0)
@@ -418,7 +416,7 @@ class Simulation:
             self._init_axis()
 
     # ----------------------------------------------------------------- kernels
-    def _build_kernels(self, vec, rot, atomic_accumulate):
+    def _build_kernels(self, vec, rot):
         x, x_ref, v, f, radius, inv_mass, group = (self.x, self.x_ref, self.v, self.f,
                                                    self.radius, self.inv_mass, self.group)
         w = self.w if rot else None
