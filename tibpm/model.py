@@ -45,8 +45,9 @@ from .system import BondedSystem
 #: the history has at most ``simd_max_history`` slots (longer ones overflow the registers);
 #: ``lane_blocks``: with the SIMD lanes, the bond indices, geometry (and gather buffers) in
 #: 8-bond blocks, component-major (a component of a batch is one vector load: the compiler
-#: then packs the lanes into AVX vectors, not the x, y of one bond); ``sweep_chunk``: bonds per
-#: chunk of the sweep step (tibpm/sweep.py; the particles a chunk completes are advanced right
+#: then packs the lanes into AVX vectors, not the x, y of one bond; so far in the gather
+#: step's bond loop, not in the sweep's, whose per-lane crossing test splits the code);
+#: ``sweep_chunk``: bonds per chunk of the sweep step (tibpm/sweep.py; the particles a chunk completes are advanced right
 #: after it); ``sweep_domains``: domains of the sweep (None: chosen by ``choose_plan``);
 #: ``sweep_max_halo``: by default, a sample whose plan leaves more than this fraction of the
 #: particles in the halo (particles numbered far from their bonded neighbours) takes "gather".
