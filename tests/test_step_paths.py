@@ -4,7 +4,7 @@ Small samples step serially on one thread (``serial_below``), which is where the
 run; large ones on a CPU take the sweep (tibpm/sweep.py: domains of bonds on all threads, forces
 added straight into the particles, halo particles after a barrier), or with
 ``accumulate="gather"`` per-bond buffers, on the thread pool or in one launch with spin barriers
-("lanes"); GPUs add atomically. Bonds go in batches (side by side in SIMD lanes for short
+("spin threads"); GPUs add atomically. Bonds go in batches (side by side in SIMD lanes for short
 histories). Each path is compared with the serial one on the same sample: random radii, a
 periodic axis, a prescribed oscillating plate, random initial velocities and spins, all four
 force components, a bond count that leaves a partial batch.
@@ -14,14 +14,17 @@ import numpy as np
 import pytest
 
 from tibpm.laws import make_law
-from tibpm.model import TUNING, GroupMotion, Simulation
+from tibpm.engine import Motion, Simulation, Tuning
 from tibpm.packing import random_packing
 from tibpm.system import build_system
 
 STEPS = 40
-#: agreement asked of the parallel paths: they sum the same terms in another order (and the
-#: SIMD code contracts other products into fused multiply-adds), so they differ by rounding
-RTOL = 1e-9
+#: agreement asked of the parallel paths: they run the same bond code and sum the same terms
+#: in another order, so they differ by rounding only
+RTOL = 1e-12
+#: the displacement x - x_0 (a small difference of two positions) is asked to 1e-11 of its
+#: largest value; the position itself (the state) then agrees to about 1e-16
+RTOL_DISPLACEMENT = 1e-11
 
 LAWS = {
     "elastic": {"k": 1.0e6},  # short history: the SIMD-lanes bond code
@@ -44,7 +47,7 @@ def sample():
 
 def run(system, v0, w0, law_name, **kw):
     law = make_law(law_name, LAWS[law_name])
-    plate = GroupMotion(amplitude=(2e-6, 0.0, 1e-6), omega=2000.0)
+    plate = Motion(amplitude=(2e-6, 0.0, 1e-6), omega=2000.0)
     sim = Simulation(system, law, 2e-7, alpha=0.4, tangential=True, moments=True,
                      motions={1: plate}, **kw)
     sim.v.from_numpy(v0)
@@ -64,23 +67,19 @@ def test_parallel_paths_match_the_serial_one(taichi, sample, law_name):
     assert np.abs(ref["f"]).max() > 0.0
     paths = {"sweep": dict(serial_below=0),
              "sweep, 6 domains": dict(serial_below=0, accumulate="sweep"),
-             "gather, pool": dict(serial_below=0, accumulate="gather", lanes=False),
-             "gather, lanes": dict(serial_below=0, accumulate="gather", lanes=True)}
+             "gather, pool": dict(serial_below=0, accumulate="gather", spin=False),
+             "gather, spin threads": dict(serial_below=0, accumulate="gather", spin=True)}
     if law_name == "elastic":
         # the GPU defaults, on the CPU: atomic adds, history slot-major
-        paths["atomic adds"] = dict(serial_below=0, lanes=False, accumulate="atomic",
+        paths["atomic adds"] = dict(serial_below=0, spin=False, accumulate="atomic",
                                     hist_layout="channel")
     for name, kw in paths.items():
         many = name == "sweep, 6 domains"  # chunks of 64 bonds, 6 domains: halo particles
-        saved = dict(TUNING)
-        TUNING.update(sweep_domains=6, sweep_chunk=64) if many else None
-        try:
-            sim, got = run(system, v0, w0, law_name, **kw)
-        finally:
-            TUNING.clear()
-            TUNING.update(saved)
+        if many:
+            kw = dict(kw, tuning=Tuning(sweep_domains=6, sweep_chunk=64))
+        sim, got = run(system, v0, w0, law_name, **kw)
         if name.startswith("sweep"):
-            assert sim.accumulate == "sweep" and sim.lanes_ok
+            assert sim.accumulate == "sweep" and sim.spin_ok
             if many:
                 plan = sim.sweep_plan
                 assert plan.n_domains == 6 and len(plan.halo) > 0 and plan.n_slots > 0
@@ -89,26 +88,23 @@ def test_parallel_paths_match_the_serial_one(taichi, sample, law_name):
         for key, want in ref.items():
             scale = np.abs(want).max()
             err = np.abs(got[key] - want).max()
-            assert err <= RTOL * scale, f"{name}, {key}: max error {err:.3g} of {scale:.3g}"
+            assert err <= (RTOL_DISPLACEMENT if key == "x" else RTOL) * scale, f"{name}, {key}: max error {err:.3g} of {scale:.3g}"
 
 
 def test_path_choice_takes_the_faster_and_retimes_the_other():
-    """Lanes or pool per call: both timed first, then the faster one, the other every
-    ``lanes_explore`` calls (so a load that comes or goes is noticed)."""
-    from types import SimpleNamespace
+    """Spin threads or pool per call: both timed first, then the faster one, the other every
+    ``explore`` calls (so a load that comes or goes is noticed)."""
+    from tibpm.engine.choice import PathTimer
 
-    from tibpm.model import TUNING
-
-    state = SimpleNamespace(_calls=0, _path_cost={"lanes": None, "pool": None})
-    choose = lambda: Simulation._choose_path(state)  # noqa: E731
-    assert choose() == "lanes"
-    state._path_cost["lanes"] = 2e-3
-    assert choose() == "pool"
-    state._path_cost["pool"] = 1e-3
-    picks = [choose() for _ in range(4 * TUNING["lanes_explore"])]
-    assert picks.count("lanes") == 4 and picks.count("pool") == len(picks) - 4
-    state._path_cost["pool"] = 3e-3
-    assert choose() == "lanes"
+    timer = PathTimer(explore=32)
+    assert timer.choose() == "spin"
+    timer.cost["spin"] = 2e-3
+    assert timer.choose() == "pool"
+    timer.cost["pool"] = 1e-3
+    picks = [timer.choose() for _ in range(4 * 32)]
+    assert picks.count("spin") == 4 and picks.count("pool") == len(picks) - 4
+    timer.cost["pool"] = 3e-3
+    assert timer.choose() == "spin"
 
 
 def check_plan(plan, bond_i, bond_j, n_particles):
@@ -183,17 +179,12 @@ def test_unordered_particles_take_the_gather_step(taichi, sample):
     shuffled = build_system(system.position[perm], system.radius[perm], 1000.0, 1.1, box,
                             periodic=tuple(system.periodic))
     law = make_law("elastic", LAWS["elastic"])
-    saved = dict(TUNING)
-    TUNING["sweep_chunk"] = 64  # several domains on this small sample
-    try:
-        default = Simulation(shuffled, law, 2e-7, serial_below=0)
-        asked = Simulation(shuffled, law, 2e-7, serial_below=0, accumulate="sweep")
-        ordered = Simulation(system, law, 2e-7, serial_below=0)
-    finally:
-        TUNING.clear()
-        TUNING.update(saved)
+    tuning = Tuning(sweep_chunk=64)  # several domains on this small sample
+    default = Simulation(shuffled, law, 2e-7, serial_below=0, tuning=tuning)
+    asked = Simulation(shuffled, law, 2e-7, serial_below=0, accumulate="sweep", tuning=tuning)
+    ordered = Simulation(system, law, 2e-7, serial_below=0, tuning=tuning)
     assert default.accumulate == "gather" and default.sweep_plan is None
     assert asked.accumulate == "sweep"
-    assert asked.sweep_plan.halo_fraction(shuffled.n_particles) > TUNING["sweep_max_halo"]
+    assert asked.sweep_plan.halo_fraction(shuffled.n_particles) > tuning.sweep_max_halo
     assert ordered.accumulate == "sweep"
-    assert ordered.sweep_plan.halo_fraction(system.n_particles) <= TUNING["sweep_max_halo"]
+    assert ordered.sweep_plan.halo_fraction(system.n_particles) <= tuning.sweep_max_halo

@@ -1,0 +1,22 @@
+"""The simulation engine: fields, kernels and step paths of a bonded particle sample.
+See README.md in this folder for the map (which file owns what, how a step runs, how to add a
+force term or a law)."""
+
+import warnings as _warnings
+
+# the bond kinematics and the laws' channel updates are plain Python run at compile time inside
+# the kernels, on purpose; Taichi warns about every such call
+_warnings.filterwarnings(
+    "ignore", category=SyntaxWarning,
+    message=r'.*Calling non-taichi function "(lv|held|dot|cross|axpy|scale|sub|reject|'
+            r'minimum_image|inverse_length|pack|lane|lane_vec|forces|vector_channel|'
+            r'stress_readout|advance|stress_of)"')
+
+from .diagnostics import InstabilityError  # noqa: E402
+from .motion import GroupMotion, Motion
+from .simulation import Simulation
+from .terms import TERMS, ForceTerm, Gravity
+from .tuning import Tuning
+
+__all__ = ["Simulation", "Motion", "GroupMotion", "InstabilityError", "Tuning", "ForceTerm",
+           "Gravity", "TERMS"]

@@ -1,0 +1,134 @@
+"""Instability detection and read-outs: kinetic energy, non-finite state, bonds of zero
+length, and the bonds' present forces (from their histories, nothing advanced)."""
+
+
+import math
+
+import numpy as np
+import taichi as ti
+
+from .bond_loop import pack
+from .kinematics import dot, inverse_length, lv, minimum_image, scale, sub
+
+
+class InstabilityError(RuntimeError):
+    """The run went unstable: non-finite state, kinetic energy growing without bound, or a
+    bond of zero length. ``bond`` names the bond when one is to blame."""
+
+    def __init__(self, step: int, time: float, dt: float, dt_estimate: float, reason: str,
+                 bond: int | None = None):
+        self.step, self.time, self.dt, self.dt_estimate = step, time, dt, dt_estimate
+        self.bond = bond
+        super().__init__(
+            f"unstable at step {step} (t = {time:.6g} s): {reason}; time step Δt = {dt:.4g} s, "
+            f"stable estimate {dt_estimate:.4g} s (Δt/estimate = {dt / dt_estimate:.3g}). "
+            f"Lower time.safety_factor or raise the mass scaling.")
+
+
+class Diagnostics:
+    """Kernels over the particles and bonds of a built simulation (``kit`` its namespace)."""
+
+    def __init__(self, kit):
+        state, nb = kit.state, kit.n_bonds
+        x, v, w, inv_mass, inv_inertia = state.x, state.v, state.w, state.inv_mass, state.inv_inertia
+        rot, is_free = state.rotation, kit.updates["is_free"]
+        ends, geometry = kit.access[0], kit.access[1]
+        model, hist, box = kit.model, kit.hist, kit.box
+        self.scalars = scalars = ti.field(ti.f64, 4)
+        self.first_bad = first_bad = ti.field(ti.i32, ())
+        self.n_bonds = nb
+        size = model.layout.size
+
+        @ti.kernel
+        def particles():
+            for k in range(4):
+                scalars[k] = 0.0
+            for p in x:
+                if is_free(p):
+                    ke = 0.5 * v[p].norm_sqr() / inv_mass[p]
+                    if ti.static(rot):
+                        ke += 0.5 * w[p].norm_sqr() / inv_inertia[p]
+                    scalars[0] += ke
+                    ti.atomic_max(scalars[1], v[p].norm())
+                    if not (ke >= 0.0 and ke < 1e300):
+                        scalars[2] += 1.0
+
+        @ti.kernel
+        def zero_length():
+            # the first bond whose length is zero, nb if none
+            first_bad[None] = nb
+            for b in range(nb):
+                i, j = ends(b)
+                box_v = [box[None][a] for a in ti.static(range(3))]
+                d = minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v,
+                                  model.periodic)
+                dist = ti.sqrt(dot(d, d))
+                if dist == 0.0:
+                    ti.atomic_min(first_bad[None], b)
+
+        @ti.kernel
+        def readout(force: ti.types.ndarray(), torque_i: ti.types.ndarray(),
+                    torque_j: ti.types.ndarray(), normal: ti.types.ndarray()):
+            for b in range(nb):
+                i, j = ends(b)
+                box_v = [box[None][a] for a in ti.static(range(3))]
+                d = minimum_image(sub([x[j][c] for c in ti.static(range(3))],
+                                      [x[i][c] for c in ti.static(range(3))]), box_v,
+                                  model.periodic)
+                n = scale(inverse_length(lv(ti.sqrt(dot(d, d)))), d)
+                g = geometry(b)
+                out = model.stress_readout([pack([hist[b, k]]) for k in ti.static(range(size))],
+                                           [g[k] for k in ti.static(range(4))], n)
+                normal[b] = out["normal"]
+                for c in ti.static(range(3)):
+                    force[b, c] = out["force"][c]
+                    torque_i[b, c] = out["torque_i"][c]
+                    torque_j[b, c] = out["torque_j"][c]
+
+        self._particles, self._zero_length, self._readout = particles, zero_length, readout
+
+    def particle_summary(self) -> dict:
+        """Kinetic energy (J) and largest speed (m/s) of the free particles, non-finite count."""
+        self._particles()
+        s = self.scalars.to_numpy()
+        return {"kinetic_energy": float(s[0]), "max_speed": float(s[1]),
+                "non_finite": int(s[2])}
+
+    def first_zero_length_bond(self) -> int | None:
+        if self.n_bonds == 0:
+            return None
+        self._zero_length()
+        b = int(self.first_bad[None])
+        return None if b >= self.n_bonds else b
+
+    def bond_forces(self) -> dict:
+        """The bonds' present forces: force on i (B, 3) N (j gets minus), torques on i and on
+        j (B, 3) N·m, normal force (B,) N, positive in tension."""
+        nb = self.n_bonds
+        out = {"force": np.zeros((nb, 3)), "torque_i": np.zeros((nb, 3)),
+               "torque_j": np.zeros((nb, 3)), "normal": np.zeros(nb)}
+        if nb:
+            self._readout(out["force"], out["torque_i"], out["torque_j"], out["normal"])
+        return out
+
+
+def check_stability(sim, diag, ke_ref, dt_estimate, growth_limit):
+    """Raise :class:`InstabilityError` on a zero-length bond, non-finite state or kinetic
+    energy growth beyond ``growth_limit`` × ``ke_ref``; return the updated reference."""
+    bad = diag.first_zero_length_bond()
+    if bad is not None:
+        i, j = int(sim.system.bond_i[bad]), int(sim.system.bond_j[bad])
+        raise InstabilityError(sim.step_count, sim.time, sim.dt, dt_estimate,
+                               f"bond {bad} (particles {i} and {j}) has zero length: its "
+                               "direction, and so its force, is undefined", bond=bad)
+    d = diag.particle_summary()
+    ke = d["kinetic_energy"]
+    if d["non_finite"] or not math.isfinite(ke):
+        raise InstabilityError(sim.step_count, sim.time, sim.dt, dt_estimate,
+                               "non-finite particle state")
+    if ke_ref is None:
+        return max(ke, 1e-300)
+    if ke > growth_limit * ke_ref and ke > 1e-30:
+        raise InstabilityError(sim.step_count, sim.time, sim.dt, dt_estimate,
+                               f"kinetic energy grew from {ke_ref:.3g} J to {ke:.3g} J")
+    return max(ke_ref, min(ke, ke_ref * 10.0))

@@ -1,0 +1,188 @@
+"""The kinematics and forces of one bond, written once.
+
+Plain Python run at compile time inside the kernels: every value is a Taichi scalar (one bond)
+or a Taichi W-vector (W bonds side by side, which LLVM's SLP vectoriser packs into SIMD
+instructions); a 3-vector is a list of three such values. The same definition therefore serves
+the one-bond code (GPU, long histories) and the W-lane code.
+
+Per step of Δt (velocity Verlet: positions at the end of the step, velocities at its middle):
+- normal channel: the change of the bond's length, Δe_n = (|d| − L) − e_n^{old};
+- tangential channel: the relative velocity of the two surface points at the lever arms
+  a_i = |d| r_i/(r_i + r_j), a_j = |d| − a_i, normal part removed, times Δt;
+- bending and twisting: the relative angular velocity, split along the bond axis, times Δt.
+The vector histories (shear force, bending moment) turn with the bond: first by the smallest
+rotation taking last step's axis a to this step's n, R v = v − (v·n)(a + n)/(1 + a·n), then
+about n by the pair's mean spin φ = ½(ω_i + ω_j)·n Δt (PFC's parallel bond does both), as the
+exactly orthogonal Cayley rotation v' = ((1 − h²) v + 2h n × v)/(1 + h²), h = φ/2, which turns by
+2 atan(φ/2) = φ − φ³/12 + …: second order like the rest of the step.
+Forces: F_i = (A/L) s_n n + α (A/L) s_t on particle i (minus on j), torques a_i n × F_t and
+a_j n × F_t from the shear force, bending moment (I/L) s_b and twisting moment α (J/L) s_tw n,
+with A = πR_b², I = πR_b⁴/4, J = 2I (geometry per bond: L, R_b, r_i/(r_i + r_j), A/L).
+"""
+
+from __future__ import annotations
+
+import taichi as ti
+
+from ..laws.base import held as lv  # every intermediate held in a local variable
+
+
+def dot(a, b):
+    return lv(a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
+
+
+def cross(a, b):
+    return [lv(a[1] * b[2] - a[2] * b[1]), lv(a[2] * b[0] - a[0] * b[2]),
+            lv(a[0] * b[1] - a[1] * b[0])]
+
+
+def axpy(s, a, b):
+    """s a + b (s a value or a Python float)."""
+    return [lv(s * a[c] + b[c]) for c in range(3)]
+
+
+def scale(s, a):
+    return [lv(s * a[c]) for c in range(3)]
+
+
+def sub(a, b):
+    return [lv(a[c] - b[c]) for c in range(3)]
+
+
+def reject(a, n):
+    """a minus its component along the unit vector n."""
+    return axpy(-dot(a, n), n, a)
+
+
+def minimum_image(d, box, periodic):
+    """d (3 values, m) wrapped to the nearest periodic image on the axes where ``periodic``;
+    ``box`` the three box lengths (m). The one home of the minimum image."""
+    out = list(d)
+    for a in range(3):
+        if periodic[a]:
+            out[a] = lv(d[a] - box[a] * ti.round(d[a] / box[a]))
+    return out
+
+
+def inverse_length(dist):
+    """1/|d|, and 0 (no force, no NaN) for a bond of zero length: the diagnostics then stop
+    the run naming the bond (:mod:`tibpm.engine.diagnostics`)."""
+    return lv(ti.select(dist > 0.0, 1.0 / dist, 0.0))
+
+
+class BondModel:
+    """The compile-time description of a bond network's force: the law, the channels on,
+    α, the periodic axes and the history layout."""
+
+    def __init__(self, law, layout, alpha: float, tangential: bool, moments: bool, periodic):
+        self.law, self.layout, self.alpha = law, layout, float(alpha)
+        self.tangential, self.moments = bool(tangential), bool(moments)
+        self.periodic = [bool(p) for p in periodic]
+        self.rotation = self.tangential or self.moments
+
+    def forces(self, xi, xj, vi, vj, wi, wj, hist_in, geom, coef, box, dt):
+        """One step of the bonds whose loaded state is given: positions, velocities, spins
+        (3 values each), history (H values), geometry (L, R_b, r_i/(r_i + r_j), A/L), the law's
+        step coefficients, the box lengths, Δt. Returns (new history, force on i, torque on i,
+        torque on j): 3 values each except the history."""
+        law, lay, alpha = self.law, self.layout, self.alpha
+        rest, rb, frac, g_n = geom
+        d = minimum_image(sub(xj, xi), box, self.periodic)
+        hist_out = list(hist_in)
+        dist = lv(ti.sqrt(dot(d, d)))
+        n = scale(inverse_length(dist), d)
+        ext = lv(dist - rest)
+        hist_out[0] = ext
+        off_n, hpc = lay.normal, lay.hpc
+        new, s_n = law.advance(hist_in[off_n:off_n + hpc], ext - hist_in[0], coef)
+        hist_out[off_n:off_n + hpc] = new
+        force = scale(lv(g_n * s_n), n)
+        zero = 0.0 * dist
+        torque_i = torque_j = [zero, zero, zero]
+        if not self.rotation:
+            return hist_out, force, torque_i, torque_j
+        off_ax = lay.axis
+        axis_old = hist_in[off_ax:off_ax + 3]
+        hist_out[off_ax:off_ax + 3] = n
+        # velocities are of mid-step: paired with the mid-step axis (a rigid turn of θ per step
+        # is then exact to O(θ³))
+        d_mid = axpy(-0.5 * dt, sub(vj, vi), d)
+        dist_mid = lv(ti.sqrt(dot(d_mid, d_mid)))
+        n_mid = scale(inverse_length(dist_mid), d_mid)
+        h = lv(0.25 * dt * dot(axpy(1.0, wi, wj), n_mid))  # half the mean spin angle
+        turn = (axpy(1.0, axis_old, n), lv(1.0 / (1.0 + dot(axis_old, n))),
+                lv(1.0 - h * h), lv(2.0 * h), lv(1.0 / (1.0 + h * h)))
+        if self.tangential:
+            a_i = lv(dist_mid * frac)
+            a_j = lv(dist_mid - a_i)
+            v_rel = sub(axpy(1.0, vj, cross(wj, scale(-a_j, n_mid))),
+                        axpy(1.0, vi, cross(wi, scale(a_i, n_mid))))
+            du_t = reject(scale(dt, reject(v_rel, n_mid)), n)
+            s_t = self.vector_channel(hist_in, hist_out, lay.tangential, n, turn, du_t, coef)
+            f_t = scale(lv(alpha * g_n), s_t)
+            force = axpy(1.0, f_t, force)
+            arm = cross(n, f_t)
+            torque_i = scale(a_i, arm)
+            torque_j = scale(a_j, arm)
+        if self.moments:
+            dw = sub(wj, wi)
+            dw_n = dot(dw, n_mid)
+            dth_b = reject(scale(dt, axpy(-dw_n, n_mid, dw)), n)
+            s_b = self.vector_channel(hist_in, hist_out, lay.bending, n, turn, dth_b, coef)
+            off_tw = lay.twisting
+            new, s_tw = law.advance(hist_in[off_tw:off_tw + hpc], dw_n * dt, coef)
+            hist_out[off_tw:off_tw + hpc] = new
+            g_b = lv(g_n * (0.25 * rb * rb))
+            m = axpy(lv(alpha * 2.0 * g_b * s_tw), n, scale(g_b, s_b))
+            torque_i = axpy(1.0, m, torque_i)
+            torque_j = sub(torque_j, m)
+        return hist_out, force, torque_i, torque_j
+
+    def vector_channel(self, hist_in, hist_out, off, n, turn, de, coef):
+        """A vector channel's history vectors (slots off + 3 h + c) turned with the bond (the
+        change of axis, then the spin about it), then advanced by the increment ``de``."""
+        s_an, inv_an, cos_like, sin_like, inv_h = turn
+        turned = []
+        for h in range(self.layout.hpc):
+            old = hist_in[off + 3 * h:off + 3 * h + 3]
+            swung = axpy(lv(-dot(old, n) * inv_an), s_an, old)
+            spun = axpy(sin_like, cross(n, swung), scale(cos_like, swung))
+            turned.append(scale(inv_h, spun))
+        s = []
+        for c in range(3):
+            new, s_c = self.law.advance([turned[h][c] for h in range(self.layout.hpc)], de[c],
+                                        coef)
+            for h in range(self.layout.hpc):
+                hist_out[off + 3 * h + c] = new[h]
+            s.append(s_c)
+        return s
+
+    def stress_readout(self, hist_in, geom, n):
+        """Force on i, torque on i, torque on j held by a bond's history (no update): the
+        bond's present force for records (3 values each). ``n`` the present axis."""
+        law, lay, alpha = self.law, self.layout, self.alpha
+        rest, rb, frac, g_n = geom
+        hpc = lay.hpc
+        s_n = law.stress_of(hist_in[lay.normal:lay.normal + hpc])
+        force = scale(lv(g_n * s_n), n)
+        out = {"normal": lv(g_n * s_n)}
+        zero = 0.0 * g_n
+        torque_i = torque_j = [zero, zero, zero]
+        dist = lv(rest + hist_in[0])
+        if self.tangential:
+            f_t = [lv(alpha * g_n * law.stress_of(
+                [hist_in[lay.tangential + 3 * h + c] for h in range(hpc)])) for c in range(3)]
+            force = axpy(1.0, f_t, force)
+            arm = cross(n, f_t)
+            torque_i = scale(lv(dist * frac), arm)
+            torque_j = scale(lv(dist - dist * frac), arm)
+        if self.moments:
+            g_b = lv(g_n * (0.25 * rb * rb))
+            m_b = [lv(g_b * law.stress_of([hist_in[lay.bending + 3 * h + c] for h in range(hpc)]))
+                   for c in range(3)]
+            s_tw = law.stress_of(hist_in[lay.twisting:lay.twisting + hpc])
+            m = axpy(lv(alpha * 2.0 * g_b * s_tw), n, m_b)
+            torque_i = axpy(1.0, m, torque_i)
+            torque_j = sub(torque_j, m)
+        out.update(force=force, torque_i=torque_i, torque_j=torque_j)
+        return out

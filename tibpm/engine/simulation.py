@@ -1,0 +1,363 @@
+"""The :class:`Simulation` facade: builds the fields and kernels of one bonded sample with the
+force terms it is given, and steps it."""
+
+
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import taichi as ti
+
+from . import bond_loop, diagnostics, integrator, paths, spin, sweep_step
+from .choice import PathTimer, choose_paths
+from .kinematics import BondModel
+from .layout import BondStorage, HistoryLayout
+from .motion import Motion
+from .state import ParticleState
+from .terms import PrescribedMotion
+from .tuning import Tuning
+
+InstabilityError = diagnostics.InstabilityError
+
+
+class Simulation:
+    """One bonded sample on Taichi.
+
+    system: the sample (:class:`tibpm.system.BondedSystem`). law: a bond law. dt: time step (s).
+    alpha: tangential factor α (every k, μ of the shear and twist channels times α).
+    tangential, moments: the shear force and the bending/twisting moments on. motions:
+    ``{group: Motion}`` makes those groups prescribed (groups 1..G−1). terms: further force
+    terms (:mod:`tibpm.engine.terms`), e.g. ``[Gravity()]``. accumulate: "sweep" (CPU default),
+    "gather" or "atomic" (GPU default; forced by a pair-loop term); they give the same motion to
+    rounding. tuning: a :class:`Tuning` (code choices only). spin: allow the spin-barrier path
+    in the gather mode (None: below ``tuning.spin_below`` bonds; ``lanes`` is its older name).
+    """
+
+    def __init__(self, system, law, dt: float, *, alpha: float = 1.0, tangential: bool = True,
+                 moments: bool = False, motions=None, terms=(), tuning: Tuning | None = None,
+                 accumulate: str | None = None, hist_layout: str = "auto",
+                 spin: bool | None = None, serial_below: int = 4000, lanes: bool | None = None,
+                 atomic_accumulate: bool | None = None):
+        from ..runtime import taichi_info
+
+        self.system, self.law, self.alpha = system, law, float(alpha)
+        self.tangential, self.moments = bool(tangential), bool(moments)
+        self.tuning = tuning = tuning or Tuning()
+        if accumulate is None and atomic_accumulate is not None:
+            accumulate = "atomic" if atomic_accumulate else "gather"
+        spin = lanes if spin is None else spin
+        self._on_cpu = taichi_info().get("arch", "x64") in ("x64", "arm64", "cpu")
+        threads = int(getattr(ti.lang.impl.current_cfg(), "cpu_max_num_threads", 1) or 1)
+        motions = {int(g): m for g, m in dict(motions or {}).items()}
+        self.n_groups = int(max(system.group.max(initial=0), max(motions, default=0)) + 1)
+        self.prescribed = PrescribedMotion(motions, self.n_groups) if motions else None
+        self.terms = list(terms)
+        rotation = self.tangential or self.moments or any(t.needs_rotation for t in self.terms)
+        self.layout = HistoryLayout.of(law.history_per_channel, self.tangential, self.moments)
+        self.history_size = self.layout.size
+        pair_terms = [t for t in self.terms if t.pair_loop]
+        choice = choose_paths(system, self.history_size, self._on_cpu, threads, tuning,
+                              accumulate=accumulate, hist_layout=hist_layout,
+                              serial_below=serial_below, pair_loop=bool(pair_terms))
+        self.accumulate, self.serial, self.hist_layout = choice.mode, choice.serial, choice.hist_order
+        self.simd, self.sweep_plan = choice.simd, choice.sweep_plan
+        self.bond_blocks = self.simd > 1 and tuning.bond_blocks
+        self.particles = ParticleState(system, rotation)
+        self._allocate_bonds()
+        for term in ([self.prescribed] if self.prescribed else []) + self.terms:
+            term.allocate(self)
+        self.g_force = ti.Vector.field(3, ti.f64, self.n_groups)
+        self.box = ti.Vector.field(3, ti.f64, ())
+        self.box[None] = system.box_size.tolist()
+        self.coef = ti.field(ti.f64, len(law.coefficients(dt)))
+        self.set_masses(system.mass, system.inertia)
+        self.set_dt(dt)
+        if spin is None:
+            spin = tuning.spin_threads and system.n_bonds < tuning.spin_below
+        want_spin = ((bool(spin) or self.accumulate == "sweep") and self._on_cpu
+                     and threads >= 2 and not self.serial and not pair_terms)
+        self.n_tasks = threads if want_spin else 1
+        self._sync = ti.field(ti.i64, 40)
+        self._sync_err = ti.field(ti.i32, ())
+        self._build(pair_terms)
+        self.spin_ok = False
+        if want_spin:
+            self._sync.fill(0)
+            self._sync_err[None] = 0
+            self.kit.probe(1 << 27)
+            self.spin_ok = self._sync_err[None] == 0
+            self._sync.fill(0)
+            self._sync_err[None] = 0
+        self._barriers = self._phases = 0
+        self._timer = PathTimer(tuning.spin_explore)
+        self.reset()
+
+    # ----------------------------------------------------------------- building
+    def _allocate_bonds(self):
+        system, nb = self.system, self.system.n_bonds
+        self.storage = storage = BondStorage(nb, self.bond_blocks)
+        self.bond_ij = storage.array(ti.i32, 2)
+        # (rest length L, bond radius R_b, r_i / (r_i + r_j), A / L = π R_b² / L)
+        self.bond_geom = storage.array(ti.f64, 4)
+        self.hist = storage.history(self.history_size, self.hist_layout)
+        r_i, r_j = system.radius[system.bond_i], system.radius[system.bond_j]
+        storage.fill(self.bond_ij, np.stack([system.bond_i, system.bond_j], 1).astype(np.int32))
+        storage.fill(self.bond_geom, np.stack(
+            [system.rest_length, system.bond_radius, r_i / (r_i + r_j),
+             np.pi * system.bond_radius ** 2 / system.rest_length], 1))
+        rot = self.particles.rotation
+        self.gather = None
+        if self.accumulate == "gather":
+            layout = ti.Layout.SOA if self.hist_layout == "channel" else ti.Layout.AOS
+            self.gather = bond_loop.Gather(system, storage, rot, layout)
+        self.sweep_fields = None
+        if self.accumulate == "sweep":
+            plan = self.sweep_plan
+
+            def index_field(values, width=1):
+                fld = (ti.field(ti.i32, max(1, len(values))) if width == 1 else
+                       ti.Vector.field(width, ti.i32, max(1, len(values))))
+                if len(values):
+                    fld.from_numpy(values)
+                return fld
+
+            slots = max(1, plan.n_slots)
+            self.sweep_fields = {
+                "domain_chunks": index_field(plan.domain_chunks),
+                "done_start": index_field(plan.done_start), "done": index_field(plan.done),
+                "halo": index_field(plan.halo), "halo_start": index_field(plan.halo_start),
+                "cross_code": index_field(plan.cross_code),
+                "cross_slots": index_field(plan.cross_slots, 2),
+                "cross_f": ti.Vector.field(3, ti.f64, slots),
+                "cross_t": ti.Vector.field(3, ti.f64, slots) if rot else None}
+
+    def _build(self, pair_terms):
+        system, state = self.system, self.particles
+        self.model = model = BondModel(self.law, self.layout, self.alpha, self.tangential,
+                                       self.moments, system.periodic)
+        batch = int(self.tuning.batch) if self._on_cpu else 1  # GPU: a bond per thread
+        if self.simd > 1:
+            batch = self.simd
+        kit = SimpleNamespace(state=state, model=model, hist=self.hist, box=self.box,
+                              mode=self.accumulate, tuning=self.tuning, batch=batch,
+                              n_particles=system.n_particles, n_bonds=system.n_bonds,
+                              n_batches=-(-system.n_bonds // batch), g_force=self.g_force,
+                              sync=self._sync, sync_err=self._sync_err, n_tasks=self.n_tasks,
+                              sweep_plan=self.sweep_plan, sweep_fields=self.sweep_fields)
+        kit.access = bond_loop.build_bond_access(self.bond_blocks, self.bond_ij, self.bond_geom)
+        sw = self.sweep_fields
+        kit.deliver = bond_loop.build_delivery(
+            self.accumulate, state, state.rotation, kit.access[3], self.gather,
+            (sw["cross_code"], sw["cross_slots"], sw["cross_f"], sw["cross_t"]) if sw else None)
+        kit.bond_batch, kit.bond_one = bond_loop.build_bond_loop(
+            model, state, self.hist, self.coef, self.box, kit.access, kit.deliver, self.simd,
+            batch, system.n_bonds)
+        if self.prescribed is not None:
+            self.prescribed.build(self)
+        particle_terms = []
+        for term in self.terms:
+            fn = term.particle_force(self)
+            if fn is not None:
+                particle_terms.append(SimpleNamespace(particle_force=fn))
+        kit.pair_terms = [(t.pair_force(self), t.pair_count()) for t in pair_terms]
+        kit.updates = integrator.build_particle_updates(state, particle_terms, self.prescribed,
+                                                        self.gather, kit.access[2])
+        paths.build_particle_phases(kit)
+        paths.build_forces_loop(kit)
+        paths.build_pool(kit)
+        paths.build_serial(kit)
+        paths.build_utilities(kit)
+        spin.build_sync(kit)
+        spin.build_spin_step(kit)
+        if self.accumulate == "sweep":
+            sweep_step.build_sweep_step(kit)
+        self.kit = kit
+        self.diag = diagnostics.Diagnostics(kit)
+        self.compute_forces = lambda: kit.compute_forces(self.dt)
+        self._init_axis_kernel = self._build_init_axis(kit) if model.rotation else None
+
+    def _build_init_axis(self, kit):
+        from .kinematics import dot, minimum_image
+
+        ends, hist, box, x, off = kit.access[0], self.hist, self.box, self.particles.x, self.layout.axis
+        periodic, nb = self.model.periodic, self.system.n_bonds
+
+        @ti.kernel
+        def init_axis():
+            # the bond axes of the present positions into the history (no bond force yet)
+            for b in range(nb):
+                i, j = ends(b)
+                box_v = [box[None][a] for a in ti.static(range(3))]
+                d = minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v,
+                                  periodic)
+                inv = 1.0 / ti.sqrt(dot(d, d))
+                for c in ti.static(range(3)):
+                    hist[b, off + c] = d[c] * inv
+
+        return init_axis
+
+    # ----------------------------------------------------------------- parameters
+    @property
+    def x(self):
+        return self.particles.x
+
+    @property
+    def v(self):
+        return self.particles.v
+
+    @property
+    def w(self):
+        return self.particles.w
+
+    @property
+    def f(self):
+        return self.particles.f
+
+    @property
+    def motions(self) -> dict:
+        return dict(self.prescribed.motions) if self.prescribed else {}
+
+    def set_masses(self, mass, inertia):
+        """Masses (N,) kg and moments of inertia (N,) kg·m² (prescribed groups ignore them)."""
+        self.particles.set_masses(mass, inertia)
+        self.mass, self.inertia = self.particles.mass, self.particles.inertia
+
+    def set_dt(self, dt: float):
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt = {dt!r}: expected a positive time step in s")
+        self.dt = float(dt)
+        self.coef.from_numpy(np.asarray(self.law.coefficients(self.dt), dtype=float))
+
+    def set_motion(self, group: int, motion: Motion, continuous: bool = True):
+        """Group ``group`` follows ``motion`` from now on; ``continuous``: rebased so that the
+        group continues from where it is (no snap back to its start)."""
+        if self.prescribed is None:
+            raise ValueError("this Simulation has no prescribed groups: pass motions= to the "
+                             "constructor")
+        if continuous:
+            motion = motion.rebased(self.prescribed.motions.get(group), self.time)
+        self.prescribed.set(group, motion)
+
+    def reset(self):
+        """Back to the reference configuration at rest, t = 0, all bond history zero (motions
+        lose the offsets of earlier changes)."""
+        self.step_count, self.time = 0, 0.0
+        self.particles.reset()
+        self.hist.fill(0.0)
+        if self.prescribed is not None:
+            from dataclasses import replace
+
+            for g, m in list(self.prescribed.motions.items()):
+                self.prescribed.set(g, replace(m, offset=(0.0, 0.0, 0.0)))
+        self.kit.place_all(0.0)
+        if self._init_axis_kernel is not None:
+            self._init_axis_kernel()
+
+    # ----------------------------------------------------------------- stepping
+    def step(self, n: int = 1):
+        """Advance ``n`` steps of Δt: serially on one thread for small samples, else all n
+        steps in one launch on all threads (sweep), or in the gather mode spin threads or the
+        thread pool, whichever measured faster; on a GPU a launch per step."""
+        n = int(n)
+        if n <= 0:
+            return
+        kit, dt, t0 = self.kit, self.dt, self.time
+        sweep = self.accumulate == "sweep"
+        path = self._timer.choose() if (self.spin_ok and not self.serial and not sweep) else None
+        clock = time.perf_counter()
+        if self.serial or (sweep and not self.spin_ok):
+            kit.step_serial(dt, t0, n)
+        elif sweep:
+            kit.step_sweep(dt, t0, n, self._barriers, self._phases)
+            self._barriers += 1 + 2 * n
+            self._phases += 1 + 2 * n
+            self._check_barriers()
+        elif path == "spin":
+            kit.step_spin(dt, t0, n, 0, self._barriers, self._phases)
+            self._barriers += 2 * n
+            self._phases += 2 * n + 1
+            self._check_barriers()
+        else:
+            for k in range(1, n + 1):
+                kit.step_open(dt, t0 + k * dt, 0 if k == 1 else 1)
+            kit.close_step(dt)
+        if path is not None:  # CPU kernels return when done: the wall time is the step's
+            self._timer.record(path, (time.perf_counter() - clock) / n)
+        self.step_count += n
+        self.time = t0 + n * dt
+
+    def _check_barriers(self):
+        if int(self._sync[32]) >= 1 << 50:
+            raise RuntimeError("step kernel: a thread waited too long at a barrier (are all "
+                               "CPU threads running?); construct with accumulate='gather', "
+                               "spin=False")
+
+    def run(self, n_steps: int, every: int, on_sample=None, check_every: int = 50,
+            dt_estimate=None, growth_limit: float = 1e8):
+        """Advance ``n_steps``, calling ``on_sample(sim)`` every ``every`` steps (and at the
+        end), and checking stability every ``check_every`` steps: raises
+        :class:`InstabilityError` on a bond of zero length, non-finite state, or kinetic energy
+        growing by more than ``growth_limit`` over the largest value of the first checks."""
+        dt_estimate = dt_estimate or self.dt
+        done, ke_ref, next_sample = 0, None, every
+        check_every = max(1, min(check_every, every))
+        while done < n_steps:
+            chunk = min(check_every, n_steps - done, next_sample - done)
+            self.step(chunk)
+            done += chunk
+            ke_ref = diagnostics.check_stability(self, self.diag, ke_ref, dt_estimate,
+                                                 growth_limit)
+            if done == next_sample or done == n_steps:
+                if on_sample is not None:
+                    on_sample(self)
+                next_sample += every
+
+    # ----------------------------------------------------------------- read-outs
+    def group_forces(self) -> np.ndarray:
+        """(n_groups, 3) N: the sum of bond forces on each group's particles at the last step
+        (for a prescribed group, minus the force its drive exerts on the sample)."""
+        self.kit.sum_group_forces()
+        return self.g_force.to_numpy()
+
+    def diagnostics(self) -> dict:
+        """Kinetic energy (J) and largest speed (m/s) of the free particles, non-finite count."""
+        return self.diag.particle_summary()
+
+    def bond_forces(self) -> dict:
+        """The bonds' present forces from their histories: ``force`` on i (B, 3) N (j gets
+        minus), ``torque_i``, ``torque_j`` (B, 3) N·m, ``normal`` (B,) N, positive in tension."""
+        return self.diag.bond_forces()
+
+    def bond_normal_force(self) -> np.ndarray:
+        """(B,) N: the normal force of every bond, positive in tension."""
+        return self.diag.bond_forces()["normal"]
+
+    def state(self) -> dict:
+        """Copies of the particle state: position, velocity, force (N, 3), and with rotation
+        angular_velocity and torque (N, 3)."""
+        return self.particles.to_numpy()
+
+    def bytes_per_bond(self) -> int:
+        """Bytes of per-bond state: indices, geometry and law history (f64), and in gather mode
+        the per-bond force (and torque) buffers and the two CSR entries (i32)."""
+        size = 2 * 4 + 4 * 8 + 8 * self.history_size
+        if self.accumulate == "gather":
+            size += 8 * (9 if self.particles.rotation else 3) + 2 * 4
+        if self.accumulate == "sweep":
+            size += 4  # the crossing code
+        return size
+
+    def force_terms(self) -> list[str]:
+        """The force terms compiled into the step kernels, in words."""
+        out = [f"bond normal force ({self.law.describe()})"]
+        if self.tangential:
+            out.append(f"bond tangential force (α = {self.alpha})")
+        if self.moments:
+            out += [f"bond bending moment (α = {self.alpha} on twist)", "bond twisting moment"]
+        if self.prescribed is not None:
+            out.append(self.prescribed.describe())
+        out += [t.describe() for t in self.terms]
+        if any(self.system.periodic):
+            axes = "".join("xyz"[a] for a in range(3) if self.system.periodic[a])
+            out.append(f"periodic minimum image along {axes}")
+        return out

@@ -1,0 +1,11 @@
+"""Force terms (see :mod:`tibpm.engine.terms.base` for the interface). A new term is a new
+file here plus a line in :data:`TERMS`."""
+
+from .base import ForceTerm
+from .gravity import Gravity
+from .prescribed import PrescribedMotion
+
+#: the terms a scene can list by name
+TERMS = {"gravity": Gravity}
+
+__all__ = ["ForceTerm", "Gravity", "PrescribedMotion", "TERMS"]

@@ -1,0 +1,49 @@
+"""The force-term interface: how a piece of physics joins the step.
+
+A term is an object the :class:`~tibpm.engine.simulation.Simulation` is given (``terms=[...]``)
+and compiles into whichever step path it takes; nothing of a term that a scene does not list is
+compiled. A term declares:
+
+- ``name`` and :meth:`describe` (what ``tibpm scene describe`` lists);
+- :meth:`allocate`: its Taichi fields, once, before the kernels are built;
+- :meth:`particle_force`: a Taichi function ``(p) -> (force (3,) N, torque (3,) N·m)`` of a
+  particle's present state, added to the bond forces whenever particle p is kicked (never
+  stored in the force sums, so group forces stay the bond forces); or None;
+- ``pair_loop`` and :meth:`pair_force`: a term with a neighbour loop (contacts) sets
+  ``pair_loop = True`` and gives ``(k, dt)`` adding the force of pair k atomically into
+  ``state.f``/``state.torque`` for k in range(:meth:`pair_count`); the builder then takes an
+  accumulation that allows it (atomic adds), never the sweep;
+- :meth:`stable_dt`: its share of the stable time step (s), or None when it sets no limit;
+- :meth:`record`: what it records at a sample, ``{name: (array, units, long_name)}``.
+"""
+
+
+
+class ForceTerm:
+    name = "?"
+    pair_loop = False
+    needs_rotation = False
+
+    def allocate(self, sim) -> None:
+        """Allocate the term's fields (``sim`` the Simulation being built)."""
+
+    def particle_force(self, sim):
+        """A ti.func (p) -> (force, torque), or None."""
+        return None
+
+    def pair_count(self) -> int:
+        return 0
+
+    def pair_force(self, sim):
+        """A ti.func (k, dt) adding pair k's force atomically, or None."""
+        return None
+
+    def stable_dt(self, sim) -> float | None:
+        """The term's limit on Δt (s), None when it sets none."""
+        return None
+
+    def record(self, sim) -> dict:
+        return {}
+
+    def describe(self) -> str:
+        return self.name

@@ -1,0 +1,75 @@
+"""Prescribed motion of particle groups (plates, driven layers): a force term whose particles
+follow their group's :class:`~tibpm.engine.motion.Motion` instead of the forces.
+
+A prescribed particle is placed on its path at the end of each step, its velocity the mean
+velocity of the step; the bond forces on it are still summed (the group force is minus the
+force its drive exerts on the sample). Free particles ignore this term.
+"""
+
+
+import taichi as ti
+
+from ..motion import MotionFields
+from .base import ForceTerm
+
+
+class PrescribedMotion(ForceTerm):
+    name = "prescribed motion"
+
+    def __init__(self, motions: dict, n_groups: int):
+        self.motions = dict(motions)
+        self.n_groups = int(n_groups)
+        self.tables = any(m.has_table for m in self.motions.values())
+
+    def allocate(self, sim):
+        self.store = MotionFields(self.n_groups, self.tables).allocate()
+        for group, motion in self.motions.items():
+            self.set(group, motion)
+
+    def set(self, group: int, motion):
+        if not 0 < group < self.n_groups:
+            raise ValueError(f"group {group}: prescribed groups are 1..{self.n_groups - 1}")
+        self.motions[group] = motion
+        self.store.write(group, motion)
+
+    def build(self, sim):
+        """Taichi functions: prescribed(p) -> 0/1, and displacement(g, t) -> (3,) m."""
+        f = self.store.fields
+        group = sim.particles.group
+        prescribed_flag, amp, vel, omega, phase, offset = (
+            f["prescribed"], f["amp"], f["vel"], f["omega"], f["phase"], f["offset"])
+        tables = self.tables
+        knots, n_knots = (f["knots"], f["n_knots"]) if tables else (None, None)
+
+        @ti.func
+        def table(gi, t):
+            d = ti.Vector([0.0, 0.0, 0.0], dt=ti.f64)
+            n = n_knots[gi]
+            if n > 0:
+                k = 0
+                for i in range(1, n):
+                    if t >= knots[gi, i, 0]:
+                        k = i
+                tau = ti.max(t - knots[gi, k, 0], 0.0)
+                if k == n - 1:
+                    tau = 0.0
+                for c in ti.static(range(3)):
+                    d[c] = (knots[gi, k, 1 + c] + knots[gi, k, 4 + c] * tau
+                            + 0.5 * knots[gi, k, 7 + c] * tau * tau)
+            return d
+
+        @ti.func
+        def displacement(gi, t):
+            d = offset[gi] + amp[gi] * ti.sin(omega[gi] * t + phase[gi]) + vel[gi] * t
+            if ti.static(tables):
+                d += table(gi, t)
+            return d
+
+        @ti.func
+        def prescribed(p):
+            return prescribed_flag[group[p]]
+
+        self.displacement, self.prescribed = displacement, prescribed
+
+    def describe(self) -> str:
+        return "prescribed motion of groups " + ", ".join(map(str, sorted(self.motions)))
