@@ -154,29 +154,23 @@ def make_law(name: str):
     raise ValueError(name)
 
 
-#: code choices switched away from the default, one at a time (``--ablate``; the choices of the
-#: one-bond code with the SIMD lanes off, which the elastic law uses by default); "original" is
-#: the step kernel before issue 7 (atomic adds, three parallel loops per step, one bond per
-#: iteration, one launch per step)
+#: code choices switched away from the default, one at a time (``--ablate``: Simulation keyword
+#: arguments and :class:`tibpm.engine.Tuning` fields); "original" is close to the step kernel
+#: before issue 7 (atomic adds, one bond per iteration, one launch per step)
 ABLATION = [
-    ("original", {"accumulate": "atomic", "lanes": False},
-     {"fuse": False, "hoist_coef": False, "few_div": False, "batch": 1,
-      "simd": 0}),
-    ("gather (per-bond buffers, lanes or pool)", {"accumulate": "gather"}, {}),
-    ("gather, pool path only", {"accumulate": "gather", "lanes": False}, {}),
+    ("original", {"accumulate": "atomic", "spin": False}, {"batch": 1, "simd": 0}),
+    ("gather (per-bond buffers, spin threads or pool)", {"accumulate": "gather"}, {}),
+    ("gather, pool path only", {"accumulate": "gather", "spin": False}, {}),
     ("sweep, 2 domains", {}, {"sweep_domains": 2}),
     ("sweep, 8 domains", {}, {"sweep_domains": 8}),
     ("sweep, chunks of 128 bonds", {}, {"sweep_chunk": 128}),
     ("sweep, chunks of 2048 bonds", {}, {"sweep_chunk": 2048}),
     ("no SIMD lanes (batch 8)", {"hist_layout": "bond"}, {"simd": 0}),
-    ("SIMD lanes, bond arrays per bond", {}, {"lane_blocks": False}),
+    ("SIMD lanes, bond arrays per bond", {}, {"bond_blocks": False}),
     ("atomic adds", {"accumulate": "atomic"}, {}),
     ("hist channel-major", {"hist_layout": "channel"}, {}),
     ("hist 8-bond blocks", {"hist_layout": "block"}, {}),
     ("batch 1 (no SIMD lanes)", {"hist_layout": "bond"}, {"batch": 1, "simd": 0}),
-    ("gather, pool path, no fuse", {"accumulate": "gather", "lanes": False}, {"fuse": False}),
-    ("no hoist_coef (no SIMD lanes)", {"hist_layout": "bond"}, {"hoist_coef": False, "simd": 0}),
-    ("no few_div (no SIMD lanes)", {"hist_layout": "bond"}, {"few_div": False, "simd": 0}),
 ]
 
 
@@ -188,10 +182,11 @@ def worker(args) -> list[dict]:
     arch = init_taichi(args.arch, "f64")
     import taichi as ti
 
-    import tibpm.model as model
+    from dataclasses import asdict, replace
+
+    from tibpm.engine import Simulation, Tuning
     from tibpm.timestep import critical_time_step
 
-    default_tuning = dict(model.TUNING)
     t0 = time.perf_counter()
     system, v0 = block_system(args.bonds, args.lattice)
     law = make_law(args.law)
@@ -212,23 +207,18 @@ def worker(args) -> list[dict]:
     variants = [("default", {}, {})] + (chosen if args.ablate else [])
     sims = []
     for name, kw, tuning in variants:
-        model.TUNING.clear()
-        model.TUNING.update(default_tuning)
-        model.TUNING.update(tuning)
-        kw = {**base_kw, **kw}
+        kw = {**base_kw, **kw, "tuning": replace(Tuning(), **tuning)}
         t0 = time.perf_counter()
-        sim = model.Simulation(system, law, dt, alpha=alpha, tangential=True, moments=True, **kw)
+        sim = Simulation(system, law, dt, alpha=alpha, tangential=True, moments=True, **kw)
         sim.v.from_numpy(v0)
         sim.step(2)
         ti.sync()
         compile_s = time.perf_counter() - t0
-        sims.append((name, sim, dict(model.TUNING), compile_s))
-    model.TUNING.clear()
-    model.TUNING.update(default_tuning)
+        sims.append((name, sim, asdict(kw["tuning"]), compile_s))
     # warm-up, and steps per sample so that one sample lasts about --sample-s seconds
     sim0 = sims[0][1]
-    for _, sim, _, _ in sims:  # calls of several steps: the first calls of the lanes and of
-        for _ in range(4):     # the pool path compile them (tibpm.model.Simulation.step)
+    for _, sim, _, _ in sims:  # calls of several steps: the first calls of the spin and of
+        for _ in range(4):     # the pool path compile them (tibpm.engine.Simulation.step)
             sim.step(3)
     ti.sync()
     t0 = time.perf_counter()
@@ -261,8 +251,8 @@ def worker(args) -> list[dict]:
             "code": "tibpm", "law": args.law, "lattice": args.lattice, "bonds": system.n_bonds,
             "particles": system.n_particles, "ranks": 1, "arch": arch,
             "threads": os.cpu_count() if arch == "x64" else None, "variant": name,
-            "accumulate": sim.accumulate, "hist_layout": sim.hist_layout, "fused": sim.fused,
-            "lanes": sim.lanes_ok, "serial": sim.serial, "tuning": tuning,
+            "accumulate": sim.accumulate, "hist_layout": sim.hist_layout,
+            "spin": sim.spin_ok, "serial": sim.serial, "tuning": tuning,
             "steps": steps, "samples": args.samples, "timed_steps": steps * args.samples,
             "wall_s": min(walls[k]),
             "bond_steps_per_s": best, "worst_bond_steps_per_s": min(rates[k]),
@@ -467,7 +457,7 @@ def main(argv=None) -> int:
                 r = wrows[0]
                 print(f"# round {rnd + 1}: tibpm {law} {r['bonds']} bonds: "
                       f"{r['bond_steps_per_s']:.3e} bond-steps/s (median "
-                      f"{r['median_bond_steps_per_s']:.3e}, lanes {r['lanes']})",
+                      f"{r['median_bond_steps_per_s']:.3e}, spin threads {r.get('spin', r.get('lanes'))})",
                       file=sys.stderr, flush=True)
                 for rv in wrows[1:]:
                     print(f"#   {rv['variant']}: {rv['bond_steps_per_s']:.3e} "

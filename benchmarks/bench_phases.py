@@ -28,7 +28,7 @@ def main(argv=None) -> int:
 
     import taichi as ti
 
-    from tibpm.model import Simulation
+    from tibpm.engine import Simulation
     from tibpm.runtime import init_taichi
 
     init_taichi("cpu")
@@ -39,15 +39,15 @@ def main(argv=None) -> int:
     for size in [int(float(s)) for s in args.sizes.split(",")]:
         system, v0 = bb.block_system(size, "cubic")
         sim = Simulation(system, bb.make_law(args.law), 1e-6, alpha=0.4, tangential=True,
-                         moments=True, lanes=False, accumulate="gather")
+                         moments=True, spin=False, accumulate="gather")
         sim.v.from_numpy(v0)
-        if sim._bonds_only is None or sim._particles_only is None:
+        if sim.kit.bonds_only is None or sim.kit.particles_only is None:
             raise SystemExit("needs the gather mode with batches (a CPU arch)")
         dt, nb = sim.dt, system.n_bonds
-        phases = {"open": lambda: sim._step_open(dt, 0.0, 1),
-                  "split": lambda: (sim._particles_only(dt, 0.0), sim._bonds_only(dt)),
-                  "bond loop": lambda: sim._bonds_only(dt),
-                  "particle loop": lambda: sim._particles_only(dt, 0.0)}
+        phases = {"open": lambda: sim.kit.step_open(dt, 0.0, 1),
+                  "split": lambda: (sim.kit.particles_only(dt, 0.0), sim.kit.bonds_only(dt)),
+                  "bond loop": lambda: sim.kit.bonds_only(dt),
+                  "particle loop": lambda: sim.kit.particles_only(dt, 0.0)}
         for run in phases.values():
             run()
         ti.sync()

@@ -24,8 +24,10 @@ def build_particle_updates(state, particle_terms, prescribed_term, gather=None, 
     forces = [term.particle_force for term in particle_terms]
     moving = prescribed_term is not None
     has_gather = gather is not None
-    displacement = prescribed_term.displacement if moving else None
+    position = prescribed_term.position if moving else None
     prescribed = prescribed_term.prescribed if moving else None
+    turning = moving and prescribed_term.turning
+    spin = prescribed_term.spin if moving else None
 
     @ti.func
     def force_of(p):
@@ -66,15 +68,19 @@ def build_particle_updates(state, particle_terms, prescribed_term, gather=None, 
             x[p] = x[p] + dt * v[p]
         else:
             if ti.static(moving):
-                x_new = x_ref[p] + displacement(state.group[p], t_new)
+                x_new = position(p, t_new)
                 v[p] = (x_new - x[p]) / dt
                 x[p] = x_new
+                if ti.static(turning and rot):
+                    w[p] = spin(p)
 
     @ti.func
     def place(p, t):
         if ti.static(moving):
             if prescribed(p) == 1:
-                x[p] = x_ref[p] + displacement(state.group[p], t)
+                x[p] = position(p, t)
+                if ti.static(turning and rot):
+                    w[p] = spin(p)
 
     @ti.func
     def zero_sums(p):

@@ -12,6 +12,10 @@ knot it holds the last displacement. So a compress–hold–return history is on
 
 ``offset`` keeps a group where it is when its motion changes mid-run: :meth:`Motion.rebased`
 sets it so that the new motion starts from the old one's displacement at the change.
+
+A group may also turn rigidly: with ``spin`` Ω (rad/s) about ``center`` c (m), a particle's
+position is c + R(Ω t)(x_ref − c) + d(t) and its angular velocity Ω (R the rotation by |Ω| t
+about Ω/|Ω|, on the simulation clock; a turning motion is set from t = 0, not rebased).
 """
 
 from __future__ import annotations
@@ -37,9 +41,11 @@ class Motion:
     table_values: tuple = ()
     table_kind: str = "displacement"
     offset: tuple = (0.0, 0.0, 0.0)
+    spin: tuple = (0.0, 0.0, 0.0)
+    center: tuple = (0.0, 0.0, 0.0)
 
     def __post_init__(self):
-        for name in ("amplitude", "velocity", "offset"):
+        for name in ("amplitude", "velocity", "offset", "spin", "center"):
             value = np.asarray(getattr(self, name), float)
             if value.shape != (3,) or not np.all(np.isfinite(value)):
                 raise ValueError(f"motion {name} = {getattr(self, name)!r}: expected 3 finite "
@@ -59,6 +65,10 @@ class Motion:
                 raise ValueError(f"motion table_times = {list(t)}: must increase strictly")
             if len(t) > MAX_KNOTS:
                 raise ValueError(f"motion table: {len(t)} knots, at most {MAX_KNOTS}")
+
+    @property
+    def turns(self) -> bool:
+        return bool(np.any(np.asarray(self.spin, float) != 0.0))
 
     @property
     def has_table(self) -> bool:
@@ -102,6 +112,9 @@ class Motion:
     def rebased(self, previous: "Motion | None", t: float) -> "Motion":
         """This motion with the offset that makes d(t) equal ``previous``'s d(t) (continuity
         at a change of motion at time t; no previous motion: the group is at rest at d = 0)."""
+        if self.turns or (previous is not None and previous.turns):
+            raise ValueError("a turning motion (spin) is set from t = 0 and not changed: "
+                             "pass continuous=False to replace it")
         here = previous.displacement(t) if previous is not None else np.zeros(3)
         own = replace(self, offset=(0.0, 0.0, 0.0)).displacement(t)
         return replace(self, offset=tuple(float(v) for v in here - own))
@@ -118,6 +131,7 @@ class MotionFields:
 
     n_groups: int
     tables: bool
+    turning: bool = False
     fields: dict = field(default_factory=dict)
 
     def allocate(self):
@@ -127,6 +141,9 @@ class MotionFields:
         self.fields = {"prescribed": ti.field(ti.i32, g), "amp": ti.Vector.field(3, ti.f64, g),
                        "vel": ti.Vector.field(3, ti.f64, g), "omega": ti.field(ti.f64, g),
                        "phase": ti.field(ti.f64, g), "offset": ti.Vector.field(3, ti.f64, g)}
+        if self.turning:
+            self.fields["spin"] = ti.Vector.field(3, ti.f64, g)
+            self.fields["center"] = ti.Vector.field(3, ti.f64, g)
         if self.tables:
             self.fields["knots"] = ti.field(ti.f64, (g, MAX_KNOTS, 10))
             self.fields["n_knots"] = ti.field(ti.i32, g)
@@ -140,6 +157,12 @@ class MotionFields:
         f["omega"][group] = float(motion.omega)
         f["phase"][group] = float(motion.phase)
         f["offset"][group] = list(map(float, motion.offset))
+        if self.turning:
+            f["spin"][group] = list(map(float, motion.spin))
+            f["center"][group] = list(map(float, motion.center))
+        elif motion.turns:
+            raise ValueError("this Simulation was built without turning motions: pass the "
+                             "turning motion to the constructor")
         if self.tables:
             k = motion.knots()
             f["n_knots"][group] = len(k)

@@ -20,9 +20,10 @@ class PrescribedMotion(ForceTerm):
         self.motions = dict(motions)
         self.n_groups = int(n_groups)
         self.tables = any(m.has_table for m in self.motions.values())
+        self.turning = any(m.turns for m in self.motions.values())
 
     def allocate(self, sim):
-        self.store = MotionFields(self.n_groups, self.tables).allocate()
+        self.store = MotionFields(self.n_groups, self.tables, self.turning).allocate()
         for group, motion in self.motions.items():
             self.set(group, motion)
 
@@ -33,7 +34,8 @@ class PrescribedMotion(ForceTerm):
         self.store.write(group, motion)
 
     def build(self, sim):
-        """Taichi functions: prescribed(p) -> 0/1, and displacement(g, t) -> (3,) m."""
+        """Taichi functions: prescribed(p) -> 0/1, position(p, t) -> (3,) m, and
+        spin(p) -> (3,) rad/s (the group's Ω)."""
         f = self.store.fields
         group = sim.particles.group
         prescribed_flag, amp, vel, omega, phase, offset = (
@@ -65,11 +67,35 @@ class PrescribedMotion(ForceTerm):
                 d += table(gi, t)
             return d
 
+        x_ref, turning = sim.particles.x_ref, self.turning
+        spin_f, center_f = (f["spin"], f["center"]) if turning else (None, None)
+
+        @ti.func
+        def position(p, t):
+            gi = group[p]
+            x = x_ref[p]
+            if ti.static(turning):
+                om = spin_f[gi]
+                rate = om.norm()
+                if rate > 0.0:
+                    k = om / rate
+                    r = x - center_f[gi]
+                    c, s = ti.cos(rate * t), ti.sin(rate * t)
+                    x = center_f[gi] + c * r + s * k.cross(r) + (1.0 - c) * k.dot(r) * k
+            return x + displacement(gi, t)
+
+        @ti.func
+        def spin(p):
+            om = ti.Vector([0.0, 0.0, 0.0], dt=ti.f64)
+            if ti.static(turning):
+                om = spin_f[group[p]]
+            return om
+
         @ti.func
         def prescribed(p):
             return prescribed_flag[group[p]]
 
-        self.displacement, self.prescribed = displacement, prescribed
+        self.position, self.spin, self.prescribed = position, spin, prescribed
 
     def describe(self) -> str:
         return "prescribed motion of groups " + ", ".join(map(str, sorted(self.motions)))
