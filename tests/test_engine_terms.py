@@ -154,3 +154,20 @@ def test_a_bond_of_zero_length_stops_the_run_naming_it(taichi):
         sim.run(2000, every=2000, check_every=10)
     assert e.value.bond == 0 and 1000 <= e.value.step <= 1010
     assert np.all(np.isfinite(sim.x.to_numpy()))
+
+
+def test_scene_describe_lists_what_the_run_compiles(taichi):
+    """``tibpm scene describe`` words = the built Simulation's own list, gravity included."""
+    from tibpm.scene import load_scene
+    from tibpm.scenes import common, free_vibration
+
+    scene = load_scene("free_vibration", ["gravity.g=[0, 0, -9.81]", "bonds.moments=true"])
+    system, law, dt, _ = free_vibration.build(scene)
+    sim = Simulation(system, law, dt, terms=common.scene_terms(scene),
+                     **common.bond_flags(scene))
+    described = free_vibration.force_terms(scene)
+    assert described == sim.force_terms()
+    assert any(line.startswith("gravity g = (0, 0, -9.81)") for line in described)
+    plain = free_vibration.force_terms(load_scene("free_vibration"))
+    assert not any(line.startswith("gravity") for line in plain)
+    assert "gravity" in plain[-1] and plain[-1].startswith("not compiled")

@@ -124,6 +124,10 @@ COMMON_SCHEMA: dict[str, dict[str, Spec]] = {
     "time": {
         "safety_factor": Spec("float", "Δt = safety_factor × critical estimate", gt=0),
     },
+    "gravity": {
+        "g": Spec("floats", "gravitational acceleration; absent: no gravity", "m/s²",
+                  length=3),
+    },
 }
 LAW_META_KEYS = ("name", "file", "integrator")
 

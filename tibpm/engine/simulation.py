@@ -349,15 +349,8 @@ class Simulation:
 
     def force_terms(self) -> list[str]:
         """The force terms compiled into the step kernels, in words."""
-        out = [f"bond normal force ({self.law.describe()})"]
-        if self.tangential:
-            out.append(f"bond tangential force (α = {self.alpha})")
-        if self.moments:
-            out += [f"bond bending moment (α = {self.alpha} on twist)", "bond twisting moment"]
-        if self.prescribed is not None:
-            out.append(self.prescribed.describe())
-        out += [t.describe() for t in self.terms]
-        if any(self.system.periodic):
-            axes = "".join("xyz"[a] for a in range(3) if self.system.periodic[a])
-            out.append(f"periodic minimum image along {axes}")
-        return out
+        from .catalog import compiled_terms
+
+        groups = self.prescribed.motions if self.prescribed else ()
+        return compiled_terms(self.law, self.alpha, self.tangential, self.moments, groups,
+                              self.terms, self.system.periodic)

@@ -70,53 +70,29 @@ def bond_flags(scene: Scene) -> dict:
             "moments": b.get("moments", False)}
 
 
-def force_terms(scene: Scene, plates: str = "", periodic: str = "") -> list[str]:
-    """The force terms a scene compiles and runs, for ``tibpm scene describe``."""
+def scene_terms(scene: Scene, mass_scale: float = 1.0) -> list:
+    """The force terms (besides bonds and prescribed groups) the scene lists: gravity when
+    [gravity] gives ``g`` (its real weight under mass scaling ``mass_scale``)."""
+    from ..engine.terms import Gravity
+
+    g = scene.sections.get("gravity", {}).get("g")
+    return [Gravity(g, mass_scale)] if g is not None else []
+
+
+def force_terms(scene: Scene, prescribed_groups=(), periodic=(False, False, False),
+                mass_scale: float = 1.0) -> list[str]:
+    """The force terms a scene compiles and runs, for ``tibpm scene describe``: the words of
+    :meth:`tibpm.engine.Simulation.force_terms` for the objects the run builds."""
+    from ..engine.catalog import compiled_terms
+
     f = bond_flags(scene)
-    p = scene.law_params
-    pars = ", ".join(f"{k}={v}" for k, v in p.items())
-    integ = scene["law"].get("integrator", "auto")
-    if integ == "auto":
-        integ = "auto → exponential"
-    terms = [f"bond normal force: law {scene.law_name} ({integ} update; {pars})"]
-    if f["tangential"]:
-        terms.append(f"bond tangential force: same law, every k and μ × α = {f['alpha']}")
-    if f["moments"]:
-        terms.append("bond bending moment (I = πR_b⁴/4) and twisting moment (J = 2I, × α)")
-    if plates:
-        terms.append(plates)
-    if periodic:
-        terms.append(f"periodic minimum image along {periodic}")
-    terms.append("not compiled: gravity, wall and particle contacts, "
-                 + ("" if f["tangential"] else "tangential force, ")
-                 + ("" if f["moments"] else "bending/twisting moments, ")
-                 + ("" if periodic else "periodic images"))
-    terms[-1] = terms[-1].rstrip(", ")
-    return terms
+    return compiled_terms(make_law(scene), f["alpha"], f["tangential"], f["moments"],
+                          prescribed_groups, scene_terms(scene, mass_scale), periodic)
 
 
-class Progress:
-    """One line per stage with elapsed time and an estimate of what is left (to stderr)."""
-
-    def __init__(self, total_work: float, enabled: bool = True, stream=None):
-        self.total = float(total_work)
-        self.done = 0.0
-        self.start = time.perf_counter()
-        self.enabled = enabled
-        self.stream = stream or sys.stderr
-
-    def advance(self, work: float, message: str):
-        self.done += work
-        elapsed = time.perf_counter() - self.start
-        left = elapsed * (self.total - self.done) / self.done if self.done > 0 else float("nan")
-        if self.enabled:
-            print(f"[{self.done / self.total * 100:5.1f} %] {message}  elapsed {elapsed:6.1f} s,"
-                  f" about {max(left, 0):6.1f} s left", file=self.stream, flush=True)
-
-    @property
-    def elapsed(self) -> float:
-        return time.perf_counter() - self.start
+def refuse_gravity(scene: Scene, why: str):
+    """Stop a runner that cannot take gravity, naming the section."""
+    if scene.sections.get("gravity", {}).get("g") is not None:
+        raise SceneError(f"[gravity] g = {scene['gravity']['g']}: {why}")
 
 
-def output_path(out_dir, name: str) -> Path:
-    return Path(out_dir) / f"{name}.nc"

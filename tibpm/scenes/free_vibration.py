@@ -53,7 +53,7 @@ def run(scene: Scene, out_dir, progress: bool = True):
 
     t0 = time.perf_counter()
     system, law, dt, dt_crit = build(scene)
-    sim = Simulation(system, law, dt, **common.bond_flags(scene))
+    sim = Simulation(system, law, dt, terms=common.scene_terms(scene), **common.bond_flags(scene))
     stretch = scene["run"]["stretch"]
     x0 = system.position
     stretched = x0.copy()

@@ -48,6 +48,8 @@ PLATE_BOTTOM, PLATE_TOP = 1, 2
 
 def check(scene: Scene):
     common.check_packing(scene, (True, True, False))
+    common.refuse_gravity(scene, "the rheometer runs without gravity (its mass scaling "
+                                 "changes with ω, and the plates hold the sample)")
     run = scene["run"]
     if run["periods"] - run["skip_periods"] < 1.0:
         raise SceneError(f"run.periods = {run['periods']}: must exceed run.skip_periods "
@@ -62,10 +64,7 @@ def check(scene: Scene):
 
 
 def force_terms(scene: Scene) -> list[str]:
-    axis = "x" if scene["run"]["mode"] == "shear" else "z"
-    return common.force_terms(
-        scene, plates=f"prescribed plates: bottom layer fixed, top layer γ₀ sin ωt along {axis}; "
-                      "reaction force on each plate recorded", periodic="xy")
+    return common.force_terms(scene, (PLATE_BOTTOM, PLATE_TOP), (True, True, False))
 
 
 # ----------------------------------------------------------------------------- building

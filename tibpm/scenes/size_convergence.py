@@ -59,6 +59,7 @@ def elastic_modulus(scene: Scene) -> float:
 
 
 def check(scene: Scene):
+    common.refuse_gravity(scene, "this scene runs without gravity")
     run = scene["run"]
     if len(run["particles"]) != len(run["diameters"]):
         raise SceneError(f"run.diameters = {run['diameters']}: expected one diameter per entry "
@@ -86,9 +87,7 @@ def check(scene: Scene):
 
 
 def force_terms(scene: Scene) -> list[str]:
-    return common.force_terms(
-        scene, plates="prescribed plates: bottom layer fixed, top layer ε₀ sin ωt along z; "
-                      "reaction force on the top plate recorded", periodic="xy")
+    return common.force_terms(scene, (1, 2), (True, True, False))
 
 
 # ----------------------------------------------------------------------------- resolutions

@@ -1,0 +1,27 @@
+"""The words for what a simulation compiles: one list, used by
+:meth:`Simulation.force_terms` and by ``tibpm scene describe`` (which builds the same law and
+term objects as the run, without Taichi)."""
+
+
+def compiled_terms(law, alpha: float, tangential: bool, moments: bool, prescribed_groups=(),
+                   terms=(), periodic=(False, False, False)) -> list[str]:
+    """One line per force term compiled into the step kernels, then one naming what is not."""
+    out = [f"bond normal force ({law.describe()})"]
+    if tangential:
+        out.append(f"bond tangential force (same law, every k and μ × α = {alpha})")
+    if moments:
+        out.append(f"bond bending moment (I = πR_b⁴/4) and twisting moment (J = 2I, × α = {alpha})")
+    if len(prescribed_groups):
+        out.append("prescribed motion of groups " + ", ".join(map(str, sorted(prescribed_groups))))
+    out += [t.describe() for t in terms]
+    axes = "".join("xyz"[a] for a in range(3) if periodic[a])
+    if axes:
+        out.append(f"periodic minimum image along {axes}")
+    names = {t.name for t in terms}
+    missing = [what for what, on in (("gravity", "gravity" in names),
+                                     ("tangential force", tangential),
+                                     ("bending/twisting moments", moments),
+                                     ("periodic images", bool(axes))) if not on]
+    if missing:
+        out.append("not compiled: " + ", ".join(missing))
+    return out
