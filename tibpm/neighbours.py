@@ -11,11 +11,15 @@ import itertools
 
 import numpy as np
 
+from .periodic import wrap
+
 
 def _minimum_image(d, box_size, periodic):
-    if np.any(periodic):
-        shift = np.where(periodic, box_size, 0.0)
-        d = d - np.where(periodic, np.round(d / np.where(periodic, box_size, 1.0)), 0.0) * shift
+    """(..., 3) differences wrapped to their nearest image on the periodic axes."""
+    d = np.array(d, dtype=float)
+    for a in range(3):
+        if periodic[a]:
+            d[..., a] = wrap(d[..., a], box_size[a], np.round)
     return d
 
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 import taichi as ti
 
 from ..laws.base import held as lv  # every intermediate held in a local variable
+from ..periodic import wrap
 
 
 def dot(a, b):
@@ -56,11 +57,11 @@ def reject(a, n):
 
 def minimum_image(d, box, periodic):
     """d (3 values, m) wrapped to the nearest periodic image on the axes where ``periodic``;
-    ``box`` the three box lengths (m). The one home of the minimum image."""
+    ``box`` the three box lengths (m); the formula: :func:`tibpm.periodic.wrap`."""
     out = list(d)
     for a in range(3):
         if periodic[a]:
-            out[a] = lv(d[a] - box[a] * ti.round(d[a] / box[a]))
+            out[a] = lv(wrap(d[a], box[a], ti.round))
     return out
 
 
