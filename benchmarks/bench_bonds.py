@@ -270,8 +270,13 @@ def worker(args) -> list[dict]:
     return rows
 
 
-def run_worker(bonds: int, law: str, args) -> list[dict]:
-    cmd = [sys.executable, os.path.abspath(__file__), "--worker", "--bonds", str(bonds),
+def run_worker(bonds: int, law: str, args, tree: str | None = None) -> list[dict]:
+    """One size and law in a fresh process: this checkout's worker, or (``tree``) the worker
+    of another checkout of tibpm (its own script and package: the peer of --peer-tree)."""
+    root = os.path.abspath(tree) if tree else ROOT
+    script = os.path.join(root, "benchmarks", "bench_bonds.py")
+    env = dict(os.environ, PYTHONPATH=root) if tree else None
+    cmd = [sys.executable, script, "--worker", "--bonds", str(bonds),
            "--law", law, "--lattice", args.lattice, "--arch", args.arch,
            "--samples", str(args.samples), "--sample-s", str(args.sample_s),
            "--min-steps", str(args.min_steps), "--max-steps", str(args.max_steps),
@@ -283,7 +288,7 @@ def run_worker(bonds: int, law: str, args) -> list[dict]:
         cmd += ["--ablate"]
     if args.variants:
         cmd += ["--variants", args.variants]
-    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=root, env=env)
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("[{")]
     if proc.returncode != 0 or not lines:
         raise RuntimeError(f"tibpm worker failed ({bonds} bonds, {law}):\n"
@@ -411,6 +416,9 @@ def main(argv=None) -> int:
                     help="with --ablate: only the choices whose name contains one of these "
                          "comma-separated words")
     ap.add_argument("--no-bandwidth", action="store_true")
+    ap.add_argument("--peer-tree", metavar="DIR",
+                    help="another checkout of tibpm (e.g. a worktree of an older commit): its "
+                         "worker runs after ours in every round, and the ratios are printed")
     ap.add_argument("--save", metavar="FILE", help="also write the rows as JSON lines to FILE")
     ap.add_argument("--from-json", metavar="FILE",
                     help="print the table and checks of rows saved by --json or --save")
@@ -448,6 +456,7 @@ def main(argv=None) -> int:
         # rounds: tibpm (each law) then LAMMPS (each rank count), repeated; each code keeps its
         # best round, so that both get the same chances at a quiet machine
         tib = {law: [] for law in laws}
+        peer = {law: [] for law in laws}
         runs = {ranks: [] for ranks in ranks_list}
         for rnd in range(args.rounds):
             for law in laws:
@@ -459,6 +468,13 @@ def main(argv=None) -> int:
                       f"{r['bond_steps_per_s']:.3e} bond-steps/s (median "
                       f"{r['median_bond_steps_per_s']:.3e}, spin threads {r.get('spin', r.get('lanes'))})",
                       file=sys.stderr, flush=True)
+                if args.peer_tree:
+                    prow = run_worker(size, law, argparse.Namespace(
+                        **{**vars(args), "ablate": False}), tree=args.peer_tree)[0]
+                    peer[law].append(prow["bond_steps_per_s"])
+                    print(f"# round {rnd + 1}: peer {law} {prow['bonds']} bonds: "
+                          f"{prow['bond_steps_per_s']:.3e} bond-steps/s", file=sys.stderr,
+                          flush=True)
                 for rv in wrows[1:]:
                     print(f"#   {rv['variant']}: {rv['bond_steps_per_s']:.3e} "
                           f"({rv['ratio_to_default']:.3f} x default, median "
@@ -477,6 +493,11 @@ def main(argv=None) -> int:
             main = {**best[0], "rounds": len(tib[law]),
                     "round_rates": [w[0]["bond_steps_per_s"] for w in tib[law]]}
             size_rows.append(main)
+            if peer[law]:
+                main["peer_bond_steps_per_s"] = max(peer[law])
+                main["ratio_peer"] = main["bond_steps_per_s"] / max(peer[law])
+                main["round_ratios_peer"] = [w[0]["bond_steps_per_s"] / q
+                                             for w, q in zip(tib[law], peer[law])]
             size_rows += tib[law][0][1:]  # the ablation rows (first round)
         lam = {}
         for ranks, rl in runs.items():
@@ -508,6 +529,15 @@ def main(argv=None) -> int:
             print(json.dumps(r))
         return 0
     report(rows, info, bw, args.ablate)
+    if args.peer_tree:
+        print(f"\n## against the peer tree {args.peer_tree} (same rounds, interleaved)\n")
+        print("| law | bonds | tibpm [bond-steps/s] | peer [bond-steps/s] | best / best | "
+              "per round |\n|---|---|---|---|---|---|")
+        for r in rows:
+            if "ratio_peer" in r:
+                rounds = ", ".join(f"{q:.3f}" for q in r["round_ratios_peer"])
+                print(f"| {r['law']} | {r['bonds']} | {r['bond_steps_per_s']:.3e} | "
+                      f"{r['peer_bond_steps_per_s']:.3e} | {r['ratio_peer']:.3f} | {rounds} |")
     print(f"\n(total benchmark time {time.perf_counter() - t_start:.0f} s)")
     return 0
 

@@ -30,13 +30,13 @@ class Simulation:
     terms (:mod:`tibpm.engine.terms`), e.g. ``[Gravity()]``. accumulate: "sweep" (CPU default),
     "gather" or "atomic" (GPU default; forced by a pair-loop term); they give the same motion to
     rounding. tuning: a :class:`Tuning` (code choices only). spin: allow the spin-barrier path
-    in the gather mode (None: below ``tuning.spin_below`` bonds; ``lanes`` is its older name).
+    in the gather mode (None: below ``tuning.spin_below`` bonds).
     """
 
     def __init__(self, system, law, dt: float, *, alpha: float = 1.0, tangential: bool = True,
                  moments: bool = False, motions=None, terms=(), tuning: Tuning | None = None,
                  accumulate: str | None = None, hist_layout: str = "auto",
-                 spin: bool | None = None, serial_below: int = 4000, lanes: bool | None = None,
+                 spin: bool | None = None, serial_below: int = 4000,
                  atomic_accumulate: bool | None = None):
         from ..runtime import taichi_info
 
@@ -45,7 +45,6 @@ class Simulation:
         self.tuning = tuning = tuning or Tuning()
         if accumulate is None and atomic_accumulate is not None:
             accumulate = "atomic" if atomic_accumulate else "gather"
-        spin = lanes if spin is None else spin
         self._on_cpu = taichi_info().get("arch", "x64") in ("x64", "arm64", "cpu")
         threads = int(getattr(ti.lang.impl.current_cfg(), "cpu_max_num_threads", 1) or 1)
         motions = {int(g): m for g, m in dict(motions or {}).items()}

@@ -96,3 +96,28 @@ def refuse_gravity(scene: Scene, why: str):
         raise SceneError(f"[gravity] g = {scene['gravity']['g']}: {why}")
 
 
+class Progress:
+    """One line per stage with elapsed time and an estimate of what is left (to stderr)."""
+
+    def __init__(self, total_work: float, enabled: bool = True, stream=None):
+        self.total = float(total_work)
+        self.done = 0.0
+        self.start = time.perf_counter()
+        self.enabled = enabled
+        self.stream = stream or sys.stderr
+
+    def advance(self, work: float, message: str):
+        self.done += work
+        elapsed = time.perf_counter() - self.start
+        left = elapsed * (self.total - self.done) / self.done if self.done > 0 else float("nan")
+        if self.enabled:
+            print(f"[{self.done / self.total * 100:5.1f} %] {message}  elapsed {elapsed:6.1f} s,"
+                  f" about {max(left, 0):6.1f} s left", file=self.stream, flush=True)
+
+    @property
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.start
+
+
+def output_path(out_dir, name: str) -> Path:
+    return Path(out_dir) / f"{name}.nc"
