@@ -8,7 +8,7 @@ import warnings as _warnings
 # the kernels, on purpose; Taichi warns about every such call
 _warnings.filterwarnings(
     "ignore", category=SyntaxWarning,
-    message=r'.*Calling non-taichi function "(lv|held|dot|cross|axpy|scale|sub|reject|'
+    message=r'.*Calling non-taichi function "([\w.]+\.)?(lv|held|dot|cross|axpy|scale|sub|reject|'
             r'minimum_image|inverse_length|pack|lane|lane_vec|forces|vector_channel|'
             r'stress_readout|advance|stress_of)"')
 
