@@ -245,7 +245,8 @@ def test_check_params_error_shows_value():
 
 
 def test_law_parameters_table():
-    assert set(ve.LAW_PARAMETERS) == {"elastic", "burgers", "maxwell"}
+    # the registry's laws (a test may register more)
+    assert {"elastic", "burgers", "maxwell", "kelvin_voigt"} <= set(ve.LAW_PARAMETERS)
     assert set(ve.LAW_PARAMETERS["burgers"]) == {"k_m", "mu_m", "k_k", "mu_k"}
     assert set(ve.LAW_PARAMETERS["maxwell"]) == {"k", "mu", "k_e"}
     for s in ve.BURGERS_SETS:

@@ -11,7 +11,7 @@ A parameter file holds one bond law and its parameters, in SI units (Pa, Pa·s):
     [meta]
     rmsd_pct = 0.05
 
-``read_params`` validates with ``tibpm.analysis.viscoelastic.check_params``; ``write_params``
+``read_params`` validates with the law registry (``tibpm.laws.check_params``); ``write_params``
 writes floats with ``repr`` so that ``read_params(write_params(p)) == p`` exactly.
 """
 
@@ -25,7 +25,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from tibpm.analysis.viscoelastic import check_params
+from tibpm.laws.registry import check_params
 
 __all__ = ["ParamFileError", "read_params", "read_param_file", "write_params"]
 

@@ -14,37 +14,39 @@ Every law here is linear with a state-space update per step
 
 whose coefficients depend only on the moduli and Δt; they live in a small Taichi field, so a
 change of Δt never recompiles a kernel.
+
+Each law owns its parameter schema (:class:`Param`: names, units, bounds), its validation, its
+closed forms (G*, G(t), J(t), η₀) and its update; :mod:`tibpm.laws.registry` maps names to law
+classes, and the scene schema, parameter files, :mod:`tibpm.analysis` and ``tibpm calibrate``
+read that registry. The laws import no Taichi at import time and nothing of the analysis layer.
+
+How to add a law
+----------------
+Write one file ``tibpm/laws/NAME.py`` with a subclass of :class:`BondLaw` that sets ``name``
+(the scene's ``law.name``), ``parameters`` (a tuple of :class:`Param`, SI units "Pa" or
+"Pa·s") and ``history_per_channel``, and implements ``coefficients(dt)`` (1-D float array),
+``stability_terms(dt)`` ((spring Pa, dashpot Pa·s) as velocity Verlet sees them; see
+:func:`tibpm.laws.base.flip_stiffness`), ``advance(h, de, coef)`` and ``stress_of(h)`` (plain
+arithmetic on Taichi values, see :class:`BondLaw`), plus its closed forms: either
+``as_maxwell_arms()`` when the law is a generalized Maxwell body (then G*, G(t), J(t), η₀ come
+for free), or ``complex_modulus``, ``relaxation_modulus``, ``creep_compliance`` and
+``zero_shear_viscosity`` (see :mod:`tibpm.laws.kelvin_voigt`). Add one line
+``"NAME:ClassName"`` to ``BUILTIN_LAWS`` in :mod:`tibpm.laws.registry`; a law defined elsewhere
+(a notebook, a test) is added with :func:`register_law`. Scenes, ``bond_response``,
+``tibpm.analysis`` and ``tibpm calibrate --law NAME`` (a generic least-squares fit of the
+closed-form G*, see :mod:`tibpm.analysis.fit_generic`) then work with it unchanged.
 """
 
 from __future__ import annotations
 
 from .base import INTEGRATORS, BondLaw
 from .burgers import BurgersLaw
+from .kelvin_voigt import KelvinVoigtLaw
 from .maxwell import ElasticLaw, MaxwellLaw
+from .params import Param
+from .registry import LAWS, check_params, law_class, law_names, make_law, register_law
+from .single import bond_creep_response, bond_response
 
-LAWS: dict[str, type[BondLaw]] = {"elastic": ElasticLaw, "maxwell": MaxwellLaw,
-                                  "burgers": BurgersLaw}
-
-
-def make_law(name: str, params: dict, integrator: str = "auto") -> BondLaw:
-    """The law ``name`` with material parameters ``params`` (validated; errors name the key)."""
-    if name not in LAWS:
-        raise ValueError(f"law = {name!r}: expected one of {', '.join(LAWS)}")
-    return LAWS[name](params, integrator)
-
-
-def bond_response(law, params, strain, dt, integrator: str = "exponential"):
-    """Stress history (Pa) of one bond under a prescribed normal strain history.
-
-    strain: (n,) dimensionless strain, one value per step, the first the unstrained start
-    (strain[0] is taken as the reference). dt: step in s. Returns (n,) stress in Pa, the first
-    value 0. Runs the same Taichi channel update the scenes run (Taichi must be started, see
-    :func:`tibpm.runtime.init_taichi`; it is started on the CPU in f64 if it is not).
-    """
-    from .single import bond_response as _bond_response
-
-    return _bond_response(law, params, strain, dt, integrator)
-
-
-__all__ = ["LAWS", "INTEGRATORS", "BondLaw", "make_law", "bond_response", "ElasticLaw",
-           "MaxwellLaw", "BurgersLaw"]
+__all__ = ["LAWS", "INTEGRATORS", "BondLaw", "Param", "make_law", "law_class", "law_names",
+           "register_law", "check_params", "bond_response", "bond_creep_response",
+           "ElasticLaw", "MaxwellLaw", "BurgersLaw", "KelvinVoigtLaw"]

@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+from typing import Any, Mapping
+
 import numpy as np
+
+from .arms import arms_creep, arms_moduli, arms_relaxation, arms_zero_shear_viscosity
+from .params import Param, check_schema, omega_array, time_array
 
 INTEGRATORS = ("exponential", "trapezoidal")
 
@@ -16,19 +21,24 @@ def held(e):
 
 
 class BondLaw:
-    """A linear viscoelastic bond law.
+    """A linear viscoelastic bond law: its parameter schema, its closed forms and its per-step
+    channel update.
 
-    Subclasses set ``name`` and ``history_per_channel`` and implement :meth:`coefficients`,
-    :meth:`stability_terms` and :meth:`make_channel_funcs`.
+    Subclasses set ``name``, ``parameters`` (a tuple of :class:`~tibpm.laws.params.Param`) and
+    ``history_per_channel``, and implement :meth:`coefficients`, :meth:`stability_terms`,
+    :meth:`advance` and :meth:`stress_of`. The closed forms (:meth:`complex_modulus`,
+    :meth:`relaxation_modulus`, :meth:`creep_compliance`, :meth:`zero_shear_viscosity`) come
+    from :meth:`as_maxwell_arms` when the law is a generalized Maxwell body; a law that is not
+    (Kelvin–Voigt) returns None there and overrides them. Nothing here imports Taichi at
+    import time.
     """
 
     name = "?"
+    parameters: tuple[Param, ...] = ()
     history_per_channel = 1
 
     def __init__(self, params: dict, integrator: str = "auto"):
-        from ..analysis.viscoelastic import check_params
-
-        self.params = check_params(self.name, params)
+        self.params = self.check_params(params)
         if integrator == "auto":
             integrator = self.default_integrator()
         if integrator not in INTEGRATORS:
@@ -36,6 +46,88 @@ class BondLaw:
                              f"{', '.join(INTEGRATORS)}")
         self.integrator = integrator
 
+    # ------------------------------------------------------------------ parameters
+    @classmethod
+    def check_params(cls, params: Mapping[str, Any]) -> dict[str, Any]:
+        """A validated, normalised copy of ``params`` (floats, lists of floats, in schema
+        order); ValueError naming the key and value otherwise."""
+        return cls.check_consistency(check_schema(cls.name, cls.parameters, params))
+
+    @classmethod
+    def check_consistency(cls, params: dict[str, Any]) -> dict[str, Any]:
+        """Checks across parameters (e.g. equal list lengths) on schema-checked ``params``."""
+        return params
+
+    @classmethod
+    def n_parameters(cls, params: Mapping[str, Any]) -> int:
+        """Number of free numbers in ``params`` (a list counts its length)."""
+        return sum(len(params[p.name]) if p.vector else 1 for p in cls.parameters)
+
+    @classmethod
+    def to_vector(cls, params: Mapping[str, Any]) -> np.ndarray:
+        """``params`` flattened in schema order, shape (n_parameters,)."""
+        return np.array([x for p in cls.parameters
+                         for x in (params[p.name] if p.vector else [params[p.name]])], float)
+
+    @classmethod
+    def from_vector(cls, x, like: Mapping[str, Any]) -> dict[str, Any]:
+        """Inverse of :meth:`to_vector`; ``like`` gives the list lengths."""
+        out, i = {}, 0
+        for p in cls.parameters:
+            n = len(like[p.name]) if p.vector else 1
+            vals = [float(v) for v in x[i:i + n]]
+            out[p.name] = vals if p.vector else vals[0]
+            i += n
+        return out
+
+    @classmethod
+    def units(cls, params: Mapping[str, Any]) -> list[str]:
+        """The unit of each entry of :meth:`to_vector` ("Pa" or "Pa·s")."""
+        return [p.unit for p in cls.parameters
+                for _ in (params[p.name] if p.vector else [0])]
+
+    # ------------------------------------------------------------------ closed forms
+    def as_maxwell_arms(self) -> dict[str, Any] | None:
+        """The exactly equal generalized Maxwell body ``{"k": [..], "mu": [..], "k_e": ..}``
+        (Pa, Pa·s), or None when the law is not one."""
+        return None
+
+    def _arms(self, what: str) -> dict[str, Any]:
+        arms = self.as_maxwell_arms()
+        if arms is None:
+            raise NotImplementedError(f"law {self.name!r} defines no {what}")
+        return arms
+
+    def complex_modulus(self, omega) -> np.ndarray:
+        """G*(ω) = G' + iG'' [Pa] at ``omega`` [rad/s, >= 0], same shape."""
+        gp, gpp = arms_moduli(self._arms("complex modulus"), omega_array(omega))
+        return gp + 1j * gpp
+
+    def relaxation_modulus(self, t) -> np.ndarray:
+        """G(t) [Pa] at times ``t`` [s, >= 0], same shape."""
+        return arms_relaxation(self._arms("relaxation modulus"), time_array(t))
+
+    def creep_compliance(self, t) -> np.ndarray:
+        """J(t) [1/Pa] at times ``t`` [s, >= 0], same shape."""
+        return arms_creep(self._arms("creep compliance"), time_array(t))
+
+    def zero_shear_viscosity(self) -> float:
+        """η₀ = lim_{ω→0} G''(ω)/ω [Pa·s] (for a solid the low-frequency limit of μ', not a
+        steady-shear viscosity)."""
+        return arms_zero_shear_viscosity(self._arms("zero-shear viscosity"))
+
+    def relaxation_times(self) -> list[float]:
+        """τ_i = μ_i/k_i [s] of the equivalent Maxwell arms ([] when there is none): the slow
+        transients a fit of a start-up response must allow for."""
+        arms = self.as_maxwell_arms()
+        return [] if arms is None else [m / k for k, m in zip(arms["k"], arms["mu"])]
+
+    def elastic_modulus(self) -> float | None:
+        """The modulus k [Pa] when the law is a plain spring at every ω, else None."""
+        arms = self.as_maxwell_arms()
+        return float(arms["k_e"]) if arms is not None and not arms["k"] else None
+
+    # ------------------------------------------------------------------ the update
     def default_integrator(self) -> str:
         """The exponential (L-stable) update: stable and non-ringing on every arm, however
         short its relaxation time against Δt; the trapezoidal one only on request."""

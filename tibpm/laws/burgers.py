@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from .base import BondLaw, held, split_arms_for_stability
+from .params import Param, omega_array, time_array
 
 
 _RATE_MAX = 1e306  # modal rates (1/s) stay below this: a subnormal μ gives no inf/inf
@@ -123,7 +124,51 @@ class BurgersLaw(BondLaw):
     """Burgers law; history per channel (s, u_k); coefficients of :func:`burgers_coefficients`."""
 
     name = "burgers"
+    parameters = (
+        Param("k_m", "Pa", "Maxwell-element spring modulus"),
+        Param("mu_m", "Pa·s", "Maxwell-element dashpot viscosity (inf: no flow)",
+              allow_inf=True),
+        Param("k_k", "Pa", "Kelvin-element spring modulus"),
+        Param("mu_k", "Pa·s", "Kelvin-element dashpot viscosity (inf: Kelvin element rigid)",
+              allow_inf=True),
+    )
     history_per_channel = 2
+
+    def as_maxwell_arms(self):
+        return burgers_to_maxwell(self.params)
+
+    def complex_modulus(self, omega):
+        """G* = 1/J*, J* = 1/k_m + 1/(iωμ_m) + 1/(k_k + iωμ_k), via J' and J'' (NaN-free for
+        μ = inf and ω = 0)."""
+        w = omega_array(omega)
+        k_m, mu_m, k_k, mu_k = (self.params[k] for k in ("k_m", "mu_m", "k_k", "mu_k"))
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            # Kelvin element: 1/(k_k + i w mu_k) = [1/(1+y^2) - i/(y + 1/y)] / k_k, y = w mu_k/k_k
+            if math.isinf(mu_k):  # rigid Kelvin element at every omega
+                y = np.full(w.shape, np.inf)
+            else:
+                y = w * (mu_k / k_k)
+            inv_y = 1.0 / y
+            j1 = 1.0 / k_m + 1.0 / (k_k * (1.0 + y * y))
+            j2 = 1.0 / (k_k * (y + inv_y))
+            if not math.isinf(mu_m):
+                j2 = j2 + 1.0 / (w * mu_m)  # inf at w = 0
+            # G* = 1/(J' - i J''): G' = 1/(J' + J''^2/J'), G'' = 1/(J'' + J'^2/J'')
+            gp = 1.0 / (j1 + j2 * j2 / j1)
+            gpp = 1.0 / (j2 + j1 * j1 / j2)
+        return gp + 1j * gpp
+
+    def creep_compliance(self, t):
+        """J = 1/k_m + t/μ_m + (1 − e^{−k_k t/μ_k})/k_k (closed form)."""
+        tt = time_array(t)
+        k_m, mu_m, k_k, mu_k = (self.params[k] for k in ("k_m", "mu_m", "k_k", "mu_k"))
+        return 1.0 / k_m + tt / mu_m - np.expm1(-tt * (k_k / mu_k)) / k_k
+
+    def zero_shear_viscosity(self):
+        """μ_m; if μ_m = inf, the low-frequency limit of the remaining Zener solid."""
+        if not math.isinf(self.params["mu_m"]):
+            return self.params["mu_m"]
+        return super().zero_shear_viscosity()
 
     def coefficients(self, dt):
         p = self.params
@@ -134,8 +179,6 @@ class BurgersLaw(BondLaw):
         """The flip-mode modulus of the update (see :func:`tibpm.laws.base.flip_stiffness`):
         k_m (the glassy modulus) for the trapezoidal update; for the exponential one, which is
         exactly the update of the equivalent Maxwell arms, their flip moduli plus k_e."""
-        from ..analysis.viscoelastic import burgers_to_maxwell
-
         p = self.params
         if self.integrator == "trapezoidal":
             return float(p["k_m"]), 0.0
@@ -151,3 +194,69 @@ class BurgersLaw(BondLaw):
 
     def stress_of(self, h):
         return h[0]
+
+
+def burgers_to_maxwell(params) -> dict:
+    """The generalized Maxwell parameters equivalent to a Burgers body (exact).
+
+    With finite μ_m, μ_k: two arms and k_e = 0.  1/τ₁, 1/τ₂ are the roots of
+    μ_m μ_k x² − (μ_m k_k + μ_k k_m + μ_m k_m) x + k_m k_k = 0, and the arm moduli G₁, G₂ solve
+    G₁ + G₂ = k_m, G₁τ₁ + G₂τ₂ = μ_m.  Arms are returned with τ₁ > τ₂.
+
+    Limits: μ_k = inf gives one arm (k_m, μ_m); μ_m = inf gives the Zener solid
+    k_e = k_m k_k/(k_m + k_k), one arm k_m²/(k_m + k_k) with τ = μ_k/(k_m + k_k); both inf give
+    no arm and k_e = k_m.
+    """
+    p = BurgersLaw.check_params(params)
+    k_m, mu_m, k_k, mu_k = p["k_m"], p["mu_m"], p["k_k"], p["mu_k"]
+    if math.isinf(mu_k) and math.isinf(mu_m):
+        return {"k": [], "mu": [], "k_e": k_m}
+    if math.isinf(mu_k):
+        return {"k": [k_m], "mu": [mu_m], "k_e": 0.0}
+    if math.isinf(mu_m):
+        k_e = k_m * k_k / (k_m + k_k)
+        k1 = k_m * k_m / (k_m + k_k)
+        return {"k": [k1], "mu": [k1 * mu_k / (k_m + k_k)], "k_e": k_e}
+    # rates x = 1/tau: a x^2 - b x + c = 0, in terms of the element rates to avoid overflow
+    # divide by mu_m mu_k:  x^2 - (k_k/mu_k + k_m/mu_k + k_m/mu_m) x + (k_m/mu_m)(k_k/mu_k) = 0
+    r_m, r_k = k_m / mu_m, k_k / mu_k
+    s = r_k + k_m / mu_k + r_m
+    prod = r_m * r_k
+    # s^2 - 4 prod written as a sum of positive terms (no cancellation)
+    disc = (r_k + k_m / mu_k - r_m) ** 2 + 4.0 * r_m * k_m / mu_k
+    x_fast = 0.5 * (s + math.sqrt(disc))
+    x_slow = prod / x_fast
+    tau1, tau2 = 1.0 / x_slow, 1.0 / x_fast
+    # G1 (tau1 - tau2) = mu_m - k_m tau2
+    g1 = (mu_m - k_m * tau2) / (tau1 - tau2)
+    g2 = k_m - g1
+    return {"k": [g1, g2], "mu": [g1 * tau1, g2 * tau2], "k_e": 0.0}
+
+
+def maxwell_to_burgers(params) -> dict:
+    """Inverse of ``burgers_to_maxwell`` for two arms with k_e = 0 (raises ValueError otherwise).
+
+    k_m = G₁ + G₂, μ_m = G₁τ₁ + G₂τ₂; with S = 1/τ₁ + 1/τ₂ and P = 1/(τ₁τ₂):
+    μ_k = μ_m k_m / (S μ_m − P μ_m²/k_m − k_m), k_k = P μ_m μ_k / k_m.
+    """
+    from .maxwell import MaxwellLaw
+
+    p = MaxwellLaw.check_params(params)
+    if len(p["k"]) != 2 or p["k_e"] != 0.0:
+        raise ValueError("maxwell_to_burgers needs exactly 2 arms and k_e = 0, got "
+                         f"{len(p['k'])} arms and k_e = {p['k_e']!r}")
+    (g1, g2), (m1, m2) = p["k"], p["mu"]
+    if any(math.isinf(m) for m in (m1, m2)):
+        raise ValueError("maxwell_to_burgers needs finite mu, got mu = "
+                         f"{[m1, m2]!r}")
+    x1, x2 = g1 / m1, g2 / m2
+    k_m = g1 + g2
+    mu_m = m1 + m2
+    # denominator = S mu_m - P mu_m^2/k_m - k_m = g1 g2 (x1 - x2)^2 / (k_m x1 x2) >= 0
+    den = g1 * g2 * (x1 - x2) ** 2 / (k_m * x1 * x2)
+    if not den > 0:
+        raise ValueError("two Maxwell arms with equal relaxation times are a single Maxwell "
+                         "element: no finite Burgers equivalent")
+    mu_k = mu_m * k_m / den
+    k_k = x1 * x2 * mu_m * mu_k / k_m
+    return {"k_m": k_m, "mu_m": mu_m, "k_k": k_k, "mu_k": mu_k}

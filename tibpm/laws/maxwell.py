@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import BondLaw, held, arm_coefficients, split_arms_for_stability
+from .params import Param
 
 
 class MaxwellLaw(BondLaw):
@@ -21,21 +22,35 @@ class MaxwellLaw(BondLaw):
     """
 
     name = "maxwell"
+    parameters = (
+        Param("k", "Pa", "arm spring moduli k_i", vector=True, default=[]),
+        Param("mu", "Pa·s", "arm dashpot viscosities mu_i, same length as k", vector=True,
+              allow_inf=True, default=[]),
+        Param("k_e", "Pa", "equilibrium (parallel) spring modulus", allow_zero=True,
+              default=0.0),
+    )
 
     def __init__(self, params, integrator="auto"):
         super().__init__(params, integrator)
-        self.k = np.asarray(self.arm_moduli()[0], dtype=float)
-        self.mu = np.asarray(self.arm_moduli()[1], dtype=float)
-        self.k_e = float(self.spring_modulus())
+        arms = self.as_maxwell_arms()
+        self.k = np.asarray(arms["k"], dtype=float)
+        self.mu = np.asarray(arms["mu"], dtype=float)
+        self.k_e = float(arms["k_e"])
         self.n_arms = len(self.k)
         self.has_spring = self.k_e > 0.0 or self.n_arms == 0
         self.history_per_channel = self.n_arms + (1 if self.has_spring else 0)
 
-    def arm_moduli(self):
-        return self.params["k"], self.params["mu"]
+    @classmethod
+    def check_consistency(cls, params):
+        if len(params["k"]) != len(params["mu"]):
+            raise ValueError(f"maxwell parameters 'k' and 'mu' must have the same length, got "
+                             f"len(k) = {len(params['k'])} ({params['k']!r}) and len(mu) = "
+                             f"{len(params['mu'])} ({params['mu']!r})")
+        return params
 
-    def spring_modulus(self):
-        return self.params["k_e"]
+    def as_maxwell_arms(self):
+        p = self.params
+        return {"k": list(p["k"]), "mu": list(p["mu"]), "k_e": p["k_e"]}
 
     def coefficients(self, dt):
         a, b = arm_coefficients(self.k, self.mu, dt, self.integrator)
@@ -63,9 +78,11 @@ class ElasticLaw(MaxwellLaw):
     """Linear elastic bond, σ = k ε: the generalized Maxwell law with no arm and k_e = k."""
 
     name = "elastic"
+    parameters = (Param("k", "Pa", "spring modulus"),)
 
-    def arm_moduli(self):
-        return [], []
+    @classmethod
+    def check_consistency(cls, params):
+        return params
 
-    def spring_modulus(self):
-        return self.params["k"]
+    def as_maxwell_arms(self):
+        return {"k": [], "mu": [], "k_e": self.params["k"]}

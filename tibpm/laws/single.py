@@ -19,6 +19,7 @@ each step's strain increment is solved from the same update, which is linear in 
 import numpy as np
 
 from .base import BondLaw
+from .registry import make_law
 
 _KERNELS: dict = {}
 
@@ -30,8 +31,6 @@ def _law_object(law, params, integrator) -> BondLaw:
         if integrator and integrator != law.integrator:
             return type(law)(law.params, integrator)
         return law
-    from . import make_law
-
     return make_law(law, params, integrator or "exponential")
 
 
@@ -70,7 +69,7 @@ def _kernel_for(law: BondLaw, n_coef: int):
 def bond_response(law, params, strain, dt, integrator: str = "exponential") -> np.ndarray:
     """Stress history (Pa) of one bond channel under a prescribed strain history.
 
-    law: a law name (``"elastic"``, ``"maxwell"``, ``"burgers"``) with ``params``, or a
+    law: a registered law name (see :func:`tibpm.laws.law_names`) with ``params``, or a
     :class:`BondLaw` (``params`` None to keep its own). strain: (n,) dimensionless strain, one
     value per step of ``dt`` (s); strain[0] is the reference (unstrained, zero history).
     integrator: ``"exponential"`` or ``"trapezoidal"``. Returns (n,) stress, out[0] = 0.
