@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .laws.base import INTEGRATORS
+from .laws.registry import law_class, law_names
 
 SCENE_DIR = Path(__file__).parent / "scenes"
 
@@ -109,17 +110,10 @@ COMMON_SCHEMA: dict[str, dict[str, Spec]] = {
         "tangential": Spec("bool", "shear force in the bonds"),
         "moments": Spec("bool", "bending and twisting moments in the bonds"),
     },
-    "law": {
-        "name": Spec("str", "bond law", choices=("elastic", "maxwell", "burgers")),
+    "law": {  # the meta keys; each law's parameter keys come from its schema (tibpm.laws)
+        "name": Spec("str", "bond law (a name registered in tibpm.laws)"),
         "file": Spec("str", "TOML parameter file with law and [params] (overrides the keys here)"),
         "integrator": Spec("str", "law update", choices=("auto",) + INTEGRATORS),
-        "k": Spec("floats", "elastic k, or Maxwell arm moduli k_i", "Pa", gt=0),
-        "mu": Spec("floats", "Maxwell arm viscosities μ_i", "Pa·s", gt=0, finite=False),
-        "k_e": Spec("float", "Maxwell equilibrium spring k_e", "Pa", ge=0),
-        "k_m": Spec("float", "Burgers Maxwell spring", "Pa", gt=0),
-        "mu_m": Spec("float", "Burgers Maxwell dashpot", "Pa·s", gt=0, finite=False),
-        "k_k": Spec("float", "Burgers Kelvin spring", "Pa", gt=0),
-        "mu_k": Spec("float", "Burgers Kelvin dashpot", "Pa·s", gt=0, finite=False),
     },
     "time": {
         "safety_factor": Spec("float", "Δt = safety_factor × critical estimate", gt=0),
@@ -269,6 +263,9 @@ def validate_scene(data: dict, source: str = "<dict>") -> Scene:
         merged.update(given)
         out = {}
         for key, value in merged.items():
+            if name == "law" and key not in LAW_META_KEYS:
+                out[key] = value  # a law parameter: checked by the law's schema (_resolve_law)
+                continue
             if key not in spec:
                 raise SceneError(f"unknown key {name}.{key} = {value!r} in {source}; "
                                  f"[{name}] takes: " + ", ".join(spec))
@@ -280,9 +277,28 @@ def validate_scene(data: dict, source: str = "<dict>") -> Scene:
     return scene
 
 
-def _resolve_law(scene: Scene, base: Path):
-    from .analysis.viscoelastic import check_params
+def _law_values(law_cls, params: dict) -> dict:
+    """The scene's leniency on law values: a list parameter given as one number is a 1-list,
+    a scalar one given as a 1-list is its number, and keys a law declares a default for may be
+    left out."""
+    params = dict(params)
+    for p in law_cls.parameters:
+        if p.name not in params:
+            if p.default is not None:
+                params[p.name] = copy.deepcopy(p.default)
+            continue
+        value = params[p.name]
+        if p.vector and not isinstance(value, list):
+            params[p.name] = [value]
+        elif not p.vector and isinstance(value, list):
+            if len(value) != 1:
+                raise SceneError(f"law.{p.name} = {value!r}: the {law_cls.name} law takes one "
+                                 f"number ({p.describe()})")
+            params[p.name] = value[0]
+    return params
 
+
+def _resolve_law(scene: Scene, base: Path):
     law = scene["law"]
     params = {k: v for k, v in law.items() if k not in LAW_META_KEYS}
     name = law.get("name")
@@ -301,17 +317,17 @@ def _resolve_law(scene: Scene, base: Path):
         name, params = file_law, file_params
     if name is None:
         raise SceneError("law.name: missing (or give law.file)")
-    if name == "elastic" and isinstance(params.get("k"), list):
-        if len(params["k"]) != 1:
-            raise SceneError(f"law.k = {params['k']!r}: the elastic law takes one modulus")
-        params["k"] = params["k"][0]
-    if name == "maxwell":
-        params.setdefault("k_e", 0.0)
-        params.setdefault("k", [])
-        params.setdefault("mu", [])
     try:
-        scene.law_params = check_params(name, params)
+        law_cls = law_class(name)
+    except ValueError:
+        raise SceneError(f"law.name = {name!r}: expected one of "
+                         + ", ".join(map(repr, law_names()))) from None
+    params = _law_values(law_cls, params)
+    try:
+        scene.law_params = law_cls.check_params(params)
     except ValueError as exc:
         raise SceneError(f"law: {exc}") from None
+    for key in [k for k in law if k not in LAW_META_KEYS and k in scene.law_params]:
+        law[key] = scene.law_params[key]  # the normalised value (a file's values win)
     scene.law_name = name
     law["name"] = name

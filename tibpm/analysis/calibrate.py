@@ -30,26 +30,32 @@ import os
 import sys
 import time
 import warnings
-from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
 from scipy.optimize import least_squares, nnls
 
-from tibpm.analysis.viscoelastic import (
-    check_params,
-    complex_modulus,
-    dynamic_viscosity,
-    maxwell_to_burgers,
-    n_parameters,
-    zero_shear_viscosity,
+from tibpm.analysis.fit_common import (  # noqa: F401  (re-exported)
+    CalibrationError,
+    FitResult,
+    _check_data,
+    _cov_se,
+    _json_safe,
+    _need_points,
+    residuals,
+    rmsd_pct,
 )
+from tibpm.analysis.fit_generic import fit_law
+from tibpm.analysis.viscoelastic import complex_modulus, maxwell_to_burgers
+from tibpm.laws import BurgersLaw, MaxwellLaw
+from tibpm.laws.registry import check_params, law_class, law_names
 
 __all__ = [
     "CalibrationError",
     "FitResult",
     "fit_maxwell",
     "fit_burgers",
+    "fit_law",
     "fit_ranges",
     "split_ranges",
     "parse_ranges",
@@ -61,178 +67,6 @@ __all__ = [
 ]
 
 MAX_ARMS = 8
-
-
-class CalibrationError(ValueError):
-    """Data that cannot be fitted (too few points, bad values, bad option values)."""
-
-
-# --------------------------------------------------------------------------- result
-
-
-@dataclass
-class FitResult:
-    """The outcome of one fit (SI units).
-
-    Attributes
-    ----------
-    law, params : the fitted law and its parameters (Pa, Pa·s), valid for ``check_params``.
-    rmsd_storage_pct, rmsd_loss_pct, rmsd_pct : RMSD of G'/G'_data − 1, of G'', and of both, in %.
-    cost : the seed's cost Σ[(G'_m/G' − 1)² + (G''_m/G'' − 1)²].
-    standard_errors : same keys/shapes as ``params``: 1-σ standard errors (NaN where undefined).
-    relative_errors : standard_errors / params.
-    flags : human-readable remarks on how well the data determine the parameters.
-    arm_flags : maxwell only: per arm, codes among "tau_below_data", "tau_above_data",
-        "poorly_determined".
-    omega, storage, loss : the data fitted, shape (m,).
-    auto : for ``arms="auto"``: [{"arms": N, "rmsd_pct": ...}, ...] for each N tried.
-    """
-
-    law: str
-    params: dict[str, Any]
-    rmsd_storage_pct: float
-    rmsd_loss_pct: float
-    rmsd_pct: float
-    cost: float
-    standard_errors: dict[str, Any]
-    relative_errors: dict[str, Any]
-    flags: list[str]
-    omega: np.ndarray
-    storage: np.ndarray
-    loss: np.ndarray
-    arm_flags: list[list[str]] = field(default_factory=list)
-    auto: list[dict[str, Any]] | None = None
-    n_starts: int = 0
-    elapsed_s: float = 0.0
-
-    def __getitem__(self, key: str) -> Any:  # result["params"] works as well as result.params
-        return getattr(self, key)
-
-    @property
-    def n_points(self) -> int:
-        return int(self.omega.size)
-
-    @property
-    def n_params(self) -> int:
-        return n_parameters(self.law, self.params)
-
-    @property
-    def omega_range(self) -> tuple[float, float]:
-        return float(self.omega.min()), float(self.omega.max())
-
-    @property
-    def arms(self) -> int | None:
-        return len(self.params["k"]) if self.law == "maxwell" else None
-
-    @property
-    def zero_shear_viscosity(self) -> float:
-        """η₀ of the fitted law [Pa·s] (maxwell Σ μ_i, burgers μ_m)."""
-        return zero_shear_viscosity(self.law, self.params)
-
-    def dynamic_viscosity(self, omega: Any = None) -> np.ndarray:
-        """μ'(ω) = G''/ω of the fitted law [Pa·s], at ``omega`` (default: the data's ω)."""
-        return dynamic_viscosity(self.law, self.params, self.omega if omega is None else omega)
-
-    def moduli(self, omega: Any = None) -> tuple[np.ndarray, np.ndarray]:
-        g = complex_modulus(self.law, self.params, self.omega if omega is None else omega)
-        return g.real, g.imag
-
-    def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready summary (non-finite numbers become null)."""
-        d = {
-            "law": self.law,
-            "params": self.params,
-            "standard_errors": self.standard_errors,
-            "relative_errors": self.relative_errors,
-            "rmsd_storage_pct": self.rmsd_storage_pct,
-            "rmsd_loss_pct": self.rmsd_loss_pct,
-            "rmsd_pct": self.rmsd_pct,
-            "cost": self.cost,
-            "n_points": self.n_points,
-            "n_params": self.n_params,
-            "omega_range": list(self.omega_range),
-            "dynamic_viscosity": {"omega": self.omega.tolist(),
-                                  "value": self.dynamic_viscosity().tolist(),
-                                  "units": "Pa s"},
-            "zero_shear_viscosity": self.zero_shear_viscosity,
-            "flags": self.flags,
-        }
-        if self.law == "maxwell":
-            d["arms"] = self.arms
-            d["tau"] = [mu / k for k, mu in zip(self.params["k"], self.params["mu"])]
-            d["arm_flags"] = self.arm_flags
-        if self.auto is not None:
-            d["auto"] = self.auto
-        return _json_safe(d)
-
-
-def _json_safe(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _json_safe(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_json_safe(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _json_safe(x.tolist())
-    if isinstance(x, (np.floating, float)):
-        x = float(x)
-        return x if math.isfinite(x) else None
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    return x
-
-
-# --------------------------------------------------------------------------- basics
-
-
-def _check_data(omega: Any, gp: Any, gpp: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    w = np.asarray(omega, dtype=float).ravel()
-    a = np.asarray(gp, dtype=float).ravel()
-    b = np.asarray(gpp, dtype=float).ravel()
-    if not (w.size == a.size == b.size):
-        raise CalibrationError(f"omega, G', G'' have different lengths: {w.size}, {a.size}, {b.size}")
-    for name, v in (("omega", w), ("G'", a), ("G''", b)):
-        bad = ~(np.isfinite(v) & (v > 0))
-        if np.any(bad):
-            i = int(np.argmax(bad))
-            raise CalibrationError(f"{name}[{i}] = {v[i]!r}: data must be finite and > 0")
-    order = np.argsort(w, kind="stable")
-    return w[order], a[order], b[order]
-
-
-def _need_points(m: int, p: int, what: str) -> None:
-    if m < p:
-        raise CalibrationError(f"{m} data point(s) are fewer than the {p} parameters of {what}")
-
-
-def residuals(law: str, params: dict, omega: Any, gp: Any, gpp: Any) -> np.ndarray:
-    """Relative residuals [(G'_model/G' − 1) (m,), (G''_model/G'' − 1) (m,)] -> shape (2m,)."""
-    g = complex_modulus(law, params, omega)
-    return np.concatenate([g.real / np.asarray(gp) - 1.0, g.imag / np.asarray(gpp) - 1.0])
-
-
-def rmsd_pct(r: np.ndarray) -> tuple[float, float, float]:
-    """(RMSD of G', of G'', overall) in % from a (2m,) residual vector."""
-    m = r.size // 2
-    return (float(np.sqrt(np.mean(r[:m] ** 2)) * 100), float(np.sqrt(np.mean(r[m:] ** 2)) * 100),
-            float(np.sqrt(np.mean(r ** 2)) * 100))
-
-
-def _cov_se(jac: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Standard errors of the parameters behind jac (2m, p): sqrt(diag(σ² (JᵀJ)⁻¹))."""
-    n, p = jac.shape
-    dof = n - p
-    if dof <= 0:
-        return np.full(p, np.nan)
-    s2 = float(r @ r) / dof
-    u, s, vt = np.linalg.svd(jac, full_matrices=False)
-    if s.size == 0 or s[0] == 0:
-        return np.full(p, np.inf)
-    s_floor = np.maximum(s, s[0] * 1e-15)
-    cov = (vt.T / s_floor ** 2) @ vt
-    return np.sqrt(np.maximum(np.diag(cov), 0.0) * s2)
-
 
 # --------------------------------------------------------------------------- maxwell
 
@@ -383,9 +217,9 @@ def _finish_maxwell(theta: np.ndarray, proj: _Projection, data_lo_w: float, data
                      "below 1e-9 of the data) and were dropped")
     order = np.argsort(-tau[keep])  # slowest arm first
     kk, tt = k[keep][order], tau[keep][order]
-    params = check_params("maxwell", {"k": kk.tolist(), "mu": (kk * tt).tolist(), "k_e": k_e})
+    params = check_params(MaxwellLaw.name, {"k": kk.tolist(), "mu": (kk * tt).tolist(), "k_e": k_e})
     w, gp, gpp = proj.w, proj.gp, proj.gpp
-    r = residuals("maxwell", params, w, gp, gpp)
+    r = residuals(MaxwellLaw.name, params, w, gp, gpp)
     jac = _maxwell_jacobian(params, w, gp, gpp)
     if not proj.fit_k_e:
         jac = jac[:, :-1]
@@ -499,11 +333,11 @@ def fit_maxwell(omega: Any, Gp: Any, Gpp: Any, arms: int | str = 4, *, fit_k_e: 
         if chosen == max_n and len(auto) == max_n:
             flags.insert(1, f"arms = auto stopped at the limit of {max_n} arm(s) "
                             "(max_arms or the number of points)")
-    r = residuals("maxwell", params, w, gp, gpp)
+    r = residuals(MaxwellLaw.name, params, w, gp, gpp)
     rs, rl, ro = rmsd_pct(r)
-    return FitResult("maxwell", params, rs, rl, ro, float(r @ r), std, rel, flags, w, gp, gpp,
+    return FitResult(MaxwellLaw.name, params, rs, rl, ro, float(r @ r), std, rel, flags, w, gp, gpp,
                      arm_flags=arm_flags, auto=auto, n_starts=total_starts,
-                     elapsed_s=time.perf_counter() - t0)
+                     elapsed_s=time.perf_counter() - t0, arms=len(params["k"]))
 
 
 # --------------------------------------------------------------------------- burgers
@@ -511,7 +345,7 @@ def fit_maxwell(omega: Any, Gp: Any, Gpp: Any, arms: int | str = 4, *, fit_k_e: 
 
 def _burgers_jacobian(p: dict, w, gp, gpp) -> np.ndarray:
     """d residual / d (log k_m, log mu_m, log k_k, log mu_k): shape (2m, 4)."""
-    g = complex_modulus("burgers", p, w)
+    g = complex_modulus(BurgersLaw.name, p, w)
     kk = p["k_k"] + 1j * w * p["mu_k"]
     dj = [np.full(w.shape, -1.0 / p["k_m"], dtype=complex),
           1j / (w * p["mu_m"]),
@@ -573,8 +407,8 @@ def fit_burgers(omega: Any, Gp: Any, Gpp: Any, *, n_grid: int = 36, n_refine: in
                   "mu_k": math.inf}
         flags.append("the best Burgers fit is a single Maxwell element: Kelvin element rigid "
                      "(mu_k = inf, k_k nominal)")
-    params = check_params("burgers", params)
-    r = residuals("burgers", params, w, gp, gpp)
+    params = check_params(BurgersLaw.name, params)
+    r = residuals(BurgersLaw.name, params, w, gp, gpp)
     keys = ("k_m", "mu_m", "k_k", "mu_k")
     if math.isinf(params["mu_k"]):
         se = np.full(4, np.nan)
@@ -593,7 +427,7 @@ def fit_burgers(omega: Any, Gp: Any, Gpp: Any, *, n_grid: int = 36, n_refine: in
     if w.size * 2 <= 4:
         flags.append("no residual degrees of freedom: standard errors undefined")
     rs, rl, ro = rmsd_pct(r)
-    return FitResult("burgers", params, rs, rl, ro, float(r @ r), std, rel, flags, w, gp, gpp,
+    return FitResult(BurgersLaw.name, params, rs, rl, ro, float(r @ r), std, rel, flags, w, gp, gpp,
                      n_starts=len(chosen), elapsed_s=time.perf_counter() - t0)
 
 
@@ -644,7 +478,7 @@ def select_range(omega: Any, lo: float, hi: float, rtol: float = 1e-9) -> np.nda
 
 def fit_ranges(omega: Any, Gp: Any, Gpp: Any, law: str, ranges: Sequence[tuple[float, float]],
                **kwargs: Any) -> list[FitResult]:
-    """Fit ``law`` ("burgers" or "maxwell") separately on each (lo, hi) range [rad/s]."""
+    """Fit the registered law ``law`` separately on each (lo, hi) range [rad/s]."""
     w, gp, gpp = _check_data(omega, Gp, Gpp)
     out = []
     for lo, hi in ranges:
@@ -658,13 +492,30 @@ def fit_ranges(omega: Any, Gp: Any, Gpp: Any, law: str, ranges: Sequence[tuple[f
     return out
 
 
+#: Keyword options each fitter takes. The laws with a specialised fitter (variable projection
+#: on Maxwell arms) are looked up by class; every other registered law gets :func:`fit_law`.
+_GENERIC_OPTIONS = ("n_starts", "seed")
+_SPECIALISED = {
+    MaxwellLaw: (fit_maxwell, ("arms", "fit_k_e", "max_arms", "auto_rtol", "auto_atol_pct",
+                               "n_starts", "seed")),
+    BurgersLaw: (fit_burgers, ("n_grid", "n_refine", "seed")),
+}
+
+
+def _fitter(law: str):
+    """(fit(omega, G', G'', **options), option names) of the registered law ``law``."""
+    try:
+        cls = law_class(law)
+    except ValueError as exc:
+        raise CalibrationError(str(exc)) from None
+    if cls in _SPECIALISED:
+        return _SPECIALISED[cls]
+    return (lambda w, gp, gpp, **kw: fit_law(law, w, gp, gpp, **kw)), _GENERIC_OPTIONS
+
+
 def _fit(law: str, w, gp, gpp, **kwargs) -> FitResult:
-    if law == "burgers":
-        kwargs = {k: v for k, v in kwargs.items() if k in ("n_grid", "n_refine", "seed")}
-        return fit_burgers(w, gp, gpp, **kwargs)
-    if law == "maxwell":
-        return fit_maxwell(w, gp, gpp, **kwargs)
-    raise CalibrationError(f"unknown law {law!r} for fitting; use burgers or maxwell")
+    fit, options = _fitter(law)
+    return fit(w, gp, gpp, **{k: v for k, v in kwargs.items() if k in options})
 
 
 def scale_params(law: str, params: dict, beta: float) -> dict:
@@ -733,11 +584,13 @@ def _positive_int(s: str) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="tibpm calibrate",
-                description="Fit a Burgers or generalized Maxwell law to oscillatory rheometer "
-                            "data (G', G'' against omega) and write the bond-law parameters.")
+                description="Fit a bond law (any registered law: generalized Maxwell and "
+                            "Burgers by variable projection, the others by a least-squares fit "
+                            "of their closed-form G*) to oscillatory rheometer data (G', G'' "
+                            "against omega) and write the bond-law parameters.")
     p.add_argument("data", metavar="DATA",
                    help="CSV/whitespace table, RepTate .tts/.osc, or a tibpm rheometer record .nc")
-    p.add_argument("--law", required=True, choices=("burgers", "maxwell"))
+    p.add_argument("--law", required=True, choices=law_names())
     p.add_argument("--arms", type=_arms_arg, default=None,
                    help="maxwell: number of arms, or 'auto' (default auto)")
     p.add_argument("--max-arms", type=_positive_int, default=MAX_ARMS,
@@ -774,7 +627,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--modulus-unit", choices=("Pa", "kPa", "MPa", "GPa"),
                    help="unit of the moduli columns (overrides the header)")
     p.add_argument("--starts", type=int, default=8,
-                   help="maxwell: random starts besides the deterministic ones (default 8)")
+                   help="maxwell and laws without a specialised fitter: random starts besides "
+                        "the deterministic ones (default 8)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random starts (default 0)")
     return p
 
@@ -787,7 +641,7 @@ def _fmt(x: float) -> str:
 
 def _describe(res: FitResult, title: str) -> list[str]:
     lines = [title]
-    if res.law == "maxwell":
+    if res.arms is not None:
         lines.append(f"  {'arm':>3}  {'k [Pa]':>12} {'± se':>10}  {'mu [Pa s]':>12} {'± se':>10}"
                      f"  {'tau [s]':>10}  flags")
         p, s = res.params, res.standard_errors
@@ -797,10 +651,8 @@ def _describe(res: FitResult, title: str) -> list[str]:
                          f"{','.join(res.arm_flags[i]) if res.arm_flags else ''}")
         lines.append(f"  k_e = {_fmt(p['k_e'])} Pa ± {_fmt(s['k_e'])}")
     else:
-        for key in ("k_m", "mu_m", "k_k", "mu_k"):
-            unit = "Pa s" if key.startswith("mu") else "Pa"
-            lines.append(f"  {key:5s} = {_fmt(res.params[key]):>12} {unit:5s} ± "
-                         f"{_fmt(res.standard_errors[key])}")
+        for key, unit, value, se in _entries(res):
+            lines.append(f"  {key:5s} = {_fmt(value):>12} {unit:5s} ± {_fmt(se)}")
     lines.append(f"  RMSD G' {res.rmsd_storage_pct:.3g} %, G'' {res.rmsd_loss_pct:.3g} %, "
                  f"overall {res.rmsd_pct:.3g} %  ({res.n_points} points, "
                  f"omega {res.omega_range[0]:.4g}-{res.omega_range[1]:.4g} rad/s)")
@@ -815,17 +667,30 @@ def _describe(res: FitResult, title: str) -> list[str]:
 _RG1, _RG2 = "RMSD G'", "RMSD G''"
 
 
+def _entries(res: FitResult) -> list[tuple[str, str, float, float]]:
+    """(key, unit, value, standard error) of every fitted number, in the law's schema order
+    (a list parameter as key[i]); units written "Pa s" for Pa·s."""
+    out = []
+    for p in law_class(res.law).parameters:
+        unit = p.unit.replace("·", " ")
+        vals, ses = res.params[p.name], res.standard_errors[p.name]
+        if p.vector:
+            out += [(f"{p.name}[{i}]", unit, v, e) for i, (v, e) in enumerate(zip(vals, ses))]
+        else:
+            out.append((p.name, unit, vals, ses))
+    return out
+
+
 def _range_table(results: list[tuple[str, FitResult]]) -> list[str]:
-    law = results[0][1].law
-    if law == "burgers":
-        head = f"  {'omega range [rad/s]':>22} {'mu_m [Pa s]':>12} {'mu_k [Pa s]':>12} " \
-               f"{'k_m [Pa]':>12} {'k_k [Pa]':>12} {_RG1:>8} {_RG2:>8}"
+    if results[0][1].arms is None:  # one column per number: viscosities first (the seed's order)
+        cols = sorted(_entries(results[0][1]), key=lambda e: e[1] != "Pa s")
+        head = f"  {'omega range [rad/s]':>22} " + " ".join(
+            f"{f'{key} [{unit}]':>12}" for key, unit, _, _ in cols) + f" {_RG1:>8} {_RG2:>8}"
         rows = [head]
         for label, r in results:
-            p = r.params
-            rows.append(f"  {label:>22} {_fmt(p['mu_m']):>12} {_fmt(p['mu_k']):>12} "
-                        f"{_fmt(p['k_m']):>12} {_fmt(p['k_k']):>12} {r.rmsd_storage_pct:7.3g}% "
-                        f"{r.rmsd_loss_pct:7.3g}%")
+            vals = {key: v for key, _, v, _ in _entries(r)}
+            rows.append(f"  {label:>22} " + " ".join(f"{_fmt(vals[c[0]]):>12}" for c in cols)
+                        + f" {r.rmsd_storage_pct:7.3g}% {r.rmsd_loss_pct:7.3g}%")
         return rows
     rows = [f"  {'omega range [rad/s]':>22} {'arms':>4} {'eta0 [Pa s]':>12} {_RG1:>8} "
             f"{_RG2:>8}"]
@@ -906,8 +771,9 @@ def _write(path: str, res: FitResult, beta: float, source: str, argv: Sequence[s
 def _run(args, argv: Sequence[str]) -> int:
     from tibpm.analysis.rheodata import read_micro_macro_factor, read_rheo
 
-    if args.law == "burgers" and (args.arms is not None or args.no_k_e):
-        raise CalibrationError("--arms and --no-k-e apply to --law maxwell only")
+    if "arms" not in _fitter(args.law)[1] and (args.arms is not None or args.no_k_e):
+        raise CalibrationError(f"--arms and --no-k-e apply to a fit by Maxwell arms "
+                               f"(--law maxwell), not to --law {args.law}")
     data = read_rheo(args.data, omega_unit=args.omega_unit, modulus_unit=args.modulus_unit,
                      drop_bad=args.drop_bad)
     w, gp, gpp = data.omega, data.storage, data.loss
@@ -924,12 +790,10 @@ def _run(args, argv: Sequence[str]) -> int:
         beta = args.beta
     elif args.beta_from is not None:
         beta = read_micro_macro_factor(args.beta_from)
-    kwargs: dict[str, Any] = {}
-    if args.law == "maxwell":
-        kwargs = {"arms": "auto" if args.arms is None else args.arms, "fit_k_e": not args.no_k_e,
-                  "max_arms": args.max_arms, "auto_rtol": args.auto_rtol,
-                  "auto_atol_pct": args.auto_atol, "n_starts": max(args.starts, 0),
-                  "seed": args.seed}
+    kwargs: dict[str, Any] = {  # each fitter takes those it knows (_fit)
+        "arms": "auto" if args.arms is None else args.arms, "fit_k_e": not args.no_k_e,
+        "max_arms": args.max_arms, "auto_rtol": args.auto_rtol,
+        "auto_atol_pct": args.auto_atol, "n_starts": max(args.starts, 0), "seed": args.seed}
     try:
         full = _fit(args.law, w, gp, gpp, **kwargs)
     except CalibrationError as exc:
@@ -972,7 +836,7 @@ def _run(args, argv: Sequence[str]) -> int:
         print(json.dumps(_json_safe(d), indent=1))
         return 0
     lines = _describe(full, f"tibpm calibrate: {args.data}: {full.law}"
-                            + (f", {full.arms} arm(s)" if full.law == "maxwell" else ""))
+                            + (f", {full.arms} arm(s)" if full.arms is not None else ""))
     if subs:
         lines.append("")
         lines.append("sub-range fits:")

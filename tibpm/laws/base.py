@@ -86,6 +86,23 @@ class BondLaw:
         return [p.unit for p in cls.parameters
                 for _ in (params[p.name] if p.vector else [0])]
 
+    @classmethod
+    def fit_start(cls, omega, gp, gpp, like: Mapping[str, Any] | None = None) -> dict:
+        """A starting point for a least-squares fit to G'(ω), G''(ω) (arrays (m,), rad/s and
+        Pa): every modulus the data's median |G*| [Pa], every viscosity the median |G*|/ω
+        [Pa·s]; a list parameter gets ``len(like[name])`` entries (1 without ``like``).
+        A law may override it with a better guess."""
+        mag = np.hypot(np.asarray(gp, float), np.asarray(gpp, float))
+        scale = {"Pa": float(np.median(mag)), "Pa·s": float(np.median(mag / np.asarray(omega)))}
+        out: dict[str, Any] = {}
+        for p in cls.parameters:
+            if p.unit not in scale:
+                raise ValueError(f"law {cls.name!r} parameter {p.name!r}: unit {p.unit!r} has "
+                                 "no fit start; give 'Pa' or 'Pa·s' or override fit_start")
+            n = len(like[p.name]) if (like is not None and p.vector) else 1
+            out[p.name] = [scale[p.unit]] * n if p.vector else scale[p.unit]
+        return out
+
     # ------------------------------------------------------------------ closed forms
     def as_maxwell_arms(self) -> dict[str, Any] | None:
         """The exactly equal generalized Maxwell body ``{"k": [..], "mu": [..], "k_e": ..}``

@@ -87,15 +87,6 @@ def build_slab(scene: Scene):
     return system, float(h), float(size[0] * size[1])
 
 
-def relaxation_times(law_name: str, params: dict) -> list[float]:
-    from ..analysis.viscoelastic import burgers_to_maxwell
-
-    if law_name == "elastic":
-        return []
-    p = burgers_to_maxwell(params) if law_name == "burgers" else params
-    return [m / k for k, m in zip(p["k"], p["mu"])]
-
-
 class Rheometer:
     """One slab and its law on Taichi; :meth:`measure` runs one frequency."""
 
@@ -206,7 +197,6 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
     """Run the sweep; write ``OUT/oscillatory_shear.nc``; return its path."""
     import xarray as xr
 
-    from ..analysis.viscoelastic import complex_modulus
     from ..model import InstabilityError
     from ..record import provenance, variable, write_record
 
@@ -215,8 +205,8 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
     omegas = np.asarray(run_cfg["omega"], float)
     system, h, area = build_slab(scene)
     law = common.make_law(scene)
-    taus = relaxation_times(scene.law_name, law.params)
-    g_law = complex_modulus(scene.law_name, law.params, omegas)
+    taus = law.relaxation_times()
+    g_law = law.complex_modulus(omegas)
     reporter = common.Progress(len(omegas) + 1, progress)
     beta, beta_wall = measure_beta(scene, system, h, area)
     reporter.advance(1, f"micro-macro factor β = {beta:.6g} (elastic run, {system.n_particles} "

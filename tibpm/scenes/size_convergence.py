@@ -52,10 +52,12 @@ DEFAULTS = common.packaged_defaults(NAME)
 DERIVED_PACKING_KEYS = ("cells", "radius", "box")
 
 
-def elastic_modulus(scene: Scene) -> float:
-    """The law's (frequency-independent) modulus: k (elastic) or k_m (elastic Burgers)."""
-    p = scene.law_params
-    return float(p["k"] if scene.law_name == "elastic" else p["k_m"])
+def elastic_modulus(scene: Scene) -> float | None:
+    """The law's modulus [Pa] when it is a plain spring at every ω (k of the elastic law, k_m
+    of a Burgers law with μ_m = μ_k = inf), else None."""
+    from ..laws import make_law
+
+    return make_law(scene.law_name, scene.law_params).elastic_modulus()
 
 
 def check(scene: Scene):
@@ -75,9 +77,7 @@ def check(scene: Scene):
                              "run.diameters in this scene; leave it out")
     if pk["kind"] == "random" and "solid_fraction" not in pk:
         raise SceneError("packing.solid_fraction: required for packing.kind = 'random'")
-    p = scene.law_params
-    if scene.law_name == "maxwell" or (scene.law_name == "burgers" and (
-            math.isfinite(p["mu_m"]) or math.isfinite(p["mu_k"]))):
+    if elastic_modulus(scene) is None:
         raise SceneError(f"law.name = {scene.law_name!r}: this scene needs an elastic bond "
                          "(law 'elastic', or 'burgers' with mu_m = inf and mu_k = inf)")
     for n, d in zip(run["particles"], run["diameters"]):
