@@ -283,7 +283,7 @@ def test_set_override_and_describe(capsys):
 
     assert main(["scene", "describe", "free_vibration", "--set", "law.k=2.0e6"]) == 0
     out = capsys.readouterr().out
-    assert "k = [2000000.0]" in out and "k=2000000.0" in out and "bond normal force" in out
+    assert "k = 2000000.0" in out and "k=2000000.0" in out and "bond normal force" in out
     assert main(["scene", "describe", "free_vibration", "--set", "law.k=-1"]) == 2
     capsys.readouterr()
     # switching the law drops the old law's parameters and asks for the new ones by name
