@@ -17,15 +17,12 @@ writes floats with ``repr`` so that ``read_params(write_params(p)) == p`` exactl
 
 from __future__ import annotations
 
-import math
 import os
-import re
 import tomllib
 from typing import Any, Mapping
 
-import numpy as np
-
 from tibpm.analysis.viscoelastic import check_params
+from tibpm.tomltext import TomlWriteError, dumps
 
 __all__ = ["ParamFileError", "read_params", "read_param_file", "write_params"]
 
@@ -77,65 +74,6 @@ def read_params(path: str | os.PathLike) -> tuple[str, dict[str, Any]]:
 
 # --------------------------------------------------------------------------- writing
 
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
-_ESCAPES = {'"': '\\"', "\\": "\\\\", "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f",
-            "\r": "\\r"}
-
-
-def _toml_string(s: str) -> str:
-    out = []
-    for ch in s:
-        if ch in _ESCAPES:
-            out.append(_ESCAPES[ch])
-        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
-            out.append(f"\\u{ord(ch):04X}")
-        else:
-            out.append(ch)
-    return '"' + "".join(out) + '"'
-
-
-def _toml_key(key: Any) -> str:
-    key = str(key)
-    return key if _BARE_KEY.match(key) else _toml_string(key)
-
-
-def _toml_float(x: float) -> str:
-    if math.isnan(x):
-        return "nan"
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    r = repr(float(x))  # shortest repr that round-trips; always has '.', 'e', or both
-    return r
-
-
-def _toml_value(v: Any, where: str) -> str:
-    if isinstance(v, (bool, np.bool_)):
-        return "true" if v else "false"
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, (float, np.floating)):
-        return _toml_float(float(v))
-    if isinstance(v, str):
-        return _toml_string(v)
-    if isinstance(v, np.ndarray):
-        v = v.tolist()
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x, where) for x in v) + "]"
-    if isinstance(v, Mapping):
-        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(x, where)}"
-                               for k, x in v.items()) + "}"
-    if v is None:
-        raise ParamFileError(f"{where}: None cannot be written to TOML")
-    raise ParamFileError(f"{where}: cannot write a {type(v).__name__} ({v!r}) to TOML")
-
-
-def _table(lines: list[str], name: str, table: Mapping[str, Any], where: str) -> None:
-    lines.append(f"[{name}]")
-    for key, value in table.items():
-        if value is None:
-            continue  # TOML has no null: leave the key out
-        lines.append(f"{_toml_key(key)} = {_toml_value(value, f'{where}: {name}.{key}')}")
-
 
 def write_params(path: str | os.PathLike, law: str, params: Mapping[str, Any],
                  meta: Mapping[str, Any] | None = None, *, comment: str | None = None) -> None:
@@ -155,12 +93,10 @@ def write_params(path: str | os.PathLike, law: str, params: Mapping[str, Any],
         p = check_params(law, params)
     except ValueError as exc:
         raise ParamFileError(f"{path}: {exc}") from None
-    lines = [f"# {line}" for line in (comment or "written by tibpm").splitlines()]
-    lines.append(f"law = {_toml_string(law)}")
-    _table(lines, "params", p, path)
-    if meta:
-        _table(lines, "meta", meta, path)
-    text = "\n".join(lines) + "\n"
-    tomllib.loads(text)  # never write a file we could not read back
+    try:
+        text = dumps({"law": law, "params": p, "meta": dict(meta) if meta else None},
+                     comment=comment or "written by tibpm")
+    except TomlWriteError as exc:
+        raise ParamFileError(f"{path}: {exc}") from None
     with open(path, "w", encoding="utf-8") as fh:
         fh.write(text)

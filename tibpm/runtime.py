@@ -7,7 +7,12 @@ with the same settings are no-ops here, and a call with different settings is re
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+
 ARCHS = ("cpu", "cuda", "vulkan", "gpu")
+PRECISIONS = ("f64",)
 _state: dict = {}
 
 
@@ -16,12 +21,14 @@ def init_taichi(arch: str = "cpu", precision: str = "f64", cpu_threads: int | No
     """Start Taichi once; return the arch name actually in use.
 
     arch: one of ``cpu``, ``cuda``, ``vulkan``, ``gpu`` (Taichi picks a GPU backend).
-    precision: ``f64`` (default) or ``f32`` for the default float type.
+    precision: ``f64``, the only one the engine computes in (``f32`` is refused).
     """
     if arch not in ARCHS:
         raise ValueError(f"arch = {arch!r}: expected one of {', '.join(ARCHS)}")
-    if precision not in ("f64", "f32"):
-        raise ValueError(f"precision = {precision!r}: expected 'f64' or 'f32'")
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision = {precision!r}: expected 'f64'" + (
+            " (f32 is refused: the engine's fields and kernels are f64, so a record would "
+            "claim a precision it was not computed in)" if precision == "f32" else ""))
     key = (arch, precision, cpu_threads, debug)
     if _state:
         if _state["key"] != key:
@@ -31,7 +38,7 @@ def init_taichi(arch: str = "cpu", precision: str = "f64", cpu_threads: int | No
         return _state["arch"]
     import taichi as ti
 
-    kwargs = dict(default_fp=ti.f64 if precision == "f64" else ti.f32, default_ip=ti.i32,
+    kwargs = dict(default_fp=ti.f64, default_ip=ti.i32,
                   debug=debug, log_level=ti.WARN, offline_cache=True)
     if cpu_threads:
         kwargs["cpu_max_num_threads"] = int(cpu_threads)
@@ -42,6 +49,30 @@ def init_taichi(arch: str = "cpu", precision: str = "f64", cpu_threads: int | No
         raise RuntimeError(f"arch = {arch!r} was asked for but Taichi started on {actual!r}")
     _state.update(key=key, arch=actual, precision=precision)
     return actual
+
+
+@contextlib.contextmanager
+def stdout_silenced(enabled: bool = True):
+    """Keep what is written to stdout (file descriptor 1: Python and C alike) out of sight
+    while the block runs, e.g. Taichi's banner under ``--quiet``; a no-op when not enabled."""
+    if not enabled:
+        yield
+        return
+    sys.stdout.flush()
+    try:
+        saved = os.dup(1)
+    except OSError:  # no descriptor 1 (embedded interpreters): nothing to silence
+        yield
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
 
 
 def taichi_info() -> dict:

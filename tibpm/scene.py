@@ -10,79 +10,14 @@ typo. Values not given come from the runner's defaults (its packaged scene file)
 from __future__ import annotations
 
 import copy
-import math
 import tomllib
-from dataclasses import dataclass, field
 from pathlib import Path
 
 from .laws.base import INTEGRATORS
+from .scene_spec import SCENE_DIR, Scene, SceneError, Spec
 
-SCENE_DIR = Path(__file__).parent / "scenes"
-
-
-class SceneError(ValueError):
-    """A scene file or override that cannot be run; the message names the key and value."""
-
-
-# ----------------------------------------------------------------------------- value specs
-@dataclass
-class Spec:
-    """What one key accepts. kind: float, int, bool, str, floats, ints; plus bounds."""
-
-    kind: str
-    doc: str = ""
-    unit: str = ""
-    gt: float | None = None
-    ge: float | None = None
-    lt: float | None = None
-    le: float | None = None
-    choices: tuple = ()
-    length: int | None = None
-    optional: bool = False
-    finite: bool = True
-
-    def check(self, key: str, value):
-        def bad(why):
-            return SceneError(f"{key} = {value!r}: {why}")
-
-        if self.kind in ("floats", "ints"):
-            if not isinstance(value, list):
-                value = [value] if self.length is None else value
-            if not isinstance(value, list):
-                raise bad(f"expected a list of {self.length or 'some'} numbers")
-            if self.length is not None and len(value) != self.length:
-                raise bad(f"expected a list of {self.length} numbers")
-            if not value:
-                raise bad("expected a non-empty list")
-            scalar = Spec("float" if self.kind == "floats" else "int", gt=self.gt, ge=self.ge,
-                          lt=self.lt, le=self.le, finite=self.finite)
-            return [scalar.check(f"{key}[{n}]", v) for n, v in enumerate(value)]
-        if self.kind == "bool":
-            if not isinstance(value, bool):
-                raise bad("expected true or false")
-            return value
-        if self.kind == "str":
-            if not isinstance(value, str):
-                raise bad("expected a string")
-            if self.choices and value not in self.choices:
-                raise bad("expected one of " + ", ".join(map(repr, self.choices)))
-            return value
-        if self.kind == "int":
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise bad("expected an integer")
-        elif self.kind == "float":
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise bad("expected a number")
-            value = float(value)
-            if math.isnan(value) or (self.finite and math.isinf(value)):
-                raise bad("expected a finite number")
-        for bound, op, text in ((self.gt, lambda a, b: a > b, ">"),
-                                (self.ge, lambda a, b: a >= b, "≥"),
-                                (self.lt, lambda a, b: a < b, "<"),
-                                (self.le, lambda a, b: a <= b, "≤")):
-            if bound is not None and not op(value, bound):
-                raise bad(f"expected a value {text} {bound:g}" + (f" {self.unit}" if self.unit else ""))
-        return value
+__all__ = ["SCENE_DIR", "Scene", "SceneError", "Spec", "load_scene", "validate_scene",
+           "find_scene", "packaged_scenes", "runner_registry", "parse_override"]
 
 
 COMMON_SCHEMA: dict[str, dict[str, Spec]] = {
@@ -126,42 +61,6 @@ COMMON_SCHEMA: dict[str, dict[str, Spec]] = {
     },
 }
 LAW_META_KEYS = ("name", "file", "integrator")
-
-
-@dataclass
-class Scene:
-    """A validated scene: runner name, sections as plain dicts, and where it came from."""
-
-    runner: str
-    description: str
-    sections: dict
-    source: str
-    law_name: str = ""
-    law_params: dict = field(default_factory=dict)
-
-    def __getitem__(self, section):
-        return self.sections[section]
-
-    def to_toml(self) -> str:
-        """The full parsed scene as TOML text (for records and ``scene describe``)."""
-        lines = [f'scene = "{self.runner}"', f"description = {_toml_value(self.description)}"]
-        for name, sec in self.sections.items():
-            lines.append(f"\n[{name}]")
-            for k, v in sec.items():
-                lines.append(f"{k} = {_toml_value(v)}")
-        return "\n".join(lines) + "\n"
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, float):
-        return repr(v) if math.isfinite(v) else ("inf" if v > 0 else "-inf")
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    return str(v)
 
 
 # ----------------------------------------------------------------------------- lookup
@@ -219,11 +118,52 @@ def load_scene(name_or_path: str, overrides=()) -> Scene:
     validate. Raises :class:`SceneError` naming the key and value of the first problem."""
     path = find_scene(name_or_path)
     data = _read_toml(path)
+    apply_overrides(data, overrides)
+    return validate_scene(data, str(path))
+
+
+def load_scene_text(text: str, source: str, overrides=(), name: str = "") -> Scene:
+    """A scene from TOML text (e.g. the ``scene_toml`` of a record); ``name`` names its
+    record. Relative paths in it are taken against the working directory."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{source}: the scene text is not valid TOML: {exc}") from None
+    apply_overrides(data, overrides)
+    scene = validate_scene(data, source)
+    scene.name = name or scene.name
+    return scene
+
+
+def _schema(runner) -> dict:
+    return {**COMMON_SCHEMA, "run": runner.RUN_SCHEMA}
+
+
+def apply_overrides(data: dict, overrides=()):
+    """Apply ``section.key=value`` texts (or (key, value) pairs) to a scene dict in place. An
+    unknown section or key, or a bad value, is refused naming the override. A relative
+    ``law.file`` given here is taken against the working directory."""
+    runner = runner_registry().get(data.get("scene"))
     for text in overrides:
         key, value = parse_override(text) if isinstance(text, str) else text
+        where = f"--set {text}" if isinstance(text, str) else f"--set {key}={value!r}"
         parts = key.split(".")
         if len(parts) != 2:
             raise SceneError(f"--set {key}: expected section.key")
+        if runner is not None:
+            schema = _schema(runner)
+            if parts[0] not in schema:
+                raise SceneError(f"{where}: unknown section [{parts[0]}]; sections: "
+                                 + ", ".join(schema))
+            if parts[1] not in schema[parts[0]]:
+                raise SceneError(f"{where}: unknown key {key}; [{parts[0]}] takes: "
+                                 + ", ".join(schema[parts[0]]))
+            try:
+                schema[parts[0]][parts[1]].check(key, value)
+            except SceneError as exc:
+                raise SceneError(f"{where}: {exc}") from None
+        if key == "law.file" and isinstance(value, str) and not Path(value).is_absolute():
+            value = str(Path.cwd() / value)
         data.setdefault(parts[0], {})
         if not isinstance(data[parts[0]], dict):
             raise SceneError(f"--set {key}: {parts[0]} is not a section")
@@ -236,7 +176,6 @@ def load_scene(name_or_path: str, overrides=()) -> Scene:
             if key == "law.file":
                 law.pop("name", None)
         data[parts[0]][parts[1]] = value
-    return validate_scene(data, str(path))
 
 
 def validate_scene(data: dict, source: str = "<dict>") -> Scene:
@@ -249,8 +188,7 @@ def validate_scene(data: dict, source: str = "<dict>") -> Scene:
     description = data.pop("description", "")
     if not isinstance(description, str):
         raise SceneError(f"description = {description!r}: expected a string")
-    schema = dict(COMMON_SCHEMA)
-    schema["run"] = runner.RUN_SCHEMA
+    schema = _schema(runner)
     defaults = runner.DEFAULTS
     sections = {}
     for name in data:
@@ -290,8 +228,8 @@ def _resolve_law(scene: Scene, base: Path):
         from .paramfile import read_params
 
         p = Path(law["file"])
-        if not p.is_absolute() and not p.exists():
-            p = base / p
+        if not p.is_absolute():  # the scene file's folder first, then the working directory
+            p = base / p if (base / p).exists() or not p.exists() else p
         try:
             file_law, file_params = read_params(p)
         except (OSError, ValueError) as exc:

@@ -5,12 +5,11 @@ from __future__ import annotations
 import sys
 import time
 import tomllib
-from pathlib import Path
 
 import numpy as np
 
 from ..packing import cubic_lattice, fcc_lattice, random_packing
-from ..scene import SCENE_DIR, Scene, SceneError
+from ..scene_spec import SCENE_DIR, Scene, SceneError
 from ..system import BondedSystem, build_system
 
 
@@ -34,6 +33,32 @@ def check_packing(scene: Scene, periodic=(False, False, False)):
             raise SceneError(f"packing.{key}: required for packing.kind = {kind!r}")
     if scene["bonds"].get("radius_mode") == "fraction" and "radius_fraction" not in scene["bonds"]:
         raise SceneError("bonds.radius_fraction: required for bonds.radius_mode = 'fraction'")
+
+
+def check_time(scene: Scene):
+    """A safety factor above 1 puts Δt above the stable estimate: warn before the run."""
+    sf = scene["time"]["safety_factor"]
+    if sf > 1.0:
+        scene.warnings.append(
+            f"time.safety_factor = {sf:g} > 1: the time step is above the stable estimate and "
+            "the run will most likely go unstable; use a value ≤ 1 (default 0.7)")
+
+
+def instability_message(exc: Exception, scene: Scene) -> str:
+    """The instability's message with the scene's own advice (:func:`stability_advice`) in
+    place of the engine's generic one."""
+    generic = " Lower time.safety_factor or raise the mass scaling."
+    return f"{str(exc).replace(generic, '')}\n{stability_advice(scene)}"
+
+
+def stability_advice(scene: Scene) -> str:
+    """What to change in the scene after an instability, naming the keys and their values."""
+    sf = scene["time"]["safety_factor"]
+    text = f"Lower time.safety_factor (now {sf:g}; at most 1, default 0.7)"
+    if "quasi_static_ratio" in scene["run"]:
+        return (text + f", or lower run.quasi_static_ratio (now "
+                f"{scene['run']['quasi_static_ratio']:g}), which raises the mass scaling.")
+    return text + f", or raise material.density (now {scene['material']['density']:g} kg/m³)."
 
 
 def make_packing(scene: Scene, periodic=(False, False, False)):
@@ -118,5 +143,3 @@ class Progress:
         return time.perf_counter() - self.start
 
 
-def output_path(out_dir, name: str) -> Path:
-    return Path(out_dir) / f"{name}.nc"

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from ..scene import Scene, Spec
+from ..scene_spec import Scene, Spec
 from . import common
 
 NAME = "free_vibration"
@@ -25,6 +25,7 @@ DEFAULTS = common.packaged_defaults(NAME)
 
 def check(scene: Scene):
     common.check_packing(scene)
+    common.check_time(scene)
 
 
 def force_terms(scene: Scene) -> list[str]:
@@ -44,12 +45,13 @@ def build(scene: Scene):
 
 
 def run(scene: Scene, out_dir, progress: bool = True):
-    """Run the scene; write ``OUT/free_vibration.nc``; return its path. On instability the
-    record up to then is written and :class:`tibpm.model.InstabilityError` is raised."""
+    """Run the scene; write ``OUT/NAME.nc`` (NAME: the scene's name); return its path. When the
+    run stops early (instability, Ctrl-C) the record up to then is written, marked partial,
+    and the exception is raised with its ``record_path``."""
     import xarray as xr
 
-    from ..model import InstabilityError, Simulation
-    from ..record import provenance, variable, write_record
+    from ..model import Simulation
+    from ..record import KeptRecord, provenance, record_path, variable
 
     t0 = time.perf_counter()
     system, law, dt, dt_crit = build(scene)
@@ -70,25 +72,18 @@ def run(scene: Scene, out_dir, progress: bool = True):
         energy.append(s.diagnostics()["kinetic_energy"])
         strain.append(float(np.mean(np.linalg.norm(pos[j] - pos[i], axis=1) / L0 - 1.0)))
 
-    sample(sim)
-    reporter = common.Progress(n_steps, progress)
-    status = "complete"
-    try:
-        sim.run(n_steps, every, sample, dt_estimate=dt_crit)
-    except InstabilityError as exc:
-        status = f"unstable: {exc}"
-        raise
-    except BaseException as exc:  # Ctrl-C or an error: keep what was measured, say so
-        status = f"interrupted: {type(exc).__name__}: {exc}"
-        raise
-    finally:
+    def dataset(status):
         reporter.advance(sim.step_count, f"{sim.step_count} of {n_steps} steps")
-        ds = xr.Dataset(
+        return xr.Dataset(
             {"kinetic_energy": variable("time", energy, "J", "kinetic energy of the particles"),
              "mean_bond_strain": variable("time", strain, "1", "mean bond strain (L − L0)/L0")},
             coords={"time": variable("time", times, "s", "time")},
             attrs=provenance(scene, law, time.perf_counter() - t0, status=status,
                              time_step_s=dt, critical_time_step_s=dt_crit, steps=sim.step_count,
                              particles=system.n_particles, bonds=system.n_bonds))
-        path = write_record(ds, common.output_path(out_dir, NAME))
-    return path
+
+    sample(sim)
+    reporter = common.Progress(n_steps, progress)
+    with KeptRecord(record_path(out_dir, scene), dataset) as kept:
+        sim.run(n_steps, every, sample, dt_estimate=dt_crit)
+    return kept.path

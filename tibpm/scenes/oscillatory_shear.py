@@ -25,8 +25,9 @@ import time
 
 import numpy as np
 
-from ..scene import Scene, SceneError, Spec
+from ..scene_spec import Scene, SceneError, Spec
 from . import common
+from .rheometer import Rheometer, build_slab, fit
 
 NAME = "oscillatory_shear"
 RUN_SCHEMA = {
@@ -43,11 +44,11 @@ RUN_SCHEMA = {
                                        "ω² Σ m ζ² H/A to the storage modulus"),
 }
 DEFAULTS = common.packaged_defaults(NAME)
-PLATE_BOTTOM, PLATE_TOP = 1, 2
 
 
 def check(scene: Scene):
     common.check_packing(scene, (True, True, False))
+    common.check_time(scene)
     run = scene["run"]
     if run["periods"] - run["skip_periods"] < 1.0:
         raise SceneError(f"run.periods = {run['periods']}: must exceed run.skip_periods "
@@ -69,24 +70,6 @@ def force_terms(scene: Scene) -> list[str]:
 
 
 # ----------------------------------------------------------------------------- building
-def build_slab(scene: Scene):
-    """(system, H, plate_area): the slab with plate groups 1 (bottom) and 2 (top)."""
-    periodic = (True, True, False)
-    x, r, box = common.make_packing(scene, periodic)
-    pk = scene["packing"]
-    if pk["kind"] == "random":
-        d = 2 * pk["radius"]
-        z = x[:, 2]
-        group = np.where(z < z.min() + d, PLATE_BOTTOM, np.where(z > z.max() - d, PLATE_TOP, 0))
-    else:
-        z = np.round((x[:, 2] - x[:, 2].min()) / (x[:, 2].max() - x[:, 2].min() + 1e-300) * 1e6)
-        group = np.where(z == 0, PLATE_BOTTOM, np.where(z == z.max(), PLATE_TOP, 0))
-    system = common.make_system(scene, x, r, box, group, periodic)
-    h = x[group == PLATE_TOP, 2].mean() - x[group == PLATE_BOTTOM, 2].mean()
-    size = system.box_size
-    return system, float(h), float(size[0] * size[1])
-
-
 def relaxation_times(law_name: str, params: dict) -> list[float]:
     from ..analysis.viscoelastic import burgers_to_maxwell
 
@@ -94,91 +77,6 @@ def relaxation_times(law_name: str, params: dict) -> list[float]:
         return []
     p = burgers_to_maxwell(params) if law_name == "burgers" else params
     return [m / k for k, m in zip(p["k"], p["mu"])]
-
-
-class Rheometer:
-    """One slab and its law on Taichi; :meth:`measure` runs one frequency."""
-
-    def __init__(self, scene: Scene, system, h, area, law):
-        from ..model import GroupMotion, Simulation
-        from ..timestep import critical_time_step
-
-        self.scene, self.system, self.h, self.area, self.law = scene, system, h, area, law
-        self.flags = common.bond_flags(scene)
-        self.axis = 0 if scene["run"]["mode"] == "shear" else 2
-        self.critical = lambda sys_: critical_time_step(
-            sys_, law, prescribed_groups=(PLATE_BOTTOM, PLATE_TOP), **self.flags)
-        dt0 = scene["time"]["safety_factor"] * self.critical(system)
-        self.sim = Simulation(system, law, dt0, motions={PLATE_BOTTOM: GroupMotion(),
-                                                          PLATE_TOP: GroupMotion()},
-                              **self.flags)
-        free = system.group == 0
-        self.density_eff = float(system.mass[free].sum() / (area * h))
-        z = system.position[:, 2]
-        zeta = (z - z[system.group == PLATE_BOTTOM].mean()) / h
-        self.mode_mass = float(np.sum(system.mass[free] * zeta[free] ** 2))  # kg
-
-    def measure(self, omega: float, modulus_scale: float, every_step: bool = False):
-        """Run one frequency. modulus_scale: β|G*_law(ω)| in Pa (sets the mass scaling).
-        every_step: sample the stress at every step instead of ``samples_per_period`` times a
-        period (for undamped laws, whose free modes would alias onto ω)."""
-        from ..model import GroupMotion
-
-        run = self.scene["run"]
-        sim, system = self.sim, self.system
-        # mass scaling: first standing wave between the plates at quasi_static_ratio × ω
-        omega1_target = run["quasi_static_ratio"] * omega
-        rho_target = modulus_scale * (math.pi / (self.h * omega1_target)) ** 2
-        scale = rho_target / self.density_eff
-        scaled = system.scale_density(scale)
-        dt_crit = self.critical(scaled)
-        dt = self.scene["time"]["safety_factor"] * dt_crit
-        period = 2 * math.pi / omega
-        spp = run["samples_per_period"]
-        steps_per_period = max(spp, int(math.ceil(period / dt / spp)) * spp)
-        if steps_per_period > run["max_steps_per_period"]:
-            raise SceneError(
-                f"run.max_steps_per_period = {run['max_steps_per_period']}: ω = {omega} rad/s "
-                f"needs {steps_per_period} steps per period at the quasi-static mass scaling")
-        dt = period / steps_per_period
-        if every_step:
-            spp = steps_per_period
-        sim.set_masses(scaled.mass, scaled.inertia)
-        sim.set_dt(dt)
-        amp = [0.0, 0.0, 0.0]
-        amp[self.axis] = run["strain_amplitude"] * self.h
-        sim.set_motion(PLATE_TOP, GroupMotion(amplitude=tuple(amp), omega=omega))
-        sim.reset()
-        n_samples = int(round(run["periods"] * spp))
-        every = steps_per_period // spp
-        times, stress, plate_force = [0.0], [0.0], [np.zeros((2, 3))]
-
-        def sample(s):
-            forces = s.group_forces()
-            times.append(s.time)
-            stress.append(-forces[PLATE_TOP, self.axis] / self.area)
-            plate_force.append(forces[[PLATE_BOTTOM, PLATE_TOP]])
-
-        sim.run(n_samples * every, every, sample, dt_estimate=dt_crit)
-        times, stress = np.array(times), np.array(stress)
-        strain = run["strain_amplitude"] * np.sin(omega * times)
-        inertia = omega ** 2 * scale * self.mode_mass * self.h / self.area
-        return {"time": times, "stress": stress, "strain": strain, "mass_scaling": scale,
-                "plate_force": np.array(plate_force),
-                "inertia_correction": inertia if run["inertia_correction"] else 0.0,
-                "time_step": dt, "critical_time_step": dt_crit,
-                "steps": n_samples * every, "steps_per_period": steps_per_period,
-                "omega1": omega1_target}
-
-
-def fit(result, omega, run, taus):
-    from ..analysis.oscillation import fit_moduli
-
-    period = 2 * math.pi / omega
-    t0 = run["skip_periods"] * period
-    whole = math.floor(run["periods"] - run["skip_periods"] + 1e-9)
-    return fit_moduli(result["time"], result["stress"], omega, run["strain_amplitude"], taus,
-                      window=(t0, t0 + whole * period))
 
 
 def measure_beta(scene: Scene, system, h, area, progress=None) -> tuple[float, float]:
@@ -203,28 +101,39 @@ def measure_beta(scene: Scene, system, h, area, progress=None) -> tuple[float, f
 
 
 def run(scene: Scene, out_dir, progress: bool = True, echo=print):
-    """Run the sweep; write ``OUT/oscillatory_shear.nc``; return its path."""
+    """Run the sweep; write ``OUT/NAME.nc`` (NAME: the scene's name); return its path. When the
+    run stops early (instability in the β run or a frequency, Ctrl-C) the record of what was
+    done is written, marked partial, and the exception is raised with its ``record_path``."""
     import xarray as xr
 
     from ..analysis.viscoelastic import complex_modulus
-    from ..model import InstabilityError
-    from ..record import provenance, variable, write_record
+    from ..record import KeptRecord, provenance, record_path, variable
 
     t_start = time.perf_counter()
     run_cfg = scene["run"]
     omegas = np.asarray(run_cfg["omega"], float)
+    sym = "G" if run_cfg["mode"] == "shear" else "E"
     system, h, area = build_slab(scene)
     law = common.make_law(scene)
     taus = relaxation_times(scene.law_name, law.params)
     g_law = complex_modulus(scene.law_name, law.params, omegas)
     reporter = common.Progress(len(omegas) + 1, progress)
-    beta, beta_wall = measure_beta(scene, system, h, area)
-    reporter.advance(1, f"micro-macro factor β = {beta:.6g} (elastic run, {system.n_particles} "
-                        f"particles, {system.n_bonds} bonds)")
-    rheo = Rheometer(scene, system, h, area, law)
     rows = []
-    status = "complete"
-    try:
+    beta, beta_wall = float("nan"), 0.0
+
+    def dataset(status):
+        if status != "complete" and not math.isfinite(beta):
+            status = status.replace(": ", ": in the elastic β run: ", 1)
+        done = len(rows)
+        return make_record(scene, law, rows, omegas[:done], g_law[:done], beta, beta_wall,
+                           system, h, area, status, time.perf_counter() - t_start, xr, variable,
+                           provenance)
+
+    with KeptRecord(record_path(out_dir, scene), dataset) as kept:
+        beta, beta_wall = measure_beta(scene, system, h, area)
+        reporter.advance(1, f"micro-macro factor β = {beta:.6g} (elastic run, "
+                            f"{system.n_particles} particles, {system.n_bonds} bonds)")
+        rheo = Rheometer(scene, system, h, area, law)
         for n, omega in enumerate(omegas):
             t0 = time.perf_counter()
             res = rheo.measure(float(omega), beta * abs(g_law[n]))
@@ -233,25 +142,14 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
             res.update(storage=gp, loss=gpp, residual=resid, wall=time.perf_counter() - t0)
             rows.append(res)
             err = abs(complex(gp, gpp) / beta - g_law[n]) / abs(g_law[n])
-            reporter.advance(1, f"ω = {omega:9.4g} rad/s: G′ = {gp / beta:10.5g} Pa, "
-                                f"G″ = {gpp / beta:10.5g} Pa (÷β), error {err * 100:6.3f} %")
-    except InstabilityError as exc:
-        status = f"unstable: {exc}"
-        raise
-    except BaseException as exc:  # Ctrl-C or an error: keep what was measured, say so
-        status = f"interrupted: {type(exc).__name__}: {exc}"
-        raise
-    finally:
-        done = len(rows)
-        ds = make_record(scene, law, rows, omegas[:done], g_law[:done], beta, beta_wall,
-                         system, h, area, status, time.perf_counter() - t_start, xr, variable,
-                         provenance)
-        path = write_record(ds, common.output_path(out_dir, NAME))
+            reporter.advance(1, f"ω = {omega:9.4g} rad/s: {sym}′ = {gp / beta:10.5g} Pa, "
+                                f"{sym}″ = {gpp / beta:10.5g} Pa (÷β), error {err * 100:6.3f} %")
     if echo is not None:
         from ..analysis.records import moduli_table
 
-        echo(moduli_table(ds))
-    return path
+        with xr.open_dataset(kept.path) as ds:
+            echo(moduli_table(ds.load()))
+    return kept.path
 
 
 def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, area, status,
@@ -261,7 +159,7 @@ def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, are
     n_s = max((len(r["time"]) for r in rows), default=0)
 
     def series(key):
-        shape = rows[0][key].shape[1:] if rows else ()
+        shape = rows[0][key].shape[1:] if rows else {"plate_force": (2, 3)}.get(key, ())
         out = np.full((len(rows), n_s) + shape, np.nan)
         for n, r in enumerate(rows):
             out[n, :len(r[key])] = r[key]

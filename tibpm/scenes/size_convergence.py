@@ -31,8 +31,9 @@ import time
 
 import numpy as np
 
-from ..scene import Scene, SceneError, Spec
+from ..scene_spec import Scene, SceneError, Spec
 from . import common
+from .rheometer import Rheometer, build_slab, fit
 
 NAME = "size_convergence"
 RUN_SCHEMA = {
@@ -59,6 +60,7 @@ def elastic_modulus(scene: Scene) -> float:
 
 
 def check(scene: Scene):
+    common.check_time(scene)
     run = scene["run"]
     if len(run["particles"]) != len(run["diameters"]):
         raise SceneError(f"run.diameters = {run['diameters']}: expected one diameter per entry "
@@ -151,8 +153,6 @@ def richardson(h, m) -> tuple[float, float, float]:
 
 def measure_one(scene: Scene, n: int, d: float) -> dict:
     """Build one resolution and run the compression test; a dict of its results."""
-    from .oscillatory_shear import Rheometer, build_slab, fit
-
     t0 = time.perf_counter()
     sub = resolution_scene(scene, n, d)
     system, h, area = build_slab(sub)
@@ -178,34 +178,36 @@ def measure_one(scene: Scene, n: int, d: float) -> dict:
 
 
 def run(scene: Scene, out_dir, progress: bool = True, echo=print):
-    """Run every resolution; write ``OUT/size_convergence.nc``; return its path."""
-    from ..record import write_record
+    """Run every resolution; write ``OUT/NAME.nc`` (NAME: the scene's name); return its path.
+    When the run stops early the resolutions done are written, marked partial, and the
+    exception is raised with its ``record_path``."""
+    from ..record import KeptRecord, record_path
 
     t_start = time.perf_counter()
     run_cfg = scene["run"]
     pairs = list(zip(run_cfg["particles"], run_cfg["diameters"]))
     reporter = common.Progress(sum(n for n, _ in pairs), progress)
     rows = []
-    status = "complete"
-    try:
+    records = []
+
+    def dataset(status):
+        records.append(make_record(scene, rows, status, time.perf_counter() - t_start))
+        return records[-1]
+
+    with KeptRecord(record_path(out_dir, scene), dataset) as kept:
         for n, d in pairs:
             row = measure_one(scene, n, d)
             rows.append(row)
-            err = row["modulus"] / row["analytic"] - 1 if math.isfinite(row["analytic"]) \
-                else float("nan")
+            if math.isfinite(row["analytic"]):
+                err = f"error {(row['modulus'] / row['analytic'] - 1) * 100:.4f} %"
+            else:
+                err = "no closed form"
             reporter.advance(n, f"N = {row['particles']} (d = {d * 1e3:.4g} mm, "
                                 f"{row['bonds']} bonds): σ/ε = {row['modulus']:.6g} Pa, "
-                                f"error {err * 100:.4f} %, {row['steps']} steps, "
-                                f"{row['wall']:.1f} s")
-    except BaseException as exc:  # an error or Ctrl-C: keep what was measured, say so
-        status = f"failed: {exc}"
-        raise
-    finally:
-        ds = make_record(scene, rows, status, time.perf_counter() - t_start)
-        path = write_record(ds, common.output_path(out_dir, NAME))
+                                f"{err}, {row['steps']} steps, {row['wall']:.1f} s")
     if echo is not None:
-        echo(table(ds))
-    return path
+        echo(table(records[-1]))
+    return kept.path
 
 
 def make_record(scene, rows, status, wall):
@@ -269,6 +271,12 @@ def make_record(scene, rows, status, wall):
     return ds
 
 
+def _or_no_closed_form(value: float, fmt: str) -> str:
+    """``value`` formatted, or "no closed form" (padded alike) where it is NaN."""
+    width = int(fmt.split(".")[0])
+    return format(value, fmt) if math.isfinite(value) else f"{'no closed form':>{width}}"
+
+
 def table(ds) -> str:
     """Plain-text table of a size_convergence record."""
     lines = [f"packing {ds.attrs.get('packing', '?')}, law modulus "
@@ -279,8 +287,9 @@ def table(ds) -> str:
         lines.append(
             f"{int(ds['particles'][n]):6d} {float(ds['diameter'][n]) * 1e3:7.3f} "
             f"{int(ds['bonds'][n]):6d} {float(ds['modulus'][n]):11.6g} "
-            f"{float(ds['modulus_analytic'][n]):10.6g} "
-            f"{float(ds['relative_error'][n]) * 100:10.4f} {float(ds['fit_residual'][n]):8.4f} "
+            f"{_or_no_closed_form(float(ds['modulus_analytic'][n]), '10.6g')} "
+            f"{_or_no_closed_form(float(ds['relative_error'][n]) * 100, '10.4f')} "
+            f"{float(ds['fit_residual'][n]):8.4f} "
             f"{int(ds['steps'][n]):6d} {float(ds['wall_time'][n]):8.2f}")
     ch = ", ".join(f"{float(c):+.5g}" for c in ds["modulus_change"].values)
     lines.append(f"change per refinement [Pa]: {ch or '-'}")

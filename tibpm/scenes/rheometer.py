@@ -1,0 +1,124 @@
+"""The rheometer pieces that the plate scenes share (``oscillatory_shear``,
+``size_convergence``): the slab between a bottom and a top plate layer, the mass-scaled
+oscillation at one frequency (:class:`Rheometer`), and the fit of G′, G″ over whole periods.
+
+The stress is σ(t) = −F_top/A_plate (F_top: the bond forces on the top plate, A_plate the
+periodic cell area) and the strain γ = u_top/H (H: distance between the plate layers). The
+mass scaling S puts the first standing wave between the plates, ω₁ = (π/H)·√(β|G*|/ρ_eff), at
+``run.quasi_static_ratio`` × ω; the sample's leading-order inertia ω² Σ m ζ² H/A is returned so
+that a runner may add it back (see :mod:`tibpm.scenes.oscillatory_shear`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..scene_spec import Scene, SceneError
+from . import common
+
+PLATE_BOTTOM, PLATE_TOP = 1, 2
+
+
+def build_slab(scene: Scene):
+    """(system, H, plate_area): the slab with plate groups 1 (bottom) and 2 (top)."""
+    periodic = (True, True, False)
+    x, r, box = common.make_packing(scene, periodic)
+    pk = scene["packing"]
+    if pk["kind"] == "random":
+        d = 2 * pk["radius"]
+        z = x[:, 2]
+        group = np.where(z < z.min() + d, PLATE_BOTTOM, np.where(z > z.max() - d, PLATE_TOP, 0))
+    else:
+        z = np.round((x[:, 2] - x[:, 2].min()) / (x[:, 2].max() - x[:, 2].min() + 1e-300) * 1e6)
+        group = np.where(z == 0, PLATE_BOTTOM, np.where(z == z.max(), PLATE_TOP, 0))
+    system = common.make_system(scene, x, r, box, group, periodic)
+    h = x[group == PLATE_TOP, 2].mean() - x[group == PLATE_BOTTOM, 2].mean()
+    size = system.box_size
+    return system, float(h), float(size[0] * size[1])
+
+
+class Rheometer:
+    """One slab and its law on Taichi; :meth:`measure` runs one frequency."""
+
+    def __init__(self, scene: Scene, system, h, area, law):
+        from ..model import GroupMotion, Simulation
+        from ..timestep import critical_time_step
+
+        self.scene, self.system, self.h, self.area, self.law = scene, system, h, area, law
+        self.flags = common.bond_flags(scene)
+        self.axis = 0 if scene["run"]["mode"] == "shear" else 2
+        self.critical = lambda sys_: critical_time_step(
+            sys_, law, prescribed_groups=(PLATE_BOTTOM, PLATE_TOP), **self.flags)
+        dt0 = scene["time"]["safety_factor"] * self.critical(system)
+        self.sim = Simulation(system, law, dt0, motions={PLATE_BOTTOM: GroupMotion(),
+                                                          PLATE_TOP: GroupMotion()},
+                              **self.flags)
+        free = system.group == 0
+        self.density_eff = float(system.mass[free].sum() / (area * h))
+        z = system.position[:, 2]
+        zeta = (z - z[system.group == PLATE_BOTTOM].mean()) / h
+        self.mode_mass = float(np.sum(system.mass[free] * zeta[free] ** 2))  # kg
+
+    def measure(self, omega: float, modulus_scale: float, every_step: bool = False):
+        """Run one frequency. modulus_scale: β|G*_law(ω)| in Pa (sets the mass scaling).
+        every_step: sample the stress at every step instead of ``samples_per_period`` times a
+        period (for undamped laws, whose free modes would alias onto ω)."""
+        from ..model import GroupMotion
+
+        run = self.scene["run"]
+        sim, system = self.sim, self.system
+        # mass scaling: first standing wave between the plates at quasi_static_ratio × ω
+        omega1_target = run["quasi_static_ratio"] * omega
+        rho_target = modulus_scale * (math.pi / (self.h * omega1_target)) ** 2
+        scale = rho_target / self.density_eff
+        scaled = system.scale_density(scale)
+        dt_crit = self.critical(scaled)
+        dt = self.scene["time"]["safety_factor"] * dt_crit
+        period = 2 * math.pi / omega
+        spp = run["samples_per_period"]
+        steps_per_period = max(spp, int(math.ceil(period / dt / spp)) * spp)
+        if steps_per_period > run["max_steps_per_period"]:
+            raise SceneError(
+                f"run.max_steps_per_period = {run['max_steps_per_period']}: ω = {omega} rad/s "
+                f"needs {steps_per_period} steps per period at the quasi-static mass scaling")
+        dt = period / steps_per_period
+        if every_step:
+            spp = steps_per_period
+        sim.set_masses(scaled.mass, scaled.inertia)
+        sim.set_dt(dt)
+        amp = [0.0, 0.0, 0.0]
+        amp[self.axis] = run["strain_amplitude"] * self.h
+        sim.set_motion(PLATE_TOP, GroupMotion(amplitude=tuple(amp), omega=omega))
+        sim.reset()
+        n_samples = int(round(run["periods"] * spp))
+        every = steps_per_period // spp
+        times, stress, plate_force = [0.0], [0.0], [np.zeros((2, 3))]
+
+        def sample(s):
+            forces = s.group_forces()
+            times.append(s.time)
+            stress.append(-forces[PLATE_TOP, self.axis] / self.area)
+            plate_force.append(forces[[PLATE_BOTTOM, PLATE_TOP]])
+
+        sim.run(n_samples * every, every, sample, dt_estimate=dt_crit)
+        times, stress = np.array(times), np.array(stress)
+        strain = run["strain_amplitude"] * np.sin(omega * times)
+        inertia = omega ** 2 * scale * self.mode_mass * self.h / self.area
+        return {"time": times, "stress": stress, "strain": strain, "mass_scaling": scale,
+                "plate_force": np.array(plate_force),
+                "inertia_correction": inertia if run["inertia_correction"] else 0.0,
+                "time_step": dt, "critical_time_step": dt_crit,
+                "steps": n_samples * every, "steps_per_period": steps_per_period,
+                "omega1": omega1_target}
+
+
+def fit(result, omega, run, taus):
+    from ..analysis.oscillation import fit_moduli
+
+    period = 2 * math.pi / omega
+    t0 = run["skip_periods"] * period
+    whole = math.floor(run["periods"] - run["skip_periods"] + 1e-9)
+    return fit_moduli(result["time"], result["stress"], omega, run["strain_amplitude"], taus,
+                      window=(t0, t0 + whole * period))
