@@ -108,8 +108,8 @@ class Scene:
         """The full parsed scene as TOML text (for records and ``scene describe``); ``tomllib``
         reads it back to the same scene."""
         sections = dict(self.sections)
-        if self.law_name:  # the law as resolved (a law.file's parameters written out)
-            law = {k: v for k, v in self.sections.get("law", {}).items()
-                   if k in ("name", "integrator")}
-            sections["law"] = {**law, "name": self.law_name, **self.law_params}
+        law = sections.get("law", {})
+        if "file" in law and self.law_name:  # the file's parameters written out: self-contained
+            sections["law"] = {**{k: v for k, v in law.items() if k != "file"},
+                               "name": self.law_name, **self.law_params}
         return dumps({"scene": self.runner, "description": self.description, **sections})

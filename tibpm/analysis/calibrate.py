@@ -910,6 +910,10 @@ def _run(args, argv: Sequence[str]) -> int:
         raise CalibrationError("--arms and --no-k-e apply to --law maxwell only")
     data = read_rheo(args.data, omega_unit=args.omega_unit, modulus_unit=args.modulus_unit,
                      drop_bad=args.drop_bad)
+    from tibpm.analysis.data_doubts import data_doubts, fit_doubt
+
+    for text in data_doubts(data):
+        warnings.warn(text, UserWarning, stacklevel=2)
     w, gp, gpp = data.omega, data.storage, data.loss
     sel = np.ones(w.size, bool)
     if args.omega_min is not None:
@@ -934,6 +938,9 @@ def _run(args, argv: Sequence[str]) -> int:
         full = _fit(args.law, w, gp, gpp, **kwargs)
     except CalibrationError as exc:
         raise CalibrationError(f"{args.data}: {exc}") from None
+    doubt = fit_doubt(full, "full-range fit")
+    if doubt:
+        warnings.warn(doubt, UserWarning, stacklevel=2)
     ranges = None
     if args.split is not None:
         ranges = split_ranges(w, args.split)
@@ -992,7 +999,8 @@ def _run(args, argv: Sequence[str]) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``tibpm calibrate`` entry point; returns the exit status (0 ok, 1 failure, 2 usage)."""
+    """``tibpm calibrate`` entry point; returns the exit status (0 ok, 2 bad data or options,
+    1 a file that could not be written, 130 interrupted)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     try:
@@ -1007,9 +1015,12 @@ def main(argv: list[str] | None = None) -> int:
         warnings.simplefilter("always")
         try:
             rc = _run(args, argv)
-        except (ValueError, OSError) as exc:  # CalibrationError, RheoDataError, ParamFileError
-            rc = 1
-            msg = str(exc)
+        except (ValueError, OSError, KeyboardInterrupt) as exc:
+            # bad data or options (CalibrationError, RheoDataError, ParamFileError): 2; a file
+            # that could not be written: 1; Ctrl-C: 130 (README: "Exit codes")
+            rc = 130 if isinstance(exc, KeyboardInterrupt) else 2 if isinstance(
+                exc, ValueError) else 1
+            msg = "interrupted (Ctrl-C)" if rc == 130 else str(exc)
             for wmsg in caught:
                 print(f"tibpm calibrate: warning: {wmsg.message}", file=sys.stderr)
             caught.clear()

@@ -206,6 +206,7 @@ class _Rows:
         self.gp: list[float] = []
         self.gpp: list[float] = []
         self.bad: list[str] = []
+        self.where: list[str] = []
 
     def bad_row(self, where: str, why: str) -> None:
         msg = f"{self.path}: {where}: {why}"
@@ -220,6 +221,7 @@ class _Rows:
             if v <= 0:
                 return self.bad_row(where, f"{name} = {v!r} is not positive")
         self.w.append(values["omega"])
+        self.where.append(where)
         self.gp.append(values["G'"])
         self.gpp.append(values["G''"])
 
@@ -235,6 +237,7 @@ class _Rows:
         order = np.argsort(w, kind="stable")
         meta = dict(meta or {})
         meta["dropped"] = list(self.bad)
+        meta["rows"] = [self.where[n] for n in order]  # where each (sorted) row came from
         return RheoData(w[order], np.array(self.gp)[order], np.array(self.gpp)[order],
                         micro_macro_factor, self.path, meta)
 
@@ -306,6 +309,11 @@ def _read_table(path: str, omega_unit: str | None, modulus_unit: str | None, dro
         break
     if cols is None:
         cols = {"omega": (0, None), "storage": (1, None), "loss": (2, None)}
+        if not reptate:
+            meta["assumed"] = (
+                f"{path}: no header: columns 1-3 taken as omega [{omega_unit or 'rad/s'}], "
+                f"G' and G'' [{modulus_unit or 'Pa'}]; give a header line or --omega-unit and "
+                "--modulus-unit if that is wrong")
     where0 = f"{path}"
     wf = _omega_factor(omega_unit, where0) or _omega_factor(cols["omega"][1], where0) or 1.0
     mf_opt = _modulus_factor(modulus_unit, where0)

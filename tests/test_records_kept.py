@@ -1,0 +1,219 @@
+"""Records are never lost or falsely claimed (issue 17), and they rerun (issue 12).
+
+Output place checked before Taichi starts; a failed write goes to a fallback file; a run that
+stops early (instability in the β run, Ctrl-C) keeps a record marked partial and the CLI names
+it; a record is named after the scene file run and says scene and runner; the scene TOML in a
+record reads back and ``--from-record`` reruns it to the same numbers."""
+
+import json
+import math
+import tomllib
+
+import numpy as np
+import pytest
+
+# the smallest rheometer that runs in a second once compiled
+SMALL_RHEOMETER = ["packing.cells=[3, 3, 3]", "run.omega=[10.0]", "run.periods=2.0",
+                   "run.skip_periods=1.0", "run.samples_per_period=16"]
+
+
+def _no_run(monkeypatch):
+    """Make any scene run fail loudly: the checks under test must come first."""
+    from tibpm.scenes import free_vibration
+
+    def refuse(*a, **k):
+        raise AssertionError("the run started before the output was checked")
+
+    monkeypatch.setattr(free_vibration, "run", refuse)
+
+
+@pytest.mark.parametrize("kind", ["proc", "file", "under_file"])
+def test_bad_output_place_refused_before_the_run(tmp_path, capsys, monkeypatch, kind):
+    from tibpm.cli import main
+
+    _no_run(monkeypatch)
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    out = {"proc": "/proc/nope", "file": str(afile), "under_file": str(afile / "sub")}[kind]
+    rc = main(["scene", "run", "free_vibration", "--out", out])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert out in err and "Traceback" not in err
+
+
+def test_output_folder_created_before_the_run(tmp_path, monkeypatch, capsys):
+    from tibpm.cli import main
+    from tibpm.scenes import free_vibration
+
+    seen = {}
+
+    def fake_run(scene, out_dir, progress=True):
+        seen["exists"] = (tmp_path / "new" / "deeper").is_dir()
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(free_vibration, "run", fake_run)
+    rc = main(["scene", "run", "free_vibration", "--out", str(tmp_path / "new" / "deeper")])
+    assert seen["exists"] and rc == 130
+    assert "interrupted" in capsys.readouterr().err
+
+
+def _tiny_dataset():
+    import xarray as xr
+
+    return xr.Dataset({"a": ("x", np.arange(3.0))}, attrs={"status": "complete"})
+
+
+def test_failed_write_goes_to_a_fallback_file(tmp_path, capsys, monkeypatch):
+    import xarray as xr
+
+    from tibpm import record
+
+    real = record._write_atomic
+
+    def flaky(ds, path):
+        if path.parent == tmp_path:
+            raise OSError(28, "No space left on device")
+        return real(ds, path)
+
+    monkeypatch.setattr(record, "_write_atomic", flaky)
+    path = record.write_record(_tiny_dataset(), tmp_path / "r.nc")
+    err = capsys.readouterr().err
+    assert path.parent != tmp_path and path.exists()
+    assert str(path) in err and "r.nc" in err
+    with xr.open_dataset(path) as ds:
+        np.testing.assert_array_equal(ds.a.values, [0.0, 1.0, 2.0])
+    path.unlink()
+
+
+def test_kept_record_on_ctrl_c_is_partial_and_named(tmp_path):
+    import xarray as xr
+
+    from tibpm.record import KeptRecord
+
+    def build(status):
+        ds = _tiny_dataset()
+        ds.attrs.update(status=status, partial=int(status != "complete"))
+        return ds
+
+    with pytest.raises(KeyboardInterrupt) as err:
+        with KeptRecord(tmp_path / "k.nc", build):
+            raise KeyboardInterrupt
+    assert err.value.record_path == tmp_path / "k.nc"
+    with xr.open_dataset(tmp_path / "k.nc") as ds:
+        assert ds.attrs["status"].startswith("interrupted") and ds.attrs["partial"] == 1
+
+
+def test_safety_factor_above_one_warned_at_describe(capsys):
+    from tibpm.cli import main
+
+    assert main(["scene", "describe", "oscillatory_shear", "--set",
+                 "time.safety_factor=10"]) == 0
+    out = capsys.readouterr().out
+    assert "warning: time.safety_factor = 10 > 1" in out
+    assert main(["scene", "describe", "oscillatory_shear"]) == 0
+    assert "warning" not in capsys.readouterr().out
+
+
+def test_beta_run_instability_keeps_the_record_and_names_the_keys(taichi, tmp_path, capsys):
+    import xarray as xr
+
+    from tibpm.cli import main
+
+    out = tmp_path / "sf10"
+    rc = main(["scene", "run", "oscillatory_shear", "--quiet", "--out", str(out),
+               "--set", "time.safety_factor=10"] + [a for s in SMALL_RHEOMETER
+                                                     for a in ("--set", s)])
+    err = capsys.readouterr().err
+    assert rc == 3, err
+    path = out / "oscillatory_shear.nc"
+    assert path.exists(), "the record the CLI names was not written"
+    assert str(path) in err and "Traceback" not in err
+    assert "time.safety_factor (now 10" in err and "run.quasi_static_ratio (now 20" in err
+    with xr.open_dataset(path) as ds:
+        assert ds.attrs["partial"] == 1
+        assert ds.attrs["status"].startswith("unstable: in the elastic β run")
+        assert math.isnan(float(ds.micro_macro_factor)) and ds.sizes["omega"] == 0
+    # analyze says it is partial, without a traceback
+    assert main(["analyze", str(path)]) == 0
+    assert "PARTIAL record" in capsys.readouterr().out
+
+
+def test_record_named_after_the_scene_file_and_says_its_runner(taichi, tmp_path, capsys):
+    import xarray as xr
+
+    from tibpm.cli import main
+
+    scene = tmp_path / "my_vibration.toml"
+    scene.write_text('scene = "free_vibration"\n[run]\nduration = 0.0005\nsamples = 10\n')
+    rc = main(["scene", "run", str(scene), "--quiet", "--out", str(tmp_path / "o")])
+    assert rc == 0, capsys.readouterr().err
+    assert not (tmp_path / "o" / "free_vibration.nc").exists()
+    with xr.open_dataset(tmp_path / "o" / "my_vibration.nc") as ds:
+        assert ds.attrs["scene_name"] == "my_vibration"
+        assert ds.attrs["scene_runner"] == "free_vibration"
+        assert ds.attrs["status"] == "complete" and ds.attrs["partial"] == 0
+
+
+def test_scene_toml_in_a_record_reads_back_and_reruns_to_the_same_numbers(taichi, tmp_path,
+                                                                         capsys):
+    import xarray as xr
+
+    from tibpm.cli import main
+
+    first = tmp_path / "first"
+    sets = ["--set", "run.duration=0.001", "--set", "run.samples=20", "--set",
+            "run.stretch=0.02"]
+    assert main(["scene", "run", "free_vibration", "--quiet", "--out", str(first)] + sets) == 0
+    rec = first / "free_vibration.nc"
+    with xr.open_dataset(rec) as ds:
+        a = ds.load()
+    doc = tomllib.loads(a.attrs["scene_toml"])          # valid TOML, newlines escaped
+    assert doc["scene"] == "free_vibration" and doc["run"]["stretch"] == 0.02
+    json.loads(a.attrs["law_parameters"])               # strict JSON
+    again = tmp_path / "again"
+    assert main(["scene", "run", "--from-record", str(rec), "--quiet", "--out",
+                 str(again)]) == 0, capsys.readouterr().err
+    with xr.open_dataset(again / "free_vibration.nc") as ds:
+        b = ds.load()
+    assert a.sizes["time"] == b.sizes["time"] > 10
+    np.testing.assert_array_equal(a.kinetic_energy.values, b.kinetic_energy.values)
+    np.testing.assert_array_equal(a.mean_bond_strain.values, b.mean_bond_strain.values)
+    assert b.attrs["scene_toml"] == a.attrs["scene_toml"]
+    # rerun into the record's own folder: the original is kept, the rerun named apart
+    assert main(["scene", "run", "--from-record", str(rec), "--quiet", "--out",
+                 str(first)]) == 0
+    assert (first / "free_vibration_rerun.nc").exists()
+    with xr.open_dataset(rec) as ds:
+        np.testing.assert_array_equal(ds.kinetic_energy.values, a.kinetic_energy.values)
+
+
+def test_multiline_description_and_inf_survive_the_record_text():
+    from tibpm.scene import load_scene
+
+    sc = load_scene("size_convergence")              # multi-line description, mu_m = inf
+    doc = tomllib.loads(sc.to_toml())
+    assert doc["description"] == sc.description and "\n" in doc["description"]
+    assert doc["law"]["mu_m"] == math.inf
+
+
+def test_law_parameters_attribute_is_strict_json_and_reads_back():
+    import xarray as xr
+
+    from tibpm.analysis.records import law_parameters
+    from tibpm.record import provenance
+    from tibpm.scene import load_scene
+
+    sc = load_scene("size_convergence")
+    attrs = provenance(sc)
+    text = attrs["law_parameters"]
+    assert "Infinity" not in text
+    json.loads(text, parse_constant=lambda c: pytest.fail(f"not JSON: {c}"))
+    params = law_parameters(xr.Dataset(attrs=attrs))
+    assert params["mu_m"] == math.inf and params["k_m"] == 13600.0
+
+
+def test_f32_is_refused_not_recorded_falsely():
+    from tibpm.runtime import init_taichi
+
+    with pytest.raises(ValueError, match="f32 is refused"):
+        init_taichi(precision="f32")
