@@ -1,0 +1,45 @@
+"""Imports run one way between the scene loader and the scene runners (issue 12): the runners
+(``tibpm/scenes/*.py``) never import the loader ``tibpm.scene`` nor one another; what the plate
+scenes share lives in ``tibpm/scenes/rheometer.py`` and ``common.py``."""
+
+import ast
+from pathlib import Path
+
+import tibpm
+
+SCENES = Path(tibpm.__file__).parent / "scenes"
+
+
+def _imported_modules(path: Path) -> set[str]:
+    """Absolute names of the tibpm modules that ``path`` imports (relative imports resolved)."""
+    tree = ast.parse(path.read_text("utf-8"))
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            base = ["tibpm", "scenes"][: 2 - node.level + 1] if node.level else []
+            mod = ".".join(base + ([node.module] if node.module else []))
+            out.add(mod)
+            out.update(f"{mod}.{a.name}" for a in node.names)
+        elif isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+    return out
+
+
+def test_runners_import_neither_the_loader_nor_one_another():
+    from tibpm.scenes import RUNNERS
+
+    runners = {f"tibpm.scenes.{name}" for name in RUNNERS}
+    for path in sorted(SCENES.glob("*.py")):
+        if path.name == "__init__.py":
+            continue
+        mods = _imported_modules(path)
+        assert "tibpm.scene" not in mods, f"{path.name} imports the loader tibpm.scene"
+        others = (mods & runners) - {f"tibpm.scenes.{path.stem}"}
+        assert not others, f"{path.name} imports the runner(s) {sorted(others)}"
+
+
+def test_the_check_sees_a_runner_import(tmp_path):
+    bad = tmp_path / "x.py"
+    bad.write_text("from .oscillatory_shear import Rheometer\nfrom ..scene import Scene\n")
+    mods = _imported_modules(bad)
+    assert "tibpm.scenes.oscillatory_shear" in mods and "tibpm.scene" in mods
