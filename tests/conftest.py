@@ -12,3 +12,49 @@ def taichi():
     import taichi as ti
 
     return ti
+
+
+# ----------------------------------------------------------------------------- progress
+# Taichi compiles each kernel on first use (5-60 s each; about 5 min for the suite with an empty
+# cache). So that a long compile is not mistaken for a hang, a test still running after
+# PROGRESS_EVERY_S seconds says so on the terminal, and again every PROGRESS_EVERY_S seconds.
+PROGRESS_EVERY_S = 20.0
+
+
+def _say(config, line: str):
+    """Write a line on the terminal past pytest's output capture (its saved stdout), else to
+    sys.stdout (under -s)."""
+    import os
+    import sys
+
+    capman = config.pluginmanager.get_plugin("capturemanager")
+    fd = getattr(getattr(getattr(capman, "_global_capturing", None), "out", None),
+                 "targetfd_save", None)
+    if isinstance(fd, int):
+        os.write(fd, (line + "\n").encode())
+    else:
+        sys.stdout.write(line + "\n")
+        sys.stdout.flush()
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_call(item):
+    import threading
+    import time
+
+    done = threading.Event()
+    start = time.perf_counter()
+
+    def tell():
+        while not done.wait(PROGRESS_EVERY_S):
+            _say(item.config, f"\n  ... {item.nodeid} still running after "
+                              f"{time.perf_counter() - start:.0f} s (Taichi compiling kernels "
+                              "on first use, or a long run)")
+
+    thread = threading.Thread(target=tell, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        done.set()
+        thread.join()
