@@ -2,24 +2,29 @@
 
 Three sources, chosen from the file name (or ``fmt=``):
 
-* a table (``.csv``, ``.tsv``, ``.txt``, ``.dat``, anything else): a header line naming the
-  columns, then rows.  Columns are found by name: ``omega``/``w``/``ω`` (rad/s) or
-  ``f``/``freq``/``frequency`` (Hz), ``G'``/``Gp``/``storage`` and ``G''``/``Gpp``/``loss``;
-  other columns are ignored.  Units come from the header, in brackets or parentheses or as a
-  suffix (``omega [rad/s], G' [kPa], G'' [kPa]``, ``freq_Hz``, ``G'_MPa``), or from the
-  ``omega_unit``/``modulus_unit`` options, which override the header.  Without a header the
-  first three columns are ω, G', G'' (rad/s and Pa unless the options say otherwise).
-  Separators: comma, semicolon, tab or whitespace; lines starting with ``#``, ``%`` or ``!``
-  are comments (a commented header line just above the data is used as the header).
-* RepTate ``.tts`` / ``.osc``: a parameter line ``key=value;...`` first, then ω [rad/s],
-  G' [Pa], G'' [Pa] in the first three columns (further columns ignored).
+* a table (``.csv``, ``.tsv``, ``.txt``, ``.dat``, anything else), as instrument software
+  exports it: one or several blocks (TA TRIOS ``[step]`` sections, Anton Paar RheoCompass
+  intervals), each a header line naming the columns, optionally a units row under it
+  (``rad/s  Pa  Pa`` or ``[1/s]  [Pa]``), then rows; title and metadata lines between blocks
+  are skipped. Columns are found by name and unit (:mod:`tibpm.analysis.rheocolumns`): ω or
+  f (Hz), and G′, G″, or |G*| with the phase angle or tan δ, or η′, η″; other columns are
+  ignored. Units come from the header (``G' [kPa]``, ``freq_Hz``), the units row, or the
+  ``omega_unit``/``modulus_unit`` options, which override both. Without a header the first
+  three columns are ω, G', G'' (rad/s and Pa unless the options say otherwise; ``meta
+  ["assumed"]`` says so). Separators: semicolon, tab, comma or whitespace (decimal commas
+  where the comma is not the separator); text in UTF-8, UTF-16 or latin-1; lines starting
+  with ``#``, ``%`` or ``!`` are comments (a commented header line just above the data is used
+  as the header).
+* RepTate ``.tts`` / ``.osc``: a parameter line ``key=value;...`` first, then a table as above
+  (without a header: ω [rad/s], G' [Pa], G'' [Pa] in the first three columns).
 * ``.nc``: a record of the tibpm rheometer scene, an xarray Dataset with coordinate ``omega``
   [rad/s] and variables ``storage_modulus`` and ``loss_modulus`` [Pa] (a ``units`` attribute is
   honoured), and optionally a scalar ``micro_macro_factor`` (variable or global attribute).
 
 Rows are sorted by ω.  A row that is non-numeric, incomplete, non-finite or non-positive is an
 error naming the file and line (record index for netCDF), unless ``drop_bad=True``: then it is
-dropped with one ``UserWarning`` listing the dropped lines.
+dropped with one ``UserWarning`` listing the dropped lines. ``meta["rows"]`` says where each
+row came from, ``meta["blocks"]`` the blocks read.
 """
 
 from __future__ import annotations
@@ -33,22 +38,14 @@ from typing import Any
 
 import numpy as np
 
+from .rheocolumns import (MODULUS_UNITS, OMEGA_UNITS, Columns, RheoDataError,
+                          expected_header, modulus_factor, omega_factor, parse_header,
+                          read_units_row)
+
 __all__ = ["RheoData", "RheoDataError", "read_rheo", "read_micro_macro_factor",
            "OMEGA_UNITS", "MODULUS_UNITS"]
 
-#: factor to rad/s
-OMEGA_UNITS = {"rad/s": 1.0, "hz": 2.0 * math.pi}
-_OMEGA_ALIASES = {"rad/s": "rad/s", "rad_s": "rad/s", "rads": "rad/s", "radps": "rad/s",
-                  "rad.s-1": "rad/s", "rad s-1": "rad/s", "rad/sec": "rad/s", "1/s": "rad/s",
-                  "s-1": "rad/s", "s^-1": "rad/s", "hz": "hz"}
-#: factor to Pa
-MODULUS_UNITS = {"pa": 1.0, "kpa": 1e3, "mpa": 1e6, "gpa": 1e9}
-
 _COMMENT = ("#", "%", "!")
-
-
-class RheoDataError(ValueError):
-    """Rheometer data that cannot be read: the message names the file and the line."""
 
 
 @dataclass
@@ -71,65 +68,10 @@ class RheoData:
         return int(self.omega.size)
 
 
-# --------------------------------------------------------------------------- units
-
-def _omega_factor(unit: str | None, where: str) -> float | None:
-    if unit is None:
-        return None
-    u = unit.strip().lower().replace("·", " ").replace("⁻¹", "-1")
-    if u in _OMEGA_ALIASES:
-        return OMEGA_UNITS[_OMEGA_ALIASES[u]]
-    raise RheoDataError(f"{where}: unknown frequency unit {unit!r}; use rad/s or Hz")
-
-
-def _modulus_factor(unit: str | None, where: str) -> float | None:
-    if unit is None:
-        return None
-    u = unit.strip()
-    if u == "mPa":
-        return 1e-3
-    if u.lower() in MODULUS_UNITS:
-        return MODULUS_UNITS[u.lower()]
-    raise RheoDataError(f"{where}: unknown modulus unit {unit!r}; use Pa, kPa, MPa or GPa")
-
-
-_KNOWN_SUFFIX_UNITS = sorted(list(_OMEGA_ALIASES) + list(MODULUS_UNITS), key=len, reverse=True)
-
-
-def _split_label(label: str) -> tuple[str, str | None]:
-    """'G'' [kPa]' -> ("G''", 'kPa'); 'freq_Hz' -> ('freq', 'Hz')."""
-    s = label.strip()
-    m = re.match(r"^(.*?)\s*[\[\(]\s*([^\]\)]*?)\s*[\]\)]\s*$", s)
-    if m:
-        return m.group(1).strip(), m.group(2) or None
-    low = s.lower()
-    for u in _KNOWN_SUFFIX_UNITS:
-        for sep in ("_", " ", "/"):
-            if low.endswith(sep + u) and len(low) > len(u) + 1:
-                return s[: -len(u) - 1].strip(), s[-len(u):]
-    return s, None
-
-
-def _kind(name: str) -> str | None:
-    n = name.lower().replace("′", "'").replace("″", "''").replace('"', "''").replace("’", "'")
-    n = re.sub(r"[\s_\-\.]", "", n)
-    if n in ("g''", "gpp", "g2", "gloss", "loss", "lossmodulus", "gdoubleprime") \
-            or n.startswith("lossmod"):
-        return "loss"
-    if n in ("g'", "gp", "g1", "gstorage", "storage", "storagemodulus", "gprime") \
-            or n.startswith("storagemod"):
-        return "storage"
-    if n in ("omega", "w", "ω", "angularfrequency", "angfreq", "angularfreq", "omegarad"):
-        return "omega"
-    if n in ("f", "freq", "frequency", "nu"):
-        return "freq"
-    return None
-
-
 # --------------------------------------------------------------------------- tables
 
 def _delimiter(line: str) -> str | None:
-    for d in (";", ",", "\t"):  # ';' first: '1,5;2,5' is semicolon-separated, decimal comma
+    for d in (";", "\t", ","):  # ';' and tab first: '1,5;2,5' has decimal commas
         if d in line:
             return d
     return None  # whitespace
@@ -161,40 +103,6 @@ def _to_float(s: str, decimal_comma: bool) -> float:
         if decimal_comma and "," in s:
             return float(s.replace(",", "."))
         raise
-
-
-def _is_numeric_line(line: str) -> bool:
-    fields = _split(line, _delimiter(line))
-    try:
-        [float(f) for f in fields if f]
-    except ValueError:
-        return False
-    return bool(fields)
-
-
-def _parse_header(fields: list[str], where: str) -> dict[str, tuple[int, str | None]] | None:
-    cols: dict[str, tuple[int, str | None]] = {}
-    for i, label in enumerate(fields):
-        name, unit = _split_label(label)
-        kind = _kind(name)
-        if kind is None:
-            continue
-        if kind == "freq" and unit is not None and _omega_factor(unit, where) == 1.0:
-            kind = "omega"  # 'frequency [rad/s]' is an angular frequency
-        key = "omega" if kind in ("omega", "freq") else kind
-        if key in cols:
-            raise RheoDataError(f"{where}: two columns for {key} in the header: "
-                                f"{fields[cols[key][0]]!r} and {label!r}")
-        if kind == "freq" and unit is None:
-            unit = "Hz"
-        cols[key] = (i, unit)
-    if not cols:
-        return None
-    missing = [k for k in ("omega", "storage", "loss") if k not in cols]
-    if missing:
-        raise RheoDataError(f"{where}: header {fields!r} has no column for {', '.join(missing)} "
-                            "(expected omega [rad/s] or freq [Hz], G', G'')")
-    return cols
 
 
 class _Rows:
@@ -243,18 +151,61 @@ class _Rows:
 
 
 def _read_lines(path: str) -> list[str]:
+    """The file's lines: UTF-8 (with or without a BOM), UTF-16 (with a BOM, or NUL bytes in
+    the text) or latin-1 (any other bytes)."""
     try:
-        with open(path, "r", encoding="utf-8-sig", errors="strict") as fh:
-            return fh.read().splitlines()
-    except UnicodeDecodeError:
-        with open(path, "r", encoding="latin-1") as fh:
-            return fh.read().splitlines()
+        with open(path, "rb") as fh:
+            raw = fh.read()
     except OSError as exc:
         raise RheoDataError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
+            text = raw.decode("utf-16")
+        elif b"\x00" in raw[:200]:
+            text = raw.decode("utf-16-le" if raw[1:2] == b"\x00" else "utf-16-be")
+        else:
+            try:
+                text = raw.decode("utf-8-sig")
+            except UnicodeDecodeError:
+                text = raw.decode("latin-1")
+    except UnicodeDecodeError as exc:
+        raise RheoDataError(f"{path}: not UTF-8, UTF-16 or latin-1 text ({exc})") from None
+    return text.splitlines()
+
+
+_LABEL = {"omega": "omega", "storage": "G'", "loss": "G''", "complex": "|G*|",
+          "phase": "phase angle", "tan": "tan δ", "eta1": "η'", "eta2": "η''"}
+
+
+def _number(s: str, decimal_comma: bool) -> float | None:
+    """The number in a field, or None (decimal commas where the comma is not the separator)."""
+    try:
+        return _to_float(s.strip(), decimal_comma)
+    except ValueError:
+        return None
+
+
+class _Block:
+    """One measurement block: its columns and their factors to SI."""
+
+    def __init__(self, cols: Columns, line: int):
+        self.cols, self.line, self.rows, self.factors = cols, line, 0, None
+
+    def start(self, path, omega_unit, modulus_unit):
+        """Fix the factors to SI at the block's first row (after its units row)."""
+        if self.factors is not None:
+            return
+        self.factors = self.cols.factors(omega_unit, modulus_unit)
+        for kind, header in self.cols.factors(None, None).items():
+            if self.cols.unit.get(kind) is not None and header != self.factors[kind]:
+                option = omega_unit if kind == "omega" else modulus_unit
+                warnings.warn(f"{path}: header says {kind} in {self.cols.unit[kind]!r}, option "
+                              f"says {option!r}: using the option", UserWarning, stacklevel=5)
 
 
 def _read_table(path: str, omega_unit: str | None, modulus_unit: str | None, drop_bad: bool,
                 reptate: bool) -> RheoData:
+    """Rows of every block of a text table; see the module docstring."""
     lines = _read_lines(path)
     rows = _Rows(path, drop_bad)
     meta: dict[str, Any] = {}
@@ -268,94 +219,92 @@ def _read_table(path: str, omega_unit: str | None, modulus_unit: str | None, dro
         if "=" not in first:
             raise RheoDataError(f"{path}: line {start + 1}: a RepTate file starts with a "
                                 f"parameter line 'key=value;...', got {first[:60]!r}")
-        for item in first.split(";"):
-            if "=" in item:
-                k, v = item.split("=", 1)
-                meta[k.strip()] = v.strip()
-        meta = {"reptate_parameters": meta}
+        meta["reptate_parameters"] = {k.strip(): v.strip() for k, v in
+                                      (item.split("=", 1) for item in first.split(";")
+                                       if "=" in item)}
         start += 1
-    # find the header (or the first data line)
-    cols = None
-    header_delim = "unset"
+    blocks: list[_Block] = []
+    block = None
     last_comment = None
-    i = start
-    while i < len(lines):
-        s = lines[i].strip()
+    last_text = None  # (line number, fields) of the last text line before any block
+    j = start
+    while j < len(lines):
+        line = lines[j]
+        s = line.strip()
+        j += 1
         if not s:
-            i += 1
             continue
         if s.startswith(_COMMENT):
             last_comment = s.lstrip("#%! \t")
-            i += 1
             continue
-        if _is_numeric_line(s):
-            if last_comment and not _is_numeric_line(last_comment):
-                try:
-                    cols = _parse_header(_split_header(last_comment, _delimiter(last_comment)),
-                                         f"{path}: line {i}")
-                except RheoDataError:
-                    cols = None
-        else:
-            delim = _delimiter(s)
-            fields = _split_header(s, delim)
-            cols = _parse_header(fields, f"{path}: line {i + 1}")
-            if cols is None and not reptate:
-                raise RheoDataError(
-                    f"{path}: line {i + 1}: header {s[:80]!r} names no known column "
-                    "(expected omega [rad/s] or freq [Hz], G', G'')")
-            meta["header"] = fields
-            header_delim = delim
-            i += 1
-        break
-    if cols is None:
-        cols = {"omega": (0, None), "storage": (1, None), "loss": (2, None)}
-        if not reptate:
-            meta["assumed"] = (
-                f"{path}: no header: columns 1-3 taken as omega [{omega_unit or 'rad/s'}], "
-                f"G' and G'' [{modulus_unit or 'Pa'}]; give a header line or --omega-unit and "
-                "--modulus-unit if that is wrong")
-    where0 = f"{path}"
-    wf = _omega_factor(omega_unit, where0) or _omega_factor(cols["omega"][1], where0) or 1.0
-    mf_opt = _modulus_factor(modulus_unit, where0)
-    gpf = mf_opt or _modulus_factor(cols["storage"][1], where0) or 1.0
-    gppf = mf_opt or _modulus_factor(cols["loss"][1], where0) or 1.0
-    for name, (_, unit) in cols.items():
-        opt = omega_unit if name == "omega" else modulus_unit
-        if unit is not None and opt is not None:
-            f_hdr = (_omega_factor if name == "omega" else _modulus_factor)(unit, where0)
-            f_opt = (_omega_factor if name == "omega" else _modulus_factor)(opt, where0)
-            if f_hdr != f_opt:
-                warnings.warn(f"{path}: header says {name} in {unit!r}, option says {opt!r}: "
-                              "using the option", UserWarning, stacklevel=3)
-    meta["units_factor"] = {"omega": wf, "storage": gpf, "loss": gppf}
-    need = max(c[0] for c in cols.values()) + 1
-    delim = None if header_delim == "unset" else header_delim
-    for j in range(i, len(lines)):
-        s = lines[j].strip()
-        where = f"line {j + 1}"
-        if not s or s.startswith(_COMMENT):
+        delim = _delimiter(line)
+        fields = _split(line, delim)
+        omega_at = block.cols.index["omega"] if block else 0
+        is_data = omega_at < len(fields) and _number(fields[omega_at], delim != ",") is not None
+        if block is None and is_data:
+            is_data = all(_number(f, delim != ",") is not None for f in fields if f)
+        if not is_data:
+            cols = parse_header(_split_header(line, delim), f"{path}: line {j}")
+            if cols is not None:
+                block = _Block(cols, j)
+                blocks.append(block)
+                k = j
+                while k < len(lines) and not lines[k].strip():
+                    k += 1
+                below = _split(lines[k], delim) if k < len(lines) else []
+                omega_cell = below[cols.index["omega"]] if cols.index["omega"] < len(below) \
+                    else ""
+                if below and _number(omega_cell, delim != ",") is None \
+                        and read_units_row(cols, below, f"{path}: line {k + 1}"):
+                    j = k + 1
+            elif block is None:
+                last_text = (j, fields)
             continue
-        if delim is None:
-            delim = _delimiter(s)
-        fields = _split(s, delim)
-        if len(fields) < need:
-            rows.bad_row(where, f"{len(fields)} column(s), need {need}: {s[:60]!r}")
-            continue
-        vals = {}
-        problem = None
-        for name, key, fac in (("omega", "omega", wf), ("G'", "storage", gpf),
-                               ("G''", "loss", gppf)):
-            raw = fields[cols[key][0]]
-            try:
-                vals[name] = _to_float(raw, delim == ";") * fac
-            except ValueError:
-                problem = f"non-numeric {name} value {raw!r}"
-                break
-        if problem is not None:
-            rows.bad_row(where, problem)
-            continue
-        rows.add(where, vals)
+        if block is None:  # data with no header: a commented header, else ω, G′, G″ in 1-3
+            cols = None
+            if last_comment:
+                cols = parse_header(_split_header(last_comment, _delimiter(last_comment)),
+                                    f"{path}: line {j - 1}")
+            if cols is None and last_text is not None and len(last_text[1]) == len(fields) \
+                    and not reptate:
+                raise RheoDataError(f"{path}: line {last_text[0]}: header "
+                                    f"{' '.join(last_text[1])[:80]!r} names no known column "
+                                    f"(expected {expected_header()})")
+            if cols is None:
+                cols = Columns(index={"omega": 0, "storage": 1, "loss": 2},
+                               unit={"omega": None, "storage": None, "loss": None},
+                               pair=("storage", "loss"), where=path)
+                if not reptate:
+                    meta["assumed"] = (
+                        f"{path}: no header: columns 1-3 taken as omega "
+                        f"[{omega_unit or 'rad/s'}], G' and G'' [{modulus_unit or 'Pa'}]; give "
+                        "a header line or --omega-unit and --modulus-unit if that is wrong")
+            block = _Block(cols, j)
+            blocks.append(block)
+        block.start(path, omega_unit, modulus_unit)
+        _add_row(rows, block, fields, delim, f"line {j}")
+    meta["blocks"] = [{"line": b.line, "rows": b.rows, "columns": list(b.cols.pair)}
+                      for b in blocks]
+    if blocks:
+        meta["units_factor"] = blocks[0].factors
     return rows.finish(None, meta)
+
+
+def _add_row(rows: _Rows, block: _Block, fields: list[str], delim, where: str):
+    cols = block.cols
+    if len(fields) < cols.need:
+        return rows.bad_row(where, f"{len(fields)} column(s), need {cols.need}: "
+                                   f"{' '.join(fields)[:60]!r}")
+    values = {}
+    for kind in ("omega",) + cols.pair:
+        raw = fields[cols.index[kind]]
+        v = _number(raw, delim != ",")
+        if v is None:
+            return rows.bad_row(where, f"non-numeric {_LABEL[kind]} value {raw!r}")
+        values[kind] = v * block.factors[kind]
+    w, gp, gpp = cols.moduli(values)
+    block.rows += 1
+    rows.add(where, {"omega": w, "G'": gp, "G''": gpp})
 
 
 # --------------------------------------------------------------------------- netCDF
@@ -377,7 +326,7 @@ def _factor_from_attrs(var, kind: str, path: str) -> float:
     unit = var.attrs.get("units")
     if unit is None:
         return 1.0
-    f = (_omega_factor if kind == "omega" else _modulus_factor)(str(unit), f"{path}: {var.name}")
+    f = (omega_factor if kind == "omega" else modulus_factor)(str(unit), f"{path}: {var.name}")
     return float(f)
 
 
@@ -413,10 +362,10 @@ def _read_netcdf(path: str, omega_unit, modulus_unit, drop_bad: bool) -> RheoDat
         if not (w.size == gp.size == gpp.size):
             raise RheoDataError(f"{path}: omega, storage_modulus, loss_modulus sizes differ: "
                                 f"{w.size}, {gp.size}, {gpp.size}")
-        wf = _omega_factor(omega_unit, path) or _factor_from_attrs(ds["omega"], "omega", path)
-        gpf = _modulus_factor(modulus_unit, path) or _factor_from_attrs(ds["storage_modulus"],
+        wf = omega_factor(omega_unit, path) or _factor_from_attrs(ds["omega"], "omega", path)
+        gpf = modulus_factor(modulus_unit, path) or _factor_from_attrs(ds["storage_modulus"],
                                                                         "modulus", path)
-        gppf = _modulus_factor(modulus_unit, path) or _factor_from_attrs(ds["loss_modulus"],
+        gppf = modulus_factor(modulus_unit, path) or _factor_from_attrs(ds["loss_modulus"],
                                                                          "modulus", path)
         beta = _beta_from_dataset(ds, path)
         meta = {"attrs": dict(ds.attrs)}
