@@ -37,19 +37,59 @@ class RheoDataError(ValueError):
     """Rheometer data that cannot be read: the message names the file and the line."""
 
 
-#: factor to rad/s
+#: factor to SI of each unit, per quantity (spaces and · are ignored; a unit not matched
+#: exactly is matched ignoring case, the first listed winning: "mpa" is MPa, only "mPa" milli)
+UNITS = {
+    "frequency": {"rad/s": 1.0, "rad_s": 1.0, "rads": 1.0, "radps": 1.0, "rad.s-1": 1.0,
+                  "rads-1": 1.0, "rad/sec": 1.0, "1/s": 1.0, "s-1": 1.0, "s^-1": 1.0,
+                  "Hz": 2.0 * math.pi},
+    "modulus": {"Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "GPa": 1e9, "mPa": 1e-3},
+    "viscosity": {"Pas": 1.0, "Pa.s": 1.0, "kPas": 1e3, "kPa.s": 1e3, "mPas": 1e-3,
+                  "mPa.s": 1e-3},
+    "angle": {"°": math.pi / 180, "deg": math.pi / 180, "degree": math.pi / 180,
+              "degrees": math.pi / 180, "rad": 1.0},
+    "dimensionless": {"": 1.0, "1": 1.0, "-": 1.0, "–": 1.0, "()": 1.0},
+    "time": {"s": 1.0, "ms": 1e-3, "min": 60.0, "h": 3600.0},
+    "compliance": {"1/Pa": 1.0, "Pa-1": 1.0, "1/kPa": 1e-3, "kPa-1": 1e-3, "1/MPa": 1e-6,
+                   "MPa-1": 1e-6, "1/GPa": 1e-9, "GPa-1": 1e-9},
+    "force": {"N": 1.0, "mN": 1e-3, "kN": 1e3},
+    "length": {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "µm": 1e-6, "um": 1e-6},
+}
+_HINT = {"frequency": "rad/s or Hz", "modulus": "Pa, kPa, MPa or GPa",
+         "viscosity": "Pa·s, mPa·s or kPa·s", "angle": "° (deg) or rad",
+         "dimensionless": "none (dimensionless)", "time": "s, ms, min or h",
+         "compliance": "1/Pa, 1/kPa, 1/MPa or 1/GPa", "force": "N, mN or kN",
+         "length": "m, mm, cm or µm"}
+#: factor to rad/s, factor to Pa (the common ones, by their usual names)
 OMEGA_UNITS = {"rad/s": 1.0, "hz": 2.0 * math.pi}
-_OMEGA_ALIASES = {"rad/s": "rad/s", "rad_s": "rad/s", "rads": "rad/s", "radps": "rad/s",
-                  "rad.s-1": "rad/s", "rad s-1": "rad/s", "rad/sec": "rad/s", "1/s": "rad/s",
-                  "s-1": "rad/s", "s^-1": "rad/s", "hz": "hz"}
-#: factor to Pa
 MODULUS_UNITS = {"pa": 1.0, "kpa": 1e3, "mpa": 1e6, "gpa": 1e9}
-#: factor to Pa·s (keys: lower case, no separator between Pa and s)
-_VISCOSITY_UNITS = {"pas": 1.0, "mpas": 1e-3, "kpas": 1e3}
-#: factor to rad
-_ANGLE_UNITS = {"°": math.pi / 180, "deg": math.pi / 180, "degree": math.pi / 180,
-                "degrees": math.pi / 180, "rad": 1.0}
-_DIMENSIONLESS = {"", "1", "-", "–", "()"}
+
+
+def unit_factor(quantity: str, unit: str | None, where: str) -> float | None:
+    """Factor to SI of ``unit`` for ``quantity`` (a key of :data:`UNITS`); None when no unit
+    is given. Raises :class:`RheoDataError` naming ``where`` and the units known."""
+    if unit is None:
+        return None
+    table = UNITS[quantity]
+    u = re.sub(r"[\s·⋅*]", "", unit.strip()).replace("⁻¹", "-1")
+    if u in table:
+        return table[u]
+    for key, factor in table.items():
+        if key.lower() == u.lower():
+            return factor
+    what = "tan δ" if quantity == "dimensionless" else quantity
+    raise RheoDataError(f"{where}: unknown {what} unit {unit!r}; use {_HINT[quantity]}")
+
+
+def omega_factor(unit: str | None, where: str) -> float | None:
+    """Factor to rad/s of a frequency unit (None: no unit given)."""
+    return unit_factor("frequency", unit, where)
+
+
+def modulus_factor(unit: str | None, where: str) -> float | None:
+    """Factor to Pa of a modulus unit (None: no unit given; ``mPa`` is milli-, not mega-)."""
+    return unit_factor("modulus", unit, where)
+
 
 #: the pairs that give G′, G″, in order of preference
 PAIRS = (("storage", "loss"), ("complex", "phase"), ("complex", "tan"), ("eta1", "eta2"),
@@ -58,57 +98,9 @@ _EXPECTED = ("omega [rad/s] or freq [Hz], and G', G'' (or |G*| with phase angle 
              "or η', η'')")
 
 
-def omega_factor(unit: str | None, where: str) -> float | None:
-    """Factor to rad/s of a frequency unit (None: no unit given)."""
-    if unit is None:
-        return None
-    u = unit.strip().lower().replace("·", " ").replace("⁻¹", "-1")
-    if u in _OMEGA_ALIASES:
-        return OMEGA_UNITS[_OMEGA_ALIASES[u]]
-    raise RheoDataError(f"{where}: unknown frequency unit {unit!r}; use rad/s or Hz")
-
-
-def modulus_factor(unit: str | None, where: str) -> float | None:
-    """Factor to Pa of a modulus unit (None: no unit given; ``mPa`` is milli-, not mega-)."""
-    if unit is None:
-        return None
-    u = unit.strip()
-    if u == "mPa":
-        return 1e-3
-    if u.lower() in MODULUS_UNITS:
-        return MODULUS_UNITS[u.lower()]
-    raise RheoDataError(f"{where}: unknown modulus unit {unit!r}; use Pa, kPa, MPa or GPa")
-
-
-def _viscosity_factor(unit: str | None, where: str) -> float | None:
-    if unit is None:
-        return None
-    u = re.sub(r"[\s·.*⋅]", "", unit.strip())
-    if u in ("mPas", "mpas"):
-        return 1e-3
-    if u.lower() in _VISCOSITY_UNITS:
-        return _VISCOSITY_UNITS[u.lower()]
-    raise RheoDataError(f"{where}: unknown viscosity unit {unit!r}; use Pa·s, mPa·s or kPa·s")
-
-
-def _angle_factor(unit: str | None, where: str) -> float | None:
-    if unit is None:
-        return None
-    u = unit.strip().lower()
-    if u in _ANGLE_UNITS:
-        return _ANGLE_UNITS[u]
-    raise RheoDataError(f"{where}: unknown angle unit {unit!r}; use ° (deg) or rad")
-
-
-def _dimensionless(unit: str | None, where: str) -> float | None:
-    if unit is None or unit.strip() in _DIMENSIONLESS:
-        return None if unit is None else 1.0
-    raise RheoDataError(f"{where}: tan δ is dimensionless, got unit {unit!r}")
-
-
-_FACTOR = {"omega": omega_factor, "freq": omega_factor, "storage": modulus_factor,
-           "loss": modulus_factor, "complex": modulus_factor, "phase": _angle_factor,
-           "tan": _dimensionless, "eta1": _viscosity_factor, "eta2": _viscosity_factor}
+_QUANTITY = {"omega": "frequency", "freq": "frequency", "storage": "modulus", "loss": "modulus",
+             "complex": "modulus", "phase": "angle", "tan": "dimensionless",
+             "eta1": "viscosity", "eta2": "viscosity"}
 _DEFAULT_FACTOR = {"omega": 1.0, "freq": 2.0 * math.pi, "storage": 1.0, "loss": 1.0,
                    "complex": 1.0, "phase": math.pi / 180, "tan": 1.0, "eta1": 1.0, "eta2": 1.0}
 _DEFAULT_UNIT = {"omega": "rad/s", "freq": "Hz", "storage": "Pa", "loss": "Pa", "complex": "Pa",
@@ -117,16 +109,17 @@ _DEFAULT_UNIT = {"omega": "rad/s", "freq": "Hz", "storage": "Pa", "loss": "Pa", 
 
 def _is_unit(text: str) -> bool:
     """Whether ``text`` is a unit tibpm knows (of any quantity)."""
-    for f in (omega_factor, modulus_factor, _viscosity_factor, _angle_factor, _dimensionless):
+    for quantity in _QUANTITY.values():
         try:
-            f(text, "")
+            unit_factor(quantity, text, "")
             return True
         except RheoDataError:
             pass
     return False
 
 
-_KNOWN_SUFFIX_UNITS = sorted(list(_OMEGA_ALIASES) + list(MODULUS_UNITS), key=len, reverse=True)
+_KNOWN_SUFFIX_UNITS = sorted([k.lower() for k in UNITS["frequency"]] + list(MODULUS_UNITS),
+                             key=len, reverse=True)
 
 
 def split_label(label: str) -> tuple[str, str | None]:
@@ -198,9 +191,9 @@ class Columns:
             option = omega_unit if kind == "omega" else (
                 modulus_unit if kind in ("storage", "loss", "complex") else None)
             if option is not None:
-                out[kind] = _FACTOR[quantity](option, self.where)
+                out[kind] = unit_factor(_QUANTITY[quantity], option, self.where)
             elif unit is not None:
-                out[kind] = _FACTOR[quantity](unit, self.where)
+                out[kind] = unit_factor(_QUANTITY[quantity], unit, self.where)
             else:
                 out[kind] = _DEFAULT_FACTOR[quantity]
         return out
@@ -272,7 +265,7 @@ def read_units_row(cols: Columns, fields: list[str], where: str) -> bool:
         return False  # no unit at all: not a units row
     for kind in unknown:  # a units row with a unit tibpm does not know: say which
         quantity = cols.unit.get("_omega_kind", "omega") if kind == "omega" else kind
-        _FACTOR[quantity](units[kind], where)
+        unit_factor(_QUANTITY[quantity], units[kind], where)
     for kind, unit in units.items():
         if unit is None:
             continue
