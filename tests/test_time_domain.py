@@ -153,3 +153,26 @@ def test_a_file_without_time_is_refused_naming_the_line(tmp_path):
     q.write_text("time [s], G(t) [Pa]\n1, 2\n2, x\n")
     with pytest.raises(RheoDataError, match=r"line 3: expected numbers"):
         read_time_data(q)
+
+
+def test_calibrate_time_cli_writes_a_parameter_file_scenes_read(tmp_path, capsys):
+    from tibpm.cli import main
+    from tibpm.paramfile import read_params
+    from tibpm.scene import load_scene
+
+    t, _, f = _force_curve()
+    data = tmp_path / "force.csv"
+    data.write_text("time [s], force [N]\n" + "".join(f"{float(a)!r}, {float(b)!r}\n"
+                                                      for a, b in zip(t, f)))
+    out = tmp_path / "p.toml"
+    argv = ["calibrate-time", str(data), "--height", "0.01", "--diameter", "0.02",
+            "--plate-speed", "1e-3", "--ramp-time", "0.1", "--beta", "0.5", "--out", str(out)]
+    assert main(argv) == 0, capsys.readouterr().err
+    law, params = read_params(out)
+    assert law == "maxwell"
+    mu10 = float(ve.dynamic_viscosity("maxwell", params, 10.0))
+    assert mu10 == pytest.approx(MU10 / 0.5, rel=0.03)     # bond law = shear law / β
+    scene = load_scene("oscillatory_shear", [f"law.file={out}"])
+    assert scene.law_name == "maxwell"
+    assert main(["calibrate-time", str(data), "--height", "0.01"]) == 2
+    assert "--area" in capsys.readouterr().err

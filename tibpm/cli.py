@@ -46,6 +46,9 @@ def _parser():
 
     sub.add_parser("calibrate", add_help=False, help="fit a bond law to rheometer data "
                                                      "(tibpm calibrate --help)")
+    sub.add_parser("calibrate-time", add_help=False,
+                   help="fit a Maxwell law to relaxation, creep or force-curve data "
+                        "(tibpm calibrate-time --help)")
     return p
 
 
@@ -76,6 +79,10 @@ def main(argv=None) -> int:
             from .analysis.calibrate import main as calibrate_main
 
             return calibrate_main(argv[1:])
+        if argv and argv[0] == "calibrate-time":
+            from .analysis.calibrate_time import main as calibrate_time_main
+
+            return calibrate_time_main(argv[1:])
         args = _parser().parse_args(argv)
         if args.command == "scene":
             return _scene(args)

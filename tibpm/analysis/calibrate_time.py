@@ -1,0 +1,135 @@
+"""``tibpm calibrate-time``: fit a generalized Maxwell law to time-domain data (no Taichi).
+
+Relaxation G(t)/E(t), creep J(t)/D(t), or the force curve of a compression-then-hold test
+(:mod:`tibpm.analysis.time_domain`); writes the bond-law parameter file of the shear law
+(divided by β when given), as ``tibpm calibrate`` does for oscillatory data. Exit codes as
+every tibpm command: 0 done, 1 a file that could not be written, 2 bad data or options,
+130 interrupted.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from typing import Sequence
+
+from .calibrate import (CalibrationError, _arms_arg, _HelpExit, _json_safe, _Parser,
+                        _positive_float, _UsageError, scale_params)
+
+
+def build_parser():
+    p = _Parser(prog="tibpm calibrate-time",
+                description="Fit a generalized Maxwell law to a stress-relaxation, creep or "
+                            "compression-then-hold force curve and write the bond-law "
+                            "parameters of the shear law.")
+    p.add_argument("data", metavar="DATA",
+                   help="table with time [s] and relaxation_modulus / G(t) / E(t) [Pa], "
+                        "creep_compliance / J(t) [1/Pa], or force [N] (and distance [m])")
+    p.add_argument("--arms", type=_arms_arg, default="auto",
+                   help="number of Maxwell arms, or 'auto' (default)")
+    p.add_argument("--no-k-e", action="store_true", help="no parallel spring (k_e = 0)")
+    p.add_argument("--poisson", type=float, default=0.5, metavar="NU",
+                   help="Poisson ratio for tensile data: G = E/(2(1+NU)) (default 0.5)")
+    g = p.add_argument_group("force curves")
+    g.add_argument("--height", type=_positive_float, metavar="M", help="sample height [m]")
+    a = g.add_mutually_exclusive_group()
+    a.add_argument("--area", type=_positive_float, metavar="M2", help="contact area [m²]")
+    a.add_argument("--diameter", type=_positive_float, metavar="M",
+                   help="diameter of a cylindrical sample [m]")
+    g.add_argument("--plate-speed", type=_positive_float, metavar="M_PER_S",
+                   help="plate speed of the compression [m/s] (without a distance column)")
+    g.add_argument("--ramp-time", type=_positive_float, metavar="S",
+                   help="duration of the compression before the hold [s]")
+    p.add_argument("--beta", type=_positive_float, default=1.0, metavar="B",
+                   help="micro-macro factor: the written bond law is the shear law / B")
+    p.add_argument("--out", metavar="PARAMS.toml", help="write the bond-law parameter file")
+    p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    return p
+
+
+def _fit(args):
+    from .time_domain import fit_time_data, read_time_data
+
+    data = read_time_data(args.data)
+    kwargs = {"arms": args.arms, "poisson_ratio": args.poisson}
+    if data.kind != "creep":
+        kwargs["fit_k_e"] = not args.no_k_e
+    if data.kind == "force":
+        area = args.area or (math.pi * args.diameter ** 2 / 4 if args.diameter else None)
+        if args.height is None or area is None:
+            raise CalibrationError(f"{args.data}: a force curve needs --height and --area "
+                                   "(or --diameter)")
+        kwargs.update(height=args.height, area=area)
+        if data.displacement is None:
+            if args.plate_speed is None or args.ramp_time is None:
+                raise CalibrationError(f"{args.data}: no distance column: give --plate-speed "
+                                       "and --ramp-time")
+            kwargs.update(plate_speed=args.plate_speed, ramp_time=args.ramp_time)
+    return data, fit_time_data(data, **kwargs)
+
+
+def _report(args, data, fit, bond) -> list[str]:
+    p = fit.shear_params
+    lines = [f"tibpm calibrate-time: {args.data}: {data.kind} ({data.modulus}), "
+             f"{data.time.size} points, {len(p['k'])} arm(s), RMSD {fit.rmsd_pct:.3g} %",
+             f"  {'arm':>3}  {'k [Pa]':>12}  {'mu [Pa s]':>12}  {'tau [s]':>10}   (shear law)"]
+    for i, (k, mu) in enumerate(zip(p["k"], p["mu"]), 1):
+        lines.append(f"  {i:>3}  {k:12.5g}  {mu:12.5g}  {mu / k:10.4g}")
+    lines.append(f"  k_e = {p['k_e']:.5g} Pa;  sum mu = {fit.viscosity_sum:.5g} Pa s;  "
+                 f"mu'(10 rad/s) = {float(fit.dynamic_viscosity(10.0)):.5g} Pa s")
+    if data.modulus == "E":
+        lines.append(f"  tensile data: shear law = E law / {2 * (1 + fit.poisson_ratio):g} "
+                     f"(Poisson ratio {fit.poisson_ratio:g})")
+    if args.beta != 1.0:
+        lines.append(f"bond law = shear law / beta, beta = {args.beta:g}")
+    return lines
+
+
+def _run(args, argv: Sequence[str]) -> int:
+    from tibpm.paramfile import write_params
+
+    if not (-1.0 < args.poisson <= 0.5):
+        raise CalibrationError(f"--poisson {args.poisson}: expected -1 < NU ≤ 0.5")
+    data, fit = _fit(args)
+    bond = scale_params("maxwell", fit.shear_params, args.beta)
+    lines = _report(args, data, fit, bond)
+    if args.out:
+        meta = {"source": os.path.abspath(args.data), "kind": data.kind,
+                "modulus": data.modulus, "poisson_ratio": fit.poisson_ratio, "beta": args.beta,
+                "rmsd_pct": fit.rmsd_pct, "material_params": fit.shear_params}
+        write_params(args.out, "maxwell", bond, meta,
+                     comment="written by tibpm calibrate-time " + " ".join(argv))
+        lines.append(f"wrote {args.out}")
+    if args.json:
+        print(json.dumps(_json_safe({"source": args.data, "kind": data.kind,
+                                     "modulus": data.modulus, "params": fit.params,
+                                     "shear_params": fit.shear_params, "bond_params": bond,
+                                     "rmsd_pct": fit.rmsd_pct, "auto": fit.auto,
+                                     "written": [args.out] if args.out else []}), indent=1))
+    else:
+        print("\n".join(lines))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the exit status (0 ok, 1 not written, 2 bad input, 130 Ctrl-C)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except _UsageError as exc:
+        parser.print_usage(sys.stderr)
+        print(f"tibpm calibrate-time: error: {exc}", file=sys.stderr)
+        return 2
+    except _HelpExit as exc:
+        return int(exc.args[0] or 0) if exc.args else 0
+    try:
+        return _run(args, argv)
+    except KeyboardInterrupt:
+        print("tibpm calibrate-time: error: interrupted (Ctrl-C)", file=sys.stderr)
+        return 130
+    except (ValueError, OSError) as exc:
+        print(f"tibpm calibrate-time: error: {exc}", file=sys.stderr)
+        return 2 if isinstance(exc, ValueError) else 1
