@@ -18,7 +18,7 @@ def build_particle_updates(state, particle_terms, prescribed_term, gather=None, 
     force_of(p) -> (bond force, torque) sums; kick_with(p, dt, fp, tp); open_step(p, dt, t_new,
     fp, tp) (the first half-kick and drift); gathered(p) (gather mode: the sum of its bonds'
     buffers); zero_sums(p); place(p, t) (prescribed particles to their path at t)."""
-    x, x_ref, v, f = state.x, state.x_ref, state.v, state.f
+    x, v, f = state.x, state.v, state.f
     w, torque, inv_mass, inv_inertia = state.w, state.torque, state.inv_mass, state.inv_inertia
     rot = state.rotation
     forces = [term.particle_force for term in particle_terms]

@@ -1,7 +1,7 @@
 """One bond under a prescribed strain history, through the scenes' own Taichi channel update.
 
 :func:`bond_response` runs the ``update`` function that :meth:`BondLaw.make_channel_funcs`
-returns (the very function the step kernel of :class:`tibpm.model.Simulation` calls) over a
+returns (the very function the step kernel of :class:`tibpm.engine.Simulation` calls) over a
 one-bond history field, serially over the strain increments. The strain is dimensionless, so
 the channel's generalised strain increment is Δε and its generalised stress is the stress (Pa).
 
