@@ -14,6 +14,17 @@ def taichi():
     return ti
 
 
+@pytest.fixture(scope="module", autouse=True)
+def fresh_taichi_per_module():
+    """Each test module starts with Taichi's fields freed (``ti.init`` again with the same
+    settings): a process that builds a hundred simulations runs out of Taichi's field memory
+    and crashes in ``from_numpy``."""
+    from tibpm.runtime import restart_taichi
+
+    restart_taichi()
+    yield
+
+
 # ----------------------------------------------------------------------------- progress
 # Taichi compiles each kernel on first use (5-60 s each; about 5 min for the suite with an empty
 # cache). So that a long compile is not mistaken for a hang, a test still running after

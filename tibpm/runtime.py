@@ -51,6 +51,17 @@ def init_taichi(arch: str = "cpu", precision: str = "f64", cpu_threads: int | No
     return actual
 
 
+def restart_taichi() -> None:
+    """Start Taichi again with the settings it runs with (every field is freed: a process
+    that builds many simulations, such as the test suite, returns their memory). A no-op when
+    Taichi has not been started."""
+    if not _state:
+        return
+    arch, precision, cpu_threads, debug = _state["key"]
+    _state.clear()
+    init_taichi(arch, precision, cpu_threads, debug)
+
+
 @contextlib.contextmanager
 def stdout_silenced(enabled: bool = True):
     """Keep what is written to stdout (file descriptor 1: Python and C alike) out of sight
