@@ -30,7 +30,8 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import lfilter
 
-from .calibrate import CalibrationError, _maxwell_fixed, _Projection
+from .fit_arms import _maxwell_fixed, _Projection
+from .fit_common import CalibrationError
 from .rheocolumns import RheoDataError, split_label, unit_factor
 from .viscoelastic import check_params, creep_compliance, dynamic_viscosity
 
