@@ -292,7 +292,7 @@ def test_set_override_and_describe(capsys):
     burgers = ["law.name=burgers", "law.k_m=1e4", "law.mu_m=1e3", "law.k_k=1e4", "law.mu_k=1e2"]
     assert main(["scene", "describe", "free_vibration"]
                 + [a for s in burgers for a in ("--set", s)]) == 0
-    assert "law burgers" in capsys.readouterr().out
+    assert "bond normal force (burgers" in capsys.readouterr().out
 
 
 def test_interrupted_write_leaves_no_file(tmp_path, monkeypatch):

@@ -146,7 +146,7 @@ def test_describe_compiles_no_gravity_or_wall(capsys):
     terms = [ln.strip("# -").strip() for ln in lines if ln.strip().startswith("#   -")]
     compiled = [t for t in terms if not t.startswith("not compiled")]
     assert any(t.startswith("bond normal force") for t in compiled), terms
-    assert any("prescribed plates" in t for t in compiled), terms
+    assert any(t == "prescribed motion of groups 1, 2" for t in compiled), terms
     for t in compiled:
         assert "gravity" not in t.lower() and "wall" not in t.lower(), t
     skipped = [t for t in terms if t.startswith("not compiled")]

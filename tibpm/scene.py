@@ -148,7 +148,8 @@ def apply_overrides(data: dict, overrides=()):
         parts = key.split(".")
         if len(parts) != 2:
             raise SceneError(f"--set {key}: expected section.key")
-        if runner is not None:
+        law_parameter = parts[0] == "law" and len(parts) == 2 and parts[1] not in LAW_META_KEYS
+        if runner is not None and not law_parameter:  # a law's parameters: checked by the law
             schema = _schema(runner)
             if parts[0] not in schema:
                 raise SceneError(f"{where}: unknown section [{parts[0]}]; sections: "

@@ -19,6 +19,8 @@ def compiled_terms(law, alpha: float, tangential: bool, moments: bool, prescribe
         out.append(f"periodic minimum image along {axes}")
     names = {t.name for t in terms}
     missing = [what for what, on in (("gravity", "gravity" in names),
+                                     ("wall and particle contacts",
+                                      bool(names & {"contacts", "walls"})),
                                      ("tangential force", tangential),
                                      ("bending/twisting moments", moments),
                                      ("periodic images", bool(axes))) if not on]
