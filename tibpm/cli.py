@@ -41,7 +41,16 @@ def _parser():
     an.add_argument("--plot", metavar="PNG", help="PNG path (default: RECORD.png)")
 
     sub.add_parser("calibrate", add_help=False, help="fit a bond law to rheometer data "
-                                                     "(tibpm calibrate --help)")
+                                                     "(tibpm calibrate --help); several files "
+                                                     "or --scheduler: one dask task per file")
+
+    from .study.scene_sweep import add_arguments as sweep_arguments
+
+    sweep_arguments(sub.add_parser(
+        "sweep", help="run a scene for every combination of swept keys on dask.distributed",
+        description="Every combination of the --over values is one task on a LocalCluster "
+                    "(or the scheduler at --scheduler); the records are joined into one. "
+                    "Run again, it runs only the tasks whose record is missing."))
     return p
 
 
@@ -54,7 +63,10 @@ def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "calibrate":
         from .analysis.calibrate import main as calibrate_main
+        from .study import batch_calibrate
 
+        if batch_calibrate.is_batch(argv[1:]):
+            return batch_calibrate.main(argv[1:])
         return calibrate_main(argv[1:])
     args = _parser().parse_args(argv)
     try:
@@ -62,6 +74,10 @@ def main(argv=None) -> int:
             return _scene(args)
         if args.command == "analyze":
             return _analyze(args)
+        if args.command == "sweep":
+            from .study.scene_sweep import main as sweep_main
+
+            return sweep_main(args)
     except KeyboardInterrupt:
         return _err("interrupted", 130)
     return 0

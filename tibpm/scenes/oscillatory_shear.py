@@ -202,8 +202,39 @@ def measure_beta(scene: Scene, system, h, area, progress=None) -> tuple[float, f
     return beta, time.perf_counter() - t0
 
 
-def run(scene: Scene, out_dir, progress: bool = True, echo=print):
-    """Run the sweep; write ``OUT/oscillatory_shear.nc``; return its path."""
+# keys that :func:`shared_setup` does not depend on: a distributed sweep that splits
+# run.omega across tasks measures β once and hands it to every task
+SHARED_ACROSS = ("run.omega",)
+
+
+def shared_setup(scene: Scene) -> dict:
+    """What every frequency of the sweep shares: β and its wall time (s), as :func:`run`
+    takes them in ``shared`` (a distributed sweep measures them once for all frequencies)."""
+    system, h, area = build_slab(scene)
+    beta, beta_wall = measure_beta(scene, system, h, area)
+    return {"beta": beta, "beta_wall_time": beta_wall}
+
+
+def cached_rheometer(scene: Scene, system, h, area, law, cache: dict | None):
+    """The scene's :class:`Rheometer`, built once (its kernels take seconds) and kept in
+    ``cache`` (a dict the caller keeps between runs in one process, e.g. a dask worker) for
+    later runs of the same scene up to ``SHARED_ACROSS``. Every measurement resets it."""
+    if cache is None:
+        return Rheometer(scene, system, h, area, law)
+    sections = {**scene.sections, "run": {k: v for k, v in scene["run"].items()
+                                          if f"run.{k}" not in SHARED_ACROSS}}
+    key = (NAME, repr(sections), repr(scene.law_params))
+    if key not in cache:
+        cache.clear()   # one at a time: each holds Taichi fields
+        cache[key] = Rheometer(scene, system, h, area, law)
+    return cache[key]
+
+
+def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict | None = None,
+        cache: dict | None = None):
+    """Run the sweep; write ``OUT/oscillatory_shear.nc``; return its path. shared: the
+    result of :func:`shared_setup` for this scene (β is then not measured again); cache: see
+    :func:`cached_rheometer`."""
     import xarray as xr
 
     from ..analysis.viscoelastic import complex_modulus
@@ -218,10 +249,13 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
     taus = relaxation_times(scene.law_name, law.params)
     g_law = complex_modulus(scene.law_name, law.params, omegas)
     reporter = common.Progress(len(omegas) + 1, progress)
-    beta, beta_wall = measure_beta(scene, system, h, area)
+    if shared is None:
+        beta, beta_wall = measure_beta(scene, system, h, area)
+    else:
+        beta, beta_wall = shared["beta"], shared["beta_wall_time"]
     reporter.advance(1, f"micro-macro factor β = {beta:.6g} (elastic run, {system.n_particles} "
                         f"particles, {system.n_bonds} bonds)")
-    rheo = Rheometer(scene, system, h, area, law)
+    rheo = cached_rheometer(scene, system, h, area, law, cache)
     rows = []
     status = "complete"
     try:

@@ -1,0 +1,108 @@
+"""Distributed sweep against the scene's own sequential sweep (issue 18).
+
+The default rheometer scene (``oscillatory_shear``: 4×4×6 cubic slab, material 1) over 8
+frequencies, run (1) by the scene itself, sequentially, in this process, and (2) by ``tibpm
+sweep`` on a LocalCluster of 2 worker processes, one task per frequency (β measured once, by a
+task of its own). Prints both wall times, the speed-up, the largest relative difference of the
+moduli and ``os.getloadavg()`` beside each timing (the machine is shared). The sequential run
+goes first and last; the speed-up is taken against their mean.
+
+    python benchmarks/bench_sweep.py [--workers 2] [--repeat 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+
+import numpy as np
+
+OMEGAS = [float(w) for w in np.geomspace(0.6, 632.0, 8)]   # rad/s
+
+
+def sequential(out) -> tuple[float, object]:
+    import xarray as xr
+
+    from tibpm.runtime import init_taichi
+    from tibpm.scene import load_scene
+    from tibpm.scenes import oscillatory_shear as osc
+
+    init_taichi(arch="cpu")
+    scene = load_scene("oscillatory_shear", [("run.omega", OMEGAS)])
+    t0 = time.perf_counter()
+    path = osc.run(scene, out, progress=False, echo=None)
+    wall = time.perf_counter() - t0
+    return wall, xr.open_dataset(path).load()
+
+
+def distributed(out, workers: int) -> tuple[float, float, object]:
+    """(wall time with the cluster's start and close, wall time of the sweep alone, record)."""
+    import xarray as xr
+
+    from tibpm.study.cluster import connect
+    from tibpm.study.scene_sweep import run_sweep
+
+    t0 = time.perf_counter()
+    with connect(None, workers) as client:
+        t1 = time.perf_counter()
+        res = run_sweep(client, "oscillatory_shear", [("run.omega", OMEGAS)], out=out,
+                        progress=False, timeout=300)
+        sweep = time.perf_counter() - t1
+    total = time.perf_counter() - t0
+    if res.path is None:
+        raise SystemExit(f"sweep failed: {res.outcome.failed}")
+    return total, sweep, xr.open_dataset(res.path).load()
+
+
+def rel_diff(a, b) -> float:
+    return float(np.max(np.abs(a - b) / np.abs(b)))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=1, help="distributed runs (fresh clusters)")
+    args = ap.parse_args()
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:
+        load0 = os.getloadavg()
+        seq1, ref = sequential(os.path.join(tmp, "seq1"))
+        rows.append(("sequential (scene, 1 process)", seq1, load0))
+        dist = []
+        for n in range(args.repeat):
+            load = os.getloadavg()
+            total, sweep, ds = distributed(os.path.join(tmp, f"dask{n}"), args.workers)
+            dist.append((total, sweep, ds))
+            rows.append((f"tibpm sweep, {args.workers} workers, with cluster start", total, load))
+            rows.append((f"tibpm sweep, {args.workers} workers, sweep alone", sweep, load))
+        load = os.getloadavg()
+        seq2, _ = sequential(os.path.join(tmp, "seq2"))
+        rows.append(("sequential again", seq2, load))
+    seq = 0.5 * (seq1 + seq2)
+    print(f"default rheometer scene, {len(OMEGAS)} frequencies {OMEGAS[0]:g}–{OMEGAS[-1]:g} "
+          f"rad/s, {os.cpu_count()} CPU cores")
+    print(f"| run | wall time [s] | load average (1, 5, 15 min) |")
+    print("|---|---|---|")
+    for name, wall, load in rows:
+        print(f"| {name} | {wall:.2f} | {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f} |")
+    best_total = min(d[0] for d in dist)
+    best_sweep = min(d[1] for d in dist)
+    beta_wall = float(ref.attrs["beta_wall_time_s"])
+    print(f"speed-up over the mean sequential {seq:.2f} s: {seq / best_total:.2f}x with the "
+          f"cluster's start, {seq / best_sweep:.2f}x for the sweep alone")
+    print(f"β run (serial before any frequency): {beta_wall:.2f} s of the sequential run; "
+          f"with it serial, {args.workers} workers can reach at most "
+          f"{seq / (beta_wall + (seq - beta_wall) / args.workers):.2f}x")
+    for _, _, ds in dist:
+        d_beta = abs(float(ds.micro_macro_factor) / float(ref.micro_macro_factor) - 1)
+        d_gp = rel_diff(ds.storage_modulus.values, ref.storage_modulus.values)
+        d_gpp = rel_diff(ds.loss_modulus.values, ref.loss_modulus.values)
+        ok = max(d_beta, d_gp, d_gpp) <= 1e-10
+        print(f"largest relative difference to the sequential sweep: β {d_beta:.2e}, G′ "
+              f"{d_gp:.2e}, G″ {d_gpp:.2e} ({'within' if ok else 'NOT within'} 1e-10)")
+
+
+if __name__ == "__main__":
+    main()

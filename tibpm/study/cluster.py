@@ -1,0 +1,299 @@
+"""The dask.distributed side of a study: a client, restartable task runs, one progress line.
+
+:func:`connect` gives a ``distributed.Client``: to an existing scheduler (``dask scheduler`` /
+``dask worker`` on other machines), or to a new LocalCluster of worker processes with one
+thread each. :func:`run_tasks` runs :class:`Task` objects on it: a task whose output already
+exists is skipped, a failed one is submitted again up to ``retries`` times and then reported
+with its error, and every result is saved on the client the moment it arrives, so a dead
+worker or a killed study loses only the tasks that were running. Workers need the same tibpm
+installed; nothing has to be shared between the machines but the scheduler's address.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import sys
+import threading
+import time
+import uuid
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+CONNECT_TIMEOUT_S = 30.0   # s, to reach a scheduler, start a LocalCluster or see a worker
+CLOSE_TIMEOUT_S = 20.0     # s, to close the client and the cluster
+POLL_S = 0.2               # s between looks at the running tasks
+
+# One run at a time in a worker process: Taichi's runtime and sys.stdout are process-global,
+# whatever number of threads the worker was started with.
+WORKER_LOCK = threading.Lock()
+
+
+class StudyError(RuntimeError):
+    """A study that cannot start or finish (bad sweep key, no scheduler, failed tasks)."""
+
+
+def require_distributed():
+    """The ``distributed`` module, or a StudyError that says how to install it."""
+    try:
+        import distributed
+    except ImportError:
+        raise StudyError("dask.distributed is not installed: pip install 'tibpm[cluster]' "
+                         "(or pip install 'dask[distributed]')") from None
+    return distributed
+
+
+def _has_bokeh() -> bool:
+    try:
+        import bokeh  # noqa: F401  (the dashboard needs it)
+    except ImportError:
+        return False
+    return True
+
+
+@contextlib.contextmanager
+def connect(scheduler: str | None = None, workers: int | None = None,
+            timeout: float = CONNECT_TIMEOUT_S):
+    """Yield a ``distributed.Client``; close it (and the cluster this made) on exit.
+
+    scheduler: address of a running scheduler (``tcp://HOST:8786`` or ``HOST:8786``); None
+    starts a LocalCluster of ``workers`` worker processes (default: the CPU count), one thread
+    each. timeout: seconds to reach the scheduler (and to see its first worker).
+    """
+    distributed = require_distributed()
+    if workers is not None and workers < 1:
+        raise StudyError(f"--workers {workers}: expected at least 1")
+    cluster = None
+    try:
+        if scheduler:
+            try:
+                client = distributed.Client(scheduler, timeout=timeout)
+            except (OSError, TimeoutError) as exc:
+                raise StudyError(f"--scheduler {scheduler}: no scheduler answered within "
+                                 f"{timeout:g} s ({exc})") from None
+        else:
+            n = workers or os.cpu_count() or 1
+            cluster = distributed.LocalCluster(
+                n_workers=n, threads_per_worker=1, processes=True,
+                dashboard_address=":0" if _has_bokeh() else None,
+                silence_logs=logging.ERROR)
+            client = distributed.Client(cluster, timeout=timeout)
+    except StudyError:
+        raise
+    except Exception as exc:  # a LocalCluster that does not start: say why
+        if cluster is not None:
+            cluster.close(timeout=CLOSE_TIMEOUT_S)
+        raise StudyError(f"could not start a LocalCluster of {workers or os.cpu_count()} "
+                         f"workers: {type(exc).__name__}: {exc}") from None
+    try:
+        try:
+            client.wait_for_workers(1, timeout=timeout)
+        except TimeoutError:
+            raise StudyError(f"--scheduler {scheduler}: no worker joined within {timeout:g} s "
+                             f"(start some with: dask worker {scheduler} --nthreads 1)") from None
+        yield client
+    finally:
+        client.close(timeout=CLOSE_TIMEOUT_S)
+        if cluster is not None:
+            cluster.close(timeout=CLOSE_TIMEOUT_S)
+
+
+def describe_client(client) -> str:
+    """One line: scheduler address, workers, threads, and the dashboard when one is up."""
+    info = client.scheduler_info()
+    workers = info.get("workers", {})
+    threads = sum(w.get("nthreads", 1) for w in workers.values())
+    text = (f"scheduler {client.scheduler.address}: {len(workers)} worker(s), "
+            f"{threads} thread(s)")
+    if "dashboard" in info.get("services", {}):
+        text += f"; dashboard {client.dashboard_link}"
+    return text
+
+
+# ----------------------------------------------------------------------------- tasks
+@dataclass
+class Task:
+    """One unit of work.
+
+    ``fn(*args, *[value of each key in needs])`` runs on a worker and must be picklable;
+    ``save(result)`` runs on the client as soon as the result arrives (write it to disk) and
+    returns the value that tasks needing this one receive; ``exists()`` says whether a valid
+    output is already there (the task is then skipped and ``load()`` gives its value).
+    """
+
+    key: str
+    fn: Callable
+    args: tuple = ()
+    needs: tuple = ()
+    exists: Callable[[], bool] = lambda: False
+    save: Callable[[Any], Any] = lambda result: result
+    load: Callable[[], Any] = lambda: None
+
+
+@dataclass
+class Outcome:
+    """What :func:`run_tasks` did: keys run now, skipped (output existed), failed (key →
+    error text), attempts per key, and the wall time in s."""
+
+    ran: list = field(default_factory=list)
+    skipped: list = field(default_factory=list)
+    failed: dict = field(default_factory=dict)
+    attempts: dict = field(default_factory=dict)
+    wall_time: float = 0.0
+
+    @property
+    def complete(self) -> bool:
+        return not self.failed
+
+
+class ProgressLine:
+    """Done, running, failed, queued and time left on one line (rewritten in place on a
+    terminal; elsewhere a new line whenever a count changes)."""
+
+    def __init__(self, label: str, total: int, skipped: int, enabled: bool = True,
+                 stream=None):
+        self.label, self.total, self.skipped = label, total, skipped
+        self.stream = stream or sys.stderr
+        self.enabled = enabled
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.start = time.perf_counter()
+        self._last = None
+
+    def show(self, ran: int, running: int, failed: int, queued: int):
+        if not self.enabled:
+            return
+        elapsed = time.perf_counter() - self.start
+        done = self.skipped + ran
+        left = self.total - done - failed
+        eta = f"about {elapsed / ran * left:.0f} s left" if ran and left else "time left: ?"
+        if not left:
+            eta = "finished"
+        counts = (f"{self.label}: {done}/{self.total} done ({self.skipped} existed), "
+                  f"{running} running, {failed} failed, {queued} queued")
+        if self.tty:
+            self.stream.write(f"\r{counts}, {elapsed:.0f} s elapsed, {eta}\x1b[K")
+            self.stream.flush()
+        elif counts != self._last:
+            print(f"{counts}, {elapsed:.1f} s elapsed, {eta}", file=self.stream, flush=True)
+        self._last = counts
+
+    def close(self):
+        if self.enabled and self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def run_tasks(client, tasks: list[Task], retries: int = 2, timeout: float | None = None,
+              progress: bool = True, label: str = "tasks", stream=None) -> Outcome:
+    """Run ``tasks`` on ``client``; return an :class:`Outcome` (it does not raise for failed
+    tasks: the caller reports them).
+
+    retries: extra attempts of a task that raised or whose worker died (dask itself moves a
+    task off a dead worker a few times first; then it fails with ``KilledWorker``).
+    timeout: seconds without any task finishing after which the running ones are cancelled
+    and reported as failed (None: wait as long as they run).
+    """
+    distributed = require_distributed()
+    if retries < 0:
+        raise StudyError(f"--retries {retries}: expected 0 or more")
+    t0 = time.perf_counter()
+    out = Outcome()
+    values: dict[str, Any] = {}
+    waiting: list[Task] = []
+    for task in tasks:
+        if task.exists():
+            out.skipped.append(task.key)
+            values[task.key] = task.load()
+        else:
+            waiting.append(task)
+    line = ProgressLine(label, len(tasks), len(out.skipped), progress, stream)
+    pending = distributed.as_completed()
+    live: dict = {}
+    tag = uuid.uuid4().hex[:8]
+
+    def submit(task: Task):
+        n = out.attempts.get(task.key, 0) + 1
+        out.attempts[task.key] = n
+        fut = client.submit(task.fn, *task.args, *[values[k] for k in task.needs],
+                            key=f"tibpm-{task.key}-{tag}-{n}", pure=False)
+        live[fut.key] = (fut, task)
+        pending.add(fut)
+
+    def submit_ready():
+        for task in list(waiting):
+            lost = [k for k in task.needs if k in out.failed]
+            if lost:
+                waiting.remove(task)
+                out.failed[task.key] = f"not run: it needs task {lost[0]}, which failed"
+            elif all(k in values for k in task.needs):
+                waiting.remove(task)
+                submit(task)
+
+    def running() -> int:
+        try:
+            busy = {k for keys in client.processing().values() for k in keys}
+        except Exception:  # the scheduler is busy or gone: show what we know
+            return 0
+        return len(busy & set(live))
+
+    last_finish = time.perf_counter()
+    try:
+        submit_ready()
+        while live:
+            batch = pending.next_batch(block=False) if pending.has_ready() else []
+            for fut in batch:
+                _, task = live.pop(fut.key)
+                if fut.status == "finished":
+                    try:
+                        values[task.key] = task.save(fut.result(timeout=CONNECT_TIMEOUT_S))
+                        out.ran.append(task.key)
+                    except Exception as exc:  # saving failed (disk full, bad result)
+                        out.failed[task.key] = f"result not saved: {type(exc).__name__}: {exc}"
+                else:
+                    exc = fut.exception(timeout=CONNECT_TIMEOUT_S)
+                    if out.attempts[task.key] <= retries:
+                        submit(task)
+                    else:
+                        out.failed[task.key] = (f"{type(exc).__name__}: {exc} (after "
+                                                f"{out.attempts[task.key]} attempt(s))")
+                fut.release()
+                last_finish = time.perf_counter()
+            if batch:
+                submit_ready()
+            elif timeout is not None and time.perf_counter() - last_finish > timeout:
+                for fut, task in live.values():
+                    fut.cancel()
+                    out.failed[task.key] = f"no task finished within {timeout:g} s; cancelled"
+                live.clear()
+            else:
+                time.sleep(POLL_S)
+            busy = running()
+            line.show(len(out.ran), busy, len(out.failed), len(waiting) + len(live) - busy)
+        for task in waiting:  # only left when a needed task never produced a value
+            out.failed.setdefault(task.key, "not run: a task it needs did not finish")
+    except BaseException:  # Ctrl-C: what is saved stays saved; stop what is running
+        for fut, _ in live.values():
+            fut.cancel()
+        raise
+    finally:
+        line.close()
+        out.wall_time = time.perf_counter() - t0
+    return out
+
+
+def write_bytes(path, data: bytes):
+    """Write ``data`` to ``path`` through ``path.part`` and an atomic rename (a killed study
+    leaves either no file or the whole one)."""
+    from pathlib import Path
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".part")
+    try:
+        tmp.write_bytes(data)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path

@@ -1,0 +1,384 @@
+"""``tibpm sweep``: one scene run for every combination of swept keys, as dask tasks.
+
+Each ``--over KEY=V1,V2,...`` is an axis. A key whose scene value is a list (``run.omega``)
+and whose swept values are single numbers is *split*: each task runs one value ``[v]`` and the
+records are joined back along the record's own dimension of that name (``omega``). Any other
+key becomes a new dimension of the joined record, named after the key with ``.`` → ``_``
+(``packing_radius``); its coordinate holds the values (numbers, or their text).
+
+When every split key is one the runner's ``shared_setup`` does not depend on (its
+``SHARED_ACROSS``; the rheometer's β does not depend on ``run.omega``), that setup runs once
+per distinct remaining scene, as a task of its own, and its result goes to every task.
+
+The output directory holds ``tasks/TASK.nc`` (one record per task, written on the client as it
+arrives), ``setup/HASH.json`` (the shared setups) and ``SCENE_sweep.nc`` (the joined record,
+written once every task is done). A sweep run again skips every task whose record exists, ran
+the same scene (its ``scene_toml`` attribute) and says ``status = "complete"``.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import inspect
+import itertools
+import json
+import re
+import sys
+import tempfile
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..scene import Scene, SceneError, load_scene, parse_override, runner_registry
+from .cluster import WORKER_LOCK, Outcome, StudyError, Task, connect, describe_client, \
+    run_tasks, write_bytes
+
+MAX_NAME = 120   # characters of a task's file name before it is shortened with a hash
+# what a runner keeps between the tasks of one worker process (built kernels)
+_WORKER_CACHE: dict = {}
+
+
+# ----------------------------------------------------------------------------- the plan
+@dataclass
+class SweepAxis:
+    """One ``--over``: the scene key, its values, whether it is split along the record's own
+    dimension, and the dimension's name in the joined record."""
+
+    key: str
+    values: list
+    split: bool
+    dim: str
+
+
+@dataclass
+class SweepTask:
+    """One combination: its name (file stem and dask key), the overrides, the coordinate of
+    each axis, and the validated scene."""
+
+    name: str
+    overrides: list
+    coords: dict
+    scene: Scene
+    setup: str | None = None      # hash of the shared setup it needs, if any
+
+
+@dataclass
+class SweepResult:
+    """Where the joined record went (None while tasks are missing) and what ran."""
+
+    path: Path | None
+    outcome: Outcome
+    tasks: list = field(default_factory=list)
+
+
+def _split_values(raw: str) -> list[str]:
+    """Split at the commas outside brackets and quotes: ``[4,4,5],[4,4,6]`` → 2 items."""
+    items, depth, quote, cur = [], 0, None, ""
+    for ch in raw:
+        if quote:
+            quote = None if ch == quote else quote
+        elif ch in "\"'":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            items.append(cur)
+            cur = ""
+            continue
+        cur += ch
+    items.append(cur)
+    return [i.strip() for i in items]
+
+
+def parse_over(text: str) -> tuple[str, list]:
+    """``section.key=v1,v2,...`` (TOML values; a bare word is a string) → (key, values)."""
+    if "=" not in text:
+        raise SceneError(f"--over {text!r}: expected section.key=value1,value2,...")
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    try:
+        values = tomllib.loads(f"v = [{raw}]")["v"]
+    except tomllib.TOMLDecodeError:
+        values = [parse_override(f"{key}={item}")[1] for item in _split_values(raw)]
+    if not values or any(v == "" for v in values):
+        raise SceneError(f"--over {text!r}: expected one or more values after '='")
+    if len(set(map(json.dumps, values))) != len(values):
+        raise SceneError(f"--over {text!r}: a value is given twice")
+    return key, values
+
+
+def _value_text(v) -> str:
+    return v if isinstance(v, str) else json.dumps(v, separators=(",", ":"))
+
+
+def _task_name(coords: dict) -> str:
+    name = "__".join(f"{dim}={_value_text(v)}" for dim, v in coords.items()) or "scene"
+    name = re.sub(r"[^A-Za-z0-9._=+,-]", "_", name)
+    if len(name) > MAX_NAME:
+        name = name[:MAX_NAME - 11] + "-" + hashlib.sha1(name.encode()).hexdigest()[:10]
+    return name
+
+
+def _setup_hash(scene: Scene, split_keys) -> str:
+    """Hash of the scene with the split keys blanked: tasks that differ only in them share
+    one setup."""
+    blank = copy.deepcopy(scene)
+    for key in split_keys:
+        section, name = key.split(".")
+        blank.sections[section][name] = "<split>"
+    return hashlib.sha1(blank.to_toml().encode()).hexdigest()[:16]
+
+
+def plan_sweep(scene_name: str, overrides=(), overs=()) -> tuple[Scene, list, list]:
+    """(base scene, axes, tasks) of a sweep; every task's scene is validated here, before
+    anything is submitted. overs: ``(key, values)`` pairs or ``key=v1,v2`` strings."""
+    overrides = list(overrides)
+    base = load_scene(scene_name, overrides)
+    axes = []
+    for over in overs:
+        key, values = parse_over(over) if isinstance(over, str) else over
+        if key.count(".") != 1:
+            raise SceneError(f"--over {key}: expected section.key")
+        if any(a.key == key for a in axes):
+            raise SceneError(f"--over {key}: the key is swept twice")
+        section, name = key.split(".")
+        current = base.sections.get(section, {}).get(name)
+        split = isinstance(current, list) and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+        axes.append(SweepAxis(key, list(values), split, name if split else key.replace(".", "_")))
+    tasks = []
+    for combo in itertools.product(*[a.values for a in axes]):
+        sets = [(a.key, [v] if a.split else v) for a, v in zip(axes, combo)]
+        scene = load_scene(scene_name, overrides + sets)
+        coords = {a.dim: v for a, v in zip(axes, combo)}
+        tasks.append(SweepTask(_task_name(coords), sets, coords, scene))
+    _plan_setups(axes, tasks)
+    return base, axes, tasks
+
+
+def _plan_setups(axes, tasks):
+    """Give each task the hash of its shared setup, where the runner has one that does not
+    depend on the split keys and at least two tasks share it."""
+    split_keys = [a.key for a in axes if a.split]
+    if not tasks or not split_keys:
+        return
+    runner = runner_registry()[tasks[0].scene.runner]
+    if not hasattr(runner, "shared_setup") or not set(split_keys) <= set(
+            getattr(runner, "SHARED_ACROSS", ())):
+        return
+    groups: dict[str, list] = {}
+    for t in tasks:
+        groups.setdefault(_setup_hash(t.scene, split_keys), []).append(t)
+    for h, members in groups.items():
+        if len(members) > 1:
+            for t in members:
+                t.setup = h
+
+
+# ----------------------------------------------------------------------------- worker side
+def run_scene(scene: Scene, arch: str = "cpu", shared: dict | None = None) -> bytes:
+    """Run one scene on this worker (Taichi started once per process); return the record's
+    bytes (netCDF). Runs on a dask worker."""
+    from ..runtime import init_taichi
+
+    with WORKER_LOCK:
+        init_taichi(arch=arch)
+        runner = runner_registry()[scene.runner]
+        params = inspect.signature(runner.run).parameters
+        kwargs = {"progress": False}
+        if "echo" in params:
+            kwargs["echo"] = None
+        if shared is not None:
+            kwargs["shared"] = shared
+        if "cache" in params:
+            kwargs["cache"] = _WORKER_CACHE
+        with tempfile.TemporaryDirectory(prefix="tibpm-task-") as tmp:
+            return Path(runner.run(scene, tmp, **kwargs)).read_bytes()
+
+
+def measure_setup(scene: Scene, arch: str = "cpu") -> dict:
+    """The runner's ``shared_setup(scene)`` on this worker. Runs on a dask worker."""
+    from ..runtime import init_taichi
+
+    with WORKER_LOCK:
+        init_taichi(arch=arch)
+        return runner_registry()[scene.runner].shared_setup(scene)
+
+
+# ----------------------------------------------------------------------------- records
+def record_is_valid(path: Path, scene: Scene) -> bool:
+    """True when ``path`` is a readable record of exactly ``scene`` that finished."""
+    import xarray as xr
+
+    if not path.is_file():
+        return False
+    try:
+        with xr.open_dataset(path) as ds:
+            attrs = dict(ds.attrs)
+    except (OSError, ValueError):
+        return False
+    return (attrs.get("scene_toml") == scene.to_toml()
+            and attrs.get("status", "complete") == "complete")
+
+
+def _read_json(path: Path):
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def join_records(axes: list, tasks: list, paths: dict):
+    """One Dataset from the task records: a dimension per axis (split axes along the record's
+    own dimension), in the order the values were given."""
+    import xarray as xr
+
+    def one(task):
+        with xr.open_dataset(paths[task.name]) as ds:
+            ds = ds.load()
+        for a in axes:
+            if a.split:
+                if a.dim not in ds.dims:
+                    raise StudyError(f"--over {a.key}: the {task.scene.runner} record has no "
+                                     f"dimension {a.dim!r} to join along")
+            else:
+                v = task.coords[a.dim]
+                coord = v if isinstance(v, (int, float)) and not isinstance(v, bool) \
+                    else _value_text(v)
+                ds = ds.expand_dims({a.dim: [coord]})
+                ds[a.dim].attrs.update(long_name=f"swept scene key {a.key}", units=_unit(a))
+        return ds
+
+    shape = [len(a.values) for a in axes]
+    flat = [one(t) for t in tasks]
+    nested = np.empty(shape, dtype=object) if axes else None
+    if not axes:
+        return flat[0]
+    for idx, ds in zip(itertools.product(*[range(n) for n in shape]), flat):
+        nested[idx] = ds
+    kwargs = dict(concat_dim=[a.dim for a in axes], coords="minimal", join="outer",
+                  combine_attrs="drop_conflicts")
+    try:
+        return xr.combine_nested(nested.tolist(), data_vars="minimal", compat="equals", **kwargs)
+    except (ValueError, xr.MergeError):
+        # a variable without the split dimension differs between tasks: give it the dimension
+        return xr.combine_nested(nested.tolist(), data_vars="all", compat="equals", **kwargs)
+
+
+def _unit(axis: SweepAxis) -> str:
+    from ..scene import COMMON_SCHEMA
+
+    section, name = axis.key.split(".")
+    spec = COMMON_SCHEMA.get(section, {}).get(name)
+    return (spec.unit or "1") if spec is not None else "1"
+
+
+# ----------------------------------------------------------------------------- the sweep
+def sweep_tasks(tasks: list, out: Path, arch: str) -> list[Task]:
+    """The cluster tasks of a sweep: its shared setups first, then one per combination."""
+    setup_dir, task_dir = out / "setup", out / "tasks"
+    jobs, seen = [], set()
+    for t in tasks:
+        if t.setup is None or t.setup in seen:
+            continue
+        seen.add(t.setup)
+        path, ident = setup_dir / f"{t.setup}.json", t.setup
+
+        def exists(path=path, ident=ident):
+            data = _read_json(path)
+            return isinstance(data, dict) and data.get("setup") == ident and "shared" in data
+
+        def save(result, path=path, ident=ident):
+            write_bytes(path, json.dumps({"setup": ident, "shared": result}).encode())
+            return result
+
+        jobs.append(Task(f"setup-{t.setup}", measure_setup, (t.scene, arch), (), exists, save,
+                         lambda path=path: _read_json(path)["shared"]))
+    for t in tasks:
+        path = task_dir / f"{t.name}.nc"
+        jobs.append(Task(t.name, run_scene, (t.scene, arch),
+                         (f"setup-{t.setup}",) if t.setup else (),
+                         lambda path=path, scene=t.scene: record_is_valid(path, scene),
+                         lambda data, path=path: str(write_bytes(path, data))))
+    return jobs
+
+
+def run_sweep(client, scene_name: str, overs, overrides=(), out="out", arch: str = "cpu",
+              retries: int = 2, timeout: float | None = None, progress: bool = True,
+              stream=None) -> SweepResult:
+    """Plan, run and join a sweep on ``client``; return a :class:`SweepResult`."""
+    from ..record import write_record
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    base, axes, tasks = plan_sweep(scene_name, overrides, overs)
+    outcome = run_tasks(client, sweep_tasks(tasks, out, arch), retries=retries,
+                        timeout=timeout, progress=progress, label="sweep", stream=stream)
+    if not outcome.complete:
+        return SweepResult(None, outcome, tasks)
+    ds = join_records(axes, tasks, {t.name: out / "tasks" / f"{t.name}.nc" for t in tasks})
+    ds.attrs.update(
+        title=f"tibpm {base.runner} sweep", status="complete", scene_toml=base.to_toml(),
+        sweep_over=json.dumps({a.key: a.values for a in axes}),
+        sweep_dimensions=json.dumps({a.dim: a.key for a in axes}), sweep_tasks=len(tasks),
+        wall_time_s=time.perf_counter() - t0)
+    path = write_record(ds, out / f"{base.runner}_sweep.nc")
+    return SweepResult(path, outcome, tasks)
+
+
+# ----------------------------------------------------------------------------- command line
+def add_arguments(p):
+    """The ``tibpm sweep`` options."""
+    p.add_argument("scene", metavar="NAME|PATH", help="scene name or TOML file")
+    p.add_argument("--over", action="append", required=True, metavar="SECTION.KEY=V1,V2,...",
+                   help="a swept key and its values (TOML values: run.omega=1.0,10.0; "
+                        "'packing.cells=[4,4,5],[4,4,6]'); repeatable: every combination runs")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="SECTION.KEY=VALUE", help="override a scene value for every task")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="a running dask scheduler (tcp://HOST:8786); default: a LocalCluster")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="LocalCluster worker processes (default: the CPU count)")
+    p.add_argument("--out", default="out", metavar="DIR",
+                   help="directory for the task records and the joined record (default: ./out)")
+    p.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan", "gpu"),
+                   help="Taichi arch on the workers (default: cpu)")
+    p.add_argument("--retries", type=int, default=2, metavar="N",
+                   help="extra attempts of a failed task (default: 2)")
+    p.add_argument("--timeout", type=float, metavar="S",
+                   help="give up when no task finishes for S seconds (default: never)")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+
+
+def main(args, stream=None) -> int:
+    """Run ``tibpm sweep``: 0 when the joined record is written, 1 when tasks failed (their
+    records are kept: run the same command again), 2 on bad input."""
+    stream = stream or sys.stderr
+    try:
+        plan_sweep(args.scene, args.overrides, args.over)  # bad keys stop before a cluster
+        with connect(args.scheduler, args.workers) as client:
+            if not args.quiet:
+                print(describe_client(client), file=stream, flush=True)
+            res = run_sweep(client, args.scene, args.over, args.overrides, args.out, args.arch,
+                            args.retries, args.timeout, not args.quiet, stream)
+    except (SceneError, StudyError) as exc:
+        print(f"tibpm: error: {exc}", file=sys.stderr)
+        return 2
+    o = res.outcome
+    print(f"{len(o.ran)} task(s) run, {len(o.skipped)} existed, {len(o.failed)} failed; "
+          f"{o.wall_time:.1f} s", file=stream)
+    if not o.complete:
+        for key, err in o.failed.items():
+            print(f"  failed: {key}: {err}", file=sys.stderr)
+        print(f"tibpm: error: {len(o.failed)} task(s) failed; the finished records are in "
+              f"{(Path(args.out) / 'tasks').resolve()}; run the same command again to run only "
+              "the missing ones", file=sys.stderr)
+        return 1
+    print(f"record written: {res.path}")
+    return 0
