@@ -230,6 +230,16 @@ def cached_rheometer(scene: Scene, system, h, area, law, cache: dict | None):
     return cache[key]
 
 
+def prepare(scene: Scene, cache: dict):
+    """Build the scene's Rheometer into ``cache`` ahead of its runs, and compile its kernels
+    by two steps (Taichi compiles at the first call; every measurement resets the state). A
+    distributed sweep does this on the idle workers while one of them measures β."""
+    system, h, area = build_slab(scene)
+    rheo = cached_rheometer(scene, system, h, area, common.make_law(scene), cache)
+    rheo.sim.run(2, 1, lambda sim: sim.group_forces())
+    rheo.sim.reset()
+
+
 def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict | None = None,
         cache: dict | None = None):
     """Run the sweep; write ``OUT/oscillatory_shear.nc``; return its path. shared: the

@@ -54,14 +54,16 @@ def _has_bokeh() -> bool:
 
 @contextlib.contextmanager
 def connect(scheduler: str | None = None, workers: int | None = None,
-            timeout: float = CONNECT_TIMEOUT_S):
+            timeout: float | None = None):
     """Yield a ``distributed.Client``; close it (and the cluster this made) on exit.
 
     scheduler: address of a running scheduler (``tcp://HOST:8786`` or ``HOST:8786``); None
     starts a LocalCluster of ``workers`` worker processes (default: the CPU count), one thread
-    each. timeout: seconds to reach the scheduler (and to see its first worker).
+    each. timeout: seconds to reach the scheduler (and to see its first worker); default
+    ``CONNECT_TIMEOUT_S``.
     """
     distributed = require_distributed()
+    timeout = CONNECT_TIMEOUT_S if timeout is None else timeout
     if workers is not None and workers < 1:
         raise StudyError(f"--workers {workers}: expected at least 1")
     cluster = None
@@ -77,7 +79,7 @@ def connect(scheduler: str | None = None, workers: int | None = None,
             cluster = distributed.LocalCluster(
                 n_workers=n, threads_per_worker=1, processes=True,
                 dashboard_address=":0" if _has_bokeh() else None,
-                silence_logs=logging.ERROR)
+                silence_logs=logging.CRITICAL)
             client = distributed.Client(cluster, timeout=timeout)
     except StudyError:
         raise
@@ -129,6 +131,7 @@ class Task:
     exists: Callable[[], bool] = lambda: False
     save: Callable[[Any], Any] = lambda result: result
     load: Callable[[], Any] = lambda: None
+    priority: int = 0      # dask priority: a worker with several ready tasks runs higher first
 
 
 @dataclass
@@ -185,14 +188,16 @@ class ProgressLine:
 
 
 def run_tasks(client, tasks: list[Task], retries: int = 2, timeout: float | None = None,
-              progress: bool = True, label: str = "tasks", stream=None) -> Outcome:
+              progress: bool = True, label: str = "tasks", stream=None,
+              started: Callable[[], Any] | None = None) -> Outcome:
     """Run ``tasks`` on ``client``; return an :class:`Outcome` (it does not raise for failed
     tasks: the caller reports them).
 
     retries: extra attempts of a task that raised or whose worker died (dask itself moves a
     task off a dead worker a few times first; then it fails with ``KilledWorker``).
     timeout: seconds without any task finishing after which the running ones are cancelled
-    and reported as failed (None: wait as long as they run).
+    and reported as failed (None: wait as long as they run). started: called once, after the
+    first tasks are submitted.
     """
     distributed = require_distributed()
     if retries < 0:
@@ -216,7 +221,8 @@ def run_tasks(client, tasks: list[Task], retries: int = 2, timeout: float | None
         n = out.attempts.get(task.key, 0) + 1
         out.attempts[task.key] = n
         fut = client.submit(task.fn, *task.args, *[values[k] for k in task.needs],
-                            key=f"tibpm-{task.key}-{tag}-{n}", pure=False)
+                            key=f"tibpm-{task.key}-{tag}-{n}", pure=False,
+                            priority=task.priority)
         live[fut.key] = (fut, task)
         pending.add(fut)
 
@@ -240,6 +246,8 @@ def run_tasks(client, tasks: list[Task], retries: int = 2, timeout: float | None
     last_finish = time.perf_counter()
     try:
         submit_ready()
+        if started is not None and live:
+            started()
         while live:
             batch = pending.next_batch(block=False) if pending.has_ready() else []
             for fut in batch:

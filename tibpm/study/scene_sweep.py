@@ -202,6 +202,31 @@ def run_scene(scene: Scene, arch: str = "cpu", shared: dict | None = None) -> by
             return Path(runner.run(scene, tmp, **kwargs)).read_bytes()
 
 
+def prepare_scene(scene: Scene, arch: str = "cpu"):
+    """The runner's ``prepare(scene, cache)`` on this worker: build what the scene's runs
+    reuse (kernels) before they come. Runs on a dask worker."""
+    import xarray  # noqa: F401  (every record is written with it: import it ahead too)
+
+    from ..runtime import init_taichi
+
+    with WORKER_LOCK:
+        init_taichi(arch=arch)
+        runner_registry()[scene.runner].prepare(scene, _WORKER_CACHE)
+        xarray.Dataset({"x": ("x", [0.0])}).to_netcdf(engine="netcdf4")
+
+
+def warm_workers(client, tasks: list, arch: str) -> list:
+    """While the first shared setup runs, have every worker build the first scene's runner
+    state (best effort, lower priority than the setup); returns the futures to keep."""
+    first = next((t for t in tasks if t.setup is not None), None)
+    if first is None or not hasattr(runner_registry()[first.scene.runner], "prepare"):
+        return []
+    return [client.submit(prepare_scene, first.scene, arch, workers=[addr],
+                          allow_other_workers=False, pure=False, priority=-10,
+                          key=f"tibpm-prepare-{first.setup}-{n}-{time.time_ns()}")
+            for n, addr in enumerate(client.scheduler_info()["workers"])]
+
+
 def measure_setup(scene: Scene, arch: str = "cpu") -> dict:
     """The runner's ``shared_setup(scene)`` on this worker. Runs on a dask worker."""
     from ..runtime import init_taichi
@@ -299,7 +324,7 @@ def sweep_tasks(tasks: list, out: Path, arch: str) -> list[Task]:
             return result
 
         jobs.append(Task(f"setup-{t.setup}", measure_setup, (t.scene, arch), (), exists, save,
-                         lambda path=path: _read_json(path)["shared"]))
+                         lambda path=path: _read_json(path)["shared"], priority=10))
     for t in tasks:
         path = task_dir / f"{t.name}.nc"
         jobs.append(Task(t.name, run_scene, (t.scene, arch),
@@ -318,8 +343,13 @@ def run_sweep(client, scene_name: str, overs, overrides=(), out="out", arch: str
     t0 = time.perf_counter()
     out = Path(out)
     base, axes, tasks = plan_sweep(scene_name, overrides, overs)
-    outcome = run_tasks(client, sweep_tasks(tasks, out, arch), retries=retries,
-                        timeout=timeout, progress=progress, label="sweep", stream=stream)
+    warming: list = []
+    try:
+        outcome = run_tasks(client, sweep_tasks(tasks, out, arch), retries=retries,
+                            timeout=timeout, progress=progress, label="sweep", stream=stream,
+                            started=lambda: warming.extend(warm_workers(client, tasks, arch)))
+    finally:
+        client.cancel(warming)
     if not outcome.complete:
         return SweepResult(None, outcome, tasks)
     ds = join_records(axes, tasks, {t.name: out / "tasks" / f"{t.name}.nc" for t in tasks})

@@ -1,0 +1,323 @@
+"""Studies on dask.distributed (issue 18): ``tibpm sweep`` and batch calibration.
+
+Facts checked:
+- the plan: every combination of the ``--over`` values is one task; ``run.omega`` (a list in
+  the scene) is split one value per task and joined along the record's own ``omega``; other
+  keys become dimensions; bad keys and values stop before any cluster starts;
+- loopback, a LocalCluster of 2 worker processes: a tiny rheometer sweep split over ω gives
+  the same moduli and β as the scene's own sequential run (1e-10 relative), with β measured by
+  one task; run again it runs nothing; a changed scene reuses no record;
+- a task that fails (an unstable time step) is retried a bounded number of times, then
+  reported with its error, and the other records are kept;
+- a worker killed mid-sweep, then the sweep itself killed: every record written before is
+  still there, unchanged and valid, and a rerun runs exactly the missing tasks;
+- against a scheduler started separately on 127.0.0.1 (``dask scheduler``, ``dask worker``);
+- batch calibration: one parameter file and one table row per data file, the same
+  parameters as the single-file ``tibpm calibrate``.
+Every cluster operation has a timeout; clusters and processes are closed in fixtures.
+"""
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("distributed")
+
+from tibpm.scene import SceneError  # noqa: E402
+from tibpm.study.cluster import connect, run_tasks  # noqa: E402
+from tibpm.study.scene_sweep import parse_over, plan_sweep, run_sweep  # noqa: E402
+
+TIMEOUT = 60.0                        # s: no cluster wait in these tests may last longer
+TINY_RHEOMETER = [("packing.cells", [3, 3, 3]), ("run.periods", 2.0),
+                  ("run.samples_per_period", 16), ("run.quasi_static_ratio", 5.0)]
+OMEGAS = [1.0, 10.0, 100.0]           # rad/s
+STRETCHES = [round(0.001 * n, 3) for n in range(1, 11)]   # 10 free-vibration tasks
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def client():
+    with connect(None, workers=2, timeout=TIMEOUT) as c:
+        yield c
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _stop(proc):
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=20)
+
+
+# ----------------------------------------------------------------------------- the plan
+def test_parse_over_values_and_errors():
+    assert parse_over("run.omega=0.6,10") == ("run.omega", [0.6, 10])
+    assert parse_over("packing.cells=[4,4,5],[4,4,6]") == ("packing.cells",
+                                                           [[4, 4, 5], [4, 4, 6]])
+    assert parse_over("law.integrator=exponential,trapezoidal")[1] == ["exponential",
+                                                                       "trapezoidal"]
+    for bad, why in (("run.omega", "expected section.key=value1"),
+                     ("run.omega=", "one or more values"), ("run.omega=1,1", "given twice")):
+        with pytest.raises(SceneError, match=why):
+            parse_over(bad)
+
+
+def test_plan_splits_list_keys_and_makes_dimensions():
+    base, axes, tasks = plan_sweep("oscillatory_shear", TINY_RHEOMETER,
+                                   ["run.omega=1,10,100", "bonds.alpha=1.0,0.5"])
+    assert [(a.key, a.split, a.dim) for a in axes] == [("run.omega", True, "omega"),
+                                                       ("bonds.alpha", False, "bonds_alpha")]
+    assert len(tasks) == 6
+    assert [t.scene["run"]["omega"] for t in tasks[:2]] == [[1.0], [1.0]]
+    assert tasks[1].scene["bonds"]["alpha"] == 0.5
+    assert len({t.name for t in tasks}) == 6
+    # β does not depend on ω: one setup per α, shared by that α's three frequencies
+    assert len({t.setup for t in tasks}) == 2 and all(t.setup for t in tasks)
+    assert {t.setup for t in tasks if t.scene["bonds"]["alpha"] == 0.5} == {tasks[1].setup}
+
+
+def test_plan_rejects_bad_keys_and_values_before_a_cluster():
+    with pytest.raises(SceneError, match=r"run\.omega\[0\] = -1.*> 0"):
+        plan_sweep("oscillatory_shear", TINY_RHEOMETER, ["run.omega=1,-1"])
+    with pytest.raises(SceneError, match="unknown key run.omegas"):
+        plan_sweep("oscillatory_shear", (), ["run.omegas=1,2"])
+    with pytest.raises(SceneError, match="swept twice"):
+        plan_sweep("oscillatory_shear", (), ["run.omega=1", "run.omega=2"])
+
+
+# ----------------------------------------------------------------------------- loopback
+@pytest.fixture(scope="module")
+def rheometer_sweep(client, tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep")
+    t0 = time.perf_counter()
+    res = run_sweep(client, "oscillatory_shear", [("run.omega", OMEGAS)], TINY_RHEOMETER,
+                    out=out, timeout=TIMEOUT, progress=False)
+    return out, res, time.perf_counter() - t0
+
+
+def test_loopback_sweep_equals_the_sequential_scene(taichi, rheometer_sweep, tmp_path):
+    import xarray as xr
+
+    from tibpm.scene import load_scene
+    from tibpm.scenes import oscillatory_shear as osc
+
+    out, res, wall = rheometer_sweep
+    assert res.outcome.complete, res.outcome.failed
+    assert sorted(res.outcome.ran) == sorted([f"omega={json.dumps(w)}" for w in OMEGAS]
+                                             + [f"setup-{res.tasks[0].setup}"])
+    assert len(list((out / "setup").glob("*.json"))) == 1      # β measured by one task
+    ds = xr.open_dataset(res.path).load()
+    assert list(ds.omega.values) == OMEGAS and json.loads(ds.sweep_dimensions) == {
+        "omega": "run.omega"}
+    scene = load_scene("oscillatory_shear", TINY_RHEOMETER + [("run.omega", OMEGAS)])
+    ref = xr.open_dataset(osc.run(scene, tmp_path, progress=False, echo=None)).load()
+    for var in ("storage_modulus", "loss_modulus", "micro_macro_factor", "steps"):
+        np.testing.assert_allclose(ds[var].values, ref[var].values, rtol=1e-10, err_msg=var)
+    assert ds.storage_modulus.attrs["units"] == "Pa"
+    assert wall < 60
+
+
+def test_rerun_runs_nothing_and_a_changed_scene_reuses_no_record(client, rheometer_sweep):
+    out, first, _ = rheometer_sweep
+    stamps = {p: p.stat().st_mtime_ns for p in (out / "tasks").glob("*.nc")}
+    again = run_sweep(client, "oscillatory_shear", [("run.omega", OMEGAS)], TINY_RHEOMETER,
+                      out=out, timeout=TIMEOUT, progress=False)
+    assert again.outcome.ran == [] and len(again.outcome.skipped) == len(OMEGAS) + 1
+    assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
+    from tibpm.study.scene_sweep import record_is_valid, sweep_tasks
+
+    changed = plan_sweep("oscillatory_shear", TINY_RHEOMETER + [("run.strain_amplitude", 2e-3)],
+                         [("run.omega", OMEGAS)])[2]
+    assert not any(record_is_valid(out / "tasks" / f"{t.name}.nc", t.scene) for t in changed)
+    assert not any(j.exists() for j in sweep_tasks(changed, out, "cpu"))
+
+
+def test_failed_task_is_retried_then_reported_and_others_kept(client, tmp_path, capsys):
+    res = run_sweep(client, "free_vibration", [("time.safety_factor", [0.7, 5.0])],
+                    out=tmp_path, retries=1, timeout=TIMEOUT, progress=False)
+    assert res.path is None
+    assert res.outcome.ran == ["time_safety_factor=0.7"]
+    assert list(res.outcome.failed) == ["time_safety_factor=5.0"]
+    err = res.outcome.failed["time_safety_factor=5.0"]
+    assert "InstabilityError" in err and "after 2 attempt(s)" in err
+    assert (tmp_path / "tasks" / "time_safety_factor=0.7.nc").is_file()
+    assert res.outcome.attempts == {"time_safety_factor=0.7": 1, "time_safety_factor=5.0": 2}
+
+
+def test_run_tasks_bounds_retries_and_timeout(client):
+    from tibpm.study.cluster import Task
+
+    out = run_tasks(client, [Task("boom", _raise), Task("slow", time.sleep, (6,))], retries=2,
+                    timeout=2.0, progress=False)
+    assert out.attempts["boom"] == 3 and "ValueError: planted" in out.failed["boom"]
+    assert "no task finished within 2 s" in out.failed["slow"]
+
+
+def _raise():
+    raise ValueError("planted")
+
+
+# ----------------------------------------------------------------------------- killed
+def _valid_records(task_dir: Path) -> dict:
+    import xarray as xr
+
+    found = {}
+    for p in sorted(task_dir.glob("*.nc")):
+        with xr.open_dataset(p) as ds:         # raises on a torn file
+            assert ds.attrs["status"] == "complete", p
+        found[p.stem] = (p.stat().st_mtime_ns, p.read_bytes())
+    return found
+
+
+def _worker_pids(parent: int) -> list[int]:
+    import psutil
+
+    return [c.pid for c in psutil.Process(parent).children(recursive=True)
+            if "spawn_main" in " ".join(c.cmdline())]
+
+
+def test_killed_worker_and_sweep_lose_no_record_and_rerun_runs_only_the_missing(client,
+                                                                                 tmp_path):
+    over = "run.stretch=" + ",".join(map(str, STRETCHES))
+    sweep = subprocess.Popen([sys.executable, "-m", "tibpm.cli", "sweep", "free_vibration",
+                              "--over", over, "--workers", "2", "--out", str(tmp_path),
+                              "--quiet", "--timeout", str(TIMEOUT)],
+                             cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                             start_new_session=True)
+    task_dir = tmp_path / "tasks"
+    try:
+        deadline = time.monotonic() + TIMEOUT
+        while len(list(task_dir.glob("*.nc"))) < 2:
+            assert sweep.poll() is None, "the sweep ended before a worker could be killed"
+            assert time.monotonic() < deadline, "no two records within the timeout"
+            time.sleep(0.05)
+        before_kill = _valid_records(task_dir)
+        workers = _worker_pids(sweep.pid)
+        assert len(workers) == 2, workers
+        os.kill(workers[0], signal.SIGKILL)          # a worker dies mid-sweep
+        time.sleep(1.0)
+        os.killpg(sweep.pid, signal.SIGKILL)         # then the sweep itself
+        sweep.wait(timeout=20)
+    finally:
+        _stop(sweep)
+    after = _valid_records(task_dir)
+    assert {k: v for k, v in after.items() if k in before_kill} == before_kill
+    assert 2 <= len(after) < len(STRETCHES), "the sweep finished before it was killed"
+    res = run_sweep(client, "free_vibration", [parse_over(over)], out=tmp_path,
+                    timeout=TIMEOUT, progress=False)
+    assert res.outcome.complete, res.outcome.failed
+    assert sorted(res.outcome.skipped) == sorted(after)
+    assert sorted(res.outcome.ran) == sorted({f"run_stretch={s}" for s in STRETCHES} - set(after))
+    final = _valid_records(task_dir)
+    assert {k: final[k] for k in after} == after    # the survivors were not rewritten
+    import xarray as xr
+
+    ds = xr.open_dataset(res.path).load()
+    assert list(ds.run_stretch.values) == STRETCHES and ds.mean_bond_strain.dims == (
+        "run_stretch", "time")
+    # each task's initial strain is its stretch (the first sample, before any step)
+    np.testing.assert_allclose(ds.mean_bond_strain.values[:, 0], STRETCHES, rtol=1e-9)
+
+
+# ----------------------------------------------------------------------------- scheduler
+@pytest.fixture
+def scheduler():
+    dask = shutil.which("dask", path=str(Path(sys.executable).parent)) or shutil.which("dask")
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--no-dashboard"], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL, start_new_session=True)]
+    try:
+        procs.append(subprocess.Popen([dask, "worker", address, "--nthreads", "1",
+                                       "--nworkers", "1", "--no-dashboard"], cwd=REPO,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                      start_new_session=True))
+        yield address
+    finally:
+        for p in reversed(procs):
+            _stop(p)
+
+
+def test_sweep_against_a_separately_started_scheduler(scheduler, tmp_path, capsys):
+    import xarray as xr
+
+    from tibpm.cli import main
+
+    rc = main(["sweep", "free_vibration", "--over", "run.stretch=0.01,0.02", "--scheduler",
+               scheduler, "--out", str(tmp_path), "--timeout", str(TIMEOUT)])
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    assert f"scheduler {scheduler}: 1 worker(s)" in cap.err
+    assert "sweep: 2/2 done" in cap.err
+    ds = xr.open_dataset(tmp_path / "free_vibration_sweep.nc").load()
+    np.testing.assert_allclose(ds.mean_bond_strain.values[:, 0], [0.01, 0.02], rtol=1e-9)
+
+
+def test_unreachable_scheduler_is_a_clear_error(tmp_path, capsys, monkeypatch):
+    from tibpm.cli import main
+
+    monkeypatch.setattr("tibpm.study.cluster.CONNECT_TIMEOUT_S", 3.0)
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    t0 = time.perf_counter()
+    rc = main(["sweep", "free_vibration", "--over", "run.stretch=0.01", "--scheduler", address,
+               "--out", str(tmp_path)])
+    assert rc == 2 and f"--scheduler {address}: no scheduler answered" in capsys.readouterr().err
+    assert time.perf_counter() - t0 < 20
+
+
+# ----------------------------------------------------------------------------- calibrate
+def test_batch_calibrate_one_parameter_file_and_row_per_file(client, tmp_path, capsys):
+    import csv
+
+    from tibpm.analysis import viscoelastic as ve
+    from tibpm.analysis.calibrate import main as calibrate_main
+    from tibpm.paramfile import read_param_file, read_params
+    from tibpm.study.batch_calibrate import run_batch
+
+    w = np.geomspace(0.6, 632.4, 16)
+    files = []
+    for name, law, params in (("m1", "maxwell", ve.MATERIAL_1),
+                              ("b1", "burgers", {"mu_m": 1.325e5, "mu_k": 1.55e4,
+                                                 "k_m": 1.36e4, "k_k": 3.24e4})):
+        gp, gpp = ve.moduli(law, params, w)
+        p = tmp_path / f"{name}.csv"
+        p.write_text("omega [rad/s], G' [Pa], G'' [Pa]\n"
+                     + "".join(f"{float(a)!r}, {float(b)!r}, {float(c)!r}\n"
+                             for a, b, c in zip(w, gp, gpp)))
+        files.append(str(p))
+    fit = ["--law", "maxwell", "--arms", "2", "--beta", "0.5"]
+    outcome, rows, table = run_batch(client, files, fit, tmp_path / "cal", timeout=TIMEOUT,
+                                     progress=False)
+    assert outcome.complete, outcome.failed
+    assert [r["file"] for r in rows] == files
+    with open(table) as fh:
+        assert [r["file"] for r in csv.DictReader(fh)] == files
+    for f in files:
+        single = tmp_path / (Path(f).stem + "_single.toml")
+        assert calibrate_main([f, *fit, "--out", str(single)]) == 0
+        batch = tmp_path / "cal" / (Path(f).stem + ".toml")
+        assert read_params(batch) == read_params(single)
+        assert read_param_file(batch)[2]["source"] == os.path.abspath(f)
+    # the Burgers data are two Maxwell arms exactly: the 2-arm fit is exact
+    assert rows[1]["rmsd_pct"] < 1e-4
+    again = run_batch(client, files, fit, tmp_path / "cal", timeout=TIMEOUT, progress=False)[0]
+    assert again.ran == [] and sorted(again.skipped) == ["b1", "m1"]
+    capsys.readouterr()
