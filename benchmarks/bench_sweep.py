@@ -7,7 +7,7 @@ task of its own). Prints both wall times, the speed-up, the largest relative dif
 moduli and ``os.getloadavg()`` beside each timing (the machine is shared). The sequential run
 goes first and last; the speed-up is taken against their mean.
 
-    python benchmarks/bench_sweep.py [--workers 2] [--repeat 1]
+    python benchmarks/bench_sweep.py [--workers 2] [--repeat 1] [--commands]
 """
 
 from __future__ import annotations
@@ -56,6 +56,26 @@ def distributed(out, workers: int) -> tuple[float, float, object]:
     return total, sweep, xr.open_dataset(res.path).load()
 
 
+def commands(tmp, workers: int) -> list:
+    """Wall times of the two commands a user types, each a fresh process."""
+    import subprocess
+
+    omega = ",".join(repr(w) for w in OMEGAS)
+    rows = []
+    for name, argv in (
+            ("command: tibpm scene run", ["tibpm", "scene", "run", "oscillatory_shear", "--set",
+                                          f"run.omega=[{omega}]", "--out", f"{tmp}/cli_seq",
+                                          "--quiet"]),
+            (f"command: tibpm sweep --workers {workers}",
+             ["tibpm", "sweep", "oscillatory_shear", "--over", f"run.omega={omega}",
+              "--workers", str(workers), "--out", f"{tmp}/cli_dask", "--quiet"])):
+        load = os.getloadavg()
+        t0 = time.perf_counter()
+        subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        rows.append((name, time.perf_counter() - t0, load))
+    return rows
+
+
 def rel_diff(a, b) -> float:
     return float(np.max(np.abs(a - b) / np.abs(b)))
 
@@ -64,6 +84,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=1, help="distributed runs (fresh clusters)")
+    ap.add_argument("--commands", action="store_true",
+                    help="also time `tibpm scene run` and `tibpm sweep` as fresh processes")
     args = ap.parse_args()
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:
@@ -80,10 +102,12 @@ def main():
         load = os.getloadavg()
         seq2, _ = sequential(os.path.join(tmp, "seq2"))
         rows.append(("sequential again", seq2, load))
+        if args.commands:
+            rows += commands(tmp, args.workers)
     seq = 0.5 * (seq1 + seq2)
     print(f"default rheometer scene, {len(OMEGAS)} frequencies {OMEGAS[0]:g}–{OMEGAS[-1]:g} "
           f"rad/s, {os.cpu_count()} CPU cores")
-    print(f"| run | wall time [s] | load average (1, 5, 15 min) |")
+    print("| run | wall time [s] | load average (1, 5, 15 min) |")
     print("|---|---|---|")
     for name, wall, load in rows:
         print(f"| {name} | {wall:.2f} | {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f} |")

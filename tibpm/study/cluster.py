@@ -45,11 +45,10 @@ def require_distributed():
 
 
 def _has_bokeh() -> bool:
-    try:
-        import bokeh  # noqa: F401  (the dashboard needs it)
-    except ImportError:
-        return False
-    return True
+    """The Dask dashboard's pages need bokeh (the scheduler serves the port without it)."""
+    import importlib.util
+
+    return importlib.util.find_spec("bokeh") is not None
 
 
 @contextlib.contextmanager
@@ -78,7 +77,7 @@ def connect(scheduler: str | None = None, workers: int | None = None,
             n = workers or os.cpu_count() or 1
             cluster = distributed.LocalCluster(
                 n_workers=n, threads_per_worker=1, processes=True,
-                dashboard_address=":0" if _has_bokeh() else None,
+                dashboard_address=":0",
                 silence_logs=logging.CRITICAL)
             client = distributed.Client(cluster, timeout=timeout)
     except StudyError:
@@ -108,7 +107,7 @@ def describe_client(client) -> str:
     threads = sum(w.get("nthreads", 1) for w in workers.values())
     text = (f"scheduler {client.scheduler.address}: {len(workers)} worker(s), "
             f"{threads} thread(s)")
-    if "dashboard" in info.get("services", {}):
+    if "dashboard" in info.get("services", {}) and _has_bokeh():
         text += f"; dashboard {client.dashboard_link}"
     return text
 
@@ -237,11 +236,12 @@ def run_tasks(client, tasks: list[Task], retries: int = 2, timeout: float | None
                 submit(task)
 
     def running() -> int:
+        """Tasks on a worker now (a finished one not yet collected counts as running)."""
         try:
             busy = {k for keys in client.processing().values() for k in keys}
         except Exception:  # the scheduler is busy or gone: show what we know
-            return 0
-        return len(busy & set(live))
+            busy = set()
+        return sum(1 for key, (fut, _) in live.items() if key in busy or fut.done())
 
     last_finish = time.perf_counter()
     try:

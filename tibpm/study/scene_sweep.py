@@ -27,7 +27,6 @@ import re
 import sys
 import tempfile
 import time
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -100,12 +99,10 @@ def parse_over(text: str) -> tuple[str, list]:
     """``section.key=v1,v2,...`` (TOML values; a bare word is a string) → (key, values)."""
     if "=" not in text:
         raise SceneError(f"--over {text!r}: expected section.key=value1,value2,...")
-    key, raw = text.split("=", 1)
-    key = key.strip()
-    try:
-        values = tomllib.loads(f"v = [{raw}]")["v"]
-    except tomllib.TOMLDecodeError:
-        values = [parse_override(f"{key}={item}")[1] for item in _split_values(raw)]
+    key, values = parse_override(text.replace("=", "=[", 1) + "]")
+    if isinstance(values, str):  # not one TOML array (bare words): read each value alone
+        values = [parse_override(f"{key}={item}")[1]
+                  for item in _split_values(text.split("=", 1)[1])]
     if not values or any(v == "" for v in values):
         raise SceneError(f"--over {text!r}: expected one or more values after '='")
     if len(set(map(json.dumps, values))) != len(values):
