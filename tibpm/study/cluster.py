@@ -74,11 +74,15 @@ def connect(scheduler: str | None = None, workers: int | None = None,
                 raise StudyError(f"--scheduler {scheduler}: no scheduler answered within "
                                  f"{timeout:g} s ({exc})") from None
         else:
+            import dask
+
             n = workers or os.cpu_count() or 1
-            cluster = distributed.LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=True,
-                dashboard_address=":0",
-                silence_logs=logging.CRITICAL)
+            # a worker holds only the task it runs: the others wait on the scheduler for
+            # whichever worker is free first
+            with dask.config.set({"distributed.scheduler.worker-saturation": 1.0}):
+                cluster = distributed.LocalCluster(
+                    n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                    silence_logs=logging.CRITICAL)
             client = distributed.Client(cluster, timeout=timeout)
     except StudyError:
         raise

@@ -224,6 +224,18 @@ def warm_workers(client, tasks: list, arch: str) -> list:
             for n, addr in enumerate(client.scheduler_info()["workers"])]
 
 
+def warm_reader():
+    """Open one tiny netCDF file: the first ``xr.open_dataset`` of a process loads xarray's
+    engines (about 1 s), which the client does while the first tasks run, not at the join."""
+    import xarray as xr
+
+    with tempfile.TemporaryDirectory(prefix="tibpm-warm-") as tmp:
+        path = Path(tmp) / "warm.nc"
+        xr.Dataset({"x": ("x", [0.0])}).to_netcdf(path, engine="netcdf4")
+        with xr.open_dataset(path) as ds:
+            ds.load()
+
+
 def measure_setup(scene: Scene, arch: str = "cpu") -> dict:
     """The runner's ``shared_setup(scene)`` on this worker. Runs on a dask worker."""
     from ..runtime import init_taichi
@@ -344,7 +356,8 @@ def run_sweep(client, scene_name: str, overs, overrides=(), out="out", arch: str
     try:
         outcome = run_tasks(client, sweep_tasks(tasks, out, arch), retries=retries,
                             timeout=timeout, progress=progress, label="sweep", stream=stream,
-                            started=lambda: warming.extend(warm_workers(client, tasks, arch)))
+                            started=lambda: (warming.extend(warm_workers(client, tasks, arch)),
+                                             warm_reader()))
     finally:
         client.cancel(warming)
     if not outcome.complete:
