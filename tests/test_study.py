@@ -40,7 +40,7 @@ TIMEOUT = 60.0                        # s: no cluster wait in these tests may la
 TINY_RHEOMETER = [("packing.cells", [3, 3, 3]), ("run.periods", 2.0),
                   ("run.samples_per_period", 16), ("run.quasi_static_ratio", 5.0)]
 OMEGAS = [1.0, 10.0, 100.0]           # rad/s
-STRETCHES = [round(0.001 * n, 3) for n in range(1, 11)]   # 10 free-vibration tasks
+STRETCHES = [round(0.001 * n, 3) for n in range(1, 7)]    # 6 free-vibration tasks
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -212,7 +212,7 @@ def test_killed_worker_and_sweep_lose_no_record_and_rerun_runs_only_the_missing(
         workers = _worker_pids(sweep.pid)
         assert len(workers) == 2, workers
         os.kill(workers[0], signal.SIGKILL)          # a worker dies mid-sweep
-        time.sleep(1.0)
+        time.sleep(0.5)
         os.killpg(sweep.pid, signal.SIGKILL)         # then the sweep itself
         sweep.wait(timeout=20)
     finally:

@@ -152,7 +152,11 @@ def plan_sweep(scene_name: str, overrides=(), overs=()) -> tuple[Scene, list, li
     tasks = []
     for combo in itertools.product(*[a.values for a in axes]):
         sets = [(a.key, [v] if a.split else v) for a, v in zip(axes, combo)]
-        scene = load_scene(scene_name, overrides + sets)
+        try:
+            scene = load_scene(scene_name, overrides + sets)
+        except SceneError as exc:
+            where = ", ".join(f"{a.key}={_value_text(v)}" for a, v in zip(axes, combo))
+            raise SceneError(f"the task {where}: {exc}") from None
         coords = {a.dim: v for a, v in zip(axes, combo)}
         tasks.append(SweepTask(_task_name(coords), sets, coords, scene))
     _plan_setups(axes, tasks)
