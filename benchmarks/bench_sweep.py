@@ -4,8 +4,10 @@ The default rheometer scene (``oscillatory_shear``: 4×4×6 cubic slab, material
 frequencies, run (1) by the scene itself, sequentially, in this process, and (2) by ``tibpm
 sweep`` on a LocalCluster of 2 worker processes, one task per frequency (β measured once, by a
 task of its own). Prints both wall times, the speed-up, the largest relative difference of the
-moduli and ``os.getloadavg()`` beside each timing (the machine is shared). The sequential run
-goes first and last; the speed-up is taken against their mean.
+moduli, the CPU seconds each spent (the client's and the workers' processes) and
+``os.getloadavg()`` beside each timing (the machine is shared: on a busy machine the extra CPU
+work of the distributed run, not its parallelism, decides). The sequential run goes first and
+last; the speed-up is taken against their mean.
 
     python benchmarks/bench_sweep.py [--workers 2] [--repeat 1] [--commands]
 """
@@ -31,29 +33,38 @@ def sequential(out) -> tuple[float, object]:
 
     init_taichi(arch="cpu")
     scene = load_scene("oscillatory_shear", [("run.omega", OMEGAS)])
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     path = osc.run(scene, out, progress=False, echo=None)
-    wall = time.perf_counter() - t0
-    return wall, xr.open_dataset(path).load()
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return wall, cpu, xr.open_dataset(path).load()
 
 
-def distributed(out, workers: int) -> tuple[float, float, object]:
-    """(wall time with the cluster's start and close, wall time of the sweep alone, record)."""
+def _cpu_seconds() -> float:
+    import psutil
+
+    t = psutil.Process().cpu_times()
+    return t.user + t.system
+
+
+def distributed(out, workers: int) -> tuple[float, float, float, object]:
+    """(wall time with the cluster's start and close, wall time of the sweep alone, CPU
+    seconds of the client and the workers, record)."""
     import xarray as xr
 
     from tibpm.study.cluster import connect
     from tibpm.study.scene_sweep import run_sweep
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with connect(None, workers) as client:
         t1 = time.perf_counter()
         res = run_sweep(client, "oscillatory_shear", [("run.omega", OMEGAS)], out=out,
                         progress=False, timeout=300)
         sweep = time.perf_counter() - t1
+        cpu = time.process_time() - c0 + sum(client.run(_cpu_seconds).values())
     total = time.perf_counter() - t0
     if res.path is None:
         raise SystemExit(f"sweep failed: {res.outcome.failed}")
-    return total, sweep, xr.open_dataset(res.path).load()
+    return total, sweep, cpu, xr.open_dataset(res.path).load()
 
 
 def commands(tmp, workers: int) -> list:
@@ -72,7 +83,7 @@ def commands(tmp, workers: int) -> list:
         load = os.getloadavg()
         t0 = time.perf_counter()
         subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        rows.append((name, time.perf_counter() - t0, load))
+        rows.append((name, time.perf_counter() - t0, None, load))
     return rows
 
 
@@ -90,27 +101,29 @@ def main():
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:
         load0 = os.getloadavg()
-        seq1, ref = sequential(os.path.join(tmp, "seq1"))
-        rows.append(("sequential (scene, 1 process)", seq1, load0))
+        seq1, cpu1, ref = sequential(os.path.join(tmp, "seq1"))
+        rows.append(("sequential (scene, 1 process)", seq1, cpu1, load0))
         dist = []
         for n in range(args.repeat):
             load = os.getloadavg()
-            total, sweep, ds = distributed(os.path.join(tmp, f"dask{n}"), args.workers)
+            total, sweep, cpu, ds = distributed(os.path.join(tmp, f"dask{n}"), args.workers)
             dist.append((total, sweep, ds))
-            rows.append((f"tibpm sweep, {args.workers} workers, with cluster start", total, load))
-            rows.append((f"tibpm sweep, {args.workers} workers, sweep alone", sweep, load))
+            rows.append((f"tibpm sweep, {args.workers} workers, with cluster start", total, cpu,
+                         load))
+            rows.append((f"tibpm sweep, {args.workers} workers, sweep alone", sweep, None, load))
         load = os.getloadavg()
-        seq2, _ = sequential(os.path.join(tmp, "seq2"))
-        rows.append(("sequential again", seq2, load))
+        seq2, cpu2, _ = sequential(os.path.join(tmp, "seq2"))
+        rows.append(("sequential again", seq2, cpu2, load))
         if args.commands:
             rows += commands(tmp, args.workers)
     seq = 0.5 * (seq1 + seq2)
     print(f"default rheometer scene, {len(OMEGAS)} frequencies {OMEGAS[0]:g}–{OMEGAS[-1]:g} "
           f"rad/s, {os.cpu_count()} CPU cores")
-    print("| run | wall time [s] | load average (1, 5, 15 min) |")
-    print("|---|---|---|")
-    for name, wall, load in rows:
-        print(f"| {name} | {wall:.2f} | {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f} |")
+    print("| run | wall time [s] | CPU time [s] | load average before (1, 5, 15 min) |")
+    print("|---|---|---|---|")
+    for name, wall, cpu, load in rows:
+        cpu = "" if cpu is None else f"{cpu:.1f}"
+        print(f"| {name} | {wall:.2f} | {cpu} | {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f} |")
     best_total = min(d[0] for d in dist)
     best_sweep = min(d[1] for d in dist)
     beta_wall = float(ref.attrs["beta_wall_time_s"])

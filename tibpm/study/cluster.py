@@ -23,7 +23,7 @@ from typing import Any, Callable
 
 CONNECT_TIMEOUT_S = 30.0   # s, to reach a scheduler, start a LocalCluster or see a worker
 CLOSE_TIMEOUT_S = 20.0     # s, to close the client and the cluster
-POLL_S = 0.2               # s between looks at the running tasks
+POLL_S = 1.0               # s: the longest wait for a task before the progress line is redrawn
 
 # One run at a time in a worker process: Taichi's runtime and sys.stdout are process-global,
 # whatever number of threads the worker was started with.
@@ -104,9 +104,17 @@ def connect(scheduler: str | None = None, workers: int | None = None,
             cluster.close(timeout=CLOSE_TIMEOUT_S)
 
 
+def scheduler_info(client) -> dict:
+    """The scheduler's info with every worker (some dask versions list 5 unless asked)."""
+    try:
+        return client.scheduler_info(n_workers=-1)
+    except TypeError:  # a dask that lists them all and takes no argument
+        return client.scheduler_info()
+
+
 def describe_client(client) -> str:
     """One line: scheduler address, workers, threads, and the dashboard when one is up."""
-    info = client.scheduler_info()
+    info = scheduler_info(client)
     workers = info.get("workers", {})
     threads = sum(w.get("nthreads", 1) for w in workers.values())
     text = (f"scheduler {client.scheduler.address}: {len(workers)} worker(s), "
@@ -216,7 +224,6 @@ def run_tasks(client, tasks: list[Task], retries: int = 2, timeout: float | None
         else:
             waiting.append(task)
     line = ProgressLine(label, len(tasks), len(out.skipped), progress, stream)
-    pending = distributed.as_completed()
     live: dict = {}
     tag = uuid.uuid4().hex[:8]
 
@@ -227,7 +234,6 @@ def run_tasks(client, tasks: list[Task], retries: int = 2, timeout: float | None
                             key=f"tibpm-{task.key}-{tag}-{n}", pure=False,
                             priority=task.priority)
         live[fut.key] = (fut, task)
-        pending.add(fut)
 
     def submit_ready():
         for task in list(waiting):
@@ -253,7 +259,12 @@ def run_tasks(client, tasks: list[Task], retries: int = 2, timeout: float | None
         if started is not None and live:
             started()
         while live:
-            batch = pending.next_batch(block=False) if pending.has_ready() else []
+            futures = [fut for fut, _ in live.values()]
+            try:  # returns as soon as one is done
+                distributed.wait(futures, timeout=POLL_S, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                pass
+            batch = [fut for fut in futures if fut.done()]
             for fut in batch:
                 _, task = live.pop(fut.key)
                 if fut.status == "finished":
@@ -278,9 +289,7 @@ def run_tasks(client, tasks: list[Task], retries: int = 2, timeout: float | None
                     fut.cancel()
                     out.failed[task.key] = f"no task finished within {timeout:g} s; cancelled"
                 live.clear()
-            else:
-                time.sleep(POLL_S)
-            busy = running()
+            busy = running() if progress else 0
             line.show(len(out.ran), busy, len(out.failed), len(waiting) + len(live) - busy)
         for task in waiting:  # only left when a needed task never produced a value
             out.failed.setdefault(task.key, "not run: a task it needs did not finish")

@@ -34,7 +34,7 @@ import numpy as np
 
 from ..scene import Scene, SceneError, load_scene, parse_override, runner_registry
 from .cluster import WORKER_LOCK, Outcome, StudyError, Task, connect, describe_client, \
-    run_tasks, write_bytes
+    run_tasks, scheduler_info, write_bytes
 
 MAX_NAME = 120   # characters of a task's file name before it is shortened with a hash
 # what a runner keeps between the tasks of one worker process (built kernels)
@@ -225,7 +225,7 @@ def warm_workers(client, tasks: list, arch: str) -> list:
     return [client.submit(prepare_scene, first.scene, arch, workers=[addr],
                           allow_other_workers=False, pure=False, priority=-10,
                           key=f"tibpm-prepare-{first.setup}-{n}-{time.time_ns()}")
-            for n, addr in enumerate(client.scheduler_info()["workers"])]
+            for n, addr in enumerate(scheduler_info(client)["workers"])]
 
 
 def warm_reader():
