@@ -9,7 +9,7 @@ moduli, the CPU seconds each spent (the client's and the workers' processes) and
 work of the distributed run, not its parallelism, decides). The sequential run goes first and
 last; the speed-up is taken against their mean.
 
-    python benchmarks/bench_sweep.py [--workers 2] [--repeat 1] [--commands]
+    python benchmarks/bench_sweep.py [--workers 2] [--repeat 1] [--commands] [--set K=V]
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import numpy as np
 OMEGAS = [float(w) for w in np.geomspace(0.6, 632.0, 8)]   # rad/s
 
 
-def sequential(out) -> tuple[float, object]:
+def sequential(out, sets=()) -> tuple[float, float, object]:
     import xarray as xr
 
     from tibpm.runtime import init_taichi
@@ -32,7 +32,7 @@ def sequential(out) -> tuple[float, object]:
     from tibpm.scenes import oscillatory_shear as osc
 
     init_taichi(arch="cpu")
-    scene = load_scene("oscillatory_shear", [("run.omega", OMEGAS)])
+    scene = load_scene("oscillatory_shear", list(sets) + [("run.omega", OMEGAS)])
     t0, c0 = time.perf_counter(), time.process_time()
     path = osc.run(scene, out, progress=False, echo=None)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -46,7 +46,7 @@ def _cpu_seconds() -> float:
     return t.user + t.system
 
 
-def distributed(out, workers: int) -> tuple[float, float, float, object]:
+def distributed(out, workers: int, sets=()) -> tuple[float, float, float, object]:
     """(wall time with the cluster's start and close, wall time of the sweep alone, CPU
     seconds of the client and the workers, record)."""
     import xarray as xr
@@ -57,7 +57,7 @@ def distributed(out, workers: int) -> tuple[float, float, float, object]:
     t0, c0 = time.perf_counter(), time.process_time()
     with connect(None, workers) as client:
         t1 = time.perf_counter()
-        res = run_sweep(client, "oscillatory_shear", [("run.omega", OMEGAS)], out=out,
+        res = run_sweep(client, "oscillatory_shear", [("run.omega", OMEGAS)], sets, out=out,
                         progress=False, timeout=300)
         sweep = time.perf_counter() - t1
         cpu = time.process_time() - c0 + sum(client.run(_cpu_seconds).values())
@@ -67,12 +67,12 @@ def distributed(out, workers: int) -> tuple[float, float, float, object]:
     return total, sweep, cpu, xr.open_dataset(res.path).load()
 
 
-def commands(tmp, workers: int) -> list:
+def commands(tmp, workers: int, sets=()) -> list:
     """Wall times of the two commands a user types, each a fresh process."""
     import subprocess
 
     omega = ",".join(repr(w) for w in OMEGAS)
-    rows = []
+    rows, extra = [], [x for kv in sets for x in ("--set", kv)]
     for name, argv in (
             ("command: tibpm scene run", ["tibpm", "scene", "run", "oscillatory_shear", "--set",
                                           f"run.omega=[{omega}]", "--out", f"{tmp}/cli_seq",
@@ -82,7 +82,7 @@ def commands(tmp, workers: int) -> list:
               "--workers", str(workers), "--out", f"{tmp}/cli_dask", "--quiet"])):
         load = os.getloadavg()
         t0 = time.perf_counter()
-        subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        subprocess.run(argv + extra, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         rows.append((name, time.perf_counter() - t0, None, load))
     return rows
 
@@ -95,30 +95,34 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--repeat", type=int, default=1, help="distributed runs (fresh clusters)")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="change the scene for both runs (e.g. 'packing.cells=[6,6,10]')")
     ap.add_argument("--commands", action="store_true",
                     help="also time `tibpm scene run` and `tibpm sweep` as fresh processes")
     args = ap.parse_args()
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:
         load0 = os.getloadavg()
-        seq1, cpu1, ref = sequential(os.path.join(tmp, "seq1"))
+        seq1, cpu1, ref = sequential(os.path.join(tmp, "seq1"), args.set)
         rows.append(("sequential (scene, 1 process)", seq1, cpu1, load0))
         dist = []
         for n in range(args.repeat):
             load = os.getloadavg()
-            total, sweep, cpu, ds = distributed(os.path.join(tmp, f"dask{n}"), args.workers)
+            total, sweep, cpu, ds = distributed(os.path.join(tmp, f"dask{n}"), args.workers,
+                                           args.set)
             dist.append((total, sweep, ds))
             rows.append((f"tibpm sweep, {args.workers} workers, with cluster start", total, cpu,
                          load))
             rows.append((f"tibpm sweep, {args.workers} workers, sweep alone", sweep, None, load))
         load = os.getloadavg()
-        seq2, cpu2, _ = sequential(os.path.join(tmp, "seq2"))
+        seq2, cpu2, _ = sequential(os.path.join(tmp, "seq2"), args.set)
         rows.append(("sequential again", seq2, cpu2, load))
         if args.commands:
-            rows += commands(tmp, args.workers)
+            rows += commands(tmp, args.workers, args.set)
     seq = 0.5 * (seq1 + seq2)
-    print(f"default rheometer scene, {len(OMEGAS)} frequencies {OMEGAS[0]:g}–{OMEGAS[-1]:g} "
-          f"rad/s, {os.cpu_count()} CPU cores")
+    scene = "the default rheometer scene" + (f" with {' '.join(args.set)}" if args.set else "")
+    print(f"{scene}, {len(OMEGAS)} frequencies {OMEGAS[0]:g}–{OMEGAS[-1]:g} rad/s, "
+          f"{os.cpu_count()} CPU cores")
     print("| run | wall time [s] | CPU time [s] | load average before (1, 5, 15 min) |")
     print("|---|---|---|---|")
     for name, wall, cpu, load in rows:
