@@ -18,6 +18,7 @@ the same scene (its ``scene_toml`` attribute) and says ``status = "complete"``.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import hashlib
 import inspect
@@ -183,13 +184,20 @@ def _plan_setups(axes, tasks):
 
 
 # ----------------------------------------------------------------------------- worker side
-def run_scene(scene: Scene, arch: str = "cpu", shared: dict | None = None) -> bytes:
-    """Run one scene on this worker (Taichi started once per process); return the record's
-    bytes (netCDF). Runs on a dask worker."""
+@contextlib.contextmanager
+def _on_worker(arch: str):
+    """One scene at a time in this process, with Taichi started (once per process)."""
     from ..runtime import init_taichi
 
     with WORKER_LOCK:
         init_taichi(arch=arch)
+        yield
+
+
+def run_scene(scene: Scene, arch: str = "cpu", shared: dict | None = None) -> bytes:
+    """Run one scene on this worker (Taichi started once per process); return the record's
+    bytes (netCDF). Runs on a dask worker."""
+    with _on_worker(arch):
         runner = runner_registry()[scene.runner]
         params = inspect.signature(runner.run).parameters
         kwargs = {"progress": False}
@@ -206,14 +214,9 @@ def run_scene(scene: Scene, arch: str = "cpu", shared: dict | None = None) -> by
 def prepare_scene(scene: Scene, arch: str = "cpu"):
     """The runner's ``prepare(scene, cache)`` on this worker: build what the scene's runs
     reuse (kernels) before they come. Runs on a dask worker."""
-    import xarray  # noqa: F401  (every record is written with it: import it ahead too)
-
-    from ..runtime import init_taichi
-
-    with WORKER_LOCK:
-        init_taichi(arch=arch)
+    with _on_worker(arch):
         runner_registry()[scene.runner].prepare(scene, _WORKER_CACHE)
-        xarray.Dataset({"x": ("x", [0.0])}).to_netcdf(engine="netcdf4")
+        warm_reader()   # the records are written with xarray: load it ahead too
 
 
 def warm_workers(client, tasks: list, arch: str) -> list:
@@ -229,8 +232,8 @@ def warm_workers(client, tasks: list, arch: str) -> list:
 
 
 def warm_reader():
-    """Open one tiny netCDF file: the first ``xr.open_dataset`` of a process loads xarray's
-    engines (about 1 s), which the client does while the first tasks run, not at the join."""
+    """Write and open one tiny netCDF file: the first of a process loads xarray's engines
+    (about 1 s), which the client does while the first tasks run, not at the join."""
     import xarray as xr
 
     with tempfile.TemporaryDirectory(prefix="tibpm-warm-") as tmp:
@@ -242,10 +245,7 @@ def warm_reader():
 
 def measure_setup(scene: Scene, arch: str = "cpu") -> dict:
     """The runner's ``shared_setup(scene)`` on this worker. Runs on a dask worker."""
-    from ..runtime import init_taichi
-
-    with WORKER_LOCK:
-        init_taichi(arch=arch)
+    with _on_worker(arch):
         return runner_registry()[scene.runner].shared_setup(scene)
 
 
