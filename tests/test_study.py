@@ -161,6 +161,27 @@ def test_failed_task_is_retried_then_reported_and_others_kept(client, tmp_path, 
     assert res.outcome.attempts == {"time_safety_factor=0.7": 1, "time_safety_factor=5.0": 2}
 
 
+def test_two_keys_give_two_dimensions_in_the_order_given(client, tmp_path):
+    import xarray as xr
+
+    res = run_sweep(client, "free_vibration", ["run.stretch=0.02,0.01",
+                                               "bonds.lambda=1.05,1.1,1.2"],
+                    out=tmp_path, timeout=TIMEOUT, progress=False)
+    assert res.outcome.complete, res.outcome.failed
+    ds = xr.open_dataset(res.path).load()
+    assert ds.mean_bond_strain.dims == ("run_stretch", "bonds_lambda", "time")
+    assert list(ds.run_stretch.values) == [0.02, 0.01]
+    assert list(ds.bonds_lambda.values) == [1.05, 1.1, 1.2]
+    assert ds.run_stretch.attrs["long_name"] == "swept scene key run.stretch"
+    for i, stretch in enumerate([0.02, 0.01]):
+        for j, lam in enumerate([1.05, 1.1, 1.2]):
+            one = xr.open_dataset(tmp_path / "tasks" /
+                                  f"run_stretch={stretch}__bonds_lambda={lam}.nc").load()
+            np.testing.assert_array_equal(ds.mean_bond_strain.values[i, j],
+                                          one.mean_bond_strain.values)
+        np.testing.assert_allclose(ds.mean_bond_strain.values[i, :, 0], stretch, rtol=1e-9)
+
+
 def test_run_tasks_bounds_retries_and_timeout(client):
     from tibpm.study.cluster import Task
 

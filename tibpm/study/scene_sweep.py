@@ -280,17 +280,20 @@ def join_records(axes: list, tasks: list, paths: dict):
     def one(task):
         with xr.open_dataset(paths[task.name]) as ds:
             ds = ds.load()
+        new = {}
         for a in axes:
-            if a.split:
-                if a.dim not in ds.dims:
-                    raise StudyError(f"--over {a.key}: the {task.scene.runner} record has no "
-                                     f"dimension {a.dim!r} to join along")
-            else:
+            if a.split and a.dim not in ds.dims:
+                raise StudyError(f"--over {a.key}: the {task.scene.runner} record has no "
+                                 f"dimension {a.dim!r} to join along")
+            if not a.split:
                 v = task.coords[a.dim]
-                coord = v if isinstance(v, (int, float)) and not isinstance(v, bool) \
-                    else _value_text(v)
-                ds = ds.expand_dims({a.dim: [coord]})
-                ds[a.dim].attrs.update(long_name=f"swept scene key {a.key}", units=_unit(a))
+                new[a.dim] = [v if isinstance(v, (int, float)) and not isinstance(v, bool)
+                              else _value_text(v)]
+        ds = ds.expand_dims(new)
+        for a in axes:
+            if not a.split:
+                ds[a.dim].attrs.update(long_name=f"swept scene key {a.key}",
+                                       units=_unit(a, task.scene.runner))
         return ds
 
     shape = [len(a.values) for a in axes]
@@ -303,17 +306,21 @@ def join_records(axes: list, tasks: list, paths: dict):
     kwargs = dict(concat_dim=[a.dim for a in axes], coords="minimal", join="outer",
                   combine_attrs="drop_conflicts")
     try:
-        return xr.combine_nested(nested.tolist(), data_vars="minimal", compat="equals", **kwargs)
+        ds = xr.combine_nested(nested.tolist(), data_vars="minimal", compat="equals", **kwargs)
     except (ValueError, xr.MergeError):
         # a variable without the split dimension differs between tasks: give it the dimension
-        return xr.combine_nested(nested.tolist(), data_vars="all", compat="equals", **kwargs)
+        ds = xr.combine_nested(nested.tolist(), data_vars="all", compat="equals", **kwargs)
+    return ds.transpose(*[a.dim for a in axes], ...)
 
 
-def _unit(axis: SweepAxis) -> str:
+def _unit(axis: SweepAxis, runner: str) -> str:
+    """The swept key's unit from the scene schema ("1" when it has none)."""
     from ..scene import COMMON_SCHEMA
 
     section, name = axis.key.split(".")
-    spec = COMMON_SCHEMA.get(section, {}).get(name)
+    schema = runner_registry()[runner].RUN_SCHEMA if section == "run" else \
+        COMMON_SCHEMA.get(section, {})
+    spec = schema.get(name)
     return (spec.unit or "1") if spec is not None else "1"
 
 
