@@ -1,0 +1,149 @@
+"""Distributed sweep against the scene's own sequential sweep (issue 18).
+
+The default rheometer scene (``oscillatory_shear``: 4×4×6 cubic slab, material 1) over 8
+frequencies, run (1) by the scene itself, sequentially, in this process, and (2) by ``tibpm
+sweep`` on a LocalCluster of 2 worker processes, one task per frequency (β measured once, by a
+task of its own). Prints both wall times, the speed-up, the largest relative difference of the
+moduli, the CPU seconds each spent (the client's and the workers' processes) and
+``os.getloadavg()`` beside each timing (the machine is shared: on a busy machine the extra CPU
+work of the distributed run, not its parallelism, decides). The sequential run goes first and
+last; the speed-up is taken against their mean.
+
+    python benchmarks/bench_sweep.py [--workers 2] [--repeat 1] [--commands] [--set K=V]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+
+import numpy as np
+
+OMEGAS = [float(w) for w in np.geomspace(0.6, 632.0, 8)]   # rad/s
+
+
+def sequential(out, sets=()) -> tuple[float, float, object]:
+    import xarray as xr
+
+    from tibpm.runtime import init_taichi
+    from tibpm.scene import load_scene
+    from tibpm.scenes import oscillatory_shear as osc
+
+    init_taichi(arch="cpu")
+    scene = load_scene("oscillatory_shear", list(sets) + [("run.omega", OMEGAS)])
+    t0, c0 = time.perf_counter(), time.process_time()
+    path = osc.run(scene, out, progress=False, echo=None)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return wall, cpu, xr.open_dataset(path).load()
+
+
+def _cpu_seconds() -> float:
+    import psutil
+
+    t = psutil.Process().cpu_times()
+    return t.user + t.system
+
+
+def distributed(out, workers: int, sets=()) -> tuple[float, float, float, object]:
+    """(wall time with the cluster's start and close, wall time of the sweep alone, CPU
+    seconds of the client and the workers, record)."""
+    import xarray as xr
+
+    from tibpm.study.cluster import connect
+    from tibpm.study.scene_sweep import run_sweep
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    with connect(None, workers) as client:
+        t1 = time.perf_counter()
+        res = run_sweep(client, "oscillatory_shear", [("run.omega", OMEGAS)], sets, out=out,
+                        progress=False, timeout=300)
+        sweep = time.perf_counter() - t1
+        cpu = time.process_time() - c0 + sum(client.run(_cpu_seconds).values())
+    total = time.perf_counter() - t0
+    if res.path is None:
+        raise SystemExit(f"sweep failed: {res.outcome.failed}")
+    return total, sweep, cpu, xr.open_dataset(res.path).load()
+
+
+def commands(tmp, workers: int, sets=()) -> list:
+    """Wall times of the two commands a user types, each a fresh process."""
+    import subprocess
+
+    omega = ",".join(repr(w) for w in OMEGAS)
+    rows, extra = [], [x for kv in sets for x in ("--set", kv)]
+    for name, argv in (
+            ("command: tibpm scene run", ["tibpm", "scene", "run", "oscillatory_shear", "--set",
+                                          f"run.omega=[{omega}]", "--out", f"{tmp}/cli_seq",
+                                          "--quiet"]),
+            (f"command: tibpm sweep --workers {workers}",
+             ["tibpm", "sweep", "oscillatory_shear", "--over", f"run.omega={omega}",
+              "--workers", str(workers), "--out", f"{tmp}/cli_dask", "--quiet"])):
+        load = os.getloadavg()
+        t0 = time.perf_counter()
+        subprocess.run(argv + extra, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        rows.append((name, time.perf_counter() - t0, None, load))
+    return rows
+
+
+def rel_diff(a, b) -> float:
+    return float(np.max(np.abs(a - b) / np.abs(b)))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=1, help="distributed runs (fresh clusters)")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="change the scene for both runs (e.g. 'packing.cells=[6,6,10]')")
+    ap.add_argument("--commands", action="store_true",
+                    help="also time `tibpm scene run` and `tibpm sweep` as fresh processes")
+    args = ap.parse_args()
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:
+        load0 = os.getloadavg()
+        seq1, cpu1, ref = sequential(os.path.join(tmp, "seq1"), args.set)
+        rows.append(("sequential (scene, 1 process)", seq1, cpu1, load0))
+        dist = []
+        for n in range(args.repeat):
+            load = os.getloadavg()
+            total, sweep, cpu, ds = distributed(os.path.join(tmp, f"dask{n}"), args.workers,
+                                           args.set)
+            dist.append((total, sweep, ds))
+            rows.append((f"tibpm sweep, {args.workers} workers, with cluster start", total, cpu,
+                         load))
+            rows.append((f"tibpm sweep, {args.workers} workers, sweep alone", sweep, None, load))
+        load = os.getloadavg()
+        seq2, cpu2, _ = sequential(os.path.join(tmp, "seq2"), args.set)
+        rows.append(("sequential again", seq2, cpu2, load))
+        if args.commands:
+            rows += commands(tmp, args.workers, args.set)
+    seq = 0.5 * (seq1 + seq2)
+    scene = "the default rheometer scene" + (f" with {' '.join(args.set)}" if args.set else "")
+    print(f"{scene}, {len(OMEGAS)} frequencies {OMEGAS[0]:g}–{OMEGAS[-1]:g} rad/s, "
+          f"{os.cpu_count()} CPU cores")
+    print("| run | wall time [s] | CPU time [s] | load average before (1, 5, 15 min) |")
+    print("|---|---|---|---|")
+    for name, wall, cpu, load in rows:
+        cpu = "" if cpu is None else f"{cpu:.1f}"
+        print(f"| {name} | {wall:.2f} | {cpu} | {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f} |")
+    best_total = min(d[0] for d in dist)
+    best_sweep = min(d[1] for d in dist)
+    beta_wall = float(ref.attrs["beta_wall_time_s"])
+    print(f"speed-up over the mean sequential {seq:.2f} s: {seq / best_total:.2f}x with the "
+          f"cluster's start, {seq / best_sweep:.2f}x for the sweep alone")
+    print(f"β run (serial before any frequency): {beta_wall:.2f} s of the sequential run; "
+          f"with it serial, {args.workers} workers can reach at most "
+          f"{seq / (beta_wall + (seq - beta_wall) / args.workers):.2f}x")
+    for _, _, ds in dist:
+        d_beta = abs(float(ds.micro_macro_factor) / float(ref.micro_macro_factor) - 1)
+        d_gp = rel_diff(ds.storage_modulus.values, ref.storage_modulus.values)
+        d_gpp = rel_diff(ds.loss_modulus.values, ref.loss_modulus.values)
+        ok = max(d_beta, d_gp, d_gpp) <= 1e-10
+        print(f"largest relative difference to the sequential sweep: β {d_beta:.2e}, G′ "
+              f"{d_gp:.2e}, G″ {d_gpp:.2e} ({'within' if ok else 'NOT within'} 1e-10)")
+
+
+if __name__ == "__main__":
+    main()
