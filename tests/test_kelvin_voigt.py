@@ -186,8 +186,9 @@ def test_two_particles_stable_just_below_and_caught_just_above(taichi):
 def test_free_vibration_scene_decays_at_the_damped_oscillator_rate(taichi, tmp_path):
     """``tibpm scene run free_vibration`` with the Kelvin–Voigt bond: the mean bond strain
     fitted to A e^{−λt} cos(ω_d t + φ) gives λ and ω_d of Verlet's recurrence
-    u^{n+1} − 2u^n + u^{n−1} = −ω²Δt² u^n − γΔt (u^n − u^{n−1}) (|z| = √(1 − γΔt)) to 1e-6, and
-    the continuum λ = γ/2, ω_d = √(ω² − γ²/4) within γΔt (1 %)."""
+    u^{n+1} − 2u^n + u^{n−1} = −ω²Δt² u^n − γΔt (u^n − u^{n−1}) (|z| = √(1 − γΔt)) to 1e-9
+    (measured 1e-14), and the continuum λ = γ/2, ω_d = √(ω² − γ²/4) within γΔt = 0.8 %
+    (measured 0.40 % and 0.20 %: the decay is γΔt/2 fast)."""
     import xarray as xr
     from scipy.optimize import curve_fit
 
@@ -217,8 +218,8 @@ def test_free_vibration_scene_decays_at_the_damped_oscillator_rate(taichi, tmp_p
 
     (a, lam_fit, om_fit, phi), _ = curve_fit(model, t[2:], u[2:], p0=(u[0], lam, om_d, 0.0),
                                              xtol=1e-14, ftol=1e-14)
-    assert lam_fit == pytest.approx(lam_discrete, rel=1e-6)
-    assert om_fit == pytest.approx(om_discrete, rel=1e-6)
+    assert lam_fit == pytest.approx(lam_discrete, rel=1e-9)
+    assert om_fit == pytest.approx(om_discrete, rel=1e-9)
     assert gam * dt < 0.01
     assert lam_fit == pytest.approx(lam, rel=gam * dt)
     assert om_fit == pytest.approx(om_d, rel=gam * dt)
