@@ -95,6 +95,9 @@ def connect(scheduler: str | None = None, workers: int | None = None,
         try:
             client.wait_for_workers(1, timeout=timeout)
         except TimeoutError:
+            if cluster is not None:
+                raise StudyError(f"the LocalCluster's workers did not start within "
+                                 f"{timeout:g} s") from None
             raise StudyError(f"--scheduler {scheduler}: no worker joined within {timeout:g} s "
                              f"(start some with: dask worker {scheduler} --nthreads 1)") from None
         yield client
