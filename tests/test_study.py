@@ -258,32 +258,42 @@ def test_killed_worker_and_sweep_lose_no_record_and_rerun_runs_only_the_missing(
 
 
 # ----------------------------------------------------------------------------- scheduler
+def _dask(*args) -> subprocess.Popen:
+    """``dask ARGS`` (the command of this Python's environment) in its own process group."""
+    dask = shutil.which("dask", path=str(Path(sys.executable).parent)) or shutil.which("dask")
+    return subprocess.Popen([dask, *args], cwd=REPO, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+
+
 @pytest.fixture
 def scheduler():
-    dask = shutil.which("dask", path=str(Path(sys.executable).parent)) or shutil.which("dask")
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
-    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                               "--no-dashboard"], stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL, start_new_session=True)]
+    procs = [_dask("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard")]
     try:
-        procs.append(subprocess.Popen([dask, "worker", address, "--nthreads", "1",
-                                       "--nworkers", "1", "--no-dashboard"], cwd=REPO,
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                      start_new_session=True))
-        yield address
+        yield address, procs
     finally:
         for p in reversed(procs):
             _stop(p)
 
 
-def test_sweep_against_a_separately_started_scheduler(scheduler, tmp_path, capsys):
+def test_sweep_against_a_separately_started_scheduler(scheduler, tmp_path, capsys,
+                                                     monkeypatch):
     import xarray as xr
 
     from tibpm.cli import main
 
-    rc = main(["sweep", "free_vibration", "--over", "run.stretch=0.01,0.02", "--scheduler",
-               scheduler, "--out", str(tmp_path), "--timeout", str(TIMEOUT)])
+    scheduler, procs = scheduler
+    # no worker yet: a clear error once the (shortened) wait is over
+    monkeypatch.setattr("tibpm.study.cluster.CONNECT_TIMEOUT_S", 5.0)
+    argv = ["sweep", "free_vibration", "--over", "run.stretch=0.01,0.02", "--scheduler",
+            scheduler, "--out", str(tmp_path), "--timeout", str(TIMEOUT)]
+    assert main(argv) == 2
+    assert f"--scheduler {scheduler}: no worker joined within 5 s" in capsys.readouterr().err
+    monkeypatch.setattr("tibpm.study.cluster.CONNECT_TIMEOUT_S", TIMEOUT)
+    procs.append(_dask("worker", scheduler, "--nthreads", "1", "--nworkers", "1",
+                       "--no-dashboard"))
+    rc = main(argv)
     cap = capsys.readouterr()
     assert rc == 0, cap.err
     assert f"scheduler {scheduler}: 1 worker(s)" in cap.err
