@@ -998,19 +998,25 @@ def _run(args, argv: Sequence[str]) -> int:
     return 0
 
 
+def parse_args(parser: _Parser, argv: Sequence[str]):
+    """(args, None), or (None, exit status) after a usage error (2) or --help (0)."""
+    try:
+        return parser.parse_args(argv), None
+    except _UsageError as exc:
+        parser.print_usage(sys.stderr)
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+        return None, 2
+    except _HelpExit as exc:
+        return None, int(exc.args[0] or 0) if exc.args else 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """``tibpm calibrate`` entry point; returns the exit status (0 ok, 2 bad data or options,
     1 a file that could not be written, 130 interrupted)."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except _UsageError as exc:
-        parser.print_usage(sys.stderr)
-        print(f"tibpm calibrate: error: {exc}", file=sys.stderr)
-        return 2
-    except _HelpExit as exc:
-        return int(exc.args[0] or 0) if exc.args else 0
+    args, status = parse_args(build_parser(), argv)
+    if args is None:
+        return status
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:

@@ -15,8 +15,8 @@ import os
 import sys
 from typing import Sequence
 
-from .calibrate import (CalibrationError, _arms_arg, _HelpExit, _json_safe, _Parser,
-                        _positive_float, _UsageError, scale_params)
+from .calibrate import (CalibrationError, _arms_arg, _json_safe, _Parser, _positive_float,
+                        parse_args, scale_params)
 
 
 def build_parser():
@@ -116,15 +116,9 @@ def _run(args, argv: Sequence[str]) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status (0 ok, 1 not written, 2 bad input, 130 Ctrl-C)."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except _UsageError as exc:
-        parser.print_usage(sys.stderr)
-        print(f"tibpm calibrate-time: error: {exc}", file=sys.stderr)
-        return 2
-    except _HelpExit as exc:
-        return int(exc.args[0] or 0) if exc.args else 0
+    args, status = parse_args(build_parser(), argv)
+    if args is None:
+        return status
     try:
         return _run(args, argv)
     except KeyboardInterrupt:
