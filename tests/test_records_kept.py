@@ -217,3 +217,20 @@ def test_f32_is_refused_not_recorded_falsely():
 
     with pytest.raises(ValueError, match="f32 is refused"):
         init_taichi(precision="f32")
+
+
+def test_a_rheometer_record_reruns_to_the_same_numbers(taichi, tmp_path, capsys):
+    import xarray as xr
+
+    from tibpm.cli import main
+
+    sets = [a for s in SMALL_RHEOMETER for a in ("--set", s)]
+    assert main(["scene", "run", "oscillatory_shear", "--quiet", "--out",
+                 str(tmp_path / "a")] + sets) == 0
+    assert main(["scene", "run", "--from-record", str(tmp_path / "a" / "oscillatory_shear.nc"),
+                 "--quiet", "--out", str(tmp_path / "b")]) == 0, capsys.readouterr().err
+    a = xr.load_dataset(tmp_path / "a" / "oscillatory_shear.nc")
+    b = xr.load_dataset(tmp_path / "b" / "oscillatory_shear.nc")
+    assert float(a.micro_macro_factor) == float(b.micro_macro_factor)
+    np.testing.assert_array_equal(a.stress.values, b.stress.values)
+    np.testing.assert_array_equal(a.storage_modulus.values, b.storage_modulus.values)
