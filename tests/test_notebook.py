@@ -5,6 +5,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 NOTEBOOK = Path(__file__).resolve().parents[1] / "tibpm" / "notebooks" / "moduli.ipynb"
 
@@ -17,27 +18,59 @@ def test_notebook_is_packaged_nbformat4():
     assert any(c["cell_type"] == "code" for c in nb["cells"])
 
 
-def test_notebook_runs_on_a_record(taichi, tmp_path, monkeypatch, capsys):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+@pytest.fixture(scope="module")
+def record(taichi, tmp_path_factory):
     from tibpm.scene import load_scene
     from tibpm.scenes import oscillatory_shear as osc
 
     sc = load_scene("oscillatory_shear", ["packing.cells=[4, 4, 4]", "run.omega=[1.0, 10.0]"])
-    path = osc.run(sc, tmp_path, progress=False, echo=None)
-    capsys.readouterr()
-    monkeypatch.setenv("TIBPM_RECORD", str(path))
-    monkeypatch.chdir(tmp_path)          # the default path must not be what is read
-    plt.close("all")
+    return osc.run(sc, tmp_path_factory.mktemp("nb"), progress=False, echo=None)
 
+
+def _run_notebook():
+    """Every code cell in order in one namespace, as a kernel would; the namespace."""
     nb = json.loads(NOTEBOOK.read_text("utf-8"))
     namespace = {"__name__": "__main__"}
     for n, cell in enumerate(c for c in nb["cells"] if c["cell_type"] == "code"):
         src = "".join(cell["source"]) if isinstance(cell["source"], list) else cell["source"]
         exec(compile(src, f"moduli.ipynb[code cell {n}]", "exec"), namespace)
+    return namespace
+
+
+def test_notebook_finds_the_main_jobs_record_from_its_own_folder(record, tmp_path,
+                                                                 monkeypatch, capsys):
+    import shutil
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    monkeypatch.delenv("TIBPM_RECORD", raising=False)
+    (tmp_path / "out").mkdir()
+    shutil.copyfile(record, tmp_path / "out" / "oscillatory_shear.nc")  # the main job's place
+    folder = tmp_path / "tibpm" / "notebooks"
+    folder.mkdir(parents=True)
+    monkeypatch.chdir(folder)           # jupyter nbconvert --execute runs it in its folder
+    namespace = _run_notebook()
+    assert Path(namespace["record"]) == tmp_path / "out" / "oscillatory_shear.nc"
+    assert "largest error" in capsys.readouterr().out
+    plt.close("all")
+
+
+def test_notebook_runs_on_a_record(record, tmp_path, monkeypatch, capsys):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path = record
+    capsys.readouterr()
+    monkeypatch.setenv("TIBPM_RECORD", str(path))
+    monkeypatch.chdir(tmp_path)          # the default path must not be what is read
+    plt.close("all")
+
+    namespace = _run_notebook()
     out = capsys.readouterr().out
 
     ds = namespace["ds"]
