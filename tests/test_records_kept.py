@@ -234,3 +234,29 @@ def test_a_rheometer_record_reruns_to_the_same_numbers(taichi, tmp_path, capsys)
     assert float(a.micro_macro_factor) == float(b.micro_macro_factor)
     np.testing.assert_array_equal(a.stress.values, b.stress.values)
     np.testing.assert_array_equal(a.storage_modulus.values, b.storage_modulus.values)
+
+
+def test_cli_says_where_a_record_went_when_its_folder_failed(taichi, tmp_path, capsys,
+                                                             monkeypatch):
+    import xarray as xr
+
+    from tibpm import record
+    from tibpm.cli import main
+
+    real = record._write_atomic
+    out = tmp_path / "o"
+
+    def full_disk(ds, path):
+        if path.parent == out:
+            raise OSError(28, "No space left on device")
+        return real(ds, path)
+
+    monkeypatch.setattr(record, "_write_atomic", full_disk)
+    rc = main(["scene", "run", "free_vibration", "--quiet", "--out", str(out), "--set",
+               "run.duration=0.0005"])
+    err = capsys.readouterr().err
+    assert rc == 1 and "Traceback" not in err
+    spare = err.strip().split("it is in ")[-1]
+    with xr.open_dataset(spare) as ds:
+        assert ds.attrs["status"] == "complete" and ds.sizes["time"] > 2
+    record.Path(spare).unlink()
