@@ -226,7 +226,7 @@ def _read_table(path: str, omega_unit: str | None, modulus_unit: str | None, dro
     blocks: list[_Block] = []
     block = None
     last_comment = None
-    last_text = None  # (line number, fields) of the last text line before any block
+    last_text = None  # (line number, fields, text) of the last text line before any block
     j = start
     while j < len(lines):
         line = lines[j]
@@ -258,7 +258,7 @@ def _read_table(path: str, omega_unit: str | None, modulus_unit: str | None, dro
                         and read_units_row(cols, below, f"{path}: line {k + 1}"):
                     j = k + 1
             elif block is None:
-                last_text = (j, fields)
+                last_text = (j, fields, s)
             continue
         if block is None:  # data with no header: a commented header, else ω, G′, G″ in 1-3
             cols = None
@@ -268,8 +268,9 @@ def _read_table(path: str, omega_unit: str | None, modulus_unit: str | None, dro
             if cols is None and last_text is not None and len(last_text[1]) == len(fields) \
                     and not reptate:
                 raise RheoDataError(f"{path}: line {last_text[0]}: header "
-                                    f"{' '.join(last_text[1])[:80]!r} names no known column "
-                                    f"(expected {expected_header()})")
+                                    f"{last_text[2][:80]!r} names no known column "
+                                    f"(expected {expected_header()}; time-domain data: "
+                                    "tibpm calibrate-time)")
             if cols is None:
                 cols = Columns(index={"omega": 0, "storage": 1, "loss": 2},
                                unit={"omega": None, "storage": None, "loss": None},
