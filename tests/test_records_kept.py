@@ -7,6 +7,7 @@ record reads back and ``--from-record`` reruns it to the same numbers."""
 
 import json
 import math
+import os
 import tomllib
 
 import numpy as np
@@ -219,6 +220,8 @@ def test_f32_is_refused_not_recorded_falsely():
         init_taichi(precision="f32")
 
 
+@pytest.mark.skipif(not os.environ.get("TIBPM_SLOW"), reason="about 20-30 s (four kernel "
+                    "compiles): set TIBPM_SLOW=1")
 def test_a_rheometer_record_reruns_to_the_same_numbers(taichi, tmp_path, capsys):
     import xarray as xr
 
