@@ -134,8 +134,8 @@ def test_read_creep_and_force_files(tmp_path):
     np.testing.assert_allclose(data.value, j, rtol=1e-12)
     t, u, f = _force_curve()
     q = tmp_path / "ta.csv"
-    q.write_text("Time [s];Force [N];Distance [mm]\n" + "".join(
-        f"{float(a)!r};{float(b)!r};{float(c) * 1e3!r}\n".replace(".", ",") for a, b, c in zip(t, f, u)))
+    rows = (f"{float(a)!r};{float(b)!r};{float(c) * 1e3!r}\n" for a, b, c in zip(t, f, u))
+    q.write_text("Time [s];Force [N];Distance [mm]\n" + "".join(rows).replace(".", ","))
     data = read_time_data(q)
     assert data.kind == "force" and data.modulus == "E"
     np.testing.assert_allclose(data.displacement, u, rtol=1e-12, atol=1e-15)
