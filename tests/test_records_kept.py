@@ -133,6 +133,8 @@ def test_beta_run_instability_keeps_the_record_and_names_the_keys(taichi, tmp_pa
     with xr.open_dataset(path) as ds:
         assert ds.attrs["partial"] == 1
         assert ds.attrs["status"].startswith("unstable: in the elastic β run")
+        assert "run.quasi_static_ratio (now 20" in ds.attrs["status"]
+        assert "raise the mass scaling." not in ds.attrs["status"]  # the generic advice
         assert math.isnan(float(ds.micro_macro_factor)) and ds.sizes["omega"] == 0
     # analyze says it is partial, without a traceback
     assert main(["analyze", str(path)]) == 0

@@ -145,33 +145,36 @@ def write_record(ds, path) -> Path:
         return spare
 
 
-def stop_status(exc: BaseException) -> str:
-    """The status of a record kept after ``exc`` stopped its run."""
+def stop_status(exc: BaseException, explain=None) -> str:
+    """The status of a record kept after ``exc`` stopped its run; ``explain(exc)``, when
+    given, words an instability (e.g. with the scene keys to change)."""
     if isinstance(exc, KeyboardInterrupt):
         return "interrupted: Ctrl-C (KeyboardInterrupt)"
     if type(exc).__name__ == "InstabilityError":
-        return f"unstable: {exc}"
+        text = explain(exc) if explain is not None else str(exc)
+        return "unstable: " + " ".join(text.split("\n"))
     return f"failed: {type(exc).__name__}: {exc}"
 
 
 class KeptRecord:
     """Write a scene's record however its run ends.
 
-    ``with KeptRecord(path, build) as kept: ...``: on leaving, ``build(status)`` makes the
+    ``with KeptRecord(path, build, explain) as kept: ...``: on leaving, ``build(status)`` makes the
     Dataset of what was done and it is written (:func:`write_record`); ``kept.path`` is the
     file written. When the block raises, the status says why (:func:`stop_status`), the
     exception gets ``record_path`` (the partial record, or None when none could be written),
     and it propagates.
     """
 
-    def __init__(self, path, build):
+    def __init__(self, path, build, explain=None):
         self.target, self.build, self.path = Path(path), build, None
+        self.explain = explain
 
     def __enter__(self):
         return self
 
     def __exit__(self, exc_type, exc, tb):
-        status = "complete" if exc is None else stop_status(exc)
+        status = "complete" if exc is None else stop_status(exc, self.explain)
         if exc is None:
             self.path = write_record(self.build(status), self.target)
             return False

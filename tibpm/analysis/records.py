@@ -56,7 +56,8 @@ def moduli_table(ds) -> str:
     """Plain-text table of a rheometer record: ω, G′ and G″ simulated (÷β) and analytic, error."""
     beta = float(ds["micro_macro_factor"])
     sym = "E" if ds.attrs.get("mode") == "compression" else "G"
-    lines = [record_status(ds), f"micro-macro factor β = {beta:.6g}; {ds.attrs.get('particles')} particles, "
+    lines = [record_status(ds),
+             f"micro-macro factor β = {beta:.6g}; {ds.attrs.get('particles')} particles, "
              f"{ds.attrs.get('bonds')} bonds, law {ds.attrs.get('law')}, "
              f"wall time {ds.attrs.get('wall_time_s', float('nan')):.1f} s",
              f"{'ω [rad/s]':>11} {sym + '′sim/β [Pa]':>14} {sym + '′law [Pa]':>12} "

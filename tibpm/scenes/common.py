@@ -51,6 +51,11 @@ def instability_message(exc: Exception, scene: Scene) -> str:
     return f"{str(exc).replace(generic, '')}\n{stability_advice(scene)}"
 
 
+def explainer(scene: Scene):
+    """``exc -> text``: :func:`instability_message` for this scene (for a kept record)."""
+    return lambda exc: instability_message(exc, scene)
+
+
 def stability_advice(scene: Scene) -> str:
     """What to change in the scene after an instability, naming the keys and their values."""
     sf = scene["time"]["safety_factor"]

@@ -84,6 +84,6 @@ def run(scene: Scene, out_dir, progress: bool = True):
 
     sample(sim)
     reporter = common.Progress(n_steps, progress)
-    with KeptRecord(record_path(out_dir, scene), dataset) as kept:
+    with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
         sim.run(n_steps, every, sample, dt_estimate=dt_crit)
     return kept.path

@@ -129,7 +129,7 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
                            system, h, area, status, time.perf_counter() - t_start, xr, variable,
                            provenance)
 
-    with KeptRecord(record_path(out_dir, scene), dataset) as kept:
+    with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
         beta, beta_wall = measure_beta(scene, system, h, area)
         reporter.advance(1, f"micro-macro factor β = {beta:.6g} (elastic run, "
                             f"{system.n_particles} particles, {system.n_bonds} bonds)")

@@ -194,7 +194,7 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
         records.append(make_record(scene, rows, status, time.perf_counter() - t_start))
         return records[-1]
 
-    with KeptRecord(record_path(out_dir, scene), dataset) as kept:
+    with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
         for n, d in pairs:
             row = measure_one(scene, n, d)
             rows.append(row)
