@@ -7,6 +7,7 @@ record reads back and ``--from-record`` reruns it to the same numbers."""
 
 import json
 import math
+import os
 import tomllib
 
 import numpy as np
@@ -132,6 +133,8 @@ def test_beta_run_instability_keeps_the_record_and_names_the_keys(taichi, tmp_pa
     with xr.open_dataset(path) as ds:
         assert ds.attrs["partial"] == 1
         assert ds.attrs["status"].startswith("unstable: in the elastic β run")
+        assert "run.quasi_static_ratio (now 20" in ds.attrs["status"]
+        assert "raise the mass scaling." not in ds.attrs["status"]  # the generic advice
         assert math.isnan(float(ds.micro_macro_factor)) and ds.sizes["omega"] == 0
     # analyze says it is partial, without a traceback
     assert main(["analyze", str(path)]) == 0
@@ -217,3 +220,48 @@ def test_f32_is_refused_not_recorded_falsely():
 
     with pytest.raises(ValueError, match="f32 is refused"):
         init_taichi(precision="f32")
+
+
+@pytest.mark.skipif(not os.environ.get("TIBPM_SLOW"), reason="about 20-30 s (four kernel "
+                    "compiles): set TIBPM_SLOW=1")
+def test_a_rheometer_record_reruns_to_the_same_numbers(taichi, tmp_path, capsys):
+    import xarray as xr
+
+    from tibpm.cli import main
+
+    sets = [a for s in SMALL_RHEOMETER for a in ("--set", s)]
+    assert main(["scene", "run", "oscillatory_shear", "--quiet", "--out",
+                 str(tmp_path / "a")] + sets) == 0
+    assert main(["scene", "run", "--from-record", str(tmp_path / "a" / "oscillatory_shear.nc"),
+                 "--quiet", "--out", str(tmp_path / "b")]) == 0, capsys.readouterr().err
+    a = xr.load_dataset(tmp_path / "a" / "oscillatory_shear.nc")
+    b = xr.load_dataset(tmp_path / "b" / "oscillatory_shear.nc")
+    assert float(a.micro_macro_factor) == float(b.micro_macro_factor)
+    np.testing.assert_array_equal(a.stress.values, b.stress.values)
+    np.testing.assert_array_equal(a.storage_modulus.values, b.storage_modulus.values)
+
+
+def test_cli_says_where_a_record_went_when_its_folder_failed(taichi, tmp_path, capsys,
+                                                             monkeypatch):
+    import xarray as xr
+
+    from tibpm import record
+    from tibpm.cli import main
+
+    real = record._write_atomic
+    out = tmp_path / "o"
+
+    def full_disk(ds, path):
+        if path.parent == out:
+            raise OSError(28, "No space left on device")
+        return real(ds, path)
+
+    monkeypatch.setattr(record, "_write_atomic", full_disk)
+    rc = main(["scene", "run", "free_vibration", "--quiet", "--out", str(out), "--set",
+               "run.duration=0.0005"])
+    err = capsys.readouterr().err
+    assert rc == 1 and "Traceback" not in err
+    spare = err.strip().split("it is in ")[-1]
+    with xr.open_dataset(spare) as ds:
+        assert ds.attrs["status"] == "complete" and ds.sizes["time"] > 2
+    record.Path(spare).unlink()

@@ -159,7 +159,7 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
                            system, h, area, status, time.perf_counter() - t_start, xr, variable,
                            provenance)
 
-    with KeptRecord(record_path(out_dir, scene), dataset) as kept:
+    with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
         if shared is None:
             beta, beta_wall = measure_beta(scene, system, h, area)
         else:
