@@ -10,10 +10,14 @@ For each ω the masses are scaled by a factor S so that the sample's lowest eige
 sits at ``quasi_static_ratio`` × ω (quasi-static: inertia adds an error of order (ω/ω₁)²), with
 ω₁ = (π/H)·√(β|G*_law(ω)|/ρ_eff) the first standing shear (or compression) wave between the
 plates. S, Δt and the steps are recorded. The sample's own inertia lowers the apparent
-storage modulus by ω² Σ_p m_p ζ_p² H/A to leading order (ζ_p = height above the bottom plate
-over H: the quasi-static, affine mode shape; the continuum value is ρω²H²/3); with
-``inertia_correction`` (default) this term is added back, leaving an error of order (ω/ω₁)⁴,
-so a modest ω₁/ω keeps both the error and the steps per period small. The micro–macro factor β is measured first by an
+storage modulus by ω² S (Σ_p m_p |ψ_p|² + I_p |ϑ_p|²) H/A to second order in ω (ψ_p, ϑ_p: the
+displacement and rotation of particle p in the static response to a unit plate displacement,
+from the linear bond-network solve of ``tibpm.analysis.bond_network``; the continuum value is
+ρω²H²/3). With ``inertia_correction`` (default) this term is added back, leaving an error of
+order (ω/ω₁)⁴ (measured: results/rheometer_error.md). The affine mode ψ = z/H used before is
+exact only in compression: in shear the plates' held rotations make the static mode
+non-affine and left an error of order (ω/ω₁)². A modest ω₁/ω keeps both the error and the
+steps per period small. The micro–macro factor β is measured first by an
 elastic run of the same packing; the record holds G*_sim, the law's G*, and the relative error
 |G*_sim/β − G*_law|/|G*_law|.
 """
@@ -40,7 +44,7 @@ RUN_SCHEMA = {
     "max_steps_per_period": Spec("int", "upper bound on steps per period", ge=16),
     "beta_reference_omega": Spec("float", "frequency of the elastic β run", "rad/s", gt=0),
     "inertia_correction": Spec("bool", "add back the sample's leading-order inertia "
-                                       "ω² Σ m ζ² H/A to the storage modulus"),
+                                       "ω² Σ m ψ² H/A to the storage modulus"),
 }
 DEFAULTS = common.packaged_defaults(NAME)
 PLATE_BOTTOM, PLATE_TOP = 1, 2
@@ -96,6 +100,15 @@ def relaxation_times(law_name: str, params: dict) -> list[float]:
     return [m / k for k, m in zip(p["k"], p["mu"])]
 
 
+def quasi_static_mode_mass(system, h, area, axis, flags) -> float:
+    """Σ m u² + I θ² (kg) of the slab's static response to a unit plate displacement (u in
+    m/m, θ in rad/m; the linear bond-network solve of tibpm.analysis.bond_network, plate
+    rotations held): the sample inertia lowers G′ by ω² S × this × H/A to second order in ω."""
+    from ..analysis.bond_network import slab_response
+
+    return slab_response(system, PLATE_BOTTOM, PLATE_TOP, axis, h, area, **flags).mode_mass
+
+
 class Rheometer:
     """One slab and its law on Taichi; :meth:`measure` runs one frequency."""
 
@@ -114,9 +127,7 @@ class Rheometer:
                               **self.flags)
         free = system.group == 0
         self.density_eff = float(system.mass[free].sum() / (area * h))
-        z = system.position[:, 2]
-        zeta = (z - z[system.group == PLATE_BOTTOM].mean()) / h
-        self.mode_mass = float(np.sum(system.mass[free] * zeta[free] ** 2))  # kg
+        self.mode_mass = quasi_static_mode_mass(system, h, area, self.axis, self.flags)
 
     def measure(self, omega: float, modulus_scale: float, every_step: bool = False):
         """Run one frequency. modulus_scale: β|G*_law(ω)| in Pa (sets the mass scaling).
@@ -302,8 +313,8 @@ def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, are
                                                   if rows else np.zeros(0), "1",
                                                   "ω/ω₁: inertia error is of order (ω/ω₁)²"),
             "inertia_correction": variable("omega", per("inertia_correction"), "Pa",
-                                           "sample inertia ω² Σ m ζ² H/A added to the storage "
-                                           "modulus (0 when switched off)"),
+                                           "sample inertia ω² Σ m ψ² H/A (static mode ψ) added "
+                                           "to the storage modulus (0 when switched off)"),
             "fit_residual": variable("omega", per("residual"), "1",
                                      "rms fit residual over stress amplitude"),
             "wall_time": variable("omega", per("wall"), "s", "wall time of the frequency"),
