@@ -115,18 +115,28 @@ def bond_operators(system, alpha: float = 1.0, tangential: bool = True,
     return BondOperators(stiffness, coupling, affine, d)
 
 
-def _solve_psd(k: sp.spmatrix, rhs: np.ndarray, rel_reg: float = 1e-12) -> np.ndarray:
+def _solve_psd(k: sp.spmatrix, rhs: np.ndarray, rel_reg: float = 1e-8,
+               refinements: int = 6) -> np.ndarray:
     """Solution of K x = rhs for a positive semi-definite K whose null space (rigid
-    translations, rattlers, free spins) rhs does not load: K + ε·diag(K) factorised once
-    (ε = ``rel_reg``, each dof regularised on its own scale: translations and rotations differ
-    by L²); the residual is checked."""
+    translations, rattlers, free spins, the cubic lattice's counter-rotating "gear" spins)
+    rhs does not load. K + ε·diag(K) is factorised once (ε = ``rel_reg``, each dof on its own
+    scale: translations and rotations differ by L²) and the solution refined on K itself, so
+    the result carries the null-space components only at round-off/ε (≈ 1e-8) while the
+    others converge as (ε/λ)ʳ; the residual is checked."""
     diag = k.diagonal()
     floor = float(np.max(diag)) * 1e-30 if np.any(diag > 0) else 1.0
     lu = spla.splu((k + sp.diags(rel_reg * np.maximum(diag, floor))).tocsc())
-    x = lu.solve(np.asarray(rhs, float))
-    res = np.linalg.norm(k @ x - rhs) / max(np.linalg.norm(rhs), 1e-300)
-    if res > 1e-6:
-        raise RuntimeError(f"bond network solve: relative residual {res:.3g} > 1e-6 "
+    rhs = np.asarray(rhs, float)
+    norm = max(np.linalg.norm(rhs), 1e-300)
+    x = lu.solve(rhs)
+    for _ in range(refinements):
+        r = rhs - k @ x
+        if np.linalg.norm(r) <= 1e-14 * norm:
+            break
+        x = x + lu.solve(r)
+    res = np.linalg.norm(k @ x - rhs) / norm
+    if res > 1e-9:
+        raise RuntimeError(f"bond network solve: relative residual {res:.3g} > 1e-9 "
                            "(a load on a zero-stiffness mode: is the packing connected?)")
     return x
 
