@@ -26,6 +26,22 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 OMEGAS = [0.6, 19.5, 632.0]
 COMMAND = "python benchmarks/rheometer_error.py"
+BASE_N = 6
+#: notes written by hand, kept verbatim under the generated tables (not regenerated)
+COMMENTARY = [
+    "## Commentary (written at 7c641b5, not regenerated)",
+    "",
+    "Engine note: during one benchmark pass, compiling `place_prescribed` failed with a Taichi "
+    "`IndexError` in `transform_as_kernel` quoting the source of another kernel. That pass ran "
+    "while `tibpm/model.py` was being edited on disk by another developer (Taichi reads a "
+    "kernel's source from the file when it compiles it, and the editable install imports the "
+    "working tree). It did not come back without the edits. The benchmark still runs each "
+    "configuration in its own process, which also keeps each run's fields apart.",
+    "",
+    "The findings paragraph of 7c641b5 said the corrected error was of order (ω/ω₁)⁴; the "
+    "affine correction it described leaves order 2 in shear (the table above, \"affine mode\"). "
+    "The scene now uses the static mode.",
+]
 
 
 def configs(sizes, base_n):
@@ -79,6 +95,93 @@ def one_run(n, settings, out_dir):
             "sf": settings.get("time.safety_factor", 0.7)}
 
 
+RATIOS = (5.0, 10.0, 20.0, 40.0, 80.0)
+
+
+def exact_lattice_order(n=6, ratios=RATIOS):
+    """Inertia error of the linear lattice itself (no time stepping): the exact discrete
+    response of the n×n×n slab (tibpm.analysis.bond_network, elastic bonds, masses as built)
+    at ω = ω₁/ratio against its static β, with no correction, the affine correction
+    ω² Σ m (z/H)² H/A and the static-mode correction ω² (Σ m ψ² + I ϑ²) H/A. Returns rows
+    (mode, ratio, err_none, err_affine, err_static)."""
+    import math
+
+    from tibpm.analysis.bond_network import bond_operators, slab_response
+    from tibpm.scene import load_scene
+    from tibpm.scenes import oscillatory_shear as osc
+
+    rows = []
+    for mode, axis in (("shear", 0), ("compression", 2)):
+        sc = load_scene("oscillatory_shear", [f"packing.cells=[{n}, {n}, {n}]",
+                                              f'run.mode="{mode}"'])
+        system, h, area = osc.build_slab(sc)
+        flags = {"alpha": sc["bonds"]["alpha"], "tangential": True, "moments": False}
+        ops = bond_operators(system, **flags)
+        static = slab_response(system, osc.PLATE_BOTTOM, osc.PLATE_TOP, axis, h, area, ops=ops)
+        free = system.group == 0
+        z = system.position[:, 2]
+        zeta = (z - z[system.group == osc.PLATE_BOTTOM].mean()) / h
+        affine_mass = float(np.sum(system.mass[free] * zeta[free] ** 2))
+        k = 1.0e4                                              # Pa, any value
+        g0 = static.modulus * k
+        omega1 = math.pi / h * math.sqrt(g0 / (system.mass[free].sum() / (area * h)))
+        for q in ratios:
+            w = omega1 / q
+            g = slab_response(system, osc.PLATE_BOTTOM, osc.PLATE_TOP, axis, h, area,
+                              law_modulus=k, omega=w, ops=ops).modulus.real
+            errs = [abs(g + w ** 2 * m * h / area - g0) / g0
+                    for m in (0.0, affine_mass, static.mode_mass)]
+            rows.append((mode, q, *errs))
+    return rows
+
+
+def order_lines(n=6):
+    """Markdown lines: the exact-lattice table and its observed orders."""
+    rows = exact_lattice_order(n)
+    lines = ["## Order of the inertia correction", "",
+             f"Exact linear response of the {n}³ slab (`tibpm.analysis.bond_network`: the "
+             "bond network's stiffness and mass matrices, plates prescribed, no time "
+             "stepping) at ω = ω₁/ratio, ω₁ the scene's estimate, against its static β: "
+             "the relative error of G′ with no correction, with the affine mode mass "
+             "Σ m (z/H)² (the scene's correction before this page's commit) and with the "
+             "static mode's Σ m ψ² + I ϑ² (the scene's correction now). Observed order "
+             "p = log₂(err(ratio)/err(2·ratio)).", "",
+             "| mode | ω₁/ω | no correction | affine mode | static mode | p affine | p static |",
+             "|---|---|---|---|---|---|---|"]
+    orders = {}
+    for k, (mode, q, e0, ea, es) in enumerate(rows):
+        nxt = rows[k + 1] if k + 1 < len(rows) and rows[k + 1][0] == mode else None
+        pa = ps = ""
+        if nxt:
+            pa, ps = f"{np.log2(ea / nxt[3]):.2f}", f"{np.log2(es / nxt[4]):.2f}"
+            orders.setdefault(mode, []).append((float(pa), float(ps)))
+        lines.append(f"| {mode} | {q:g} | {e0:.3e} | {ea:.3e} | {es:.3e} | {pa} | {ps} |")
+    lines.append("")
+    for mode, pp in orders.items():
+        lines.append(f"- {mode}: the affine correction leaves order {pp[-1][0]:.2f}, the "
+                     f"static-mode correction order {pp[-1][1]:.2f} (finest pair of ratios).")
+    lines.append("")
+    return lines
+
+
+def sim_order_line(rows):
+    """The observed order of the simulated G* error over the ω₁/ω variations at the base size
+    (other error sources, the fit and the time step, set a floor: see the table)."""
+    pts = sorted((r["qs"], r["err"]) for fam, n, r in rows
+                 if r["status"] == "ok" and r["sf"] == 0.7 and r["integrator"] == "exponential"
+                 and (fam == "steps/period" or (fam == "lattice" and r["qs"] == 20.0
+                                                and n == BASE_N)))
+    if len(pts) < 2:
+        return ""
+    parts = [f"{a:g}→{b:g}: {np.log(ea / eb) / np.log(b / a):.2f}"
+             for (a, ea), (b, eb) in zip(pts, pts[1:])]
+    return ("Observed order of the simulated G* error in ω₁/ω at the base size (pairs of "
+            "ratios): " + ", ".join(parts) + f"; errors {', '.join(f'{e * 100:.4f} %' for _, e in pts)}"
+            " at ω₁/ω = " + ", ".join(f"{q:g}" for q, _ in pts) + ". These errors mix the "
+            "inertia term with the fit and time-step errors; the correction's own order is in "
+            "the exact-lattice table below (\"Order of the inertia correction\").")
+
+
 def write_md(rows, path, note):
     lines = [
         "# Rheometer error against wall time",
@@ -95,6 +198,8 @@ def write_md(rows, path, note):
         "",
         note,
         "",
+        sim_order_line(rows),
+        "",
         "| family | n³ | particles | integrator | ω₁/ω | safety | steps/period | steps | "
         "wall [s] | CPU [s] | G′ err [%] | G″ err [%] | G* err [%] |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
@@ -108,6 +213,7 @@ def write_md(rows, path, note):
             f"| {fam} | {n}³ | {r['particles']} | {r['integrator']} | {r['qs']:g} | {r['sf']:g} "
             f"| {r['spp'][0]}–{r['spp'][1]} | {r['steps']} | {r['wall']:.1f} | {r['cpu']:.1f} | "
             f"{r['err_gp'] * 100:.4f} | {r['err_gpp'] * 100:.4f} | {r['err'] * 100:.4f} |")
+    lines += [""] + order_lines(BASE_N) + COMMENTARY
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
@@ -154,6 +260,8 @@ def main(argv=None):
                     help="directory for the records")
     ap.add_argument("--one", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    global BASE_N
+    BASE_N = args.base
     if args.one:
         from tibpm.runtime import init_taichi
 

@@ -116,27 +116,40 @@ def bond_operators(system, alpha: float = 1.0, tangential: bool = True,
 
 
 def _solve_psd(k: sp.spmatrix, rhs: np.ndarray, rel_reg: float = 1e-8,
-               refinements: int = 6) -> np.ndarray:
+               refinements: int = 6, rhs_scale: float = 0.0) -> np.ndarray:
     """Solution of K x = rhs for a positive semi-definite K whose null space (rigid
     translations, rattlers, free spins, the cubic lattice's counter-rotating "gear" spins)
     rhs does not load. K + ε·diag(K) is factorised once (ε = ``rel_reg``, each dof on its own
     scale: translations and rotations differ by L²) and the solution refined on K itself, so
     the result carries the null-space components only at round-off/ε (≈ 1e-8) while the
-    others converge as (ε/λ)ʳ; the residual is checked."""
-    diag = k.diagonal()
-    floor = float(np.max(diag)) * 1e-30 if np.any(diag > 0) else 1.0
-    lu = spla.splu((k + sp.diags(rel_reg * np.maximum(diag, floor))).tocsc())
+    others converge as (ε/λ)ʳ; the backward error is checked, against ``rhs_scale`` (the size
+    of a typical load) where rhs itself may be round-off."""
     rhs = np.asarray(rhs, float)
-    norm = max(np.linalg.norm(rhs), 1e-300)
+    diag_all = k.diagonal()
+    # a dof no bond touches (α = 0 spins, rattlers; round-off aside) stays 0
+    active = diag_all > 1e-14 * float(np.max(diag_all, initial=0.0))
+    if not np.all(active):
+        x_all = np.zeros_like(rhs)
+        x_all[active] = _solve_psd(k[active][:, active], rhs[active], rel_reg, refinements,
+                                   max(rhs_scale, float(np.linalg.norm(rhs))))
+        return x_all
+    diag = diag_all
+    lu = spla.splu((k + sp.diags(rel_reg * diag)).tocsc())
     x = lu.solve(rhs)
+
+    def backward_error(x):
+        # ‖b − Kx‖ / (‖b‖ + max diag(K) ‖x‖): meaningful also when b is round-off (an
+        # affine strain that a centrosymmetric lattice already balances)
+        scale = max(np.linalg.norm(rhs), rhs_scale) + float(np.max(diag, initial=0.0)) * np.linalg.norm(x)
+        return np.linalg.norm(rhs - k @ x) / max(scale, 1e-300)
+
     for _ in range(refinements):
-        r = rhs - k @ x
-        if np.linalg.norm(r) <= 1e-14 * norm:
+        if backward_error(x) <= 1e-15:
             break
-        x = x + lu.solve(r)
-    res = np.linalg.norm(k @ x - rhs) / norm
-    if res > 1e-9:
-        raise RuntimeError(f"bond network solve: relative residual {res:.3g} > 1e-9 "
+        x = x + lu.solve(rhs - k @ x)
+    res = backward_error(x)
+    if res > 1e-10:
+        raise RuntimeError(f"bond network solve: backward error {res:.3g} > 1e-10 "
                            "(a load on a zero-stiffness mode: is the packing connected?)")
     return x
 
@@ -158,7 +171,9 @@ def homogenise(system, alpha: float = 1.0, tangential: bool = True,
         else:
             t[3 * a + b, col] = t[3 * b + a, col] = 0.5
     g = ops.strain_coupling @ t
-    q = _solve_psd(ops.stiffness, -g)
+    # a typical load: the largest dof stiffness times the affine displacements of a unit strain
+    load = float(np.max(ops.stiffness.diagonal())) * float(np.linalg.norm(ops.branch))
+    q = _solve_psd(ops.stiffness, -g, rhs_scale=load)
     volume = float(np.prod(system.box_size))
     return (t.T @ ops.affine @ t + g.T @ q) / volume
 
