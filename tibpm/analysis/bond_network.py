@@ -115,43 +115,44 @@ def bond_operators(system, alpha: float = 1.0, tangential: bool = True,
     return BondOperators(stiffness, coupling, affine, d)
 
 
-def _solve_psd(k: sp.spmatrix, rhs: np.ndarray, rel_reg: float = 1e-8,
-               refinements: int = 6, rhs_scale: float = 0.0) -> np.ndarray:
-    """Solution of K x = rhs for a positive semi-definite K whose null space (rigid
-    translations, rattlers, free spins, the cubic lattice's counter-rotating "gear" spins)
-    rhs does not load. K + ε·diag(K) is factorised once (ε = ``rel_reg``, each dof on its own
-    scale: translations and rotations differ by L²) and the solution refined on K itself, so
-    the result carries the null-space components only at round-off/ε (≈ 1e-8) while the
-    others converge as (ε/λ)ʳ; the backward error is checked, against ``rhs_scale`` (the size
-    of a typical load) where rhs itself may be round-off."""
+def _solve_psd(k: sp.spmatrix, rhs: np.ndarray, rhs_scale: float = 0.0,
+               tol: float = 1e-13) -> np.ndarray:
+    """Solution of K x = rhs (rhs (n,) or (n, m)) for a positive semi-definite K whose null
+    space (rigid translations, free spins, the cubic lattice's counter-rotating "gear" spins)
+    rhs does not load: conjugate gradients on the Jacobi-scaled system D^−½ K D^−½ (D = diag K,
+    translations and rotations differ by L²) from x = 0, whose Krylov space stays off the null
+    space, so the unloaded zero modes stay at round-off. Dofs no bond touches (diag 0: α = 0
+    spins, rattlers) stay 0. The backward error ‖b − Kx‖/(max(‖b‖, rhs_scale) +
+    max diag K ‖x‖) is checked (rhs_scale: a typical load, for an rhs that is itself
+    round-off)."""
     rhs = np.asarray(rhs, float)
-    diag_all = k.diagonal()
-    # a dof no bond touches (α = 0 spins, rattlers; round-off aside) stays 0
-    active = diag_all > 1e-14 * float(np.max(diag_all, initial=0.0))
-    if not np.all(active):
-        x_all = np.zeros_like(rhs)
-        x_all[active] = _solve_psd(k[active][:, active], rhs[active], rel_reg, refinements,
-                                   max(rhs_scale, float(np.linalg.norm(rhs))))
-        return x_all
-    diag = diag_all
-    lu = spla.splu((k + sp.diags(rel_reg * diag)).tocsc())
-    x = lu.solve(rhs)
-
-    def backward_error(x):
-        # ‖b − Kx‖ / (‖b‖ + max diag(K) ‖x‖): meaningful also when b is round-off (an
-        # affine strain that a centrosymmetric lattice already balances)
-        scale = max(np.linalg.norm(rhs), rhs_scale) + float(np.max(diag, initial=0.0)) * np.linalg.norm(x)
-        return np.linalg.norm(rhs - k @ x) / max(scale, 1e-300)
-
-    for _ in range(refinements):
-        if backward_error(x) <= 1e-15:
-            break
-        x = x + lu.solve(rhs - k @ x)
-    res = backward_error(x)
-    if res > 1e-10:
-        raise RuntimeError(f"bond network solve: backward error {res:.3g} > 1e-10 "
+    diag = k.diagonal()
+    active = diag > 1e-14 * float(np.max(diag, initial=0.0))
+    inv_sqrt = np.zeros_like(diag)
+    inv_sqrt[active] = 1.0 / np.sqrt(diag[active])
+    ka = k[active][:, active]
+    scaled = (sp.diags(inv_sqrt[active]) @ ka @ sp.diags(inv_sqrt[active])).tocsr()
+    cols = rhs.reshape(len(diag), -1)
+    x = np.zeros_like(cols)
+    # absolute floor: a column that is round-off next to the typical load is solved to that
+    b_all = cols[active] * inv_sqrt[active, None]
+    floor = tol * max(np.linalg.norm(b_all, axis=0).max(initial=0.0),
+                      rhs_scale / np.sqrt(float(np.max(diag, initial=1.0))))
+    for c in range(cols.shape[1]):
+        b = b_all[:, c]
+        if np.linalg.norm(b) <= floor:
+            continue
+        y, info = spla.cg(scaled, b, rtol=tol, atol=floor, maxiter=20 * len(b))
+        if info != 0:
+            raise RuntimeError(f"bond network solve: conjugate gradients did not converge "
+                               f"({info} iterations; is the packing connected and rigid?)")
+        x[active, c] = y * inv_sqrt[active]
+    scale = max(np.linalg.norm(cols), rhs_scale) + float(np.max(diag)) * np.linalg.norm(x)
+    res = np.linalg.norm(cols - k @ x) / max(scale, 1e-300)
+    if res > 1e-11:
+        raise RuntimeError(f"bond network solve: backward error {res:.3g} > 1e-11 "
                            "(a load on a zero-stiffness mode: is the packing connected?)")
-    return x
+    return x.reshape(rhs.shape)
 
 
 def homogenise(system, alpha: float = 1.0, tangential: bool = True,

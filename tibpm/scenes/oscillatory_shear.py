@@ -45,6 +45,9 @@ RUN_SCHEMA = {
     "beta_reference_omega": Spec("float", "frequency of the elastic β run", "rad/s", gt=0),
     "inertia_correction": Spec("bool", "add back the sample's leading-order inertia "
                                        "ω² Σ m ψ² H/A to the storage modulus"),
+    "mass_scaling": Spec("bool", "scale the density so that ω₁ = quasi_static_ratio × ω "
+                                 "(false: the real density, no inertia correction; compare "
+                                 "with the record's *_wave and *_lattice moduli)"),
 }
 DEFAULTS = common.packaged_defaults(NAME)
 PLATE_BOTTOM, PLATE_TOP = 1, 2
@@ -109,6 +112,45 @@ def quasi_static_mode_mass(system, h, area, axis, flags) -> float:
     return slab_response(system, PLATE_BOTTOM, PLATE_TOP, axis, h, area, **flags).mode_mass
 
 
+def bulk_factor(scene: Scene, axis: int) -> float:
+    """The bulk factor the slab's interior carries waves with: C55 (simple shear xz, axis 0)
+    or C33 (uniaxial strain zz, axis 2) per unit law modulus of the scene's packing made fully
+    periodic (the static homogenisation of tibpm.analysis.bond_network)."""
+    from ..analysis.bond_network import homogenise
+
+    periodic = (True, True, True)
+    x, r, box = common.make_packing(scene, periodic)
+    system = common.make_system(scene, x, r, box, None, periodic)
+    c = homogenise(system, **common.bond_flags(scene))
+    return float(c[4, 4] if axis == 0 else c[2, 2])
+
+
+def inertia_predictions(scene: Scene, system, h, area, axis, beta, omegas, g_law, scales):
+    """Predicted apparent moduli σ_top/(u₀/H) (Pa, complex, (n_ω,)) of the runs, inertia
+    included, at the density each run used (S × the built one; ``scales`` (n_ω,)): "wave",
+    the continuum layer of tibpm.analysis.layer_wave with the bulk factor, the sample density
+    and the measured slab ``beta``; "lattice", the exact linear response of this packing
+    (tibpm.analysis.bond_network, every bond's stiffness × G*_law(ω), the particles' masses
+    and moments of inertia). Compare with G*_sim without the inertia correction."""
+    from ..analysis.bond_network import bond_operators, slab_response
+    from ..analysis.layer_wave import slab_wave_modulus
+
+    flags = common.bond_flags(scene)
+    bulk = bulk_factor(scene, axis)
+    density = float(system.mass.sum() / np.prod(system.box_size))
+    free_mass = float(system.mass[system.group == 0].sum())
+    ops = bond_operators(system, **flags)
+    wave, lattice = [], []
+    for w, g, s in zip(omegas, g_law, scales):
+        wave.append(complex(slab_wave_modulus(g, w, s * density, h, area, s * free_mass,
+                                              beta, bulk)))
+        lattice.append(slab_response(system, PLATE_BOTTOM, PLATE_TOP, axis, h, area,
+                                     law_modulus=g, omega=float(w), mass=s * system.mass,
+                                     inertia=s * system.inertia, ops=ops).modulus)
+    return {"wave": np.array(wave, complex), "lattice": np.array(lattice, complex),
+            "bulk_factor": bulk, "density": density}
+
+
 class Rheometer:
     """One slab and its law on Taichi; :meth:`measure` runs one frequency."""
 
@@ -129,10 +171,12 @@ class Rheometer:
         self.density_eff = float(system.mass[free].sum() / (area * h))
         self.mode_mass = quasi_static_mode_mass(system, h, area, self.axis, self.flags)
 
-    def measure(self, omega: float, modulus_scale: float, every_step: bool = False):
+    def measure(self, omega: float, modulus_scale: float, every_step: bool = False,
+                mass_scaling: bool | None = None):
         """Run one frequency. modulus_scale: β|G*_law(ω)| in Pa (sets the mass scaling).
         every_step: sample the stress at every step instead of ``samples_per_period`` times a
-        period (for undamped laws, whose free modes would alias onto ω)."""
+        period (for undamped laws, whose free modes would alias onto ω). mass_scaling:
+        overrides ``run.mass_scaling`` (the elastic β run is always quasi-static)."""
         from ..model import GroupMotion
 
         run = self.scene["run"]
@@ -141,6 +185,11 @@ class Rheometer:
         omega1_target = run["quasi_static_ratio"] * omega
         rho_target = modulus_scale * (math.pi / (self.h * omega1_target)) ** 2
         scale = rho_target / self.density_eff
+        real_density = not (run.get("mass_scaling", True) if mass_scaling is None
+                            else mass_scaling)
+        if real_density:
+            scale = 1.0
+            omega1_target = math.pi / self.h * math.sqrt(modulus_scale / self.density_eff)
         scaled = system.scale_density(scale)
         dt_crit = self.critical(scaled)
         dt = self.scene["time"]["safety_factor"] * dt_crit
@@ -176,7 +225,8 @@ class Rheometer:
         inertia = omega ** 2 * scale * self.mode_mass * self.h / self.area
         return {"time": times, "stress": stress, "strain": strain, "mass_scaling": scale,
                 "plate_force": np.array(plate_force),
-                "inertia_correction": inertia if run["inertia_correction"] else 0.0,
+                "inertia_correction": inertia if run["inertia_correction"] and not real_density
+                else 0.0,
                 "time_step": dt, "critical_time_step": dt_crit,
                 "steps": n_samples * every, "steps_per_period": steps_per_period,
                 "omega1": omega1_target}
@@ -192,12 +242,23 @@ def fit(result, omega, run, taus):
                       window=(t0, t0 + whole * period))
 
 
+#: (periods, skipped periods) of the elastic β run, whatever ``run.periods`` says: an elastic
+#: run's free modes never decay, so more periods do not help it (a real-density sweep asks
+#: for many periods to let its start-up die out)
+BETA_WINDOW = (3.0, 1.0)
+
+
 def measure_beta(scene: Scene, system, h, area, progress=None) -> tuple[float, float]:
     """β = G′_sim/k of an elastic run (k = 1 MPa) of the same packing at
-    ``run.beta_reference_omega``; returns (β, wall time s)."""
+    ``run.beta_reference_omega``, quasi-static, over :data:`BETA_WINDOW`; returns (β, wall
+    time s)."""
+    import dataclasses
+
     from ..laws import make_law
 
     t0 = time.perf_counter()
+    scene = dataclasses.replace(scene, sections={**scene.sections, "run": {
+        **scene["run"], "periods": BETA_WINDOW[0], "skip_periods": BETA_WINDOW[1]}})
     k_ref = 1.0e6
     rheo = Rheometer(scene, system, h, area, make_law("elastic", {"k": k_ref}))
     run = scene["run"]
@@ -206,7 +267,7 @@ def measure_beta(scene: Scene, system, h, area, progress=None) -> tuple[float, f
     # with the measured β keeps the quasi-static ratio as asked
     beta = float(np.mean(np.pi * system.bond_radius ** 2 / system.rest_length ** 2))
     for _ in range(2):
-        res = rheo.measure(omega, beta * k_ref, every_step=True)
+        res = rheo.measure(omega, beta * k_ref, every_step=True, mass_scaling=True)
         g1, _, _ = fit(res, omega, run, [])
         g1 += res["inertia_correction"]
         beta = g1 / k_ref
@@ -254,9 +315,16 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
         raise
     finally:
         done = len(rows)
+        try:
+            predicted = inertia_predictions(scene, system, h, area, rheo.axis, beta,
+                                            omegas[:done], g_law[:done],
+                                            [r["mass_scaling"] for r in rows])
+        except Exception as exc:  # the measured rows are written whatever happens here
+            predicted = None
+            status += f"; inertia predictions not recorded: {type(exc).__name__}: {exc}"
         ds = make_record(scene, law, rows, omegas[:done], g_law[:done], beta, beta_wall,
                          system, h, area, status, time.perf_counter() - t_start, xr, variable,
-                         provenance)
+                         provenance, predicted)
         path = write_record(ds, common.output_path(out_dir, NAME))
     if echo is not None:
         from ..analysis.records import moduli_table
@@ -266,7 +334,7 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
 
 
 def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, area, status,
-                wall, xr, variable, provenance):
+                wall, xr, variable, provenance, predicted=None):
     mode = scene["run"]["mode"]
     sym = ("G", "shear") if mode == "shear" else ("E", "uniaxial-strain")
     n_s = max((len(r["time"]) for r in rows), default=0)
@@ -315,6 +383,7 @@ def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, are
             "inertia_correction": variable("omega", per("inertia_correction"), "Pa",
                                            "sample inertia ω² Σ m ψ² H/A (static mode ψ) added "
                                            "to the storage modulus (0 when switched off)"),
+            **prediction_variables(predicted, variable, sym),
             "fit_residual": variable("omega", per("residual"), "1",
                                      "rms fit residual over stress amplitude"),
             "wall_time": variable("omega", per("wall"), "s", "wall time of the frequency"),
@@ -334,3 +403,29 @@ def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, are
                          bonds=system.n_bonds, plate_distance_m=h, plate_area_m2=area,
                          beta_wall_time_s=beta_wall))
     return ds
+
+
+def prediction_variables(predicted, variable, sym) -> dict:
+    """The record's inertia predictions (see :func:`inertia_predictions`); {} without them."""
+    if predicted is None:
+        return {}
+    wave, lattice = predicted["wave"], predicted["lattice"]
+    what = (f"apparent {sym[0]}* = σ_top/(u₀/H) with the sample's inertia at the run's density "
+            "(compare with the measured modulus minus inertia_correction): ")
+    wave_doc = what + "continuum standing wave, bulk factor × law, tibpm.analysis.layer_wave"
+    lattice_doc = what + "exact linear response of the packing, tibpm.analysis.bond_network"
+    return {
+        "storage_modulus_wave": variable("omega", wave.real, "Pa",
+                                         "storage part of the " + wave_doc),
+        "loss_modulus_wave": variable("omega", wave.imag, "Pa", "loss part of the " + wave_doc),
+        "storage_modulus_lattice": variable("omega", lattice.real, "Pa",
+                                            "storage part of the " + lattice_doc),
+        "loss_modulus_lattice": variable("omega", lattice.imag, "Pa",
+                                         "loss part of the " + lattice_doc),
+        "bulk_micro_macro_factor": variable((), predicted["bulk_factor"], "1",
+                                            "bulk factor of the packing made fully periodic "
+                                            "(C55 in shear, C33 in compression, per unit law "
+                                            "modulus)"),
+        "sample_density": variable((), predicted["density"], "kg/m^3",
+                                   "particle mass over box volume, before mass scaling"),
+    }
