@@ -40,21 +40,17 @@ def _scene(mode, omegas=None):
 
 def _predicted_resonance(mode):
     """ω (rad/s) of the largest |G*_wave| near the continuum estimate, with the analytic slab β."""
-    from tibpm.analysis.layer_wave import slab_wave_modulus
+    from tibpm.analysis.layer_wave import first_resonance
     from tibpm.analysis.micro_macro import cubic_bulk_factors, cubic_slab_beta
     from tibpm.analysis.viscoelastic import complex_modulus
     from tibpm.scenes import oscillatory_shear as osc
 
     system, h, area = osc.build_slab(_scene(mode))
-    bulk = cubic_bulk_factors(1.0)["shear_factor" if mode == "shear" else
-                                   "uniaxial_strain_factor"]
-    rho = system.mass.sum() / np.prod(system.box_size)
-    free = system.mass[system.group == 0].sum()
-    guess = np.pi / h * np.sqrt(bulk * LAW["k_e"] / rho)
-    w = np.linspace(0.6 * guess, 1.8 * guess, 20001)
-    g = slab_wave_modulus(complex_modulus("maxwell", LAW, w), w, rho, h, area, free,
-                          float(cubic_slab_beta(LAYERS, 1.0, mode)), bulk)
-    return float(w[np.argmax(np.abs(g))])
+    key = "shear_factor" if mode == "shear" else "uniaxial_strain_factor"
+    return first_resonance(lambda w: complex_modulus("maxwell", LAW, w),
+                           system.mass.sum() / np.prod(system.box_size), h, area,
+                           system.mass[system.group == 0].sum(),
+                           float(cubic_slab_beta(LAYERS, 1.0, mode)), cubic_bulk_factors()[key])
 
 
 @pytest.mark.parametrize("mode", ["shear", "compression"])

@@ -87,3 +87,20 @@ def resonance_frequency(omega, modulus) -> float:
     if len(inside) == 0:
         raise ValueError(f"Re(1/G*) has no root within ω = {w.min():g}…{w.max():g} rad/s")
     return float(inside[np.argmin(np.abs(inside - np.median(w)))])
+
+
+def first_resonance(law_modulus_of, density: float, h: float, area: float, free_mass: float,
+                    slab_factor: float, bulk_factor: float, samples: int = 20001) -> float:
+    """ω (rad/s) of the largest |G*| of :func:`slab_wave_modulus` between 0.6 and 1.8 × the
+    continuum estimate (π/H_eff)√(β_bulk |G*_law|/ρ) at the law's modulus at that estimate;
+    ``law_modulus_of``: ω (rad/s, array) → G*_law (Pa, complex array)."""
+    h_eff = h * bulk_factor / slab_factor
+    guess = np.pi / h_eff * np.sqrt(bulk_factor * abs(law_modulus_of(np.array([1.0]))[0])
+                                    / density)
+    for _ in range(3):                       # the law's |G*| at the estimate, not at 1 rad/s
+        guess = np.pi / h_eff * np.sqrt(bulk_factor * abs(law_modulus_of(np.array([guess]))[0])
+                                        / density)
+    w = np.linspace(0.6 * guess, 1.8 * guess, samples)
+    g = slab_wave_modulus(law_modulus_of(w), w, density, h, area, free_mass, slab_factor,
+                          bulk_factor)
+    return float(w[np.argmax(np.abs(g))])

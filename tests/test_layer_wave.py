@@ -1,0 +1,80 @@
+"""The oscillating layer with inertia (tibpm.analysis.layer_wave) against its closed forms and
+against the exact discrete response of a cubic slab (tibpm.analysis.bond_network); no Taichi.
+
+Facts checked:
+- G* kH cot kH: → G*(1 − (kH)²/3) as ω → 0, zero at kH = π/2, pole at kH = π (elastic layer);
+- the slab model (bulk factor, effective thickness, plate-side mass) is exact as ω → 0 and
+  within 0.5 % of the exact lattice response of a 16-layer cubic slab up to 0.8 ω₁ away from the
+  driven face's zero, shear and compression; the naive continuum (slab β over H, free mass
+  only) is off by more, which is why the corrections are there;
+- resonance_frequency finds the root of Re(1/G*) of a damped oscillator to 1e-4.
+"""
+
+import numpy as np
+import pytest
+
+from tibpm.analysis.layer_wave import (dispersion_bound, layer_modulus, resonance_frequency,
+                                       slab_wave_modulus)
+
+
+def test_layer_modulus_closed_form_points():
+    g, rho, h = 1.0e4, 1000.0, 0.01
+    c = np.sqrt(g / rho)
+    w = np.array([1e-3, 0.5 * np.pi * c / h])
+    out = layer_modulus(g, rho, h, w)
+    assert out[0].real == pytest.approx(g * (1 - (w[0] * h / c) ** 2 / 3), rel=1e-12)
+    assert abs(out[1]) < 1e-9 * g                          # zero at kH = π/2
+    near_pole = layer_modulus(g, rho, h, np.pi * c / h * (1 - 1e-6))
+    assert abs(near_pole) > 1e5 * g
+    with pytest.raises(ValueError, match="density = -1"):
+        layer_modulus(g, -1.0, h, w)
+
+
+def _cubic_slab(layers):
+    from tibpm.packing import cubic_lattice
+    from tibpm.system import build_system
+
+    x, r, box = cubic_lattice([3, 3, layers], 0.5e-3)
+    z = x[:, 2]
+    group = np.where(z == z.min(), 1, np.where(z == z.max(), 2, 0))
+    s = build_system(x, r, 1000.0, 1.05, box, (True, True, False), group)
+    return s, float(z.max() - z.min()), float(np.prod(s.box_size[:2]))
+
+
+@pytest.mark.parametrize("mode, axis", [("shear", 0), ("compression", 2)])
+def test_slab_wave_model_against_exact_lattice(mode, axis):
+    from tibpm.analysis.bond_network import bond_operators, slab_response
+    from tibpm.analysis.micro_macro import cubic_bulk_factors, cubic_slab_beta
+
+    layers = 16
+    s, h, area = _cubic_slab(layers)
+    bulk = cubic_bulk_factors()["shear_factor" if mode == "shear" else "uniaxial_strain_factor"]
+    beta = float(cubic_slab_beta(layers, 1.0, mode))
+    rho = s.mass.sum() / np.prod(s.box_size)
+    free = s.mass[s.group == 0].sum()
+    g_law = 1.0e4 * (1 + 0.05j)
+    w1 = np.pi / (h * bulk / beta) * np.sqrt(bulk * abs(g_law) / rho)
+    ops = bond_operators(s)
+    worst_model, worst_naive = 0.0, 0.0
+    for f in (1e-4, 0.3, 0.8):
+        w = f * w1
+        exact = slab_response(s, 1, 2, axis, h, area, law_modulus=g_law, omega=w,
+                              ops=ops).modulus
+        model = slab_wave_modulus(g_law, w, rho, h, area, free, beta, bulk)
+        naive = layer_modulus(beta * g_law, rho, h, w)
+        worst_model = max(worst_model, abs(model - exact) / abs(exact))
+        worst_naive = max(worst_naive, abs(naive - exact) / abs(exact))
+        if f == 1e-4:
+            assert abs(model / (beta * g_law) - 1) < 1e-6
+    assert worst_model < 5e-3, worst_model
+    assert worst_naive > 2 * worst_model, (worst_naive, worst_model)
+    assert dispersion_bound(1.0, layers - 1) == pytest.approx(np.pi ** 2 / 24 / 15 ** 2)
+
+
+def test_resonance_frequency_of_a_damped_oscillator():
+    w0, zeta = 100.0, 0.02
+    w = np.array([97.0, 100.0, 103.0])
+    g = 1.0 / (w0 ** 2 - w ** 2 + 2j * zeta * w0 * w)          # a compliance-like response
+    assert resonance_frequency(w, 1 / g) == pytest.approx(w0, rel=1e-4)
+    with pytest.raises(ValueError, match="three samples"):
+        resonance_frequency(w[:2], g[:2])
