@@ -20,6 +20,19 @@ non-affine and left an error of order (ω/ω₁)². A modest ω₁/ω keeps both
 steps per period small. The micro–macro factor β is measured first by an
 elastic run of the same packing; the record holds G*_sim, the law's G*, and the relative error
 |G*_sim/β − G*_law|/|G*_law|.
+
+β is a property of the slab, not of the material: on the cubic lattice β = α(N−1)/(2N−3) in
+shear (the plates' held rotations, tibpm.analysis.micro_macro) against the bulk α/2
+(``bulk_micro_macro_factor`` in the record, from the packing made fully periodic), so bond
+parameters calibrated with β carry the plates' boundary layer (results/bulk_factors.md).
+
+With ``run.mass_scaling = false`` the sample keeps its real density (no inertia correction),
+and the sweep may pass the first resonance. The record then compares σ_top/(u₀/H) with two
+predictions that include inertia (at the density each run used, so they hold for scaled runs
+too, against the modulus minus ``inertia_correction``): ``*_modulus_wave``, the standing wave
+of tibpm.analysis.layer_wave (bulk factor, the slab's boundary layer and plate-side mass;
+lattice dispersion (kL)²/24 not corrected), and ``*_modulus_lattice``, the exact linear
+response of the same particles (tibpm.analysis.bond_network).
 """
 
 from __future__ import annotations
