@@ -30,7 +30,7 @@ def scene(mode, layers, omegas=(1.0,)):
     return load_scene("oscillatory_shear", [
         f"packing.cells=[3, 3, {layers}]", 'law.name="maxwell"', *law.split("; "),
         f'run.mode="{mode}"', "run.mass_scaling=false", "run.periods=20.0",
-        "run.skip_periods=12.0", f"run.omega={list(omegas)!r}"])
+        "run.skip_periods=12.0", f"run.omega={[float(w) for w in omegas]!r}"])
 
 
 def predicted_resonance(mode, layers):
@@ -107,9 +107,10 @@ def write(out, layers, runs, wall):
     lines += ["## Lattice dispersion", "",
               "A simple cubic lattice of spacing L carries a wave of frequency ω with a "
               "wavenumber larger than the continuum's by a relative (kL)²/24 (ω = (2c/L) "
-              "sin(kL/2)); the shear branch's coupling to the particle rotations adds a term of "
-              "the same order times (ω/ω_rot)², ω_rot the rotational frequency, far smaller here. "
-              "The continuum prediction does not correct it; at ω/ω₁ it is "
+              "sin(kL/2)) for a chain of springs, as in compression; in shear the lattice also "
+              "couples the wave to the particles' rotations, which changes the (kL)² coefficient "
+              "(not derived here: the shear table shows the net effect, smaller than in "
+              "compression). The continuum prediction does not correct it; at ω/ω₁ it is "
               + ", ".join(f"{dispersion_bound(f, layers - 1):.3%} at {f:g}"
                           for f in (0.5, 0.8, 1.0))
               + f" for H = {layers - 1} L (`tibpm.analysis.layer_wave.dispersion_bound`), "

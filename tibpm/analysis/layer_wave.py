@@ -21,11 +21,11 @@ takes into account (each is of order L/H, L the particle spacing, and would othe
    back (ΔM = ρAH_eff − M_free; for the cubic slab half a particle per column, in shear a
    quarter).
 3. **Dispersion.** A lattice of spacing L carries waves with ω = (2c/L) sin(kL/2): the
-   wavenumber at a given ω is larger by a relative (kL)²/24 + O((kL)⁴) (simple cubic, shear
-   and compression; the shear branch also couples to the particles' rotations, a further
-   term of order (kL)² (ω/ω_rot)², ω_rot the rotational (optical) frequency, much smaller
-   here). At the resonance kH = π this shifts ω₁ down by π²/(24 (H/L)²): 0.34 % at
-   H = 11 L. Not corrected: :func:`dispersion_bound` gives it.
+   wavenumber at a given ω is larger by a relative (kL)²/24 + O((kL)⁴) (a chain of springs:
+   the simple cubic slab in compression; in shear the wave also turns the particles, which
+   changes the (kL)² coefficient: not derived here, measured smaller in
+   results/rheometer_inertia.md). At the resonance kH = π this shifts ω₁ down by
+   π²/(24 (H/L)²): 0.34 % at H = 11 L. Not corrected: :func:`dispersion_bound` gives it.
 """
 
 from __future__ import annotations
