@@ -13,6 +13,23 @@ from __future__ import annotations
 import numpy as np
 
 
+def transient_columns(t, omega: float, relaxation_times=()) -> list:
+    """The start-up basis functions of a fit over the samples t (n,) s: e^{−(t−t₀)/τ} for each
+    relaxation time τ (s) between 0.02 periods and 20 × the window, and an offset and a linear
+    drift if any τ is longer (shorter ones have died out)."""
+    span = t[-1] - t[0]
+    period = 2 * np.pi / omega
+    cols, slow = [], False
+    for tau in relaxation_times:
+        if tau > 20.0 * span:
+            slow = True
+        elif tau > 0.02 * period:
+            cols.append(np.exp(-(t - t[0]) / tau))
+    if slow:
+        cols += [np.ones_like(t), (t - t[0]) / span]
+    return cols
+
+
 def fit_moduli(t, stress, omega: float, strain_amplitude: float, relaxation_times=(),
                window: tuple[float, float] | None = None):
     """(G′, G″, rms residual / amplitude) in Pa from samples of σ(t).
@@ -25,17 +42,8 @@ def fit_moduli(t, stress, omega: float, strain_amplitude: float, relaxation_time
     if window is not None:
         sel = (t >= window[0] - 1e-12 * window[1]) & (t <= window[1] * (1 + 1e-12))
         t, s = t[sel], s[sel]
-    span = t[-1] - t[0]
-    period = 2 * np.pi / omega
-    cols = [np.sin(omega * t), np.cos(omega * t)]
-    slow = False
-    for tau in relaxation_times:
-        if tau > 20.0 * span:
-            slow = True
-        elif tau > 0.02 * period:
-            cols.append(np.exp(-(t - t[0]) / tau))
-    if slow:
-        cols += [np.ones_like(t), (t - t[0]) / span]
+    cols = [np.sin(omega * t), np.cos(omega * t)] + transient_columns(t, omega,
+                                                                      relaxation_times)
     basis = np.stack(cols, axis=1)
     scale = np.linalg.norm(basis, axis=0)
     coef, *_ = np.linalg.lstsq(basis / scale, s, rcond=None)

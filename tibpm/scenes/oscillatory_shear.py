@@ -49,7 +49,8 @@ NAME = "oscillatory_shear"
 RUN_SCHEMA = {
     "mode": Spec("str", "plate motion", choices=("shear", "compression")),
     "omega": Spec("floats", "angular frequencies of the sweep", "rad/s", gt=0),
-    "strain_amplitude": Spec("float", "strain amplitude γ₀", gt=0, lt=0.1),
+    "strain_amplitude": Spec("float", "strain amplitude γ₀ (above about 0.01 the response is "
+                                      "nonlinear: see harmonic_ratio_3, _5)", gt=0, le=1.0),
     "periods": Spec("float", "simulated periods per frequency", gt=0),
     "skip_periods": Spec("float", "start-up periods left out of the fit", ge=0),
     "samples_per_period": Spec("int", "stress samples per period", ge=8),
@@ -245,33 +246,51 @@ class Rheometer:
                 "omega1": omega1_target}
 
 
-def fit(result, omega, run, taus):
-    from ..analysis.oscillation import fit_moduli
-
+def fit_window(omega, run) -> tuple[float, float]:
+    """(start, end) in s of the fitted whole periods."""
     period = 2 * math.pi / omega
     t0 = run["skip_periods"] * period
     whole = math.floor(run["periods"] - run["skip_periods"] + 1e-9)
+    return t0, t0 + whole * period
+
+
+def fit(result, omega, run, taus):
+    from ..analysis.oscillation import fit_moduli
+
     return fit_moduli(result["time"], result["stress"], omega, run["strain_amplitude"], taus,
-                      window=(t0, t0 + whole * period))
+                      window=fit_window(omega, run))
+
+
+def harmonic_ratios(result, omega, run, taus) -> tuple[float, float]:
+    """(I₃/I₁, I₅/I₁) of the stress over the fitted window (tibpm.analysis.harmonics)."""
+    from ..analysis.harmonics import harmonic_intensities
+
+    i = harmonic_intensities(result["time"], result["stress"], omega, fit_window(omega, run),
+                             relaxation_times=taus)
+    return float(i[3] / i[1]), float(i[5] / i[1])
 
 
 #: (periods, skipped periods) of the elastic β run, whatever ``run.periods`` says: an elastic
 #: run's free modes never decay, so more periods do not help it (a real-density sweep asks
 #: for many periods to let its start-up die out)
 BETA_WINDOW = (3.0, 1.0)
+#: largest strain amplitude of the β run: β is the small-strain (linear) factor, also when the
+#: sweep itself runs at a large amplitude
+BETA_MAX_STRAIN = 1.0e-3
 
 
 def measure_beta(scene: Scene, system, h, area, progress=None) -> tuple[float, float]:
     """β = G′_sim/k of an elastic run (k = 1 MPa) of the same packing at
-    ``run.beta_reference_omega``, quasi-static, over :data:`BETA_WINDOW`; returns (β, wall
-    time s)."""
+    ``run.beta_reference_omega``, quasi-static, over :data:`BETA_WINDOW`, at a strain amplitude
+    of at most :data:`BETA_MAX_STRAIN`; returns (β, wall time s)."""
     import dataclasses
 
     from ..laws import make_law
 
     t0 = time.perf_counter()
     scene = dataclasses.replace(scene, sections={**scene.sections, "run": {
-        **scene["run"], "periods": BETA_WINDOW[0], "skip_periods": BETA_WINDOW[1]}})
+        **scene["run"], "periods": BETA_WINDOW[0], "skip_periods": BETA_WINDOW[1],
+        "strain_amplitude": min(scene["run"]["strain_amplitude"], BETA_MAX_STRAIN)}})
     k_ref = 1.0e6
     rheo = Rheometer(scene, system, h, area, make_law("elastic", {"k": k_ref}))
     run = scene["run"]
@@ -315,7 +334,9 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
             res = rheo.measure(float(omega), beta * abs(g_law[n]))
             gp, gpp, resid = fit(res, float(omega), run_cfg, taus)
             gp += res["inertia_correction"]
-            res.update(storage=gp, loss=gpp, residual=resid, wall=time.perf_counter() - t0)
+            i3, i5 = harmonic_ratios(res, float(omega), run_cfg, taus)
+            res.update(storage=gp, loss=gpp, residual=resid, harmonic_3=i3, harmonic_5=i5,
+                       wall=time.perf_counter() - t0)
             rows.append(res)
             err = abs(complex(gp, gpp) / beta - g_law[n]) / abs(g_law[n])
             reporter.advance(1, f"ω = {omega:9.4g} rad/s: G′ = {gp / beta:10.5g} Pa, "
@@ -397,6 +418,12 @@ def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, are
                                            "sample inertia ω² Σ m ψ² H/A (static mode ψ) added "
                                            "to the storage modulus (0 when switched off)"),
             **prediction_variables(predicted, variable, sym),
+            "harmonic_ratio_3": variable("omega", per("harmonic_3"), "1",
+                                         "third-harmonic intensity of the stress over the "
+                                         "first, I₃/I₁ (fitted window; nonlinearity)"),
+            "harmonic_ratio_5": variable("omega", per("harmonic_5"), "1",
+                                         "fifth-harmonic intensity of the stress over the "
+                                         "first, I₅/I₁"),
             "fit_residual": variable("omega", per("residual"), "1",
                                      "rms fit residual over stress amplitude"),
             "wall_time": variable("omega", per("wall"), "s", "wall time of the frequency"),
@@ -404,7 +431,8 @@ def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, are
             "strain": variable(("omega", "sample"), series("strain"), "1",
                                "imposed strain γ(t) (shear) or ε(t) (compression)"),
             "stress": variable(("omega", "sample"), series("stress"), "Pa",
-                               "plate stress σ(t) = −F_top/A_plate"),
+                               "plate stress σ(t) = −F_top/A_plate (against strain: "
+                               "the Lissajous loop)"),
             "plate_force": variable(("omega", "sample", "plate", "axis"), series("plate_force"),
                                     "N", "sum of the bond forces on each plate (the negative "
                                     "of the force the plate's drive exerts on the sample)"),
