@@ -139,13 +139,19 @@ def bulk_factor(scene: Scene, axis: int) -> float:
     return float(c[4, 4] if axis == 0 else c[2, 2])
 
 
+#: above this many particles the record's exact-lattice prediction is left out (NaN): its
+#: sparse complex factorisation grows faster than the sample
+LATTICE_MAX_PARTICLES = 1000
+
+
 def inertia_predictions(scene: Scene, system, h, area, axis, beta, omegas, g_law, scales):
     """Predicted apparent moduli σ_top/(u₀/H) (Pa, complex, (n_ω,)) of the runs, inertia
     included, at the density each run used (S × the built one; ``scales`` (n_ω,)): "wave",
     the continuum layer of tibpm.analysis.layer_wave with the bulk factor, the sample density
     and the measured slab ``beta``; "lattice", the exact linear response of this packing
     (tibpm.analysis.bond_network, every bond's stiffness × G*_law(ω), the particles' masses
-    and moments of inertia). Compare with G*_sim without the inertia correction."""
+    and moments of inertia; NaN above :data:`LATTICE_MAX_PARTICLES`). Compare with G*_sim
+    without the inertia correction."""
     from ..analysis.bond_network import bond_operators, slab_response
     from ..analysis.layer_wave import slab_wave_modulus
 
@@ -158,6 +164,9 @@ def inertia_predictions(scene: Scene, system, h, area, axis, beta, omegas, g_law
     for w, g, s in zip(omegas, g_law, scales):
         wave.append(complex(slab_wave_modulus(g, w, s * density, h, area, s * free_mass,
                                               beta, bulk)))
+        if system.n_particles > LATTICE_MAX_PARTICLES:
+            lattice.append(complex(np.nan, np.nan))
+            continue
         lattice.append(slab_response(system, PLATE_BOTTOM, PLATE_TOP, axis, h, area,
                                      law_modulus=g, omega=float(w), mass=s * system.mass,
                                      inertia=s * system.inertia, ops=ops).modulus)
