@@ -29,15 +29,22 @@ PACKINGS = {
 }
 
 
-def one(packing, gamma0, work):
+def one(packing, gamma0, work, safety=0.7):
     import xarray as xr
 
+    from tibpm.model import InstabilityError
     from tibpm.scene import load_scene
     from tibpm.scenes import oscillatory_shear as osc
 
     sc = load_scene("oscillatory_shear", [*PACKINGS[packing], f"run.omega=[{OMEGA}]",
-                                          f"run.strain_amplitude={gamma0}"])
-    ds = xr.open_dataset(osc.run(sc, work, progress=False, echo=None)).load()
+                                          f"run.strain_amplitude={gamma0}",
+                                          f"time.safety_factor={safety}"])
+    try:
+        ds = xr.open_dataset(osc.run(sc, work, progress=False, echo=None)).load()
+    except InstabilityError as exc:
+        if safety < 0.3:
+            return {"failed": f"unstable at safety factor {safety}: {str(exc).split(';')[0]}"}
+        return one(packing, gamma0, work, safety / 2)
     i = ds.sizes["sample"]
     keep = np.isfinite(ds.time.values[0])
     return {"storage": float(ds.storage_modulus[0]), "loss": float(ds.loss_modulus[0]),
@@ -45,7 +52,7 @@ def one(packing, gamma0, work):
             "beta": float(ds.micro_macro_factor), "particles": int(ds.attrs["particles"]),
             "time": ds.time.values[0][keep], "strain": ds.strain.values[0][keep],
             "stress": ds.stress.values[0][keep], "samples": i,
-            "residual": float(ds.fit_residual[0])}
+            "residual": float(ds.fit_residual[0]), "safety": safety}
 
 
 def onset(gammas, rel):
@@ -60,7 +67,7 @@ def onset(gammas, rel):
     return None
 
 
-def write(out, results, wall):
+def write(out, results, failures, wall):
     lines = ["# Large-amplitude oscillatory shear", "",
              f"Regenerate: `{COMMAND}` (repository root, venv active; writes this file and "
              f"`results/laos.png`; {wall:.0f} s here).", "",
@@ -76,15 +83,19 @@ def write(out, results, wall):
         rel = gp / gp[0] - 1
         lines += [f"## {packing} ({rows[0]['particles']} particles, β = {rows[0]['beta']:.5f})",
                   "", "| γ₀ | G′/β [Pa] | G″/β [Pa] | G′/G′(γ₀ = 0.001) − 1 | I₃/I₁ | I₅/I₁ | "
-                  "fit residual |", "|---|---|---|---|---|---|---|"]
+                  "fit residual | safety factor |", "|---|---|---|---|---|---|---|---|"]
         for r, d in zip(rows, rel):
             lines.append(f"| {r['gamma0']:g} | {r['storage'] / r['beta']:.6g} | "
                          f"{r['loss'] / r['beta']:.6g} | {d:+.4%} | {r['i3']:.3e} | "
-                         f"{r['i5']:.3e} | {r['residual']:.2e} |")
+                         f"{r['i5']:.3e} | {r['residual']:.2e} | {r['safety']:g} |")
         on = onset(g, rel)
         lines += ["", "G′ departs 1 % from its small-strain value at γ₀ ≈ "
                   + (f"{on:.3g} (interpolated in log γ₀)." if on else
                      f"— not within γ₀ ≤ {g.max():g}."), ""]
+        for r in failures.get(packing, []):
+            lines += [f"γ₀ = {r['gamma0']:g}: no result, {r['failed']} (the time step "
+                      "halved from 0.7 down to the safety factor named; the cause was not "
+                      "analysed here).", ""]
     (out / "laos.md").write_text("\n".join(lines), encoding="utf-8")
 
 
@@ -124,17 +135,21 @@ def main(argv=None):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    results = {}
+    results, failures = {}, {}
     for k, packing in enumerate(PACKINGS):
         rows = []
         for n, g in enumerate(AMPLITUDES):
             r = one(packing, g, Path(args.work) / f"p{k}_{n}")
             r["gamma0"] = g
+            if "failed" in r:
+                failures.setdefault(packing, []).append(r)
+                print(f"{packing}: γ₀ = {g:g}: {r['failed']}", file=sys.stderr, flush=True)
+                continue
             rows.append(r)
             print(f"{packing}: γ₀ = {g:g}: G′/β = {r['storage'] / r['beta']:.6g}, "
                   f"I₃/I₁ = {r['i3']:.3e}", file=sys.stderr, flush=True)
         results[packing] = rows
-    write(out, results, time.perf_counter() - t0)
+    write(out, results, failures, time.perf_counter() - t0)
     plot(out, results)
     print(f"wrote {out / 'laos.md'} and {out / 'laos.png'}", file=sys.stderr)
     return 0

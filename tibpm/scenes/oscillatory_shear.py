@@ -382,8 +382,10 @@ def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, are
     sym = ("G", "shear") if mode == "shear" else ("E", "uniaxial-strain")
     n_s = max((len(r["time"]) for r in rows), default=0)
 
-    def series(key):
-        shape = rows[0][key].shape[1:] if rows else ()
+    def series(key, empty_shape=()):
+        # empty_shape: the trailing shape when no frequency finished (the record of a run
+        # that failed at its first frequency is still written)
+        shape = rows[0][key].shape[1:] if rows else empty_shape
         out = np.full((len(rows), n_s) + shape, np.nan)
         for n, r in enumerate(rows):
             out[n, :len(r[key])] = r[key]
@@ -442,7 +444,7 @@ def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, are
             "stress": variable(("omega", "sample"), series("stress"), "Pa",
                                "plate stress σ(t) = −F_top/A_plate (against strain: "
                                "the Lissajous loop)"),
-            "plate_force": variable(("omega", "sample", "plate", "axis"), series("plate_force"),
+            "plate_force": variable(("omega", "sample", "plate", "axis"), series("plate_force", (2, 3)),
                                     "N", "sum of the bond forces on each plate (the negative "
                                     "of the force the plate's drive exerts on the sample)"),
         },
