@@ -7,7 +7,9 @@ Facts checked:
   within 0.5 % of the exact lattice response of a 16-layer cubic slab up to 0.8 ω₁ away from the
   driven face's zero, shear and compression; the naive continuum (slab β over H, free mass
   only) is off by more, which is why the corrections are there;
-- resonance_frequency finds the root of Re(1/G*) of a damped oscillator to 1e-4.
+- resonance_frequency finds the root of Re(1/G*) of a damped oscillator to 1e-4;
+- the rheometer's static-mode inertia correction leaves an error of order (ω/ω₁)⁴ (the affine one
+  order 2 in shear).
 """
 
 import numpy as np
@@ -78,3 +80,32 @@ def test_resonance_frequency_of_a_damped_oscillator():
     assert resonance_frequency(w, 1 / g) == pytest.approx(w0, rel=1e-4)
     with pytest.raises(ValueError, match="three samples"):
         resonance_frequency(w[:2], g[:2])
+
+
+@pytest.mark.parametrize("mode, axis", [("shear", 0), ("compression", 2)])
+def test_static_mode_inertia_correction_leaves_fourth_order(mode, axis):
+    # the rheometer's correction ω² (Σ m ψ² + I ϑ²) H/A with the static mode ψ, ϑ: the exact
+    # lattice response's remaining G′ error falls 16× per halving of ω/ω₁ (order 4); the
+    # affine mode z/H it replaced leaves order 2 in shear (results/rheometer_error.md)
+    from tibpm.analysis.bond_network import bond_operators, slab_response
+
+    s, h, area = _cubic_slab(6)
+    ops = bond_operators(s)
+    static = slab_response(s, 1, 2, axis, h, area, ops=ops)
+    free = s.group == 0
+    z = s.position[:, 2]
+    affine = float(np.sum(s.mass[free] * ((z[free] - z.min()) / h) ** 2))
+    k = 1.0e4
+    g0 = static.modulus * k
+    w1 = np.pi / h * np.sqrt(g0 / (s.mass[free].sum() / (area * h)))
+    errs = {}
+    for q in (20.0, 40.0):
+        w = w1 / q
+        g = slab_response(s, 1, 2, axis, h, area, law_modulus=k, omega=w, ops=ops).modulus.real
+        errs[q] = [abs(g + w ** 2 * m * h / area - g0) / g0 for m in (static.mode_mass, affine)]
+    order_static = np.log2(errs[20.0][0] / errs[40.0][0])
+    order_affine = np.log2(errs[20.0][1] / errs[40.0][1])
+    assert abs(order_static - 4) < 0.1, order_static
+    if mode == "shear":
+        assert abs(order_affine - 2) < 0.2, order_affine
+    assert errs[20.0][0] < 3e-5
