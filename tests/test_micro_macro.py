@@ -5,7 +5,8 @@ Facts checked:
 - cubic slab of N layers, plate rotations held, periodic laterally, area-matched bonds:
   shear β = α(N−1)/(2N−3), compression β = 1 (A/L² in general) — the static network solve
   gives these to 1e-8, and the scene's elastic β run to 0.1 % for N = 4, 6, 12 and α = 1, 0.3
-  (these fail when the engine's normal or tangential geometry factor is wrong);
+  (0.01 % in shear, which needs the static-mode inertia correction); these fail when the
+  engine's normal or tangential geometry factor is halved;
 - the infinite cubic lattice (fully periodic, rotations free): C44 = α/2, C11 = 1, C12 = 0,
   bulk 1/3, Poisson ratio 0 (closed form of physics.md, "Micro to macro").
 """
@@ -21,6 +22,8 @@ from tibpm.analysis.micro_macro import cubic_bulk_factors, cubic_slab_beta, slab
 RADIUS = 0.5e-3                  # m
 LATERAL = (3, 3)                 # lateral cells: small, periodic
 SCENE_TOL = 1e-3                 # 0.1 % on the scene's β
+SHEAR_TOL = 1e-4                 # 0.01 % in shear: the inertia correction's static mode matters
+                                 # (the affine mode z/H left 2–4.6e-4 here)
 
 
 def _slab(layers, radius_mode="area_matched", fraction=1.0, lateral=LATERAL):
@@ -112,6 +115,7 @@ def test_scene_beta_matches_the_analytic_slab(taichi, layers, alpha, mode):
     system, h, area = osc.build_slab(scene)
     beta, _ = osc.measure_beta(scene, system, h, area)
     expected = float(cubic_slab_beta(layers, alpha, mode))
-    assert abs(beta / expected - 1) <= SCENE_TOL, (
+    tol = SHEAR_TOL if mode == "shear" else SCENE_TOL
+    assert abs(beta / expected - 1) <= tol, (
         f"{mode}, N = {layers}, α = {alpha}: scene β = {beta:.6f}, analytic {expected:.6f} "
-        f"({(beta / expected - 1) * 100:+.4f} %, bound {SCENE_TOL * 100} %)")
+        f"({(beta / expected - 1) * 100:+.4f} %, bound {tol * 100} %)")
