@@ -10,12 +10,29 @@ For each ω the masses are scaled by a factor S so that the sample's lowest eige
 sits at ``quasi_static_ratio`` × ω (quasi-static: inertia adds an error of order (ω/ω₁)²), with
 ω₁ = (π/H)·√(β|G*_law(ω)|/ρ_eff) the first standing shear (or compression) wave between the
 plates. S, Δt and the steps are recorded. The sample's own inertia lowers the apparent
-storage modulus by ω² Σ_p m_p ζ_p² H/A to leading order (ζ_p = height above the bottom plate
-over H: the quasi-static, affine mode shape; the continuum value is ρω²H²/3); with
-``inertia_correction`` (default) this term is added back, leaving an error of order (ω/ω₁)⁴,
-so a modest ω₁/ω keeps both the error and the steps per period small. The micro–macro factor β is measured first by an
+storage modulus by ω² S (Σ_p m_p |ψ_p|² + I_p |ϑ_p|²) H/A to second order in ω (ψ_p, ϑ_p: the
+displacement and rotation of particle p in the static response to a unit plate displacement,
+from the linear bond-network solve of ``tibpm.analysis.bond_network``; the continuum value is
+ρω²H²/3). With ``inertia_correction`` (default) this term is added back, leaving an error of
+order (ω/ω₁)⁴ (measured: results/rheometer_error.md). The affine mode ψ = z/H used before is
+exact only in compression: in shear the plates' held rotations make the static mode
+non-affine and left an error of order (ω/ω₁)². A modest ω₁/ω keeps both the error and the
+steps per period small. The micro–macro factor β is measured first by an
 elastic run of the same packing; the record holds G*_sim, the law's G*, and the relative error
 |G*_sim/β − G*_law|/|G*_law|.
+
+β is a property of the slab, not of the material: on the cubic lattice β = α(N−1)/(2N−3) in
+shear (the plates' held rotations, tibpm.analysis.micro_macro) against the bulk α/2
+(``bulk_micro_macro_factor`` in the record, from the packing made fully periodic), so bond
+parameters calibrated with β carry the plates' boundary layer (results/bulk_factors.md).
+
+With ``run.mass_scaling = false`` the sample keeps its real density (no inertia correction),
+and the sweep may pass the first resonance. The record then compares σ_top/(u₀/H) with two
+predictions that include inertia (at the density each run used, so they hold for scaled runs
+too, against the modulus minus ``inertia_correction``): ``*_modulus_wave``, the standing wave
+of tibpm.analysis.layer_wave (bulk factor, the slab's boundary layer and plate-side mass;
+lattice dispersion (kL)²/24 not corrected), and ``*_modulus_lattice``, the exact linear
+response of the same particles (tibpm.analysis.bond_network).
 """
 
 from __future__ import annotations
@@ -27,13 +44,14 @@ import numpy as np
 
 from ..scene_spec import Scene, SceneError, Spec
 from . import common
-from .rheometer import PLATE_BOTTOM, PLATE_TOP, Rheometer, build_slab, fit
+from .rheometer import PLATE_BOTTOM, PLATE_TOP, Rheometer, build_slab, fit, fit_window
 
 NAME = "oscillatory_shear"
 RUN_SCHEMA = {
     "mode": Spec("str", "plate motion", choices=("shear", "compression")),
     "omega": Spec("floats", "angular frequencies of the sweep", "rad/s", gt=0),
-    "strain_amplitude": Spec("float", "strain amplitude γ₀", gt=0, lt=0.1),
+    "strain_amplitude": Spec("float", "strain amplitude γ₀ (above about 0.01 the response is "
+                                      "nonlinear: see harmonic_ratio_3, _5)", gt=0, le=1.0),
     "periods": Spec("float", "simulated periods per frequency", gt=0),
     "skip_periods": Spec("float", "start-up periods left out of the fit", ge=0),
     "samples_per_period": Spec("int", "stress samples per period", ge=8),
@@ -41,7 +59,10 @@ RUN_SCHEMA = {
     "max_steps_per_period": Spec("int", "upper bound on steps per period", ge=16),
     "beta_reference_omega": Spec("float", "frequency of the elastic β run", "rad/s", gt=0),
     "inertia_correction": Spec("bool", "add back the sample's leading-order inertia "
-                                       "ω² Σ m ζ² H/A to the storage modulus"),
+                                       "ω² Σ m ψ² H/A to the storage modulus"),
+    "mass_scaling": Spec("bool", "scale the density so that ω₁ = quasi_static_ratio × ω "
+                                 "(false: the real density, no inertia correction; compare "
+                                 "with the record's *_wave and *_lattice moduli)"),
 }
 DEFAULTS = common.packaged_defaults(NAME)
 
@@ -69,12 +90,84 @@ def force_terms(scene: Scene) -> list[str]:
 
 
 # ----------------------------------------------------------------------------- building
+def bulk_factor(scene: Scene, axis: int) -> float:
+    """The bulk factor the slab's interior carries waves with: C55 (simple shear xz, axis 0)
+    or C33 (uniaxial strain zz, axis 2) per unit law modulus of the scene's packing made fully
+    periodic (the static homogenisation of tibpm.analysis.bond_network)."""
+    from ..analysis.bond_network import homogenise
+
+    periodic = (True, True, True)
+    x, r, box = common.make_packing(scene, periodic)
+    system = common.make_system(scene, x, r, box, None, periodic)
+    c = homogenise(system, **common.bond_flags(scene))
+    return float(c[4, 4] if axis == 0 else c[2, 2])
+
+
+#: above this many particles the record's exact-lattice prediction is left out (NaN): its
+#: sparse complex factorisation grows faster than the sample
+LATTICE_MAX_PARTICLES = 1000
+
+
+def inertia_predictions(scene: Scene, system, h, area, axis, beta, omegas, g_law, scales):
+    """Predicted apparent moduli σ_top/(u₀/H) (Pa, complex, (n_ω,)) of the runs, inertia
+    included, at the density each run used (S × the built one; ``scales`` (n_ω,)): "wave",
+    the continuum layer of tibpm.analysis.layer_wave with the bulk factor, the sample density
+    and the measured slab ``beta``; "lattice", the exact linear response of this packing
+    (tibpm.analysis.bond_network, every bond's stiffness × G*_law(ω), the particles' masses
+    and moments of inertia; NaN above :data:`LATTICE_MAX_PARTICLES`). Compare with G*_sim
+    without the inertia correction."""
+    from ..analysis.bond_network import bond_operators, slab_response
+    from ..analysis.layer_wave import slab_wave_modulus
+
+    flags = common.bond_flags(scene)
+    bulk = bulk_factor(scene, axis)
+    density = float(system.mass.sum() / np.prod(system.box_size))
+    free_mass = float(system.mass[system.group == 0].sum())
+    ops = bond_operators(system, **flags)
+    wave, lattice = [], []
+    for w, g, s in zip(omegas, g_law, scales):
+        wave.append(complex(slab_wave_modulus(g, w, s * density, h, area, s * free_mass,
+                                              beta, bulk)))
+        if system.n_particles > LATTICE_MAX_PARTICLES:
+            lattice.append(complex(np.nan, np.nan))
+            continue
+        lattice.append(slab_response(system, PLATE_BOTTOM, PLATE_TOP, axis, h, area,
+                                     law_modulus=g, omega=float(w), mass=s * system.mass,
+                                     inertia=s * system.inertia, ops=ops).modulus)
+    return {"wave": np.array(wave, complex), "lattice": np.array(lattice, complex),
+            "bulk_factor": bulk, "density": density}
+
+
+def harmonic_ratios(result, omega, run, taus) -> tuple[float, float]:
+    """(I₃/I₁, I₅/I₁) of the stress over the fitted window (tibpm.analysis.harmonics)."""
+    from ..analysis.harmonics import harmonic_intensities
+
+    i = harmonic_intensities(result["time"], result["stress"], omega, fit_window(omega, run),
+                             relaxation_times=taus)
+    return float(i[3] / i[1]), float(i[5] / i[1])
+
+
+#: (periods, skipped periods) of the elastic β run, whatever ``run.periods`` says: an elastic
+#: run's free modes never decay, so more periods do not help it (a real-density sweep asks
+#: for many periods to let its start-up die out)
+BETA_WINDOW = (3.0, 1.0)
+#: largest strain amplitude of the β run: β is the small-strain (linear) factor, also when the
+#: sweep itself runs at a large amplitude
+BETA_MAX_STRAIN = 1.0e-3
+
+
 def measure_beta(scene: Scene, system, h, area, progress=None) -> tuple[float, float]:
     """β = G′_sim/k of an elastic run (k = 1 MPa) of the same packing at
-    ``run.beta_reference_omega``; returns (β, wall time s)."""
+    ``run.beta_reference_omega``, quasi-static, over :data:`BETA_WINDOW`, at a strain amplitude
+    of at most :data:`BETA_MAX_STRAIN`; returns (β, wall time s)."""
+    import dataclasses
+
     from ..laws import make_law
 
     t0 = time.perf_counter()
+    scene = dataclasses.replace(scene, sections={**scene.sections, "run": {
+        **scene["run"], "periods": BETA_WINDOW[0], "skip_periods": BETA_WINDOW[1],
+        "strain_amplitude": min(scene["run"]["strain_amplitude"], BETA_MAX_STRAIN)}})
     k_ref = 1.0e6
     rheo = Rheometer(scene, system, h, area, make_law("elastic", {"k": k_ref}))
     run = scene["run"]
@@ -83,7 +176,7 @@ def measure_beta(scene: Scene, system, h, area, progress=None) -> tuple[float, f
     # with the measured β keeps the quasi-static ratio as asked
     beta = float(np.mean(np.pi * system.bond_radius ** 2 / system.rest_length ** 2))
     for _ in range(2):
-        res = rheo.measure(omega, beta * k_ref, every_step=True)
+        res = rheo.measure(omega, beta * k_ref, every_step=True, mass_scaling=True)
         g1, _, _ = fit(res, omega, run, [])
         g1 += res["inertia_correction"]
         beta = g1 / k_ref
@@ -155,9 +248,18 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
         if status != "complete" and not math.isfinite(beta):
             status = status.replace(": ", ": in the elastic β run: ", 1)
         done = len(rows)
+        predicted = None
+        if done and math.isfinite(beta):
+            try:
+                predicted = inertia_predictions(scene, system, h, area,
+                                                0 if run_cfg["mode"] == "shear" else 2, beta,
+                                                omegas[:done], g_law[:done],
+                                                [r["mass_scaling"] for r in rows])
+            except Exception as exc:  # the measured rows are written whatever happens here
+                status += f"; inertia predictions not recorded: {type(exc).__name__}: {exc}"
         return make_record(scene, law, rows, omegas[:done], g_law[:done], beta, beta_wall,
                            system, h, area, status, time.perf_counter() - t_start, xr, variable,
-                           provenance)
+                           provenance, predicted)
 
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
         if shared is None:
@@ -172,7 +274,9 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
             res = rheo.measure(float(omega), beta * abs(g_law[n]))
             gp, gpp, resid = fit(res, float(omega), run_cfg, taus)
             gp += res["inertia_correction"]
-            res.update(storage=gp, loss=gpp, residual=resid, wall=time.perf_counter() - t0)
+            i3, i5 = harmonic_ratios(res, float(omega), run_cfg, taus)
+            res.update(storage=gp, loss=gpp, residual=resid, harmonic_3=i3, harmonic_5=i5,
+                       wall=time.perf_counter() - t0)
             rows.append(res)
             err = abs(complex(gp, gpp) / beta - g_law[n]) / abs(g_law[n])
             reporter.advance(1, f"ω = {omega:9.4g} rad/s: {sym}′ = {gp / beta:10.5g} Pa, "
@@ -186,13 +290,15 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
 
 
 def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, area, status,
-                wall, xr, variable, provenance):
+                wall, xr, variable, provenance, predicted=None):
     mode = scene["run"]["mode"]
     sym = ("G", "shear") if mode == "shear" else ("E", "uniaxial-strain")
     n_s = max((len(r["time"]) for r in rows), default=0)
 
-    def series(key):
-        shape = rows[0][key].shape[1:] if rows else {"plate_force": (2, 3)}.get(key, ())
+    def series(key, empty_shape=()):
+        # empty_shape: the trailing shape when no frequency finished (the record of a run
+        # that failed at its first frequency is still written)
+        shape = rows[0][key].shape[1:] if rows else empty_shape
         out = np.full((len(rows), n_s) + shape, np.nan)
         for n, r in enumerate(rows):
             out[n, :len(r[key])] = r[key]
@@ -233,8 +339,15 @@ def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, are
                                                   if rows else np.zeros(0), "1",
                                                   "ω/ω₁: inertia error is of order (ω/ω₁)²"),
             "inertia_correction": variable("omega", per("inertia_correction"), "Pa",
-                                           "sample inertia ω² Σ m ζ² H/A added to the storage "
-                                           "modulus (0 when switched off)"),
+                                           "sample inertia ω² Σ m ψ² H/A (static mode ψ) added "
+                                           "to the storage modulus (0 when switched off)"),
+            **prediction_variables(predicted, variable, sym),
+            "harmonic_ratio_3": variable("omega", per("harmonic_3"), "1",
+                                         "third-harmonic intensity of the stress over the "
+                                         "first, I₃/I₁ (fitted window; nonlinearity)"),
+            "harmonic_ratio_5": variable("omega", per("harmonic_5"), "1",
+                                         "fifth-harmonic intensity of the stress over the "
+                                         "first, I₅/I₁"),
             "fit_residual": variable("omega", per("residual"), "1",
                                      "rms fit residual over stress amplitude"),
             "wall_time": variable("omega", per("wall"), "s", "wall time of the frequency"),
@@ -242,8 +355,9 @@ def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, are
             "strain": variable(("omega", "sample"), series("strain"), "1",
                                "imposed strain γ(t) (shear) or ε(t) (compression)"),
             "stress": variable(("omega", "sample"), series("stress"), "Pa",
-                               "plate stress σ(t) = −F_top/A_plate"),
-            "plate_force": variable(("omega", "sample", "plate", "axis"), series("plate_force"),
+                               "plate stress σ(t) = −F_top/A_plate (against strain: "
+                               "the Lissajous loop)"),
+            "plate_force": variable(("omega", "sample", "plate", "axis"), series("plate_force", (2, 3)),
                                     "N", "sum of the bond forces on each plate (the negative "
                                     "of the force the plate's drive exerts on the sample)"),
         },
@@ -254,3 +368,29 @@ def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, are
                          bonds=system.n_bonds, plate_distance_m=h, plate_area_m2=area,
                          beta_wall_time_s=beta_wall))
     return ds
+
+
+def prediction_variables(predicted, variable, sym) -> dict:
+    """The record's inertia predictions (see :func:`inertia_predictions`); {} without them."""
+    if predicted is None:
+        return {}
+    wave, lattice = predicted["wave"], predicted["lattice"]
+    what = (f"apparent {sym[0]}* = σ_top/(u₀/H) with the sample's inertia at the run's density "
+            "(compare with the measured modulus minus inertia_correction): ")
+    wave_doc = what + "continuum standing wave, bulk factor × law, tibpm.analysis.layer_wave"
+    lattice_doc = what + "exact linear response of the packing, tibpm.analysis.bond_network"
+    return {
+        "storage_modulus_wave": variable("omega", wave.real, "Pa",
+                                         "storage part of the " + wave_doc),
+        "loss_modulus_wave": variable("omega", wave.imag, "Pa", "loss part of the " + wave_doc),
+        "storage_modulus_lattice": variable("omega", lattice.real, "Pa",
+                                            "storage part of the " + lattice_doc),
+        "loss_modulus_lattice": variable("omega", lattice.imag, "Pa",
+                                         "loss part of the " + lattice_doc),
+        "bulk_micro_macro_factor": variable((), predicted["bulk_factor"], "1",
+                                            "bulk factor of the packing made fully periodic "
+                                            "(C55 in shear, C33 in compression, per unit law "
+                                            "modulus)"),
+        "sample_density": variable((), predicted["density"], "kg/m^3",
+                                   "particle mass over box volume, before mass scaling"),
+    }

@@ -39,6 +39,15 @@ def build_slab(scene: Scene):
     return system, float(h), float(size[0] * size[1])
 
 
+def quasi_static_mode_mass(system, h, area, axis, flags) -> float:
+    """Σ m u² + I θ² (kg) of the slab's static response to a unit plate displacement (u in
+    m/m, θ in rad/m; the linear bond-network solve of tibpm.analysis.bond_network, plate
+    rotations held): the sample inertia lowers G′ by ω² S × this × H/A to second order in ω."""
+    from ..analysis.bond_network import slab_response
+
+    return slab_response(system, PLATE_BOTTOM, PLATE_TOP, axis, h, area, **flags).mode_mass
+
+
 class Rheometer:
     """One slab and its law on Taichi; :meth:`measure` runs one frequency."""
 
@@ -57,14 +66,14 @@ class Rheometer:
                               **self.flags)
         free = system.group == 0
         self.density_eff = float(system.mass[free].sum() / (area * h))
-        z = system.position[:, 2]
-        zeta = (z - z[system.group == PLATE_BOTTOM].mean()) / h
-        self.mode_mass = float(np.sum(system.mass[free] * zeta[free] ** 2))  # kg
+        self.mode_mass = quasi_static_mode_mass(system, h, area, self.axis, self.flags)
 
-    def measure(self, omega: float, modulus_scale: float, every_step: bool = False):
+    def measure(self, omega: float, modulus_scale: float, every_step: bool = False,
+                mass_scaling: bool | None = None):
         """Run one frequency. modulus_scale: β|G*_law(ω)| in Pa (sets the mass scaling).
         every_step: sample the stress at every step instead of ``samples_per_period`` times a
-        period (for undamped laws, whose free modes would alias onto ω)."""
+        period (for undamped laws, whose free modes would alias onto ω). mass_scaling:
+        overrides ``run.mass_scaling`` (the elastic β run is always quasi-static)."""
         from ..engine import GroupMotion
 
         run = self.scene["run"]
@@ -73,6 +82,11 @@ class Rheometer:
         omega1_target = run["quasi_static_ratio"] * omega
         rho_target = modulus_scale * (math.pi / (self.h * omega1_target)) ** 2
         scale = rho_target / self.density_eff
+        real_density = not (run.get("mass_scaling", True) if mass_scaling is None
+                            else mass_scaling)
+        if real_density:
+            scale = 1.0
+            omega1_target = math.pi / self.h * math.sqrt(modulus_scale / self.density_eff)
         scaled = system.scale_density(scale)
         dt_crit = self.critical(scaled)
         dt = self.scene["time"]["safety_factor"] * dt_crit
@@ -108,17 +122,23 @@ class Rheometer:
         inertia = omega ** 2 * scale * self.mode_mass * self.h / self.area
         return {"time": times, "stress": stress, "strain": strain, "mass_scaling": scale,
                 "plate_force": np.array(plate_force),
-                "inertia_correction": inertia if run["inertia_correction"] else 0.0,
+                "inertia_correction": inertia if run["inertia_correction"] and not real_density
+                else 0.0,
                 "time_step": dt, "critical_time_step": dt_crit,
                 "steps": n_samples * every, "steps_per_period": steps_per_period,
                 "omega1": omega1_target}
 
 
-def fit(result, omega, run, taus):
-    from ..analysis.oscillation import fit_moduli
-
+def fit_window(omega, run) -> tuple[float, float]:
+    """(start, end) in s of the fitted whole periods."""
     period = 2 * math.pi / omega
     t0 = run["skip_periods"] * period
     whole = math.floor(run["periods"] - run["skip_periods"] + 1e-9)
+    return t0, t0 + whole * period
+
+
+def fit(result, omega, run, taus):
+    from ..analysis.oscillation import fit_moduli
+
     return fit_moduli(result["time"], result["stress"], omega, run["strain_amplitude"], taus,
-                      window=(t0, t0 + whole * period))
+                      window=fit_window(omega, run))
