@@ -15,8 +15,9 @@ _warnings.filterwarnings(
 from .diagnostics import InstabilityError  # noqa: E402
 from .motion import GroupMotion, Motion
 from .simulation import Simulation
-from .terms import TERMS, ForceTerm, Gravity
+from .contact_law import ContactMaterial
+from .terms import TERMS, Contacts, ForceTerm, Gravity
 from .tuning import Tuning
 
 __all__ = ["Simulation", "Motion", "GroupMotion", "InstabilityError", "Tuning", "ForceTerm",
-           "Gravity", "TERMS"]
+           "Gravity", "TERMS", "Contacts", "ContactMaterial"]

@@ -13,11 +13,13 @@ import taichi as ti
 vec = ti.types.vector(3, ti.f64)
 
 
-def build_particle_updates(state, particle_terms, prescribed_term, gather=None, load3=None):
+def build_particle_updates(state, particle_terms, prescribed_term, gather=None, load3=None,
+                           filters=()):
     """Taichi functions of one particle p, returned as a namespace dict:
     force_of(p) -> (bond force, torque) sums; kick_with(p, dt, fp, tp); open_step(p, dt, t_new,
     fp, tp) (the first half-kick and drift); gathered(p) (gather mode: the sum of its bonds'
-    buffers); zero_sums(p); place(p, t) (prescribed particles to their path at t)."""
+    buffers); zero_sums(p); place(p, t) (prescribed particles to their path at t). filters:
+    Taichi functions (p, force, torque) -> (force, torque) applied to the total before a kick."""
     x, x_ref, v, f = state.x, state.x_ref, state.v, state.f
     w, torque, inv_mass, inv_inertia = state.w, state.torque, state.inv_mass, state.inv_inertia
     rot = state.rotation
@@ -45,6 +47,8 @@ def build_particle_updates(state, particle_terms, prescribed_term, gather=None, 
             df, dtq = forces[k](p)
             fe += df
             te += dtq
+        for k in ti.static(range(len(filters))):
+            fe, te = filters[k](p, fe, te)
         v[p] = v[p] + (0.5 * dt * inv_mass[p]) * fe
         if ti.static(rot):
             w[p] = w[p] + (0.5 * dt * inv_inertia[p]) * te

@@ -70,15 +70,15 @@ class BondStorage:
     def array(self, dtype, width: int, layout=ti.Layout.AOS):
         if self.blocks:
             return self.block_field(dtype, width)
-        return ti.Vector.field(width, dtype, self.n_bonds, layout=layout)
+        return ti.Vector.field(width, dtype, max(1, self.n_bonds), layout=layout)
 
     def history(self, size: int, order: str):
         """The (B, size) history: "bond" (row-major), "channel" (slot-major) or "block"."""
         if order == "bond":
-            return ti.field(ti.f64, (self.n_bonds, size))
+            return ti.field(ti.f64, (max(1, self.n_bonds), size))
         if order == "channel":
             hist = ti.field(ti.f64)
-            ti.root.dense(ti.j, size).dense(ti.i, self.n_bonds).place(hist)
+            ti.root.dense(ti.j, size).dense(ti.i, max(1, self.n_bonds)).place(hist)
             return hist
         return self.block_field(ti.f64, size)
 

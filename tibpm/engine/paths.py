@@ -54,12 +54,15 @@ def build_particle_phases(kit):
 
 
 def build_forces_loop(kit):
-    """all_forces(dt): the bond loop (batches) and every pair-loop term, as parallel loops."""
-    bond_batch, pairs = kit.bond_batch, kit.pair_terms
+    """all_forces(dt, t): the terms' step beginnings at t (the time of the present positions),
+    the bond loop (batches) and every pair-loop term, as parallel loops."""
+    bond_batch, pairs, begins = kit.bond_batch, kit.pair_terms, kit.step_begins
     n_batches = kit.n_batches
 
     @ti.func
-    def all_forces(dt):
+    def all_forces(dt, t):
+        for k in ti.static(range(len(begins))):
+            begins[k](t, dt)
         for q in range(n_batches):
             bond_batch(q, dt, False)
         for k in ti.static(range(len(pairs))):
@@ -87,7 +90,7 @@ def build_pool(kit):
                 if close_previous:
                     end_kick(p, dt)
                 kick_drift(p, dt, t_new)
-        all_forces(dt)
+        all_forces(dt, t_new)
 
     @ti.kernel
     def close_step(dt: ti.f64):
@@ -113,6 +116,7 @@ def build_serial(kit):
     """step_serial(dt, t0, n): n steps in one launch on one thread."""
     n_p, nb = kit.n_particles, kit.n_bonds
     end_kick, kick_drift, bond_one, pairs = kit.end_kick, kit.kick_drift, kit.bond_one, kit.pair_terms
+    begins = kit.step_begins
 
     @ti.kernel
     def step_serial(dt: ti.f64, t0: ti.f64, n: ti.i32):
@@ -121,6 +125,8 @@ def build_serial(kit):
             t_new = t0 + (k + 1) * dt
             for p in range(n_p):
                 kick_drift(p, dt, t_new)
+            for m in ti.static(range(len(begins))):
+                begins[m](t_new, dt)
             for b in range(nb):
                 bond_one(b, dt, False)
             for m in ti.static(range(len(pairs))):
@@ -133,7 +139,7 @@ def build_serial(kit):
 
 
 def build_utilities(kit):
-    """compute_forces(dt) (the forces of the present state, nothing moved, histories
+    """compute_forces(dt, t) (the forces of the present state at time t, nothing moved, histories
     advanced), place(t) (prescribed particles to their path), sum_group_forces()."""
     n_p, nb, gather, sweep = kit.n_particles, kit.n_bonds, kit.mode == "gather", kit.mode == "sweep"
     zero_sums, gathered, place = kit.updates["zero_sums"], kit.updates["gathered"], kit.updates["place"]
@@ -141,7 +147,7 @@ def build_utilities(kit):
     f, torque, rot, group, g_force = state.f, state.torque, state.rotation, state.group, kit.g_force
 
     @ti.kernel
-    def compute_forces(dt: ti.f64):
+    def compute_forces(dt: ti.f64, t: ti.f64):
         for p in range(n_p):
             zero_sums(p)
         if ti.static(sweep):  # straight adds: one thread
@@ -149,7 +155,7 @@ def build_utilities(kit):
             for b in range(nb):
                 bond_one(b, dt, False)
         else:
-            all_forces(dt)
+            all_forces(dt, t)
         if ti.static(gather):
             for p in range(n_p):
                 fp, tp = gathered(p)

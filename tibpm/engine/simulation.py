@@ -14,7 +14,7 @@ from .kinematics import BondModel
 from .layout import BondStorage, HistoryLayout
 from .motion import Motion
 from .state import ParticleState
-from .terms import PrescribedMotion
+from .terms import ForceTerm, PrescribedMotion
 from .tuning import Tuning
 
 InstabilityError = diagnostics.InstabilityError
@@ -159,8 +159,10 @@ class Simulation:
             if fn is not None:
                 particle_terms.append(SimpleNamespace(particle_force=fn))
         kit.pair_terms = [(t.pair_force(self), t.pair_count()) for t in pair_terms]
+        kit.step_begins = [fn for fn in (t.step_begin(self) for t in pair_terms) if fn is not None]
+        filters = [fn for fn in (t.force_filter(self) for t in self.terms) if fn is not None]
         kit.updates = integrator.build_particle_updates(state, particle_terms, self.prescribed,
-                                                        self.gather, kit.access[2])
+                                                        self.gather, kit.access[2], filters)
         paths.build_particle_phases(kit)
         paths.build_forces_loop(kit)
         paths.build_pool(kit)
@@ -172,7 +174,8 @@ class Simulation:
             sweep_step.build_sweep_step(kit)
         self.kit = kit
         self.diag = diagnostics.Diagnostics(kit)
-        self.compute_forces = lambda: kit.compute_forces(self.dt)
+        self._launch_hooks = [t for t in self.terms if type(t).before_launch
+                              is not ForceTerm.before_launch]
         self._init_axis_kernel = self._build_init_axis(kit) if model.rotation else None
 
     def _build_init_axis(self, kit):
@@ -194,6 +197,16 @@ class Simulation:
                     hist[b, off + c] = d[c] * inv
 
         return init_axis
+
+    def compute_forces(self):
+        """The forces of the present state (nothing moved; histories advanced by Δt)."""
+        self._steps_allowed(1)
+        self.kit.compute_forces(self.dt, self.time)
+
+    def _steps_allowed(self, n: int) -> int:
+        for term in self._launch_hooks:
+            n = max(1, min(n, int(term.before_launch(self, n))))
+        return n
 
     # ----------------------------------------------------------------- parameters
     @property
@@ -243,6 +256,8 @@ class Simulation:
         self.step_count, self.time = 0, 0.0
         self.particles.reset()
         self.hist.fill(0.0)
+        for term in self.terms:
+            term.reset(self)
         if self.prescribed is not None:
             from dataclasses import replace
 
@@ -258,8 +273,12 @@ class Simulation:
         steps in one launch on all threads (sweep), or in the gather mode spin threads or the
         thread pool, whichever measured faster; on a GPU a launch per step."""
         n = int(n)
-        if n <= 0:
-            return
+        while n > 0:  # launches as long as the terms allow (a neighbour list's skin)
+            m = self._steps_allowed(n) if self._launch_hooks else n
+            self._launch(m)
+            n -= m
+
+    def _launch(self, n: int):
         kit, dt, t0 = self.kit, self.dt, self.time
         sweep = self.accumulate == "sweep"
         path = self._timer.choose() if (self.spin_ok and not self.serial and not sweep) else None

@@ -2,10 +2,11 @@
 file here plus a line in :data:`TERMS`."""
 
 from .base import ForceTerm
+from .contacts import Contacts
 from .gravity import Gravity
 from .prescribed import PrescribedMotion
 
 #: the terms a scene can list by name
-TERMS = {"gravity": Gravity}
+TERMS = {"gravity": Gravity, "contacts": Contacts}
 
-__all__ = ["ForceTerm", "Gravity", "PrescribedMotion", "TERMS"]
+__all__ = ["Contacts", "ForceTerm", "Gravity", "PrescribedMotion", "TERMS"]

@@ -13,6 +13,13 @@ compiled. A term declares:
   ``pair_loop = True`` and gives ``(k, dt)`` adding the force of pair k atomically into
   ``state.f``/``state.torque`` for k in range(:meth:`pair_count`); the builder then takes an
   accumulation that allows it (atomic adds), never the sweep;
+- :meth:`step_begin`: a Taichi function ``(t_new, dt)`` run once per step after the drift and
+  before the force loops (walls move to their place at t_new); or None;
+- :meth:`before_launch`: a host hook before each launch of ``n`` steps (the neighbour-list
+  rebuild check); returns how many of them the launch may run (at least 1);
+- :meth:`force_filter`: a Taichi function ``(p, force, torque) -> (force, torque)`` applied to
+  a free particle's total force before each half-kick (local damping); or None;
+- :meth:`reset`: back to the start with the simulation (histories cleared);
 - :meth:`stable_dt`: its share of the stable time step (s), or None when it sets no limit;
 - :meth:`record`: what it records at a sample, ``{name: (array, units, long_name)}``.
 """
@@ -37,6 +44,21 @@ class ForceTerm:
     def pair_force(self, sim):
         """A ti.func (k, dt) adding pair k's force atomically, or None."""
         return None
+
+    def step_begin(self, sim):
+        """A ti.func (t_new, dt) run once per step before the force loops, or None."""
+        return None
+
+    def before_launch(self, sim, n: int) -> int:
+        """Host hook before a launch of n steps: how many of them it may run (1..n)."""
+        return n
+
+    def force_filter(self, sim):
+        """A ti.func (p, force, torque) -> (force, torque), or None."""
+        return None
+
+    def reset(self, sim) -> None:
+        """Back to the start (the simulation's reset)."""
 
     def stable_dt(self, sim) -> float | None:
         """The term's limit on Δt (s), None when it sets none."""

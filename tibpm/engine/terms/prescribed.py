@@ -38,34 +38,8 @@ class PrescribedMotion(ForceTerm):
         spin(p) -> (3,) rad/s (the group's Ω)."""
         f = self.store.fields
         group = sim.particles.group
-        prescribed_flag, amp, vel, omega, phase, offset = (
-            f["prescribed"], f["amp"], f["vel"], f["omega"], f["phase"], f["offset"])
-        tables = self.tables
-        knots, n_knots = (f["knots"], f["n_knots"]) if tables else (None, None)
-
-        @ti.func
-        def table(gi, t):
-            d = ti.Vector([0.0, 0.0, 0.0], dt=ti.f64)
-            n = n_knots[gi]
-            if n > 0:
-                k = 0
-                for i in range(1, n):
-                    if t >= knots[gi, i, 0]:
-                        k = i
-                tau = ti.max(t - knots[gi, k, 0], 0.0)
-                if k == n - 1:
-                    tau = 0.0
-                for c in ti.static(range(3)):
-                    d[c] = (knots[gi, k, 1 + c] + knots[gi, k, 4 + c] * tau
-                            + 0.5 * knots[gi, k, 7 + c] * tau * tau)
-            return d
-
-        @ti.func
-        def displacement(gi, t):
-            d = offset[gi] + amp[gi] * ti.sin(omega[gi] * t + phase[gi]) + vel[gi] * t
-            if ti.static(tables):
-                d += table(gi, t)
-            return d
+        prescribed_flag = f["prescribed"]
+        displacement = self.store.displacement_func()
 
         x_ref, turning = sim.particles.x_ref, self.turning
         spin_f, center_f = (f["spin"], f["center"]) if turning else (None, None)
