@@ -5,8 +5,9 @@ from .base import ForceTerm
 from .contacts import Contacts
 from .gravity import Gravity
 from .prescribed import PrescribedMotion
+from .walls import Wall, Walls
 
 #: the terms a scene can list by name
-TERMS = {"gravity": Gravity, "contacts": Contacts}
+TERMS = {"gravity": Gravity, "contacts": Contacts, "walls": Walls}
 
-__all__ = ["Contacts", "ForceTerm", "Gravity", "PrescribedMotion", "TERMS"]
+__all__ = ["Contacts", "ForceTerm", "Gravity", "PrescribedMotion", "TERMS", "Wall", "Walls"]
