@@ -203,6 +203,11 @@ class Simulation:
         self._steps_allowed(1)
         self.kit.compute_forces(self.dt, self.time)
 
+    def term_stable_dt(self) -> float:
+        """The smallest limit on Δt (s) of the force terms (contacts, walls), inf if none."""
+        limits = [t.stable_dt(self) for t in self.terms]
+        return min([float(x) for x in limits if x is not None], default=float("inf"))
+
     def _steps_allowed(self, n: int) -> int:
         for term in self._launch_hooks:
             n = max(1, min(n, int(term.before_launch(self, n))))
@@ -315,8 +320,9 @@ class Simulation:
         """Advance ``n_steps``, calling ``on_sample(sim)`` every ``every`` steps (and at the
         end), and checking stability every ``check_every`` steps: raises
         :class:`InstabilityError` on a bond of zero length, non-finite state, or kinetic energy
-        growing by more than ``growth_limit`` over the largest value of the first checks."""
-        dt_estimate = dt_estimate or self.dt
+        growing by more than ``growth_limit`` over the largest value of the first checks.
+        ``dt_estimate`` (s, for the message): default the smaller of Δt and the terms' limit."""
+        dt_estimate = dt_estimate or min(self.dt, self.term_stable_dt())
         done, ke_ref, next_sample = 0, None, every
         check_every = max(1, min(check_every, every))
         while done < n_steps:

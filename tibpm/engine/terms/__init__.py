@@ -3,11 +3,13 @@ file here plus a line in :data:`TERMS`."""
 
 from .base import ForceTerm
 from .contacts import Contacts
+from .damping import LocalDamping
 from .gravity import Gravity
 from .prescribed import PrescribedMotion
 from .walls import Wall, Walls
 
 #: the terms a scene can list by name
-TERMS = {"gravity": Gravity, "contacts": Contacts, "walls": Walls}
+TERMS = {"gravity": Gravity, "contacts": Contacts, "walls": Walls,
+         "local_damping": LocalDamping}
 
-__all__ = ["Contacts", "ForceTerm", "Gravity", "PrescribedMotion", "TERMS", "Wall", "Walls"]
+__all__ = ["Contacts", "ForceTerm", "Gravity", "LocalDamping", "PrescribedMotion", "TERMS", "Wall", "Walls"]
