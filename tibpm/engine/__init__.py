@@ -16,9 +16,10 @@ from .diagnostics import InstabilityError  # noqa: E402
 from .motion import GroupMotion, Motion
 from .simulation import Simulation
 from .contact_law import ContactMaterial
-from .terms import TERMS, Contacts, ForceTerm, Gravity, LocalDamping, Wall, Walls
+from .terms import TERMS, BondBreakage, Contacts, ForceTerm, Gravity, LocalDamping, Wall, Walls
 from .tuning import Tuning
 
 __all__ = ["Simulation", "Motion", "GroupMotion", "InstabilityError", "Tuning", "ForceTerm",
            "Gravity", "TERMS", "Contacts", "ContactMaterial",
-           "Wall", "Walls", "LocalDamping"]
+           "Wall", "Walls", "LocalDamping",
+           "BondBreakage"]

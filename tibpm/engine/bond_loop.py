@@ -144,10 +144,11 @@ def lane_vec(v3, l, width):
 
 
 def build_bond_loop(model, state, hist, coef, box, access, deliver, width: int, batch: int,
-                    n_bonds: int):
+                    n_bonds: int, filters=()):
     """bond_batch(q, dt, crossing): the bonds of batch q (``batch`` bonds, ``width`` of them
     side by side at a time; the last batch the remainder, one by one), and
-    bond_one(b, dt, crossing)."""
+    bond_one(b, dt, crossing). filters: the terms' bond filters (breakage), applied to each
+    bond's force and torques before delivery."""
     ends, geometry = access[0], access[1]
     n_coef = coef.shape[0]
     size = model.layout.size
@@ -177,8 +178,11 @@ def build_bond_loop(model, state, hist, coef, box, access, deliver, width: int, 
                 for k in ti.static(range(size)):
                     hist[bs[l], k] = lane(hist_out[k], l, w)
             for l in ti.static(range(w)):
-                deliver(bs[l], ij[l][0], ij[l][1], lane_vec(force, l, w),
-                        lane_vec(torque_i, l, w), lane_vec(torque_j, l, w), crossing)
+                f_l, ti_l, tj_l = (lane_vec(force, l, w), lane_vec(torque_i, l, w),
+                                   lane_vec(torque_j, l, w))
+                for k in ti.static(range(len(filters))):
+                    f_l, ti_l, tj_l = filters[k](bs[l], ij[l][0], ij[l][1], f_l, ti_l, tj_l)
+                deliver(bs[l], ij[l][0], ij[l][1], f_l, ti_l, tj_l, crossing)
 
         return bonds
 

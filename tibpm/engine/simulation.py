@@ -63,7 +63,8 @@ class Simulation:
         self.bond_blocks = self.simd > 1 and tuning.bond_blocks
         self.particles = ParticleState(system, rotation)
         self._allocate_bonds()
-        for term in ([self.prescribed] if self.prescribed else []) + self.terms:
+        first = sorted(self.terms, key=lambda t: not t.edits_bonds)  # breakage before contacts
+        for term in ([self.prescribed] if self.prescribed else []) + first:
             term.allocate(self)
         self.g_force = ti.Vector.field(3, ti.f64, self.n_groups)
         self.box = ti.Vector.field(3, ti.f64, ())
@@ -148,9 +149,10 @@ class Simulation:
         kit.deliver = bond_loop.build_delivery(
             self.accumulate, state, state.rotation, kit.access[3], self.gather,
             (sw["cross_code"], sw["cross_slots"], sw["cross_f"], sw["cross_t"]) if sw else None)
+        filters = [t.bond_filter(self, kit.access[1]) for t in self.terms if t.edits_bonds]
         kit.bond_batch, kit.bond_one = bond_loop.build_bond_loop(
             model, state, self.hist, self.coef, self.box, kit.access, kit.deliver, self.simd,
-            batch, system.n_bonds)
+            batch, system.n_bonds, filters)
         if self.prescribed is not None:
             self.prescribed.build(self)
         particle_terms = []

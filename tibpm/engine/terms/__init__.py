@@ -2,6 +2,7 @@
 file here plus a line in :data:`TERMS`."""
 
 from .base import ForceTerm
+from .breakage import BondBreakage
 from .contacts import Contacts
 from .damping import LocalDamping
 from .gravity import Gravity
@@ -10,6 +11,6 @@ from .walls import Wall, Walls
 
 #: the terms a scene can list by name
 TERMS = {"gravity": Gravity, "contacts": Contacts, "walls": Walls,
-         "local_damping": LocalDamping}
+         "local_damping": LocalDamping, "bond_breakage": BondBreakage}
 
-__all__ = ["Contacts", "ForceTerm", "Gravity", "LocalDamping", "PrescribedMotion", "TERMS", "Wall", "Walls"]
+__all__ = ["BondBreakage", "Contacts", "ForceTerm", "Gravity", "LocalDamping", "PrescribedMotion", "TERMS", "Wall", "Walls"]

@@ -19,6 +19,9 @@ compiled. A term declares:
   rebuild check); returns how many of them the launch may run (at least 1);
 - :meth:`force_filter`: a Taichi function ``(p, force, torque) -> (force, torque)`` applied to
   a free particle's total force before each half-kick (local damping); or None;
+- ``edits_bonds`` and :meth:`bond_filter`: a term that changes the bonds' forces (breakage)
+  gives ``(b, i, j, force_i, torque_i, torque_j) -> (force_i, torque_i, torque_j)``, applied
+  to every bond's result before it is delivered; such terms are allocated first;
 - :meth:`reset`: back to the start with the simulation (histories cleared);
 - :meth:`stable_dt`: its share of the stable time step (s), or None when it sets no limit;
 - :meth:`record`: what it records at a sample, ``{name: (array, units, long_name)}``.
@@ -30,6 +33,7 @@ class ForceTerm:
     name = "?"
     pair_loop = False
     needs_rotation = False
+    edits_bonds = False
 
     def allocate(self, sim) -> None:
         """Allocate the term's fields (``sim`` the Simulation being built)."""
@@ -55,6 +59,11 @@ class ForceTerm:
 
     def force_filter(self, sim):
         """A ti.func (p, force, torque) -> (force, torque), or None."""
+        return None
+
+    def bond_filter(self, sim, geometry):
+        """A ti.func (b, i, j, force_i, torque_i, torque_j) -> the three, or None; geometry(b)
+        the bond's (L, R_b, r_i/(r_i + r_j), A/L)."""
         return None
 
     def reset(self, sim) -> None:

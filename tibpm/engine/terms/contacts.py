@@ -52,6 +52,8 @@ class Contacts(ForceTerm):
         system = sim.system
         skin = self.skin if self.skin is not None else 0.2 * float(system.radius.max())
         intact = getattr(sim, "bond_intact", None)
+        self.broken_count = getattr(sim, "bond_broken_count", None)
+        self.broken_seen = 0
         self.neighbours = NeighbourList(system, skin, self.max_partners, self.max_steps,
                                         self.exclude_bonded, intact)
         self.c = ti.field(ti.f64, 6)
@@ -100,6 +102,11 @@ class Contacts(ForceTerm):
         return pair
 
     def before_launch(self, sim, n: int) -> int:
+        if self.broken_count is not None:  # pairs of bonds broken since the build join the list
+            broken = int(self.broken_count[None])
+            if broken != self.broken_seen:
+                self.broken_seen = broken
+                self.neighbours.rebuild()
         return self.neighbours.steps_allowed(n, sim.dt, self.extra_accel(sim))
 
     @staticmethod
@@ -113,6 +120,7 @@ class Contacts(ForceTerm):
 
     def reset(self, sim):
         self.neighbours.clear()
+        self.broken_seen = 0
 
     def stable_dt(self, sim) -> float:
         """2/ω of the stiffest pair at the largest expected overlap (``max_overlap`` of the
