@@ -126,7 +126,7 @@ def test_coulomb_cap_and_history_kept_across_steps_and_rebuilds(taichi):
 
 def test_the_skin_rebuild_catches_an_approaching_pair(taichi):
     """Two spheres start 10 skins apart and approach at 1 m/s: the list is rebuilt as they
-    close (neighbour_rebuilds > 1), so they collide and rebound (relative speed reversed,
+    close (at least one rebuild after the first build), so they collide and rebound (relative speed reversed,
     elastic: to 1e-6). With the rebuild skipped they would pass through each other."""
     mat = ContactMaterial(E=1e8, nu=0.3, restitution=1.0, friction=0.0)
     term = Contacts(mat, tangential=False, skin=0.05 * R)
@@ -135,7 +135,7 @@ def test_the_skin_rebuild_catches_an_approaching_pair(taichi):
     sim.v.from_numpy(np.array([[0.5, 0, 0], [-0.5, 0, 0]]))
     sim.step(6000)
     v = sim.v.to_numpy()
-    assert term.neighbours.rebuilds > 1
+    assert term.neighbours.rebuilds >= 1
     assert abs((v[1, 0] - v[0, 0]) - 1.0) < 1e-6, v
     record = term.record(sim)
     assert record["neighbour_rebuilds"][0] == term.neighbours.rebuilds

@@ -55,7 +55,9 @@ class NeighbourList:
                                  f"neighbour cells of {cutoff} m (2 r_max + skin)")
         self.cells = cells
         self.n_cells = int(np.prod(cells))
+        # rebuilds after the first build, their wall time (s); the first build's (compile)
         self.rebuilds, self.rebuild_seconds, self.built = 0, 0.0, False
+        self.first_build_seconds = 0.0
         self.partner = ti.field(ti.i32, (n, self.m))
         self.count = ti.field(ti.i32, n)
         self.hist = ti.Vector.field(3, ti.f64, (n, self.m))
@@ -223,8 +225,11 @@ class NeighbourList:
                 f"a particle has {overflow} contact neighbours within the skin, more than "
                 f"max_partners = {self.m}: raise max_partners or lower the skin ({self.skin} m)")
         ti.sync()
-        self.rebuild_seconds += time.perf_counter() - clock
-        self.rebuilds += 1
+        if self.rebuilds == 0 and self.first_build_seconds == 0.0:
+            self.first_build_seconds = time.perf_counter() - clock  # with the compile
+        else:
+            self.rebuild_seconds += time.perf_counter() - clock
+            self.rebuilds += 1
         self.built = True
 
     def steps_allowed(self, n: int, dt: float, extra_accel: float = 0.0) -> int:

@@ -135,9 +135,10 @@ class Contacts(ForceTerm):
 
     def record(self, sim) -> dict:
         nl = self.neighbours
-        return {"neighbour_rebuilds": (np.array(nl.rebuilds), "1", "neighbour-list rebuilds"),
+        return {"neighbour_rebuilds": (np.array(nl.rebuilds), "1",
+                                       "neighbour-list rebuilds after the first build"),
                 "neighbour_rebuild_seconds": (np.array(nl.rebuild_seconds), "s",
-                                              "wall time spent in neighbour-list rebuilds")}
+                                              "wall time of those rebuilds")}
 
     def describe(self) -> str:
         kind = "Hertz–Mindlin" if self.model == "hertz" else "linear spring–dashpot"
