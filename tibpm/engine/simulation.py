@@ -14,7 +14,7 @@ from .kinematics import BondModel
 from .layout import BondStorage, HistoryLayout
 from .motion import Motion
 from .state import ParticleState
-from .terms import PrescribedMotion
+from .terms import ForceTerm, PrescribedMotion
 from .tuning import Tuning
 
 InstabilityError = diagnostics.InstabilityError
@@ -63,7 +63,8 @@ class Simulation:
         self.bond_blocks = self.simd > 1 and tuning.bond_blocks
         self.particles = ParticleState(system, rotation)
         self._allocate_bonds()
-        for term in ([self.prescribed] if self.prescribed else []) + self.terms:
+        first = sorted(self.terms, key=lambda t: not t.edits_bonds)  # breakage before contacts
+        for term in ([self.prescribed] if self.prescribed else []) + first:
             term.allocate(self)
         self.g_force = ti.Vector.field(3, ti.f64, self.n_groups)
         self.box = ti.Vector.field(3, ti.f64, ())
@@ -148,9 +149,10 @@ class Simulation:
         kit.deliver = bond_loop.build_delivery(
             self.accumulate, state, state.rotation, kit.access[3], self.gather,
             (sw["cross_code"], sw["cross_slots"], sw["cross_f"], sw["cross_t"]) if sw else None)
+        filters = [t.bond_filter(self, kit.access[1]) for t in self.terms if t.edits_bonds]
         kit.bond_batch, kit.bond_one = bond_loop.build_bond_loop(
             model, state, self.hist, self.coef, self.box, kit.access, kit.deliver, self.simd,
-            batch, system.n_bonds)
+            batch, system.n_bonds, filters)
         if self.prescribed is not None:
             self.prescribed.build(self)
         particle_terms = []
@@ -159,8 +161,10 @@ class Simulation:
             if fn is not None:
                 particle_terms.append(SimpleNamespace(particle_force=fn))
         kit.pair_terms = [(t.pair_force(self), t.pair_count()) for t in pair_terms]
+        kit.step_begins = [fn for fn in (t.step_begin(self) for t in pair_terms) if fn is not None]
+        filters = [fn for fn in (t.force_filter(self) for t in self.terms) if fn is not None]
         kit.updates = integrator.build_particle_updates(state, particle_terms, self.prescribed,
-                                                        self.gather, kit.access[2])
+                                                        self.gather, kit.access[2], filters)
         paths.build_particle_phases(kit)
         paths.build_forces_loop(kit)
         paths.build_pool(kit)
@@ -172,7 +176,8 @@ class Simulation:
             sweep_step.build_sweep_step(kit)
         self.kit = kit
         self.diag = diagnostics.Diagnostics(kit)
-        self.compute_forces = lambda: kit.compute_forces(self.dt)
+        self._launch_hooks = [t for t in self.terms if type(t).before_launch
+                              is not ForceTerm.before_launch]
         self._init_axis_kernel = self._build_init_axis(kit) if model.rotation else None
 
     def _build_init_axis(self, kit):
@@ -194,6 +199,21 @@ class Simulation:
                     hist[b, off + c] = d[c] * inv
 
         return init_axis
+
+    def compute_forces(self):
+        """The forces of the present state (nothing moved; histories advanced by Δt)."""
+        self._steps_allowed(1)
+        self.kit.compute_forces(self.dt, self.time)
+
+    def term_stable_dt(self) -> float:
+        """The smallest limit on Δt (s) of the force terms (contacts, walls), inf if none."""
+        limits = [t.stable_dt(self) for t in self.terms]
+        return min([float(x) for x in limits if x is not None], default=float("inf"))
+
+    def _steps_allowed(self, n: int) -> int:
+        for term in self._launch_hooks:
+            n = max(1, min(n, int(term.before_launch(self, n))))
+        return n
 
     # ----------------------------------------------------------------- parameters
     @property
@@ -243,6 +263,8 @@ class Simulation:
         self.step_count, self.time = 0, 0.0
         self.particles.reset()
         self.hist.fill(0.0)
+        for term in self.terms:
+            term.reset(self)
         if self.prescribed is not None:
             from dataclasses import replace
 
@@ -258,8 +280,12 @@ class Simulation:
         steps in one launch on all threads (sweep), or in the gather mode spin threads or the
         thread pool, whichever measured faster; on a GPU a launch per step."""
         n = int(n)
-        if n <= 0:
-            return
+        while n > 0:  # launches as long as the terms allow (a neighbour list's skin)
+            m = self._steps_allowed(n) if self._launch_hooks else n
+            self._launch(m)
+            n -= m
+
+    def _launch(self, n: int):
         kit, dt, t0 = self.kit, self.dt, self.time
         sweep = self.accumulate == "sweep"
         path = self._timer.choose() if (self.spin_ok and not self.serial and not sweep) else None
@@ -296,8 +322,9 @@ class Simulation:
         """Advance ``n_steps``, calling ``on_sample(sim)`` every ``every`` steps (and at the
         end), and checking stability every ``check_every`` steps: raises
         :class:`InstabilityError` on a bond of zero length, non-finite state, or kinetic energy
-        growing by more than ``growth_limit`` over the largest value of the first checks."""
-        dt_estimate = dt_estimate or self.dt
+        growing by more than ``growth_limit`` over the largest value of the first checks.
+        ``dt_estimate`` (s, for the message): default the smaller of Δt and the terms' limit."""
+        dt_estimate = dt_estimate or min(self.dt, self.term_stable_dt())
         done, ke_ref, next_sample = 0, None, every
         check_every = max(1, min(check_every, every))
         while done < n_steps:

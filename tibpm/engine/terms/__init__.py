@@ -2,10 +2,15 @@
 file here plus a line in :data:`TERMS`."""
 
 from .base import ForceTerm
+from .breakage import BondBreakage
+from .contacts import Contacts
+from .damping import LocalDamping
 from .gravity import Gravity
 from .prescribed import PrescribedMotion
+from .walls import Wall, Walls
 
 #: the terms a scene can list by name
-TERMS = {"gravity": Gravity}
+TERMS = {"gravity": Gravity, "contacts": Contacts, "walls": Walls,
+         "local_damping": LocalDamping, "bond_breakage": BondBreakage}
 
-__all__ = ["ForceTerm", "Gravity", "PrescribedMotion", "TERMS"]
+__all__ = ["BondBreakage", "Contacts", "ForceTerm", "Gravity", "LocalDamping", "PrescribedMotion", "TERMS", "Wall", "Walls"]
