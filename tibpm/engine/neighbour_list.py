@@ -22,6 +22,7 @@ import time
 import numpy as np
 import taichi as ti
 
+from .fields import FieldGroup
 from .kinematics import minimum_image
 
 vec = ti.types.vector(3, ti.f64)
@@ -58,21 +59,20 @@ class NeighbourList:
         # rebuilds after the first build, their wall time (s); the first build's (compile)
         self.rebuilds, self.rebuild_seconds, self.built = 0, 0.0, False
         self.first_build_seconds = 0.0
-        self.partner = ti.field(ti.i32, (n, self.m))
-        self.count = ti.field(ti.i32, n)
-        self.hist = ti.Vector.field(3, ti.f64, (n, self.m))
-        self.partner_old = ti.field(ti.i32, (n, self.m))
-        self.count_old = ti.field(ti.i32, n)
-        self.hist_old = ti.Vector.field(3, ti.f64, (n, self.m))
-        self.x_build = ti.Vector.field(3, ti.f64, n)
-        self.cell_of = ti.field(ti.i32, n)
-        self.cell_count = ti.field(ti.i32, self.n_cells)
-        self.cell_start = ti.field(ti.i32, self.n_cells + 1)
-        self.cell_items = ti.field(ti.i32, n)
-        self.scalars = ti.field(ti.f64, 4)  # max displacement², max speed, max accel, overflow
-        self.grid = ti.Vector.field(3, ti.f64, 2)  # origin, cell size
-        self.grid[0] = lo.tolist()
-        self.grid[1] = (size / cells).tolist()
+        group = FieldGroup()
+        self.partner = group.field(ti.i32, (n, self.m))
+        self.count = group.field(ti.i32, n)
+        self.hist = group.field(ti.f64, (n, self.m), 3)
+        self.partner_old = group.field(ti.i32, (n, self.m))
+        self.count_old = group.field(ti.i32, n)
+        self.hist_old = group.field(ti.f64, (n, self.m), 3)
+        self.x_build = group.field(ti.f64, n, 3)
+        self.cell_of = group.field(ti.i32, n)
+        self.cell_count = group.field(ti.i32, self.n_cells)
+        self.cell_start = group.field(ti.i32, self.n_cells + 1)
+        self.cell_items = group.field(ti.i32, n)
+        self.scalars = group.field(ti.f64, 4)  # max displacement², max speed, max accel, overflow
+        self.grid = group.field(ti.f64, 2, 3)  # origin, cell size
         nb = system.n_bonds if exclude_bonds else 0
         self.excluding = nb > 0
         ends = np.concatenate([system.bond_i, system.bond_j])[: 2 * nb]
@@ -81,9 +81,12 @@ class NeighbourList:
         order = np.argsort(ends, kind="stable")
         start = np.zeros(n + 1, np.int32)
         np.cumsum(np.bincount(ends, minlength=n), out=start[1:])
-        self.bond_start = ti.field(ti.i32, n + 1)
-        self.bond_other = ti.field(ti.i32, max(1, 2 * nb))
-        self.bond_id = ti.field(ti.i32, max(1, 2 * nb))
+        self.bond_start = group.field(ti.i32, n + 1)
+        self.bond_other = group.field(ti.i32, max(1, 2 * nb))
+        self.bond_id = group.field(ti.i32, max(1, 2 * nb))
+        group.finalize()
+        self.grid[0] = lo.tolist()
+        self.grid[1] = (size / cells).tolist()
         self.bond_start.from_numpy(start)
         if nb:
             self.bond_other.from_numpy(others[order].astype(np.int32))

@@ -16,6 +16,7 @@ import math
 import numpy as np
 import taichi as ti
 
+from ..fields import FieldGroup
 from ..kinematics import minimum_image
 from .base import ForceTerm
 
@@ -42,11 +43,13 @@ class BondBreakage(ForceTerm):
     def allocate(self, sim):
         self.n_bonds = sim.system.n_bonds
         nb = max(1, self.n_bonds)
-        sim.bond_intact = self.intact = ti.field(ti.i32, nb)
-        self.broken_time = ti.field(ti.f64, nb)
-        self.broken_at = ti.Vector.field(3, ti.f64, nb)
-        sim.bond_broken_count = self.count = ti.field(ti.i32, ())
-        self.now = ti.field(ti.f64, ())
+        group = FieldGroup()
+        sim.bond_intact = self.intact = group.field(ti.i32, nb)
+        self.broken_time = group.field(ti.f64, nb)
+        self.broken_at = group.field(ti.f64, nb, 3)
+        sim.bond_broken_count = self.count = group.field(ti.i32, ())
+        self.now = group.field(ti.f64, ())
+        group.finalize()
         self.reset(sim)
 
     def reset(self, sim):

@@ -19,6 +19,7 @@ import numpy as np
 import taichi as ti
 
 from ..contact_law import ContactMaterial, build_contact_force, contact_omega, pair_constants
+from ..fields import FieldGroup
 from ..motion import Motion, MotionFields
 from .base import ForceTerm
 
@@ -74,16 +75,18 @@ class Walls(ForceTerm):
 
     def allocate(self, sim):
         n_w, n = len(self.walls), sim.system.n_particles
-        self.kind = ti.field(ti.i32, n_w)
-        self.point0 = ti.Vector.field(3, ti.f64, n_w)
-        self.axis = ti.Vector.field(3, ti.f64, n_w)
-        self.radius = ti.field(ti.f64, n_w)
-        self.c = ti.field(ti.f64, (n_w, 6))
-        self.at = ti.Vector.field(3, ti.f64, n_w)  # present point, m
-        self.velocity = ti.Vector.field(3, ti.f64, n_w)
-        self.force = ti.Vector.field(3, ti.f64, n_w)
-        self.torque = ti.Vector.field(3, ti.f64, n_w)
-        self.hist = ti.Vector.field(3, ti.f64, (n, n_w))
+        group = FieldGroup()
+        self.kind = group.field(ti.i32, n_w)
+        self.point0 = group.field(ti.f64, n_w, 3)
+        self.axis = group.field(ti.f64, n_w, 3)
+        self.radius = group.field(ti.f64, n_w)
+        self.c = group.field(ti.f64, (n_w, 6))
+        self.at = group.field(ti.f64, n_w, 3)  # present point, m
+        self.velocity = group.field(ti.f64, n_w, 3)
+        self.force = group.field(ti.f64, n_w, 3)
+        self.torque = group.field(ti.f64, n_w, 3)
+        self.hist = group.field(ti.f64, (n, n_w), 3)
+        group.finalize()
         self.store = MotionFields(n_w, self.tables).allocate()
         for k, wall in enumerate(self.walls):
             self.kind[k] = KINDS.index(wall.kind)
