@@ -10,7 +10,7 @@ _warnings.filterwarnings(
     "ignore", category=SyntaxWarning,
     message=r'.*Calling non-taichi function "([\w.]+\.)?(lv|held|dot|cross|axpy|scale|sub|reject|'
             r'minimum_image|inverse_length|pack|lane|lane_vec|forces|vector_channel|'
-            r'stress_readout|advance|stress_of)"')
+            r'stress_readout|assemble|vector|advance|stress_of)"')
 
 from .diagnostics import InstabilityError  # noqa: E402
 from .motion import GroupMotion, Motion

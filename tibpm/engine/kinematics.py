@@ -86,7 +86,7 @@ class BondModel:
         (3 values each), history (H values), geometry (L, R_b, r_i/(r_i + r_j), A/L), the law's
         step coefficients, the box lengths, Δt. Returns (new history, force on i, torque on i,
         torque on j): 3 values each except the history."""
-        law, lay, alpha = self.law, self.layout, self.alpha
+        law, lay = self.law, self.layout
         rest, rb, frac, g_n = geom
         d = minimum_image(sub(xj, xi), box, self.periodic)
         hist_out = list(hist_in)
@@ -97,11 +97,8 @@ class BondModel:
         off_n, hpc = lay.normal, lay.hpc
         new, s_n = law.advance(hist_in[off_n:off_n + hpc], ext - hist_in[0], coef)
         hist_out[off_n:off_n + hpc] = new
-        force = scale(lv(g_n * s_n), n)
-        zero = 0.0 * dist
-        torque_i = torque_j = [zero, zero, zero]
         if not self.rotation:
-            return hist_out, force, torque_i, torque_j
+            return (hist_out,) + self.assemble(n, g_n, rb, s_n)
         off_ax = lay.axis
         axis_old = hist_in[off_ax:off_ax + 3]
         hist_out[off_ax:off_ax + 3] = n
@@ -113,18 +110,15 @@ class BondModel:
         h = lv(0.25 * dt * dot(axpy(1.0, wi, wj), n_mid))  # half the mean spin angle
         turn = (axpy(1.0, axis_old, n), lv(1.0 / (1.0 + dot(axis_old, n))),
                 lv(1.0 - h * h), lv(2.0 * h), lv(1.0 / (1.0 + h * h)))
+        s_t = levers = s_b = s_tw = None
         if self.tangential:
             a_i = lv(dist_mid * frac)
             a_j = lv(dist_mid - a_i)
+            levers = (a_i, a_j)
             v_rel = sub(axpy(1.0, vj, cross(wj, scale(-a_j, n_mid))),
                         axpy(1.0, vi, cross(wi, scale(a_i, n_mid))))
             du_t = reject(scale(dt, reject(v_rel, n_mid)), n)
             s_t = self.vector_channel(hist_in, hist_out, lay.tangential, n, turn, du_t, coef)
-            f_t = scale(lv(alpha * g_n), s_t)
-            force = axpy(1.0, f_t, force)
-            arm = cross(n, f_t)
-            torque_i = scale(a_i, arm)
-            torque_j = scale(a_j, arm)
         if self.moments:
             dw = sub(wj, wi)
             dw_n = dot(dw, n_mid)
@@ -133,11 +127,28 @@ class BondModel:
             off_tw = lay.twisting
             new, s_tw = law.advance(hist_in[off_tw:off_tw + hpc], dw_n * dt, coef)
             hist_out[off_tw:off_tw + hpc] = new
+        return (hist_out,) + self.assemble(n, g_n, rb, s_n, s_t, levers, s_b, s_tw)
+
+    def assemble(self, n, g_n, rb, s_n, s_t=None, levers=None, s_b=None, s_tw=None):
+        """Force on i and torques on i and j (3 values each) from the channels' generalised
+        stresses: normal s_n, shear s_t (3) with the lever arms (a_i, a_j), bending s_b (3),
+        twist s_tw; None for a channel that is off. The one home of the geometry factors
+        A/L (g_n), αA/L, I/L = (A/L)R_b²/4 and αJ/L = 2α I/L."""
+        force = scale(lv(g_n * s_n), n)
+        zero = 0.0 * g_n
+        torque_i = torque_j = [zero, zero, zero]
+        if s_t is not None:
+            f_t = scale(lv(self.alpha * g_n), s_t)
+            force = axpy(1.0, f_t, force)
+            arm = cross(n, f_t)
+            torque_i = scale(levers[0], arm)
+            torque_j = scale(levers[1], arm)
+        if s_b is not None:
             g_b = lv(g_n * (0.25 * rb * rb))
-            m = axpy(lv(alpha * 2.0 * g_b * s_tw), n, scale(g_b, s_b))
+            m = axpy(lv(self.alpha * 2.0 * g_b * s_tw), n, scale(g_b, s_b))
             torque_i = axpy(1.0, m, torque_i)
             torque_j = sub(torque_j, m)
-        return hist_out, force, torque_i, torque_j
+        return force, torque_i, torque_j
 
     def vector_channel(self, hist_in, hist_out, off, n, turn, de, coef):
         """A vector channel's history vectors (slots off + 3 h + c) turned with the bond (the
@@ -160,30 +171,25 @@ class BondModel:
 
     def stress_readout(self, hist_in, geom, n):
         """Force on i, torque on i, torque on j held by a bond's history (no update): the
-        bond's present force for records (3 values each). ``n`` the present axis."""
-        law, lay, alpha = self.law, self.layout, self.alpha
+        bond's present force for records (3 values each; the lever arms at the present
+        length). ``n`` the present axis."""
+        law, lay = self.law, self.layout
         rest, rb, frac, g_n = geom
         hpc = lay.hpc
+
+        def vector(off):
+            return [law.stress_of([hist_in[off + 3 * h + c] for h in range(hpc)])
+                    for c in range(3)]
+
         s_n = law.stress_of(hist_in[lay.normal:lay.normal + hpc])
-        force = scale(lv(g_n * s_n), n)
-        out = {"normal": lv(g_n * s_n)}
-        zero = 0.0 * g_n
-        torque_i = torque_j = [zero, zero, zero]
-        dist = lv(rest + hist_in[0])
+        s_t = levers = s_b = s_tw = None
         if self.tangential:
-            f_t = [lv(alpha * g_n * law.stress_of(
-                [hist_in[lay.tangential + 3 * h + c] for h in range(hpc)])) for c in range(3)]
-            force = axpy(1.0, f_t, force)
-            arm = cross(n, f_t)
-            torque_i = scale(lv(dist * frac), arm)
-            torque_j = scale(lv(dist - dist * frac), arm)
+            dist = lv(rest + hist_in[0])
+            levers = (lv(dist * frac), lv(dist - dist * frac))
+            s_t = vector(lay.tangential)
         if self.moments:
-            g_b = lv(g_n * (0.25 * rb * rb))
-            m_b = [lv(g_b * law.stress_of([hist_in[lay.bending + 3 * h + c] for h in range(hpc)]))
-                   for c in range(3)]
+            s_b = vector(lay.bending)
             s_tw = law.stress_of(hist_in[lay.twisting:lay.twisting + hpc])
-            m = axpy(lv(alpha * 2.0 * g_b * s_tw), n, m_b)
-            torque_i = axpy(1.0, m, torque_i)
-            torque_j = sub(torque_j, m)
-        out.update(force=force, torque_i=torque_i, torque_j=torque_j)
-        return out
+        force, torque_i, torque_j = self.assemble(n, g_n, rb, s_n, s_t, levers, s_b, s_tw)
+        return {"normal": lv(g_n * s_n), "force": force, "torque_i": torque_i,
+                "torque_j": torque_j}
