@@ -100,15 +100,8 @@ def test_one_bond_creep(taichi):
 
 
 # ----------------------------------------------------------------------------- stability
-
-def two_particles():
-    from tibpm.system import build_system
-
-    x = np.array([[0.0, 0.0, 0.0], [2 * R, 0.0, 0.0]])
-    box = np.array([[-R, -R, -R], [3 * R, R, R]])
-    system = build_system(x, [R, R], DENSITY, 1.05, box)
-    assert system.n_bonds == 1
-    return system
+# the two-sphere sample (radius R, DENSITY) of the bond-law stability tests
+from test_laws_stability import two_particles  # noqa: E402
 
 
 def verlet_spectral_radius(y, c, m_red, dt):
