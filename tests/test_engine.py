@@ -182,6 +182,33 @@ def test_rigid_motion_makes_no_bond_force(taichi):
     assert worst_t < 1e-9 * f_one_percent * R
 
 
+def test_history_vectors_round_trip_through_the_bond_frame(taichi):
+    """History vectors written in the lab frame read back as their parts normal to each bond
+    (to 1e-12), with a 3-arm Maxwell law's five slots each: the bond frame (t1, t2 = n x t1)
+    kept in the history is orthonormal and normal to the axis."""
+    from tibpm.model import Simulation
+
+    rng = np.random.default_rng(3)
+    size = np.full(3, 3e-3)
+    x, r, _ = random_packing(size, 0.45, 0.3e-3, 0.05e-3, seed=2)
+    system = build_system(x, r, 1000.0, 1.2, np.array([np.zeros(3), size]))
+    law = make_law("maxwell", {"k_e": 1e4, "k": [1e4, 2e4, 3e4], "mu": [1.0, 2.0, 3.0]})
+    sim = Simulation(system, law, 1e-6, alpha=0.4, tangential=True, moments=True)
+    nb, lay = system.n_bonds, sim.layout
+    hist = sim.hist.to_numpy()[:nb]
+    n, t1 = hist[:, lay.axis:lay.axis + 3], hist[:, lay.frame:lay.frame + 3]
+    assert nb > 20
+    np.testing.assert_allclose(np.linalg.norm(t1, axis=1), 1.0, atol=1e-14)
+    assert np.max(np.abs(np.sum(n * t1, 1))) < 1e-14
+    for channel in ("tangential", "bending"):
+        vec = rng.normal(0.0, 1e5, (nb, law.history_per_channel, 3))
+        sim.set_history_vectors(channel, vec)
+        want = vec - np.sum(vec * n[:, None], 2)[..., None] * n[:, None]
+        np.testing.assert_allclose(sim.history_vectors(channel), want, rtol=0, atol=1e-12 * 1e5)
+    with pytest.raises(ValueError, match="twisting"):
+        sim.history_vectors("twisting")
+
+
 def test_shear_and_bending_history_turn_with_the_bond(taichi):
     """A bond holding a shear force and a bending moment (stress 1e5 Pa in y and z) turned
     rigidly by 0.5 rad about z, normal to the bond, in 2000 kinematic steps: force and moment
@@ -195,11 +222,9 @@ def test_shear_and_bending_history_turn_with_the_bond(taichi):
     law = make_law("elastic", {"k": K})
     n, dt, theta = 2000, 1e-6, 0.5
     sim = Simulation(system, law, dt, alpha=0.4, tangential=True, moments=True)
-    hist = sim.hist.to_numpy()
     stress = np.array([0.0, 1.0e5, 2.0e5])
-    hist[0, sim.layout["tangential"]:sim.layout["tangential"] + 3] = stress
-    hist[0, sim.layout["bending"]:sim.layout["bending"] + 3] = stress[[0, 2, 1]]
-    sim.hist.from_numpy(hist)
+    sim.set_history_vectors("tangential", stress[None])
+    sim.set_history_vectors("bending", stress[[0, 2, 1]][None])
     x0 = system.position
     c = x0.mean(0)
     omega = theta / (n * dt)

@@ -38,13 +38,10 @@ def preloaded(system, spin, center, rng, strain=1e-2):
     sim.particles.x_ref.from_numpy(x_pre)
     sim.x.from_numpy(x_pre)
     sim._init_axis_kernel()
-    hist = sim.hist.to_numpy()
     nb, lay = system.n_bonds, sim.layout
-    axes = hist[:nb, lay["axis"]:lay["axis"] + 3]
     for name in ("tangential", "bending"):
-        vec = rng.normal(0.0, strain * K, (nb, 3))
-        vec -= np.sum(vec * axes, 1)[:, None] * axes  # normal to the bond
-        hist[:nb, lay[name]:lay[name] + 3] = vec
+        sim.set_history_vectors(name, rng.normal(0.0, strain * K, (nb, 3)))
+    hist = sim.hist.to_numpy()
     hist[:nb, lay["twisting"]] = rng.normal(0.0, strain * K, nb)
     sim.hist.from_numpy(hist)
     sim.compute_forces()  # the stretch enters the normal channel (nothing moves)
@@ -58,9 +55,9 @@ def elastic_energy(sim) -> float:
     h = sim.hist.to_numpy()[:nb]
     g_n = np.pi * s.bond_radius ** 2 / s.rest_length
     g_b = g_n * 0.25 * s.bond_radius ** 2
-    sq = lambda name, width: np.sum(h[:, lay[name]:lay[name] + width] ** 2, 1)  # noqa: E731
-    return float(np.sum(0.5 / K * (g_n * h[:, lay["normal"]] ** 2 + ALPHA * g_n * sq("tangential", 3)
-                                   + g_b * sq("bending", 3) + 2 * ALPHA * g_b * h[:, lay["twisting"]] ** 2)))
+    sq = lambda name: np.sum(sim.history_vectors(name)[:, 0] ** 2, 1)  # noqa: E731
+    return float(np.sum(0.5 / K * (g_n * h[:, lay["normal"]] ** 2 + ALPHA * g_n * sq("tangential")
+                                   + g_b * sq("bending") + 2 * ALPHA * g_b * h[:, lay["twisting"]] ** 2)))
 
 
 def co_rotating_drift(sim, turn, run):

@@ -14,7 +14,11 @@ The vector histories (shear force, bending moment) turn with the bond: first by 
 rotation taking last step's axis a to this step's n, R v = v − (v·n)(a + n)/(1 + a·n), then
 about n by the pair's mean spin φ = ½(ω_i + ω_j)·n Δt (PFC's parallel bond does both), as the
 exactly orthogonal Cayley rotation v' = ((1 − h²) v + 2h n × v)/(1 + h²), h = φ/2, which turns by
-2 atan(φ/2) = φ − φ³/12 + …: second order like the rest of the step.
+2 atan(φ/2) = φ − φ³/12 + …: second order like the rest of the step. The histories are kept in
+the co-rotating bond frame (t₁, t₂ = n × t₁, :mod:`tibpm.engine.layout`), so only t₁ is turned;
+the rotation being orthogonal, this is the same turn of every history vector (to rounding), at
+the cost of one vector a bond instead of one per history slot. An increment enters the frame by
+its components along t₁ and t₂; the channel's stress leaves it as s₁ t₁ + s₂ t₂.
 Forces: F_i = (A/L) s_n n + α (A/L) s_t on particle i (minus on j), torques a_i n × F_t and
 a_j n × F_t from the shear force, bending moment (I/L) s_b and twisting moment α (J/L) s_tw n,
 with A = πR_b², I = πR_b⁴/4, J = 2I (geometry per bond: L, R_b, r_i/(r_i + r_j), A/L).
@@ -108,8 +112,7 @@ class BondModel:
         dist_mid = lv(ti.sqrt(dot(d_mid, d_mid)))
         n_mid = scale(inverse_length(dist_mid), d_mid)
         h = lv(0.25 * dt * dot(axpy(1.0, wi, wj), n_mid))  # half the mean spin angle
-        turn = (axpy(1.0, axis_old, n), lv(1.0 / (1.0 + dot(axis_old, n))),
-                lv(1.0 - h * h), lv(2.0 * h), lv(1.0 / (1.0 + h * h)))
+        frame = self.turned_frame(hist_in, hist_out, axis_old, n, h)
         s_t = levers = s_b = s_tw = None
         if self.tangential:
             a_i = lv(dist_mid * frac)
@@ -117,13 +120,13 @@ class BondModel:
             levers = (a_i, a_j)
             v_rel = sub(axpy(1.0, vj, cross(wj, scale(-a_j, n_mid))),
                         axpy(1.0, vi, cross(wi, scale(a_i, n_mid))))
-            du_t = reject(scale(dt, reject(v_rel, n_mid)), n)
-            s_t = self.vector_channel(hist_in, hist_out, lay.tangential, n, turn, du_t, coef)
+            du_t = scale(dt, reject(v_rel, n_mid))
+            s_t = self.vector_channel(hist_in, hist_out, lay.tangential, frame, du_t, coef)
         if self.moments:
             dw = sub(wj, wi)
             dw_n = dot(dw, n_mid)
-            dth_b = reject(scale(dt, axpy(-dw_n, n_mid, dw)), n)
-            s_b = self.vector_channel(hist_in, hist_out, lay.bending, n, turn, dth_b, coef)
+            dth_b = scale(dt, axpy(-dw_n, n_mid, dw))
+            s_b = self.vector_channel(hist_in, hist_out, lay.bending, frame, dth_b, coef)
             off_tw = lay.twisting
             new, s_tw = law.advance(hist_in[off_tw:off_tw + hpc], dw_n * dt, coef)
             hist_out[off_tw:off_tw + hpc] = new
@@ -150,24 +153,32 @@ class BondModel:
             torque_j = sub(torque_j, m)
         return force, torque_i, torque_j
 
-    def vector_channel(self, hist_in, hist_out, off, n, turn, de, coef):
-        """A vector channel's history vectors (slots off + 3 h + c) turned with the bond (the
-        change of axis, then the spin about it), then advanced by the increment ``de``."""
-        s_an, inv_an, cos_like, sin_like, inv_h = turn
-        turned = []
-        for h in range(self.layout.hpc):
-            old = hist_in[off + 3 * h:off + 3 * h + 3]
-            swung = axpy(lv(-dot(old, n) * inv_an), s_an, old)
-            spun = axpy(sin_like, cross(n, swung), scale(cos_like, swung))
-            turned.append(scale(inv_h, spun))
-        s = []
-        for c in range(3):
-            new, s_c = self.law.advance([turned[h][c] for h in range(self.layout.hpc)], de[c],
-                                        coef)
-            for h in range(self.layout.hpc):
-                hist_out[off + 3 * h + c] = new[h]
+    def turned_frame(self, hist_in, hist_out, axis_old, n, h):
+        """The bond frame (t₁, t₂) turned with the bond: last step's t₁ (normal to last step's
+        axis ``axis_old``) by the smallest rotation onto the plane normal to ``n``, then about
+        ``n`` by 2 atan(h) (h half the mean spin angle); stored into ``hist_out``."""
+        off = self.layout.frame
+        t_old = hist_in[off:off + 3]
+        swung = axpy(lv(-dot(t_old, n) / (1.0 + dot(axis_old, n))), axpy(1.0, axis_old, n), t_old)
+        spun = axpy(lv(2.0 * h), cross(n, swung), scale(lv(1.0 - h * h), swung))
+        t1 = scale(lv(1.0 / (1.0 + h * h)), spun)
+        hist_out[off:off + 3] = t1
+        return t1, cross(n, t1)
+
+    def vector_channel(self, hist_in, hist_out, off, frame, de, coef):
+        """A vector channel's history (slots off + 2 h + c: component c along frame vector
+        t_c of history slot h) advanced by the increment ``de`` (3 values, lab frame; its part
+        along the axis is dropped); returns the channel's stress (3 values, lab frame)."""
+        t1, t2 = frame
+        de_frame = (dot(de, t1), dot(de, t2))
+        s, hpc = [], self.layout.hpc
+        for c in range(2):
+            new, s_c = self.law.advance([hist_in[off + 2 * h + c] for h in range(hpc)],
+                                        de_frame[c], coef)
+            for h in range(hpc):
+                hist_out[off + 2 * h + c] = new[h]
             s.append(s_c)
-        return s
+        return axpy(s[1], t2, scale(s[0], t1))
 
     def stress_readout(self, hist_in, geom, n):
         """Force on i, torque on i, torque on j held by a bond's history (no update): the
@@ -177,9 +188,14 @@ class BondModel:
         rest, rb, frac, g_n = geom
         hpc = lay.hpc
 
+        off_fr = lay.frame
+        t1 = hist_in[off_fr:off_fr + 3] if self.rotation else None
+        t2 = cross(n, t1) if self.rotation else None
+
         def vector(off):
-            return [law.stress_of([hist_in[off + 3 * h + c] for h in range(hpc)])
-                    for c in range(3)]
+            s1, s2 = [law.stress_of([hist_in[off + 2 * h + c] for h in range(hpc)])
+                      for c in range(2)]
+            return axpy(s2, t2, scale(s1, t1))
 
         s_n = law.stress_of(hist_in[lay.normal:lay.normal + hpc])
         s_t = levers = s_b = s_tw = None

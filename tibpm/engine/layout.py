@@ -2,14 +2,18 @@
 the bond arrays (a row per bond, a row per history slot, or 8-bond blocks).
 
 History of bond b (``H = HistoryLayout.size`` f64): slot 0 the bond's extension at the last
-step (m), then the law's ``history_per_channel`` slots of the normal channel, 3 per slot of the
-tangential channel (x, y, z interleaved), 3 per slot of the bending channel, the twisting
-channel, and the bond axis at the last step (unit vector, 3 slots) when a vector channel is on.
+step (m), then the law's ``history_per_channel`` slots of the normal channel, 2 per slot of the
+tangential channel, 2 per slot of the bending channel, the twisting channel, and, when a vector
+channel is on, the bond axis at the last step (unit vector, 3 slots) and the bond frame's first
+vector t₁ (unit, normal to the axis, 3 slots). A vector history is kept in the co-rotating bond
+frame (t₁, t₂ = n × t₁): its slots hold the components along t₁ and t₂ (interleaved), so turning
+the histories with the bond means turning t₁ alone.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import taichi as ti
@@ -26,20 +30,23 @@ class HistoryLayout:
     axis: int
     size: int
     normal: int = 1
+    frame: int = 0
+    #: slots per history vector (its components along t₁ and t₂)
+    width: ClassVar[int] = 2
 
     @classmethod
     def of(cls, history_per_channel: int, tangential: bool, moments: bool) -> "HistoryLayout":
         hpc = int(history_per_channel)
         cursor = 1 + hpc
-        off_t = off_b = off_tw = off_ax = 0
+        off_t = off_b = off_tw = off_ax = off_fr = 0
         if tangential:
-            off_t, cursor = cursor, cursor + 3 * hpc
+            off_t, cursor = cursor, cursor + cls.width * hpc
         if moments:
-            off_b, cursor = cursor, cursor + 3 * hpc
+            off_b, cursor = cursor, cursor + cls.width * hpc
             off_tw, cursor = cursor, cursor + hpc
         if tangential or moments:
-            off_ax, cursor = cursor, cursor + 3
-        return cls(hpc, off_t, off_b, off_tw, off_ax, cursor)
+            off_ax, off_fr, cursor = cursor, cursor + 3, cursor + 6
+        return cls(hpc, off_t, off_b, off_tw, off_ax, cursor, frame=off_fr)
 
     def __getitem__(self, channel: str) -> int:
         """First slot of ``channel`` (KeyError where it is off), as the older dict layout."""
@@ -47,7 +54,7 @@ class HistoryLayout:
 
     def as_dict(self) -> dict:
         out = {"normal": self.normal}
-        for name in ("tangential", "bending", "twisting", "axis"):
+        for name in ("tangential", "bending", "twisting", "axis", "frame"):
             if getattr(self, name):
                 out[name] = getattr(self, name)
         return out

@@ -183,20 +183,29 @@ class Simulation:
     def _build_init_axis(self, kit):
         from .kinematics import dot, minimum_image
 
-        ends, hist, box, x, off = kit.access[0], self.hist, self.box, self.particles.x, self.layout.axis
+        ends, hist, box, x = kit.access[0], self.hist, self.box, self.particles.x
+        off, off_fr = self.layout.axis, self.layout.frame
         periodic, nb = self.model.periodic, self.system.n_bonds
 
         @ti.kernel
         def init_axis():
-            # the bond axes of the present positions into the history (no bond force yet)
+            # the bond axes of the present positions into the history (no bond force yet), and
+            # a first frame vector t1: the axis crossed with the Cartesian axis most normal to it
             for b in range(nb):
                 i, j = ends(b)
                 box_v = [box[None][a] for a in ti.static(range(3))]
                 d = minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v,
                                   periodic)
-                inv = 1.0 / ti.sqrt(dot(d, d))
+                n = ti.Vector(d) / ti.sqrt(dot(d, d))
+                e = ti.Vector([0.0, 0.0, 1.0])
+                if abs(n[0]) <= abs(n[1]) and abs(n[0]) <= abs(n[2]):
+                    e = ti.Vector([1.0, 0.0, 0.0])
+                elif abs(n[1]) <= abs(n[2]):
+                    e = ti.Vector([0.0, 1.0, 0.0])
+                t1 = n.cross(e).normalized()
                 for c in ti.static(range(3)):
-                    hist[b, off + c] = d[c] * inv
+                    hist[b, off + c] = n[c]
+                    hist[b, off_fr + c] = t1[c]
 
         return init_axis
 
@@ -357,6 +366,32 @@ class Simulation:
     def bond_normal_force(self) -> np.ndarray:
         """(B,) N: the normal force of every bond, positive in tension."""
         return self.diag.bond_forces()["normal"]
+
+    def history_vectors(self, channel: str) -> np.ndarray:
+        """(B, hpc, 3): the history vectors of vector channel ``channel`` ("tangential" or
+        "bending") in the lab frame, from their components in the bond frame."""
+        t1, t2, slots = self._frames(channel)
+        return slots[..., :1] * t1[:, None] + slots[..., 1:] * t2[:, None]
+
+    def set_history_vectors(self, channel: str, vectors: np.ndarray):
+        """Write the history vectors of ``channel`` from lab-frame ``vectors`` (B, hpc, 3), or
+        (B, 3) for every slot alike; their parts along the bond axes are dropped."""
+        t1, t2, slots = self._frames(channel)
+        vec = np.broadcast_to(np.asarray(vectors, float).reshape(len(t1), -1, 3), slots.shape[:2] + (3,))
+        hist = self.hist.to_numpy()
+        off, nb, hpc = self.layout[channel], len(t1), self.layout.hpc
+        comps = np.stack([np.einsum("bhc,bc->bh", vec, t) for t in (t1, t2)], -1)
+        hist[:nb, off:off + 2 * hpc] = comps.reshape(nb, 2 * hpc)
+        self.hist.from_numpy(hist)
+
+    def _frames(self, channel):
+        if channel not in ("tangential", "bending") or not self.layout.as_dict().get(channel):
+            raise ValueError(f"channel {channel!r} is not a vector channel of this simulation "
+                             f"(on: {sorted(self.layout.as_dict())})")
+        nb, lay, hist = self.system.n_bonds, self.layout, self.hist.to_numpy()
+        axis, t1 = hist[:nb, lay.axis:lay.axis + 3], hist[:nb, lay.frame:lay.frame + 3]
+        off = lay[channel]
+        return t1, np.cross(axis, t1), hist[:nb, off:off + 2 * lay.hpc].reshape(nb, lay.hpc, 2)
 
     def state(self) -> dict:
         """Copies of the particle state: position, velocity, force (N, 3), and with rotation
