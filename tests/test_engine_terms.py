@@ -153,7 +153,11 @@ def test_a_bond_of_zero_length_stops_the_run_naming_it(taichi):
     with pytest.raises(InstabilityError, match=r"bond 0 \(particles 0 and 1\) has zero length") as e:
         sim.run(2000, every=2000, check_every=10)
     assert e.value.bond == 0 and 1000 <= e.value.step <= 1010
-    assert np.all(np.isfinite(sim.x.to_numpy()))
+    state = sim.state()
+    for name in ("position", "velocity", "force", "torque"):
+        assert np.all(np.isfinite(state[name])), name  # the zero-length bond's force is zero
+    assert np.all(np.isfinite(sim.group_forces()))
+    assert np.all(np.isfinite(sim.bond_forces()["force"]))
 
 
 def test_scene_describe_lists_what_the_run_compiles(taichi):
