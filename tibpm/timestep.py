@@ -19,7 +19,8 @@ from .system import BondedSystem
 
 def unit_stiffness_eigenvalue(system: BondedSystem, *, alpha: float = 1.0,
                               tangential: bool = True, moments: bool = False,
-                              prescribed=None, iterations: int = 300, seed: int = 0) -> float:
+                              prescribed=None, iterations: int = 300, seed: int = 0,
+                              spring: float = 1.0, extra=None) -> float:
     """λ_max of M⁻¹K for bonds of unit modulus (k = 1 Pa), in 1/(s²·Pa).
 
     K is the linearised bond stiffness at rest (normal g_n n nᵀ; tangential g_t on the
@@ -27,6 +28,9 @@ def unit_stiffness_eigenvalue(system: BondedSystem, *, alpha: float = 1.0,
     lever arms; bending g_b and twisting g_tw on the relative rotation), applied matrix-free;
     M holds the masses and moments of inertia; prescribed particles carry no degree of freedom.
     Power iteration with the Rayleigh quotient; a 2 % margin is added unless it converged.
+    With ``extra`` (u (N, 3) m -> force (N, 3) N, a further linear restoring force such as the
+    volumetric term's, :func:`tibpm.volumetric.linear_restoring`) and the law's ``spring``
+    modulus (Pa): λ_max of M⁻¹(spring·K_unit + K_extra), in 1/s².
     """
     i, j = system.bond_i, system.bond_j
     L, rb, r = system.rest_length, system.bond_radius, system.radius
@@ -82,6 +86,8 @@ def unit_stiffness_eigenvalue(system: BondedSystem, *, alpha: float = 1.0,
     lam_old, lam = 0.0, 0.0
     for it in range(iterations):
         f, t = restoring(u, th)
+        if extra is not None:
+            f, t = spring * f + extra(u * free[:, None]) * free[:, None], spring * t
         energy = -(np.sum(f * u) + np.sum(t * th))          # zᵀ K z
         norm = np.sum(u * u / np.where(inv_m > 0, inv_m, np.inf)) + (
             np.sum(th * th / np.where(inv_i > 0, inv_i, np.inf)) if rot else 0.0)  # zᵀ M z
@@ -108,18 +114,23 @@ def _critical_for_terms(lam_unit: float, spring: float, dashpot: float) -> float
 
 def critical_time_step(system: BondedSystem, law: BondLaw, *, alpha: float = 1.0,
                        tangential: bool = True, moments: bool = False,
-                       prescribed_groups=()) -> float:
+                       prescribed_groups=(), extra=None) -> float:
     """The largest stable Δt (s) of velocity Verlet for this sample and law, before any
     safety factor. Particles of ``prescribed_groups`` move kinematically (infinite mass).
 
     The law's stiffness as an explicit step sees it depends on Δt (an arm with τ ≪ Δt acts as
     a dashpot), so Δt is the root of Δt/Δt_crit(terms(Δt)) = 1, found by bisection in log Δt
-    (the ratio grows with Δt).
+    (the ratio grows with Δt). ``extra``: a further linear restoring force u -> f (the
+    volumetric term, :func:`tibpm.volumetric.linear_restoring`), whose stiffness joins the
+    bonds' in one power iteration: Δt is then the fixed point of Δt = 2/(√(Ω² + Γ²/4) + Γ/2),
+    Ω² = λ_max(M⁻¹(spring(Δt)·K_unit + K_extra)), Γ = λ_unit·dashpot(Δt).
     """
     prescribed = np.isin(system.group, list(prescribed_groups))
-    lam = unit_stiffness_eigenvalue(system, alpha=alpha, tangential=tangential,
-                                    moments=moments, prescribed=prescribed)
+    kw = dict(alpha=alpha, tangential=tangential, moments=moments, prescribed=prescribed)
+    lam = unit_stiffness_eigenvalue(system, **kw)
     args = (lam,)
+    if extra is not None:
+        return _critical_with_extra(system, law, lam, kw, extra)
 
     def ratio(dt):
         return dt / _critical_for_terms(*args, *law.stability_terms(dt))
@@ -144,3 +155,17 @@ def critical_time_step(system: BondedSystem, law: BondLaw, *, alpha: float = 1.0
         if hi / lo - 1.0 < 1e-12:
             break
     return float(lo)
+
+
+def _critical_with_extra(system, law, lam_unit, kw, extra, tol=1e-9, max_iter=20) -> float:
+    """The fixed point of :func:`critical_time_step` with a further stiffness (see there)."""
+    dt = _critical_for_terms(lam_unit, *law.stability_terms(0.0))
+    for _ in range(max_iter):
+        spring, dashpot = law.stability_terms(dt)
+        omega2 = unit_stiffness_eigenvalue(system, **kw, spring=spring, extra=extra)
+        rate = lam_unit * dashpot
+        new = float(2.0 / (np.sqrt(omega2 + 0.25 * rate ** 2) + 0.5 * rate))
+        if abs(new - dt) <= tol * dt:
+            return min(new, dt)
+        dt = new
+    return dt

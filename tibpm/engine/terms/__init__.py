@@ -7,10 +7,11 @@ from .contacts import Contacts
 from .damping import LocalDamping
 from .gravity import Gravity
 from .prescribed import PrescribedMotion
+from .volumetric import Volumetric
 from .walls import Wall, Walls
 
 #: the terms a scene can list by name
 TERMS = {"gravity": Gravity, "contacts": Contacts, "walls": Walls,
-         "local_damping": LocalDamping, "bond_breakage": BondBreakage}
+         "local_damping": LocalDamping, "bond_breakage": BondBreakage, "volumetric": Volumetric}
 
-__all__ = ["BondBreakage", "Contacts", "ForceTerm", "Gravity", "LocalDamping", "PrescribedMotion", "TERMS", "Wall", "Walls"]
+__all__ = ["BondBreakage", "Contacts", "ForceTerm", "Gravity", "LocalDamping", "PrescribedMotion", "TERMS", "Volumetric", "Wall", "Walls"]

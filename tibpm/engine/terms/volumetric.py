@@ -1,0 +1,128 @@
+"""The volumetric many-body term: a bulk modulus K acting on each particle's dilatation θ, the
+pressure it makes carried along the bonds (the formulas, energy and stable time step:
+:mod:`tibpm.volumetric`).
+
+Each step, after the drift: θ_i = Σ_b c_ib e_b over particle i's bonds (a loop over the bonds,
+atomic adds), then each bond's tension T_b = K (V_i θ_i c_ib + V_j θ_j c_jb) along its axis
+(a second loop, added atomically to the particles' forces, as a pair-loop term: the builder
+then takes the atomic accumulation). The term needs no rotation and keeps no history: it is
+elastic, U = Σ ½ K V_i θ_i².
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import taichi as ti
+
+from ... import volumetric as geometry
+from ..kinematics import dot, minimum_image
+from .base import ForceTerm
+
+
+class Volumetric(ForceTerm):
+    """bulk_modulus: K (Pa) of the term; volumes: each particle's volume share (N,) m³ (default:
+    the box volume in proportion to r³, :func:`tibpm.volumetric.particle_volumes`)."""
+
+    name = "volumetric"
+    pair_loop = True
+
+    def __init__(self, bulk_modulus: float, volumes=None):
+        k = float(bulk_modulus)
+        if not (np.isfinite(k) and k >= 0):
+            raise ValueError(f"volumetric bulk_modulus = {bulk_modulus!r}: expected a "
+                             "non-negative number (Pa)")
+        self.bulk_modulus, self.volumes = k, volumes
+
+    def allocate(self, sim):
+        system = sim.system
+        self.nbh = geometry.neighbourhood(system, self.volumes)
+        n, nb = system.n_particles, max(1, system.n_bonds)
+        self.theta = ti.field(ti.f64, n)
+        self.volume = ti.field(ti.f64, n)
+        self.ends = ti.Vector.field(2, ti.i32, nb)
+        self.bond = ti.Vector.field(3, ti.f64, nb)  # rest length, c_i, c_j
+        self.k = ti.field(ti.f64, ())
+        self.volume.from_numpy(self.nbh.volume)
+        if system.n_bonds:
+            self.ends.from_numpy(np.stack([system.bond_i, system.bond_j], 1).astype(np.int32))
+            self.bond.from_numpy(np.stack([system.rest_length, self.nbh.c_i, self.nbh.c_j], 1))
+        self.k[None] = self.bulk_modulus
+
+    def pair_count(self) -> int:
+        return self.n_bonds
+
+    @property
+    def n_bonds(self) -> int:
+        return int(self.nbh.c_i.shape[0])
+
+    def _axis(self, sim):
+        x, box, periodic, ends = sim.particles.x, sim.box, sim.model.periodic, self.ends
+
+        @ti.func
+        def axis(b):
+            i, j = ends[b][0], ends[b][1]
+            box_v = [box[None][a] for a in ti.static(range(3))]
+            d = minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v, periodic)
+            dist = ti.sqrt(dot(d, d))
+            return i, j, ti.Vector(d), dist
+
+        return axis
+
+    def step_begin(self, sim):
+        theta, bond, n, nb = self.theta, self.bond, sim.system.n_particles, self.n_bonds
+        axis = self._axis(sim)
+
+        @ti.func
+        def dilatation(t_new, dt):
+            for p in range(n):
+                theta[p] = 0.0
+            for b in range(nb):
+                i, j, _, dist = axis(b)
+                ext = dist - bond[b][0]
+                theta[i] += bond[b][1] * ext
+                theta[j] += bond[b][2] * ext
+
+        return dilatation
+
+    def pair_force(self, sim):
+        theta, bond, volume, k, f = self.theta, self.bond, self.volume, self.k, sim.particles.f
+        axis = self._axis(sim)
+
+        @ti.func
+        def pressure(b, dt):
+            i, j, d, dist = axis(b)
+            if dist > 0.0:
+                tension = k[None] * (volume[i] * theta[i] * bond[b][1]
+                                     + volume[j] * theta[j] * bond[b][2])
+                force = (tension / dist) * d
+                f[i] += force
+                f[j] -= force
+
+        return pressure
+
+    def stable_dt(self, sim) -> float:
+        """The stable Δt of the bonds and this term together (one power iteration on both
+        stiffnesses, :func:`tibpm.timestep.critical_time_step` with ``extra``), before any
+        safety factor. Mass-scaled masses count (``sim.mass``)."""
+        import dataclasses
+
+        from ...timestep import critical_time_step
+
+        key = (float(np.sum(sim.mass)), float(np.sum(sim.inertia)), id(sim.law))
+        if getattr(self, "_dt_cache", (None,))[0] == key:
+            return self._dt_cache[1]
+        system = dataclasses.replace(sim.system, mass=np.asarray(sim.mass, float),
+                                     inertia=np.asarray(sim.inertia, float))
+        extra = geometry.linear_restoring(system, self.nbh, self.bulk_modulus)
+        prescribed = tuple(sim.prescribed.motions) if sim.prescribed is not None else ()
+        dt = critical_time_step(system, sim.law, alpha=sim.alpha, tangential=sim.tangential,
+                                moments=sim.moments, prescribed_groups=prescribed, extra=extra)
+        self._dt_cache = (key, dt)
+        return dt
+
+    def record(self, sim) -> dict:
+        return {"dilatation": (self.theta.to_numpy(), "1",
+                               "particle dilatation θ of the volumetric term")}
+
+    def describe(self) -> str:
+        return f"volumetric: bulk modulus K = {self.bulk_modulus:g} Pa on the bonded dilatation"

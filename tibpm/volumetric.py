@@ -1,0 +1,145 @@
+"""The volumetric (dilatation) term's geometry and linear mechanics, in numpy: the one home of
+its formulas, used by the Taichi term (:mod:`tibpm.engine.terms.volumetric`), the stable time
+step (:mod:`tibpm.timestep`) and the tests.
+
+A state-based many-body term after the linear peridynamic solid (Silling et al. 2007; LAMMPS
+PERI ``peri/lps``), keeping only its dilatational part (the deviatoric response stays with
+the bond laws). For particle i with bonds b to neighbours j (rest length L_b, extension
+e_b = |x_j − x_i| − L_b):
+
+    weighted length   m_i = Σ_b L_b²                         (m²)
+    dilatation        θ_i = (3/m_i) Σ_b L_b e_b = Σ_b c_ib e_b,   c_ib = 3 L_b/m_i   (1)
+    energy            U   = Σ_i ½ K V_i θ_i²                 (J)
+
+with K the bulk modulus of the term (Pa) and V_i the particle's share of the sample volume
+(m³, Σ V_i = sample volume). Under an affine strain ε, e_b = L_b n_b·ε·n_b to first order and
+θ_i = 3 S_i : ε with S_i = Σ_b L_b² n_b n_bᵀ/m_i (trace 1); where the neighbourhood is
+isotropic (S_i = I/3: the cubic lattice, and on average a random packing) θ_i = tr ε, so the
+term adds K to the bulk modulus and nothing to the shear modulus.
+
+Forces, as −∂U/∂x: each bond carries the tension T_b = ∂U/∂e_b = K (V_i θ_i c_ib +
+V_j θ_j c_jb) along its axis n_b (from i to j): +T_b n_b on i, −T_b n_b on j.
+
+Stable time step: the term's stiffness is the Hessian H = Σ_i K V_i g_i g_iᵀ (g_i = ∂θ_i/∂x,
+a vector over the particles' displacements), positive semi-definite; velocity Verlet with the
+bonds is stable while Δt < 2/ω_max, ω_max² the largest eigenvalue of M⁻¹(K_bonds + H), found by
+the same power iteration as the bonds alone (:func:`tibpm.timestep.critical_time_step`,
+``extra=``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Neighbourhood:
+    """Per particle: weighted length m (N,) m² and volume (N,) m³; per bond: c_i, c_j (B,)
+    1/m, the coefficients of the bond's extension in θ_i and θ_j."""
+
+    weight: np.ndarray
+    volume: np.ndarray
+    c_i: np.ndarray
+    c_j: np.ndarray
+
+
+def particle_volumes(system, sample_volume: float | None = None) -> np.ndarray:
+    """(N,) m³: each particle's share of the sample volume, proportional to r³. The sample
+    volume defaults to the box's (the cell of a periodic sample)."""
+    vol = float(np.prod(system.box_size)) if sample_volume is None else float(sample_volume)
+    if not (np.isfinite(vol) and vol > 0):
+        raise ValueError(f"volumetric: sample volume = {vol!r} m³: expected a positive number")
+    r3 = system.radius ** 3
+    return vol * r3 / np.sum(r3)
+
+
+def neighbourhood(system, volumes: np.ndarray | None = None) -> Neighbourhood:
+    """The neighbourhoods of ``system``'s bonds (see the module text); a particle without bonds
+    gets m = 0 and no dilatation."""
+    n, i, j, L = system.n_particles, system.bond_i, system.bond_j, system.rest_length
+    weight = np.bincount(i, L ** 2, n) + np.bincount(j, L ** 2, n)
+    volume = particle_volumes(system) if volumes is None else np.asarray(volumes, float)
+    if volume.shape != (n,) or not np.all(volume > 0):
+        raise ValueError(f"volumetric: particle volumes must be {n} positive numbers (m³)")
+    safe = np.where(weight > 0, weight, 1.0)
+    return Neighbourhood(weight, volume, 3.0 * L / safe[i], 3.0 * L / safe[j])
+
+
+def bond_vectors(system, position: np.ndarray) -> np.ndarray:
+    """(B, 3) m: x_j − x_i at the nearest periodic image."""
+    from .periodic import wrap
+
+    d = position[system.bond_j] - position[system.bond_i]
+    size = system.box_size
+    for a in range(3):
+        if system.periodic[a]:
+            d[:, a] = wrap(d[:, a], size[a], np.round)
+    return d
+
+
+def dilatation(system, nbh: Neighbourhood, position: np.ndarray) -> np.ndarray:
+    """θ (N,): equation (1) at ``position`` (N, 3) m."""
+    ext = np.linalg.norm(bond_vectors(system, position), axis=1) - system.rest_length
+    n = system.n_particles
+    return (np.bincount(system.bond_i, nbh.c_i * ext, n)
+            + np.bincount(system.bond_j, nbh.c_j * ext, n))
+
+
+def energy(system, nbh: Neighbourhood, bulk_modulus: float, position: np.ndarray) -> float:
+    """U = Σ ½ K V θ² (J)."""
+    theta = dilatation(system, nbh, position)
+    return float(0.5 * bulk_modulus * np.sum(nbh.volume * theta ** 2))
+
+
+def forces(system, nbh: Neighbourhood, bulk_modulus: float, position: np.ndarray) -> np.ndarray:
+    """(N, 3) N: −∂U/∂x, the bond tensions T_b along n_b."""
+    theta = dilatation(system, nbh, position)
+    i, j = system.bond_i, system.bond_j
+    d = bond_vectors(system, position)
+    nvec = d / np.linalg.norm(d, axis=1)[:, None]
+    tension = bulk_modulus * (nbh.volume[i] * theta[i] * nbh.c_i
+                              + nbh.volume[j] * theta[j] * nbh.c_j)
+    f = np.zeros((system.n_particles, 3))
+    np.add.at(f, i, tension[:, None] * nvec)
+    np.add.at(f, j, -tension[:, None] * nvec)
+    return f
+
+
+def linear_restoring(system, nbh: Neighbourhood, bulk_modulus: float):
+    """u (N, 3) m -> −H u (N, 3) N: the term's linearised force at the rest positions."""
+    i, j = system.bond_i, system.bond_j
+    d = bond_vectors(system, system.position)
+    nvec = d / np.linalg.norm(d, axis=1)[:, None]
+    n = system.n_particles
+
+    def restoring(u):
+        de = np.einsum("bc,bc->b", u[j] - u[i], nvec)
+        theta = np.bincount(i, nbh.c_i * de, n) + np.bincount(j, nbh.c_j * de, n)
+        tension = bulk_modulus * (nbh.volume[i] * theta[i] * nbh.c_i
+                                  + nbh.volume[j] * theta[j] * nbh.c_j)
+        f = np.zeros((n, 3))
+        np.add.at(f, i, tension[:, None] * nvec)
+        np.add.at(f, j, -tension[:, None] * nvec)
+        return f
+
+    return restoring
+
+
+def bulk_modulus_for_poisson(shear_modulus: float, bonds_bulk_modulus: float,
+                             poisson_ratio: float) -> float:
+    """K of the term (Pa) that brings a material whose bonds give shear modulus G and bulk
+    modulus K_b (Pa) to Poisson's ratio ν, for a term that adds K to the bulk modulus and
+    nothing to the shear modulus: K_b + K = 2G(1 + ν)/(3(1 − 2ν)). Raises when the bonds alone
+    are already stiffer in bulk than ν asks for."""
+    nu = float(poisson_ratio)
+    if not (-1.0 < nu < 0.5):
+        raise ValueError(f"volumetric poisson_ratio = {poisson_ratio!r}: expected -1 < ν < 0.5")
+    target = 2.0 * shear_modulus * (1.0 + nu) / (3.0 * (1.0 - 2.0 * nu))
+    k = target - bonds_bulk_modulus
+    if k < 0:
+        raise ValueError(f"volumetric poisson_ratio = {nu:g}: the bonds alone give bulk modulus "
+                         f"{bonds_bulk_modulus:.4g} Pa, above the {target:.4g} Pa that ν asks "
+                         "for with their shear modulus; choose a larger ν")
+    return float(k)
