@@ -205,9 +205,16 @@ def worker(args) -> list[dict]:
     chosen = [v for v in ABLATION
               if not args.variants or any(w in v[0] for w in args.variants.split(","))]
     variants = [("default", {}, {})] + (chosen if args.ablate else [])
+    if args.volumetric:  # the term, and the bonds alone on the path the term takes
+        variants += [("bonds alone, atomic adds", {"accumulate": "atomic"}, {}),
+                     ("volumetric term", {"terms": "volumetric"}, {})]
     sims = []
     for name, kw, tuning in variants:
         kw = {**base_kw, **kw, "tuning": replace(Tuning(), **tuning)}
+        if kw.get("terms") == "volumetric":
+            from tibpm.engine import Volumetric
+
+            kw["terms"] = [Volumetric(args.volumetric)]
         t0 = time.perf_counter()
         sim = Simulation(system, law, dt, alpha=alpha, tangential=True, moments=True, **kw)
         sim.v.from_numpy(v0)
@@ -265,6 +272,7 @@ def worker(args) -> list[dict]:
             "bytes_moved_per_bond_step": bytes_moved_per_bond_step(sim),
             "dt": dt, "dt_crit_estimate": dt_crit, "build_s": build_s, "compile_s": compile_s,
             "loadavg_1min": os.getloadavg()[0],
+            "volumetric": any(getattr(t, "name", "") == "volumetric" for t in sim.terms),
             "kinetic_energy_end": diag["kinetic_energy"],
         })
     return rows
@@ -286,6 +294,8 @@ def run_worker(bonds: int, law: str, args, tree: str | None = None) -> list[dict
         cmd += ["--steps", str(args.steps)]
     if args.ablate:
         cmd += ["--ablate"]
+    if args.volumetric:
+        cmd += ["--volumetric", repr(args.volumetric)]
     if args.variants:
         cmd += ["--variants", args.variants]
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=root, env=env)
@@ -373,6 +383,7 @@ def report(rows, info, bw, ablate) -> None:
     print(fmt_table(main_rows, bw))
     for line in checks(main_rows):
         print("- " + line)
+    volumetric_table(rows)
     if ablate:
         print("\nablation (one code choice switched away from the default, interleaved samples "
               "in one process; best and median ratio to the default):")
@@ -382,6 +393,24 @@ def report(rows, info, bw, ablate) -> None:
             if r["code"] == "tibpm" and r.get("variant") != "default":
                 print(f"| {r['law']} | {r['bonds']} | {r['variant']} | {r['bond_steps_per_s']:.3e} | "
                       f"{r['ratio_to_default']:.3f} | {r['median_ratio_to_default']:.3f} |")
+
+
+def volumetric_table(rows) -> None:
+    """The volumetric term's cost: its rows beside the bonds alone on the same (atomic) path."""
+    t = [r for r in rows if r["code"] == "tibpm"]
+    pairs = [(a, b) for a in t for b in t if a["variant"] == "bonds alone, atomic adds"
+             and b["variant"] == "volumetric term" and (a["law"], a["bonds"]) == (b["law"], b["bonds"])]
+    if not pairs:
+        return
+    print("\nvolumetric term (interleaved samples in one process; both on the atomic-add path the "
+          "term takes):")
+    print("| law | bonds | volumetric | bond-steps/s | ns/bond-step | term's cost [ns/bond-step] |")
+    print("|---|---:|---|---:|---:|---:|")
+    for a, b in pairs:
+        cost = b["ns_per_bond_step"] - a["ns_per_bond_step"]
+        for r, on in ((a, "no"), (b, "yes")):
+            print(f"| {r['law']} | {r['bonds']} | {on} | {r['bond_steps_per_s']:.3e} | "
+                  f"{r['ns_per_bond_step']:.1f} | {f'{cost:.1f}' if on == 'yes' else ''} |")
 
 
 def parse_sizes(text: str) -> list[int]:
@@ -416,6 +445,9 @@ def main(argv=None) -> int:
                     help="with --ablate: only the choices whose name contains one of these "
                          "comma-separated words")
     ap.add_argument("--no-bandwidth", action="store_true")
+    ap.add_argument("--volumetric", type=float, default=0.0, metavar="K_PA",
+                    help="also time the volumetric term of bulk modulus K_PA (Pa) beside the "
+                         "bonds alone on the same path (issue 15)")
     ap.add_argument("--peer-tree", metavar="DIR",
                     help="another checkout of tibpm (e.g. a worktree of an older commit): its "
                          "worker runs after ours in every round, and the ratios are printed")
@@ -461,7 +493,7 @@ def main(argv=None) -> int:
         for rnd in range(args.rounds):
             for law in laws:
                 wrows = run_worker(size, law, args if rnd == 0 else
-                                   argparse.Namespace(**{**vars(args), "ablate": False}))
+                                   argparse.Namespace(**{**vars(args), "ablate": False, "volumetric": 0.0}))
                 tib[law].append(wrows)
                 r = wrows[0]
                 print(f"# round {rnd + 1}: tibpm {law} {r['bonds']} bonds: "
@@ -470,7 +502,8 @@ def main(argv=None) -> int:
                       file=sys.stderr, flush=True)
                 if args.peer_tree:
                     prow = run_worker(size, law, argparse.Namespace(
-                        **{**vars(args), "ablate": False}), tree=args.peer_tree)[0]
+                        **{**vars(args), "ablate": False, "volumetric": 0.0}),
+                        tree=args.peer_tree)[0]
                     peer[law].append(prow["bond_steps_per_s"])
                     print(f"# round {rnd + 1}: peer {law} {prow['bonds']} bonds: "
                           f"{prow['bond_steps_per_s']:.3e} bond-steps/s", file=sys.stderr,
