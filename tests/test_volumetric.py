@@ -172,3 +172,17 @@ def test_stable_step_at_poisson_049(taichi, factor, stable):
     else:
         with pytest.raises(InstabilityError):
             sim.run(100_000, every=100_000, check_every=50)
+
+
+def test_static_oracle_with_the_term_on_the_cubic_lattice():
+    """The static homogenisation with the term (``bulk_factors(..., bulk_ratio=r)``, numpy):
+    on the periodic cubic lattice C11 = 1 + r, C12 = r, C44 = α/2 unchanged, ν = r/(1 + 2r),
+    to 1e-12 (the closed form of the dynamic test above)."""
+    from tibpm.analysis.bond_network import bulk_factors
+
+    system = periodic_lattice()
+    alpha, r = 0.5, 2.0
+    c = bulk_factors(system, alpha, True, True, bulk_ratio=r).stiffness
+    assert abs(c[0, 0] - (1 + r)) < 1e-12 and abs(c[0, 1] - r) < 1e-12
+    assert abs(c[3, 3] - alpha / 2) < 1e-12
+    assert abs(c[0, 1] / (c[0, 0] + c[0, 1]) - r / (1 + 2 * r)) < 1e-12

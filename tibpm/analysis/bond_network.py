@@ -29,7 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["BondOperators", "bond_operators", "homogenise", "BulkFactors", "bulk_factors",
+__all__ = ["BondOperators", "bond_operators", "volumetric_operators", "homogenise", "BulkFactors", "bulk_factors",
            "slab_response", "SlabResponse"]
 
 #: Voigt order of the symmetric strains and stresses: xx, yy, zz, yz, xz, xy
@@ -67,6 +67,44 @@ def _bond_vectors(system) -> np.ndarray:
         if system.periodic[a]:
             d[:, a] -= size[a] * np.round(d[:, a] / size[a])
     return d
+
+
+def volumetric_operators(system, bulk_ratio: float, volumes=None) -> BondOperators:
+    """K, G, H of the volumetric term (:mod:`tibpm.volumetric`) of bulk modulus
+    ``bulk_ratio`` × k, per unit law modulus k: its energy Σ ½ K V_i θ_i² with the linearised
+    dilatation θ_i = Σ_b c_ib n_b·(u_j − u_i + E d_b) (translations only)."""
+    from .. import volumetric
+
+    nbh = volumetric.neighbourhood(system, volumes)
+    i, j = system.bond_i, system.bond_j
+    nb, npart = len(i), system.n_particles
+    d = _bond_vectors(system)
+    n = d / np.linalg.norm(d, axis=1)[:, None]
+    # θ = T q + A e: rows particles, columns the 6N dofs (translations) and the 9 entries of E
+    rows = np.concatenate([np.repeat(i, 6), np.repeat(j, 6)])
+    dofs = np.concatenate([6 * i[:, None] + np.arange(3), 6 * j[:, None] + np.arange(3)], 1)
+    cols = np.concatenate([dofs, dofs]).ravel()
+    vals = np.concatenate([np.concatenate([-nbh.c_i[:, None] * n, nbh.c_i[:, None] * n], 1),
+                           np.concatenate([-nbh.c_j[:, None] * n, nbh.c_j[:, None] * n], 1)])
+    t_op = sp.csr_matrix((vals.ravel(), (rows, cols)), shape=(npart, 6 * npart))
+    nd = (n[:, :, None] * d[:, None, :]).reshape(nb, 9)          # n_a d_c at E_ac
+    a_op = (np.einsum("b,bm->bm", nbh.c_i, nd), np.einsum("b,bm->bm", nbh.c_j, nd))
+    affine_theta = np.zeros((npart, 9))
+    np.add.at(affine_theta, i, a_op[0])
+    np.add.at(affine_theta, j, a_op[1])
+    w = sp.diags(float(bulk_ratio) * nbh.volume)
+    stiffness = (t_op.T @ w @ t_op).tocsr()
+    coupling = np.asarray(t_op.T @ (w @ affine_theta))
+    affine = affine_theta.T @ (w @ affine_theta)
+    return BondOperators(stiffness, coupling, affine, d)
+
+
+def _with_volumetric(ops: BondOperators, system, bulk_ratio: float) -> BondOperators:
+    if not bulk_ratio:
+        return ops
+    vol = volumetric_operators(system, bulk_ratio)
+    return BondOperators(ops.stiffness + vol.stiffness, ops.strain_coupling + vol.strain_coupling,
+                         ops.affine + vol.affine, ops.branch)
 
 
 def bond_operators(system, alpha: float = 1.0, tangential: bool = True,
@@ -156,15 +194,18 @@ def _solve_psd(k: sp.spmatrix, rhs: np.ndarray, rhs_scale: float = 0.0,
 
 
 def homogenise(system, alpha: float = 1.0, tangential: bool = True,
-               moments: bool = False) -> np.ndarray:
+               moments: bool = False, bulk_ratio: float = 0.0) -> np.ndarray:
     """Bulk elastic tensor per unit law modulus of a fully periodic ``system``: (6, 6) Voigt
     matrix C (dimensionless: Pa of stress per Pa of k per unit strain; shear columns for
     engineering strains 2ε_ab), from the energy minimised over the non-affine displacements and
-    the rotations under each unit macroscopic strain, C = (H − Gᵀ K⁻¹ G)/V."""
+    the rotations under each unit macroscopic strain, C = (H − Gᵀ K⁻¹ G)/V. ``bulk_ratio``:
+    a volumetric term of bulk modulus ``bulk_ratio`` × k joins the bonds
+    (:func:`volumetric_operators`)."""
     if not np.all(system.periodic):
         raise ValueError(f"periodic = {list(system.periodic)}: homogenise needs a fully "
                          "periodic packing")
-    ops = bond_operators(system, alpha, tangential, moments)
+    ops = _with_volumetric(bond_operators(system, alpha, tangential, moments), system,
+                           bulk_ratio)
     t = np.zeros((9, 6))                                        # E (row-major) of unit Voigt strains
     for col, (a, b) in enumerate(VOIGT):
         if a == b:
@@ -201,9 +242,10 @@ class BulkFactors:
 
 
 def bulk_factors(system, alpha: float = 1.0, tangential: bool = True,
-                 moments: bool = False) -> BulkFactors:
-    """:class:`BulkFactors` of a fully periodic ``system`` (see :func:`homogenise`)."""
-    c = homogenise(system, alpha, tangential, moments)
+                 moments: bool = False, bulk_ratio: float = 0.0) -> BulkFactors:
+    """:class:`BulkFactors` of a fully periodic ``system`` (see :func:`homogenise`), with a
+    volumetric term of bulk modulus ``bulk_ratio`` × k when given."""
+    c = homogenise(system, alpha, tangential, moments, bulk_ratio)
     c11 = float(np.mean(np.diag(c)[:3]))
     c12 = float(np.mean([c[0, 1], c[0, 2], c[1, 2]]))
     c44 = float(np.mean(np.diag(c)[3:]))
