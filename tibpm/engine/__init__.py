@@ -10,16 +10,17 @@ _warnings.filterwarnings(
     "ignore", category=SyntaxWarning,
     message=r'.*Calling non-taichi function "([\w.]+\.)?(lv|held|dot|cross|axpy|scale|sub|reject|'
             r'minimum_image|inverse_length|pack|lane|lane_vec|forces|vector_channel|'
-            r'stress_readout|assemble|vector|advance|stress_of)"')
+            r'stress_readout|assemble|vector|advance|stress_of|image)"')
 
 from .diagnostics import InstabilityError  # noqa: E402
+from .cell import DeformingCell
 from .motion import GroupMotion, Motion
 from .simulation import Simulation
 from .contact_law import ContactMaterial
 from .terms import TERMS, BondBreakage, Contacts, ForceTerm, Gravity, LocalDamping, Wall, Walls
 from .tuning import Tuning
 
-__all__ = ["Simulation", "Motion", "GroupMotion", "InstabilityError", "Tuning", "ForceTerm",
+__all__ = ["Simulation", "DeformingCell", "Motion", "GroupMotion", "InstabilityError", "Tuning", "ForceTerm",
            "Gravity", "TERMS", "Contacts", "ContactMaterial",
            "Wall", "Walls", "LocalDamping",
            "BondBreakage"]

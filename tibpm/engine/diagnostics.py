@@ -61,7 +61,7 @@ class Diagnostics:
                 i, j = ends(b)
                 box_v = [box[None][a] for a in ti.static(range(3))]
                 d = minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v,
-                                  model.periodic)
+                                  model.periodic, model.cell)
                 dist = ti.sqrt(dot(d, d))
                 if dist == 0.0:
                     ti.atomic_min(first_bad[None], b)
@@ -74,7 +74,7 @@ class Diagnostics:
                 box_v = [box[None][a] for a in ti.static(range(3))]
                 d = minimum_image(sub([x[j][c] for c in ti.static(range(3))],
                                       [x[i][c] for c in ti.static(range(3))]), box_v,
-                                  model.periodic)
+                                  model.periodic, model.cell)
                 n = scale(inverse_length(lv(ti.sqrt(dot(d, d)))), d)
                 g = geometry(b)
                 out = model.stress_readout([pack([hist[b, k]]) for k in ti.static(range(size))],

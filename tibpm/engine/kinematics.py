@@ -55,9 +55,12 @@ def reject(a, n):
     return axpy(-dot(a, n), n, a)
 
 
-def minimum_image(d, box, periodic):
+def minimum_image(d, box, periodic, cell=None):
     """d (3 values, m) wrapped to the nearest periodic image on the axes where ``periodic``;
-    ``box`` the three box lengths (m); the formula: :func:`tibpm.periodic.wrap`."""
+    ``box`` the three box lengths (m); the formula: :func:`tibpm.periodic.wrap`. With a
+    deforming ``cell`` (:class:`tibpm.engine.cell.DeformingCell`): its image instead."""
+    if cell is not None:
+        return cell.image(d)[0]
     out = list(d)
     for a in range(3):
         if periodic[a]:
@@ -73,10 +76,12 @@ def inverse_length(dist):
 
 class BondModel:
     """The compile-time description of a bond network's force: the law, the channels on,
-    α, the periodic axes and the history layout."""
+    α, the periodic axes, the history layout and a deforming periodic cell (or None)."""
 
-    def __init__(self, law, layout, alpha: float, tangential: bool, moments: bool, periodic):
+    def __init__(self, law, layout, alpha: float, tangential: bool, moments: bool, periodic,
+                 cell=None):
         self.law, self.layout, self.alpha = law, layout, float(alpha)
+        self.cell = cell  # a DeformingCell, or None (box only: nothing of it compiled)
         self.tangential, self.moments = bool(tangential), bool(moments)
         self.periodic = [bool(p) for p in periodic]
         self.rotation = self.tangential or self.moments
@@ -88,7 +93,11 @@ class BondModel:
         torque on j): 3 values each except the history."""
         law, lay = self.law, self.layout
         rest, rb, frac, g_n = geom
-        d = minimum_image(sub(xj, xi), box, self.periodic)
+        if self.cell is None:
+            d = minimum_image(sub(xj, xi), box, self.periodic)
+        else:  # j's nearest image in the deforming cell, moving with it
+            d, v_image = self.cell.image(sub(xj, xi))
+            vj = axpy(1.0, v_image, vj)
         hist_out = list(hist_in)
         dist = lv(ti.sqrt(dot(d, d)))
         n = scale(inverse_length(dist), d)

@@ -133,8 +133,10 @@ class Simulation:
 
     def _build(self, pair_terms):
         system, state = self.system, self.particles
+        cells = [t for t in self.terms if getattr(t, "deforms_cell", False)]
         self.model = model = BondModel(self.law, self.layout, self.alpha, self.tangential,
-                                       self.moments, system.periodic)
+                                       self.moments, system.periodic,
+                                       cells[0] if cells else None)
         batch = int(self.tuning.batch) if self._on_cpu else 1  # GPU: a bond per thread
         if self.simd > 1:
             batch = self.simd
@@ -184,7 +186,7 @@ class Simulation:
         from .kinematics import dot, minimum_image
 
         ends, hist, box, x, off = kit.access[0], self.hist, self.box, self.particles.x, self.layout.axis
-        periodic, nb = self.model.periodic, self.system.n_bonds
+        periodic, cell, nb = self.model.periodic, self.model.cell, self.system.n_bonds
 
         @ti.kernel
         def init_axis():
@@ -193,7 +195,7 @@ class Simulation:
                 i, j = ends(b)
                 box_v = [box[None][a] for a in ti.static(range(3))]
                 d = minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v,
-                                  periodic)
+                                  periodic, cell)
                 inv = 1.0 / ti.sqrt(dot(d, d))
                 for c in ti.static(range(3)):
                     hist[b, off + c] = d[c] * inv
