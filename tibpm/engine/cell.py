@@ -66,6 +66,17 @@ class DeformingCell(ForceTerm):
                                  "deformation must start from E(0) = 0")
         self.tables = any(m.has_table for m in self.rows.values())
 
+    def set_rows(self, rows: dict):
+        """A new E(t) (rows as in the constructor), from the next :meth:`Simulation.reset`
+        on; a table needs a cell built with one."""
+        new = DeformingCell(rows)
+        if new.tables and not self.tables:
+            raise ValueError("this cell was built without motion tables: pass a table row "
+                             "to the constructor")
+        self.rows = new.rows
+        for a in range(3):
+            self.store.write(a, self.rows.get(a, Motion()))
+
     # ------------------------------------------------------------- host side
     def gradient(self, t: float) -> np.ndarray:
         """E(t) (3, 3) on the host (the kernels evaluate the same profiles)."""

@@ -1,0 +1,297 @@
+"""Scene ``periodic_cell``: a bonded packing in a fully periodic cell under homogeneous
+deformation — the material's own micro–macro factors and G*(ω), with no plates.
+
+The cell H(t) = (I + E(t)) H0 deforms by a prescribed displacement gradient E(t) = ε₀ sin ωt · P
+(:class:`tibpm.engine.cell.DeformingCell`: minimum image in fractional coordinates, the image
+velocity across the boundary, particles carried affinely so no wave starts anywhere); the stress
+is the bond virial σ = (1/V) Σ f_i ⊗ d. The modes P:
+
+- simple shear, P = e_x e_yᵀ: σ_xy (symmetric part) / γ = C66, the shear factor;
+- volumetric, P = I: (tr σ/3)/(3ε) = K = Σ_{a,b ≤ 3} C_ab/9, the bulk factor;
+- uniaxial strain, P = e_z e_zᵀ: σ_zz/ε = C33, the uniaxial-strain factor, and the lateral
+  stress gives the Poisson ratio of uniaxial stress along a box axis, ν = C13/(C13 + C33) with
+  C13 the mean of σ_xx, σ_yy over ε (so the cubic lattice's is 0).
+
+``run.mode = "static"``: the three modes with an elastic bond of ``K_REF`` (the scene's [law] is
+not used), at ``run.static_omega``, giving the factors per unit law modulus
+(``shear_factor``, ``bulk_factor``, ``uniaxial_strain_factor``, ``poisson_ratio``) beside the
+static homogenisation oracle of the same packing (tibpm.analysis.bond_network, ``*_oracle``) and
+the coordination number. ``run.mode = "oscillatory"``: simple shear at each ``run.omega`` with
+the scene's law, G′ and G″ of the bulk material (``storage_modulus``, ``loss_modulus``) beside
+the law's G* and the oracle's C66 × G*_law (by the correspondence principle the same, to the
+cell's inertia).
+
+Inertia: the affine motion is imposed, so only the non-affine fluctuations (the lattice's
+particle rotations, a random packing's relaxation) carry inertia; the masses are scaled by S so
+that the cell's lowest eigenfrequency, √(λ_min |G*_law(ω)|/S) (λ_min of M⁻¹K per unit law modulus
+at the real density), sits at ``run.quasi_static_ratio`` × ω, which bounds the error by
+(ω/ω₁)² of the fluctuations' share. Relaxation transients are fitted out as the rheometer does
+(tibpm.analysis.oscillation.fit_moduli over whole periods after ``run.skip_periods``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..scene_spec import Scene, SceneError, Spec
+from . import common
+
+NAME = "periodic_cell"
+PERIODIC = (True, True, True)
+K_REF = 1.0e6   # Pa: the elastic bond of the static modes (the factors are per unit modulus)
+MODES = {"simple_shear": ((0, 1),), "volumetric": ((0, 0), (1, 1), (2, 2)),
+         "uniaxial_strain": ((2, 2),)}
+RUN_SCHEMA = {
+    "mode": Spec("str", "static factors or oscillatory shear", choices=("static", "oscillatory")),
+    "omega": Spec("floats", "angular frequencies of the oscillatory sweep", "rad/s", gt=0),
+    "static_omega": Spec("float", "frequency of the static modes' elastic runs", "rad/s", gt=0),
+    "strain_amplitude": Spec("float", "strain amplitude ε₀ of every mode", gt=0, le=0.1),
+    "periods": Spec("float", "simulated periods per run", gt=0),
+    "skip_periods": Spec("float", "start-up periods left out of the fit", ge=0),
+    "samples_per_period": Spec("int", "stress samples per period", ge=8),
+    "quasi_static_ratio": Spec("float", "target ω₁/ω of the mass scaling", gt=1),
+    "max_steps_per_period": Spec("int", "upper bound on steps per period", ge=16),
+}
+DEFAULTS = common.packaged_defaults(NAME)
+
+
+def check(scene: Scene):
+    common.check_packing(scene, PERIODIC)
+    common.check_time(scene)
+    common.refuse_gravity(scene, "the periodic cell has no gravity")
+    run = scene["run"]
+    if run["skip_periods"] + 1 > run["periods"] + 1e-9:
+        raise SceneError(f"run.periods = {run['periods']}: at least one whole period after "
+                         f"run.skip_periods = {run['skip_periods']}")
+
+
+def force_terms(scene: Scene) -> list[str]:
+    from ..engine.catalog import compiled_terms
+    from ..engine.cell import DeformingCell
+
+    f = common.bond_flags(scene)
+    return compiled_terms(common.make_law(scene), f["alpha"], f["tangential"], f["moments"],
+                          (), [DeformingCell({0: _sine((0, 1), 1.0, 1.0)})], PERIODIC)
+
+
+def build_cell_system(scene: Scene):
+    """The scene's packing, fully periodic, bonded."""
+    x, r, box = common.make_packing(scene, PERIODIC)
+    return common.make_system(scene, x, r, box, None, PERIODIC)
+
+
+def lowest_eigenvalue(system, flags) -> float:
+    """λ_min (1/(s²·Pa)) of M⁻¹K per unit law modulus, rigid translations (and floppy modes,
+    below 1e-9 of the largest) left out: the cell's lowest eigenfrequency is √(λ_min k)."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from ..analysis.bond_network import bond_operators
+
+    k = bond_operators(system, **flags).stiffness.tocsc()
+    m = np.repeat(np.stack([system.mass, system.inertia], 1), 3, axis=1).ravel()
+    mass = sp.diags(m).tocsc()
+    scale = float(np.max(k.diagonal() / m))
+    count = 24   # a lattice has floppy modes (gear-like rotations: 15 on a 4³ cubic cell)
+    while True:
+        if 2 * count >= k.shape[0]:
+            import scipy.linalg
+
+            vals = scipy.linalg.eigh(k.toarray(), np.diag(m), eigvals_only=True)
+        else:
+            vals = spla.eigsh(k, k=count, M=mass, sigma=-1e-6 * scale, which="LM",
+                              return_eigenvectors=False)
+        stiff = np.sort(vals[vals > 1e-9 * scale])
+        if len(stiff):
+            return float(stiff[0])
+        if 2 * count >= k.shape[0]:
+            raise SceneError("the bonded packing has no stiff mode: check bonds.lambda")
+        count *= 2
+
+
+def _sine(entry, amplitude, omega):
+    from ..engine import Motion
+
+    amp = [0.0, 0.0, 0.0]
+    amp[entry[1]] = amplitude
+    return Motion(amplitude=tuple(amp), omega=omega)
+
+
+class CellRun:
+    """One periodic packing and a law on Taichi; :meth:`measure` runs one mode at one ω."""
+
+    def __init__(self, scene: Scene, system, law):
+        from ..engine import DeformingCell, Simulation
+        from ..timestep import critical_time_step
+
+        self.scene, self.system, self.law = scene, system, law
+        self.flags = common.bond_flags(scene)
+        self.critical = lambda s: critical_time_step(s, law, **self.flags)
+        self.cell = DeformingCell({})
+        self.sim = Simulation(system, law, scene["time"]["safety_factor"]
+                              * self.critical(system), terms=[self.cell], **self.flags)
+        self.lambda_min = lowest_eigenvalue(system, self.flags)
+
+    def measure(self, mode: str, omega: float, modulus: float) -> dict:
+        """Mode ``mode`` (a key of MODES) as ε₀ sin ωt; modulus: |G*_law(ω)| (Pa, sets the
+        mass scaling). Returns the times (s), the virial stress (n, 3, 3) Pa and the run's
+        numbers."""
+        run, sim, system = self.scene["run"], self.sim, self.system
+        omega1 = run["quasi_static_ratio"] * omega
+        scale = self.lambda_min * modulus / omega1 ** 2
+        scaled = system.scale_density(scale)
+        dt_crit = self.critical(scaled)
+        period = 2 * math.pi / omega
+        spp = run["samples_per_period"]
+        dt = self.scene["time"]["safety_factor"] * dt_crit
+        steps_per_period = max(spp, int(math.ceil(period / dt / spp)) * spp)
+        if steps_per_period > run["max_steps_per_period"]:
+            raise SceneError(
+                f"run.max_steps_per_period = {run['max_steps_per_period']}: ω = {omega} rad/s "
+                f"needs {steps_per_period} steps per period at the quasi-static mass scaling")
+        sim.set_masses(scaled.mass, scaled.inertia)
+        sim.set_dt(period / steps_per_period)
+        self.cell.set_rows({a: _sine((a, b), run["strain_amplitude"], omega)
+                            for a, b in MODES[mode]})
+        sim.reset()
+        every = steps_per_period // spp
+        times, stress = [], []
+
+        def sample(s):
+            times.append(s.time)
+            stress.append(self.cell.stress(s))
+
+        n = int(round(run["periods"] * spp)) * every
+        sim.run(n, every, sample, dt_estimate=dt_crit)
+        return {"time": np.array(times), "stress": np.array(stress), "mass_scaling": scale,
+                "time_step": sim.dt, "steps": n, "omega1": omega1}
+
+
+def fit_amplitude(result, omega, run, taus=()) -> tuple:
+    """(G′, G″, residual) of each stress combination: a dict name -> (n,) series in, the fit
+    per unit strain amplitude out (tibpm.analysis.oscillation.fit_moduli)."""
+    from ..analysis.oscillation import fit_moduli
+    from .rheometer import fit_window
+
+    return lambda series: fit_moduli(result["time"], series, omega, run["strain_amplitude"],
+                                     taus, window=fit_window(omega, run))
+
+
+def static_factors(cell_run: CellRun, omega: float) -> dict:
+    """The four factors per unit law modulus from the three modes' elastic runs."""
+    run = cell_run.scene["run"]
+    out = {}
+    for mode in MODES:
+        res = cell_run.measure(mode, omega, K_REF)
+        fit = fit_amplitude(res, omega, run)
+        s = res["stress"] / K_REF
+        if mode == "simple_shear":
+            out["shear_factor"] = fit(0.5 * (s[:, 0, 1] + s[:, 1, 0]))[0]
+        elif mode == "volumetric":
+            out["bulk_factor"] = fit(np.trace(s, axis1=1, axis2=2) / 3)[0] / 3
+        else:
+            axial = fit(s[:, 2, 2])[0]
+            lateral = fit(0.5 * (s[:, 0, 0] + s[:, 1, 1]))[0]
+            out["uniaxial_strain_factor"] = axial
+            out["poisson_ratio"] = lateral / (lateral + axial)
+        out[f"{mode}_steps"] = res["steps"]
+    return out
+
+
+def oracle_factors(system, flags) -> dict:
+    """The static homogenisation of the same packing, the components the cell measures."""
+    from ..analysis.bond_network import homogenise
+
+    c = homogenise(system, **flags)
+    lateral = 0.5 * (c[0, 2] + c[1, 2])
+    return {"shear_factor": float(c[5, 5]), "bulk_factor": float(c[:3, :3].sum() / 9),
+            "uniaxial_strain_factor": float(c[2, 2]),
+            "poisson_ratio": float(lateral / (lateral + c[2, 2]))}
+
+
+LONG_NAMES = {
+    "shear_factor": "simple-shear factor C66 = σ_xy/(k γ) per unit law modulus",
+    "bulk_factor": "bulk factor K = (tr σ/3)/(3 ε k) per unit law modulus",
+    "uniaxial_strain_factor": "uniaxial-strain factor C33 = σ_zz/(k ε) per unit law modulus",
+    "poisson_ratio": "Poisson ratio C13/(C13 + C33) of uniaxial stress along a box axis"}
+
+
+def run(scene: Scene, out_dir, progress: bool = True, echo=print):
+    """Run the scene's mode; write ``OUT/NAME.nc``; return its path (a partial record is kept
+    when the run stops early)."""
+    import xarray as xr
+
+    from ..laws import make_law
+    from ..record import KeptRecord, provenance, record_path, variable
+
+    t_start = time.perf_counter()
+    run_cfg = scene["run"]
+    system = build_cell_system(scene)
+    flags = common.bond_flags(scene)
+    oracle = oracle_factors(system, flags)
+    coordination = float(np.mean(system.coordination()))
+    static = run_cfg["mode"] == "static"
+    law = make_law("elastic", {"k": K_REF}) if static else common.make_law(scene)
+    omegas = np.asarray(run_cfg["omega"], float)
+    g_law = law.complex_modulus(omegas)
+    done: dict = {}
+    rows: list = []
+
+    def dataset(status):
+        data = {f"{k}_oracle": variable((), v, "1" if k != "poisson_ratio" else "1",
+                                        "static homogenisation oracle: " + LONG_NAMES[k])
+                for k, v in oracle.items()}
+        data["coordination_number"] = variable((), coordination, "1", "mean bonds per particle")
+        coords = {}
+        if static:
+            for k, v in done.items():
+                data[k] = variable((), v, "1", LONG_NAMES.get(k, k.replace("_", " ")))
+        elif rows:
+            n = len(rows)
+            coords["omega"] = variable("omega", omegas[:n], "rad/s", "angular frequency")
+            g_pred = oracle["shear_factor"] * g_law[:n]
+            gp = np.array([r["storage"] for r in rows])
+            gpp = np.array([r["loss"] for r in rows])
+            data.update({
+                "storage_modulus": variable("omega", gp, "Pa", "G′ of the periodic cell"),
+                "loss_modulus": variable("omega", gpp, "Pa", "G″ of the periodic cell"),
+                "storage_modulus_law": variable("omega", g_law[:n].real, "Pa", "law's G′"),
+                "loss_modulus_law": variable("omega", g_law[:n].imag, "Pa", "law's G″"),
+                "storage_modulus_predicted": variable("omega", g_pred.real, "Pa",
+                                                      "C66 (oracle) × law's G′"),
+                "loss_modulus_predicted": variable("omega", g_pred.imag, "Pa",
+                                                   "C66 (oracle) × law's G″"),
+                "relative_error": variable("omega", np.abs(gp + 1j * gpp - g_pred)
+                                           / np.abs(g_pred), "1",
+                                           "|G*_cell − C66 G*_law|/|C66 G*_law|"),
+                "fit_residual": variable("omega", [r["residual"] for r in rows], "1",
+                                         "rms fit residual / amplitude"),
+                "mass_scaling": variable("omega", [r["mass_scaling"] for r in rows], "1",
+                                         "mass scaling S"),
+                "time_step": variable("omega", [r["time_step"] for r in rows], "s", "Δt"),
+                "steps": variable("omega", [r["steps"] for r in rows], "1", "steps run")})
+        return xr.Dataset(data, coords=coords, attrs=provenance(
+            scene, law, time.perf_counter() - t_start, status=status,
+            particles=system.n_particles, bonds=system.n_bonds, mode=run_cfg["mode"]))
+
+    reporter = common.Progress(3 if static else len(omegas), progress)
+    with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
+        cell_run = CellRun(scene, system, law)
+        if static:
+            done.update(static_factors(cell_run, run_cfg["static_omega"]))
+            reporter.advance(3, ", ".join(f"{k} = {done[k]:.6g} (oracle {oracle[k]:.6g})"
+                                          for k in oracle))
+        else:
+            taus = law.relaxation_times()
+            for n, omega in enumerate(omegas):
+                res = cell_run.measure("simple_shear", float(omega), abs(g_law[n]))
+                shear = 0.5 * (res["stress"][:, 0, 1] + res["stress"][:, 1, 0])
+                gp, gpp, resid = fit_amplitude(res, float(omega), run_cfg, taus)(shear)
+                res.update(storage=gp, loss=gpp, residual=resid)
+                rows.append(res)
+                reporter.advance(1, f"ω = {omega:9.4g} rad/s: G′ = {gp:10.5g} Pa, "
+                                    f"G″ = {gpp:10.5g} Pa")
+    return kept.path
