@@ -4,12 +4,13 @@ converging to them with height.
     python benchmarks/bulk_factors_report.py            # writes results/bulk_factors.{md,png}
     python benchmarks/bulk_factors_report.py --quick    # smaller random samples (a check)
 
-Everything is the linear bond-network oracle of ``tibpm.analysis.bond_network`` (numpy/scipy,
+The tables are the linear bond-network oracle of ``tibpm.analysis.bond_network`` (numpy/scipy,
 no Taichi): the packings and bonds are those the scenes build (``tibpm.packing``,
 ``tibpm.system.build_system``), the bonds linearised as the engine moves them. Bulk: a fully
 periodic packing under each unit macroscopic strain, the particle displacements and rotations
 relaxed; slab: the rheometer's slab (periodic laterally, plate layers prescribed with their
-rotations held) under a unit plate displacement.
+rotations held) under a unit plate displacement. Beside the oracle: the Taichi engine's
+deforming periodic cell (scene ``periodic_cell``, static mode) on the same packings.
 """
 
 from __future__ import annotations
@@ -91,6 +92,49 @@ def bulk_rows(random_n, seeds, log):
     return rows
 
 
+CELL_CASES = (("cubic", 4, CUBIC_PHI, 1.05, 1.0), ("cubic", 4, CUBIC_PHI, 1.05, 0.3),
+              ("fcc", 3, 0.74, 1.05, 1.0), ("fcc", 3, 0.74, 1.05, 0.3),
+              ("random", None, CUBIC_PHI, 1.2, 1.0), ("random", None, CUBIC_PHI, 1.2, 0.3))
+CELL_FACTORS = ("shear_factor", "bulk_factor", "uniaxial_strain_factor", "poisson_ratio")
+
+
+def cell_rows(random_n, log):
+    """The deforming periodic cell (scene periodic_cell, static mode, seed 0) beside the
+    static oracle of the same packing: (kind, φ, λ, α, particles, coordination, record)."""
+    import tempfile
+
+    import xarray as xr
+
+    from tibpm.runtime import init_taichi
+    from tibpm.scene import validate_scene
+    from tibpm.scenes import common
+    from tibpm.scenes import periodic_cell as pc
+
+    init_taichi(arch="cpu", precision="f64")
+    rows = []
+    for kind, n, phi, lam, alpha in CELL_CASES:
+        t0 = time.perf_counter()
+        data = common.packaged_defaults(pc.NAME)
+        if kind == "random":
+            edge = random_n * 2 * RADIUS * (CUBIC_PHI / phi) ** (1 / 3)
+            data["packing"] = {"kind": "random", "box": [edge] * 3, "solid_fraction": phi,
+                               "radius": RADIUS, "seed": 0}
+        else:
+            data["packing"] = {"kind": kind, "cells": [n] * 3, "radius": RADIUS}
+        data["bonds"].update({"lambda": lam, "alpha": alpha})
+        scene = validate_scene({"scene": pc.NAME, **data})
+        with tempfile.TemporaryDirectory() as tmp:
+            with xr.open_dataset(pc.run(scene, tmp, progress=False)) as ds:
+                ds = ds.load()
+        rows.append((kind, phi, lam, alpha, int(ds.attrs["particles"]),
+                     float(ds.coordination_number), ds))
+        log(f"cell {kind} α={alpha}: " + ", ".join(f"{k} {float(ds[k]):.5f}/"
+                                                  f"{float(ds[k + '_oracle']):.5f}"
+                                                  for k in CELL_FACTORS)
+            + f" ({time.perf_counter() - t0:.1f} s)")
+    return rows
+
+
 def cubic_slab_rows(layers, alpha=1.0):
     from tibpm.analysis.micro_macro import cubic_bulk_factors, cubic_slab_beta
     from tibpm.packing import cubic_lattice
@@ -132,7 +176,7 @@ def fit_rate(n, excess):
                              1)[0])
 
 
-def write(out, bulk, cubic, rand, rand_cfg, quick, wall):
+def write(out, bulk, cubic, rand, rand_cfg, quick, wall, cells):
     from tibpm.analysis.micro_macro import slab_calibration_error
 
     fmt = lambda m, s, k: f"{m[k]:.4f}" + (f" ± {s[k]:.4f}" if s is not None else "")
@@ -167,6 +211,33 @@ def write(out, bulk, cubic, rand, rand_cfg, quick, wall):
               "an isotropic spring and fcc's response is affine (ν = 0). The random packings' "
               f"Poisson ratio stays below 0.25 (largest here {nu_max:.3f}), the pair-bond cap "
               "of physics.md.", ""]
+    # ---- the dynamic cell
+    lines += ["## The deforming periodic cell beside the oracle", "",
+              "Scene `periodic_cell` (static mode, `tibpm.engine.cell.DeformingCell`): the "
+              "Taichi engine's bonds in a fully periodic cell H = (I + E(t))H0 under ε₀ sin ωt "
+              "(ε₀ = 1e-4, elastic bond, masses scaled so that the cell's lowest eigenfrequency "
+              "is 30 ω, 2 periods fitted), stress by the bond virial; simple shear xy gives "
+              "C66, volumetric strain K, uniaxial strain zz C33 and ν = C13/(C13 + C33). Each "
+              "cell: the dynamic value / the static oracle of the same packing (its C66, "
+              "ΣC_ab/9, C33, C13/(C13 + C33); one seed, so the random rows differ from the "
+              "seed means above by the seed scatter).", "",
+              "| packing | φ | λ | α | particles | coordination | shear C66 | bulk K | "
+              "uniaxial strain C33 | Poisson ν | largest relative deviation |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
+    worst = 0.0
+    for kind, phi, lam, alpha, n_p, coord, ds in cells:
+        dev = max(abs(float(ds[k]) / float(ds[k + "_oracle"]) - 1)
+                  for k in CELL_FACTORS[:3])
+        dnu = abs(float(ds.poisson_ratio) - float(ds.poisson_ratio_oracle))
+        worst = max(worst, dev)
+        vals = " | ".join(f"{float(ds[k]):.5f} / {float(ds[k + '_oracle']):.5f}"
+                          for k in CELL_FACTORS)
+        lines.append(f"| {kind} | {phi:.3f} | {lam:g} | {alpha:g} | {n_p} | {coord:.4f} | "
+                     f"{vals} | {dev:.1e} (ν: {dnu:.1e} absolute) |")
+    lines += ["", f"The dynamic cell reproduces the static oracle to {worst:.1e} at worst in "
+              "the three moduli (the non-affine fluctuations' inertia at ω₁/ω = 30 and the "
+              "finite strain amplitude), and the cubic lattice's closed forms C66 = α/2, "
+              "C33 = 1, K = 1/3, ν = 0.", ""]
     # ---- slab convergence
     ns = [r[0] for r in cubic]
     exc = [r[2] / r[3] - 1 for r in cubic]
@@ -260,8 +331,9 @@ def main(argv=None):
                      and r[3] == alpha)[5][[2, 5]]          # shear C44, uniaxial strain M
     heights = [4, 6, 8, 12] if args.quick else [4, 6, 8, 12, 16, 24]
     rand = random_slab_rows(heights, lateral, phi, lam, seeds, alpha, rand_bulk, log)
+    cells = cell_rows(random_n, log)
     write(out, bulk, cubic, rand, (phi, lam, lateral, seeds, alpha), args.quick,
-          time.perf_counter() - t0)
+          time.perf_counter() - t0, cells)
     plot(out, cubic, rand)
     log(f"wrote {out / 'bulk_factors.md'} and {out / 'bulk_factors.png'}")
     return 0
