@@ -49,6 +49,11 @@ COMMON_SCHEMA: dict[str, dict[str, Spec]] = {
         "name": Spec("str", "bond law (a name registered in tibpm.laws)"),
         "file": Spec("str", "TOML parameter file with law and [params] (overrides the keys here)"),
         "integrator": Spec("str", "law update", choices=("auto",) + INTEGRATORS),
+        "moduli": Spec("str", "the law's values are the bond law's (bond) or the material's "
+                              "(material: divided by law.factor)", choices=("bond", "material")),
+        "factor": Spec("str", "micro-macro factor for moduli = material: bulk (the packing's "
+                              "own, default) or slab (its rheometer slab β)",
+                       choices=("bulk", "slab", "none")),
     },
     "time": {
         "safety_factor": Spec("float", "Δt = safety_factor × critical estimate", gt=0),
@@ -58,7 +63,7 @@ COMMON_SCHEMA: dict[str, dict[str, Spec]] = {
                   length=3),
     },
 }
-LAW_META_KEYS = ("name", "file", "integrator")
+LAW_META_KEYS = ("name", "file", "integrator", "moduli", "factor")
 
 
 # ----------------------------------------------------------------------------- lookup

@@ -8,6 +8,12 @@ The fitters: generalized Maxwell and Burgers by variable projection on Maxwell a
 (:mod:`tibpm.analysis.fit_arms`); every other registered law by the generic least-squares fit of
 its closed-form G* (:mod:`tibpm.analysis.fit_generic`). Their result and shared basics:
 :mod:`tibpm.analysis.fit_common`.
+
+The written bond law is the fitted material law / β; by default β is the bulk shear factor of
+the packaged rheometer's packing made fully periodic (``--factor bulk``, ``--factor-scene``),
+the material's own factor, so the parameters transfer to any geometry (results/transfer.md);
+``--factor slab`` (or ``--beta-from RECORD``) takes the slab's β with its plates' boundary layer
+(−10 % in the bulk for the default 6-layer slab), ``--factor none`` β = 1.
 """
 
 from __future__ import annotations
@@ -238,10 +244,20 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--ranges", metavar="LIST",
                    help="also fit these sub-ranges [rad/s], e.g. '0.6-1.9,2.7-8.1'")
     b = p.add_mutually_exclusive_group()
+    b.add_argument("--factor", choices=("bulk", "slab", "none"),
+                   help="micro-macro factor beta of the bond law = fitted law / beta "
+                        "(default bulk: the shear factor of --factor-scene's packing made "
+                        "fully periodic, which transfers to any geometry; slab: that "
+                        "packing's rheometer slab beta, plates' boundary layer included; "
+                        "none: beta = 1)")
     b.add_argument("--beta", type=_positive_float, metavar="B",
                    help="micro-macro factor: the written bond law is the fitted law / B")
     b.add_argument("--beta-from", metavar="RECORD.nc",
-                   help="read beta as micro_macro_factor from a tibpm rheometer record")
+                   help="read beta as micro_macro_factor (the slab beta) from a tibpm "
+                        "rheometer record")
+    p.add_argument("--factor-scene", default="oscillatory_shear", metavar="SCENE",
+                   help="scene whose packing and bonds set --factor (default "
+                        "oscillatory_shear, the packaged rheometer: cubic, alpha = 1)")
     p.add_argument("--out", metavar="PARAMS.toml",
                    help="write the bond-law parameter file (with sub-ranges also "
                         "STEM_range<i>.toml per range)")
@@ -370,14 +386,26 @@ def _range_path(out: str, i: int) -> str:
     return f"{stem}_range{i}{ext or '.toml'}"
 
 
+def _scene_factor(kind: str, scene_name: str) -> tuple[float, str]:
+    """The micro-macro factor ``kind`` of a scene's packing (tibpm.analysis.transfer)."""
+    from tibpm.analysis.transfer import calibration_factor
+    from tibpm.scene import SceneError, load_scene
+
+    try:
+        return calibration_factor(kind, load_scene(scene_name))
+    except SceneError as exc:
+        raise CalibrationError(f"--factor-scene {scene_name}: {exc}") from None
+
+
 def _write(path: str, res: FitResult, beta: float, source: str, argv: Sequence[str],
-           label: str | None = None) -> None:
+           label: str | None = None, beta_kind: str = "given") -> None:
     from tibpm.paramfile import write_params
 
     bond = scale_params(res.law, res.params, beta)
     meta = {
         "source": os.path.abspath(source),
         "beta": beta,
+        "beta_kind": beta_kind,
         "beta_note": ("bond-law parameters = fitted material law / beta" if beta != 1.0 else
                       "beta = 1: no micro-macro factor given, parameters are the fitted material law"),
         "omega_min": res.omega_range[0],
@@ -416,11 +444,13 @@ def _run(args, argv: Sequence[str]) -> int:
     if not np.any(sel):
         raise CalibrationError(f"{args.data}: no data point within the omega limits")
     w, gp, gpp = w[sel], gp[sel], gpp[sel]
-    beta = 1.0
     if args.beta is not None:
-        beta = args.beta
+        beta, beta_kind = args.beta, "given (--beta)"
     elif args.beta_from is not None:
         beta = read_micro_macro_factor(args.beta_from)
+        beta_kind = f"slab beta of record {args.beta_from} (--beta-from)"
+    else:
+        beta, beta_kind = _scene_factor(args.factor or "bulk", args.factor_scene)
     kwargs: dict[str, Any] = {  # each fitter takes those it knows (_fit)
         "arms": "auto" if args.arms is None else args.arms, "fit_k_e": not args.no_k_e,
         "max_arms": args.max_arms, "auto_rtol": args.auto_rtol,
@@ -446,11 +476,11 @@ def _run(args, argv: Sequence[str]) -> int:
         subs = [(f"{r.omega_range[0]:.4g}-{r.omega_range[1]:.4g}", r) for r in res]
     written = []
     if args.out:
-        _write(args.out, full, beta, args.data, argv)
+        _write(args.out, full, beta, args.data, argv, beta_kind=beta_kind)
         written.append(args.out)
         for i, (label, r) in enumerate(subs, 1):
             pth = _range_path(args.out, i)
-            _write(pth, r, beta, args.data, argv, label=label)
+            _write(pth, r, beta, args.data, argv, label=label, beta_kind=beta_kind)
             written.append(pth)
     if args.plot:
         _plot(args.plot, full, subs, f"{os.path.basename(args.data)}: {args.law}, "
@@ -459,6 +489,7 @@ def _run(args, argv: Sequence[str]) -> int:
         d = full.to_dict()
         d["source"] = args.data
         d["beta"] = beta
+        d["beta_kind"] = beta_kind
         d["bond_params"] = scale_params(full.law, full.params, beta)
         if subs:
             d["ranges"] = []
@@ -477,10 +508,10 @@ def _run(args, argv: Sequence[str]) -> int:
         lines.extend(_range_table([(f"all {full.omega_range[0]:.4g}-{full.omega_range[1]:.4g}",
                                     full)] + subs))
     if data.micro_macro_factor is not None and args.beta is None and args.beta_from is None:
-        lines.append(f"note: {args.data} holds micro_macro_factor = {data.micro_macro_factor:g}; "
-                     f"pass --beta-from {args.data} to write bond-law parameters")
+        lines.append(f"note: {args.data} holds micro_macro_factor = {data.micro_macro_factor:g} "
+                     f"(its slab beta); pass --beta-from {args.data} to use it instead")
     if beta != 1.0:
-        lines.append(f"bond law = fitted law / beta, beta = {beta:g}")
+        lines.append(f"bond law = fitted law / beta, beta = {beta:g} ({beta_kind})")
     for pth in written:
         lines.append(f"wrote {pth}")
     if args.plot:

@@ -89,9 +89,24 @@ def make_system(scene: Scene, position, radius, box, group=None,
 
 
 def make_law(scene: Scene):
+    """The scene's bond law; with ``law.moduli = "material"`` its values are the material's,
+    divided by ``law.factor`` of the scene's packing (default the bulk factor:
+    :func:`tibpm.analysis.transfer.calibration_factor`)."""
     from ..laws import make_law as _make_law
 
-    return _make_law(scene.law_name, scene.law_params, scene["law"].get("integrator", "auto"))
+    return _make_law(scene.law_name, bond_law_params(scene),
+                     scene["law"].get("integrator", "auto"))
+
+
+def bond_law_params(scene: Scene) -> dict:
+    """The bond law's parameters (Pa, Pa·s) of the scene (see :func:`make_law`)."""
+    law = scene["law"]
+    if law.get("moduli", "bond") != "material":
+        return scene.law_params
+    from ..analysis.transfer import bond_params, calibration_factor
+
+    factor, _ = calibration_factor(law.get("factor", "bulk"), scene)
+    return bond_params(scene.law_name, scene.law_params, factor)
 
 
 def bond_flags(scene: Scene) -> dict:
