@@ -38,6 +38,7 @@ import numpy as np
 
 from ..scene_spec import Scene, SceneError, Spec
 from . import common
+from .oscillatory_shear import RUN_SCHEMA as OSCILLATION_SCHEMA
 
 NAME = "periodic_cell"
 PERIODIC = (True, True, True)
@@ -49,11 +50,8 @@ RUN_SCHEMA = {
     "omega": Spec("floats", "angular frequencies of the oscillatory sweep", "rad/s", gt=0),
     "static_omega": Spec("float", "frequency of the static modes' elastic runs", "rad/s", gt=0),
     "strain_amplitude": Spec("float", "strain amplitude ε₀ of every mode", gt=0, le=0.1),
-    "periods": Spec("float", "simulated periods per run", gt=0),
-    "skip_periods": Spec("float", "start-up periods left out of the fit", ge=0),
-    "samples_per_period": Spec("int", "stress samples per period", ge=8),
-    "quasi_static_ratio": Spec("float", "target ω₁/ω of the mass scaling", gt=1),
-    "max_steps_per_period": Spec("int", "upper bound on steps per period", ge=16),
+    **{key: OSCILLATION_SCHEMA[key] for key in ("periods", "skip_periods", "samples_per_period",
+                                                "quasi_static_ratio", "max_steps_per_period")},
 }
 DEFAULTS = common.packaged_defaults(NAME)
 
@@ -170,9 +168,10 @@ class CellRun:
                 "time_step": sim.dt, "steps": n, "omega1": omega1}
 
 
-def fit_amplitude(result, omega, run, taus=()) -> tuple:
-    """(G′, G″, residual) of each stress combination: a dict name -> (n,) series in, the fit
-    per unit strain amplitude out (tibpm.analysis.oscillation.fit_moduli)."""
+def fit_amplitude(result, omega, run, taus=()):
+    """A function: a stress series (n,) Pa of ``result``'s samples -> (in-phase, out-of-phase
+    part per unit strain amplitude, rms residual / amplitude) over the whole periods after
+    ``run.skip_periods`` (tibpm.analysis.oscillation.fit_moduli)."""
     from ..analysis.oscillation import fit_moduli
     from .rheometer import fit_window
 
