@@ -54,7 +54,9 @@ class Simulation:
         rotation = self.tangential or self.moments or any(t.needs_rotation for t in self.terms)
         self.layout = HistoryLayout.of(law.history_per_channel, self.tangential, self.moments)
         self.history_size = self.layout.size
-        pair_terms = [t for t in self.terms if t.pair_loop]
+        # a deforming cell's step beginning (the cell at t_new) runs before the other terms'
+        pair_terms = sorted((t for t in self.terms if t.pair_loop),
+                            key=lambda t: not getattr(t, "deforms_cell", False))
         choice = choose_paths(system, self.history_size, self._on_cpu, threads, tuning,
                               accumulate=accumulate, hist_layout=hist_layout,
                               serial_below=serial_below, pair_loop=bool(pair_terms))
@@ -133,8 +135,10 @@ class Simulation:
 
     def _build(self, pair_terms):
         system, state = self.system, self.particles
+        cells = [t for t in self.terms if getattr(t, "deforms_cell", False)]
         self.model = model = BondModel(self.law, self.layout, self.alpha, self.tangential,
-                                       self.moments, system.periodic)
+                                       self.moments, system.periodic,
+                                       cells[0] if cells else None)
         batch = int(self.tuning.batch) if self._on_cpu else 1  # GPU: a bond per thread
         if self.simd > 1:
             batch = self.simd
@@ -185,7 +189,7 @@ class Simulation:
 
         ends, hist, box, x = kit.access[0], self.hist, self.box, self.particles.x
         off, off_fr = self.layout.axis, self.layout.frame
-        periodic, nb = self.model.periodic, self.system.n_bonds
+        periodic, cell, nb = self.model.periodic, self.model.cell, self.system.n_bonds
 
         @ti.kernel
         def init_axis():
@@ -195,7 +199,7 @@ class Simulation:
                 i, j = ends(b)
                 box_v = [box[None][a] for a in ti.static(range(3))]
                 d = minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v,
-                                  periodic)
+                                  periodic, cell)
                 n = ti.Vector(d) / ti.sqrt(dot(d, d))
                 e = ti.Vector([0.0, 0.0, 1.0])
                 if abs(n[0]) <= abs(n[1]) and abs(n[0]) <= abs(n[2]):

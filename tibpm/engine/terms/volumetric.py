@@ -57,12 +57,14 @@ class Volumetric(ForceTerm):
 
     def _axis(self, sim):
         x, box, periodic, ends = sim.particles.x, sim.box, sim.model.periodic, self.ends
+        cell = sim.model.cell  # a deforming periodic cell's image, when there is one
 
         @ti.func
         def axis(b):
             i, j = ends[b][0], ends[b][1]
             box_v = [box[None][a] for a in ti.static(range(3))]
-            d = minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v, periodic)
+            d = minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v, periodic,
+                              cell)
             dist = ti.sqrt(dot(d, d))
             return i, j, ti.Vector(d), dist
 
