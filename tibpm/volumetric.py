@@ -9,6 +9,9 @@ e_b = |x_j − x_i| − L_b):
 
     weighted length   m_i = Σ_b L_b²                         (m²)
     dilatation        θ_i = (3/m_i) Σ_b L_b e_b = Σ_b c_ib e_b,   c_ib = 3 L_b/m_i   (1)
+                      (weights "lps"; weights "exact": c_i the least-norm solution of
+                      Σ_b c_ib L_b n_b n_bᵀ = I over i's bonds, so that θ_i = tr ε for every
+                      affine ε, where the bonds span the six strains; else LPS's)
     energy            U   = Σ_i ½ K V_i θ_i²                 (J)
 
 with K the bulk modulus of the term (Pa) and V_i the particle's share of the sample volume
@@ -55,16 +58,55 @@ def particle_volumes(system, sample_volume: float | None = None) -> np.ndarray:
     return vol * r3 / np.sum(r3)
 
 
-def neighbourhood(system, volumes: np.ndarray | None = None) -> Neighbourhood:
-    """The neighbourhoods of ``system``'s bonds (see the module text); a particle without bonds
-    gets m = 0 and no dilatation."""
+def neighbourhood(system, volumes: np.ndarray | None = None, weights: str = "lps") -> Neighbourhood:
+    """The neighbourhoods of ``system``'s bonds (see the module text; ``weights`` "lps" or
+    "exact"); a particle without bonds gets m = 0 and no dilatation."""
+    if weights not in ("lps", "exact"):
+        raise ValueError(f"volumetric weights = {weights!r}: expected 'lps' or 'exact'")
     n, i, j, L = system.n_particles, system.bond_i, system.bond_j, system.rest_length
     weight = np.bincount(i, L ** 2, n) + np.bincount(j, L ** 2, n)
     volume = particle_volumes(system) if volumes is None else np.asarray(volumes, float)
     if volume.shape != (n,) or not np.all(volume > 0):
         raise ValueError(f"volumetric: particle volumes must be {n} positive numbers (m³)")
     safe = np.where(weight > 0, weight, 1.0)
-    return Neighbourhood(weight, volume, 3.0 * L / safe[i], 3.0 * L / safe[j])
+    c_i, c_j = 3.0 * L / safe[i], 3.0 * L / safe[j]
+    if weights == "exact":
+        d = bond_vectors(system, system.position)
+        _exact_weights(n, i, j, L, d / np.linalg.norm(d, axis=1)[:, None], c_i, c_j)
+    return Neighbourhood(weight, volume, c_i, c_j)
+
+
+
+def _exact_weights(n, i, j, L, nvec, c_i, c_j) -> None:
+    """Overwrite c_i, c_j (B,) with the least-norm c solving Σ_b c_b L_b n_b n_bᵀ = I over each
+    particle's bonds, where those span the six strains (see the module text)."""
+    ends = np.concatenate([i, j])
+    slot_of = np.concatenate([np.arange(len(i)), np.arange(len(j))])
+    side = np.concatenate([np.zeros(len(i), int), np.ones(len(j), int)])
+    order = np.argsort(ends, kind="stable")
+    counts = np.bincount(ends, minlength=n)
+    z = int(counts.max(initial=0))
+    if z < 6:
+        return
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    rank = np.arange(len(ends)) - start[ends[order]]
+    a = np.zeros((n, 6, z))
+    b_sorted = slot_of[order]
+    nn = nvec[b_sorted]
+    voigt = np.stack([nn[:, 0] ** 2, nn[:, 1] ** 2, nn[:, 2] ** 2, 2 * nn[:, 1] * nn[:, 2],
+                      2 * nn[:, 0] * nn[:, 2], 2 * nn[:, 0] * nn[:, 1]], 1) * L[b_sorted, None]
+    a[ends[order], :, rank] = voigt
+    target = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+    sv = np.linalg.svd(a, compute_uv=False)
+    spans = (counts >= 6) & (sv[:, -1] > 1e-8 * sv[:, 0])
+    w = np.einsum("pzs,s->pz", np.linalg.pinv(a[spans]), target)
+    full = np.zeros((n, z))
+    full[spans] = w
+    keep = spans[ends[order]]
+    weights = full[ends[order], rank]
+    for s_val, arr in ((0, c_i), (1, c_j)):
+        sel = keep & (side[order] == s_val)
+        arr[b_sorted[sel]] = weights[sel]
 
 
 def bond_vectors(system, position: np.ndarray) -> np.ndarray:

@@ -69,13 +69,14 @@ def _bond_vectors(system) -> np.ndarray:
     return d
 
 
-def volumetric_operators(system, bulk_ratio: float, volumes=None) -> BondOperators:
+def volumetric_operators(system, bulk_ratio: float, volumes=None,
+                         weights: str = "lps") -> BondOperators:
     """K, G, H of the volumetric term (:mod:`tibpm.volumetric`) of bulk modulus
     ``bulk_ratio`` × k, per unit law modulus k: its energy Σ ½ K V_i θ_i² with the linearised
     dilatation θ_i = Σ_b c_ib n_b·(u_j − u_i + E d_b) (translations only)."""
     from .. import volumetric
 
-    nbh = volumetric.neighbourhood(system, volumes)
+    nbh = volumetric.neighbourhood(system, volumes, weights)
     i, j = system.bond_i, system.bond_j
     nb, npart = len(i), system.n_particles
     d = _bond_vectors(system)
@@ -99,10 +100,11 @@ def volumetric_operators(system, bulk_ratio: float, volumes=None) -> BondOperato
     return BondOperators(stiffness, coupling, affine, d)
 
 
-def _with_volumetric(ops: BondOperators, system, bulk_ratio: float) -> BondOperators:
+def _with_volumetric(ops: BondOperators, system, bulk_ratio: float,
+                     weights: str = "lps") -> BondOperators:
     if not bulk_ratio:
         return ops
-    vol = volumetric_operators(system, bulk_ratio)
+    vol = volumetric_operators(system, bulk_ratio, weights=weights)
     return BondOperators(ops.stiffness + vol.stiffness, ops.strain_coupling + vol.strain_coupling,
                          ops.affine + vol.affine, ops.branch)
 
@@ -194,7 +196,8 @@ def _solve_psd(k: sp.spmatrix, rhs: np.ndarray, rhs_scale: float = 0.0,
 
 
 def homogenise(system, alpha: float = 1.0, tangential: bool = True,
-               moments: bool = False, bulk_ratio: float = 0.0) -> np.ndarray:
+               moments: bool = False, bulk_ratio: float = 0.0,
+               volumetric_weights: str = "lps") -> np.ndarray:
     """Bulk elastic tensor per unit law modulus of a fully periodic ``system``: (6, 6) Voigt
     matrix C (dimensionless: Pa of stress per Pa of k per unit strain; shear columns for
     engineering strains 2ε_ab), from the energy minimised over the non-affine displacements and
@@ -205,7 +208,7 @@ def homogenise(system, alpha: float = 1.0, tangential: bool = True,
         raise ValueError(f"periodic = {list(system.periodic)}: homogenise needs a fully "
                          "periodic packing")
     ops = _with_volumetric(bond_operators(system, alpha, tangential, moments), system,
-                           bulk_ratio)
+                           bulk_ratio, volumetric_weights)
     t = np.zeros((9, 6))                                        # E (row-major) of unit Voigt strains
     for col, (a, b) in enumerate(VOIGT):
         if a == b:
@@ -242,10 +245,11 @@ class BulkFactors:
 
 
 def bulk_factors(system, alpha: float = 1.0, tangential: bool = True,
-                 moments: bool = False, bulk_ratio: float = 0.0) -> BulkFactors:
+                 moments: bool = False, bulk_ratio: float = 0.0,
+                 volumetric_weights: str = "lps") -> BulkFactors:
     """:class:`BulkFactors` of a fully periodic ``system`` (see :func:`homogenise`), with a
     volumetric term of bulk modulus ``bulk_ratio`` × k when given."""
-    c = homogenise(system, alpha, tangential, moments, bulk_ratio)
+    c = homogenise(system, alpha, tangential, moments, bulk_ratio, volumetric_weights)
     c11 = float(np.mean(np.diag(c)[:3]))
     c12 = float(np.mean([c[0, 1], c[0, 2], c[1, 2]]))
     c44 = float(np.mean(np.diag(c)[3:]))

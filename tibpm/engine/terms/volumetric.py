@@ -21,21 +21,22 @@ from .base import ForceTerm
 
 class Volumetric(ForceTerm):
     """bulk_modulus: K (Pa) of the term; volumes: each particle's volume share (N,) m³ (default:
-    the box volume in proportion to r³, :func:`tibpm.volumetric.particle_volumes`)."""
+    the box volume in proportion to r³, :func:`tibpm.volumetric.particle_volumes`); weights:
+    "lps" or "exact" (:func:`tibpm.volumetric.neighbourhood`)."""
 
     name = "volumetric"
     pair_loop = True
 
-    def __init__(self, bulk_modulus: float, volumes=None):
+    def __init__(self, bulk_modulus: float, volumes=None, weights: str = "lps"):
         k = float(bulk_modulus)
         if not (np.isfinite(k) and k >= 0):
             raise ValueError(f"volumetric bulk_modulus = {bulk_modulus!r}: expected a "
                              "non-negative number (Pa)")
-        self.bulk_modulus, self.volumes = k, volumes
+        self.bulk_modulus, self.volumes, self.weights = k, volumes, weights
 
     def allocate(self, sim):
         system = sim.system
-        self.nbh = geometry.neighbourhood(system, self.volumes)
+        self.nbh = geometry.neighbourhood(system, self.volumes, self.weights)
         n, nb = system.n_particles, max(1, system.n_bonds)
         self.theta = ti.field(ti.f64, n)
         self.volume = ti.field(ti.f64, n)
@@ -101,6 +102,28 @@ class Volumetric(ForceTerm):
                 f[j] -= force
 
         return pressure
+
+    def virial(self, sim) -> np.ndarray:
+        """Σ_b T_b n_b ⊗ d_b (3, 3) N·m over the bonds at the last force computation: the
+        term's share of the virial stress, (1/V) of it in Pa (V the cell's volume)."""
+        if not hasattr(self, "_virial_kernel"):
+            theta, bond, volume, k = self.theta, self.bond, self.volume, self.k
+            axis, nb = self._axis(sim), self.n_bonds
+            out = self._virial = ti.Matrix.field(3, 3, ti.f64, ())
+
+            @ti.kernel
+            def virial_kernel():
+                out[None] = ti.Matrix.zero(ti.f64, 3, 3)
+                for b in range(nb):
+                    i, j, d, dist = axis(b)
+                    if dist > 0.0:
+                        tension = k[None] * (volume[i] * theta[i] * bond[b][1]
+                                             + volume[j] * theta[j] * bond[b][2])
+                        out[None] += (tension / dist) * d.outer_product(d)
+
+            self._virial_kernel = virial_kernel
+        self._virial_kernel()
+        return self._virial.to_numpy()
 
     def stable_dt(self, sim) -> float:
         """The stable Δt of the bonds and this term together (one power iteration on both
