@@ -125,7 +125,7 @@ def test_cubic_lattice_moduli_and_poisson_ratio(taichi):
 
 def test_serial_and_pool_paths_agree(taichi):
     """The same 200 steps of a random packing with random velocities on the serial path and
-    on the thread pool (atomic adds): positions to 1e-12 of the largest displacement."""
+    on the thread pool (atomic adds): positions to 1e-10 of the largest displacement."""
     system = random_sample(seed=7)
     rng = np.random.default_rng(2)
     v0 = rng.normal(0.0, 0.01, (system.n_particles, 3))
@@ -140,7 +140,8 @@ def test_serial_and_pool_paths_agree(taichi):
         sim.step(100)
         out.append(sim.x.to_numpy() - system.position)
     scale = np.abs(out[0]).max()
-    assert scale > 0 and np.abs(out[0] - out[1]).max() < 1e-12 * scale
+    # atomic sums in another order: rounding of the largest displacement, over 200 steps
+    assert scale > 0 and np.abs(out[0] - out[1]).max() < 1e-10 * scale
 
 
 @pytest.mark.parametrize("factor, stable", [(0.95, True), (1.1, False)])

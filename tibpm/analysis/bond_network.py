@@ -29,7 +29,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["BondOperators", "bond_operators", "volumetric_operators", "homogenise", "BulkFactors", "bulk_factors",
+__all__ = ["BondOperators", "bond_operators", "volumetric_operators", "nodal_volume_operators",
+           "homogenise", "BulkFactors", "bulk_factors",
            "slab_response", "SlabResponse"]
 
 #: Voigt order of the symmetric strains and stresses: xx, yy, zz, yz, xz, xy
@@ -100,11 +101,30 @@ def volumetric_operators(system, bulk_ratio: float, volumes=None,
     return BondOperators(stiffness, coupling, affine, d)
 
 
+def nodal_volume_operators(system, bulk_ratio: float) -> BondOperators:
+    """K, G, H of the nodal-volume term (:mod:`tibpm.nodal_volume`) of bulk modulus
+    ``bulk_ratio`` × k, per unit law modulus k: energy Σ ½ K v0_i (J_i − 1)², J_i − 1 linear in
+    the translations and equal to tr E for an affine E at every node."""
+    from .. import nodal_volume
+
+    tets = nodal_volume.tetrahedra(system)
+    op3 = nodal_volume.dilatation_operator(system, tets).tocoo()
+    npart = system.n_particles
+    cols = 6 * (op3.col // 3) + op3.col % 3
+    t_op = sp.csr_matrix((op3.data, (op3.row, cols)), shape=(npart, 6 * npart))
+    affine_theta = np.tile(np.eye(3).ravel(), (npart, 1))
+    w = sp.diags(float(bulk_ratio) * tets.node_volume0)
+    return BondOperators((t_op.T @ w @ t_op).tocsr(), np.asarray(t_op.T @ (w @ affine_theta)),
+                         affine_theta.T @ (w @ affine_theta), _bond_vectors(system))
+
+
 def _with_volumetric(ops: BondOperators, system, bulk_ratio: float,
                      weights: str = "lps") -> BondOperators:
+    """``weights``: "lps" or "exact" (the bond-based term), "nodal" (the nodal-volume term)."""
     if not bulk_ratio:
         return ops
-    vol = volumetric_operators(system, bulk_ratio, weights=weights)
+    vol = (nodal_volume_operators(system, bulk_ratio) if weights == "nodal"
+           else volumetric_operators(system, bulk_ratio, weights=weights))
     return BondOperators(ops.stiffness + vol.stiffness, ops.strain_coupling + vol.strain_coupling,
                          ops.affine + vol.affine, ops.branch)
 

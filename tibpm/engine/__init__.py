@@ -17,11 +17,11 @@ from .cell import DeformingCell
 from .motion import GroupMotion, Motion
 from .simulation import Simulation
 from .contact_law import ContactMaterial
-from .terms import (TERMS, BondBreakage, Contacts, ForceTerm, Gravity, LocalDamping, Volumetric,
-                    Wall, Walls)
+from .terms import (TERMS, BondBreakage, Contacts, ForceTerm, Gravity, LocalDamping, NodalVolume,
+                    Volumetric, Wall, Walls)
 from .tuning import Tuning
 
 __all__ = ["Simulation", "DeformingCell", "Motion", "GroupMotion", "InstabilityError", "Tuning", "ForceTerm",
            "Gravity", "TERMS", "Contacts", "ContactMaterial",
            "Wall", "Walls", "LocalDamping",
-           "BondBreakage", "Volumetric"]
+           "BondBreakage", "Volumetric", "NodalVolume"]

@@ -6,12 +6,14 @@ from .breakage import BondBreakage
 from .contacts import Contacts
 from .damping import LocalDamping
 from .gravity import Gravity
+from .nodal_volume import NodalVolume
 from .prescribed import PrescribedMotion
 from .volumetric import Volumetric
 from .walls import Wall, Walls
 
 #: the terms a scene can list by name
 TERMS = {"gravity": Gravity, "contacts": Contacts, "walls": Walls,
-         "local_damping": LocalDamping, "bond_breakage": BondBreakage, "volumetric": Volumetric}
+         "local_damping": LocalDamping, "bond_breakage": BondBreakage, "volumetric": Volumetric,
+         "nodal_volume": NodalVolume}
 
-__all__ = ["BondBreakage", "Contacts", "ForceTerm", "Gravity", "LocalDamping", "PrescribedMotion", "TERMS", "Volumetric", "Wall", "Walls"]
+__all__ = ["BondBreakage", "Contacts", "ForceTerm", "Gravity", "LocalDamping", "NodalVolume", "PrescribedMotion", "TERMS", "Volumetric", "Wall", "Walls"]

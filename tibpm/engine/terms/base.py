@@ -78,3 +78,28 @@ class ForceTerm:
 
     def describe(self) -> str:
         return self.name
+
+
+def stable_dt_with(sim, term, restoring_of) -> float:
+    """The stable Δt (s) of the bonds and a term with a linear stiffness together, before any
+    safety factor: one power iteration over both (:func:`tibpm.timestep.critical_time_step`
+    with ``extra = restoring_of(system)``, the system with ``sim``'s present, maybe scaled,
+    masses), cached on ``term`` while the masses and the law stay."""
+    import dataclasses
+
+    import numpy as np
+
+    from ...timestep import critical_time_step
+
+    key = (float(np.sum(sim.mass)), float(np.sum(sim.inertia)), id(sim.law))
+    cached = getattr(term, "_stable_dt_cache", None)
+    if cached is not None and cached[0] == key:
+        return cached[1]
+    system = dataclasses.replace(sim.system, mass=np.asarray(sim.mass, float),
+                                 inertia=np.asarray(sim.inertia, float))
+    prescribed = tuple(sim.prescribed.motions) if sim.prescribed is not None else ()
+    dt = critical_time_step(system, sim.law, alpha=sim.alpha, tangential=sim.tangential,
+                            moments=sim.moments, prescribed_groups=prescribed,
+                            extra=restoring_of(system))
+    term._stable_dt_cache = (key, dt)
+    return dt

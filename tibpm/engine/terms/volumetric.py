@@ -16,7 +16,7 @@ import taichi as ti
 
 from ... import volumetric as geometry
 from ..kinematics import dot, minimum_image
-from .base import ForceTerm
+from .base import ForceTerm, stable_dt_with
 
 
 class Volumetric(ForceTerm):
@@ -127,23 +127,8 @@ class Volumetric(ForceTerm):
 
     def stable_dt(self, sim) -> float:
         """The stable Δt of the bonds and this term together (one power iteration on both
-        stiffnesses, :func:`tibpm.timestep.critical_time_step` with ``extra``), before any
-        safety factor. Mass-scaled masses count (``sim.mass``)."""
-        import dataclasses
-
-        from ...timestep import critical_time_step
-
-        key = (float(np.sum(sim.mass)), float(np.sum(sim.inertia)), id(sim.law))
-        if getattr(self, "_dt_cache", (None,))[0] == key:
-            return self._dt_cache[1]
-        system = dataclasses.replace(sim.system, mass=np.asarray(sim.mass, float),
-                                     inertia=np.asarray(sim.inertia, float))
-        extra = geometry.linear_restoring(system, self.nbh, self.bulk_modulus)
-        prescribed = tuple(sim.prescribed.motions) if sim.prescribed is not None else ()
-        dt = critical_time_step(system, sim.law, alpha=sim.alpha, tangential=sim.tangential,
-                                moments=sim.moments, prescribed_groups=prescribed, extra=extra)
-        self._dt_cache = (key, dt)
-        return dt
+        stiffnesses), before any safety factor; mass-scaled masses count."""
+        return stable_dt_with(sim, self, lambda system: geometry.linear_restoring(system, self.nbh, self.bulk_modulus))
 
     def record(self, sim) -> dict:
         return {"dilatation": (self.theta.to_numpy(), "1",
