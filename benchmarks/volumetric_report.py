@@ -1,7 +1,9 @@
-"""How far the volumetric term raises Poisson's ratio (issue 15): the static homogenisation
+"""How far the volumetric terms raise Poisson's ratio (issue 15): the static homogenisation
 (tibpm.analysis.bond_network with the term) of a periodic random packing and of the cubic
-lattice, for K/k from 0 to 1e4, with LPS's weights and the exact affine weights; then the K
-that reaches each target ν (0.1, 0.3, 0.45, 0.49), or how far it falls short.
+lattice, for K/k from 0 to 1e4: the bond-based dilatation with LPS's weights and with the
+exact affine weights (tibpm.volumetric), and the nodal volume of the tetrahedra
+(tibpm.nodal_volume); then the K that reaches each target ν (0.1, 0.3, 0.45, 0.49), or how far
+it falls short.
 
     python benchmarks/volumetric_report.py > results/volumetric.md
 """
@@ -22,6 +24,8 @@ from tibpm.system import build_system
 RATIOS = (0.0, 0.1, 1.0, 10.0, 100.0, 1e3, 1e4)
 TARGETS = (0.1, 0.3, 0.45, 0.49)
 ALPHA = 1.0
+#: "lps", "exact": the bond-based term (tibpm.volumetric); "nodal": the nodal-volume term
+WEIGHTS = ("lps", "exact", "nodal")
 
 
 def packings():
@@ -53,7 +57,7 @@ def main() -> int:
         print("| K/k | weights | G/k (C44..C66) | K_bulk/k | ν |")
         print("|---:|---|---:|---:|---:|")
         top = {}
-        for weights in ("lps", "exact"):
+        for weights in WEIGHTS:
             for r in RATIOS:
                 b = bulk_factors(system, ALPHA, True, True, bulk_ratio=r, volumetric_weights=weights)
                 top[weights] = b.poisson_ratio
@@ -63,7 +67,7 @@ def main() -> int:
         print("| target ν | weights | K/k | ν reached | G/k |")
         print("|---:|---|---:|---:|---:|")
         for nu in TARGETS:
-            for weights in ("lps", "exact"):
+            for weights in WEIGHTS:
                 if nu > top[weights]:
                     print(f"| {nu:g} | {weights} | not reached | {top[weights]:.4f} at K = "
                           f"{RATIOS[-1]:g} k | |")
@@ -75,20 +79,22 @@ def main() -> int:
                 rows.append((name, nu, weights, t.bulk_ratio))
         print()
     print("## What it shows\n")
-    if shortfalls:
-        worst = max(shortfalls, key=lambda s: s[1] - s[3])
-        print("On the cubic lattice every neighbourhood is isotropic and the term adds exactly "
-              "K to C11 and C12 (ν = K/(k + 2K) → ½). On the random packing a particle-level "
-              "dilatation built from its own bonds does not conserve volume: a non-affine "
-              "displacement can zero every θ_i while the cell's volume changes, so the bulk "
-              "modulus the term adds saturates as K grows, and ν stalls below ½: "
-              + ", ".join(f"{s[2]} weights reach ν = {s[3]:.3f}" for s in shortfalls
-                          if s[0] == worst[0] and s[1] == worst[1])
-              + f" at K = {RATIOS[-1]:g} k, short of the target {worst[1]:g}. The exact affine "
-              "weights take shear out of θ (the affine shear modulus no longer grows with K) "
-              "but not the non-affine relaxation. A dilatation that sums to the cell's volume "
-              "change for every displacement field (tetrahedra of the particle centres, "
-              "averaged to the nodes) is the way past it; not built yet.\n")
+    reached = {w: max((s for s in rows if s[0].startswith("random") and s[2] == w),
+                      key=lambda s: s[1], default=None) for w in WEIGHTS}
+    stalls = {s[2]: s[3] for s in shortfalls if s[0].startswith("random")}
+    print("On the cubic lattice every neighbourhood is isotropic and each term adds exactly "
+          "K to C11 and C12 (ν = K/(k + 2K) → ½). On the random packing a particle dilatation "
+          "built from its own bonds (LPS's weights, or the exact affine ones) does not add up to "
+          "the cell's volume change for a non-affine displacement: the particles relax it, the "
+          "bulk modulus the term adds saturates as K grows, and ν stalls below ½ ("
+          + ", ".join(f"{w} weights: ν = {v:.3f} at K = {RATIOS[-1]:g} k" for w, v in
+                      sorted(stalls.items()))
+          + "). The nodal volume of the tetrahedra sums to the cell's volume for every "
+          "displacement field, so it adds K to the bulk modulus whatever the particles do and "
+          + (f"reaches ν = {reached['nodal'][1]:g} at K = {reached['nodal'][3]:.4g} k"
+             if reached["nodal"] else "reaches no target")
+          + ", its shear factor within a few per cent of the bonds' own. The scenes take the "
+          "nodal-volume term (`[volumetric] kind = \"nodal\"`, the default).\n")
     print(f"(report time {time.perf_counter() - t0:.0f} s)")
     return 0
 

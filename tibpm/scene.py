@@ -62,6 +62,15 @@ COMMON_SCHEMA: dict[str, dict[str, Spec]] = {
         "g": Spec("floats", "gravitational acceleration; absent: no gravity", "m/s²",
                   length=3),
     },
+    "volumetric": {  # absent: no volumetric term; tibpm/scenes/common.py::volumetric_term
+        "kind": Spec("str", "nodal (the tetrahedra's node volumes) or bonds (LPS dilatation)",
+                     choices=("nodal", "bonds")),
+        "poisson_ratio": Spec("float", "target Poisson ratio; K follows from the packing",
+                              ge=0, lt=0.5),
+        "bulk_modulus": Spec("float", "the term's bulk modulus K", "Pa", ge=0),
+        "weights": Spec("str", "kind = bonds: the dilatation's weights",
+                        choices=("lps", "exact")),
+    },
 }
 LAW_META_KEYS = ("name", "file", "integrator", "moduli", "factor")
 

@@ -141,6 +141,43 @@ def refuse_gravity(scene: Scene, why: str):
         raise SceneError(f"[gravity] g = {scene['gravity']['g']}: {why}")
 
 
+def refuse_volumetric(scene: Scene, why: str):
+    """Stop a runner that cannot take the volumetric term, naming the section."""
+    if scene.sections.get("volumetric"):
+        raise SceneError(f"[volumetric] {scene['volumetric']}: {why}")
+
+
+def volumetric_term(scene: Scene, system, law_modulus: float, flags: dict):
+    """The scene's volumetric force term and what it was made from, or (None, {}): [volumetric]
+    with ``bulk_modulus`` (Pa) as given, or ``poisson_ratio`` (K = r × ``law_modulus``, r
+    from the static homogenisation of ``system`` with the term, :mod:`tibpm.analysis.
+    volumetric_targets`); ``kind`` nodal (default) or bonds."""
+    vol = scene.sections.get("volumetric", {})
+    if not vol:
+        return None, {}
+    from ..engine import NodalVolume, Volumetric
+
+    kind, weights = vol.get("kind", "nodal"), vol.get("weights", "lps")
+    given = [k for k in ("poisson_ratio", "bulk_modulus") if k in vol]
+    if len(given) != 1:
+        raise SceneError(f"[volumetric] {vol}: give one of poisson_ratio or bulk_modulus")
+    info = {"volumetric_kind": kind if kind == "nodal" else f"bonds ({weights} weights)"}
+    if "bulk_modulus" in vol:
+        k_term = float(vol["bulk_modulus"])
+    else:
+        from ..analysis.volumetric_targets import bulk_ratio_for_poisson
+
+        target = bulk_ratio_for_poisson(system, vol["poisson_ratio"], flags["alpha"],
+                                        flags["tangential"], flags["moments"],
+                                        weights="nodal" if kind == "nodal" else weights)
+        k_term = target.bulk_ratio * float(law_modulus)
+        info.update(poisson_ratio_target=float(vol["poisson_ratio"]),
+                    bulk_ratio=target.bulk_ratio)
+    info["volumetric_bulk_modulus"] = k_term
+    term = NodalVolume(k_term) if kind == "nodal" else Volumetric(k_term, weights=weights)
+    return term, info
+
+
 class Progress:
     """One line per stage with elapsed time and an estimate of what is left (to stderr)."""
 

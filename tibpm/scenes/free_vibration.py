@@ -26,6 +26,7 @@ DEFAULTS = common.packaged_defaults(NAME)
 def check(scene: Scene):
     common.check_packing(scene)
     common.check_time(scene)
+    common.refuse_volumetric(scene, "free_vibration takes no volumetric term (yet)")
 
 
 def force_terms(scene: Scene) -> list[str]:

@@ -70,6 +70,8 @@ DEFAULTS = common.packaged_defaults(NAME)
 def check(scene: Scene):
     common.check_packing(scene, (True, True, False))
     common.check_time(scene)
+    common.refuse_volumetric(scene, "the rheometer takes no volumetric term yet (its sweep path "
+                                    "has no room for a pair loop); periodic_cell does")
     common.refuse_gravity(scene, "the rheometer runs without gravity (its mass scaling "
                                  "changes with ω, and the plates hold the sample)")
     run = scene["run"]

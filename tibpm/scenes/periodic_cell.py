@@ -61,6 +61,11 @@ def check(scene: Scene):
     common.check_time(scene)
     common.refuse_gravity(scene, "the periodic cell has no gravity")
     run = scene["run"]
+    vol = scene.sections.get("volumetric", {})
+    if run["mode"] != "static" and "poisson_ratio" in vol:
+        raise SceneError(f"volumetric.poisson_ratio = {vol['poisson_ratio']}: a target ν needs "
+                         "the elastic reference of run.mode = \"static\"; give "
+                         "volumetric.bulk_modulus (Pa) for the oscillatory mode")
     if run["skip_periods"] + 1 > run["periods"] + 1e-9:
         raise SceneError(f"run.periods = {run['periods']}: at least one whole period after "
                          f"run.skip_periods = {run['skip_periods']}")
@@ -71,8 +76,11 @@ def force_terms(scene: Scene) -> list[str]:
     from ..engine.cell import DeformingCell
 
     f = common.bond_flags(scene)
+    terms = [DeformingCell({0: _sine((0, 1), 1.0, 1.0)})]
+    if scene.sections.get("volumetric"):
+        terms.append(common.volumetric_term(scene, build_cell_system(scene), K_REF, f)[0])
     return compiled_terms(common.make_law(scene), f["alpha"], f["tangential"], f["moments"],
-                          (), [DeformingCell({0: _sine((0, 1), 1.0, 1.0)})], PERIODIC)
+                          (), terms, PERIODIC)
 
 
 def build_cell_system(scene: Scene):
@@ -121,17 +129,25 @@ def _sine(entry, amplitude, omega):
 class CellRun:
     """One periodic packing and a law on Taichi; :meth:`measure` runs one mode at one ω."""
 
-    def __init__(self, scene: Scene, system, law):
+    def __init__(self, scene: Scene, system, law, volumetric=None):
         from ..engine import DeformingCell, Simulation
         from ..timestep import critical_time_step
 
         self.scene, self.system, self.law = scene, system, law
         self.flags = common.bond_flags(scene)
         self.critical = lambda s: critical_time_step(s, law, **self.flags)
-        self.cell = DeformingCell({})
+        self.cell, self.volumetric = DeformingCell({}), volumetric
+        extra = [volumetric] if volumetric is not None else []
         self.sim = Simulation(system, law, scene["time"]["safety_factor"]
-                              * self.critical(system), terms=[self.cell], **self.flags)
+                              * self.critical(system), terms=[self.cell] + extra, **self.flags)
         self.lambda_min = lowest_eigenvalue(system, self.flags)
+
+    def stress(self, sim) -> np.ndarray:
+        """The cell's virial stress (3, 3) Pa: the bonds' and the volumetric term's."""
+        out = self.cell.stress(sim)
+        if self.volumetric is not None:
+            out = out + self.volumetric.virial(sim) / abs(np.linalg.det(self.cell.matrix()))
+        return out
 
     def measure(self, mode: str, omega: float, modulus: float) -> dict:
         """Mode ``mode`` (a key of MODES) as ε₀ sin ωt; modulus: |G*_law(ω)| (Pa, sets the
@@ -141,7 +157,8 @@ class CellRun:
         omega1 = run["quasi_static_ratio"] * omega
         scale = self.lambda_min * modulus / omega1 ** 2
         scaled = system.scale_density(scale)
-        dt_crit = self.critical(scaled)
+        sim.set_masses(scaled.mass, scaled.inertia)
+        dt_crit = min(self.critical(scaled), sim.term_stable_dt())
         period = 2 * math.pi / omega
         spp = run["samples_per_period"]
         dt = self.scene["time"]["safety_factor"] * dt_crit
@@ -150,7 +167,6 @@ class CellRun:
             raise SceneError(
                 f"run.max_steps_per_period = {run['max_steps_per_period']}: ω = {omega} rad/s "
                 f"needs {steps_per_period} steps per period at the quasi-static mass scaling")
-        sim.set_masses(scaled.mass, scaled.inertia)
         sim.set_dt(period / steps_per_period)
         self.cell.set_rows({a: _sine((a, b), run["strain_amplitude"], omega)
                             for a, b in MODES[mode]})
@@ -160,7 +176,7 @@ class CellRun:
 
         def sample(s):
             times.append(s.time)
-            stress.append(self.cell.stress(s))
+            stress.append(self.stress(s))
 
         n = int(round(run["periods"] * spp)) * every
         sim.run(n, every, sample, dt_estimate=dt_crit)
@@ -200,11 +216,13 @@ def static_factors(cell_run: CellRun, omega: float) -> dict:
     return out
 
 
-def oracle_factors(system, flags) -> dict:
-    """The static homogenisation of the same packing, the components the cell measures."""
+def oracle_factors(system, flags, bulk_ratio: float = 0.0, weights: str = "lps") -> dict:
+    """The static homogenisation of the same packing, the components the cell measures (with
+    a volumetric term of K = ``bulk_ratio`` × k when given; ``weights`` as in
+    :func:`tibpm.analysis.bond_network.homogenise`)."""
     from ..analysis.bond_network import homogenise
 
-    c = homogenise(system, **flags)
+    c = homogenise(system, **flags, bulk_ratio=bulk_ratio, volumetric_weights=weights)
     lateral = 0.5 * (c[0, 2] + c[1, 2])
     return {"shear_factor": float(c[5, 5]), "bulk_factor": float(c[:3, :3].sum() / 9),
             "uniaxial_strain_factor": float(c[2, 2]),
@@ -230,9 +248,14 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
     run_cfg = scene["run"]
     system = build_cell_system(scene)
     flags = common.bond_flags(scene)
-    oracle = oracle_factors(system, flags)
-    coordination = float(np.mean(system.coordination()))
     static = run_cfg["mode"] == "static"
+    term, vinfo = common.volumetric_term(scene, system, K_REF, flags)
+    vol_cfg = scene.sections.get("volumetric", {})
+    weights = ("nodal" if vol_cfg.get("kind", "nodal") == "nodal"
+               else vol_cfg.get("weights", "lps"))
+    oracle = oracle_factors(system, flags, vinfo.get("volumetric_bulk_modulus", 0.0) / K_REF
+                            if static else 0.0, weights)
+    coordination = float(np.mean(system.coordination()))
     law = make_law("elastic", {"k": K_REF}) if static else common.make_law(scene)
     omegas = np.asarray(run_cfg["omega"], float)
     g_law = law.complex_modulus(omegas)
@@ -244,6 +267,13 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
                                         "static homogenisation oracle: " + LONG_NAMES[k])
                 for k, v in oracle.items()}
         data["coordination_number"] = variable((), coordination, "1", "mean bonds per particle")
+        if vinfo:
+            data["volumetric_bulk_modulus"] = variable((), vinfo["volumetric_bulk_modulus"],
+                                                       "Pa", f"bulk modulus K of the "
+                                                       f"{vinfo['volumetric_kind']} volumetric term")
+            if "poisson_ratio_target" in vinfo:
+                data["poisson_ratio_target"] = variable((), vinfo["poisson_ratio_target"], "1",
+                                                        "the [volumetric] target ν")
         coords = {}
         if static:
             for k, v in done.items():
@@ -278,7 +308,7 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
 
     reporter = common.Progress(3 if static else len(omegas), progress)
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
-        cell_run = CellRun(scene, system, law)
+        cell_run = CellRun(scene, system, law, term)
         if static:
             done.update(static_factors(cell_run, run_cfg["static_omega"]))
             reporter.advance(3, ", ".join(f"{k} = {done[k]:.6g} (oracle {oracle[k]:.6g})"

@@ -64,6 +64,7 @@ def elastic_modulus(scene: Scene) -> float | None:
 def check(scene: Scene):
     common.check_time(scene)
     common.refuse_gravity(scene, "this scene runs without gravity")
+    common.refuse_volumetric(scene, "this scene takes no volumetric term")
     run = scene["run"]
     if len(run["particles"]) != len(run["diameters"]):
         raise SceneError(f"run.diameters = {run['diameters']}: expected one diameter per entry "

@@ -135,5 +135,6 @@ class NodalVolume(ForceTerm):
                                  "node volume ratio J of the nodal-volume term")}
 
     def describe(self) -> str:
-        return (f"nodal_volume: bulk modulus K = {self.bulk_modulus:g} Pa on "
-                f"{self.pair_count()} tetrahedra's node volumes")
+        where = (f"{self.pair_count()} tetrahedra's" if hasattr(self, "tets")
+                 else "the Delaunay tetrahedra's")
+        return f"nodal_volume: bulk modulus K = {self.bulk_modulus:g} Pa on {where} node volumes"
