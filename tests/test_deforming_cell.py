@@ -6,7 +6,8 @@ Facts checked, on a fully periodic cubic lattice (area-matched bonds, law modulu
 - simple shear γ(t) = γ0 sin ωt: the symmetric virial shear stress is (α/2) k γ (physics.md,
   "Micro to macro": free rotations) within 0.2 % — this needs the image velocity dH/dt m in the
   tangential increment of the bonds across the boundary (without it the factor is wrong);
-- volumetric strain held at ε (a ramp table): σ_aa = k ε (C11 = 1, C12 = 0), within 0.2 %.
+- volumetric strain held at ε (a ramp table): σ_aa = k ε (C11 = 1, C12 = 0), within 0.2 %;
+- the serial and the thread-pool step paths give the same state to rounding.
 """
 
 import numpy as np
@@ -102,3 +103,22 @@ def test_cell_rejects_a_start_away_from_zero_and_a_box_not_periodic(taichi):
     with pytest.raises(ValueError, match="periodic"):
         Simulation(system, make_law("elastic", {"k": K}), 1e-6,
                    terms=[DeformingCell({0: Motion(amplitude=(0, 1e-4, 0), omega=1.0)})])
+
+
+def test_thread_pool_path_matches_the_serial_path(taichi):
+    # the cell's step beginning runs in both paths that take it (serial, thread pool)
+    from tibpm.engine import DeformingCell, Motion, Simulation
+    from tibpm.laws import make_law
+
+    system = _lattice()
+    law = make_law("maxwell", {"k": [1e5], "mu": [10.0], "k_e": 1e4})
+    results = []
+    for serial_below in (10 ** 6, 0):
+        cell = DeformingCell({0: Motion(amplitude=(0.0, 1e-3, 0.0), omega=300.0)})
+        sim = Simulation(system, law, 2e-6, terms=[cell], serial_below=serial_below)
+        sim.step(400)
+        results.append((sim.serial, cell.stress(sim), sim.x.to_numpy()))
+    (s1, sig1, x1), (s2, sig2, x2) = results
+    assert s1 and not s2
+    assert np.abs(sig1 - sig2).max() < 1e-10 * np.abs(sig1).max()
+    assert np.abs(x1 - x2).max() < 1e-12 * RADIUS

@@ -15,7 +15,7 @@ H0 = diag(box lengths) the system's box and E(t) a prescribed displacement gradi
   particle force (mass × D_n x, never in the bond sums). Velocity Verlet then carries an affine
   packing exactly onto x = F(t_k) X at every step, for any profile (a table's kinks included),
   so no wave starts at the boundary; the start is from rest (the first half-kick from v = 0
-  takes 2(F_1 − F_0) F_0⁻¹/Δt²).
+  takes 2(F_1 − F_0) F_0⁻¹/Δt²). A change of Δt takes effect from the next step's beginning.
 - Stress by the virial, σ = (1/V) Σ_bonds f_i ⊗ d (Pa, tension positive), f_i the bond's force
   on i, d = x_j − x_i its minimum image, V = det H (:meth:`DeformingCell.stress`).
 
@@ -140,7 +140,10 @@ class DeformingCell(ForceTerm):
             h[None] = f_now @ h0[None]
             h_inv[None] = h[None].inverse()
             h_rate[None] = (f_now - f_prev) @ h0[None] / dt
-            affine[None] = (f_next - 2.0 * f_now + f_prev) @ f_inv / (dt * dt)
+            # at t = 0 velocity Verlet opens from v = 0 with a half-kick: twice D_0, so that
+            # v(Δt/2) = (F_1 − F_0) X/Δt
+            start = ti.select(t_new < 0.5 * dt, 2.0, 1.0)
+            affine[None] = start * (f_next - 2.0 * f_now + f_prev) @ f_inv / (dt * dt)
 
         self._begin = begin
         return begin
@@ -163,14 +166,11 @@ class DeformingCell(ForceTerm):
 
     def reset(self, sim):
         if getattr(self, "_at_start", None) is None:
-            begin, affine = self._begin, self.affine
+            begin = self._begin
 
             @ti.kernel
             def at_start(dt: ti.f64):
-                # velocity Verlet opens from v = 0 with a half-kick: twice the held cell's
-                # D_0, so that v(Δt/2) = (F_1 − F_0) X/Δt
                 begin(0.0, dt)
-                affine[None] = 2.0 * affine[None]
 
             self._at_start = at_start
         self._at_start(sim.dt)
