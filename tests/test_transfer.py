@@ -60,3 +60,19 @@ def test_calibrate_writes_bond_parameters_with_the_bulk_factor_by_default(tmp_pa
         d = json.loads(capsys.readouterr().out)
         assert abs(d["beta"] / beta - 1) < 1e-9, (extra, d["beta"], d["beta_kind"])
         assert abs(d["bond_params"]["k_e"] * beta / MATERIAL_1["k_e"] - 1) < 1e-6
+
+
+def test_material_moduli_refuse_a_parameter_file(tmp_path):
+    import pytest
+
+    from tibpm.paramfile import write_params
+    from tibpm.scene import SceneError, load_scene
+    from tibpm.scenes import common
+
+    path = tmp_path / "bond.toml"
+    write_params(path, "maxwell", MATERIAL_1)
+    scene = load_scene("periodic_cell", [f'law.file="{path}"', 'law.moduli="material"'])
+    with pytest.raises(SceneError, match="law.moduli"):
+        common.make_law(scene)
+    slab = load_scene("periodic_cell", ['law.moduli="material"', 'law.factor="slab"'])
+    assert abs(common.bond_law_params(slab)["k_e"] * 0.6 / MATERIAL_1["k_e"] - 1) < 1e-9

@@ -103,6 +103,10 @@ def bond_law_params(scene: Scene) -> dict:
     law = scene["law"]
     if law.get("moduli", "bond") != "material":
         return scene.law_params
+    if "file" in law:
+        raise SceneError(f"law.moduli = 'material' with law.file = {law['file']!r}: a "
+                         "parameter file holds bond-law parameters (its meta.beta_kind says "
+                         "how they were made); give the material moduli in [law] instead")
     from ..analysis.transfer import bond_params, calibration_factor
 
     factor, _ = calibration_factor(law.get("factor", "bulk"), scene)
