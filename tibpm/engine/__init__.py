@@ -20,7 +20,7 @@ from .contact_law import ContactMaterial
 from .terms import TERMS, BondBreakage, Contacts, ForceTerm, Gravity, LocalDamping, Wall, Walls
 from .tuning import Tuning
 
-__all__ = ["Simulation", "DeformingCell", "Motion", "GroupMotion", "InstabilityError", "Tuning", "ForceTerm",
-           "Gravity", "TERMS", "Contacts", "ContactMaterial",
+__all__ = ["Simulation", "DeformingCell", "Motion", "GroupMotion", "InstabilityError", "Tuning",
+           "ForceTerm", "Gravity", "TERMS", "Contacts", "ContactMaterial",
            "Wall", "Walls", "LocalDamping",
            "BondBreakage"]

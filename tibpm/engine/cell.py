@@ -105,6 +105,8 @@ class DeformingCell(ForceTerm):
 
     # ------------------------------------------------------------- force term
     def allocate(self, sim):
+        if sum(isinstance(t, DeformingCell) for t in sim.terms) > 1:
+            raise ValueError("a Simulation takes one DeformingCell")
         if not np.all(sim.system.periodic):
             raise ValueError(f"DeformingCell: the system must be periodic on x, y, z, got "
                              f"periodic = {np.asarray(sim.system.periodic).tolist()}")
