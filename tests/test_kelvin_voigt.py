@@ -246,4 +246,4 @@ def test_calibrate_recovers_k_and_mu(tmp_path, capsys):
         else:
             assert abs(fit["k"] - k) < 3 * se["k"] and abs(fit["mu"] - mu) < 3 * se["mu"]
             assert 0 < se["k"] < 0.02 * k and 0 < se["mu"] < 0.02 * mu
-        assert read_params(out) == ("kelvin_voigt", fit)
+        assert read_params(out) == ("kelvin_voigt", d["bond_params"])  # fit / bulk factor

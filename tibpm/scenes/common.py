@@ -9,8 +9,19 @@ import tomllib
 import numpy as np
 
 from ..packing import cubic_lattice, fcc_lattice, random_packing
-from ..scene_spec import SCENE_DIR, Scene, SceneError
+from ..scene_spec import SCENE_DIR, Scene, SceneError, Spec
 from ..system import BondedSystem, build_system
+
+
+#: the [run] keys of an oscillation fitted over whole periods with a quasi-static mass scaling
+#: (scene periodic_cell; the plate scenes declare the same keys)
+OSCILLATION_RUN_SCHEMA = {
+    "periods": Spec("float", "simulated periods per run", gt=0),
+    "skip_periods": Spec("float", "start-up periods left out of the fit", ge=0),
+    "samples_per_period": Spec("int", "stress samples per period", ge=8),
+    "quasi_static_ratio": Spec("float", "target ω₁/ω of the mass scaling", gt=1),
+    "max_steps_per_period": Spec("int", "upper bound on steps per period", ge=16),
+}
 
 
 def packaged_defaults(name: str) -> dict:

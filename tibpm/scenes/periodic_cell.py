@@ -38,7 +38,6 @@ import numpy as np
 
 from ..scene_spec import Scene, SceneError, Spec
 from . import common
-from .oscillatory_shear import RUN_SCHEMA as OSCILLATION_SCHEMA
 
 NAME = "periodic_cell"
 PERIODIC = (True, True, True)
@@ -50,8 +49,7 @@ RUN_SCHEMA = {
     "omega": Spec("floats", "angular frequencies of the oscillatory sweep", "rad/s", gt=0),
     "static_omega": Spec("float", "frequency of the static modes' elastic runs", "rad/s", gt=0),
     "strain_amplitude": Spec("float", "strain amplitude ε₀ of every mode", gt=0, le=0.1),
-    **{key: OSCILLATION_SCHEMA[key] for key in ("periods", "skip_periods", "samples_per_period",
-                                                "quasi_static_ratio", "max_steps_per_period")},
+    **common.OSCILLATION_RUN_SCHEMA,
 }
 DEFAULTS = common.packaged_defaults(NAME)
 
@@ -71,8 +69,17 @@ def force_terms(scene: Scene) -> list[str]:
     from ..engine.cell import DeformingCell
 
     f = common.bond_flags(scene)
-    return compiled_terms(common.make_law(scene), f["alpha"], f["tangential"], f["moments"],
+    return compiled_terms(scene_law(scene), f["alpha"], f["tangential"], f["moments"],
                           (), [DeformingCell({0: _sine((0, 1), 1.0, 1.0)})], PERIODIC)
+
+
+def scene_law(scene: Scene):
+    """The bond law a run takes: elastic K_REF in the static mode, else the scene's."""
+    from ..laws import make_law
+
+    if scene["run"]["mode"] == "static":
+        return make_law("elastic", {"k": K_REF})
+    return common.make_law(scene)
 
 
 def build_cell_system(scene: Scene):
@@ -223,7 +230,6 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
     when the run stops early)."""
     import xarray as xr
 
-    from ..laws import make_law
     from ..record import KeptRecord, provenance, record_path, variable
 
     t_start = time.perf_counter()
@@ -233,7 +239,7 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
     oracle = oracle_factors(system, flags)
     coordination = float(np.mean(system.coordination()))
     static = run_cfg["mode"] == "static"
-    law = make_law("elastic", {"k": K_REF}) if static else common.make_law(scene)
+    law = scene_law(scene)
     omegas = np.asarray(run_cfg["omega"], float)
     g_law = law.complex_modulus(omegas)
     done: dict = {}
