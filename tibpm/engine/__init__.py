@@ -21,7 +21,7 @@ from .terms import (TERMS, BondBreakage, Contacts, ForceTerm, Gravity, LocalDamp
                     Volumetric, Wall, Walls)
 from .tuning import Tuning
 
-__all__ = ["Simulation", "DeformingCell", "Motion", "GroupMotion", "InstabilityError", "Tuning", "ForceTerm",
-           "Gravity", "TERMS", "Contacts", "ContactMaterial",
+__all__ = ["Simulation", "DeformingCell", "Motion", "GroupMotion", "InstabilityError", "Tuning",
+           "ForceTerm", "Gravity", "TERMS", "Contacts", "ContactMaterial",
            "Wall", "Walls", "LocalDamping",
            "BondBreakage", "Volumetric", "NodalVolume"]
