@@ -75,3 +75,27 @@ def test_a_broken_pair_feels_only_the_contact_law(taichi):
     assert overlap > 0
     hertz = hertz_force(pair_constants(mat, mat, "hertz")[0], R / 2, overlap)
     assert abs(sim.group_forces()[2][0] / hertz - 1) < 1e-9
+
+
+def test_a_broken_bond_reads_zero_and_may_reach_zero_length(taichi):
+    """Intact, the read-out gives the elastic force y·ext in tension (to 1e-9); once broken it
+    reads exactly zero force and torque, and the pair may then pass through one another: with
+    the two centres at one point the zero-length check (which guards intact bonds only) finds
+    nothing and a stability check passes."""
+    from tibpm.engine.diagnostics import check_stability
+
+    sim, system, _ = pulled_pair(BondBreakage(strain=LIMIT))
+    L = system.rest_length[0]
+    y = K * math.pi * system.bond_radius[0] ** 2 / L
+    sim.step(1000)
+    assert abs(sim.bond_normal_force()[0] / (y * SPEED * DT * 1000) - 1) < 1e-9
+    sim.step(1100)
+    out = sim.bond_forces()
+    assert out["normal"][0] == 0.0
+    for key in ("force", "torque_i", "torque_j"):
+        assert np.all(out[key] == 0.0), key
+    x = sim.x.to_numpy()
+    x[1] = x[0]
+    sim.x.from_numpy(x)
+    assert sim.diag.first_zero_length_bond() is None
+    check_stability(sim, sim.diag, None, DT, 1e8)

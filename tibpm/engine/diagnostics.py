@@ -26,9 +26,11 @@ class InstabilityError(RuntimeError):
 
 
 class Diagnostics:
-    """Kernels over the particles and bonds of a built simulation (``kit`` its namespace)."""
+    """Kernels over the particles and bonds of a built simulation (``kit`` its namespace).
+    intact: the bonds' intact flags (B,) i32 of a breakage term (0: broken), or None; a broken
+    bond reads zero force and is not checked for zero length."""
 
-    def __init__(self, kit):
+    def __init__(self, kit, intact=None):
         state, nb = kit.state, kit.n_bonds
         x, v, w, inv_mass, inv_inertia = state.x, state.v, state.w, state.inv_mass, state.inv_inertia
         rot, is_free = state.rotation, kit.updates["is_free"]
@@ -38,6 +40,14 @@ class Diagnostics:
         self.first_bad = first_bad = ti.field(ti.i32, ())
         self.n_bonds = nb
         size = model.layout.size
+        breaks = intact is not None
+
+        @ti.func
+        def is_intact(b):
+            ok = True
+            if ti.static(breaks):
+                ok = intact[b] != 0
+            return ok
 
         @ti.kernel
         def particles():
@@ -58,18 +68,26 @@ class Diagnostics:
             # the first bond whose length is zero, nb if none
             first_bad[None] = nb
             for b in range(nb):
-                i, j = ends(b)
-                box_v = [box[None][a] for a in ti.static(range(3))]
-                d = minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v,
-                                  model.periodic)
-                dist = ti.sqrt(dot(d, d))
-                if dist == 0.0:
-                    ti.atomic_min(first_bad[None], b)
+                if is_intact(b):
+                    i, j = ends(b)
+                    box_v = [box[None][a] for a in ti.static(range(3))]
+                    d = minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v,
+                                      model.periodic)
+                    dist = ti.sqrt(dot(d, d))
+                    if dist == 0.0:
+                        ti.atomic_min(first_bad[None], b)
 
         @ti.kernel
         def readout(force: ti.types.ndarray(), torque_i: ti.types.ndarray(),
                     torque_j: ti.types.ndarray(), normal: ti.types.ndarray()):
             for b in range(nb):
+                normal[b] = 0.0
+                for c in ti.static(range(3)):
+                    force[b, c] = 0.0
+                    torque_i[b, c] = 0.0
+                    torque_j[b, c] = 0.0
+                if not is_intact(b):
+                    continue
                 i, j = ends(b)
                 box_v = [box[None][a] for a in ti.static(range(3))]
                 d = minimum_image(sub([x[j][c] for c in ti.static(range(3))],

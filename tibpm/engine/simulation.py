@@ -175,7 +175,7 @@ class Simulation:
         if self.accumulate == "sweep":
             sweep_step.build_sweep_step(kit)
         self.kit = kit
-        self.diag = diagnostics.Diagnostics(kit)
+        self.diag = diagnostics.Diagnostics(kit, getattr(self, "bond_intact", None))
         self._launch_hooks = [t for t in self.terms if type(t).before_launch
                               is not ForceTerm.before_launch]
         self._init_axis_kernel = self._build_init_axis(kit) if model.rotation else None

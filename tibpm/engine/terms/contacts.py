@@ -67,7 +67,7 @@ class Contacts(ForceTerm):
         nl.build(state, sim.box)
         m, tangential, rot = nl.m, self.tangential, state.rotation
         partner, count, hist, separation = nl.partner, nl.count, nl.hist, nl.separation
-        x, v, w, f, torque = state.x, state.v, state.w, state.f, state.torque
+        v, w, f, torque = state.v, state.w, state.f, state.torque
         radius, inv_mass, c_field = state.radius, state.inv_mass, self.c
         contact = build_contact_force(self.model, tangential)
 
