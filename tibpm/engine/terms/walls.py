@@ -1,14 +1,19 @@
 """Walls: rigid surfaces that touch the particles with the contact law
 (:mod:`tibpm.engine.contact_law`), each with its own material and motion.
 
-Shapes (``Wall.kind``): "plane" (infinite; the particles on the side ``normal`` points to),
-"cylinder_inside" (particles inside a cylinder of ``radius`` about the axis through ``point``
-along ``normal``), "cylinder_outside" (particles outside it). A wall translates by its
-:class:`~tibpm.engine.motion.Motion` d(t) (sine, velocity, piecewise tables; no turning), its
-velocity the step's mean (d(t) − d(t − Δt))/Δt. A particle–wall contact has R* = r, m* = m,
-the lever arm a = r − δ/2; its tangential history lives per (particle, wall) while it lasts.
-Recorded each step: the force on every wall (minus the sum of its contact forces) and the
-torque of those forces about the wall's present ``point``.
+Shapes (``Wall.kind``, geometry in :mod:`tibpm.engine.wall_shapes`): "plane" (infinite; the
+particles on the side ``normal`` points to), "cylinder_inside" (particles inside a cylinder of
+``radius`` about the axis through ``point`` along ``normal``), "cylinder_outside" (particles
+outside it), and the two-sided thin plates "disc" (centre ``point``, ``normal``, ``radius``),
+"rectangle" (centre ``point``, ``normal``, side lengths ``size`` along ``edge`` and along
+normal × edge) and "mesh" (``triangles`` (T, 3, 3) m, e.g. from an STL file:
+:meth:`Wall.from_stl`; ``point`` its reference point for the motion and the torque). A wall
+translates by its :class:`~tibpm.engine.motion.Motion` d(t) (sine, velocity, piecewise tables;
+no turning), its velocity the step's mean (d(t) − d(t − Δt))/Δt. A particle–wall contact has
+R* = r, m* = m, the lever arm a = r − δ/2; its tangential history lives per (particle,
+element) while it lasts (a mesh has an element per triangle). Recorded each step: the force
+on every wall (minus the sum of its contact forces) and the torque of those forces about the
+wall's present ``point``.
 """
 
 from __future__ import annotations
@@ -21,17 +26,22 @@ import taichi as ti
 from ..contact_law import ContactMaterial, build_contact_force, contact_omega, pair_constants
 from ..fields import FieldGroup
 from ..motion import Motion, MotionFields
+from ..wall_shapes import TRIANGLE, element_contact, triangle_normals, wall_elements
 from .base import ForceTerm
 
 vec = ti.types.vector(3, ti.f64)
-KINDS = ("plane", "cylinder_inside", "cylinder_outside")
+KINDS = ("plane", "cylinder_inside", "cylinder_outside", "disc", "rectangle", "mesh")
+#: the most (particle, element) history slots the walls may hold (3 f64 each)
+MAX_SLOTS = 30_000_000
 
 
 @dataclass(frozen=True)
 class Wall:
-    """kind: one of KINDS; point (3,) m; normal (3,): the plane's normal or the cylinder's axis
-    (normalised here); radius (m): the cylinder's; material: its contact constants; motion: its
-    translation (None: fixed)."""
+    """kind: one of KINDS; point (3,) m; normal (3,): the plane's, disc's or rectangle's
+    normal or the cylinder's axis (normalised here); radius (m): the cylinder's or disc's;
+    size (2,) m: the rectangle's side lengths along ``edge`` (3,) (made normal to ``normal``)
+    and along normal × edge; triangles (T, 3, 3) m: a mesh's triangles; material: its contact
+    constants; motion: its translation (None: fixed)."""
 
     kind: str = "plane"
     point: tuple = (0.0, 0.0, 0.0)
@@ -39,6 +49,19 @@ class Wall:
     radius: float = 0.0
     material: ContactMaterial = field(default_factory=ContactMaterial)
     motion: Motion | None = None
+    size: tuple = (0.0, 0.0)
+    edge: tuple = (1.0, 0.0, 0.0)
+    triangles: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    @classmethod
+    def from_stl(cls, path, scale: float = 1.0, offset=(0.0, 0.0, 0.0), **kw) -> "Wall":
+        """A mesh wall of the triangles of the STL file ``path`` (ASCII or binary), each
+        vertex times ``scale`` (the file's unit in m) plus ``offset`` (m); ``kw``: the other
+        fields (point, material, motion)."""
+        from ..stl import read_stl
+
+        triangles = read_stl(path) * float(scale) + np.asarray(offset, float)
+        return cls(kind="mesh", triangles=triangles, **kw)
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -46,8 +69,26 @@ class Wall:
         normal = np.asarray(self.normal, float)
         if normal.shape != (3,) or not np.linalg.norm(normal) > 0:
             raise ValueError(f"wall normal = {self.normal!r}: expected a non-zero 3-vector")
-        if self.kind != "plane" and not self.radius > 0:
-            raise ValueError(f"wall radius = {self.radius!r}: a cylinder needs a radius > 0 m")
+        if self.kind in ("cylinder_inside", "cylinder_outside", "disc") and not self.radius > 0:
+            raise ValueError(f"wall radius = {self.radius!r}: a {self.kind} needs a radius > 0 m")
+        if self.kind == "rectangle":
+            size, edge = np.asarray(self.size, float), np.asarray(self.edge, float)
+            if size.shape != (2,) or not np.all(size > 0):
+                raise ValueError(f"wall size = {self.size!r}: a rectangle needs two side "
+                                 "lengths > 0 m")
+            if edge.shape != (3,) or not (np.linalg.norm(np.cross(edge, normal))
+                                          > 1e-9 * np.linalg.norm(edge)):
+                raise ValueError(f"wall edge = {self.edge!r}: expected a 3-vector not parallel "
+                                 f"to the normal {self.normal!r}")
+        if self.kind == "mesh":
+            tri = np.asarray(self.triangles if self.triangles is not None else [], float)
+            if tri.ndim != 3 or tri.shape[1:] != (3, 3) or not len(tri):
+                raise ValueError(f"wall triangles: shape {tri.shape}, a mesh needs (T, 3, 3) m "
+                                 "with T ≥ 1")
+            if not np.all(np.isfinite(tri)):
+                raise ValueError("wall triangles: non-finite vertex coordinates")
+            triangle_normals(tri)
+            object.__setattr__(self, "triangles", tri)
         if self.motion is not None and self.motion.turns:
             raise ValueError("a wall translates only: its motion may not spin")
         object.__setattr__(self, "normal", tuple(normal / np.linalg.norm(normal)))
@@ -75,24 +116,41 @@ class Walls(ForceTerm):
 
     def allocate(self, sim):
         n_w, n = len(self.walls), sim.system.n_particles
+        elements = [(k, e) for k, wall in enumerate(self.walls) for e in wall_elements(wall)]
+        self.n_elements = n_e = len(elements)
+        if n * n_e > MAX_SLOTS:
+            raise ValueError(f"walls: {n} particles × {n_e} wall elements (triangles) = "
+                             f"{n * n_e} history slots, more than {MAX_SLOTS}: use a coarser "
+                             "mesh or planes and cylinders")
         group = FieldGroup()
-        self.kind = group.field(ti.i32, n_w)
+        self.kind = group.field(ti.i32, n_e)
+        self.owner = group.field(ti.i32, n_e)  # the element's wall
+        self.origin = group.field(ti.f64, n_e, 3)  # relative to the wall's point, m
+        self.axis = group.field(ti.f64, n_e, 3)
+        self.edge_u = group.field(ti.f64, n_e, 3)
+        self.edge_w = group.field(ti.f64, n_e, 3)
+        self.radius = group.field(ti.f64, n_e)
+        self.first = group.field(ti.i32, n_w)  # each wall's first element and their count
+        self.count = group.field(ti.i32, n_w)
         self.point0 = group.field(ti.f64, n_w, 3)
-        self.axis = group.field(ti.f64, n_w, 3)
-        self.radius = group.field(ti.f64, n_w)
         self.c = group.field(ti.f64, (n_w, 6))
         self.at = group.field(ti.f64, n_w, 3)  # present point, m
         self.velocity = group.field(ti.f64, n_w, 3)
         self.force = group.field(ti.f64, n_w, 3)
         self.torque = group.field(ti.f64, n_w, 3)
-        self.hist = group.field(ti.f64, (n, n_w), 3)
+        self.hist = group.field(ti.f64, (n, n_e), 3)
         group.finalize()
         self.store = MotionFields(n_w, self.tables).allocate()
+        for e, (k, (code, origin, a, u, w, radius)) in enumerate(elements):
+            self.kind[e], self.owner[e], self.radius[e] = code, k, radius
+            for fld, value in ((self.origin, origin), (self.axis, a), (self.edge_u, u),
+                               (self.edge_w, w)):
+                fld[e] = [float(c) for c in value]
+        owners = np.array([k for k, _ in elements])
         for k, wall in enumerate(self.walls):
-            self.kind[k] = KINDS.index(wall.kind)
+            self.first[k] = int(np.searchsorted(owners, k))
+            self.count[k] = int(np.sum(owners == k))
             self.point0[k] = list(map(float, wall.point))
-            self.axis[k] = list(wall.normal)
-            self.radius[k] = float(wall.radius)
             self.store.write(k, wall.motion or Motion())
         self.c.from_numpy(np.asarray(self.constants, float))
         self.motions = [w.motion or Motion() for w in self.walls]
@@ -121,52 +179,72 @@ class Walls(ForceTerm):
         return begin
 
     def pair_count(self) -> int:
-        return self.hist.shape[0] * len(self.walls)
+        return self.hist.shape[0] * self.n_elements
 
     def pair_force(self, sim):
-        state, n_w = sim.particles, len(self.walls)
+        state, n_e = sim.particles, self.n_elements
         x, v, w, f, torque_p = state.x, state.v, state.w, state.f, state.torque
         radius, inv_mass, rot, tangential = state.radius, state.inv_mass, state.rotation, self.tangential
-        kind, axis, wall_r, c_field, hist = self.kind, self.axis, self.radius, self.c, self.hist
+        kind, owner, origin, axis, edge_u, edge_w, el_r = (self.kind, self.owner, self.origin,
+                                                           self.axis, self.edge_u, self.edge_w,
+                                                           self.radius)
+        first, count, c_field, hist = self.first, self.count, self.c, self.hist
         at, velocity, force_w, torque_w = self.at, self.velocity, self.force, self.torque
         contact = build_contact_force(self.model, tangential)
+        meshes = any(wall.kind == "mesh" for wall in self.walls)
 
         @ti.func
-        def surface(p, k):
-            # (distance of p's centre from the surface m, unit normal toward p)
-            r = x[p] - at[k]
-            n = axis[k]
-            dist = r.dot(n)
-            if kind[k] != 0:
-                perp = r - r.dot(axis[k]) * axis[k]
-                rho = perp.norm()
-                n = perp / ti.max(rho, 1e-300)
-                dist = rho - wall_r[k]
-                if kind[k] == 1:
-                    n, dist = -n, wall_r[k] - rho
-            return dist, n
+        def surface(p, e):
+            k = owner[e]
+            return element_contact(kind[e], x[p], at[k] + origin[e], axis[e], edge_u[e],
+                                   edge_w[e], el_r[e])
 
         @ti.func
-        def pair(e, dt):
-            p, k = e // n_w, e % n_w
-            dist, n = surface(p, k)
+        def shadowed(p, e, q, face):
+            # a mesh triangle's contact at q that another triangle of the mesh holds: a face
+            # contact at the same point of an earlier triangle; for an edge or vertex contact
+            # also q in the plane of a face contact, or an earlier edge contact at q
+            k, r, hidden = owner[e], radius[p], False
+            tol = 1e-6 * r
+            for o in range(first[k], first[k] + count[k]):
+                if o != e:
+                    dist_o, _, q_o, face_o = surface(p, o)
+                    if dist_o < r:
+                        same = o < e and (q_o - q).norm() < tol
+                        if face_o == 1:
+                            if same or (face == 0 and ti.abs((q - at[k] - origin[o]).dot(
+                                    axis[o])) < tol):
+                                hidden = True
+                        elif face == 0 and same:
+                            hidden = True
+            return hidden
+
+        @ti.func
+        def pair(pe, dt):
+            p, e = pe // n_e, pe % n_e
+            k = owner[e]
+            dist, n, q, face = surface(p, e)
             delta = radius[p] - dist
-            if delta > 0.0 and dist > -radius[p]:
+            touching = delta > 0.0 and dist > -radius[p]
+            if ti.static(meshes):
+                if touching and kind[e] == TRIANGLE:
+                    touching = not shadowed(p, e, q, face)
+            if touching:
                 a_p = radius[p] - 0.5 * delta
                 v_rel = v[p] - velocity[k]
                 if ti.static(rot):
                     v_rel -= a_p * w[p].cross(n)
-                c = ti.Vector([c_field[k, q] for q in ti.static(range(6))], dt=ti.f64)
+                c = ti.Vector([c_field[k, s] for s in ti.static(range(6))], dt=ti.f64)
                 force, xi = contact(c, delta, n, v_rel, radius[p], 1.0 / inv_mass[p],
-                                    hist[p, k], dt)
-                hist[p, k] = xi
+                                    hist[p, e], dt)
+                hist[p, e] = xi
                 f[p] += force
                 force_w[k] -= force
                 torque_w[k] -= (x[p] - a_p * n - at[k]).cross(force)
                 if ti.static(tangential and rot):
                     torque_p[p] += -a_p * n.cross(force - force.dot(n) * n)
             else:
-                hist[p, k] = vec(0.0, 0.0, 0.0)
+                hist[p, e] = vec(0.0, 0.0, 0.0)
 
         return pair
 
@@ -188,6 +266,7 @@ class Walls(ForceTerm):
                                 "torque on each wall about its point (W, 3)")}
 
     def describe(self) -> str:
-        parts = [f"{w.kind} at {tuple(float(c) for c in w.point)}" for w in self.walls]
+        parts = [f"{w.kind}{f' of {len(w.triangles)} triangles' if w.kind == 'mesh' else ''} "
+                 f"at {tuple(float(c) for c in w.point)}" for w in self.walls]
         kind = "Hertz–Mindlin" if self.model == "hertz" else "linear spring–dashpot"
         return f"walls ({kind}): " + "; ".join(parts)
