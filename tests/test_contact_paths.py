@@ -4,7 +4,9 @@ samples or on the thread pool (a launch per step) otherwise; GPUs take the pool'
 Both CPU paths must give the same state to rounding on one sample where every term acts:
 a random bonded packing squeezed by 2 % (bonds in compression, the unbonded pairs in Hertz
 contact), every second bond removed, a periodic axis, a floor and a cylinder wall, gravity,
-random velocities and spins, bonds breaking by shear stress during the run."""
+random velocities and spins, bonds breaking by shear stress during the run, rolling resistance
+on the particle and wall contacts, and the finite walls: a disc, a rectangle and a mesh of
+two triangles."""
 
 import dataclasses
 
@@ -12,7 +14,7 @@ import numpy as np
 import pytest
 
 from tibpm.engine import (BondBreakage, ContactMaterial, Contacts, Gravity, LocalDamping,
-                          Simulation, Wall, Walls)
+                          RollingResistance, Simulation, Wall, Walls)
 from tibpm.laws import make_law
 from tibpm.packing import random_packing
 from tibpm.system import build_system
@@ -42,11 +44,20 @@ def sample():
 def run(system, v0, w0, **kw):
     mat = ContactMaterial(E=1e6, nu=0.3, restitution=0.5, friction=0.4)
     steel = ContactMaterial(E=1e8, nu=0.3, restitution=0.7, friction=0.2)
+    top = 3.9e-3  # the finite walls touch the top layer
+    square = np.array([[[0, 0, top], [6e-3, 0, top], [6e-3, 2e-3, top]],
+                       [[0, 0, top], [6e-3, 2e-3, top], [0, 2e-3, top]]])
+    rolling = RollingResistance(friction=0.1)
     walls = Walls([Wall("plane", point=(0, 0, 0.3e-3), material=steel),
                    Wall("cylinder_outside", point=(0, 2e-3, 2e-3), normal=(1, 0, 0),
-                        radius=0.5e-3, material=steel)], mat)
+                        radius=0.5e-3, material=steel),
+                   Wall("disc", point=(1.5e-3, 3e-3, top), radius=1e-3, material=steel),
+                   Wall("rectangle", point=(4.5e-3, 3e-3, top), size=(2e-3, 1.5e-3),
+                        material=steel),
+                   Wall("mesh", triangles=square, material=steel)], mat, rolling=rolling)
     breakage = BondBreakage(shear=2.0e3)
-    terms = [Gravity((0, 0, -9.81)), Contacts(mat), walls, breakage, LocalDamping(0.1)]
+    terms = [Gravity((0, 0, -9.81)), Contacts(mat, rolling=rolling), walls, breakage,
+             LocalDamping(0.1)]
     sim = Simulation(system, make_law("elastic", {"k": 1.0e6}), 2e-7, alpha=0.4,
                      moments=True, terms=terms, **kw)
     sim.v.from_numpy(v0)
@@ -65,7 +76,7 @@ def test_serial_and_pool_paths_agree(taichi, sample):
     assert serial_sim.serial and not pool_sim.serial
     assert serial_sim.accumulate == pool_sim.accumulate == "atomic"
     assert serial["broken"] > 0 and serial["broken"] == pool["broken"]
-    assert np.abs(serial["wall"]).max() > 0
+    assert np.all(np.abs(serial["wall"]).max(axis=1) > 0)  # every wall touches
     scale = np.abs(serial["x"]).max()
     assert np.abs(pool["x"] - serial["x"]).max() < RTOL_DISPLACEMENT * scale
     for key in ("v", "w", "wall"):

@@ -51,29 +51,31 @@ def test_sphere_resting_on_a_plane(taichi, speed):
     assert abs(sim.v.to_numpy()[0, 2] - speed) < 1e-6
 
 
-def incline_acceleration(theta, mu):
-    """The acceleration (m/s²) down a plane tilted by θ of a sphere released at rest on it."""
+def incline_acceleration(theta, mu, rolling=None, samples=40):
+    """The acceleration (m/s²) down a plane tilted by θ of a sphere released at rest on it
+    (``samples`` × 0.5 ms fitted by a parabola), and its speed down the plane at the end
+    (m/s); rolling: the wall contact's rolling resistance."""
     normal = (-math.sin(theta), 0.0, math.cos(theta))
     mat = dataclasses.replace(MAT, friction=mu)
     load = RHO * 4 / 3 * math.pi * R ** 3 * G * math.cos(theta)
     x0 = np.array(normal) * (R - static_overlap(load))
-    walls = Walls([Wall("plane", normal=normal, material=mat)], mat)
+    walls = Walls([Wall("plane", normal=normal, material=mat)], mat, rolling=rolling)
     sim = Simulation(one_sphere(x0), LAW, 1e-5, terms=[Gravity((0, 0, -G)), walls])
     down = np.array([-math.cos(theta), 0.0, -math.sin(theta)])
     times, along = [], []
-    for _ in range(40):
+    for _ in range(samples):
         sim.step(50)
         times.append(sim.time)
         along.append((sim.x.to_numpy()[0] - x0) @ down)
     fit = np.polyfit(np.array(times), np.array(along), 2)
-    return 2 * fit[0]
+    return 2 * fit[0], float(sim.v.to_numpy()[0] @ down)
 
 
 def test_sphere_rolls_down_an_incline_without_slip(taichi):
     """θ = 20°, μ = 0.5 (tan θ = 0.36 < 7/2 μ): a = 5/7 g sin θ within 1 % (a free sphere, no
     rolling resistance)."""
     theta = math.radians(20)
-    a = incline_acceleration(theta, 0.5)
+    a, _ = incline_acceleration(theta, 0.5)
     assert abs(a / (5 / 7 * G * math.sin(theta)) - 1) < 0.01, a
 
 
@@ -81,7 +83,7 @@ def test_sphere_slides_above_seven_halves_mu(taichi):
     """μ = 0.05, θ = 20° (tan θ = 0.36 > 7/2 μ = 0.175): it slides, a = g (sin θ − μ cos θ)
     within 1 %."""
     theta, mu = math.radians(20), 0.05
-    a = incline_acceleration(theta, mu)
+    a, _ = incline_acceleration(theta, mu)
     assert abs(a / (G * (math.sin(theta) - mu * math.cos(theta))) - 1) < 0.01, a
 
 

@@ -15,11 +15,11 @@ _warnings.filterwarnings(
 from .diagnostics import InstabilityError  # noqa: E402
 from .motion import GroupMotion, Motion
 from .simulation import Simulation
-from .contact_law import ContactMaterial
+from .contact_law import ContactMaterial, RollingResistance
 from .terms import TERMS, BondBreakage, Contacts, ForceTerm, Gravity, LocalDamping, Wall, Walls
 from .tuning import Tuning
 
 __all__ = ["Simulation", "Motion", "GroupMotion", "InstabilityError", "Tuning", "ForceTerm",
-           "Gravity", "TERMS", "Contacts", "ContactMaterial",
+           "Gravity", "TERMS", "Contacts", "ContactMaterial", "RollingResistance",
            "Wall", "Walls", "LocalDamping",
            "BondBreakage"]

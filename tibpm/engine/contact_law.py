@@ -17,6 +17,16 @@ a = √(R*δ):
 Linear spring–dashpot: F_n = k_n δ − c_n v_n, c_n = 2ζ√(k_n m*) with ζ from e
 (e = exp(−πζ/√(1 − ζ²))), F_t = −k_t ξ − c_t v_t (c_t = 2ζ√(k_t m*)), the same cap.
 
+Rolling resistance, optional (:class:`RollingResistance`): the spring–dashpot–slider of
+LAMMPS ``granular … rolling sds`` (the EPSD model of Ai et al., Powder Technol. 206 (2011)
+269): rolling velocity v_r = R* (ω₁ − ω₂) × n, rolling displacement ξ_r turned and advanced as
+ξ, F_r = −k_r ξ_r − γ_r v_r with |F_r| ≤ μ_r max(F_n, 0) (ξ_r set back at the cap), torque
+R* n × F_r on this body (minus on the other). k_r defaults to 2.25 μ_r² S_n (Ai et al.'s
+rolling stiffness 2.25 μ_r² R*² k_n per radian), γ_r = 2ζ_r√(k_r m*). The slider holds a
+torque μ_r R* F_n: a sphere (radius r, lever arm a = r − δ/2 of its tangential force) on an
+incline stays at rest while tan θ ≤ μ_r r/a and rolls above it with acceleration
+g (sin θ − μ_r (r/a) cos θ)/(1 + I/(m a²)).
+
 Sign convention: n is the unit vector from the other body to this particle, v_n = v_rel·n > 0
 when separating; the force returned acts on this particle (the other body takes minus it).
 """
@@ -57,6 +67,35 @@ class ContactMaterial:
                 raise ValueError(f"contact material {name} = {value!r} is out of range")
 
 
+@dataclass(frozen=True)
+class RollingResistance:
+    """Rolling resistance (see the module text). friction: μ_r > 0 (-); stiffness: k_r (N/m),
+    0 for 2.25 μ_r² S_n; damping: ζ_r ≥ 0 (-)."""
+
+    friction: float
+    stiffness: float = 0.0
+    damping: float = 0.3
+
+    def __post_init__(self):
+        for name, ok in (("friction", self.friction > 0.0), ("stiffness", self.stiffness >= 0.0),
+                         ("damping", self.damping >= 0.0)):
+            value = getattr(self, name)
+            if not (ok and math.isfinite(value)):
+                raise ValueError(f"rolling resistance {name} = {value!r} is out of range")
+
+    def constants(self) -> list[float]:
+        """[μ_r, k_r, ζ_r] for the kernels."""
+        return [float(self.friction), float(self.stiffness), float(self.damping)]
+
+    def stiffness_at(self, normal_stiffness: float) -> float:
+        """k_r (N/m) at the normal tangent stiffness S_n (N/m)."""
+        return self.stiffness or 2.25 * self.friction ** 2 * normal_stiffness
+
+
+#: m r² / I of a solid sphere: the rolling spring's stiffness in the rotation's own terms
+SPHERE_ROLL = 2.5
+
+
 def damping_beta(e: float) -> float:
     """β = −ln e / √(ln² e + π²) ≥ 0 (0 for e = 1): the damping ratio of restitution e."""
     log_e = math.log(e)
@@ -87,17 +126,25 @@ def hertz_contact_time(e_star: float, r_star: float, m_star: float, speed: float
     return 2.87 * (m_star ** 2 / (r_star * e_star ** 2 * speed)) ** 0.2
 
 
-def contact_omega(constants, model: str, r_star: float, m_star: float, overlap: float) -> float:
+def contact_omega(constants, model: str, r_star: float, m_star: float, overlap: float,
+                  rolling: RollingResistance | None = None) -> float:
     """The highest angular frequency (rad/s) of a contact at overlap δ: √(S/m*) with S the
-    larger of the normal and tangential tangent stiffnesses (Hertz: S_n = 2E*√(R*δ),
-    S_t = 8G*√(R*δ); linear: k_n, k_t), raised by the damping ratio as for a bond
+    largest of the normal and tangential tangent stiffnesses (Hertz: S_n = 2E*√(R*δ),
+    S_t = 8G*√(R*δ); linear: k_n, k_t) and 2.5 k_r of rolling resistance (its spring acting
+    on a solid sphere's rotation), raised by the damping ratio as for a bond
     (ω(ζ + √(1 + ζ²)), the Verlet limit of a damped oscillator being 2/that)."""
     e_star, g_star, beta, _, k_n, k_t = constants
     if model == "hertz":
         a = math.sqrt(r_star * overlap)
-        stiffness, zeta = max(2 * e_star * a, 8 * g_star * a), HERTZ_DAMPING * beta / 2
+        s_n = 2 * e_star * a
+        stiffness, zeta = max(s_n, 8 * g_star * a), HERTZ_DAMPING * beta / 2
     else:
+        s_n = k_n
         stiffness, zeta = max(k_n, k_t), beta  # the linear dashpot's ζ is β
+    if rolling is not None:
+        k_r = SPHERE_ROLL * rolling.stiffness_at(s_n)
+        if k_r > stiffness:
+            stiffness, zeta = k_r, max(zeta, rolling.damping)
     omega = math.sqrt(stiffness / m_star)
     return omega * (zeta + math.sqrt(1 + zeta * zeta))
 
@@ -150,3 +197,54 @@ def build_contact_force(model: str, tangential: bool):
         return force, new_xi
 
     return contact
+
+
+def history_width(rolling: RollingResistance | None) -> int:
+    """Numbers of contact history a contact keeps: ξ (3) and with rolling resistance ξ_r (3)."""
+    return 6 if rolling is not None else 3
+
+
+def build_contact_response(model: str, tangential: bool, rolling: RollingResistance | None):
+    """A Taichi function ``respond(c, cr, delta, n, v_rel, w_rel, r_star, m_star, h, dt)`` of
+    one contact: c, δ, n, v_rel, R*, m* as for :func:`build_contact_force`, cr the rolling
+    constants (3-vector, :meth:`RollingResistance.constants`; unused without rolling), w_rel
+    (3,) rad/s this body's angular velocity minus the other's, h the contact history
+    (:func:`history_width` numbers: ξ, then ξ_r). Returns (force on this body (3,) N, rolling
+    torque on this body (3,) N·m (the other takes minus it), new h)."""
+    contact = build_contact_force(model, tangential)
+    hertz, rolls = model == "hertz", rolling is not None
+
+    @ti.func
+    def respond(c, cr, delta, n, v_rel, w_rel, r_star, m_star, h, dt):
+        xi = vec(h[0], h[1], h[2])
+        force, new_xi = contact(c, delta, n, v_rel, r_star, m_star, xi, dt)
+        torque = vec(0.0, 0.0, 0.0)
+        out = h * 1.0
+        for q in ti.static(range(3)):
+            out[q] = new_xi[q]
+        if ti.static(rolls):
+            mu_r, k_r, zeta = cr[0], cr[1], cr[2]
+            if k_r == 0.0:
+                s_n = c[4]
+                if ti.static(hertz):
+                    s_n = 2.0 * c[0] * ti.sqrt(r_star * delta)
+                k_r = 2.25 * mu_r * mu_r * s_n
+            g_r = 2.0 * zeta * ti.sqrt(k_r * m_star)
+            v_r = r_star * w_rel.cross(n)
+            old = vec(h[3], h[4], h[5])
+            size = old.norm()
+            turned = old - old.dot(n) * n
+            if turned.norm() > 0.0:
+                turned = turned * (size / turned.norm())
+            xi_r = turned + v_r * dt
+            f_r = -k_r * xi_r - g_r * v_r
+            cap = mu_r * ti.max(force.dot(n), 0.0)
+            if f_r.norm() > cap:
+                f_r = f_r * (cap / f_r.norm())
+                xi_r = -(f_r + g_r * v_r) / k_r
+            torque = r_star * n.cross(f_r)
+            for q in ti.static(range(3)):
+                out[3 + q] = xi_r[q]
+        return force, torque, out
+
+    return respond

@@ -1,8 +1,8 @@
 """The contact neighbour list on Taichi: a cell list with a Verlet skin.
 
 Each particle i keeps up to ``max_partners`` partners j > i closer than r_i + r_j + skin at the
-last build, and a 3-vector of contact history per partner slot (the tangential displacement ξ,
-m), carried over to the new slot of the same pair at a rebuild. The list stays valid while no
+last build, and a ``width``-vector of contact history per partner slot (the tangential
+displacement ξ, m, and with rolling resistance the rolling displacement ξ_r), carried over to the new slot of the same pair at a rebuild. The list stays valid while no
 particle has moved more than half the skin since the build; :meth:`NeighbourList.steps_allowed`
 (called on the host before each launch) rebuilds it when that could happen within the next
 step, and returns how many steps the next launch may run: half the remaining headroom at the
@@ -34,7 +34,8 @@ class NeighbourListFull(RuntimeError):
 
 class NeighbourList:
     def __init__(self, system, skin: float, max_partners: int = 24, max_steps: int = 200,
-                 exclude_bonds: bool = True, intact=None, max_cells: int | None = None):
+                 exclude_bonds: bool = True, intact=None, max_cells: int | None = None,
+                 width: int = 3):
         n = system.n_particles
         if not (np.isfinite(skin) and skin > 0):
             raise ValueError(f"neighbour skin = {skin!r}: expected a positive length in m")
@@ -62,10 +63,11 @@ class NeighbourList:
         group = FieldGroup()
         self.partner = group.field(ti.i32, (n, self.m))
         self.count = group.field(ti.i32, n)
-        self.hist = group.field(ti.f64, (n, self.m), 3)
+        self.width = int(width)
+        self.hist = group.field(ti.f64, (n, self.m), self.width)
         self.partner_old = group.field(ti.i32, (n, self.m))
         self.count_old = group.field(ti.i32, n)
-        self.hist_old = group.field(ti.f64, (n, self.m), 3)
+        self.hist_old = group.field(ti.f64, (n, self.m), self.width)
         self.x_build = group.field(ti.f64, n, 3)
         self.cell_of = group.field(ti.i32, n)
         self.cell_count = group.field(ti.i32, self.n_cells)
@@ -107,6 +109,7 @@ class NeighbourList:
         bond_start, bond_other, bond_id = self.bond_start, self.bond_other, self.bond_id
         excluding, intact = self.excluding, self.intact
         has_intact = intact is not None
+        width = self.width
 
         @ti.func
         def cell_coords(p):
@@ -195,7 +198,7 @@ class NeighbourList:
                 count[i] = found
                 for s in range(found):
                     j = partner[i, s]
-                    carried = vec(0.0, 0.0, 0.0)
+                    carried = ti.Vector([0.0] * width, dt=ti.f64)
                     for t in range(count_old[i]):
                         if partner_old[i, t] == j:
                             carried = hist_old[i, t]

@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 import taichi as ti
 
-from ..contact_law import ContactMaterial, build_contact_force, contact_omega, pair_constants
+from ..contact_law import (ContactMaterial, RollingResistance, build_contact_response,
+                           contact_omega, history_width, pair_constants)
 from ..neighbour_list import NeighbourList
 from .base import ForceTerm
 
@@ -28,19 +29,21 @@ class Contacts(ForceTerm):
     max_partners: neighbour slots per particle; exclude_bonded: bonded pairs feel no contact
     (unless their bond broke); max_overlap: the overlap (a fraction of the smaller radius in a
     pair) at which the Hertz stiffness sets the stable Δt; max_steps: steps per launch at most
-    between neighbour-list checks."""
+    between neighbour-list checks; rolling: a :class:`RollingResistance` (None: none)."""
 
     name = "contacts"
     pair_loop = True
 
     def __init__(self, material: ContactMaterial | None = None, model: str = "hertz",
                  tangential: bool = True, skin: float | None = None, max_partners: int = 24,
-                 exclude_bonded: bool = True, max_overlap: float = 0.01, max_steps: int = 200):
+                 exclude_bonded: bool = True, max_overlap: float = 0.01, max_steps: int = 200,
+                 rolling: RollingResistance | None = None):
         self.material = material or ContactMaterial()
         self.model = model
         self.constants = pair_constants(self.material, self.material, model)
         self.tangential = bool(tangential)
-        self.needs_rotation = self.tangential
+        self.rolling = rolling
+        self.needs_rotation = self.tangential or rolling is not None
         self.skin, self.max_partners = skin, int(max_partners)
         self.exclude_bonded, self.max_steps = bool(exclude_bonded), int(max_steps)
         if not (0 < max_overlap < 1):
@@ -55,9 +58,11 @@ class Contacts(ForceTerm):
         self.broken_count = getattr(sim, "bond_broken_count", None)
         self.broken_seen = 0
         self.neighbours = NeighbourList(system, skin, self.max_partners, self.max_steps,
-                                        self.exclude_bonded, intact)
-        self.c = ti.field(ti.f64, 6)
-        self.c.from_numpy(np.asarray(self.constants, float))
+                                        self.exclude_bonded, intact,
+                                        width=history_width(self.rolling))
+        self.c = ti.field(ti.f64, 9)
+        rolling = self.rolling.constants() if self.rolling else [0.0] * 3
+        self.c.from_numpy(np.asarray(self.constants + rolling, float))
 
     def pair_count(self) -> int:
         return self.neighbours.n * self.neighbours.m
@@ -69,7 +74,8 @@ class Contacts(ForceTerm):
         partner, count, hist, separation = nl.partner, nl.count, nl.hist, nl.separation
         v, w, f, torque = state.v, state.w, state.f, state.torque
         radius, inv_mass, c_field = state.radius, state.inv_mass, self.c
-        contact = build_contact_force(self.model, tangential)
+        respond = build_contact_response(self.model, tangential, self.rolling)
+        rolls, width = self.rolling is not None, nl.width
 
         @ti.func
         def pair(k, dt):
@@ -88,16 +94,24 @@ class Contacts(ForceTerm):
                     r_star = radius[i] * radius[j] / (radius[i] + radius[j])
                     m_star = 1.0 / (inv_mass[i] + inv_mass[j])
                     c = ti.Vector([c_field[q] for q in ti.static(range(6))], dt=ti.f64)
-                    force, xi = contact(c, delta, n, v_rel, r_star, m_star, hist[i, s], dt)
-                    hist[i, s] = xi
+                    cr = ti.Vector([c_field[6 + q] for q in ti.static(range(3))], dt=ti.f64)
+                    w_rel = vec(0.0, 0.0, 0.0)
+                    if ti.static(rolls):
+                        w_rel = w[i] - w[j]
+                    force, roll, h = respond(c, cr, delta, n, v_rel, w_rel, r_star, m_star,
+                                             hist[i, s], dt)
+                    hist[i, s] = h
                     f[i] += force
                     f[j] -= force
                     if ti.static(tangential and rot):
                         f_t = force - force.dot(n) * n
                         torque[i] += -a_i * n.cross(f_t)
                         torque[j] += -a_j * n.cross(f_t)
+                    if ti.static(rolls):
+                        torque[i] += roll
+                        torque[j] -= roll
                 else:
-                    hist[i, s] = vec(0.0, 0.0, 0.0)
+                    hist[i, s] = ti.Vector([0.0] * width, dt=ti.f64)
 
         return pair
 
@@ -131,7 +145,8 @@ class Contacts(ForceTerm):
         r_star = system.radius[i] * system.radius[j] / (system.radius[i] + system.radius[j])
         m_star = 1.0 / (1.0 / sim.mass[i] + 1.0 / sim.mass[j])
         overlap = self.max_overlap * min(system.radius[i], system.radius[j])
-        return 2.0 / contact_omega(self.constants, self.model, r_star, m_star, overlap)
+        return 2.0 / contact_omega(self.constants, self.model, r_star, m_star, overlap,
+                                   self.rolling)
 
     def record(self, sim) -> dict:
         nl = self.neighbours
@@ -146,4 +161,6 @@ class Contacts(ForceTerm):
         friction = f", Coulomb μ = {mat.friction:g}" if self.tangential else ", frictionless"
         return (f"contacts: {kind} (E = {mat.E:g} Pa, ν = {mat.nu:g}, e = {mat.restitution:g}"
                 f"{friction}), Verlet list skin {self.skin or '0.2 r_max'} m"
+                + (f", rolling resistance μ_r = {self.rolling.friction:g}" if self.rolling
+                   else "")
                 + ("" if self.exclude_bonded else ", bonded pairs too"))

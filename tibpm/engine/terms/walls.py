@@ -23,7 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import taichi as ti
 
-from ..contact_law import ContactMaterial, build_contact_force, contact_omega, pair_constants
+from ..contact_law import (ContactMaterial, RollingResistance, build_contact_response,
+                           contact_omega, history_width, pair_constants)
 from ..fields import FieldGroup
 from ..motion import Motion, MotionFields
 from ..wall_shapes import TRIANGLE, element_contact, triangle_normals, wall_elements
@@ -97,20 +98,24 @@ class Wall:
 class Walls(ForceTerm):
     """The walls of a simulation. material: the particles' contact constants; model: "hertz"
     or "linear"; tangential: friction and its history; max_overlap: the overlap (a fraction of
-    the radius) at which the contact stiffness sets the stable Δt."""
+    the radius) at which the contact stiffness sets the stable Δt; rolling: a
+    :class:`RollingResistance` of the particle–wall contacts (None: none)."""
 
     name = "walls"
     pair_loop = True
 
     def __init__(self, walls, material: ContactMaterial | None = None, model: str = "hertz",
-                 tangential: bool = True, max_overlap: float = 0.01):
+                 tangential: bool = True, max_overlap: float = 0.01,
+                 rolling: RollingResistance | None = None):
         self.walls = list(walls)
         if not self.walls:
             raise ValueError("Walls: give at least one Wall")
         self.material = material or ContactMaterial()
         self.model, self.tangential = model, bool(tangential)
-        self.needs_rotation = self.tangential
+        self.rolling = rolling
+        self.needs_rotation = self.tangential or rolling is not None
         self.constants = [pair_constants(self.material, w.material, model) for w in self.walls]
+        self.width = history_width(rolling)
         self.max_overlap = float(max_overlap)
         self.tables = any(w.motion is not None and w.motion.has_table for w in self.walls)
 
@@ -133,12 +138,12 @@ class Walls(ForceTerm):
         self.first = group.field(ti.i32, n_w)  # each wall's first element and their count
         self.count = group.field(ti.i32, n_w)
         self.point0 = group.field(ti.f64, n_w, 3)
-        self.c = group.field(ti.f64, (n_w, 6))
+        self.c = group.field(ti.f64, (n_w, 9))
         self.at = group.field(ti.f64, n_w, 3)  # present point, m
         self.velocity = group.field(ti.f64, n_w, 3)
         self.force = group.field(ti.f64, n_w, 3)
         self.torque = group.field(ti.f64, n_w, 3)
-        self.hist = group.field(ti.f64, (n, n_e), 3)
+        self.hist = group.field(ti.f64, (n, n_e), self.width)
         group.finalize()
         self.store = MotionFields(n_w, self.tables).allocate()
         for e, (k, (code, origin, a, u, w, radius)) in enumerate(elements):
@@ -152,7 +157,8 @@ class Walls(ForceTerm):
             self.count[k] = int(np.sum(owners == k))
             self.point0[k] = list(map(float, wall.point))
             self.store.write(k, wall.motion or Motion())
-        self.c.from_numpy(np.asarray(self.constants, float))
+        rolling = self.rolling.constants() if self.rolling else [0.0] * 3
+        self.c.from_numpy(np.asarray([c + rolling for c in self.constants], float))
         self.motions = [w.motion or Motion() for w in self.walls]
 
     def set_motion(self, sim, k: int, motion: Motion, continuous: bool = True):
@@ -190,7 +196,8 @@ class Walls(ForceTerm):
                                                            self.radius)
         first, count, c_field, hist = self.first, self.count, self.c, self.hist
         at, velocity, force_w, torque_w = self.at, self.velocity, self.force, self.torque
-        contact = build_contact_force(self.model, tangential)
+        respond = build_contact_response(self.model, tangential, self.rolling)
+        rolls, width = self.rolling is not None, self.width
         meshes = any(wall.kind == "mesh" for wall in self.walls)
 
         @ti.func
@@ -235,16 +242,23 @@ class Walls(ForceTerm):
                 if ti.static(rot):
                     v_rel -= a_p * w[p].cross(n)
                 c = ti.Vector([c_field[k, s] for s in ti.static(range(6))], dt=ti.f64)
-                force, xi = contact(c, delta, n, v_rel, radius[p], 1.0 / inv_mass[p],
-                                    hist[p, e], dt)
-                hist[p, e] = xi
+                cr = ti.Vector([c_field[k, 6 + s] for s in ti.static(range(3))], dt=ti.f64)
+                w_rel = vec(0.0, 0.0, 0.0)
+                if ti.static(rolls):
+                    w_rel = w[p]
+                force, roll, h = respond(c, cr, delta, n, v_rel, w_rel, radius[p],
+                                         1.0 / inv_mass[p], hist[p, e], dt)
+                hist[p, e] = h
                 f[p] += force
                 force_w[k] -= force
                 torque_w[k] -= (x[p] - a_p * n - at[k]).cross(force)
                 if ti.static(tangential and rot):
                     torque_p[p] += -a_p * n.cross(force - force.dot(n) * n)
+                if ti.static(rolls):
+                    torque_p[p] += roll
+                    torque_w[k] -= roll
             else:
-                hist[p, e] = vec(0.0, 0.0, 0.0)
+                hist[p, e] = ti.Vector([0.0] * width, dt=ti.f64)
 
         return pair
 
@@ -257,7 +271,7 @@ class Walls(ForceTerm):
         """2/ω of the lightest particle on the stiffest wall at ``max_overlap`` of its radius."""
         p = int(np.argmin(sim.mass))
         r, m = float(sim.system.radius[p]), float(sim.mass[p])
-        return min(2.0 / contact_omega(c, self.model, r, m, self.max_overlap * r)
+        return min(2.0 / contact_omega(c, self.model, r, m, self.max_overlap * r, self.rolling)
                    for c in self.constants)
 
     def record(self, sim) -> dict:
@@ -269,4 +283,5 @@ class Walls(ForceTerm):
         parts = [f"{w.kind}{f' of {len(w.triangles)} triangles' if w.kind == 'mesh' else ''} "
                  f"at {tuple(float(c) for c in w.point)}" for w in self.walls]
         kind = "Hertz–Mindlin" if self.model == "hertz" else "linear spring–dashpot"
-        return f"walls ({kind}): " + "; ".join(parts)
+        roll = f", rolling resistance μ_r = {self.rolling.friction:g}" if self.rolling else ""
+        return f"walls ({kind}{roll}): " + "; ".join(parts)
