@@ -15,6 +15,7 @@ from pathlib import Path
 
 from .laws.base import INTEGRATORS
 from .laws.registry import law_class, law_names
+from .scene_process import LIST_SCHEMA, PROCESS_SCHEMA, check_list_section
 from .scene_spec import SCENE_DIR, Scene, SceneError, Spec
 
 __all__ = ["SCENE_DIR", "Scene", "SceneError", "Spec", "load_scene", "validate_scene",
@@ -57,6 +58,7 @@ COMMON_SCHEMA: dict[str, dict[str, Spec]] = {
         "g": Spec("floats", "gravitational acceleration; absent: no gravity", "m/s²",
                   length=3),
     },
+    **PROCESS_SCHEMA,  # contacts, walls, rolling, breakage, damping: tibpm/scene_process.py
 }
 LAW_META_KEYS = ("name", "file", "integrator")
 
@@ -189,6 +191,9 @@ def validate_scene(data: dict, source: str = "<dict>") -> Scene:
         raise SceneError(f"description = {description!r}: expected a string")
     schema = _schema(runner)
     defaults = runner.DEFAULTS
+    base = Path(source).parent if source != "<dict>" else Path(".")
+    lists = {name: check_list_section(name, data.pop(name), source, base)
+             for name in LIST_SCHEMA if name in data}
     sections = {}
     for name in data:
         if name not in schema:
@@ -214,6 +219,7 @@ def validate_scene(data: dict, source: str = "<dict>") -> Scene:
                                  f"[{name}] takes: " + ", ".join(spec))
             out[key] = spec[key].check(f"{name}.{key}", value)
         sections[name] = out
+    sections.update(lists)
     scene = Scene(runner_name, description, sections, source)
     _resolve_law(scene, Path(source).parent if source != "<dict>" else Path("."))
     runner.check(scene)

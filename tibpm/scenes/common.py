@@ -102,11 +102,13 @@ def bond_flags(scene: Scene) -> dict:
 
 def scene_terms(scene: Scene, mass_scale: float = 1.0) -> list:
     """The force terms (besides bonds and prescribed groups) the scene lists: gravity when
-    [gravity] gives ``g`` (its real weight under mass scaling ``mass_scale``)."""
+    [gravity] gives ``g`` (its real weight under mass scaling ``mass_scale``), and the
+    process terms (contacts, walls, breakage, damping: :func:`tibpm.scene_process.process_terms`)."""
     from ..engine.terms import Gravity
+    from ..scene_process import process_terms
 
     g = scene.sections.get("gravity", {}).get("g")
-    return [Gravity(g, mass_scale)] if g is not None else []
+    return ([Gravity(g, mass_scale)] if g is not None else []) + process_terms(scene.sections)
 
 
 def force_terms(scene: Scene, prescribed_groups=(), periodic=(False, False, False),
@@ -122,8 +124,14 @@ def force_terms(scene: Scene, prescribed_groups=(), periodic=(False, False, Fals
 
 def refuse_gravity(scene: Scene, why: str):
     """Stop a runner that cannot take gravity, naming the section."""
+    from ..scene_process import given_process_sections
+
     if scene.sections.get("gravity", {}).get("g") is not None:
         raise SceneError(f"[gravity] g = {scene['gravity']['g']}: {why}")
+    given = given_process_sections(scene.sections)
+    if given:
+        raise SceneError(f"[{given[0]}] {scene.sections[given[0]]!r}: this scene runs without "
+                         "contacts, walls, breakage or damping")
 
 
 class Progress:
