@@ -342,28 +342,13 @@ def parse_log(text: str) -> dict:
 
 
 # ---------------------------------------------------------------- run
-def run_lammps_block(bonds_target: int, steps: int, ranks: int = 1,
-                     lattice: str = "cubic", style: str = "rotational",
-                     warmup: int | None = None, timeout: float = 1800.0,
-                     keep_dir: str | None = None) -> dict:
-    """Build and time a LAMMPS BPM block; see the module docstring.
-
-    Returns {"code": "lammps", "law": "bpm/rotational"|"bpm/spring",
-    "bonds", "particles", "ranks", "steps", "wall_s", "bond_steps_per_s",
-    ...extras}.  wall_s is LAMMPS's loop time of the timed run.
-    Raises RuntimeError if LAMMPS is not available or the run fails."""
-    if style not in LAWS:
-        raise ValueError(f"style must be one of {sorted(LAWS)}")
-    if lattice not in ("cubic", "fcc"):
-        raise ValueError("lattice must be 'cubic' or 'fcc'")
-    if steps < 1 or ranks < 1:
-        raise ValueError("steps and ranks must be >= 1")
+def run_lammps(text: str, steps: int, ranks: int = 1, timeout: float = 1800.0,
+               keep_dir: str | None = None) -> tuple[dict, float, float]:
+    """Run the LAMMPS input ``text`` on ``ranks`` MPI ranks in a temporary folder (kept in
+    ``keep_dir`` when given); its log must hold at least two loops, one of ``steps`` steps.
+    Returns (:func:`parse_log` of the log plus its text as "log", the 1-min load average
+    before, the process wall time s). Raises RuntimeError if LAMMPS is missing or fails."""
     loc = locate_lammps()
-    n, particles, bonds_pred = choose_size(bonds_target, lattice)
-    if warmup is None:
-        warmup = max(10, steps // 10)
-    text = make_input(n, lattice, style, steps, warmup, ranks)
-
     env = dict(os.environ)
     env["OMP_NUM_THREADS"] = "1"
     if loc["libdirs"]:
@@ -372,7 +357,7 @@ def run_lammps_block(bonds_target: int, steps: int, ranks: int = 1,
 
     tmp = keep_dir or tempfile.mkdtemp(prefix="tibpm_lmp_")
     os.makedirs(tmp, exist_ok=True)
-    inp = os.path.join(tmp, "in.bpm_block")
+    inp = os.path.join(tmp, "in.lammps")
     log = os.path.join(tmp, "log.lammps")
     with open(inp, "w") as f:
         f.write(text)
@@ -403,6 +388,33 @@ def run_lammps_block(bonds_target: int, steps: int, ranks: int = 1,
         tail = (logtext or proc.stdout + proc.stderr)[-3000:]
         raise RuntimeError(f"LAMMPS run failed (rc={proc.returncode}, "
                            f"cmd={' '.join(cmd)}, dir={tmp}):\n{tail}")
+    if keep_dir is None:
+        shutil.rmtree(tmp, ignore_errors=True)
+    parsed["log"] = logtext
+    return parsed, load_before, total
+
+
+def run_lammps_block(bonds_target: int, steps: int, ranks: int = 1,
+                     lattice: str = "cubic", style: str = "rotational",
+                     warmup: int | None = None, timeout: float = 1800.0,
+                     keep_dir: str | None = None) -> dict:
+    """Build and time a LAMMPS BPM block; see the module docstring.
+
+    Returns {"code": "lammps", "law": "bpm/rotational"|"bpm/spring",
+    "bonds", "particles", "ranks", "steps", "wall_s", "bond_steps_per_s",
+    ...extras}.  wall_s is LAMMPS's loop time of the timed run.
+    Raises RuntimeError if LAMMPS is not available or the run fails."""
+    if style not in LAWS:
+        raise ValueError(f"style must be one of {sorted(LAWS)}")
+    if lattice not in ("cubic", "fcc"):
+        raise ValueError("lattice must be 'cubic' or 'fcc'")
+    if steps < 1 or ranks < 1:
+        raise ValueError("steps and ranks must be >= 1")
+    n, particles, bonds_pred = choose_size(bonds_target, lattice)
+    if warmup is None:
+        warmup = max(10, steps // 10)
+    text = make_input(n, lattice, style, steps, warmup, ranks)
+    parsed, load_before, total = run_lammps(text, steps, ranks, timeout, keep_dir)
     lp = parsed["loops"][-1]
     bonds = parsed["bonds_added"] or bonds_pred
     if parsed["bonds_final"] is not None and parsed["bonds_final"] != bonds:
@@ -412,8 +424,6 @@ def run_lammps_block(bonds_target: int, steps: int, ranks: int = 1,
         raise RuntimeError(f"LAMMPS block differs from the planned one: "
                            f"{lp['atoms']} atoms / {bonds} bonds vs "
                            f"{particles} / {bonds_pred}")
-    if keep_dir is None:
-        shutil.rmtree(tmp, ignore_errors=True)
     wall = lp["wall_s"]
     return {
         "code": "lammps",
