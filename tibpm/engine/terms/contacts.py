@@ -65,12 +65,12 @@ class Contacts(ForceTerm):
         self.c.from_numpy(np.asarray(self.constants + rolling, float))
 
     def pair_count(self) -> int:
-        return self.neighbours.n * self.neighbours.m
+        return self.neighbours.n  # one launch index per particle i: its partners j > i
 
     def pair_force(self, sim):
         nl, state = self.neighbours, sim.particles
         nl.build(state, sim.box)
-        m, tangential, rot = nl.m, self.tangential, state.rotation
+        tangential, rot = self.tangential, state.rotation
         partner, count, hist, separation = nl.partner, nl.count, nl.hist, nl.separation
         v, w, f, torque = state.v, state.w, state.f, state.torque
         radius, inv_mass, c_field = state.radius, state.inv_mass, self.c
@@ -78,9 +78,13 @@ class Contacts(ForceTerm):
         rolls, width = self.rolling is not None, nl.width
 
         @ti.func
-        def pair(k, dt):
-            i, s = k // m, k % m
-            if s < count[i]:
+        def pair(i, dt):
+            # particle i's contacts with its partners j > i: i's force and torque summed
+            # here and added once, each j's added as it comes
+            c = ti.Vector([c_field[q] for q in ti.static(range(6))], dt=ti.f64)
+            cr = ti.Vector([c_field[6 + q] for q in ti.static(range(3))], dt=ti.f64)
+            f_i, t_i = vec(0.0, 0.0, 0.0), vec(0.0, 0.0, 0.0)
+            for s in range(count[i]):
                 j = partner[i, s]
                 d = separation(i, j)
                 dist = d.norm()
@@ -93,25 +97,26 @@ class Contacts(ForceTerm):
                         v_rel -= (a_i * w[i] + a_j * w[j]).cross(n)
                     r_star = radius[i] * radius[j] / (radius[i] + radius[j])
                     m_star = 1.0 / (inv_mass[i] + inv_mass[j])
-                    c = ti.Vector([c_field[q] for q in ti.static(range(6))], dt=ti.f64)
-                    cr = ti.Vector([c_field[6 + q] for q in ti.static(range(3))], dt=ti.f64)
                     w_rel = vec(0.0, 0.0, 0.0)
                     if ti.static(rolls):
                         w_rel = w[i] - w[j]
                     force, roll, h = respond(c, cr, delta, n, v_rel, w_rel, r_star, m_star,
                                              hist[i, s], dt)
                     hist[i, s] = h
-                    f[i] += force
+                    f_i += force
                     f[j] -= force
                     if ti.static(tangential and rot):
                         f_t = force - force.dot(n) * n
-                        torque[i] += -a_i * n.cross(f_t)
+                        t_i += -a_i * n.cross(f_t)
                         torque[j] += -a_j * n.cross(f_t)
                     if ti.static(rolls):
-                        torque[i] += roll
+                        t_i += roll
                         torque[j] -= roll
                 else:
                     hist[i, s] = ti.Vector([0.0] * width, dt=ti.f64)
+            f[i] += f_i
+            if ti.static(rot):
+                torque[i] += t_i
 
         return pair
 
