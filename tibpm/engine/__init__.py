@@ -16,12 +16,12 @@ from .diagnostics import InstabilityError  # noqa: E402
 from .cell import DeformingCell
 from .motion import GroupMotion, Motion
 from .simulation import Simulation
-from .contact_law import ContactMaterial
+from .contact_law import ContactMaterial, RollingResistance
 from .terms import (TERMS, BondBreakage, Contacts, ForceTerm, Gravity, LocalDamping, NodalVolume,
                     Volumetric, Wall, Walls)
 from .tuning import Tuning
 
 __all__ = ["Simulation", "DeformingCell", "Motion", "GroupMotion", "InstabilityError", "Tuning",
-           "ForceTerm", "Gravity", "TERMS", "Contacts", "ContactMaterial",
+           "ForceTerm", "Gravity", "TERMS", "Contacts", "ContactMaterial", "RollingResistance",
            "Wall", "Walls", "LocalDamping",
            "BondBreakage", "Volumetric", "NodalVolume"]
