@@ -1,6 +1,7 @@
 """Scene ``periodic_cell`` with the volumetric term (issue 15): a random packing reaches each
 target Poisson ratio (0.1, 0.3, 0.45, 0.49) within 0.01 in the dynamic deforming cell, with the
-shear modulus within 1 % of its target (the static homogenisation's, from which K/k was solved);
+shear modulus within 1 % of its target (the static homogenisation's, from which K/k was solved)
+and the confined (oedometric) modulus σ_zz/ε_zz = K + 4G/3 within 1 %;
 the cubic lattice with K = 2k gives ν = K/(k + 2K) = 0.4 within 0.005; a target ν in the
 oscillatory mode is refused by name."""
 
@@ -28,6 +29,9 @@ def test_random_packing_reaches_the_target_poisson_ratio(taichi, tmp_path, nu):
     assert abs(float(ds.poisson_ratio) - nu) < 0.01, float(ds.poisson_ratio)
     assert abs(float(ds.shear_factor) / float(ds.shear_factor_oracle) - 1) < 0.01
     assert float(ds.poisson_ratio_target) == nu and float(ds.volumetric_bulk_modulus) > 0
+    # confined (oedometric) compression: σ_zz/ε_zz = K + 4G/3 of the same material
+    oedometric = float(ds.bulk_factor) + 4.0 / 3.0 * float(ds.shear_factor)
+    assert abs(float(ds.uniaxial_strain_factor) / oedometric - 1) < 0.01
 
 
 def test_cubic_lattice_with_the_term(taichi, tmp_path):
