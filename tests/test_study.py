@@ -6,7 +6,8 @@ Facts checked:
   keys become dimensions; bad keys and values stop before any cluster starts;
 - loopback, a LocalCluster of 2 worker processes: a tiny rheometer sweep split over ω gives
   the same moduli and β as the scene's own sequential run (1e-10 relative), with β measured by
-  one task; run again it runs nothing; a changed scene reuses no record;
+  one task beside the frequencies' measurements; run again it runs nothing; a changed scene
+  reuses no record;
 - a task that fails (an unstable time step) is retried a bounded number of times, then
   reported with its error, and the other records are kept;
 - a worker killed mid-sweep, then the sweep itself killed: every record written before is
@@ -120,9 +121,11 @@ def test_loopback_sweep_equals_the_sequential_scene(taichi, rheometer_sweep, tmp
 
     out, res, wall = rheometer_sweep
     assert res.outcome.complete, res.outcome.failed
-    assert sorted(res.outcome.ran) == sorted([f"omega={json.dumps(w)}" for w in OMEGAS]
+    # per frequency a measurement (it needs no β) and a record; β measured by one task
+    names = [f"omega={json.dumps(w)}" for w in OMEGAS]
+    assert sorted(res.outcome.ran) == sorted(names + [f"measure-{n}" for n in names]
                                              + [f"setup-{res.tasks[0].setup}"])
-    assert len(list((out / "setup").glob("*.json"))) == 1      # β measured by one task
+    assert len(list((out / "setup").glob("*.json"))) == 1
     ds = xr.open_dataset(res.path).load()
     assert list(ds.omega.values) == OMEGAS and json.loads(ds.sweep_dimensions) == {
         "omega": "run.omega"}
@@ -139,7 +142,8 @@ def test_rerun_runs_nothing_and_a_changed_scene_reuses_no_record(client, rheomet
     stamps = {p: p.stat().st_mtime_ns for p in (out / "tasks").glob("*.nc")}
     again = run_sweep(client, "oscillatory_shear", [("run.omega", OMEGAS)], TINY_RHEOMETER,
                       out=out, timeout=TIMEOUT, progress=False)
-    assert again.outcome.ran == [] and len(again.outcome.skipped) == len(OMEGAS) + 1
+    # the setup, and each frequency's measurement and record
+    assert again.outcome.ran == [] and len(again.outcome.skipped) == 2 * len(OMEGAS) + 1
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
     from tibpm.study.scene_sweep import record_is_valid, sweep_tasks
 

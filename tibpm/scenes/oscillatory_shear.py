@@ -17,8 +17,10 @@ from the linear bond-network solve of ``tibpm.analysis.bond_network``; the conti
 order (ω/ω₁)⁴ (measured: results/rheometer_error.md). The affine mode ψ = z/H used before is
 exact only in compression: in shear the plates' held rotations make the static mode
 non-affine and left an error of order (ω/ω₁)². A modest ω₁/ω keeps both the error and the
-steps per period small. The micro–macro factor β is measured first by an
-elastic run of the same packing; the record holds G*_sim, the law's G*, and the relative error
+steps per period small. The β of the mass scaling is the static one of the same bond-network
+solve (``static_micro_macro_factor`` in the record; no run needed, so every frequency can start
+at once); the micro–macro factor β that normalises the moduli is measured by an elastic run of
+the same packing. The record holds G*_sim, the law's G*, and the relative error
 |G*_sim/β − G*_law|/|G*_law|.
 
 β is a property of the slab, not of the material: on the cubic lattice β = α(N−1)/(2N−3) in
@@ -158,8 +160,9 @@ BETA_MAX_STRAIN = 1.0e-3
 
 def measure_beta(scene: Scene, system, h, area, progress=None) -> tuple[float, float]:
     """β = G′_sim/k of an elastic run (k = 1 MPa) of the same packing at
-    ``run.beta_reference_omega``, quasi-static, over :data:`BETA_WINDOW`, at a strain amplitude
-    of at most :data:`BETA_MAX_STRAIN`; returns (β, wall time s)."""
+    ``run.beta_reference_omega``, quasi-static (mass scaling from the static β), over
+    :data:`BETA_WINDOW`, at a strain amplitude of at most :data:`BETA_MAX_STRAIN`; returns
+    (β, wall time s)."""
     import dataclasses
 
     from ..laws import make_law
@@ -172,19 +175,15 @@ def measure_beta(scene: Scene, system, h, area, progress=None) -> tuple[float, f
     rheo = Rheometer(scene, system, h, area, make_law("elastic", {"k": k_ref}))
     run = scene["run"]
     omega = run["beta_reference_omega"]
-    # first guess of β for the mass scaling: the cubic-lattice uniaxial value; one more pass
-    # with the measured β keeps the quasi-static ratio as asked
-    beta = float(np.mean(np.pi * system.bond_radius ** 2 / system.rest_length ** 2))
-    for _ in range(2):
-        res = rheo.measure(omega, beta * k_ref, every_step=True, mass_scaling=True)
-        g1, _, _ = fit(res, omega, run, [])
-        g1 += res["inertia_correction"]
-        beta = g1 / k_ref
-    return beta, time.perf_counter() - t0
+    # the static β sets the mass scaling: the quasi-static ratio holds as asked in one run
+    res = rheo.measure(omega, rheo.static_beta * k_ref, every_step=True, mass_scaling=True)
+    g1, _, _ = fit(res, omega, run, [])
+    return (g1 + res["inertia_correction"]) / k_ref, time.perf_counter() - t0
 
 
 # keys that :func:`shared_setup` does not depend on: a distributed sweep that splits
-# run.omega across tasks measures β once and hands it to every task
+# run.omega across tasks measures β once, in a task of its own beside the frequencies
+# (:func:`measure` needs no β), and hands it to every record
 SHARED_ACROSS = ("run.omega",)
 
 
@@ -211,23 +210,41 @@ def cached_rheometer(scene: Scene, system, h, area, law, cache: dict | None):
     return cache[key]
 
 
-def prepare(scene: Scene, cache: dict):
-    """Build the scene's Rheometer into ``cache`` ahead of its runs, and compile its kernels
-    by two steps (Taichi compiles at the first call; every measurement resets the state). A
-    distributed sweep does this on the idle workers while one of them measures β."""
+def measure_frequency(rheo: Rheometer, omega: float, g_law: complex, taus) -> dict:
+    """One frequency ω (rad/s) on ``rheo``, mass-scaled with the static β × |G*_law(ω)|
+    (Pa): the run's series and settings (:meth:`Rheometer.measure`) with the fitted storage
+    and loss moduli (Pa, not divided by β; the storage one with the inertia correction), fit
+    residual, harmonic ratios, the static β and the wall time (s). Needs no measured β."""
+    t0 = time.perf_counter()
+    run_cfg = rheo.scene["run"]
+    res = rheo.measure(omega, rheo.static_beta * abs(g_law))
+    gp, gpp, resid = fit(res, omega, run_cfg, taus)
+    i3, i5 = harmonic_ratios(res, omega, run_cfg, taus)
+    res.update(storage=gp + res["inertia_correction"], loss=gpp, residual=resid,
+               harmonic_3=i3, harmonic_5=i5, static_beta=rheo.static_beta,
+               wall=time.perf_counter() - t0)
+    return res
+
+
+def measure(scene: Scene, cache: dict | None = None) -> list[dict]:
+    """Every frequency of ``run.omega`` (:func:`measure_frequency`), as :func:`run` takes them
+    in ``measured``: a distributed sweep runs these while another worker measures β."""
     system, h, area = build_slab(scene)
-    rheo = cached_rheometer(scene, system, h, area, common.make_law(scene), cache)
-    rheo.sim.run(2, 1, lambda sim: sim.group_forces())
-    rheo.sim.reset()
+    law = common.make_law(scene)
+    omegas = np.asarray(scene["run"]["omega"], float)
+    rheo = cached_rheometer(scene, system, h, area, law, cache)
+    return [measure_frequency(rheo, float(w), g, law.relaxation_times())
+            for w, g in zip(omegas, law.complex_modulus(omegas))]
 
 
 def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict | None = None,
-        cache: dict | None = None):
+        cache: dict | None = None, measured: list | None = None):
     """Run the sweep; write ``OUT/NAME.nc`` (NAME: the scene's name); return its path. When the
     run stops early (instability in the β run or a frequency, Ctrl-C) the record of what was
     done is written, marked partial, and the exception is raised with its ``record_path``.
     shared: the result of :func:`shared_setup` for this scene (β is then not measured again);
-    cache: see :func:`cached_rheometer`."""
+    cache: see :func:`cached_rheometer`; measured: the result of :func:`measure` for this
+    scene (the frequencies are then not run again, only recorded)."""
     import xarray as xr
 
     from ..record import KeptRecord, provenance, record_path, variable
@@ -268,16 +285,16 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
             beta, beta_wall = shared["beta"], shared["beta_wall_time"]
         reporter.advance(1, f"micro-macro factor β = {beta:.6g} (elastic run, "
                             f"{system.n_particles} particles, {system.n_bonds} bonds)")
-        rheo = cached_rheometer(scene, system, h, area, law, cache)
+        if measured is None:
+            rheo = cached_rheometer(scene, system, h, area, law, cache)
+        elif len(measured) != len(omegas):
+            raise SceneError(f"measured: {len(measured)} frequencies for the scene's "
+                             f"{len(omegas)} (run.omega = {list(omegas)})")
         for n, omega in enumerate(omegas):
-            t0 = time.perf_counter()
-            res = rheo.measure(float(omega), beta * abs(g_law[n]))
-            gp, gpp, resid = fit(res, float(omega), run_cfg, taus)
-            gp += res["inertia_correction"]
-            i3, i5 = harmonic_ratios(res, float(omega), run_cfg, taus)
-            res.update(storage=gp, loss=gpp, residual=resid, harmonic_3=i3, harmonic_5=i5,
-                       wall=time.perf_counter() - t0)
+            res = (measure_frequency(rheo, float(omega), g_law[n], taus) if measured is None
+                   else measured[n])
             rows.append(res)
+            gp, gpp = res["storage"], res["loss"]
             err = abs(complex(gp, gpp) / beta - g_law[n]) / abs(g_law[n])
             reporter.advance(1, f"ω = {omega:9.4g} rad/s: {sym}′ = {gp / beta:10.5g} Pa, "
                                 f"{sym}″ = {gpp / beta:10.5g} Pa (÷β), error {err * 100:6.3f} %")
@@ -324,6 +341,9 @@ def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, are
                                        "|G*_sim/β − G*_law| / |G*_law|"),
             "micro_macro_factor": variable((), beta, "1",
                                            "micro-macro factor β = G_sim/G_law (elastic run)"),
+            "static_micro_macro_factor": variable(
+                (), rows[0]["static_beta"] if rows else np.nan, "1",
+                "static β of the slab's linear bond-network solve (sets the mass scaling)"),
             "mass_scaling": variable("omega", per("mass_scaling"), "1",
                                      "density scaling factor S of the run"),
             "time_step": variable("omega", per("time_step"), "s", "time step Δt"),

@@ -39,13 +39,15 @@ def build_slab(scene: Scene):
     return system, float(h), float(size[0] * size[1])
 
 
-def quasi_static_mode_mass(system, h, area, axis, flags) -> float:
-    """Σ m u² + I θ² (kg) of the slab's static response to a unit plate displacement (u in
-    m/m, θ in rad/m; the linear bond-network solve of tibpm.analysis.bond_network, plate
-    rotations held): the sample inertia lowers G′ by ω² S × this × H/A to second order in ω."""
+def static_slab_response(system, h, area, axis, flags):
+    """The slab's static response to a unit plate displacement (the linear bond-network solve
+    of tibpm.analysis.bond_network, plate rotations held): its ``modulus`` is the static β
+    (σ_top/(U/H) per unit law modulus, no run needed), its ``mode_mass`` Σ m u² + I θ² (kg;
+    u in m/m, θ in rad/m) the sample inertia that lowers G′ by ω² S × this × H/A to second
+    order in ω."""
     from ..analysis.bond_network import slab_response
 
-    return slab_response(system, PLATE_BOTTOM, PLATE_TOP, axis, h, area, **flags).mode_mass
+    return slab_response(system, PLATE_BOTTOM, PLATE_TOP, axis, h, area, **flags)
 
 
 class Rheometer:
@@ -66,7 +68,14 @@ class Rheometer:
                               **self.flags)
         free = system.group == 0
         self.density_eff = float(system.mass[free].sum() / (area * h))
-        self.mode_mass = quasi_static_mode_mass(system, h, area, self.axis, self.flags)
+        static = static_slab_response(system, h, area, self.axis, self.flags)
+        self.mode_mass = static.mode_mass
+        #: β of the static bond-network solve: a mass scaling that needs no elastic run
+        self.static_beta = float(static.modulus)
+        if not self.static_beta > 0:
+            raise SceneError(f"the slab's static {scene['run']['mode']} modulus per unit law "
+                             f"modulus is {self.static_beta:g}: it has no stiffness between "
+                             "the plates (a packing whose bonds do not join them)")
 
     def measure(self, omega: float, modulus_scale: float, every_step: bool = False,
                 mass_scaling: bool | None = None):

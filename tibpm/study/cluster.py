@@ -24,6 +24,7 @@ from typing import Any, Callable
 CONNECT_TIMEOUT_S = 30.0   # s, to reach a scheduler, start a LocalCluster or see a worker
 CLOSE_TIMEOUT_S = 20.0     # s, to close the client and the cluster
 POLL_S = 1.0               # s: the longest wait for a task before the progress line is redrawn
+WORKER_PRELOAD = "tibpm.study.worker_preload"   # a LocalCluster's workers import tibpm at start
 
 # One run at a time in a worker process: Taichi's runtime and sys.stdout are process-global,
 # whatever number of threads the worker was started with.
@@ -82,7 +83,7 @@ def connect(scheduler: str | None = None, workers: int | None = None,
             with dask.config.set({"distributed.scheduler.worker-saturation": 1.0}):
                 cluster = distributed.LocalCluster(
                     n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                    silence_logs=logging.CRITICAL)
+                    silence_logs=logging.CRITICAL, preload=[WORKER_PRELOAD])
             client = distributed.Client(cluster, timeout=timeout)
     except StudyError:
         raise

@@ -8,7 +8,10 @@ key becomes a new dimension of the joined record, named after the key with ``.``
 
 When every split key is one the runner's ``shared_setup`` does not depend on (its
 ``SHARED_ACROSS``; the rheometer's β does not depend on ``run.omega``), that setup runs once
-per distinct remaining scene, as a task of its own, and its result goes to every task.
+per distinct remaining scene, as a task of its own, and its result goes to every task. A runner
+whose runs need the setup only for their record (a ``measure(scene, cache)`` beside ``run(...,
+measured=)``; the rheometer's frequencies need no β) has each combination run as two tasks: its
+measurement, which starts at once, beside the setup, and its record, which joins the two.
 
 The output directory holds ``tasks/TASK.nc`` (one record per task, written on the client as it
 arrives), ``setup/HASH.json`` (the shared setups) and ``SCENE_sweep.nc`` (the joined record,
@@ -35,7 +38,7 @@ import numpy as np
 
 from ..scene import Scene, SceneError, load_scene, parse_override, runner_registry
 from .cluster import WORKER_LOCK, Outcome, StudyError, Task, connect, describe_client, \
-    run_tasks, scheduler_info, write_bytes
+    run_tasks, write_bytes
 
 MAX_NAME = 120   # characters of a task's file name before it is shortened with a hash
 # what a runner keeps between the tasks of one worker process (built kernels)
@@ -184,19 +187,31 @@ def _plan_setups(axes, tasks):
 
 
 # ----------------------------------------------------------------------------- worker side
+def local_file_locks():
+    """A context in which xarray locks netCDF files with this process's own locks: under a
+    dask.distributed client (on a worker, or on the client while it collects) it would take
+    a dask.distributed Lock, a scheduler round trip per file access (about 0.25 s to write one
+    record). Every file here is written and read by one process, one task at a time."""
+    import dask
+
+    return dask.config.set(scheduler="synchronous")
+
+
 @contextlib.contextmanager
 def _on_worker(arch: str):
     """One scene at a time in this process, with Taichi started (once per process)."""
     from ..runtime import init_taichi
 
-    with WORKER_LOCK:
+    with WORKER_LOCK, local_file_locks():
         init_taichi(arch=arch)
         yield
 
 
-def run_scene(scene: Scene, arch: str = "cpu", shared: dict | None = None) -> bytes:
+def run_scene(scene: Scene, arch: str = "cpu", shared: dict | None = None,
+              measured=None) -> bytes:
     """Run one scene on this worker (Taichi started once per process); return the record's
-    bytes (netCDF). Runs on a dask worker."""
+    bytes (netCDF). shared, measured: the runner's shared setup and measurement, when they
+    ran as tasks of their own. Runs on a dask worker."""
     with _on_worker(arch):
         runner = runner_registry()[scene.runner]
         params = inspect.signature(runner.run).parameters
@@ -205,35 +220,25 @@ def run_scene(scene: Scene, arch: str = "cpu", shared: dict | None = None) -> by
             kwargs["echo"] = None
         if shared is not None:
             kwargs["shared"] = shared
+        if measured is not None:
+            kwargs["measured"] = measured
         if "cache" in params:
             kwargs["cache"] = _WORKER_CACHE
         with tempfile.TemporaryDirectory(prefix="tibpm-task-") as tmp:
             return Path(runner.run(scene, tmp, **kwargs)).read_bytes()
 
 
-def prepare_scene(scene: Scene, arch: str = "cpu"):
-    """The runner's ``prepare(scene, cache)`` on this worker: build what the scene's runs
-    reuse (kernels) before they come. Runs on a dask worker."""
+def measure_scene(scene: Scene, arch: str = "cpu"):
+    """The runner's ``measure(scene, cache)`` on this worker (what its record is made of,
+    without the shared setup). Runs on a dask worker."""
     with _on_worker(arch):
-        runner_registry()[scene.runner].prepare(scene, _WORKER_CACHE)
-        warm_reader()   # the records are written with xarray: load it ahead too
-
-
-def warm_workers(client, tasks: list, arch: str) -> list:
-    """While the first shared setup runs, have every worker build the first scene's runner
-    state (best effort, lower priority than the setup); returns the futures to keep."""
-    first = next((t for t in tasks if t.setup is not None), None)
-    if first is None or not hasattr(runner_registry()[first.scene.runner], "prepare"):
-        return []
-    return [client.submit(prepare_scene, first.scene, arch, workers=[addr],
-                          allow_other_workers=False, pure=False, priority=-10,
-                          key=f"tibpm-prepare-{first.setup}-{n}-{time.time_ns()}")
-            for n, addr in enumerate(scheduler_info(client)["workers"])]
+        return runner_registry()[scene.runner].measure(scene, _WORKER_CACHE)
 
 
 def warm_reader():
     """Write and open one tiny netCDF file: the first of a process loads xarray's engines
-    (about 1 s), which the client does while the first tasks run, not at the join."""
+    (about 1 s), which the client does while the first tasks run, not at the join, and a
+    worker at its start (:mod:`tibpm.study.worker_preload`)."""
     import xarray as xr
 
     with tempfile.TemporaryDirectory(prefix="tibpm-warm-") as tmp:
@@ -326,7 +331,8 @@ def _unit(axis: SweepAxis, runner: str) -> str:
 
 # ----------------------------------------------------------------------------- the sweep
 def sweep_tasks(tasks: list, out: Path, arch: str) -> list[Task]:
-    """The cluster tasks of a sweep: its shared setups first, then one per combination."""
+    """The cluster tasks of a sweep: its shared setups first, then one per combination (two,
+    its measurement and its record, for a runner with ``measure``)."""
     setup_dir, task_dir = out / "setup", out / "tasks"
     jobs, seen = [], set()
     for t in tasks:
@@ -347,10 +353,14 @@ def sweep_tasks(tasks: list, out: Path, arch: str) -> list[Task]:
                          lambda path=path: _read_json(path)["shared"], priority=10))
     for t in tasks:
         path = task_dir / f"{t.name}.nc"
-        jobs.append(Task(t.name, run_scene, (t.scene, arch),
-                         (f"setup-{t.setup}",) if t.setup else (),
-                         lambda path=path, scene=t.scene: record_is_valid(path, scene),
-                         lambda data, path=path: str(write_bytes(path, data))))
+        done = lambda path=path, scene=t.scene: record_is_valid(path, scene)  # noqa: E731
+        needs = (f"setup-{t.setup}",) if t.setup else ()
+        if needs and hasattr(runner_registry()[t.scene.runner], "measure"):
+            # the measurement needs no setup: it starts at once; the record waits for both
+            jobs.append(Task(f"measure-{t.name}", measure_scene, (t.scene, arch), (), done))
+            needs += (f"measure-{t.name}",)
+        jobs.append(Task(t.name, run_scene, (t.scene, arch), needs, done,
+                         lambda data, path=path: str(write_bytes(path, data)), priority=5))
     return jobs
 
 
@@ -363,23 +373,19 @@ def run_sweep(client, scene_name: str, overs, overrides=(), out="out", arch: str
     t0 = time.perf_counter()
     out = Path(out)
     base, axes, tasks = plan_sweep(scene_name, overrides, overs)
-    warming: list = []
-    try:
+    with local_file_locks():
         outcome = run_tasks(client, sweep_tasks(tasks, out, arch), retries=retries,
                             timeout=timeout, progress=progress, label="sweep", stream=stream,
-                            started=lambda: (warming.extend(warm_workers(client, tasks, arch)),
-                                             warm_reader()))
-    finally:
-        client.cancel(warming)
-    if not outcome.complete:
-        return SweepResult(None, outcome, tasks)
-    ds = join_records(axes, tasks, {t.name: out / "tasks" / f"{t.name}.nc" for t in tasks})
-    ds.attrs.update(
-        title=f"tibpm {base.runner} sweep", status="complete", scene_toml=base.to_toml(),
-        sweep_over=json.dumps({a.key: a.values for a in axes}),
-        sweep_dimensions=json.dumps({a.dim: a.key for a in axes}), sweep_tasks=len(tasks),
-        wall_time_s=time.perf_counter() - t0)
-    path = write_record(ds, out / f"{base.runner}_sweep.nc")
+                            started=warm_reader)
+        if not outcome.complete:
+            return SweepResult(None, outcome, tasks)
+        ds = join_records(axes, tasks, {t.name: out / "tasks" / f"{t.name}.nc" for t in tasks})
+        ds.attrs.update(
+            title=f"tibpm {base.runner} sweep", status="complete", scene_toml=base.to_toml(),
+            sweep_over=json.dumps({a.key: a.values for a in axes}),
+            sweep_dimensions=json.dumps({a.dim: a.key for a in axes}), sweep_tasks=len(tasks),
+            wall_time_s=time.perf_counter() - t0)
+        path = write_record(ds, out / f"{base.runner}_sweep.nc")
     return SweepResult(path, outcome, tasks)
 
 

@@ -1,0 +1,23 @@
+"""A dask worker preload: the imports every tibpm task needs, done when the worker starts.
+
+A fresh worker process spends about a second importing Taichi, tibpm's engine and xarray and
+loading xarray's netCDF engine on first use; with this preload it does so before it joins the
+scheduler, not inside its first task. The LocalCluster of ``tibpm sweep`` uses it; start
+workers on other machines with ``dask worker ADDRESS --nthreads 1 --preload
+tibpm.study.worker_preload`` (optional: a worker without it does the same on its first task).
+Taichi itself is started by each task (``tibpm.runtime.init_taichi``, once per process), in
+the thread that runs the tasks.
+"""
+
+from __future__ import annotations
+
+
+def dask_setup(worker=None):
+    """Import the engine and the scenes, and write and read one tiny netCDF file."""
+    import tibpm.engine  # noqa: F401  (Taichi and the kernels' modules)
+
+    from ..scene import runner_registry
+    from .scene_sweep import warm_reader
+
+    runner_registry()   # every scene's runner module
+    warm_reader()
