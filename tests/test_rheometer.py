@@ -6,6 +6,8 @@ Facts checked (physics.md, "Micro to macro" and "Oscillatory test"):
   for material 1 (generalized Maxwell) and the first Burgers set fitted to it (0.6–1.9 rad/s);
 - in compression on the cubic lattice β = πR_b²/L² (1 with area-matched bonds, π/16 with
   R_b = r/2, L = 2r) within 0.5 %;
+- the mass scaling takes the static β of the bond-network solve (the closed form on the cubic
+  slab), not the measured one, which agrees with it to 0.01 %;
 - the record is self-describing (units and long_name on every variable) and ``tibpm analyze``
   prints the table and writes the plot; the scene compiles no gravity or wall term.
 """
@@ -111,6 +113,28 @@ def test_beta_in_compression_is_bond_area_over_length_squared(taichi, tmp_path):
     expected = math.pi * 0.5 ** 2 / 2.0 ** 2
     assert abs(beta / expected - 1) <= BETA_TOL, f"β = {beta:.6f}, expected π/16 = {expected:.6f}"
     assert _errors(ds).max() <= BOUND
+
+
+def test_mass_scaling_takes_the_static_beta(material1_shear):
+    """S = β_static |G*_law(ω)| (π/(H ω₁))² / ρ_eff with ω₁ = quasi_static_ratio × ω: the
+    static β of the slab's bond-network solve, here the closed form α(N−1)/(2N−3), needs no
+    elastic run (a distributed sweep starts every frequency at once); the measured β that
+    normalises G*_sim agrees with it to 0.01 %."""
+    from tibpm.analysis.micro_macro import cubic_slab_beta
+    from tibpm.scenes.rheometer import build_slab
+
+    _, ds, _ = material1_shear
+    scene = _scene("shear")
+    static = float(ds.static_micro_macro_factor)
+    assert abs(static / float(cubic_slab_beta(SMALL[2], 1.0, "shear")) - 1) <= 1e-9
+    system, h, area = build_slab(scene)
+    rho_eff = system.mass[system.group == 0].sum() / (area * h)
+    omega = ds.omega.values
+    g_law = np.hypot(ds.storage_modulus_law.values, ds.loss_modulus_law.values)
+    omega1 = scene["run"]["quasi_static_ratio"] * omega
+    expected = static * g_law * (math.pi / (h * omega1)) ** 2 / rho_eff
+    np.testing.assert_allclose(ds.mass_scaling.values, expected, rtol=1e-12)
+    assert abs(float(ds.micro_macro_factor) / static - 1) <= 1e-4
 
 
 def test_record_units_long_names_and_analyze(material1_shear, tmp_path, capsys):
