@@ -2,12 +2,15 @@
 
 The default rheometer scene (``oscillatory_shear``: 4×4×6 cubic slab, material 1) over 8
 frequencies, run (1) by the scene itself, sequentially, in this process, and (2) by ``tibpm
-sweep`` on a LocalCluster of 2 worker processes, one task per frequency (β measured once, by a
-task of its own). Prints both wall times, the speed-up, the largest relative difference of the
-moduli, the CPU seconds each spent (the client's and the workers' processes) and
-``os.getloadavg()`` beside each timing (the machine is shared: on a busy machine the extra CPU
-work of the distributed run, not its parallelism, decides). The sequential run goes first and
-last; the speed-up is taken against their mean.
+sweep`` on a LocalCluster of 2 worker processes: per frequency a measurement task (its mass
+scaling takes the static β, so it starts at once) and a record task, and β measured once, by a
+task of its own beside them. Prints both wall times (the sweep with and without the cluster's
+start, which includes the workers' imports), the speed-up, the largest relative difference of
+the moduli and β, the CPU seconds each spent (the client's and the workers' processes), how
+long each worker computed, and ``os.getloadavg()`` beside each timing (the machine is shared:
+on a busy machine the extra CPU work of the distributed run, not its parallelism, decides).
+The sequential run goes first and last; the speed-up is taken against their mean. In both,
+this process has imported tibpm and started Taichi before the clock starts.
 
     python benchmarks/bench_sweep.py [--workers 2] [--repeat 1] [--commands] [--set K=V]
 """
@@ -46,10 +49,21 @@ def _cpu_seconds() -> float:
     return t.user + t.system
 
 
-def distributed(out, workers: int, sets=()) -> tuple[float, float, float, object]:
+def _busy(stream) -> list[float]:
+    """Seconds each worker spent computing tasks (dask's task stream), longest first."""
+    busy: dict = {}
+    for rec in stream:
+        for ss in rec["startstops"]:
+            if ss["action"] == "compute":
+                busy[rec["worker"]] = busy.get(rec["worker"], 0.0) + ss["stop"] - ss["start"]
+    return sorted(busy.values(), reverse=True)
+
+
+def distributed(out, workers: int, sets=()) -> tuple[float, float, float, list, object]:
     """(wall time with the cluster's start and close, wall time of the sweep alone, CPU
-    seconds of the client and the workers, record)."""
+    seconds of the client and the workers, each worker's compute seconds, record)."""
     import xarray as xr
+    from distributed import get_task_stream
 
     from tibpm.study.cluster import connect
     from tibpm.study.scene_sweep import run_sweep
@@ -57,14 +71,15 @@ def distributed(out, workers: int, sets=()) -> tuple[float, float, float, object
     t0, c0 = time.perf_counter(), time.process_time()
     with connect(None, workers) as client:
         t1 = time.perf_counter()
-        res = run_sweep(client, "oscillatory_shear", [("run.omega", OMEGAS)], sets, out=out,
-                        progress=False, timeout=300)
+        with get_task_stream(client) as stream:
+            res = run_sweep(client, "oscillatory_shear", [("run.omega", OMEGAS)], sets,
+                            out=out, progress=False, timeout=300)
         sweep = time.perf_counter() - t1
         cpu = time.process_time() - c0 + sum(client.run(_cpu_seconds).values())
     total = time.perf_counter() - t0
     if res.path is None:
         raise SystemExit(f"sweep failed: {res.outcome.failed}")
-    return total, sweep, cpu, xr.open_dataset(res.path).load()
+    return total, sweep, cpu, _busy(stream.data), xr.open_dataset(res.path).load()
 
 
 def commands(tmp, workers: int, sets=()) -> list:
@@ -108,9 +123,9 @@ def main():
         dist = []
         for n in range(args.repeat):
             load = os.getloadavg()
-            total, sweep, cpu, ds = distributed(os.path.join(tmp, f"dask{n}"), args.workers,
-                                           args.set)
-            dist.append((total, sweep, ds))
+            total, sweep, cpu, busy, ds = distributed(os.path.join(tmp, f"dask{n}"),
+                                                      args.workers, args.set)
+            dist.append((total, sweep, ds, busy))
             rows.append((f"tibpm sweep, {args.workers} workers, with cluster start", total, cpu,
                          load))
             rows.append((f"tibpm sweep, {args.workers} workers, sweep alone", sweep, None, load))
@@ -133,10 +148,12 @@ def main():
     beta_wall = float(ref.attrs["beta_wall_time_s"])
     print(f"speed-up over the mean sequential {seq:.2f} s: {seq / best_total:.2f}x with the "
           f"cluster's start, {seq / best_sweep:.2f}x for the sweep alone")
-    print(f"β run (serial before any frequency): {beta_wall:.2f} s of the sequential run; "
-          f"with it serial, {args.workers} workers can reach at most "
-          f"{seq / (beta_wall + (seq - beta_wall) / args.workers):.2f}x")
-    for _, _, ds in dist:
+    print(f"β run: {beta_wall:.2f} s of the first sequential run (in the sweep a task beside "
+          "the frequencies, which need no β to start)")
+    for total, sweep, _, busy in dist:
+        print(f"workers computing: {', '.join(f'{b:.2f}' for b in busy)} s of the sweep's "
+              f"{sweep:.2f} s")
+    for _, _, ds, _ in dist:
         d_beta = abs(float(ds.micro_macro_factor) / float(ref.micro_macro_factor) - 1)
         d_gp = rel_diff(ds.storage_modulus.values, ref.storage_modulus.values)
         d_gpp = rel_diff(ds.loss_modulus.values, ref.loss_modulus.values)
