@@ -1,0 +1,271 @@
+"""Scene ``extrusion``: a plate presses bonded material in a closed cup, then holds.
+
+The source's set-up (physics.md "Extrusion"): material of height h_mat in a container, a plate
+(a wall, not glued particles) moving down at v_plate for a compression phase of
+``compress_time``, then stopping and holding for ``hold_time`` (a displacement table: the
+plate only pushes, so it lifts off freely if the material lets go). The container is the
+closed cup of :mod:`tibpm.scenes.process` (bottom and four side planes, frictionless by
+default).
+
+Why the closed cup is the default: the source compares the plate's σ/ε̇ with rheometer
+viscosities, which presumes one known, homogeneous deformation mode. In a closed cup with
+frictionless walls every material point is in uniaxial strain ε(t) = u_plate(t)/H, so the
+exact linear-viscoelastic prediction is σ(t) = M × Boltzmann(G_law, ε(t)), M the confined
+(uniaxial-strain) factor of the network (tibpm.analysis.process_prediction). Through an
+outlet the flow is a mix of extension and shear in the die with no such prediction. The
+outlet (an orifice in the bottom wall, or an STL die) is not built.
+
+Strain: the bonds span the particle centres, H = h_mat − 2r (top layer to bottom layer), so
+the bond strain is ε = −u_plate/H (compression positive) and ε̇ = v_plate/H; the source's
+ε̇ = v_plate/h_mat (ω = 2π ε̇) is recorded beside it. The measured sample strain is the
+change of the distance between the top and bottom particle layers over H.
+
+Stress: the plate's wall force along z over the cup's cross-section, positive in compression.
+
+Mass scaling: none during compression (the plate's start is a step in velocity; the
+comparison is quasi-static only at the real density, ω₁ ≫ 1/t_c). During the hold the masses
+may be scaled by ``hold_mass_scaling`` (the relaxation is slow against the scaled ω₁): the
+particles' velocities are set to zero when the plate stops (quasi-statically they stop with
+it), and the record states the factor and the estimated lowest eigenfrequency of each phase.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from pathlib import Path
+
+from ..scene_spec import Scene, SceneError, Spec
+from . import common, process
+
+NAME = "extrusion"
+RUN_SCHEMA = {
+    "plate_speed": Spec("float", "plate speed during compression", "m/s", gt=0),
+    "compress_time": Spec("float", "duration of the compression phase", "s", gt=0),
+    "hold_time": Spec("float", "duration of the hold (relaxation) phase", "s", ge=0),
+    "hold_mass_scaling": Spec("float", "mass scaling S of the hold phase (1: real density)",
+                              ge=1),
+    "break_strain": Spec("float", "bond breakage at this normal strain (0: unbreakable)",
+                         ge=0),
+    **process.CUP_SCHEMA,
+}
+DEFAULTS = common.packaged_defaults(NAME)
+PHASES = ("compression", "hold", "lifted off")
+
+
+def check(scene: Scene):
+    process.check_cup(scene)
+    common.refuse_gravity(scene, "the extrusion comparison runs without gravity (its weight "
+                                 "would pre-stress the sample against the prediction)")
+    run = scene["run"]
+    x, r, _ = common.make_packing(scene)
+    travel = run["plate_speed"] * run["compress_time"]
+    height = float(x[:, 2].max() - x[:, 2].min())
+    if not travel < 0.5 * height:
+        raise SceneError(f"run.plate_speed × run.compress_time = {travel:g} m: at most half "
+                         f"the bonded height {height:g} m")
+
+
+def force_terms(scene: Scene) -> list[str]:
+    return common.force_terms(scene) + ["walls: closed cup (bottom, 4 sides) and a plate"]
+
+
+def breakage_term(run):
+    from ..engine import BondBreakage
+
+    return BondBreakage(strain=run["break_strain"]) if run["break_strain"] > 0 else None
+
+
+def lowest_eigenfrequency(law, factor, density, height, mass_scale, t_load) -> float:
+    """ω₁ ≈ (π/2H)√(M|G*(1/t)|/(ρS)) (rad/s): the fixed–free compression mode of the column."""
+    g = abs(complex(law.complex_modulus(1.0 / t_load)))
+    return math.pi / (2 * height) * math.sqrt(factor * g / (density * mass_scale))
+
+
+def run(scene: Scene, out_dir, progress: bool = True):
+    """Run compression then hold; write ``OUT/NAME.nc`` (and VTK files under
+    ``OUT/NAME_vtk/``); return its path. A run stopped early keeps its record, marked partial."""
+    import xarray as xr
+
+    from ..analysis import process_prediction as pp
+    from ..engine import Motion, Simulation
+    from ..record import KeptRecord, provenance, record_path, variable
+
+    t_start = time.perf_counter()
+    run_cfg = scene["run"]
+    system, law, lo, hi = process.build_sample(scene)
+    v, t_c, t_h = run_cfg["plate_speed"], run_cfg["compress_time"], run_cfg["hold_time"]
+    plate = Motion(table_times=(0.0, t_c), table_values=((0.0, 0.0, 0.0), (0.0, 0.0, -v * t_c)))
+    walls, index = process.cup_walls(lo, hi, process.wall_material(run_cfg), plate)
+    wall_term = process.walls_term(walls, run_cfg)
+    breakage = breakage_term(run_cfg)
+    terms = [wall_term] + ([breakage] if breakage else [])
+    z = system.position[:, 2]
+    top, bottom = np.isclose(z, z.max()), np.isclose(z, z.min())
+    h_bond = float(z.max() - z.min())
+    h_mat = float(hi[2] - lo[2])
+    area = float((hi[0] - lo[0]) * (hi[1] - lo[1]))
+    density = float(system.mass.sum() / (area * h_mat))
+    factor, _ = process.uniaxial_strain_factor(scene)
+    s_hold = run_cfg["hold_mass_scaling"]
+    dt_c, crit_c = process.time_step(scene, system, law, wall_term, 1.0)
+    dt_h, crit_h = process.time_step(scene, system, law, wall_term, s_hold)
+    n_c = max(1, int(round(t_c / dt_c)))
+    dt_c = t_c / n_c
+    n_h = int(round(t_h / dt_h)) if t_h > 0 else 0
+    omega1 = [lowest_eigenfrequency(law, factor, density, h_bond, 1.0, t_c),
+              lowest_eigenfrequency(law, factor, density, h_bond, s_hold, max(t_h, t_c))]
+    sim = Simulation(system, law, dt_c, terms=terms, **common.bond_flags(scene))
+    samples = run_cfg["samples"]
+    snaps = process.Snapshots(process.snapshot_times(t_c + n_h * dt_h, run_cfg["snapshots"],
+                                                     [t_c]),
+                              system.position, system.radius, system.bond_i, system.bond_j,
+                              (Path(out_dir) / f"{scene.name}_vtk") if run_cfg["vtk"] else None,
+                              scene.name)
+    rows = {k: [] for k in ("time", "plate_z", "plate_force", "bottom_force", "side_force",
+                            "sample_strain", "phase", "broken")}
+    reporter = common.Progress(n_c + n_h, progress)
+
+    def sample(s, phase):
+        forces = wall_term.record(s)["wall_force"][0]
+        x = s.x.to_numpy()
+        gap = x[top, 2].mean() - x[bottom, 2].mean()
+        rows["time"].append(s.time)
+        rows["plate_z"].append(plate.displacement(s.time)[2])
+        rows["plate_force"].append(forces[index["plate"], 2])
+        rows["bottom_force"].append(-forces[index["bottom"], 2])
+        rows["side_force"].append(float(np.abs(forces[1:5, :2]).sum()))
+        rows["sample_strain"].append((h_bond - gap) / h_bond)
+        lifted = phase == 1 and forces[index["plate"], 2] <= 0.0
+        rows["phase"].append(2 if lifted else phase)
+        rows["broken"].append(int(breakage.count[None]) if breakage else 0)
+        snaps.offer(s, process.broken_mask(breakage, system.n_bonds))
+
+    def dataset(status):
+        reporter.advance(0, f"{sim.step_count} of {n_c + n_h} steps")
+        return make_record(scene, law, rows, snaps, status, time.perf_counter() - t_start,
+                           dict(v=v, t_c=t_c, h_bond=h_bond, h_mat=h_mat, area=area,
+                                factor=factor, density=density, dt=(dt_c, dt_h),
+                                crit=(crit_c, crit_h), steps=(n_c, n_h), scaling=(1.0, s_hold),
+                                omega1=omega1, n=system.n_particles, nb=system.n_bonds),
+                           xr, variable, provenance, pp)
+
+    with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
+        sample(sim, 0)
+        every = max(1, n_c // samples)
+        sim.run(n_c, every, lambda s: sample(s, 0), dt_estimate=crit_c)
+        reporter.advance(n_c, f"compression: {system.n_particles} particles, "
+                              f"{system.n_bonds} bonds, {n_c} steps of {dt_c:.3g} s")
+        if n_h:
+            if s_hold != 1.0:
+                sim.set_masses(system.mass * s_hold, system.inertia * s_hold)
+                sim.v.from_numpy(np.zeros((system.n_particles, 3)))
+            sim.set_dt(dt_h)
+            sim.run(n_h, max(1, n_h // samples), lambda s: sample(s, 1), dt_estimate=crit_h)
+            reporter.advance(n_h, f"hold: {n_h} steps of {dt_h:.3g} s (masses × {s_hold:g})")
+    return kept.path
+
+
+def make_record(scene, law, rows, snaps, status, wall, g, xr, variable, provenance, pp):
+    """The record: time series, predictions beside them, the phase summaries, snapshots."""
+    t = np.asarray(rows["time"], float)
+    strain = -np.asarray(rows["plate_z"], float) / g["h_bond"]
+    stress = np.asarray(rows["plate_force"], float) / g["area"]
+    rate = g["v"] / g["h_bond"]
+    knots_t, knots_e = pp.compress_hold_knots(rate, g["t_c"])
+    predicted = pp.stress_history(law, knots_t, knots_e, t, g["factor"])
+    sample_strain = np.asarray(rows["sample_strain"], float)
+    keep = np.concatenate([[True], np.diff(t) > 0]) if len(t) else np.zeros(0, bool)
+    predicted_sample = (pp.stress_history(law, t[keep], sample_strain[keep], t, g["factor"])
+                        if keep.sum() >= 1 else np.zeros(0))
+    summary = phase_summary(law, t, stress, predicted, g, pp)
+    ds = xr.Dataset(
+        {"plate_position": variable("time", rows["plate_z"], "m",
+                                    "plate displacement from its start (negative: down)"),
+         "plate_force": variable("time", rows["plate_force"], "N",
+                                 "force of the sample on the plate along z (up: compression)"),
+         "bottom_force": variable("time", rows["bottom_force"], "N",
+                                  "force of the sample on the bottom wall, downward positive"),
+         "side_wall_force": variable("time", rows["side_force"], "N",
+                                     "sum of |F_x|, |F_y| on the four side walls"),
+         "stress": variable("time", stress, "Pa", "plate stress F_z/A, compression positive"),
+         "strain": variable("time", strain, "1",
+                            "imposed bond strain −u_plate/H (H: top to bottom layer centres)"),
+         "strain_rate": variable("time", np.gradient(strain, t) if len(t) > 1 else strain,
+                                 "1/s", "imposed strain rate"),
+         "sample_strain": variable("time", sample_strain, "1",
+                                   "measured strain: change of the top–bottom layer distance "
+                                   "over H"),
+         "stress_predicted": variable("time", predicted, "Pa",
+                                      "exact linear-viscoelastic prediction of the imposed "
+                                      "history: M × Boltzmann(G_law), M the uniaxial-strain "
+                                      "factor"),
+         "stress_predicted_sample": variable("time", predicted_sample, "Pa",
+                                             "the same prediction for the measured sample "
+                                             "strain (piecewise linear between samples)"),
+         "phase": variable("time", np.asarray(rows["phase"], np.int32), "1",
+                           "0 compression, 1 hold, 2 hold with the plate lifted off",
+                           flag_values=np.array([0, 1, 2], np.int32),
+                           flag_meanings="compression hold lifted_off"),
+         "broken_bonds": variable("time", np.asarray(rows["broken"], np.int32), "1",
+                                  "bonds broken so far"),
+         **{k: variable((), val, unit, doc) for k, (val, unit, doc) in summary.items()},
+         **snaps.variables(variable)},
+        coords={"time": variable("time", t, "s", "time"),
+                "axis": ("axis", np.array(["x", "y", "z"]), {"long_name": "axis", "units": "1"})},
+        attrs=provenance(scene, law, wall, status=status, particles=g["n"], bonds=g["nb"],
+                         material_height_m=g["h_mat"], bonded_height_m=g["h_bond"],
+                         cup_area_m2=g["area"], uniaxial_strain_factor=g["factor"],
+                         bulk_density_kg_m3=g["density"], time_step_s=list(g["dt"]),
+                         critical_time_step_s=list(g["crit"]), steps=list(g["steps"]),
+                         mass_scaling=list(g["scaling"]),
+                         mass_scaling_note="compression at the real density; hold masses × "
+                                           f"{g['scaling'][1]:g}, velocities zeroed when the "
+                                           "plate stops",
+                         lowest_eigenfrequency_rad_s=list(g["omega1"]),
+                         outlet="closed cup (no outlet: the orifice/die is not built)",
+                         vtk_files=json_list(snaps.files)))
+    return ds
+
+
+def json_list(items) -> str:
+    from ..record import json_attr
+
+    return json_attr(list(items))
+
+
+def phase_summary(law, t, stress, predicted, g, pp) -> dict:
+    """Compression-phase viscosity σ(t_c)/(ε̇ M) and relaxation-phase viscosity (the relaxed
+    stress integral over ε(t_c) M), measured and exact, beside the source's μ′(2π v/h_mat)
+    and η₀ = Σμ (Pa·s, per unit factor M so they compare with the law's shear numbers)."""
+    rate = g["v"] / g["h_bond"]
+    nan = float("nan")
+    out = {"source_rate": (g["v"] / g["h_mat"], "1/s", "the source's ε̇ = v_plate/h_mat"),
+           "heuristic_compression_viscosity": (
+               float(pp.dynamic_viscosity(law, 2 * math.pi * g["v"] / g["h_mat"])), "Pa s",
+               "the source's estimate μ′(ω = 2π v_plate/h_mat)"),
+           "heuristic_relaxation_viscosity": (pp.zero_shear_viscosity(law), "Pa s",
+                                              "the source's estimate η₀ = Σ μ_i")}
+    at_c = np.flatnonzero(np.isclose(t, g["t_c"], rtol=0, atol=0.5 * g["dt"][0]))
+    m = g["factor"]
+    if len(at_c):
+        i = at_c[0]
+        out["compression_viscosity"] = (stress[i] / (rate * m), "Pa s",
+                                        "measured σ(t_c)/(ε̇ M), ε̇ = v/H")
+        out["compression_viscosity_exact"] = (predicted[i] / (rate * m), "Pa s",
+                                              "exact ∫_0^t_c G_law = σ_pred(t_c)/(ε̇ M)")
+    hold = t >= g["t_c"] - 0.5 * g["dt"][0]
+    if hold.sum() >= 3 and t[-1] > g["t_c"]:
+        eps = rate * g["t_c"]
+        out["relaxation_viscosity"] = (
+            pp.relaxation_viscosity(t[hold], stress[hold], g["t_c"] - g["dt"][0], eps) / m,
+            "Pa s", "measured ∫_hold (σ − σ_end) dt/(ε(t_c) M)")
+        out["relaxation_viscosity_exact"] = (
+            pp.relaxation_viscosity(t[hold], predicted[hold], g["t_c"] - g["dt"][0], eps) / m,
+            "Pa s", "the same integral of the exact prediction")
+    for key in ("compression_viscosity", "compression_viscosity_exact", "relaxation_viscosity",
+                "relaxation_viscosity_exact"):
+        out.setdefault(key, (nan, "Pa s", "not reached"))
+    return out

@@ -1,0 +1,175 @@
+"""What the process scenes (``extrusion``, ``gravity_flow``) share: the closed cup of plane walls
+around a packing, the stable time step with walls and mass scaling, the uniaxial-strain
+factor of the material, and the particle snapshots (netCDF arrays and VTK files).
+
+The cup: a bottom plane under the packing and four side planes at its faces, all touching
+the outer particles with zero overlap at t = 0 (frictionless by default: the lateral walls
+then hold the lateral strain at zero and take no shear, so the sample is in uniaxial strain
+and its stiffness is the confined modulus M = C33 × the law, :func:`uniaxial_strain_factor`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..scene_spec import Scene, SceneError, Spec
+from . import common
+
+#: [run] keys of the cup's walls and the snapshots, shared by both scenes
+CUP_SCHEMA = {
+    "wall_modulus": Spec("float", "Young's modulus E of the walls and of the particles' "
+                                  "contact with them (Hertz; stiffer: less contact "
+                                  "compliance, smaller Δt)", "Pa", gt=0),
+    "wall_friction": Spec("float", "Coulomb friction of the walls (0: frictionless, the "
+                                   "uniaxial-strain comparison)", ge=0),
+    "wall_restitution": Spec("float", "restitution of a particle–wall impact", gt=0, le=1),
+    "samples": Spec("int", "recorded samples per phase", ge=4),
+    "snapshots": Spec("int", "particle snapshots (netCDF and VTK), evenly in time, plus the "
+                             "end of compression where there is one", ge=2, le=50),
+    "vtk": Spec("bool", "write VTK particle and bond files at the snapshots (meshio)"),
+}
+
+
+def check_cup(scene: Scene):
+    """The cup scenes take a cubic or fcc lattice or a random packing, no periodic axis."""
+    common.check_packing(scene)
+    common.check_time(scene)
+    if scene["packing"]["kind"] != "random" and min(scene["packing"]["cells"]) < 1:
+        raise SceneError(f"packing.cells = {scene['packing']['cells']}: need ≥ 1 per axis")
+
+
+def build_sample(scene: Scene):
+    """(system, law, lo (3,) m, hi (3,) m): the bonded sample and the box its spheres fill
+    (lo = min(x − r), hi = max(x + r) per axis)."""
+    x, r, box = common.make_packing(scene)
+    system = common.make_system(scene, x, r, box)
+    lo = (system.position - system.radius[:, None]).min(axis=0)
+    hi = (system.position + system.radius[:, None]).max(axis=0)
+    return system, common.make_law(scene), lo, hi
+
+
+def wall_material(run: dict):
+    from ..engine import ContactMaterial
+
+    return ContactMaterial(E=run["wall_modulus"], nu=0.3, restitution=run["wall_restitution"],
+                           friction=run["wall_friction"])
+
+
+def cup_walls(lo, hi, material, plate_motion=None) -> tuple[list, dict]:
+    """(walls, index): the bottom plane at z = lo_z (index "bottom"), the four side planes
+    ("x-", "x+", "y-", "y+"), and with ``plate_motion`` a plate at z = hi_z facing down
+    ("plate") that follows it."""
+    from ..engine import Wall
+
+    walls = [Wall("plane", (0.0, 0.0, lo[2]), (0, 0, 1), material=material),
+             Wall("plane", (lo[0], 0.0, 0.0), (1, 0, 0), material=material),
+             Wall("plane", (hi[0], 0.0, 0.0), (-1, 0, 0), material=material),
+             Wall("plane", (0.0, lo[1], 0.0), (0, 1, 0), material=material),
+             Wall("plane", (0.0, hi[1], 0.0), (0, -1, 0), material=material)]
+    index = {"bottom": 0, "x-": 1, "x+": 2, "y-": 3, "y+": 4}
+    if plate_motion is not None:
+        walls.append(Wall("plane", (0.0, 0.0, hi[2]), (0, 0, -1), material=material,
+                          motion=plate_motion))
+        index["plate"] = 5
+    return walls, index
+
+
+def walls_term(walls, run: dict):
+    from ..engine import Walls
+
+    return Walls(walls, wall_material(run), "hertz", tangential=run["wall_friction"] > 0)
+
+
+def time_step(scene: Scene, system, law, walls, mass_scale: float) -> tuple[float, float]:
+    """(Δt, Δt_crit) s: the safety factor × the smaller of the bonds' limit (masses × S) and
+    the walls' contact limit at 1 % overlap (which also grows as √S)."""
+    from ..engine.contact_law import contact_omega
+    from ..timestep import critical_time_step
+
+    scaled = dataclasses.replace(system, mass=system.mass * mass_scale,
+                                 inertia=system.inertia * mass_scale)
+    dt_bonds = critical_time_step(scaled, law, **common.bond_flags(scene))
+    p = int(np.argmin(system.mass))
+    r, m = float(system.radius[p]), float(system.mass[p]) * mass_scale
+    dt_walls = min(2.0 / contact_omega(c, walls.model, r, m, walls.max_overlap * r)
+                   for c in walls.constants)
+    crit = min(dt_bonds, dt_walls)
+    return scene["time"]["safety_factor"] * crit, crit
+
+
+def uniaxial_strain_factor(scene: Scene) -> tuple[float, np.ndarray]:
+    """(M/k, C (6, 6)): the uniaxial-strain factor of the scene's packing made fully periodic
+    (static homogenisation, tibpm.analysis.bond_network) and its Voigt stiffness. A lattice
+    is taken at least 3 cells a side (the periodic bond search needs it; a lattice's factor
+    does not depend on its size)."""
+    from ..analysis.bond_network import homogenise
+    from ..analysis.process_prediction import mode_factor
+
+    periodic = (True, True, True)
+    pk = scene["packing"]
+    if pk["kind"] != "random":
+        pk = {**pk, "cells": [max(int(c), 3) for c in pk["cells"]]}
+        scene = dataclasses.replace(scene, sections={**scene.sections, "packing": pk})
+    x, r, box = common.make_packing(scene, periodic)
+    system = common.make_system(scene, x, r, box, None, periodic)
+    c = homogenise(system, **common.bond_flags(scene))
+    return mode_factor(c, "uniaxial_strain"), c
+
+
+def snapshot_times(t_end: float, count: int, extra=()) -> np.ndarray:
+    """``count`` instants evenly over [0, t_end] and the ``extra`` ones, sorted, unique."""
+    return np.unique(np.concatenate([np.linspace(0.0, t_end, count), np.asarray(extra, float)]))
+
+
+class Snapshots:
+    """Particle states at given instants: taken at the first sample at or after each instant
+    (:meth:`offer`), kept as arrays and, with ``vtk_dir``, written as VTK files
+    (tibpm.vtk_output)."""
+
+    def __init__(self, times, reference, radius, bond_i, bond_j, vtk_dir=None, stem="scene"):
+        self.wanted = list(np.asarray(times, float))
+        self.reference, self.radius = np.asarray(reference), np.asarray(radius)
+        self.bond_i, self.bond_j = bond_i, bond_j
+        self.vtk_dir, self.stem = vtk_dir, stem
+        self.time, self.position, self.velocity, self.files = [], [], [], []
+
+    def offer(self, sim, broken=None):
+        """Take a snapshot if the clock has reached the next wanted instant."""
+        tol = 0.5 * sim.dt
+        if not self.wanted or sim.time + tol < self.wanted[0]:
+            return
+        while self.wanted and sim.time + tol >= self.wanted[0]:
+            self.wanted.pop(0)
+        x, v = sim.x.to_numpy(), sim.v.to_numpy()
+        self.time.append(sim.time)
+        self.position.append(x)
+        self.velocity.append(v)
+        if self.vtk_dir is not None:
+            from ..vtk_output import write_snapshot
+
+            bf = sim.bond_forces()
+            paths = write_snapshot(self.vtk_dir, self.stem, len(self.time) - 1, x, self.radius,
+                                   v, self.reference, self.bond_i, self.bond_j, bf["force"],
+                                   bf["normal"], broken)
+            self.files.extend(str(p) for p in paths)
+
+    def variables(self, variable) -> dict:
+        """The record's snapshot variables (dims snapshot, particle, axis)."""
+        n = len(self.reference)
+        pos = np.array(self.position) if self.position else np.zeros((0, n, 3))
+        vel = np.array(self.velocity) if self.velocity else np.zeros((0, n, 3))
+        return {"snapshot_time": variable("snapshot", self.time, "s", "time of each snapshot"),
+                "snapshot_position": variable(("snapshot", "particle", "axis"), pos, "m",
+                                              "particle centres at the snapshots"),
+                "snapshot_velocity": variable(("snapshot", "particle", "axis"), vel, "m/s",
+                                              "particle velocities at the snapshots"),
+                "radius": variable("particle", self.radius, "m", "particle radius")}
+
+
+def broken_mask(breakage, n_bonds: int):
+    """(B,) bool of broken bonds, or None without a breakage term."""
+    if breakage is None:
+        return None
+    return breakage.broken_time.to_numpy()[:n_bonds] >= 0.0
