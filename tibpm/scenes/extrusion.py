@@ -226,14 +226,9 @@ def make_record(scene, law, rows, snaps, status, wall, g, xr, variable, provenan
                                            "plate stops",
                          lowest_eigenfrequency_rad_s=list(g["omega1"]),
                          outlet="closed cup (no outlet: the orifice/die is not built)",
-                         vtk_files=json_list(snaps.files)))
+                         vtk_files=process.json_list(snaps.files)))
     return ds
 
-
-def json_list(items) -> str:
-    from ..record import json_attr
-
-    return json_attr(list(items))
 
 
 def phase_summary(law, t, stress, predicted, g, pp) -> dict:

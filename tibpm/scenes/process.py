@@ -173,3 +173,10 @@ def broken_mask(breakage, n_bonds: int):
     if breakage is None:
         return None
     return breakage.broken_time.to_numpy()[:n_bonds] >= 0.0
+
+
+def json_list(items) -> str:
+    """A list as the JSON text of a record attribute."""
+    from ..record import json_attr
+
+    return json_attr(list(items))

@@ -1,0 +1,206 @@
+"""Scene ``gravity_flow``: a column of bonded material of height H₀ in a closed cup, under
+gravity switched on at t = 0, settling (a solid) or flowing (a fluid: no equilibrium spring).
+
+Recorded against time: the height H(t) (bottom wall to the top of the top layer), the
+settlement u_top(t) = H₀ − H(t), the bottom wall's force, and the wall shear stress
+τ_walls(t) = Σ|F_z| on the four side walls / (perimeter × H(t)).
+
+Exact prediction (physics.md "Process predictions"), for frictionless walls (uniaxial strain)
+at small strain: u_top(t) = ρ g H₀²/2 × J_law(t)/M (tibpm.analysis.process_prediction), ρ the
+bulk density (particle mass over the cup's volume), M the network's uniaxial-strain factor;
+ρ g H₀²/(2 M k) at equilibrium for an elastic k. A cubic column of N layers carries the weight
+of the layers above each bond, so its exact settlement is m g N(N − 1)/(2y) = the continuum
+value × (N − 1)/N (``settlement_predicted_layers``): the first-order lattice error, 1/N.
+
+Viscosities over the window [t₀, t₁] (``run.window``, fractions of the duration), with the
+source's ε̇ = |H(t₀) − H(t₁)|/(H(t₀)(t₁ − t₀)):
+
+- ``viscosity_walls`` = τ̄_walls/ε̇: the source's μ′_sim (it saw 142.2 against μ′(2π ε̇) =
+  107.9 Pa·s for its material 2). It needs wall friction and a lateral pressure: a cubic
+  lattice (Poisson ratio 0) presses nothing on the side walls, so it is 0 there.
+- ``viscosity_axial`` = ρ g H̄/(2 ε̇ M): the mean axial stress of the column over its mean
+  strain rate, per unit factor — the law's η₀ in steady creep of a Maxwell fluid with
+  frictionless walls; ``viscosity_axial_exact`` the same from the exact prediction.
+- ``heuristic_viscosity`` = μ′(ω = 2π ε̇) of the law, the source's estimate.
+
+Mass scaling by ``run.mass_scaling`` keeps the real weight (tibpm.engine.terms.gravity), so a
+static load is right; only inertia (the transient after gravity is switched on) is scaled.
+``run.local_damping`` (PFC local damping, 0: off) settles an elastic column to rest.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..scene_spec import Scene, SceneError, Spec
+from . import common, process
+
+NAME = "gravity_flow"
+RUN_SCHEMA = {
+    "duration": Spec("float", "simulated time", "s", gt=0),
+    "mass_scaling": Spec("float", "mass scaling S (the weight stays real)", ge=1),
+    "local_damping": Spec("float", "local damping α (0: off; settles an elastic column)",
+                          ge=0, lt=1),
+    "window": Spec("floats", "window [t₀, t₁] of the flow rate, fractions of the duration",
+                   ge=0, le=1, length=2),
+    "break_strain": Spec("float", "bond breakage at this normal strain (0: unbreakable)",
+                         ge=0),
+    **process.CUP_SCHEMA,
+}
+DEFAULTS = common.packaged_defaults(NAME)
+
+
+def check(scene: Scene):
+    process.check_cup(scene)
+    g = scene.sections.get("gravity", {}).get("g")
+    if g is None or not g[2] < 0:
+        raise SceneError(f"[gravity] g = {g}: the column needs gravity along −z")
+    w = scene["run"]["window"]
+    if not w[0] < w[1]:
+        raise SceneError(f"run.window = {w}: expected t₀ < t₁")
+
+
+def force_terms(scene: Scene) -> list[str]:
+    return (common.force_terms(scene, mass_scale=scene["run"]["mass_scaling"])
+            + ["walls: closed cup (bottom, 4 sides)"])
+
+
+def run(scene: Scene, out_dir, progress: bool = True):
+    """Run the column; write ``OUT/NAME.nc`` (and VTK files under ``OUT/NAME_vtk/``); return
+    its path. A run stopped early keeps its record, marked partial."""
+    from pathlib import Path
+
+    import xarray as xr
+
+    from ..analysis import process_prediction as pp
+    from ..engine import BondBreakage, LocalDamping, Simulation
+    from ..record import KeptRecord, provenance, record_path, variable
+
+    t_start = time.perf_counter()
+    run_cfg = scene["run"]
+    system, law, lo, hi = process.build_sample(scene)
+    walls, index = process.cup_walls(lo, hi, process.wall_material(run_cfg))
+    wall_term = process.walls_term(walls, run_cfg)
+    s = run_cfg["mass_scaling"]
+    terms = common.scene_terms(scene, s) + [wall_term]
+    breakage = BondBreakage(strain=run_cfg["break_strain"]) if run_cfg["break_strain"] else None
+    if breakage:
+        terms.append(breakage)
+    if run_cfg["local_damping"] > 0:
+        terms.append(LocalDamping(run_cfg["local_damping"]))
+    z = system.position[:, 2]
+    top = np.isclose(z, z.max())
+    area = float((hi[0] - lo[0]) * (hi[1] - lo[1]))
+    perimeter = float(2 * ((hi[0] - lo[0]) + (hi[1] - lo[1])))
+    h0 = float(hi[2] - lo[2])
+    h_bond = float(z.max() - z.min())
+    density = float(system.mass.sum() / (area * h0))
+    g = -float(scene["gravity"]["g"][2])
+    factor, _ = process.uniaxial_strain_factor(scene)
+    dt, crit = process.time_step(scene, system, law, wall_term, s)
+    n_steps = max(1, int(round(run_cfg["duration"] / dt)))
+    sim = Simulation(system, law, dt, terms=terms, **common.bond_flags(scene))
+    if s != 1.0:
+        sim.set_masses(system.mass * s, system.inertia * s)
+    snaps = process.Snapshots(process.snapshot_times(n_steps * dt, run_cfg["snapshots"]),
+                              system.position, system.radius, system.bond_i, system.bond_j,
+                              (Path(out_dir) / f"{scene.name}_vtk") if run_cfg["vtk"] else None,
+                              scene.name)
+    rows = {k: [] for k in ("time", "height", "bottom_force", "wall_shear", "broken")}
+    reporter = common.Progress(n_steps, progress)
+    top_r = float(system.radius[top].mean())
+
+    def sample(sm):
+        forces = wall_term.record(sm)["wall_force"][0]
+        x = sm.x.to_numpy()
+        height = float(x[top, 2].mean() + top_r - lo[2])
+        rows["time"].append(sm.time)
+        rows["height"].append(height)
+        rows["bottom_force"].append(-forces[index["bottom"], 2])
+        rows["wall_shear"].append(float(np.abs(forces[1:5, 2]).sum()) / (perimeter * height))
+        rows["broken"].append(int(breakage.count[None]) if breakage else 0)
+        snaps.offer(sm, process.broken_mask(breakage, system.n_bonds))
+
+    def dataset(status):
+        reporter.advance(0, f"{sim.step_count} of {n_steps} steps")
+        t = np.asarray(rows["time"], float)
+        height = np.asarray(rows["height"], float)
+        settle_pred = pp.column_settlement(law, density, g, h0, t, factor)
+        summary = flow_summary(law, t, height, h0 - settle_pred, np.asarray(rows["wall_shear"]),
+                               run_cfg["window"], density, g, factor, pp)
+        return xr.Dataset(
+            {"height": variable("time", height, "m", "column height H(t)"),
+             "settlement": variable("time", h0 - height, "m", "settlement H₀ − H(t)"),
+             "settlement_predicted": variable("time", settle_pred, "m",
+                                              "exact ρ g H₀²/2 × J_law(t)/M (frictionless "
+                                              "walls, small strain)"),
+             "settlement_predicted_layers": variable(
+                 "time", settle_pred * h_bond / h0, "m",
+                 "the prediction for a layered column (cubic): × H_bond/H₀ = (N − 1)/N, each "
+                 "bond layer carrying the layers above it"),
+             "bottom_force": variable("time", rows["bottom_force"], "N",
+                                      "force of the column on the bottom wall, down positive"),
+             "wall_shear_stress": variable("time", rows["wall_shear"], "Pa",
+                                           "τ_walls = Σ|F_z| on the side walls / (perimeter H)"),
+             "broken_bonds": variable("time", np.asarray(rows["broken"], np.int32), "1",
+                                      "bonds broken so far"),
+             **{k: variable((), val, unit, doc) for k, (val, unit, doc) in summary.items()},
+             **snaps.variables(variable)},
+            coords={"time": variable("time", t, "s", "time"),
+                    "axis": ("axis", np.array(["x", "y", "z"]),
+                             {"long_name": "axis", "units": "1"})},
+            attrs=provenance(scene, law, time.perf_counter() - t_start, status=status,
+                             particles=system.n_particles, bonds=system.n_bonds,
+                             initial_height_m=h0, cup_area_m2=area, bulk_density_kg_m3=density,
+                             uniaxial_strain_factor=factor, time_step_s=dt,
+                             critical_time_step_s=crit, steps=sim.step_count,
+                             mass_scaling=s, elastic_settlement_m=(
+                                 pp.elastic_column_settlement(density, g, h0,
+                                                              factor * law.elastic_modulus())
+                                 if law.elastic_modulus() else float("nan")),
+                             vtk_files=process.json_list(snaps.files)))
+
+    with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
+        sample(sim)
+        sim.run(n_steps, max(1, n_steps // run_cfg["samples"]), sample, dt_estimate=crit)
+        reporter.advance(n_steps, f"{system.n_particles} particles, {system.n_bonds} bonds, "
+                                  f"{n_steps} steps of {dt:.3g} s")
+    return kept.path
+
+
+
+def flow_summary(law, t, height, height_pred, wall_shear, window, density, g, factor, pp):
+    """The window's ε̇ (measured and exact), the viscosities of the module docstring."""
+    nan = float("nan")
+    out = {}
+    if len(t) >= 3:
+        t0, t1 = window[0] * t[-1], window[1] * t[-1]
+        i0, i1 = int(np.argmin(abs(t - t0))), int(np.argmin(abs(t - t1)))
+    if len(t) < 3 or i1 <= i0:
+        return {k: (nan, "1", "not reached") for k in
+                ("flow_rate", "flow_rate_exact", "viscosity_walls", "viscosity_axial",
+                 "viscosity_axial_exact", "heuristic_viscosity")}
+    span = t[i1] - t[i0]
+    rate = abs(height[i0] - height[i1]) / (height[i0] * span)
+    rate_exact = abs(height_pred[i0] - height_pred[i1]) / (height_pred[i0] * span)
+    tau = float(np.mean(wall_shear[i0:i1 + 1]))
+    h_mean = float(np.mean(height[i0:i1 + 1]))
+    hp_mean = float(np.mean(height_pred[i0:i1 + 1]))
+    out["flow_rate"] = (rate, "1/s", "ε̇ = |H(t₀) − H(t₁)|/(H(t₀)(t₁ − t₀))")
+    out["flow_rate_exact"] = (rate_exact, "1/s", "the same of the exact prediction")
+    out["wall_shear_stress_mean"] = (tau, "Pa", "mean τ_walls over the window")
+    out["viscosity_walls"] = (tau / rate if rate > 0 else nan, "Pa s",
+                              "the source's μ′_sim = τ_walls/ε̇")
+    out["viscosity_axial"] = (density * g * h_mean / (2 * rate * factor) if rate > 0 else nan,
+                              "Pa s", "ρ g H̄/(2 ε̇ M): mean axial stress over ε̇, per factor")
+    out["viscosity_axial_exact"] = (density * g * hp_mean / (2 * rate_exact * factor)
+                                    if rate_exact > 0 else nan, "Pa s",
+                                    "the same from the exact prediction")
+    out["heuristic_viscosity"] = (float(pp.dynamic_viscosity(law, 2 * math.pi * rate))
+                                  if rate > 0 else nan, "Pa s",
+                                  "the source's estimate μ′(ω = 2π ε̇) of the law")
+    out["zero_shear_viscosity"] = (pp.zero_shear_viscosity(law), "Pa s", "η₀ = Σ μ_i")
+    return out
