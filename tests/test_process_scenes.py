@@ -1,0 +1,103 @@
+"""The process scenes (issue 16) against their exact linear-viscoelastic predictions, on tiny
+samples: the extrusion plate's stress over compression and the first part of the hold, the
+column's settlement under its own weight (elastic: ρ g H₀²/(2M); a Maxwell fluid: the creep
+ρ g H₀²/2 J(t)/M), and the VTK files of the snapshots opened with meshio."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from tibpm.scene import SceneError, load_scene
+from tibpm.scenes import RUNNERS
+
+SMALL_EXTRUSION = ["packing.cells=[2,2,6]", "packing.radius=0.5e-3", "run.compress_time=0.005",
+                   "run.hold_time=0.02", "run.hold_mass_scaling=1.0", "run.samples=25",
+                   "run.wall_modulus=1e9"]
+
+
+def run_scene(name, overrides, out):
+    scene = load_scene(name, overrides)
+    return xr.open_dataset(RUNNERS[scene.runner].run(scene, out, progress=False))
+
+
+@pytest.fixture(scope="module")
+def extrusion(taichi, tmp_path_factory):
+    out = tmp_path_factory.mktemp("extrusion")
+    return run_scene("extrusion", SMALL_EXTRUSION, out), out
+
+
+def test_extrusion_plate_stress_follows_the_exact_prediction(extrusion):
+    """Material 1, 2×2×6 cubic column, 1.2 % strain in 5 ms then 20 ms held (real density):
+    the plate stress follows M × Boltzmann(G_law) of the imposed history within 2 % from
+    t_c/4 on (the first samples carry the Hertz contacts' start from zero overlap), and that
+    of the measured layer strain within 2 % from the second sample on (before it, the strain
+    bends as the contacts load, which its straight-line interpolation misses); compression and
+    relaxation viscosities within 2 % of their exact values."""
+    ds, _ = extrusion
+    t, sigma = ds.time.values, ds.stress.values
+    t_c = 0.005
+    late = t >= t_c / 4
+    err = np.abs(sigma[late] / ds.stress_predicted.values[late] - 1)
+    assert err.max() < 0.02, err.max()
+    err_sample = np.abs(sigma[2:] / ds.stress_predicted_sample.values[2:] - 1)
+    assert err_sample.max() < 0.02, err_sample.max()
+    assert set(np.unique(ds.phase.values)) == {0, 1}
+    for key in ("compression_viscosity", "relaxation_viscosity"):
+        assert abs(float(ds[key]) / float(ds[key + "_exact"]) - 1) < 0.02, key
+    assert float(ds.heuristic_relaxation_viscosity) == pytest.approx(4256.2, abs=0.05)
+    assert ds.attrs["particles"] == 24
+
+
+def test_extrusion_vtk_files_hold_the_named_arrays(extrusion):
+    """Each snapshot wrote a particle file (radius, velocity, displacement) and a bond file
+    (normal_force, force, broken) that meshio reads back; at the end of compression every bond
+    along z is in compression (normal force < 0)."""
+    import meshio
+
+    from tibpm.vtk_output import BOND_ARRAYS, PARTICLE_ARRAYS
+
+    ds, out = extrusion
+    files = sorted((out / "extrusion_vtk").glob("*.vtu"))
+    assert len(files) == 2 * len(ds.snapshot_time)
+    for path in files:
+        mesh = meshio.read(path)
+        assert mesh.points.shape == (24, 3)
+        if "_particles_" in path.name:
+            assert set(PARTICLE_ARRAYS) <= set(mesh.point_data)
+            assert np.allclose(mesh.point_data["radius"], 0.5e-3)
+        else:
+            assert set(BOND_ARRAYS) <= set(mesh.cell_data)
+    k = int(np.argmin(abs(ds.snapshot_time.values - 0.005)))
+    bonds = meshio.read(out / "extrusion_vtk" / f"extrusion_bonds_{k:03d}.vtu")
+    lines = bonds.cells_dict["line"]
+    along_z = np.abs(bonds.points[lines[:, 1], 2] - bonds.points[lines[:, 0], 2]) > 0.5e-3
+    assert np.all(bonds.cell_data["normal_force"][0][along_z] < 0)
+
+
+def test_elastic_column_settles_by_rho_g_h2_over_2m(taichi, tmp_path):
+    """A 1×1×100 elastic column (k = 1e5 Pa, cubic: M = k) in a frictionless cup, local
+    damping 0.7: after 0.3 s it rests at ρ g H₀²/(2M) within 2 % (the lattice's exact
+    (N − 1)/N of it within 0.2 %)."""
+    ds = run_scene("gravity_flow", ["packing.cells=[1,1,100]", "law.name=elastic", "law.k=1e5",
+                                    "run.local_damping=0.7", "run.duration=0.3",
+                                    "run.samples=20", "run.vtk=false"], tmp_path)
+    u = float(ds.settlement.values[-1])
+    assert abs(u / ds.attrs["elastic_settlement_m"] - 1) < 0.02
+    assert abs(u / float(ds.settlement_predicted_layers.values[-1]) - 1) < 0.002
+
+
+def test_fluid_column_creeps_as_predicted(taichi, tmp_path):
+    """The default Maxwell fluid (η₀ = 110 Pa·s), a 2×2×10 column: the settlement follows the
+    layered exact creep ρ g H₀²/2 J(t)/M × (N − 1)/N within 2 % after 0.02 s (the transient
+    of gravity switched on), and the window's flow rate within 2 %."""
+    ds = run_scene("gravity_flow", ["packing.cells=[2,2,10]", "run.duration=0.2",
+                                    "run.samples=20", "run.vtk=false"], tmp_path)
+    keep = ds.time.values >= 0.02
+    ratio = ds.settlement.values[keep] / ds.settlement_predicted_layers.values[keep]
+    assert np.abs(ratio - 1).max() < 0.02
+    assert abs(float(ds.flow_rate) / (0.9 * float(ds.flow_rate_exact)) - 1) < 0.02
+
+
+def test_bad_plate_travel_is_named():
+    with pytest.raises(SceneError, match="run.plate_speed × run.compress_time"):
+        load_scene("extrusion", ["run.compress_time=1.0"])
