@@ -92,6 +92,7 @@ def test_seed_heuristics_and_relaxation_viscosity():
     want = np.sum(mu * tau * (1 - np.exp(-t1 / tau))) / t1
     got = pp.relaxation_viscosity(t, sigma, t1, rate * t1)
     assert got == pytest.approx(want, rel=1e-4)
+    assert pp.ramp_relaxation_limit(law, t1) == pytest.approx(want, rel=1e-12)
 
 
 def test_kelvin_voigt_has_no_prony_series():

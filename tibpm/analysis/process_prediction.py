@@ -52,7 +52,7 @@ import numpy as np
 __all__ = ["MODES", "mode_factor", "prony", "ramp_integral", "relaxation_modulus",
            "stress_history", "compress_hold_knots", "column_settlement",
            "elastic_column_settlement", "dynamic_viscosity", "zero_shear_viscosity",
-           "startup_viscosity", "relaxation_viscosity"]
+           "startup_viscosity", "ramp_relaxation_limit", "relaxation_viscosity"]
 
 #: deformation modes :func:`mode_factor` knows
 MODES = ("shear", "uniaxial_strain", "uniaxial_stress", "trouton")
@@ -181,6 +181,17 @@ def zero_shear_viscosity(law) -> float:
 def startup_viscosity(law, t) -> np.ndarray:
     """η⁺(t) = σ/ε̇ (Pa·s) of a constant-rate ramp from rest, per unit factor: ∫_0^t G_law."""
     return ramp_integral(law, t)
+
+
+def ramp_relaxation_limit(law, t_ramp: float) -> float:
+    """lim of :func:`relaxation_viscosity` for an endless hold after a constant-rate ramp of
+    ``t_ramp`` (s) from rest, per unit factor (Pa·s): Σ μ_i τ_i (1 − e^{−t_ramp/τ_i})/t_ramp
+    (∫ over the hold of the arms' stress ε̇ μ_i e^{−s/τ_i}(1 − e^{−t_ramp/τ_i}), over ε̇ t_ramp).
+    It is η₀ = Σ μ_i only when t_ramp ≪ every τ_i: arms faster than the ramp relax during it."""
+    _, k, tau = prony(law)
+    finite = np.isfinite(tau)
+    k, tau = k[finite], tau[finite]
+    return float(np.sum(k * tau * tau * -np.expm1(-t_ramp / tau)) / t_ramp)
 
 
 def relaxation_viscosity(t, sigma, t_hold: float, strain_hold: float) -> float:

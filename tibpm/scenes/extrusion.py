@@ -260,6 +260,9 @@ def phase_summary(law, t, stress, predicted, g, pp) -> dict:
         out["relaxation_viscosity_exact"] = (
             pp.relaxation_viscosity(t[hold], predicted[hold], g["t_c"] - g["dt"][0], eps) / m,
             "Pa s", "the same integral of the exact prediction")
+    out["relaxation_viscosity_limit"] = (pp.ramp_relaxation_limit(law, g["t_c"]), "Pa s",
+                                         "exact value for an endless hold: Σ μ_i τ_i "
+                                         "(1 − e^{−t_c/τ_i})/t_c (η₀ only for t_c ≪ τ_i)")
     for key in ("compression_viscosity", "compression_viscosity_exact", "relaxation_viscosity",
                 "relaxation_viscosity_exact"):
         out.setdefault(key, (nan, "Pa s", "not reached"))
