@@ -13,14 +13,17 @@ of the layers above each bond, so its exact settlement is m g N(N − 1)/(2y) = 
 value × (N − 1)/N (``settlement_predicted_layers``): the first-order lattice error, 1/N.
 
 Viscosities over the window [t₀, t₁] (``run.window``, fractions of the duration), with the
-source's ε̇ = |H(t₀) − H(t₁)|/(H(t₀)(t₁ − t₀)):
+source's ε̇ = |H(t₀) − H(t₁)|/(H₀(t₁ − t₀)), H₀ the initial height (the bonds' strains are
+engineering strains of their rest lengths, and each bond layer carries the same weight however
+far the column has compacted, so in steady creep this ε̇ is constant):
 
 - ``viscosity_walls`` = τ̄_walls/ε̇: the source's μ′_sim (it saw 142.2 against μ′(2π ε̇) =
   107.9 Pa·s for its material 2). It needs wall friction and a lateral pressure: a cubic
   lattice (Poisson ratio 0) presses nothing on the side walls, so it is 0 there.
-- ``viscosity_axial`` = ρ g H̄/(2 ε̇ M): the mean axial stress of the column over its mean
+- ``viscosity_axial`` = ρ g H₀/(2 ε̇ M): the mean axial stress of the column over its mean
   strain rate, per unit factor — the law's η₀ in steady creep of a Maxwell fluid with
-  frictionless walls; ``viscosity_axial_exact`` the same from the exact prediction.
+  frictionless walls (× N/(N − 1) on a layered lattice); ``viscosity_axial_exact`` the same
+  from the exact prediction.
 - ``heuristic_viscosity`` = μ′(ω = 2π ε̇) of the law, the source's estimate.
 
 Mass scaling by ``run.mass_scaling`` keeps the real weight (tibpm.engine.terms.gravity), so a
@@ -130,7 +133,7 @@ def run(scene: Scene, out_dir, progress: bool = True):
         height = np.asarray(rows["height"], float)
         settle_pred = pp.column_settlement(law, density, g, h0, t, factor)
         summary = flow_summary(law, t, height, h0 - settle_pred, np.asarray(rows["wall_shear"]),
-                               run_cfg["window"], density, g, factor, pp)
+                               run_cfg["window"], h0, density, g, factor, pp)
         return xr.Dataset(
             {"height": variable("time", height, "m", "column height H(t)"),
              "settlement": variable("time", h0 - height, "m", "settlement H₀ − H(t)"),
@@ -172,7 +175,7 @@ def run(scene: Scene, out_dir, progress: bool = True):
 
 
 
-def flow_summary(law, t, height, height_pred, wall_shear, window, density, g, factor, pp):
+def flow_summary(law, t, height, height_pred, wall_shear, window, h0, density, g, factor, pp):
     """The window's ε̇ (measured and exact), the viscosities of the module docstring."""
     nan = float("nan")
     out = {}
@@ -184,19 +187,17 @@ def flow_summary(law, t, height, height_pred, wall_shear, window, density, g, fa
                 ("flow_rate", "flow_rate_exact", "viscosity_walls", "viscosity_axial",
                  "viscosity_axial_exact", "heuristic_viscosity")}
     span = t[i1] - t[i0]
-    rate = abs(height[i0] - height[i1]) / (height[i0] * span)
-    rate_exact = abs(height_pred[i0] - height_pred[i1]) / (height_pred[i0] * span)
+    rate = abs(height[i0] - height[i1]) / (h0 * span)
+    rate_exact = abs(height_pred[i0] - height_pred[i1]) / (h0 * span)
     tau = float(np.mean(wall_shear[i0:i1 + 1]))
-    h_mean = float(np.mean(height[i0:i1 + 1]))
-    hp_mean = float(np.mean(height_pred[i0:i1 + 1]))
-    out["flow_rate"] = (rate, "1/s", "ε̇ = |H(t₀) − H(t₁)|/(H(t₀)(t₁ − t₀))")
+    out["flow_rate"] = (rate, "1/s", "ε̇ = |H(t₀) − H(t₁)|/(H₀(t₁ − t₀))")
     out["flow_rate_exact"] = (rate_exact, "1/s", "the same of the exact prediction")
     out["wall_shear_stress_mean"] = (tau, "Pa", "mean τ_walls over the window")
     out["viscosity_walls"] = (tau / rate if rate > 0 else nan, "Pa s",
                               "the source's μ′_sim = τ_walls/ε̇")
-    out["viscosity_axial"] = (density * g * h_mean / (2 * rate * factor) if rate > 0 else nan,
-                              "Pa s", "ρ g H̄/(2 ε̇ M): mean axial stress over ε̇, per factor")
-    out["viscosity_axial_exact"] = (density * g * hp_mean / (2 * rate_exact * factor)
+    out["viscosity_axial"] = (density * g * h0 / (2 * rate * factor) if rate > 0 else nan,
+                              "Pa s", "ρ g H₀/(2 ε̇ M): mean axial stress over ε̇, per factor")
+    out["viscosity_axial_exact"] = (density * g * h0 / (2 * rate_exact * factor)
                                     if rate_exact > 0 else nan, "Pa s",
                                     "the same from the exact prediction")
     out["heuristic_viscosity"] = (float(pp.dynamic_viscosity(law, 2 * math.pi * rate))

@@ -1,0 +1,279 @@
+"""Regenerate results/process.md and its PNGs: the process scenes (extrusion, gravity_flow)
+at their defaults and at three resolutions, measured against the exact linear-viscoelastic
+predictions and the source's heuristics.
+
+    python benchmarks/process_report.py [--out DIR]   (repository root, venv active)
+
+Runs in one process on Taichi's CPU arch, f64; prints the load average with the timings.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+ROOT = Path(__file__).resolve().parents[1]
+#: extrusion resolutions: layers n_z with h_mat = 7.5 mm, 6 mm wide (n_x = 0.8 n_z), 1 s hold
+EXTRUSION_LAYERS = (5, 10, 15)
+#: gravity-flow resolutions: layers with H₀ = 20 mm, 4 mm wide
+COLUMN_LAYERS = (10, 20, 40)
+
+
+def run_scene(name, overrides, out, page_only=False):
+    """(record, wall time s) of the scene run into ``out`` (``page_only``: read it back)."""
+    from tibpm.scene import load_scene
+    from tibpm.scenes import RUNNERS
+
+    scene = load_scene(name, overrides)
+    path = Path(out) / f"{scene.name}.nc"
+    if not page_only:
+        path = RUNNERS[scene.runner].run(scene, out, progress=False)
+    ds = xr.open_dataset(path)
+    return ds, float(ds.attrs["wall_time_s"])
+
+
+def attr(ds, key):
+    """A record attribute, JSON lists decoded."""
+    value = ds.attrs[key]
+    return json.loads(value) if isinstance(value, str) and value.startswith("[") else value
+
+
+def extrusion_resolution(n_z):
+    r = 7.5e-3 / (2 * n_z)
+    n_x = max(1, round(6e-3 / (2 * r)))
+    return [f"packing.cells=[{n_x},{n_x},{n_z}]", f"packing.radius={r!r}",
+            "run.hold_time=1.0", "run.vtk=false"]
+
+
+def column_resolution(n_z):
+    r = 20e-3 / (2 * n_z)
+    n_x = max(1, round(4e-3 / (2 * r)))
+    return [f"packing.cells=[{n_x},{n_x},{n_z}]", f"packing.radius={r!r}", "run.vtk=false"]
+
+
+def plot_extrusion(ds, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    t = ds.time.values
+    for ax, xs in ((a, t <= 0.06), (b, slice(None))):
+        ax.plot(t[xs], ds.stress.values[xs], "o", ms=3, label="measured plate stress")
+        ax.plot(t[xs], ds.stress_predicted.values[xs], "-", label="exact: M × Boltzmann(G_law)")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("σ [Pa]")
+    a.set_title("compression (0.05 s) and start of hold")
+    b.set_title("compression and 6 s hold")
+    a.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_column(ds, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    t = ds.time.values
+    ax.plot(t, 1e3 * ds.settlement.values, "o", ms=3, label="measured H₀ − H(t)")
+    ax.plot(t, 1e3 * ds.settlement_predicted.values, "-", label="exact continuum ρgH₀²J(t)/(2M)")
+    ax.plot(t, 1e3 * ds.settlement_predicted_layers.values, "--",
+            label="exact, layered column × (N−1)/N")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("settlement [mm]")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def f(x, digits=4):
+    return f"{float(x):.{digits}g}"
+
+
+def main():
+    from tibpm.runtime import init_taichi
+
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--out", default="/tmp/tibpm_process_report")
+    parser.add_argument("--page-only", action="store_true",
+                        help="rewrite the page from the records already in --out")
+    args = parser.parse_args()
+    po = args.page_only
+    out = Path(args.out)
+    init_taichi(arch="cpu", precision="f64")
+    ex, ex_wall = run_scene("extrusion", [], out / "extrusion_default", po)
+    col, col_wall = run_scene("gravity_flow", [], out / "gravity_default", po)
+    load_default = os.getloadavg()
+    plot_extrusion(ex, ROOT / "results" / "process_extrusion.png")
+    plot_column(col, ROOT / "results" / "process_gravity_flow.png")
+    ex_rows, col_rows = [], []
+    for n in EXTRUSION_LAYERS:
+        ds, wall = run_scene("extrusion", extrusion_resolution(n), out / f"extrusion_{n}", po)
+        ex_rows.append((n, ds, wall))
+    for n in COLUMN_LAYERS:
+        if column_resolution(n)[:2] == ["packing.cells=[4,4,20]", "packing.radius=0.0005"]:
+            col_rows.append((n, col, col_wall))   # the default run is this resolution
+            continue
+        ds, wall = run_scene("gravity_flow", column_resolution(n), out / f"gravity_{n}", po)
+        col_rows.append((n, ds, wall))
+    total = ex_wall + col_wall + sum(w for _, _, w in ex_rows + col_rows)
+    loads = out / "loads.json"
+    if not po:
+        loads.write_text(json.dumps({"default": load_default,
+                                     "end": os.getloadavg()}))
+    saved = json.loads(loads.read_text())
+    load_default, load = saved["default"], saved["end"]
+    lines = page(ex, ex_wall, col, col_wall, ex_rows, col_rows, load_default, load, total)
+    (ROOT / "results" / "process.md").write_text("\n".join(lines) + "\n", "utf-8")
+    print("\n".join(lines))
+
+
+def page(ex, ex_wall, col, col_wall, ex_rows, col_rows, load_default, load, total):
+    m = ex.attrs["uniaxial_strain_factor"]
+    dev_c = float(ex.compression_viscosity) / float(ex.compression_viscosity_exact) - 1
+    dev_r = float(ex.relaxation_viscosity) / float(ex.relaxation_viscosity_exact) - 1
+    late = ex.time.values >= 0.05 / 4
+    dev_max = np.abs(ex.stress.values[late] / ex.stress_predicted.values[late] - 1).max()
+    n_col = round(col.attrs["initial_height_m"] / (2 * float(col.radius[0])))
+    lines = [
+        "# Process scenes: extrusion and gravity-driven flow against exact predictions",
+        "",
+        "Regenerate: `python benchmarks/process_report.py` (repository root, venv active; writes "
+        "this file, `results/process_extrusion.png`, `results/process_gravity_flow.png`; "
+        f"{total:.0f} s of scene runs here, load average {load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f} at "
+        "the end, 2-core CPU shared with other runs, Taichi CPU f64).",
+        "",
+        "The exact prediction is Boltzmann superposition of the bond law's relaxation modulus "
+        "times the network's factor for the mode the geometry imposes "
+        "(`tibpm.analysis.process_prediction`). Both scenes are closed cups with frictionless "
+        "walls, so every material point is in uniaxial strain and the factor is the confined "
+        f"modulus M = C33 per unit law modulus (cubic lattice, area-matched bonds: M = {m:g}; "
+        "`results/bulk_factors.md`). Shear (C44) would be the factor of a rheometer gap or a "
+        "wall-sheared flow, Young's E = 1/S33 of a sample with free lateral faces, 3 × the "
+        "shear factor (Trouton) an incompressible fluid's extension.",
+        "",
+        "## Extrusion (material 1, h_mat = 7.5 mm, v_plate = 0.012 m/s, 0.05 s compression, "
+        "6 s hold)",
+        "",
+        f"Default run: {ex.attrs['particles']} particles, {ex.attrs['bonds']} bonds, "
+        f"{sum(attr(ex, 'steps'))} steps, {ex_wall:.1f} s wall time (load average "
+        f"{load_default[0]:.2f}). Masses at the real density during compression, × "
+        f"{attr(ex, 'mass_scaling')[1]:g} during the hold (ω₁ ≈ "
+        f"{attr(ex, 'lowest_eigenfrequency_rad_s')[0]:.0f} and "
+        f"{attr(ex, 'lowest_eigenfrequency_rad_s')[1]:.0f} rad/s).",
+        "",
+        "| quantity | measured | exact prediction | source's estimate | measured/exact − 1 |",
+        "|---|---|---|---|---|",
+        f"| compression-phase viscosity σ(t_c)/(ε̇ M) [Pa·s] | {f(ex.compression_viscosity)} | "
+        f"{f(ex.compression_viscosity_exact)} | μ′(2π v/h_mat) = "
+        f"{f(ex.heuristic_compression_viscosity)} (seed: 399) | {dev_c:+.2%} |",
+        f"| relaxation-phase viscosity ∫(σ − σ_end)dt/(ε M) over the hold [Pa·s] | "
+        f"{f(ex.relaxation_viscosity)} | {f(ex.relaxation_viscosity_exact)} (endless hold: "
+        f"{f(ex.relaxation_viscosity_limit)}) | η₀ = Σμ = {f(ex.heuristic_relaxation_viscosity)}"
+        f" (seed: 4256) | {dev_r:+.2%} |",
+        "",
+        f"The plate stress follows the exact prediction within {dev_max:.2%} from t_c/4 to the "
+        "end of the hold (figure). The rest is contact compliance: the Hertz walls (E = 1e8 Pa) "
+        "take part of the plate's travel, so the bonds' strain is "
+        f"{float(ex.sample_strain[-1] / ex.strain[-1]):.4f} × the nominal one; the prediction "
+        "of the measured layer strain (`stress_predicted_sample`) matches to 1e-5. The lattice "
+        "is exactly linear in axial compression (each column is a chain of bonds), so the "
+        "8.9 % strain adds no geometric nonlinearity.",
+        "",
+        "Why the source's estimates differ: μ′(ω = 2π ε̇) is the steady oscillatory viscosity at "
+        "one frequency; the plate's σ/ε̇ after a ramp from rest is the start-up viscosity "
+        "∫₀^t_c G(s) ds, which with material 1's spring k_e = 7423 Pa grows as k_e t_c "
+        "(371 Pa·s of the exact value here) and holds the fast arms' whole Σμ_i(1 − e^{−t/τ_i}). "
+        "η₀ = Σμ is the relaxation integral only after an instantaneous strain step: a ramp of "
+        "t_c = 0.05 s lets the arms with τ = 7.8 ms and 16 µs relax during it and part of the "
+        "τ = 92 ms arm, giving the endless-hold value above; a 6 s hold (5 τ₁) leaves the "
+        "slowest arm's tail and σ_end − k_e ε uncaptured, giving the finite-hold value. "
+        "Measured and exact are compared through the same integral.",
+        "",
+        "Resolution (h_mat = 7.5 mm, 6 mm wide, 1 s hold; compression viscosity and the plate "
+        "stress at the end of compression):",
+        "",
+        "| layers | particles | bonds | steps | wall time [s] | σ(t_c) [Pa] | exact [Pa] | "
+        "deviation | compression viscosity [Pa·s] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for n, ds, wall in ex_rows:
+        i = int(np.argmin(abs(ds.time.values - 0.05)))
+        s, p = float(ds.stress[i]), float(ds.stress_predicted[i])
+        lines.append(f"| {n} | {ds.attrs['particles']} | {ds.attrs['bonds']} | "
+                     f"{sum(attr(ds, 'steps'))} | {wall:.1f} | {s:.2f} | {p:.2f} | "
+                     f"{s / p - 1:+.3%} | {f(ds.compression_viscosity)} |")
+    lines += [
+        "",
+        "On the cubic lattice the prediction itself does not depend on the resolution (M = 1 "
+        "for every N); the deviation is the Hertz overlap at the plate and the bottom, which "
+        "grows with the particle radius at a given stress (δ ∝ (σ/E)^(2/3) r) and so falls as "
+        "1/N against the fixed height.",
+        "",
+        "## Gravity-driven flow (Maxwell fluid, η₀ = 110 Pa·s, H₀ = 20 mm, frictionless walls)",
+        "",
+        f"Default run: {col.attrs['particles']} particles, {col.attrs['bonds']} bonds, "
+        f"{col.attrs['steps']} steps, {col_wall:.1f} s wall time. Parameters: k = [2000, 20000] "
+        "Pa, μ = [80, 30] Pa·s, k_e = 0 (a fluid: no equilibrium spring), μ′(1 rad/s) = 110, "
+        "μ′(10 rad/s) = 99 Pa·s; the source's material 2 has no published parameters.",
+        "",
+        "| quantity | measured | exact prediction | source's estimate |",
+        "|---|---|---|---|",
+        f"| flow rate ε̇ = ΔH/(H₀Δt) over the second half [1/s] | {f(col.flow_rate)} | "
+        f"{f(col.flow_rate_exact)} (layered: {f(float(col.flow_rate_exact) * (n_col - 1) / n_col)}) | |",
+        f"| axial viscosity ρgH₀/(2ε̇M) [Pa·s] | {f(col.viscosity_axial)} | "
+        f"{f(col.viscosity_axial_exact)} | μ′(2πε̇) = {f(col.heuristic_viscosity)}; "
+        f"η₀ = {f(col.zero_shear_viscosity)} |",
+        f"| wall viscosity τ_walls/ε̇ (the source's μ′_sim) [Pa·s] | {f(col.viscosity_walls)} | "
+        "— | seed: 142.2 against 107.9 |",
+        "",
+        "The measured settlement follows the layered exact creep (ρgH₀²/2 · J(t)/M × (N − 1)/N) "
+        "after the first 20 ms (figure); the continuum prediction lies 1/N above: a "
+        "column of N bond layers carries, in its lowest bond, the weight of N − 1 layers, not "
+        "N, so the measured axial viscosity is η₀ N/(N − 1) in steady creep. The creep's "
+        "retardation transient is over by 0.1 s (J(t) has slope 1/η₀ to 5e-4 there), so the "
+        "window [0.25, 0.5] s measures steady flow; the compaction (about 12 % strain by the "
+        "end) changes nothing in a chain of linear bonds, each of which carries the same weight "
+        "however short it gets. μ′(2πε̇) is close to η₀ because 2πε̇ ≈ 3 rad/s is below "
+        "1/τ of both arms: the heuristic and the exact value agree here for that reason only, "
+        "and would part at a faster flow. "
+        "τ_walls is zero: the cubic lattice's Poisson ratio is 0, so the column "
+        "presses nothing on the side walls, and frictionless walls take no shear anyway. The "
+        "source's μ′_sim = τ_walls/ε̇ needs friction and a lateral pressure: a random packing "
+        "(ν ≈ 0.06–0.19, `results/bulk_factors.md`) with `run.wall_friction` > 0 gives it, "
+        "with no exact prediction (the wall shear makes the column's state non-uniform). "
+        "Compressibility: a pair-bond network compacts under its own weight (the column "
+        "shortens with no lateral flow), which an incompressible fluid cannot; the volumetric "
+        "term (issue of the volumetric model) is not in this run.",
+        "",
+        "Resolution (H₀ = 20 mm, 4 mm wide):",
+        "",
+        "| layers | particles | steps | wall time [s] | ε̇ [1/s] | exact continuum | "
+        "measured/exact − 1 | (N − 1)/N − 1 |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for n, ds, wall in col_rows:
+        dev = float(ds.flow_rate) / float(ds.flow_rate_exact) - 1
+        lines.append(f"| {n} | {ds.attrs['particles']} | {ds.attrs['steps']} | {wall:.1f} | "
+                     f"{f(ds.flow_rate)} | {f(ds.flow_rate_exact)} | {dev:+.3%} | "
+                     f"{-1 / n:+.3%} |")
+    lines += ["", "The flow rate converges to the continuum prediction as 1/N, the layered "
+              "lattice's first-order error; the remainder is the contact compliance of the "
+              "bottom wall and the creep transient."]
+    return lines
+
+
+if __name__ == "__main__":
+    main()
