@@ -269,9 +269,11 @@ def page(ex, ex_wall, col, col_wall, ex_rows, col_rows, load_default, load, tota
         lines.append(f"| {n} | {ds.attrs['particles']} | {ds.attrs['steps']} | {wall:.1f} | "
                      f"{f(ds.flow_rate)} | {f(ds.flow_rate_exact)} | {dev:+.3%} | "
                      f"{-1 / n:+.3%} |")
+    worst = max(abs(float(ds.flow_rate) / float(ds.flow_rate_exact) - (n - 1) / n)
+                for n, ds, _ in col_rows)
     lines += ["", "The flow rate converges to the continuum prediction as 1/N, the layered "
-              "lattice's first-order error; the remainder is the contact compliance of the "
-              "bottom wall and the creep transient."]
+              "lattice's first-order error; beyond it (the bottom wall's contact compliance, "
+              f"the transient, inertia) at most {worst:.1e} of the rate remains."]
     return lines
 
 
