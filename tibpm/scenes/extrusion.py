@@ -69,7 +69,7 @@ def check(scene: Scene):
 
 
 def force_terms(scene: Scene) -> list[str]:
-    return common.force_terms(scene) + ["walls: closed cup (bottom, 4 sides) and a plate"]
+    return process.cup_force_terms(scene, True, [breakage_term(scene["run"])])
 
 
 def breakage_term(run):

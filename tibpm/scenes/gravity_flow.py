@@ -66,9 +66,17 @@ def check(scene: Scene):
         raise SceneError(f"run.window = {w}: expected t₀ < t₁")
 
 
+def extra_terms(run_cfg) -> list:
+    """Breakage and local damping when [run] asks for them."""
+    from ..engine import BondBreakage, LocalDamping
+
+    return ([BondBreakage(strain=run_cfg["break_strain"])] if run_cfg["break_strain"] else []) + (
+        [LocalDamping(run_cfg["local_damping"])] if run_cfg["local_damping"] > 0 else [])
+
+
 def force_terms(scene: Scene) -> list[str]:
-    return (common.force_terms(scene, mass_scale=scene["run"]["mass_scaling"])
-            + ["walls: closed cup (bottom, 4 sides)"])
+    return process.cup_force_terms(scene, False, extra_terms(scene["run"]),
+                                   scene["run"]["mass_scaling"])
 
 
 def run(scene: Scene, out_dir, progress: bool = True):
@@ -79,7 +87,7 @@ def run(scene: Scene, out_dir, progress: bool = True):
     import xarray as xr
 
     from ..analysis import process_prediction as pp
-    from ..engine import BondBreakage, LocalDamping, Simulation
+    from ..engine import Simulation
     from ..record import KeptRecord, provenance, record_path, variable
 
     t_start = time.perf_counter()
@@ -88,12 +96,9 @@ def run(scene: Scene, out_dir, progress: bool = True):
     walls, index = process.cup_walls(lo, hi, process.wall_material(run_cfg))
     wall_term = process.walls_term(walls, run_cfg)
     s = run_cfg["mass_scaling"]
-    terms = common.scene_terms(scene, s) + [wall_term]
-    breakage = BondBreakage(strain=run_cfg["break_strain"]) if run_cfg["break_strain"] else None
-    if breakage:
-        terms.append(breakage)
-    if run_cfg["local_damping"] > 0:
-        terms.append(LocalDamping(run_cfg["local_damping"]))
+    extra = extra_terms(run_cfg)
+    terms = common.scene_terms(scene, s) + [wall_term] + extra
+    breakage = next((t for t in extra if t.name == "bond breakage"), None)
     z = system.position[:, 2]
     top = np.isclose(z, z.max())
     area = float((hi[0] - lo[0]) * (hi[1] - lo[1]))

@@ -82,6 +82,22 @@ def walls_term(walls, run: dict):
     return Walls(walls, wall_material(run), "hertz", tangential=run["wall_friction"] > 0)
 
 
+def cup_force_terms(scene: Scene, plate: bool, extra=(), mass_scale: float = 1.0) -> list[str]:
+    """The words of what a cup scene compiles (``tibpm scene describe``): the bonds, the
+    scene's gravity, the cup's walls (with ``plate``, the moving plate) and ``extra`` terms,
+    built as the run builds them, without Taichi."""
+    from ..engine import Motion
+    from ..engine.catalog import compiled_terms
+
+    x, r, _ = common.make_packing(scene)
+    lo, hi = (x - r[:, None]).min(axis=0), (x + r[:, None]).max(axis=0)
+    walls, _ = cup_walls(lo, hi, wall_material(scene["run"]), Motion() if plate else None)
+    terms = common.scene_terms(scene, mass_scale) + [walls_term(walls, scene["run"])]
+    f = common.bond_flags(scene)
+    return compiled_terms(common.make_law(scene), f["alpha"], f["tangential"], f["moments"], (),
+                          terms + [t for t in extra if t is not None])
+
+
 def time_step(scene: Scene, system, law, walls, mass_scale: float) -> tuple[float, float]:
     """(Δt, Δt_crit) s: the safety factor × the smaller of the bonds' limit (masses × S) and
     the walls' contact limit at 1 % overlap (which also grows as √S)."""
