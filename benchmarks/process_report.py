@@ -26,13 +26,14 @@ COLUMN_LAYERS = (10, 20, 40)
 
 
 def run_scene(name, overrides, out, page_only=False):
-    """(record, wall time s) of the scene run into ``out`` (``page_only``: read it back)."""
+    """(record, wall time s) of the scene run into ``out`` (``page_only``: read it back when
+    it is there)."""
     from tibpm.scene import load_scene
     from tibpm.scenes import RUNNERS
 
     scene = load_scene(name, overrides)
     path = Path(out) / f"{scene.name}.nc"
-    if not page_only:
+    if not (page_only and path.exists()):
         path = RUNNERS[scene.runner].run(scene, out, progress=False)
     ds = xr.open_dataset(path)
     return ds, float(ds.attrs["wall_time_s"])
@@ -49,6 +50,14 @@ def extrusion_resolution(n_z):
     n_x = max(1, round(6e-3 / (2 * r)))
     return [f"packing.cells=[{n_x},{n_x},{n_z}]", f"packing.radius={r!r}",
             "run.hold_time=1.0", "run.vtk=false"]
+
+
+#: the extrusion's deviations by cause: (label, overrides), 0.5 s hold
+RANDOM = ["packing.kind=random", "packing.box=[6e-3,6e-3,7.5e-3]", "packing.solid_fraction=0.55",
+          "bonds.lambda=1.2"]
+GEOMETRY_RUNS = (("cubic lattice, frictionless walls (the default)", []),
+                 ("random packing (φ = 0.55, λ = 1.2), frictionless walls", RANDOM),
+                 ("random packing, wall friction 0.3", RANDOM + ["run.wall_friction=0.3"]))
 
 
 def column_resolution(n_z):
@@ -108,7 +117,8 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--out", default="/tmp/tibpm_process_report")
     parser.add_argument("--page-only", action="store_true",
-                        help="rewrite the page from the records already in --out")
+                        help="rewrite the page from the records already in --out (runs only "
+                             "the scenes whose record is missing)")
     args = parser.parse_args()
     po = args.page_only
     out = Path(args.out)
@@ -122,22 +132,66 @@ def main():
     for n in EXTRUSION_LAYERS:
         ds, wall = run_scene("extrusion", extrusion_resolution(n), out / f"extrusion_{n}", po)
         ex_rows.append((n, ds, wall))
+    geo_rows = []
+    for k, (label, overrides) in enumerate(GEOMETRY_RUNS):
+        ds, wall = run_scene("extrusion", overrides + ["run.hold_time=0.5", "run.vtk=false"],
+                             out / f"extrusion_geometry_{k}", po)
+        geo_rows.append((label, ds, wall))
     for n in COLUMN_LAYERS:
         if column_resolution(n)[:2] == ["packing.cells=[4,4,20]", "packing.radius=0.0005"]:
             col_rows.append((n, col, col_wall))   # the default run is this resolution
             continue
         ds, wall = run_scene("gravity_flow", column_resolution(n), out / f"gravity_{n}", po)
         col_rows.append((n, ds, wall))
-    total = ex_wall + col_wall + sum(w for _, _, w in ex_rows + col_rows)
+    total = ex_wall + col_wall + sum(w for _, _, w in ex_rows + col_rows + geo_rows)
     loads = out / "loads.json"
-    if not po:
+    if not po or not loads.exists():
         loads.write_text(json.dumps({"default": load_default,
                                      "end": os.getloadavg()}))
     saved = json.loads(loads.read_text())
     load_default, load = saved["default"], saved["end"]
     lines = page(ex, ex_wall, col, col_wall, ex_rows, col_rows, load_default, load, total)
+    lines[lines.index("## Gravity-driven flow (Maxwell fluid, η₀ = 110 Pa·s, H₀ = 20 mm, "
+                      "frictionless walls)"):0] = geometry_table(geo_rows)
     (ROOT / "results" / "process.md").write_text("\n".join(lines) + "\n", "utf-8")
     print("\n".join(lines))
+
+
+def geometry_table(rows) -> list[str]:
+    """The extrusion's deviation from the exact prediction by cause: packing, friction, strain."""
+    out = ["Deviations by cause (0.5 s hold; σ/σ_exact − 1 of the plate stress at 1.8 % and at "
+           "8.9 % strain, i.e. at t_c/5 and t_c; M: the packing's uniaxial-strain factor from "
+           "the periodic bulk; side/plate: the side walls' |F_x| + |F_y| over the plate force "
+           "at t_c):", "",
+           "| set-up | particles | M | deviation at 1.8 % | at 8.9 % | side/plate | "
+           "wall time [s] |", "|---|---|---|---|---|---|---|"]
+    for label, ds, wall in rows:
+        t = ds.time.values
+        dev = []
+        for tt in (0.01, 0.05):
+            i = int(np.argmin(abs(t - tt)))
+            dev.append(float(ds.stress[i]) / float(ds.stress_predicted[i]) - 1)
+        i = int(np.argmin(abs(t - 0.05)))
+        side = float(ds.side_wall_force[i]) / float(ds.plate_force[i])
+        out.append(f"| {label} | {ds.attrs['particles']} | "
+                   f"{ds.attrs['uniaxial_strain_factor']:.4f} | {dev[0]:+.2%} | {dev[1]:+.2%} | "
+                   f"{side:.3f} | {wall:.1f} |")
+    out += ["", "Geometry: the random packing in the cup is stiffer than the periodic bulk "
+            "that M comes from, by 5 % at small strain: the same sign as the random slab's β "
+            "excess over the bulk factor in `results/bulk_factors.md` (the layers next to the "
+            "walls; why they are stiffer was not analysed there or here). Large strain: the "
+            "excess grows by 2 points from 1.8 % to 8.9 % strain on the random packing and not "
+            "on the cubic one, whose chains of bonds are exactly linear in axial compression; "
+            "that the random network's bond turning is the cause is likely but was not "
+            "separated. Friction: the random packing presses on the side walls (its Poisson "
+            "ratio is not 0: side/plate ≈ 0.3), so with friction 0.3 the side walls resist "
+            "the compaction by shear and the plate needs 7 % more force, which the "
+            "uniaxial-strain prediction leaves out; on the cubic lattice (ν = 0) friction "
+            "would change nothing. Compressibility: a pair-bond network has ν ≤ 1/4, so its "
+            "confined modulus M stays within a factor 1.2 of its Young's modulus, where a "
+            "nearly incompressible material has M ≫ G; the volumetric term (its own issue) is "
+            "not on main, so no run with it is shown.", ""]
+    return out
 
 
 def page(ex, ex_wall, col, col_wall, ex_rows, col_rows, load_default, load, total):

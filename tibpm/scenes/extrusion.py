@@ -18,7 +18,8 @@ outlet (an orifice in the bottom wall, or an STL die) is not built.
 Strain: the bonds span the particle centres, H = h_mat − 2r (top layer to bottom layer), so
 the bond strain is ε = −u_plate/H (compression positive) and ε̇ = v_plate/H; the source's
 ε̇ = v_plate/h_mat (ω = 2π ε̇) is recorded beside it. The measured sample strain is the
-change of the distance between the top and bottom particle layers over H.
+change of the distance between the top and bottom particle layers (the particles within one
+mean radius of the highest and lowest centre) over H.
 
 Stress: the plate's wall force along z over the cup's cross-section, positive in compression.
 
@@ -103,7 +104,8 @@ def run(scene: Scene, out_dir, progress: bool = True):
     breakage = breakage_term(run_cfg)
     terms = [wall_term] + ([breakage] if breakage else [])
     z = system.position[:, 2]
-    top, bottom = np.isclose(z, z.max()), np.isclose(z, z.min())
+    r_mean = float(system.radius.mean())
+    top, bottom = z >= z.max() - r_mean, z <= z.min() + r_mean   # the outer layers
     h_bond = float(z.max() - z.min())
     h_mat = float(hi[2] - lo[2])
     area = float((hi[0] - lo[0]) * (hi[1] - lo[1]))
