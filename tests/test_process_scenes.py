@@ -101,3 +101,27 @@ def test_fluid_column_creeps_as_predicted(taichi, tmp_path):
 def test_bad_plate_travel_is_named():
     with pytest.raises(SceneError, match="run.plate_speed × run.compress_time"):
         load_scene("extrusion", ["run.compress_time=1.0"])
+
+
+def test_extrusion_takes_a_burgers_law_file(taichi, tmp_path):
+    """Any calibrated parameter file by law.file: the seed's Burgers set for 11.5–34.1 rad/s
+    (its exact prediction through the equal two Maxwell arms) on the same tiny cup, within 2 %
+    from t_c/4 on. At density 1 kg/m³: this law has no fast viscous arm to damp the wave the
+    plate's velocity step starts (ρ c v ≈ 50 Pa against σ ≈ 400 Pa at 1000 kg/m³, 30 %
+    ringing measured; 2.6 % at 10 kg/m³), so the sample is made light to be quasi-static."""
+    from tibpm.paramfile import write_params
+
+    write_params(tmp_path / "burgers.toml", "burgers",
+                 {"k_m": 3.22e4, "mu_m": 0.85e4, "k_k": 2.14e4, "mu_k": 658.1})
+    ds = run_scene("extrusion", SMALL_EXTRUSION + [f"law.file={tmp_path / 'burgers.toml'}",
+                                                   "run.vtk=false", "material.density=1.0"],
+                   tmp_path)
+    assert ds.attrs["law"] == "burgers"
+    late = ds.time.values >= 0.005 / 4
+    err = np.abs(ds.stress.values[late] / ds.stress_predicted.values[late] - 1)
+    assert err.max() < 0.02, err.max()
+
+
+def test_user_scene_extrusion_random_validates():
+    scene = load_scene("extrusion_random")
+    assert scene.runner == "extrusion" and scene["packing"]["kind"] == "random"
