@@ -256,6 +256,15 @@ def page(ex, ex_wall, col, col_wall, ex_rows, col_rows, load_default, load, tota
         "slowest arm's tail and σ_end − k_e ε uncaptured, giving the finite-hold value. "
         "Measured and exact are compared through the same integral.",
         "",
+        "Inertia: the plate starts at full speed, a step in velocity that sends a compression "
+        "wave of stress amplitude about ρ c v_plate (c = √(M|G*|/ρ)) through the sample. "
+        "Material 1's fast arm (3.98 MPa, τ = 16 µs) damps it within a few steps, so the "
+        "default is quasi-static at the real density. A law without such an arm rings: the "
+        "seed's Burgers set for 11.5–34.1 rad/s on the test's 2 × 2 × 6 cup deviates by up to "
+        "30 % at 1000 kg/m³, 2.6 % at 10 kg/m³ and under 2 % at 1 kg/m³ "
+        "(`tests/test_process_scenes.py::test_extrusion_takes_a_burgers_law_file`); mass "
+        "scaling would make this worse, which is why the compression runs unscaled.",
+        "",
         "Resolution (h_mat = 7.5 mm, 6 mm wide, 1 s hold; compression viscosity and the plate "
         "stress at the end of compression):",
         "",
