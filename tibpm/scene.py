@@ -15,6 +15,7 @@ from pathlib import Path
 
 from .laws.base import INTEGRATORS
 from .laws.registry import law_class, law_names
+from .scene_process import LIST_SCHEMA, PROCESS_SCHEMA, check_list_section
 from .scene_spec import SCENE_DIR, Scene, SceneError, Spec
 
 __all__ = ["SCENE_DIR", "Scene", "SceneError", "Spec", "load_scene", "validate_scene",
@@ -49,6 +50,11 @@ COMMON_SCHEMA: dict[str, dict[str, Spec]] = {
         "name": Spec("str", "bond law (a name registered in tibpm.laws)"),
         "file": Spec("str", "TOML parameter file with law and [params] (overrides the keys here)"),
         "integrator": Spec("str", "law update", choices=("auto",) + INTEGRATORS),
+        "moduli": Spec("str", "the law's values are the bond law's (bond) or the material's "
+                              "(material: divided by law.factor)", choices=("bond", "material")),
+        "factor": Spec("str", "micro-macro factor for moduli = material: bulk (the packing's "
+                              "own, default) or slab (its rheometer slab β)",
+                       choices=("bulk", "slab", "none")),
     },
     "time": {
         "safety_factor": Spec("float", "Δt = safety_factor × critical estimate", gt=0),
@@ -57,8 +63,18 @@ COMMON_SCHEMA: dict[str, dict[str, Spec]] = {
         "g": Spec("floats", "gravitational acceleration; absent: no gravity", "m/s²",
                   length=3),
     },
+    "volumetric": {  # absent: no volumetric term; tibpm/scenes/common.py::volumetric_term
+        "kind": Spec("str", "nodal (the tetrahedra's node volumes) or bonds (LPS dilatation)",
+                     choices=("nodal", "bonds")),
+        "poisson_ratio": Spec("float", "target Poisson ratio; K follows from the packing",
+                              ge=0, lt=0.5),
+        "bulk_modulus": Spec("float", "the term's bulk modulus K", "Pa", ge=0),
+        "weights": Spec("str", "kind = bonds: the dilatation's weights",
+                        choices=("lps", "exact")),
+    },
+    **PROCESS_SCHEMA,  # contacts, walls, rolling, breakage, damping: tibpm/scene_process.py
 }
-LAW_META_KEYS = ("name", "file", "integrator")
+LAW_META_KEYS = ("name", "file", "integrator", "moduli", "factor")
 
 
 # ----------------------------------------------------------------------------- lookup
@@ -189,6 +205,9 @@ def validate_scene(data: dict, source: str = "<dict>") -> Scene:
         raise SceneError(f"description = {description!r}: expected a string")
     schema = _schema(runner)
     defaults = runner.DEFAULTS
+    base = Path(source).parent if source != "<dict>" else Path(".")
+    lists = {name: check_list_section(name, data.pop(name), source, base)
+             for name in LIST_SCHEMA if name in data}
     sections = {}
     for name in data:
         if name not in schema:
@@ -214,6 +233,7 @@ def validate_scene(data: dict, source: str = "<dict>") -> Scene:
                                  f"[{name}] takes: " + ", ".join(spec))
             out[key] = spec[key].check(f"{name}.{key}", value)
         sections[name] = out
+    sections.update(lists)
     scene = Scene(runner_name, description, sections, source)
     _resolve_law(scene, Path(source).parent if source != "<dict>" else Path("."))
     runner.check(scene)

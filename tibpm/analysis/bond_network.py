@@ -29,7 +29,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-__all__ = ["BondOperators", "bond_operators", "homogenise", "BulkFactors", "bulk_factors",
+__all__ = ["BondOperators", "bond_operators", "volumetric_operators", "nodal_volume_operators",
+           "homogenise", "BulkFactors", "bulk_factors",
            "slab_response", "SlabResponse"]
 
 #: Voigt order of the symmetric strains and stresses: xx, yy, zz, yz, xz, xy
@@ -67,6 +68,65 @@ def _bond_vectors(system) -> np.ndarray:
         if system.periodic[a]:
             d[:, a] -= size[a] * np.round(d[:, a] / size[a])
     return d
+
+
+def volumetric_operators(system, bulk_ratio: float, volumes=None,
+                         weights: str = "lps") -> BondOperators:
+    """K, G, H of the volumetric term (:mod:`tibpm.volumetric`) of bulk modulus
+    ``bulk_ratio`` × k, per unit law modulus k: its energy Σ ½ K V_i θ_i² with the linearised
+    dilatation θ_i = Σ_b c_ib n_b·(u_j − u_i + E d_b) (translations only)."""
+    from .. import volumetric
+
+    nbh = volumetric.neighbourhood(system, volumes, weights)
+    i, j = system.bond_i, system.bond_j
+    nb, npart = len(i), system.n_particles
+    d = _bond_vectors(system)
+    n = d / np.linalg.norm(d, axis=1)[:, None]
+    # θ = T q + A e: rows particles, columns the 6N dofs (translations) and the 9 entries of E
+    rows = np.concatenate([np.repeat(i, 6), np.repeat(j, 6)])
+    dofs = np.concatenate([6 * i[:, None] + np.arange(3), 6 * j[:, None] + np.arange(3)], 1)
+    cols = np.concatenate([dofs, dofs]).ravel()
+    vals = np.concatenate([np.concatenate([-nbh.c_i[:, None] * n, nbh.c_i[:, None] * n], 1),
+                           np.concatenate([-nbh.c_j[:, None] * n, nbh.c_j[:, None] * n], 1)])
+    t_op = sp.csr_matrix((vals.ravel(), (rows, cols)), shape=(npart, 6 * npart))
+    nd = (n[:, :, None] * d[:, None, :]).reshape(nb, 9)          # n_a d_c at E_ac
+    a_op = (np.einsum("b,bm->bm", nbh.c_i, nd), np.einsum("b,bm->bm", nbh.c_j, nd))
+    affine_theta = np.zeros((npart, 9))
+    np.add.at(affine_theta, i, a_op[0])
+    np.add.at(affine_theta, j, a_op[1])
+    w = sp.diags(float(bulk_ratio) * nbh.volume)
+    stiffness = (t_op.T @ w @ t_op).tocsr()
+    coupling = np.asarray(t_op.T @ (w @ affine_theta))
+    affine = affine_theta.T @ (w @ affine_theta)
+    return BondOperators(stiffness, coupling, affine, d)
+
+
+def nodal_volume_operators(system, bulk_ratio: float) -> BondOperators:
+    """K, G, H of the nodal-volume term (:mod:`tibpm.nodal_volume`) of bulk modulus
+    ``bulk_ratio`` × k, per unit law modulus k: energy Σ ½ K v0_i (J_i − 1)², J_i − 1 linear in
+    the translations and equal to tr E for an affine E at every node."""
+    from .. import nodal_volume
+
+    tets = nodal_volume.tetrahedra(system)
+    op3 = nodal_volume.dilatation_operator(system, tets).tocoo()
+    npart = system.n_particles
+    cols = 6 * (op3.col // 3) + op3.col % 3
+    t_op = sp.csr_matrix((op3.data, (op3.row, cols)), shape=(npart, 6 * npart))
+    affine_theta = np.tile(np.eye(3).ravel(), (npart, 1))
+    w = sp.diags(float(bulk_ratio) * tets.node_volume0)
+    return BondOperators((t_op.T @ w @ t_op).tocsr(), np.asarray(t_op.T @ (w @ affine_theta)),
+                         affine_theta.T @ (w @ affine_theta), _bond_vectors(system))
+
+
+def _with_volumetric(ops: BondOperators, system, bulk_ratio: float,
+                     weights: str = "lps") -> BondOperators:
+    """``weights``: "lps" or "exact" (the bond-based term), "nodal" (the nodal-volume term)."""
+    if not bulk_ratio:
+        return ops
+    vol = (nodal_volume_operators(system, bulk_ratio) if weights == "nodal"
+           else volumetric_operators(system, bulk_ratio, weights=weights))
+    return BondOperators(ops.stiffness + vol.stiffness, ops.strain_coupling + vol.strain_coupling,
+                         ops.affine + vol.affine, ops.branch)
 
 
 def bond_operators(system, alpha: float = 1.0, tangential: bool = True,
@@ -156,15 +216,19 @@ def _solve_psd(k: sp.spmatrix, rhs: np.ndarray, rhs_scale: float = 0.0,
 
 
 def homogenise(system, alpha: float = 1.0, tangential: bool = True,
-               moments: bool = False) -> np.ndarray:
+               moments: bool = False, bulk_ratio: float = 0.0,
+               volumetric_weights: str = "lps") -> np.ndarray:
     """Bulk elastic tensor per unit law modulus of a fully periodic ``system``: (6, 6) Voigt
     matrix C (dimensionless: Pa of stress per Pa of k per unit strain; shear columns for
     engineering strains 2ε_ab), from the energy minimised over the non-affine displacements and
-    the rotations under each unit macroscopic strain, C = (H − Gᵀ K⁻¹ G)/V."""
+    the rotations under each unit macroscopic strain, C = (H − Gᵀ K⁻¹ G)/V. ``bulk_ratio``:
+    a volumetric term of bulk modulus ``bulk_ratio`` × k joins the bonds
+    (:func:`volumetric_operators`)."""
     if not np.all(system.periodic):
         raise ValueError(f"periodic = {list(system.periodic)}: homogenise needs a fully "
                          "periodic packing")
-    ops = bond_operators(system, alpha, tangential, moments)
+    ops = _with_volumetric(bond_operators(system, alpha, tangential, moments), system,
+                           bulk_ratio, volumetric_weights)
     t = np.zeros((9, 6))                                        # E (row-major) of unit Voigt strains
     for col, (a, b) in enumerate(VOIGT):
         if a == b:
@@ -201,9 +265,11 @@ class BulkFactors:
 
 
 def bulk_factors(system, alpha: float = 1.0, tangential: bool = True,
-                 moments: bool = False) -> BulkFactors:
-    """:class:`BulkFactors` of a fully periodic ``system`` (see :func:`homogenise`)."""
-    c = homogenise(system, alpha, tangential, moments)
+                 moments: bool = False, bulk_ratio: float = 0.0,
+                 volumetric_weights: str = "lps") -> BulkFactors:
+    """:class:`BulkFactors` of a fully periodic ``system`` (see :func:`homogenise`), with a
+    volumetric term of bulk modulus ``bulk_ratio`` × k when given."""
+    c = homogenise(system, alpha, tangential, moments, bulk_ratio, volumetric_weights)
     c11 = float(np.mean(np.diag(c)[:3]))
     c12 = float(np.mean([c[0, 1], c[0, 2], c[1, 2]]))
     c44 = float(np.mean(np.diag(c)[3:]))

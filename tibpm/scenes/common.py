@@ -9,8 +9,19 @@ import tomllib
 import numpy as np
 
 from ..packing import cubic_lattice, fcc_lattice, random_packing
-from ..scene_spec import SCENE_DIR, Scene, SceneError
+from ..scene_spec import SCENE_DIR, Scene, SceneError, Spec
 from ..system import BondedSystem, build_system
+
+
+#: the [run] keys of an oscillation fitted over whole periods with a quasi-static mass scaling
+#: (scene periodic_cell; the plate scenes declare the same keys)
+OSCILLATION_RUN_SCHEMA = {
+    "periods": Spec("float", "simulated periods per run", gt=0),
+    "skip_periods": Spec("float", "start-up periods left out of the fit", ge=0),
+    "samples_per_period": Spec("int", "stress samples per period", ge=8),
+    "quasi_static_ratio": Spec("float", "target ω₁/ω of the mass scaling", gt=1),
+    "max_steps_per_period": Spec("int", "upper bound on steps per period", ge=16),
+}
 
 
 def packaged_defaults(name: str) -> dict:
@@ -89,9 +100,28 @@ def make_system(scene: Scene, position, radius, box, group=None,
 
 
 def make_law(scene: Scene):
+    """The scene's bond law; with ``law.moduli = "material"`` its values are the material's,
+    divided by ``law.factor`` of the scene's packing (default the bulk factor:
+    :func:`tibpm.analysis.transfer.calibration_factor`)."""
     from ..laws import make_law as _make_law
 
-    return _make_law(scene.law_name, scene.law_params, scene["law"].get("integrator", "auto"))
+    return _make_law(scene.law_name, bond_law_params(scene),
+                     scene["law"].get("integrator", "auto"))
+
+
+def bond_law_params(scene: Scene) -> dict:
+    """The bond law's parameters (Pa, Pa·s) of the scene (see :func:`make_law`)."""
+    law = scene["law"]
+    if law.get("moduli", "bond") != "material":
+        return scene.law_params
+    if "file" in law:
+        raise SceneError(f"law.moduli = 'material' with law.file = {law['file']!r}: a "
+                         "parameter file holds bond-law parameters (its meta.beta_kind says "
+                         "how they were made); give the material moduli in [law] instead")
+    from ..analysis.transfer import bond_params, calibration_factor
+
+    factor, _ = calibration_factor(law.get("factor", "bulk"), scene)
+    return bond_params(scene.law_name, scene.law_params, factor)
 
 
 def bond_flags(scene: Scene) -> dict:
@@ -102,11 +132,13 @@ def bond_flags(scene: Scene) -> dict:
 
 def scene_terms(scene: Scene, mass_scale: float = 1.0) -> list:
     """The force terms (besides bonds and prescribed groups) the scene lists: gravity when
-    [gravity] gives ``g`` (its real weight under mass scaling ``mass_scale``)."""
+    [gravity] gives ``g`` (its real weight under mass scaling ``mass_scale``), and the
+    process terms (contacts, walls, breakage, damping: :func:`tibpm.scene_process.process_terms`)."""
     from ..engine.terms import Gravity
+    from ..scene_process import process_terms
 
     g = scene.sections.get("gravity", {}).get("g")
-    return [Gravity(g, mass_scale)] if g is not None else []
+    return ([Gravity(g, mass_scale)] if g is not None else []) + process_terms(scene.sections)
 
 
 def force_terms(scene: Scene, prescribed_groups=(), periodic=(False, False, False),
@@ -122,8 +154,51 @@ def force_terms(scene: Scene, prescribed_groups=(), periodic=(False, False, Fals
 
 def refuse_gravity(scene: Scene, why: str):
     """Stop a runner that cannot take gravity, naming the section."""
+    from ..scene_process import given_process_sections
+
     if scene.sections.get("gravity", {}).get("g") is not None:
         raise SceneError(f"[gravity] g = {scene['gravity']['g']}: {why}")
+    given = given_process_sections(scene.sections)
+    if given:
+        raise SceneError(f"[{given[0]}] {scene.sections[given[0]]!r}: this scene runs without "
+                         "contacts, walls, breakage or damping")
+
+
+def refuse_volumetric(scene: Scene, why: str):
+    """Stop a runner that cannot take the volumetric term, naming the section."""
+    if scene.sections.get("volumetric"):
+        raise SceneError(f"[volumetric] {scene['volumetric']}: {why}")
+
+
+def volumetric_term(scene: Scene, system, law_modulus: float, flags: dict):
+    """The scene's volumetric force term and what it was made from, or (None, {}): [volumetric]
+    with ``bulk_modulus`` (Pa) as given, or ``poisson_ratio`` (K = r × ``law_modulus``, r
+    from the static homogenisation of ``system`` with the term, :mod:`tibpm.analysis.
+    volumetric_targets`); ``kind`` nodal (default) or bonds."""
+    vol = scene.sections.get("volumetric", {})
+    if not vol:
+        return None, {}
+    from ..engine import NodalVolume, Volumetric
+
+    kind, weights = vol.get("kind", "nodal"), vol.get("weights", "lps")
+    given = [k for k in ("poisson_ratio", "bulk_modulus") if k in vol]
+    if len(given) != 1:
+        raise SceneError(f"[volumetric] {vol}: give one of poisson_ratio or bulk_modulus")
+    info = {"volumetric_kind": kind if kind == "nodal" else f"bonds ({weights} weights)"}
+    if "bulk_modulus" in vol:
+        k_term = float(vol["bulk_modulus"])
+    else:
+        from ..analysis.volumetric_targets import bulk_ratio_for_poisson
+
+        target = bulk_ratio_for_poisson(system, vol["poisson_ratio"], flags["alpha"],
+                                        flags["tangential"], flags["moments"],
+                                        weights="nodal" if kind == "nodal" else weights)
+        k_term = target.bulk_ratio * float(law_modulus)
+        info.update(poisson_ratio_target=float(vol["poisson_ratio"]),
+                    bulk_ratio=target.bulk_ratio)
+    info["volumetric_bulk_modulus"] = k_term
+    term = NodalVolume(k_term) if kind == "nodal" else Volumetric(k_term, weights=weights)
+    return term, info
 
 
 class Progress:

@@ -33,9 +33,20 @@ CUP_SCHEMA = {
 
 
 def check_cup(scene: Scene):
-    """The cup scenes take a cubic or fcc lattice or a random packing, no periodic axis."""
+    """The cup scenes take a cubic or fcc lattice or a random packing, no periodic axis; they
+    build their own walls (the [run] wall keys) and refuse the scene-wide process sections and
+    the volumetric term (their prediction's factor M is the bonds' alone), naming them."""
+    from ..scene_process import given_process_sections
+
     common.check_packing(scene)
     common.check_time(scene)
+    given = given_process_sections(scene.sections)
+    if given:
+        raise SceneError(f"[{given[0]}] {scene.sections[given[0]]!r}: the cup scenes build "
+                         "their own walls; use the [run] keys wall_modulus, wall_friction, "
+                         "break_strain (and local_damping in gravity_flow)")
+    common.refuse_volumetric(scene, "the cup scenes take no volumetric term yet (their exact "
+                                    "prediction's factor M is the bonds' alone)")
     if scene["packing"]["kind"] != "random" and min(scene["packing"]["cells"]) < 1:
         raise SceneError(f"packing.cells = {scene['packing']['cells']}: need ≥ 1 per axis")
 
