@@ -42,6 +42,7 @@ def test_extrusion_plate_stress_follows_the_exact_prediction(extrusion):
     err_sample = np.abs(sigma[2:] / ds.stress_predicted_sample.values[2:] - 1)
     assert err_sample.max() < 0.02, err_sample.max()
     assert set(np.unique(ds.phase.values)) == {0, 1}
+    assert int(ds.extruded_particles.max()) == 0        # the closed cup keeps them in
     for key in ("compression_viscosity", "relaxation_viscosity"):
         assert abs(float(ds[key]) / float(ds[key + "_exact"]) - 1) < 0.02, key
     assert float(ds.heuristic_relaxation_viscosity) == pytest.approx(4256.2, abs=0.05)
@@ -125,3 +126,15 @@ def test_extrusion_takes_a_burgers_law_file(taichi, tmp_path):
 def test_user_scene_extrusion_random_validates():
     scene = load_scene("extrusion_random")
     assert scene.runner == "extrusion" and scene["packing"]["kind"] == "random"
+
+
+def test_extrusion_outlet_lets_material_out(taichi, tmp_path):
+    """With a 2.2 mm slot in the bottom of a 6 × 3 × 6 cup (1 mm particles), a 2.4 mm stroke
+    pushes the two particle columns above the slot out (6 bottom particles below the bottom by
+    the end; the closed cup keeps every particle in: the plate-stress test)."""
+    ds = run_scene("extrusion", ["packing.cells=[6,3,6]", "packing.radius=0.5e-3",
+                                 "run.orifice=2.2e-3", "run.compress_time=0.2",
+                                 "run.hold_time=0.0", "run.vtk=false", "run.samples=10"],
+                   tmp_path)
+    assert int(ds.extruded_particles[-1]) == 6
+    assert "slot" in ds.attrs["outlet"]

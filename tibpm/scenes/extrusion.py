@@ -13,7 +13,10 @@ frictionless walls every material point is in uniaxial strain ε(t) = u_plate(t)
 exact linear-viscoelastic prediction is σ(t) = M × Boltzmann(G_law, ε(t)), M the confined
 (uniaxial-strain) factor of the network (tibpm.analysis.process_prediction). Through an
 outlet the flow is a mix of extension and shear in the die with no such prediction. The
-outlet (an orifice in the bottom wall, or an STL die) is not built.
+outlet offered is a slot of width ``run.orifice`` along y through the middle of the bottom
+(two rectangle walls): the material leaves through it, ``extruded_particles`` counts it, and
+the prediction columns are then only the closed cup's reference. An STL die (a mesh wall) is
+not wired into this scene.
 
 Strain: the bonds span the particle centres, H = h_mat − 2r (top layer to bottom layer), so
 the bond strain is ε = −u_plate/H (compression positive) and ε̇ = v_plate/H; the source's
@@ -50,6 +53,9 @@ RUN_SCHEMA = {
                               ge=1),
     "break_strain": Spec("float", "bond breakage at this normal strain (0: unbreakable)",
                          ge=0),
+    "orifice": Spec("float", "width of the outlet, a slot along y through the middle of the "
+                             "bottom (0: the closed cup; with an outlet the prediction "
+                             "columns do not apply)", "m", ge=0),
     **process.CUP_SCHEMA,
 }
 DEFAULTS = common.packaged_defaults(NAME)
@@ -70,7 +76,8 @@ def check(scene: Scene):
 
 
 def force_terms(scene: Scene) -> list[str]:
-    return process.cup_force_terms(scene, True, [breakage_term(scene["run"])])
+    return process.cup_force_terms(scene, True, [breakage_term(scene["run"])],
+                                   orifice=scene["run"]["orifice"])
 
 
 def breakage_term(run):
@@ -99,7 +106,8 @@ def run(scene: Scene, out_dir, progress: bool = True):
     system, law, lo, hi = process.build_sample(scene)
     v, t_c, t_h = run_cfg["plate_speed"], run_cfg["compress_time"], run_cfg["hold_time"]
     plate = Motion(table_times=(0.0, t_c), table_values=((0.0, 0.0, 0.0), (0.0, 0.0, -v * t_c)))
-    walls, index = process.cup_walls(lo, hi, process.wall_material(run_cfg), plate)
+    walls, index = process.cup_walls(lo, hi, process.wall_material(run_cfg), plate,
+                                     run_cfg["orifice"])
     wall_term = process.walls_term(walls, run_cfg)
     breakage = breakage_term(run_cfg)
     terms = [wall_term] + ([breakage] if breakage else [])
@@ -127,7 +135,7 @@ def run(scene: Scene, out_dir, progress: bool = True):
                               (Path(out_dir) / f"{scene.name}_vtk") if run_cfg["vtk"] else None,
                               scene.name)
     rows = {k: [] for k in ("time", "plate_z", "plate_force", "bottom_force", "side_force",
-                            "sample_strain", "phase", "broken")}
+                            "sample_strain", "phase", "broken", "extruded")}
     reporter = common.Progress(n_c + n_h, progress)
 
     def sample(s, phase):
@@ -137,8 +145,9 @@ def run(scene: Scene, out_dir, progress: bool = True):
         rows["time"].append(s.time)
         rows["plate_z"].append(plate.displacement(s.time)[2])
         rows["plate_force"].append(forces[index["plate"], 2])
-        rows["bottom_force"].append(-forces[index["bottom"], 2])
-        rows["side_force"].append(float(np.abs(forces[1:5, :2]).sum()))
+        rows["bottom_force"].append(-float(forces[index["bottom"], 2].sum()))
+        rows["side_force"].append(float(np.abs(forces[index["sides"], :2]).sum()))
+        rows["extruded"].append(int(np.sum(x[:, 2] < lo[2])))
         rows["sample_strain"].append((h_bond - gap) / h_bond)
         lifted = phase == 1 and forces[index["plate"], 2] <= 0.0
         rows["phase"].append(2 if lifted else phase)
@@ -151,7 +160,8 @@ def run(scene: Scene, out_dir, progress: bool = True):
                            dict(v=v, t_c=t_c, h_bond=h_bond, h_mat=h_mat, area=area,
                                 factor=factor, density=density, dt=(dt_c, dt_h),
                                 crit=(crit_c, crit_h), steps=(n_c, n_h), scaling=(1.0, s_hold),
-                                omega1=omega1, n=system.n_particles, nb=system.n_bonds),
+                                omega1=omega1, n=system.n_particles, nb=system.n_bonds,
+                                orifice=run_cfg["orifice"]),
                            xr, variable, provenance, pp)
 
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
@@ -213,6 +223,9 @@ def make_record(scene, law, rows, snaps, status, wall, g, xr, variable, provenan
                            flag_meanings="compression hold lifted_off"),
          "broken_bonds": variable("time", np.asarray(rows["broken"], np.int32), "1",
                                   "bonds broken so far"),
+         "extruded_particles": variable("time", np.asarray(rows["extruded"], np.int32), "1",
+                                        "particles whose centre is below the bottom (through "
+                                        "the outlet)"),
          **{k: variable((), val, unit, doc) for k, (val, unit, doc) in summary.items()},
          **snaps.variables(variable)},
         coords={"time": variable("time", t, "s", "time"),
@@ -227,7 +240,9 @@ def make_record(scene, law, rows, snaps, status, wall, g, xr, variable, provenan
                                            f"{g['scaling'][1]:g}, velocities zeroed when the "
                                            "plate stops",
                          lowest_eigenfrequency_rad_s=list(g["omega1"]),
-                         outlet="closed cup (no outlet: the orifice/die is not built)",
+                         outlet=(f"slot of {g['orifice']:g} m along y in the bottom: the "
+                                 "uniaxial-strain prediction does not apply"
+                                 if g["orifice"] else "closed cup"),
                          vtk_files=process.json_list(snaps.files)))
     return ds
 

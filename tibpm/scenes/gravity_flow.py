@@ -127,8 +127,9 @@ def run(scene: Scene, out_dir, progress: bool = True):
         height = float(x[top, 2].mean() + top_r - lo[2])
         rows["time"].append(sm.time)
         rows["height"].append(height)
-        rows["bottom_force"].append(-forces[index["bottom"], 2])
-        rows["wall_shear"].append(float(np.abs(forces[1:5, 2]).sum()) / (perimeter * height))
+        rows["bottom_force"].append(-float(forces[index["bottom"], 2].sum()))
+        rows["wall_shear"].append(float(np.abs(forces[index["sides"], 2]).sum())
+                                  / (perimeter * height))
         rows["broken"].append(int(breakage.count[None]) if breakage else 0)
         snaps.offer(sm, process.broken_mask(breakage, system.n_bonds))
 

@@ -68,22 +68,37 @@ def wall_material(run: dict):
                            friction=run["wall_friction"])
 
 
-def cup_walls(lo, hi, material, plate_motion=None) -> tuple[list, dict]:
-    """(walls, index): the bottom plane at z = lo_z (index "bottom"), the four side planes
-    ("x-", "x+", "y-", "y+"), and with ``plate_motion`` a plate at z = hi_z facing down
-    ("plate") that follows it."""
+def cup_walls(lo, hi, material, plate_motion=None, orifice: float = 0.0) -> tuple[list, dict]:
+    """(walls, index): the bottom at z = lo_z (index "bottom": its walls), the four side
+    planes ("sides"), and with ``plate_motion`` a plate at z = hi_z facing down ("plate")
+    that follows it. ``orifice`` > 0 (m): the outlet, a slot of that width along y through the
+    middle of the bottom, which is then two rectangles (else one plane)."""
     from ..engine import Wall
 
-    walls = [Wall("plane", (0.0, 0.0, lo[2]), (0, 0, 1), material=material),
-             Wall("plane", (lo[0], 0.0, 0.0), (1, 0, 0), material=material),
+    if orifice > 0:
+        wx, wy = hi[0] - lo[0], hi[1] - lo[1]
+        if not orifice < wx:
+            raise SceneError(f"run.orifice = {orifice:g} m: must be narrower than the cup "
+                             f"({wx:g} m along x)")
+        cx, cy, pad = 0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), max(wx, wy)
+        # two strips, from under the side walls (pad) to the slot's edges at cx ± orifice/2
+        left = (lo[0] - pad, cx - 0.5 * orifice)
+        right = (cx + 0.5 * orifice, hi[0] + pad)
+        bottom = [Wall("rectangle", (0.5 * (a + b), cy, lo[2]), (0, 0, 1),
+                       size=(b - a, wy + 2 * pad), material=material) for a, b in (left, right)]
+    else:
+        bottom = [Wall("plane", (0.0, 0.0, lo[2]), (0, 0, 1), material=material)]
+    sides = [Wall("plane", (lo[0], 0.0, 0.0), (1, 0, 0), material=material),
              Wall("plane", (hi[0], 0.0, 0.0), (-1, 0, 0), material=material),
              Wall("plane", (0.0, lo[1], 0.0), (0, 1, 0), material=material),
              Wall("plane", (0.0, hi[1], 0.0), (0, -1, 0), material=material)]
-    index = {"bottom": 0, "x-": 1, "x+": 2, "y-": 3, "y+": 4}
+    walls = bottom + sides
+    index = {"bottom": list(range(len(bottom))),
+             "sides": list(range(len(bottom), len(walls)))}
     if plate_motion is not None:
         walls.append(Wall("plane", (0.0, 0.0, hi[2]), (0, 0, -1), material=material,
                           motion=plate_motion))
-        index["plate"] = 5
+        index["plate"] = len(walls) - 1
     return walls, index
 
 
@@ -93,7 +108,8 @@ def walls_term(walls, run: dict):
     return Walls(walls, wall_material(run), "hertz", tangential=run["wall_friction"] > 0)
 
 
-def cup_force_terms(scene: Scene, plate: bool, extra=(), mass_scale: float = 1.0) -> list[str]:
+def cup_force_terms(scene: Scene, plate: bool, extra=(), mass_scale: float = 1.0,
+                    orifice: float = 0.0) -> list[str]:
     """The words of what a cup scene compiles (``tibpm scene describe``): the bonds, the
     scene's gravity, the cup's walls (with ``plate``, the moving plate) and ``extra`` terms,
     built as the run builds them, without Taichi."""
@@ -102,7 +118,8 @@ def cup_force_terms(scene: Scene, plate: bool, extra=(), mass_scale: float = 1.0
 
     x, r, _ = common.make_packing(scene)
     lo, hi = (x - r[:, None]).min(axis=0), (x + r[:, None]).max(axis=0)
-    walls, _ = cup_walls(lo, hi, wall_material(scene["run"]), Motion() if plate else None)
+    walls, _ = cup_walls(lo, hi, wall_material(scene["run"]), Motion() if plate else None,
+                         orifice)
     terms = common.scene_terms(scene, mass_scale) + [walls_term(walls, scene["run"])]
     f = common.bond_flags(scene)
     return compiled_terms(common.make_law(scene), f["alpha"], f["tangential"], f["moments"], (),
