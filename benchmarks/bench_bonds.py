@@ -212,9 +212,10 @@ def worker(args) -> list[dict]:
     for name, kw, tuning in variants:
         kw = {**base_kw, **kw, "tuning": replace(Tuning(), **tuning)}
         if kw.get("terms") == "volumetric":
-            from tibpm.engine import Volumetric
+            from tibpm.engine import NodalVolume, Volumetric
 
-            kw["terms"] = [Volumetric(args.volumetric)]
+            kind = NodalVolume if args.volumetric_kind == "nodal" else Volumetric
+            kw["terms"] = [kind(args.volumetric)]
         t0 = time.perf_counter()
         sim = Simulation(system, law, dt, alpha=alpha, tangential=True, moments=True, **kw)
         sim.v.from_numpy(v0)
@@ -295,7 +296,7 @@ def run_worker(bonds: int, law: str, args, tree: str | None = None) -> list[dict
     if args.ablate:
         cmd += ["--ablate"]
     if args.volumetric:
-        cmd += ["--volumetric", repr(args.volumetric)]
+        cmd += ["--volumetric", repr(args.volumetric), "--volumetric-kind", args.volumetric_kind]
     if args.variants:
         cmd += ["--variants", args.variants]
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=root, env=env)
@@ -403,7 +404,7 @@ def volumetric_table(rows) -> None:
     if not pairs:
         return
     print("\nvolumetric term (interleaved samples in one process; both on the atomic-add path the "
-          "term takes):")
+          "term takes; cost per bond-step, whatever the term loops over):")
     print("| law | bonds | volumetric | bond-steps/s | ns/bond-step | term's cost [ns/bond-step] |")
     print("|---|---:|---|---:|---:|---:|")
     for a, b in pairs:
@@ -448,6 +449,8 @@ def main(argv=None) -> int:
     ap.add_argument("--volumetric", type=float, default=0.0, metavar="K_PA",
                     help="also time the volumetric term of bulk modulus K_PA (Pa) beside the "
                          "bonds alone on the same path (issue 15)")
+    ap.add_argument("--volumetric-kind", choices=["bonds", "nodal"], default="bonds",
+                    help="which volumetric term: bonds (LPS dilatation) or nodal (tetrahedra)")
     ap.add_argument("--peer-tree", metavar="DIR",
                     help="another checkout of tibpm (e.g. a worktree of an older commit): its "
                          "worker runs after ours in every round, and the ratios are printed")
