@@ -218,6 +218,8 @@ def worker(args) -> list[dict]:
             kw["terms"] = [kind(args.volumetric)]
         t0 = time.perf_counter()
         sim = Simulation(system, law, dt, alpha=alpha, tangential=True, moments=True, **kw)
+        if kw.get("terms"):  # a stiff term: its own stable step (the cost per step is the same)
+            sim.set_dt(min(dt, 0.5 * sim.term_stable_dt()))
         sim.v.from_numpy(v0)
         sim.step(2)
         ti.sync()
