@@ -189,8 +189,9 @@ def geometry_table(rows) -> list[str]:
             "uniaxial-strain prediction leaves out; on the cubic lattice (ν = 0) friction "
             "would change nothing. Compressibility: a pair-bond network has ν ≤ 1/4, so its "
             "confined modulus M stays within a factor 1.2 of its Young's modulus, where a "
-            "nearly incompressible material has M ≫ G; the volumetric term (its own issue) is "
-            "not on main, so no run with it is shown.", ""]
+            "nearly incompressible material has M ≫ G; the volumetric terms "
+            "(results/volumetric.md) are not taken by the cup scenes yet, so no run with them "
+            "is shown.", ""]
     return out
 
 
