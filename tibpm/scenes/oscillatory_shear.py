@@ -72,8 +72,15 @@ DEFAULTS = common.packaged_defaults(NAME)
 def check(scene: Scene):
     common.check_packing(scene, (True, True, False))
     common.check_time(scene)
-    common.refuse_volumetric(scene, "the rheometer takes no volumetric term yet (its sweep path "
-                                    "has no room for a pair loop); periodic_cell does")
+    vol = scene.sections.get("volumetric", {})
+    if vol and scene["run"]["mode"] != "shear":
+        raise SceneError(f"[volumetric] {vol} with run.mode = {scene['run']['mode']!r}: in "
+                         "compression the elastic β run would hold the term's bulk stiffness "
+                         "(not separated yet); the rheometer takes the term in shear")
+    if "poisson_ratio" in vol:
+        raise SceneError(f"volumetric.poisson_ratio = {vol['poisson_ratio']}: the rheometer's "
+                         "slab is no bulk sample; give volumetric.bulk_modulus (Pa), e.g. the "
+                         "K that periodic_cell finds for the packing")
     common.refuse_gravity(scene, "the rheometer runs without gravity (its mass scaling "
                                  "changes with ω, and the plates hold the sample)")
     run = scene["run"]

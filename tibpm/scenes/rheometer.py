@@ -63,9 +63,10 @@ class Rheometer:
         self.critical = lambda sys_: critical_time_step(
             sys_, law, prescribed_groups=(PLATE_BOTTOM, PLATE_TOP), **self.flags)
         dt0 = scene["time"]["safety_factor"] * self.critical(system)
+        term, self.volumetric_info = common.volumetric_term(scene, system, 0.0, self.flags)
         self.sim = Simulation(system, law, dt0, motions={PLATE_BOTTOM: GroupMotion(),
                                                           PLATE_TOP: GroupMotion()},
-                              **self.flags)
+                              terms=[term] if term is not None else [], **self.flags)
         free = system.group == 0
         self.density_eff = float(system.mass[free].sum() / (area * h))
         static = static_slab_response(system, h, area, self.axis, self.flags)
@@ -97,7 +98,8 @@ class Rheometer:
             scale = 1.0
             omega1_target = math.pi / self.h * math.sqrt(modulus_scale / self.density_eff)
         scaled = system.scale_density(scale)
-        dt_crit = self.critical(scaled)
+        sim.set_masses(scaled.mass, scaled.inertia)
+        dt_crit = min(self.critical(scaled), sim.term_stable_dt())
         dt = self.scene["time"]["safety_factor"] * dt_crit
         period = 2 * math.pi / omega
         spp = run["samples_per_period"]
@@ -109,7 +111,6 @@ class Rheometer:
         dt = period / steps_per_period
         if every_step:
             spp = steps_per_period
-        sim.set_masses(scaled.mass, scaled.inertia)
         sim.set_dt(dt)
         amp = [0.0, 0.0, 0.0]
         amp[self.axis] = run["strain_amplitude"] * self.h
