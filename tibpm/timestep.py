@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .laws.base import BondLaw
+from .periodic import bond_vectors
 from .system import BondedSystem
 
 
@@ -34,10 +35,7 @@ def unit_stiffness_eigenvalue(system: BondedSystem, *, alpha: float = 1.0,
     """
     i, j = system.bond_i, system.bond_j
     L, rb, r = system.rest_length, system.bond_radius, system.radius
-    d = system.position[j] - system.position[i]
-    if np.any(system.periodic):
-        size = system.box_size
-        d = d - np.where(system.periodic, np.round(d / size) * size, 0.0)
+    d = bond_vectors(system)
     nvec = d / np.linalg.norm(d, axis=1)[:, None]
     area = np.pi * rb ** 2
     inertia_b = 0.25 * np.pi * rb ** 4

@@ -36,6 +36,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .periodic import bond_vectors
+
 
 @dataclass(frozen=True)
 class Neighbourhood:
@@ -107,18 +109,6 @@ def _exact_weights(n, i, j, L, nvec, c_i, c_j) -> None:
     for s_val, arr in ((0, c_i), (1, c_j)):
         sel = keep & (side[order] == s_val)
         arr[b_sorted[sel]] = weights[sel]
-
-
-def bond_vectors(system, position: np.ndarray) -> np.ndarray:
-    """(B, 3) m: x_j − x_i at the nearest periodic image."""
-    from .periodic import wrap
-
-    d = position[system.bond_j] - position[system.bond_i]
-    size = system.box_size
-    for a in range(3):
-        if system.periodic[a]:
-            d[:, a] = wrap(d[:, a], size[a], np.round)
-    return d
 
 
 def dilatation(system, nbh: Neighbourhood, position: np.ndarray) -> np.ndarray:

@@ -62,12 +62,9 @@ class BondOperators:
 
 
 def _bond_vectors(system) -> np.ndarray:
-    d = system.position[system.bond_j] - system.position[system.bond_i]
-    size = system.box_size
-    for a in range(3):
-        if system.periodic[a]:
-            d[:, a] -= size[a] * np.round(d[:, a] / size[a])
-    return d
+    from ..periodic import bond_vectors
+
+    return bond_vectors(system)
 
 
 def volumetric_operators(system, bulk_ratio: float, volumes=None,
