@@ -8,9 +8,10 @@ import dataclasses
 
 import numpy as np
 import pytest
+from term_checks import assert_bounded_or_caught, assert_serial_and_pool_agree
 
 from tibpm import nodal_volume as nv
-from tibpm.engine import InstabilityError, NodalVolume, Simulation
+from tibpm.engine import NodalVolume, Simulation
 from tibpm.laws import make_law
 from tibpm.packing import cubic_lattice, random_packing
 from tibpm.system import build_system
@@ -95,28 +96,14 @@ def test_oracle_cubic_closed_form_and_random_reaches_049():
 
 
 def test_serial_and_pool_paths_agree(taichi):
-    system = periodic_random(seed=7)
-    rng = np.random.default_rng(2)
-    v0 = rng.normal(0.0, 0.01, (system.n_particles, 3))
-    out = []
-    for serial_below in (10 ** 9, 0):
-        sim = Simulation(system, make_law("maxwell", {"k": [1e6, 2e6], "mu": [1.0, 0.1],
-                                                      "k_e": 1e5}),
-                         2e-7, alpha=0.4, tangential=True, moments=True,
-                         terms=[NodalVolume(2e7)], serial_below=serial_below)
-        assert sim.serial == (serial_below > 0)
-        sim.v.from_numpy(v0)
-        sim.step(100)
-        sim.step(100)
-        out.append(sim.x.to_numpy() - system.position)
-    scale = np.abs(out[0]).max()
-    # atomic sums in another order: rounding of the largest displacement, over 200 steps
-    assert scale > 0 and np.abs(out[0] - out[1]).max() < 1e-10 * scale
+    """The same 200 steps on the serial path and on the thread pool (atomic adds):
+    positions to 1e-10 of the largest displacement."""
+    assert_serial_and_pool_agree(periodic_random(seed=7), lambda: NodalVolume(2e7))
 
 
 @pytest.mark.parametrize("factor, stable", [(0.95, True), (1.1, False)])
 def test_stable_step_at_poisson_049(taichi, factor, stable):
-    """ν = 0.49 on a periodic random packing (K/k from the oracle, about 40): 0.95 of the
+    """ν = 0.49 on a periodic random packing (K/k from the oracle): 0.95 of the
     term's stable Δt runs 1e5 steps from random velocities with the kinetic energy bounded (below
     4 times its start); 1.1 of it stops with an InstabilityError."""
     from tibpm.analysis.volumetric_targets import bulk_ratio_for_poisson
@@ -126,13 +113,4 @@ def test_stable_step_at_poisson_049(taichi, factor, stable):
     term = NodalVolume(ratio * K_BOND)
     sim = Simulation(system, make_law("elastic", {"k": K_BOND}), 1e-8, alpha=1.0,
                      tangential=True, moments=True, terms=[term])
-    sim.set_dt(factor * term.stable_dt(sim))
-    rng = np.random.default_rng(0)
-    sim.v.from_numpy(rng.normal(0.0, 1e-3, (system.n_particles, 3)))
-    ke0 = sim.diagnostics()["kinetic_energy"]
-    if stable:
-        sim.run(100_000, every=100_000, check_every=5000)
-        assert sim.diagnostics()["kinetic_energy"] < 4 * ke0
-    else:
-        with pytest.raises(InstabilityError):
-            sim.run(100_000, every=100_000, check_every=50)
+    assert_bounded_or_caught(sim, term.stable_dt(sim), factor, stable)

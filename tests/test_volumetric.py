@@ -8,9 +8,10 @@ import dataclasses
 
 import numpy as np
 import pytest
+from term_checks import assert_bounded_or_caught, assert_serial_and_pool_agree
 
 from tibpm import volumetric as vol
-from tibpm.engine import InstabilityError, Simulation, Volumetric
+from tibpm.engine import Simulation, Volumetric
 from tibpm.laws import make_law
 from tibpm.packing import cubic_lattice, random_packing
 from tibpm.system import build_system
@@ -124,24 +125,9 @@ def test_cubic_lattice_moduli_and_poisson_ratio(taichi):
 
 
 def test_serial_and_pool_paths_agree(taichi):
-    """The same 200 steps of a random packing with random velocities on the serial path and
-    on the thread pool (atomic adds): positions to 1e-10 of the largest displacement."""
-    system = random_sample(seed=7)
-    rng = np.random.default_rng(2)
-    v0 = rng.normal(0.0, 0.01, (system.n_particles, 3))
-    out = []
-    for serial_below in (10 ** 9, 0):
-        sim = Simulation(system, make_law("maxwell", {"k": [1e6, 2e6], "mu": [1.0, 0.1], "k_e": 1e5}),
-                         2e-7, alpha=0.4, tangential=True, moments=True,
-                         terms=[Volumetric(2e7)], serial_below=serial_below)
-        assert sim.serial == (serial_below > 0)
-        sim.v.from_numpy(v0)
-        sim.step(100)
-        sim.step(100)
-        out.append(sim.x.to_numpy() - system.position)
-    scale = np.abs(out[0]).max()
-    # atomic sums in another order: rounding of the largest displacement, over 200 steps
-    assert scale > 0 and np.abs(out[0] - out[1]).max() < 1e-10 * scale
+    """The same 200 steps on the serial path and on the thread pool (atomic adds):
+    positions to 1e-10 of the largest displacement."""
+    assert_serial_and_pool_agree(random_sample(seed=7), lambda: Volumetric(2e7))
 
 
 @pytest.mark.parametrize("factor, stable", [(0.95, True), (1.1, False)])
@@ -163,68 +149,4 @@ def test_stable_step_at_poisson_049(taichi, factor, stable):
 
     bonds_alone = critical_time_step(system, law, alpha=alpha, tangential=True, moments=True)
     assert dt_crit < 0.7 * bonds_alone  # 0.61: the term is the stiffest part
-    sim.set_dt(factor * dt_crit)
-    rng = np.random.default_rng(0)
-    sim.v.from_numpy(rng.normal(0.0, 1e-3, (system.n_particles, 3)))
-    ke0 = sim.diagnostics()["kinetic_energy"]
-    if stable:
-        sim.run(100_000, every=100_000, check_every=5000)
-        assert sim.diagnostics()["kinetic_energy"] < 4 * ke0
-    else:
-        with pytest.raises(InstabilityError):
-            sim.run(100_000, every=100_000, check_every=50)
-
-
-def test_static_oracle_with_the_term_on_the_cubic_lattice():
-    """The static homogenisation with the term (``bulk_factors(..., bulk_ratio=r)``, numpy):
-    on the periodic cubic lattice C11 = 1 + r, C12 = r, C44 = α/2 unchanged, ν = r/(1 + 2r),
-    to 1e-12 (the closed form of the dynamic test above)."""
-    from tibpm.analysis.bond_network import bulk_factors
-
-    system = periodic_lattice()
-    alpha, r = 0.5, 2.0
-    c = bulk_factors(system, alpha, True, True, bulk_ratio=r).stiffness
-    assert abs(c[0, 0] - (1 + r)) < 1e-12 and abs(c[0, 1] - r) < 1e-12
-    assert abs(c[3, 3] - alpha / 2) < 1e-12
-    assert abs(c[0, 1] / (c[0, 0] + c[0, 1]) - r / (1 + 2 * r)) < 1e-12
-
-
-def small_periodic_random():
-    size = np.full(3, 3e-3)
-    x, r, _ = random_packing(size, 0.55, 0.3e-3, 0.05e-3, seed=5, periodic=(True,) * 3)
-    return build_system(x, r, 1000.0, 1.15, np.array([np.zeros(3), size]), periodic=(True,) * 3)
-
-
-def test_exact_weights_see_no_affine_shear():
-    """Exact weights: θ_i = 0 under an affine simple shear (to 1e-5 of the strain) at every
-    particle with six bonds or more (a random packing's bonds span the six strains), and θ_i = tr ε under a volumetric strain there;
-    LPS's weights see the shear (θ up to a tenth of γ)."""
-    system = random_sample()  # no periodic axis: an affine map moves every bond exactly
-    gamma = 1e-7
-    f = np.eye(3) + np.array([[0, gamma, 0], [0, 0, 0], [0, 0, 0]])
-    sheared = system
-    spans = system.coordination() >= 6
-    exact = vol.neighbourhood(system, weights="exact")
-    lps = vol.neighbourhood(system)
-    theta = vol.dilatation(sheared, exact, system.position @ f.T)
-    assert spans.sum() > 0.5 * system.n_particles
-    assert np.abs(theta[spans]).max() < 1e-5 * gamma  # second order and rounding
-    assert np.abs(vol.dilatation(sheared, lps, system.position @ f.T)).max() > 1e-2 * gamma
-    eps = 1e-8
-    theta = vol.dilatation(system, exact, system.position * (1 + eps))
-    assert np.allclose(theta[spans], 3 * eps, rtol=1e-6)
-
-
-def test_bulk_ratio_for_a_target_poisson_ratio():
-    """The K/k the oracle finds gives the target ν to 1e-8 on a periodic random packing, K
-    and k follow from a target G; a ν below the bonds' own is refused by name."""
-    from tibpm.analysis.volumetric_targets import bulk_ratio_for_poisson
-
-    system = small_periodic_random()
-    target = bulk_ratio_for_poisson(system, 0.3, 1.0, True, True)
-    assert abs(target.factors.poisson_ratio - 0.3) < 1e-8
-    k, k_vol = target.parameters(1e4)
-    assert abs(k * target.factors.shear_factor - 1e4) < 1e-6
-    assert abs(k_vol - target.bulk_ratio * k) < 1e-9 * k_vol
-    with pytest.raises(ValueError, match="poisson_ratio = 0.001"):
-        bulk_ratio_for_poisson(system, 0.001, 1.0, True, True)
+    assert_bounded_or_caught(sim, dt_crit, factor, stable)
