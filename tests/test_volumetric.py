@@ -150,3 +150,58 @@ def test_stable_step_at_poisson_049(taichi, factor, stable):
     bonds_alone = critical_time_step(system, law, alpha=alpha, tangential=True, moments=True)
     assert dt_crit < 0.7 * bonds_alone  # 0.61: the term is the stiffest part
     assert_bounded_or_caught(sim, dt_crit, factor, stable)
+
+
+def test_static_oracle_with_the_term_on_the_cubic_lattice():
+    """The static homogenisation with the term (``bulk_factors(..., bulk_ratio=r)``, numpy):
+    on the periodic cubic lattice C11 = 1 + r, C12 = r, C44 = α/2 unchanged, ν = r/(1 + 2r),
+    to 1e-12 (the closed form of the dynamic test above)."""
+    from tibpm.analysis.bond_network import bulk_factors
+
+    system = periodic_lattice()
+    alpha, r = 0.5, 2.0
+    c = bulk_factors(system, alpha, True, True, bulk_ratio=r).stiffness
+    assert abs(c[0, 0] - (1 + r)) < 1e-12 and abs(c[0, 1] - r) < 1e-12
+    assert abs(c[3, 3] - alpha / 2) < 1e-12
+    assert abs(c[0, 1] / (c[0, 0] + c[0, 1]) - r / (1 + 2 * r)) < 1e-12
+
+
+def small_periodic_random():
+    size = np.full(3, 3e-3)
+    x, r, _ = random_packing(size, 0.55, 0.3e-3, 0.05e-3, seed=5, periodic=(True,) * 3)
+    return build_system(x, r, 1000.0, 1.15, np.array([np.zeros(3), size]), periodic=(True,) * 3)
+
+
+def test_exact_weights_see_no_affine_shear():
+    """Exact weights: θ_i = 0 under an affine simple shear (to 1e-5 of the strain) at every
+    particle with six bonds or more (a random packing's bonds span the six strains), and θ_i = tr ε under a volumetric strain there;
+    LPS's weights see the shear (θ up to a tenth of γ)."""
+    system = random_sample()  # no periodic axis: an affine map moves every bond exactly
+    gamma = 1e-7
+    f = np.eye(3) + np.array([[0, gamma, 0], [0, 0, 0], [0, 0, 0]])
+    sheared = system
+    spans = system.coordination() >= 6
+    exact = vol.neighbourhood(system, weights="exact")
+    lps = vol.neighbourhood(system)
+    theta = vol.dilatation(sheared, exact, system.position @ f.T)
+    assert spans.sum() > 0.5 * system.n_particles
+    assert np.abs(theta[spans]).max() < 1e-5 * gamma  # second order and rounding
+    assert np.abs(vol.dilatation(sheared, lps, system.position @ f.T)).max() > 1e-2 * gamma
+    eps = 1e-8
+    theta = vol.dilatation(system, exact, system.position * (1 + eps))
+    assert np.allclose(theta[spans], 3 * eps, rtol=1e-6)
+
+
+def test_bulk_ratio_for_a_target_poisson_ratio():
+    """The K/k the oracle finds gives the target ν to 1e-8 on a periodic random packing, K
+    and k follow from a target G; a ν below the bonds' own is refused by name."""
+    from tibpm.analysis.volumetric_targets import bulk_ratio_for_poisson
+
+    system = small_periodic_random()
+    target = bulk_ratio_for_poisson(system, 0.3, 1.0, True, True)
+    assert abs(target.factors.poisson_ratio - 0.3) < 1e-8
+    k, k_vol = target.parameters(1e4)
+    assert abs(k * target.factors.shear_factor - 1e4) < 1e-6
+    assert abs(k_vol - target.bulk_ratio * k) < 1e-9 * k_vol
+    with pytest.raises(ValueError, match="poisson_ratio = 0.001"):
+        bulk_ratio_for_poisson(system, 0.001, 1.0, True, True)
