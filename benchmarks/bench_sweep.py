@@ -28,7 +28,25 @@ OMEGAS = [float(w) for w in np.geomspace(0.6, 632.0, 8)]   # rad/s
 
 
 def sequential(out, sets=()) -> tuple[float, float, object]:
+    """(wall, CPU seconds, record) of the scene's own sweep, in a fresh process of its own that
+    has imported tibpm and started Taichi before its clock starts (this process never starts
+    Taichi, so a LocalCluster here may fork its workers: ``worker_start_method``)."""
+    import json
+    import subprocess
+    import sys
+
     import xarray as xr
+
+    argv = [sys.executable, __file__, "--sequential-child", out]
+    argv += [x for kv in sets for x in ("--set", kv)]
+    done = subprocess.run(argv, check=True, capture_output=True, text=True)
+    res = json.loads(done.stdout.strip().splitlines()[-1])
+    return res["wall"], res["cpu"], xr.open_dataset(res["path"]).load()
+
+
+def sequential_child(out, sets=()):
+    """The sequential run itself: print its wall and CPU seconds and record path as JSON."""
+    import json
 
     from tibpm.runtime import init_taichi
     from tibpm.scene import load_scene
@@ -39,7 +57,7 @@ def sequential(out, sets=()) -> tuple[float, float, object]:
     t0, c0 = time.perf_counter(), time.process_time()
     path = osc.run(scene, out, progress=False, echo=None)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    return wall, cpu, xr.open_dataset(path).load()
+    print(json.dumps({"wall": wall, "cpu": cpu, "path": str(path)}))
 
 
 def _cpu_seconds() -> float:
@@ -59,7 +77,8 @@ def _busy(stream) -> list[float]:
     return sorted(busy.values(), reverse=True)
 
 
-def distributed(out, workers: int, sets=()) -> tuple[float, float, float, list, object]:
+def distributed(out, workers: int, sets=(), start=None) -> tuple[float, float, float, list,
+                                                                  object]:
     """(wall time with the cluster's start and close, wall time of the sweep alone, CPU
     seconds of the client and the workers, each worker's compute seconds, record)."""
     import xarray as xr
@@ -69,7 +88,7 @@ def distributed(out, workers: int, sets=()) -> tuple[float, float, float, list, 
     from tibpm.study.scene_sweep import run_sweep
 
     t0, c0 = time.perf_counter(), time.process_time()
-    with connect(None, workers) as client:
+    with connect(None, workers, start_method=start) as client:
         t1 = time.perf_counter()
         with get_task_stream(client) as stream:
             res = run_sweep(client, "oscillatory_shear", [("run.omega", OMEGAS)], sets,
@@ -114,21 +133,33 @@ def main():
                     help="change the scene for both runs (e.g. 'packing.cells=[6,6,10]')")
     ap.add_argument("--commands", action="store_true",
                     help="also time `tibpm scene run` and `tibpm sweep` as fresh processes")
+    ap.add_argument("--start", action="append", choices=("auto", "spawn", "fork"),
+                    help="how the LocalCluster starts its workers (repeatable: each is run "
+                         "--repeat times; default: auto, tibpm's own choice)")
+    ap.add_argument("--sequential-child", metavar="OUT", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.sequential_child:
+        return sequential_child(args.sequential_child, args.set)
+    starts = args.start or ["auto"]
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:
         load0 = os.getloadavg()
         seq1, cpu1, ref = sequential(os.path.join(tmp, "seq1"), args.set)
         rows.append(("sequential (scene, 1 process)", seq1, cpu1, load0))
         dist = []
-        for n in range(args.repeat):
+        for n, start in enumerate(s for s in starts for _ in range(args.repeat)):
+            from tibpm.study.cluster import worker_start_method
+
+            how = worker_start_method() if start == "auto" else start
             load = os.getloadavg()
             total, sweep, cpu, busy, ds = distributed(os.path.join(tmp, f"dask{n}"),
-                                                      args.workers, args.set)
+                                                      args.workers, args.set,
+                                                      None if start == "auto" else start)
             dist.append((total, sweep, ds, busy))
-            rows.append((f"tibpm sweep, {args.workers} workers, with cluster start", total, cpu,
-                         load))
-            rows.append((f"tibpm sweep, {args.workers} workers, sweep alone", sweep, None, load))
+            rows.append((f"tibpm sweep, {args.workers} workers ({how}), with cluster start",
+                         total, cpu, load))
+            rows.append((f"tibpm sweep, {args.workers} workers ({how}), sweep alone", sweep,
+                         None, load))
         load = os.getloadavg()
         seq2, cpu2, _ = sequential(os.path.join(tmp, "seq2"), args.set)
         rows.append(("sequential again", seq2, cpu2, load))

@@ -214,8 +214,11 @@ def _valid_records(task_dir: Path) -> dict:
 def _worker_pids(parent: int) -> list[int]:
     import psutil
 
-    return [c.pid for c in psutil.Process(parent).children(recursive=True)
-            if "spawn_main" in " ".join(c.cmdline())]
+    # spawned workers run multiprocessing's spawn_main; forked ones (tibpm's default on Linux,
+    # ``worker_start_method``) keep the sweep's own command line
+    sweep = psutil.Process(parent)
+    return [c.pid for c in sweep.children(recursive=True)
+            if "spawn_main" in " ".join(c.cmdline()) or c.cmdline() == sweep.cmdline()]
 
 
 def test_killed_worker_and_sweep_lose_no_record_and_rerun_runs_only_the_missing(client,
@@ -259,6 +262,21 @@ def test_killed_worker_and_sweep_lose_no_record_and_rerun_runs_only_the_missing(
         "run_stretch", "time")
     # each task's initial strain is its stretch (the first sample, before any step)
     np.testing.assert_allclose(ds.mean_bond_strain.values[:, 0], STRETCHES, rtol=1e-9)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fork is used on Linux only")
+def test_workers_are_forked_only_where_taichi_is_not_started(taichi):
+    """A process forked after ti.init hangs in its own ti.init: such a process spawns."""
+    from tibpm.study.cluster import StudyError, worker_start_method
+
+    assert worker_start_method() == "spawn"          # this process has started Taichi
+    with pytest.raises(StudyError, match="start_method = 'fork': unsafe"):
+        with connect(None, workers=1, timeout=TIMEOUT, start_method="fork"):
+            pass
+    fresh = subprocess.run([sys.executable, "-c", "import tibpm.engine; from tibpm.study."
+                            "cluster import worker_start_method as w; print(w())"],
+                           cwd=REPO, capture_output=True, text=True, timeout=TIMEOUT, check=True)
+    assert fresh.stdout.split()[-1] == "fork"        # Taichi imported, not started
 
 
 # ----------------------------------------------------------------------------- scheduler

@@ -52,14 +52,35 @@ def _has_bokeh() -> bool:
     return importlib.util.find_spec("bokeh") is not None
 
 
+def worker_start_method() -> str:
+    """How a LocalCluster starts its worker processes: ``fork`` on Linux while Taichi has not
+    been started in this process, else ``spawn``.
+
+    A forked worker begins with this process's imports (:func:`worker_preload` runs here
+    first), so it joins in a tenth of a second instead of importing dask, Taichi, tibpm and
+    xarray again (about 2 s a worker on a 2-core machine, ``results/sweep.md``). A process
+    forked after ``ti.init`` hangs in its own ``ti.init`` (Taichi's thread pool does not
+    survive a fork), and fork is unsafe on macOS, so those start by spawn.
+    """
+    if not sys.platform.startswith("linux"):
+        return "spawn"
+    if "taichi" in sys.modules:
+        from taichi.lang import impl
+
+        if impl.get_runtime().prog is not None:
+            return "spawn"
+    return "fork"
+
+
 @contextlib.contextmanager
 def connect(scheduler: str | None = None, workers: int | None = None,
-            timeout: float | None = None):
+            timeout: float | None = None, start_method: str | None = None):
     """Yield a ``distributed.Client``; close it (and the cluster this made) on exit.
 
     scheduler: address of a running scheduler (``tcp://HOST:8786`` or ``HOST:8786``); None
     starts a LocalCluster of ``workers`` worker processes (default: the CPU count), one thread
-    each. timeout: seconds to reach the scheduler (and to see its first worker); default
+    each, started by ``start_method`` (fork or spawn; default: :func:`worker_start_method`).
+    timeout: seconds to reach the scheduler (and to see its first worker); default
     ``CONNECT_TIMEOUT_S``.
     """
     distributed = require_distributed()
@@ -78,9 +99,20 @@ def connect(scheduler: str | None = None, workers: int | None = None,
             import dask
 
             n = workers or os.cpu_count() or 1
+            method = start_method or worker_start_method()
+            if method not in ("fork", "spawn"):
+                raise StudyError(f"start_method = {method!r}: expected 'fork' or 'spawn'")
+            if method == "fork" and worker_start_method() != "fork":
+                raise StudyError("start_method = 'fork': unsafe here (Taichi is started in "
+                                 "this process, or not on Linux); use 'spawn'")
+            if method == "fork":
+                from .worker_preload import dask_setup
+
+                dask_setup()   # the workers inherit these imports
             # a worker holds only the task it runs: the others wait on the scheduler for
             # whichever worker is free first
-            with dask.config.set({"distributed.scheduler.worker-saturation": 1.0}):
+            with dask.config.set({"distributed.scheduler.worker-saturation": 1.0,
+                                  "distributed.worker.multiprocessing-method": method}):
                 cluster = distributed.LocalCluster(
                     n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                     silence_logs=logging.CRITICAL, preload=[WORKER_PRELOAD])
