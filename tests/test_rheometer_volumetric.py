@@ -1,6 +1,8 @@
 """The rheometer with the nodal-volume term (issue 15): material 1's G*(ω) in shear is the same
-within 0.5 % (measured: 2e-5) with K = 1e8 Pa added (ν ≈ 0.48 at the law's glassy modulus on the
-cubic lattice, K/(k + 2K)), at 0.6 and 632 rad/s; the stable step shrinks with the term; a
+within 0.5 % (measured: 2e-5) with K = 1e8 Pa added, at 0.6 and 632 rad/s. That K is ν = 0.49 at
+the law's glassy modulus k_g = k_e + Σk = 4.008e6 Pa on the cubic lattice (ν = K/(k_g + 2K) =
+0.4902 along a box axis; isotropic with G = k_g/2, (3K' − 2G)/(2(3K' + G)) = 0.4902 with
+K' = K + k_g/3), and more at every lower frequency, where |G*| is smaller; the stable step shrinks with the term; a
 target ν and the compression mode are refused by name."""
 
 import pytest

@@ -72,9 +72,16 @@ COMMON_SCHEMA: dict[str, dict[str, Spec]] = {
         "weights": Spec("str", "kind = bonds: the dilatation's weights",
                         choices=("lps", "exact")),
     },
+    "volumetric_law": {  # the meta keys; the law's parameter keys come from its schema
+        "name": Spec("str", "bulk law of the nodal volumetric term (a law registered in "
+                            "tibpm.laws; its moduli are bulk moduli in Pa); absent: elastic K"),
+        "integrator": Spec("str", "the bulk law's update", choices=("auto",) + INTEGRATORS),
+    },
     **PROCESS_SCHEMA,  # contacts, walls, rolling, breakage, damping: tibpm/scene_process.py
 }
 LAW_META_KEYS = ("name", "file", "integrator", "moduli", "factor")
+#: sections whose other keys are a law's parameters (checked by the law's own schema)
+LAW_SECTIONS = {"law": LAW_META_KEYS, "volumetric_law": ("name", "integrator")}
 
 
 # ----------------------------------------------------------------------------- lookup
@@ -164,7 +171,7 @@ def apply_overrides(data: dict, overrides=()):
         parts = key.split(".")
         if len(parts) != 2:
             raise SceneError(f"--set {key}: expected section.key")
-        law_parameter = parts[0] == "law" and len(parts) == 2 and parts[1] not in LAW_META_KEYS
+        law_parameter = parts[0] in LAW_SECTIONS and parts[1] not in LAW_SECTIONS[parts[0]]
         if runner is not None and not law_parameter:  # a law's parameters: checked by the law
             schema = _schema(runner)
             if parts[0] not in schema:
@@ -225,7 +232,7 @@ def validate_scene(data: dict, source: str = "<dict>") -> Scene:
         merged.update(given)
         out = {}
         for key, value in merged.items():
-            if name == "law" and key not in LAW_META_KEYS:
+            if name in LAW_SECTIONS and key not in LAW_SECTIONS[name]:
                 out[key] = value  # a law parameter: checked by the law's schema (_resolve_law)
                 continue
             if key not in spec:
@@ -236,6 +243,7 @@ def validate_scene(data: dict, source: str = "<dict>") -> Scene:
     sections.update(lists)
     scene = Scene(runner_name, description, sections, source)
     _resolve_law(scene, Path(source).parent if source != "<dict>" else Path("."))
+    _resolve_volumetric_law(scene)
     runner.check(scene)
     return scene
 
@@ -259,6 +267,27 @@ def _law_values(law_cls, params: dict) -> dict:
                                  f"number ({p.describe()})")
             params[p.name] = value[0]
     return params
+
+
+def _resolve_volumetric_law(scene: Scene):
+    """Check [volumetric_law] against its law's schema (values normalised in place)."""
+    vlaw = scene.sections.get("volumetric_law") or {}
+    if not vlaw:
+        return
+    name = vlaw.get("name")
+    if name is None:
+        raise SceneError(f"[volumetric_law] {vlaw}: volumetric_law.name missing")
+    try:
+        law_cls = law_class(name)
+    except ValueError:
+        raise SceneError(f"volumetric_law.name = {name!r}: expected one of "
+                         + ", ".join(map(repr, law_names()))) from None
+    params = _law_values(law_cls, {k: v for k, v in vlaw.items()
+                                   if k not in LAW_SECTIONS["volumetric_law"]})
+    try:
+        vlaw.update(law_cls.check_params(params))
+    except ValueError as exc:
+        raise SceneError(f"volumetric_law: {exc}") from None
 
 
 def _resolve_law(scene: Scene, base: Path):

@@ -18,10 +18,10 @@ from .motion import GroupMotion, Motion
 from .simulation import Simulation
 from .contact_law import ContactMaterial, RollingResistance
 from .terms import (TERMS, BondBreakage, Contacts, ForceTerm, Gravity, LocalDamping, NodalVolume,
-                    Volumetric, Wall, Walls)
+                    NodalVolumeLaw, Volumetric, Wall, Walls)
 from .tuning import Tuning
 
 __all__ = ["Simulation", "DeformingCell", "Motion", "GroupMotion", "InstabilityError", "Tuning",
            "ForceTerm", "Gravity", "TERMS", "Contacts", "ContactMaterial", "RollingResistance",
            "Wall", "Walls", "LocalDamping",
-           "BondBreakage", "Volumetric", "NodalVolume"]
+           "BondBreakage", "Volumetric", "NodalVolume", "NodalVolumeLaw"]

@@ -166,21 +166,30 @@ def refuse_gravity(scene: Scene, why: str):
 
 def refuse_volumetric(scene: Scene, why: str):
     """Stop a runner that cannot take the volumetric term, naming the section."""
-    if scene.sections.get("volumetric"):
-        raise SceneError(f"[volumetric] {scene['volumetric']}: {why}")
+    for name in ("volumetric", "volumetric_law"):
+        if scene.sections.get(name):
+            raise SceneError(f"[{name}] {scene[name]}: {why}")
 
 
 def volumetric_term(scene: Scene, system, law_modulus: float, flags: dict):
     """The scene's volumetric force term and what it was made from, or (None, {}): [volumetric]
     with ``bulk_modulus`` (Pa) as given, or ``poisson_ratio`` (K = r × ``law_modulus``, r
     from the static homogenisation of ``system`` with the term, :mod:`tibpm.analysis.
-    volumetric_targets`); ``kind`` nodal (default) or bonds."""
+    volumetric_targets`); ``kind`` nodal (default) or bonds; with [volumetric_law] the nodal
+    term's pressure follows that bulk law (:func:`bulk_law_term`; volumetric_bulk_modulus is
+    then its glassy modulus)."""
     vol = scene.sections.get("volumetric", {})
     if not vol:
+        if scene.sections.get("volumetric_law"):
+            raise SceneError(f"[volumetric_law] {scene['volumetric_law']}: needs a "
+                             "[volumetric] section (kind = 'nodal')")
         return None, {}
     from ..engine import NodalVolume, Volumetric
 
     kind, weights = vol.get("kind", "nodal"), vol.get("weights", "lps")
+    with_law = bulk_law_term(scene, kind)
+    if with_law is not None:
+        return with_law
     given = [k for k in ("poisson_ratio", "bulk_modulus") if k in vol]
     if len(given) != 1:
         raise SceneError(f"[volumetric] {vol}: give one of poisson_ratio or bulk_modulus")
@@ -199,6 +208,34 @@ def volumetric_term(scene: Scene, system, law_modulus: float, flags: dict):
     info["volumetric_bulk_modulus"] = k_term
     term = NodalVolume(k_term) if kind == "nodal" else Volumetric(k_term, weights=weights)
     return term, info
+
+
+def bulk_law_term(scene: Scene, kind: str):
+    """The nodal term with the scene's [volumetric_law] and what it was made from, or None
+    when the scene gives no bulk law (refused with a bond-based term or with a K of its own)."""
+    vlaw = scene.sections.get("volumetric_law") or {}
+    if not vlaw:
+        return None
+    vol = scene.sections.get("volumetric", {})
+    if kind != "nodal":
+        raise SceneError(f"[volumetric_law] name = {vlaw['name']!r}: a bulk law needs "
+                         f"volumetric.kind = 'nodal' (got {kind!r})")
+    given = [k for k in ("poisson_ratio", "bulk_modulus") if k in vol]
+    if given:
+        raise SceneError(f"volumetric.{given[0]} = {vol[given[0]]}: the bulk law "
+                         "[volumetric_law] sets the term's moduli; give one or the other")
+    from ..engine import NodalVolumeLaw
+    from ..laws import make_law as _make_law
+
+    meta = ("name", "integrator")
+    law = _make_law(vlaw["name"], {k: v for k, v in vlaw.items() if k not in meta},
+                    vlaw.get("integrator", "auto"))
+    try:
+        term = NodalVolumeLaw(law)
+    except ValueError as exc:
+        raise SceneError(f"[volumetric_law] {exc}") from None
+    return term, {"volumetric_kind": f"nodal, bulk law {law.name}",
+                  "volumetric_bulk_modulus": term.bulk_modulus}
 
 
 class Progress:
