@@ -7,8 +7,8 @@ the cubic lattice): the cell's bulk modulus K*_cell = (tr σ/3)/(3ε) is the bon
   unchanged by the term);
 - K*_bulk(ω), the bulk law's own complex modulus, with a [volumetric_law];
 
-each within 1 % of K (measured: 2.5e-6 of K in K′ and 6e-6 in K″ for the elastic term,
-1e-5 for the law). The bulk law ``elastic`` reproduces the elastic term step for step;
+each within 1 % (measured at 100 rad/s: 6e-5 of K in K′ and 4e-5 in K″ for the elastic term,
+2e-4 for the law; results/bulk_response.md). The bulk law ``elastic`` reproduces the elastic term step for step;
 serial = pool with a bulk law; a Kelvin–Voigt bulk law and the section's misuses are refused
 by name."""
 
@@ -34,18 +34,8 @@ def _bulk_response(extra, omega=OMEGA):
     scene = load_scene("periodic_cell", [("packing.cells", [3, 3, 3]),
                                          ("run.mode", "oscillatory"), ("run.periods", 2.0)]
                        + extra)
-    system = pc.build_cell_system(scene)
-    flags = common.bond_flags(scene)
-    law = common.make_law(scene)
-    term, _ = common.volumetric_term(scene, system, pc.K_REF, flags)
-    res = pc.CellRun(scene, system, law, term).measure("volumetric", omega,
-                                                       abs(law.complex_modulus(omega)))
-    taus = law.relaxation_times() + (term.bulk_law.relaxation_times()
-                                     if hasattr(term, "bulk_law") else [])
-    mean = np.trace(res["stress"], axis1=1, axis2=2) / 3
-    kp, kpp, resid = pc.fit_amplitude(res, omega, scene["run"], taus)(mean)
-    bonds = pc.oracle_factors(system, flags)["bulk_factor"] * law.complex_modulus(omega)
-    return (kp + 1j * kpp) / 3 - bonds, resid
+    res = pc.oscillatory_bulk_modulus(scene, omega)
+    return res["bulk_modulus"] - res["bonds"], res["residual"]
 
 
 def test_elastic_term_adds_k_and_no_loss(taichi):

@@ -236,6 +236,27 @@ def oracle_factors(system, flags, bulk_ratio: float = 0.0, weights: str = "lps")
             "poisson_ratio": float(lateral / (lateral + c[2, 2]))}
 
 
+def oscillatory_bulk_modulus(scene: Scene, omega: float) -> dict:
+    """The cell's complex bulk modulus K*_cell = (tr σ/3)/(3 ε₀) (Pa) under a volumetric strain
+    ε₀ sin ωt (``omega`` rad/s) with the scene's law and [volumetric] term, beside the bonds'
+    share (the oracle's bulk factor × G*_law(ω), Pa): keys ``bulk_modulus``, ``bonds``,
+    ``residual`` (the fit's, relative), ``steps``, ``wall_time_s``."""
+    t0 = time.perf_counter()
+    system = build_cell_system(scene)
+    flags = common.bond_flags(scene)
+    law = scene_law(scene)
+    term, _ = common.volumetric_term(scene, system, K_REF, flags)
+    g_law = law.complex_modulus(omega)
+    res = CellRun(scene, system, law, term).measure("volumetric", omega, abs(g_law))
+    taus = law.relaxation_times() + (term.bulk_law.relaxation_times()
+                                     if hasattr(term, "bulk_law") else [])
+    mean = np.trace(res["stress"], axis1=1, axis2=2) / 3
+    kp, kpp, resid = fit_amplitude(res, omega, scene["run"], taus)(mean)
+    return {"bulk_modulus": (kp + 1j * kpp) / 3, "residual": resid, "steps": res["steps"],
+            "bonds": oracle_factors(system, flags)["bulk_factor"] * g_law,
+            "wall_time_s": time.perf_counter() - t0}
+
+
 LONG_NAMES = {
     "shear_factor": "simple-shear factor C66 = σ_xy/(k γ) per unit law modulus",
     "bulk_factor": "bulk factor K = (tr σ/3)/(3 ε k) per unit law modulus",
