@@ -73,10 +73,6 @@ def check(scene: Scene):
     common.check_packing(scene, (True, True, False))
     common.check_time(scene)
     vol = scene.sections.get("volumetric", {})
-    if vol and scene["run"]["mode"] != "shear":
-        raise SceneError(f"[volumetric] {vol} with run.mode = {scene['run']['mode']!r}: in "
-                         "compression the elastic β run would hold the term's bulk stiffness "
-                         "(not separated yet); the rheometer takes the term in shear")
     if "poisson_ratio" in vol:
         raise SceneError(f"volumetric.poisson_ratio = {vol['poisson_ratio']}: the rheometer's "
                          "slab is no bulk sample; give volumetric.bulk_modulus (Pa), e.g. the "
@@ -181,7 +177,9 @@ def measure_beta(scene: Scene, system, h, area, progress=None) -> tuple[float, f
         **scene["run"], "periods": BETA_WINDOW[0], "skip_periods": BETA_WINDOW[1],
         "strain_amplitude": min(scene["run"]["strain_amplitude"], BETA_MAX_STRAIN)}})
     k_ref = 1.0e6
-    rheo = Rheometer(scene, system, h, area, make_law("elastic", {"k": k_ref}))
+    # the bonds' β: without the volumetric term, whose share is elastic and its own
+    rheo = Rheometer(scene, system, h, area, make_law("elastic", {"k": k_ref}),
+                     volumetric=False)
     run = scene["run"]
     omega = run["beta_reference_omega"]
     # the static β sets the mass scaling: the quasi-static ratio holds as asked in one run

@@ -53,7 +53,9 @@ def static_slab_response(system, h, area, axis, flags):
 class Rheometer:
     """One slab and its law on Taichi; :meth:`measure` runs one frequency."""
 
-    def __init__(self, scene: Scene, system, h, area, law):
+    def __init__(self, scene: Scene, system, h, area, law, volumetric: bool = True):
+        """volumetric: build the scene's [volumetric] term (False: the bonds alone, as the
+        elastic β run measures them)."""
         from ..engine import GroupMotion, Simulation
         from ..timestep import critical_time_step
 
@@ -63,7 +65,8 @@ class Rheometer:
         self.critical = lambda sys_: critical_time_step(
             sys_, law, prescribed_groups=(PLATE_BOTTOM, PLATE_TOP), **self.flags)
         dt0 = scene["time"]["safety_factor"] * self.critical(system)
-        term, self.volumetric_info = common.volumetric_term(scene, system, 0.0, self.flags)
+        term, self.volumetric_info = (common.volumetric_term(scene, system, 0.0, self.flags)
+                                      if volumetric else (None, {}))
         self.sim = Simulation(system, law, dt0, motions={PLATE_BOTTOM: GroupMotion(),
                                                           PLATE_TOP: GroupMotion()},
                               terms=[term] if term is not None else [], **self.flags)
