@@ -339,13 +339,16 @@ class Simulation:
         ``dt_estimate`` (s, for the message): default the smaller of Δt and the terms' limit."""
         dt_estimate = dt_estimate or min(self.dt, self.term_stable_dt())
         done, ke_ref, next_sample = 0, None, every
-        check_every = max(1, min(check_every, every))
+        check_every = max(1, check_every)
+        next_check = check_every
         while done < n_steps:
-            chunk = min(check_every, n_steps - done, next_sample - done)
+            chunk = min(next_check - done, n_steps - done, next_sample - done)
             self.step(chunk)
             done += chunk
-            ke_ref = diagnostics.check_stability(self, self.diag, ke_ref, dt_estimate,
-                                                 growth_limit)
+            if done == next_check or done == n_steps:   # not at every sample: a check costs
+                ke_ref = diagnostics.check_stability(self, self.diag, ke_ref, dt_estimate,
+                                                     growth_limit)
+                next_check = done + check_every
             if done == next_sample or done == n_steps:
                 if on_sample is not None:
                     on_sample(self)
