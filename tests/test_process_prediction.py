@@ -99,3 +99,30 @@ def test_kelvin_voigt_has_no_prony_series():
     law = make_law("kelvin_voigt", {"k": 1.0e4, "mu": 10.0})
     with pytest.raises(ValueError, match="kelvin_voigt"):
         pp.stress_history(law, [0.0, 1.0], [0.0, 0.1], [0.5])
+
+
+def test_parallel_bulk_adds_k_c_times_the_strain():
+    """An elastic K_c in parallel adds K_c ε(t) to the stress of any history (by hand)."""
+    law = make_law("maxwell", {"k": [2.0e4], "mu": [3.0e3], "k_e": 0.0})
+    tk, ek = [0.0, 0.2, 0.5], [0.0, 0.02, 0.01]
+    t = np.linspace(-0.1, 1.0, 111)
+    base = pp.stress_history(law, tk, ek, t, 0.8)
+    got = pp.stress_history(law, tk, ek, t, 0.8, bulk=5.0e4)
+    want = base + 5.0e4 * np.where(t >= 0, np.interp(t, tk, ek), 0.0)
+    assert np.allclose(got, want, rtol=1e-13, atol=1e-9)
+
+
+def test_column_with_parallel_bulk_is_a_zener_solid():
+    """One Maxwell arm (k, μ) × factor in parallel with K_c: a standard linear solid, whose
+    creep under a step load is J(t) = 1/K_c − (1/K_c − 1/(K_c + fk)) e^{−t/τ_c},
+    τ_c = τ (K_c + fk)/K_c (by hand, τ = μ/k); the settlement ρ g H²/2 J(t) to 1e-10."""
+    k, mu, factor, kc = 2.0e4, 80.0, 1.3, 1.0e3
+    law = make_law("maxwell", {"k": [k], "mu": [mu], "k_e": 0.0})
+    rho, g, h = 524.0, 9.81, 0.02
+    t = np.linspace(0.0, 2.0, 201)
+    tau_c = mu / k * (kc + factor * k) / kc
+    j = 1 / kc - (1 / kc - 1 / (kc + factor * k)) * np.exp(-t / tau_c)
+    got = pp.column_settlement(law, rho, g, h, t, factor, bulk=kc)
+    assert np.allclose(got, rho * g * h * h / 2 * j, rtol=1e-10)
+    assert pp.confined_arms(law, factor, kc) == {"k_e": kc, "k": [factor * k],
+                                                 "mu": [factor * mu]}

@@ -138,3 +138,49 @@ def test_extrusion_outlet_lets_material_out(taichi, tmp_path):
                    tmp_path)
     assert int(ds.extruded_particles[-1]) == 6
     assert "slot" in ds.attrs["outlet"]
+
+
+def test_extrusion_with_volumetric_term_follows_the_exact_prediction(taichi, tmp_path):
+    """The same tiny cup with a nodal-volume term for ν = 0.45 (K = r |G*(2π v/h_mat)|, r from
+    the periodic lattice's static homogenisation): every point is in affine uniaxial strain, so
+    the term adds K_c = K × (hull of the centres' cross-section)/(cup's) = K/4 here (1 mm of
+    centres in a 2 mm cup) to M G_law(t); the plate stress follows M Boltzmann(G_law) + K_c ε
+    within 2 % from t_c/4 on (measured 0.5 %: the side walls' Hertz compliance lets the
+    sample widen a little under the term's lateral push; 3.7 % at the default-like 1e9 Pa walls
+    with K = 1e5 Pa, hence 1e10 Pa here). Planted: K_c left out of the prediction, the test
+    fails (measured 2.05 × the prediction)."""
+    ds = run_scene("extrusion", SMALL_EXTRUSION + ["run.wall_modulus=1e10", "run.vtk=false",
+                                                   "volumetric.poisson_ratio=0.45"], tmp_path)
+    k = float(ds.attrs["volumetric_bulk_modulus"])
+    assert ds.attrs["volumetric_kind"] == "nodal"
+    assert float(ds.attrs["volumetric_confined_modulus_Pa"]) == pytest.approx(k / 4, rel=1e-9)
+    late = ds.time.values >= 0.005 / 4
+    err = np.abs(ds.stress.values[late] / ds.stress_predicted.values[late] - 1)
+    assert err.max() < 0.02, err.max()
+    # the term carries most of the plate stress at the end of the hold (not a small addition)
+    strain = ds.strain.values[-1]
+    assert k / 4 * strain > 0.5 * ds.stress_predicted.values[-1]
+
+
+def test_fluid_column_with_elastic_bulk_term_creeps_to_a_bound(taichi, tmp_path):
+    """The default Maxwell fluid (k_e = 0) with a nodal-volume term K = 4000 Pa on a 2×2×10
+    column (K_c = K/4 = 1000 Pa), 1e10 Pa walls: the exact creep of M G_law(t) + K_c (a fluid
+    arm in parallel with a spring: bounded, settling to ρ g H₀²/(2 K_c) with retardation
+    times from the arms' spectrum), × (N − 1)/N for the layered column, holds within 2 % after
+    0.02 s (measured 0.3 %; 2.8 % with the default 1e8 Pa walls, the sample widening under the
+    term's lateral push); the column stops flowing: its last-tenth settlement rate is under
+    5 % of the first tenth's, and it ends within 3 % below the equilibrium (N − 1)/N ρ g
+    H₀²/(2 K_c). Planted: the term left out of the run, the test fails (ratio 1.35 to 3.9)."""
+    ds = run_scene("gravity_flow", ["packing.cells=[2,2,10]", "run.duration=0.5",
+                                    "run.samples=20", "run.vtk=false", "run.wall_modulus=1e10",
+                                    "volumetric.bulk_modulus=4000"], tmp_path)
+    assert float(ds.attrs["volumetric_confined_modulus_Pa"]) == pytest.approx(1000.0, rel=1e-9)
+    t, u = ds.time.values, ds.settlement.values
+    keep = t >= 0.02
+    ratio = u[keep] / ds.settlement_predicted_layers.values[keep]
+    assert np.abs(ratio - 1).max() < 0.02, ratio
+    rate_first = (u[2] - u[0]) / (t[2] - t[0])
+    rate_last = (u[-1] - u[-3]) / (t[-1] - t[-3])
+    assert rate_last < 0.05 * rate_first
+    bound = 0.9 * float(ds.attrs["elastic_settlement_m"])
+    assert 0.97 * bound < u[-1] < bound

@@ -36,6 +36,15 @@ Creep of a laterally confined column (frictionless walls) under its own weight s
 t = 0: the strain at depth d is ρ g d × J_M(t), so the top settles by u_top(t) = ρ g H₀²/2 ×
 J_M(t), with J_M = J_law/factor the uniaxial-strain creep compliance (1/M for an elastic M).
 
+A volumetric term (an elastic bulk modulus K on the particles' volumes, issue 15) in parallel
+with the bonds adds its confined share K_c (Pa) to the relaxation modulus:
+M(t) = factor × G_law(t) + K_c. The term has no history, so σ gains K_c ε(t) at every instant
+(``bulk``), and the column's compliance is that of the arms factor × (k_e, k_i, μ_i) with
+K_c added to the equilibrium spring (exact from its retardation spectrum,
+:func:`tibpm.laws.arms.arms_creep`). Under an affine uniaxial strain the nodal-volume term's
+K_c is K × (the tessellation's volume)/(bonded height × cup area) (:func:`tibpm.scenes.process.
+confined_term_modulus`): K itself in the bulk.
+
 The source's heuristics beside these: the compression-phase viscosity μ′(ω = 2π ε̇) = G″/ω of
 the law at that frequency, and the relaxation-phase η₀ = Σ μ_i. The exact start-up viscosity
 of a constant-rate ramp is η⁺(t) = σ/ε̇ = I(t)/factor (per unit factor), which equals neither:
@@ -52,7 +61,8 @@ import numpy as np
 __all__ = ["MODES", "mode_factor", "prony", "ramp_integral", "relaxation_modulus",
            "stress_history", "compress_hold_knots", "column_settlement",
            "elastic_column_settlement", "dynamic_viscosity", "zero_shear_viscosity",
-           "startup_viscosity", "ramp_relaxation_limit", "relaxation_viscosity"]
+           "startup_viscosity", "ramp_relaxation_limit", "relaxation_viscosity",
+           "confined_arms"]
 
 #: deformation modes :func:`mode_factor` knows
 MODES = ("shear", "uniaxial_strain", "uniaxial_stress", "trouton")
@@ -120,10 +130,13 @@ def relaxation_modulus(law, t, factor: float = 1.0) -> np.ndarray:
     return factor * g
 
 
-def stress_history(law, knot_times, knot_strains, t, factor: float = 1.0) -> np.ndarray:
+def stress_history(law, knot_times, knot_strains, t, factor: float = 1.0,
+                   bulk: float = 0.0) -> np.ndarray:
     """σ(t) (Pa, shape of t) of the piecewise-linear strain history through the knots
     (t_k s increasing, ε_k), exact (Prony integrals, no quadrature): a jump ε_0 at t_0 when
-    ε_0 ≠ 0, straight lines between the knots, held after the last; σ = 0 before t_0."""
+    ε_0 ≠ 0, straight lines between the knots, held after the last; σ = 0 before t_0.
+    ``bulk``: an elastic K_c (Pa) in parallel (a volumetric term's confined share), adding
+    K_c ε(t)."""
     tk = np.asarray(knot_times, float)
     ek = np.asarray(knot_strains, float)
     if tk.ndim != 1 or tk.shape != ek.shape or len(tk) < 1:
@@ -139,7 +152,8 @@ def stress_history(law, knot_times, knot_strains, t, factor: float = 1.0) -> np.
         if rate != 0.0:
             sigma = sigma + rate * (_integral(k_e, k, tau, t - tk[j])
                                     - _integral(k_e, k, tau, t - tk[j + 1]))
-    return factor * sigma
+    strain = np.where(t >= tk[0], np.interp(t, tk, ek), 0.0)
+    return factor * sigma + float(bulk) * strain
 
 
 def compress_hold_knots(rate: float, t_compress: float) -> tuple[np.ndarray, np.ndarray]:
@@ -150,13 +164,32 @@ def compress_hold_knots(rate: float, t_compress: float) -> tuple[np.ndarray, np.
     return np.array([0.0, t_compress]), np.array([0.0, rate * t_compress])
 
 
+def confined_arms(law, factor: float, bulk: float = 0.0) -> dict:
+    """The Maxwell arms (k_e Pa, k (N,) Pa, μ (N,) Pa·s) of M(t) = factor × G_law(t) + bulk:
+    every modulus and viscosity × factor, ``bulk`` K_c (Pa) added to the equilibrium spring."""
+    k_e, k, tau = prony(law)
+    finite = np.isfinite(tau)
+    k_e = k_e + float(np.sum(k[~finite]))   # a locked dashpot: a spring
+    k, tau = k[finite], tau[finite]
+    return {"k_e": factor * k_e + float(bulk), "k": list(factor * k),
+            "mu": list(factor * k * tau)}
+
+
 def column_settlement(law, density: float, g: float, height: float, t,
-                      factor: float = 1.0) -> np.ndarray:
+                      factor: float = 1.0, bulk: float = 0.0) -> np.ndarray:
     """Top settlement u_top(t) (m) of a laterally confined column (frictionless walls) of
     ``height`` H₀ (m) and bulk ``density`` ρ (kg/m³) under gravity ``g`` (m/s²) applied at
-    t = 0: ρ g H₀²/2 × J_law(t)/factor (``factor``: the uniaxial-strain factor M/k)."""
-    j = np.asarray(law.creep_compliance(np.asarray(t, float)), float)
-    return density * g * height ** 2 / 2.0 * j / factor
+    t = 0: ρ g H₀²/2 × J_M(t), J_M the creep compliance of M(t) = factor × G_law(t) + bulk
+    (``factor``: the uniaxial-strain factor M/k; ``bulk``: a volumetric term's K_c, Pa);
+    J_law/factor without one."""
+    t = np.asarray(t, float)
+    if bulk:
+        from ..laws.arms import arms_creep
+
+        j = np.asarray(arms_creep(confined_arms(law, factor, bulk), t), float)
+    else:
+        j = np.asarray(law.creep_compliance(t), float) / factor
+    return density * g * height ** 2 / 2.0 * j
 
 
 def elastic_column_settlement(density: float, g: float, height: float, modulus: float) -> float:

@@ -26,6 +26,14 @@ mean radius of the highest and lowest centre) over H.
 
 Stress: the plate's wall force along z over the cup's cross-section, positive in compression.
 
+Volumetric term ([volumetric], nodal or bonds kind): elastic, in parallel with the bonds, so
+the prediction is M × Boltzmann(G_law) + K_c ε(t), K_c its confined share under the affine
+uniaxial strain (:func:`tibpm.scenes.process.confined_term_modulus`: K × the centres' hull
+cross-section over the cup's for the nodal kind, exact on a cubic lattice). A poisson_ratio
+target is taken against |G*_law(2π v_plate/h_mat)| (:func:`reference_modulus`). The term
+pushes the sample against the side walls; their Hertz compliance lets it widen a little,
+which the prediction leaves out (stiffer walls: ``run.wall_modulus``).
+
 Mass scaling: none during compression (the plate's start is a step in velocity; the
 comparison is quasi-static only at the real density, ω₁ ≫ 1/t_c). During the hold the masses
 may be scaled by ``hold_mass_scaling`` (the relaxation is slow against the scaled ω₁): the
@@ -76,8 +84,18 @@ def check(scene: Scene):
 
 
 def force_terms(scene: Scene) -> list[str]:
-    return process.cup_force_terms(scene, True, [breakage_term(scene["run"])],
+    term, _ = process.cup_volumetric(scene, reference_modulus(scene, common.make_law(scene)))
+    return process.cup_force_terms(scene, True, [breakage_term(scene["run"]), term],
                                    orifice=scene["run"]["orifice"])
+
+
+def reference_modulus(scene: Scene, law) -> float:
+    """|G*_law(ω)| (Pa) at the source's ω = 2π v_plate/h_mat: the modulus a [volumetric]
+    poisson_ratio target is taken against (K = r × this)."""
+    x, r, _ = common.make_packing(scene)
+    h_mat = float((x[:, 2] + r).max() - (x[:, 2] - r).min())
+    return float(abs(complex(law.complex_modulus(2 * math.pi * scene["run"]["plate_speed"]
+                                                 / h_mat))))
 
 
 def breakage_term(run):
@@ -86,10 +104,12 @@ def breakage_term(run):
     return BondBreakage(strain=run["break_strain"]) if run["break_strain"] > 0 else None
 
 
-def lowest_eigenfrequency(law, factor, density, height, mass_scale, t_load) -> float:
-    """ω₁ ≈ (π/2H)√(M|G*(1/t)|/(ρS)) (rad/s): the fixed–free compression mode of the column."""
+def lowest_eigenfrequency(law, factor, density, height, mass_scale, t_load,
+                          bulk: float = 0.0) -> float:
+    """ω₁ ≈ (π/2H)√((M|G*(1/t)| + K_c)/(ρS)) (rad/s): the fixed–free compression mode of the
+    column (K_c: a volumetric term's confined share, Pa)."""
     g = abs(complex(law.complex_modulus(1.0 / t_load)))
-    return math.pi / (2 * height) * math.sqrt(factor * g / (density * mass_scale))
+    return math.pi / (2 * height) * math.sqrt((factor * g + bulk) / (density * mass_scale))
 
 
 def run(scene: Scene, out_dir, progress: bool = True):
@@ -110,7 +130,8 @@ def run(scene: Scene, out_dir, progress: bool = True):
                                      run_cfg["orifice"])
     wall_term = process.walls_term(walls, run_cfg)
     breakage = breakage_term(run_cfg)
-    terms = [wall_term] + ([breakage] if breakage else [])
+    volumetric, vol_info = process.cup_volumetric(scene, reference_modulus(scene, law))
+    terms = [wall_term] + ([breakage] if breakage else []) + ([volumetric] if volumetric else [])
     z = system.position[:, 2]
     r_mean = float(system.radius.mean())
     top, bottom = z >= z.max() - r_mean, z <= z.min() + r_mean   # the outer layers
@@ -119,14 +140,16 @@ def run(scene: Scene, out_dir, progress: bool = True):
     area = float((hi[0] - lo[0]) * (hi[1] - lo[1]))
     density = float(system.mass.sum() / (area * h_mat))
     factor, _ = process.uniaxial_strain_factor(scene)
+    restoring = process.term_restoring(volumetric, system) if volumetric else None
+    bulk = process.confined_term_modulus(system, restoring, area) if volumetric else 0.0
     s_hold = run_cfg["hold_mass_scaling"]
-    dt_c, crit_c = process.time_step(scene, system, law, wall_term, 1.0)
-    dt_h, crit_h = process.time_step(scene, system, law, wall_term, s_hold)
+    dt_c, crit_c = process.time_step(scene, system, law, wall_term, 1.0, restoring)
+    dt_h, crit_h = process.time_step(scene, system, law, wall_term, s_hold, restoring)
     n_c = max(1, int(round(t_c / dt_c)))
     dt_c = t_c / n_c
     n_h = int(round(t_h / dt_h)) if t_h > 0 else 0
-    omega1 = [lowest_eigenfrequency(law, factor, density, h_bond, 1.0, t_c),
-              lowest_eigenfrequency(law, factor, density, h_bond, s_hold, max(t_h, t_c))]
+    omega1 = [lowest_eigenfrequency(law, factor, density, h_bond, 1.0, t_c, bulk),
+              lowest_eigenfrequency(law, factor, density, h_bond, s_hold, max(t_h, t_c), bulk)]
     sim = Simulation(system, law, dt_c, terms=terms, **common.bond_flags(scene))
     samples = run_cfg["samples"]
     snaps = process.Snapshots(process.snapshot_times(t_c + n_h * dt_h, run_cfg["snapshots"],
@@ -161,7 +184,7 @@ def run(scene: Scene, out_dir, progress: bool = True):
                                 factor=factor, density=density, dt=(dt_c, dt_h),
                                 crit=(crit_c, crit_h), steps=(n_c, n_h), scaling=(1.0, s_hold),
                                 omega1=omega1, n=system.n_particles, nb=system.n_bonds,
-                                orifice=run_cfg["orifice"]),
+                                orifice=run_cfg["orifice"], bulk=bulk, volumetric=vol_info),
                            xr, variable, provenance, pp)
 
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
@@ -187,10 +210,11 @@ def make_record(scene, law, rows, snaps, status, wall, g, xr, variable, provenan
     stress = np.asarray(rows["plate_force"], float) / g["area"]
     rate = g["v"] / g["h_bond"]
     knots_t, knots_e = pp.compress_hold_knots(rate, g["t_c"])
-    predicted = pp.stress_history(law, knots_t, knots_e, t, g["factor"])
+    predicted = pp.stress_history(law, knots_t, knots_e, t, g["factor"], g["bulk"])
     sample_strain = np.asarray(rows["sample_strain"], float)
     keep = np.concatenate([[True], np.diff(t) > 0]) if len(t) else np.zeros(0, bool)
-    predicted_sample = (pp.stress_history(law, t[keep], sample_strain[keep], t, g["factor"])
+    predicted_sample = (pp.stress_history(law, t[keep], sample_strain[keep], t, g["factor"],
+                                          g["bulk"])
                         if keep.sum() >= 1 else np.zeros(0))
     summary = phase_summary(law, t, stress, predicted, g, pp)
     ds = xr.Dataset(
@@ -212,8 +236,9 @@ def make_record(scene, law, rows, snaps, status, wall, g, xr, variable, provenan
                                    "over H"),
          "stress_predicted": variable("time", predicted, "Pa",
                                       "exact linear-viscoelastic prediction of the imposed "
-                                      "history: M × Boltzmann(G_law), M the uniaxial-strain "
-                                      "factor"),
+                                      "history: M × Boltzmann(G_law) + K_c ε, M the "
+                                      "uniaxial-strain factor, K_c the volumetric term's "
+                                      "confined share (0 without one)"),
          "stress_predicted_sample": variable("time", predicted_sample, "Pa",
                                              "the same prediction for the measured sample "
                                              "strain (piecewise linear between samples)"),
@@ -243,7 +268,8 @@ def make_record(scene, law, rows, snaps, status, wall, g, xr, variable, provenan
                          outlet=(f"slot of {g['orifice']:g} m along y in the bottom: the "
                                  "uniaxial-strain prediction does not apply"
                                  if g["orifice"] else "closed cup"),
-                         vtk_files=process.json_list(snaps.files)))
+                         vtk_files=process.json_list(snaps.files),
+                         **process.volumetric_attrs(g["bulk"], g["volumetric"])))
     return ds
 
 

@@ -26,6 +26,12 @@ far the column has compacted, so in steady creep this ε̇ is constant):
   from the exact prediction.
 - ``heuristic_viscosity`` = μ′(ω = 2π ε̇) of the law, the source's estimate.
 
+A volumetric term ([volumetric]; a poisson_ratio target is taken against
+|G*_law(2π/duration)|) adds its confined share K_c (Pa,
+:func:`tibpm.scenes.process.confined_term_modulus`) in parallel: the settlement is then
+ρ g H₀²/2 × J(t) of M G_law(t) + K_c, bounded by ρ g H₀²/(2 (M k_e + K_c)) even for a fluid
+law (k_e = 0): the column no longer flows, it creeps to a rest.
+
 Mass scaling by ``run.mass_scaling`` keeps the real weight (tibpm.engine.terms.gravity), so a
 static load is right; only inertia (the transient after gravity is switched on) is scaled.
 ``run.local_damping`` (PFC local damping, 0: off) settles an elastic column to rest.
@@ -75,8 +81,15 @@ def extra_terms(run_cfg) -> list:
 
 
 def force_terms(scene: Scene) -> list[str]:
-    return process.cup_force_terms(scene, False, extra_terms(scene["run"]),
+    term, _ = process.cup_volumetric(scene, reference_modulus(scene, common.make_law(scene)))
+    return process.cup_force_terms(scene, False, extra_terms(scene["run"]) + [term],
                                    scene["run"]["mass_scaling"])
+
+
+def reference_modulus(scene: Scene, law) -> float:
+    """|G*_law(2π/duration)| (Pa): the law's modulus at the run's slowest time scale, the one a
+    [volumetric] poisson_ratio target is taken against (K = r × this)."""
+    return float(abs(complex(law.complex_modulus(2 * math.pi / scene["run"]["duration"]))))
 
 
 def run(scene: Scene, out_dir, progress: bool = True):
@@ -97,7 +110,9 @@ def run(scene: Scene, out_dir, progress: bool = True):
     wall_term = process.walls_term(walls, run_cfg)
     s = run_cfg["mass_scaling"]
     extra = extra_terms(run_cfg)
-    terms = common.scene_terms(scene, s) + [wall_term] + extra
+    volumetric, vol_info = process.cup_volumetric(scene, reference_modulus(scene, law))
+    terms = (common.scene_terms(scene, s) + [wall_term] + extra
+             + ([volumetric] if volumetric else []))
     breakage = next((t for t in extra if t.name == "bond breakage"), None)
     z = system.position[:, 2]
     top = np.isclose(z, z.max())
@@ -108,7 +123,9 @@ def run(scene: Scene, out_dir, progress: bool = True):
     density = float(system.mass.sum() / (area * h0))
     g = -float(scene["gravity"]["g"][2])
     factor, _ = process.uniaxial_strain_factor(scene)
-    dt, crit = process.time_step(scene, system, law, wall_term, s)
+    restoring = process.term_restoring(volumetric, system) if volumetric else None
+    bulk = process.confined_term_modulus(system, restoring, area) if volumetric else 0.0
+    dt, crit = process.time_step(scene, system, law, wall_term, s, restoring)
     n_steps = max(1, int(round(run_cfg["duration"] / dt)))
     sim = Simulation(system, law, dt, terms=terms, **common.bond_flags(scene))
     if s != 1.0:
@@ -120,6 +137,9 @@ def run(scene: Scene, out_dir, progress: bool = True):
     rows = {k: [] for k in ("time", "height", "bottom_force", "wall_shear", "broken")}
     reporter = common.Progress(n_steps, progress)
     top_r = float(system.radius[top].mean())
+    # the equilibrium confined modulus (Pa): the law's spring × M (an elastic law: its k) + K_c
+    arms = law.as_maxwell_arms()
+    equilibrium = factor * (float(arms["k_e"]) if arms is not None else 0.0) + bulk
 
     def sample(sm):
         forces = wall_term.record(sm)["wall_force"][0]
@@ -137,14 +157,15 @@ def run(scene: Scene, out_dir, progress: bool = True):
         reporter.advance(0, f"{sim.step_count} of {n_steps} steps")
         t = np.asarray(rows["time"], float)
         height = np.asarray(rows["height"], float)
-        settle_pred = pp.column_settlement(law, density, g, h0, t, factor)
+        settle_pred = pp.column_settlement(law, density, g, h0, t, factor, bulk)
         summary = flow_summary(law, t, height, h0 - settle_pred, np.asarray(rows["wall_shear"]),
                                run_cfg["window"], h0, density, g, factor, pp)
         return xr.Dataset(
             {"height": variable("time", height, "m", "column height H(t)"),
              "settlement": variable("time", h0 - height, "m", "settlement H₀ − H(t)"),
              "settlement_predicted": variable("time", settle_pred, "m",
-                                              "exact ρ g H₀²/2 × J_law(t)/M (frictionless "
+                                              "exact ρ g H₀²/2 × J_M(t), J_M the creep "
+                                              "compliance of M G_law(t) + K_c (frictionless "
                                               "walls, small strain)"),
              "settlement_predicted_layers": variable(
                  "time", settle_pred * h_bond / h0, "m",
@@ -167,10 +188,10 @@ def run(scene: Scene, out_dir, progress: bool = True):
                              uniaxial_strain_factor=factor, time_step_s=dt,
                              critical_time_step_s=crit, steps=sim.step_count,
                              mass_scaling=s, elastic_settlement_m=(
-                                 pp.elastic_column_settlement(density, g, h0,
-                                                              factor * law.elastic_modulus())
-                                 if law.elastic_modulus() else float("nan")),
-                             vtk_files=process.json_list(snaps.files)))
+                                 pp.elastic_column_settlement(density, g, h0, equilibrium)
+                                 if equilibrium > 0 else float("nan")),
+                             vtk_files=process.json_list(snaps.files),
+                             **process.volumetric_attrs(bulk, vol_info)))
 
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
         sample(sim)

@@ -34,8 +34,8 @@ CUP_SCHEMA = {
 
 def check_cup(scene: Scene):
     """The cup scenes take a cubic or fcc lattice or a random packing, no periodic axis; they
-    build their own walls (the [run] wall keys) and refuse the scene-wide process sections and
-    the volumetric term (their prediction's factor M is the bonds' alone), naming them."""
+    build their own walls (the [run] wall keys) and refuse the scene-wide process sections,
+    naming them. [volumetric] is taken (:func:`cup_volumetric`)."""
     from ..scene_process import given_process_sections
 
     common.check_packing(scene)
@@ -45,8 +45,6 @@ def check_cup(scene: Scene):
         raise SceneError(f"[{given[0]}] {scene.sections[given[0]]!r}: the cup scenes build "
                          "their own walls; use the [run] keys wall_modulus, wall_friction, "
                          "break_strain (and local_damping in gravity_flow)")
-    common.refuse_volumetric(scene, "the cup scenes take no volumetric term yet (their exact "
-                                    "prediction's factor M is the bonds' alone)")
     if scene["packing"]["kind"] != "random" and min(scene["packing"]["cells"]) < 1:
         raise SceneError(f"packing.cells = {scene['packing']['cells']}: need ≥ 1 per axis")
 
@@ -126,15 +124,17 @@ def cup_force_terms(scene: Scene, plate: bool, extra=(), mass_scale: float = 1.0
                           terms + [t for t in extra if t is not None])
 
 
-def time_step(scene: Scene, system, law, walls, mass_scale: float) -> tuple[float, float]:
-    """(Δt, Δt_crit) s: the safety factor × the smaller of the bonds' limit (masses × S) and
+def time_step(scene: Scene, system, law, walls, mass_scale: float,
+              restoring=None) -> tuple[float, float]:
+    """(Δt, Δt_crit) s: the safety factor × the smaller of the bonds' limit (masses × S; with
+    ``restoring``, a volumetric term's linear force u -> f (N, 3), bonds and term together) and
     the walls' contact limit at 1 % overlap (which also grows as √S)."""
     from ..engine.contact_law import contact_omega
     from ..timestep import critical_time_step
 
     scaled = dataclasses.replace(system, mass=system.mass * mass_scale,
                                  inertia=system.inertia * mass_scale)
-    dt_bonds = critical_time_step(scaled, law, **common.bond_flags(scene))
+    dt_bonds = critical_time_step(scaled, law, **common.bond_flags(scene), extra=restoring)
     p = int(np.argmin(system.mass))
     r, m = float(system.radius[p]), float(system.mass[p]) * mass_scale
     dt_walls = min(2.0 / contact_omega(c, walls.model, r, m, walls.max_overlap * r)
@@ -143,23 +143,79 @@ def time_step(scene: Scene, system, law, walls, mass_scale: float) -> tuple[floa
     return scene["time"]["safety_factor"] * crit, crit
 
 
-def uniaxial_strain_factor(scene: Scene) -> tuple[float, np.ndarray]:
-    """(M/k, C (6, 6)): the uniaxial-strain factor of the scene's packing made fully periodic
-    (static homogenisation, tibpm.analysis.bond_network) and its Voigt stiffness. A lattice
-    is taken at least 3 cells a side (the periodic bond search needs it; a lattice's factor
-    does not depend on its size)."""
-    from ..analysis.bond_network import homogenise
-    from ..analysis.process_prediction import mode_factor
-
+def periodic_sample(scene: Scene):
+    """The scene's packing made fully periodic, bonded: the bulk the factors come from. A
+    lattice is taken at least 3 cells a side (the periodic bond search needs it; a lattice's
+    factors do not depend on its size)."""
     periodic = (True, True, True)
     pk = scene["packing"]
     if pk["kind"] != "random":
         pk = {**pk, "cells": [max(int(c), 3) for c in pk["cells"]]}
         scene = dataclasses.replace(scene, sections={**scene.sections, "packing": pk})
     x, r, box = common.make_packing(scene, periodic)
-    system = common.make_system(scene, x, r, box, None, periodic)
-    c = homogenise(system, **common.bond_flags(scene))
+    return common.make_system(scene, x, r, box, None, periodic)
+
+
+def uniaxial_strain_factor(scene: Scene) -> tuple[float, np.ndarray]:
+    """(M/k, C (6, 6)): the uniaxial-strain factor of the scene's packing made fully periodic
+    (static homogenisation, tibpm.analysis.bond_network) and its Voigt stiffness."""
+    from ..analysis.bond_network import homogenise
+    from ..analysis.process_prediction import mode_factor
+
+    c = homogenise(periodic_sample(scene), **common.bond_flags(scene))
     return mode_factor(c, "uniaxial_strain"), c
+
+
+def cup_volumetric(scene: Scene, reference_modulus: float):
+    """(term, info) of the scene's [volumetric] section, or (None, {}): ``bulk_modulus`` K (Pa)
+    as given, or ``poisson_ratio`` ν: K = r × ``reference_modulus`` (Pa; the law's |G*| at
+    the scene's time scale, which each scene names), r = K/k at which the periodic bulk of the
+    packing has that ν (:func:`tibpm.scenes.common.volumetric_term`)."""
+    if not scene.sections.get("volumetric"):
+        return None, {}
+    term, info = common.volumetric_term(scene, periodic_sample(scene), reference_modulus,
+                                        common.bond_flags(scene))
+    if "poisson_ratio_target" in info:
+        info["volumetric_reference_modulus"] = float(reference_modulus)
+    return term, info
+
+
+def term_restoring(term, system):
+    """u (N, 3) m -> f (N, 3) N: the volumetric ``term``'s linearised force on ``system`` at
+    rest (numpy; the same operators as the static oracle and the stable step)."""
+    if term.name == "nodal_volume":
+        from ..nodal_volume import linear_restoring, tetrahedra
+
+        return linear_restoring(system, tetrahedra(system), term.bulk_modulus)
+    from ..volumetric import linear_restoring, neighbourhood
+
+    return linear_restoring(system, neighbourhood(system, term.volumes, term.weights),
+                            term.bulk_modulus)
+
+
+def confined_term_modulus(system, restoring, area: float) -> float:
+    """K_c (Pa): the volumetric term's share of the plate stress per unit uniaxial strain
+    under the affine field u_z = −ε (z − z_min) (lateral displacements held by the walls):
+    K_c = uᵀHu/(ε² H_bond A), H the term's stiffness (−``restoring``), H_bond the centres'
+    height, A (m²) the cup's cross-section. For the nodal-volume term J − 1 = −ε at every node,
+    so K_c = K × V_tess/(H_bond A): K × the hull of the centres' cross-section over the cup's
+    (the outer half-particle shell has no tessellation). Exact where the deformation is affine
+    (a cubic lattice: each column a chain, the term's interior forces cancel); an affine
+    (upper) estimate on a random packing, whose non-affine relaxation lowers it."""
+    z = system.position[:, 2]
+    h_bond = float(z.max() - z.min())
+    u = np.zeros_like(system.position)
+    u[:, 2] = -(z - z.min())   # unit strain
+    energy2 = -float(np.sum(u * restoring(u)))
+    return energy2 / (h_bond * area)
+
+
+def volumetric_attrs(bulk: float, info: dict) -> dict:
+    """The record attributes of a volumetric term (none without one: the default records stay
+    as they were)."""
+    if not info:
+        return {}
+    return {**info, "volumetric_confined_modulus_Pa": float(bulk)}
 
 
 def snapshot_times(t_end: float, count: int, extra=()) -> np.ndarray:
