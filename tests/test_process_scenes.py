@@ -184,3 +184,30 @@ def test_fluid_column_with_elastic_bulk_term_creeps_to_a_bound(taichi, tmp_path)
     assert rate_last < 0.05 * rate_first
     bound = 0.9 * float(ds.attrs["elastic_settlement_m"])
     assert 0.97 * bound < u[-1] < bound
+
+
+def test_extrusion_plate_lifts_off_and_never_pulls(taichi, tmp_path):
+    """The tiny cup compressed 5 ms, then the plate retracts at the compression speed for
+    20 ms: material 1 springs back more slowly than the plate leaves (its slow arms hold the
+    strain), so the exact prediction of the imposed history turns to tension (−0.5 × its
+    peak); the plate, a wall that only pushes, reads ≥ 0 at every sample (round-off: exactly 0
+    once the contact opens), phase 2 ("lifted off") appears only after the predicted stress
+    has crossed zero and stays to the end, and before the crossing the measured stress
+    follows the prediction within 2 % (from t_c/4 to 80 % of the peak on the way down).
+    Planted: the phase flag set only below −1 N (a plate that must pull to count as lifted)
+    fails the phase-2 assertion."""
+    ds = run_scene("extrusion", SMALL_EXTRUSION + ["run.retract_speed=0.012", "run.vtk=false"],
+                   tmp_path)
+    t, force, pred = ds.time.values, ds.plate_force.values, ds.stress_predicted.values
+    phase = ds.phase.values
+    assert force.min() >= 0.0
+    assert pred.min() < -0.3 * pred.max()             # the imposed history would pull
+    assert 2 in phase and np.all(phase[np.argmax(phase == 2):] == 2)
+    first_lift = t[np.argmax(phase == 2)]
+    crossing = t[np.argmax((t > 0.005) & (pred <= 0))]
+    assert first_lift >= crossing - 1e-12
+    assert np.all(force[phase == 2] == 0.0)
+    i_peak = int(np.argmax(pred))
+    contact = (t >= 0.005 / 4) & ((np.arange(len(t)) <= i_peak) | (pred >= 0.8 * pred.max()))
+    err = np.abs(ds.stress.values[contact] / pred[contact] - 1)
+    assert err.max() < 0.02, err.max()

@@ -3,7 +3,10 @@
 The source's set-up (physics.md "Extrusion"): material of height h_mat in a container, a plate
 (a wall, not glued particles) moving down at v_plate for a compression phase of
 ``compress_time``, then stopping and holding for ``hold_time`` (a displacement table: the
-plate only pushes, so it lifts off freely if the material lets go). The container is the
+plate only pushes, so it lifts off freely if the material lets go; ``retract_speed`` > 0 moves
+it up during the hold, faster than a viscoelastic sample springs back: the plate force falls to
+zero, never below, phase 2 "lifted off", while the imposed history's prediction turns to
+tension, which no longer describes the sample). The container is the
 closed cup of :mod:`tibpm.scenes.process` (bottom and four side planes, frictionless by
 default).
 
@@ -59,6 +62,9 @@ RUN_SCHEMA = {
     "hold_time": Spec("float", "duration of the hold (relaxation) phase", "s", ge=0),
     "hold_mass_scaling": Spec("float", "mass scaling S of the hold phase (1: real density)",
                               ge=1),
+    "retract_speed": Spec("float", "plate speed upward during the hold (0: the plate holds "
+                                   "still; > 0 it retracts and the material, unable to follow, "
+                                   "lets go: phase 2)", "m/s", ge=0),
     "break_strain": Spec("float", "bond breakage at this normal strain (0: unbreakable)",
                          ge=0),
     "orifice": Spec("float", "width of the outlet, a slot along y through the middle of the "
@@ -104,6 +110,18 @@ def breakage_term(run):
     return BondBreakage(strain=run["break_strain"]) if run["break_strain"] > 0 else None
 
 
+def plate_motion(v: float, t_c: float, t_h: float, v_up: float):
+    """The plate's displacement table (m): down at ``v`` (m/s) for ``t_c`` (s), then held, or
+    with ``v_up`` > 0 (m/s) moving up at that speed for the hold ``t_h`` (s)."""
+    from ..engine import Motion
+
+    times, values = [0.0, t_c], [(0.0, 0.0, 0.0), (0.0, 0.0, -v * t_c)]
+    if v_up > 0 and t_h > 0:
+        times.append(t_c + t_h)
+        values.append((0.0, 0.0, -v * t_c + v_up * t_h))
+    return Motion(table_times=tuple(times), table_values=tuple(values))
+
+
 def lowest_eigenfrequency(law, factor, density, height, mass_scale, t_load,
                           bulk: float = 0.0) -> float:
     """ω₁ ≈ (π/2H)√((M|G*(1/t)| + K_c)/(ρS)) (rad/s): the fixed–free compression mode of the
@@ -118,14 +136,14 @@ def run(scene: Scene, out_dir, progress: bool = True):
     import xarray as xr
 
     from ..analysis import process_prediction as pp
-    from ..engine import Motion, Simulation
+    from ..engine import Simulation
     from ..record import KeptRecord, provenance, record_path, variable
 
     t_start = time.perf_counter()
     run_cfg = scene["run"]
     system, law, lo, hi = process.build_sample(scene)
     v, t_c, t_h = run_cfg["plate_speed"], run_cfg["compress_time"], run_cfg["hold_time"]
-    plate = Motion(table_times=(0.0, t_c), table_values=((0.0, 0.0, 0.0), (0.0, 0.0, -v * t_c)))
+    plate = plate_motion(v, t_c, t_h, run_cfg["retract_speed"])
     walls, index = process.cup_walls(lo, hi, process.wall_material(run_cfg), plate,
                                      run_cfg["orifice"])
     wall_term = process.walls_term(walls, run_cfg)
@@ -184,7 +202,8 @@ def run(scene: Scene, out_dir, progress: bool = True):
                                 factor=factor, density=density, dt=(dt_c, dt_h),
                                 crit=(crit_c, crit_h), steps=(n_c, n_h), scaling=(1.0, s_hold),
                                 omega1=omega1, n=system.n_particles, nb=system.n_bonds,
-                                orifice=run_cfg["orifice"], bulk=bulk, volumetric=vol_info),
+                                orifice=run_cfg["orifice"], bulk=bulk, volumetric=vol_info,
+                                v_up=run_cfg["retract_speed"], t_h=n_h * dt_h),
                            xr, variable, provenance, pp)
 
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
@@ -210,6 +229,9 @@ def make_record(scene, law, rows, snaps, status, wall, g, xr, variable, provenan
     stress = np.asarray(rows["plate_force"], float) / g["area"]
     rate = g["v"] / g["h_bond"]
     knots_t, knots_e = pp.compress_hold_knots(rate, g["t_c"])
+    if g["v_up"] > 0 and g["t_h"] > 0:   # the retraction: the imposed strain falls again
+        knots_t = np.append(knots_t, g["t_c"] + g["t_h"])
+        knots_e = np.append(knots_e, knots_e[-1] - g["v_up"] * g["t_h"] / g["h_bond"])
     predicted = pp.stress_history(law, knots_t, knots_e, t, g["factor"], g["bulk"])
     sample_strain = np.asarray(rows["sample_strain"], float)
     keep = np.concatenate([[True], np.diff(t) > 0]) if len(t) else np.zeros(0, bool)
