@@ -211,3 +211,23 @@ def test_extrusion_plate_lifts_off_and_never_pulls(taichi, tmp_path):
     contact = (t >= 0.005 / 4) & ((np.arange(len(t)) <= i_peak) | (pred >= 0.8 * pred.max()))
     err = np.abs(ds.stress.values[contact] / pred[contact] - 1)
     assert err.max() < 0.02, err.max()
+
+
+def test_gravity_flow_friction_gives_wall_shear(taichi, tmp_path):
+    """The source's μ′_sim = τ_walls/ε̇ (scenes/gravity_flow_friction.toml, a small random
+    column): with wall friction 0.3 the random packing (ν > 0) presses on the side walls and
+    they take shear, τ_walls > 0 and μ′_sim > 0 is recorded beside μ′(2π ε̇) and η₀; with
+    frictionless walls τ_walls is exactly 0 at every sample. Planted: the walls built without
+    their tangential part whatever the friction, the friction run fails (τ = 0)."""
+    small = ["packing.box=[3e-3,3e-3,8e-3]", "run.duration=0.05", "run.samples=10",
+             "run.vtk=false"]
+    ds = run_scene("gravity_flow_friction", small, tmp_path / "friction")
+    assert ds.attrs["particles"] > 20
+    assert float(ds.wall_shear_stress_mean) > 0
+    assert float(ds.viscosity_walls) > 0
+    assert float(ds.heuristic_viscosity) > 0
+    assert float(ds.zero_shear_viscosity) == pytest.approx(110.0, rel=1e-12)
+    free = run_scene("gravity_flow_friction", small + ["run.wall_friction=0.0"],
+                     tmp_path / "free")
+    assert np.all(free.wall_shear_stress.values == 0.0)
+    assert float(free.viscosity_walls) == 0.0
