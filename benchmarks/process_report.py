@@ -55,9 +55,20 @@ def extrusion_resolution(n_z):
 #: the extrusion's deviations by cause: (label, overrides), 0.5 s hold
 RANDOM = ["packing.kind=random", "packing.box=[6e-3,6e-3,7.5e-3]", "packing.solid_fraction=0.55",
           "bonds.lambda=1.2"]
+#: the nodal-volume term for ν = 0.45 (K = r |G*(2π v/h_mat)|); these rows stop at the end of
+#: compression (the table reads t_c/5 and t_c only; the term makes a step 5× dearer)
+NU45 = ["volumetric.kind=nodal", "volumetric.poisson_ratio=0.45", "run.hold_time=0.0"]
 GEOMETRY_RUNS = (("cubic lattice, frictionless walls (the default)", []),
                  ("random packing (φ = 0.55, λ = 1.2), frictionless walls", RANDOM),
-                 ("random packing, wall friction 0.3", RANDOM + ["run.wall_friction=0.3"]))
+                 ("random packing, wall friction 0.3", RANDOM + ["run.wall_friction=0.3"]),
+                 ("cubic lattice, nodal term ν = 0.45, frictionless walls", NU45),
+                 ("random packing, nodal term ν = 0.45, frictionless walls", RANDOM + NU45),
+                 ("random packing, nodal term ν = 0.45, wall friction 0.3",
+                  RANDOM + NU45 + ["run.wall_friction=0.3"]))
+#: the source's μ′_sim = τ_walls/ε̇: scenes/gravity_flow_friction.toml (random, friction 0.3)
+FRICTION_RUNS = (("random packing, wall friction 0.3", []),
+                 ("random packing, wall friction 0.3, nodal term ν = 0.45",
+                  ["volumetric.kind=nodal", "volumetric.poisson_ratio=0.45"]))
 
 
 def column_resolution(n_z):
@@ -134,7 +145,7 @@ def main():
         ex_rows.append((n, ds, wall))
     geo_rows = []
     for k, (label, overrides) in enumerate(GEOMETRY_RUNS):
-        ds, wall = run_scene("extrusion", overrides + ["run.hold_time=0.5", "run.vtk=false"],
+        ds, wall = run_scene("extrusion", ["run.hold_time=0.5", "run.vtk=false"] + overrides,
                              out / f"extrusion_geometry_{k}", po)
         geo_rows.append((label, ds, wall))
     for n in COLUMN_LAYERS:
@@ -143,7 +154,13 @@ def main():
             continue
         ds, wall = run_scene("gravity_flow", column_resolution(n), out / f"gravity_{n}", po)
         col_rows.append((n, ds, wall))
-    total = ex_wall + col_wall + sum(w for _, _, w in ex_rows + col_rows + geo_rows)
+    fric_rows = []
+    for k, (label, overrides) in enumerate(FRICTION_RUNS):
+        ds, wall = run_scene(str(ROOT / "scenes" / "gravity_flow_friction.toml"),
+                             overrides + ["run.vtk=false"], out / f"gravity_friction_{k}", po)
+        fric_rows.append((label, ds, wall))
+    total = ex_wall + col_wall + sum(w for _, _, w in ex_rows + col_rows + geo_rows
+                                     + fric_rows)
     loads = out / "loads.json"
     if not po or not loads.exists():
         loads.write_text(json.dumps({"default": load_default,
@@ -153,29 +170,62 @@ def main():
     lines = page(ex, ex_wall, col, col_wall, ex_rows, col_rows, load_default, load, total)
     lines[lines.index("## Gravity-driven flow (Maxwell fluid, η₀ = 110 Pa·s, H₀ = 20 mm, "
                       "frictionless walls)"):0] = geometry_table(geo_rows)
+    lines += friction_table(fric_rows)
     (ROOT / "results" / "process.md").write_text("\n".join(lines) + "\n", "utf-8")
     print("\n".join(lines))
 
 
+def deviations(ds, at=(0.01, 0.05)):
+    """σ/σ_exact − 1 of the plate stress at the instants ``at`` (s)."""
+    t = ds.time.values
+    return [float(ds.stress[i]) / float(ds.stress_predicted[i]) - 1
+            for i in (int(np.argmin(abs(t - tt))) for tt in at)]
+
+
+def term_share(ds, at=0.05) -> float:
+    """The volumetric term's share K_c ε/σ_exact of the predicted plate stress at ``at`` (s)."""
+    i = int(np.argmin(abs(ds.time.values - at)))
+    return (float(ds.attrs.get("volumetric_confined_modulus_Pa", 0.0)) * float(ds.strain[i])
+            / float(ds.stress_predicted[i]))
+
+
+def periodic_oracle(overrides, bulk_ratio: float) -> dict:
+    """The periodic bulk of the scene's packing with the nodal term at ``bulk_ratio``: its
+    confined factor, the term's share of it per unit r, and Poisson's ratio, with and without."""
+    from tibpm.analysis.bond_network import bulk_factors, homogenise
+    from tibpm.analysis.process_prediction import mode_factor
+    from tibpm.scene import load_scene
+    from tibpm.scenes import process
+
+    system = process.periodic_sample(load_scene("extrusion", overrides))
+    m0 = mode_factor(homogenise(system), "uniaxial_strain")
+    mr = mode_factor(homogenise(system, bulk_ratio=bulk_ratio, volumetric_weights="nodal"),
+                     "uniaxial_strain")
+    nu0 = bulk_factors(system).poisson_ratio
+    nur = bulk_factors(system, bulk_ratio=bulk_ratio, volumetric_weights="nodal").poisson_ratio
+    return {"M0": m0, "Mr": mr, "share": (mr - m0) / bulk_ratio, "nu0": nu0, "nur": nur}
+
+
 def geometry_table(rows) -> list[str]:
-    """The extrusion's deviation from the exact prediction by cause: packing, friction, strain."""
-    out = ["Deviations by cause (0.5 s hold; σ/σ_exact − 1 of the plate stress at 1.8 % and at "
-           "8.9 % strain, i.e. at t_c/5 and t_c; M: the packing's uniaxial-strain factor from "
-           "the periodic bulk; side/plate: the side walls' |F_x| + |F_y| over the plate force "
-           "at t_c):", "",
+    """The extrusion's deviation from the exact prediction by cause: packing, friction, strain,
+    compressibility (the volumetric term)."""
+    out = ["Deviations by cause (0.5 s hold, or none with the term; σ/σ_exact − 1 of the plate "
+           "stress at 1.8 % and at 8.9 % strain, i.e. at t_c/5 and t_c; M: the packing's "
+           "uniaxial-strain factor from the periodic bulk, + K_c/|G*| with the term, K_c its "
+           "confined share and |G*| = |G*_law(2π v/h_mat)| the modulus its ν = 0.45 is taken "
+           "against; side/plate: the side walls' |F_x| + |F_y| over the plate force at t_c):",
+           "",
            "| set-up | particles | M | deviation at 1.8 % | at 8.9 % | side/plate | "
            "wall time [s] |", "|---|---|---|---|---|---|---|"]
     for label, ds, wall in rows:
-        t = ds.time.values
-        dev = []
-        for tt in (0.01, 0.05):
-            i = int(np.argmin(abs(t - tt)))
-            dev.append(float(ds.stress[i]) / float(ds.stress_predicted[i]) - 1)
-        i = int(np.argmin(abs(t - 0.05)))
+        dev = deviations(ds)
+        i = int(np.argmin(abs(ds.time.values - 0.05)))
         side = float(ds.side_wall_force[i]) / float(ds.plate_force[i])
-        out.append(f"| {label} | {ds.attrs['particles']} | "
-                   f"{ds.attrs['uniaxial_strain_factor']:.4f} | {dev[0]:+.2%} | {dev[1]:+.2%} | "
-                   f"{side:.3f} | {wall:.1f} |")
+        m = f"{ds.attrs['uniaxial_strain_factor']:.4f}"
+        if "volumetric_confined_modulus_Pa" in ds.attrs:
+            m += (f" + {float(ds.attrs['volumetric_confined_modulus_Pa']) / float(ds.attrs['volumetric_reference_modulus']):.3f}")
+        out.append(f"| {label} | {ds.attrs['particles']} | {m} | {dev[0]:+.2%} | "
+                   f"{dev[1]:+.2%} | {side:.3f} | {wall:.1f} |")
     out += ["", "Geometry: the random packing in the cup is stiffer than the periodic bulk "
             "that M comes from, by 5 % at small strain: the same sign as the random slab's β "
             "excess over the bulk factor in `results/bulk_factors.md` (the layers next to the "
@@ -187,11 +237,116 @@ def geometry_table(rows) -> list[str]:
             "ratio is not 0: side/plate ≈ 0.3), so with friction 0.3 the side walls resist "
             "the compaction by shear and the plate needs 7 % more force, which the "
             "uniaxial-strain prediction leaves out; on the cubic lattice (ν = 0) friction "
-            "would change nothing. Compressibility: a pair-bond network has ν ≤ 1/4, so its "
-            "confined modulus M stays within a factor 1.2 of its Young's modulus, where a "
-            "nearly incompressible material has M ≫ G; the volumetric terms "
-            "(results/volumetric.md) are not taken by the cup scenes yet, so no run with them "
-            "is shown.", ""]
+            "would change nothing.", ""]
+    return out + compressibility_text(rows)
+
+
+def compressibility_text(rows) -> list[str]:
+    """The paragraph on compressibility, with and without the volumetric term, from the
+    deviation rows (their order: GEOMETRY_RUNS)."""
+    by = {label: ds for label, ds, _ in rows}
+    cub, rnd, rnd_f, cub_k, rnd_k, rnd_kf = (by[label] for label, _ in GEOMETRY_RUNS)
+    r_cub, r_rnd = float(cub_k.attrs["bulk_ratio"]), float(rnd_k.attrs["bulk_ratio"])
+    o_cub, o_rnd = periodic_oracle([], r_cub), periodic_oracle(RANDOM, r_rnd)
+    nu = 0.45
+    m_over_e = (1 - nu) / ((1 + nu) * (1 - 2 * nu))
+    i = int(np.argmin(abs(cub_k.time.values - 0.01)))
+    dev_cub_sample = float(cub_k.stress[i]) / float(cub_k.stress_predicted_sample[i]) - 1
+    strain_ratio = float(cub_k.sample_strain[i]) / float(cub_k.strain[i])
+    w_b = 1 - term_share(rnd_k)
+    dev_b, dev_tot = deviations(rnd)[1], deviations(rnd_k)[1]
+    dev_term = (dev_tot - w_b * dev_b) / (1 - w_b)
+    hull = (float(rnd_k.attrs["volumetric_confined_modulus_Pa"])
+            / float(rnd_k.attrs["volumetric_bulk_modulus"]))
+    hull_cub = (float(cub_k.attrs["volumetric_confined_modulus_Pa"])
+                / float(cub_k.attrs["volumetric_bulk_modulus"]))
+    return [
+        "Compressibility: a pair-bond network has ν ≤ 1/4 (periodic bulk: the cubic lattice "
+        f"ν = {o_cub['nu0']:.3f}, the random packing ν = {o_rnd['nu0']:.3f}), so its confined "
+        "modulus M stays within a factor 1.2 of its Young's modulus, where a nearly "
+        f"incompressible material has M ≫ E (isotropic, ν = 0.45: M = {m_over_e:.2f} E). The "
+        "last three rows add the nodal-volume term (`[volumetric] kind = \"nodal\"`, "
+        "`poisson_ratio = 0.45`): nodal, not the bonds kind, because the bonds' dilatation "
+        "relaxes away by non-affine motion on a random packing and stalls near ν = 0.45 "
+        "(`results/volumetric.md`), while the tessellation's volume cannot be relaxed away; the "
+        f"periodic bulk with it has ν = {o_cub['nur']:.3f} (cubic, K = {r_cub:.3f} |G*|) and "
+        f"{o_rnd['nur']:.3f} (random, K = {r_rnd:.3f} |G*|). The prediction adds the term's "
+        "confined share K_c ε (the term is elastic): K_c = K × V_tess/(H_bond A) under the "
+        "affine uniaxial strain, the hull of the centres over the cup, "
+        f"{hull_cub:.4f} K on the 8 × 8 lattice and {hull:.4f} K on the random packing (its "
+        "outer half-particle shell has no tessellation). In the periodic bulk the term adds "
+        f"{o_rnd['share']:.4f} r to the random packing's confined factor (affine: r), so "
+        "non-affine relaxation does not lower it there. On the cubic lattice, where that "
+        "prediction is exact, the plate stress is "
+        f"{deviations(cub_k)[0]:+.2%} / {deviations(cub_k)[1]:+.2%} off: the walls' Hertz "
+        "compliance (E = 1e8 Pa). Axially the plate and bottom contacts take part of the "
+        f"travel (the measured layer strain is {strain_ratio:.4f} × the nominal at 1.8 %; "
+        f"against that strain the deviation is {dev_cub_sample:+.2%}), and laterally the "
+        "term pushes the sample onto the side walls (side/plate ≈ 3, against 0 without it), "
+        "whose overlap lets it widen and so relieves the term; with stiffer walls the deviation "
+        "falls as E^(−2/3) (the test cup with K = 1e5 Pa: −3.7 % at 1e9 Pa, −0.8 % at 1e10 Pa; "
+        "`tests/test_process_scenes.py::test_extrusion_with_volumetric_term_follows_the_exact_"
+        "prediction` runs at 1e10 Pa). On the random packing the term carries "
+        f"{1 - w_b:.0%} of the predicted stress at t_c; if the bonds' share kept its "
+        f"{dev_b:+.1%} (the row without the term), the term's share would be {dev_term:+.1%} "
+        "off, of the same sign and size as the cubic row's wall compliance (not separated "
+        "further). With friction 0.3 and the term the plate needs "
+        f"{(1 + deviations(rnd_kf)[1]) / (1 + dev_tot) - 1:+.0%} more force than without "
+        "friction (without the term: "
+        f"{(1 + deviations(rnd_f)[1]) / (1 + dev_b) - 1:+.0%}): the term's lateral push "
+        "(side/plate ≈ 3) gives the side walls ten times the normal force to shear with, the "
+        "Janssen effect of a nearly incompressible material in a rough cup, which the "
+        "uniaxial-strain prediction leaves out.", ""]
+
+
+def friction_table(rows) -> list[str]:
+    """The source's μ′_sim = τ_walls/ε̇ beside μ′(2π ε̇), η₀ and the estimate μ_f K₀ η_ax M."""
+    from tibpm.analysis.bond_network import homogenise
+    from tibpm.scene import load_scene
+    from tibpm.scenes import process
+
+    out = ["", "Wall shear (the source's μ′_sim = τ_walls/ε̇; `scenes/gravity_flow_friction.toml`: "
+           "the same fluid as a random packing, φ = 0.55, λ = 1.2, H₀ = 20 mm, 4 mm wide, "
+           "walls with friction 0.3; window [0.25, 0.5] s; K₀ = C13/C33 the periodic bulk's "
+           "lateral-stress ratio in uniaxial strain; u/u_exact: the settlement at the end over "
+           "the frictionless prediction):", "",
+           "| set-up | particles | ε̇ [1/s] | τ_walls [Pa] | μ′_sim [Pa·s] | μ′(2πε̇) [Pa·s] | "
+           "η₀ [Pa·s] | μ_f K₀ η_ax M [Pa·s] | u/u_exact | wall time [s] |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    scene = load_scene(str(ROOT / "scenes" / "gravity_flow_friction.toml"))
+    system = process.periodic_sample(scene)
+    for label, ds, wall in rows:
+        c = homogenise(system, bulk_ratio=float(ds.attrs.get("bulk_ratio", 0.0)),
+                       volumetric_weights="nodal")
+        k0 = float(np.mean([c[0, 2], c[1, 2]]) / c[2, 2])
+        est = (scene["run"]["wall_friction"] * k0 * float(ds.viscosity_axial)
+               * float(ds.attrs["uniaxial_strain_factor"]))
+        ratio = float(ds.settlement[-1]) / float(ds.settlement_predicted[-1])
+        out.append(f"| {label} | {ds.attrs['particles']} | {f(ds.flow_rate)} | "
+                   f"{f(ds.wall_shear_stress_mean)} | {f(ds.viscosity_walls)} | "
+                   f"{f(ds.heuristic_viscosity)} | {f(ds.zero_shear_viscosity)} | {f(est)} | "
+                   f"{ratio:.3f} | {wall:.1f} |")
+    no_term, term = rows[0][1], rows[1][1]
+    out += ["", "There is no exact prediction with wall shear: the walls carry part of the "
+            "weight, so the column's stress falls off from the uniform uniaxial state with "
+            "height and depth (Janssen), and each depth creeps at its own rate. What μ′_sim "
+            "measures: τ_walls = μ_f × the lateral stress, K₀ × the mean axial stress ρgH₀/2 in "
+            "uniaxial strain, and ε̇ = ρgH₀/(2 η_ax M) in steady creep, so τ_walls/ε̇ ≈ μ_f K₀ "
+            "η_ax M: the wall friction times the packing's lateral-stress ratio times the axial "
+            "viscosity, not a shear viscosity. Without the term K₀ is small (a pair-bond "
+            f"network, ν ≈ 0.06) and μ′_sim = {f(no_term.viscosity_walls)} Pa·s, far below "
+            f"μ′(2πε̇) = {f(no_term.heuristic_viscosity)} and η₀ = 110 Pa·s; the estimate "
+            "(column 8) gives its size. The source's 142.2 against 107.9 Pa·s agrees with "
+            "μ′ only because its friction, lateral stress and geometry happen to give that "
+            "product; here the same ratio spans two orders of magnitude with the packing's ν. "
+            "With the term (ν = 0.45, K₀ near ν/(1 − ν) = 0.82) the closed cup cannot flow at "
+            "all: the only motion left is compaction, which the term resists elastically, so "
+            f"the column creeps to rest (ε̇ = {f(term.flow_rate)} 1/s in the window) and "
+            f"τ_walls/ε̇ = {f(term.viscosity_walls)} Pa·s is a ratio of a static wall stress "
+            "to a vanishing rate, not a viscosity; friction then holds "
+            f"{1 - float(term.settlement[-1]) / float(term.settlement_predicted[-1]):.0%} of "
+            "the frictionless settlement back. A flow the source's way (material leaving "
+            "the container, at constant volume) needs an outlet, which this column has not."]
     return out
 
 
@@ -317,10 +472,13 @@ def page(ex, ex_wall, col, col_wall, ex_rows, col_rows, load_default, load, tota
         "presses nothing on the side walls, and frictionless walls take no shear anyway. The "
         "source's μ′_sim = τ_walls/ε̇ needs friction and a lateral pressure: a random packing "
         "(ν ≈ 0.06–0.19, `results/bulk_factors.md`) with `run.wall_friction` > 0 gives it, "
-        "with no exact prediction (the wall shear makes the column's state non-uniform). "
-        "Compressibility: a pair-bond network compacts under its own weight (the column "
-        "shortens with no lateral flow), which an incompressible fluid cannot; the volumetric "
-        "term (issue of the volumetric model) is not in this run.",
+        "with no exact prediction (the wall shear makes the column's state non-uniform; the "
+        "wall-shear table below). Compressibility: a pair-bond network compacts under its own "
+        "weight (the column shortens with no lateral flow), which an incompressible fluid "
+        "cannot; with an elastic volumetric term K the column creeps to a bound instead of "
+        "flowing (exact: ρgH₀²/2 × J(t) of M G_law(t) + K_c, within 0.3 % on the test column, "
+        "`tests/test_process_scenes.py::test_fluid_column_with_elastic_bulk_term_creeps_to_a_"
+        "bound`), and in the rough cup below.",
         "",
         "Resolution (H₀ = 20 mm, 4 mm wide):",
         "",

@@ -201,7 +201,11 @@ def confined_term_modulus(system, restoring, area: float) -> float:
     so K_c = K × V_tess/(H_bond A): K × the hull of the centres' cross-section over the cup's
     (the outer half-particle shell has no tessellation). Exact where the deformation is affine
     (a cubic lattice: each column a chain, the term's interior forces cancel); an affine
-    (upper) estimate on a random packing, whose non-affine relaxation lowers it."""
+    estimate on a random packing (non-affine relaxation lowers it; in the periodic bulk by
+    nothing measurable, results/process.md). The bonds kind's surface particles, whose bonds
+    are missing on the outer side, overstate their dilatation: K_c = 2.2 K on a 2 × 2 column
+    (every particle on the surface), and the deformation is then not affine (1.8 % off the
+    prediction at 1e10 Pa walls, measured), one reason the nodal kind is the default."""
     z = system.position[:, 2]
     h_bond = float(z.max() - z.min())
     u = np.zeros_like(system.position)
