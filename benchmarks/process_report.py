@@ -5,6 +5,9 @@ predictions and the source's heuristics.
     python benchmarks/process_report.py [--out DIR]   (repository root, venv active)
 
 Runs in one process on Taichi's CPU arch, f64; prints the load average with the timings.
+Run time: 567 s of scene runs on 2026-12-21, the shared 2-core CPU at load 2–3.4 (9 m 46 s in all;
+the three volumetric-term extrusion rows about 170 s of it, the nodal term making a step about
+5× dearer; 266 s before they and the wall-shear runs were added, at load 1.1–1.8).
 """
 
 from __future__ import annotations
@@ -256,6 +259,8 @@ def compressibility_text(rows) -> list[str]:
     w_b = 1 - term_share(rnd_k)
     dev_b, dev_tot = deviations(rnd)[1], deviations(rnd_k)[1]
     dev_term = (dev_tot - w_b * dev_b) / (1 - w_b)
+    w_c = 1 - term_share(cub_k)
+    dev_term_cub = (deviations(cub_k)[1] - w_c * deviations(cub)[1]) / (1 - w_c)
     hull = (float(rnd_k.attrs["volumetric_confined_modulus_Pa"])
             / float(rnd_k.attrs["volumetric_bulk_modulus"]))
     hull_cub = (float(cub_k.attrs["volumetric_confined_modulus_Pa"])
@@ -289,11 +294,13 @@ def compressibility_text(rows) -> list[str]:
         "prediction` runs at 1e10 Pa). On the random packing the term carries "
         f"{1 - w_b:.0%} of the predicted stress at t_c; if the bonds' share kept its "
         f"{dev_b:+.1%} (the row without the term), the term's share would be {dev_term:+.1%} "
-        "off, of the same sign and size as the cubic row's wall compliance (not separated "
-        "further). With friction 0.3 and the term the plate needs "
-        f"{(1 + deviations(rnd_kf)[1]) / (1 + dev_tot) - 1:+.0%} more force than without "
+        "off, the same sign as on the cubic lattice, where the same split gives "
+        f"{dev_term_cub:+.1%} (the wall compliance alone), and about twice its size; what "
+        "the rest is (the random surface against the walls, the affine estimate of K_c in "
+        "the cup) was not separated. With friction 0.3 and the term the plate needs "
+        f"{(1 + deviations(rnd_kf)[1]) / (1 + dev_tot) - 1:.0%} more force than without "
         "friction (without the term: "
-        f"{(1 + deviations(rnd_f)[1]) / (1 + dev_b) - 1:+.0%}): the term's lateral push "
+        f"{(1 + deviations(rnd_f)[1]) / (1 + dev_b) - 1:.0%}): the term's lateral push "
         "(side/plate ≈ 3) gives the side walls ten times the normal force to shear with, the "
         "Janssen effect of a nearly incompressible material in a rough cup, which the "
         "uniaxial-strain prediction leaves out.", ""]
@@ -311,8 +318,8 @@ def friction_table(rows) -> list[str]:
            "lateral-stress ratio in uniaxial strain; u/u_exact: the settlement at the end over "
            "the frictionless prediction):", "",
            "| set-up | particles | ε̇ [1/s] | τ_walls [Pa] | μ′_sim [Pa·s] | μ′(2πε̇) [Pa·s] | "
-           "η₀ [Pa·s] | μ_f K₀ η_ax M [Pa·s] | u/u_exact | wall time [s] |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+           "η₀ [Pa·s] | K₀ | μ_f K₀ η_ax M [Pa·s] | u/u_exact | wall time [s] |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
     scene = load_scene(str(ROOT / "scenes" / "gravity_flow_friction.toml"))
     system = process.periodic_sample(scene)
     for label, ds, wall in rows:
@@ -322,10 +329,14 @@ def friction_table(rows) -> list[str]:
         est = (scene["run"]["wall_friction"] * k0 * float(ds.viscosity_axial)
                * float(ds.attrs["uniaxial_strain_factor"]))
         ratio = float(ds.settlement[-1]) / float(ds.settlement_predicted[-1])
+        # the estimate presumes steady creep, which a column with an elastic term has not
+        est_text = "— (no steady creep)" if "bulk_ratio" in ds.attrs else f(est)
         out.append(f"| {label} | {ds.attrs['particles']} | {f(ds.flow_rate)} | "
                    f"{f(ds.wall_shear_stress_mean)} | {f(ds.viscosity_walls)} | "
-                   f"{f(ds.heuristic_viscosity)} | {f(ds.zero_shear_viscosity)} | {f(est)} | "
-                   f"{ratio:.3f} | {wall:.1f} |")
+                   f"{f(ds.heuristic_viscosity)} | {f(ds.zero_shear_viscosity)} | {k0:.3f} | "
+                   f"{est_text} | {ratio:.3f} | {wall:.1f} |")
+        if "bulk_ratio" not in ds.attrs:
+            k0_bonds, est_bonds = k0, est
     no_term, term = rows[0][1], rows[1][1]
     out += ["", "There is no exact prediction with wall shear: the walls carry part of the "
             "weight, so the column's stress falls off from the uniform uniaxial state with "
@@ -334,11 +345,16 @@ def friction_table(rows) -> list[str]:
             "uniaxial strain, and ε̇ = ρgH₀/(2 η_ax M) in steady creep, so τ_walls/ε̇ ≈ μ_f K₀ "
             "η_ax M: the wall friction times the packing's lateral-stress ratio times the axial "
             "viscosity, not a shear viscosity. Without the term K₀ is small (a pair-bond "
-            f"network, ν ≈ 0.06) and μ′_sim = {f(no_term.viscosity_walls)} Pa·s, far below "
-            f"μ′(2πε̇) = {f(no_term.heuristic_viscosity)} and η₀ = 110 Pa·s; the estimate "
-            "(column 8) gives its size. The source's 142.2 against 107.9 Pa·s agrees with "
-            "μ′ only because its friction, lateral stress and geometry happen to give that "
-            "product; here the same ratio spans two orders of magnitude with the packing's ν. "
+            f"network: K₀ = {k0_bonds:.3f}) and μ′_sim = {f(no_term.viscosity_walls)} Pa·s, "
+            f"far below μ′(2πε̇) = {f(no_term.heuristic_viscosity)} and η₀ = 110 Pa·s; the "
+            f"estimate gives its size ({f(est_bonds)} Pa·s, "
+            f"{float(no_term.viscosity_walls) / est_bonds - 1:+.0%} off; the estimate takes "
+            "the uniform uniaxial state that the wall shear disturbs, not separated further). "
+            "By this estimate the source's 142.2 Pa·s (against μ′ = 107.9) would need "
+            "μ_f K₀ M ≈ 142.2/η_ax ≈ 1.3 (η_ax ≈ η₀): a friction, lateral-stress ratio and "
+            "confined factor the seed does not state; in this model μ′_sim is set by them, not "
+            "by the material's shear viscosity, and why it came out near μ′ there cannot be "
+            "checked here. "
             "With the term (ν = 0.45, K₀ near ν/(1 − ν) = 0.82) the closed cup cannot flow at "
             "all: the only motion left is compaction, which the term resists elastically, so "
             f"the column creeps to rest (ε̇ = {f(term.flow_rate)} 1/s in the window) and "
