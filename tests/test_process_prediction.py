@@ -126,3 +126,34 @@ def test_column_with_parallel_bulk_is_a_zener_solid():
     assert np.allclose(got, rho * g * h * h / 2 * j, rtol=1e-10)
     assert pp.confined_arms(law, factor, kc) == {"k_e": kc, "k": [factor * k],
                                                  "mu": [factor * mu]}
+
+
+@pytest.mark.parametrize("kind", ["nodal", "lps"])
+def test_volumetric_term_adds_k_to_the_confined_modulus(kind):
+    """The static oracle on the periodic cubic lattice (bonds' M = 1 per unit k): a volumetric
+    term of K = r k adds r to the confined factor C33, exactly (affine: J − 1 = tr ε = −ε at
+    every node, or θ = 3 × 2ε/6 = ε from the six axial bonds of LPS); in a 4 × 4 × 5 cup of
+    the same lattice the nodal term's share K_c = K × (3 × 3)/(4 × 4): the hull of the centres
+    over the cup's cross-section (by hand), 1e-12."""
+    from tibpm.analysis.bond_network import homogenise
+    from tibpm.packing import cubic_lattice
+    from tibpm.scenes import process
+    from tibpm.system import build_system
+
+    r = 7.3
+    x, rad, box = cubic_lattice([3, 3, 3], 0.5e-3)
+    periodic = build_system(x, rad, 1000.0, 1.05, box, (True, True, True))
+    c0 = pp.mode_factor(homogenise(periodic), "uniaxial_strain")
+    cr = pp.mode_factor(homogenise(periodic, bulk_ratio=r, volumetric_weights=kind),
+                        "uniaxial_strain")
+    assert c0 == pytest.approx(1.0, rel=1e-9)
+    assert cr - c0 == pytest.approx(r, rel=1e-9)
+    if kind == "nodal":
+        from tibpm.engine.terms.nodal_volume import NodalVolume
+
+        x, rad, box = cubic_lattice([4, 4, 5], 0.5e-3)
+        cup = build_system(x, rad, 1000.0, 1.05, box, (False, False, False))
+        k = 2.0e4
+        share = process.confined_term_modulus(cup, process.term_restoring(NodalVolume(k), cup),
+                                              (4e-3) ** 2)
+        assert share == pytest.approx(k * 9 / 16, rel=1e-12)
