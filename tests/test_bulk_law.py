@@ -89,6 +89,11 @@ def test_refused_bulk_laws_and_sections():
         with pytest.raises(SceneError, match=match):
             common.volumetric_term(scene, pc.build_cell_system(scene), pc.K_REF,
                                    common.bond_flags(scene))
+    from tibpm.scenes import process
+
+    cup = load_scene("extrusion", [("volumetric.kind", "nodal")] + base[1:])
+    with pytest.raises(SceneError, match="cup scenes take an elastic K"):
+        process.cup_volumetric(cup, 1.0)
     with pytest.raises(SceneError, match="volumetric_law.name = 'nope'"):
         load_scene("periodic_cell", [("volumetric_law.name", "nope")])
     with pytest.raises(SceneError, match="volumetric_law"):

@@ -138,3 +138,96 @@ def test_extrusion_outlet_lets_material_out(taichi, tmp_path):
                    tmp_path)
     assert int(ds.extruded_particles[-1]) == 6
     assert "slot" in ds.attrs["outlet"]
+
+
+def test_extrusion_with_volumetric_term_follows_the_exact_prediction(taichi, tmp_path):
+    """The same tiny cup with a nodal-volume term for ν = 0.45 (K = r |G*(2π v/h_mat)|, r from
+    the periodic lattice's static homogenisation): every point is in affine uniaxial strain, so
+    the term adds K_c = K × (hull of the centres' cross-section)/(cup's) = K/4 here (1 mm of
+    centres in a 2 mm cup) to M G_law(t); the plate stress follows M Boltzmann(G_law) + K_c ε
+    within 2 % from t_c/4 on (measured 0.5 %: the side walls' Hertz compliance lets the
+    sample widen a little under the term's lateral push; 3.7 % at the default-like 1e9 Pa walls
+    with K = 1e5 Pa, hence 1e10 Pa here). Planted: K_c left out of the prediction, the test
+    fails (measured 2.05 × the prediction)."""
+    ds = run_scene("extrusion", SMALL_EXTRUSION + ["run.wall_modulus=1e10", "run.vtk=false",
+                                                   "volumetric.poisson_ratio=0.45"], tmp_path)
+    k = float(ds.attrs["volumetric_bulk_modulus"])
+    assert ds.attrs["volumetric_kind"] == "nodal"
+    assert float(ds.attrs["volumetric_confined_modulus_Pa"]) == pytest.approx(k / 4, rel=1e-9)
+    late = ds.time.values >= 0.005 / 4
+    err = np.abs(ds.stress.values[late] / ds.stress_predicted.values[late] - 1)
+    assert err.max() < 0.02, err.max()
+    # the term carries most of the plate stress at the end of the hold (not a small addition)
+    strain = ds.strain.values[-1]
+    assert k / 4 * strain > 0.5 * ds.stress_predicted.values[-1]
+
+
+def test_fluid_column_with_elastic_bulk_term_creeps_to_a_bound(taichi, tmp_path):
+    """The default Maxwell fluid (k_e = 0) with a nodal-volume term K = 4000 Pa on a 2×2×10
+    column (K_c = K/4 = 1000 Pa), 1e10 Pa walls: the exact creep of M G_law(t) + K_c (a fluid
+    arm in parallel with a spring: bounded, settling to ρ g H₀²/(2 K_c) with retardation
+    times from the arms' spectrum), × (N − 1)/N for the layered column, holds within 2 % after
+    0.02 s (measured 0.3 %; 2.8 % with the default 1e8 Pa walls, the sample widening under the
+    term's lateral push); the column stops flowing: its last-tenth settlement rate is under
+    5 % of the first tenth's, and it ends within 3 % below the equilibrium (N − 1)/N ρ g
+    H₀²/(2 K_c). Planted: the term left out of the run, the test fails (ratio 1.35 to 3.9)."""
+    ds = run_scene("gravity_flow", ["packing.cells=[2,2,10]", "run.duration=0.5",
+                                    "run.samples=20", "run.vtk=false", "run.wall_modulus=1e10",
+                                    "volumetric.bulk_modulus=4000"], tmp_path)
+    assert float(ds.attrs["volumetric_confined_modulus_Pa"]) == pytest.approx(1000.0, rel=1e-9)
+    t, u = ds.time.values, ds.settlement.values
+    keep = t >= 0.02
+    ratio = u[keep] / ds.settlement_predicted_layers.values[keep]
+    assert np.abs(ratio - 1).max() < 0.02, ratio
+    rate_first = (u[2] - u[0]) / (t[2] - t[0])
+    rate_last = (u[-1] - u[-3]) / (t[-1] - t[-3])
+    assert rate_last < 0.05 * rate_first
+    bound = 0.9 * float(ds.attrs["elastic_settlement_m"])
+    assert 0.97 * bound < u[-1] < bound
+
+
+def test_extrusion_plate_lifts_off_and_never_pulls(taichi, tmp_path):
+    """The tiny cup compressed 5 ms, then the plate retracts at the compression speed for
+    20 ms: material 1 springs back more slowly than the plate leaves (its slow arms hold the
+    strain), so the exact prediction of the imposed history turns to tension (−0.5 × its
+    peak); the plate, a wall that only pushes, reads ≥ 0 at every sample (round-off: exactly 0
+    once the contact opens), phase 2 ("lifted off") appears only after the predicted stress
+    has crossed zero and stays to the end, and before the crossing the measured stress
+    follows the prediction within 2 % (from t_c/4 to 80 % of the peak on the way down).
+    Planted: the phase flag set only below −1 N (a plate that must pull to count as lifted)
+    fails the phase-2 assertion."""
+    ds = run_scene("extrusion", SMALL_EXTRUSION + ["run.retract_speed=0.012", "run.vtk=false"],
+                   tmp_path)
+    t, force, pred = ds.time.values, ds.plate_force.values, ds.stress_predicted.values
+    phase = ds.phase.values
+    assert force.min() >= 0.0
+    assert pred.min() < -0.3 * pred.max()             # the imposed history would pull
+    assert 2 in phase and np.all(phase[np.argmax(phase == 2):] == 2)
+    first_lift = t[np.argmax(phase == 2)]
+    crossing = t[np.argmax((t > 0.005) & (pred <= 0))]
+    assert first_lift >= crossing - 1e-12
+    assert np.all(force[phase == 2] == 0.0)
+    i_peak = int(np.argmax(pred))
+    contact = (t >= 0.005 / 4) & ((np.arange(len(t)) <= i_peak) | (pred >= 0.8 * pred.max()))
+    err = np.abs(ds.stress.values[contact] / pred[contact] - 1)
+    assert err.max() < 0.02, err.max()
+
+
+def test_gravity_flow_friction_gives_wall_shear(taichi, tmp_path):
+    """The source's μ′_sim = τ_walls/ε̇ (scenes/gravity_flow_friction.toml, a small random
+    column): with wall friction 0.3 the random packing (ν > 0) presses on the side walls and
+    they take shear, τ_walls > 0 and μ′_sim > 0 is recorded beside μ′(2π ε̇) and η₀; with
+    frictionless walls τ_walls is exactly 0 at every sample. Planted: the walls built without
+    their tangential part whatever the friction, the friction run fails (τ = 0)."""
+    small = ["packing.box=[3e-3,3e-3,8e-3]", "run.duration=0.05", "run.samples=10",
+             "run.vtk=false"]
+    ds = run_scene("gravity_flow_friction", small, tmp_path / "friction")
+    assert ds.attrs["particles"] > 20
+    assert float(ds.wall_shear_stress_mean) > 0
+    assert float(ds.viscosity_walls) > 0
+    assert float(ds.heuristic_viscosity) > 0
+    assert float(ds.zero_shear_viscosity) == pytest.approx(110.0, rel=1e-12)
+    free = run_scene("gravity_flow_friction", small + ["run.wall_friction=0.0"],
+                     tmp_path / "free")
+    assert np.all(free.wall_shear_stress.values == 0.0)
+    assert float(free.viscosity_walls) == 0.0
