@@ -4,6 +4,7 @@ read to the same (ω, G′, G″) within 1e-9 relative. What cannot be read is r
 line and what was expected."""
 
 import importlib.util
+import re
 from pathlib import Path
 
 import numpy as np
@@ -18,9 +19,26 @@ _spec.loader.exec_module(make_files)
 FILES = sorted(make_files.layouts())
 
 
+NUMBER = re.compile(r"-?\d+(?:[.,]\d+)?(?:[eE][-+]?\d+)?")
+
+
+def _text(data: bytes) -> str:
+    if data[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        return data.decode("utf-16")
+    try:
+        return data.decode()
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
+
+
 def test_the_committed_corpus_is_what_the_script_writes(tmp_path):
+    """The same text and layout; every number the same to 1e-12 relative (the script's moduli
+    come from numpy, whose last digit may differ between builds)."""
     for path in make_files.write_all(tmp_path):
-        assert path.read_bytes() == (DATA / path.name).read_bytes(), path.name
+        new, old = _text(path.read_bytes()), _text((DATA / path.name).read_bytes())
+        assert NUMBER.sub("#", new) == NUMBER.sub("#", old), path.name
+        a, b = ([float(x.replace(",", ".")) for x in NUMBER.findall(t)] for t in (new, old))
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=0, err_msg=path.name)
 
 
 @pytest.mark.parametrize("name", FILES)
