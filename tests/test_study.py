@@ -135,6 +135,13 @@ def test_loopback_sweep_equals_the_sequential_scene(taichi, rheometer_sweep, tmp
         np.testing.assert_allclose(ds[var].values, ref[var].values, rtol=1e-10, err_msg=var)
     assert ds.storage_modulus.attrs["units"] == "Pa"
     assert wall < 60
+    # the scheduler's cost estimate is the steps each frequency ran, and the dearest go first
+    from tibpm.study.scene_sweep import by_cost
+
+    costs = {t.name: osc.task_cost(t.scene) for t in res.tasks}
+    assert [costs[f"omega={json.dumps(w)}"] for w in OMEGAS] == list(ref.steps.values)
+    ordered = [costs[t.name] for t in by_cost(res.tasks)]
+    assert ordered == sorted(ordered, reverse=True) and len(set(ordered)) > 1
 
 
 def test_rerun_runs_nothing_and_a_changed_scene_reuses_no_record(client, rheometer_sweep):

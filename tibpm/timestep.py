@@ -126,9 +126,26 @@ def critical_time_step(system: BondedSystem, law: BondLaw, *, alpha: float = 1.0
     prescribed = np.isin(system.group, list(prescribed_groups))
     kw = dict(alpha=alpha, tangential=tangential, moments=moments, prescribed=prescribed)
     lam = unit_stiffness_eigenvalue(system, **kw)
-    args = (lam,)
     if extra is not None:
         return _critical_with_extra(system, law, lam, kw, extra)
+    return _critical_for_law(lam, law)
+
+
+def scaled_critical_time_step(system: BondedSystem, law: BondLaw, *, alpha: float = 1.0,
+                              tangential: bool = True, moments: bool = False,
+                              prescribed_groups=()):
+    """A function S -> :func:`critical_time_step` (s) of ``system`` with every mass and
+    inertia × S, from one power iteration now (λ scales as 1/S)."""
+    prescribed = np.isin(system.group, list(prescribed_groups))
+    lam = unit_stiffness_eigenvalue(system, alpha=alpha, tangential=tangential,
+                                    moments=moments, prescribed=prescribed)
+    return lambda scale: _critical_for_law(lam / float(scale), law)
+
+
+def _critical_for_law(lam: float, law: BondLaw) -> float:
+    """The root of Δt/Δt_crit(terms(Δt)) = 1 for unit eigenvalue ``lam`` (bisection in log Δt,
+    the ratio grows with Δt), s."""
+    args = (lam,)
 
     def ratio(dt):
         return dt / _critical_for_terms(*args, *law.stability_terms(dt))

@@ -194,6 +194,42 @@ def measure_beta(scene: Scene, system, h, area, progress=None) -> tuple[float, f
 SHARED_ACROSS = ("run.omega",)
 
 
+_COST_CACHE: dict = {}
+
+
+def task_cost(scene: Scene) -> float:
+    """The steps the scene's frequencies will take (the bonds' stable step at each ω's mass
+    scaling, as :meth:`Rheometer.measure` sets it; a volumetric term's limit left out): an
+    estimate by which a distributed sweep starts its dearest tasks first. The slab, its
+    static β and the stable-step eigenvalue are kept for scenes equal up to SHARED_ACROSS."""
+    from ..timestep import scaled_critical_time_step
+    from .rheometer import mass_scale, static_slab_response, steps_in_period
+
+    run = scene["run"]
+    sections = {**scene.sections, "run": {k: v for k, v in run.items()
+                                          if f"run.{k}" not in SHARED_ACROSS}}
+    key = (repr(sections), repr(scene.law_params))
+    if key not in _COST_CACHE:
+        _COST_CACHE.clear()
+        system, h, area = build_slab(scene)
+        flags = common.bond_flags(scene)
+        axis = 0 if run["mode"] == "shear" else 2
+        beta = static_slab_response(system, h, area, axis, flags).modulus
+        free = system.group == 0
+        law = common.make_law(scene)
+        _COST_CACHE[key] = (h, float(system.mass[free].sum() / (area * h)), beta, law,
+                            scaled_critical_time_step(system, law, **flags, prescribed_groups=(
+                                PLATE_BOTTOM, PLATE_TOP)))
+    h, density_eff, beta, law, dt_of_scale = _COST_CACHE[key]
+    omegas = np.asarray(run["omega"], float)
+    steps = 0.0
+    for w, g in zip(omegas, law.complex_modulus(omegas)):
+        s = mass_scale(run, float(w), beta * abs(g), h, density_eff,
+                       not run.get("mass_scaling", True))[0]
+        steps += run["periods"] * steps_in_period(scene, float(w), dt_of_scale(s))
+    return float(steps)
+
+
 def shared_setup(scene: Scene) -> dict:
     """What every frequency of the sweep shares: β and its wall time (s), as :func:`run`
     takes them in ``shared`` (a distributed sweep measures them once for all frequencies)."""

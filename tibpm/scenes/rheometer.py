@@ -50,6 +50,25 @@ def static_slab_response(system, h, area, axis, flags):
     return slab_response(system, PLATE_BOTTOM, PLATE_TOP, axis, h, area, **flags)
 
 
+def mass_scale(run: dict, omega: float, modulus_scale: float, h: float, density_eff: float,
+               real_density: bool = False) -> tuple[float, float]:
+    """(S, ω₁ rad/s): the mass scaling that puts the first standing wave between the plates,
+    ω₁ = (π/H)·√(modulus_scale/(S ρ_eff)), at ``run.quasi_static_ratio`` × ω (modulus_scale:
+    β|G*| Pa, h: H m, density_eff kg/m³); S = 1 and that ω₁ at the real density."""
+    if real_density:
+        return 1.0, math.pi / h * math.sqrt(modulus_scale / density_eff)
+    omega1 = run["quasi_static_ratio"] * omega
+    return modulus_scale * (math.pi / (h * omega1)) ** 2 / density_eff, omega1
+
+
+def steps_in_period(scene: Scene, omega: float, dt_crit: float) -> int:
+    """Steps per period at ω (rad/s) for a critical step ``dt_crit`` (s): the safety factor's
+    Δt rounded down to a whole number of steps between the ``samples_per_period`` samples."""
+    spp = scene["run"]["samples_per_period"]
+    dt = scene["time"]["safety_factor"] * dt_crit
+    return max(spp, int(math.ceil(2 * math.pi / omega / dt / spp)) * spp)
+
+
 class Rheometer:
     """One slab and its law on Taichi; :meth:`measure` runs one frequency."""
 
@@ -91,22 +110,16 @@ class Rheometer:
 
         run = self.scene["run"]
         sim, system = self.sim, self.system
-        # mass scaling: first standing wave between the plates at quasi_static_ratio × ω
-        omega1_target = run["quasi_static_ratio"] * omega
-        rho_target = modulus_scale * (math.pi / (self.h * omega1_target)) ** 2
-        scale = rho_target / self.density_eff
         real_density = not (run.get("mass_scaling", True) if mass_scaling is None
                             else mass_scaling)
-        if real_density:
-            scale = 1.0
-            omega1_target = math.pi / self.h * math.sqrt(modulus_scale / self.density_eff)
+        scale, omega1_target = mass_scale(run, omega, modulus_scale, self.h, self.density_eff,
+                                          real_density)
         scaled = system.scale_density(scale)
         sim.set_masses(scaled.mass, scaled.inertia)
         dt_crit = min(self.critical(scaled), sim.term_stable_dt())
-        dt = self.scene["time"]["safety_factor"] * dt_crit
         period = 2 * math.pi / omega
         spp = run["samples_per_period"]
-        steps_per_period = max(spp, int(math.ceil(period / dt / spp)) * spp)
+        steps_per_period = steps_in_period(self.scene, omega, dt_crit)
         if steps_per_period > run["max_steps_per_period"]:
             raise SceneError(
                 f"run.max_steps_per_period = {run['max_steps_per_period']}: ω = {omega} rad/s "

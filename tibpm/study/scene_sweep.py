@@ -330,6 +330,22 @@ def _unit(axis: SweepAxis, runner: str) -> str:
 
 
 # ----------------------------------------------------------------------------- the sweep
+def by_cost(tasks: list) -> list:
+    """``tasks`` dearest first where the runner estimates costs (its ``task_cost(scene)``),
+    else as given: started in that order, two workers end closer together (the longest task
+    is not the last to start). The record joins them in the plan's order whatever this is."""
+    runners = runner_registry()
+    costs = [getattr(runners[t.scene.runner], "task_cost", None) for t in tasks]
+    if not all(costs):
+        return list(tasks)
+    try:
+        values = [c(t.scene) for c, t in zip(costs, tasks)]
+    except Exception:   # an estimate that fails must not stop the sweep: the plan's order
+        return list(tasks)
+    order = sorted(range(len(tasks)), key=lambda k: -values[k])
+    return [tasks[k] for k in order]
+
+
 def sweep_tasks(tasks: list, out: Path, arch: str) -> list[Task]:
     """The cluster tasks of a sweep: its shared setups first, then one per combination (two,
     its measurement and its record, for a runner with ``measure``)."""
@@ -351,7 +367,7 @@ def sweep_tasks(tasks: list, out: Path, arch: str) -> list[Task]:
 
         jobs.append(Task(f"setup-{t.setup}", measure_setup, (t.scene, arch), (), exists, save,
                          lambda path=path: _read_json(path)["shared"], priority=10))
-    for t in tasks:
+    for t in by_cost(tasks):
         path = task_dir / f"{t.name}.nc"
         done = lambda path=path, scene=t.scene: record_is_valid(path, scene)  # noqa: E731
         needs = (f"setup-{t.setup}",) if t.setup else ()

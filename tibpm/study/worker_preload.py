@@ -13,8 +13,13 @@ from __future__ import annotations
 
 
 def dask_setup(worker=None):
-    """Import the engine and the scenes, and write and read one tiny netCDF file."""
+    """Import the engine, the scenes and the analysis their tasks use, and write and read one
+    tiny netCDF file."""
     import tibpm.engine  # noqa: F401  (Taichi and the kernels' modules)
+    import tibpm.analysis.bond_network  # noqa: F401  (scipy.sparse.linalg: static β, costs)
+    import tibpm.analysis.oscillation  # noqa: F401  (the moduli fits)
+    import tibpm.record  # noqa: F401
+    import tibpm.timestep  # noqa: F401
 
     from ..scene import runner_registry
     from .scene_sweep import warm_reader
