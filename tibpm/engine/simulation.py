@@ -340,7 +340,7 @@ class Simulation:
         dt_estimate = dt_estimate or min(self.dt, self.term_stable_dt())
         done, ke_ref, next_sample = 0, None, every
         check_every = max(1, check_every)
-        next_check = check_every
+        next_check = min(check_every, every)   # the first check early: it sets the reference
         while done < n_steps:
             chunk = min(next_check - done, n_steps - done, next_sample - done)
             self.step(chunk)
