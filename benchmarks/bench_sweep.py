@@ -174,10 +174,13 @@ def main():
     for name, wall, cpu, load in rows:
         cpu = "" if cpu is None else f"{cpu:.1f}"
         print(f"| {name} | {wall:.2f} | {cpu} | {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f} |")
+    ratios = [seq / d[0] for d in dist]
+    print(f"each run's speed-up with the cluster's start: {', '.join(f'{r:.2f}x' for r in ratios)}"
+          f" (median {float(np.median(ratios)):.2f}x, worst {min(ratios):.2f}x)")
     best_total = min(d[0] for d in dist)
     best_sweep = min(d[1] for d in dist)
     beta_wall = float(ref.attrs["beta_wall_time_s"])
-    print(f"speed-up over the mean sequential {seq:.2f} s: {seq / best_total:.2f}x with the "
+    print(f"best speed-up over the mean sequential {seq:.2f} s: {seq / best_total:.2f}x with the "
           f"cluster's start, {seq / best_sweep:.2f}x for the sweep alone")
     print(f"β run: {beta_wall:.2f} s of the first sequential run (in the sweep a task beside "
           "the frequencies, which need no β to start)")
