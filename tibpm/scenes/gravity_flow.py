@@ -32,6 +32,20 @@ A volumetric term ([volumetric]; a poisson_ratio target is taken against
 ρ g H₀²/2 × J(t) of M G_law(t) + K_c, bounded by ρ g H₀²/(2 (M k_e + K_c)) even for a fluid
 law (k_e = 0): the column no longer flows, it creeps to a rest.
 
+Outlet (``run.orifice`` > 0, m): the bottom gets the extrusion scene's slot of that width
+along y through its middle (:func:`tibpm.scenes.process.cup_walls`), the side walls end at the
+bottom (rectangles, so what left touches none of them and τ_walls is the container's), and a
+catch floor lies ``run.catch_depth`` below the bottom: what flowed out comes to rest there, so
+its speed (and the kinetic energy the stability check watches) stays bounded; its particles
+still cost their steps (there is no removal). With an outlet H(t) is the mean top-layer height
+over the top layer's particles still inside (centres above the bottom; the top layer: the
+centres within a mean diameter of the highest), τ_walls uses it for the wetted area, and the
+record adds ``outflow_particles``, ``outflow_mass`` (kg) and ``height_volume`` = H₀ × the mass
+fraction inside (the volume inside over the area, at the initial bulk density), whose ε̇ is
+``flow_rate_volume``. The creep prediction columns are then only the closed cup's reference.
+The closed cup (orifice 0, the default) records H as before (its top layer: the highest
+centres) and nothing leaves.
+
 Mass scaling by ``run.mass_scaling`` keeps the real weight (tibpm.engine.terms.gravity), so a
 static load is right; only inertia (the transient after gravity is switched on) is scaled.
 ``run.local_damping`` (PFC local damping, 0: off) settles an elastic column to rest.
@@ -57,6 +71,11 @@ RUN_SCHEMA = {
                    ge=0, le=1, length=2),
     "break_strain": Spec("float", "bond breakage at this normal strain (0: unbreakable)",
                          ge=0),
+    "orifice": Spec("float", "width of the outlet, a slot along y through the middle of the "
+                             "bottom (0: the closed cup; > 0: the material flows out, the "
+                             "prediction columns do not apply)", "m", ge=0),
+    "catch_depth": Spec("float", "with an outlet: depth below the bottom of the catch floor "
+                                 "that stops what flowed out", "m", gt=0),
     **process.CUP_SCHEMA,
 }
 DEFAULTS = common.packaged_defaults(NAME)
@@ -70,6 +89,18 @@ def check(scene: Scene):
     w = scene["run"]["window"]
     if not w[0] < w[1]:
         raise SceneError(f"run.window = {w}: expected t₀ < t₁")
+    if scene["run"]["orifice"] > 0:
+        x, r, _ = common.make_packing(scene)
+        width = float((x[:, 0] + r).max() - (x[:, 0] - r).min())
+        if not scene["run"]["orifice"] < width:
+            raise SceneError(f"run.orifice = {scene['run']['orifice']:g} m: must be narrower "
+                             f"than the cup ({width:g} m along x)")
+
+
+def outlet(run_cfg) -> tuple[float, float]:
+    """(orifice, catch depth) m of the walls: (0, 0) for the closed cup."""
+    w = run_cfg["orifice"]
+    return (w, run_cfg["catch_depth"]) if w > 0 else (0.0, 0.0)
 
 
 def extra_terms(run_cfg) -> list:
@@ -83,7 +114,7 @@ def extra_terms(run_cfg) -> list:
 def force_terms(scene: Scene) -> list[str]:
     term, _ = process.cup_volumetric(scene, reference_modulus(scene, common.make_law(scene)))
     return process.cup_force_terms(scene, False, extra_terms(scene["run"]) + [term],
-                                   scene["run"]["mass_scaling"])
+                                   scene["run"]["mass_scaling"], *outlet(scene["run"]))
 
 
 def reference_modulus(scene: Scene, law) -> float:
@@ -106,7 +137,9 @@ def run(scene: Scene, out_dir, progress: bool = True):
     t_start = time.perf_counter()
     run_cfg = scene["run"]
     system, law, lo, hi = process.build_sample(scene)
-    walls, index = process.cup_walls(lo, hi, process.wall_material(run_cfg))
+    orifice, catch = outlet(run_cfg)
+    walls, index = process.cup_walls(lo, hi, process.wall_material(run_cfg), None, orifice,
+                                     catch)
     wall_term = process.walls_term(walls, run_cfg)
     s = run_cfg["mass_scaling"]
     extra = extra_terms(run_cfg)
@@ -115,7 +148,9 @@ def run(scene: Scene, out_dir, progress: bool = True):
              + ([volumetric] if volumetric else []))
     breakage = next((t for t in extra if t.name == "bond breakage"), None)
     z = system.position[:, 2]
-    top = np.isclose(z, z.max())
+    # the top layer: the highest centres (with an outlet: those within a mean diameter of the
+    # highest, so the surface of a random packing is a layer, not one particle)
+    top = (z >= z.max() - 2 * float(system.radius.mean())) if orifice else np.isclose(z, z.max())
     area = float((hi[0] - lo[0]) * (hi[1] - lo[1]))
     perimeter = float(2 * ((hi[0] - lo[0]) + (hi[1] - lo[1])))
     h0 = float(hi[2] - lo[2])
@@ -134,7 +169,9 @@ def run(scene: Scene, out_dir, progress: bool = True):
                               system.position, system.radius, system.bond_i, system.bond_j,
                               (Path(out_dir) / f"{scene.name}_vtk") if run_cfg["vtk"] else None,
                               scene.name)
-    rows = {k: [] for k in ("time", "height", "bottom_force", "wall_shear", "broken")}
+    rows = {k: [] for k in ("time", "height", "bottom_force", "wall_shear", "broken",
+                            "outflow", "outflow_mass")}
+    mass = system.mass
     reporter = common.Progress(n_steps, progress)
     top_r = float(system.radius[top].mean())
     # the equilibrium confined modulus (Pa): the law's spring × M (an elastic law: its k) + K_c
@@ -144,12 +181,16 @@ def run(scene: Scene, out_dir, progress: bool = True):
     def sample(sm):
         forces = wall_term.record(sm)["wall_force"][0]
         x = sm.x.to_numpy()
-        height = float(x[top, 2].mean() + top_r - lo[2])
+        inside = x[:, 2] > lo[2]
+        surface = top & inside
+        height = float(x[surface, 2].mean() + top_r - lo[2]) if surface.any() else 0.0
         rows["time"].append(sm.time)
         rows["height"].append(height)
+        rows["outflow"].append(int(np.sum(~inside)))
+        rows["outflow_mass"].append(float(mass[~inside].sum()))
         rows["bottom_force"].append(-float(forces[index["bottom"], 2].sum()))
         rows["wall_shear"].append(float(np.abs(forces[index["sides"], 2]).sum())
-                                  / (perimeter * height))
+                                  / (perimeter * height) if height > 0 else 0.0)
         rows["broken"].append(int(breakage.count[None]) if breakage else 0)
         snaps.offer(sm, process.broken_mask(breakage, system.n_bonds))
 
@@ -160,6 +201,10 @@ def run(scene: Scene, out_dir, progress: bool = True):
         settle_pred = pp.column_settlement(law, density, g, h0, t, factor, bulk)
         summary = flow_summary(law, t, height, h0 - settle_pred, np.asarray(rows["wall_shear"]),
                                run_cfg["window"], h0, density, g, factor, pp)
+        outflow_mass = np.asarray(rows["outflow_mass"], float)
+        height_volume = h0 * (1.0 - outflow_mass / float(mass.sum()))
+        summary.update(outflow_summary(t, height_volume, outflow_mass, run_cfg["window"], h0,
+                                       summary))
         return xr.Dataset(
             {"height": variable("time", height, "m", "column height H(t)"),
              "settlement": variable("time", h0 - height, "m", "settlement H₀ − H(t)"),
@@ -177,6 +222,15 @@ def run(scene: Scene, out_dir, progress: bool = True):
                                            "τ_walls = Σ|F_z| on the side walls / (perimeter H)"),
              "broken_bonds": variable("time", np.asarray(rows["broken"], np.int32), "1",
                                       "bonds broken so far"),
+             "outflow_particles": variable("time", np.asarray(rows["outflow"], np.int32), "1",
+                                           "particles whose centre is below the bottom "
+                                           "(through the outlet)"),
+             "outflow_mass": variable("time", outflow_mass, "kg",
+                                      "mass of the particles below the bottom"),
+             "height_volume": variable("time", height_volume, "m",
+                                       "H₀ × the mass fraction still inside: the height of the "
+                                       "material inside at its initial bulk density (the "
+                                       "volume inside over A)"),
              **{k: variable((), val, unit, doc) for k, (val, unit, doc) in summary.items()},
              **snaps.variables(variable)},
             coords={"time": variable("time", t, "s", "time"),
@@ -191,6 +245,7 @@ def run(scene: Scene, out_dir, progress: bool = True):
                                  pp.elastic_column_settlement(density, g, h0, equilibrium)
                                  if equilibrium > 0 else float("nan")),
                              vtk_files=process.json_list(snaps.files),
+                             **outlet_attrs(orifice, catch),
                              **process.volumetric_attrs(bulk, vol_info)))
 
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
@@ -232,3 +287,33 @@ def flow_summary(law, t, height, height_pred, wall_shear, window, h0, density, g
                                   "the source's estimate μ′(ω = 2π ε̇) of the law")
     out["zero_shear_viscosity"] = (pp.zero_shear_viscosity(law), "Pa s", "η₀ = Σ μ_i")
     return out
+
+
+def outlet_attrs(orifice: float, catch: float) -> dict:
+    """The record's outlet attributes (none for the closed cup: its record stays as it was)."""
+    if not orifice:
+        return {}
+    return {"outlet": f"slot of {orifice:g} m along y in the bottom; side walls end at the "
+                      f"bottom; catch floor {catch:g} m below it: the frictionless creep "
+                      "prediction does not apply",
+            "orifice_m": float(orifice), "catch_depth_m": float(catch)}
+
+
+def outflow_summary(t, height_volume, outflow_mass, window, h0, summary) -> dict:
+    """The window's ε̇ of the volume inside (H = H₀ × mass fraction inside) and μ′_sim with
+    it; the mean outflow rate (kg/s)."""
+    nan = float("nan")
+    if len(t) < 3:
+        return {}
+    i0 = int(np.argmin(abs(t - window[0] * t[-1])))
+    i1 = int(np.argmin(abs(t - window[1] * t[-1])))
+    if i1 <= i0:
+        return {}
+    span = t[i1] - t[i0]
+    rate = abs(height_volume[i0] - height_volume[i1]) / (h0 * span)
+    tau = summary.get("wall_shear_stress_mean", (nan,))[0]
+    return {"flow_rate_volume": (rate, "1/s", "ε̇ of H = H₀ × the mass fraction inside"),
+            "viscosity_walls_volume": (tau / rate if rate > 0 else nan, "Pa s",
+                                       "τ_walls/ε̇ with that ε̇"),
+            "outflow_rate": ((outflow_mass[i1] - outflow_mass[i0]) / span, "kg/s",
+                             "mass leaving through the outlet over the window")}

@@ -66,11 +66,15 @@ def wall_material(run: dict):
                            friction=run["wall_friction"])
 
 
-def cup_walls(lo, hi, material, plate_motion=None, orifice: float = 0.0) -> tuple[list, dict]:
+def cup_walls(lo, hi, material, plate_motion=None, orifice: float = 0.0,
+              catch_depth: float = 0.0) -> tuple[list, dict]:
     """(walls, index): the bottom at z = lo_z (index "bottom": its walls), the four side
     planes ("sides"), and with ``plate_motion`` a plate at z = hi_z facing down ("plate")
     that follows it. ``orifice`` > 0 (m): the outlet, a slot of that width along y through the
-    middle of the bottom, which is then two rectangles (else one plane)."""
+    middle of the bottom, which is then two rectangles (else one plane). ``catch_depth`` > 0
+    (m): the side walls end at the bottom (rectangles from lo_z up to hi_z + (hi_z − lo_z),
+    so what left through the outlet touches none of them and their force is the container's
+    alone) and a catch floor ("floor", a plane) lies that far below the bottom."""
     from ..engine import Wall
 
     if orifice > 0:
@@ -86,18 +90,46 @@ def cup_walls(lo, hi, material, plate_motion=None, orifice: float = 0.0) -> tupl
                        size=(b - a, wy + 2 * pad), material=material) for a, b in (left, right)]
     else:
         bottom = [Wall("plane", (0.0, 0.0, lo[2]), (0, 0, 1), material=material)]
-    sides = [Wall("plane", (lo[0], 0.0, 0.0), (1, 0, 0), material=material),
-             Wall("plane", (hi[0], 0.0, 0.0), (-1, 0, 0), material=material),
-             Wall("plane", (0.0, lo[1], 0.0), (0, 1, 0), material=material),
-             Wall("plane", (0.0, hi[1], 0.0), (0, -1, 0), material=material)]
+    if catch_depth > 0:
+        sides = container_sides(lo, hi, material)
+    else:
+        sides = [Wall("plane", (lo[0], 0.0, 0.0), (1, 0, 0), material=material),
+                 Wall("plane", (hi[0], 0.0, 0.0), (-1, 0, 0), material=material),
+                 Wall("plane", (0.0, lo[1], 0.0), (0, 1, 0), material=material),
+                 Wall("plane", (0.0, hi[1], 0.0), (0, -1, 0), material=material)]
     walls = bottom + sides
     index = {"bottom": list(range(len(bottom))),
              "sides": list(range(len(bottom), len(walls)))}
+    if catch_depth > 0:
+        walls.append(Wall("plane", (0.0, 0.0, lo[2] - catch_depth), (0, 0, 1),
+                          material=material))
+        index["floor"] = len(walls) - 1
     if plate_motion is not None:
         walls.append(Wall("plane", (0.0, 0.0, hi[2]), (0, 0, -1), material=material,
                           motion=plate_motion))
         index["plate"] = len(walls) - 1
     return walls, index
+
+
+def container_sides(lo, hi, material) -> list:
+    """The four side walls of the cup as rectangles from its bottom z = lo_z up to
+    hi_z + (hi_z − lo_z), a little wider than the cup (two-sided; the inner faces at the
+    packing's faces)."""
+    from ..engine import Wall
+
+    h = float(hi[2] - lo[2])
+    zc, height = float(lo[2]) + h, 2 * h
+    cx, cy = 0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])
+    wx, wy = float(hi[0] - lo[0]), float(hi[1] - lo[1])
+    pad = 0.5 * min(wx, wy)
+    out = []
+    for x, n in ((lo[0], 1), (hi[0], -1)):
+        out.append(Wall("rectangle", (x, cy, zc), (n, 0, 0), size=(wy + 2 * pad, height),
+                        edge=(0, 1, 0), material=material))
+    for y, n in ((lo[1], 1), (hi[1], -1)):
+        out.append(Wall("rectangle", (cx, y, zc), (0, n, 0), size=(wx + 2 * pad, height),
+                        edge=(1, 0, 0), material=material))
+    return out
 
 
 def walls_term(walls, run: dict):
@@ -107,7 +139,7 @@ def walls_term(walls, run: dict):
 
 
 def cup_force_terms(scene: Scene, plate: bool, extra=(), mass_scale: float = 1.0,
-                    orifice: float = 0.0) -> list[str]:
+                    orifice: float = 0.0, catch_depth: float = 0.0) -> list[str]:
     """The words of what a cup scene compiles (``tibpm scene describe``): the bonds, the
     scene's gravity, the cup's walls (with ``plate``, the moving plate) and ``extra`` terms,
     built as the run builds them, without Taichi."""
@@ -117,7 +149,7 @@ def cup_force_terms(scene: Scene, plate: bool, extra=(), mass_scale: float = 1.0
     x, r, _ = common.make_packing(scene)
     lo, hi = (x - r[:, None]).min(axis=0), (x + r[:, None]).max(axis=0)
     walls, _ = cup_walls(lo, hi, wall_material(scene["run"]), Motion() if plate else None,
-                         orifice)
+                         orifice, catch_depth)
     terms = common.scene_terms(scene, mass_scale) + [walls_term(walls, scene["run"])]
     f = common.bond_flags(scene)
     return compiled_terms(common.make_law(scene), f["alpha"], f["tangential"], f["moments"], (),
