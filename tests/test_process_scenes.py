@@ -231,3 +231,33 @@ def test_gravity_flow_friction_gives_wall_shear(taichi, tmp_path):
                      tmp_path / "free")
     assert np.all(free.wall_shear_stress.values == 0.0)
     assert float(free.viscosity_walls) == 0.0
+
+
+def test_gravity_flow_outlet_drains_and_the_closed_cup_keeps_everything(taichi, tmp_path):
+    """A 6 × 2 × 10 cubic column of the default Maxwell fluid (1 mm particles, H₀ = 20 mm,
+    12 mm wide) over a 4 mm slot (the two particle columns above it), masses × 100, 0.5 s:
+    material leaves through the outlet (particles below the bottom, their mass = count × the
+    particle mass, H₀ × the mass fraction inside = height_volume to 1e-12) and the column's
+    height H falls; with orifice 0 (the closed cup) nothing leaves at any sample and
+    height_volume stays H₀. Planted: the runner building the cup without the slot (orifice
+    not passed to cup_walls), the outlet run fails (0 particles out)."""
+    small = ["packing.cells=[6,2,10]", "packing.radius=1e-3", "run.duration=0.5",
+             "run.mass_scaling=100", "run.samples=20", "run.vtk=false"]
+    ds = run_scene("gravity_flow", small + ["run.orifice=4e-3"], tmp_path / "outlet")
+    out = ds.outflow_particles.values
+    m = float(ds.attrs["bulk_density_kg_m3"] * ds.attrs["cup_area_m2"]
+              * ds.attrs["initial_height_m"]) / ds.attrs["particles"]   # kg per particle
+    h0 = ds.attrs["initial_height_m"]
+    assert out[0] == 0 and out[-1] >= 4, out
+    assert np.all(np.diff(out) >= 0)
+    assert np.allclose(ds.outflow_mass.values, out * m, rtol=1e-12, atol=0)
+    assert np.allclose(ds.height_volume.values, h0 * (1 - out / ds.attrs["particles"]),
+                       rtol=1e-12)
+    assert float(ds.height[-1]) < float(ds.height[0]) - 2e-3
+    assert float(ds.flow_rate_volume) > 0 and float(ds.outflow_rate) > 0
+    assert "slot" in ds.attrs["outlet"]
+    closed = run_scene("gravity_flow", small, tmp_path / "closed")
+    assert np.all(closed.outflow_particles.values == 0)
+    assert np.all(closed.height_volume.values == h0)
+    assert float(closed.flow_rate_volume) == 0.0
+    assert "outlet" not in closed.attrs

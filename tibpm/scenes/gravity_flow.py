@@ -74,6 +74,8 @@ RUN_SCHEMA = {
     "orifice": Spec("float", "width of the outlet, a slot along y through the middle of the "
                              "bottom (0: the closed cup; > 0: the material flows out, the "
                              "prediction columns do not apply)", "m", ge=0),
+    "particle_contacts": Spec("bool", "Hertz normal contacts between unbonded particles "
+                                      "(the walls' E; off: particles pass through each other)"),
     "catch_depth": Spec("float", "with an outlet: depth below the bottom of the catch floor "
                                  "that stops what flowed out", "m", gt=0),
     **process.CUP_SCHEMA,
@@ -104,11 +106,23 @@ def outlet(run_cfg) -> tuple[float, float]:
 
 
 def extra_terms(run_cfg) -> list:
-    """Breakage and local damping when [run] asks for them."""
-    from ..engine import BondBreakage, LocalDamping
+    """Breakage, local damping and particle contacts when [run] asks for them."""
+    from ..engine import BondBreakage, Contacts, LocalDamping
 
     return ([BondBreakage(strain=run_cfg["break_strain"])] if run_cfg["break_strain"] else []) + (
-        [LocalDamping(run_cfg["local_damping"])] if run_cfg["local_damping"] > 0 else [])
+        [LocalDamping(run_cfg["local_damping"])] if run_cfg["local_damping"] > 0 else []) + (
+        [Contacts(process.wall_material(run_cfg), "hertz", tangential=False,
+                  exclude_bonded=True)] if run_cfg["particle_contacts"] else [])
+
+
+def contact_time_step(terms, system, mass_scale: float) -> float:
+    """2/ω (s) of the particle contacts among ``terms`` at their largest overlap (inf
+    without them), for masses × ``mass_scale``."""
+    from types import SimpleNamespace
+
+    shim = SimpleNamespace(system=system, mass=system.mass * mass_scale)
+    return min((t.stable_dt(shim) for t in terms if t.name == "contacts"),
+               default=float("inf"))
 
 
 def force_terms(scene: Scene) -> list[str]:
@@ -161,6 +175,8 @@ def run(scene: Scene, out_dir, progress: bool = True):
     restoring = process.term_restoring(volumetric, system) if volumetric else None
     bulk = process.confined_term_modulus(system, restoring, area) if volumetric else 0.0
     dt, crit = process.time_step(scene, system, law, wall_term, s, restoring)
+    crit = min(crit, contact_time_step(extra, system, s))
+    dt = min(dt, scene["time"]["safety_factor"] * crit)
     n_steps = max(1, int(round(run_cfg["duration"] / dt)))
     sim = Simulation(system, law, dt, terms=terms, **common.bond_flags(scene))
     if s != 1.0:
