@@ -24,16 +24,23 @@ import xarray as xr
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = str(ROOT / "scenes" / "gravity_flow_outlet.toml")
 #: (label, overrides, keep the [volumetric] term)
-VARIANTS = (("bond-based term ν = 0.45, wall friction 0.1 (default)", [], True),
-            ("no volumetric term, wall friction 0.1", [], False),
-            ("bond-based term ν = 0.45, frictionless walls", ["run.wall_friction=0.0"], True))
+VARIANTS = (("bond-based term ν = 0.45, friction 0.1 (default)", [], True),
+            ("no volumetric term, friction 0.1", [], False),
+            ("bond-based term, frictionless walls", ["run.wall_friction=0.0"], True),
+            ("bond-based term, friction 0.3", ["run.wall_friction=0.3"], True),
+            ("bond-based term, friction 0.1, no particle contacts",
+             ["run.particle_contacts=false"], True))
 
 
-def run_variant(overrides, keep_term, out):
+def run_variant(overrides, keep_term, out, page_only=False):
     """(record, wall time s) of the outlet scene with ``overrides``; without ``keep_term`` its
-    [volumetric] section is dropped."""
+    [volumetric] section is dropped (``page_only``: read the record in ``out`` back)."""
     from tibpm.scene import load_scene
     from tibpm.scenes import RUNNERS
+
+    if page_only:
+        ds = xr.open_dataset(Path(out) / "gravity_flow_outlet.nc")
+        return ds, float(ds.attrs["wall_time_s"])
 
     scene = load_scene(SCENE, overrides + ["run.vtk=false"])
     if not keep_term:
@@ -48,22 +55,41 @@ def f(x, digits=4):
     return f"{float(x):.{digits}g}"
 
 
+def window(ds, fractions=(0.25, 0.75)):
+    """(T,) bool of the samples in the scene's ε̇ window."""
+    t = ds.time.values
+    return (t >= fractions[0] * t[-1] - 1e-12) & (t <= fractions[1] * t[-1] + 1e-12)
+
+
+def force_balance_shear(ds, g=9.81):
+    """Mean over the window of (weight inside − bottom force)/(perimeter × H) (Pa): the wall
+    shear the container's vertical force balance asks for (quasi-static, leaving out the pull
+    of the strand below the slot and inertia)."""
+    w = window(ds)
+    total = float(ds.attrs["bulk_density_kg_m3"] * ds.attrs["cup_area_m2"]
+                  * ds.attrs["initial_height_m"])   # kg
+    perimeter = float(ds.attrs["cup_perimeter_m"])
+    inside = g * (total - ds.outflow_mass.values[w])
+    return float(np.mean((inside - ds.bottom_force.values[w])
+                         / (perimeter * ds.height.values[w])))
+
+
 def table(rows) -> list[str]:
-    out = ["| set-up | ε̇ (top layer) [1/s] | ε̇ (volume inside) [1/s] | τ_walls [Pa] | "
-           "μ′_sim = τ/ε̇ [Pa·s] | τ/ε̇_volume [Pa·s] | μ′(2πε̇) [Pa·s] | η₀ [Pa·s] | "
-           "out at the end | wall on bottom | wall time [s] |",
-           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    out = ["| set-up | ε̇ top layer [1/s] | ε̇ volume inside [1/s] | compaction ρ/ρ₀ at the end | "
+           "τ_walls [Pa] | τ from the force balance [Pa] | μ′_sim = τ/ε̇ [Pa·s] | "
+           "τ/ε̇_volume [Pa·s] | μ′(2πε̇) [Pa·s] | η₀ [Pa·s] | out at the end | "
+           "wall time [s] |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, ds, wall in rows:
         n = ds.attrs["particles"]
-        weight = float(ds.attrs["bulk_density_kg_m3"] * ds.attrs["cup_area_m2"]
-                       * ds.attrs["initial_height_m"] * 9.81)   # N
-        mid = len(ds.time) // 2
+        total = float(ds.attrs["bulk_density_kg_m3"] * ds.attrs["cup_area_m2"]
+                      * ds.attrs["initial_height_m"])   # kg
         out.append(f"| {label} | {f(ds.flow_rate)} | {f(ds.flow_rate_volume)} | "
-                   f"{f(ds.wall_shear_stress_mean)} | {f(ds.viscosity_walls)} | "
+                   f"{f(ds.density_ratio[-1], 3)} | {f(ds.wall_shear_stress_mean)} | "
+                   f"{f(force_balance_shear(ds))} | {f(ds.viscosity_walls)} | "
                    f"{f(ds.viscosity_walls_volume)} | {f(ds.heuristic_viscosity)} | "
                    f"{f(ds.zero_shear_viscosity)} | {int(ds.outflow_particles[-1])} of {n} "
-                   f"({float(ds.outflow_mass[-1]) / (weight / 9.81):.1%}) | "
-                   f"{float(ds.bottom_force[mid]) / weight:.0%} | {wall:.1f} |")
+                   f"({float(ds.outflow_mass[-1]) / total:.1%}) | {wall:.1f} |")
     return out
 
 
@@ -74,7 +100,7 @@ def plot(rows, path):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
-    for (label, ds, _), c in zip(rows, ("C0", "C1", "C2")):
+    for (label, ds, _), c in zip(rows, ("C0", "C1", "C2", "C3", "C4")):
         t = ds.time.values
         ax[0].plot(t, ds.height.values * 1e3, c, label=f"H top layer: {label}")
         ax[0].plot(t, ds.height_volume.values * 1e3, c + "--", label="H₀ × mass inside")
@@ -117,6 +143,8 @@ def fragment(rows, load, commit) -> list[str]:
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", default="/tmp/tibpm_outlet_report")
+    ap.add_argument("--page-only", action="store_true",
+                    help="rebuild the page from the records already in --out")
     args = ap.parse_args()
     from tibpm.runtime import init_taichi
 
@@ -124,7 +152,7 @@ def main():
     out = Path(args.out)
     rows = []
     for k, (label, over, keep) in enumerate(VARIANTS):
-        ds, wall = run_variant(over, keep, out / f"v{k}")
+        ds, wall = run_variant(over, keep, out / f"v{k}", args.page_only)
         rows.append((label, ds, wall))
         print(label, f"{wall:.1f} s", flush=True)
     load = os.getloadavg()

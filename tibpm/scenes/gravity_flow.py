@@ -243,6 +243,10 @@ def run(scene: Scene, out_dir, progress: bool = True):
                                            "(through the outlet)"),
              "outflow_mass": variable("time", outflow_mass, "kg",
                                       "mass of the particles below the bottom"),
+             "density_ratio": variable("time", density_ratio(height, height_volume, h0), "1",
+                                       "bulk density inside over the initial one: "
+                                       "(height_volume/H)/(H₀/H(0)) (a level surface; 1: no "
+                                       "compaction)"),
              "height_volume": variable("time", height_volume, "m",
                                        "H₀ × the mass fraction still inside: the height of the "
                                        "material inside at its initial bulk density (the "
@@ -254,7 +258,8 @@ def run(scene: Scene, out_dir, progress: bool = True):
                              {"long_name": "axis", "units": "1"})},
             attrs=provenance(scene, law, time.perf_counter() - t_start, status=status,
                              particles=system.n_particles, bonds=system.n_bonds,
-                             initial_height_m=h0, cup_area_m2=area, bulk_density_kg_m3=density,
+                             initial_height_m=h0, cup_area_m2=area,
+                             cup_perimeter_m=perimeter, bulk_density_kg_m3=density,
                              uniaxial_strain_factor=factor, time_step_s=dt,
                              critical_time_step_s=crit, steps=sim.step_count,
                              mass_scaling=s, elastic_settlement_m=(
@@ -303,6 +308,15 @@ def flow_summary(law, t, height, height_pred, wall_shear, window, h0, density, g
                                   "the source's estimate μ′(ω = 2π ε̇) of the law")
     out["zero_shear_viscosity"] = (pp.zero_shear_viscosity(law), "Pa s", "η₀ = Σ μ_i")
     return out
+
+
+def density_ratio(height, height_volume, h0: float):
+    """(T,) the bulk density inside over the initial one, (height_volume/H)/(H₀/H(0)) (H, m:
+    the top layer's height; nan where nothing is inside)."""
+    if not len(height):
+        return np.zeros(0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(height > 0, height_volume / height, np.nan) * height[0] / h0
 
 
 def outlet_attrs(orifice: float, catch: float) -> dict:
