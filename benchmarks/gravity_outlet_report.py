@@ -125,9 +125,10 @@ def fragment(rows, load, commit) -> list[str]:
         "other runs, Taichi CPU f64). Scene `scenes/gravity_flow_outlet.toml`: the same Maxwell "
         f"fluid (η₀ = 110 Pa·s) as a random packing (φ = 0.55, λ = 1.2, 1 mm particles, "
         f"{d.attrs['particles']} particles, {d.attrs['bonds']} bonds), a cup 20 mm wide (x), "
-        "5 mm deep (y), H₀ = 40 mm, an 8 mm slot along y through the middle of the bottom, "
-        "side walls that end at the bottom, a catch floor 40 mm below, masses × 10 (the weight "
-        "real), 2 s, ε̇ over the window [0.5, 1.5] s.",
+        "5 mm deep (y), H₀ = 40 mm, a 10 mm slot along y through the middle of the bottom, "
+        "side walls that end at the bottom, a catch floor 40 mm below, Hertz normal contacts "
+        "between unbonded particles, masses × 100 (the weight real), 6 s, ε̇ over the "
+        "window [1.5, 4.5] s.",
         "",
         *table(rows),
         "",

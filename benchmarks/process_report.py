@@ -4,6 +4,9 @@ predictions and the source's heuristics.
 
     python benchmarks/process_report.py [--out DIR]   (repository root, venv active)
 
+The flow out of a container (results/process_outlet.md, benchmarks/gravity_outlet_report.py)
+is appended as it stands; its runs are not repeated here.
+
 Runs in one process on Taichi's CPU arch, f64; prints the load average with the timings.
 Run time: 567 s of scene runs on 2026-12-21, the shared 2-core CPU at load 2–3.4 (9 m 46 s in all;
 the three volumetric-term extrusion rows about 170 s of it, the nodal term making a step about
@@ -174,8 +177,16 @@ def main():
     lines[lines.index("## Gravity-driven flow (Maxwell fluid, η₀ = 110 Pa·s, H₀ = 20 mm, "
                       "frictionless walls)"):0] = geometry_table(geo_rows)
     lines += friction_table(fric_rows)
+    lines += outlet_fragment()
     (ROOT / "results" / "process.md").write_text("\n".join(lines) + "\n", "utf-8")
     print("\n".join(lines))
+
+
+def outlet_fragment() -> list[str]:
+    """The flow out of the container, ``results/process_outlet.md`` as written by
+    benchmarks/gravity_outlet_report.py (its runs are not repeated here), or nothing."""
+    path = ROOT / "results" / "process_outlet.md"
+    return ["", *path.read_text("utf-8").rstrip("\n").split("\n")] if path.exists() else []
 
 
 def deviations(ds, at=(0.01, 0.05)):
@@ -362,7 +373,8 @@ def friction_table(rows) -> list[str]:
             "to a vanishing rate, not a viscosity; friction then holds "
             f"{1 - float(term.settlement[-1]) / float(term.settlement_predicted[-1]):.0%} of "
             "the frictionless settlement back. A flow the source's way (material leaving "
-            "the container, at constant volume) needs an outlet, which this column has not."]
+            "the container, at constant volume) needs an outlet, which this column has not: "
+            "the next subsection gives it one."]
     return out
 
 
