@@ -261,3 +261,9 @@ def test_gravity_flow_outlet_drains_and_the_closed_cup_keeps_everything(taichi, 
     assert np.all(closed.height_volume.values == h0)
     assert float(closed.flow_rate_volume) == 0.0
     assert "outlet" not in closed.attrs
+
+
+def test_user_scene_gravity_flow_outlet_validates():
+    scene = load_scene("gravity_flow_outlet")
+    assert scene.runner == "gravity_flow" and scene["run"]["orifice"] > 0
+    assert scene["volumetric"]["kind"] == "bonds"

@@ -43,6 +43,8 @@ centres within a mean diameter of the highest), τ_walls uses it for the wetted 
 record adds ``outflow_particles``, ``outflow_mass`` (kg) and ``height_volume`` = H₀ × the mass
 fraction inside (the volume inside over the area, at the initial bulk density), whose ε̇ is
 ``flow_rate_volume``. The creep prediction columns are then only the closed cup's reference.
+``run.particle_contacts`` adds Hertz normal contacts between unbonded particles (the walls'
+E; off by default: the particles of a bonded network then pass through each other).
 The closed cup (orifice 0, the default) records H as before (its top layer: the highest
 centres) and nothing leaves.
 
@@ -186,7 +188,7 @@ def run(scene: Scene, out_dir, progress: bool = True):
                               (Path(out_dir) / f"{scene.name}_vtk") if run_cfg["vtk"] else None,
                               scene.name)
     rows = {k: [] for k in ("time", "height", "bottom_force", "wall_shear", "broken",
-                            "outflow", "outflow_mass")}
+                            "outflow", "outflow_mass", "side_force", "floor_force")}
     mass = system.mass
     reporter = common.Progress(n_steps, progress)
     top_r = float(system.radius[top].mean())
@@ -195,18 +197,8 @@ def run(scene: Scene, out_dir, progress: bool = True):
     equilibrium = factor * (float(arms["k_e"]) if arms is not None else 0.0) + bulk
 
     def sample(sm):
-        forces = wall_term.record(sm)["wall_force"][0]
-        x = sm.x.to_numpy()
-        inside = x[:, 2] > lo[2]
-        surface = top & inside
-        height = float(x[surface, 2].mean() + top_r - lo[2]) if surface.any() else 0.0
-        rows["time"].append(sm.time)
-        rows["height"].append(height)
-        rows["outflow"].append(int(np.sum(~inside)))
-        rows["outflow_mass"].append(float(mass[~inside].sum()))
-        rows["bottom_force"].append(-float(forces[index["bottom"], 2].sum()))
-        rows["wall_shear"].append(float(np.abs(forces[index["sides"], 2]).sum())
-                                  / (perimeter * height) if height > 0 else 0.0)
+        sample_row(rows, sm.time, sm.x.to_numpy(), wall_term.record(sm)["wall_force"][0],
+                   index, lo[2], top, top_r, mass, perimeter)
         rows["broken"].append(int(breakage.count[None]) if breakage else 0)
         snaps.offer(sm, process.broken_mask(breakage, system.n_bonds))
 
@@ -238,19 +230,7 @@ def run(scene: Scene, out_dir, progress: bool = True):
                                            "τ_walls = Σ|F_z| on the side walls / (perimeter H)"),
              "broken_bonds": variable("time", np.asarray(rows["broken"], np.int32), "1",
                                       "bonds broken so far"),
-             "outflow_particles": variable("time", np.asarray(rows["outflow"], np.int32), "1",
-                                           "particles whose centre is below the bottom "
-                                           "(through the outlet)"),
-             "outflow_mass": variable("time", outflow_mass, "kg",
-                                      "mass of the particles below the bottom"),
-             "density_ratio": variable("time", density_ratio(height, height_volume, h0), "1",
-                                       "bulk density inside over the initial one: "
-                                       "(height_volume/H)/(H₀/H(0)) (a level surface; 1: no "
-                                       "compaction)"),
-             "height_volume": variable("time", height_volume, "m",
-                                       "H₀ × the mass fraction still inside: the height of the "
-                                       "material inside at its initial bulk density (the "
-                                       "volume inside over A)"),
+             **outflow_variables(rows, height, height_volume, h0, variable),
              **{k: variable((), val, unit, doc) for k, (val, unit, doc) in summary.items()},
              **snaps.variables(variable)},
             coords={"time": variable("time", t, "s", "time"),
@@ -308,6 +288,51 @@ def flow_summary(law, t, height, height_pred, wall_shear, window, h0, density, g
                                   "the source's estimate μ′(ω = 2π ε̇) of the law")
     out["zero_shear_viscosity"] = (pp.zero_shear_viscosity(law), "Pa s", "η₀ = Σ μ_i")
     return out
+
+
+def sample_row(rows, t, x, forces, index, z_bottom, top, top_r, mass, perimeter):
+    """Append one sample to ``rows``: time t (s); from the centres x (N, 3) m and the walls'
+    forces (W, 3) N: H (the top layer's mean height inside, m; ``top`` (N,) bool, its radius
+    ``top_r`` m), the outflow below ``z_bottom`` (m; ``mass`` (N,) kg), the bottom's, side
+    walls' and floor's vertical forces (N, down positive) and τ_walls (Pa)."""
+    inside = x[:, 2] > z_bottom
+    surface = top & inside
+    height = float(x[surface, 2].mean() + top_r - z_bottom) if surface.any() else 0.0
+    rows["time"].append(t)
+    rows["height"].append(height)
+    rows["outflow"].append(int(np.sum(~inside)))
+    rows["outflow_mass"].append(float(mass[~inside].sum()))
+    rows["bottom_force"].append(-float(forces[index["bottom"], 2].sum()))
+    rows["side_force"].append(-float(forces[index["sides"], 2].sum()))
+    rows["floor_force"].append(-float(forces[index["floor"], 2]) if "floor" in index else 0.0)
+    rows["wall_shear"].append(float(np.abs(forces[index["sides"], 2]).sum())
+                              / (perimeter * height) if height > 0 else 0.0)
+
+
+def outflow_variables(rows, height, height_volume, h0: float, variable) -> dict:
+    """The record's wall-force and outflow variables (dims time) of the sample ``rows``."""
+    outflow_mass = np.asarray(rows["outflow_mass"], float)
+    return {
+        "side_force_z": variable("time", rows["side_force"], "N",
+                                 "force of the column on the side walls along z, down "
+                                 "positive (signed: the walls' share of the weight)"),
+        "floor_force": variable("time", rows["floor_force"], "N",
+                                "force on the catch floor, down positive (0 without an "
+                                "outlet)"),
+        "outflow_particles": variable("time", np.asarray(rows["outflow"], np.int32), "1",
+                                      "particles whose centre is below the bottom "
+                                      "(through the outlet)"),
+        "outflow_mass": variable("time", outflow_mass, "kg",
+                                 "mass of the particles below the bottom"),
+        "density_ratio": variable("time", density_ratio(height, height_volume, h0), "1",
+                                  "bulk density inside over the initial one: "
+                                  "(height_volume/H)/(H₀/H(0)) (a level surface; 1: no "
+                                  "compaction)"),
+        "height_volume": variable("time", height_volume, "m",
+                                  "H₀ × the mass fraction still inside: the height of the "
+                                  "material inside at its initial bulk density (the "
+                                  "volume inside over A)"),
+    }
 
 
 def density_ratio(height, height_volume, h0: float):
