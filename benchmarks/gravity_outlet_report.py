@@ -84,6 +84,24 @@ def last_compaction(ds, fraction=0.25) -> float:
     return float(ds.density_ratio.values[hit[0] if len(hit) else -1])
 
 
+def surface_step(ds) -> float:
+    """Largest |mean top-layer centre height over the slot − beside it| (m) over the
+    snapshots (the top layer: centres within a mean diameter of the highest at t = 0, still
+    inside; over the slot: |x − the cup's centre| < the orifice/2)."""
+    x, r = ds.snapshot_position.values, ds.radius.values
+    lo = float((x[0, :, 2] - r).min())
+    z0 = x[0, :, 2]
+    top = z0 >= z0.max() - 2 * r.mean()
+    xc = 0.5 * ((x[0, :, 0] - r).min() + (x[0, :, 0] + r).max())
+    steps = []
+    for k in range(len(x)):
+        s = top & (x[k, :, 2] > lo)
+        over = s & (np.abs(x[k, :, 0] - xc) < 0.5 * float(ds.attrs["orifice_m"]))
+        if over.any() and (s & ~over).any():
+            steps.append(abs(x[k, over, 2].mean() - x[k, s & ~over, 2].mean()))
+    return float(max(steps))
+
+
 def shear_factor() -> float:
     """C55 per unit law modulus of the scene's packing (periodic bulk, static
     homogenisation): the network's x–z shear viscosity over η₀."""
@@ -120,7 +138,8 @@ def early_rate(ds, t1=0.5) -> float:
 
 
 def table(rows) -> list[str]:
-    out = ["| set-up | ε̇ top layer [1/s] | ε̇ volume inside [1/s] | ρ/ρ₀ at 25 % out (or the end) | "
+    out = ["| set-up | ε̇ top layer [1/s] | ε̇ volume inside [1/s] | "
+           "ρ/ρ₀ at 25 % out (or the end) | "
            "τ_walls [Pa] | τ from the force balance [Pa] | μ′_sim = τ/ε̇ [Pa·s] | "
            "τ/ε̇_volume [Pa·s] | μ′(2πε̇) [Pa·s] | η₀ [Pa·s] | out at the end | "
            "wall time [s] |",
@@ -178,7 +197,9 @@ def fragment(rows, load, commit) -> list[str]:
         "",
         "ε̇ top layer: the source's |H(t₀) − H(t₁)|/(H₀(t₁ − t₀)) with H the mean height of "
         "the top layer's particles still inside (the surface stays level: over the slot and "
-        "beside it the top layer's mean heights differ by about 1 mm, as at t = 0); ε̇ volume "
+        "beside it the top layer's mean centre heights differ by at most "
+        f"{max(surface_step(ds) for _, ds, _ in rows) * 1e3:.2f} mm at the snapshots, 0, "
+        "1/3, 2/3 and all of the run, in every row); ε̇ volume "
         "inside: the same with H = H₀ × the mass fraction still inside (the volume inside over "
         "the area at the initial bulk density), the drainage alone; ρ/ρ₀ = (their ratio)/(its "
         "value at t = 0), the bulk density inside over the initial one. τ from the force "
@@ -210,7 +231,8 @@ def explanation(rows) -> list[str]:
         + ("the drop had not reached the catch floor" if float(d.floor_force.max()) <= 0 else
            "part of it rests on the catch floor")
         + "), so ε̇ depends on the window (without the term the cup empties in 2.3 s; its row "
-        "runs 2 s, window [0.5, 1.5] s). It does not flow at constant volume: when a quarter of the mass has left, the "
+        "runs 2 s, window [0.5, 1.5] s). It does not flow at constant volume: when a quarter "
+        "of the mass has left, the "
         f"bulk density inside is ρ/ρ₀ = {last_compaction(d):.2f} with the bond-based term "
         f"(ν = 0.45) and {last_compaction(n):.2f} without it, so the top layer falls "
         f"{float(d.flow_rate) / float(d.flow_rate_volume):.1f}× faster than the volume inside "
@@ -231,7 +253,11 @@ def explanation(rows) -> list[str]:
         "their friction times the lateral pressure, and the vertical force balance fixes it: "
         "τ_walls × perimeter × H = the walls' share of the weight (the two τ columns agree "
         f"within {max(bal, bal3):.0%} with friction; the walls carry {share:.0%} of the weight "
-        "in the default window). μ′_sim is that share over P H ε̇: the friction (and the "
+        "in the default window; without the term, which drains 7× faster, the balance does "
+        f"not close, {f(force_balance_shear(n), 2)} against {f(n.wall_shear_stress_mean, 2)} "
+        "Pa, likely the scaled inertia of the accelerating drop, S ρ_b U L/η ≈ 0.15 there "
+        "(0.02 in the default), "
+        "not separated). μ′_sim is that share over P H ε̇: the friction (and the "
         "lateral pressure the volumetric term makes, side/axial ≈ ν/(1 − ν)) and the cup's "
         "A/P set the numerator; the fluid's viscosity enters only through ε̇. The same fluid "
         f"(η₀ = 110, μ′(2πε̇) ≈ 110 Pa·s) gives μ′_sim = {f(free.viscosity_walls, 2)} Pa·s with "
