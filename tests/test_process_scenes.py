@@ -267,3 +267,25 @@ def test_user_scene_gravity_flow_outlet_validates():
     scene = load_scene("gravity_flow_outlet")
     assert scene.runner == "gravity_flow" and scene["run"]["orifice"] > 0
     assert scene["volumetric"]["kind"] == "bonds"
+
+
+def test_gravity_flow_outlet_force_balance_closes(taichi, tmp_path):
+    """The outlet scene's cup at 10 × 5 × 12 mm (79 random particles, a 4 mm slot, friction
+    0.1, the bond-based term ν = 0.45), 0.5 s: once the start-up transient is over (t ≥
+    0.25 s, quasi-static) the side walls, the two bottom strips and the catch floor carry the
+    weight, (side + bottom + floor)/W = 1 within 1 % (measured 0.3 %); the side walls carry a
+    real share (friction, > 10 %), all of it upward, so τ_walls × perimeter × H equals their
+    signed force to 1e-9. Planted: the bottom's force read from its first strip only, the
+    balance fails (the left strip's share missing)."""
+    ds = run_scene("gravity_flow_outlet", ["packing.box=[10e-3,5e-3,12e-3]",
+                                           "run.orifice=4e-3", "run.duration=0.5",
+                                           "run.samples=20", "run.vtk=false"], tmp_path)
+    weight = 9.81 * float(ds.attrs["bulk_density_kg_m3"] * ds.attrs["cup_area_m2"]
+                          * ds.attrs["initial_height_m"])
+    late = ds.time.values >= 0.25
+    carried = (ds.side_force_z.values + ds.bottom_force.values + ds.floor_force.values)[late]
+    assert np.abs(carried / weight - 1).max() < 0.01, carried / weight
+    side = ds.side_force_z.values[late]
+    assert side.min() > 0.1 * weight
+    shear = (ds.wall_shear_stress.values * ds.attrs["cup_perimeter_m"] * ds.height.values)[late]
+    np.testing.assert_allclose(shear, side, rtol=1e-9)
