@@ -30,7 +30,9 @@ VARIANTS = (("bond-based term ν = 0.45, friction 0.1 (default)", [], True),
             ("bond-based term, frictionless walls", ["run.wall_friction=0.0"], True),
             ("bond-based term, friction 0.3", ["run.wall_friction=0.3"], True),
             ("bond-based term, friction 0.1, particle contacts",
-             ["run.particle_contacts=true"], True))
+             ["run.particle_contacts=true"], True),
+            ("bond-based term, friction 0.1, particle contacts, 14 mm slot",
+             ["run.particle_contacts=true", "run.orifice=14e-3"], True))
 
 
 def run_variant(overrides, keep_term, out, page_only=False):
@@ -129,6 +131,13 @@ def slit_estimate(ds, c55, t_range=None, g=9.81) -> float:
     return float(q / (width * float(ds.attrs["initial_height_m"])))
 
 
+def outflow_in(ds, t0, t1) -> int:
+    """Particles that left between the samples nearest t0 and t1 (s)."""
+    t = ds.time.values
+    i0, i1 = int(np.argmin(abs(t - t0))), int(np.argmin(abs(t - t1)))
+    return int(ds.outflow_particles.values[i1] - ds.outflow_particles.values[i0])
+
+
 def early_rate(ds, t1=0.5) -> float:
     """ε̇ of the volume inside over [0, t1] s."""
     t = ds.time.values
@@ -164,7 +173,7 @@ def plot(rows, path):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
-    for (label, ds, _), c in zip(rows, ("C0", "C1", "C2", "C3", "C4")):
+    for (label, ds, _), c in zip(rows, ("C0", "C1", "C2", "C3", "C4", "C5")):
         t = ds.time.values
         ax[0].plot(t, ds.height.values * 1e3, c, label=f"H top layer: {label}")
         ax[0].plot(t, ds.height_volume.values * 1e3, c + "--", label="H₀ × mass inside")
@@ -213,7 +222,7 @@ def fragment(rows, load, commit) -> list[str]:
 
 def explanation(rows) -> list[str]:
     """The paragraphs under the table, their numbers from the records."""
-    (_, d, _), (_, n, _), (_, free, _), (_, rough, _), (_, touch, _) = rows
+    (_, d, _), (_, n, _), (_, free, _), (_, rough, _), (_, touch, _), (_, wide, _) = rows
     c55 = shear_factor()
     est = slit_estimate(free, c55, (0.0, 0.5))
     bal = abs(force_balance_shear(d) / float(d.wall_shear_stress_mean) - 1)
@@ -247,7 +256,11 @@ def explanation(rows) -> list[str]:
         f"ρ/ρ₀ = {last_compaction(touch):.2f} (at the end) but jam the 5-diameter slot "
         f"after {int(touch.outflow_particles[-1])} particles (a cohesive granular arch): the "
         "same network then drains "
-        f"{float(touch.flow_rate_volume) / float(d.flow_rate_volume):.2f}× as fast.",
+        f"{float(touch.flow_rate_volume) / float(d.flow_rate_volume):.2f}× as fast. Through "
+        f"a 14 mm slot (7 diameters) {int(wide.outflow_particles[-1])} particles leave, "
+        f"{outflow_in(wide, 0.0, 0.5)} of them in the first 0.5 s and "
+        f"{outflow_in(wide, float(wide.time[-1]) - 0.5, float(wide.time[-1]))} in the last "
+        "0.5 s: the flow slows instead of speeding up as it does without contacts.",
         "",
         "What μ′_sim = τ_walls/ε̇ measures here: the walls are Coulomb walls, so τ_walls is "
         "their friction times the lateral pressure, and the vertical force balance fixes it: "
