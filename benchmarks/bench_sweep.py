@@ -9,8 +9,10 @@ start, which includes the workers' imports), the speed-up, the largest relative 
 the moduli and β, the CPU seconds each spent (the client's and the workers' processes), how
 long each worker computed, and ``os.getloadavg()`` beside each timing (the machine is shared:
 on a busy machine the extra CPU work of the distributed run, not its parallelism, decides).
-The sequential run goes first and last; the speed-up is taken against their mean. In both,
-this process has imported tibpm and started Taichi before the clock starts.
+The sequential run goes first and last; the speed-up is taken against their mean. Each side's
+process has imported tibpm before its clock starts (the sequential one has also started
+Taichi; this one imports what a worker preloads, ``tibpm.study.worker_preload``, which its
+forked workers then inherit); ``--commands`` times both commands from a fresh process.
 
     python benchmarks/bench_sweep.py [--workers 2] [--repeat 1] [--commands] [--set K=V]
 """
@@ -141,6 +143,9 @@ def main():
     if args.sequential_child:
         return sequential_child(args.sequential_child, args.set)
     starts = args.start or ["auto"]
+    from tibpm.study.worker_preload import dask_setup
+
+    dask_setup()   # this process's imports, as the sequential child's precede its clock
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:
         load0 = os.getloadavg()
