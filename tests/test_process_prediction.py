@@ -154,6 +154,6 @@ def test_volumetric_term_adds_k_to_the_confined_modulus(kind):
         x, rad, box = cubic_lattice([4, 4, 5], 0.5e-3)
         cup = build_system(x, rad, 1000.0, 1.05, box, (False, False, False))
         k = 2.0e4
-        share = process.confined_term_modulus(cup, process.term_restoring(NodalVolume(k), cup),
+        share = process.confined_term_modulus(cup, NodalVolume(k).linear_restoring(cup),
                                               (4e-3) ** 2)
         assert share == pytest.approx(k * 9 / 16, rel=1e-12)

@@ -216,19 +216,6 @@ def cup_volumetric(scene: Scene, reference_modulus: float):
     return term, info
 
 
-def term_restoring(term, system):
-    """u (N, 3) m -> f (N, 3) N: the volumetric ``term``'s linearised force on ``system`` at
-    rest (numpy; the same operators as the static oracle and the stable step)."""
-    if term.name == "nodal_volume":
-        from ..nodal_volume import linear_restoring, tetrahedra
-
-        return linear_restoring(system, tetrahedra(system), term.bulk_modulus)
-    from ..volumetric import linear_restoring, neighbourhood
-
-    return linear_restoring(system, neighbourhood(system, term.volumes, term.weights),
-                            term.bulk_modulus)
-
-
 def confined_term_modulus(system, restoring, area: float) -> float:
     """K_c (Pa): the volumetric term's share of the plate stress per unit uniaxial strain
     under the affine field u_z = −ε (z − z_min) (lateral displacements held by the walls):

@@ -128,13 +128,23 @@ class NodalVolume(ForceTerm):
     def stable_dt(self, sim) -> float:
         """The stable Δt of the bonds and this term together (one power iteration on both
         stiffnesses), before any safety factor; mass-scaled masses count."""
-        return stable_dt_with(sim, self, lambda system: geometry.linear_restoring(system, self.tets, self.bulk_modulus))
+        return stable_dt_with(sim, self, self.linear_restoring)
+
+    def linear_restoring(self, system):
+        """u (N, 3) m -> f (N, 3) N: the term's linearised force on ``system`` at rest (numpy;
+        the operator of the static oracle and the stable step), on the allocated tessellation
+        or, before allocation, on ``system``'s own."""
+        tets = self.tets if hasattr(self, "tets") else geometry.tetrahedra(system)
+        return geometry.linear_restoring(system, tets, self.bulk_modulus)
 
     def record(self, sim) -> dict:
         return {"volume_ratio": (self.v.to_numpy() / self.tets.node_volume0, "1",
                                  "node volume ratio J of the nodal-volume term")}
 
+    def _where(self) -> str:
+        return (f"{self.pair_count()} tetrahedra's" if hasattr(self, "tets")
+                else "the Delaunay tetrahedra's")
+
     def describe(self) -> str:
-        where = (f"{self.pair_count()} tetrahedra's" if hasattr(self, "tets")
-                 else "the Delaunay tetrahedra's")
-        return f"nodal_volume: bulk modulus K = {self.bulk_modulus:g} Pa on {where} node volumes"
+        return (f"nodal_volume: bulk modulus K = {self.bulk_modulus:g} Pa on {self._where()} "
+                "node volumes")

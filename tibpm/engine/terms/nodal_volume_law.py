@@ -95,7 +95,5 @@ class NodalVolumeLaw(NodalVolume):
         return out
 
     def describe(self) -> str:
-        where = (f"{self.pair_count()} tetrahedra's" if hasattr(self, "tets")
-                 else "the Delaunay tetrahedra's")
         return (f"nodal_volume: bulk law {self.bulk_law.describe()} (glassy K = "
-                f"{self.bulk_modulus:g} Pa) on {where} node volumes")
+                f"{self.bulk_modulus:g} Pa) on {self._where()} node volumes")

@@ -128,7 +128,15 @@ class Volumetric(ForceTerm):
     def stable_dt(self, sim) -> float:
         """The stable Δt of the bonds and this term together (one power iteration on both
         stiffnesses), before any safety factor; mass-scaled masses count."""
-        return stable_dt_with(sim, self, lambda system: geometry.linear_restoring(system, self.nbh, self.bulk_modulus))
+        return stable_dt_with(sim, self, self.linear_restoring)
+
+    def linear_restoring(self, system):
+        """u (N, 3) m -> f (N, 3) N: the term's linearised force on ``system`` at rest (numpy;
+        the operator of the static oracle and the stable step), on the allocated neighbourhood
+        or, before allocation, on ``system``'s own."""
+        nbh = (self.nbh if hasattr(self, "nbh")
+               else geometry.neighbourhood(system, self.volumes, self.weights))
+        return geometry.linear_restoring(system, nbh, self.bulk_modulus)
 
     def record(self, sim) -> dict:
         return {"dilatation": (self.theta.to_numpy(), "1",
