@@ -197,27 +197,32 @@ SHARED_ACROSS = ("run.omega",)
 _COST_CACHE: dict = {}
 
 
+def shared_key(scene: Scene) -> tuple:
+    """What identifies a scene up to the keys of SHARED_ACROSS (its built Rheometer, its
+    cost estimate's slab and stable step are the same for every such scene)."""
+    sections = {**scene.sections, "run": {k: v for k, v in scene["run"].items()
+                                          if f"run.{k}" not in SHARED_ACROSS}}
+    return (NAME, repr(sections), repr(scene.law_params))
+
+
 def task_cost(scene: Scene) -> float:
     """The steps the scene's frequencies will take (the bonds' stable step at each ω's mass
     scaling, as :meth:`Rheometer.measure` sets it; a volumetric term's limit left out): an
     estimate by which a distributed sweep starts its dearest tasks first. The slab, its
     static β and the stable-step eigenvalue are kept for scenes equal up to SHARED_ACROSS."""
     from ..timestep import scaled_critical_time_step
-    from .rheometer import mass_scale, static_slab_response, steps_in_period
+    from .rheometer import (effective_density, mass_scale, slab_axis, static_slab_response,
+                            steps_in_period)
 
     run = scene["run"]
-    sections = {**scene.sections, "run": {k: v for k, v in run.items()
-                                          if f"run.{k}" not in SHARED_ACROSS}}
-    key = (repr(sections), repr(scene.law_params))
+    key = shared_key(scene)
     if key not in _COST_CACHE:
         _COST_CACHE.clear()
         system, h, area = build_slab(scene)
         flags = common.bond_flags(scene)
-        axis = 0 if run["mode"] == "shear" else 2
-        beta = static_slab_response(system, h, area, axis, flags).modulus
-        free = system.group == 0
+        beta = static_slab_response(system, h, area, slab_axis(scene), flags).modulus
         law = common.make_law(scene)
-        _COST_CACHE[key] = (h, float(system.mass[free].sum() / (area * h)), beta, law,
+        _COST_CACHE[key] = (h, effective_density(system, h, area), beta, law,
                             scaled_critical_time_step(system, law, **flags, prescribed_groups=(
                                 PLATE_BOTTOM, PLATE_TOP)))
     h, density_eff, beta, law, dt_of_scale = _COST_CACHE[key]
@@ -244,9 +249,7 @@ def cached_rheometer(scene: Scene, system, h, area, law, cache: dict | None):
     later runs of the same scene up to ``SHARED_ACROSS``. Every measurement resets it."""
     if cache is None:
         return Rheometer(scene, system, h, area, law)
-    sections = {**scene.sections, "run": {k: v for k, v in scene["run"].items()
-                                          if f"run.{k}" not in SHARED_ACROSS}}
-    key = (NAME, repr(sections), repr(scene.law_params))
+    key = shared_key(scene)
     if key not in cache:
         cache.clear()   # one at a time: each holds Taichi fields
         cache[key] = Rheometer(scene, system, h, area, law)

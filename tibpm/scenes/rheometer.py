@@ -50,6 +50,16 @@ def static_slab_response(system, h, area, axis, flags):
     return slab_response(system, PLATE_BOTTOM, PLATE_TOP, axis, h, area, **flags)
 
 
+def slab_axis(scene: Scene) -> int:
+    """The plate's axis: 0 (x) in shear, 2 (z) in compression."""
+    return 0 if scene["run"]["mode"] == "shear" else 2
+
+
+def effective_density(system, h: float, area: float) -> float:
+    """ρ_eff (kg/m³): the free particles' mass over the volume between the plate layers."""
+    return float(system.mass[system.group == 0].sum() / (area * h))
+
+
 def mass_scale(run: dict, omega: float, modulus_scale: float, h: float, density_eff: float,
                real_density: bool = False) -> tuple[float, float]:
     """(S, ω₁ rad/s): the mass scaling that puts the first standing wave between the plates,
@@ -80,7 +90,7 @@ class Rheometer:
 
         self.scene, self.system, self.h, self.area, self.law = scene, system, h, area, law
         self.flags = common.bond_flags(scene)
-        self.axis = 0 if scene["run"]["mode"] == "shear" else 2
+        self.axis = slab_axis(scene)
         self.critical = lambda sys_: critical_time_step(
             sys_, law, prescribed_groups=(PLATE_BOTTOM, PLATE_TOP), **self.flags)
         dt0 = scene["time"]["safety_factor"] * self.critical(system)
@@ -89,8 +99,7 @@ class Rheometer:
         self.sim = Simulation(system, law, dt0, motions={PLATE_BOTTOM: GroupMotion(),
                                                           PLATE_TOP: GroupMotion()},
                               terms=[term] if term is not None else [], **self.flags)
-        free = system.group == 0
-        self.density_eff = float(system.mass[free].sum() / (area * h))
+        self.density_eff = effective_density(system, h, area)
         static = static_slab_response(system, h, area, self.axis, self.flags)
         self.mode_mass = static.mode_mass
         #: β of the static bond-network solve: a mass scaling that needs no elastic run
