@@ -16,7 +16,7 @@ from pathlib import Path
 from .laws.base import INTEGRATORS
 from .laws.registry import law_class, law_names
 from .scene_process import LIST_SCHEMA, PROCESS_SCHEMA, check_list_section
-from .scene_spec import SCENE_DIR, Scene, SceneError, Spec
+from .scene_spec import SCENE_DIR, VOLUMETRIC_LAW_META_KEYS, Scene, SceneError, Spec
 
 __all__ = ["SCENE_DIR", "Scene", "SceneError", "Spec", "load_scene", "validate_scene",
            "find_scene", "packaged_scenes", "runner_registry", "parse_override"]
@@ -81,7 +81,7 @@ COMMON_SCHEMA: dict[str, dict[str, Spec]] = {
 }
 LAW_META_KEYS = ("name", "file", "integrator", "moduli", "factor")
 #: sections whose other keys are a law's parameters (checked by the law's own schema)
-LAW_SECTIONS = {"law": LAW_META_KEYS, "volumetric_law": ("name", "integrator")}
+LAW_SECTIONS = {"law": LAW_META_KEYS, "volumetric_law": VOLUMETRIC_LAW_META_KEYS}
 
 
 # ----------------------------------------------------------------------------- lookup
@@ -277,17 +277,22 @@ def _resolve_volumetric_law(scene: Scene):
     name = vlaw.get("name")
     if name is None:
         raise SceneError(f"[volumetric_law] {vlaw}: volumetric_law.name missing")
+    vlaw.update(_checked_law_params("volumetric_law", name, {
+        k: v for k, v in vlaw.items() if k not in LAW_SECTIONS["volumetric_law"]}))
+
+
+def _checked_law_params(section: str, name: str, params: dict) -> dict:
+    """``params`` of law ``name`` given in [``section``], with the scene's leniency
+    (:func:`_law_values`), validated and normalised; SceneError naming the key otherwise."""
     try:
         law_cls = law_class(name)
     except ValueError:
-        raise SceneError(f"volumetric_law.name = {name!r}: expected one of "
+        raise SceneError(f"{section}.name = {name!r}: expected one of "
                          + ", ".join(map(repr, law_names()))) from None
-    params = _law_values(law_cls, {k: v for k, v in vlaw.items()
-                                   if k not in LAW_SECTIONS["volumetric_law"]})
     try:
-        vlaw.update(law_cls.check_params(params))
+        return law_cls.check_params(_law_values(law_cls, params))
     except ValueError as exc:
-        raise SceneError(f"volumetric_law: {exc}") from None
+        raise SceneError(f"{section}: {exc}") from None
 
 
 def _resolve_law(scene: Scene, base: Path):
@@ -309,16 +314,7 @@ def _resolve_law(scene: Scene, base: Path):
         name, params = file_law, file_params
     if name is None:
         raise SceneError("law.name: missing (or give law.file)")
-    try:
-        law_cls = law_class(name)
-    except ValueError:
-        raise SceneError(f"law.name = {name!r}: expected one of "
-                         + ", ".join(map(repr, law_names()))) from None
-    params = _law_values(law_cls, params)
-    try:
-        scene.law_params = law_cls.check_params(params)
-    except ValueError as exc:
-        raise SceneError(f"law: {exc}") from None
+    scene.law_params = _checked_law_params("law", name, params)
     for key in [k for k in law if k not in LAW_META_KEYS and k in scene.law_params]:
         law[key] = scene.law_params[key]  # the normalised value (a file's values win)
     scene.law_name = name

@@ -11,6 +11,8 @@ from pathlib import Path
 from .tomltext import dumps
 
 SCENE_DIR = Path(__file__).parent / "scenes"
+#: the keys of [volumetric_law] that are not its law's parameters
+VOLUMETRIC_LAW_META_KEYS = ("name", "integrator")
 
 
 class SceneError(ValueError):

@@ -9,7 +9,7 @@ import tomllib
 import numpy as np
 
 from ..packing import cubic_lattice, fcc_lattice, random_packing
-from ..scene_spec import SCENE_DIR, Scene, SceneError, Spec
+from ..scene_spec import SCENE_DIR, VOLUMETRIC_LAW_META_KEYS, Scene, SceneError, Spec
 from ..system import BondedSystem, build_system
 
 
@@ -227,8 +227,8 @@ def bulk_law_term(scene: Scene, kind: str):
     from ..engine import NodalVolumeLaw
     from ..laws import make_law as _make_law
 
-    meta = ("name", "integrator")
-    law = _make_law(vlaw["name"], {k: v for k, v in vlaw.items() if k not in meta},
+    law = _make_law(vlaw["name"], {k: v for k, v in vlaw.items()
+                                   if k not in VOLUMETRIC_LAW_META_KEYS},
                     vlaw.get("integrator", "auto"))
     try:
         term = NodalVolumeLaw(law)
