@@ -286,6 +286,29 @@ def test_workers_are_forked_only_where_taichi_is_not_started(taichi):
     assert fresh.stdout.split()[-1] == "fork"        # Taichi imported, not started
 
 
+def _taichi_started() -> bool:
+    from tibpm.runtime import taichi_info
+
+    return bool(taichi_info())
+
+
+def test_every_worker_starts_taichi_ahead_of_the_first_task():
+    """run_sweep queues a Taichi start pinned to each worker (while the client plans): a task
+    submitted after it finds Taichi started on whichever worker runs it."""
+    from distributed import wait
+
+    from tibpm.study.scene_sweep import start_taichi_on_workers
+
+    with connect(None, workers=2, timeout=TIMEOUT) as c:
+        assert not any(c.run(_taichi_started).values())      # fresh workers
+        starting = start_taichi_on_workers(c, "cpu")
+        later = [c.submit(_taichi_started, pure=False) for _ in range(4)]
+        wait(starting + later, timeout=TIMEOUT)
+        assert [f.result() for f in starting] == ["x64", "x64"]
+        assert all(f.result() for f in later)
+        assert all(c.run(_taichi_started).values())
+
+
 # ----------------------------------------------------------------------------- scheduler
 def _dask(*args) -> subprocess.Popen:
     """``dask ARGS`` (the command of this Python's environment) in its own process group."""

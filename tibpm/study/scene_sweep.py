@@ -228,6 +228,30 @@ def run_scene(scene: Scene, arch: str = "cpu", shared: dict | None = None,
             return Path(runner.run(scene, tmp, **kwargs)).read_bytes()
 
 
+def start_taichi(arch: str = "cpu") -> str:
+    """Start Taichi on this worker (a no-op once it runs); return the arch in use. Runs on a
+    dask worker."""
+    from ..runtime import taichi_info
+
+    with _on_worker(arch):
+        return taichi_info()["arch"]
+
+
+def start_taichi_on_workers(client, arch: str) -> list:
+    """Queue :func:`start_taichi` on every worker there is now, one task pinned to each and
+    ahead of any other: a worker starts Taichi (about 0.13 s on a CPU, holding the worker
+    process's GIL) while the client plans the sweep, not inside its first task. Returns the
+    futures (a start that fails is not waited for: the first task on that worker then reports
+    the error; a worker that joins later starts Taichi in its first task)."""
+    from .cluster import scheduler_info
+
+    tag = hashlib.sha1(repr(time.time()).encode()).hexdigest()[:8]
+    return [client.submit(start_taichi, arch, key=f"tibpm-start-taichi-{tag}-{n}",
+                          workers=[address], allow_other_workers=False, pure=False,
+                          priority=100)
+            for n, address in enumerate(scheduler_info(client).get("workers", {}))]
+
+
 def measure_scene(scene: Scene, arch: str = "cpu"):
     """The runner's ``measure(scene, cache)`` on this worker (what its record is made of,
     without the shared setup). Runs on a dask worker."""
@@ -388,11 +412,13 @@ def run_sweep(client, scene_name: str, overs, overrides=(), out="out", arch: str
 
     t0 = time.perf_counter()
     out = Path(out)
+    starting = start_taichi_on_workers(client, arch)   # while the plan is made
     base, axes, tasks = plan_sweep(scene_name, overrides, overs)
     with local_file_locks():
         outcome = run_tasks(client, sweep_tasks(tasks, out, arch), retries=retries,
                             timeout=timeout, progress=progress, label="sweep", stream=stream,
                             started=warm_reader)
+        client.cancel(starting)
         if not outcome.complete:
             return SweepResult(None, outcome, tasks)
         ds = join_records(axes, tasks, {t.name: out / "tasks" / f"{t.name}.nc" for t in tasks})
