@@ -1,20 +1,25 @@
 """Distributed sweep against the scene's own sequential sweep (issue 18).
 
 The default rheometer scene (``oscillatory_shear``: 4×4×6 cubic slab, material 1) over 8
-frequencies, run (1) by the scene itself, sequentially, in this process, and (2) by ``tibpm
+frequencies, run (1) by the scene itself, sequentially, in a child process, and (2) by ``tibpm
 sweep`` on a LocalCluster of 2 worker processes: per frequency a measurement task (its mass
 scaling takes the static β, so it starts at once) and a record task, and β measured once, by a
 task of its own beside them. Prints both wall times (the sweep with and without the cluster's
-start, which includes the workers' imports), the speed-up, the largest relative difference of
-the moduli and β, the CPU seconds each spent (the client's and the workers' processes), how
-long each worker computed, and ``os.getloadavg()`` beside each timing (the machine is shared:
-on a busy machine the extra CPU work of the distributed run, not its parallelism, decides).
-The sequential run goes first and last; the speed-up is taken against their mean. Each side's
-process has imported tibpm before its clock starts (the sequential one has also started
-Taichi; this one imports what a worker preloads, ``tibpm.study.worker_preload``, which its
-forked workers then inherit); ``--commands`` times both commands from a fresh process.
+start), the speed-up, the largest relative difference of the moduli and β, the CPU seconds each
+spent (the client's and the workers' processes), how long each worker computed, and
+``os.getloadavg()`` beside each timing (the machine is shared: on a busy machine the extra CPU
+work of the distributed run, not its parallelism, decides). The sequential run goes first and
+last; the speed-up is taken against their mean.
 
-    python benchmarks/bench_sweep.py [--workers 2] [--repeat 1] [--commands] [--set K=V]
+Both sides do the same before their clocks: the worker preload (``tibpm.study.worker_preload``:
+tibpm's engine, scenes and analysis and xarray imported, one netCDF file written and read),
+which the sweep's forked workers inherit from this process; Taichi's start is inside both clocks
+(the sequential process's own, each worker's in the sweep). ``--commands`` times both commands
+from a fresh process (everything inside the clock); ``--timeline`` prints every task of the last
+sweep (worker, start, duration).
+
+    python benchmarks/bench_sweep.py [--workers 2] [--repeat 1] [--commands] [--timeline]
+                                     [--set K=V]
 """
 
 from __future__ import annotations
@@ -30,9 +35,9 @@ OMEGAS = [float(w) for w in np.geomspace(0.6, 632.0, 8)]   # rad/s
 
 
 def sequential(out, sets=()) -> tuple[float, float, object]:
-    """(wall, CPU seconds, record) of the scene's own sweep, in a fresh process of its own that
-    has imported tibpm and started Taichi before its clock starts (this process never starts
-    Taichi, so a LocalCluster here may fork its workers: ``worker_start_method``)."""
+    """(wall, CPU seconds, record) of the scene's own sweep, in a fresh process of its own
+    (this process never starts Taichi, so a LocalCluster here may fork its workers:
+    ``worker_start_method``)."""
     import json
     import subprocess
     import sys
@@ -47,16 +52,23 @@ def sequential(out, sets=()) -> tuple[float, float, object]:
 
 
 def sequential_child(out, sets=()):
-    """The sequential run itself: print its wall and CPU seconds and record path as JSON."""
+    """The sequential run itself: print its wall and CPU seconds and record path as JSON.
+
+    Before its clock it does what this benchmark's own process does before the sweep's clock
+    (the worker preload: tibpm's engine, scenes and analysis, xarray, one netCDF file written
+    and read); Taichi's start is inside it, as the sweep's workers start Taichi inside
+    theirs."""
     import json
 
     from tibpm.runtime import init_taichi
     from tibpm.scene import load_scene
     from tibpm.scenes import oscillatory_shear as osc
+    from tibpm.study.worker_preload import dask_setup
 
-    init_taichi(arch="cpu")
+    dask_setup()
     scene = load_scene("oscillatory_shear", list(sets) + [("run.omega", OMEGAS)])
     t0, c0 = time.perf_counter(), time.process_time()
+    init_taichi(arch="cpu")
     path = osc.run(scene, out, progress=False, echo=None)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     print(json.dumps({"wall": wall, "cpu": cpu, "path": str(path)}))
@@ -100,7 +112,19 @@ def distributed(out, workers: int, sets=(), start=None) -> tuple[float, float, f
     total = time.perf_counter() - t0
     if res.path is None:
         raise SystemExit(f"sweep failed: {res.outcome.failed}")
-    return total, sweep, cpu, _busy(stream.data), xr.open_dataset(res.path).load()
+    return total, sweep, cpu, stream.data, xr.open_dataset(res.path).load()
+
+
+def timeline(stream) -> list[str]:
+    """One line per task computed: worker (last digits of its address), start (s after the
+    first task began), duration (s) and task."""
+    runs = [(ss["start"], ss["stop"], rec["worker"], str(rec["key"])) for rec in stream
+            for ss in rec["startstops"] if ss["action"] == "compute"]
+    first = min(r[0] for r in runs)
+    workers = sorted({r[2] for r in runs})
+    return [f"  worker {workers.index(w)}  {a - first:6.2f} s  {b - a:5.2f} s  "
+            f"{key.removeprefix('tibpm-').rsplit('-', 2)[0]}"
+            for a, b, w, key in sorted(runs)]
 
 
 def commands(tmp, workers: int, sets=()) -> list:
@@ -135,6 +159,8 @@ def main():
                     help="change the scene for both runs (e.g. 'packing.cells=[6,6,10]')")
     ap.add_argument("--commands", action="store_true",
                     help="also time `tibpm scene run` and `tibpm sweep` as fresh processes")
+    ap.add_argument("--timeline", action="store_true",
+                    help="print every task of the last sweep: worker, start, duration")
     ap.add_argument("--start", action="append", choices=("auto", "spawn", "fork"),
                     help="how the LocalCluster starts its workers (repeatable: each is run "
                          "--repeat times; default: auto, tibpm's own choice)")
@@ -157,10 +183,10 @@ def main():
 
             how = worker_start_method() if start == "auto" else start
             load = os.getloadavg()
-            total, sweep, cpu, busy, ds = distributed(os.path.join(tmp, f"dask{n}"),
-                                                      args.workers, args.set,
-                                                      None if start == "auto" else start)
-            dist.append((total, sweep, ds, busy))
+            total, sweep, cpu, stream, ds = distributed(os.path.join(tmp, f"dask{n}"),
+                                                        args.workers, args.set,
+                                                        None if start == "auto" else start)
+            dist.append((total, sweep, ds, _busy(stream)))
             rows.append((f"tibpm sweep, {args.workers} workers ({how}), with cluster start",
                          total, cpu, load))
             rows.append((f"tibpm sweep, {args.workers} workers ({how}), sweep alone", sweep,
@@ -192,6 +218,9 @@ def main():
     for total, sweep, _, busy in dist:
         print(f"workers computing: {', '.join(f'{b:.2f}' for b in busy)} s of the sweep's "
               f"{sweep:.2f} s")
+    if args.timeline:
+        print("tasks of the last sweep:")
+        print("\n".join(timeline(stream)))
     for _, _, ds, _ in dist:
         d_beta = abs(float(ds.micro_macro_factor) / float(ref.micro_macro_factor) - 1)
         d_gp = rel_diff(ds.storage_modulus.values, ref.storage_modulus.values)
