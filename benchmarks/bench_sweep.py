@@ -129,16 +129,20 @@ def timeline(stream) -> list[str]:
 
 def commands(tmp, workers: int, sets=()) -> list:
     """Wall times of the two commands a user types, each a fresh process."""
+    import shutil
     import subprocess
+    import sys
 
+    # the command of this Python's environment (also when it is not activated)
+    tibpm = shutil.which("tibpm", path=os.path.dirname(sys.executable)) or "tibpm"
     omega = ",".join(repr(w) for w in OMEGAS)
     rows, extra = [], [x for kv in sets for x in ("--set", kv)]
     for name, argv in (
-            ("command: tibpm scene run", ["tibpm", "scene", "run", "oscillatory_shear", "--set",
+            ("command: tibpm scene run", [tibpm, "scene", "run", "oscillatory_shear", "--set",
                                           f"run.omega=[{omega}]", "--out", f"{tmp}/cli_seq",
                                           "--quiet"]),
             (f"command: tibpm sweep --workers {workers}",
-             ["tibpm", "sweep", "oscillatory_shear", "--over", f"run.omega={omega}",
+             [tibpm, "sweep", "oscillatory_shear", "--over", f"run.omega={omega}",
               "--workers", str(workers), "--out", f"{tmp}/cli_dask", "--quiet"])):
         load = os.getloadavg()
         t0 = time.perf_counter()

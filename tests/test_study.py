@@ -292,9 +292,16 @@ def _taichi_started() -> bool:
     return bool(taichi_info())
 
 
+def _taichi_threads() -> int:
+    import taichi as ti
+
+    return int(ti.lang.impl.current_cfg().cpu_max_num_threads)
+
+
 def test_every_worker_starts_taichi_ahead_of_the_first_task():
     """run_sweep queues a Taichi start pinned to each worker (while the client plans): a task
-    submitted after it finds Taichi started on whichever worker runs it."""
+    submitted after it finds Taichi started on whichever worker runs it, on as many CPU
+    threads as the worker has (1; Taichi's default, every core, oversubscribes the machine)."""
     from distributed import wait
 
     from tibpm.study.scene_sweep import start_taichi_on_workers
@@ -307,6 +314,7 @@ def test_every_worker_starts_taichi_ahead_of_the_first_task():
         assert [f.result() for f in starting] == ["x64", "x64"]
         assert all(f.result() for f in later)
         assert all(c.run(_taichi_started).values())
+        assert list(c.run(_taichi_threads).values()) == [1, 1]
 
 
 # ----------------------------------------------------------------------------- scheduler

@@ -197,13 +197,27 @@ def local_file_locks():
     return dask.config.set(scheduler="synchronous")
 
 
+def worker_threads() -> int | None:
+    """The thread count of the dask worker this runs on (None outside a worker): Taichi's CPU
+    threads there. Taichi's own default is every core, so N workers on N cores would run N × N
+    threads, and its spin-barrier step path waits on threads that have no core (a sweep of the
+    6×6×10 slab on 2 workers took 82 s instead of 24 s, results/sweep.md)."""
+    try:
+        from distributed import get_worker
+
+        return int(get_worker().state.nthreads)
+    except (ImportError, ValueError, AttributeError):
+        return None
+
+
 @contextlib.contextmanager
 def _on_worker(arch: str):
-    """One scene at a time in this process, with Taichi started (once per process)."""
+    """One scene at a time in this process, with Taichi started (once per process, on as
+    many CPU threads as the worker has: :func:`worker_threads`)."""
     from ..runtime import init_taichi
 
     with WORKER_LOCK, local_file_locks():
-        init_taichi(arch=arch)
+        init_taichi(arch=arch, cpu_threads=worker_threads())
         yield
 
 
