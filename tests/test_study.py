@@ -317,6 +317,32 @@ def test_every_worker_starts_taichi_ahead_of_the_first_task():
         assert list(c.run(_taichi_threads).values()) == [1, 1]
 
 
+_COMPILE_AND_DIE = """
+import os, sys
+import taichi as ti
+from tibpm.runtime import init_taichi
+init_taichi("cpu")
+ti.field(ti.f64, 4).fill(1.0)                  # one kernel compiled
+if sys.argv[1] == "teardown":
+    from tibpm.study.worker_preload import dask_teardown
+    dask_teardown()
+os._exit(0)                                    # as a worker that the cluster terminates
+"""
+
+
+@pytest.mark.parametrize("teardown", [True, False])
+def test_a_closing_worker_writes_its_kernels_to_the_offline_cache(tmp_path, teardown):
+    """Taichi writes its offline cache only when it stops; a worker process the cluster
+    terminates never stops it, so each sweep's workers compiled every kernel again (about
+    1 s each). The preload's teardown stops Taichi: the cache holds the kernel."""
+    cache = tmp_path / "ticache"
+    subprocess.run([sys.executable, "-c", _COMPILE_AND_DIE, "teardown" if teardown else "-"],
+                   cwd=REPO, env={**os.environ, "TI_OFFLINE_CACHE_FILE_PATH": str(cache)},
+                   capture_output=True, timeout=TIMEOUT, check=True)
+    written = list(cache.glob("*.tic")) if cache.exists() else []
+    assert bool(written) == teardown
+
+
 # ----------------------------------------------------------------------------- scheduler
 def _dask(*args) -> subprocess.Popen:
     """``dask ARGS`` (the command of this Python's environment) in its own process group."""

@@ -62,6 +62,20 @@ def restart_taichi() -> None:
     init_taichi(arch, precision, cpu_threads, debug)
 
 
+def stop_taichi() -> None:
+    """Stop Taichi (every field is freed) and write the kernels this process compiled to
+    Taichi's offline cache, as Taichi does itself only when it stops; a no-op when Taichi has
+    not been started. A dask worker calls this when it closes (tibpm.study.worker_preload):
+    a worker the cluster closes never exits on its own, and the next sweep's workers would
+    compile every kernel again (about 1 s a worker for the default rheometer scene)."""
+    if not _state:
+        return
+    import taichi as ti
+
+    _state.clear()
+    ti.reset()
+
+
 @contextlib.contextmanager
 def stdout_silenced(enabled: bool = True):
     """Keep what is written to stdout (file descriptor 1: Python and C alike) out of sight

@@ -6,7 +6,8 @@ scheduler, not inside its first task. The LocalCluster of ``tibpm sweep`` uses i
 workers on other machines with ``dask worker ADDRESS --nthreads 1 --preload
 tibpm.study.worker_preload`` (optional: a worker without it does the same on its first task).
 Taichi itself is started by each task (``tibpm.runtime.init_taichi``, once per process), in
-the thread that runs the tasks.
+the thread that runs the tasks. When the worker closes, Taichi is stopped, which writes the
+kernels it compiled to Taichi's offline cache (``tibpm.runtime.stop_taichi``).
 """
 
 from __future__ import annotations
@@ -26,3 +27,11 @@ def dask_setup(worker=None):
 
     runner_registry()   # every scene's runner module
     warm_reader()
+
+
+def dask_teardown(worker=None):
+    """Stop Taichi when the worker closes: its compiled kernels go to the offline cache, so
+    the next sweep's workers load them instead of compiling them again."""
+    from ..runtime import stop_taichi
+
+    stop_taichi()
