@@ -16,10 +16,12 @@ tibpm's engine, scenes and analysis and xarray imported, one netCDF file written
 which the sweep's forked workers inherit from this process; Taichi's start is inside both clocks
 (the sequential process's own, each worker's in the sweep). ``--commands`` times both commands
 from a fresh process (everything inside the clock); ``--timeline`` prints every task of the last
-sweep (worker, start, duration).
+sweep (worker, start, duration). Each side runs once untimed first (``--no-warmup`` leaves that
+out): its kernels are then in Taichi's offline cache, as on every run after the first on a
+machine (a worker compiles them all, about 1.3 s, where they are not).
 
     python benchmarks/bench_sweep.py [--workers 2] [--repeat 1] [--commands] [--timeline]
-                                     [--set K=V]
+                                     [--no-warmup] [--set K=V]
 """
 
 from __future__ import annotations
@@ -163,6 +165,9 @@ def main():
                     help="change the scene for both runs (e.g. 'packing.cells=[6,6,10]')")
     ap.add_argument("--commands", action="store_true",
                     help="also time `tibpm scene run` and `tibpm sweep` as fresh processes")
+    ap.add_argument("--no-warmup", action="store_true",
+                    help="leave out the untimed first run of each side (which fills Taichi's "
+                         "offline cache with its kernels where they are not yet there)")
     ap.add_argument("--timeline", action="store_true",
                     help="print every task of the last sweep: worker, start, duration")
     ap.add_argument("--start", action="append", choices=("auto", "spawn", "fork"),
@@ -178,6 +183,16 @@ def main():
     dask_setup()   # this process's imports, as the sequential child's precede its clock
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench_sweep_") as tmp:
+        if not args.no_warmup:
+            # Taichi's offline cache holds the kernels of each side's configuration (the
+            # workers run one CPU thread, the scene its default) once that side has run here
+            load = os.getloadavg()
+            wall, cpu, _ = sequential(os.path.join(tmp, "warm_seq"), args.set)
+            rows.append(("warm-up, not in the ratios: sequential", wall, cpu, load))
+            load = os.getloadavg()
+            wall, _, cpu, _, _ = distributed(os.path.join(tmp, "warm_dask"), args.workers,
+                                             args.set, None if starts[0] == "auto" else starts[0])
+            rows.append(("warm-up, not in the ratios: tibpm sweep", wall, cpu, load))
         load0 = os.getloadavg()
         seq1, cpu1, ref = sequential(os.path.join(tmp, "seq1"), args.set)
         rows.append(("sequential (scene, 1 process)", seq1, cpu1, load0))
