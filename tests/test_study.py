@@ -292,6 +292,15 @@ def _taichi_started() -> bool:
     return bool(taichi_info())
 
 
+def _blas_threads() -> int:
+    """The largest thread count of this process's BLAS/OpenMP pools."""
+    import numpy  # noqa: F401  (threadpoolctl sees the libraries loaded)
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import threadpool_info
+
+    return max(d["num_threads"] for d in threadpool_info())
+
+
 def _taichi_threads() -> int:
     import taichi as ti
 
@@ -301,7 +310,8 @@ def _taichi_threads() -> int:
 def test_every_worker_starts_taichi_ahead_of_the_first_task():
     """run_sweep queues a Taichi start pinned to each worker (while the client plans): a task
     submitted after it finds Taichi started on whichever worker runs it, on as many CPU
-    threads as the worker has (1; Taichi's default, every core, oversubscribes the machine)."""
+    threads as the worker has (1; Taichi's default, every core, oversubscribes the machine),
+    and BLAS held to as many."""
     from distributed import wait
 
     from tibpm.study.scene_sweep import start_taichi_on_workers
@@ -315,6 +325,8 @@ def test_every_worker_starts_taichi_ahead_of_the_first_task():
         assert all(f.result() for f in later)
         assert all(c.run(_taichi_started).values())
         assert list(c.run(_taichi_threads).values()) == [1, 1]
+        # and BLAS: a forked worker inherits this process's pools, started with every core
+        assert set(c.run(_blas_threads).values()) == {1}
 
 
 _COMPILE_AND_DIE = """

@@ -6,16 +6,33 @@ scheduler, not inside its first task. The LocalCluster of ``tibpm sweep`` uses i
 workers on other machines with ``dask worker ADDRESS --nthreads 1 --preload
 tibpm.study.worker_preload`` (optional: a worker without it does the same on its first task).
 Taichi itself is started by each task (``tibpm.runtime.init_taichi``, once per process), in
-the thread that runs the tasks. When the worker closes, Taichi is stopped, which writes the
-kernels it compiled to Taichi's offline cache (``tibpm.runtime.stop_taichi``).
+the thread that runs the tasks, on as many CPU threads as the worker has, and BLAS and OpenMP
+are held to that count too (:func:`limit_native_threads`). When the worker closes, Taichi is
+stopped, which writes the kernels it compiled to Taichi's offline cache
+(``tibpm.runtime.stop_taichi``).
 """
 
 from __future__ import annotations
 
 
+def limit_native_threads(threads: int) -> bool:
+    """Hold this process's BLAS and OpenMP pools (numpy's and scipy's OpenBLAS) to ``threads``;
+    False where threadpoolctl is not installed. Dask's nanny sets OMP_NUM_THREADS=1 for its
+    workers, but a forked worker inherits the pools numpy started with every core: two workers
+    on 2 cores ran 2 BLAS threads each, and two processes doing so took 0.82–0.92 s for a
+    record task of the 6×6×10 slab (its sparse and dense solves) against 0.19 s with one
+    thread each (results/sweep.md)."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        return False
+    threadpool_limits(limits=max(1, int(threads)))
+    return True
+
+
 def dask_setup(worker=None):
-    """Import the engine, the scenes and the analysis their tasks use, and write and read one
-    tiny netCDF file."""
+    """Import the engine, the scenes and the analysis their tasks use, write and read one tiny
+    netCDF file, and hold the native thread pools to the worker's thread count."""
     import tibpm.engine  # noqa: F401  (Taichi and the kernels' modules)
     import tibpm.analysis.bond_network  # noqa: F401  (scipy.sparse.linalg: static β, costs)
     import tibpm.analysis.oscillation  # noqa: F401  (the moduli fits)
@@ -27,6 +44,8 @@ def dask_setup(worker=None):
 
     runner_registry()   # every scene's runner module
     warm_reader()
+    if worker is not None:
+        limit_native_threads(worker.state.nthreads)
 
 
 def dask_teardown(worker=None):
