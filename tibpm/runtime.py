@@ -67,7 +67,8 @@ def stop_taichi() -> None:
     Taichi's offline cache, as Taichi does itself only when it stops; a no-op when Taichi has
     not been started. A dask worker calls this when it closes (tibpm.study.worker_preload):
     a worker the cluster closes never exits on its own, and the next sweep's workers would
-    compile every kernel again (about 1 s a worker for the default rheometer scene)."""
+    compile every kernel again (1.3 s more for a worker's first task of the default rheometer
+    scene, results/sweep.md)."""
     if not _state:
         return
     import taichi as ti

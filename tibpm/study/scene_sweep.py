@@ -200,8 +200,9 @@ def local_file_locks():
 def worker_threads() -> int | None:
     """The thread count of the dask worker this runs on (None outside a worker): Taichi's CPU
     threads there. Taichi's own default is every core, so N workers on N cores would run N × N
-    threads, and its spin-barrier step path waits on threads that have no core (a sweep of the
-    6×6×10 slab on 2 workers took 82 s instead of 24 s, results/sweep.md)."""
+    threads (a sweep of the 6×6×10 slab on 2 workers took 82 s once instead of 24 s; the
+    spin-barrier step path with threads that have no core is the likely cause,
+    results/sweep.md)."""
     try:
         from distributed import get_worker
 

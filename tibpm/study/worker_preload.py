@@ -5,8 +5,9 @@ loading xarray's netCDF engine on first use; with this preload it does so before
 scheduler, not inside its first task. The LocalCluster of ``tibpm sweep`` uses it; start
 workers on other machines with ``dask worker ADDRESS --nthreads 1 --preload
 tibpm.study.worker_preload`` (optional: a worker without it does the same on its first task).
-Taichi itself is started by each task (``tibpm.runtime.init_taichi``, once per process), in
-the thread that runs the tasks, on as many CPU threads as the worker has, and BLAS and OpenMP
+Taichi itself is started in the thread that runs the tasks (``tibpm.runtime.init_taichi``,
+once per process: by a sweep's first task on the worker, ``tibpm.study.scene_sweep.
+start_taichi_on_workers``), on as many CPU threads as the worker has, and BLAS and OpenMP
 are held to that count too (:func:`limit_native_threads`). When the worker closes, Taichi is
 stopped, which writes the kernels it compiled to Taichi's offline cache
 (``tibpm.runtime.stop_taichi``).
