@@ -96,7 +96,8 @@ def _busy(stream) -> list[float]:
 def distributed(out, workers: int, sets=(), start=None) -> tuple[float, float, float, list,
                                                                   object]:
     """(wall time with the cluster's start and close, wall time of the sweep alone, CPU
-    seconds of the client and the workers, each worker's compute seconds, record)."""
+    seconds of the client and the workers, dask's task stream (:func:`_busy`,
+    :func:`timeline`), record)."""
     import xarray as xr
     from distributed import get_task_stream
 

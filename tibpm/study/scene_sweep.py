@@ -31,6 +31,7 @@ import re
 import sys
 import tempfile
 import time
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -260,7 +261,7 @@ def start_taichi_on_workers(client, arch: str) -> list:
     the error; a worker that joins later starts Taichi in its first task)."""
     from .cluster import scheduler_info
 
-    tag = hashlib.sha1(repr(time.time()).encode()).hexdigest()[:8]
+    tag = uuid.uuid4().hex[:8]   # as run_tasks tags its keys
     return [client.submit(start_taichi, arch, key=f"tibpm-start-taichi-{tag}-{n}",
                           workers=[address], allow_other_workers=False, pure=False,
                           priority=100)
