@@ -125,8 +125,8 @@ def bytes_moved_per_bond_step(sim) -> float:
 def block_system(bonds_target: int, lattice: str):
     import numpy as np
 
-    from tibpm.packing import cubic_lattice, fcc_lattice
-    from tibpm.system import build_system
+    from tibpm.sample.packing import cubic_lattice, fcc_lattice
+    from tibpm.sample.system import build_system
 
     n, particles, bonds = lb.choose_size(bonds_target, lattice)
     if lattice == "cubic":
@@ -185,7 +185,7 @@ def worker(args) -> list[dict]:
     from dataclasses import asdict, replace
 
     from tibpm.engine import Simulation, Tuning
-    from tibpm.timestep import critical_time_step
+    from tibpm.mechanics.stable_dt import critical_time_step
 
     t0 = time.perf_counter()
     system, v0 = block_system(args.bonds, args.lattice)

@@ -75,7 +75,7 @@ def tibpm_row(side: int, steps: int, threads: int, arch: str = "cpu") -> dict:
 
     from tibpm.engine import ContactMaterial, Contacts, Gravity, Simulation, Wall, Walls
     from tibpm.laws import make_law
-    from tibpm.system import build_system
+    from tibpm.sample.system import build_system
 
     x, box, floor_at = bed(side)
     system = build_system(x, np.full(len(x), RADIUS), DENSITY, 1.0, box,

@@ -35,7 +35,7 @@ def worker(args) -> dict:
         from tibpm.engine import Simulation
         no_spin = {"spin": False}
     except ImportError:  # a checkout from before tibpm.engine
-        from tibpm.model import Simulation
+        from tibpm.engine import Simulation
         no_spin = {"lanes": False}
     system, v0 = bb.block_system(int(float(args.bonds)), "cubic")
     law = bb.make_law(args.law)

@@ -11,8 +11,8 @@ import time
 
 import numpy as np
 
-from tibpm.neighbours import bond_radius, find_bonds
-from tibpm.packing import cubic_lattice, fcc_lattice, random_packing
+from tibpm.sample.bonding import bond_radius, find_bonds
+from tibpm.sample.packing import cubic_lattice, fcc_lattice, random_packing
 
 
 def main():

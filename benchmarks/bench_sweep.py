@@ -11,7 +11,7 @@ spent (the client's and the workers' processes), how long each worker computed, 
 work of the distributed run, not its parallelism, decides). The sequential run goes first and
 last; the speed-up is taken against their mean.
 
-Both sides do the same before their clocks: the worker preload (``tibpm.study.worker_preload``:
+Both sides do the same before their clocks: the worker preload (``tibpm.study.worker``:
 tibpm's engine, scenes and analysis and xarray imported, one netCDF file written and read),
 which the sweep's forked workers inherit from this process; Taichi's start is inside both clocks
 (the sequential process's own, each worker's in the sweep). ``--commands`` times both commands
@@ -63,9 +63,9 @@ def sequential_child(out, sets=()):
     import json
 
     from tibpm.runtime import init_taichi
-    from tibpm.scene import load_scene
+    from tibpm.scenes.loader import load_scene
     from tibpm.scenes import oscillatory_shear as osc
-    from tibpm.study.worker_preload import dask_setup
+    from tibpm.study.worker import dask_setup
 
     dask_setup()
     scene = load_scene("oscillatory_shear", list(sets) + [("run.omega", OMEGAS)])
@@ -179,7 +179,7 @@ def main():
     if args.sequential_child:
         return sequential_child(args.sequential_child, args.set)
     starts = args.start or ["auto"]
-    from tibpm.study.worker_preload import dask_setup
+    from tibpm.study.worker import dask_setup
 
     dask_setup()   # this process's imports, as the sequential child's precede its clock
     rows = []

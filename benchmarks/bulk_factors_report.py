@@ -4,9 +4,9 @@ converging to them with height.
     python benchmarks/bulk_factors_report.py            # writes results/bulk_factors.{md,png}
     python benchmarks/bulk_factors_report.py --quick    # smaller random samples (a check)
 
-The tables are the linear bond-network oracle of ``tibpm.analysis.bond_network`` (numpy/scipy,
-no Taichi): the packings and bonds are those the scenes build (``tibpm.packing``,
-``tibpm.system.build_system``), the bonds linearised as the engine moves them. Bulk: a fully
+The tables are the linear bond-network oracle of ``tibpm.mechanics.network_solver`` (numpy/scipy,
+no Taichi): the packings and bonds are those the scenes build (``tibpm.sample.packing``,
+``tibpm.sample.system.build_system``), the bonds linearised as the engine moves them. Bulk: a fully
 periodic packing under each unit macroscopic strain, the particle displacements and rotations
 relaxed; slab: the rheometer's slab (periodic laterally, plate layers prescribed with their
 rotations held) under a unit plate displacement. Beside the oracle: the Taichi engine's
@@ -29,8 +29,8 @@ CUBIC_PHI = np.pi / 6
 
 
 def periodic_system(kind, n, alpha_unused=None, phi=CUBIC_PHI, lam=1.05, seed=0):
-    from tibpm.packing import cubic_lattice, fcc_lattice, random_packing
-    from tibpm.system import build_system
+    from tibpm.sample.packing import cubic_lattice, fcc_lattice, random_packing
+    from tibpm.sample.system import build_system
 
     per = (True, True, True)
     if kind == "cubic":
@@ -46,8 +46,8 @@ def periodic_system(kind, n, alpha_unused=None, phi=CUBIC_PHI, lam=1.05, seed=0)
 def random_slab(layers, lateral, phi, lam, seed):
     """The rheometer scene's random slab: plates = particles within one diameter of the bottom
     and top (tibpm.scenes.oscillatory_shear.build_slab), periodic in x, y."""
-    from tibpm.scene import validate_scene
-    from tibpm.scenes import common
+    from tibpm.scenes.loader import validate_scene
+    from tibpm.scenes import build as common
     from tibpm.scenes import oscillatory_shear as osc
 
     d = 2 * RADIUS
@@ -60,14 +60,14 @@ def random_slab(layers, lateral, phi, lam, seed):
 
 
 def slab_beta(system, h, area, axis, alpha):
-    from tibpm.analysis.bond_network import slab_response
+    from tibpm.mechanics.network_solver import slab_response
 
     return slab_response(system, 1, 2, axis, h, area, alpha=alpha).modulus
 
 
 def bulk_rows(random_n, seeds, log):
-    from tibpm.analysis.bond_network import bulk_factors
-    from tibpm.analysis.micro_macro import cubic_bulk_factors
+    from tibpm.mechanics.network_solver import bulk_factors
+    from tibpm.mechanics.micro_macro import cubic_bulk_factors
 
     rows = []
     for kind, n, phi, lam in (("cubic", 4, CUBIC_PHI, 1.05), ("fcc", 3, 0.74, 1.05),
@@ -106,8 +106,8 @@ def cell_rows(random_n, log):
     import xarray as xr
 
     from tibpm.runtime import init_taichi
-    from tibpm.scene import validate_scene
-    from tibpm.scenes import common
+    from tibpm.scenes.loader import validate_scene
+    from tibpm.scenes import build as common
     from tibpm.scenes import periodic_cell as pc
 
     init_taichi(arch="cpu", precision="f64")
@@ -136,9 +136,9 @@ def cell_rows(random_n, log):
 
 
 def cubic_slab_rows(layers, alpha=1.0):
-    from tibpm.analysis.micro_macro import cubic_bulk_factors, cubic_slab_beta
-    from tibpm.packing import cubic_lattice
-    from tibpm.system import build_system
+    from tibpm.mechanics.micro_macro import cubic_bulk_factors, cubic_slab_beta
+    from tibpm.sample.packing import cubic_lattice
+    from tibpm.sample.system import build_system
 
     bulk = cubic_bulk_factors(alpha)["shear_factor"]
     rows = []
@@ -177,7 +177,7 @@ def fit_rate(n, excess):
 
 
 def write(out, bulk, cubic, rand, rand_cfg, quick, wall, cells):
-    from tibpm.analysis.micro_macro import slab_calibration_error
+    from tibpm.mechanics.micro_macro import slab_calibration_error
 
     fmt = lambda m, s, k: f"{m[k]:.4f}" + (f" ± {s[k]:.4f}" if s is not None else "")
     lines = ["# Bulk micro–macro factors and the slab's β", "",
@@ -185,7 +185,7 @@ def write(out, bulk, cubic, rand, rand_cfg, quick, wall, cells):
              f"active; writes this file and `results/bulk_factors.png`; {wall:.0f} s here).", "",
              "Per unit bond-law modulus k (area-matched bonds, πR_b² = L²; normal kA/L, "
              "tangential αkA/L, no bending/twisting moments), from the linear bond-network "
-             "oracle `tibpm.analysis.bond_network` (static homogenisation of a fully periodic "
+             "oracle `tibpm.mechanics.network_solver` (static homogenisation of a fully periodic "
              "packing: the particle displacements and rotations relaxed under each unit "
              "strain). Shear factor: C44 (mean of C44, C55, C66), simple shear along the box "
              "axes as the rheometer shears; isotropic shear: the Voigt-type projection "
@@ -243,7 +243,7 @@ def write(out, bulk, cubic, rand, rand_cfg, quick, wall, cells):
     exc = [r[2] / r[3] - 1 for r in cubic]
     lines += ["## The slab's β against the bulk factor", "",
               "Cubic slab (α = 1, N particle layers, plates included; H = (N − 1)L): the analytic "
-              "β = α(N−1)/(2N−3) (tibpm.analysis.micro_macro, derivation in its docstring), "
+              "β = α(N−1)/(2N−3) (tibpm.mechanics.micro_macro, derivation in its docstring), "
               "the network solve of the same slab, and the excess over the bulk α/2, which is "
               "exactly 1/(2N − 3): first order in L/H. Calibration error: a material calibrated "
               "with the slab's β (k = G/β_slab) and used where the bulk factor holds responds "

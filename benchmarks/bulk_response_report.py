@@ -37,7 +37,7 @@ PACKINGS = {
 def main():
     from tibpm.laws import make_law
     from tibpm.runtime import init_taichi
-    from tibpm.scene import load_scene
+    from tibpm.scenes.loader import load_scene
     from tibpm.scenes import periodic_cell as pc
 
     init_taichi("cpu")

@@ -38,7 +38,7 @@ VARIANTS = (("bond-based term ν = 0.45, friction 0.1 (default)", [], True),
 def run_variant(overrides, keep_term, out, page_only=False):
     """(record, wall time s) of the outlet scene with ``overrides``; without ``keep_term`` its
     [volumetric] section is dropped (``page_only``: read the record in ``out`` back)."""
-    from tibpm.scene import load_scene
+    from tibpm.scenes.loader import load_scene
     from tibpm.scenes import RUNNERS
 
     if page_only:
@@ -107,8 +107,8 @@ def surface_step(ds) -> float:
 def shear_factor() -> float:
     """C55 per unit law modulus of the scene's packing (periodic bulk, static
     homogenisation): the network's x–z shear viscosity over η₀."""
-    from tibpm.scene import load_scene
-    from tibpm.scenes import process
+    from tibpm.scenes.loader import load_scene
+    from tibpm.scenes import cup as process
 
     _, c = process.uniaxial_strain_factor(load_scene(SCENE))
     return float(c[4, 4])

@@ -32,8 +32,8 @@ PACKINGS = {
 def one(packing, gamma0, work, safety=0.7):
     import xarray as xr
 
-    from tibpm.model import InstabilityError
-    from tibpm.scene import load_scene
+    from tibpm.engine import InstabilityError
+    from tibpm.scenes.loader import load_scene
     from tibpm.scenes import oscillatory_shear as osc
 
     sc = load_scene("oscillatory_shear", [*PACKINGS[packing], f"run.omega=[{OMEGA}]",

@@ -34,7 +34,7 @@ COLUMN_LAYERS = (10, 20, 40)
 def run_scene(name, overrides, out, page_only=False):
     """(record, wall time s) of the scene run into ``out`` (``page_only``: read it back when
     it is there)."""
-    from tibpm.scene import load_scene
+    from tibpm.scenes.loader import load_scene
     from tibpm.scenes import RUNNERS
 
     scene = load_scene(name, overrides)
@@ -206,10 +206,10 @@ def term_share(ds, at=0.05) -> float:
 def periodic_oracle(overrides, bulk_ratio: float) -> dict:
     """The periodic bulk of the scene's packing with the nodal term at ``bulk_ratio``: its
     confined factor, the term's share of it per unit r, and Poisson's ratio, with and without."""
-    from tibpm.analysis.bond_network import bulk_factors, homogenise
-    from tibpm.analysis.process_prediction import mode_factor
-    from tibpm.scene import load_scene
-    from tibpm.scenes import process
+    from tibpm.mechanics.network_solver import bulk_factors, homogenise
+    from tibpm.mechanics.linear_prediction import mode_factor
+    from tibpm.scenes.loader import load_scene
+    from tibpm.scenes import cup as process
 
     system = process.periodic_sample(load_scene("extrusion", overrides))
     m0 = mode_factor(homogenise(system), "uniaxial_strain")
@@ -319,9 +319,9 @@ def compressibility_text(rows) -> list[str]:
 
 def friction_table(rows) -> list[str]:
     """The source's μ′_sim = τ_walls/ε̇ beside μ′(2π ε̇), η₀ and the estimate μ_f K₀ η_ax M."""
-    from tibpm.analysis.bond_network import homogenise
-    from tibpm.scene import load_scene
-    from tibpm.scenes import process
+    from tibpm.mechanics.network_solver import homogenise
+    from tibpm.scenes.loader import load_scene
+    from tibpm.scenes import cup as process
 
     out = ["", "Wall shear (the source's μ′_sim = τ_walls/ε̇; `scenes/gravity_flow_friction.toml`: "
            "the same fluid as a random packing, φ = 0.55, λ = 1.2, H₀ = 20 mm, 4 mm wide, "
@@ -395,7 +395,7 @@ def page(ex, ex_wall, col, col_wall, ex_rows, col_rows, load_default, load, tota
         "",
         "The exact prediction is Boltzmann superposition of the bond law's relaxation modulus "
         "times the network's factor for the mode the geometry imposes "
-        "(`tibpm.analysis.process_prediction`). Both scenes are closed cups with frictionless "
+        "(`tibpm.mechanics.linear_prediction`). Both scenes are closed cups with frictionless "
         "walls, so every material point is in uniaxial strain and the factor is the confined "
         f"modulus M = C33 per unit law modulus (cubic lattice, area-matched bonds: M = {m:g}; "
         "`results/bulk_factors.md`). Shear (C44) would be the factor of a rheometer gap or a "

@@ -33,7 +33,7 @@ COMMENTARY = [
     "",
     "Engine note: during one benchmark pass, compiling `place_prescribed` failed with a Taichi "
     "`IndexError` in `transform_as_kernel` quoting the source of another kernel. That pass ran "
-    "while `tibpm/model.py` was being edited on disk by another developer (Taichi reads a "
+    "while `tibpm/engine/__init__.py` was being edited on disk by another developer (Taichi reads a "
     "kernel's source from the file when it compiles it, and the editable install imports the "
     "working tree). It did not come back without the edits. The benchmark still runs each "
     "configuration in its own process, which also keeps each run's fields apart.",
@@ -63,8 +63,8 @@ def configs(sizes, base_n):
 def one_run(n, settings, out_dir):
     import xarray as xr
 
-    from tibpm.model import InstabilityError
-    from tibpm.scene import SceneError, load_scene
+    from tibpm.engine import InstabilityError
+    from tibpm.scenes.loader import SceneError, load_scene
     from tibpm.scenes import oscillatory_shear as osc
 
     # no cap on the steps per period: the small-step variations would exceed the default
@@ -100,14 +100,14 @@ RATIOS = (5.0, 10.0, 20.0, 40.0, 80.0)
 
 def exact_lattice_order(n=6, ratios=RATIOS):
     """Inertia error of the linear lattice itself (no time stepping): the exact discrete
-    response of the n×n×n slab (tibpm.analysis.bond_network, elastic bonds, masses as built)
+    response of the n×n×n slab (tibpm.mechanics.network_solver, elastic bonds, masses as built)
     at ω = ω₁/ratio against its static β, with no correction, the affine correction
     ω² Σ m (z/H)² H/A and the static-mode correction ω² (Σ m ψ² + I ϑ²) H/A. Returns rows
     (mode, ratio, err_none, err_affine, err_static)."""
     import math
 
-    from tibpm.analysis.bond_network import bond_operators, slab_response
-    from tibpm.scene import load_scene
+    from tibpm.mechanics.network_solver import bond_operators, slab_response
+    from tibpm.scenes.loader import load_scene
     from tibpm.scenes import oscillatory_shear as osc
 
     rows = []
@@ -139,7 +139,7 @@ def order_lines(n=6):
     """Markdown lines: the exact-lattice table and its observed orders."""
     rows = exact_lattice_order(n)
     lines = ["## Order of the inertia correction", "",
-             f"Exact linear response of the {n}³ slab (`tibpm.analysis.bond_network`: the "
+             f"Exact linear response of the {n}³ slab (`tibpm.mechanics.network_solver`: the "
              "bond network's stiffness and mass matrices, plates prescribed, no time "
              "stepping) at ω = ω₁/ratio, ω₁ the scene's estimate, against its static β: "
              "the relative error of G′ with no correction, with the affine mode mass "

@@ -24,7 +24,7 @@ FRACTIONS = [0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.97, 1.0, 1.03, 1.1, 1.3]
 
 
 def scene(mode, layers, omegas=(1.0,)):
-    from tibpm.scene import load_scene
+    from tibpm.scenes.loader import load_scene
 
     law = "; ".join(f"law.{k}={v!r}" for k, v in LAW.items())
     return load_scene("oscillatory_shear", [
@@ -34,10 +34,10 @@ def scene(mode, layers, omegas=(1.0,)):
 
 
 def predicted_resonance(mode, layers):
-    """ω (rad/s) of the largest |G*_wave| (tibpm.analysis.layer_wave.first_resonance) with the
+    """ω (rad/s) of the largest |G*_wave| (tibpm.mechanics.layer_wave.first_resonance) with the
     analytic cubic β."""
-    from tibpm.analysis.layer_wave import first_resonance
-    from tibpm.analysis.micro_macro import cubic_bulk_factors, cubic_slab_beta
+    from tibpm.mechanics.layer_wave import first_resonance
+    from tibpm.mechanics.micro_macro import cubic_bulk_factors, cubic_slab_beta
     from tibpm.analysis.viscoelastic import complex_modulus
     from tibpm.scenes import oscillatory_shear as osc
 
@@ -52,7 +52,7 @@ def predicted_resonance(mode, layers):
 def measure(mode, layers, work):
     import xarray as xr
 
-    from tibpm.analysis.layer_wave import resonance_frequency
+    from tibpm.mechanics.layer_wave import resonance_frequency
     from tibpm.scenes import oscillatory_shear as osc
 
     w1 = predicted_resonance(mode, layers)
@@ -71,7 +71,7 @@ def measure(mode, layers, work):
 
 
 def write(out, layers, runs, wall):
-    from tibpm.analysis.layer_wave import dispersion_bound
+    from tibpm.mechanics.layer_wave import dispersion_bound
 
     lines = ["# The rheometer at the real density, through the first resonance", "",
              f"Regenerate: `{COMMAND}` (repository root, venv active; writes this file and "
@@ -81,8 +81,8 @@ def write(out, layers, runs, wall):
              "10 kPa plus one arm 3 kPa, τ = 1 ms; 20 periods per frequency, 12 skipped. G*_sim "
              "= σ_top/(u₀/H) fitted; G*_wave: the continuum standing wave with the bulk factor, "
              "the slab's boundary layer as an effective thickness and the plate-side mass "
-             "(tibpm.analysis.layer_wave); G*_lattice: the exact linear response of the same "
-             "particles (tibpm.analysis.bond_network). ω₁: the predicted first resonance "
+             "(tibpm.mechanics.layer_wave); G*_lattice: the exact linear response of the same "
+             "particles (tibpm.mechanics.network_solver). ω₁: the predicted first resonance "
              "(largest |G*_wave|); resonance ω_r: root of Re(1/G*) from the three frequencies "
              "0.97, 1, 1.03 ω₁.", ""]
     for mode, r in runs.items():
@@ -113,7 +113,7 @@ def write(out, layers, runs, wall):
               "compression). The continuum prediction does not correct it; at ω/ω₁ it is "
               + ", ".join(f"{dispersion_bound(f, layers - 1):.3%} at {f:g}"
                           for f in (0.5, 0.8, 1.0))
-              + f" for H = {layers - 1} L (`tibpm.analysis.layer_wave.dispersion_bound`), "
+              + f" for H = {layers - 1} L (`tibpm.mechanics.layer_wave.dispersion_bound`), "
               "which moves ω₁ by the same fraction and G*_wave by that times "
               "|d ln(kH cot kH)/d ln(kH)| (large near the zero of G*_wave at ω ≈ ω₁/2 and near "
               "the resonance). The lattice prediction includes it exactly.", ""]

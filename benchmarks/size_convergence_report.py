@@ -27,7 +27,7 @@ EXTRA = (4000, 0.339e-3)
 def run_kind(kind: str, extra: bool, quick: bool):
     import xarray as xr
 
-    from tibpm.scene import load_scene
+    from tibpm.scenes.loader import load_scene
     from tibpm.scenes import size_convergence as sc
 
     sets = [f'packing.kind="{kind}"']

@@ -4,7 +4,7 @@ factor, or with the default rheometer slab's β, and run in the fully periodic c
 
     python benchmarks/transfer_report.py          # writes results/transfer.md
 
-tibpm.analysis.transfer does the work; the default slab is the packaged ``oscillatory_shear``
+tibpm.scenes.transfer does the work; the default slab is the packaged ``oscillatory_shear``
 scene's (cubic 4 × 4 × 6, α = 1, plate rotations held: β = α(N − 1)/(2N − 3) = 5/9, which its
 elastic β run measures within 0.1 %, tests/test_micro_macro.py).
 """
@@ -31,8 +31,8 @@ PACKINGS = {
 
 def bulk_shear_factor(overrides) -> float:
     """C66 of the scene's packing made fully periodic (static oracle)."""
-    from tibpm.scene import load_scene
-    from tibpm.scenes import common
+    from tibpm.scenes.loader import load_scene
+    from tibpm.scenes import build as common
     from tibpm.scenes import periodic_cell as pc
 
     scene = load_scene("periodic_cell", overrides)
@@ -40,8 +40,8 @@ def bulk_shear_factor(overrides) -> float:
 
 
 def main(argv=None):
-    from tibpm.analysis.micro_macro import cubic_slab_beta
-    from tibpm.analysis.transfer import bond_params, cell_complex_modulus
+    from tibpm.mechanics.micro_macro import cubic_slab_beta
+    from tibpm.scenes.transfer import bond_params, cell_complex_modulus
     from tibpm.analysis.viscoelastic import MATERIAL_1, complex_modulus
     from tibpm.runtime import init_taichi
 
@@ -69,7 +69,7 @@ def main(argv=None):
              f"Regenerate: `{COMMAND}` (repository root, venv active; {wall:.0f} s here).", "",
              "Material 1 of the seed (generalized Maxwell, 4 arms: its G* is the material's) "
              "turned into bond parameters by dividing every k and μ by a micro–macro factor "
-             "(`tibpm.analysis.transfer.bond_params`), then run in the fully periodic cell "
+             "(`tibpm.scenes.transfer.bond_params`), then run in the fully periodic cell "
              "(scene `periodic_cell`, oscillatory homogeneous simple shear, γ₀ = 1e-4, masses "
              "scaled so that the cell's lowest eigenfrequency is 30 ω, 2 periods fitted). "
              "Bulk factor: C66 of the same packing (static oracle; the cubic lattice's α/2). "

@@ -1,8 +1,8 @@
 """How far the volumetric terms raise Poisson's ratio (issue 15): the static homogenisation
-(tibpm.analysis.bond_network with the term) of a periodic random packing and of the cubic
+(tibpm.mechanics.network_solver with the term) of a periodic random packing and of the cubic
 lattice, for K/k from 0 to 1e4: the bond-based dilatation with LPS's weights and with the
-exact affine weights (tibpm.volumetric), and the nodal volume of the tetrahedra
-(tibpm.nodal_volume); then the K that reaches each target ν (0.1, 0.3, 0.45, 0.49), or how far
+exact affine weights (tibpm.mechanics.bond_dilatation), and the nodal volume of the tetrahedra
+(tibpm.mechanics.node_volumes); then the K that reaches each target ν (0.1, 0.3, 0.45, 0.49), or how far
 it falls short.
 
     python benchmarks/volumetric_report.py > results/volumetric.md
@@ -16,15 +16,15 @@ import time
 
 import numpy as np
 
-from tibpm.analysis.bond_network import bulk_factors
-from tibpm.analysis.volumetric_targets import bulk_ratio_for_poisson
-from tibpm.packing import cubic_lattice, random_packing
-from tibpm.system import build_system
+from tibpm.mechanics.network_solver import bulk_factors
+from tibpm.mechanics.volumetric_targets import bulk_ratio_for_poisson
+from tibpm.sample.packing import cubic_lattice, random_packing
+from tibpm.sample.system import build_system
 
 RATIOS = (0.0, 0.1, 1.0, 10.0, 100.0, 1e3, 1e4)
 TARGETS = (0.1, 0.3, 0.45, 0.49)
 ALPHA = 1.0
-#: "lps", "exact": the bond-based term (tibpm.volumetric); "nodal": the nodal-volume term
+#: "lps", "exact": the bond-based term (tibpm.mechanics.bond_dilatation); "nodal": the nodal-volume term
 WEIGHTS = ("lps", "exact", "nodal")
 
 
@@ -44,7 +44,7 @@ def main() -> int:
     print("# The volumetric term: how far it raises Poisson's ratio\n")
     print("Regenerate: `python benchmarks/volumetric_report.py > results/volumetric.md` "
           f"(this page: commit {commit}, {time.strftime('%Y-%m-%d')}).\n")
-    print("Static homogenisation of fully periodic packings (`tibpm.analysis.bond_network."
+    print("Static homogenisation of fully periodic packings (`tibpm.mechanics.network_solver."
           "bulk_factors(..., bulk_ratio=K/k)`: the energy minimised over the non-affine "
           f"displacements and rotations), bonds with α = {ALPHA:g}, tangential and moment "
           "channels on; factors per unit bond modulus k; ν = C12/(C11 + C12) (means over the "

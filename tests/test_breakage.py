@@ -10,7 +10,7 @@ import pytest
 from tibpm.engine import BondBreakage, ContactMaterial, Contacts, Motion, Simulation
 from tibpm.engine.contact_law import hertz_force, pair_constants
 from tibpm.laws import make_law
-from tibpm.system import build_system
+from tibpm.sample.system import build_system
 
 R, RHO, K = 1.0e-3, 2500.0, 1.0e6
 SPEED, DT = 0.01, 1e-6      # m/s, s: the extension grows 1e-8 m a step

@@ -18,8 +18,8 @@ from term_checks import assert_serial_and_pool_agree
 
 from tibpm.engine import NodalVolume, NodalVolumeLaw, Simulation
 from tibpm.laws import make_law
-from tibpm.scene import SceneError, load_scene
-from tibpm.scenes import common
+from tibpm.scenes.loader import SceneError, load_scene
+from tibpm.scenes import build as common
 from tibpm.scenes import periodic_cell as pc
 from test_nodal_volume import periodic_random
 
@@ -89,7 +89,7 @@ def test_refused_bulk_laws_and_sections():
         with pytest.raises(SceneError, match=match):
             common.volumetric_term(scene, pc.build_cell_system(scene), pc.K_REF,
                                    common.bond_flags(scene))
-    from tibpm.scenes import process
+    from tibpm.scenes import cup as process
 
     cup = load_scene("extrusion", [("volumetric.kind", "nodal")] + base[1:])
     with pytest.raises(SceneError, match="cup scenes take an elastic K"):

@@ -16,7 +16,7 @@ from tibpm.analysis.calibrate import (CalibrationError, fit_burgers, fit_maxwell
                                       main, parse_ranges, residuals, rmsd_pct, scale_params,
                                       split_ranges)
 from tibpm.analysis.rheodata import RheoDataError, read_micro_macro_factor, read_rheo
-from tibpm.paramfile import ParamFileError, read_param_file, read_params, write_params
+from tibpm.io.paramfile import ParamFileError, read_param_file, read_params, write_params
 
 M1 = ve.MATERIAL_1
 SEED_RANGES = [(s["omega_min"], s["omega_max"]) for s in ve.BURGERS_SETS]

@@ -17,7 +17,7 @@ from tibpm.analysis import viscoelastic as ve
 
 SMALL_RHEOMETER = ["packing.cells=[3, 3, 3]", "run.omega=[10.0]", "run.periods=2.0",
                    "run.skip_periods=1.0", "run.samples_per_period=16"]
-TIBPM = [sys.executable, "-c", "import sys; from tibpm.cli import main; sys.exit(main())"]
+TIBPM = [sys.executable, "-c", "import sys; from tibpm.cli.main import main; sys.exit(main())"]
 
 
 def _sets(items):
@@ -39,7 +39,7 @@ def _material1(n=12):
 # ----------------------------------------------------------------------------- no tracebacks
 def test_ctrl_c_in_calibrate_is_a_clean_exit_130(tmp_path, capsys, monkeypatch):
     from tibpm.analysis import calibrate
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     def interrupted(*a, **k):
         raise KeyboardInterrupt
@@ -65,7 +65,7 @@ def test_broken_pipe_gives_no_traceback():
 
 def test_version(capsys):
     from tibpm import __version__
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     with pytest.raises(SystemExit) as exc:
         main(["--version"])
@@ -74,7 +74,7 @@ def test_version(capsys):
 
 @pytest.fixture(scope="module")
 def small_record(taichi, tmp_path_factory):
-    from tibpm.scene import load_scene
+    from tibpm.scenes.loader import load_scene
     from tibpm.scenes import oscillatory_shear
 
     scene = load_scene("oscillatory_shear", SMALL_RHEOMETER)
@@ -83,7 +83,7 @@ def small_record(taichi, tmp_path_factory):
 
 
 def test_analyze_unwritable_plot_is_a_clean_error(small_record, capsys):
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     rc = main(["analyze", str(small_record), "--plot", "/proc/nope/x.png"])
     cap = capsys.readouterr()
@@ -93,7 +93,7 @@ def test_analyze_unwritable_plot_is_a_clean_error(small_record, capsys):
 
 # ----------------------------------------------------------------------------- calibrate doubts
 def _calibrate_warnings(capsys, argv):
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     rc = main(["calibrate"] + argv)
     err = capsys.readouterr().err
@@ -136,7 +136,7 @@ def test_calibrate_warns_on_a_large_rmsd(tmp_path, capsys):
 
 
 def test_calibrate_bad_data_is_exit_2(tmp_path, capsys):
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     rc = main(["calibrate", str(tmp_path / "missing.csv"), "--law", "burgers"])
     assert rc == 2 and "missing.csv" in capsys.readouterr().err
@@ -153,7 +153,7 @@ def test_quiet_keeps_the_taichi_banner_off_stdout(tmp_path):
 
 
 def test_compression_progress_says_e_prime(taichi, tmp_path, capsys):
-    from tibpm.scene import load_scene
+    from tibpm.scenes.loader import load_scene
     from tibpm.scenes import oscillatory_shear
 
     scene = load_scene("oscillatory_shear", SMALL_RHEOMETER + ["run.mode=compression"])
@@ -164,7 +164,7 @@ def test_compression_progress_says_e_prime(taichi, tmp_path, capsys):
 
 
 def test_size_convergence_says_no_closed_form():
-    from tibpm.scene import load_scene
+    from tibpm.scenes.loader import load_scene
     from tibpm.scenes import size_convergence
 
     scene = load_scene("size_convergence")
@@ -178,8 +178,8 @@ def test_size_convergence_says_no_closed_form():
 
 
 def test_law_file_is_taken_from_the_scene_files_folder(tmp_path, monkeypatch):
-    from tibpm.paramfile import write_params
-    from tibpm.scene import SceneError, load_scene
+    from tibpm.io.paramfile import write_params
+    from tibpm.scenes.loader import SceneError, load_scene
 
     folder = tmp_path / "study"
     folder.mkdir()
@@ -203,7 +203,7 @@ def test_law_file_is_taken_from_the_scene_files_folder(tmp_path, monkeypatch):
     ("run.omega=[-1.0]", "expected a value > 0"),
 ])
 def test_set_errors_name_the_override_not_the_packaged_file(capsys, override, needle):
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     assert main(["scene", "describe", "oscillatory_shear", "--set", override]) == 2
     err = capsys.readouterr().err
@@ -213,7 +213,7 @@ def test_set_errors_name_the_override_not_the_packaged_file(capsys, override, ne
 
 # ----------------------------------------------------------------------------- the notebook
 def test_notebook_finds_the_main_record_from_its_own_folder(tmp_path, monkeypatch):
-    from tibpm.analysis.records import MAIN_RECORD, find_record
+    from tibpm.analysis.record_summary import MAIN_RECORD, find_record
 
     monkeypatch.delenv("TIBPM_RECORD", raising=False)
     nb_folder = tmp_path / "tibpm" / "notebooks"

@@ -16,8 +16,8 @@ import pytest
 from tibpm.engine import (BondBreakage, ContactMaterial, Contacts, Gravity, LocalDamping,
                           RollingResistance, Simulation, Wall, Walls)
 from tibpm.laws import make_law
-from tibpm.packing import random_packing
-from tibpm.system import build_system
+from tibpm.sample.packing import random_packing
+from tibpm.sample.system import build_system
 
 STEPS = 60
 RTOL_DISPLACEMENT = 1e-9  # of the largest displacement: contact sums in another order

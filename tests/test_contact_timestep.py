@@ -12,7 +12,7 @@ import numpy as np
 from tibpm.engine import ContactMaterial, Contacts, Gravity, LocalDamping, Simulation, Wall, Walls
 from tibpm.engine.contact_law import pair_constants
 from tibpm.laws import make_law
-from tibpm.system import build_system
+from tibpm.sample.system import build_system
 
 R, RHO, G, K_N = 1.0e-3, 2500.0, 9.81, 1.0e3
 LAW = make_law("elastic", {"k": 1.0e6})

@@ -19,8 +19,8 @@ TOL = 2e-3          # 0.2 %
 
 
 def _lattice():
-    from tibpm.packing import cubic_lattice
-    from tibpm.system import build_system
+    from tibpm.sample.packing import cubic_lattice
+    from tibpm.sample.system import build_system
 
     x, r, box = cubic_lattice([3, 3, 3], RADIUS)
     return build_system(x, r, 1000.0, 1.05, box, (True, True, True))
@@ -29,7 +29,7 @@ def _lattice():
 def _run(system, rows, alpha, n_steps, every, dt_fraction=0.3):
     from tibpm.engine import DeformingCell, Simulation
     from tibpm.laws import make_law
-    from tibpm.timestep import critical_time_step
+    from tibpm.mechanics.stable_dt import critical_time_step
 
     law = make_law("elastic", {"k": K})
     dt = dt_fraction * critical_time_step(system, law, alpha=alpha)
@@ -48,7 +48,7 @@ def _run(system, rows, alpha, n_steps, every, dt_fraction=0.3):
 def test_simple_shear_sine_gives_alpha_over_two(taichi, alpha):
     from tibpm.engine import Motion
     from tibpm.laws import make_law
-    from tibpm.timestep import critical_time_step
+    from tibpm.mechanics.stable_dt import critical_time_step
 
     system = _lattice()
     dt = 0.3 * critical_time_step(system, make_law("elastic", {"k": K}), alpha=alpha)
@@ -93,8 +93,8 @@ def test_volumetric_ramp_hold_table(taichi):
 def test_cell_rejects_a_start_away_from_zero_and_a_box_not_periodic(taichi):
     from tibpm.engine import DeformingCell, Motion, Simulation
     from tibpm.laws import make_law
-    from tibpm.packing import cubic_lattice
-    from tibpm.system import build_system
+    from tibpm.sample.packing import cubic_lattice
+    from tibpm.sample.system import build_system
 
     with pytest.raises(ValueError, match="E\\(0\\)"):
         DeformingCell({0: Motion(amplitude=(0.0, 1e-3, 0.0), omega=1.0, phase=1.0)})

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from tibpm.laws import make_law
-from tibpm.neighbours import brute_force_bonds, find_bonds
-from tibpm.packing import cubic_lattice, random_packing
-from tibpm.system import build_system
-from tibpm.timestep import critical_time_step
+from tibpm.sample.bonding import brute_force_bonds, find_bonds
+from tibpm.sample.packing import cubic_lattice, random_packing
+from tibpm.sample.system import build_system
+from tibpm.mechanics.stable_dt import critical_time_step
 
 R = 0.5e-3
 RHO = 1000.0
@@ -57,7 +57,7 @@ def test_random_packing_is_reproducible_and_hits_solid_fraction():
 # ----------------------------------------------------------------------------- one bond
 def test_two_particle_period_matches_analytic(taichi):
     """Δt = T/1000: Verlet's period error is (ωΔt)²/24 ≈ 2e-6, far below the 1e-4 asked."""
-    from tibpm.model import Simulation
+    from tibpm.engine import Simulation
 
     system = two_particles()
     law = make_law("elastic", {"k": K})
@@ -87,7 +87,7 @@ def test_two_particle_energy_has_no_secular_drift_at_estimated_dt(taichi):
     """At Δt = 0.7 × the estimate, the sampled energy of Verlet is exactly
     c + a·cos(2ω̃t) + b·sin(2ω̃t) with ω̃ = (2/Δt)·asin(ωΔt/2); its period mean c, fitted over the
     first and over the last of 100 periods, must agree to 1e-6 (a drift would separate them)."""
-    from tibpm.model import Simulation
+    from tibpm.engine import Simulation
 
     system = two_particles()
     law = make_law("elastic", {"k": K})
@@ -125,7 +125,7 @@ def test_two_particle_energy_has_no_secular_drift_at_estimated_dt(taichi):
 
 
 def test_every_bond_force_is_zero_at_step_zero(taichi):
-    from tibpm.model import Simulation
+    from tibpm.engine import Simulation
 
     size = np.array([0.004] * 3)
     x, r, box = random_packing(size, 0.5, 0.3e-3, 0.04e-3, seed=1)
@@ -146,7 +146,7 @@ def test_rigid_motion_makes_no_bond_force(taichi):
     in 1000 kinematic steps: every force and torque stays below 1e-9 of what 1 % strain makes.
     (The bond deformation is incremental; its error for a rigid turn θ in N steps is of order
     θ³/N², here 1e-12 of a bond length.)"""
-    from tibpm.model import Simulation
+    from tibpm.engine import Simulation
 
     x, r, box = cubic_lattice((3, 3, 3), R)
     system = build_system(x, r, RHO, 1.05, box)
@@ -186,7 +186,7 @@ def test_history_vectors_round_trip_through_the_bond_frame(taichi):
     """History vectors written in the lab frame read back as their parts normal to each bond
     (to 1e-12), with a 3-arm Maxwell law's five slots each: the bond frame (t1, t2 = n x t1)
     kept in the history is orthonormal and normal to the axis."""
-    from tibpm.model import Simulation
+    from tibpm.engine import Simulation
 
     rng = np.random.default_rng(3)
     size = np.full(3, 3e-3)
@@ -216,7 +216,7 @@ def test_shear_and_bending_history_turn_with_the_bond(taichi):
     the new axis, exact for this turn; a projection onto the new plane with the magnitude
     kept is off by 2.5e-5 here). The remaining error is the chord-velocity error of the
     kinematic turn, ~3e-8 of a bond length."""
-    from tibpm.model import Simulation
+    from tibpm.engine import Simulation
 
     system = two_particles()
     law = make_law("elastic", {"k": K})
@@ -257,8 +257,8 @@ def test_shear_and_bending_history_turn_with_the_bond(taichi):
 def test_scene_at_three_times_critical_step_is_caught(taichi, tmp_path):
     import xarray as xr
 
-    from tibpm.model import InstabilityError
-    from tibpm.scene import load_scene
+    from tibpm.engine import InstabilityError
+    from tibpm.scenes.loader import load_scene
     from tibpm.scenes import free_vibration
 
     block = ["packing.cells=[3, 3, 3]", "bonds.tangential=true", "bonds.moments=true",
@@ -288,8 +288,8 @@ BAD_SCENES = {
 
 @pytest.mark.parametrize("key", list(BAD_SCENES))
 def test_bad_scene_file_names_the_key(tmp_path, capsys, key):
-    from tibpm.cli import main
-    from tibpm.scene import SCENE_DIR
+    from tibpm.cli.main import main
+    from tibpm.scenes.loader import SCENE_DIR
 
     good, bad = BAD_SCENES[key]
     text = (SCENE_DIR / "free_vibration.toml").read_text()
@@ -304,7 +304,7 @@ def test_bad_scene_file_names_the_key(tmp_path, capsys, key):
 
 
 def test_set_override_and_describe(capsys):
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     assert main(["scene", "describe", "free_vibration", "--set", "law.k=2.0e6"]) == 0
     out = capsys.readouterr().out
@@ -323,7 +323,7 @@ def test_set_override_and_describe(capsys):
 def test_interrupted_write_leaves_no_file(tmp_path, monkeypatch):
     import xarray as xr
 
-    from tibpm.record import write_record
+    from tibpm.io.record import write_record
 
     ds = xr.Dataset({"a": ("x", np.arange(3.0), {"units": "1", "long_name": "a"})})
 
@@ -341,7 +341,7 @@ def test_scene_name_finds_the_checkout_scenes_folder(monkeypatch):
     """NAME finds ./scenes/NAME.toml first; the repository's scenes/ holds user scenes."""
     from pathlib import Path
 
-    from tibpm.scene import load_scene
+    from tibpm.scenes.loader import load_scene
 
     monkeypatch.chdir(Path(__file__).resolve().parents[1])
     scene = load_scene("rheometer_burgers")

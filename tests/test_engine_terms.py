@@ -12,7 +12,7 @@ import pytest
 
 from tibpm.engine import Gravity, InstabilityError, Motion, Simulation
 from tibpm.laws import make_law
-from tibpm.system import build_system
+from tibpm.sample.system import build_system
 
 R = 0.5e-3
 RHO = 1000.0
@@ -72,7 +72,7 @@ def test_a_scene_without_gravity_compiles_no_gravity_code():
         ti.init(arch=ti.cpu, default_fp=ti.f64, print_ir=True, offline_cache=False)
         from tibpm.engine import Gravity, Simulation
         from tibpm.laws import make_law
-        from tibpm.system import build_system
+        from tibpm.sample.system import build_system
         x = np.array([[0.0, 0, 0], [1e-3, 0, 0]])
         system = build_system(x, [5e-4, 5e-4], 1000.0, 1.05, np.array([[-2e-3] * 3, [2e-3] * 3]))
         law = make_law("elastic", {"k": 1e6})
@@ -162,8 +162,9 @@ def test_a_bond_of_zero_length_stops_the_run_naming_it(taichi):
 
 def test_scene_describe_lists_what_the_run_compiles(taichi):
     """``tibpm scene describe`` words = the built Simulation's own list, gravity included."""
-    from tibpm.scene import load_scene
-    from tibpm.scenes import common, free_vibration
+    from tibpm.scenes.loader import load_scene
+    from tibpm.scenes import build as common
+    from tibpm.scenes import free_vibration
 
     scene = load_scene("free_vibration", ["gravity.g=[0, 0, -9.81]", "bonds.moments=true"])
     system, law, dt, _ = free_vibration.build(scene)

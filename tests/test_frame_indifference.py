@@ -13,8 +13,8 @@ import numpy as np
 
 from tibpm.engine import Motion, Simulation
 from tibpm.laws import make_law
-from tibpm.packing import random_packing
-from tibpm.system import build_system
+from tibpm.sample.packing import random_packing
+from tibpm.sample.system import build_system
 
 K = 1.0e6
 ALPHA = 0.4

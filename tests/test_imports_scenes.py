@@ -1,6 +1,6 @@
 """Imports run one way between the scene loader and the scene runners (issue 12): the runners
-(``tibpm/scenes/*.py``) never import the loader ``tibpm.scene`` nor one another; what the plate
-scenes share lives in ``tibpm/scenes/rheometer.py`` and ``common.py``."""
+(``tibpm/scenes/*.py``) never import the loader ``tibpm.scenes.loader`` nor one another; what the plate
+scenes share lives in ``tibpm/scenes/rheometer_slab.py`` and ``common.py``."""
 
 import ast
 from pathlib import Path
@@ -33,7 +33,7 @@ def test_runners_import_neither_the_loader_nor_one_another():
         if path.name == "__init__.py":
             continue
         mods = _imported_modules(path)
-        assert "tibpm.scene" not in mods, f"{path.name} imports the loader tibpm.scene"
+        assert "tibpm.scenes.loader" not in mods, f"{path.name} imports the loader tibpm.scenes.loader"
         others = (mods & runners) - {f"tibpm.scenes.{path.stem}"}
         assert not others, f"{path.name} imports the runner(s) {sorted(others)}"
 
@@ -42,4 +42,4 @@ def test_the_check_sees_a_runner_import(tmp_path):
     bad = tmp_path / "x.py"
     bad.write_text("from .oscillatory_shear import Rheometer\nfrom ..scene import Scene\n")
     mods = _imported_modules(bad)
-    assert "tibpm.scenes.oscillatory_shear" in mods and "tibpm.scene" in mods
+    assert "tibpm.scenes.oscillatory_shear" in mods and "tibpm.scenes.loader" in mods

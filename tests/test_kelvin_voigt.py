@@ -124,7 +124,7 @@ def test_critical_step_is_the_exact_two_particle_limit():
     ω²Δt² + 2γΔt = 4), and the step map's spectral radius passes 1 there (1e-9), for damping
     ratios from 0.01 to 10."""
     from tibpm.laws import make_law
-    from tibpm.timestep import critical_time_step
+    from tibpm.mechanics.stable_dt import critical_time_step
 
     system = two_particles()
     g = np.pi * system.bond_radius[0] ** 2 / system.rest_length[0]
@@ -147,8 +147,8 @@ def test_two_particles_stable_just_below_and_caught_just_above(taichi):
     kinetic energy outgrows the run's reference by 1e8, which must happen before the particles
     cross and the large-amplitude motion saturates: hence the tiny stretch)."""
     from tibpm.laws import make_law
-    from tibpm.model import InstabilityError, Simulation
-    from tibpm.timestep import critical_time_step
+    from tibpm.engine import InstabilityError, Simulation
+    from tibpm.mechanics.stable_dt import critical_time_step
 
     system = two_particles()
     law = make_law("kelvin_voigt", PARAMS)
@@ -185,8 +185,8 @@ def test_free_vibration_scene_decays_at_the_damped_oscillator_rate(taichi, tmp_p
     import xarray as xr
     from scipy.optimize import curve_fit
 
-    from tibpm.cli import main
-    from tibpm.scene import load_scene
+    from tibpm.cli.main import main
+    from tibpm.scenes.loader import load_scene
     from tibpm.scenes.free_vibration import build
 
     sets = ["law.name=kelvin_voigt", f"law.k={K}", f"law.mu={MU}", "time.safety_factor=0.015",
@@ -224,7 +224,7 @@ def test_calibrate_recovers_k_and_mu(tmp_path, capsys):
     """``tibpm calibrate --law kelvin_voigt`` (in-process) on synthetic G′ = k, G″ = μω:
     k and μ to 1e-8; with 2 % noise within 3 standard errors; the parameter file reads back."""
     from tibpm.analysis.calibrate import main
-    from tibpm.paramfile import read_params
+    from tibpm.io.paramfile import read_params
 
     k, mu = 3.3e4, 120.0
     w = np.geomspace(0.5, 500.0, 25)

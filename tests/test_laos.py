@@ -13,7 +13,7 @@ import pytest
 
 
 def _scene(gamma0):
-    from tibpm.scene import find_scene, validate_scene
+    from tibpm.scenes.loader import find_scene, validate_scene
 
     with open(find_scene("oscillatory_shear"), "rb") as fh:
         data = tomllib.load(fh)
@@ -46,7 +46,7 @@ def test_third_harmonic_grows_as_strain_squared(taichi, tmp_path):
 
 
 def test_strain_amplitude_above_one_is_refused():
-    from tibpm.scene import SceneError
+    from tibpm.scenes.loader import SceneError
 
     with pytest.raises(SceneError, match="run.strain_amplitude = 1.5"):
         _scene(1.5)

@@ -100,7 +100,7 @@ def test_registered_law_runs_a_scene(taichi, zener, tmp_path):
     strain decays (the arm damps the oscillation) and the record names the law."""
     import xarray as xr
 
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     sets = [f"law.name={zener}"] + [f"law.{k}={v}" for k, v in ZENER.items()]
     argv = ["scene", "run", "free_vibration", "--out", str(tmp_path), "--quiet"]
@@ -133,7 +133,7 @@ def test_registered_law_is_calibrated(tmp_path, capsys, zener):
 
 
 def test_unregistered_law_is_refused_by_name(capsys):
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     assert main(["scene", "describe", "free_vibration", "--set", "law.name=test_zener"]) == 2
     assert "test_zener" in capsys.readouterr().err
@@ -146,7 +146,7 @@ def _fresh(code):
 
 
 def test_analysis_imports_no_taichi():
-    res = _fresh("import sys; import tibpm.analysis, tibpm.analysis.calibrate, tibpm.scene; "
+    res = _fresh("import sys; import tibpm.analysis, tibpm.analysis.calibrate, tibpm.scenes.loader; "
                  "bad = [m for m in sys.modules if m == 'taichi' or m.startswith('taichi.')]; "
                  "assert not bad, bad")
     assert res.returncode == 0, res.stderr

@@ -1,5 +1,5 @@
 """Stable time step of a viscoelastic bond (issue 3): the estimate of
-:func:`tibpm.timestep.critical_time_step` with the laws' ``stability_terms`` against the
+:func:`tibpm.mechanics.stable_dt.critical_time_step` with the laws' ``stability_terms`` against the
 exact stability limit of velocity Verlet on one bond between two particles, and the engine's
 instability check on that system.
 
@@ -20,7 +20,7 @@ DENSITY = 1000.0   # kg/m³
 
 
 def two_particles():
-    from tibpm.system import build_system
+    from tibpm.sample.system import build_system
 
     x = np.array([[0.0, 0.0, 0.0], [2 * R, 0.0, 0.0]])
     box = np.array([[-R, -R, -R], [3 * R, R, R]])
@@ -97,7 +97,7 @@ def test_estimate_is_the_exact_two_particle_limit(integrator):
     and one with τ ~ Δt in between: the old spring/dashpot split was 2× too small for
     material 1)."""
     from tibpm.laws import make_law
-    from tibpm.timestep import critical_time_step
+    from tibpm.mechanics.stable_dt import critical_time_step
 
     system = two_particles()
     for name, params in law_cases():
@@ -114,8 +114,8 @@ def test_two_particles_stable_below_and_caught_above_the_estimate(taichi, integr
     estimate, before any safety factor; InstabilityError from Simulation.run at 2× (and at
     1.05×: the estimate is tight)."""
     from tibpm.laws import make_law
-    from tibpm.model import InstabilityError, Simulation
-    from tibpm.timestep import critical_time_step
+    from tibpm.engine import InstabilityError, Simulation
+    from tibpm.mechanics.stable_dt import critical_time_step
 
     system = two_particles()
     law = make_law("maxwell", MATERIAL_1, integrator)

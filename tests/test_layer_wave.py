@@ -1,5 +1,5 @@
-"""The oscillating layer with inertia (tibpm.analysis.layer_wave) against its closed forms and
-against the exact discrete response of a cubic slab (tibpm.analysis.bond_network); no Taichi.
+"""The oscillating layer with inertia (tibpm.mechanics.layer_wave) against its closed forms and
+against the exact discrete response of a cubic slab (tibpm.mechanics.network_solver); no Taichi.
 
 Facts checked:
 - G* kH cot kH: → G*(1 − (kH)²/3) as ω → 0, zero at kH = π/2, pole at kH = π (elastic layer);
@@ -15,7 +15,7 @@ Facts checked:
 import numpy as np
 import pytest
 
-from tibpm.analysis.layer_wave import (dispersion_bound, layer_modulus, resonance_frequency,
+from tibpm.mechanics.layer_wave import (dispersion_bound, layer_modulus, resonance_frequency,
                                        slab_wave_modulus)
 
 
@@ -33,8 +33,8 @@ def test_layer_modulus_closed_form_points():
 
 
 def _cubic_slab(layers):
-    from tibpm.packing import cubic_lattice
-    from tibpm.system import build_system
+    from tibpm.sample.packing import cubic_lattice
+    from tibpm.sample.system import build_system
 
     x, r, box = cubic_lattice([3, 3, layers], 0.5e-3)
     z = x[:, 2]
@@ -45,8 +45,8 @@ def _cubic_slab(layers):
 
 @pytest.mark.parametrize("mode, axis", [("shear", 0), ("compression", 2)])
 def test_slab_wave_model_against_exact_lattice(mode, axis):
-    from tibpm.analysis.bond_network import bond_operators, slab_response
-    from tibpm.analysis.micro_macro import cubic_bulk_factors, cubic_slab_beta
+    from tibpm.mechanics.network_solver import bond_operators, slab_response
+    from tibpm.mechanics.micro_macro import cubic_bulk_factors, cubic_slab_beta
 
     layers = 16
     s, h, area = _cubic_slab(layers)
@@ -87,7 +87,7 @@ def test_static_mode_inertia_correction_leaves_fourth_order(mode, axis):
     # the rheometer's correction ω² (Σ m ψ² + I ϑ²) H/A with the static mode ψ, ϑ: the exact
     # lattice response's remaining G′ error falls 16× per halving of ω/ω₁ (order 4); the
     # affine mode z/H it replaced leaves order 2 in shear (results/rheometer_error.md)
-    from tibpm.analysis.bond_network import bond_operators, slab_response
+    from tibpm.mechanics.network_solver import bond_operators, slab_response
 
     s, h, area = _cubic_slab(6)
     ops = bond_operators(s)

@@ -1,5 +1,5 @@
-"""Micro–macro factors: closed forms (tibpm.analysis.micro_macro), the linear bond-network oracle
-(tibpm.analysis.bond_network) and the rheometer scene's measured β.
+"""Micro–macro factors: closed forms (tibpm.mechanics.micro_macro), the linear bond-network oracle
+(tibpm.mechanics.network_solver) and the rheometer scene's measured β.
 
 Facts checked:
 - cubic slab of N layers, plate rotations held, periodic laterally, area-matched bonds:
@@ -17,7 +17,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from tibpm.analysis.micro_macro import cubic_bulk_factors, cubic_slab_beta, slab_calibration_error
+from tibpm.mechanics.micro_macro import cubic_bulk_factors, cubic_slab_beta, slab_calibration_error
 
 RADIUS = 0.5e-3                  # m
 LATERAL = (3, 3)                 # lateral cells: small, periodic
@@ -27,8 +27,8 @@ SHEAR_TOL = 1e-4                 # 0.01 % in shear: the inertia correction's sta
 
 
 def _slab(layers, radius_mode="area_matched", fraction=1.0, lateral=LATERAL):
-    from tibpm.packing import cubic_lattice
-    from tibpm.system import build_system
+    from tibpm.sample.packing import cubic_lattice
+    from tibpm.sample.system import build_system
 
     x, r, box = cubic_lattice([*lateral, layers], RADIUS)
     z = x[:, 2]
@@ -41,7 +41,7 @@ def _slab(layers, radius_mode="area_matched", fraction=1.0, lateral=LATERAL):
 @pytest.mark.parametrize("layers", [4, 6, 12])
 @pytest.mark.parametrize("alpha", [1.0, 0.3])
 def test_static_network_solve_gives_the_closed_form_slab_beta(layers, alpha):
-    from tibpm.analysis.bond_network import slab_response
+    from tibpm.mechanics.network_solver import slab_response
 
     system, h, area = _slab(layers)
     for axis, mode in ((0, "shear"), (2, "compression")):
@@ -52,7 +52,7 @@ def test_static_network_solve_gives_the_closed_form_slab_beta(layers, alpha):
 
 def test_slab_beta_with_thin_bonds_scales_with_area():
     # R_b = r/2, L = 2r: A/L² = π/16 in both modes
-    from tibpm.analysis.bond_network import slab_response
+    from tibpm.mechanics.network_solver import slab_response
 
     system, h, area = _slab(5, "fraction", 0.5)
     c = math.pi / 16
@@ -78,9 +78,9 @@ def test_closed_form_values_and_bad_input():
 
 @pytest.mark.parametrize("alpha", [1.0, 0.3])
 def test_periodic_cubic_lattice_bulk_factors(alpha):
-    from tibpm.analysis.bond_network import bulk_factors
-    from tibpm.packing import cubic_lattice
-    from tibpm.system import build_system
+    from tibpm.mechanics.network_solver import bulk_factors
+    from tibpm.sample.packing import cubic_lattice
+    from tibpm.sample.system import build_system
 
     x, r, box = cubic_lattice([4, 4, 4], RADIUS)
     system = build_system(x, r, 1000.0, 1.05, box, (True, True, True))
@@ -95,7 +95,7 @@ def test_periodic_cubic_lattice_bulk_factors(alpha):
 
 
 def _scene(layers, alpha, mode):
-    from tibpm.scene import find_scene, validate_scene
+    from tibpm.scenes.loader import find_scene, validate_scene
 
     with open(find_scene("oscillatory_shear"), "rb") as fh:
         data = tomllib.load(fh)

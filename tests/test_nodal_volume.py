@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from term_checks import assert_bounded_or_caught, assert_serial_and_pool_agree
 
-from tibpm import nodal_volume as nv
+from tibpm.mechanics import node_volumes as nv
 from tibpm.engine import NodalVolume, Simulation
 from tibpm.laws import make_law
-from tibpm.packing import cubic_lattice, random_packing
-from tibpm.system import build_system
+from tibpm.sample.packing import cubic_lattice, random_packing
+from tibpm.sample.system import build_system
 
 K_BOND = 1.0e6
 
@@ -81,8 +81,8 @@ def test_oracle_cubic_closed_form_and_random_reaches_049():
     """Static homogenisation with the term: cubic lattice C11 = 1 + r, C12 = r, C44 = α/2 to
     1e-10; a periodic random packing reaches ν = 0.49 (the bond-based term stalls near 0.45,
     results/volumetric.md) with its shear factor within 5 % of the bonds' own."""
-    from tibpm.analysis.bond_network import bulk_factors
-    from tibpm.analysis.volumetric_targets import bulk_ratio_for_poisson
+    from tibpm.mechanics.network_solver import bulk_factors
+    from tibpm.mechanics.volumetric_targets import bulk_ratio_for_poisson
 
     c = bulk_factors(periodic_cubic(), 0.5, True, True, bulk_ratio=2.0,
                      volumetric_weights="nodal").stiffness
@@ -106,7 +106,7 @@ def test_stable_step_at_poisson_049(taichi, factor, stable):
     """ν = 0.49 on a periodic random packing (K/k from the oracle): 0.95 of the
     term's stable Δt runs 1e5 steps from random velocities with the kinetic energy bounded (below
     4 times its start); 1.1 of it stops with an InstabilityError."""
-    from tibpm.analysis.volumetric_targets import bulk_ratio_for_poisson
+    from tibpm.mechanics.volumetric_targets import bulk_ratio_for_poisson
 
     system = periodic_random()
     ratio = bulk_ratio_for_poisson(system, 0.49, 1.0, True, True, weights="nodal").bulk_ratio

@@ -20,7 +20,7 @@ def test_notebook_is_packaged_nbformat4():
 
 @pytest.fixture(scope="module")
 def record(taichi, tmp_path_factory):
-    from tibpm.scene import load_scene
+    from tibpm.scenes.loader import load_scene
     from tibpm.scenes import oscillatory_shear as osc
 
     sc = load_scene("oscillatory_shear", ["packing.cells=[4, 4, 4]", "run.omega=[1.0, 10.0]"])

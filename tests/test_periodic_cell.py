@@ -5,7 +5,7 @@ Facts checked:
   factor 1 within 0.2 %, bulk factor 1/3 within 0.2 %, Poisson ratio 0 within 0.005
   (closed forms of physics.md, "Micro to macro"), for α = 1 and 0.3;
 - fcc and a small random packing: the four factors within 0.5 % (Poisson ratio within 0.005) of
-  the static homogenisation oracle of the same packing (tibpm.analysis.bond_network), which the
+  the static homogenisation oracle of the same packing (tibpm.mechanics.network_solver), which the
   dynamic cell need not match to round-off: its non-affine fluctuations carry inertia
   ((ω/ω₁)² with ω₁ = 30 ω) and its strain amplitude is finite;
 - the oscillatory mode with material 1: G* of the cell = C66 × G*_law within 0.1 % at 2 ω.
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from tibpm.scene import SceneError, load_scene
+from tibpm.scenes.loader import SceneError, load_scene
 from tibpm.scenes import periodic_cell as pc
 
 FACTORS = ("shear_factor", "bulk_factor", "uniaxial_strain_factor", "poisson_ratio")

@@ -8,7 +8,7 @@ oscillatory mode is refused by name."""
 import pytest
 import xarray as xr
 
-from tibpm.scene import SceneError, load_scene
+from tibpm.scenes.loader import SceneError, load_scene
 from tibpm.scenes import periodic_cell as pc
 
 RANDOM = ["packing.kind=random", "packing.box=[3.0e-3, 3.0e-3, 3.0e-3]",

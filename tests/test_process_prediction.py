@@ -1,11 +1,11 @@
-"""The exact process predictions (tibpm.analysis.process_prediction) against hand-derived cases:
+"""The exact process predictions (tibpm.mechanics.linear_prediction) against hand-derived cases:
 one Maxwell arm under a ramp and a hold, an elastic law under any piecewise-linear history, the
 mode factors of an isotropic stiffness, the column's creep, and the seed's figures."""
 
 import numpy as np
 import pytest
 
-from tibpm.analysis import process_prediction as pp
+from tibpm.mechanics import linear_prediction as pp
 from tibpm.laws import make_law
 
 MATERIAL_1 = {"k": [3067.0, 13890.0, 3980000.0, 4065.6], "mu": [3711.0, 108.7, 63.1, 373.4],
@@ -135,10 +135,10 @@ def test_volumetric_term_adds_k_to_the_confined_modulus(kind):
     every node, or θ = 3 × 2ε/6 = ε from the six axial bonds of LPS); in a 4 × 4 × 5 cup of
     the same lattice the nodal term's share K_c = K × (3 × 3)/(4 × 4): the hull of the centres
     over the cup's cross-section (by hand), 1e-12."""
-    from tibpm.analysis.bond_network import homogenise
-    from tibpm.packing import cubic_lattice
-    from tibpm.scenes import process
-    from tibpm.system import build_system
+    from tibpm.mechanics.network_solver import homogenise
+    from tibpm.sample.packing import cubic_lattice
+    from tibpm.scenes import cup as process
+    from tibpm.sample.system import build_system
 
     r = 7.3
     x, rad, box = cubic_lattice([3, 3, 3], 0.5e-3)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from tibpm.scene import SceneError, load_scene
+from tibpm.scenes.loader import SceneError, load_scene
 from tibpm.scenes import RUNNERS
 
 SMALL_EXTRUSION = ["packing.cells=[2,2,6]", "packing.radius=0.5e-3", "run.compress_time=0.005",
@@ -55,7 +55,7 @@ def test_extrusion_vtk_files_hold_the_named_arrays(extrusion):
     along z is in compression (normal force < 0)."""
     import meshio
 
-    from tibpm.vtk_output import BOND_ARRAYS, PARTICLE_ARRAYS
+    from tibpm.io.vtk import BOND_ARRAYS, PARTICLE_ARRAYS
 
     ds, out = extrusion
     files = sorted((out / "extrusion_vtk").glob("*.vtu"))
@@ -110,7 +110,7 @@ def test_extrusion_takes_a_burgers_law_file(taichi, tmp_path):
     from t_c/4 on. At density 1 kg/m³: this law has no fast viscous arm to damp the wave the
     plate's velocity step starts (ρ c v ≈ 50 Pa against σ ≈ 400 Pa at 1000 kg/m³, 30 %
     ringing measured; 2.6 % at 10 kg/m³), so the sample is made light to be quasi-static."""
-    from tibpm.paramfile import write_params
+    from tibpm.io.paramfile import write_params
 
     write_params(tmp_path / "burgers.toml", "burgers",
                  {"k_m": 3.22e4, "mu_m": 0.85e4, "k_k": 2.14e4, "mu_k": 658.1})

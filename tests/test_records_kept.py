@@ -30,7 +30,7 @@ def _no_run(monkeypatch):
 
 @pytest.mark.parametrize("kind", ["proc", "file", "under_file"])
 def test_bad_output_place_refused_before_the_run(tmp_path, capsys, monkeypatch, kind):
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     _no_run(monkeypatch)
     afile = tmp_path / "afile"
@@ -43,7 +43,7 @@ def test_bad_output_place_refused_before_the_run(tmp_path, capsys, monkeypatch, 
 
 
 def test_output_folder_created_before_the_run(tmp_path, monkeypatch, capsys):
-    from tibpm.cli import main
+    from tibpm.cli.main import main
     from tibpm.scenes import free_vibration
 
     seen = {}
@@ -67,7 +67,7 @@ def _tiny_dataset():
 def test_failed_write_goes_to_a_fallback_file(tmp_path, capsys, monkeypatch):
     import xarray as xr
 
-    from tibpm import record
+    from tibpm.io import record
 
     real = record._write_atomic
 
@@ -89,7 +89,7 @@ def test_failed_write_goes_to_a_fallback_file(tmp_path, capsys, monkeypatch):
 def test_kept_record_on_ctrl_c_is_partial_and_named(tmp_path):
     import xarray as xr
 
-    from tibpm.record import KeptRecord
+    from tibpm.io.record import KeptRecord
 
     def build(status):
         ds = _tiny_dataset()
@@ -105,7 +105,7 @@ def test_kept_record_on_ctrl_c_is_partial_and_named(tmp_path):
 
 
 def test_safety_factor_above_one_warned_at_describe(capsys):
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     assert main(["scene", "describe", "oscillatory_shear", "--set",
                  "time.safety_factor=10"]) == 0
@@ -118,7 +118,7 @@ def test_safety_factor_above_one_warned_at_describe(capsys):
 def test_beta_run_instability_keeps_the_record_and_names_the_keys(taichi, tmp_path, capsys):
     import xarray as xr
 
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     out = tmp_path / "sf10"
     rc = main(["scene", "run", "oscillatory_shear", "--quiet", "--out", str(out),
@@ -144,7 +144,7 @@ def test_beta_run_instability_keeps_the_record_and_names_the_keys(taichi, tmp_pa
 def test_record_named_after_the_scene_file_and_says_its_runner(taichi, tmp_path, capsys):
     import xarray as xr
 
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     scene = tmp_path / "my_vibration.toml"
     scene.write_text('scene = "free_vibration"\n[run]\nduration = 0.0005\nsamples = 10\n')
@@ -161,7 +161,7 @@ def test_scene_toml_in_a_record_reads_back_and_reruns_to_the_same_numbers(taichi
                                                                          capsys):
     import xarray as xr
 
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     first = tmp_path / "first"
     sets = ["--set", "run.duration=0.001", "--set", "run.samples=20", "--set",
@@ -191,7 +191,7 @@ def test_scene_toml_in_a_record_reads_back_and_reruns_to_the_same_numbers(taichi
 
 
 def test_multiline_description_and_inf_survive_the_record_text():
-    from tibpm.scene import load_scene
+    from tibpm.scenes.loader import load_scene
 
     sc = load_scene("size_convergence")              # multi-line description, mu_m = inf
     doc = tomllib.loads(sc.to_toml())
@@ -202,9 +202,9 @@ def test_multiline_description_and_inf_survive_the_record_text():
 def test_law_parameters_attribute_is_strict_json_and_reads_back():
     import xarray as xr
 
-    from tibpm.analysis.records import law_parameters
-    from tibpm.record import provenance
-    from tibpm.scene import load_scene
+    from tibpm.analysis.record_summary import law_parameters
+    from tibpm.io.record import provenance
+    from tibpm.scenes.loader import load_scene
 
     sc = load_scene("size_convergence")
     attrs = provenance(sc)
@@ -227,7 +227,7 @@ def test_f32_is_refused_not_recorded_falsely():
 def test_a_rheometer_record_reruns_to_the_same_numbers(taichi, tmp_path, capsys):
     import xarray as xr
 
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     sets = [a for s in SMALL_RHEOMETER for a in ("--set", s)]
     assert main(["scene", "run", "oscillatory_shear", "--quiet", "--out",
@@ -245,8 +245,8 @@ def test_cli_says_where_a_record_went_when_its_folder_failed(taichi, tmp_path, c
                                                              monkeypatch):
     import xarray as xr
 
-    from tibpm import record
-    from tibpm.cli import main
+    from tibpm.io import record
+    from tibpm.cli.main import main
 
     real = record._write_atomic
     out = tmp_path / "o"

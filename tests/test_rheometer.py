@@ -29,7 +29,7 @@ BURGERS_1 = {"name": "burgers", "mu_m": 1.325e5, "mu_k": 1.55e4, "k_m": 1.36e4, 
 def _scene(mode="shear", law=None, omegas=OMEGAS, bonds=None):
     """The packaged scene on the small lattice. The law table is replaced as a whole (a
     ``--set law.name=burgers`` override would keep the scene file's Maxwell k and μ)."""
-    from tibpm.scene import find_scene, validate_scene
+    from tibpm.scenes.loader import find_scene, validate_scene
 
     with open(find_scene("oscillatory_shear"), "rb") as fh:
         data = tomllib.load(fh)
@@ -120,8 +120,8 @@ def test_mass_scaling_takes_the_static_beta(material1_shear):
     static β of the slab's bond-network solve, here the closed form α(N−1)/(2N−3), needs no
     elastic run (a distributed sweep starts every frequency at once); the measured β that
     normalises G*_sim agrees with it to 0.01 %."""
-    from tibpm.analysis.micro_macro import cubic_slab_beta
-    from tibpm.scenes.rheometer import build_slab
+    from tibpm.mechanics.micro_macro import cubic_slab_beta
+    from tibpm.scenes.rheometer_slab import build_slab
 
     _, ds, _ = material1_shear
     scene = _scene("shear")
@@ -138,7 +138,7 @@ def test_mass_scaling_takes_the_static_beta(material1_shear):
 
 
 def test_record_units_long_names_and_analyze(material1_shear, tmp_path, capsys):
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     path, ds, _ = material1_shear
     for name in list(ds.data_vars) + list(ds.coords):
@@ -162,7 +162,7 @@ def test_record_units_long_names_and_analyze(material1_shear, tmp_path, capsys):
 
 
 def test_describe_compiles_no_gravity_or_wall(capsys):
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     assert main(["scene", "describe", "oscillatory_shear"]) == 0
     out = capsys.readouterr().out

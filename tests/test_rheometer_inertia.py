@@ -1,7 +1,7 @@
 """The rheometer at the real density (``run.mass_scaling = false``), up to and past the first
 resonance, against the standing-wave solution (physics.md, "oscillating layer"; with the slab's
-boundary layer, plate-side mass and lattice dispersion of tibpm.analysis.layer_wave) and the
-exact linear lattice response (tibpm.analysis.bond_network).
+boundary layer, plate-side mass and lattice dispersion of tibpm.mechanics.layer_wave) and the
+exact linear lattice response (tibpm.mechanics.network_solver).
 
 Facts checked, cubic 3×3×16 slab, a lossy generalized Maxwell law (k_e = 10 kPa, one arm
 3 kPa, τ = 1 ms), shear and compression:
@@ -26,7 +26,7 @@ BOUND = 0.01
 
 
 def _scene(mode, omegas=None):
-    from tibpm.scene import find_scene, validate_scene
+    from tibpm.scenes.loader import find_scene, validate_scene
 
     with open(find_scene("oscillatory_shear"), "rb") as fh:
         data = tomllib.load(fh)
@@ -40,8 +40,8 @@ def _scene(mode, omegas=None):
 
 def _predicted_resonance(mode):
     """ω (rad/s) of the largest |G*_wave| near the continuum estimate, with the analytic slab β."""
-    from tibpm.analysis.layer_wave import first_resonance
-    from tibpm.analysis.micro_macro import cubic_bulk_factors, cubic_slab_beta
+    from tibpm.mechanics.layer_wave import first_resonance
+    from tibpm.mechanics.micro_macro import cubic_bulk_factors, cubic_slab_beta
     from tibpm.analysis.viscoelastic import complex_modulus
     from tibpm.scenes import oscillatory_shear as osc
 
@@ -57,7 +57,7 @@ def _predicted_resonance(mode):
 def test_real_density_against_wave_and_lattice(taichi, tmp_path, mode):
     import xarray as xr
 
-    from tibpm.analysis.layer_wave import dispersion_bound, resonance_frequency
+    from tibpm.mechanics.layer_wave import dispersion_bound, resonance_frequency
     from tibpm.scenes import oscillatory_shear as osc
 
     w1 = _predicted_resonance(mode)

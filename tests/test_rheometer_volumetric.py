@@ -9,7 +9,7 @@ up by exactly K, E″ unchanged. A target ν is refused by name (the slab is no 
 import pytest
 import xarray as xr
 
-from tibpm.scene import SceneError, load_scene
+from tibpm.scenes.loader import SceneError, load_scene
 from tibpm.scenes import oscillatory_shear
 
 OMEGA = ["run.omega=[0.6, 632.0]"]

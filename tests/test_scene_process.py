@@ -1,4 +1,4 @@
-"""Scene keys of the process terms (issue 14, :mod:`tibpm.scene_process`): a scene lists
+"""Scene keys of the process terms (issue 14, :mod:`tibpm.scenes.term_sections`): a scene lists
 contacts, rolling resistance, walls (a plane and an STL mesh), breakage and local damping;
 the loader checks every key and names a bad one; ``scene_terms`` builds the terms with the
 values given; the scene's TOML text reads back to the same scene; a runner without these
@@ -7,8 +7,8 @@ terms refuses them; a free-vibration scene with a floor runs."""
 import numpy as np
 import pytest
 
-from tibpm.scene import SceneError, load_scene_text
-from tibpm.scenes import common
+from tibpm.scenes.loader import SceneError, load_scene_text
+from tibpm.scenes import build as common
 
 from test_wall_shapes import box_triangles, write_stl  # noqa: E402
 

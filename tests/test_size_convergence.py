@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from tibpm.scene import SceneError, load_scene
+from tibpm.scenes.loader import SceneError, load_scene
 from tibpm.scenes import size_convergence as sc
 
 FAST = ["run.periods=1.5", "run.skip_periods=0.5"]

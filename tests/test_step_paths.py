@@ -1,7 +1,7 @@
 """The step kernel's code paths give the same motion (issue 7).
 
 Small samples step serially on one thread (``serial_below``), which is where the physics tests
-run; large ones on a CPU take the sweep (tibpm/sweep.py: domains of bonds on all threads, forces
+run; large ones on a CPU take the sweep (tibpm/engine/step_paths/domain_plan.py: domains of bonds on all threads, forces
 added straight into the particles, halo particles after a barrier), or with
 ``accumulate="gather"`` per-bond buffers, on the thread pool or in one launch with spin barriers
 ("spin threads"); GPUs add atomically. Bonds go in batches (side by side in SIMD lanes for short
@@ -15,8 +15,8 @@ import pytest
 
 from tibpm.laws import make_law
 from tibpm.engine import Motion, Simulation, Tuning
-from tibpm.packing import random_packing
-from tibpm.system import build_system
+from tibpm.sample.packing import random_packing
+from tibpm.sample.system import build_system
 
 STEPS = 40
 #: agreement asked of the parallel paths: they run the same bond code and sum the same terms
@@ -94,7 +94,7 @@ def test_parallel_paths_match_the_serial_one(taichi, sample, law_name):
 def test_path_choice_takes_the_faster_and_retimes_the_other():
     """Spin threads or pool per call: both timed first, then the faster one, the other every
     ``explore`` calls (so a load that comes or goes is noticed)."""
-    from tibpm.engine.choice import PathTimer
+    from tibpm.engine.step_paths.choice import PathTimer
 
     timer = PathTimer(explore=32)
     assert timer.choose() == "spin"
@@ -144,7 +144,7 @@ def check_plan(plan, bond_i, bond_j, n_particles):
 
 @pytest.mark.parametrize("order", ["sorted", "shuffled"])
 def test_sweep_plan_keeps_its_promises(order):
-    from tibpm.sweep import choose_plan, plan_sweep
+    from tibpm.engine.step_paths.domain_plan import choose_plan, plan_sweep
 
     rng = np.random.default_rng(3)
     n = 700
@@ -171,7 +171,7 @@ def test_unordered_particles_take_the_gather_step(taichi, sample):
     """A sample numbered at random (bonded particles far apart in index) would leave most
     particles in the sweep's halo: by default it takes the gather step; asked for, the sweep."""
     system, _, _ = sample
-    from tibpm.system import build_system
+    from tibpm.sample.system import build_system
 
     rng = np.random.default_rng(2)
     perm = rng.permutation(system.n_particles)

@@ -33,7 +33,7 @@ import pytest
 
 pytest.importorskip("distributed")
 
-from tibpm.scene import SceneError  # noqa: E402
+from tibpm.scenes.loader import SceneError  # noqa: E402
 from tibpm.study.cluster import connect, run_tasks  # noqa: E402
 from tibpm.study.scene_sweep import parse_over, plan_sweep, run_sweep  # noqa: E402
 
@@ -116,7 +116,7 @@ def rheometer_sweep(client, tmp_path_factory):
 def test_loopback_sweep_equals_the_sequential_scene(taichi, rheometer_sweep, tmp_path):
     import xarray as xr
 
-    from tibpm.scene import load_scene
+    from tibpm.scenes.loader import load_scene
     from tibpm.scenes import oscillatory_shear as osc
 
     out, res, wall = rheometer_sweep
@@ -231,7 +231,7 @@ def _worker_pids(parent: int) -> list[int]:
 def test_killed_worker_and_sweep_lose_no_record_and_rerun_runs_only_the_missing(client,
                                                                                  tmp_path):
     over = "run.stretch=" + ",".join(map(str, STRETCHES))
-    sweep = subprocess.Popen([sys.executable, "-m", "tibpm.cli", "sweep", "free_vibration",
+    sweep = subprocess.Popen([sys.executable, "-m", "tibpm.cli.main", "sweep", "free_vibration",
                               "--over", over, "--workers", "2", "--out", str(tmp_path),
                               "--quiet", "--timeout", str(TIMEOUT)],
                              cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
@@ -336,7 +336,7 @@ from tibpm.runtime import init_taichi
 init_taichi("cpu")
 ti.field(ti.f64, 4).fill(1.0)                  # one kernel compiled
 if sys.argv[1] == "teardown":
-    from tibpm.study.worker_preload import dask_teardown
+    from tibpm.study.worker import dask_teardown
     dask_teardown()
 os._exit(0)                                    # as a worker that the cluster terminates
 """
@@ -379,7 +379,7 @@ def test_sweep_against_a_separately_started_scheduler(scheduler, tmp_path, capsy
                                                      monkeypatch):
     import xarray as xr
 
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     scheduler, procs = scheduler
     # no worker yet: a clear error once the (shortened) wait is over
@@ -401,7 +401,7 @@ def test_sweep_against_a_separately_started_scheduler(scheduler, tmp_path, capsy
 
 
 def test_unreachable_scheduler_is_a_clear_error(tmp_path, capsys, monkeypatch):
-    from tibpm.cli import main
+    from tibpm.cli.main import main
 
     monkeypatch.setattr("tibpm.study.cluster.CONNECT_TIMEOUT_S", 3.0)
     address = f"tcp://127.0.0.1:{_free_port()}"
@@ -418,7 +418,7 @@ def test_batch_calibrate_one_parameter_file_and_row_per_file(client, tmp_path, c
 
     from tibpm.analysis import viscoelastic as ve
     from tibpm.analysis.calibrate import main as calibrate_main
-    from tibpm.paramfile import read_param_file, read_params
+    from tibpm.io.paramfile import read_param_file, read_params
     from tibpm.study.batch_calibrate import run_batch
 
     w = np.geomspace(0.6, 632.4, 16)

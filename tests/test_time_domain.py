@@ -156,9 +156,9 @@ def test_a_file_without_time_is_refused_naming_the_line(tmp_path):
 
 
 def test_calibrate_time_cli_writes_a_parameter_file_scenes_read(tmp_path, capsys):
-    from tibpm.cli import main
-    from tibpm.paramfile import read_params
-    from tibpm.scene import load_scene
+    from tibpm.cli.main import main
+    from tibpm.io.paramfile import read_params
+    from tibpm.scenes.loader import load_scene
 
     t, _, f = _force_curve()
     data = tmp_path / "force.csv"

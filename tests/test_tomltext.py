@@ -1,4 +1,4 @@
-"""The one TOML writer (tibpm/tomltext.py): what it writes, tomllib reads back unchanged."""
+"""The one TOML writer (tibpm/io/toml_text.py): what it writes, tomllib reads back unchanged."""
 
 import math
 import tomllib
@@ -6,7 +6,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from tibpm.tomltext import TomlWriteError, dumps
+from tibpm.io.toml_text import TomlWriteError, dumps
 
 
 def test_round_trip_of_awkward_values():

@@ -1,4 +1,4 @@
-"""Calibration that transfers (tibpm.analysis.transfer): material 1's moduli turned into bond
+"""Calibration that transfers (tibpm.scenes.transfer): material 1's moduli turned into bond
 parameters with the bulk factor and run in the fully periodic cell (oscillatory homogeneous
 shear) give material 1's G* within 0.5 % (at 0.6 and 632 rad/s, the ends of its data); with the
 default rheometer slab's β = 5/9 (cubic, N = 6, α = 1) the same cell gives (α/2)/(5/9) = 0.9 of
@@ -6,8 +6,8 @@ it: −10 %, the slab's boundary layer (within 0.5 % of that ratio)."""
 
 import numpy as np
 
-from tibpm.analysis.micro_macro import cubic_slab_beta
-from tibpm.analysis.transfer import bond_params, cell_complex_modulus
+from tibpm.mechanics.micro_macro import cubic_slab_beta
+from tibpm.scenes.transfer import bond_params, cell_complex_modulus
 from tibpm.analysis.viscoelastic import MATERIAL_1, complex_modulus
 
 OMEGAS = [0.6, 632.0]       # rad/s
@@ -30,7 +30,7 @@ def test_scene_takes_material_moduli_with_the_bulk_factor(taichi, tmp_path):
     # law.moduli = "material": the scene divides material 1 by its packing's bulk factor itself
     import xarray as xr
 
-    from tibpm.scene import load_scene
+    from tibpm.scenes.loader import load_scene
     from tibpm.scenes import periodic_cell
 
     sets = CELL + ["run.mode=oscillatory", f"run.omega={OMEGAS}", 'law.moduli="material"']
@@ -65,9 +65,9 @@ def test_calibrate_writes_bond_parameters_with_the_bulk_factor_by_default(tmp_pa
 def test_material_moduli_refuse_a_parameter_file(tmp_path):
     import pytest
 
-    from tibpm.paramfile import write_params
-    from tibpm.scene import SceneError, load_scene
-    from tibpm.scenes import common
+    from tibpm.io.paramfile import write_params
+    from tibpm.scenes.loader import SceneError, load_scene
+    from tibpm.scenes import build as common
 
     path = tmp_path / "bond.toml"
     write_params(path, "maxwell", MATERIAL_1)

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from term_checks import assert_bounded_or_caught, assert_serial_and_pool_agree
 
-from tibpm import volumetric as vol
+from tibpm.mechanics import bond_dilatation as vol
 from tibpm.engine import Simulation, Volumetric
 from tibpm.laws import make_law
-from tibpm.packing import cubic_lattice, random_packing
-from tibpm.system import build_system
+from tibpm.sample.packing import cubic_lattice, random_packing
+from tibpm.sample.system import build_system
 
 K_BOND = 1.0e6  # Pa, the elastic bonds' modulus
 R = 0.5e-3
@@ -145,7 +145,7 @@ def test_stable_step_at_poisson_049(taichi, factor, stable):
     sim = Simulation(system, law, 1e-8, alpha=alpha, tangential=True, moments=True,
                      terms=[term])
     dt_crit = term.stable_dt(sim)
-    from tibpm.timestep import critical_time_step
+    from tibpm.mechanics.stable_dt import critical_time_step
 
     bonds_alone = critical_time_step(system, law, alpha=alpha, tangential=True, moments=True)
     assert dt_crit < 0.7 * bonds_alone  # 0.61: the term is the stiffest part
@@ -156,7 +156,7 @@ def test_static_oracle_with_the_term_on_the_cubic_lattice():
     """The static homogenisation with the term (``bulk_factors(..., bulk_ratio=r)``, numpy):
     on the periodic cubic lattice C11 = 1 + r, C12 = r, C44 = α/2 unchanged, ν = r/(1 + 2r),
     to 1e-12 (the closed form of the dynamic test above)."""
-    from tibpm.analysis.bond_network import bulk_factors
+    from tibpm.mechanics.network_solver import bulk_factors
 
     system = periodic_lattice()
     alpha, r = 0.5, 2.0
@@ -195,7 +195,7 @@ def test_exact_weights_see_no_affine_shear():
 def test_bulk_ratio_for_a_target_poisson_ratio():
     """The K/k the oracle finds gives the target ν to 1e-8 on a periodic random packing, K
     and k follow from a target G; a ν below the bonds' own is refused by name."""
-    from tibpm.analysis.volumetric_targets import bulk_ratio_for_poisson
+    from tibpm.mechanics.volumetric_targets import bulk_ratio_for_poisson
 
     system = small_periodic_random()
     target = bulk_ratio_for_poisson(system, 0.3, 1.0, True, True)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from tibpm.engine import ContactMaterial, Gravity, Motion, Simulation, Wall, Walls
-from tibpm.system import build_system
+from tibpm.sample.system import build_system
 
 from test_walls import G, LAW, MAT, R, RHO, static_overlap  # noqa: E402
 

@@ -12,7 +12,7 @@ import pytest
 from tibpm.engine import ContactMaterial, Gravity, Motion, Simulation, Wall, Walls
 from tibpm.engine.contact_law import pair_constants
 from tibpm.laws import make_law
-from tibpm.system import build_system
+from tibpm.sample.system import build_system
 
 R = 1.0e-3      # m
 RHO = 2500.0    # kg/m³

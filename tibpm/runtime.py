@@ -65,7 +65,7 @@ def restart_taichi() -> None:
 def stop_taichi() -> None:
     """Stop Taichi (every field is freed) and write the kernels this process compiled to
     Taichi's offline cache, as Taichi does itself only when it stops; a no-op when Taichi has
-    not been started. A dask worker calls this when it closes (tibpm.study.worker_preload):
+    not been started. A dask worker calls this when it closes (tibpm.study.worker):
     a worker the cluster closes never exits on its own, and the next sweep's workers would
     compile every kernel again (1.3 s more for a worker's first task of the default rheometer
     scene, results/sweep.md)."""

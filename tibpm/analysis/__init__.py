@@ -3,7 +3,7 @@
 Nothing here imports Taichi, so records can be analysed in a notebook without a simulator.
 """
 
-from .viscoelastic import (burgers_to_maxwell, check_params, complex_modulus, creep_compliance,
+from tibpm.analysis.viscoelastic import (burgers_to_maxwell, check_params, complex_modulus, creep_compliance,
                            dynamic_viscosity, moduli, relaxation_modulus, zero_shear_viscosity)
 
 __all__ = ["moduli", "complex_modulus", "relaxation_modulus", "creep_compliance",

@@ -387,9 +387,9 @@ def _range_path(out: str, i: int) -> str:
 
 
 def _scene_factor(kind: str, scene_name: str) -> tuple[float, str]:
-    """The micro-macro factor ``kind`` of a scene's packing (tibpm.analysis.transfer)."""
-    from tibpm.analysis.transfer import calibration_factor
-    from tibpm.scene import SceneError, load_scene
+    """The micro-macro factor ``kind`` of a scene's packing (tibpm.scenes.transfer)."""
+    from tibpm.scenes.transfer import calibration_factor
+    from tibpm.scenes.loader import SceneError, load_scene
 
     try:
         return calibration_factor(kind, load_scene(scene_name))
@@ -399,7 +399,7 @@ def _scene_factor(kind: str, scene_name: str) -> tuple[float, str]:
 
 def _write(path: str, res: FitResult, beta: float, source: str, argv: Sequence[str],
            label: str | None = None, beta_kind: str = "given") -> None:
-    from tibpm.paramfile import write_params
+    from tibpm.io.paramfile import write_params
 
     bond = scale_params(res.law, res.params, beta)
     meta = {

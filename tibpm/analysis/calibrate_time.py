@@ -15,7 +15,7 @@ import os
 import sys
 from typing import Sequence
 
-from .calibrate import (CalibrationError, _arms_arg, _json_safe, _Parser, _positive_float,
+from tibpm.analysis.calibrate import (CalibrationError, _arms_arg, _json_safe, _Parser, _positive_float,
                         parse_args, scale_params)
 
 
@@ -50,7 +50,7 @@ def build_parser():
 
 
 def _fit(args):
-    from .time_domain import fit_time_data, read_time_data
+    from tibpm.analysis.time_domain import fit_time_data, read_time_data
 
     data = read_time_data(args.data)
     kwargs = {"arms": args.arms, "poisson_ratio": args.poisson}
@@ -88,7 +88,7 @@ def _report(args, data, fit, bond) -> list[str]:
 
 
 def _run(args, argv: Sequence[str]) -> int:
-    from tibpm.paramfile import write_params
+    from tibpm.io.paramfile import write_params
 
     if not (-1.0 < args.poisson <= 0.5):
         raise CalibrationError(f"--poisson {args.poisson}: expected -1 < NU ≤ 0.5")

@@ -22,7 +22,7 @@ def harmonic_intensities(t, stress, omega: float, window: tuple[float, float],
     tibpm.analysis.oscillation.fit_moduli, so that a decaying arm does not leak into the
     harmonics). I_0 is the offset. t: (n,) s; stress: (n,) Pa; omega: rad/s. Needs at least
     2·highest + 3 samples in the window."""
-    from .oscillation import transient_columns
+    from tibpm.analysis.oscillation import transient_columns
 
     t = np.asarray(t, float)
     s = np.asarray(stress, float)

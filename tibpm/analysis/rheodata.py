@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from .rheocolumns import (MODULUS_UNITS, OMEGA_UNITS, Columns, RheoDataError,
+from tibpm.analysis.rheocolumns import (MODULUS_UNITS, OMEGA_UNITS, Columns, RheoDataError,
                           expected_header, modulus_factor, omega_factor, parse_header,
                           read_units_row)
 

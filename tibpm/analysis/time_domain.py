@@ -30,10 +30,10 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import lfilter
 
-from .fit_arms import _maxwell_fixed, _Projection
-from .fit_common import CalibrationError
-from .rheocolumns import RheoDataError, split_label, unit_factor
-from .viscoelastic import check_params, creep_compliance, dynamic_viscosity
+from tibpm.analysis.fit_arms import _maxwell_fixed, _Projection
+from tibpm.analysis.fit_common import CalibrationError
+from tibpm.analysis.rheocolumns import RheoDataError, split_label, unit_factor
+from tibpm.analysis.viscoelastic import check_params, creep_compliance, dynamic_viscosity
 
 __all__ = ["TimeData", "TimeFit", "read_time_data", "fit_relaxation", "fit_creep",
            "fit_force_curve", "ramp_hold_displacement", "force_of_law"]
@@ -94,7 +94,7 @@ def read_time_data(path: str | os.PathLike) -> TimeData:
     (``creep_compliance [1/Pa]``, ``J(t) [1/kPa]``) or the force (``force [N]``, with
     ``distance [mm]`` optionally), units in the header or a units row below it. Raises
     :class:`RheoDataError` naming the file and line."""
-    from .rheodata import _delimiter, _read_lines, _split, _split_header, _to_float
+    from tibpm.analysis.rheodata import _delimiter, _read_lines, _split, _split_header, _to_float
 
     path = os.fspath(path)
     lines = _read_lines(path)

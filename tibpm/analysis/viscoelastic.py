@@ -19,10 +19,10 @@ from typing import Any, Iterator, Mapping
 
 import numpy as np
 
-from ..laws.burgers import burgers_to_maxwell, maxwell_to_burgers
-from ..laws.params import omega_array
-from ..laws.registry import LAWS as _REGISTRY
-from ..laws.registry import check_params, law_class, make_law
+from tibpm.laws.burgers import burgers_to_maxwell, maxwell_to_burgers
+from tibpm.laws.params import omega_array
+from tibpm.laws.registry import LAWS as _REGISTRY
+from tibpm.laws.registry import check_params, law_class, make_law
 
 __all__ = [
     "LAW_PARAMETERS",

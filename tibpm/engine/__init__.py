@@ -12,14 +12,14 @@ _warnings.filterwarnings(
             r'minimum_image|inverse_length|pack|lane|lane_vec|forces|vector_channel|'
             r'stress_readout|assemble|vector|advance|stress_of|turned_frame|image)"')
 
-from .diagnostics import InstabilityError  # noqa: E402
-from .cell import DeformingCell
-from .motion import GroupMotion, Motion
-from .simulation import Simulation
-from .contact_law import ContactMaterial, RollingResistance
-from .terms import (TERMS, BondBreakage, Contacts, ForceTerm, Gravity, LocalDamping, NodalVolume,
+from tibpm.engine.diagnostics import InstabilityError  # noqa: E402
+from tibpm.engine.cell import DeformingCell
+from tibpm.engine.motion import GroupMotion, Motion
+from tibpm.engine.simulation import Simulation
+from tibpm.engine.contact_law import ContactMaterial, RollingResistance
+from tibpm.engine.terms import (TERMS, BondBreakage, Contacts, ForceTerm, Gravity, LocalDamping, NodalVolume,
                     NodalVolumeLaw, Volumetric, Wall, Walls)
-from .tuning import Tuning
+from tibpm.engine.tuning import Tuning
 
 __all__ = ["Simulation", "DeformingCell", "Motion", "GroupMotion", "InstabilityError", "Tuning",
            "ForceTerm", "Gravity", "TERMS", "Contacts", "ContactMaterial", "RollingResistance",

@@ -3,7 +3,7 @@ of :mod:`tibpm.engine.kinematics` on them, store the history, and hand the force
 particles in the accumulation mode of the step path:
 
 - "sweep": added straight into the particle sums, except the ends that belong to a later domain
-  of the sweep, which go to their crossing slots (:mod:`tibpm.sweep`);
+  of the sweep, which go to their crossing slots (:mod:`tibpm.engine.step_paths.domain_plan`);
 - "gather": into the bond's force and torque buffers, summed per particle over a CSR list of
   its bonds by :func:`Gather.gathered`;
 - "atomic": added atomically (GPU default, and every path with a pair-loop term).

@@ -30,9 +30,9 @@ thread pool, atomic adds).
 import numpy as np
 import taichi as ti
 
-from ..laws.base import held as lv
-from .motion import Motion, MotionFields
-from .terms.base import ForceTerm
+from tibpm.laws.base import held as lv
+from tibpm.engine.motion import Motion, MotionFields
+from tibpm.engine.terms.base import ForceTerm
 
 
 

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import taichi as ti
 
-from .bond_loop import pack
-from .kinematics import dot, inverse_length, lv, minimum_image, scale, sub
+from tibpm.engine.bond_loop import pack
+from tibpm.engine.kinematics import dot, inverse_length, lv, minimum_image, scale, sub
 
 
 class InstabilityError(RuntimeError):

@@ -21,11 +21,11 @@ def elastic_box(per_side: int, speed: float = 0.1, safety: float = 0.03, seed: i
     overlap. Returns (sim, contacts term, energy function sim -> J)."""
     from scipy.spatial import cKDTree
 
-    from .contact_law import ContactMaterial, pair_constants
-    from .simulation import Simulation
-    from .terms import Contacts, Wall, Walls
-    from ..laws import make_law
-    from ..system import build_system
+    from tibpm.engine.contact_law import ContactMaterial, pair_constants
+    from tibpm.engine.simulation import Simulation
+    from tibpm.engine.terms import Contacts, Wall, Walls
+    from tibpm.laws import make_law
+    from tibpm.sample.system import build_system
 
     side = per_side * SPACING
     grid = (np.arange(per_side) + 0.5) * SPACING

@@ -28,8 +28,8 @@ from __future__ import annotations
 
 import taichi as ti
 
-from ..laws.base import held as lv  # every intermediate held in a local variable
-from ..periodic import wrap
+from tibpm.laws.base import held as lv  # every intermediate held in a local variable
+from tibpm.sample.periodic_image import wrap
 
 
 def dot(a, b):
@@ -61,7 +61,7 @@ def reject(a, n):
 
 def minimum_image(d, box, periodic, cell=None):
     """d (3 values, m) wrapped to the nearest periodic image on the axes where ``periodic``;
-    ``box`` the three box lengths (m); the formula: :func:`tibpm.periodic.wrap`. With a
+    ``box`` the three box lengths (m); the formula: :func:`tibpm.sample.periodic_image.wrap`. With a
     deforming ``cell`` (:class:`tibpm.engine.cell.DeformingCell`): its image instead."""
     if cell is not None:
         return cell.image(d)[0]

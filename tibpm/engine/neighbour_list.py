@@ -22,8 +22,8 @@ import time
 import numpy as np
 import taichi as ti
 
-from .fields import FieldGroup
-from .kinematics import minimum_image
+from tibpm.engine.fields import FieldGroup
+from tibpm.engine.kinematics import minimum_image
 
 vec = ti.types.vector(3, ti.f64)
 

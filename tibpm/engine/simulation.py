@@ -8,14 +8,19 @@ from types import SimpleNamespace
 import numpy as np
 import taichi as ti
 
-from . import bond_loop, diagnostics, integrator, paths, spin, sweep_step
-from .choice import PathTimer, choose_paths
-from .kinematics import BondModel
-from .layout import BondStorage, HistoryLayout
-from .motion import Motion
-from .state import ParticleState
-from .terms import ForceTerm, PrescribedMotion
-from .tuning import Tuning
+from tibpm.engine import bond_loop
+from tibpm.engine import diagnostics
+from tibpm.engine import integrator
+from tibpm.engine.step_paths import serial_pool as paths
+from tibpm.engine.step_paths import spin
+from tibpm.engine.step_paths import domain_step as sweep_step
+from tibpm.engine.step_paths.choice import PathTimer, choose_paths
+from tibpm.engine.kinematics import BondModel
+from tibpm.engine.layout import BondStorage, HistoryLayout
+from tibpm.engine.motion import Motion
+from tibpm.engine.state import ParticleState
+from tibpm.engine.terms import ForceTerm, PrescribedMotion
+from tibpm.engine.tuning import Tuning
 
 InstabilityError = diagnostics.InstabilityError
 
@@ -23,7 +28,7 @@ InstabilityError = diagnostics.InstabilityError
 class Simulation:
     """One bonded sample on Taichi.
 
-    system: the sample (:class:`tibpm.system.BondedSystem`). law: a bond law. dt: time step (s).
+    system: the sample (:class:`tibpm.sample.system.BondedSystem`). law: a bond law. dt: time step (s).
     alpha: tangential factor α (every k, μ of the shear and twist channels times α).
     tangential, moments: the shear force and the bending/twisting moments on. motions:
     ``{group: Motion}`` makes those groups prescribed (groups 1..G−1). terms: further force
@@ -38,7 +43,7 @@ class Simulation:
                  accumulate: str | None = None, hist_layout: str = "auto",
                  spin: bool | None = None, serial_below: int = 4000,
                  atomic_accumulate: bool | None = None):
-        from ..runtime import taichi_info
+        from tibpm.runtime import taichi_info
 
         self.system, self.law, self.alpha = system, law, float(alpha)
         self.tangential, self.moments = bool(tangential), bool(moments)
@@ -185,7 +190,7 @@ class Simulation:
         self._init_axis_kernel = self._build_init_axis(kit) if model.rotation else None
 
     def _build_init_axis(self, kit):
-        from .kinematics import dot, minimum_image
+        from tibpm.engine.kinematics import dot, minimum_image
 
         ends, hist, box, x = kit.access[0], self.hist, self.box, self.particles.x
         off, off_fr = self.layout.axis, self.layout.frame
@@ -417,7 +422,7 @@ class Simulation:
 
     def force_terms(self) -> list[str]:
         """The force terms compiled into the step kernels, in words."""
-        from .catalog import compiled_terms
+        from tibpm.engine.catalog import compiled_terms
 
         groups = self.prescribed.motions if self.prescribed else ()
         return compiled_terms(self.law, self.alpha, self.tangential, self.moments, groups,

@@ -22,7 +22,7 @@ class Tuning:
     between phases (work handed out in chunks of ``p_chunk`` particles and ``b_chunk`` batches)
     instead of the thread pool's start and wait for every loop of every step; both are timed and
     the faster one taken, the other re-timed every ``spin_explore`` calls. sweep_chunk: bonds
-    per chunk of the sweep step (:mod:`tibpm.sweep`); sweep_domains: its domain count (None:
+    per chunk of the sweep step (:mod:`tibpm.engine.step_paths.domain_plan`); sweep_domains: its domain count (None:
     chosen by the plan); sweep_max_halo: a sample whose sweep plan leaves more than this
     fraction of its particles in the halo takes the gather step by default.
     """

@@ -39,13 +39,13 @@ closed-form G*, see :mod:`tibpm.analysis.fit_generic`) then work with it unchang
 
 from __future__ import annotations
 
-from .base import INTEGRATORS, BondLaw
-from .burgers import BurgersLaw
-from .kelvin_voigt import KelvinVoigtLaw
-from .maxwell import ElasticLaw, MaxwellLaw
-from .params import Param
-from .registry import LAWS, check_params, law_class, law_names, make_law, register_law
-from .single import bond_creep_response, bond_response
+from tibpm.laws.base import INTEGRATORS, BondLaw
+from tibpm.laws.burgers import BurgersLaw
+from tibpm.laws.kelvin_voigt import KelvinVoigtLaw
+from tibpm.laws.maxwell import ElasticLaw, MaxwellLaw
+from tibpm.laws.params import Param
+from tibpm.laws.registry import LAWS, check_params, law_class, law_names, make_law, register_law
+from tibpm.laws.single import bond_creep_response, bond_response
 
 __all__ = ["LAWS", "INTEGRATORS", "BondLaw", "Param", "make_law", "law_class", "law_names",
            "register_law", "check_params", "bond_response", "bond_creep_response",

@@ -6,8 +6,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .arms import arms_creep, arms_moduli, arms_relaxation, arms_zero_shear_viscosity
-from .params import Param, check_schema, omega_array, time_array
+from tibpm.laws.arms import arms_creep, arms_moduli, arms_relaxation, arms_zero_shear_viscosity
+from tibpm.laws.params import Param, check_schema, omega_array, time_array
 
 INTEGRATORS = ("exponential", "trapezoidal")
 

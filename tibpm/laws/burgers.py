@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-from .base import BondLaw, held, split_arms_for_stability
-from .params import Param, omega_array, time_array
+from tibpm.laws.base import BondLaw, held, split_arms_for_stability
+from tibpm.laws.params import Param, omega_array, time_array
 
 
 _RATE_MAX = 1e306  # modal rates (1/s) stay below this: a subnormal μ gives no inf/inf
@@ -239,7 +239,7 @@ def maxwell_to_burgers(params) -> dict:
     k_m = G₁ + G₂, μ_m = G₁τ₁ + G₂τ₂; with S = 1/τ₁ + 1/τ₂ and P = 1/(τ₁τ₂):
     μ_k = μ_m k_m / (S μ_m − P μ_m²/k_m − k_m), k_k = P μ_m μ_k / k_m.
     """
-    from .maxwell import MaxwellLaw
+    from tibpm.laws.maxwell import MaxwellLaw
 
     p = MaxwellLaw.check_params(params)
     if len(p["k"]) != 2 or p["k_e"] != 0.0:

@@ -27,7 +27,7 @@ iff ω²Δt² + 2γΔt < 4, i.e.
 
     Δt < 2 / (√(ω² + γ²/4) + γ/2),
 
-which is the spring-plus-dashpot rule of :mod:`tibpm.timestep` with the terms (k, μ). The same
+which is the spring-plus-dashpot rule of :mod:`tibpm.mechanics.stable_dt` with the terms (k, μ). The same
 holds mode by mode for any network (the dashpot matrix is μ/k times the stiffness matrix).
 """
 
@@ -35,8 +35,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import BondLaw, held
-from .params import Param, omega_array, time_array
+from tibpm.laws.base import BondLaw, held
+from tibpm.laws.params import Param, omega_array, time_array
 
 
 class KelvinVoigtLaw(BondLaw):

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import BondLaw, held, arm_coefficients, split_arms_for_stability
-from .params import Param
+from tibpm.laws.base import BondLaw, held, arm_coefficients, split_arms_for_stability
+from tibpm.laws.params import Param
 
 
 class MaxwellLaw(BondLaw):

@@ -9,7 +9,7 @@ from __future__ import annotations
 import importlib
 from typing import Any, Mapping
 
-from .base import BondLaw
+from tibpm.laws.base import BondLaw
 
 #: The laws tibpm ships, "module:Class" in tibpm.laws: one line per law.
 BUILTIN_LAWS = (

@@ -18,8 +18,8 @@ each step's strain increment is solved from the same update, which is linear in 
 
 import numpy as np
 
-from .base import BondLaw
-from .registry import make_law
+from tibpm.laws.base import BondLaw
+from tibpm.laws.registry import make_law
 
 _KERNELS: dict = {}
 
@@ -77,7 +77,7 @@ def bond_response(law, params, strain, dt, integrator: str = "exponential") -> n
     Between two samples the update sees one increment Δε; the exponential update is exact for
     the piecewise-linear strain history the samples define, the trapezoidal one second-order.
     """
-    from ..runtime import init_taichi, _state
+    from tibpm.runtime import init_taichi, _state
 
     if not _state:
         init_taichi()
@@ -153,7 +153,7 @@ def bond_creep_response(law, params, stress, dt, integrator: str = "exponential"
     updates from the saved history give offset and slope). Returns (n,) strain, out[0] = 0.
     A constant stress σ₀ gives the law's discrete creep, ε ≈ σ₀ J(t).
     """
-    from ..runtime import init_taichi, _state
+    from tibpm.runtime import init_taichi, _state
 
     if not _state:
         init_taichi()

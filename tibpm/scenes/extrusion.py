@@ -7,14 +7,14 @@ plate only pushes, so it lifts off freely if the material lets go; ``retract_spe
 it up during the hold, faster than a viscoelastic sample springs back: the plate force falls to
 zero, never below, phase 2 "lifted off", while the imposed history's prediction turns to
 tension, which no longer describes the sample). The container is the
-closed cup of :mod:`tibpm.scenes.process` (bottom and four side planes, frictionless by
+closed cup of :mod:`tibpm.scenes.cup` (bottom and four side planes, frictionless by
 default).
 
 Why the closed cup is the default: the source compares the plate's σ/ε̇ with rheometer
 viscosities, which presumes one known, homogeneous deformation mode. In a closed cup with
 frictionless walls every material point is in uniaxial strain ε(t) = u_plate(t)/H, so the
 exact linear-viscoelastic prediction is σ(t) = M × Boltzmann(G_law, ε(t)), M the confined
-(uniaxial-strain) factor of the network (tibpm.analysis.process_prediction). Through an
+(uniaxial-strain) factor of the network (tibpm.mechanics.linear_prediction). Through an
 outlet the flow is a mix of extension and shear in the die with no such prediction. The
 outlet offered is a slot of width ``run.orifice`` along y through the middle of the bottom
 (two rectangle walls): the material leaves through it, ``extruded_particles`` counts it, and
@@ -31,7 +31,7 @@ Stress: the plate's wall force along z over the cup's cross-section, positive in
 
 Volumetric term ([volumetric], nodal or bonds kind): elastic, in parallel with the bonds, so
 the prediction is M × Boltzmann(G_law) + K_c ε(t), K_c its confined share under the affine
-uniaxial strain (:func:`tibpm.scenes.process.confined_term_modulus`: K × the centres' hull
+uniaxial strain (:func:`tibpm.scenes.cup.confined_term_modulus`: K × the centres' hull
 cross-section over the cup's for the nodal kind, exact on a cubic lattice). A poisson_ratio
 target is taken against |G*_law(2π v_plate/h_mat)| (:func:`reference_modulus`). The term
 pushes the sample against the side walls; their Hertz compliance lets it widen a little,
@@ -52,8 +52,9 @@ import time
 import numpy as np
 from pathlib import Path
 
-from ..scene_spec import Scene, SceneError, Spec
-from . import common, process
+from tibpm.scenes.schema import Scene, SceneError, Spec
+from tibpm.scenes import build as common
+from tibpm.scenes import cup as process
 
 NAME = "extrusion"
 RUN_SCHEMA = {
@@ -105,7 +106,7 @@ def reference_modulus(scene: Scene, law) -> float:
 
 
 def breakage_term(run):
-    from ..engine import BondBreakage
+    from tibpm.engine import BondBreakage
 
     return BondBreakage(strain=run["break_strain"]) if run["break_strain"] > 0 else None
 
@@ -113,7 +114,7 @@ def breakage_term(run):
 def plate_motion(v: float, t_c: float, t_h: float, v_up: float):
     """The plate's displacement table (m): down at ``v`` (m/s) for ``t_c`` (s), then held, or
     with ``v_up`` > 0 (m/s) moving up at that speed for the hold ``t_h`` (s)."""
-    from ..engine import Motion
+    from tibpm.engine import Motion
 
     times, values = [0.0, t_c], [(0.0, 0.0, 0.0), (0.0, 0.0, -v * t_c)]
     if v_up > 0 and t_h > 0:
@@ -135,9 +136,9 @@ def run(scene: Scene, out_dir, progress: bool = True):
     ``OUT/NAME_vtk/``); return its path. A run stopped early keeps its record, marked partial."""
     import xarray as xr
 
-    from ..analysis import process_prediction as pp
-    from ..engine import Simulation
-    from ..record import KeptRecord, provenance, record_path, variable
+    from tibpm.mechanics import linear_prediction as pp
+    from tibpm.engine import Simulation
+    from tibpm.io.record import KeptRecord, provenance, record_path, variable
 
     t_start = time.perf_counter()
     run_cfg = scene["run"]

@@ -11,8 +11,8 @@ import time
 
 import numpy as np
 
-from ..scene_spec import Scene, Spec
-from . import common
+from tibpm.scenes.schema import Scene, Spec
+from tibpm.scenes import build as common
 
 NAME = "free_vibration"
 RUN_SCHEMA = {
@@ -35,7 +35,7 @@ def force_terms(scene: Scene) -> list[str]:
 
 def build(scene: Scene):
     """(system, law, dt, dt_critical): the sample, its law and the time step."""
-    from ..timestep import critical_time_step
+    from tibpm.mechanics.stable_dt import critical_time_step
 
     x, r, box = common.make_packing(scene)
     system = common.make_system(scene, x, r, box)
@@ -51,8 +51,8 @@ def run(scene: Scene, out_dir, progress: bool = True):
     and the exception is raised with its ``record_path``."""
     import xarray as xr
 
-    from ..engine import Simulation
-    from ..record import KeptRecord, provenance, record_path, variable
+    from tibpm.engine import Simulation
+    from tibpm.io.record import KeptRecord, provenance, record_path, variable
 
     t0 = time.perf_counter()
     system, law, dt, dt_crit = build(scene)

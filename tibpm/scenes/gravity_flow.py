@@ -6,7 +6,7 @@ settlement u_top(t) = H₀ − H(t), the bottom wall's force, and the wall shear
 τ_walls(t) = Σ|F_z| on the four side walls / (perimeter × H(t)).
 
 Exact prediction (physics.md "Process predictions"), for frictionless walls (uniaxial strain)
-at small strain: u_top(t) = ρ g H₀²/2 × J_law(t)/M (tibpm.analysis.process_prediction), ρ the
+at small strain: u_top(t) = ρ g H₀²/2 × J_law(t)/M (tibpm.mechanics.linear_prediction), ρ the
 bulk density (particle mass over the cup's volume), M the network's uniaxial-strain factor;
 ρ g H₀²/(2 M k) at equilibrium for an elastic k. A cubic column of N layers carries the weight
 of the layers above each bond, so its exact settlement is m g N(N − 1)/(2y) = the continuum
@@ -28,12 +28,12 @@ far the column has compacted, so in steady creep this ε̇ is constant):
 
 A volumetric term ([volumetric]; a poisson_ratio target is taken against
 |G*_law(2π/duration)|) adds its confined share K_c (Pa,
-:func:`tibpm.scenes.process.confined_term_modulus`) in parallel: the settlement is then
+:func:`tibpm.scenes.cup.confined_term_modulus`) in parallel: the settlement is then
 ρ g H₀²/2 × J(t) of M G_law(t) + K_c, bounded by ρ g H₀²/(2 (M k_e + K_c)) even for a fluid
 law (k_e = 0): the column no longer flows, it creeps to a rest.
 
 Outlet (``run.orifice`` > 0, m): the bottom gets the extrusion scene's slot of that width
-along y through its middle (:func:`tibpm.scenes.process.cup_walls`), the side walls end at the
+along y through its middle (:func:`tibpm.scenes.cup.cup_walls`), the side walls end at the
 bottom (rectangles, so what left touches none of them and τ_walls is the container's), and a
 catch floor lies ``run.catch_depth`` below the bottom: what flowed out comes to rest there, so
 its speed (and the kinetic energy the stability check watches) stays bounded; its particles
@@ -60,8 +60,9 @@ import time
 
 import numpy as np
 
-from ..scene_spec import Scene, SceneError, Spec
-from . import common, process
+from tibpm.scenes.schema import Scene, SceneError, Spec
+from tibpm.scenes import build as common
+from tibpm.scenes import cup as process
 
 NAME = "gravity_flow"
 RUN_SCHEMA = {
@@ -109,7 +110,7 @@ def outlet(run_cfg) -> tuple[float, float]:
 
 def extra_terms(run_cfg) -> list:
     """Breakage, local damping and particle contacts when [run] asks for them."""
-    from ..engine import BondBreakage, Contacts, LocalDamping
+    from tibpm.engine import BondBreakage, Contacts, LocalDamping
 
     return ([BondBreakage(strain=run_cfg["break_strain"])] if run_cfg["break_strain"] else []) + (
         [LocalDamping(run_cfg["local_damping"])] if run_cfg["local_damping"] > 0 else []) + (
@@ -146,9 +147,9 @@ def run(scene: Scene, out_dir, progress: bool = True):
 
     import xarray as xr
 
-    from ..analysis import process_prediction as pp
-    from ..engine import Simulation
-    from ..record import KeptRecord, provenance, record_path, variable
+    from tibpm.mechanics import linear_prediction as pp
+    from tibpm.engine import Simulation
+    from tibpm.io.record import KeptRecord, provenance, record_path, variable
 
     t_start = time.perf_counter()
     run_cfg = scene["run"]

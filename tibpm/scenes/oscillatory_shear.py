@@ -12,7 +12,7 @@ sits at ``quasi_static_ratio`` × ω (quasi-static: inertia adds an error of ord
 plates. S, Δt and the steps are recorded. The sample's own inertia lowers the apparent
 storage modulus by ω² S (Σ_p m_p |ψ_p|² + I_p |ϑ_p|²) H/A to second order in ω (ψ_p, ϑ_p: the
 displacement and rotation of particle p in the static response to a unit plate displacement,
-from the linear bond-network solve of ``tibpm.analysis.bond_network``; the continuum value is
+from the linear bond-network solve of ``tibpm.mechanics.network_solver``; the continuum value is
 ρω²H²/3). With ``inertia_correction`` (default) this term is added back, leaving an error of
 order (ω/ω₁)⁴ (measured: results/rheometer_error.md). The affine mode ψ = z/H used before is
 exact only in compression: in shear the plates' held rotations make the static mode
@@ -24,7 +24,7 @@ the same packing. The record holds G*_sim, the law's G*, and the relative error
 |G*_sim/β − G*_law|/|G*_law|.
 
 β is a property of the slab, not of the material: on the cubic lattice β = α(N−1)/(2N−3) in
-shear (the plates' held rotations, tibpm.analysis.micro_macro) against the bulk α/2
+shear (the plates' held rotations, tibpm.mechanics.micro_macro) against the bulk α/2
 (``bulk_micro_macro_factor`` in the record, from the packing made fully periodic), so bond
 parameters calibrated with β carry the plates' boundary layer (results/bulk_factors.md).
 
@@ -32,9 +32,9 @@ With ``run.mass_scaling = false`` the sample keeps its real density (no inertia 
 and the sweep may pass the first resonance. The record then compares σ_top/(u₀/H) with two
 predictions that include inertia (at the density each run used, so they hold for scaled runs
 too, against the modulus minus ``inertia_correction``): ``*_modulus_wave``, the standing wave
-of tibpm.analysis.layer_wave (bulk factor, the slab's boundary layer and plate-side mass;
+of tibpm.mechanics.layer_wave (bulk factor, the slab's boundary layer and plate-side mass;
 lattice dispersion (kL)²/24 not corrected), and ``*_modulus_lattice``, the exact linear
-response of the same particles (tibpm.analysis.bond_network).
+response of the same particles (tibpm.mechanics.network_solver).
 """
 
 from __future__ import annotations
@@ -44,9 +44,9 @@ import time
 
 import numpy as np
 
-from ..scene_spec import Scene, SceneError, Spec
-from . import common
-from .rheometer import PLATE_BOTTOM, PLATE_TOP, Rheometer, build_slab, fit, fit_window
+from tibpm.scenes.schema import Scene, SceneError, Spec
+from tibpm.scenes import build as common
+from tibpm.scenes.rheometer_slab import PLATE_BOTTOM, PLATE_TOP, Rheometer, build_slab, fit, fit_window
 
 NAME = "oscillatory_shear"
 RUN_SCHEMA = {
@@ -100,8 +100,8 @@ def force_terms(scene: Scene) -> list[str]:
 def bulk_factor(scene: Scene, axis: int) -> float:
     """The bulk factor the slab's interior carries waves with: C55 (simple shear xz, axis 0)
     or C33 (uniaxial strain zz, axis 2) per unit law modulus of the scene's packing made fully
-    periodic (the static homogenisation of tibpm.analysis.bond_network)."""
-    from ..analysis.bond_network import homogenise
+    periodic (the static homogenisation of tibpm.mechanics.network_solver)."""
+    from tibpm.mechanics.network_solver import homogenise
 
     periodic = (True, True, True)
     x, r, box = common.make_packing(scene, periodic)
@@ -118,13 +118,13 @@ LATTICE_MAX_PARTICLES = 1000
 def inertia_predictions(scene: Scene, system, h, area, axis, beta, omegas, g_law, scales):
     """Predicted apparent moduli σ_top/(u₀/H) (Pa, complex, (n_ω,)) of the runs, inertia
     included, at the density each run used (S × the built one; ``scales`` (n_ω,)): "wave",
-    the continuum layer of tibpm.analysis.layer_wave with the bulk factor, the sample density
+    the continuum layer of tibpm.mechanics.layer_wave with the bulk factor, the sample density
     and the measured slab ``beta``; "lattice", the exact linear response of this packing
-    (tibpm.analysis.bond_network, every bond's stiffness × G*_law(ω), the particles' masses
+    (tibpm.mechanics.network_solver, every bond's stiffness × G*_law(ω), the particles' masses
     and moments of inertia; NaN above :data:`LATTICE_MAX_PARTICLES`). Compare with G*_sim
     without the inertia correction."""
-    from ..analysis.bond_network import bond_operators, slab_response
-    from ..analysis.layer_wave import slab_wave_modulus
+    from tibpm.mechanics.network_solver import bond_operators, slab_response
+    from tibpm.mechanics.layer_wave import slab_wave_modulus
 
     flags = common.bond_flags(scene)
     bulk = bulk_factor(scene, axis)
@@ -147,7 +147,7 @@ def inertia_predictions(scene: Scene, system, h, area, axis, beta, omegas, g_law
 
 def harmonic_ratios(result, omega, run, taus) -> tuple[float, float]:
     """(I₃/I₁, I₅/I₁) of the stress over the fitted window (tibpm.analysis.harmonics)."""
-    from ..analysis.harmonics import harmonic_intensities
+    from tibpm.analysis.harmonics import harmonic_intensities
 
     i = harmonic_intensities(result["time"], result["stress"], omega, fit_window(omega, run),
                              relaxation_times=taus)
@@ -170,7 +170,7 @@ def measure_beta(scene: Scene, system, h, area, progress=None) -> tuple[float, f
     (β, wall time s)."""
     import dataclasses
 
-    from ..laws import make_law
+    from tibpm.laws import make_law
 
     t0 = time.perf_counter()
     scene = dataclasses.replace(scene, sections={**scene.sections, "run": {
@@ -210,8 +210,8 @@ def task_cost(scene: Scene) -> float:
     scaling, as :meth:`Rheometer.measure` sets it; a volumetric term's limit left out): an
     estimate by which a distributed sweep starts its dearest tasks first. The slab, its
     static β and the stable-step eigenvalue are kept for scenes equal up to SHARED_ACROSS."""
-    from ..timestep import scaled_critical_time_step
-    from .rheometer import (effective_density, mass_scale, slab_axis, static_slab_response,
+    from tibpm.mechanics.stable_dt import scaled_critical_time_step
+    from tibpm.scenes.rheometer_slab import (effective_density, mass_scale, slab_axis, static_slab_response,
                             steps_in_period)
 
     run = scene["run"]
@@ -293,7 +293,7 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
     scene (the frequencies are then not run again, only recorded)."""
     import xarray as xr
 
-    from ..record import KeptRecord, provenance, record_path, variable
+    from tibpm.io.record import KeptRecord, provenance, record_path, variable
 
     t_start = time.perf_counter()
     run_cfg = scene["run"]
@@ -345,7 +345,7 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
             reporter.advance(1, f"ω = {omega:9.4g} rad/s: {sym}′ = {gp / beta:10.5g} Pa, "
                                 f"{sym}″ = {gpp / beta:10.5g} Pa (÷β), error {err * 100:6.3f} %")
     if echo is not None:
-        from ..analysis.records import moduli_table
+        from tibpm.analysis.record_summary import moduli_table
 
         with xr.open_dataset(kept.path) as ds:
             echo(moduli_table(ds.load()))
@@ -443,8 +443,8 @@ def prediction_variables(predicted, variable, sym) -> dict:
     wave, lattice = predicted["wave"], predicted["lattice"]
     what = (f"apparent {sym[0]}* = σ_top/(u₀/H) with the sample's inertia at the run's density "
             "(compare with the measured modulus minus inertia_correction): ")
-    wave_doc = what + "continuum standing wave, bulk factor × law, tibpm.analysis.layer_wave"
-    lattice_doc = what + "exact linear response of the packing, tibpm.analysis.bond_network"
+    wave_doc = what + "continuum standing wave, bulk factor × law, tibpm.mechanics.layer_wave"
+    lattice_doc = what + "exact linear response of the packing, tibpm.mechanics.network_solver"
     return {
         "storage_modulus_wave": variable("omega", wave.real, "Pa",
                                          "storage part of the " + wave_doc),

@@ -15,7 +15,7 @@ is the bond virial σ = (1/V) Σ f_i ⊗ d. The modes P:
 ``run.mode = "static"``: the three modes with an elastic bond of ``K_REF`` (the scene's [law] is
 not used), at ``run.static_omega``, giving the factors per unit law modulus
 (``shear_factor``, ``bulk_factor``, ``uniaxial_strain_factor``, ``poisson_ratio``) beside the
-static homogenisation oracle of the same packing (tibpm.analysis.bond_network, ``*_oracle``) and
+static homogenisation oracle of the same packing (tibpm.mechanics.network_solver, ``*_oracle``) and
 the coordination number. ``run.mode = "oscillatory"``: simple shear at each ``run.omega`` with
 the scene's law, G′ and G″ of the bulk material (``storage_modulus``, ``loss_modulus``) beside
 the law's G* and the oracle's C66 × G*_law (by the correspondence principle the same, to the
@@ -36,8 +36,8 @@ import time
 
 import numpy as np
 
-from ..scene_spec import Scene, SceneError, Spec
-from . import common
+from tibpm.scenes.schema import Scene, SceneError, Spec
+from tibpm.scenes import build as common
 
 NAME = "periodic_cell"
 PERIODIC = (True, True, True)
@@ -70,8 +70,8 @@ def check(scene: Scene):
 
 
 def force_terms(scene: Scene) -> list[str]:
-    from ..engine.catalog import compiled_terms
-    from ..engine.cell import DeformingCell
+    from tibpm.engine.catalog import compiled_terms
+    from tibpm.engine.cell import DeformingCell
 
     f = common.bond_flags(scene)
     terms = [DeformingCell({0: _sine((0, 1), 1.0, 1.0)})]
@@ -83,7 +83,7 @@ def force_terms(scene: Scene) -> list[str]:
 
 def scene_law(scene: Scene):
     """The bond law a run takes: elastic K_REF in the static mode, else the scene's."""
-    from ..laws import make_law
+    from tibpm.laws import make_law
 
     if scene["run"]["mode"] == "static":
         return make_law("elastic", {"k": K_REF})
@@ -102,7 +102,7 @@ def lowest_eigenvalue(system, flags) -> float:
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
 
-    from ..analysis.bond_network import bond_operators
+    from tibpm.mechanics.network_solver import bond_operators
 
     k = bond_operators(system, **flags).stiffness.tocsc()
     m = np.repeat(np.stack([system.mass, system.inertia], 1), 3, axis=1).ravel()
@@ -126,7 +126,7 @@ def lowest_eigenvalue(system, flags) -> float:
 
 
 def _sine(entry, amplitude, omega):
-    from ..engine import Motion
+    from tibpm.engine import Motion
 
     amp = [0.0, 0.0, 0.0]
     amp[entry[1]] = amplitude
@@ -137,8 +137,8 @@ class CellRun:
     """One periodic packing and a law on Taichi; :meth:`measure` runs one mode at one ω."""
 
     def __init__(self, scene: Scene, system, law, volumetric=None):
-        from ..engine import DeformingCell, Simulation
-        from ..timestep import critical_time_step
+        from tibpm.engine import DeformingCell, Simulation
+        from tibpm.mechanics.stable_dt import critical_time_step
 
         self.scene, self.system, self.law = scene, system, law
         self.flags = common.bond_flags(scene)
@@ -195,8 +195,8 @@ def fit_amplitude(result, omega, run, taus=()):
     """A function: a stress series (n,) Pa of ``result``'s samples -> (in-phase, out-of-phase
     part per unit strain amplitude, rms residual / amplitude) over the whole periods after
     ``run.skip_periods`` (tibpm.analysis.oscillation.fit_moduli)."""
-    from ..analysis.oscillation import fit_moduli
-    from .rheometer import fit_window
+    from tibpm.analysis.oscillation import fit_moduli
+    from tibpm.scenes.rheometer_slab import fit_window
 
     return lambda series: fit_moduli(result["time"], series, omega, run["strain_amplitude"],
                                      taus, window=fit_window(omega, run))
@@ -226,8 +226,8 @@ def static_factors(cell_run: CellRun, omega: float) -> dict:
 def oracle_factors(system, flags, bulk_ratio: float = 0.0, weights: str = "lps") -> dict:
     """The static homogenisation of the same packing, the components the cell measures (with
     a volumetric term of K = ``bulk_ratio`` × k when given; ``weights`` as in
-    :func:`tibpm.analysis.bond_network.homogenise`)."""
-    from ..analysis.bond_network import homogenise
+    :func:`tibpm.mechanics.network_solver.homogenise`)."""
+    from tibpm.mechanics.network_solver import homogenise
 
     c = homogenise(system, **flags, bulk_ratio=bulk_ratio, volumetric_weights=weights)
     lateral = 0.5 * (c[0, 2] + c[1, 2])
@@ -269,7 +269,7 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
     when the run stops early)."""
     import xarray as xr
 
-    from ..record import KeptRecord, provenance, record_path, variable
+    from tibpm.io.record import KeptRecord, provenance, record_path, variable
 
     t_start = time.perf_counter()
     run_cfg = scene["run"]

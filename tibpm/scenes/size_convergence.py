@@ -31,9 +31,9 @@ import time
 
 import numpy as np
 
-from ..scene_spec import Scene, SceneError, Spec
-from . import common
-from .rheometer import Rheometer, build_slab, fit
+from tibpm.scenes.schema import Scene, SceneError, Spec
+from tibpm.scenes import build as common
+from tibpm.scenes.rheometer_slab import Rheometer, build_slab, fit
 
 NAME = "size_convergence"
 RUN_SCHEMA = {
@@ -56,7 +56,7 @@ DERIVED_PACKING_KEYS = ("cells", "radius", "box")
 def elastic_modulus(scene: Scene) -> float | None:
     """The law's modulus [Pa] when it is a plain spring at every ω (k of the elastic law, k_m
     of a Burgers law with μ_m = μ_k = inf), else None."""
-    from ..laws import make_law
+    from tibpm.laws import make_law
 
     return make_law(scene.law_name, scene.law_params).elastic_modulus()
 
@@ -181,7 +181,7 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
     """Run every resolution; write ``OUT/NAME.nc`` (NAME: the scene's name); return its path.
     When the run stops early the resolutions done are written, marked partial, and the
     exception is raised with its ``record_path``."""
-    from ..record import KeptRecord, record_path
+    from tibpm.io.record import KeptRecord, record_path
 
     t_start = time.perf_counter()
     run_cfg = scene["run"]
@@ -213,7 +213,7 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
 def make_record(scene, rows, status, wall):
     import xarray as xr
 
-    from ..record import provenance, variable
+    from tibpm.io.record import provenance, variable
 
     def per(key):
         return np.array([r[key] for r in rows], float)

@@ -12,6 +12,6 @@
 Needs the ``cluster`` extra (``pip install -e ".[cluster]"``).
 """
 
-from .cluster import StudyError
+from tibpm.study.cluster import StudyError
 
 __all__ = ["StudyError"]

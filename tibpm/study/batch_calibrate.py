@@ -21,7 +21,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from .cluster import WORKER_LOCK, StudyError, Task, connect, describe_client, run_tasks, \
+from tibpm.study.cluster import WORKER_LOCK, StudyError, Task, connect, describe_client, run_tasks, \
     write_bytes
 
 BATCH_OPTIONS = ("--scheduler", "--workers", "--out-dir", "--retries", "--timeout")
@@ -34,7 +34,7 @@ COLUMNS = ("file", "law", "arms", "n_points", "omega_min", "omega_max", "rmsd_st
 
 def _fit_options() -> set[str]:
     """The single-file calibration's options that take a value."""
-    from ..analysis.calibrate import build_parser
+    from tibpm.analysis.calibrate import build_parser
 
     return {s for a in build_parser()._actions for s in a.option_strings if a.nargs != 0}
 
@@ -87,7 +87,7 @@ def fit_file(name: str, data: bytes, fit_args: list) -> dict:
     """Fit one data file (its bytes; ``name`` keeps the suffix that selects the reader) with
     ``tibpm calibrate NAME FIT_ARGS --out P.toml --json``; return the summary, the parameter
     file's text and the temporary paths used. Runs on a dask worker."""
-    from ..analysis.calibrate import main as calibrate_main
+    from tibpm.analysis.calibrate import main as calibrate_main
 
     with WORKER_LOCK, tempfile.TemporaryDirectory(prefix="tibpm-fit-") as tmp:
         src = Path(tmp) / Path(name).name
@@ -186,8 +186,8 @@ def run_batch(client, files, fit_args, out_dir, retries=2, timeout=None, progres
 def main(argv) -> int:
     """``tibpm calibrate FILES... [--scheduler A] [--workers N] [--out-dir DIR]``: 0 when every
     file is fitted, 1 when some failed (the others are kept), 2 on bad input."""
-    from ..analysis.calibrate import build_parser
-    from ..analysis.rheodata import read_micro_macro_factor
+    from tibpm.analysis.calibrate import build_parser
+    from tibpm.analysis.rheodata import read_micro_macro_factor
 
     files, fit_args, own = split_argv(argv)
     args = _own_parser().parse_args(files + own)

@@ -24,7 +24,7 @@ from typing import Any, Callable
 CONNECT_TIMEOUT_S = 30.0   # s, to reach a scheduler, start a LocalCluster or see a worker
 CLOSE_TIMEOUT_S = 20.0     # s, to close the client and the cluster
 POLL_S = 1.0               # s: the longest wait for a task before the progress line is redrawn
-WORKER_PRELOAD = "tibpm.study.worker_preload"   # a LocalCluster's workers import tibpm at start
+WORKER_PRELOAD = "tibpm.study.worker"   # a LocalCluster's workers import tibpm at start
 
 # One run at a time in a worker process: Taichi's runtime and sys.stdout are process-global,
 # whatever number of threads the worker was started with.
@@ -106,7 +106,7 @@ def connect(scheduler: str | None = None, workers: int | None = None,
                 raise StudyError("start_method = 'fork': unsafe here (Taichi is started in "
                                  "this process, or not on Linux); use 'spawn'")
             if method == "fork":
-                from .worker_preload import dask_setup
+                from tibpm.study.worker import dask_setup
 
                 dask_setup()   # the workers inherit these imports
             # a worker holds only the task it runs: the others wait on the scheduler for

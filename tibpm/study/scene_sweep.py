@@ -37,8 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..scene import Scene, SceneError, load_scene, parse_override, runner_registry
-from .cluster import WORKER_LOCK, Outcome, StudyError, Task, connect, describe_client, \
+from tibpm.scenes.loader import Scene, SceneError, load_scene, parse_override, runner_registry
+from tibpm.study.cluster import WORKER_LOCK, Outcome, StudyError, Task, connect, describe_client, \
     run_tasks, write_bytes
 
 MAX_NAME = 120   # characters of a task's file name before it is shortened with a hash
@@ -216,7 +216,7 @@ def worker_threads() -> int | None:
 def _on_worker(arch: str):
     """One scene at a time in this process, with Taichi started (once per process, on as
     many CPU threads as the worker has: :func:`worker_threads`)."""
-    from ..runtime import init_taichi
+    from tibpm.runtime import init_taichi
 
     with WORKER_LOCK, local_file_locks():
         init_taichi(arch=arch, cpu_threads=worker_threads())
@@ -247,7 +247,7 @@ def run_scene(scene: Scene, arch: str = "cpu", shared: dict | None = None,
 def start_taichi(arch: str = "cpu") -> str:
     """Start Taichi on this worker (a no-op once it runs); return the arch in use. Runs on a
     dask worker."""
-    from ..runtime import taichi_info
+    from tibpm.runtime import taichi_info
 
     with _on_worker(arch):
         return taichi_info()["arch"]
@@ -259,7 +259,7 @@ def start_taichi_on_workers(client, arch: str) -> list:
     process's GIL) while the client plans the sweep, not inside its first task. Returns the
     futures (a start that fails is not waited for: the first task on that worker then reports
     the error; a worker that joins later starts Taichi in its first task)."""
-    from .cluster import scheduler_info
+    from tibpm.study.cluster import scheduler_info
 
     tag = uuid.uuid4().hex[:8]   # as run_tasks tags its keys
     return [client.submit(start_taichi, arch, key=f"tibpm-start-taichi-{tag}-{n}",
@@ -278,7 +278,7 @@ def measure_scene(scene: Scene, arch: str = "cpu"):
 def warm_reader():
     """Write and open one tiny netCDF file: the first of a process loads xarray's engines
     (about 1 s), which the client does while the first tasks run, not at the join, and a
-    worker at its start (:mod:`tibpm.study.worker_preload`)."""
+    worker at its start (:mod:`tibpm.study.worker`)."""
     import xarray as xr
 
     with tempfile.TemporaryDirectory(prefix="tibpm-warm-") as tmp:
@@ -360,7 +360,7 @@ def join_records(axes: list, tasks: list, paths: dict):
 
 def _unit(axis: SweepAxis, runner: str) -> str:
     """The swept key's unit from the scene schema ("1" when it has none)."""
-    from ..scene import COMMON_SCHEMA
+    from tibpm.scenes.loader import COMMON_SCHEMA
 
     section, name = axis.key.split(".")
     schema = runner_registry()[runner].RUN_SCHEMA if section == "run" else \
@@ -424,7 +424,7 @@ def run_sweep(client, scene_name: str, overs, overrides=(), out="out", arch: str
               retries: int = 2, timeout: float | None = None, progress: bool = True,
               stream=None) -> SweepResult:
     """Plan, run and join a sweep on ``client``; return a :class:`SweepResult`."""
-    from ..record import write_record
+    from tibpm.io.record import write_record
 
     t0 = time.perf_counter()
     out = Path(out)

@@ -1,16 +1,16 @@
 """Force terms (see :mod:`tibpm.engine.terms.base` for the interface). A new term is a new
 file here plus a line in :data:`TERMS`."""
 
-from .base import ForceTerm
-from .breakage import BondBreakage
-from .contacts import Contacts
-from .damping import LocalDamping
-from .gravity import Gravity
-from .nodal_volume import NodalVolume
-from .nodal_volume_law import NodalVolumeLaw
-from .prescribed import PrescribedMotion
-from .volumetric import Volumetric
-from .walls import Wall, Walls
+from tibpm.engine.terms.base import ForceTerm
+from tibpm.engine.terms.breakage import BondBreakage
+from tibpm.engine.terms.contacts import Contacts
+from tibpm.engine.terms.damping import LocalDamping
+from tibpm.engine.terms.gravity import Gravity
+from tibpm.engine.terms.nodal_volume import NodalVolume
+from tibpm.engine.terms.nodal_volume_law import NodalVolumeLaw
+from tibpm.engine.terms.prescribed import PrescribedMotion
+from tibpm.engine.terms.volumetric import Volumetric
+from tibpm.engine.terms.walls import Wall, Walls
 
 #: the terms a scene can list by name
 TERMS = {"gravity": Gravity, "contacts": Contacts, "walls": Walls,

@@ -82,14 +82,14 @@ class ForceTerm:
 
 def stable_dt_with(sim, term, restoring_of) -> float:
     """The stable Δt (s) of the bonds and a term with a linear stiffness together, before any
-    safety factor: one power iteration over both (:func:`tibpm.timestep.critical_time_step`
+    safety factor: one power iteration over both (:func:`tibpm.mechanics.stable_dt.critical_time_step`
     with ``extra = restoring_of(system)``, the system with ``sim``'s present, maybe scaled,
     masses), cached on ``term`` while the masses and the law stay."""
     import dataclasses
 
     import numpy as np
 
-    from ...timestep import critical_time_step
+    from tibpm.mechanics.stable_dt import critical_time_step
 
     key = (float(np.sum(sim.mass)), float(np.sum(sim.inertia)), id(sim.law))
     cached = getattr(term, "_stable_dt_cache", None)

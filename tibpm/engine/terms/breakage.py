@@ -16,9 +16,9 @@ import math
 import numpy as np
 import taichi as ti
 
-from ..fields import FieldGroup
-from ..kinematics import minimum_image
-from .base import ForceTerm
+from tibpm.engine.fields import FieldGroup
+from tibpm.engine.kinematics import minimum_image
+from tibpm.engine.terms.base import ForceTerm
 
 vec = ti.types.vector(3, ti.f64)
 

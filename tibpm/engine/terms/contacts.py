@@ -14,10 +14,10 @@ from __future__ import annotations
 import numpy as np
 import taichi as ti
 
-from ..contact_law import (ContactMaterial, RollingResistance, build_contact_response,
+from tibpm.engine.contact_law import (ContactMaterial, RollingResistance, build_contact_response,
                            contact_omega, history_width, pair_constants)
-from ..neighbour_list import NeighbourList
-from .base import ForceTerm
+from tibpm.engine.neighbour_list import NeighbourList
+from tibpm.engine.terms.base import ForceTerm
 
 vec = ti.types.vector(3, ti.f64)
 
@@ -132,7 +132,7 @@ class Contacts(ForceTerm):
     def extra_accel(sim) -> float:
         """The largest acceleration (m/s²) of the particle terms the force sums do not hold
         (gravity), for the neighbour list's reach."""
-        from .gravity import Gravity
+        from tibpm.engine.terms.gravity import Gravity
 
         g = [np.linalg.norm(t.g) / t.mass_scale for t in sim.terms if isinstance(t, Gravity)]
         return float(max(g, default=0.0))

@@ -6,7 +6,7 @@ physical damping, so it is off unless a scene lists it, and ``describe`` reports
 
 import taichi as ti
 
-from .base import ForceTerm
+from tibpm.engine.terms.base import ForceTerm
 
 
 class LocalDamping(ForceTerm):

@@ -11,7 +11,7 @@ It sets no limit on Δt (a constant force does not change the step map's eigenva
 import numpy as np
 import taichi as ti
 
-from .base import ForceTerm
+from tibpm.engine.terms.base import ForceTerm
 
 
 class Gravity(ForceTerm):

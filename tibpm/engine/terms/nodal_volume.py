@@ -1,6 +1,6 @@
 """The nodal-volume term: a bulk modulus K on each particle's share of a tessellation's volume,
 conserving the sample's volume (formulas, energy, stable step and why not the bonds:
-:mod:`tibpm.nodal_volume`).
+:mod:`tibpm.mechanics.node_volumes`).
 
 Each step, after the drift: the tetrahedra's volumes V_t from the present corners (node 0 as
 it is, the others at their image nearest to it), a quarter of each added atomically to its
@@ -14,9 +14,9 @@ from __future__ import annotations
 import numpy as np
 import taichi as ti
 
-from ... import nodal_volume as geometry
-from ..kinematics import minimum_image
-from .base import ForceTerm, stable_dt_with
+from tibpm.mechanics import node_volumes as geometry
+from tibpm.engine.kinematics import minimum_image
+from tibpm.engine.terms.base import ForceTerm, stable_dt_with
 
 
 class NodalVolume(ForceTerm):

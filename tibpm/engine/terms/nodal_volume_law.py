@@ -15,7 +15,7 @@ Stable step: the law's glassy modulus (its flip-mode spring at Δt → 0, the la
 explicit step can see: :func:`tibpm.laws.base.flip_stiffness`) takes K's place in the
 elastic term's power iteration, so the estimate is conservative for every Δt. A law with a
 free dashpot in parallel (``kelvin_voigt``) is refused: its stable step needs the damping
-term of :func:`tibpm.timestep.critical_time_step`, which this term does not give.
+term of :func:`tibpm.mechanics.stable_dt.critical_time_step`, which this term does not give.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import taichi as ti
 
-from .nodal_volume import NodalVolume
+from tibpm.engine.terms.nodal_volume import NodalVolume
 
 
 class NodalVolumeLaw(NodalVolume):

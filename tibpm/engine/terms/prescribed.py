@@ -9,8 +9,8 @@ force its drive exerts on the sample). Free particles ignore this term.
 
 import taichi as ti
 
-from ..motion import MotionFields
-from .base import ForceTerm
+from tibpm.engine.motion import MotionFields
+from tibpm.engine.terms.base import ForceTerm
 
 
 class PrescribedMotion(ForceTerm):

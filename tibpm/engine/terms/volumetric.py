@@ -1,6 +1,6 @@
 """The volumetric many-body term: a bulk modulus K acting on each particle's dilatation θ, the
 pressure it makes carried along the bonds (the formulas, energy and stable time step:
-:mod:`tibpm.volumetric`).
+:mod:`tibpm.mechanics.bond_dilatation`).
 
 Each step, after the drift: θ_i = Σ_b c_ib e_b over particle i's bonds (a loop over the bonds,
 atomic adds), then each bond's tension T_b = K (V_i θ_i c_ib + V_j θ_j c_jb) along its axis
@@ -14,15 +14,15 @@ from __future__ import annotations
 import numpy as np
 import taichi as ti
 
-from ... import volumetric as geometry
-from ..kinematics import dot, minimum_image
-from .base import ForceTerm, stable_dt_with
+from tibpm.mechanics import bond_dilatation as geometry
+from tibpm.engine.kinematics import dot, minimum_image
+from tibpm.engine.terms.base import ForceTerm, stable_dt_with
 
 
 class Volumetric(ForceTerm):
     """bulk_modulus: K (Pa) of the term; volumes: each particle's volume share (N,) m³ (default:
-    the box volume in proportion to r³, :func:`tibpm.volumetric.particle_volumes`); weights:
-    "lps" or "exact" (:func:`tibpm.volumetric.neighbourhood`)."""
+    the box volume in proportion to r³, :func:`tibpm.mechanics.bond_dilatation.particle_volumes`); weights:
+    "lps" or "exact" (:func:`tibpm.mechanics.bond_dilatation.neighbourhood`)."""
 
     name = "volumetric"
     pair_loop = True

@@ -23,12 +23,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import taichi as ti
 
-from ..contact_law import (ContactMaterial, RollingResistance, build_contact_response,
+from tibpm.engine.contact_law import (ContactMaterial, RollingResistance, build_contact_response,
                            contact_omega, history_width, pair_constants)
-from ..fields import FieldGroup
-from ..motion import Motion, MotionFields
-from ..wall_shapes import TRIANGLE, element_contact, triangle_normals, wall_elements
-from .base import ForceTerm
+from tibpm.engine.fields import FieldGroup
+from tibpm.engine.motion import Motion, MotionFields
+from tibpm.engine.wall_shapes import TRIANGLE, element_contact, triangle_normals, wall_elements
+from tibpm.engine.terms.base import ForceTerm
 
 vec = ti.types.vector(3, ti.f64)
 KINDS = ("plane", "cylinder_inside", "cylinder_outside", "disc", "rectangle", "mesh")
@@ -59,7 +59,7 @@ class Wall:
         """A mesh wall of the triangles of the STL file ``path`` (ASCII or binary), each
         vertex times ``scale`` (the file's unit in m) plus ``offset`` (m); ``kw``: the other
         fields (point, material, motion)."""
-        from ..stl import read_stl
+        from tibpm.engine.stl import read_stl
 
         triangles = read_stl(path) * float(scale) + np.asarray(offset, float)
         return cls(kind="mesh", triangles=triangles, **kw)

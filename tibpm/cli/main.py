@@ -1,0 +1,249 @@
+"""The ``tibpm`` command line: scenes, record analysis and calibration."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _parser():
+    p = argparse.ArgumentParser(prog="tibpm", description=(
+        "Viscoelastic bonded particle model on Taichi: run scenes, analyse records, calibrate "
+        "bond laws on rheometer data."))
+    p.add_argument("--version", action="version", version=f"tibpm {_version()}")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    scene = sub.add_parser("scene", help="list, describe and run scenes",
+                           description="Scenes are TOML files: scenes/NAME.toml in the working "
+                                       "directory or a scene packaged with tibpm.")
+    ssub = scene.add_subparsers(dest="action", required=True)
+    ssub.add_parser("list", help="list the scenes that NAME can refer to",
+                    description="List the packaged scenes and those in ./scenes.")
+    for name, text in (("describe", "show the parsed scene and the force terms it will run"),
+                       ("run", "run a scene and write its netCDF record")):
+        sp = ssub.add_parser(name, help=text, description=text)
+        sp.add_argument("scene", metavar="NAME|PATH", nargs="?" if name == "run" else None,
+                        help="scene name or TOML file")
+        sp.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="SECTION.KEY=VALUE",
+                        help="override a scene value (TOML syntax: run.omega=[1.0, 10.0]); "
+                             "repeatable")
+        if name == "run":
+            sp.add_argument("--from-record", metavar="RECORD.nc",
+                            help="rerun the scene stored in a record (instead of NAME|PATH)")
+            sp.add_argument("--out", default="out", metavar="DIR",
+                            help="directory for the record (default: ./out)")
+            sp.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan", "gpu"),
+                            help="Taichi arch (default: cpu)")
+            sp.add_argument("--quiet", action="store_true", help="no progress lines")
+
+    an = sub.add_parser("analyze", help="print the moduli table of a record and plot it",
+                        description="Print ω, G′, G″ (simulated ÷ β and analytic) and the error "
+                                    "of a rheometer record; write a log–log PNG.")
+    an.add_argument("record", metavar="RECORD.nc")
+    an.add_argument("--plot", metavar="PNG", help="PNG path (default: RECORD.png)")
+
+    sub.add_parser("calibrate", add_help=False, help="fit a bond law to rheometer data "
+                                                     "(tibpm calibrate --help); several files "
+                                                     "or --scheduler: one dask task per file")
+    sub.add_parser("calibrate-time", add_help=False,
+                   help="fit a Maxwell law to relaxation, creep or force-curve data "
+                        "(tibpm calibrate-time --help)")
+
+    from tibpm.study.scene_sweep import add_arguments as sweep_arguments
+
+    sweep_arguments(sub.add_parser(
+        "sweep", help="run a scene for every combination of swept keys on dask.distributed",
+        description="Every combination of the --over values is one task on a LocalCluster "
+                    "(or the scheduler at --scheduler); the records are joined into one. "
+                    "Run again, it runs only the tasks whose record is missing."))
+    return p
+
+
+def _version() -> str:
+    from tibpm import __version__
+
+    return __version__
+
+
+# exit codes, one convention for every command (README: "Exit codes")
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_UNSTABLE = 0, 1, 2, 3
+EXIT_INTERRUPTED, EXIT_BROKEN_PIPE = 130, 141
+
+
+def _err(msg: str, code: int = EXIT_BAD_INPUT) -> int:
+    print(f"tibpm: error: {msg}", file=sys.stderr, flush=True)
+    return code
+
+
+def _warn(msg: str):
+    print(f"tibpm: warning: {msg}", file=sys.stderr, flush=True)
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        if argv and argv[0] == "calibrate":
+            from tibpm.analysis.calibrate import main as calibrate_main
+            from tibpm.study import batch_calibrate
+
+            if batch_calibrate.is_batch(argv[1:]):
+                return batch_calibrate.main(argv[1:])
+            return calibrate_main(argv[1:])
+        if argv and argv[0] == "calibrate-time":
+            from tibpm.analysis.calibrate_time import main as calibrate_time_main
+
+            return calibrate_time_main(argv[1:])
+        args = _parser().parse_args(argv)
+        if args.command == "scene":
+            return _scene(args)
+        if args.command == "analyze":
+            return _analyze(args)
+        if args.command == "sweep":
+            from tibpm.study.scene_sweep import main as sweep_main
+
+            return sweep_main(args)
+    except KeyboardInterrupt as exc:
+        return _err(_kept(exc, "interrupted"), EXIT_INTERRUPTED)
+    except BrokenPipeError:  # the reader went away (tibpm scene list | head -1)
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
+    return EXIT_OK
+
+
+def _silence_stdout():
+    """Point stdout at /dev/null so that the flush at exit does not fail again."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # stdout without a file descriptor (a test's capture)
+        pass
+
+
+def _kept(exc: BaseException, what: str) -> str:
+    """``what``, and where the partial record of the stopped run is (or that none is)."""
+    if not hasattr(exc, "record_path"):
+        return what
+    if exc.record_path is None:
+        return f"{what}\nno record was written"
+    return f"{what}\nthe partial record (its status attribute says why) is in {exc.record_path}"
+
+
+def _scene(args) -> int:
+    from tibpm.scenes.loader import SceneError, packaged_scenes, runner_registry
+
+    if args.action == "list":
+        local = sorted(Path("scenes").glob("*.toml")) if Path("scenes").is_dir() else []
+        print("packaged scenes:")
+        import tomllib
+
+        for name, path in packaged_scenes().items():
+            with open(path, "rb") as fh:
+                desc = " ".join(str(tomllib.load(fh).get("description", "")).split())
+            print(f"  {name:20s} {desc[:100]}")
+        if local:
+            print("in ./scenes:")
+            for p in local:
+                print(f"  {p.stem}")
+        return EXIT_OK
+    try:
+        scene = _load(args)
+    except SceneError as exc:
+        return _err(str(exc))
+    runner = runner_registry()[scene.runner]
+    if args.action == "describe":
+        print(f"# scene {scene.name} (runner {scene.runner}) from {scene.source}")
+        for text in scene.warnings:
+            print(f"# warning: {text}")
+        print(scene.to_toml())
+        print("# force terms compiled and run:")
+        for term in runner.force_terms(scene):
+            print(f"#   - {term}")
+        return EXIT_OK
+    return _run_scene(args, scene, runner)
+
+
+def _load(args):
+    from tibpm.scenes.loader import SceneError, load_scene
+
+    if args.action == "run" and args.from_record:
+        if args.scene:
+            raise SceneError(f"give a scene ({args.scene!r}) or --from-record, not both")
+        from tibpm.scenes.rerun import scene_from_record
+
+        return scene_from_record(args.from_record, args.overrides)
+    if not args.scene:
+        raise SceneError("give a scene NAME|PATH (or --from-record RECORD.nc)")
+    return load_scene(args.scene, args.overrides)
+
+
+def _run_scene(args, scene, runner) -> int:
+    from tibpm.io.record import OutputError, prepare_output, record_path
+    from tibpm.scenes.loader import SceneError
+    from tibpm.scenes.build import instability_message
+
+    try:
+        prepare_output(args.out)
+    except OutputError as exc:
+        return _err(str(exc))
+    target = record_path(args.out, scene)
+    if args.from_record and target.resolve() == Path(args.from_record).resolve():
+        scene.name += "_rerun"  # never overwrite the record being rerun
+        target = record_path(args.out, scene)
+    for text in scene.warnings:
+        _warn(text)
+    from tibpm.runtime import init_taichi, stdout_silenced
+
+    try:
+        with stdout_silenced(args.quiet):  # the Taichi banner and start line
+            init_taichi(arch=args.arch)
+    except (RuntimeError, ValueError) as exc:
+        return _err(f"--arch {args.arch}: {exc}")
+    from tibpm.engine import InstabilityError
+
+    try:
+        path = runner.run(scene, args.out, progress=not args.quiet)
+    except InstabilityError as exc:
+        return _err(_kept(exc, instability_message(exc, scene)), EXIT_UNSTABLE)
+    except SceneError as exc:
+        return _err(_kept(exc, str(exc)))
+    if Path(path).resolve() != target.resolve():
+        return _err(f"the record could not be written to {target}; it is in {path}",
+                    EXIT_FAILED)
+    print(f"record written: {path}")
+    return EXIT_OK
+
+
+def _analyze(args) -> int:
+    import xarray as xr
+
+    from tibpm.analysis.record_summary import moduli_table, plot_moduli, record_status
+
+    path = Path(args.record)
+    if not path.exists():
+        return _err(f"record {str(path)!r} does not exist")
+    try:
+        ds = xr.open_dataset(path).load()
+    except (OSError, ValueError) as exc:
+        return _err(f"{path}: not a readable netCDF record ({exc})")
+    if "storage_modulus" not in ds:
+        return _err(f"{path}: not a rheometer record (no storage_modulus variable)")
+    print(moduli_table(ds))
+    png = Path(args.plot) if args.plot else path.with_suffix(".png")
+    if ds.sizes.get("omega", 0) == 0:
+        print("no frequency in the record: no plot")
+        return EXIT_OK
+    try:
+        plot_moduli(ds, png)
+    except OSError as exc:
+        return _err(f"--plot {str(png)!r}: cannot write the plot ({exc.strerror or exc})",
+                    EXIT_FAILED)
+    print(f"plot written: {png}")
+    return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Files: netCDF records, bond-parameter files, TOML text and VTK snapshots."""

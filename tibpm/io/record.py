@@ -1,0 +1,187 @@
+"""Records: xarray Datasets written to netCDF, atomically, never lost.
+
+Every variable carries ``units`` and ``long_name``; the global attributes hold the whole scene
+(TOML text that ``tomllib`` reads back), the scene's name and its runner, the law and its
+parameters (strict JSON: infinite values as the strings ``"inf"``/``"-inf"``), the tibpm and
+Taichi versions, the arch, the wall time and the status (``complete``, or a partial record's
+``unstable: …``, ``interrupted: …``, ``failed: …`` with ``partial = 1``).
+
+The output folder is checked and created before the work (:func:`prepare_output`); a record is
+written to ``NAME.nc.part`` and renamed, so an interrupted write leaves either no file or a
+valid one, and a write that fails anyway goes to a fallback file in the temporary folder
+(:func:`write_record` says where). :class:`KeptRecord` writes whatever a scene has when it
+stops early.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import sys
+import tempfile
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+PARTIAL_STATES = ("unstable", "interrupted", "failed")
+
+
+class OutputError(ValueError):
+    """An output place that cannot take a record; the message names it."""
+
+
+def variable(dims, values, units: str, long_name: str, **attrs):
+    """An xarray variable tuple with ``units`` and ``long_name``."""
+    return (dims, np.asarray(values), {"units": units, "long_name": long_name, **attrs})
+
+
+def json_attr(value) -> str:
+    """Strict JSON text of ``value`` (non-finite floats as "inf", "-inf", "nan")."""
+    def safe(v):
+        if isinstance(v, dict):
+            return {k: safe(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple, np.ndarray)):
+            return [safe(x) for x in v]
+        if isinstance(v, (float, np.floating)) and not math.isfinite(v):
+            return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")
+        if isinstance(v, np.generic):
+            return v.item()
+        return v
+
+    return json.dumps(safe(value), allow_nan=False)
+
+
+def provenance(scene, law=None, wall_time: float | None = None, **extra) -> dict:
+    """Global attributes of a record (all str or numbers, as netCDF wants)."""
+    from tibpm import __version__
+    from tibpm.runtime import taichi_info
+
+    info = taichi_info()
+    status = str(extra.pop("status", "complete"))
+    attrs = {
+        "title": f"tibpm {scene.runner} record",
+        "Conventions": "CF-1.10",
+        "source": f"tibpm {__version__}",
+        "tibpm_version": __version__,
+        "taichi_version": info.get("taichi_version", "not started"),
+        "arch": info.get("arch", "none"),
+        "precision": info.get("precision", "none"),
+        "host": platform.node(),
+        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "scene_name": scene.name,
+        "scene_runner": scene.runner,
+        "scene_source": str(scene.source),
+        "scene_toml": scene.to_toml(),
+        "law": scene.law_name,
+        "law_parameters": json_attr(scene.law_params),
+        "status": status,
+        "partial": int(status.split(":")[0] in PARTIAL_STATES),
+    }
+    if law is not None:
+        attrs["law_integrator"] = law.integrator
+    if wall_time is not None:
+        attrs["wall_time_s"] = float(wall_time)
+    for k, v in extra.items():
+        attrs[k] = v if isinstance(v, (str, int, float)) else json_attr(v)
+    return attrs
+
+
+def record_path(out_dir, scene) -> Path:
+    """``OUT/NAME.nc``, NAME the scene's own name (the stem of the scene file run)."""
+    return Path(out_dir) / f"{scene.name}.nc"
+
+
+def prepare_output(out_dir) -> Path:
+    """Create ``out_dir`` if needed and check that a file can be written there, before any
+    work. Raises :class:`OutputError` naming the folder and the reason."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"--out {str(out)!r}: is a file, not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".tibpm-probe-"):
+            pass
+    except OSError as exc:
+        raise OutputError(f"--out {str(out)!r}: cannot write there "
+                          f"({exc.strerror or exc})") from None
+    return out
+
+
+def fallback_path(path) -> Path:
+    """Where a record goes when its own place fails: the temporary folder, a unique name."""
+    stamp = datetime.now().strftime("%Y%m%dT%H%M%S")
+    fd, name = tempfile.mkstemp(prefix=f"tibpm-{Path(path).stem}-{stamp}-", suffix=".nc")
+    os.close(fd)
+    return Path(name)
+
+
+def _write_atomic(ds, path: Path) -> Path:
+    tmp = path.with_name(path.name + ".part")
+    try:
+        ds.to_netcdf(tmp, engine="netcdf4")
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def write_record(ds, path) -> Path:
+    """Write ``ds`` to ``path`` (netCDF4) through a temporary file and an atomic rename; return
+    the path written. If that fails, the record goes to :func:`fallback_path`, a line on stderr
+    names both places, and the fallback's path is returned."""
+    path = Path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return _write_atomic(ds, path)
+    except (OSError, RuntimeError) as exc:  # netCDF4 raises both
+        spare = fallback_path(path)
+        _write_atomic(ds, spare)
+        print(f"tibpm: warning: could not write {path} ({exc}); the record is in {spare}",
+              file=sys.stderr, flush=True)
+        return spare
+
+
+def stop_status(exc: BaseException, explain=None) -> str:
+    """The status of a record kept after ``exc`` stopped its run; ``explain(exc)``, when
+    given, words an instability (e.g. with the scene keys to change)."""
+    if isinstance(exc, KeyboardInterrupt):
+        return "interrupted: Ctrl-C (KeyboardInterrupt)"
+    if type(exc).__name__ == "InstabilityError":
+        text = explain(exc) if explain is not None else str(exc)
+        return "unstable: " + " ".join(text.split("\n"))
+    return f"failed: {type(exc).__name__}: {exc}"
+
+
+class KeptRecord:
+    """Write a scene's record however its run ends.
+
+    ``with KeptRecord(path, build, explain) as kept: ...``: on leaving, ``build(status)`` makes the
+    Dataset of what was done and it is written (:func:`write_record`); ``kept.path`` is the
+    file written. When the block raises, the status says why (:func:`stop_status`), the
+    exception gets ``record_path`` (the partial record, or None when none could be written),
+    and it propagates.
+    """
+
+    def __init__(self, path, build, explain=None):
+        self.target, self.build, self.path = Path(path), build, None
+        self.explain = explain
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        status = "complete" if exc is None else stop_status(exc, self.explain)
+        if exc is None:
+            self.path = write_record(self.build(status), self.target)
+            return False
+        try:
+            self.path = write_record(self.build(status), self.target)
+        except Exception as write_exc:  # keep the first error; say the record is lost
+            print(f"tibpm: warning: no record written ({type(write_exc).__name__}: "
+                  f"{write_exc})", file=sys.stderr, flush=True)
+        exc.record_path = self.path
+        return False

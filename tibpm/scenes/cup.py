@@ -1,0 +1,309 @@
+"""What the process scenes (``extrusion``, ``gravity_flow``) share: the closed cup of plane walls
+around a packing, the stable time step with walls and mass scaling, the uniaxial-strain
+factor of the material, and the particle snapshots (netCDF arrays and VTK files).
+
+The cup: a bottom plane under the packing and four side planes at its faces, all touching
+the outer particles with zero overlap at t = 0 (frictionless by default: the lateral walls
+then hold the lateral strain at zero and take no shear, so the sample is in uniaxial strain
+and its stiffness is the confined modulus M = C33 × the law, :func:`uniaxial_strain_factor`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from tibpm.scenes.schema import Scene, SceneError, Spec
+from tibpm.scenes import build as common
+
+#: [run] keys of the cup's walls and the snapshots, shared by both scenes
+CUP_SCHEMA = {
+    "wall_modulus": Spec("float", "Young's modulus E of the walls and of the particles' "
+                                  "contact with them (Hertz; stiffer: less contact "
+                                  "compliance, smaller Δt)", "Pa", gt=0),
+    "wall_friction": Spec("float", "Coulomb friction of the walls (0: frictionless, the "
+                                   "uniaxial-strain comparison)", ge=0),
+    "wall_restitution": Spec("float", "restitution of a particle–wall impact", gt=0, le=1),
+    "samples": Spec("int", "recorded samples per phase", ge=4),
+    "snapshots": Spec("int", "particle snapshots (netCDF and VTK), evenly in time, plus the "
+                             "end of compression where there is one", ge=2, le=50),
+    "vtk": Spec("bool", "write VTK particle and bond files at the snapshots (meshio)"),
+}
+
+
+def check_cup(scene: Scene):
+    """The cup scenes take a cubic or fcc lattice or a random packing, no periodic axis; they
+    build their own walls (the [run] wall keys) and refuse the scene-wide process sections,
+    naming them. [volumetric] is taken (:func:`cup_volumetric`)."""
+    from tibpm.scenes.term_sections import given_process_sections
+
+    common.check_packing(scene)
+    common.check_time(scene)
+    given = given_process_sections(scene.sections)
+    if given:
+        raise SceneError(f"[{given[0]}] {scene.sections[given[0]]!r}: the cup scenes build "
+                         "their own walls; use the [run] keys wall_modulus, wall_friction, "
+                         "break_strain (and local_damping in gravity_flow)")
+    if scene["packing"]["kind"] != "random" and min(scene["packing"]["cells"]) < 1:
+        raise SceneError(f"packing.cells = {scene['packing']['cells']}: need ≥ 1 per axis")
+
+
+def build_sample(scene: Scene):
+    """(system, law, lo (3,) m, hi (3,) m): the bonded sample and the box its spheres fill
+    (lo = min(x − r), hi = max(x + r) per axis)."""
+    x, r, box = common.make_packing(scene)
+    system = common.make_system(scene, x, r, box)
+    lo = (system.position - system.radius[:, None]).min(axis=0)
+    hi = (system.position + system.radius[:, None]).max(axis=0)
+    return system, common.make_law(scene), lo, hi
+
+
+def wall_material(run: dict):
+    from tibpm.engine import ContactMaterial
+
+    return ContactMaterial(E=run["wall_modulus"], nu=0.3, restitution=run["wall_restitution"],
+                           friction=run["wall_friction"])
+
+
+def cup_walls(lo, hi, material, plate_motion=None, orifice: float = 0.0,
+              catch_depth: float = 0.0) -> tuple[list, dict]:
+    """(walls, index): the bottom at z = lo_z (index "bottom": its walls), the four side
+    planes ("sides"), and with ``plate_motion`` a plate at z = hi_z facing down ("plate")
+    that follows it. ``orifice`` > 0 (m): the outlet, a slot of that width along y through the
+    middle of the bottom, which is then two rectangles (else one plane). ``catch_depth`` > 0
+    (m): the side walls end at the bottom (rectangles from lo_z up to hi_z + (hi_z − lo_z),
+    so what left through the outlet touches none of them and their force is the container's
+    alone) and a catch floor ("floor", a plane) lies that far below the bottom."""
+    from tibpm.engine import Wall
+
+    if orifice > 0:
+        wx, wy = hi[0] - lo[0], hi[1] - lo[1]
+        if not orifice < wx:
+            raise SceneError(f"run.orifice = {orifice:g} m: must be narrower than the cup "
+                             f"({wx:g} m along x)")
+        cx, cy, pad = 0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), max(wx, wy)
+        # two strips, from under the side walls (pad) to the slot's edges at cx ± orifice/2
+        left = (lo[0] - pad, cx - 0.5 * orifice)
+        right = (cx + 0.5 * orifice, hi[0] + pad)
+        bottom = [Wall("rectangle", (0.5 * (a + b), cy, lo[2]), (0, 0, 1),
+                       size=(b - a, wy + 2 * pad), material=material) for a, b in (left, right)]
+    else:
+        bottom = [Wall("plane", (0.0, 0.0, lo[2]), (0, 0, 1), material=material)]
+    if catch_depth > 0:
+        sides = container_sides(lo, hi, material)
+    else:
+        sides = [Wall("plane", (lo[0], 0.0, 0.0), (1, 0, 0), material=material),
+                 Wall("plane", (hi[0], 0.0, 0.0), (-1, 0, 0), material=material),
+                 Wall("plane", (0.0, lo[1], 0.0), (0, 1, 0), material=material),
+                 Wall("plane", (0.0, hi[1], 0.0), (0, -1, 0), material=material)]
+    walls = bottom + sides
+    index = {"bottom": list(range(len(bottom))),
+             "sides": list(range(len(bottom), len(walls)))}
+    if catch_depth > 0:
+        walls.append(Wall("plane", (0.0, 0.0, lo[2] - catch_depth), (0, 0, 1),
+                          material=material))
+        index["floor"] = len(walls) - 1
+    if plate_motion is not None:
+        walls.append(Wall("plane", (0.0, 0.0, hi[2]), (0, 0, -1), material=material,
+                          motion=plate_motion))
+        index["plate"] = len(walls) - 1
+    return walls, index
+
+
+def container_sides(lo, hi, material) -> list:
+    """The four side walls of the cup as rectangles from its bottom z = lo_z up to
+    hi_z + (hi_z − lo_z), a little wider than the cup (two-sided; the inner faces at the
+    packing's faces)."""
+    from tibpm.engine import Wall
+
+    h = float(hi[2] - lo[2])
+    zc, height = float(lo[2]) + h, 2 * h
+    cx, cy = 0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])
+    wx, wy = float(hi[0] - lo[0]), float(hi[1] - lo[1])
+    pad = 0.5 * min(wx, wy)
+    out = []
+    for x, n in ((lo[0], 1), (hi[0], -1)):
+        out.append(Wall("rectangle", (x, cy, zc), (n, 0, 0), size=(wy + 2 * pad, height),
+                        edge=(0, 1, 0), material=material))
+    for y, n in ((lo[1], 1), (hi[1], -1)):
+        out.append(Wall("rectangle", (cx, y, zc), (0, n, 0), size=(wx + 2 * pad, height),
+                        edge=(1, 0, 0), material=material))
+    return out
+
+
+def walls_term(walls, run: dict):
+    from tibpm.engine import Walls
+
+    return Walls(walls, wall_material(run), "hertz", tangential=run["wall_friction"] > 0)
+
+
+def cup_force_terms(scene: Scene, plate: bool, extra=(), mass_scale: float = 1.0,
+                    orifice: float = 0.0, catch_depth: float = 0.0) -> list[str]:
+    """The words of what a cup scene compiles (``tibpm scene describe``): the bonds, the
+    scene's gravity, the cup's walls (with ``plate``, the moving plate) and ``extra`` terms,
+    built as the run builds them, without Taichi."""
+    from tibpm.engine import Motion
+    from tibpm.engine.catalog import compiled_terms
+
+    x, r, _ = common.make_packing(scene)
+    lo, hi = (x - r[:, None]).min(axis=0), (x + r[:, None]).max(axis=0)
+    walls, _ = cup_walls(lo, hi, wall_material(scene["run"]), Motion() if plate else None,
+                         orifice, catch_depth)
+    terms = common.scene_terms(scene, mass_scale) + [walls_term(walls, scene["run"])]
+    f = common.bond_flags(scene)
+    return compiled_terms(common.make_law(scene), f["alpha"], f["tangential"], f["moments"], (),
+                          terms + [t for t in extra if t is not None])
+
+
+def time_step(scene: Scene, system, law, walls, mass_scale: float,
+              restoring=None) -> tuple[float, float]:
+    """(Δt, Δt_crit) s: the safety factor × the smaller of the bonds' limit (masses × S; with
+    ``restoring``, a volumetric term's linear force u -> f (N, 3), bonds and term together) and
+    the walls' contact limit at 1 % overlap (which also grows as √S)."""
+    from tibpm.engine.contact_law import contact_omega
+    from tibpm.mechanics.stable_dt import critical_time_step
+
+    scaled = dataclasses.replace(system, mass=system.mass * mass_scale,
+                                 inertia=system.inertia * mass_scale)
+    dt_bonds = critical_time_step(scaled, law, **common.bond_flags(scene), extra=restoring)
+    p = int(np.argmin(system.mass))
+    r, m = float(system.radius[p]), float(system.mass[p]) * mass_scale
+    dt_walls = min(2.0 / contact_omega(c, walls.model, r, m, walls.max_overlap * r)
+                   for c in walls.constants)
+    crit = min(dt_bonds, dt_walls)
+    return scene["time"]["safety_factor"] * crit, crit
+
+
+def periodic_sample(scene: Scene):
+    """The scene's packing made fully periodic, bonded: the bulk the factors come from. A
+    lattice is taken at least 3 cells a side (the periodic bond search needs it; a lattice's
+    factors do not depend on its size)."""
+    periodic = (True, True, True)
+    pk = scene["packing"]
+    if pk["kind"] != "random":
+        pk = {**pk, "cells": [max(int(c), 3) for c in pk["cells"]]}
+        scene = dataclasses.replace(scene, sections={**scene.sections, "packing": pk})
+    x, r, box = common.make_packing(scene, periodic)
+    return common.make_system(scene, x, r, box, None, periodic)
+
+
+def uniaxial_strain_factor(scene: Scene) -> tuple[float, np.ndarray]:
+    """(M/k, C (6, 6)): the uniaxial-strain factor of the scene's packing made fully periodic
+    (static homogenisation, tibpm.mechanics.network_solver) and its Voigt stiffness."""
+    from tibpm.mechanics.network_solver import homogenise
+    from tibpm.mechanics.linear_prediction import mode_factor
+
+    c = homogenise(periodic_sample(scene), **common.bond_flags(scene))
+    return mode_factor(c, "uniaxial_strain"), c
+
+
+def cup_volumetric(scene: Scene, reference_modulus: float):
+    """(term, info) of the scene's [volumetric] section, or (None, {}): ``bulk_modulus`` K (Pa)
+    as given, or ``poisson_ratio`` ν: K = r × ``reference_modulus`` (Pa; the law's |G*| at
+    the scene's time scale, which each scene names), r = K/k at which the periodic bulk of the
+    packing has that ν (:func:`tibpm.scenes.build.volumetric_term`)."""
+    if scene.sections.get("volumetric_law"):
+        raise SceneError(f"[volumetric_law] {scene['volumetric_law']}: the cup scenes take an "
+                         "elastic K (their prediction's K_c); give volumetric.bulk_modulus or "
+                         "volumetric.poisson_ratio")
+    if not scene.sections.get("volumetric"):
+        return None, {}
+    term, info = common.volumetric_term(scene, periodic_sample(scene), reference_modulus,
+                                        common.bond_flags(scene))
+    if "poisson_ratio_target" in info:
+        info["volumetric_reference_modulus"] = float(reference_modulus)
+    return term, info
+
+
+def confined_term_modulus(system, restoring, area: float) -> float:
+    """K_c (Pa): the volumetric term's share of the plate stress per unit uniaxial strain
+    under the affine field u_z = −ε (z − z_min) (lateral displacements held by the walls):
+    K_c = uᵀHu/(ε² H_bond A), H the term's stiffness (−``restoring``), H_bond the centres'
+    height, A (m²) the cup's cross-section. For the nodal-volume term J − 1 = −ε at every node,
+    so K_c = K × V_tess/(H_bond A): K × the hull of the centres' cross-section over the cup's
+    (the outer half-particle shell has no tessellation). Exact where the deformation is affine
+    (a cubic lattice: each column a chain, the term's interior forces cancel); an affine
+    estimate on a random packing (non-affine relaxation lowers it; in the periodic bulk by
+    nothing measurable, results/process.md). The bonds kind's surface particles, whose bonds
+    are missing on the outer side, overstate their dilatation: K_c = 2.2 K on a 2 × 2 column
+    (every particle on the surface), and the deformation is then not affine (1.8 % off the
+    prediction at 1e10 Pa walls, measured), one reason the nodal kind is the default."""
+    z = system.position[:, 2]
+    h_bond = float(z.max() - z.min())
+    u = np.zeros_like(system.position)
+    u[:, 2] = -(z - z.min())   # unit strain
+    energy2 = -float(np.sum(u * restoring(u)))
+    return energy2 / (h_bond * area)
+
+
+def volumetric_attrs(bulk: float, info: dict) -> dict:
+    """The record attributes of a volumetric term (none without one: the default records stay
+    as they were)."""
+    if not info:
+        return {}
+    return {**info, "volumetric_confined_modulus_Pa": float(bulk)}
+
+
+def snapshot_times(t_end: float, count: int, extra=()) -> np.ndarray:
+    """``count`` instants evenly over [0, t_end] and the ``extra`` ones, sorted, unique."""
+    return np.unique(np.concatenate([np.linspace(0.0, t_end, count), np.asarray(extra, float)]))
+
+
+class Snapshots:
+    """Particle states at given instants: taken at the first sample at or after each instant
+    (:meth:`offer`), kept as arrays and, with ``vtk_dir``, written as VTK files
+    (tibpm.io.vtk)."""
+
+    def __init__(self, times, reference, radius, bond_i, bond_j, vtk_dir=None, stem="scene"):
+        self.wanted = list(np.asarray(times, float))
+        self.reference, self.radius = np.asarray(reference), np.asarray(radius)
+        self.bond_i, self.bond_j = bond_i, bond_j
+        self.vtk_dir, self.stem = vtk_dir, stem
+        self.time, self.position, self.velocity, self.files = [], [], [], []
+
+    def offer(self, sim, broken=None):
+        """Take a snapshot if the clock has reached the next wanted instant."""
+        tol = 0.5 * sim.dt
+        if not self.wanted or sim.time + tol < self.wanted[0]:
+            return
+        while self.wanted and sim.time + tol >= self.wanted[0]:
+            self.wanted.pop(0)
+        x, v = sim.x.to_numpy(), sim.v.to_numpy()
+        self.time.append(sim.time)
+        self.position.append(x)
+        self.velocity.append(v)
+        if self.vtk_dir is not None:
+            from tibpm.io.vtk import write_snapshot
+
+            bf = sim.bond_forces()
+            paths = write_snapshot(self.vtk_dir, self.stem, len(self.time) - 1, x, self.radius,
+                                   v, self.reference, self.bond_i, self.bond_j, bf["force"],
+                                   bf["normal"], broken)
+            self.files.extend(str(p) for p in paths)
+
+    def variables(self, variable) -> dict:
+        """The record's snapshot variables (dims snapshot, particle, axis)."""
+        n = len(self.reference)
+        pos = np.array(self.position) if self.position else np.zeros((0, n, 3))
+        vel = np.array(self.velocity) if self.velocity else np.zeros((0, n, 3))
+        return {"snapshot_time": variable("snapshot", self.time, "s", "time of each snapshot"),
+                "snapshot_position": variable(("snapshot", "particle", "axis"), pos, "m",
+                                              "particle centres at the snapshots"),
+                "snapshot_velocity": variable(("snapshot", "particle", "axis"), vel, "m/s",
+                                              "particle velocities at the snapshots"),
+                "radius": variable("particle", self.radius, "m", "particle radius")}
+
+
+def broken_mask(breakage, n_bonds: int):
+    """(B,) bool of broken bonds, or None without a breakage term."""
+    if breakage is None:
+        return None
+    return breakage.broken_time.to_numpy()[:n_bonds] >= 0.0
+
+
+def json_list(items) -> str:
+    """A list as the JSON text of a record attribute."""
+    from tibpm.io.record import json_attr
+
+    return json_attr(list(items))

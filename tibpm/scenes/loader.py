@@ -1,0 +1,321 @@
+"""Scene files: strict TOML parsing and validation, before Taichi starts.
+
+A scene file names its runner (``scene = "oscillatory_shear"``) and holds the sections
+``packing``, ``material``, ``bonds``, ``law``, ``time`` and ``run``. Every key is checked
+against the runner's schema: an unknown key, a wrong type or a non-physical value raises
+:class:`SceneError` with the dotted key and the value, and nothing is silently defaulted from a
+typo. Values not given come from the runner's defaults (its packaged scene file).
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from pathlib import Path
+
+from tibpm.laws.base import INTEGRATORS
+from tibpm.laws.registry import law_class, law_names
+from tibpm.scenes.term_sections import LIST_SCHEMA, PROCESS_SCHEMA, check_list_section
+from tibpm.scenes.schema import SCENE_DIR, VOLUMETRIC_LAW_META_KEYS, Scene, SceneError, Spec
+
+__all__ = ["SCENE_DIR", "Scene", "SceneError", "Spec", "load_scene", "validate_scene",
+           "find_scene", "packaged_scenes", "runner_registry", "parse_override"]
+
+
+COMMON_SCHEMA: dict[str, dict[str, Spec]] = {
+    "packing": {
+        "kind": Spec("str", "lattice or random packing", choices=("cubic", "fcc", "random")),
+        "cells": Spec("ints", "particles (cubic) or unit cells (fcc) along x, y, z", ge=1,
+                      length=3),
+        "radius": Spec("float", "particle radius (mean, for random packings)", "m", gt=0),
+        "radius_std": Spec("float", "standard deviation of the radius (random packing)", "m",
+                           ge=0),
+        "box": Spec("floats", "box size of a random packing", "m", gt=0, length=3),
+        "solid_fraction": Spec("float", "target solid fraction (random packing)", gt=0,
+                               lt=0.74),
+        "seed": Spec("int", "random seed", ge=0),
+    },
+    "material": {
+        "density": Spec("float", "particle density", "kg/m³", gt=0),
+    },
+    "bonds": {
+        "lambda": Spec("float", "increased-radii factor λ of the bond rule", ge=1.0),
+        "radius_mode": Spec("str", "bond radius rule", choices=("area_matched", "fraction")),
+        "radius_fraction": Spec("float", "bond radius / smaller particle radius", gt=0, le=1),
+        "alpha": Spec("float", "tangential factor α on every k and μ", gt=0),
+        "tangential": Spec("bool", "shear force in the bonds"),
+        "moments": Spec("bool", "bending and twisting moments in the bonds"),
+    },
+    "law": {  # the meta keys; each law's parameter keys come from its schema (tibpm.laws)
+        "name": Spec("str", "bond law (a name registered in tibpm.laws)"),
+        "file": Spec("str", "TOML parameter file with law and [params] (overrides the keys here)"),
+        "integrator": Spec("str", "law update", choices=("auto",) + INTEGRATORS),
+        "moduli": Spec("str", "the law's values are the bond law's (bond) or the material's "
+                              "(material: divided by law.factor)", choices=("bond", "material")),
+        "factor": Spec("str", "micro-macro factor for moduli = material: bulk (the packing's "
+                              "own, default) or slab (its rheometer slab β)",
+                       choices=("bulk", "slab", "none")),
+    },
+    "time": {
+        "safety_factor": Spec("float", "Δt = safety_factor × critical estimate", gt=0),
+    },
+    "gravity": {
+        "g": Spec("floats", "gravitational acceleration; absent: no gravity", "m/s²",
+                  length=3),
+    },
+    "volumetric": {  # absent: no volumetric term; tibpm/scenes/build.py::volumetric_term
+        "kind": Spec("str", "nodal (the tetrahedra's node volumes) or bonds (LPS dilatation)",
+                     choices=("nodal", "bonds")),
+        "poisson_ratio": Spec("float", "target Poisson ratio; K follows from the packing",
+                              ge=0, lt=0.5),
+        "bulk_modulus": Spec("float", "the term's bulk modulus K", "Pa", ge=0),
+        "weights": Spec("str", "kind = bonds: the dilatation's weights",
+                        choices=("lps", "exact")),
+    },
+    "volumetric_law": {  # the meta keys; the law's parameter keys come from its schema
+        "name": Spec("str", "bulk law of the nodal volumetric term (a law registered in "
+                            "tibpm.laws; its moduli are bulk moduli in Pa); absent: elastic K"),
+        "integrator": Spec("str", "the bulk law's update", choices=("auto",) + INTEGRATORS),
+    },
+    **PROCESS_SCHEMA,  # contacts, walls, rolling, breakage, damping: tibpm/scenes/term_sections.py
+}
+LAW_META_KEYS = ("name", "file", "integrator", "moduli", "factor")
+#: sections whose other keys are a law's parameters (checked by the law's own schema)
+LAW_SECTIONS = {"law": LAW_META_KEYS, "volumetric_law": VOLUMETRIC_LAW_META_KEYS}
+
+
+# ----------------------------------------------------------------------------- lookup
+def runner_registry():
+    from tibpm.scenes import RUNNERS
+
+    return RUNNERS
+
+
+def packaged_scenes() -> dict[str, Path]:
+    return {p.stem: p for p in sorted(SCENE_DIR.glob("*.toml"))}
+
+
+def find_scene(name_or_path: str) -> Path:
+    """A path as given, else ``scenes/NAME.toml`` in the working directory, else the scene
+    packaged with tibpm."""
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        if not p.exists():
+            raise SceneError(f"scene file {str(p)!r} does not exist")
+        return p
+    local = Path("scenes") / f"{name_or_path}.toml"
+    if local.exists():
+        return local
+    packaged = packaged_scenes()
+    if name_or_path in packaged:
+        return packaged[name_or_path]
+    raise SceneError(f"scene {name_or_path!r} not found (looked for {local} and packaged "
+                     f"scenes: {', '.join(packaged) or 'none'})")
+
+
+def parse_override(text: str) -> tuple[str, object]:
+    """``section.key=value`` with a TOML value (a bare word is taken as a string)."""
+    if "=" not in text:
+        raise SceneError(f"--set {text!r}: expected section.key=value")
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return key, value
+
+
+def _read_toml(path: Path) -> dict:
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{path}: not valid TOML: {exc}") from None
+
+
+def load_scene(name_or_path: str, overrides=()) -> Scene:
+    """Read, merge with the runner's defaults, apply ``section.key=value`` overrides and
+    validate. Raises :class:`SceneError` naming the key and value of the first problem."""
+    path = find_scene(name_or_path)
+    data = _read_toml(path)
+    apply_overrides(data, overrides)
+    return validate_scene(data, str(path))
+
+
+def load_scene_text(text: str, source: str, overrides=(), name: str = "") -> Scene:
+    """A scene from TOML text (e.g. the ``scene_toml`` of a record); ``name`` names its
+    record. Relative paths in it are taken against the working directory."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{source}: the scene text is not valid TOML: {exc}") from None
+    apply_overrides(data, overrides)
+    scene = validate_scene(data, source)
+    scene.name = name or scene.name
+    return scene
+
+
+def _schema(runner) -> dict:
+    return {**COMMON_SCHEMA, "run": runner.RUN_SCHEMA}
+
+
+def apply_overrides(data: dict, overrides=()):
+    """Apply ``section.key=value`` texts (or (key, value) pairs) to a scene dict in place. An
+    unknown section or key, or a bad value, is refused naming the override. A relative
+    ``law.file`` given here is taken against the working directory."""
+    runner = runner_registry().get(data.get("scene"))
+    for text in overrides:
+        key, value = parse_override(text) if isinstance(text, str) else text
+        where = f"--set {text}" if isinstance(text, str) else f"--set {key}={value!r}"
+        parts = key.split(".")
+        if len(parts) != 2:
+            raise SceneError(f"--set {key}: expected section.key")
+        law_parameter = parts[0] in LAW_SECTIONS and parts[1] not in LAW_SECTIONS[parts[0]]
+        if runner is not None and not law_parameter:  # a law's parameters: checked by the law
+            schema = _schema(runner)
+            if parts[0] not in schema:
+                raise SceneError(f"{where}: unknown section [{parts[0]}]; sections: "
+                                 + ", ".join(schema))
+            if parts[1] not in schema[parts[0]]:
+                raise SceneError(f"{where}: unknown key {key}; [{parts[0]}] takes: "
+                                 + ", ".join(schema[parts[0]]))
+            try:
+                schema[parts[0]][parts[1]].check(key, value)
+            except SceneError as exc:
+                raise SceneError(f"{where}: {exc}") from None
+        if key == "law.file" and isinstance(value, str) and not Path(value).is_absolute():
+            value = str(Path.cwd() / value)
+        data.setdefault(parts[0], {})
+        if not isinstance(data[parts[0]], dict):
+            raise SceneError(f"--set {key}: {parts[0]} is not a section")
+        law = data.get("law", {})
+        if key in ("law.name", "law.file") and isinstance(law, dict) and law.get(parts[1]) != value:
+            # another law: the file's parameters belong to the old one; give the new ones
+            # with further --set law.KEY=VALUE (or law.file)
+            for k in [k for k in law if k not in LAW_META_KEYS]:
+                law.pop(k)
+            if key == "law.file":
+                law.pop("name", None)
+        data[parts[0]][parts[1]] = value
+
+
+def validate_scene(data: dict, source: str = "<dict>") -> Scene:
+    data = copy.deepcopy(data)
+    runners = runner_registry()
+    runner_name = data.pop("scene", None)
+    if runner_name not in runners:
+        raise SceneError(f"scene = {runner_name!r}: expected one of {', '.join(runners)}")
+    runner = runners[runner_name]
+    description = data.pop("description", "")
+    if not isinstance(description, str):
+        raise SceneError(f"description = {description!r}: expected a string")
+    schema = _schema(runner)
+    defaults = runner.DEFAULTS
+    base = Path(source).parent if source != "<dict>" else Path(".")
+    lists = {name: check_list_section(name, data.pop(name), source, base)
+             for name in LIST_SCHEMA if name in data}
+    sections = {}
+    for name in data:
+        if name not in schema:
+            raise SceneError(f"unknown section [{name}] in {source}; sections: "
+                             + ", ".join(schema))
+        if not isinstance(data[name], dict):
+            raise SceneError(f"{name} = {data[name]!r}: expected a [{name}] table")
+    for name, spec in schema.items():
+        given = data.get(name, {})
+        merged = dict(defaults.get(name, {}))
+        if name == "law" and ("name" in given or "file" in given):
+            merged = {k: v for k, v in merged.items() if k in LAW_META_KEYS}
+            if "file" in given:
+                merged.pop("name", None)
+        merged.update(given)
+        out = {}
+        for key, value in merged.items():
+            if name in LAW_SECTIONS and key not in LAW_SECTIONS[name]:
+                out[key] = value  # a law parameter: checked by the law's schema (_resolve_law)
+                continue
+            if key not in spec:
+                raise SceneError(f"unknown key {name}.{key} = {value!r} in {source}; "
+                                 f"[{name}] takes: " + ", ".join(spec))
+            out[key] = spec[key].check(f"{name}.{key}", value)
+        sections[name] = out
+    sections.update(lists)
+    scene = Scene(runner_name, description, sections, source)
+    _resolve_law(scene, Path(source).parent if source != "<dict>" else Path("."))
+    _resolve_volumetric_law(scene)
+    runner.check(scene)
+    return scene
+
+
+def _law_values(law_cls, params: dict) -> dict:
+    """The scene's leniency on law values: a list parameter given as one number is a 1-list,
+    a scalar one given as a 1-list is its number, and keys a law declares a default for may be
+    left out."""
+    params = dict(params)
+    for p in law_cls.parameters:
+        if p.name not in params:
+            if p.default is not None:
+                params[p.name] = copy.deepcopy(p.default)
+            continue
+        value = params[p.name]
+        if p.vector and not isinstance(value, list):
+            params[p.name] = [value]
+        elif not p.vector and isinstance(value, list):
+            if len(value) != 1:
+                raise SceneError(f"law.{p.name} = {value!r}: the {law_cls.name} law takes one "
+                                 f"number ({p.describe()})")
+            params[p.name] = value[0]
+    return params
+
+
+def _resolve_volumetric_law(scene: Scene):
+    """Check [volumetric_law] against its law's schema (values normalised in place)."""
+    vlaw = scene.sections.get("volumetric_law") or {}
+    if not vlaw:
+        return
+    name = vlaw.get("name")
+    if name is None:
+        raise SceneError(f"[volumetric_law] {vlaw}: volumetric_law.name missing")
+    vlaw.update(_checked_law_params("volumetric_law", name, {
+        k: v for k, v in vlaw.items() if k not in LAW_SECTIONS["volumetric_law"]}))
+
+
+def _checked_law_params(section: str, name: str, params: dict) -> dict:
+    """``params`` of law ``name`` given in [``section``], with the scene's leniency
+    (:func:`_law_values`), validated and normalised; SceneError naming the key otherwise."""
+    try:
+        law_cls = law_class(name)
+    except ValueError:
+        raise SceneError(f"{section}.name = {name!r}: expected one of "
+                         + ", ".join(map(repr, law_names()))) from None
+    try:
+        return law_cls.check_params(_law_values(law_cls, params))
+    except ValueError as exc:
+        raise SceneError(f"{section}: {exc}") from None
+
+
+def _resolve_law(scene: Scene, base: Path):
+    law = scene["law"]
+    params = {k: v for k, v in law.items() if k not in LAW_META_KEYS}
+    name = law.get("name")
+    if "file" in law:
+        from tibpm.io.paramfile import read_params
+
+        p = Path(law["file"])
+        if not p.is_absolute():  # the scene file's folder first, then the working directory
+            p = base / p if (base / p).exists() or not p.exists() else p
+        try:
+            file_law, file_params = read_params(p)
+        except (OSError, ValueError) as exc:
+            raise SceneError(f"law.file = {law['file']!r}: {exc}") from None
+        if name is not None and name != file_law:
+            raise SceneError(f"law.name = {name!r} but law.file holds law {file_law!r}")
+        name, params = file_law, file_params
+    if name is None:
+        raise SceneError("law.name: missing (or give law.file)")
+    scene.law_params = _checked_law_params("law", name, params)
+    for key in [k for k in law if k not in LAW_META_KEYS and k in scene.law_params]:
+        law[key] = scene.law_params[key]  # the normalised value (a file's values win)
+    scene.law_name = name
+    law["name"] = name
