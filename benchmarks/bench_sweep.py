@@ -1,4 +1,4 @@
-"""Distributed sweep against the scene's own sequential sweep (issue 18).
+"""Distributed sweep against the scene's own sequential sweep.
 
 The default rheometer scene (``oscillatory_shear``: 4×4×6 cubic slab, material 1) over 8
 frequencies, run (1) by the scene itself, sequentially, in a child process, and (2) by ``tibpm

@@ -314,7 +314,7 @@ def test_every_worker_starts_taichi_ahead_of_the_first_task():
     and BLAS held to as many."""
     from distributed import wait
 
-    from tibpm.study.scene_sweep import start_taichi_on_workers
+    from tibpm.study.cluster import start_taichi_on_workers
 
     with connect(None, workers=2, timeout=TIMEOUT) as c:
         assert not any(c.run(_taichi_started).values())      # fresh workers

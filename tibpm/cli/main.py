@@ -51,7 +51,7 @@ def _parser():
                    help="fit a Maxwell law to relaxation, creep or force-curve data "
                         "(tibpm calibrate-time --help)")
 
-    from tibpm.study.scene_sweep import add_arguments as sweep_arguments
+    from tibpm.cli.sweep import add_arguments as sweep_arguments
 
     sweep_arguments(sub.add_parser(
         "sweep", help="run a scene for every combination of swept keys on dask.distributed",
@@ -101,7 +101,7 @@ def main(argv=None) -> int:
         if args.command == "analyze":
             return _analyze(args)
         if args.command == "sweep":
-            from tibpm.study.scene_sweep import main as sweep_main
+            from tibpm.cli.sweep import main as sweep_main
 
             return sweep_main(args)
     except KeyboardInterrupt as exc:
@@ -133,7 +133,8 @@ def _kept(exc: BaseException, what: str) -> str:
 
 
 def _scene(args) -> int:
-    from tibpm.scenes.loader import SceneError, packaged_scenes, runner_registry
+    from tibpm.scenes import RUNNERS
+    from tibpm.scenes.loader import SceneError, packaged_scenes
 
     if args.action == "list":
         local = sorted(Path("scenes").glob("*.toml")) if Path("scenes").is_dir() else []
@@ -153,7 +154,7 @@ def _scene(args) -> int:
         scene = _load(args)
     except SceneError as exc:
         return _err(str(exc))
-    runner = runner_registry()[scene.runner]
+    runner = RUNNERS[scene.runner]
     if args.action == "describe":
         print(f"# scene {scene.name} (runner {scene.runner}) from {scene.source}")
         for text in scene.warnings:

@@ -1,8 +1,10 @@
-"""Scene runners. Each module declares RUN_SCHEMA (its [run] keys), DEFAULTS (its packaged
-scene file), ``check(scene)``, ``force_terms(scene)`` and ``run(scene, out_dir, progress)``."""
+"""Scene runners: one module per ``scene =`` value, each declaring itself in its ``RUNNER``
+(a :class:`~tibpm.scenes.runner.SceneRunner`). :data:`RUNNERS`: runner name → SceneRunner."""
 
 from tibpm.scenes import (extrusion, free_vibration, gravity_flow, oscillatory_shear, periodic_cell,
-               size_convergence)
+                          size_convergence)
+from tibpm.scenes.runner import SceneRunner
 
-RUNNERS = {m.NAME: m for m in (free_vibration, oscillatory_shear, periodic_cell,
-                                size_convergence, extrusion, gravity_flow)}
+RUNNERS: dict[str, SceneRunner] = {
+    m.RUNNER.name: m.RUNNER for m in (free_vibration, oscillatory_shear, periodic_cell,
+                                      size_convergence, extrusion, gravity_flow)}

@@ -333,3 +333,9 @@ def phase_summary(law, t, stress, predicted, g, pp) -> dict:
                 "relaxation_viscosity_exact"):
         out.setdefault(key, (nan, "Pa s", "not reached"))
     return out
+
+
+# ----------------------------------------------------------------------------- runner
+from tibpm.scenes.runner import SceneRunner  # noqa: E402  (the declaration, last)
+
+RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, force_terms, run)

@@ -88,3 +88,9 @@ def run(scene: Scene, out_dir, progress: bool = True):
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
         sim.run(n_steps, every, sample, dt_estimate=dt_crit)
     return kept.path
+
+
+# ----------------------------------------------------------------------------- runner
+from tibpm.scenes.runner import SceneRunner  # noqa: E402  (the declaration, last)
+
+RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, force_terms, run)

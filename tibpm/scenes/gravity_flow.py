@@ -373,3 +373,9 @@ def outflow_summary(t, height_volume, outflow_mass, window, h0, summary) -> dict
                                        "τ_walls/ε̇ with that ε̇"),
             "outflow_rate": ((outflow_mass[i1] - outflow_mass[i0]) / span, "kg/s",
                              "mass leaving through the outlet over the window")}
+
+
+# ----------------------------------------------------------------------------- runner
+from tibpm.scenes.runner import SceneRunner  # noqa: E402  (the declaration, last)
+
+RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, force_terms, run)

@@ -86,6 +86,8 @@ LAW_SECTIONS = {"law": LAW_META_KEYS, "volumetric_law": VOLUMETRIC_LAW_META_KEYS
 
 # ----------------------------------------------------------------------------- lookup
 def runner_registry():
+    """Runner name → :class:`~tibpm.scenes.runner.SceneRunner`, imported on first use (the
+    runner modules import this one)."""
     from tibpm.scenes import RUNNERS
 
     return RUNNERS
@@ -157,7 +159,7 @@ def load_scene_text(text: str, source: str, overrides=(), name: str = "") -> Sce
 
 
 def _schema(runner) -> dict:
-    return {**COMMON_SCHEMA, "run": runner.RUN_SCHEMA}
+    return {**COMMON_SCHEMA, "run": runner.run_schema}
 
 
 def apply_overrides(data: dict, overrides=()):
@@ -211,7 +213,7 @@ def validate_scene(data: dict, source: str = "<dict>") -> Scene:
     if not isinstance(description, str):
         raise SceneError(f"description = {description!r}: expected a string")
     schema = _schema(runner)
-    defaults = runner.DEFAULTS
+    defaults = runner.defaults
     base = Path(source).parent if source != "<dict>" else Path(".")
     lists = {name: check_list_section(name, data.pop(name), source, base)
              for name in LIST_SCHEMA if name in data}

@@ -460,3 +460,12 @@ def prediction_variables(predicted, variable, sym) -> dict:
         "sample_density": variable((), predicted["density"], "kg/m^3",
                                    "particle mass over box volume, before mass scaling"),
     }
+
+
+# ----------------------------------------------------------------------------- runner
+from tibpm.scenes.runner import SceneRunner  # noqa: E402  (the declaration, last)
+
+RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, force_terms, run,
+                     run_keywords={"echo", "shared", "measured", "cache"},
+                     shared_across=SHARED_ACROSS, shared_setup=shared_setup,
+                     task_cost=task_cost, measure=measure)

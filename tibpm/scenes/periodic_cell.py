@@ -351,3 +351,10 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
                 reporter.advance(1, f"ω = {omega:9.4g} rad/s: G′ = {gp:10.5g} Pa, "
                                     f"G″ = {gpp:10.5g} Pa")
     return kept.path
+
+
+# ----------------------------------------------------------------------------- runner
+from tibpm.scenes.runner import SceneRunner  # noqa: E402  (the declaration, last)
+
+RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, force_terms, run,
+                     run_keywords={"echo"})

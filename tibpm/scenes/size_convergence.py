@@ -297,3 +297,10 @@ def table(ds) -> str:
                  f"{float(ds['richardson_order']):.3g}); first order: "
                  f"{float(ds['modulus_limit_first_order']):.6g} Pa")
     return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------- runner
+from tibpm.scenes.runner import SceneRunner  # noqa: E402  (the declaration, last)
+
+RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, force_terms, run,
+                     run_keywords={"echo"})

@@ -15,20 +15,20 @@ import contextlib
 import logging
 import os
 import sys
-import threading
 import time
 import uuid
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
+from tibpm.study.worker import WORKER_LOCK, dask_setup, start_taichi
+
+__all__ = ["StudyError", "Task", "Outcome", "connect", "describe_client", "run_tasks",
+           "start_taichi_on_workers", "write_bytes", "WORKER_LOCK"]
+
 CONNECT_TIMEOUT_S = 30.0   # s, to reach a scheduler, start a LocalCluster or see a worker
 CLOSE_TIMEOUT_S = 20.0     # s, to close the client and the cluster
 POLL_S = 1.0               # s: the longest wait for a task before the progress line is redrawn
 WORKER_PRELOAD = "tibpm.study.worker"   # a LocalCluster's workers import tibpm at start
-
-# One run at a time in a worker process: Taichi's runtime and sys.stdout are process-global,
-# whatever number of threads the worker was started with.
-WORKER_LOCK = threading.Lock()
 
 
 class StudyError(RuntimeError):
@@ -56,9 +56,9 @@ def worker_start_method() -> str:
     """How a LocalCluster starts its worker processes: ``fork`` on Linux while Taichi has not
     been started in this process, else ``spawn``.
 
-    A forked worker begins with this process's imports (:func:`worker_preload` runs here
-    first), so it joins in a tenth of a second instead of importing dask, Taichi, tibpm and
-    xarray again (about 2 s a worker on a 2-core machine, ``results/sweep.md``). A process
+    A forked worker begins with this process's imports (the preload's
+    :func:`~tibpm.study.worker.dask_setup` runs here first), so it joins without importing
+    dask, Taichi, tibpm and xarray again (``results/sweep.md``). A process
     forked after ``ti.init`` hangs in its own ``ti.init`` (Taichi's thread pool does not
     survive a fork), and fork is unsafe on macOS, so those start by spawn.
     """
@@ -106,8 +106,6 @@ def connect(scheduler: str | None = None, workers: int | None = None,
                 raise StudyError("start_method = 'fork': unsafe here (Taichi is started in "
                                  "this process, or not on Linux); use 'spawn'")
             if method == "fork":
-                from tibpm.study.worker import dask_setup
-
                 dask_setup()   # the workers inherit these imports
             # a worker holds only the task it runs: the others wait on the scheduler for
             # whichever worker is free first
@@ -146,6 +144,19 @@ def scheduler_info(client) -> dict:
         return client.scheduler_info(n_workers=-1)
     except TypeError:  # a dask that lists them all and takes no argument
         return client.scheduler_info()
+
+
+def start_taichi_on_workers(client, arch: str) -> list:
+    """Queue :func:`~tibpm.study.worker.start_taichi` on every worker there is now, one task
+    pinned to each and ahead of any other: a worker starts Taichi (holding the worker
+    process's GIL) while the client plans, not inside its first task. Returns the futures (a
+    start that fails is not waited for: the first task on that worker then reports the error;
+    a worker that joins later starts Taichi in its first task)."""
+    tag = uuid.uuid4().hex[:8]   # as run_tasks tags its keys
+    return [client.submit(start_taichi, arch, key=f"tibpm-start-taichi-{tag}-{n}",
+                          workers=[address], allow_other_workers=False, pure=False,
+                          priority=100)
+            for n, address in enumerate(scheduler_info(client).get("workers", {}))]
 
 
 def describe_client(client) -> str:
@@ -234,6 +245,70 @@ class ProgressLine:
             self.stream.flush()
 
 
+class _TaskRun:
+    """The state of one :func:`run_tasks`: the values of tasks done (key → value), the tasks
+    waiting for others, and the futures on the cluster (dask key → (future, task))."""
+
+    def __init__(self, client, out: Outcome, retries: int):
+        self.client, self.out, self.retries = client, out, retries
+        self.values: dict[str, Any] = {}
+        self.waiting: list[Task] = []
+        self.live: dict = {}
+        self.tag = uuid.uuid4().hex[:8]
+
+    def submit(self, task: Task):
+        n = self.out.attempts.get(task.key, 0) + 1
+        self.out.attempts[task.key] = n
+        fut = self.client.submit(task.fn, *task.args, *[self.values[k] for k in task.needs],
+                                 key=f"tibpm-{task.key}-{self.tag}-{n}", pure=False,
+                                 priority=task.priority)
+        self.live[fut.key] = (fut, task)
+
+    def submit_ready(self):
+        """Submit every waiting task whose needs are done; fail those whose needs failed."""
+        for task in list(self.waiting):
+            lost = [k for k in task.needs if k in self.out.failed]
+            if lost:
+                self.waiting.remove(task)
+                self.out.failed[task.key] = f"not run: it needs task {lost[0]}, which failed"
+            elif all(k in self.values for k in task.needs):
+                self.waiting.remove(task)
+                self.submit(task)
+
+    def running(self) -> int:
+        """Tasks on a worker now (a finished one not yet collected counts as running)."""
+        try:
+            busy = {k for keys in self.client.processing().values() for k in keys}
+        except Exception:  # the scheduler is busy or gone: show what we know
+            busy = set()
+        return sum(1 for key, (fut, _) in self.live.items() if key in busy or fut.done())
+
+    def collect(self, fut):
+        """Save the result of a finished future, or submit its task again, or fail it."""
+        out = self.out
+        _, task = self.live.pop(fut.key)
+        if fut.status == "finished":
+            try:
+                self.values[task.key] = task.save(fut.result(timeout=CONNECT_TIMEOUT_S))
+                out.ran.append(task.key)
+            except Exception as exc:  # saving failed (disk full, bad result)
+                out.failed[task.key] = f"result not saved: {type(exc).__name__}: {exc}"
+        else:
+            exc = fut.exception(timeout=CONNECT_TIMEOUT_S)
+            if out.attempts[task.key] <= self.retries:
+                self.submit(task)
+            else:
+                out.failed[task.key] = (f"{type(exc).__name__}: {exc} (after "
+                                        f"{out.attempts[task.key]} attempt(s))")
+        fut.release()
+
+    def cancel_all(self, reason: str):
+        for fut, task in self.live.values():
+            fut.cancel()
+            self.out.failed[task.key] = reason
+        self.live.clear()
+
+
 def run_tasks(client, tasks: list[Task], retries: int = 2, timeout: float | None = None,
               progress: bool = True, label: str = "tasks", stream=None,
               started: Callable[[], Any] | None = None) -> Outcome:
@@ -251,86 +326,40 @@ def run_tasks(client, tasks: list[Task], retries: int = 2, timeout: float | None
         raise StudyError(f"--retries {retries}: expected 0 or more")
     t0 = time.perf_counter()
     out = Outcome()
-    values: dict[str, Any] = {}
-    waiting: list[Task] = []
+    run = _TaskRun(client, out, retries)
     for task in tasks:
         if task.exists():
             out.skipped.append(task.key)
-            values[task.key] = task.load()
+            run.values[task.key] = task.load()
         else:
-            waiting.append(task)
+            run.waiting.append(task)
     line = ProgressLine(label, len(tasks), len(out.skipped), progress, stream)
-    live: dict = {}
-    tag = uuid.uuid4().hex[:8]
-
-    def submit(task: Task):
-        n = out.attempts.get(task.key, 0) + 1
-        out.attempts[task.key] = n
-        fut = client.submit(task.fn, *task.args, *[values[k] for k in task.needs],
-                            key=f"tibpm-{task.key}-{tag}-{n}", pure=False,
-                            priority=task.priority)
-        live[fut.key] = (fut, task)
-
-    def submit_ready():
-        for task in list(waiting):
-            lost = [k for k in task.needs if k in out.failed]
-            if lost:
-                waiting.remove(task)
-                out.failed[task.key] = f"not run: it needs task {lost[0]}, which failed"
-            elif all(k in values for k in task.needs):
-                waiting.remove(task)
-                submit(task)
-
-    def running() -> int:
-        """Tasks on a worker now (a finished one not yet collected counts as running)."""
-        try:
-            busy = {k for keys in client.processing().values() for k in keys}
-        except Exception:  # the scheduler is busy or gone: show what we know
-            busy = set()
-        return sum(1 for key, (fut, _) in live.items() if key in busy or fut.done())
-
     last_finish = time.perf_counter()
     try:
-        submit_ready()
-        if started is not None and live:
+        run.submit_ready()
+        if started is not None and run.live:
             started()
-        while live:
-            futures = [fut for fut, _ in live.values()]
+        while run.live:
+            futures = [fut for fut, _ in run.live.values()]
             try:  # returns as soon as one is done
                 distributed.wait(futures, timeout=POLL_S, return_when="FIRST_COMPLETED")
             except TimeoutError:
                 pass
             batch = [fut for fut in futures if fut.done()]
             for fut in batch:
-                _, task = live.pop(fut.key)
-                if fut.status == "finished":
-                    try:
-                        values[task.key] = task.save(fut.result(timeout=CONNECT_TIMEOUT_S))
-                        out.ran.append(task.key)
-                    except Exception as exc:  # saving failed (disk full, bad result)
-                        out.failed[task.key] = f"result not saved: {type(exc).__name__}: {exc}"
-                else:
-                    exc = fut.exception(timeout=CONNECT_TIMEOUT_S)
-                    if out.attempts[task.key] <= retries:
-                        submit(task)
-                    else:
-                        out.failed[task.key] = (f"{type(exc).__name__}: {exc} (after "
-                                                f"{out.attempts[task.key]} attempt(s))")
-                fut.release()
+                run.collect(fut)
                 last_finish = time.perf_counter()
             if batch:
-                submit_ready()
+                run.submit_ready()
             elif timeout is not None and time.perf_counter() - last_finish > timeout:
-                for fut, task in live.values():
-                    fut.cancel()
-                    out.failed[task.key] = f"no task finished within {timeout:g} s; cancelled"
-                live.clear()
-            busy = running() if progress else 0
-            line.show(len(out.ran), busy, len(out.failed), len(waiting) + len(live) - busy)
-        for task in waiting:  # only left when a needed task never produced a value
+                run.cancel_all(f"no task finished within {timeout:g} s; cancelled")
+            busy = run.running() if progress else 0
+            line.show(len(out.ran), busy, len(out.failed),
+                      len(run.waiting) + len(run.live) - busy)
+        for task in run.waiting:  # only left when a needed task never produced a value
             out.failed.setdefault(task.key, "not run: a task it needs did not finish")
     except BaseException:  # Ctrl-C: what is saved stays saved; stop what is running
-        for fut, _ in live.values():
+        for fut, _ in run.live.values():
             fut.cancel()
         raise
     finally:

@@ -1,4 +1,5 @@
-"""``tibpm sweep``: one scene run for every combination of swept keys, as dask tasks.
+"""A scene sweep (``tibpm sweep``): one scene run for every combination of swept keys, as
+dask tasks, and their records joined into one.
 
 Each ``--over KEY=V1,V2,...`` is an axis. A key whose scene value is a list (``run.omega``)
 and whose swept values are single numbers is *split*: each task runs one value ``[v]`` and the
@@ -7,7 +8,7 @@ key becomes a new dimension of the joined record, named after the key with ``.``
 (``packing_radius``); its coordinate holds the values (numbers, or their text).
 
 When every split key is one the runner's ``shared_setup`` does not depend on (its
-``SHARED_ACROSS``; the rheometer's β does not depend on ``run.omega``), that setup runs once
+``shared_across``, :class:`~tibpm.scenes.runner.SceneRunner`; the rheometer's β does not depend on ``run.omega``), that setup runs once
 per distinct remaining scene, as a task of its own, and its result goes to every task. A runner
 whose runs need the setup only for their record (a ``measure(scene, cache)`` beside ``run(...,
 measured=)``; the rheometer's frequencies need no β) has each combination run as two tasks: its
@@ -21,29 +22,25 @@ the same scene (its ``scene_toml`` attribute) and says ``status = "complete"``.
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import hashlib
-import inspect
 import itertools
 import json
 import re
-import sys
-import tempfile
 import time
-import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from tibpm.scenes.loader import Scene, SceneError, load_scene, parse_override, runner_registry
-from tibpm.study.cluster import WORKER_LOCK, Outcome, StudyError, Task, connect, describe_client, \
-    run_tasks, write_bytes
+from tibpm.scenes import RUNNERS
+from tibpm.scenes.loader import Scene, SceneError, load_scene, parse_override
+from tibpm.study.cluster import Outcome, StudyError, Task, run_tasks, start_taichi_on_workers, \
+    write_bytes
+from tibpm.study.worker import local_file_locks, measure_scene, measure_setup, run_scene, \
+    warm_reader
 
 MAX_NAME = 120   # characters of a task's file name before it is shortened with a hash
-# what a runner keeps between the tasks of one worker process (built kernels)
-_WORKER_CACHE: dict = {}
 
 
 # ----------------------------------------------------------------------------- the plan
@@ -174,9 +171,8 @@ def _plan_setups(axes, tasks):
     split_keys = [a.key for a in axes if a.split]
     if not tasks or not split_keys:
         return
-    runner = runner_registry()[tasks[0].scene.runner]
-    if not hasattr(runner, "shared_setup") or not set(split_keys) <= set(
-            getattr(runner, "SHARED_ACROSS", ())):
+    runner = RUNNERS[tasks[0].scene.runner]
+    if runner.shared_setup is None or not set(split_keys) <= set(runner.shared_across):
         return
     groups: dict[str, list] = {}
     for t in tasks:
@@ -185,113 +181,6 @@ def _plan_setups(axes, tasks):
         if len(members) > 1:
             for t in members:
                 t.setup = h
-
-
-# ----------------------------------------------------------------------------- worker side
-def local_file_locks():
-    """A context in which xarray locks netCDF files with this process's own locks: under a
-    dask.distributed client (on a worker, or on the client while it collects) it would take
-    a dask.distributed Lock, a scheduler round trip per file access (about 0.25 s to write one
-    record). Every file here is written and read by one process, one task at a time."""
-    import dask
-
-    return dask.config.set(scheduler="synchronous")
-
-
-def worker_threads() -> int | None:
-    """The thread count of the dask worker this runs on (None outside a worker): Taichi's CPU
-    threads there. Taichi's own default is every core, so N workers on N cores would run N × N
-    threads (a sweep of the 6×6×10 slab on 2 workers took 82 s once instead of 24 s; the
-    spin-barrier step path with threads that have no core is the likely cause,
-    results/sweep.md)."""
-    try:
-        from distributed import get_worker
-
-        return int(get_worker().state.nthreads)
-    except (ImportError, ValueError, AttributeError):
-        return None
-
-
-@contextlib.contextmanager
-def _on_worker(arch: str):
-    """One scene at a time in this process, with Taichi started (once per process, on as
-    many CPU threads as the worker has: :func:`worker_threads`)."""
-    from tibpm.runtime import init_taichi
-
-    with WORKER_LOCK, local_file_locks():
-        init_taichi(arch=arch, cpu_threads=worker_threads())
-        yield
-
-
-def run_scene(scene: Scene, arch: str = "cpu", shared: dict | None = None,
-              measured=None) -> bytes:
-    """Run one scene on this worker (Taichi started once per process); return the record's
-    bytes (netCDF). shared, measured: the runner's shared setup and measurement, when they
-    ran as tasks of their own. Runs on a dask worker."""
-    with _on_worker(arch):
-        runner = runner_registry()[scene.runner]
-        params = inspect.signature(runner.run).parameters
-        kwargs = {"progress": False}
-        if "echo" in params:
-            kwargs["echo"] = None
-        if shared is not None:
-            kwargs["shared"] = shared
-        if measured is not None:
-            kwargs["measured"] = measured
-        if "cache" in params:
-            kwargs["cache"] = _WORKER_CACHE
-        with tempfile.TemporaryDirectory(prefix="tibpm-task-") as tmp:
-            return Path(runner.run(scene, tmp, **kwargs)).read_bytes()
-
-
-def start_taichi(arch: str = "cpu") -> str:
-    """Start Taichi on this worker (a no-op once it runs); return the arch in use. Runs on a
-    dask worker."""
-    from tibpm.runtime import taichi_info
-
-    with _on_worker(arch):
-        return taichi_info()["arch"]
-
-
-def start_taichi_on_workers(client, arch: str) -> list:
-    """Queue :func:`start_taichi` on every worker there is now, one task pinned to each and
-    ahead of any other: a worker starts Taichi (about 0.13 s on a CPU, holding the worker
-    process's GIL) while the client plans the sweep, not inside its first task. Returns the
-    futures (a start that fails is not waited for: the first task on that worker then reports
-    the error; a worker that joins later starts Taichi in its first task)."""
-    from tibpm.study.cluster import scheduler_info
-
-    tag = uuid.uuid4().hex[:8]   # as run_tasks tags its keys
-    return [client.submit(start_taichi, arch, key=f"tibpm-start-taichi-{tag}-{n}",
-                          workers=[address], allow_other_workers=False, pure=False,
-                          priority=100)
-            for n, address in enumerate(scheduler_info(client).get("workers", {}))]
-
-
-def measure_scene(scene: Scene, arch: str = "cpu"):
-    """The runner's ``measure(scene, cache)`` on this worker (what its record is made of,
-    without the shared setup). Runs on a dask worker."""
-    with _on_worker(arch):
-        return runner_registry()[scene.runner].measure(scene, _WORKER_CACHE)
-
-
-def warm_reader():
-    """Write and open one tiny netCDF file: the first of a process loads xarray's engines
-    (about 1 s), which the client does while the first tasks run, not at the join, and a
-    worker at its start (:mod:`tibpm.study.worker`)."""
-    import xarray as xr
-
-    with tempfile.TemporaryDirectory(prefix="tibpm-warm-") as tmp:
-        path = Path(tmp) / "warm.nc"
-        xr.Dataset({"x": ("x", [0.0])}).to_netcdf(path, engine="netcdf4")
-        with xr.open_dataset(path) as ds:
-            ds.load()
-
-
-def measure_setup(scene: Scene, arch: str = "cpu") -> dict:
-    """The runner's ``shared_setup(scene)`` on this worker. Runs on a dask worker."""
-    with _on_worker(arch):
-        return runner_registry()[scene.runner].shared_setup(scene)
 
 
 # ----------------------------------------------------------------------------- records
@@ -363,7 +252,7 @@ def _unit(axis: SweepAxis, runner: str) -> str:
     from tibpm.scenes.loader import COMMON_SCHEMA
 
     section, name = axis.key.split(".")
-    schema = runner_registry()[runner].RUN_SCHEMA if section == "run" else \
+    schema = RUNNERS[runner].run_schema if section == "run" else \
         COMMON_SCHEMA.get(section, {})
     spec = schema.get(name)
     return (spec.unit or "1") if spec is not None else "1"
@@ -374,8 +263,7 @@ def by_cost(tasks: list) -> list:
     """``tasks`` dearest first where the runner estimates costs (its ``task_cost(scene)``),
     else as given: started in that order, two workers end closer together (the longest task
     is not the last to start). The record joins them in the plan's order whatever this is."""
-    runners = runner_registry()
-    costs = [getattr(runners[t.scene.runner], "task_cost", None) for t in tasks]
+    costs = [RUNNERS[t.scene.runner].task_cost for t in tasks]
     if not all(costs):
         return list(tasks)
     try:
@@ -411,7 +299,7 @@ def sweep_tasks(tasks: list, out: Path, arch: str) -> list[Task]:
         path = task_dir / f"{t.name}.nc"
         done = lambda path=path, scene=t.scene: record_is_valid(path, scene)  # noqa: E731
         needs = (f"setup-{t.setup}",) if t.setup else ()
-        if needs and hasattr(runner_registry()[t.scene.runner], "measure"):
+        if needs and RUNNERS[t.scene.runner].measure is not None:
             # the measurement needs no setup: it starts at once; the record waits for both
             jobs.append(Task(f"measure-{t.name}", measure_scene, (t.scene, arch), (), done))
             needs += (f"measure-{t.name}",)
@@ -445,55 +333,3 @@ def run_sweep(client, scene_name: str, overs, overrides=(), out="out", arch: str
             wall_time_s=time.perf_counter() - t0)
         path = write_record(ds, out / f"{base.runner}_sweep.nc")
     return SweepResult(path, outcome, tasks)
-
-
-# ----------------------------------------------------------------------------- command line
-def add_arguments(p):
-    """The ``tibpm sweep`` options."""
-    p.add_argument("scene", metavar="NAME|PATH", help="scene name or TOML file")
-    p.add_argument("--over", action="append", required=True, metavar="SECTION.KEY=V1,V2,...",
-                   help="a swept key and its values (TOML values: run.omega=1.0,10.0; "
-                        "'packing.cells=[4,4,5],[4,4,6]'); repeatable: every combination runs")
-    p.add_argument("--set", dest="overrides", action="append", default=[],
-                   metavar="SECTION.KEY=VALUE", help="override a scene value for every task")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="a running dask scheduler (tcp://HOST:8786); default: a LocalCluster")
-    p.add_argument("--workers", type=int, metavar="N",
-                   help="LocalCluster worker processes (default: the CPU count)")
-    p.add_argument("--out", default="out", metavar="DIR",
-                   help="directory for the task records and the joined record (default: ./out)")
-    p.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan", "gpu"),
-                   help="Taichi arch on the workers (default: cpu)")
-    p.add_argument("--retries", type=int, default=2, metavar="N",
-                   help="extra attempts of a failed task (default: 2)")
-    p.add_argument("--timeout", type=float, metavar="S",
-                   help="give up when no task finishes for S seconds (default: never)")
-    p.add_argument("--quiet", action="store_true", help="no progress line")
-
-
-def main(args, stream=None) -> int:
-    """Run ``tibpm sweep``: 0 when the joined record is written, 1 when tasks failed (their
-    records are kept: run the same command again), 2 on bad input."""
-    stream = stream or sys.stderr
-    try:
-        plan_sweep(args.scene, args.overrides, args.over)  # bad keys stop before a cluster
-        with connect(args.scheduler, args.workers) as client:
-            if not args.quiet:
-                print(describe_client(client), file=stream, flush=True)
-            res = run_sweep(client, args.scene, args.over, args.overrides, args.out, args.arch,
-                            args.retries, args.timeout, not args.quiet, stream)
-    except (SceneError, StudyError) as exc:
-        print(f"tibpm: error: {exc}", file=sys.stderr)
-        return 2
-    o = res.outcome
-    print(f"{len(o.ran)} task(s) run, {len(o.skipped)} existed, {len(o.failed)} failed; "
-          f"{o.wall_time:.1f} s", file=stream)
-    if not o.complete:
-        for key, err in o.failed.items():
-            print(f"  failed: {key}: {err}", file=sys.stderr)
-        print(f"tibpm: error: {len(o.failed)} task(s) failed; the finished records are in "
-              f"{(Path(args.out) / 'tasks').resolve()}; run the same command again to run only "
-              "the missing ones", file=sys.stderr)
-        return 1
-    print(f"record written: {res.path}")
-    return 0

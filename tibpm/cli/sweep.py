@@ -1,0 +1,61 @@
+"""``tibpm sweep``: its options and the command (:mod:`tibpm.study.scene_sweep` does the work)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+
+def add_arguments(p):
+    """The ``tibpm sweep`` options."""
+    p.add_argument("scene", metavar="NAME|PATH", help="scene name or TOML file")
+    p.add_argument("--over", action="append", required=True, metavar="SECTION.KEY=V1,V2,...",
+                   help="a swept key and its values (TOML values: run.omega=1.0,10.0; "
+                        "'packing.cells=[4,4,5],[4,4,6]'); repeatable: every combination runs")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="SECTION.KEY=VALUE", help="override a scene value for every task")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="a running dask scheduler (tcp://HOST:8786); default: a LocalCluster")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="LocalCluster worker processes (default: the CPU count)")
+    p.add_argument("--out", default="out", metavar="DIR",
+                   help="directory for the task records and the joined record (default: ./out)")
+    p.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan", "gpu"),
+                   help="Taichi arch on the workers (default: cpu)")
+    p.add_argument("--retries", type=int, default=2, metavar="N",
+                   help="extra attempts of a failed task (default: 2)")
+    p.add_argument("--timeout", type=float, metavar="S",
+                   help="give up when no task finishes for S seconds (default: never)")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+
+
+def main(args, stream=None) -> int:
+    """Run ``tibpm sweep``: 0 when the joined record is written, 1 when tasks failed (their
+    records are kept: run the same command again), 2 on bad input."""
+    from tibpm.scenes.loader import SceneError
+    from tibpm.study.cluster import StudyError, connect, describe_client
+    from tibpm.study.scene_sweep import plan_sweep, run_sweep
+
+    stream = stream or sys.stderr
+    try:
+        plan_sweep(args.scene, args.overrides, args.over)  # bad keys stop before a cluster
+        with connect(args.scheduler, args.workers) as client:
+            if not args.quiet:
+                print(describe_client(client), file=stream, flush=True)
+            res = run_sweep(client, args.scene, args.over, args.overrides, args.out, args.arch,
+                            args.retries, args.timeout, not args.quiet, stream)
+    except (SceneError, StudyError) as exc:
+        print(f"tibpm: error: {exc}", file=sys.stderr)
+        return 2
+    o = res.outcome
+    print(f"{len(o.ran)} task(s) run, {len(o.skipped)} existed, {len(o.failed)} failed; "
+          f"{o.wall_time:.1f} s", file=stream)
+    if not o.complete:
+        for key, err in o.failed.items():
+            print(f"  failed: {key}: {err}", file=sys.stderr)
+        print(f"tibpm: error: {len(o.failed)} task(s) failed; the finished records are in "
+              f"{(Path(args.out) / 'tasks').resolve()}; run the same command again to run only "
+              "the missing ones", file=sys.stderr)
+        return 1
+    print(f"record written: {res.path}")
+    return 0
