@@ -34,7 +34,7 @@ def _run(system, rows, alpha, n_steps, every, dt_fraction=0.3):
     law = make_law("elastic", {"k": K})
     dt = dt_fraction * critical_time_step(system, law, alpha=alpha)
     cell = DeformingCell(rows)
-    sim = Simulation(system, law, dt, alpha=alpha, terms=[cell])
+    sim = Simulation(system, law, dt, alpha=alpha, space=cell)
     samples = []
 
     def sample(s):
@@ -102,7 +102,7 @@ def test_cell_rejects_a_start_away_from_zero_and_a_box_not_periodic(taichi):
     system = build_system(x, r, 1000.0, 1.05, box, (True, True, False))
     with pytest.raises(ValueError, match="periodic"):
         Simulation(system, make_law("elastic", {"k": K}), 1e-6,
-                   terms=[DeformingCell({0: Motion(amplitude=(0, 1e-4, 0), omega=1.0)})])
+                   space=DeformingCell({0: Motion(amplitude=(0, 1e-4, 0), omega=1.0)}))
 
 
 def test_thread_pool_path_matches_the_serial_path(taichi):
@@ -115,7 +115,7 @@ def test_thread_pool_path_matches_the_serial_path(taichi):
     results = []
     for serial_below in (10 ** 6, 0):
         cell = DeformingCell({0: Motion(amplitude=(0.0, 1e-3, 0.0), omega=300.0)})
-        sim = Simulation(system, law, 2e-6, terms=[cell], serial_below=serial_below)
+        sim = Simulation(system, law, 2e-6, space=cell, serial_below=serial_below)
         sim.step(400)
         results.append((sim.serial, cell.stress(sim), sim.x.to_numpy()))
     (s1, sig1, x1), (s2, sig2, x2) = results

@@ -4,8 +4,9 @@ term objects as the run, without Taichi)."""
 
 
 def compiled_terms(law, alpha: float, tangential: bool, moments: bool, prescribed_groups=(),
-                   terms=(), periodic=(False, False, False)) -> list[str]:
-    """One line per force term compiled into the step kernels, then one naming what is not."""
+                   terms=(), periodic=(False, False, False), space=None) -> list[str]:
+    """One line per force term compiled into the step kernels, then one naming what is not;
+    ``space``: a deforming cell's line comes before the terms'."""
     out = [f"bond normal force ({law.describe()})"]
     if tangential:
         out.append(f"bond tangential force (same law, every k and μ × α = {alpha})")
@@ -13,6 +14,8 @@ def compiled_terms(law, alpha: float, tangential: bool, moments: bool, prescribe
         out.append(f"bond bending moment (I = πR_b⁴/4) and twisting moment (J = 2I, × α = {alpha})")
     if len(prescribed_groups):
         out.append("prescribed motion of groups " + ", ".join(map(str, sorted(prescribed_groups))))
+    if space is not None and space.describe() is not None:
+        out.append(space.describe())
     out += [t.describe() for t in terms]
     axes = "".join("xyz"[a] for a in range(3) if periodic[a])
     if axes:

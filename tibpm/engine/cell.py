@@ -19,11 +19,11 @@ H0 = diag(box lengths) the system's box and E(t) a prescribed displacement gradi
 - Stress by the virial, σ = (1/V) Σ_bonds f_i ⊗ d (Pa, tension positive), f_i the bond's force
   on i, d = x_j − x_i its minimum image, V = det H (:meth:`DeformingCell.stress`).
 
-The cell is a force term whose step beginning (once per step, before the bonds) writes H(t),
-H⁻¹, the mid-step dH/dt and D; the bond kinematics read them only when a cell is given
-(``BondModel(cell=...)``), so a box-only simulation compiles none of it. It declares a pair
-loop (with no pairs) so that the builder takes a path that runs step beginnings (serial or
-thread pool, atomic adds).
+The cell is the simulation's space (``Simulation(..., space=DeformingCell(rows))``): its step
+beginning (once per step, before the bonds) writes H(t), H⁻¹, the mid-step dH/dt and D; the bond
+kinematics read them only through this space, so a box-only simulation compiles none of it. A
+space that deforms makes the builder take a path that runs step beginnings (serial or thread
+pool, atomic adds).
 """
 
 
@@ -32,7 +32,7 @@ import taichi as ti
 
 from tibpm.laws.base import held as lv
 from tibpm.engine.motion import Motion, MotionFields
-from tibpm.engine.terms.base import ForceTerm
+from tibpm.engine.space import Space
 
 
 
@@ -44,15 +44,15 @@ def _entries(field):
     return [[lv(impl.subscript(None, m, a, b)) for b in range(3)] for a in range(3)]
 
 
-class DeformingCell(ForceTerm):
+class DeformingCell(Space):
     """rows: ``{a: Motion}``, row a of E(t) (1/1, the displacement profile read as ∂u_a/∂x_b);
-    rows not given stay zero. The system must be periodic on all three axes."""
+    rows not given stay zero. H0 = diag(box lengths) of the system, which must be periodic on
+    all three axes."""
 
-    name = "deforming periodic cell"
-    pair_loop = True  # a path with step beginnings; no pairs (pair_count 0)
-    deforms_cell = True  # the builder hands it to the bond kinematics
+    deforms = True
 
     def __init__(self, rows: dict):
+        super().__init__()
         self.rows = {int(a): m for a, m in dict(rows).items()}
         for a, m in self.rows.items():
             if a not in (0, 1, 2):
@@ -89,7 +89,7 @@ class DeformingCell(ForceTerm):
         """The present cell matrix H (3, 3) m, as the kernels last wrote it."""
         return self.h.to_numpy()
 
-    def minimum_image(self, d: np.ndarray) -> np.ndarray:
+    def host_image(self, d: np.ndarray) -> np.ndarray:
         """(B, 3) differences x_j − x_i (m) to their nearest image in the present cell."""
         h = self.matrix()
         s = d @ np.linalg.inv(h).T
@@ -99,18 +99,18 @@ class DeformingCell(ForceTerm):
         """The virial stress (3, 3) Pa of the bonds' present forces, (1/V) Σ f_i ⊗ d."""
         s = sim.system
         x = sim.x.to_numpy()
-        d = self.minimum_image(x[s.bond_j] - x[s.bond_i])
+        d = self.host_image(x[s.bond_j] - x[s.bond_i])
         f = sim.bond_forces()["force"]
         return f.T @ d / abs(np.linalg.det(self.matrix()))
 
-    # ------------------------------------------------------------- force term
-    def allocate(self, sim):
-        if sum(isinstance(t, DeformingCell) for t in sim.terms) > 1:
-            raise ValueError("a Simulation takes one DeformingCell")
-        if not np.all(sim.system.periodic):
+    # ------------------------------------------------------------- space
+    def bind(self, system):
+        if not np.all(system.periodic):
             raise ValueError(f"DeformingCell: the system must be periodic on x, y, z, got "
-                             f"periodic = {np.asarray(sim.system.periodic).tolist()}")
-        self.h0 = np.diag(sim.system.box_size)
+                             f"periodic = {np.asarray(system.periodic).tolist()}")
+        self.box_size = self.periodic = None
+        super().bind(system)
+        self.h0 = np.diag(self.box_size)
         self.store = MotionFields(3, self.tables).allocate()
         for a in range(3):
             self.store.write(a, self.rows.get(a, Motion()))
@@ -159,13 +159,6 @@ class DeformingCell(ForceTerm):
 
         return force
 
-    def pair_force(self, sim):
-        @ti.func
-        def none(k, dt):
-            pass
-
-        return none
-
     def reset(self, sim):
         if getattr(self, "_at_start", None) is None:
             begin = self._begin
@@ -187,9 +180,10 @@ class DeformingCell(ForceTerm):
         return f"deforming periodic cell H = (I + E(t)) H0 (E rows prescribed: {rows})"
 
     # ------------------------------------------------------------- bond kinematics
-    def image(self, d):
+    def image(self, d, box=None):
         """j's nearest image in the present cell (compile time, on Taichi values): the bond
-        vector (3 values, m) and the image's extra velocity −dH/dt round(s) (3 values, m/s)."""
+        vector (3 values, m) and the image's extra velocity −dH/dt round(s) (3 values, m/s);
+        ``box`` is not read (the cell matrix holds the lengths)."""
         h, h_inv, h_rate = (_entries(f) for f in (self.h, self.h_inv, self.h_rate))
         s = [lv(h_inv[a][0] * d[0] + h_inv[a][1] * d[1] + h_inv[a][2] * d[2]) for a in range(3)]
         m = [lv(ti.round(s[a])) for a in range(3)]

@@ -8,7 +8,7 @@ import numpy as np
 import taichi as ti
 
 from tibpm.engine.bond_loop import pack
-from tibpm.engine.kinematics import dot, inverse_length, lv, minimum_image, scale, sub
+from tibpm.engine.kinematics import dot, inverse_length, lv, scale, sub
 
 
 class InstabilityError(RuntimeError):
@@ -35,7 +35,7 @@ class Diagnostics:
         x, v, w, inv_mass, inv_inertia = state.x, state.v, state.w, state.inv_mass, state.inv_inertia
         rot, is_free = state.rotation, kit.updates["is_free"]
         ends, geometry = kit.access[0], kit.access[1]
-        model, hist, box = kit.model, kit.hist, kit.box
+        model, hist, box, space = kit.model, kit.hist, kit.box, kit.model.space
         self.scalars = scalars = ti.field(ti.f64, 4)
         self.first_bad = first_bad = ti.field(ti.i32, ())
         self.n_bonds = nb
@@ -71,8 +71,8 @@ class Diagnostics:
                 if is_intact(b):
                     i, j = ends(b)
                     box_v = [box[None][a] for a in ti.static(range(3))]
-                    d = minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v,
-                                      model.periodic, model.cell)
+                    d = space.minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))],
+                                            box_v)
                     dist = ti.sqrt(dot(d, d))
                     if dist == 0.0:
                         ti.atomic_min(first_bad[None], b)
@@ -90,9 +90,8 @@ class Diagnostics:
                     continue
                 i, j = ends(b)
                 box_v = [box[None][a] for a in ti.static(range(3))]
-                d = minimum_image(sub([x[j][c] for c in ti.static(range(3))],
-                                      [x[i][c] for c in ti.static(range(3))]), box_v,
-                                  model.periodic, model.cell)
+                d = space.minimum_image(sub([x[j][c] for c in ti.static(range(3))],
+                                            [x[i][c] for c in ti.static(range(3))]), box_v)
                 n = scale(inverse_length(lv(ti.sqrt(dot(d, d)))), d)
                 g = geometry(b)
                 out = model.stress_readout([pack([hist[b, k]]) for k in ti.static(range(size))],

@@ -29,7 +29,6 @@ from __future__ import annotations
 import taichi as ti
 
 from tibpm.laws.base import held as lv  # every intermediate held in a local variable
-from tibpm.sample.periodic_image import wrap
 
 
 def dot(a, b):
@@ -59,19 +58,6 @@ def reject(a, n):
     return axpy(-dot(a, n), n, a)
 
 
-def minimum_image(d, box, periodic, cell=None):
-    """d (3 values, m) wrapped to the nearest periodic image on the axes where ``periodic``;
-    ``box`` the three box lengths (m); the formula: :func:`tibpm.sample.periodic_image.wrap`. With a
-    deforming ``cell`` (:class:`tibpm.engine.cell.DeformingCell`): its image instead."""
-    if cell is not None:
-        return cell.image(d)[0]
-    out = list(d)
-    for a in range(3):
-        if periodic[a]:
-            out[a] = lv(wrap(d[a], box[a], ti.round))
-    return out
-
-
 def inverse_length(dist):
     """1/|d|, and 0 (no force, no NaN) for a bond of zero length: the diagnostics then stop
     the run naming the bond (:mod:`tibpm.engine.diagnostics`)."""
@@ -80,14 +66,13 @@ def inverse_length(dist):
 
 class BondModel:
     """The compile-time description of a bond network's force: the law, the channels on,
-    α, the periodic axes, the history layout and a deforming periodic cell (or None)."""
+    α, the history layout and the space (:class:`tibpm.engine.space.Space`: its minimum image,
+    moving with a deforming cell)."""
 
-    def __init__(self, law, layout, alpha: float, tangential: bool, moments: bool, periodic,
-                 cell=None):
+    def __init__(self, law, layout, alpha: float, tangential: bool, moments: bool, space):
         self.law, self.layout, self.alpha = law, layout, float(alpha)
-        self.cell = cell  # a DeformingCell, or None (box only: nothing of it compiled)
+        self.space = space
         self.tangential, self.moments = bool(tangential), bool(moments)
-        self.periodic = [bool(p) for p in periodic]
         self.rotation = self.tangential or self.moments
 
     def forces(self, xi, xj, vi, vj, wi, wj, hist_in, geom, coef, box, dt):
@@ -97,10 +82,8 @@ class BondModel:
         torque on j): 3 values each except the history."""
         law, lay = self.law, self.layout
         rest, rb, frac, g_n = geom
-        if self.cell is None:
-            d = minimum_image(sub(xj, xi), box, self.periodic)
-        else:  # j's nearest image in the deforming cell, moving with it
-            d, v_image = self.cell.image(sub(xj, xi))
+        d, v_image = self.space.image(sub(xj, xi), box)
+        if v_image is not None:  # j's image in a deforming cell moves with it
             vj = axpy(1.0, v_image, vj)
         hist_out = list(hist_in)
         dist = lv(ti.sqrt(dot(d, d)))

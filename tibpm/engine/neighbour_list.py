@@ -23,7 +23,6 @@ import numpy as np
 import taichi as ti
 
 from tibpm.engine.fields import FieldGroup
-from tibpm.engine.kinematics import minimum_image
 
 vec = ti.types.vector(3, ti.f64)
 
@@ -95,11 +94,11 @@ class NeighbourList:
             self.bond_id.from_numpy(ids[order].astype(np.int32))
         self.intact = intact
 
-    def build(self, state, box):
+    def build(self, state, space):
         """The kernels (called once the particle fields exist)."""
         n, m, n_cells = self.n, self.m, self.n_cells
         cells = [int(c) for c in self.cells]
-        periodic, skin = self.periodic, self.skin
+        periodic, skin, box = self.periodic, self.skin, space.box
         x, v, f, radius, inv_mass = state.x, state.v, state.f, state.radius, state.inv_mass
         partner, count, hist = self.partner, self.count, self.hist
         partner_old, count_old, hist_old = self.partner_old, self.count_old, self.hist_old
@@ -139,8 +138,7 @@ class NeighbourList:
         @ti.func
         def separation(i, j):
             box_v = [box[None][a] for a in ti.static(range(3))]
-            d = minimum_image([x[i][c] - x[j][c] for c in ti.static(range(3))], box_v,
-                              periodic)
+            d = space.wrap_axes([x[i][c] - x[j][c] for c in ti.static(range(3))], box_v)
             return vec(d[0], d[1], d[2])
 
         @ti.kernel

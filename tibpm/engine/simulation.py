@@ -18,6 +18,7 @@ from tibpm.engine.step_paths.choice import PathTimer, choose_paths
 from tibpm.engine.kinematics import BondModel
 from tibpm.engine.layout import BondStorage, HistoryLayout
 from tibpm.engine.motion import Motion
+from tibpm.engine.space import Space
 from tibpm.engine.state import ParticleState
 from tibpm.engine.terms import ForceTerm, PrescribedMotion
 from tibpm.engine.tuning import Tuning
@@ -31,15 +32,18 @@ class Simulation:
     system: the sample (:class:`tibpm.sample.system.BondedSystem`). law: a bond law. dt: time step (s).
     alpha: tangential factor α (every k, μ of the shear and twist channels times α).
     tangential, moments: the shear force and the bending/twisting moments on. motions:
-    ``{group: Motion}`` makes those groups prescribed (groups 1..G−1). terms: further force
-    terms (:mod:`tibpm.engine.terms`), e.g. ``[Gravity()]``. accumulate: "sweep" (CPU default),
+    ``{group: Motion}`` makes those groups prescribed (groups 1..G−1). space: the box and its
+    periodic axes (:class:`~tibpm.engine.space.Space`, or a deforming periodic cell
+    :class:`~tibpm.engine.cell.DeformingCell`); None: the system's box and periodic flags.
+    terms: further force terms (:mod:`tibpm.engine.terms`), e.g. ``[Gravity()]``. accumulate: "sweep" (CPU default),
     "gather" or "atomic" (GPU default; forced by a pair-loop term); they give the same motion to
     rounding. tuning: a :class:`Tuning` (code choices only). spin: allow the spin-barrier path
     in the gather mode (None: below ``tuning.spin_below`` bonds).
     """
 
     def __init__(self, system, law, dt: float, *, alpha: float = 1.0, tangential: bool = True,
-                 moments: bool = False, motions=None, terms=(), tuning: Tuning | None = None,
+                 moments: bool = False, motions=None, space: Space | None = None, terms=(),
+                 tuning: Tuning | None = None,
                  accumulate: str | None = None, hist_layout: str = "auto",
                  spin: bool | None = None, serial_below: int = 4000,
                  atomic_accumulate: bool | None = None):
@@ -55,34 +59,35 @@ class Simulation:
         motions = {int(g): m for g, m in dict(motions or {}).items()}
         self.n_groups = int(max(system.group.max(initial=0), max(motions, default=0)) + 1)
         self.prescribed = PrescribedMotion(motions, self.n_groups) if motions else None
+        self.space = space if space is not None else Space()
         self.terms = list(terms)
         rotation = self.tangential or self.moments or any(t.needs_rotation for t in self.terms)
         self.layout = HistoryLayout.of(law.history_per_channel, self.tangential, self.moments)
         self.history_size = self.layout.size
-        # a deforming cell's step beginning (the cell at t_new) runs before the other terms'
-        pair_terms = sorted((t for t in self.terms if t.pair_loop),
-                            key=lambda t: not getattr(t, "deforms_cell", False))
+        pair_terms = [t for t in self.terms if t.pair_loop]
         choice = choose_paths(system, self.history_size, self._on_cpu, threads, tuning,
                               accumulate=accumulate, hist_layout=hist_layout,
-                              serial_below=serial_below, pair_loop=bool(pair_terms))
+                              serial_below=serial_below, pair_loop=bool(pair_terms),
+                              step_begin=self.space.deforms)
         self.accumulate, self.serial, self.hist_layout = choice.mode, choice.serial, choice.hist_order
         self.simd, self.sweep_plan = choice.simd, choice.sweep_plan
         self.bond_blocks = self.simd > 1 and tuning.bond_blocks
         self.particles = ParticleState(system, rotation)
         self._allocate_bonds()
+        self.space.bind(system)
+        self.box = self.space.box
         first = sorted(self.terms, key=lambda t: not t.edits_bonds)  # breakage before contacts
         for term in ([self.prescribed] if self.prescribed else []) + first:
             term.allocate(self)
         self.g_force = ti.Vector.field(3, ti.f64, self.n_groups)
-        self.box = ti.Vector.field(3, ti.f64, ())
-        self.box[None] = system.box_size.tolist()
         self.coef = ti.field(ti.f64, len(law.coefficients(dt)))
         self.set_masses(system.mass, system.inertia)
         self.set_dt(dt)
         if spin is None:
             spin = tuning.spin_threads and system.n_bonds < tuning.spin_below
         want_spin = ((bool(spin) or self.accumulate == "sweep") and self._on_cpu
-                     and threads >= 2 and not self.serial and not pair_terms)
+                     and threads >= 2 and not self.serial and not pair_terms
+                     and not self.space.deforms)
         self.n_tasks = threads if want_spin else 1
         self._sync = ti.field(ti.i64, 40)
         self._sync_err = ti.field(ti.i32, ())
@@ -140,10 +145,8 @@ class Simulation:
 
     def _build(self, pair_terms):
         system, state = self.system, self.particles
-        cells = [t for t in self.terms if getattr(t, "deforms_cell", False)]
         self.model = model = BondModel(self.law, self.layout, self.alpha, self.tangential,
-                                       self.moments, system.periodic,
-                                       cells[0] if cells else None)
+                                       self.moments, self.space)
         batch = int(self.tuning.batch) if self._on_cpu else 1  # GPU: a bond per thread
         if self.simd > 1:
             batch = self.simd
@@ -165,12 +168,14 @@ class Simulation:
         if self.prescribed is not None:
             self.prescribed.build(self)
         particle_terms = []
-        for term in self.terms:
+        for term in [self.space] + self.terms:
             fn = term.particle_force(self)
             if fn is not None:
                 particle_terms.append(SimpleNamespace(particle_force=fn))
         kit.pair_terms = [(t.pair_force(self), t.pair_count()) for t in pair_terms]
-        kit.step_begins = [fn for fn in (t.step_begin(self) for t in pair_terms) if fn is not None]
+        # the space's step beginning (a deforming cell at t_new) runs before the terms'
+        kit.step_begins = [fn for fn in (t.step_begin(self) for t in [self.space] + pair_terms)
+                           if fn is not None]
         filters = [fn for fn in (t.force_filter(self) for t in self.terms) if fn is not None]
         kit.updates = integrator.build_particle_updates(state, particle_terms, self.prescribed,
                                                         self.gather, kit.access[2], filters)
@@ -190,11 +195,11 @@ class Simulation:
         self._init_axis_kernel = self._build_init_axis(kit) if model.rotation else None
 
     def _build_init_axis(self, kit):
-        from tibpm.engine.kinematics import dot, minimum_image
+        from tibpm.engine.kinematics import dot
 
         ends, hist, box, x = kit.access[0], self.hist, self.box, self.particles.x
         off, off_fr = self.layout.axis, self.layout.frame
-        periodic, cell, nb = self.model.periodic, self.model.cell, self.system.n_bonds
+        space, nb = self.space, self.system.n_bonds
 
         @ti.kernel
         def init_axis():
@@ -203,8 +208,7 @@ class Simulation:
             for b in range(nb):
                 i, j = ends(b)
                 box_v = [box[None][a] for a in ti.static(range(3))]
-                d = minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v,
-                                  periodic, cell)
+                d = space.minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v)
                 n = ti.Vector(d) / ti.sqrt(dot(d, d))
                 e = ti.Vector([0.0, 0.0, 1.0])
                 if abs(n[0]) <= abs(n[1]) and abs(n[0]) <= abs(n[2]):
@@ -281,7 +285,7 @@ class Simulation:
         self.step_count, self.time = 0, 0.0
         self.particles.reset()
         self.hist.fill(0.0)
-        for term in self.terms:
+        for term in [self.space] + self.terms:
             term.reset(self)
         if self.prescribed is not None:
             from dataclasses import replace
@@ -426,4 +430,4 @@ class Simulation:
 
         groups = self.prescribed.motions if self.prescribed else ()
         return compiled_terms(self.law, self.alpha, self.tangential, self.moments, groups,
-                              self.terms, self.system.periodic)
+                              self.terms, self.space.periodic, self.space)

@@ -74,11 +74,11 @@ def force_terms(scene: Scene) -> list[str]:
     from tibpm.engine.cell import DeformingCell
 
     f = common.bond_flags(scene)
-    terms = [DeformingCell({0: _sine((0, 1), 1.0, 1.0)})]
+    terms = []
     if scene.sections.get("volumetric"):
         terms.append(common.volumetric_term(scene, build_cell_system(scene), K_REF, f)[0])
     return compiled_terms(scene_law(scene), f["alpha"], f["tangential"], f["moments"],
-                          (), terms, PERIODIC)
+                          (), terms, PERIODIC, DeformingCell({0: _sine((0, 1), 1.0, 1.0)}))
 
 
 def scene_law(scene: Scene):
@@ -146,7 +146,8 @@ class CellRun:
         self.cell, self.volumetric = DeformingCell({}), volumetric
         extra = [volumetric] if volumetric is not None else []
         self.sim = Simulation(system, law, scene["time"]["safety_factor"]
-                              * self.critical(system), terms=[self.cell] + extra, **self.flags)
+                              * self.critical(system), space=self.cell, terms=extra,
+                              **self.flags)
         self.lambda_min = lowest_eigenvalue(system, self.flags)
 
     def stress(self, sim) -> np.ndarray:

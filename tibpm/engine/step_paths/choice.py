@@ -25,10 +25,12 @@ class PathChoice:
 
 def choose_paths(system, history_size: int, on_cpu: bool, threads: int, tuning, *,
                  accumulate=None, hist_layout="auto", serial_below=4000,
-                 pair_loop=False) -> PathChoice:
+                 pair_loop=False, step_begin=False) -> PathChoice:
+    """pair_loop: a term adds pair forces; step_begin: the space runs at each step's beginning
+    (a deforming cell); either takes atomic adds."""
     chosen = accumulate is None
     if accumulate is None:
-        accumulate = "atomic" if (pair_loop or not on_cpu) else "sweep"
+        accumulate = "atomic" if (pair_loop or step_begin or not on_cpu) else "sweep"
     if accumulate not in ("sweep", "gather", "atomic"):
         raise ValueError(f"accumulate = {accumulate!r}: expected 'sweep', 'gather' or 'atomic'")
     if accumulate == "sweep" and not on_cpu:
@@ -36,6 +38,9 @@ def choose_paths(system, history_size: int, on_cpu: bool, threads: int, tuning, 
     if pair_loop and accumulate != "atomic":
         raise ValueError(f"accumulate = {accumulate!r}: a term with a pair loop needs "
                          "'atomic' (pair forces are added atomically)")
+    if step_begin and accumulate != "atomic":
+        raise ValueError(f"accumulate = {accumulate!r}: a deforming cell needs 'atomic' (its "
+                         "step beginning runs in the serial and thread-pool paths)")
     serial = system.n_bonds < serial_below and on_cpu
     plan = None
     if accumulate == "sweep":

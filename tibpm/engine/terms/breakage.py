@@ -17,7 +17,6 @@ import numpy as np
 import taichi as ti
 
 from tibpm.engine.fields import FieldGroup
-from tibpm.engine.kinematics import minimum_image
 from tibpm.engine.terms.base import ForceTerm
 
 vec = ti.types.vector(3, ti.f64)
@@ -79,7 +78,7 @@ class BondBreakage(ForceTerm):
 
     def bond_filter(self, sim, geometry):
         """ti.func (b, i, j, force_i, torque_i, torque_j) -> the same, zero for a broken bond."""
-        x, box, periodic = sim.particles.x, sim.box, [bool(p) for p in sim.system.periodic]
+        x, box, space = sim.particles.x, sim.box, sim.space
         intact, broken_time, broken_at, count, now = (self.intact, self.broken_time,
                                                       self.broken_at, self.count, self.now)
         strain, tensile, shear, moments = self.strain, self.tensile, self.shear, sim.moments
@@ -91,8 +90,7 @@ class BondBreakage(ForceTerm):
                 g = geometry(b)
                 rest, rb, frac = g[0], g[1], g[2]
                 box_v = [box[None][a] for a in ti.static(range(3))]
-                d3 = minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v,
-                                   periodic)
+                d3 = space.wrap_axes([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v)
                 d = vec(d3[0], d3[1], d3[2])
                 dist = d.norm()
                 n = d / dist

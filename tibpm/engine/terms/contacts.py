@@ -69,7 +69,7 @@ class Contacts(ForceTerm):
 
     def pair_force(self, sim):
         nl, state = self.neighbours, sim.particles
-        nl.build(state, sim.box)
+        nl.build(state, sim.space)
         tangential, rot = self.tangential, state.rotation
         partner, count, hist, separation = nl.partner, nl.count, nl.hist, nl.separation
         v, w, f, torque = state.v, state.w, state.f, state.torque

@@ -15,7 +15,6 @@ import numpy as np
 import taichi as ti
 
 from tibpm.mechanics import node_volumes as geometry
-from tibpm.engine.kinematics import minimum_image
 from tibpm.engine.terms.base import ForceTerm, stable_dt_with
 
 
@@ -50,16 +49,16 @@ class NodalVolume(ForceTerm):
         return int(len(self.tets.nodes))
 
     def _corners(self, sim):
-        x, box, periodic, nodes = sim.particles.x, sim.box, sim.model.periodic, self.nodes
-        cell = sim.model.cell
+        x, box, space, nodes = sim.particles.x, sim.box, sim.space, self.nodes
 
         @ti.func
         def corners(t):
             # volume and ∂V/∂x of corners 1, 2, 3 (corner 0 takes minus their sum)
             box_v = [box[None][a] for a in ti.static(range(3))]
             a = nodes[t][0]
-            e = [ti.Vector(minimum_image([x[nodes[t][m]][c] - x[a][c] for c in ti.static(range(3))],
-                                         box_v, periodic, cell)) for m in ti.static(range(1, 4))]
+            e = [ti.Vector(space.minimum_image([x[nodes[t][m]][c] - x[a][c]
+                                                for c in ti.static(range(3))], box_v))
+                 for m in ti.static(range(1, 4))]
             g1, g2, g3 = e[1].cross(e[2]) / 6.0, e[2].cross(e[0]) / 6.0, e[0].cross(e[1]) / 6.0
             return e[0].dot(g1), g1, g2, g3
 

@@ -15,7 +15,7 @@ import numpy as np
 import taichi as ti
 
 from tibpm.mechanics import bond_dilatation as geometry
-from tibpm.engine.kinematics import dot, minimum_image
+from tibpm.engine.kinematics import dot
 from tibpm.engine.terms.base import ForceTerm, stable_dt_with
 
 
@@ -57,15 +57,13 @@ class Volumetric(ForceTerm):
         return int(self.nbh.c_i.shape[0])
 
     def _axis(self, sim):
-        x, box, periodic, ends = sim.particles.x, sim.box, sim.model.periodic, self.ends
-        cell = sim.model.cell  # a deforming periodic cell's image, when there is one
+        x, box, space, ends = sim.particles.x, sim.box, sim.space, self.ends
 
         @ti.func
         def axis(b):
             i, j = ends[b][0], ends[b][1]
             box_v = [box[None][a] for a in ti.static(range(3))]
-            d = minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v, periodic,
-                              cell)
+            d = space.minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v)
             dist = ti.sqrt(dot(d, d))
             return i, j, ti.Vector(d), dist
 
