@@ -13,7 +13,7 @@ import taichi as ti
 vec = ti.types.vector(3, ti.f64)
 
 
-def build_particle_updates(state, particle_terms, prescribed_term, gather=None, load3=None,
+def build_particle_updates(state, particle_terms, prescribed_motion, gather=None, load3=None,
                            filters=()):
     """Taichi functions of one particle p, returned as a namespace dict:
     force_of(p) -> (bond force, torque) sums; kick_with(p, dt, fp, tp); open_step(p, dt, t_new,
@@ -24,12 +24,12 @@ def build_particle_updates(state, particle_terms, prescribed_term, gather=None, 
     w, torque, inv_mass, inv_inertia = state.w, state.torque, state.inv_mass, state.inv_inertia
     rot = state.rotation
     forces = [term.particle_force for term in particle_terms]
-    moving = prescribed_term is not None
+    moving = prescribed_motion is not None
     has_gather = gather is not None
-    position = prescribed_term.position if moving else None
-    prescribed = prescribed_term.prescribed if moving else None
-    turning = moving and prescribed_term.turning
-    spin = prescribed_term.spin if moving else None
+    position = prescribed_motion.position if moving else None
+    prescribed = prescribed_motion.prescribed if moving else None
+    turning = moving and prescribed_motion.turning
+    spin = prescribed_motion.spin if moving else None
 
     @ti.func
     def force_of(p):

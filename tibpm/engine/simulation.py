@@ -20,7 +20,8 @@ from tibpm.engine.layout import BondStorage, HistoryLayout
 from tibpm.engine.motion import Motion
 from tibpm.engine.space import Space
 from tibpm.engine.state import ParticleState
-from tibpm.engine.terms import ForceTerm, PrescribedMotion
+from tibpm.engine.prescribed import PrescribedMotion
+from tibpm.engine.terms import ForceTerm
 from tibpm.engine.tuning import Tuning
 
 InstabilityError = diagnostics.InstabilityError
@@ -77,7 +78,9 @@ class Simulation:
         self.space.bind(system)
         self.box = self.space.box
         first = sorted(self.terms, key=lambda t: not t.edits_bonds)  # breakage before contacts
-        for term in ([self.prescribed] if self.prescribed else []) + first:
+        if self.prescribed is not None:
+            self.prescribed.allocate()
+        for term in first:
             term.allocate(self)
         self.g_force = ti.Vector.field(3, ti.f64, self.n_groups)
         self.coef = ti.field(ti.f64, len(law.coefficients(dt)))

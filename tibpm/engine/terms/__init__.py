@@ -8,7 +8,6 @@ from tibpm.engine.terms.damping import LocalDamping
 from tibpm.engine.terms.gravity import Gravity
 from tibpm.engine.terms.nodal_volume import NodalVolume
 from tibpm.engine.terms.nodal_volume_law import NodalVolumeLaw
-from tibpm.engine.terms.prescribed import PrescribedMotion
 from tibpm.engine.terms.volumetric import Volumetric
 from tibpm.engine.terms.walls import Wall, Walls
 
@@ -17,4 +16,4 @@ TERMS = {"gravity": Gravity, "contacts": Contacts, "walls": Walls,
          "local_damping": LocalDamping, "bond_breakage": BondBreakage, "volumetric": Volumetric,
          "nodal_volume": NodalVolume, "nodal_volume_law": NodalVolumeLaw}
 
-__all__ = ["BondBreakage", "Contacts", "ForceTerm", "Gravity", "LocalDamping", "NodalVolume", "NodalVolumeLaw", "PrescribedMotion", "TERMS", "Volumetric", "Wall", "Walls"]
+__all__ = ["BondBreakage", "Contacts", "ForceTerm", "Gravity", "LocalDamping", "NodalVolume", "NodalVolumeLaw", "TERMS", "Volumetric", "Wall", "Walls"]

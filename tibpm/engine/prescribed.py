@@ -1,20 +1,20 @@
-"""Prescribed motion of particle groups (plates, driven layers): a force term whose particles
-follow their group's :class:`~tibpm.engine.motion.Motion` instead of the forces.
+"""Prescribed motion of particle groups (plates, driven layers): the integrator's method for
+the particles that follow their group's :class:`~tibpm.engine.motion.Motion` instead of the
+forces (:func:`tibpm.engine.integrator.build_particle_updates` moves them; it adds no force).
 
-A prescribed particle is placed on its path at the end of each step, its velocity the mean
-velocity of the step; the bond forces on it are still summed (the group force is minus the
-force its drive exerts on the sample). Free particles ignore this term.
+A prescribed particle is placed on its path (m) at the end of each step, its velocity (m/s) the
+mean velocity of the step; the bond forces on it are still summed (the group force is minus the
+force its drive exerts on the sample). Free particles ignore it.
 """
 
 
 import taichi as ti
 
 from tibpm.engine.motion import MotionFields
-from tibpm.engine.terms.base import ForceTerm
 
 
-class PrescribedMotion(ForceTerm):
-    name = "prescribed motion"
+class PrescribedMotion:
+    """motions: ``{group: Motion}`` for groups 1..n_groups − 1."""
 
     def __init__(self, motions: dict, n_groups: int):
         self.motions = dict(motions)
@@ -22,7 +22,7 @@ class PrescribedMotion(ForceTerm):
         self.tables = any(m.has_table for m in self.motions.values())
         self.turning = any(m.turns for m in self.motions.values())
 
-    def allocate(self, sim):
+    def allocate(self):
         self.store = MotionFields(self.n_groups, self.tables, self.turning).allocate()
         for group, motion in self.motions.items():
             self.set(group, motion)
@@ -70,6 +70,3 @@ class PrescribedMotion(ForceTerm):
             return prescribed_flag[group[p]]
 
         self.position, self.spin, self.prescribed = position, spin, prescribed
-
-    def describe(self) -> str:
-        return "prescribed motion of groups " + ", ".join(map(str, sorted(self.motions)))
