@@ -105,7 +105,7 @@ def bytes_moved_per_bond_step(sim) -> float:
     written once where the step changes it.
 
     Bond: history read + written (8 H each), indices (8) and geometry (32) read; gather mode:
-    force and torque buffers written (72) and read (72), two CSR entries (8); sweep mode: the
+    force and torque buffers written (72) and read (72), two CSR entries (8); domains mode: the
     crossing code (4). Particles (per particle, times particles/bond): x, v, w, f, torque read
     and written (5 x 48), radius, inverse mass and inertia (24) and group (4) read."""
     nb, npart = sim.system.n_bonds, sim.system.n_particles
@@ -114,7 +114,7 @@ def bytes_moved_per_bond_step(sim) -> float:
     if sim.accumulate == "gather":
         buf = 8 * (9 if rot else 3)
         bond += 2 * buf + 8
-    elif sim.accumulate == "sweep":
+    elif sim.accumulate == "domains":
         bond += 4
     vecs = 5 if rot else 3
     particle = 48 * vecs + 8 + 8 + (8 if rot else 0) + 4
@@ -161,10 +161,10 @@ ABLATION = [
     ("original", {"accumulate": "atomic", "spin": False}, {"batch": 1, "simd": 0}),
     ("gather (per-bond buffers, spin threads or pool)", {"accumulate": "gather"}, {}),
     ("gather, pool path only", {"accumulate": "gather", "spin": False}, {}),
-    ("sweep, 2 domains", {}, {"sweep_domains": 2}),
-    ("sweep, 8 domains", {}, {"sweep_domains": 8}),
-    ("sweep, chunks of 128 bonds", {}, {"sweep_chunk": 128}),
-    ("sweep, chunks of 2048 bonds", {}, {"sweep_chunk": 2048}),
+    ("domains, 2 of them", {}, {"domain_count": 2}),
+    ("domains, 8 of them", {}, {"domain_count": 8}),
+    ("domains, chunks of 128 bonds", {}, {"domain_chunk": 128}),
+    ("domains, chunks of 2048 bonds", {}, {"domain_chunk": 2048}),
     ("no SIMD lanes (batch 8)", {"hist_layout": "bond"}, {"simd": 0}),
     ("SIMD lanes, bond arrays per bond", {}, {"bond_blocks": False}),
     ("atomic adds", {"accumulate": "atomic"}, {}),
@@ -437,7 +437,7 @@ def main(argv=None) -> int:
                     help="rounds of (tibpm, LAMMPS) per size; each code keeps its best round")
     ap.add_argument("--min-steps", type=int, default=3)
     ap.add_argument("--max-steps", type=int, default=2000)
-    ap.add_argument("--accumulate", choices=["auto", "sweep", "atomic", "gather"],
+    ap.add_argument("--accumulate", choices=["auto", "domains", "atomic", "gather"],
                     default="auto")
     ap.add_argument("--hist-layout", choices=["auto", "bond", "channel", "block"], default="auto")
     ap.add_argument("--serial-below", type=int, default=4000)

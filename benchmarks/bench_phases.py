@@ -1,6 +1,6 @@
 """Where a step's time goes: the bond loop and the particle loop of the thread-pool step, each
 timed alone and interleaved with the whole step, on the benchmark block of bench_bonds.py
-(the gather mode: `accumulate="gather"`; the default sweep step has no separate loops).
+(the gather mode: `accumulate="gather"`; the default domains step has no separate loops).
 
     python benchmarks/bench_phases.py --sizes 1e5,3e5 --law elastic
 

@@ -1,8 +1,9 @@
-"""The step kernel's code paths give the same motion (issue 7).
+"""The step kernel's code paths give the same motion.
 
 Small samples step serially on one thread (``serial_below``), which is where the physics tests
-run; large ones on a CPU take the sweep (tibpm/engine/step_paths/domain_plan.py: domains of bonds on all threads, forces
-added straight into the particles, halo particles after a barrier), or with
+run; large ones on a CPU take the domains step (tibpm/engine/step_paths/domain_plan.py: domains
+of bonds on all threads, forces added straight into the particles, halo particles after a
+barrier), or with
 ``accumulate="gather"`` per-bond buffers, on the thread pool or in one launch with spin barriers
 ("spin threads"); GPUs add atomically. Bonds go in batches (side by side in SIMD lanes for short
 histories). Each path is compared with the serial one on the same sample: random radii, a
@@ -65,8 +66,8 @@ def test_parallel_paths_match_the_serial_one(taichi, sample, law_name):
     assert system.n_bonds > 1000 and system.n_bonds % 8 != 0
     _, ref = run(system, v0, w0, law_name, serial_below=10 ** 9)
     assert np.abs(ref["f"]).max() > 0.0
-    paths = {"sweep": dict(serial_below=0),
-             "sweep, 6 domains": dict(serial_below=0, accumulate="sweep"),
+    paths = {"domains": dict(serial_below=0),
+             "domains, 6 of them": dict(serial_below=0, accumulate="domains"),
              "gather, pool": dict(serial_below=0, accumulate="gather", spin=False),
              "gather, spin threads": dict(serial_below=0, accumulate="gather", spin=True)}
     if law_name == "elastic":
@@ -74,14 +75,14 @@ def test_parallel_paths_match_the_serial_one(taichi, sample, law_name):
         paths["atomic adds"] = dict(serial_below=0, spin=False, accumulate="atomic",
                                     hist_layout="channel")
     for name, kw in paths.items():
-        many = name == "sweep, 6 domains"  # chunks of 64 bonds, 6 domains: halo particles
+        many = name == "domains, 6 of them"  # chunks of 64 bonds, 6 domains: halo particles
         if many:
-            kw = dict(kw, tuning=Tuning(sweep_domains=6, sweep_chunk=64))
+            kw = dict(kw, tuning=Tuning(domain_count=6, domain_chunk=64))
         sim, got = run(system, v0, w0, law_name, **kw)
-        if name.startswith("sweep"):
-            assert sim.accumulate == "sweep" and sim.spin_ok
+        if name.startswith("domains"):
+            assert sim.accumulate == "domains" and sim.spin_ok
             if many:
-                plan = sim.sweep_plan
+                plan = sim.domain_plan
                 assert plan.n_domains == 6 and len(plan.halo) > 0 and plan.n_slots > 0
         if name == "gather, pool" and law_name == "elastic":
             assert sim.simd == 8 and sim.hist_layout == "block"
@@ -108,7 +109,7 @@ def test_path_choice_takes_the_faster_and_retimes_the_other():
 
 
 def check_plan(plan, bond_i, bond_j, n_particles):
-    """The sweep plan's promises, checked by brute force."""
+    """The domain plan's promises, checked by brute force."""
     nb, chunk = len(bond_i), plan.chunk
     dom_of_chunk = np.repeat(np.arange(plan.n_domains), np.diff(plan.domain_chunks))
     assert len(dom_of_chunk) == plan.n_chunks
@@ -143,8 +144,8 @@ def check_plan(plan, bond_i, bond_j, n_particles):
 
 
 @pytest.mark.parametrize("order", ["sorted", "shuffled"])
-def test_sweep_plan_keeps_its_promises(order):
-    from tibpm.engine.step_paths.domain_plan import choose_plan, plan_sweep
+def test_domain_plan_keeps_its_promises(order):
+    from tibpm.engine.step_paths.domain_plan import choose_plan, plan_domains
 
     rng = np.random.default_rng(3)
     n = 700
@@ -156,7 +157,7 @@ def test_sweep_plan_keeps_its_promises(order):
         k = np.argsort(np.minimum(i, j), kind="stable")
         i, j = i[k], j[k]
     for domains in (1, 3, 5):
-        plan = plan_sweep(i, j, n + 5, domains, chunk=64)  # 5 bondless particles
+        plan = plan_domains(i, j, n + 5, domains, chunk=64)  # 5 bondless particles
         assert plan.n_domains == domains
         check_plan(plan, i, j, n + 5)
     plan = choose_plan(i, j, n, threads=2, chunk=64)
@@ -164,12 +165,13 @@ def test_sweep_plan_keeps_its_promises(order):
     if order == "sorted":
         assert plan.n_domains >= 2 and plan.halo_fraction(n) <= 0.1
     with pytest.raises(ValueError, match="chunk = 60"):
-        plan_sweep(i, j, n, 2, chunk=60)
+        plan_domains(i, j, n, 2, chunk=60)
 
 
 def test_unordered_particles_take_the_gather_step(taichi, sample):
     """A sample numbered at random (bonded particles far apart in index) would leave most
-    particles in the sweep's halo: by default it takes the gather step; asked for, the sweep."""
+    particles in the domains' halo: by default it takes the gather step; asked for, the domains
+    step."""
     system, _, _ = sample
     from tibpm.sample.system import build_system
 
@@ -179,12 +181,12 @@ def test_unordered_particles_take_the_gather_step(taichi, sample):
     shuffled = build_system(system.position[perm], system.radius[perm], 1000.0, 1.1, box,
                             periodic=tuple(system.periodic))
     law = make_law("elastic", LAWS["elastic"])
-    tuning = Tuning(sweep_chunk=64)  # several domains on this small sample
+    tuning = Tuning(domain_chunk=64)  # several domains on this small sample
     default = Simulation(shuffled, law, 2e-7, serial_below=0, tuning=tuning)
-    asked = Simulation(shuffled, law, 2e-7, serial_below=0, accumulate="sweep", tuning=tuning)
+    asked = Simulation(shuffled, law, 2e-7, serial_below=0, accumulate="domains", tuning=tuning)
     ordered = Simulation(system, law, 2e-7, serial_below=0, tuning=tuning)
-    assert default.accumulate == "gather" and default.sweep_plan is None
-    assert asked.accumulate == "sweep"
-    assert asked.sweep_plan.halo_fraction(shuffled.n_particles) > tuning.sweep_max_halo
-    assert ordered.accumulate == "sweep"
-    assert ordered.sweep_plan.halo_fraction(system.n_particles) <= tuning.sweep_max_halo
+    assert default.accumulate == "gather" and default.domain_plan is None
+    assert asked.accumulate == "domains"
+    assert asked.domain_plan.halo_fraction(shuffled.n_particles) > tuning.domain_max_halo
+    assert ordered.accumulate == "domains"
+    assert ordered.domain_plan.halo_fraction(system.n_particles) <= tuning.domain_max_halo

@@ -2,8 +2,8 @@
 of :mod:`tibpm.engine.kinematics` on them, store the history, and hand the forces to the
 particles in the accumulation mode of the step path:
 
-- "sweep": added straight into the particle sums, except the ends that belong to a later domain
-  of the sweep, which go to their crossing slots (:mod:`tibpm.engine.step_paths.domain_plan`);
+- "domains": added straight into the particle sums, except the ends that belong to a later domain
+  of the domains step, which go to their crossing slots (:mod:`tibpm.engine.step_paths.domain_plan`);
 - "gather": into the bond's force and torque buffers, summed per particle over a CSR list of
   its bonds by :func:`Gather.gathered`;
 - "atomic": added atomically (GPU default, and every path with a pair-loop term).
@@ -94,11 +94,11 @@ def build_bond_access(blocks: bool, bond_ij, bond_geom):
     return ends, geometry, load3, store3
 
 
-def build_delivery(mode: str, state, rotation: bool, store3, gather=None, sweep_fields=None):
+def build_delivery(mode: str, state, rotation: bool, store3, gather=None, domain_fields=None):
     """deliver(b, i, j, force_i, torque_i, torque_j, crossing): a bond's force on i (minus it
     on j) and torques to the particles, in accumulation ``mode``."""
     f, torque = state.f, state.torque
-    cross_code, cross_slots, cross_f, cross_t = sweep_fields or (None, None, None, None)
+    cross_code, cross_slots, cross_f, cross_t = domain_fields or (None, None, None, None)
 
     @ti.func
     def straight(p, force, torq, slot):
@@ -118,7 +118,7 @@ def build_delivery(mode: str, state, rotation: bool, store3, gather=None, sweep_
             if ti.static(rotation):
                 store3(gather.torque_i, b, torque_i)
                 store3(gather.torque_j, b, torque_j)
-        elif ti.static(mode == "sweep"):
+        elif ti.static(mode == "domains"):
             slot_i, slot_j = -1, -1
             if ti.static(crossing):
                 code = cross_code[b]

@@ -13,9 +13,11 @@ import taichi as ti
 vec = ti.types.vector(3, ti.f64)
 
 
-def build_particle_updates(state, particle_terms, prescribed_motion, gather=None, load3=None,
+def build_particle_updates(state, forces, prescribed_motion, gather=None, load3=None,
                            filters=()):
-    """Taichi functions of one particle p, returned as a namespace dict:
+    """Taichi functions of one particle p, returned as a dict (forces: the particle terms'
+    Taichi functions p -> (force N, torque N·m); prescribed_motion: a
+    :class:`~tibpm.engine.prescribed.PrescribedMotion` or None):
     force_of(p) -> (bond force, torque) sums; kick_with(p, dt, fp, tp); open_step(p, dt, t_new,
     fp, tp) (the first half-kick and drift); gathered(p) (gather mode: the sum of its bonds'
     buffers); zero_sums(p); place(p, t) (prescribed particles to their path at t). filters:
@@ -23,7 +25,6 @@ def build_particle_updates(state, particle_terms, prescribed_motion, gather=None
     x, v, f = state.x, state.v, state.f
     w, torque, inv_mass, inv_inertia = state.w, state.torque, state.inv_mass, state.inv_inertia
     rot = state.rotation
-    forces = [term.particle_force for term in particle_terms]
     moving = prescribed_motion is not None
     has_gather = gather is not None
     position = prescribed_motion.position if moving else None

@@ -3,7 +3,6 @@ force terms it is given, and steps it."""
 
 
 import time
-from types import SimpleNamespace
 
 import numpy as np
 import taichi as ti
@@ -13,8 +12,9 @@ from tibpm.engine import diagnostics
 from tibpm.engine import integrator
 from tibpm.engine.step_paths import serial_pool as paths
 from tibpm.engine.step_paths import spin
-from tibpm.engine.step_paths import domain_step as sweep_step
+from tibpm.engine.step_paths import domain_step
 from tibpm.engine.step_paths.choice import PathTimer, choose_paths
+from tibpm.engine.kernel_kit import KernelKit
 from tibpm.engine.kinematics import BondModel
 from tibpm.engine.layout import BondStorage, HistoryLayout
 from tibpm.engine.motion import Motion
@@ -36,7 +36,7 @@ class Simulation:
     ``{group: Motion}`` makes those groups prescribed (groups 1..G−1). space: the box and its
     periodic axes (:class:`~tibpm.engine.space.Space`, or a deforming periodic cell
     :class:`~tibpm.engine.cell.DeformingCell`); None: the system's box and periodic flags.
-    terms: further force terms (:mod:`tibpm.engine.terms`), e.g. ``[Gravity()]``. accumulate: "sweep" (CPU default),
+    terms: further force terms (:mod:`tibpm.engine.terms`), e.g. ``[Gravity()]``. accumulate: "domains" (CPU default),
     "gather" or "atomic" (GPU default; forced by a pair-loop term); they give the same motion to
     rounding. tuning: a :class:`Tuning` (code choices only). spin: allow the spin-barrier path
     in the gather mode (None: below ``tuning.spin_below`` bonds).
@@ -71,7 +71,7 @@ class Simulation:
                               serial_below=serial_below, pair_loop=bool(pair_terms),
                               step_begin=self.space.deforms)
         self.accumulate, self.serial, self.hist_layout = choice.mode, choice.serial, choice.hist_order
-        self.simd, self.sweep_plan = choice.simd, choice.sweep_plan
+        self.simd, self.domain_plan = choice.simd, choice.domain_plan
         self.bond_blocks = self.simd > 1 and tuning.bond_blocks
         self.particles = ParticleState(system, rotation)
         self._allocate_bonds()
@@ -88,7 +88,7 @@ class Simulation:
         self.set_dt(dt)
         if spin is None:
             spin = tuning.spin_threads and system.n_bonds < tuning.spin_below
-        want_spin = ((bool(spin) or self.accumulate == "sweep") and self._on_cpu
+        want_spin = ((bool(spin) or self.accumulate == "domains") and self._on_cpu
                      and threads >= 2 and not self.serial and not pair_terms
                      and not self.space.deforms)
         self.n_tasks = threads if want_spin else 1
@@ -125,9 +125,9 @@ class Simulation:
         if self.accumulate == "gather":
             layout = ti.Layout.SOA if self.hist_layout == "channel" else ti.Layout.AOS
             self.gather = bond_loop.Gather(system, storage, rot, layout)
-        self.sweep_fields = None
-        if self.accumulate == "sweep":
-            plan = self.sweep_plan
+        self.domain_fields = None
+        if self.accumulate == "domains":
+            plan = self.domain_plan
 
             def index_field(values, width=1):
                 fld = (ti.field(ti.i32, max(1, len(values))) if width == 1 else
@@ -137,7 +137,7 @@ class Simulation:
                 return fld
 
             slots = max(1, plan.n_slots)
-            self.sweep_fields = {
+            self.domain_fields = {
                 "domain_chunks": index_field(plan.domain_chunks),
                 "done_start": index_field(plan.done_start), "done": index_field(plan.done),
                 "halo": index_field(plan.halo), "halo_start": index_field(plan.halo_start),
@@ -153,35 +153,35 @@ class Simulation:
         batch = int(self.tuning.batch) if self._on_cpu else 1  # GPU: a bond per thread
         if self.simd > 1:
             batch = self.simd
-        kit = SimpleNamespace(state=state, model=model, hist=self.hist, box=self.box,
-                              mode=self.accumulate, tuning=self.tuning, batch=batch,
-                              n_particles=system.n_particles, n_bonds=system.n_bonds,
-                              n_batches=-(-system.n_bonds // batch), g_force=self.g_force,
-                              sync=self._sync, sync_err=self._sync_err, n_tasks=self.n_tasks,
-                              sweep_plan=self.sweep_plan, sweep_fields=self.sweep_fields)
-        kit.access = bond_loop.build_bond_access(self.bond_blocks, self.bond_ij, self.bond_geom)
-        sw = self.sweep_fields
-        kit.deliver = bond_loop.build_delivery(
-            self.accumulate, state, state.rotation, kit.access[3], self.gather,
+        access = bond_loop.build_bond_access(self.bond_blocks, self.bond_ij, self.bond_geom)
+        sw = self.domain_fields
+        deliver = bond_loop.build_delivery(
+            self.accumulate, state, state.rotation, access[3], self.gather,
             (sw["cross_code"], sw["cross_slots"], sw["cross_f"], sw["cross_t"]) if sw else None)
-        filters = [t.bond_filter(self, kit.access[1]) for t in self.terms if t.edits_bonds]
-        kit.bond_batch, kit.bond_one = bond_loop.build_bond_loop(
-            model, state, self.hist, self.coef, self.box, kit.access, kit.deliver, self.simd,
+        filters = [t.bond_filter(self, access[1]) for t in self.terms if t.edits_bonds]
+        bond_batch, bond_one = bond_loop.build_bond_loop(
+            model, state, self.hist, self.coef, self.box, access, deliver, self.simd,
             batch, system.n_bonds, filters)
         if self.prescribed is not None:
             self.prescribed.build(self)
-        particle_terms = []
-        for term in [self.space] + self.terms:
-            fn = term.particle_force(self)
-            if fn is not None:
-                particle_terms.append(SimpleNamespace(particle_force=fn))
-        kit.pair_terms = [(t.pair_force(self), t.pair_count()) for t in pair_terms]
+        forces = [fn for fn in (t.particle_force(self) for t in [self.space] + self.terms)
+                  if fn is not None]
+        pair_loops = [(t.pair_force(self), t.pair_count()) for t in pair_terms]
         # the space's step beginning (a deforming cell at t_new) runs before the terms'
-        kit.step_begins = [fn for fn in (t.step_begin(self) for t in [self.space] + pair_terms)
-                           if fn is not None]
+        step_begins = [fn for fn in (t.step_begin(self) for t in [self.space] + pair_terms)
+                       if fn is not None]
         filters = [fn for fn in (t.force_filter(self) for t in self.terms) if fn is not None]
-        kit.updates = integrator.build_particle_updates(state, particle_terms, self.prescribed,
-                                                        self.gather, kit.access[2], filters)
+        updates = integrator.build_particle_updates(state, forces, self.prescribed,
+                                                    self.gather, access[2], filters)
+        kit = KernelKit(state=state, model=model, hist=self.hist, box=self.box,
+                        mode=self.accumulate, tuning=self.tuning, batch=batch,
+                        n_particles=system.n_particles, n_bonds=system.n_bonds,
+                        n_batches=-(-system.n_bonds // batch), g_force=self.g_force,
+                        sync=self._sync, sync_err=self._sync_err, n_tasks=self.n_tasks,
+                        domain_plan=self.domain_plan, domain_fields=self.domain_fields,
+                        access=access, deliver=deliver, bond_batch=bond_batch,
+                        bond_one=bond_one, pair_terms=pair_loops, step_begins=step_begins,
+                        updates=updates)
         paths.build_particle_phases(kit)
         paths.build_forces_loop(kit)
         paths.build_pool(kit)
@@ -189,8 +189,8 @@ class Simulation:
         paths.build_utilities(kit)
         spin.build_sync(kit)
         spin.build_spin_step(kit)
-        if self.accumulate == "sweep":
-            sweep_step.build_sweep_step(kit)
+        if self.accumulate == "domains":
+            domain_step.build_domain_step(kit)
         self.kit = kit
         self.diag = diagnostics.Diagnostics(kit, getattr(self, "bond_intact", None))
         self._launch_hooks = [t for t in self.terms if type(t).before_launch
@@ -302,7 +302,7 @@ class Simulation:
     # ----------------------------------------------------------------- stepping
     def step(self, n: int = 1):
         """Advance ``n`` steps of Δt: serially on one thread for small samples, else all n
-        steps in one launch on all threads (sweep), or in the gather mode spin threads or the
+        steps in one launch on all threads (domains), or in the gather mode spin threads or the
         thread pool, whichever measured faster; on a GPU a launch per step."""
         n = int(n)
         while n > 0:  # launches as long as the terms allow (a neighbour list's skin)
@@ -312,13 +312,13 @@ class Simulation:
 
     def _launch(self, n: int):
         kit, dt, t0 = self.kit, self.dt, self.time
-        sweep = self.accumulate == "sweep"
-        path = self._timer.choose() if (self.spin_ok and not self.serial and not sweep) else None
+        domains = self.accumulate == "domains"
+        path = self._timer.choose() if (self.spin_ok and not self.serial and not domains) else None
         clock = time.perf_counter()
-        if self.serial or (sweep and not self.spin_ok):
+        if self.serial or (domains and not self.spin_ok):
             kit.step_serial(dt, t0, n)
-        elif sweep:
-            kit.step_sweep(dt, t0, n, self._barriers, self._phases)
+        elif domains:
+            kit.step_domains(dt, t0, n, self._barriers, self._phases)
             self._barriers += 1 + 2 * n
             self._phases += 1 + 2 * n
             self._check_barriers()
@@ -423,7 +423,7 @@ class Simulation:
         size = 2 * 4 + 4 * 8 + 8 * self.history_size
         if self.accumulate == "gather":
             size += 8 * (9 if self.particles.rotation else 3) + 2 * 4
-        if self.accumulate == "sweep":
+        if self.accumulate == "domains":
             size += 4  # the crossing code
         return size
 

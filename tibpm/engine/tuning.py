@@ -2,7 +2,7 @@
 
 Each field is a measured choice (``benchmarks/bench_bonds.py``, ``results/performance.md``);
 none changes a result beyond rounding. Make a variant with :func:`dataclasses.replace`:
-``Simulation(..., tuning=replace(Tuning(), sweep_chunk=64))``.
+``Simulation(..., tuning=replace(Tuning(), domain_chunk=64))``.
 """
 
 from __future__ import annotations
@@ -21,9 +21,10 @@ class Tuning:
     gather mode, all steps of a call in one launch, one task per thread with spin barriers
     between phases (work handed out in chunks of ``p_chunk`` particles and ``b_chunk`` batches)
     instead of the thread pool's start and wait for every loop of every step; both are timed and
-    the faster one taken, the other re-timed every ``spin_explore`` calls. sweep_chunk: bonds
-    per chunk of the sweep step (:mod:`tibpm.engine.step_paths.domain_plan`); sweep_domains: its domain count (None:
-    chosen by the plan); sweep_max_halo: a sample whose sweep plan leaves more than this
+    the faster one taken, the other re-timed every ``spin_explore`` calls. domain_chunk: bonds
+    per chunk of the domains step (:mod:`tibpm.engine.step_paths.domain_plan`); domain_count:
+    its number of domains (None: chosen by the plan); domain_max_halo: a sample whose domain
+    plan leaves more than this
     fraction of its particles in the halo takes the gather step by default.
     """
 
@@ -36,12 +37,12 @@ class Tuning:
     spin_explore: int = 32
     p_chunk: int = 512
     b_chunk: int = 64
-    sweep_chunk: int = 512
-    sweep_domains: int | None = None
-    sweep_max_halo: float = 0.3
+    domain_chunk: int = 512
+    domain_count: int | None = None
+    domain_max_halo: float = 0.3
 
     def __post_init__(self):
-        for name in ("batch", "p_chunk", "b_chunk", "sweep_chunk", "spin_explore"):
+        for name in ("batch", "p_chunk", "b_chunk", "domain_chunk", "spin_explore"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"Tuning.{name} = {getattr(self, name)!r}: must be >= 1")
         if self.simd not in (0, 1, 2, 4, 8):

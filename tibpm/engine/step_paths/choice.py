@@ -1,9 +1,9 @@
 """Which step path and accumulation a simulation takes (the measured winners:
 ``benchmarks/bench_bonds.py``, ``results/performance.md``).
 
-- accumulation: "sweep" on a CPU (forces straight into the particles, :mod:`tibpm.engine.step_paths.domain_plan`),
+- accumulation: "domains" on a CPU (forces straight into the particles, :mod:`tibpm.engine.step_paths.domain_plan`),
   "atomic" on a GPU and whenever a term needs a pair loop, "gather" on request or when the
-  sweep plan would leave more than ``Tuning.sweep_max_halo`` of the particles in the halo;
+  domain plan would leave more than ``Tuning.domain_max_halo`` of the particles in the halo;
 - serial (one thread, all steps in one launch) below ``serial_below`` bonds on a CPU;
 - in the gather mode, spin-barrier threads or the thread pool per call, whichever has the
   smaller measured wall time per step (:class:`PathTimer`).
@@ -20,7 +20,7 @@ class PathChoice:
     serial: bool
     hist_order: str
     simd: int
-    sweep_plan: object = None
+    domain_plan: object = None
 
 
 def choose_paths(system, history_size: int, on_cpu: bool, threads: int, tuning, *,
@@ -30,11 +30,11 @@ def choose_paths(system, history_size: int, on_cpu: bool, threads: int, tuning, 
     (a deforming cell); either takes atomic adds."""
     chosen = accumulate is None
     if accumulate is None:
-        accumulate = "atomic" if (pair_loop or step_begin or not on_cpu) else "sweep"
-    if accumulate not in ("sweep", "gather", "atomic"):
-        raise ValueError(f"accumulate = {accumulate!r}: expected 'sweep', 'gather' or 'atomic'")
-    if accumulate == "sweep" and not on_cpu:
-        raise ValueError("accumulate = 'sweep' runs on a CPU arch only; use 'atomic'")
+        accumulate = "atomic" if (pair_loop or step_begin or not on_cpu) else "domains"
+    if accumulate not in ("domains", "gather", "atomic"):
+        raise ValueError(f"accumulate = {accumulate!r}: expected 'domains', 'gather' or 'atomic'")
+    if accumulate == "domains" and not on_cpu:
+        raise ValueError("accumulate = 'domains' runs on a CPU arch only; use 'atomic'")
     if pair_loop and accumulate != "atomic":
         raise ValueError(f"accumulate = {accumulate!r}: a term with a pair loop needs "
                          "'atomic' (pair forces are added atomically)")
@@ -43,17 +43,17 @@ def choose_paths(system, history_size: int, on_cpu: bool, threads: int, tuning, 
                          "step beginning runs in the serial and thread-pool paths)")
     serial = system.n_bonds < serial_below and on_cpu
     plan = None
-    if accumulate == "sweep":
-        from tibpm.engine.step_paths.domain_plan import choose_plan, plan_sweep
+    if accumulate == "domains":
+        from tibpm.engine.step_paths.domain_plan import choose_plan, plan_domains
 
-        if tuning.sweep_domains:
-            plan = plan_sweep(system.bond_i, system.bond_j, system.n_particles,
-                              tuning.sweep_domains, chunk=tuning.sweep_chunk)
+        if tuning.domain_count:
+            plan = plan_domains(system.bond_i, system.bond_j, system.n_particles,
+                              tuning.domain_count, chunk=tuning.domain_chunk)
         else:
             plan = choose_plan(system.bond_i, system.bond_j, system.n_particles, threads,
-                               chunk=tuning.sweep_chunk)
+                               chunk=tuning.domain_chunk)
         if (chosen and not serial
-                and plan.halo_fraction(system.n_particles) > tuning.sweep_max_halo):
+                and plan.halo_fraction(system.n_particles) > tuning.domain_max_halo):
             accumulate, plan = "gather", None  # particles numbered far from their bonds
     simd = (int(tuning.simd) if on_cpu and accumulate != "atomic"
             and history_size <= tuning.simd_max_history else 0)

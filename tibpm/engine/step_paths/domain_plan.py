@@ -1,4 +1,4 @@
-"""The plan of the "sweep" step on a CPU: bond forces added straight into the particles, each
+"""The plan of the "domains" step on a CPU: bond forces added straight into the particles, each
 particle advanced as soon as its last bond is done, while its data are still in the cache.
 
 The bonds (in storage order) are cut into chunks of ``chunk`` bonds and the chunks into
@@ -14,7 +14,7 @@ result does not depend on which thread runs which domain).
 
 Correct for any bond order; fast when bonds are sorted by their lower particle index and the
 particles are numbered along the sample (a lattice or a sorted packing): then few particles are
-halo and a particle's bonds are a few chunks apart. Built once, in numpy, by :func:`plan_sweep`.
+halo and a particle's bonds are a few chunks apart. Built once, in numpy, by :func:`plan_domains`.
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ import numpy as np
 
 
 @dataclass
-class SweepPlan:
-    """Index arrays of the sweep step (int32 unless said).
+class DomainPlan:
+    """Index arrays of the domains step (int32 unless said).
 
     domain_chunks (D + 1,): domain d is the chunks domain_chunks[d] .. domain_chunks[d+1]-1.
     done_start (K + 1,), done (M,): the particles (not halo) advanced after chunk k are
@@ -59,9 +59,9 @@ class SweepPlan:
         return len(self.halo) / max(1, n_particles)
 
 
-def plan_sweep(bond_i: np.ndarray, bond_j: np.ndarray, n_particles: int, n_domains: int,
-               chunk: int = 512) -> SweepPlan:
-    """The sweep plan of B bonds (bond_i, bond_j: (B,) particle indices) over n_particles
+def plan_domains(bond_i: np.ndarray, bond_j: np.ndarray, n_particles: int, n_domains: int,
+               chunk: int = 512) -> DomainPlan:
+    """The domain plan of B bonds (bond_i, bond_j: (B,) particle indices) over n_particles
     particles, with n_domains domains of whole chunks of ``chunk`` bonds (a multiple of 8)."""
     if chunk <= 0 or chunk % 8:
         raise ValueError(f"chunk = {chunk}: expected a positive multiple of 8 bonds")
@@ -108,14 +108,14 @@ def plan_sweep(bond_i: np.ndarray, bond_j: np.ndarray, n_particles: int, n_domai
     cross_code[crossing] = np.arange(len(crossing))
     cross_slots = np.stack([slot_of_end[crossing], slot_of_end[nb + crossing]], 1)
     i32 = lambda a: np.ascontiguousarray(a, np.int32)  # noqa: E731
-    return SweepPlan(chunk=chunk, n_chunks=n_chunks, domain_chunks=i32(domain_chunks),
+    return DomainPlan(chunk=chunk, n_chunks=n_chunks, domain_chunks=i32(domain_chunks),
                      done_start=i32(done_start), done=i32(done), halo=i32(halo),
                      halo_start=i32(halo_start), cross_code=i32(cross_code),
                      cross_slots=i32(cross_slots.reshape(-1, 2)))
 
 
 def choose_plan(bond_i, bond_j, n_particles: int, threads: int, chunk: int = 512,
-                max_halo: float = 0.1) -> SweepPlan:
+                max_halo: float = 0.1) -> DomainPlan:
     """The plan with the most domains (8, 4, 2 or 1 per thread: dynamic load balance) whose
     halo holds at most ``max_halo`` of the particles, and at least 4 chunks per domain."""
     nb = len(bond_i)
@@ -123,7 +123,7 @@ def choose_plan(bond_i, bond_j, n_particles: int, threads: int, chunk: int = 512
     plan = None
     for per_thread in (8, 4, 2, 1):
         d = min(per_thread * threads, max(1, n_chunks // 4))
-        plan = plan_sweep(bond_i, bond_j, n_particles, d, chunk)
+        plan = plan_domains(bond_i, bond_j, n_particles, d, chunk)
         if plan.halo_fraction(n_particles) <= max_halo:
             return plan
     return plan

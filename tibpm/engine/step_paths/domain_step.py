@@ -1,5 +1,5 @@
-"""The sweep step's kernel (the plan: :mod:`tibpm.engine.step_paths.domain_plan`): n steps in one launch on all
-threads; per step a sweep of the domains (bonds chunk by chunk, each chunk followed by the
+"""The domains step's kernel (the plan: :mod:`tibpm.engine.step_paths.domain_plan`): n steps in
+one launch on all threads; per step a sweep of the domains (bonds chunk by chunk, each chunk followed by the
 particles it completes), a barrier, the halo particles, a barrier."""
 
 
@@ -10,13 +10,13 @@ from tibpm.engine.step_paths.spin import TASK_GRAIN
 vec = ti.types.vector(3, ti.f64)
 
 
-def build_sweep_step(kit):
+def build_domain_step(kit):
     barrier, open_phase, grab = kit.barrier, kit.open_phase, kit.grab
     force_of, kick, open_step, zero_sums = (kit.updates[k] for k in
                                             ("force_of", "kick", "open_step", "zero_sums"))
-    bond_batch, state, sw = kit.bond_batch, kit.state, kit.sweep_fields
+    bond_batch, state, sw = kit.bond_batch, kit.state, kit.domain_fields
     f, torque, rot = state.f, state.torque, state.rotation
-    plan, n_tasks, n_particles = kit.sweep_plan, kit.n_tasks, kit.n_particles
+    plan, n_tasks, n_particles = kit.domain_plan, kit.n_tasks, kit.n_particles
     p_chunk, batch, n_batches = kit.tuning.p_chunk, kit.batch, kit.n_batches
     n_domains, n_halo = plan.n_domains, len(plan.halo)
     n_pchunks = -(-n_particles // p_chunk)
@@ -38,7 +38,7 @@ def build_sweep_step(kit):
             zero_sums(p)
 
     @ti.func
-    def sweep_domain(d, dt, t_new, open_next):
+    def run_domain(d, dt, t_new, open_next):
         for k in range(domain_chunks[d], domain_chunks[d + 1]):
             for q in range(k * batches_per_chunk, ti.min((k + 1) * batches_per_chunk, n_batches)):
                 bond_batch(q, dt, True)
@@ -74,15 +74,15 @@ def build_sweep_step(kit):
                 for p in range(c * p_chunk, ti.min((c + 1) * p_chunk, n_particles)):
                     advance(p, dt, t_next, False, True)
             elif ti.static(kind == 1):
-                sweep_domain(c, dt, t_next, open_next)
+                run_domain(c, dt, t_next, open_next)
             else:
                 halo_chunk(c, dt, t_next, open_next)
         barrier(bar)
 
     @ti.kernel
-    def step_sweep(dt: ti.f64, t0: ti.f64, n: ti.i32, bar0: ti.i64, phase0: ti.i64):
+    def step_domains(dt: ti.f64, t0: ti.f64, n: ti.i32, bar0: ti.i64, phase0: ti.i64):
         # from a closed state at t0 (forces of the positions in f, torque): the first
-        # half-kick and drift of all particles, then n steps of (sweep, halo); phases
+        # half-kick and drift of all particles, then n steps of (domains, halo); phases
         # phase0 .. phase0 + 2n, barriers bar0 + 1 .. bar0 + 2n + 1
         for it in range(n_tasks * TASK_GRAIN):
             if it % TASK_GRAIN != 0:
@@ -95,4 +95,4 @@ def build_sweep_step(kit):
                 phase(1, phase0 + 1 + 2 * k, bar0 + 2 + 2 * k, task, dt, t_next, open_next)
                 phase(2, phase0 + 2 + 2 * k, bar0 + 3 + 2 * k, task, dt, t_next, open_next)
 
-    kit.step_sweep = step_sweep
+    kit.step_domains = step_domains

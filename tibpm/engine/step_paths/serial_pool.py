@@ -5,7 +5,8 @@
 - pool: a launch per step on Taichi's thread pool (a particle loop that closes the previous
   step and opens this one, then the bond loop), and a closing loop at the end of a call;
 - spin: all n steps in one launch, one task per CPU thread, spin barriers between the phases
-  (:func:`build_spin`); the sweep (:mod:`tibpm.engine.step_paths.domain_step`) uses the same barriers.
+  (:func:`build_spin_step`); the domains step (:mod:`tibpm.engine.step_paths.domain_step`) uses the
+  same barriers.
 ``kit`` is the namespace the builder fills: the Taichi functions (``bond_batch``,
 ``bond_one``, ``deliver``, the particle updates), sizes and flags.
 """
@@ -141,7 +142,7 @@ def build_serial(kit):
 def build_utilities(kit):
     """compute_forces(dt, t) (the forces of the present state at time t, nothing moved, histories
     advanced), place(t) (prescribed particles to their path), sum_group_forces()."""
-    n_p, nb, gather, sweep = kit.n_particles, kit.n_bonds, kit.mode == "gather", kit.mode == "sweep"
+    n_p, nb, gather, domains = kit.n_particles, kit.n_bonds, kit.mode == "gather", kit.mode == "domains"
     zero_sums, gathered, place = kit.updates["zero_sums"], kit.updates["gathered"], kit.updates["place"]
     bond_one, all_forces, state = kit.bond_one, kit.all_forces, kit.state
     f, torque, rot, group, g_force = state.f, state.torque, state.rotation, state.group, kit.g_force
@@ -150,7 +151,7 @@ def build_utilities(kit):
     def compute_forces(dt: ti.f64, t: ti.f64):
         for p in range(n_p):
             zero_sums(p)
-        if ti.static(sweep):  # straight adds: one thread
+        if ti.static(domains):  # straight adds: one thread
             ti.loop_config(serialize=True)
             for b in range(nb):
                 bond_one(b, dt, False)

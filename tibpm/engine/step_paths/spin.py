@@ -1,7 +1,7 @@
 """All steps of a call in one launch on all CPU threads: one task per thread, the phases of a
 step separated by spin barriers on a counter, work inside a phase handed out in chunks from a
 per-phase counter (load balance). Saves the thread pool's wake-up and the launch of every loop
-of every step. Used by the gather mode's spin path (:func:`build_spin_step`) and by the sweep
+of every step. Used by the gather mode's spin path (:func:`build_spin_step`) and by the domains step
 (:mod:`tibpm.engine.step_paths.domain_step`).
 
 ``sync`` (i64, 40 slots): barrier arrivals (slot 0), the chunk counters of three phases

@@ -12,7 +12,7 @@ compiled. A term declares:
 - ``pair_loop`` and :meth:`pair_force`: a term with a neighbour loop (contacts) sets
   ``pair_loop = True`` and gives ``(k, dt)`` adding the force of pair k atomically into
   ``state.f``/``state.torque`` for k in range(:meth:`pair_count`); the builder then takes an
-  accumulation that allows it (atomic adds), never the sweep;
+  accumulation that allows it (atomic adds), never the domains step;
 - :meth:`step_begin`: a Taichi function ``(t_new, dt)`` run once per step after the drift and
   before the force loops (walls move to their place at t_new); or None;
 - :meth:`before_launch`: a host hook before each launch of ``n`` steps (the neighbour-list
