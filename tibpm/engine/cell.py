@@ -1,29 +1,21 @@
 """A deforming fully periodic cell: homogeneous deformation of a periodic bonded packing.
 
-The cell matrix (3 × 3, m; its columns the cell's edge vectors) is H(t) = (I + E(t)) H0, with
-H0 = diag(box lengths) the system's box and E(t) a prescribed displacement gradient
-(E_ab = ∂u_a/∂x_b): row a of E is the displacement profile of a
-:class:`~tibpm.engine.motion.Motion` (sine, velocity, piecewise tables), so simple shear
-γ(t) in x along y is ``rows = {0: Motion(amplitude=(0, γ0, 0), omega=ω)}``. E(0) must be 0
-(the packing is built in H0, at rest).
+The cell matrix (3 × 3, m; columns the edge vectors) is H(t) = (I + E(t)) H0, H0 = diag(box
+lengths), E(t) a prescribed displacement gradient (E_ab = ∂u_a/∂x_b) whose row a is a
+:class:`~tibpm.engine.motion.Motion` profile; E(0) = 0. Simple shear γ(t) in x along y:
+``rows = {0: Motion(amplitude=(0, γ0, 0), omega=ω)}``.
 
-- Minimum image in fractional coordinates: s = H⁻¹(x_j − x_i), d = H (s − round(s)); the image
-  of j is shifted by H m, m = −round(s), and moves with j's velocity plus dH/dt m = Ė H0 m (Yade's
-  periodic ``Cell`` with ``velGrad``).
+- Minimum image in fractional coordinates: s = H⁻¹(x_j − x_i), d = H (s − round(s)); j's image
+  moves with j's velocity plus dH/dt m, m = −round(s) (Yade's periodic ``Cell``, ``velGrad``).
 - Particles follow the cell (Yade's ``homoDeform``): every free particle gets the affine
-  acceleration D_n x, D_n = (F_{n+1} − 2F_n + F_{n−1}) F_n⁻¹/Δt² with F_k = I + E(t_k), as a
-  particle force (mass × D_n x, never in the bond sums). Velocity Verlet then carries an affine
-  packing exactly onto x = F(t_k) X at every step, for any profile (a table's kinks included),
-  so no wave starts at the boundary; the start is from rest (the first half-kick from v = 0
-  takes 2(F_1 − F_0) F_0⁻¹/Δt²). A change of Δt takes effect from the next step's beginning.
-- Stress by the virial, σ = (1/V) Σ_bonds f_i ⊗ d (Pa, tension positive), f_i the bond's force
-  on i, d = x_j − x_i its minimum image, V = det H (:meth:`DeformingCell.stress`).
+  acceleration D_n x, D_n = (F_{n+1} − 2F_n + F_{n−1}) F_n⁻¹/Δt², F_k = I + E(t_k), as a particle
+  force (never in the bond sums), so Verlet keeps an affine packing on x = F(t_k) X for any
+  profile; from rest, the first half-kick takes 2(F_1 − F_0) F_0⁻¹/Δt².
+- Virial stress σ = (1/V) Σ_bonds f_i ⊗ d (Pa, tension positive), V = det H.
 
 The cell is the simulation's space (``Simulation(..., space=DeformingCell(rows))``): its step
-beginning (once per step, before the bonds) writes H(t), H⁻¹, the mid-step dH/dt and D; the bond
-kinematics read them only through this space, so a box-only simulation compiles none of it. A
-space that deforms makes the builder take a path that runs step beginnings (serial or thread
-pool, atomic adds).
+beginning writes H(t), H⁻¹, the mid-step dH/dt and D; a deforming space makes the builder take
+a path that runs step beginnings (serial or thread pool, atomic adds).
 """
 
 

@@ -1,33 +1,20 @@
 """The contact law of touching spheres and walls (physics.md "Contact"): one home for its
-formulas, on the host (numpy, for the stable Δt and the tests' oracles) and on Taichi.
-
-Hertz–Mindlin, no slip (LIGGGHTS ``hertz``, LAMMPS ``granular hertz/material`` + ``mindlin``):
-overlap δ > 0, effective radius R* (1/R* = 1/R₁ + 1/R₂; a wall has 1/R = 0), effective mass m*,
-a = √(R*δ):
+formulas, on the host (numpy) and on Taichi. Hertz–Mindlin, no slip (LIGGGHTS ``hertz``,
+LAMMPS ``granular hertz/material`` + ``mindlin``): overlap δ > 0, 1/R* = 1/R₁ + 1/R₂ (a wall:
+1/R = 0), effective mass m*, a = √(R*δ):
 
 - normal: F_n = (4/3) E* a δ − γ_n v_n, S_n = 2 E* a, γ_n = 2√(5/6) β √(S_n m*);
-- tangential: the history ξ (m), the shear displacement of the contact point since the contact
-  began, turned into the present tangent plane each step (its length kept) and advanced by
-  v_t Δt; F_t = −S_t ξ − γ_t v_t, S_t = 8 G* a, γ_t = 2√(5/6) β √(S_t m*); Coulomb cap
-  |F_t| ≤ μ max(F_n, 0), where the history is set back to the capped force
-  (ξ = −(F_t + γ_t v_t)/S_t, as LAMMPS does);
+- tangential: ξ (m), the contact point's shear displacement, turned into the tangent plane and
+  advanced by v_t Δt; F_t = −S_t ξ − γ_t v_t, S_t = 8 G* a, γ_t = 2√(5/6) β √(S_t m*), capped at
+  μ max(F_n, 0) with ξ set back to the cap (as LAMMPS);
 - β = −ln e / √(ln² e + π²) (e the restitution coefficient), 1/E* = Σ (1 − ν²)/E,
   1/G* = Σ 2(2 − ν)(1 + ν)/E.
 
-Linear spring–dashpot: F_n = k_n δ − c_n v_n, c_n = 2ζ√(k_n m*) with ζ from e
-(e = exp(−πζ/√(1 − ζ²))), F_t = −k_t ξ − c_t v_t (c_t = 2ζ√(k_t m*)), the same cap.
-
-Rolling resistance, optional (:class:`RollingResistance`): the spring–dashpot–slider of
-LAMMPS ``granular … rolling sds`` (the EPSD model of Ai et al., Powder Technol. 206 (2011)
-269): rolling velocity v_r = R* (ω₁ − ω₂) × n, rolling displacement ξ_r turned and advanced as
-ξ, F_r = −k_r ξ_r − γ_r v_r with |F_r| ≤ μ_r max(F_n, 0) (ξ_r set back at the cap), torque
-R* n × F_r on this body (minus on the other). k_r defaults to 2.25 μ_r² S_n (Ai et al.'s
-rolling stiffness 2.25 μ_r² R*² k_n per radian), γ_r = 2ζ_r√(k_r m*). The slider holds a
-torque μ_r R* F_n: a sphere (radius r, lever arm a = r − δ/2 of its tangential force) on an
-incline stays at rest while tan θ ≤ μ_r r/a and rolls above it with acceleration
-g (sin θ − μ_r (r/a) cos θ)/(1 + I/(m a²)).
-
-Sign convention: n is the unit vector from the other body to this particle, v_n = v_rel·n > 0
+Linear spring–dashpot: F_n = k_n δ − c_n v_n, c_n = 2ζ√(k_n m*), e = exp(−πζ/√(1 − ζ²)),
+F_t = −k_t ξ − c_t v_t (c_t = 2ζ√(k_t m*)), the same cap. Rolling resistance (:class:`RollingResistance`): LAMMPS ``rolling sds`` (EPSD, Ai et al.,
+Powder Technol. 206 (2011) 269): v_r = R* (ω₁ − ω₂) × n, ξ_r turned and advanced as ξ,
+F_r = −k_r ξ_r − γ_r v_r, |F_r| ≤ μ_r max(F_n, 0), torque R* n × F_r; k_r default 2.25 μ_r² S_n,
+γ_r = 2ζ_r√(k_r m*). Signs: n points from the other body to this particle, v_n = v_rel·n > 0
 when separating; the force returned acts on this particle (the other body takes minus it).
 """
 

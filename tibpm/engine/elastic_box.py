@@ -1,4 +1,4 @@
-"""The frictionless elastic box (issue 14's energy check): spheres on a cubic grid with random
+"""The frictionless elastic box (an energy check): spheres on a cubic grid with random
 velocities in a box of six Hertz plane walls, Hertz contacts without friction or damping, no
 bonds; its total energy, kinetic plus the Hertz elastic energy (8/15) E* √R* δ^{5/2} of every
 particle and wall contact, is conserved up to Verlet's error."""

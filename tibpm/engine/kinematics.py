@@ -2,23 +2,18 @@
 
 Plain Python run at compile time inside the kernels: every value is a Taichi scalar (one bond)
 or a Taichi W-vector (W bonds side by side, which LLVM's SLP vectoriser packs into SIMD
-instructions); a 3-vector is a list of three such values. The same definition therefore serves
-the one-bond code (GPU, long histories) and the W-lane code.
+instructions); a 3-vector is a list of three such values.
 
 Per step of Δt (velocity Verlet: positions at the end of the step, velocities at its middle):
 - normal channel: the change of the bond's length, Δe_n = (|d| − L) − e_n^{old};
 - tangential channel: the relative velocity of the two surface points at the lever arms
   a_i = |d| r_i/(r_i + r_j), a_j = |d| − a_i, normal part removed, times Δt;
 - bending and twisting: the relative angular velocity, split along the bond axis, times Δt.
-The vector histories (shear force, bending moment) turn with the bond: first by the smallest
-rotation taking last step's axis a to this step's n, R v = v − (v·n)(a + n)/(1 + a·n), then
-about n by the pair's mean spin φ = ½(ω_i + ω_j)·n Δt (PFC's parallel bond does both), as the
-exactly orthogonal Cayley rotation v' = ((1 − h²) v + 2h n × v)/(1 + h²), h = φ/2, which turns by
-2 atan(φ/2) = φ − φ³/12 + …: second order like the rest of the step. The histories are kept in
-the co-rotating bond frame (t₁, t₂ = n × t₁, :mod:`tibpm.engine.layout`), so only t₁ is turned;
-the rotation being orthogonal, this is the same turn of every history vector (to rounding), at
-the cost of one vector a bond instead of one per history slot. An increment enters the frame by
-its components along t₁ and t₂; the channel's stress leaves it as s₁ t₁ + s₂ t₂.
+The vector histories turn with the bond: by the smallest rotation taking last step's axis a to
+n, R v = v − (v·n)(a + n)/(1 + a·n), then about n by φ = ½(ω_i + ω_j)·n Δt (PFC's parallel
+bond), as the Cayley rotation v' = ((1 − h²) v + 2h n × v)/(1 + h²), h = φ/2 (second order).
+They are kept in the co-rotating bond frame (t₁, t₂ = n × t₁, :mod:`tibpm.engine.layout`), so
+only t₁ is turned.
 Forces: F_i = (A/L) s_n n + α (A/L) s_t on particle i (minus on j), torques a_i n × F_t and
 a_j n × F_t from the shear force, bending moment (I/L) s_b and twisting moment α (J/L) s_tw n,
 with A = πR_b², I = πR_b⁴/4, J = 2I (geometry per bond: L, R_b, r_i/(r_i + r_j), A/L).

@@ -11,14 +11,11 @@ relative to the wall's ``point``), three vectors a, u, w and a radius:
 - triangle: vertex o, u = B − A, w = C − A (m), a the unit normal (two-sided), one of the
   triangles of a mesh wall.
 
-The contact of a two-sided element is with its closest point q to the particle centre x:
-distance |x − q|, normal (x − q)/|x − q| (toward the particle), so a sphere touching a disc's
-rim is pushed away from the rim, not up. The closest point is on the element's face
-("face") or on its boundary (an edge or a vertex). Of the triangles of one mesh, a boundary
-contact is left out when it is another triangle's face contact seen from the side (its point
-lies in the plane of a triangle the particle touches on the face) or the same point as a
-boundary contact of a triangle earlier in the list (a shared edge or vertex), so a sphere on a
-flat face meshed by several triangles feels one contact, and a sphere on a convex edge one.
+A two-sided element's contact is with its closest point q to the centre x: distance |x − q|,
+normal (x − q)/|x − q|, on the face or on the boundary (edge, vertex). Of one mesh's triangles a
+boundary contact is left out when it lies in the plane of a triangle touched on its face, or is
+the same point as an earlier triangle's boundary contact: one contact on a meshed flat face or
+a convex edge.
 """
 
 from __future__ import annotations

@@ -1,29 +1,21 @@
 """The force-term interface: how a piece of physics joins the step.
 
-A term is an object the :class:`~tibpm.engine.simulation.Simulation` is given (``terms=[...]``)
-and compiles into whichever step path it takes; nothing of a term that a scene does not list is
-compiled. A term declares:
+A term is given to the :class:`~tibpm.engine.simulation.Simulation` (``terms=[...]``) and
+compiled into its step path (nothing of a term not given is compiled). It declares:
 
 - ``name`` and :meth:`describe` (what ``tibpm scene describe`` lists);
 - :meth:`allocate`: its Taichi fields, once, before the kernels are built;
-- :meth:`particle_force`: a Taichi function ``(p) -> (force (3,) N, torque (3,) N·m)`` of a
-  particle's present state, added to the bond forces whenever particle p is kicked (never
-  stored in the force sums, so group forces stay the bond forces); or None;
-- ``pair_loop`` and :meth:`pair_force`: a term with a neighbour loop (contacts) sets
-  ``pair_loop = True`` and gives ``(k, dt)`` adding the force of pair k atomically into
-  ``state.f``/``state.torque`` for k in range(:meth:`pair_count`); the builder then takes an
-  accumulation that allows it (atomic adds), never the domains step;
-- :meth:`step_begin`: a Taichi function ``(t_new, dt)`` run once per step after the drift and
-  before the force loops (walls move to their place at t_new); or None;
-- :meth:`before_launch`: a host hook before each launch of ``n`` steps (the neighbour-list
-  rebuild check); returns how many of them the launch may run (at least 1);
-- :meth:`force_filter`: a Taichi function ``(p, force, torque) -> (force, torque)`` applied to
-  a free particle's total force before each half-kick (local damping); or None;
-- ``edits_bonds`` and :meth:`bond_filter`: a term that changes the bonds' forces (breakage)
-  gives ``(b, i, j, force_i, torque_i, torque_j) -> (force_i, torque_i, torque_j)``, applied
-  to every bond's result before it is delivered; such terms are allocated first;
-- :meth:`reset`: back to the start with the simulation (histories cleared);
-- :meth:`stable_dt`: its share of the stable time step (s), or None when it sets no limit;
+- :meth:`particle_force`: a Taichi function ``(p) -> (force (3,) N, torque (3,) N·m)`` added
+  whenever particle p is kicked (never stored in the force sums); or None;
+- ``pair_loop`` and :meth:`pair_force`: ``(k, dt)`` adding pair k's force atomically into
+  ``state.f``/``state.torque``, k in range(:meth:`pair_count`) (then atomic adds are taken);
+- :meth:`step_begin`: ``(t_new, dt)`` once per step before the force loops (walls); or None;
+- :meth:`before_launch`: a host hook before a launch of ``n`` steps; returns how many it may run;
+- :meth:`force_filter`: ``(p, force, torque) -> (force, torque)`` on a free particle's total
+  before each half-kick (local damping); or None;
+- ``edits_bonds`` and :meth:`bond_filter`: ``(b, i, j, force_i, torque_i, torque_j) -> (the
+  same)`` applied to every bond's result before delivery (breakage; allocated first);
+- :meth:`reset`; :meth:`stable_dt`: its limit on Δt (s), or None;
 - :meth:`record`: what it records at a sample, ``{name: (array, units, long_name)}``.
 """
 
