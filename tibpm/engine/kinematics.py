@@ -2,23 +2,18 @@
 
 Plain Python run at compile time inside the kernels: every value is a Taichi scalar (one bond)
 or a Taichi W-vector (W bonds side by side, which LLVM's SLP vectoriser packs into SIMD
-instructions); a 3-vector is a list of three such values. The same definition therefore serves
-the one-bond code (GPU, long histories) and the W-lane code.
+instructions); a 3-vector is a list of three such values.
 
 Per step of Δt (velocity Verlet: positions at the end of the step, velocities at its middle):
 - normal channel: the change of the bond's length, Δe_n = (|d| − L) − e_n^{old};
 - tangential channel: the relative velocity of the two surface points at the lever arms
   a_i = |d| r_i/(r_i + r_j), a_j = |d| − a_i, normal part removed, times Δt;
 - bending and twisting: the relative angular velocity, split along the bond axis, times Δt.
-The vector histories (shear force, bending moment) turn with the bond: first by the smallest
-rotation taking last step's axis a to this step's n, R v = v − (v·n)(a + n)/(1 + a·n), then
-about n by the pair's mean spin φ = ½(ω_i + ω_j)·n Δt (PFC's parallel bond does both), as the
-exactly orthogonal Cayley rotation v' = ((1 − h²) v + 2h n × v)/(1 + h²), h = φ/2, which turns by
-2 atan(φ/2) = φ − φ³/12 + …: second order like the rest of the step. The histories are kept in
-the co-rotating bond frame (t₁, t₂ = n × t₁, :mod:`tibpm.engine.layout`), so only t₁ is turned;
-the rotation being orthogonal, this is the same turn of every history vector (to rounding), at
-the cost of one vector a bond instead of one per history slot. An increment enters the frame by
-its components along t₁ and t₂; the channel's stress leaves it as s₁ t₁ + s₂ t₂.
+The vector histories turn with the bond: by the smallest rotation taking last step's axis a to
+n, R v = v − (v·n)(a + n)/(1 + a·n), then about n by φ = ½(ω_i + ω_j)·n Δt (PFC's parallel
+bond), as the Cayley rotation v' = ((1 − h²) v + 2h n × v)/(1 + h²), h = φ/2 (second order).
+They are kept in the co-rotating bond frame (t₁, t₂ = n × t₁, :mod:`tibpm.engine.layout`), so
+only t₁ is turned.
 Forces: F_i = (A/L) s_n n + α (A/L) s_t on particle i (minus on j), torques a_i n × F_t and
 a_j n × F_t from the shear force, bending moment (I/L) s_b and twisting moment α (J/L) s_tw n,
 with A = πR_b², I = πR_b⁴/4, J = 2I (geometry per bond: L, R_b, r_i/(r_i + r_j), A/L).
@@ -29,7 +24,6 @@ from __future__ import annotations
 import taichi as ti
 
 from tibpm.laws.base import held as lv  # every intermediate held in a local variable
-from tibpm.sample.periodic_image import wrap
 
 
 def dot(a, b):
@@ -59,19 +53,6 @@ def reject(a, n):
     return axpy(-dot(a, n), n, a)
 
 
-def minimum_image(d, box, periodic, cell=None):
-    """d (3 values, m) wrapped to the nearest periodic image on the axes where ``periodic``;
-    ``box`` the three box lengths (m); the formula: :func:`tibpm.sample.periodic_image.wrap`. With a
-    deforming ``cell`` (:class:`tibpm.engine.cell.DeformingCell`): its image instead."""
-    if cell is not None:
-        return cell.image(d)[0]
-    out = list(d)
-    for a in range(3):
-        if periodic[a]:
-            out[a] = lv(wrap(d[a], box[a], ti.round))
-    return out
-
-
 def inverse_length(dist):
     """1/|d|, and 0 (no force, no NaN) for a bond of zero length: the diagnostics then stop
     the run naming the bond (:mod:`tibpm.engine.diagnostics`)."""
@@ -80,14 +61,13 @@ def inverse_length(dist):
 
 class BondModel:
     """The compile-time description of a bond network's force: the law, the channels on,
-    α, the periodic axes, the history layout and a deforming periodic cell (or None)."""
+    α, the history layout and the space (:class:`tibpm.engine.space.Space`: its minimum image,
+    moving with a deforming cell)."""
 
-    def __init__(self, law, layout, alpha: float, tangential: bool, moments: bool, periodic,
-                 cell=None):
+    def __init__(self, law, layout, alpha: float, tangential: bool, moments: bool, space):
         self.law, self.layout, self.alpha = law, layout, float(alpha)
-        self.cell = cell  # a DeformingCell, or None (box only: nothing of it compiled)
+        self.space = space
         self.tangential, self.moments = bool(tangential), bool(moments)
-        self.periodic = [bool(p) for p in periodic]
         self.rotation = self.tangential or self.moments
 
     def forces(self, xi, xj, vi, vj, wi, wj, hist_in, geom, coef, box, dt):
@@ -97,10 +77,8 @@ class BondModel:
         torque on j): 3 values each except the history."""
         law, lay = self.law, self.layout
         rest, rb, frac, g_n = geom
-        if self.cell is None:
-            d = minimum_image(sub(xj, xi), box, self.periodic)
-        else:  # j's nearest image in the deforming cell, moving with it
-            d, v_image = self.cell.image(sub(xj, xi))
+        d, v_image = self.space.image(sub(xj, xi), box)
+        if v_image is not None:  # j's image in a deforming cell moves with it
             vj = axpy(1.0, v_image, vj)
         hist_out = list(hist_in)
         dist = lv(ti.sqrt(dot(d, d)))
