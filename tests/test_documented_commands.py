@@ -33,6 +33,11 @@ INSTALL = ("pip", "python3 -m venv", ". .venv/bin/activate", ".ci/run", "pytest"
 SKIP = {
     "tibpm sweep oscillatory_shear --over run.omega=0.6,3.4,19,111,632 --over packing.radius":
         "needs a running remote Dask scheduler (--scheduler tcp://HEAD:8786)",
+    "tibpm sweep oscillatory_shear --over run.omega=1,10,100 --over bonds.alpha":
+        "a second LocalCluster sweep (about 60 s on 2 cores); the README's sweep runs the same path",
+    "tibpm scene run scenes/gravity_flow_outlet.toml":
+        "even its describe solves the volumetric target on 525 particles (about 40 s); "
+        "scenes/gravity_flow_friction.toml runs the same user-scene path",
 }
 TIMEOUT_S = 300
 
