@@ -9,7 +9,7 @@ times ``t`` in s.  Array arguments may have any shape; results have the same sha
 :mod:`tibpm.laws.kelvin_voigt`); ``LAW_PARAMETERS`` describes every registered law's keys.
 
 ``mu = inf`` is allowed where a law's schema says so (the dashpot locks: an arm becomes a
-spring) and gives finite, NaN-free results.  See ``/work/shared/physics.md`` for the sources.
+spring) and gives finite, NaN-free results.
 """
 
 from __future__ import annotations

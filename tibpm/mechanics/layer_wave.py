@@ -1,4 +1,4 @@
-"""The oscillating layer with inertia (physics.md, "Micro to macro"): a viscoelastic layer held at
+"""The oscillating layer with inertia: a viscoelastic layer held at
 one face and displaced u₀ e^{iωt} at the other, numpy only.
 
 Continuum: u(z) = u₀ sin(kz)/sin(kH), k = ω√(ρ/G*), apparent modulus at the driven face

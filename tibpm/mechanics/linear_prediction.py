@@ -1,6 +1,6 @@
 """Exact linear-viscoelastic predictions of a process's loading history (no Taichi).
 
-Boltzmann superposition (physics.md "Process predictions"): the stress of a material point
+Boltzmann superposition: the stress of a material point
 whose strain follows ε(t) is
 
     σ(t) = ∫ M(t − s) dε(s),      M(t) = factor × G_law(t),
@@ -36,7 +36,7 @@ Creep of a laterally confined column (frictionless walls) under its own weight s
 t = 0: the strain at depth d is ρ g d × J_M(t), so the top settles by u_top(t) = ρ g H₀²/2 ×
 J_M(t), with J_M = J_law/factor the uniaxial-strain creep compliance (1/M for an elastic M).
 
-A volumetric term (an elastic bulk modulus K on the particles' volumes, issue 15) in parallel
+A volumetric term (an elastic bulk modulus K on the particles' volumes) in parallel
 with the bonds adds its confined share K_c (Pa) to the relaxation modulus:
 M(t) = factor × G_law(t) + K_c. The term has no history, so σ gains K_c ε(t) at every instant
 (``bulk``), and the column's compliance is that of the arms factor × (k_e, k_i, μ_i) with
