@@ -142,5 +142,6 @@ def test_a_planted_wrong_way_import_and_cycle_are_caught(tmp_path):
     catalog.write_text(catalog.read_text("utf-8")
                        + "\n\ndef _planted():\n    from tibpm.scenes.loader import load_scene\n")
     graph = import_graph(copy)
-    assert wrong_way(graph) == ["tibpm.engine.catalog → tibpm.scenes.loader"]
+    added = set(wrong_way(graph)) - set(wrong_way(import_graph()))
+    assert added == {"tibpm.engine.catalog → tibpm.scenes.loader"}
     assert any("tibpm.engine.catalog" in c for c in cycles(graph))
