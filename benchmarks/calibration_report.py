@@ -21,8 +21,9 @@ import scipy
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from tibpm.analysis import viscoelastic as ve  # noqa: E402
-from tibpm.analysis.calibrate import (fit_burgers, fit_maxwell, fit_ranges, residuals,  # noqa: E402
-                                      rmsd_pct, select_range)
+from tibpm.analysis.fit_arms import fit_burgers, fit_maxwell  # noqa: E402
+from tibpm.analysis.fit_common import residuals, rmsd_pct  # noqa: E402
+from tibpm.analysis.frequency_fit import fit_ranges, select_range  # noqa: E402
 
 M1 = ve.MATERIAL_1
 W_LO, W_HI = 0.6, 632.4
@@ -65,7 +66,7 @@ def main(argv=None) -> int:
     L.append("Regenerate with `python benchmarks/calibration_report.py` (no Taichi). Data are "
              "material 1's generalized Maxwell curve (physics.md) at log-spaced ω over "
              f"{W_LO}–{W_HI} rad/s; RMSD is sqrt(mean((model/data − 1)²)) in %, for G′, G″ and both. "
-             "Fits: `tibpm.analysis.calibrate` (variable projection: NNLS for k_i, k_e at fixed τ_i, "
+             "Fits: `tibpm.analysis.frequency_fit` (variable projection: NNLS for k_i, k_e at fixed τ_i, "
              "least squares in log τ_i, multi-start; Burgers as its exact 2-arm Maxwell equivalent "
              "with a full grid over the two log τ).")
     L.append("")

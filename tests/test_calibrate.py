@@ -12,9 +12,11 @@ import numpy as np
 import pytest
 
 from tibpm.analysis import viscoelastic as ve
-from tibpm.analysis.calibrate import (CalibrationError, fit_burgers, fit_maxwell, fit_ranges,
-                                      main, parse_ranges, residuals, rmsd_pct, scale_params,
-                                      split_ranges)
+from tibpm.analysis.fit_arms import fit_burgers, fit_maxwell
+from tibpm.analysis.fit_common import CalibrationError, residuals, rmsd_pct
+from tibpm.analysis.frequency_fit import fit_ranges, parse_ranges, split_ranges
+from tibpm.cli.calibrate import main
+from tibpm.laws.scaling import scale_params
 from tibpm.analysis.rheodata import RheoDataError, read_micro_macro_factor, read_rheo
 from tibpm.io.paramfile import ParamFileError, read_param_file, read_params, write_params
 
@@ -87,7 +89,7 @@ def test_fewer_arms_do_worse_and_fit_is_global():
 def test_global_stage_spectrum_start_finds_the_relaxation_times():
     # the dense-grid NNLS spectrum that seeds the local fits already sits near material 1's
     # three in-range relaxation times (the fourth, 1.6e-5 s, is a dashpot over the data)
-    from tibpm.analysis import calibrate as cal
+    from tibpm.analysis import fit_arms as cal
 
     w, gp, gpp = material1(20)
     proj = cal._Projection(w, gp, gpp, True)
@@ -252,7 +254,7 @@ def test_scale_params():
     p = scale_params("maxwell", M1, 2.0)
     assert p["k"] == [k / 2 for k in M1["k"]] and p["k_e"] == M1["k_e"] / 2
     assert p["mu"] == [m / 2 for m in M1["mu"]]
-    with pytest.raises(CalibrationError):
+    with pytest.raises(ValueError, match="beta must be a finite number > 0"):
         scale_params("maxwell", M1, 0.0)
 
 

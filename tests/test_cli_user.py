@@ -38,7 +38,7 @@ def _material1(n=12):
 
 # ----------------------------------------------------------------------------- no tracebacks
 def test_ctrl_c_in_calibrate_is_a_clean_exit_130(tmp_path, capsys, monkeypatch):
-    from tibpm.analysis import calibrate
+    from tibpm.cli import calibrate
     from tibpm.cli.main import main
 
     def interrupted(*a, **k):

@@ -223,7 +223,7 @@ def test_free_vibration_scene_decays_at_the_damped_oscillator_rate(taichi, tmp_p
 def test_calibrate_recovers_k_and_mu(tmp_path, capsys):
     """``tibpm calibrate --law kelvin_voigt`` (in-process) on synthetic G′ = k, G″ = μω:
     k and μ to 1e-8; with 2 % noise within 3 standard errors; the parameter file reads back."""
-    from tibpm.analysis.calibrate import main
+    from tibpm.cli.calibrate import main
     from tibpm.io.paramfile import read_params
 
     k, mu = 3.3e4, 120.0

@@ -116,7 +116,7 @@ def test_registered_law_is_calibrated(tmp_path, capsys, zener):
     """``tibpm calibrate --law test_zener`` (in-process, the generic fit of the closed-form G*)
     recovers the three parameters to 1e-7 from exact data around ω = 1/τ."""
     from tibpm.analysis import viscoelastic as ve
-    from tibpm.analysis.calibrate import main
+    from tibpm.cli.calibrate import main
 
     tau = ZENER["mu_1"] / ZENER["k_1"]
     w = np.geomspace(0.01 / tau, 100 / tau, 30)
@@ -146,7 +146,7 @@ def _fresh(code):
 
 
 def test_analysis_imports_no_taichi():
-    res = _fresh("import sys; import tibpm.analysis, tibpm.analysis.calibrate, tibpm.scenes.loader; "
+    res = _fresh("import sys; import tibpm.analysis, tibpm.analysis.frequency_fit, tibpm.cli.calibrate, tibpm.scenes.loader; "
                  "bad = [m for m in sys.modules if m == 'taichi' or m.startswith('taichi.')]; "
                  "assert not bad, bad")
     assert res.returncode == 0, res.stderr

@@ -417,9 +417,9 @@ def test_batch_calibrate_one_parameter_file_and_row_per_file(client, tmp_path, c
     import csv
 
     from tibpm.analysis import viscoelastic as ve
-    from tibpm.analysis.calibrate import main as calibrate_main
+    from tibpm.cli.calibrate import main as calibrate_main
     from tibpm.io.paramfile import read_param_file, read_params
-    from tibpm.study.batch_calibrate import run_batch
+    from tibpm.cli.calibrate_batch import run_batch
 
     w = np.geomspace(0.6, 632.4, 16)
     files = []

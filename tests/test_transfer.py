@@ -45,7 +45,7 @@ def test_scene_takes_material_moduli_with_the_bulk_factor(taichi, tmp_path):
 def test_calibrate_writes_bond_parameters_with_the_bulk_factor_by_default(tmp_path, capsys):
     import json
 
-    from tibpm.analysis.calibrate import main
+    from tibpm.cli.calibrate import main
     from tibpm.analysis.viscoelastic import moduli
 
     w = np.geomspace(0.6, 632.0, 12)

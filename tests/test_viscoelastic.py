@@ -15,7 +15,7 @@ INF = float("inf")
 
 
 def test_no_taichi_import():
-    code = ("import sys; import tibpm.analysis.viscoelastic, tibpm.analysis.calibrate, "
+    code = ("import sys; import tibpm.analysis.viscoelastic, tibpm.analysis.frequency_fit, "
             "tibpm.analysis.rheodata, tibpm.io.paramfile; "
             "assert 'taichi' not in sys.modules, 'taichi imported'")
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -40,7 +40,7 @@ def data_doubts(data) -> list[str]:
 
 
 def fit_doubt(result, label: str = "fit") -> str | None:
-    """A warning when ``result`` (a :class:`tibpm.analysis.calibrate.FitResult`) fits badly."""
+    """A warning when ``result`` (a :class:`tibpm.analysis.fit_common.FitResult`) fits badly."""
     if not result.rmsd_pct > RMSD_DOUBT_PCT:
         return None
     return (f"{label}: RMSD {result.rmsd_pct:.3g} % (G' {result.rmsd_storage_pct:.3g} %, "

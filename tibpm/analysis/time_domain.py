@@ -2,7 +2,7 @@
 force–time curve of a compression-then-hold test (a texture analyser's) (no Taichi).
 
 The generalized Maxwell law G(t) = k_e + Σ k_i exp(−t/τ_i) is fitted by the same variable
-projection as the frequency-domain fit (:mod:`tibpm.analysis.calibrate`): for relaxation
+projection as the frequency-domain fit (:mod:`tibpm.analysis.frequency_fit`): for relaxation
 times log τ the moduli (k_i, k_e) ≥ 0 are the non-negative least-squares optimum, and log τ
 is found by ``least_squares`` from the same start spectra. What differs is the design matrix:
 

@@ -85,14 +85,14 @@ def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         if argv and argv[0] == "calibrate":
-            from tibpm.analysis.calibrate import main as calibrate_main
-            from tibpm.study import batch_calibrate
+            from tibpm.cli import calibrate_batch
+            from tibpm.cli.calibrate import main as calibrate_main
 
-            if batch_calibrate.is_batch(argv[1:]):
-                return batch_calibrate.main(argv[1:])
+            if calibrate_batch.is_batch(argv[1:]):
+                return calibrate_batch.main(argv[1:])
             return calibrate_main(argv[1:])
         if argv and argv[0] == "calibrate-time":
-            from tibpm.analysis.calibrate_time import main as calibrate_time_main
+            from tibpm.cli.calibrate_time import main as calibrate_time_main
 
             return calibrate_time_main(argv[1:])
         args = _parser().parse_args(argv)

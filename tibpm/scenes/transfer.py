@@ -59,8 +59,8 @@ def calibration_factor(kind: str, scene) -> tuple[float, str]:
 
 def bond_params(law: str, material_params: dict, factor: float) -> dict:
     """Bond-law parameters: every stiffness and viscosity of the material law / ``factor``
-    (the one home of that rule: :func:`tibpm.analysis.calibrate.scale_params`)."""
-    from tibpm.analysis.calibrate import scale_params
+    (the one home of that rule: :func:`tibpm.laws.scaling.scale_params`)."""
+    from tibpm.laws.scaling import scale_params
 
     return scale_params(law, material_params, factor)
 

@@ -15,34 +15,36 @@ import os
 import sys
 from typing import Sequence
 
-from tibpm.analysis.calibrate import (CalibrationError, _arms_arg, _json_safe, _Parser, _positive_float,
-                        parse_args, scale_params)
+from tibpm.analysis.fit_common import CalibrationError, _json_safe
+from tibpm.cli.arguments import Parser, arms_count, parse_args, positive_float
+from tibpm.laws.scaling import scale_params
 
 
-def build_parser():
-    p = _Parser(prog="tibpm calibrate-time",
+def build_parser() -> Parser:
+    """The parser of ``tibpm calibrate-time DATA [options]``."""
+    p = Parser(prog="tibpm calibrate-time",
                 description="Fit a generalized Maxwell law to a stress-relaxation, creep or "
                             "compression-then-hold force curve and write the bond-law "
                             "parameters of the shear law.")
     p.add_argument("data", metavar="DATA",
                    help="table with time [s] and relaxation_modulus / G(t) / E(t) [Pa], "
                         "creep_compliance / J(t) [1/Pa], or force [N] (and distance [m])")
-    p.add_argument("--arms", type=_arms_arg, default="auto",
+    p.add_argument("--arms", type=arms_count, default="auto",
                    help="number of Maxwell arms, or 'auto' (default)")
     p.add_argument("--no-k-e", action="store_true", help="no parallel spring (k_e = 0)")
     p.add_argument("--poisson", type=float, default=0.5, metavar="NU",
                    help="Poisson ratio for tensile data: G = E/(2(1+NU)) (default 0.5)")
     g = p.add_argument_group("force curves")
-    g.add_argument("--height", type=_positive_float, metavar="M", help="sample height [m]")
+    g.add_argument("--height", type=positive_float, metavar="M", help="sample height [m]")
     a = g.add_mutually_exclusive_group()
-    a.add_argument("--area", type=_positive_float, metavar="M2", help="contact area [m²]")
-    a.add_argument("--diameter", type=_positive_float, metavar="M",
+    a.add_argument("--area", type=positive_float, metavar="M2", help="contact area [m²]")
+    a.add_argument("--diameter", type=positive_float, metavar="M",
                    help="diameter of a cylindrical sample [m]")
-    g.add_argument("--plate-speed", type=_positive_float, metavar="M_PER_S",
+    g.add_argument("--plate-speed", type=positive_float, metavar="M_PER_S",
                    help="plate speed of the compression [m/s] (without a distance column)")
-    g.add_argument("--ramp-time", type=_positive_float, metavar="S",
+    g.add_argument("--ramp-time", type=positive_float, metavar="S",
                    help="duration of the compression before the hold [s]")
-    p.add_argument("--beta", type=_positive_float, default=1.0, metavar="B",
+    p.add_argument("--beta", type=positive_float, default=1.0, metavar="B",
                    help="micro-macro factor: the written bond law is the shear law / B")
     p.add_argument("--out", metavar="PARAMS.toml", help="write the bond-law parameter file")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")

@@ -1,0 +1,371 @@
+"""``tibpm calibrate DATA --law LAW``: fit a bond law to oscillatory rheometer data (G′, G″
+[Pa] against ω [rad/s]) and write the bond-law parameter file, a JSON summary or a plot.
+
+The written bond law is the fitted material law / β; by default β is the bulk shear factor of
+the packaged rheometer's packing made fully periodic (``--factor bulk``, ``--factor-scene``),
+the material's own factor, so the parameters transfer to any geometry (results/transfer.md);
+``--factor slab`` (or ``--beta-from RECORD``) takes the slab's β with its plates' boundary layer
+(−10 % in the bulk for the default 6-layer slab), ``--factor none`` β = 1. Exit codes: 0 done,
+1 a file that could not be written, 2 bad data or options, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import warnings
+from typing import Any, Sequence
+
+import numpy as np
+
+from tibpm.analysis.fit_arms import MAX_ARMS
+from tibpm.analysis.fit_common import CalibrationError, FitResult, _json_safe
+from tibpm.analysis.frequency_fit import (fit_data, fit_ranges, fitter_options, parse_ranges,
+                                          split_ranges)
+from tibpm.cli.arguments import Parser, arms_count, parse_args, positive_float, positive_int
+from tibpm.laws.registry import law_class, law_names
+from tibpm.laws.scaling import scale_params
+
+PROG = "tibpm calibrate"
+
+
+def build_parser() -> Parser:
+    """The parser of ``tibpm calibrate DATA [fit options]`` (one data file)."""
+    p = Parser(prog=PROG,
+               description="Fit a bond law (any registered law: generalized Maxwell and "
+                           "Burgers by variable projection, the others by a least-squares fit "
+                           "of their closed-form G*) to oscillatory rheometer data (G', G'' "
+                           "against omega) and write the bond-law parameters.")
+    p.add_argument("data", metavar="DATA",
+                   help="CSV/whitespace table, RepTate .tts/.osc, or a tibpm rheometer record .nc")
+    add_fit_options(p)
+    return p
+
+
+def add_fit_options(p: argparse.ArgumentParser) -> None:
+    """Add every option of ``tibpm calibrate`` but the data file to ``p``."""
+    p.add_argument("--law", required=True, choices=law_names())
+    p.add_argument("--arms", type=arms_count, default=None,
+                   help="maxwell: number of arms, or 'auto' (default auto)")
+    p.add_argument("--max-arms", type=positive_int, default=MAX_ARMS,
+                   help=f"largest arm count tried by --arms auto (default {MAX_ARMS})")
+    p.add_argument("--auto-rtol", type=float, default=0.1,
+                   help="--arms auto: N is enough when RMSD(N) - RMSD(N+1) <= "
+                        "max(auto-atol, auto-rtol * RMSD(N+1)) (default 0.1)")
+    p.add_argument("--auto-atol", type=float, default=0.02,
+                   help="--arms auto: absolute tolerance in RMSD percentage points (default 0.02)")
+    p.add_argument("--no-k-e", action="store_true", help="maxwell: no parallel spring (k_e = 0)")
+    p.add_argument("--omega-min", type=positive_float, metavar="W",
+                   help="use only data with omega >= W [rad/s]")
+    p.add_argument("--omega-max", type=positive_float, metavar="W",
+                   help="use only data with omega <= W [rad/s]")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--split", type=positive_int, metavar="K",
+                   help="also fit K sub-ranges of consecutive points (nearly equal counts)")
+    g.add_argument("--ranges", metavar="LIST",
+                   help="also fit these sub-ranges [rad/s], e.g. '0.6-1.9,2.7-8.1'")
+    b = p.add_mutually_exclusive_group()
+    b.add_argument("--factor", choices=("bulk", "slab", "none"),
+                   help="micro-macro factor beta of the bond law = fitted law / beta "
+                        "(default bulk: the shear factor of --factor-scene's packing made "
+                        "fully periodic, which transfers to any geometry; slab: that "
+                        "packing's rheometer slab beta, plates' boundary layer included; "
+                        "none: beta = 1)")
+    b.add_argument("--beta", type=positive_float, metavar="B",
+                   help="micro-macro factor: the written bond law is the fitted law / B")
+    b.add_argument("--beta-from", metavar="RECORD.nc",
+                   help="read beta as micro_macro_factor (the slab beta) from a tibpm "
+                        "rheometer record")
+    p.add_argument("--factor-scene", default="oscillatory_shear", metavar="SCENE",
+                   help="scene whose packing and bonds set --factor (default "
+                        "oscillatory_shear, the packaged rheometer: cubic, alpha = 1)")
+    p.add_argument("--out", metavar="PARAMS.toml",
+                   help="write the bond-law parameter file (with sub-ranges also "
+                        "STEM_range<i>.toml per range)")
+    p.add_argument("--plot", metavar="PNG", help="plot data and fit (log-log)")
+    p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    p.add_argument("--drop-bad", action="store_true",
+                   help="drop bad data rows with a warning instead of failing")
+    p.add_argument("--omega-unit", choices=("rad/s", "Hz"),
+                   help="unit of the frequency column (overrides the header)")
+    p.add_argument("--modulus-unit", choices=("Pa", "kPa", "MPa", "GPa"),
+                   help="unit of the moduli columns (overrides the header)")
+    p.add_argument("--starts", type=int, default=8,
+                   help="maxwell and laws without a specialised fitter: random starts besides "
+                        "the deterministic ones (default 8)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random starts (default 0)")
+
+
+# --------------------------------------------------------------------------- report text
+
+def _fmt(x: float) -> str:
+    if x is None or not np.isfinite(x):
+        return str(x)
+    return f"{x:.5g}"
+
+
+def _describe(res: FitResult, title: str) -> list[str]:
+    lines = [title]
+    if res.arms is not None:
+        lines.append(f"  {'arm':>3}  {'k [Pa]':>12} {'± se':>10}  {'mu [Pa s]':>12} {'± se':>10}"
+                     f"  {'tau [s]':>10}  flags")
+        p, s = res.params, res.standard_errors
+        for i, (k, mu) in enumerate(zip(p["k"], p["mu"])):
+            lines.append(f"  {i + 1:>3}  {_fmt(k):>12} {_fmt(s['k'][i]):>10}  {_fmt(mu):>12} "
+                         f"{_fmt(s['mu'][i]):>10}  {_fmt(mu / k):>10}  "
+                         f"{','.join(res.arm_flags[i]) if res.arm_flags else ''}")
+        lines.append(f"  k_e = {_fmt(p['k_e'])} Pa ± {_fmt(s['k_e'])}")
+    else:
+        for key, unit, value, se in _entries(res):
+            lines.append(f"  {key:5s} = {_fmt(value):>12} {unit:5s} ± {_fmt(se)}")
+    lines.append(f"  RMSD G' {res.rmsd_storage_pct:.3g} %, G'' {res.rmsd_loss_pct:.3g} %, "
+                 f"overall {res.rmsd_pct:.3g} %  ({res.n_points} points, "
+                 f"omega {res.omega_range[0]:.4g}-{res.omega_range[1]:.4g} rad/s)")
+    w10 = 10.0
+    lines.append(f"  eta0 = {_fmt(res.zero_shear_viscosity)} Pa s;  mu'(10 rad/s) = "
+                 f"{_fmt(float(res.dynamic_viscosity(w10)))} Pa s")
+    for f in res.flags:
+        lines.append(f"  note: {f}")
+    return lines
+
+
+_RG1, _RG2 = "RMSD G'", "RMSD G''"
+
+
+def _entries(res: FitResult) -> list[tuple[str, str, float, float]]:
+    """(key, unit, value, standard error) of every fitted number, in the law's schema order
+    (a list parameter as key[i]); units written "Pa s" for Pa·s."""
+    out = []
+    for p in law_class(res.law).parameters:
+        unit = p.unit.replace("·", " ")
+        vals, ses = res.params[p.name], res.standard_errors[p.name]
+        if p.vector:
+            out += [(f"{p.name}[{i}]", unit, v, e) for i, (v, e) in enumerate(zip(vals, ses))]
+        else:
+            out.append((p.name, unit, vals, ses))
+    return out
+
+
+def _range_table(results: list[tuple[str, FitResult]]) -> list[str]:
+    if results[0][1].arms is None:  # one column per number: viscosities first (the seed's order)
+        cols = sorted(_entries(results[0][1]), key=lambda e: e[1] != "Pa s")
+        head = f"  {'omega range [rad/s]':>22} " + " ".join(
+            f"{f'{key} [{unit}]':>12}" for key, unit, _, _ in cols) + f" {_RG1:>8} {_RG2:>8}"
+        rows = [head]
+        for label, r in results:
+            vals = {key: v for key, _, v, _ in _entries(r)}
+            rows.append(f"  {label:>22} " + " ".join(f"{_fmt(vals[c[0]]):>12}" for c in cols)
+                        + f" {r.rmsd_storage_pct:7.3g}% {r.rmsd_loss_pct:7.3g}%")
+        return rows
+    rows = [f"  {'omega range [rad/s]':>22} {'arms':>4} {'eta0 [Pa s]':>12} {_RG1:>8} "
+            f"{_RG2:>8}"]
+    for label, r in results:
+        rows.append(f"  {label:>22} {r.arms:>4} {_fmt(r.zero_shear_viscosity):>12} "
+                    f"{r.rmsd_storage_pct:7.3g}% {r.rmsd_loss_pct:7.3g}%")
+    return rows
+
+
+# --------------------------------------------------------------------------- files and factor
+
+def _range_path(out: str, i: int) -> str:
+    stem, ext = os.path.splitext(out)
+    return f"{stem}_range{i}{ext or '.toml'}"
+
+
+def _scene_factor(kind: str, scene_name: str) -> tuple[float, str]:
+    """The micro-macro factor ``kind`` of a scene's packing (tibpm.scenes.transfer)."""
+    from tibpm.scenes.loader import SceneError, load_scene
+    from tibpm.scenes.transfer import calibration_factor
+
+    try:
+        return calibration_factor(kind, load_scene(scene_name))
+    except SceneError as exc:
+        raise CalibrationError(f"--factor-scene {scene_name}: {exc}") from None
+
+
+def _write(path: str, res: FitResult, beta: float, source: str, argv: Sequence[str],
+           label: str | None = None, beta_kind: str = "given") -> None:
+    from tibpm.io.paramfile import write_params
+
+    bond = scale_params(res.law, res.params, beta)
+    meta = {
+        "source": os.path.abspath(source),
+        "beta": beta,
+        "beta_kind": beta_kind,
+        "beta_note": ("bond-law parameters = fitted material law / beta" if beta != 1.0 else
+                      "beta = 1: no micro-macro factor given, parameters are the fitted material law"),
+        "omega_min": res.omega_range[0],
+        "omega_max": res.omega_range[1],
+        "n_points": res.n_points,
+        "rmsd_storage_pct": res.rmsd_storage_pct,
+        "rmsd_loss_pct": res.rmsd_loss_pct,
+        "rmsd_pct": res.rmsd_pct,
+        "zero_shear_viscosity_material": res.zero_shear_viscosity,
+        "material_params": res.params,
+    }
+    if label:
+        meta["range"] = label
+    cmd = "tibpm calibrate " + " ".join(argv)
+    write_params(path, res.law, bond, meta, comment=f"written by {cmd}")
+
+
+# --------------------------------------------------------------------------- run
+
+def _data(args):
+    """(data as read, ω, G′, G″ within the --omega-min/--omega-max limits)."""
+    from tibpm.analysis.data_doubts import data_doubts
+    from tibpm.analysis.rheodata import read_rheo
+
+    data = read_rheo(args.data, omega_unit=args.omega_unit, modulus_unit=args.modulus_unit,
+                     drop_bad=args.drop_bad)
+    for text in data_doubts(data):
+        warnings.warn(text, UserWarning, stacklevel=3)
+    w, gp, gpp = data.omega, data.storage, data.loss
+    sel = np.ones(w.size, bool)
+    if args.omega_min is not None:
+        sel &= w >= args.omega_min
+    if args.omega_max is not None:
+        sel &= w <= args.omega_max
+    if not np.any(sel):
+        raise CalibrationError(f"{args.data}: no data point within the omega limits")
+    return data, w[sel], gp[sel], gpp[sel]
+
+
+def _beta(args) -> tuple[float, str]:
+    """(β, what it is) from --beta, --beta-from or --factor."""
+    from tibpm.analysis.rheodata import read_micro_macro_factor
+
+    if args.beta is not None:
+        return args.beta, "given (--beta)"
+    if args.beta_from is not None:
+        return (read_micro_macro_factor(args.beta_from),
+                f"slab beta of record {args.beta_from} (--beta-from)")
+    return _scene_factor(args.factor or "bulk", args.factor_scene)
+
+
+def _fit_options(args) -> dict[str, Any]:
+    """The fitters' keyword options (each fitter takes those it knows)."""
+    return {"arms": "auto" if args.arms is None else args.arms, "fit_k_e": not args.no_k_e,
+            "max_arms": args.max_arms, "auto_rtol": args.auto_rtol,
+            "auto_atol_pct": args.auto_atol, "n_starts": max(args.starts, 0), "seed": args.seed}
+
+
+def _fit(args, w, gp, gpp, kwargs) -> FitResult:
+    """The full-range fit; its errors name the data file."""
+    try:
+        return fit_data(args.law, w, gp, gpp, **kwargs)
+    except CalibrationError as exc:
+        raise CalibrationError(f"{args.data}: {exc}") from None
+
+
+def _sub_fits(args, w, gp, gpp, kwargs) -> list[tuple[str, FitResult]]:
+    """(label, fit) of every --split or --ranges sub-range."""
+    if args.split is not None:
+        ranges = split_ranges(w, args.split)
+    elif args.ranges is not None:
+        ranges = parse_ranges(args.ranges)
+    else:
+        return []
+    try:
+        res = fit_ranges(w, gp, gpp, args.law, ranges, **kwargs)
+    except CalibrationError as exc:
+        raise CalibrationError(f"{args.data}: {exc}") from None
+    return [(f"{r.omega_range[0]:.4g}-{r.omega_range[1]:.4g}", r) for r in res]
+
+
+def _json_summary(args, full, subs, beta, beta_kind, written) -> str:
+    d = full.to_dict()
+    d["source"] = args.data
+    d["beta"] = beta
+    d["beta_kind"] = beta_kind
+    d["bond_params"] = scale_params(full.law, full.params, beta)
+    if subs:
+        d["ranges"] = []
+        for label, r in subs:
+            rd = r.to_dict()
+            rd["bond_params"] = scale_params(r.law, r.params, beta)
+            d["ranges"].append(rd)
+    d["written"] = written
+    return json.dumps(_json_safe(d), indent=1)
+
+
+def _text_report(args, data, full, subs, beta, beta_kind, written) -> str:
+    lines = _describe(full, f"tibpm calibrate: {args.data}: {full.law}"
+                            + (f", {full.arms} arm(s)" if full.arms is not None else ""))
+    if subs:
+        lines.append("")
+        lines.append("sub-range fits:")
+        lines.extend(_range_table([(f"all {full.omega_range[0]:.4g}-{full.omega_range[1]:.4g}",
+                                    full)] + subs))
+    if data.micro_macro_factor is not None and args.beta is None and args.beta_from is None:
+        lines.append(f"note: {args.data} holds micro_macro_factor = {data.micro_macro_factor:g} "
+                     f"(its slab beta); pass --beta-from {args.data} to use it instead")
+    if beta != 1.0:
+        lines.append(f"bond law = fitted law / beta, beta = {beta:g} ({beta_kind})")
+    for pth in written:
+        lines.append(f"wrote {pth}")
+    if args.plot:
+        lines.append(f"wrote {args.plot}")
+    return "\n".join(lines)
+
+
+def _run(args, argv: Sequence[str]) -> int:
+    from tibpm.analysis.data_doubts import fit_doubt
+
+    if "arms" not in fitter_options(args.law) and (args.arms is not None or args.no_k_e):
+        raise CalibrationError(f"--arms and --no-k-e apply to a fit by Maxwell arms "
+                               f"(--law maxwell), not to --law {args.law}")
+    data, w, gp, gpp = _data(args)
+    beta, beta_kind = _beta(args)
+    kwargs = _fit_options(args)
+    full = _fit(args, w, gp, gpp, kwargs)
+    doubt = fit_doubt(full, "full-range fit")
+    if doubt:
+        warnings.warn(doubt, UserWarning, stacklevel=2)
+    subs = _sub_fits(args, w, gp, gpp, kwargs)
+    written = []
+    if args.out:
+        _write(args.out, full, beta, args.data, argv, beta_kind=beta_kind)
+        written.append(args.out)
+        for i, (label, r) in enumerate(subs, 1):
+            pth = _range_path(args.out, i)
+            _write(pth, r, beta, args.data, argv, label=label, beta_kind=beta_kind)
+            written.append(pth)
+    if args.plot:
+        from tibpm.analysis.calibration_plot import plot_fit
+
+        plot_fit(args.plot, full, subs, f"{os.path.basename(args.data)}: {args.law}, "
+                                        f"RMSD {full.rmsd_pct:.3g} %")
+    if args.json:
+        print(_json_summary(args, full, subs, beta, beta_kind, written))
+    else:
+        print(_text_report(args, data, full, subs, beta, beta_kind, written))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``tibpm calibrate`` of one data file; returns the exit status (0 ok, 2 bad data or
+    options, 1 a file that could not be written, 130 interrupted)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args, status = parse_args(build_parser(), argv)
+    if args is None:
+        return status
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            rc = _run(args, argv)
+        except (ValueError, OSError, KeyboardInterrupt) as exc:
+            # bad data or options (CalibrationError, RheoDataError, ParamFileError): 2; a file
+            # that could not be written: 1; Ctrl-C: 130 (README: "Exit codes")
+            rc = 130 if isinstance(exc, KeyboardInterrupt) else 2 if isinstance(
+                exc, ValueError) else 1
+            msg = "interrupted (Ctrl-C)" if rc == 130 else str(exc)
+            for wmsg in caught:
+                print(f"tibpm calibrate: warning: {wmsg.message}", file=sys.stderr)
+            caught.clear()
+            print(f"tibpm calibrate: error: {msg}", file=sys.stderr)
+        for wmsg in caught:
+            print(f"tibpm calibrate: warning: {wmsg.message}", file=sys.stderr)
+    return rc
