@@ -209,9 +209,9 @@ def periodic_oracle(overrides, bulk_ratio: float) -> dict:
     from tibpm.mechanics.network_solver import bulk_factors, homogenise
     from tibpm.mechanics.linear_prediction import mode_factor
     from tibpm.scenes.loader import load_scene
-    from tibpm.scenes import cup as process
+    from tibpm.scenes import build as common
 
-    system = process.periodic_sample(load_scene("extrusion", overrides))
+    system = common.periodic_bulk(load_scene("extrusion", overrides))
     m0 = mode_factor(homogenise(system), "uniaxial_strain")
     mr = mode_factor(homogenise(system, bulk_ratio=bulk_ratio, volumetric_weights="nodal"),
                      "uniaxial_strain")
@@ -321,7 +321,7 @@ def friction_table(rows) -> list[str]:
     """The source's μ′_sim = τ_walls/ε̇ beside μ′(2π ε̇), η₀ and the estimate μ_f K₀ η_ax M."""
     from tibpm.mechanics.network_solver import homogenise
     from tibpm.scenes.loader import load_scene
-    from tibpm.scenes import cup as process
+    from tibpm.scenes import build as common
 
     out = ["", "Wall shear (the source's μ′_sim = τ_walls/ε̇; `scenes/gravity_flow_friction.toml`: "
            "the same fluid as a random packing, φ = 0.55, λ = 1.2, H₀ = 20 mm, 4 mm wide, "
@@ -332,7 +332,7 @@ def friction_table(rows) -> list[str]:
            "η₀ [Pa·s] | K₀ | μ_f K₀ η_ax M [Pa·s] | u/u_exact | wall time [s] |",
            "|---|---|---|---|---|---|---|---|---|---|---|"]
     scene = load_scene(str(ROOT / "scenes" / "gravity_flow_friction.toml"))
-    system = process.periodic_sample(scene)
+    system = common.periodic_bulk(scene)
     for label, ds, wall in rows:
         c = homogenise(system, bulk_ratio=float(ds.attrs.get("bulk_ratio", 0.0)),
                        volumetric_weights="nodal")

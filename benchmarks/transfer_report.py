@@ -4,7 +4,7 @@ factor, or with the default rheometer slab's β, and run in the fully periodic c
 
     python benchmarks/transfer_report.py          # writes results/transfer.md
 
-tibpm.scenes.transfer does the work; the default slab is the packaged ``oscillatory_shear``
+tibpm.study.transfer_check does the work; the default slab is the packaged ``oscillatory_shear``
 scene's (cubic 4 × 4 × 6, α = 1, plate rotations held: β = α(N − 1)/(2N − 3) = 5/9, which its
 elastic β run measures within 0.1 %, tests/test_micro_macro.py).
 """
@@ -41,7 +41,8 @@ def bulk_shear_factor(overrides) -> float:
 
 def main(argv=None):
     from tibpm.mechanics.micro_macro import cubic_slab_beta
-    from tibpm.scenes.transfer import bond_params, cell_complex_modulus
+    from tibpm.scenes.transfer import bond_params
+    from tibpm.study.transfer_check import cell_complex_modulus
     from tibpm.analysis.viscoelastic import MATERIAL_1, complex_modulus
     from tibpm.runtime import init_taichi
 

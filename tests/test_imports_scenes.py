@@ -1,6 +1,7 @@
-"""Imports run one way between the scene loader and the scene runners (issue 12): the runners
-(``tibpm/scenes/*.py``) never import the loader ``tibpm.scenes.loader`` nor one another; what the plate
-scenes share lives in ``tibpm/scenes/rheometer_slab.py`` and ``common.py``."""
+"""Imports run one way between the scene loader and the scene runners: the runners and what
+they import (``tibpm/scenes/*.py``) never import the loader (``tibpm.scenes.loader``,
+``tibpm.scenes.rerun``) nor one another; what the scenes share lives in
+``tibpm/scenes/build.py``, the plate scenes' in ``rheometer_slab.py``."""
 
 import ast
 from pathlib import Path
@@ -8,6 +9,7 @@ from pathlib import Path
 import tibpm
 
 SCENES = Path(tibpm.__file__).parent / "scenes"
+LOADER = ("tibpm.scenes.loader", "tibpm.scenes.rerun")
 
 
 def _imported_modules(path: Path) -> set[str]:
@@ -30,16 +32,17 @@ def test_runners_import_neither_the_loader_nor_one_another():
 
     runners = {f"tibpm.scenes.{name}" for name in RUNNERS}
     for path in sorted(SCENES.glob("*.py")):
-        if path.name == "__init__.py":
+        if path.name == "__init__.py" or f"tibpm.scenes.{path.stem}" in LOADER:
             continue
         mods = _imported_modules(path)
-        assert "tibpm.scenes.loader" not in mods, f"{path.name} imports the loader tibpm.scenes.loader"
+        loader = sorted(mods & set(LOADER))
+        assert not loader, f"{path.name} imports the loader {loader}"
         others = (mods & runners) - {f"tibpm.scenes.{path.stem}"}
         assert not others, f"{path.name} imports the runner(s) {sorted(others)}"
 
 
 def test_the_check_sees_a_runner_import(tmp_path):
     bad = tmp_path / "x.py"
-    bad.write_text("from .oscillatory_shear import Rheometer\nfrom ..scene import Scene\n")
+    bad.write_text("from .oscillatory_shear import Rheometer\nfrom .loader import load_scene\n")
     mods = _imported_modules(bad)
     assert "tibpm.scenes.oscillatory_shear" in mods and "tibpm.scenes.loader" in mods

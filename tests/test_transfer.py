@@ -1,4 +1,4 @@
-"""Calibration that transfers (tibpm.scenes.transfer): material 1's moduli turned into bond
+"""Calibration that transfers (tibpm.study.transfer_check): material 1's moduli turned into bond
 parameters with the bulk factor and run in the fully periodic cell (oscillatory homogeneous
 shear) give material 1's G* within 0.5 % (at 0.6 and 632 rad/s, the ends of its data); with the
 default rheometer slab's β = 5/9 (cubic, N = 6, α = 1) the same cell gives (α/2)/(5/9) = 0.9 of
@@ -7,7 +7,8 @@ it: −10 %, the slab's boundary layer (within 0.5 % of that ratio)."""
 import numpy as np
 
 from tibpm.mechanics.micro_macro import cubic_slab_beta
-from tibpm.scenes.transfer import bond_params, cell_complex_modulus
+from tibpm.scenes.transfer import bond_params
+from tibpm.study.transfer_check import cell_complex_modulus
 from tibpm.analysis.viscoelastic import MATERIAL_1, complex_modulus
 
 OMEGAS = [0.6, 632.0]       # rad/s

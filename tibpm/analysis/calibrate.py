@@ -387,8 +387,8 @@ def _range_path(out: str, i: int) -> str:
 
 
 def _scene_factor(kind: str, scene_name: str) -> tuple[float, str]:
-    """The micro-macro factor ``kind`` of a scene's packing (tibpm.scenes.transfer)."""
-    from tibpm.scenes.transfer import calibration_factor
+    """The micro-macro factor ``kind`` of a scene's packing (tibpm.scenes.build)."""
+    from tibpm.scenes.build import calibration_factor
     from tibpm.scenes.loader import SceneError, load_scene
 
     try:

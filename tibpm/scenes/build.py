@@ -1,7 +1,12 @@
-"""Pieces every scene runner shares: packing → bonded system, law, time step, progress."""
+"""A validated scene turned into what the engine runs: its packing and bonded system (open, the
+rheometer slab periodic in x and y, or fully periodic), its bond law (the material's moduli
+divided by the packing's micro-macro factor where the scene says so), its force terms (gravity,
+the process terms, the volumetric term) and the words of what it compiles; also the checks,
+advice and progress lines every runner shares. Lengths in m, moduli in Pa."""
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 import tomllib
@@ -9,19 +14,18 @@ import tomllib
 import numpy as np
 
 from tibpm.sample.packing import cubic_lattice, fcc_lattice, random_packing
-from tibpm.scenes.schema import SCENE_DIR, VOLUMETRIC_LAW_META_KEYS, Scene, SceneError, Spec
 from tibpm.sample.system import BondedSystem, build_system
+from tibpm.scenes.schema import (MATERIAL_KEYS, SCENE_DIR, VOLUMETRIC_LAW_META_KEYS, WALL_GEOMETRY,
+                                 WALL_MOTION, Scene, SceneError)
+from tibpm.scenes.term_sections import given_process_sections
 
-
-#: the [run] keys of an oscillation fitted over whole periods with a quasi-static mass scaling
-#: (scene periodic_cell; the plate scenes declare the same keys)
-OSCILLATION_RUN_SCHEMA = {
-    "periods": Spec("float", "simulated periods per run", gt=0),
-    "skip_periods": Spec("float", "start-up periods left out of the fit", ge=0),
-    "samples_per_period": Spec("int", "stress samples per period", ge=8),
-    "quasi_static_ratio": Spec("float", "target ω₁/ω of the mass scaling", gt=1),
-    "max_steps_per_period": Spec("int", "upper bound on steps per period", ge=16),
-}
+OPEN = (False, False, False)
+#: the rheometer slab: periodic in x and y, its plates the bottom and top layers along z
+SLAB_PERIODIC = (True, True, False)
+FULLY_PERIODIC = (True, True, True)
+PLATE_BOTTOM, PLATE_TOP = 1, 2
+#: what ``law.factor`` may name (:func:`calibration_factor`)
+FACTOR_KINDS = ("bulk", "slab", "none")
 
 
 def packaged_defaults(name: str) -> dict:
@@ -33,7 +37,7 @@ def packaged_defaults(name: str) -> dict:
     return data
 
 
-def check_packing(scene: Scene, periodic=(False, False, False)):
+def check_packing(scene: Scene, periodic=OPEN):
     """Cross-key checks of [packing] and [bonds] that need more than one key."""
     pk = scene["packing"]
     kind = pk["kind"]
@@ -77,7 +81,7 @@ def stability_advice(scene: Scene) -> str:
     return text + f", or raise material.density (now {scene['material']['density']:g} kg/m³)."
 
 
-def make_packing(scene: Scene, periodic=(False, False, False)):
+def make_packing(scene: Scene, periodic=OPEN):
     """(positions (N, 3) m, radii (N,) m, box (2, 3) m) of the scene's [packing]."""
     pk = scene["packing"]
     if pk["kind"] == "cubic":
@@ -89,7 +93,7 @@ def make_packing(scene: Scene, periodic=(False, False, False)):
 
 
 def make_system(scene: Scene, position, radius, box, group=None,
-                periodic=(False, False, False)) -> BondedSystem:
+                periodic=OPEN) -> BondedSystem:
     b = scene["bonds"]
     system = build_system(position, radius, scene["material"]["density"], b["lambda"], box,
                           periodic, group, b.get("radius_mode", "area_matched"),
@@ -99,10 +103,43 @@ def make_system(scene: Scene, position, radius, box, group=None,
     return system
 
 
+def periodic_bulk(scene: Scene, min_cells: int = 3) -> BondedSystem:
+    """The scene's packing made fully periodic, bonded: the bulk its factors come from. A
+    lattice is taken at least ``min_cells`` cells a side (the periodic bond search needs 3;
+    a lattice's factors do not depend on its size; 1: the cells as given)."""
+    pk = scene["packing"]
+    if pk["kind"] != "random" and min(pk["cells"]) < min_cells:
+        pk = {**pk, "cells": [max(int(c), min_cells) for c in pk["cells"]]}
+        scene = dataclasses.replace(scene, sections={**scene.sections, "packing": pk})
+    x, r, box = make_packing(scene, FULLY_PERIODIC)
+    return make_system(scene, x, r, box, None, FULLY_PERIODIC)
+
+
+def build_slab(scene: Scene):
+    """(system, H m, plate_area m²): the rheometer slab of the scene's packing, periodic in x
+    and y, with plate groups PLATE_BOTTOM and PLATE_TOP (its bottom and top layers; a random
+    packing's particles within a diameter of its bottom and top); H the distance between the
+    plate layers' mean heights."""
+    x, r, box = make_packing(scene, SLAB_PERIODIC)
+    pk = scene["packing"]
+    if pk["kind"] == "random":
+        d = 2 * pk["radius"]
+        z = x[:, 2]
+        group = np.where(z < z.min() + d, PLATE_BOTTOM, np.where(z > z.max() - d, PLATE_TOP, 0))
+    else:
+        z = np.round((x[:, 2] - x[:, 2].min()) / (x[:, 2].max() - x[:, 2].min() + 1e-300) * 1e6)
+        group = np.where(z == 0, PLATE_BOTTOM, np.where(z == z.max(), PLATE_TOP, 0))
+    system = make_system(scene, x, r, box, group, SLAB_PERIODIC)
+    h = x[group == PLATE_TOP, 2].mean() - x[group == PLATE_BOTTOM, 2].mean()
+    size = system.box_size
+    return system, float(h), float(size[0] * size[1])
+
+
+# ----------------------------------------------------------------------------- the bond law
 def make_law(scene: Scene):
     """The scene's bond law; with ``law.moduli = "material"`` its values are the material's,
     divided by ``law.factor`` of the scene's packing (default the bulk factor:
-    :func:`tibpm.scenes.transfer.calibration_factor`)."""
+    :func:`calibration_factor`)."""
     from tibpm.laws import make_law as _make_law
 
     return _make_law(scene.law_name, bond_law_params(scene),
@@ -118,10 +155,44 @@ def bond_law_params(scene: Scene) -> dict:
         raise SceneError(f"law.moduli = 'material' with law.file = {law['file']!r}: a "
                          "parameter file holds bond-law parameters (its meta.beta_kind says "
                          "how they were made); give the material moduli in [law] instead")
-    from tibpm.scenes.transfer import bond_params, calibration_factor
+    from tibpm.scenes.transfer import bond_params
 
     factor, _ = calibration_factor(law.get("factor", "bulk"), scene)
     return bond_params(scene.law_name, scene.law_params, factor)
+
+
+def calibration_factor(kind: str, scene: Scene) -> tuple[float, str]:
+    """(factor, what it is) that turns the material moduli into bond moduli for the packing
+    and bonds of ``scene``:
+
+    - "bulk" (the default of ``tibpm calibrate`` and of ``law.moduli = "material"``): the
+      packing made fully periodic (:func:`periodic_bulk`), its shear factor (mean of C44,
+      C55, C66 per unit law modulus, static homogenisation, tibpm.mechanics.network_solver):
+      the material's own, so the calibration transfers to any geometry;
+    - "slab": the shear β of the rheometer slab of that packing (:func:`build_slab`; its
+      plates' rotations held; the static solve the elastic β run measures within 0.1 %),
+      which carries the plates' boundary layer;
+    - "none": 1 (the material law taken as the bond law).
+    """
+    if kind not in FACTOR_KINDS:
+        raise ValueError(f"factor = {kind!r}: expected one of {', '.join(FACTOR_KINDS)}")
+    if kind == "none":
+        return 1.0, "none: the bond law is the material law"
+    flags = bond_flags(scene)
+    if kind == "bulk":
+        from tibpm.mechanics.network_solver import bulk_factors
+
+        system = periodic_bulk(scene)
+        value = bulk_factors(system, **flags).shear_factor
+        return value, (f"bulk shear factor of scene {scene.name}'s packing made fully "
+                       f"periodic ({system.n_particles} particles, α = {flags['alpha']:g})")
+    from tibpm.mechanics.network_solver import slab_response
+
+    system, h, area = build_slab(scene)
+    value = float(slab_response(system, PLATE_BOTTOM, PLATE_TOP, 0, h, area,
+                                **flags).modulus.real)
+    return value, (f"slab shear β of scene {scene.name}'s packing between plate layers "
+                   f"(rotations held; H = {h:.4g} m, α = {flags['alpha']:g})")
 
 
 def bond_flags(scene: Scene) -> dict:
@@ -133,15 +204,90 @@ def bond_flags(scene: Scene) -> dict:
 def scene_terms(scene: Scene, mass_scale: float = 1.0) -> list:
     """The force terms (besides bonds and prescribed groups) the scene lists: gravity when
     [gravity] gives ``g`` (its real weight under mass scaling ``mass_scale``), and the
-    process terms (contacts, walls, breakage, damping: :func:`tibpm.scenes.term_sections.process_terms`)."""
+    process terms (contacts, walls, breakage, damping: :func:`process_terms`)."""
     from tibpm.engine.terms import Gravity
-    from tibpm.scenes.term_sections import process_terms
 
     g = scene.sections.get("gravity", {}).get("g")
     return ([Gravity(g, mass_scale)] if g is not None else []) + process_terms(scene.sections)
 
 
-def force_terms(scene: Scene, prescribed_groups=(), periodic=(False, False, False),
+def process_terms(sections: dict) -> list:
+    """The force terms of the process sections of a validated scene (in the order breakage,
+    contacts, walls, damping), empty when none is switched on."""
+    from tibpm.engine.contact_law import RollingResistance
+    from tibpm.engine.terms import BondBreakage, Contacts, LocalDamping, Walls
+
+    terms = []
+    breakage = sections.get("breakage", {})
+    if breakage:
+        terms.append(BondBreakage(**breakage))
+    material = contact_material(sections.get("contact_material", {}))
+    rolling_keys = sections.get("rolling", {})
+    if rolling_keys and "friction" not in rolling_keys:
+        raise SceneError(f"[rolling] {rolling_keys!r}: give rolling.friction to switch rolling "
+                         "resistance on")
+    rolling = RollingResistance(**rolling_keys) if rolling_keys else None
+    contacts = sections.get("contacts", {})
+    model, tangential = contacts.get("model", "hertz"), contacts.get("tangential", True)
+    if "model" in contacts:
+        options = {k: v for k, v in contacts.items() if k not in ("model", "tangential")}
+        try:
+            terms.append(Contacts(material, model=model, tangential=tangential,
+                                  rolling=rolling, **options))
+        except ValueError as exc:
+            raise SceneError(f"[contacts]: {exc}") from None
+    elif set(contacts) - {"tangential"}:
+        raise SceneError(f"[contacts] {contacts!r}: give contacts.model to switch particle "
+                         "contacts on")
+    walls = sections.get("wall", [])
+    if walls:
+        walls = [scene_wall(n, table) for n, table in enumerate(walls)]
+        try:
+            terms.append(Walls(walls, material, model=model, tangential=tangential,
+                               rolling=rolling, **({"max_overlap": contacts["max_overlap"]}
+                                                   if "max_overlap" in contacts else {})))
+        except ValueError as exc:
+            raise SceneError(f"[[wall]]: {exc}") from None
+    local = sections.get("damping", {}).get("local")
+    if local is not None:
+        terms.append(LocalDamping(local))
+    return terms
+
+
+def contact_material(keys: dict):
+    """The :class:`~tibpm.engine.contact_law.ContactMaterial` of the contact keys in ``keys``
+    (a [contact_material] section or a [[wall]] table) over the defaults."""
+    from tibpm.engine.contact_law import ContactMaterial
+
+    return ContactMaterial(**{k: keys[k] for k in MATERIAL_KEYS if k in keys})
+
+
+def scene_wall(n: int, table: dict):
+    """The :class:`~tibpm.engine.Wall` of the checked [[wall]] table ``wall[n]`` (its
+    material: the table's contact keys over the defaults; a mesh read from its STL file); a
+    bad geometry (a zero normal, an edge along the normal) raises SceneError naming it."""
+    from tibpm.engine.motion import Motion
+    from tibpm.engine.terms import Wall
+
+    def given(keys):
+        return {k: tuple(table[k]) if isinstance(table[k], list) else table[k]
+                for k in keys if k in table}
+
+    geometry, motion_keys = given(WALL_GEOMETRY), given(WALL_MOTION)
+    material = contact_material(table)
+    try:
+        motion = Motion(**motion_keys) if motion_keys else None
+        if table["kind"] == "mesh":
+            return Wall.from_stl(table["stl"], scale=table.get("scale", 1.0),
+                                 offset=tuple(table.get("offset", (0.0, 0.0, 0.0))),
+                                 material=material, motion=motion,
+                                 **{k: v for k, v in geometry.items() if k == "point"})
+        return Wall(table["kind"], material=material, motion=motion, **geometry)
+    except ValueError as exc:
+        raise SceneError(f"wall[{n}]: {exc}") from None
+
+
+def force_terms(scene: Scene, prescribed_groups=(), periodic=OPEN,
                 mass_scale: float = 1.0) -> list[str]:
     """The force terms a scene compiles and runs, for ``tibpm scene describe``: the words of
     :meth:`tibpm.engine.Simulation.force_terms` for the objects the run builds."""
@@ -154,8 +300,6 @@ def force_terms(scene: Scene, prescribed_groups=(), periodic=(False, False, Fals
 
 def refuse_gravity(scene: Scene, why: str):
     """Stop a runner that cannot take gravity, naming the section."""
-    from tibpm.scenes.term_sections import given_process_sections
-
     if scene.sections.get("gravity", {}).get("g") is not None:
         raise SceneError(f"[gravity] g = {scene['gravity']['g']}: {why}")
     given = given_process_sections(scene.sections)

@@ -175,26 +175,13 @@ def time_step(scene: Scene, system, law, walls, mass_scale: float,
     return scene["time"]["safety_factor"] * crit, crit
 
 
-def periodic_sample(scene: Scene):
-    """The scene's packing made fully periodic, bonded: the bulk the factors come from. A
-    lattice is taken at least 3 cells a side (the periodic bond search needs it; a lattice's
-    factors do not depend on its size)."""
-    periodic = (True, True, True)
-    pk = scene["packing"]
-    if pk["kind"] != "random":
-        pk = {**pk, "cells": [max(int(c), 3) for c in pk["cells"]]}
-        scene = dataclasses.replace(scene, sections={**scene.sections, "packing": pk})
-    x, r, box = common.make_packing(scene, periodic)
-    return common.make_system(scene, x, r, box, None, periodic)
-
-
 def uniaxial_strain_factor(scene: Scene) -> tuple[float, np.ndarray]:
     """(M/k, C (6, 6)): the uniaxial-strain factor of the scene's packing made fully periodic
     (static homogenisation, tibpm.mechanics.network_solver) and its Voigt stiffness."""
     from tibpm.mechanics.network_solver import homogenise
     from tibpm.mechanics.linear_prediction import mode_factor
 
-    c = homogenise(periodic_sample(scene), **common.bond_flags(scene))
+    c = homogenise(common.periodic_bulk(scene), **common.bond_flags(scene))
     return mode_factor(c, "uniaxial_strain"), c
 
 
@@ -209,7 +196,7 @@ def cup_volumetric(scene: Scene, reference_modulus: float):
                          "volumetric.poisson_ratio")
     if not scene.sections.get("volumetric"):
         return None, {}
-    term, info = common.volumetric_term(scene, periodic_sample(scene), reference_modulus,
+    term, info = common.volumetric_term(scene, common.periodic_bulk(scene), reference_modulus,
                                         common.bond_flags(scene))
     if "poisson_ratio_target" in info:
         info["volumetric_reference_modulus"] = float(reference_modulus)

@@ -1,4 +1,5 @@
-"""Scene files: strict TOML parsing and validation, before Taichi starts.
+"""Scene files: found, read (strict TOML), overridden (``section.key=value``) and validated
+against the schema (:mod:`tibpm.scenes.schema`), before Taichi starts.
 
 A scene file names its runner (``scene = "oscillatory_shear"``) and holds the sections
 ``packing``, ``material``, ``bonds``, ``law``, ``time`` and ``run``. Every key is checked
@@ -13,75 +14,13 @@ import copy
 import tomllib
 from pathlib import Path
 
-from tibpm.laws.base import INTEGRATORS
 from tibpm.laws.registry import law_class, law_names
-from tibpm.scenes.term_sections import LIST_SCHEMA, PROCESS_SCHEMA, check_list_section
-from tibpm.scenes.schema import SCENE_DIR, VOLUMETRIC_LAW_META_KEYS, Scene, SceneError, Spec
+from tibpm.scenes.schema import (COMMON_SCHEMA, LAW_META_KEYS, LAW_SECTIONS, LIST_SCHEMA,
+                                 SCENE_DIR, Scene, SceneError, Spec)
+from tibpm.scenes.term_sections import check_list_section
 
 __all__ = ["SCENE_DIR", "Scene", "SceneError", "Spec", "load_scene", "validate_scene",
            "find_scene", "packaged_scenes", "runner_registry", "parse_override"]
-
-
-COMMON_SCHEMA: dict[str, dict[str, Spec]] = {
-    "packing": {
-        "kind": Spec("str", "lattice or random packing", choices=("cubic", "fcc", "random")),
-        "cells": Spec("ints", "particles (cubic) or unit cells (fcc) along x, y, z", ge=1,
-                      length=3),
-        "radius": Spec("float", "particle radius (mean, for random packings)", "m", gt=0),
-        "radius_std": Spec("float", "standard deviation of the radius (random packing)", "m",
-                           ge=0),
-        "box": Spec("floats", "box size of a random packing", "m", gt=0, length=3),
-        "solid_fraction": Spec("float", "target solid fraction (random packing)", gt=0,
-                               lt=0.74),
-        "seed": Spec("int", "random seed", ge=0),
-    },
-    "material": {
-        "density": Spec("float", "particle density", "kg/m³", gt=0),
-    },
-    "bonds": {
-        "lambda": Spec("float", "increased-radii factor λ of the bond rule", ge=1.0),
-        "radius_mode": Spec("str", "bond radius rule", choices=("area_matched", "fraction")),
-        "radius_fraction": Spec("float", "bond radius / smaller particle radius", gt=0, le=1),
-        "alpha": Spec("float", "tangential factor α on every k and μ", gt=0),
-        "tangential": Spec("bool", "shear force in the bonds"),
-        "moments": Spec("bool", "bending and twisting moments in the bonds"),
-    },
-    "law": {  # the meta keys; each law's parameter keys come from its schema (tibpm.laws)
-        "name": Spec("str", "bond law (a name registered in tibpm.laws)"),
-        "file": Spec("str", "TOML parameter file with law and [params] (overrides the keys here)"),
-        "integrator": Spec("str", "law update", choices=("auto",) + INTEGRATORS),
-        "moduli": Spec("str", "the law's values are the bond law's (bond) or the material's "
-                              "(material: divided by law.factor)", choices=("bond", "material")),
-        "factor": Spec("str", "micro-macro factor for moduli = material: bulk (the packing's "
-                              "own, default) or slab (its rheometer slab β)",
-                       choices=("bulk", "slab", "none")),
-    },
-    "time": {
-        "safety_factor": Spec("float", "Δt = safety_factor × critical estimate", gt=0),
-    },
-    "gravity": {
-        "g": Spec("floats", "gravitational acceleration; absent: no gravity", "m/s²",
-                  length=3),
-    },
-    "volumetric": {  # absent: no volumetric term; tibpm/scenes/build.py::volumetric_term
-        "kind": Spec("str", "nodal (the tetrahedra's node volumes) or bonds (LPS dilatation)",
-                     choices=("nodal", "bonds")),
-        "poisson_ratio": Spec("float", "target Poisson ratio; K follows from the packing",
-                              ge=0, lt=0.5),
-        "bulk_modulus": Spec("float", "the term's bulk modulus K", "Pa", ge=0),
-        "weights": Spec("str", "kind = bonds: the dilatation's weights",
-                        choices=("lps", "exact")),
-    },
-    "volumetric_law": {  # the meta keys; the law's parameter keys come from its schema
-        "name": Spec("str", "bulk law of the nodal volumetric term (a law registered in "
-                            "tibpm.laws; its moduli are bulk moduli in Pa); absent: elastic K"),
-        "integrator": Spec("str", "the bulk law's update", choices=("auto",) + INTEGRATORS),
-    },
-    **PROCESS_SCHEMA,  # contacts, walls, rolling, breakage, damping: tibpm/scenes/term_sections.py
-}
-LAW_META_KEYS = ("name", "file", "integrator", "moduli", "factor")
-#: sections whose other keys are a law's parameters (checked by the law's own schema)
-LAW_SECTIONS = {"law": LAW_META_KEYS, "volumetric_law": VOLUMETRIC_LAW_META_KEYS}
 
 
 # ----------------------------------------------------------------------------- lookup

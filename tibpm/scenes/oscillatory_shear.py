@@ -44,7 +44,7 @@ import time
 
 import numpy as np
 
-from tibpm.scenes.schema import Scene, SceneError, Spec
+from tibpm.scenes.schema import PLATE_RUN_SCHEMA, Scene, SceneError, Spec
 from tibpm.scenes import build as common
 from tibpm.scenes.rheometer_slab import PLATE_BOTTOM, PLATE_TOP, Rheometer, build_slab, fit, fit_window
 
@@ -54,14 +54,8 @@ RUN_SCHEMA = {
     "omega": Spec("floats", "angular frequencies of the sweep", "rad/s", gt=0),
     "strain_amplitude": Spec("float", "strain amplitude γ₀ (above about 0.01 the response is "
                                       "nonlinear: see harmonic_ratio_3, _5)", gt=0, le=1.0),
-    "periods": Spec("float", "simulated periods per frequency", gt=0),
-    "skip_periods": Spec("float", "start-up periods left out of the fit", ge=0),
-    "samples_per_period": Spec("int", "stress samples per period", ge=8),
-    "quasi_static_ratio": Spec("float", "target ω₁/ω of the mass scaling", gt=1),
-    "max_steps_per_period": Spec("int", "upper bound on steps per period", ge=16),
+    **PLATE_RUN_SCHEMA,
     "beta_reference_omega": Spec("float", "frequency of the elastic β run", "rad/s", gt=0),
-    "inertia_correction": Spec("bool", "add back the sample's leading-order inertia "
-                                       "ω² Σ m ψ² H/A to the storage modulus"),
     "mass_scaling": Spec("bool", "scale the density so that ω₁ = quasi_static_ratio × ω "
                                  "(false: the real density, no inertia correction; compare "
                                  "with the record's *_wave and *_lattice moduli)"),
@@ -103,10 +97,7 @@ def bulk_factor(scene: Scene, axis: int) -> float:
     periodic (the static homogenisation of tibpm.mechanics.network_solver)."""
     from tibpm.mechanics.network_solver import homogenise
 
-    periodic = (True, True, True)
-    x, r, box = common.make_packing(scene, periodic)
-    system = common.make_system(scene, x, r, box, None, periodic)
-    c = homogenise(system, **common.bond_flags(scene))
+    c = homogenise(common.periodic_bulk(scene), **common.bond_flags(scene))
     return float(c[4, 4] if axis == 0 else c[2, 2])
 
 

@@ -36,7 +36,7 @@ import time
 
 import numpy as np
 
-from tibpm.scenes.schema import Scene, SceneError, Spec
+from tibpm.scenes.schema import OSCILLATION_RUN_SCHEMA, Scene, SceneError, Spec
 from tibpm.scenes import build as common
 
 NAME = "periodic_cell"
@@ -49,7 +49,7 @@ RUN_SCHEMA = {
     "omega": Spec("floats", "angular frequencies of the oscillatory sweep", "rad/s", gt=0),
     "static_omega": Spec("float", "frequency of the static modes' elastic runs", "rad/s", gt=0),
     "strain_amplitude": Spec("float", "strain amplitude ε₀ of every mode", gt=0, le=0.1),
-    **common.OSCILLATION_RUN_SCHEMA,
+    **OSCILLATION_RUN_SCHEMA,
 }
 DEFAULTS = common.packaged_defaults(NAME)
 
@@ -91,9 +91,8 @@ def scene_law(scene: Scene):
 
 
 def build_cell_system(scene: Scene):
-    """The scene's packing, fully periodic, bonded."""
-    x, r, box = common.make_packing(scene, PERIODIC)
-    return common.make_system(scene, x, r, box, None, PERIODIC)
+    """The scene's packing, fully periodic, bonded (its cells as given)."""
+    return common.periodic_bulk(scene, min_cells=1)
 
 
 def lowest_eigenvalue(system, flags) -> float:

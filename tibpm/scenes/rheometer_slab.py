@@ -1,6 +1,7 @@
 """The rheometer pieces that the plate scenes share (``oscillatory_shear``,
-``size_convergence``): the slab between a bottom and a top plate layer, the mass-scaled
-oscillation at one frequency (:class:`Rheometer`), and the fit of G′, G″ over whole periods.
+``size_convergence``): the slab's static response (the slab between a bottom and a top plate
+layer: :func:`tibpm.scenes.build.build_slab`), the mass-scaled oscillation at one frequency
+(:class:`Rheometer`), and the fit of G′, G″ over whole periods.
 
 The stress is σ(t) = −F_top/A_plate (F_top: the bond forces on the top plate, A_plate the
 periodic cell area) and the strain γ = u_top/H (H: distance between the plate layers). The
@@ -17,26 +18,7 @@ import numpy as np
 
 from tibpm.scenes.schema import Scene, SceneError
 from tibpm.scenes import build as common
-
-PLATE_BOTTOM, PLATE_TOP = 1, 2
-
-
-def build_slab(scene: Scene):
-    """(system, H, plate_area): the slab with plate groups 1 (bottom) and 2 (top)."""
-    periodic = (True, True, False)
-    x, r, box = common.make_packing(scene, periodic)
-    pk = scene["packing"]
-    if pk["kind"] == "random":
-        d = 2 * pk["radius"]
-        z = x[:, 2]
-        group = np.where(z < z.min() + d, PLATE_BOTTOM, np.where(z > z.max() - d, PLATE_TOP, 0))
-    else:
-        z = np.round((x[:, 2] - x[:, 2].min()) / (x[:, 2].max() - x[:, 2].min() + 1e-300) * 1e6)
-        group = np.where(z == 0, PLATE_BOTTOM, np.where(z == z.max(), PLATE_TOP, 0))
-    system = common.make_system(scene, x, r, box, group, periodic)
-    h = x[group == PLATE_TOP, 2].mean() - x[group == PLATE_BOTTOM, 2].mean()
-    size = system.box_size
-    return system, float(h), float(size[0] * size[1])
+from tibpm.scenes.build import PLATE_BOTTOM, PLATE_TOP, build_slab  # noqa: F401 (the slab's own names)
 
 
 def static_slab_response(system, h, area, axis, flags):

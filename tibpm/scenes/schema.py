@@ -1,6 +1,30 @@
-"""What a scene is, with no scene runner imported: the value spec of one key, the error, and the
-validated :class:`Scene`. The loader (:mod:`tibpm.scenes.loader`) imports the runners; the runners
-(:mod:`tibpm.scenes`) import only this module, so the imports run one way."""
+"""What a scene is, with no scene runner imported: the value spec of one key (:class:`Spec`),
+the error, the validated :class:`Scene`, and the schema every scene shares: the common
+sections (:data:`COMMON_SCHEMA`, the process sections among them), the [[wall]] tables
+(:data:`LIST_SCHEMA`) and the [run] keys of the oscillating runners
+(:data:`OSCILLATION_RUN_SCHEMA`, :data:`PLATE_RUN_SCHEMA`). Each runner adds its own [run]
+keys (its ``RUN_SCHEMA``); the loader (:mod:`tibpm.scenes.loader`) checks a scene against them.
+
+The process sections (each optional; a section left out, or without its switching key, adds
+nothing):
+
+- ``[contact_material]``: the particles' contact constants ``E`` (Pa), ``nu``,
+  ``restitution``, ``friction``, ``k_n``, ``k_t`` (N/m, the linear model's), used by
+  ``[contacts]`` and by every ``[[wall]]``;
+- ``[contacts]``: ``model`` ("hertz" or "linear") switches particle–particle contact on;
+  ``tangential``, ``skin`` (m), ``max_partners``, ``exclude_bonded``, ``max_overlap``; the
+  walls take the same ``model`` and ``tangential`` (Hertz with friction when not given);
+- ``[rolling]``: ``friction`` μ_r switches rolling resistance on (particle and wall
+  contacts); ``stiffness`` (N/m, 0: 2.25 μ_r² S_n), ``damping`` ζ_r;
+- ``[[wall]]`` (one table per wall): ``kind`` (plane, cylinder_inside, cylinder_outside, disc,
+  rectangle, mesh), ``point``, ``normal``, ``radius``, ``size``, ``edge``; a mesh's ``stl``
+  file (relative to the scene file's folder, else the working directory), ``scale`` (the
+  file's unit in m) and ``offset`` (m); the wall's own ``E``, ``nu``, ``restitution``,
+  ``friction``, ``k_n``, ``k_t``; its motion ``velocity`` (m/s), ``amplitude`` (m),
+  ``omega`` (rad/s), ``phase`` (rad);
+- ``[breakage]``: any of ``strain``, ``tensile`` (Pa), ``shear`` (Pa) switches bond breakage on;
+- ``[damping]``: ``local`` (the PFC/Yade coefficient) switches local damping on.
+"""
 
 from __future__ import annotations
 
@@ -9,10 +33,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from tibpm.io.toml_text import dumps
+from tibpm.laws.base import INTEGRATORS
 
 SCENE_DIR = Path(__file__).parent
-#: the keys of [volumetric_law] that are not its law's parameters
-VOLUMETRIC_LAW_META_KEYS = ("name", "integrator")
 
 
 class SceneError(ValueError):
@@ -115,3 +138,155 @@ class Scene:
             sections["law"] = {**{k: v for k, v in law.items() if k != "file"},
                                "name": self.law_name, **self.law_params}
         return dumps({"scene": self.runner, "description": self.description, **sections})
+
+
+# ----------------------------------------------------------------------------- the shared schema
+#: the contact constants of [contact_material] and of each [[wall]] table
+MATERIAL_KEYS = {
+    "E": Spec("float", "Young's modulus", "Pa", gt=0),
+    "nu": Spec("float", "Poisson ratio", gt=-1, lt=0.5),
+    "restitution": Spec("float", "coefficient of restitution", gt=0, le=1),
+    "friction": Spec("float", "Coulomb friction coefficient", ge=0),
+    "k_n": Spec("float", "normal stiffness of the linear model", "N/m", ge=0),
+    "k_t": Spec("float", "tangential stiffness of the linear model", "N/m", ge=0),
+}
+
+#: the process sections: contacts, rolling resistance, breakage, local damping
+PROCESS_SCHEMA: dict[str, dict[str, Spec]] = {
+    "contact_material": dict(MATERIAL_KEYS),
+    "contacts": {
+        "model": Spec("str", "contact law of unbonded particle pairs; absent: no contacts",
+                      choices=("hertz", "linear")),
+        "tangential": Spec("bool", "tangential force with Coulomb friction (else normal only)"),
+        "skin": Spec("float", "Verlet skin of the neighbour list (default 0.2 r_max)", "m",
+                     gt=0),
+        "max_partners": Spec("int", "neighbour slots per particle", ge=1),
+        "exclude_bonded": Spec("bool", "bonded pairs feel no contact (until their bond breaks)"),
+        "max_overlap": Spec("float", "overlap / radius at which the contact sets the stable Δt",
+                            gt=0, lt=1),
+    },
+    "rolling": {
+        "friction": Spec("float", "rolling friction μ_r; absent: no rolling resistance", gt=0),
+        "stiffness": Spec("float", "rolling stiffness (0: 2.25 μ_r² S_n)", "N/m", ge=0),
+        "damping": Spec("float", "rolling damping ratio ζ_r", ge=0),
+    },
+    "breakage": {
+        "strain": Spec("float", "normal strain at which a bond breaks", gt=0),
+        "tensile": Spec("float", "tensile strength σ = F_n/A + |M_b| R_b/I", "Pa", gt=0),
+        "shear": Spec("float", "shear strength τ = |F_t|/A + |M_t| R_b/J", "Pa", gt=0),
+    },
+    "damping": {
+        "local": Spec("float", "local non-viscous damping coefficient (settling only)", gt=0,
+                      lt=1),
+    },
+}
+
+#: sections that are lists of tables ([[wall]]), each table checked against its schema
+LIST_SCHEMA: dict[str, dict[str, Spec]] = {
+    "wall": {
+        "kind": Spec("str", "wall shape", choices=("plane", "cylinder_inside",
+                                                   "cylinder_outside", "disc", "rectangle",
+                                                   "mesh")),
+        "point": Spec("floats", "a point of the wall (plane), its centre or axis point", "m",
+                      length=3),
+        "normal": Spec("floats", "normal (plane, disc, rectangle) or axis (cylinder)",
+                       length=3),
+        "radius": Spec("float", "cylinder or disc radius", "m", gt=0),
+        "size": Spec("floats", "rectangle side lengths along edge and normal × edge", "m",
+                     gt=0, length=2),
+        "edge": Spec("floats", "rectangle's first side direction", length=3),
+        "stl": Spec("str", "STL file of a mesh wall"),
+        "scale": Spec("float", "the STL file's length unit", "m", gt=0),
+        "offset": Spec("floats", "added to the STL vertices (after scale)", "m", length=3),
+        **MATERIAL_KEYS,
+        "velocity": Spec("floats", "wall velocity", "m/s", length=3),
+        "amplitude": Spec("floats", "sine displacement amplitude", "m", length=3),
+        "omega": Spec("float", "sine angular frequency", "rad/s", ge=0),
+        "phase": Spec("float", "sine phase", "rad"),
+    },
+}
+#: the keys of a [[wall]] table that give its shape and its motion
+WALL_GEOMETRY = ("point", "normal", "radius", "size", "edge")
+WALL_MOTION = ("velocity", "amplitude", "omega", "phase")
+
+#: the sections every runner takes (its [run] keys are its own RUN_SCHEMA)
+COMMON_SCHEMA: dict[str, dict[str, Spec]] = {
+    "packing": {
+        "kind": Spec("str", "lattice or random packing", choices=("cubic", "fcc", "random")),
+        "cells": Spec("ints", "particles (cubic) or unit cells (fcc) along x, y, z", ge=1,
+                      length=3),
+        "radius": Spec("float", "particle radius (mean, for random packings)", "m", gt=0),
+        "radius_std": Spec("float", "standard deviation of the radius (random packing)", "m",
+                           ge=0),
+        "box": Spec("floats", "box size of a random packing", "m", gt=0, length=3),
+        "solid_fraction": Spec("float", "target solid fraction (random packing)", gt=0,
+                               lt=0.74),
+        "seed": Spec("int", "random seed", ge=0),
+    },
+    "material": {
+        "density": Spec("float", "particle density", "kg/m³", gt=0),
+    },
+    "bonds": {
+        "lambda": Spec("float", "increased-radii factor λ of the bond rule", ge=1.0),
+        "radius_mode": Spec("str", "bond radius rule", choices=("area_matched", "fraction")),
+        "radius_fraction": Spec("float", "bond radius / smaller particle radius", gt=0, le=1),
+        "alpha": Spec("float", "tangential factor α on every k and μ", gt=0),
+        "tangential": Spec("bool", "shear force in the bonds"),
+        "moments": Spec("bool", "bending and twisting moments in the bonds"),
+    },
+    "law": {  # the meta keys; each law's parameter keys come from its schema (tibpm.laws)
+        "name": Spec("str", "bond law (a name registered in tibpm.laws)"),
+        "file": Spec("str", "TOML parameter file with law and [params] (overrides the keys here)"),
+        "integrator": Spec("str", "law update", choices=("auto",) + INTEGRATORS),
+        "moduli": Spec("str", "the law's values are the bond law's (bond) or the material's "
+                              "(material: divided by law.factor)", choices=("bond", "material")),
+        "factor": Spec("str", "micro-macro factor for moduli = material: bulk (the packing's "
+                              "own, default) or slab (its rheometer slab β)",
+                       choices=("bulk", "slab", "none")),
+    },
+    "time": {
+        "safety_factor": Spec("float", "Δt = safety_factor × critical estimate", gt=0),
+    },
+    "gravity": {
+        "g": Spec("floats", "gravitational acceleration; absent: no gravity", "m/s²",
+                  length=3),
+    },
+    "volumetric": {  # absent: no volumetric term; tibpm/scenes/build.py::volumetric_term
+        "kind": Spec("str", "nodal (the tetrahedra's node volumes) or bonds (LPS dilatation)",
+                     choices=("nodal", "bonds")),
+        "poisson_ratio": Spec("float", "target Poisson ratio; K follows from the packing",
+                              ge=0, lt=0.5),
+        "bulk_modulus": Spec("float", "the term's bulk modulus K", "Pa", ge=0),
+        "weights": Spec("str", "kind = bonds: the dilatation's weights",
+                        choices=("lps", "exact")),
+    },
+    "volumetric_law": {  # the meta keys; the law's parameter keys come from its schema
+        "name": Spec("str", "bulk law of the nodal volumetric term (a law registered in "
+                            "tibpm.laws; its moduli are bulk moduli in Pa); absent: elastic K"),
+        "integrator": Spec("str", "the bulk law's update", choices=("auto",) + INTEGRATORS),
+    },
+    **PROCESS_SCHEMA,
+}
+#: the keys of [law] and of [volumetric_law] that are not their law's parameters
+LAW_META_KEYS = ("name", "file", "integrator", "moduli", "factor")
+VOLUMETRIC_LAW_META_KEYS = ("name", "integrator")
+#: sections whose other keys are a law's parameters (checked by the law's own schema)
+LAW_SECTIONS = {"law": LAW_META_KEYS, "volumetric_law": VOLUMETRIC_LAW_META_KEYS}
+
+#: the [run] keys of an oscillation fitted over whole periods with a quasi-static mass
+#: scaling (scenes periodic_cell, oscillatory_shear, size_convergence)
+OSCILLATION_RUN_SCHEMA = {
+    "periods": Spec("float", "simulated periods at each frequency", gt=0),
+    "skip_periods": Spec("float", "start-up periods left out of the fit", ge=0),
+    "samples_per_period": Spec("int", "stress samples per period", ge=8),
+    "quasi_static_ratio": Spec("float", "target ω₁/ω of the mass scaling", gt=1),
+    "max_steps_per_period": Spec("int", "upper bound on steps per period", ge=16),
+}
+#: the [run] keys of the plate scenes (oscillatory_shear, size_convergence): the oscillation's
+#: and the inertia correction of the slab
+PLATE_RUN_SCHEMA = {
+    **OSCILLATION_RUN_SCHEMA,
+    "inertia_correction": Spec("bool", "add back the sample's leading-order inertia "
+                                       "ω² Σ m u² H/A (u: the static plate mode per unit plate "
+                                       "displacement) to the storage modulus"),
+}

@@ -31,7 +31,7 @@ import time
 
 import numpy as np
 
-from tibpm.scenes.schema import Scene, SceneError, Spec
+from tibpm.scenes.schema import PLATE_RUN_SCHEMA, Scene, SceneError, Spec
 from tibpm.scenes import build as common
 from tibpm.scenes.rheometer_slab import Rheometer, build_slab, fit
 
@@ -41,13 +41,7 @@ RUN_SCHEMA = {
     "diameters": Spec("floats", "particle diameter of each resolution", "m", gt=0),
     "omega": Spec("float", "angular frequency of the test", "rad/s", gt=0),
     "strain_amplitude": Spec("float", "strain amplitude ε₀", gt=0, lt=0.1),
-    "periods": Spec("float", "simulated periods", gt=0),
-    "skip_periods": Spec("float", "start-up periods left out of the fit", ge=0),
-    "samples_per_period": Spec("int", "stress samples per period", ge=8),
-    "quasi_static_ratio": Spec("float", "target ω₁/ω of the mass scaling", gt=1),
-    "max_steps_per_period": Spec("int", "upper bound on steps per period", ge=16),
-    "inertia_correction": Spec("bool", "add back the sample's leading-order inertia "
-                                       "ω² Σ m ζ² H/A to the modulus"),
+    **PLATE_RUN_SCHEMA,
 }
 DEFAULTS = common.packaged_defaults(NAME)
 DERIVED_PACKING_KEYS = ("cells", "radius", "box")
