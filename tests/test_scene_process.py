@@ -1,8 +1,9 @@
-"""Scene keys of the process terms (issue 14, :mod:`tibpm.scenes.term_sections`): a scene lists
-contacts, rolling resistance, walls (a plane and an STL mesh), breakage and local damping;
-the loader checks every key and names a bad one; ``scene_terms`` builds the terms with the
-values given; the scene's TOML text reads back to the same scene; a runner without these
-terms refuses them; a free-vibration scene with a floor runs."""
+"""Scene keys of the process terms (:mod:`tibpm.scenes.schema`, made into terms by
+:mod:`tibpm.scenes.build`): a scene lists contacts, rolling resistance, walls (a plane and an
+STL mesh), breakage and local damping; the loader checks every key and names a bad one;
+``scene_terms`` builds the terms with the values given; the scene's TOML text reads back to
+the same scene; a runner without these terms refuses them; a free-vibration scene with a floor
+runs."""
 
 import numpy as np
 import pytest

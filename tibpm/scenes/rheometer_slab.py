@@ -18,7 +18,7 @@ import numpy as np
 
 from tibpm.scenes.schema import Scene, SceneError
 from tibpm.scenes import build as common
-from tibpm.scenes.build import PLATE_BOTTOM, PLATE_TOP, build_slab  # noqa: F401 (the slab's own names)
+from tibpm.scenes.build import PLATE_BOTTOM, PLATE_TOP, build_slab  # noqa: F401 (the slab's)
 
 
 def static_slab_response(system, h, area, axis, flags):
