@@ -4,7 +4,7 @@ factor, or with the default rheometer slab's β, and run in the fully periodic c
 
     python benchmarks/transfer_report.py          # writes results/transfer.md
 
-tibpm.scenes.transfer does the work; the default slab is the packaged ``oscillatory_shear``
+tibpm.study.transfer_check does the work; the default slab is the packaged ``oscillatory_shear``
 scene's (cubic 4 × 4 × 6, α = 1, plate rotations held: β = α(N − 1)/(2N − 3) = 5/9, which its
 elastic β run measures within 0.1 %, tests/test_micro_macro.py).
 """
@@ -41,7 +41,8 @@ def bulk_shear_factor(overrides) -> float:
 
 def main(argv=None):
     from tibpm.mechanics.micro_macro import cubic_slab_beta
-    from tibpm.scenes.transfer import bond_params, cell_complex_modulus
+    from tibpm.laws.scaling import scale_params
+    from tibpm.study.transfer_check import cell_complex_modulus
     from tibpm.analysis.viscoelastic import MATERIAL_1, complex_modulus
     from tibpm.runtime import init_taichi
 
@@ -58,7 +59,7 @@ def main(argv=None):
         factors = [("bulk factor", bulk)] + ([("default slab β", slab)]
                                              if label.startswith("cubic") else [])
         for name, factor in factors:
-            g = cell_complex_modulus("maxwell", bond_params("maxwell", MATERIAL_1, factor),
+            g = cell_complex_modulus("maxwell", scale_params("maxwell", MATERIAL_1, factor),
                                      OMEGAS, overrides)["complex_modulus"]
             runs.append((label, name, factor, bulk, g))
             err = np.abs(g - g_mat) / np.abs(g_mat)
@@ -69,7 +70,7 @@ def main(argv=None):
              f"Regenerate: `{COMMAND}` (repository root, venv active; {wall:.0f} s here).", "",
              "Material 1 of the seed (generalized Maxwell, 4 arms: its G* is the material's) "
              "turned into bond parameters by dividing every k and μ by a micro–macro factor "
-             "(`tibpm.scenes.transfer.bond_params`), then run in the fully periodic cell "
+             "(`tibpm.laws.scaling.scale_params`), then run in the fully periodic cell "
              "(scene `periodic_cell`, oscillatory homogeneous simple shear, γ₀ = 1e-4, masses "
              "scaled so that the cell's lowest eigenfrequency is 30 ω, 2 periods fitted). "
              "Bulk factor: C66 of the same packing (static oracle; the cubic lattice's α/2). "

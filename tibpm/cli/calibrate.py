@@ -175,9 +175,9 @@ def _range_path(out: str, i: int) -> str:
 
 
 def _scene_factor(kind: str, scene_name: str) -> tuple[float, str]:
-    """The micro-macro factor ``kind`` of a scene's packing (tibpm.scenes.transfer)."""
+    """The micro-macro factor ``kind`` of a scene's packing (tibpm.scenes.build)."""
+    from tibpm.scenes.build import calibration_factor
     from tibpm.scenes.loader import SceneError, load_scene
-    from tibpm.scenes.transfer import calibration_factor
 
     try:
         return calibration_factor(kind, load_scene(scene_name))
