@@ -12,7 +12,7 @@ import pytest
 
 from tibpm.analysis.rheodata import RheoDataError, read_rheo
 
-DATA = Path(__file__).parent / "data" / "rheometer"
+DATA = Path(__file__).resolve().parents[1] / "data" / "rheometer"
 _spec = importlib.util.spec_from_file_location("make_files", DATA / "make_files.py")
 make_files = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(make_files)

@@ -343,7 +343,7 @@ def test_scene_name_finds_the_checkout_scenes_folder(monkeypatch):
 
     from tibpm.scenes.loader import load_scene
 
-    monkeypatch.chdir(Path(__file__).resolve().parents[1])
+    monkeypatch.chdir(Path(__file__).resolve().parents[2])
     scene = load_scene("rheometer_burgers")
     assert scene.runner == "oscillatory_shear" and scene.law_name == "burgers"
     assert scene.source.endswith("scenes/rheometer_burgers.toml")

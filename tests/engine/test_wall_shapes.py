@@ -12,6 +12,7 @@ import pytest
 from tibpm.engine import ContactMaterial, Gravity, Motion, Simulation, Wall, Walls
 from tibpm.sample.system import build_system
 
+from factories import box_triangles, write_stl
 from test_walls import G, LAW, MAT, R, RHO, static_overlap  # noqa: E402
 
 STEPS, DT = 3000, 1e-5  # 0.03 s: the damped contact (e = 0.3) comes to rest
@@ -78,23 +79,6 @@ def test_rectangle_carries_inside_and_not_beyond_its_sides(taichi):
     assert abs((R - x[0, 2]) / static_overlap(mg) - 1) < 1e-4
     for p in (1, 2):
         assert abs(x[p, 2] - free_fall(R, sim.time)) < 1e-12
-
-
-def box_triangles(lo, hi):
-    """The 12 triangles (12, 3, 3) of the box [lo, hi] (m), two a face."""
-    c = np.array([[lo[0] if i & 1 == 0 else hi[0], lo[1] if i & 2 == 0 else hi[1],
-                   lo[2] if i & 4 == 0 else hi[2]] for i in range(8)])
-    quads = [(0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5)]
-    return np.array([[c[a], c[b], c[k]] for a, b, k, _ in quads]
-                    + [[c[a], c[k], c[d]] for a, _, k, d in quads])
-
-
-def write_stl(path, triangles):
-    from stl import mesh as stl_mesh
-
-    box = stl_mesh.Mesh(np.zeros(len(triangles), dtype=stl_mesh.Mesh.dtype))
-    box.vectors[:] = triangles
-    box.save(str(path))
 
 
 @pytest.mark.parametrize("speed", [0.0, 2e-3])

@@ -18,7 +18,7 @@ import pytest
 from tibpm.laws import BondLaw, LAWS, Param, register_law
 from tibpm.laws.base import flip_stiffness, held
 
-TIBPM = Path(__file__).resolve().parents[1] / "tibpm"
+TIBPM = Path(__file__).resolve().parents[2] / "tibpm"
 
 
 class StandardLinearSolid(BondLaw):

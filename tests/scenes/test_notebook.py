@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-NOTEBOOK = Path(__file__).resolve().parents[1] / "tibpm" / "notebooks" / "moduli.ipynb"
+NOTEBOOK = Path(__file__).resolve().parents[2] / "tibpm" / "notebooks" / "moduli.ipynb"
 
 
 def test_notebook_is_packaged_nbformat4():

@@ -10,7 +10,7 @@ import pytest
 from tibpm.scenes.loader import SceneError, load_scene_text
 from tibpm.scenes import build as common
 
-from test_wall_shapes import box_triangles, write_stl  # noqa: E402
+from factories import box_triangles, write_stl
 
 BASE = """
 scene = "free_vibration"

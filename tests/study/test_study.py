@@ -42,7 +42,7 @@ TINY_RHEOMETER = [("packing.cells", [3, 3, 3]), ("run.periods", 2.0),
                   ("run.samples_per_period", 16), ("run.quasi_static_ratio", 5.0)]
 OMEGAS = [1.0, 10.0, 100.0]           # rad/s
 STRETCHES = [round(0.001 * n, 3) for n in range(1, 7)]    # 6 free-vibration tasks
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
