@@ -11,15 +11,11 @@ from tibpm.sample.packing import cubic_lattice, random_packing
 from tibpm.sample.system import build_system
 from tibpm.mechanics.stable_dt import critical_time_step
 
+from factories import two_bonded_particles
+
 R = 0.5e-3
 RHO = 1000.0
 K = 1.0e6
-
-
-def two_particles(stretch=0.01):
-    x = np.array([[0.0, 0, 0], [2 * R, 0, 0]])
-    system = build_system(x, [R, R], RHO, 1.05, np.array([[-R] * 3, [3 * R, R, R]]))
-    return system
 
 
 # ----------------------------------------------------------------------------- packings
@@ -59,7 +55,7 @@ def test_two_particle_period_matches_analytic(taichi):
     """Δt = T/1000: Verlet's period error is (ωΔt)²/24 ≈ 2e-6, far below the 1e-4 asked."""
     from tibpm.engine import Simulation
 
-    system = two_particles()
+    system = two_bonded_particles(R, RHO)
     law = make_law("elastic", {"k": K})
     y = K * np.pi * system.bond_radius[0] ** 2 / system.rest_length[0]
     omega = math.sqrt(y * (1 / system.mass[0] + 1 / system.mass[1]))
@@ -89,7 +85,7 @@ def test_two_particle_energy_has_no_secular_drift_at_estimated_dt(taichi):
     first and over the last of 100 periods, must agree to 1e-6 (a drift would separate them)."""
     from tibpm.engine import Simulation
 
-    system = two_particles()
+    system = two_bonded_particles(R, RHO)
     law = make_law("elastic", {"k": K})
     dt_est = critical_time_step(system, law, tangential=False)
     y = K * np.pi * system.bond_radius[0] ** 2 / system.rest_length[0]
@@ -218,7 +214,7 @@ def test_shear_and_bending_history_turn_with_the_bond(taichi):
     kinematic turn, ~3e-8 of a bond length."""
     from tibpm.engine import Simulation
 
-    system = two_particles()
+    system = two_bonded_particles(R, RHO)
     law = make_law("elastic", {"k": K})
     n, dt, theta = 2000, 1e-6, 0.5
     sim = Simulation(system, law, dt, alpha=0.4, tangential=True, moments=True)

@@ -21,7 +21,7 @@ from tibpm.laws import make_law
 from tibpm.scenes.loader import SceneError, load_scene
 from tibpm.scenes import build as common
 from tibpm.scenes import periodic_cell as pc
-from test_nodal_volume_term import periodic_random
+from factories import periodic_random
 
 BULK_LAW = {"k": [2.0e5], "mu": [2.0e3], "k_e": 1.0e5}   # Pa, Pa·s: τ = 10 ms
 K_ELASTIC = 1.0e5                                         # Pa

@@ -8,26 +8,14 @@ import dataclasses
 
 import numpy as np
 import pytest
+from factories import periodic_cubic, periodic_random
 from term_checks import assert_bounded_or_caught, assert_serial_and_pool_agree
 
 from tibpm.mechanics import node_volumes as nv
 from tibpm.engine import NodalVolume, Simulation
 from tibpm.laws import make_law
-from tibpm.sample.packing import cubic_lattice, random_packing
-from tibpm.sample.system import build_system
 
 K_BOND = 1.0e6
-
-
-def periodic_random(seed=5, side=3e-3):
-    size = np.full(3, side)
-    x, r, _ = random_packing(size, 0.55, 0.3e-3, 0.05e-3, seed=seed, periodic=(True,) * 3)
-    return build_system(x, r, 1000.0, 1.15, np.array([np.zeros(3), size]), periodic=(True,) * 3)
-
-
-def periodic_cubic(cells=(4, 4, 4)):
-    x, r, box = cubic_lattice(cells, 0.5e-3)
-    return build_system(x, r, 1000.0, 1.05, box, periodic=(True,) * 3)
 
 
 @pytest.mark.parametrize("make", [periodic_random, periodic_cubic])

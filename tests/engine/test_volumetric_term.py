@@ -8,12 +8,13 @@ import dataclasses
 
 import numpy as np
 import pytest
+from factories import periodic_cubic, periodic_random
 from term_checks import assert_bounded_or_caught, assert_serial_and_pool_agree
 
 from tibpm.mechanics import bond_dilatation as vol
 from tibpm.engine import Simulation, Volumetric
 from tibpm.laws import make_law
-from tibpm.sample.packing import cubic_lattice, random_packing
+from tibpm.sample.packing import random_packing
 from tibpm.sample.system import build_system
 
 K_BOND = 1.0e6  # Pa, the elastic bonds' modulus
@@ -21,8 +22,7 @@ R = 0.5e-3
 
 
 def periodic_lattice(cells=(4, 4, 4)):
-    x, r, box = cubic_lattice(cells, R)
-    return build_system(x, r, 1000.0, 1.05, box, periodic=(True, True, True))
+    return periodic_cubic(cells, R)
 
 
 def random_sample(seed=4):
@@ -166,12 +166,6 @@ def test_static_oracle_with_the_term_on_the_cubic_lattice():
     assert abs(c[0, 1] / (c[0, 0] + c[0, 1]) - r / (1 + 2 * r)) < 1e-12
 
 
-def small_periodic_random():
-    size = np.full(3, 3e-3)
-    x, r, _ = random_packing(size, 0.55, 0.3e-3, 0.05e-3, seed=5, periodic=(True,) * 3)
-    return build_system(x, r, 1000.0, 1.15, np.array([np.zeros(3), size]), periodic=(True,) * 3)
-
-
 def test_exact_weights_see_no_affine_shear():
     """Exact weights: θ_i = 0 under an affine simple shear (to 1e-5 of the strain) at every
     particle with six bonds or more (a random packing's bonds span the six strains), and θ_i = tr ε under a volumetric strain there;
@@ -197,7 +191,7 @@ def test_bulk_ratio_for_a_target_poisson_ratio():
     and k follow from a target G; a ν below the bonds' own is refused by name."""
     from tibpm.mechanics.volumetric_targets import bulk_ratio_for_poisson
 
-    system = small_periodic_random()
+    system = periodic_random()
     target = bulk_ratio_for_poisson(system, 0.3, 1.0, True, True)
     assert abs(target.factors.poisson_ratio - 0.3) < 1e-8
     k, k_vol = target.parameters(1e4)

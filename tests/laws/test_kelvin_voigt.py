@@ -101,7 +101,7 @@ def test_one_bond_creep(taichi):
 
 # ----------------------------------------------------------------------------- stability
 # the two-sphere sample (radius R, DENSITY) of the bond-law stability tests
-from test_laws_stability import two_particles  # noqa: E402
+from factories import two_bonded_particles  # noqa: E402
 
 
 def verlet_spectral_radius(y, c, m_red, dt):
@@ -126,7 +126,7 @@ def test_critical_step_is_the_exact_two_particle_limit():
     from tibpm.laws import make_law
     from tibpm.mechanics.stable_dt import critical_time_step
 
-    system = two_particles()
+    system = two_bonded_particles()
     g = np.pi * system.bond_radius[0] ** 2 / system.rest_length[0]
     m_red = 1.0 / (1.0 / system.mass[0] + 1.0 / system.mass[1])
     for mu in (0.3, MU, 300.0, 3000.0):
@@ -150,7 +150,7 @@ def test_two_particles_stable_just_below_and_caught_just_above(taichi):
     from tibpm.engine import InstabilityError, Simulation
     from tibpm.mechanics.stable_dt import critical_time_step
 
-    system = two_particles()
+    system = two_bonded_particles()
     law = make_law("kelvin_voigt", PARAMS)
     dt_c = critical_time_step(system, law, tangential=False)
     sim = Simulation(system, law, 0.99 * dt_c, tangential=False)

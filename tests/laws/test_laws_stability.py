@@ -14,19 +14,11 @@ import pytest
 
 from tibpm.analysis.viscoelastic import BURGERS_SETS, MATERIAL_1
 
+from factories import two_bonded_particles
+
 INTEGRATORS = ("exponential", "trapezoidal")
 R = 0.5e-3         # m, particle radius
 DENSITY = 1000.0   # kg/m³
-
-
-def two_particles():
-    from tibpm.sample.system import build_system
-
-    x = np.array([[0.0, 0.0, 0.0], [2 * R, 0.0, 0.0]])
-    box = np.array([[-R, -R, -R], [3 * R, R, R]])
-    system = build_system(x, [R, R], DENSITY, 1.05, box)
-    assert system.n_bonds == 1
-    return system
 
 
 def step_map(law, system, dt):
@@ -99,7 +91,7 @@ def test_estimate_is_the_exact_two_particle_limit(integrator):
     from tibpm.laws import make_law
     from tibpm.mechanics.stable_dt import critical_time_step
 
-    system = two_particles()
+    system = two_bonded_particles(R, DENSITY)
     for name, params in law_cases():
         law = make_law(name, params, integrator)
         est = critical_time_step(system, law, tangential=False)
@@ -117,7 +109,7 @@ def test_two_particles_stable_below_and_caught_above_the_estimate(taichi, integr
     from tibpm.engine import InstabilityError, Simulation
     from tibpm.mechanics.stable_dt import critical_time_step
 
-    system = two_particles()
+    system = two_bonded_particles(R, DENSITY)
     law = make_law("maxwell", MATERIAL_1, integrator)
     dt_c = critical_time_step(system, law, tangential=False)
     sim = Simulation(system, law, 0.9 * dt_c, tangential=False)

@@ -18,6 +18,8 @@ import pytest
 from tibpm.mechanics.layer_wave import (dispersion_bound, layer_modulus, resonance_frequency,
                                        slab_wave_modulus)
 
+from factories import cubic_slab
+
 
 def test_layer_modulus_closed_form_points():
     g, rho, h = 1.0e4, 1000.0, 0.01
@@ -33,14 +35,7 @@ def test_layer_modulus_closed_form_points():
 
 
 def _cubic_slab(layers):
-    from tibpm.sample.packing import cubic_lattice
-    from tibpm.sample.system import build_system
-
-    x, r, box = cubic_lattice([3, 3, layers], 0.5e-3)
-    z = x[:, 2]
-    group = np.where(z == z.min(), 1, np.where(z == z.max(), 2, 0))
-    s = build_system(x, r, 1000.0, 1.05, box, (True, True, False), group)
-    return s, float(z.max() - z.min()), float(np.prod(s.box_size[:2]))
+    return cubic_slab(layers)
 
 
 @pytest.mark.parametrize("mode, axis", [("shear", 0), ("compression", 2)])

@@ -8,6 +8,8 @@ import pytest
 from tibpm.mechanics import linear_prediction as pp
 from tibpm.laws import make_law
 
+from factories import cubic_cup, periodic_cubic
+
 MATERIAL_1 = {"k": [3067.0, 13890.0, 3980000.0, 4065.6], "mu": [3711.0, 108.7, 63.1, 373.4],
               "k_e": 7422.8}
 
@@ -136,13 +138,10 @@ def test_volumetric_term_adds_k_to_the_confined_modulus(kind):
     the same lattice the nodal term's share K_c = K × (3 × 3)/(4 × 4): the hull of the centres
     over the cup's cross-section (by hand), 1e-12."""
     from tibpm.mechanics.network_solver import homogenise
-    from tibpm.sample.packing import cubic_lattice
     from tibpm.scenes import cup as process
-    from tibpm.sample.system import build_system
 
     r = 7.3
-    x, rad, box = cubic_lattice([3, 3, 3], 0.5e-3)
-    periodic = build_system(x, rad, 1000.0, 1.05, box, (True, True, True))
+    periodic = periodic_cubic((3, 3, 3))
     c0 = pp.mode_factor(homogenise(periodic), "uniaxial_strain")
     cr = pp.mode_factor(homogenise(periodic, bulk_ratio=r, volumetric_weights=kind),
                         "uniaxial_strain")
@@ -151,8 +150,7 @@ def test_volumetric_term_adds_k_to_the_confined_modulus(kind):
     if kind == "nodal":
         from tibpm.engine.terms.nodal_volume import NodalVolume
 
-        x, rad, box = cubic_lattice([4, 4, 5], 0.5e-3)
-        cup = build_system(x, rad, 1000.0, 1.05, box, (False, False, False))
+        cup = cubic_cup((4, 4, 5))
         k = 2.0e4
         share = process.confined_term_modulus(cup, NodalVolume(k).linear_restoring(cup),
                                               (4e-3) ** 2)

@@ -19,6 +19,8 @@ import pytest
 
 from tibpm.mechanics.micro_macro import cubic_bulk_factors, cubic_slab_beta, slab_calibration_error
 
+from factories import cubic_slab, periodic_cubic
+
 RADIUS = 0.5e-3                  # m
 LATERAL = (3, 3)                 # lateral cells: small, periodic
 SCENE_TOL = 1e-3                 # 0.1 % on the scene's β
@@ -27,15 +29,7 @@ SHEAR_TOL = 1e-4                 # 0.01 % in shear: the inertia correction's sta
 
 
 def _slab(layers, radius_mode="area_matched", fraction=1.0, lateral=LATERAL):
-    from tibpm.sample.packing import cubic_lattice
-    from tibpm.sample.system import build_system
-
-    x, r, box = cubic_lattice([*lateral, layers], RADIUS)
-    z = x[:, 2]
-    group = np.where(z == z.min(), 1, np.where(z == z.max(), 2, 0))
-    system = build_system(x, r, 1000.0, 1.05, box, (True, True, False), group, radius_mode,
-                          fraction)
-    return system, float(z.max() - z.min()), float(np.prod(system.box_size[:2]))
+    return cubic_slab(layers, lateral, RADIUS, radius_mode, fraction)
 
 
 @pytest.mark.parametrize("layers", [4, 6, 12])
@@ -79,11 +73,8 @@ def test_closed_form_values_and_bad_input():
 @pytest.mark.parametrize("alpha", [1.0, 0.3])
 def test_periodic_cubic_lattice_bulk_factors(alpha):
     from tibpm.mechanics.network_solver import bulk_factors
-    from tibpm.sample.packing import cubic_lattice
-    from tibpm.sample.system import build_system
 
-    x, r, box = cubic_lattice([4, 4, 4], RADIUS)
-    system = build_system(x, r, 1000.0, 1.05, box, (True, True, True))
+    system = periodic_cubic((4, 4, 4), RADIUS)
     got = bulk_factors(system, alpha)
     want = cubic_bulk_factors(alpha)
     for key, value in want.items():
