@@ -1,4 +1,4 @@
-"""Calibration (issue 5): fits, sub-ranges, noise, errors, CLI, data readers, parameter files.
+"""Calibration: fits, sub-ranges, noise, errors, CLI, data readers, parameter files.
 
 Pure numpy/scipy; no Taichi.
 """

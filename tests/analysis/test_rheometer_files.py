@@ -1,4 +1,4 @@
-"""Rheometer files as they come (issue 17): the corpus in ``tests/data/rheometer/`` (written by
+"""Rheometer files as they come: the corpus in ``tests/data/rheometer/`` (written by
 ``make_files.py`` there) holds material 1 in the layouts instrument software exports; each is
 read to the same (ω, G′, G″) within 1e-9 relative. What cannot be read is refused naming the
 line and what was expected."""

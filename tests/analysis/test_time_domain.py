@@ -1,4 +1,4 @@
-"""Time-domain calibration (issue 17): relaxation G(t), creep J(t) and the force curve of a
+"""Time-domain calibration: relaxation G(t), creep J(t) and the force curve of a
 compression-then-hold test, fitted by the generalized Maxwell variable projection.
 
 Material 1 (the seed's 4-arm generalized Maxwell law): μ′(10 rad/s) = 398.86 Pa·s,

@@ -1,4 +1,4 @@
-"""What a user meets at the command line (issue 17): no tracebacks, clear doubts, small ones.
+"""What a user meets at the command line: no tracebacks, clear doubts, small ones.
 
 Ctrl-C in calibrate, an unwritable ``analyze --plot``, a broken pipe; calibrate's warnings on
 doubtful data; ``--version``; the Taichi banner under ``--quiet``; E′/E″ in compression

@@ -1,4 +1,4 @@
-"""Records are never lost or falsely claimed (issue 17), and they rerun (issue 12).
+"""Records are never lost or falsely claimed, and they rerun.
 
 Output place checked before Taichi starts; a failed write goes to a fallback file; a run that
 stops early (instability in the β run, Ctrl-C) keeps a record marked partial and the CLI names

@@ -1,4 +1,4 @@
-"""Bond breakage (issue 14): a bond pulled apart at a constant speed breaks at the step the
+"""Bond breakage: a bond pulled apart at a constant speed breaks at the step the
 criterion predicts (normal strain, and normal stress σ = F_n/A = k ε for an elastic bond),
 exerts nothing afterwards, and its pair then feels only the contact law."""
 

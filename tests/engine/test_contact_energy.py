@@ -1,4 +1,4 @@
-"""A frictionless elastic box of 1,000 spheres conserves energy (issue 14): spheres on a
+"""A frictionless elastic box of 1,000 spheres conserves energy: spheres on a
 10 × 10 × 10 grid with random velocities (0.1 m/s a component) in a box of six Hertz walls,
 Hertz contacts without friction or damping (:mod:`tibpm.engine.elastic_box`). Kinetic plus
 Hertz elastic energy stays within 1e-4 of its start over 1e5 steps (measured 5.3e-6), with

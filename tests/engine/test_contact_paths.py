@@ -1,5 +1,5 @@
 """Contacts, walls, breakage and local damping through every step path the builder may pick
-for them (issue 14): a pair-loop term takes atomic adds, serially on one thread for small
+for them: a pair-loop term takes atomic adds, serially on one thread for small
 samples or on the thread pool (a launch per step) otherwise; GPUs take the pool's kernels.
 Both CPU paths must give the same state to rounding on one sample where every term acts:
 a random bonded packing squeezed by 2 % (bonds in compression, the unbonded pairs in Hertz

@@ -1,4 +1,4 @@
-"""The stable time step of contacts and local damping for settling (issue 14).
+"""The stable time step of contacts and local damping for settling.
 
 A sphere on a linear-contact plane under gravity is a linear oscillator of ω = √(k_n/m) while
 it stays in contact: velocity Verlet is stable below Δt = 2/ω (the Walls term's

@@ -1,4 +1,4 @@
-"""Particle–particle contact (issue 14) against analytic answers: Hertz impact duration and
+"""Particle–particle contact against analytic answers: Hertz impact duration and
 restitution, linear spring–dashpot restitution and duration, Coulomb sliding with the
 tangential history kept across steps and neighbour-list rebuilds, and the Verlet skin."""
 

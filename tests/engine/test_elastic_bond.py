@@ -1,4 +1,6 @@
-"""Engine core (issue 2): packings, bonds, the elastic bond, Verlet, stability, scenes, CLI."""
+"""The elastic bond and what it stands on: packings and their bonds, one bond under Verlet (period,
+energy), bond forces at rest and under rigid motion, the bond-frame histories, the stable-step
+check of a scene, the scene file errors and the CLI that reads them."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""Force terms and motion profiles of the engine (issue 12): gravity (and its rule under mass
+"""Force terms and motion profiles of the engine: gravity (and its rule under mass
 scaling), a scene compiles no code of a term it does not list, piecewise motion tables, a
 change of motion mid-run without a snap, and a bond of zero length stops the run by name."""
 

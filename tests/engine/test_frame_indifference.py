@@ -1,4 +1,4 @@
-"""Bond histories are frame indifferent (issue 12): the shear force and bending moment of a
+"""Bond histories are frame indifferent: the shear force and bending moment of a
 bond turn with the bond, by the change of its axis *and* by the pair's mean spin about it.
 
 Both samples are driven kinematically (every particle prescribed), so the only forces are the

@@ -1,4 +1,4 @@
-"""The nodal-volume term's bulk response (issue 15), against its analytic answers in a periodic
+"""The nodal-volume term's bulk response, against its analytic answers in a periodic
 cell under an oscillatory volumetric strain ε₀ sin ωt (every node's dilatation 3ε, affine on
 the cubic lattice): the cell's bulk modulus K*_cell = (tr σ/3)/(3ε) is the bonds' bulk factor
 (the static oracle) × G*_law(ω) plus

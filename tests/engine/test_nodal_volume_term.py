@@ -1,4 +1,4 @@
-"""The nodal-volume term (issue 15) against its analytic answers: the tessellation tiles the
+"""The nodal-volume term against its analytic answers: the tessellation tiles the
 periodic cell and conserves its volume, J − 1 = tr ε under an affine strain, forces = −∂U/∂x
 (numpy and Taichi), the static oracle's closed forms on the cubic lattice, ν = 0.49 reached on
 a random packing with the shear modulus nearly unchanged, serial = pool, and the stable step at

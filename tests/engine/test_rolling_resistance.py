@@ -1,4 +1,4 @@
-"""Rolling resistance (issue 14; the spring–dashpot–slider of LAMMPS ``rolling sds``,
+"""Rolling resistance (the spring–dashpot–slider of LAMMPS ``rolling sds``,
 :class:`tibpm.engine.RollingResistance`) on a sphere released at rest on an incline, μ = 0.5
 (it cannot slide below tan θ = 0.5), μ_r = 0.1. The slider holds at most the torque
 μ_r R* F_n, so the sphere stays at rest while tan θ ≤ μ_r r/a (a = r − δ/2 the lever arm of the
@@ -9,7 +9,7 @@ slider decelerates it (by the same formula, negative below the threshold). Check
 units of the threshold: at 1.01 it accelerates, a within 2 % of the formula (measured 0.6 %);
 at 0.99 it decelerates by the formula (2 %) and after 0.1 s rests (speed below 1e-6 m/s, it
 would be 1.2e-3 m/s at 1.01); at 2 the acceleration within 1 % (measured 3e-6). Without rolling resistance the
-sphere rolls at any angle (tests/test_walls.py)."""
+sphere rolls at any angle (tests/engine/test_walls.py)."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""The step kernel's code paths give the same motion (issue 7).
+"""The step kernel's code paths give the same motion.
 
 Small samples step serially on one thread (``serial_below``), which is where the physics tests
 run; large ones on a CPU take the sweep (tibpm/engine/step_paths/domain_plan.py: domains of bonds on all threads, forces

@@ -1,4 +1,4 @@
-"""The volumetric term (issue 15) against its analytic answers: the dilatation of an affine
+"""The volumetric term against its analytic answers: the dilatation of an affine
 strain, its forces as the derivative of its energy, the moduli it adds to the periodic cubic
 lattice (K to C11 and C12, nothing to C44: Poisson's ratio K/(k + 2K) in uniaxial stress),
 the same state on the serial and the pool path, and the stable time step of bonds and term

@@ -1,4 +1,4 @@
-"""Finite walls and meshes (issue 14) against analytic answers: a disc and a rectangle carry
+"""Finite walls and meshes against analytic answers: a disc and a rectangle carry
 the spheres resting on their faces (reaction m g to 1e-6, the Hertz static overlap of one
 contact to 1e-4), let the spheres beyond their rims fall freely (z = z₀ − g t²/2), push a
 sphere that lands on the rim away from the rim point (the force along x − q); a box read from

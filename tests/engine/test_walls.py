@@ -1,4 +1,4 @@
-"""Walls (issue 14) against analytic answers: a sphere resting on a plane under gravity
+"""Walls against analytic answers: a sphere resting on a plane under gravity
 (reaction m g, Hertz static overlap), carried by a plane moving at a set speed, a sphere on
 an incline (rolling without slip at 5/7 g sin θ; sliding at g (sin θ − μ cos θ) above
 tan θ = 7/2 μ), and a sphere bouncing off a cylinder from inside."""

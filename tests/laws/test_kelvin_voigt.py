@@ -1,4 +1,4 @@
-"""Kelvin–Voigt bond law (issue 12): σ = k ε + μ ε̇, against analytic responses.
+"""Kelvin–Voigt bond law: σ = k ε + μ ε̇, against analytic responses.
 
 The oracles are written from the constitutive law, not from the law's code: the closed forms
 against an ODE solution and the Laplace-domain identity, one bond through the scenes' Taichi

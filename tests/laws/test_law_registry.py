@@ -1,4 +1,4 @@
-"""Laws by registry (issue 12): a law defined in this file alone, registered with
+"""Laws by registry: a law defined in this file alone, registered with
 :func:`tibpm.laws.register_law`, runs through ``bond_response``, a scene and ``tibpm calibrate``
 with nothing in ``tibpm/`` changed; the import rules (the analysis layer imports no Taichi, the
 laws import no analysis, no cycle between the laws' modules); no law-name dispatch outside

@@ -1,4 +1,4 @@
-"""Bond laws (issue 3): one bond through the scenes' Taichi channel update against exact,
+"""Bond laws: one bond through the scenes' Taichi channel update against exact,
 independently computed responses; the extreme and stiff limits; Burgers = two Maxwell arms.
 
 Every Taichi response comes from :func:`tibpm.laws.bond_response`, which runs the very
@@ -115,7 +115,7 @@ def test_random_sets_span_six_decades():
 
 
 def histories(n, eps0=1e-3):
-    """The three strain histories of issue 3, one value per step (n values)."""
+    """The three strain histories (a step, a ramp and hold, a sinusoid from rest), one value per step (n values)."""
     i = np.arange(n)
     step = np.where(i >= 1, eps0, 0.0)                       # a step over the first Δt, held
     n_ramp = n // 3

@@ -1,4 +1,4 @@
-"""Stable time step of a viscoelastic bond (issue 3): the estimate of
+"""Stable time step of a viscoelastic bond: the estimate of
 :func:`tibpm.mechanics.stable_dt.critical_time_step` with the laws' ``stability_terms`` against the
 exact stability limit of velocity Verlet on one bond between two particles, and the engine's
 instability check on that system.

@@ -1,4 +1,4 @@
-"""Scene ``periodic_cell`` with the volumetric term (issue 15): a random packing reaches each
+"""Scene ``periodic_cell`` with the volumetric term: a random packing reaches each
 target Poisson ratio (0.1, 0.3, 0.45, 0.49) within 0.01 in the dynamic deforming cell, with the
 shear modulus within 1 % of its target (the static homogenisation's, from which K/k was solved)
 and the confined (oedometric) modulus σ_zz/ε_zz = K + 4G/3 within 1 %;

@@ -1,4 +1,4 @@
-"""The process scenes (issue 16) against their exact linear-viscoelastic predictions, on tiny
+"""The process scenes against their exact linear-viscoelastic predictions, on tiny
 samples: the extrusion plate's stress over compression and the first part of the hold, the
 column's settlement under its own weight (elastic: ρ g H₀²/(2M); a Maxwell fluid: the creep
 ρ g H₀²/2 J(t)/M), and the VTK files of the snapshots opened with meshio."""

@@ -83,7 +83,8 @@ def test_material1_shear_within_1_percent_under_60_s(material1_shear):
     _, ds, wall = material1_shear
     _check_bound(ds, "material 1, shear")
     assert ds.attrs["law"] == "maxwell" and ds.attrs["mode"] == "shear"
-    # the budget: three frequencies on a small lattice, Taichi compilation included
+    # the time budget of one small run: three frequencies on a small lattice, Taichi
+    # compilation included
     assert wall < 60.0, f"run took {wall:.1f} s (limit 60 s)"
     assert float(ds.attrs["wall_time_s"]) < 60.0
 

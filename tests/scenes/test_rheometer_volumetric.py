@@ -1,4 +1,4 @@
-"""The rheometer with the nodal-volume term (issue 15): material 1's G*(ω) in shear is the same
+"""The rheometer with the nodal-volume term: material 1's G*(ω) in shear is the same
 within 0.5 % (measured: 2e-5) with K = 1e8 Pa added, at 0.6 and 632 rad/s. That K is ν = 0.49 at
 the law's glassy modulus k_g = k_e + Σk = 4.008e6 Pa on the cubic lattice (ν = K/(k_g + 2K) =
 0.4902 along a box axis; isotropic with G = k_g/2, (3K' − 2G)/(2(3K' + G)) = 0.4902 with

@@ -1,4 +1,4 @@
-"""Imports run one way between the scene loader and the scene runners (issue 12): the runners
+"""Imports run one way between the scene loader and the scene runners: the runners
 (``tibpm/scenes/*.py``) never import the loader ``tibpm.scenes.loader`` nor one another; what the plate
 scenes share lives in ``tibpm/scenes/rheometer_slab.py`` and ``common.py``."""
 

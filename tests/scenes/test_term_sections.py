@@ -1,4 +1,4 @@
-"""Scene keys of the process terms (issue 14, :mod:`tibpm.scenes.term_sections`): a scene lists
+"""Scene keys of the process terms (:mod:`tibpm.scenes.term_sections`): a scene lists
 contacts, rolling resistance, walls (a plane and an STL mesh), breakage and local damping;
 the loader checks every key and names a bad one; ``scene_terms`` builds the terms with the
 values given; the scene's TOML text reads back to the same scene; a runner without these

@@ -1,4 +1,4 @@
-"""Studies on dask.distributed (issue 18): ``tibpm sweep`` and batch calibration.
+"""Studies on dask.distributed: ``tibpm sweep`` and batch calibration.
 
 Facts checked:
 - the plan: every combination of the ``--over`` values is one task; ``run.omega`` (a list in

@@ -1,7 +1,7 @@
 """Write the rheometer-file corpus of this folder: material 1 (generalized Maxwell, the seed's
 material, ``tibpm.analysis.viscoelastic.MATERIAL_1``) at 12 frequencies, 0.6-632.4 rad/s, in
 the layouts instrument software exports. Every file reads back (``read_rheo``) to the same
-(ω, G′, G″) within 1e-9 relative (``tests/test_rheometer_files.py``).
+(ω, G′, G″) within 1e-9 relative (``tests/analysis/test_rheometer_files.py``).
 
 Regenerate with ``python tests/data/rheometer/make_files.py`` (the test checks that the
 committed files are what this script writes).
