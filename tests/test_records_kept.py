@@ -215,6 +215,33 @@ def test_law_parameters_attribute_is_strict_json_and_reads_back():
     assert params["mu_m"] == math.inf and params["k_m"] == 13600.0
 
 
+def test_record_builder_keeps_each_declaration_and_the_provenance(tmp_path):
+    """A variable declared once in the builder reads back with its dims, units and long_name
+    (and extra attributes), in the order added; the global attributes are provenance's with
+    the status and the runner's extras; label coordinates have units "1"."""
+    import xarray as xr
+
+    from tibpm.io.record import RecordBuilder, write_record
+    from tibpm.scenes.loader import load_scene
+
+    sc = load_scene("free_vibration")
+    record = RecordBuilder(sc)
+    record.add("energy", "time", [1.0, 2.0], "J", "energy", note="n")
+    record.add_scalars({"peak": (2.0, "J", "largest energy")})
+    record.add_coord("time", [0.0, 0.5], "s", "time")
+    record.add_labels("axis", ["x", "y", "z"], "axis")
+    path = write_record(record.dataset("failed: planted", 1.5, particles=2), tmp_path / "b.nc")
+    with xr.open_dataset(path) as ds:
+        assert list(ds.data_vars) == ["energy", "peak"]
+        assert ds.energy.dims == ("time",) and ds.peak.dims == ()
+        assert ds.energy.attrs == {"units": "J", "long_name": "energy", "note": "n"}
+        assert ds.time.attrs == {"units": "s", "long_name": "time"}
+        assert ds.axis.attrs["units"] == "1" and list(ds.axis.values) == ["x", "y", "z"]
+        assert ds.attrs["status"] == "failed: planted" and ds.attrs["partial"] == 1
+        assert ds.attrs["wall_time_s"] == 1.5 and ds.attrs["particles"] == 2
+        assert ds.attrs["scene_runner"] == "free_vibration"
+
+
 def test_f32_is_refused_not_recorded_falsely():
     from tibpm.runtime import init_taichi
 

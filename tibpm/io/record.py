@@ -9,8 +9,9 @@ Taichi versions, the arch, the wall time and the status (``complete``, or a part
 The output folder is checked and created before the work (:func:`prepare_output`); a record is
 written to ``NAME.nc.part`` and renamed, so an interrupted write leaves either no file or a
 valid one, and a write that fails anyway goes to a fallback file in the temporary folder
-(:func:`write_record` says where). :class:`KeptRecord` writes whatever a scene has when it
-stops early.
+(:func:`write_record` says where). A runner declares each variable once in a
+:class:`RecordBuilder`, which makes the Dataset with these attributes; :class:`KeptRecord`
+writes whatever a scene has when it stops early.
 """
 
 from __future__ import annotations
@@ -87,6 +88,52 @@ def provenance(scene, law=None, wall_time: float | None = None, **extra) -> dict
     for k, v in extra.items():
         attrs[k] = v if isinstance(v, (str, int, float)) else json_attr(v)
     return attrs
+
+
+def column(rows, key: str, dtype=float) -> np.ndarray:
+    """(len(rows),) array of ``row[key]`` over the dicts ``rows`` (dtype None: numpy's own)."""
+    return np.array([row[key] for row in rows], dtype)
+
+
+class RecordBuilder:
+    """The Dataset of one scene record: each variable declared once, with its dims, values,
+    units and long_name; :meth:`dataset` adds the global attributes of :func:`provenance`.
+    Variables and coordinates keep the order in which they are added."""
+
+    def __init__(self, scene, law=None):
+        self.scene, self.law = scene, law
+        self.data_vars: dict = {}
+        self.coords: dict = {}
+
+    def add(self, name: str, dims, values, units: str, long_name: str, **attrs):
+        """A data variable; ``values`` has one axis per entry of ``dims`` (() for a scalar)."""
+        self.data_vars[name] = variable(dims, values, units, long_name, **attrs)
+
+    def add_scalars(self, table: dict):
+        """Scalar variables from ``{name: (value, units, long_name)}``."""
+        for name, (value, units, long_name) in table.items():
+            self.add(name, (), value, units, long_name)
+
+    def add_declared(self, declared: dict):
+        """Variables already made with :func:`variable`, ``{name: (dims, values, attrs)}``."""
+        self.data_vars.update(declared)
+
+    def add_coord(self, name: str, values, units: str, long_name: str):
+        """The coordinate of dimension ``name``: (n,) ``values``."""
+        self.coords[name] = variable(name, values, units, long_name)
+
+    def add_labels(self, name: str, labels, long_name: str):
+        """The coordinate of dimension ``name``: text ``labels`` (units "1")."""
+        self.coords[name] = (name, np.array(labels), {"long_name": long_name, "units": "1"})
+
+    def dataset(self, status: str, wall_time: float | None = None, **attrs):
+        """The ``xarray.Dataset``: the variables added, :func:`provenance` of the scene and law
+        with ``status``, ``wall_time`` (s) and the extra attributes ``attrs``."""
+        import xarray as xr
+
+        return xr.Dataset(self.data_vars, coords=self.coords,
+                          attrs=provenance(self.scene, self.law, wall_time, status=status,
+                                           **attrs))
 
 
 def record_path(out_dir, scene) -> Path:

@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import math
 import time
+from types import SimpleNamespace
 
 import numpy as np
 from pathlib import Path
@@ -131,16 +132,12 @@ def lowest_eigenfrequency(law, factor, density, height, mass_scale, t_load,
     return math.pi / (2 * height) * math.sqrt((factor * g + bulk) / (density * mass_scale))
 
 
-def run(scene: Scene, out_dir, progress: bool = True):
-    """Run compression then hold; write ``OUT/NAME.nc`` (and VTK files under
-    ``OUT/NAME_vtk/``); return its path. A run stopped early keeps its record, marked partial."""
-    import xarray as xr
-
-    from tibpm.mechanics import linear_prediction as pp
+def build_press(scene: Scene, out_dir) -> SimpleNamespace:
+    """The extrusion's parts: the sample and its law, the plate's motion, the cup's walls and
+    the other terms, both phases' time steps (s) and step counts, the simulation and the
+    snapshots; ``figures``, the record's geometry and run figures (see :func:`make_record`)."""
     from tibpm.engine import Simulation
-    from tibpm.io.record import KeptRecord, provenance, record_path, variable
 
-    t_start = time.perf_counter()
     run_cfg = scene["run"]
     system, law, lo, hi = process.build_sample(scene)
     v, t_c, t_h = run_cfg["plate_speed"], run_cfg["compress_time"], run_cfg["hold_time"]
@@ -170,61 +167,93 @@ def run(scene: Scene, out_dir, progress: bool = True):
     omega1 = [lowest_eigenfrequency(law, factor, density, h_bond, 1.0, t_c, bulk),
               lowest_eigenfrequency(law, factor, density, h_bond, s_hold, max(t_h, t_c), bulk)]
     sim = Simulation(system, law, dt_c, terms=terms, **common.bond_flags(scene))
-    samples = run_cfg["samples"]
     snaps = process.Snapshots(process.snapshot_times(t_c + n_h * dt_h, run_cfg["snapshots"],
                                                      [t_c]),
                               system.position, system.radius, system.bond_i, system.bond_j,
                               (Path(out_dir) / f"{scene.name}_vtk") if run_cfg["vtk"] else None,
                               scene.name)
+    figures = dict(v=v, t_c=t_c, h_bond=h_bond, h_mat=h_mat, area=area, factor=factor,
+                   density=density, dt=(dt_c, dt_h), crit=(crit_c, crit_h), steps=(n_c, n_h),
+                   scaling=(1.0, s_hold), omega1=omega1, n=system.n_particles,
+                   nb=system.n_bonds, orifice=run_cfg["orifice"], bulk=bulk,
+                   volumetric=vol_info, v_up=run_cfg["retract_speed"], t_h=n_h * dt_h)
+    return SimpleNamespace(system=system, law=law, lo=lo, plate=plate, index=index,
+                           wall_term=wall_term, breakage=breakage, top=top, bottom=bottom,
+                           h_bond=h_bond, sim=sim, snaps=snaps, figures=figures)
+
+
+def run(scene: Scene, out_dir, progress: bool = True):
+    """Run compression then hold; write ``OUT/NAME.nc`` (and VTK files under
+    ``OUT/NAME_vtk/``); return its path. A run stopped early keeps its record, marked partial."""
+    from tibpm.io.record import KeptRecord, record_path
+
+    t_start = time.perf_counter()
+    press = build_press(scene, out_dir)
+    n_c, n_h = press.figures["steps"]
     rows = {k: [] for k in ("time", "plate_z", "plate_force", "bottom_force", "side_force",
                             "sample_strain", "phase", "broken", "extruded")}
     reporter = common.Progress(n_c + n_h, progress)
 
-    def sample(s, phase):
-        forces = wall_term.record(s)["wall_force"][0]
-        x = s.x.to_numpy()
-        gap = x[top, 2].mean() - x[bottom, 2].mean()
-        rows["time"].append(s.time)
-        rows["plate_z"].append(plate.displacement(s.time)[2])
-        rows["plate_force"].append(forces[index["plate"], 2])
-        rows["bottom_force"].append(-float(forces[index["bottom"], 2].sum()))
-        rows["side_force"].append(float(np.abs(forces[index["sides"], :2]).sum()))
-        rows["extruded"].append(int(np.sum(x[:, 2] < lo[2])))
-        rows["sample_strain"].append((h_bond - gap) / h_bond)
-        lifted = phase == 1 and forces[index["plate"], 2] <= 0.0
-        rows["phase"].append(2 if lifted else phase)
-        rows["broken"].append(int(breakage.count[None]) if breakage else 0)
-        snaps.offer(s, process.broken_mask(breakage, system.n_bonds))
-
     def dataset(status):
-        reporter.advance(0, f"{sim.step_count} of {n_c + n_h} steps")
-        return make_record(scene, law, rows, snaps, status, time.perf_counter() - t_start,
-                           dict(v=v, t_c=t_c, h_bond=h_bond, h_mat=h_mat, area=area,
-                                factor=factor, density=density, dt=(dt_c, dt_h),
-                                crit=(crit_c, crit_h), steps=(n_c, n_h), scaling=(1.0, s_hold),
-                                omega1=omega1, n=system.n_particles, nb=system.n_bonds,
-                                orifice=run_cfg["orifice"], bulk=bulk, volumetric=vol_info,
-                                v_up=run_cfg["retract_speed"], t_h=n_h * dt_h),
-                           xr, variable, provenance, pp)
+        reporter.advance(0, f"{press.sim.step_count} of {n_c + n_h} steps")
+        return make_record(scene, press.law, rows, press.snaps, status,
+                           time.perf_counter() - t_start, press.figures)
 
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
-        sample(sim, 0)
-        every = max(1, n_c // samples)
-        sim.run(n_c, every, lambda s: sample(s, 0), dt_estimate=crit_c)
-        reporter.advance(n_c, f"compression: {system.n_particles} particles, "
-                              f"{system.n_bonds} bonds, {n_c} steps of {dt_c:.3g} s")
-        if n_h:
-            if s_hold != 1.0:
-                sim.set_masses(system.mass * s_hold, system.inertia * s_hold)
-                sim.v.from_numpy(np.zeros((system.n_particles, 3)))
-            sim.set_dt(dt_h)
-            sim.run(n_h, max(1, n_h // samples), lambda s: sample(s, 1), dt_estimate=crit_h)
-            reporter.advance(n_h, f"hold: {n_h} steps of {dt_h:.3g} s (masses × {s_hold:g})")
+        compress_and_hold(press, rows, scene["run"]["samples"], reporter)
     return kept.path
 
 
-def make_record(scene, law, rows, snaps, status, wall, g, xr, variable, provenance, pp):
-    """The record: time series, predictions beside them, the phase summaries, snapshots."""
+def compress_and_hold(press: SimpleNamespace, rows: dict, samples: int, reporter):
+    """Run the compression, then the hold (masses scaled, velocities zeroed), appending about
+    ``samples`` samples of each phase to ``rows`` (:func:`sample_row`)."""
+    sim, system = press.sim, press.system
+    (n_c, n_h), (dt_c, dt_h) = press.figures["steps"], press.figures["dt"]
+    crit_c, crit_h = press.figures["crit"]
+    s_hold = press.figures["scaling"][1]
+    sample_row(rows, press, sim, 0)
+    every = max(1, n_c // samples)
+    sim.run(n_c, every, lambda s: sample_row(rows, press, s, 0), dt_estimate=crit_c)
+    reporter.advance(n_c, f"compression: {system.n_particles} particles, "
+                          f"{system.n_bonds} bonds, {n_c} steps of {dt_c:.3g} s")
+    if n_h:
+        if s_hold != 1.0:
+            sim.set_masses(system.mass * s_hold, system.inertia * s_hold)
+            sim.v.from_numpy(np.zeros((system.n_particles, 3)))
+        sim.set_dt(dt_h)
+        sim.run(n_h, max(1, n_h // samples), lambda s: sample_row(rows, press, s, 1),
+                dt_estimate=crit_h)
+        reporter.advance(n_h, f"hold: {n_h} steps of {dt_h:.3g} s (masses × {s_hold:g})")
+
+
+def sample_row(rows: dict, press: SimpleNamespace, s, phase: int):
+    """Append one sample of the simulation ``s`` in ``phase`` (0 compression, 1 hold; 2 is
+    recorded for a hold sample whose plate has lifted off) to ``rows``, and offer it to the
+    snapshots."""
+    forces = press.wall_term.record(s)["wall_force"][0]
+    index, breakage, h_bond = press.index, press.breakage, press.h_bond
+    x = s.x.to_numpy()
+    gap = x[press.top, 2].mean() - x[press.bottom, 2].mean()
+    rows["time"].append(s.time)
+    rows["plate_z"].append(press.plate.displacement(s.time)[2])
+    rows["plate_force"].append(forces[index["plate"], 2])
+    rows["bottom_force"].append(-float(forces[index["bottom"], 2].sum()))
+    rows["side_force"].append(float(np.abs(forces[index["sides"], :2]).sum()))
+    rows["extruded"].append(int(np.sum(x[:, 2] < press.lo[2])))
+    rows["sample_strain"].append((h_bond - gap) / h_bond)
+    lifted = phase == 1 and forces[index["plate"], 2] <= 0.0
+    rows["phase"].append(2 if lifted else phase)
+    rows["broken"].append(int(breakage.count[None]) if breakage else 0)
+    press.snaps.offer(s, process.broken_mask(breakage, press.system.n_bonds))
+
+
+def make_record(scene, law, rows, snaps, status, wall, g):
+    """The record: time series, predictions beside them, the phase summaries, snapshots.
+    ``g``: the figures of :func:`build_press` (geometry in m, m², kg/m³; speeds m/s; times s;
+    time steps, step counts, mass scalings and ω₁ (rad/s) per phase)."""
+    from tibpm.io.record import RecordBuilder, variable
+    from tibpm.mechanics import linear_prediction as pp
+
     t = np.asarray(rows["time"], float)
     strain = -np.asarray(rows["plate_z"], float) / g["h_bond"]
     stress = np.asarray(rows["plate_force"], float) / g["area"]
@@ -239,62 +268,59 @@ def make_record(scene, law, rows, snaps, status, wall, g, xr, variable, provenan
     predicted_sample = (pp.stress_history(law, t[keep], sample_strain[keep], t, g["factor"],
                                           g["bulk"])
                         if keep.sum() >= 1 else np.zeros(0))
-    summary = phase_summary(law, t, stress, predicted, g, pp)
-    ds = xr.Dataset(
-        {"plate_position": variable("time", rows["plate_z"], "m",
-                                    "plate displacement from its start (negative: down)"),
-         "plate_force": variable("time", rows["plate_force"], "N",
-                                 "force of the sample on the plate along z (up: compression)"),
-         "bottom_force": variable("time", rows["bottom_force"], "N",
-                                  "force of the sample on the bottom wall, downward positive"),
-         "side_wall_force": variable("time", rows["side_force"], "N",
-                                     "sum of |F_x|, |F_y| on the four side walls"),
-         "stress": variable("time", stress, "Pa", "plate stress F_z/A, compression positive"),
-         "strain": variable("time", strain, "1",
-                            "imposed bond strain −u_plate/H (H: top to bottom layer centres)"),
-         "strain_rate": variable("time", np.gradient(strain, t) if len(t) > 1 else strain,
-                                 "1/s", "imposed strain rate"),
-         "sample_strain": variable("time", sample_strain, "1",
-                                   "measured strain: change of the top–bottom layer distance "
-                                   "over H"),
-         "stress_predicted": variable("time", predicted, "Pa",
-                                      "exact linear-viscoelastic prediction of the imposed "
-                                      "history: M × Boltzmann(G_law) + K_c ε, M the "
-                                      "uniaxial-strain factor, K_c the volumetric term's "
-                                      "confined share (0 without one)"),
-         "stress_predicted_sample": variable("time", predicted_sample, "Pa",
-                                             "the same prediction for the measured sample "
-                                             "strain (piecewise linear between samples)"),
-         "phase": variable("time", np.asarray(rows["phase"], np.int32), "1",
-                           "0 compression, 1 hold, 2 hold with the plate lifted off",
-                           flag_values=np.array([0, 1, 2], np.int32),
-                           flag_meanings="compression hold lifted_off"),
-         "broken_bonds": variable("time", np.asarray(rows["broken"], np.int32), "1",
-                                  "bonds broken so far"),
-         "extruded_particles": variable("time", np.asarray(rows["extruded"], np.int32), "1",
-                                        "particles whose centre is below the bottom (through "
-                                        "the outlet)"),
-         **{k: variable((), val, unit, doc) for k, (val, unit, doc) in summary.items()},
-         **snaps.variables(variable)},
-        coords={"time": variable("time", t, "s", "time"),
-                "axis": ("axis", np.array(["x", "y", "z"]), {"long_name": "axis", "units": "1"})},
-        attrs=provenance(scene, law, wall, status=status, particles=g["n"], bonds=g["nb"],
-                         material_height_m=g["h_mat"], bonded_height_m=g["h_bond"],
-                         cup_area_m2=g["area"], uniaxial_strain_factor=g["factor"],
-                         bulk_density_kg_m3=g["density"], time_step_s=list(g["dt"]),
-                         critical_time_step_s=list(g["crit"]), steps=list(g["steps"]),
-                         mass_scaling=list(g["scaling"]),
-                         mass_scaling_note="compression at the real density; hold masses × "
-                                           f"{g['scaling'][1]:g}, velocities zeroed when the "
-                                           "plate stops",
-                         lowest_eigenfrequency_rad_s=list(g["omega1"]),
-                         outlet=(f"slot of {g['orifice']:g} m along y in the bottom: the "
-                                 "uniaxial-strain prediction does not apply"
-                                 if g["orifice"] else "closed cup"),
-                         vtk_files=process.json_list(snaps.files),
-                         **process.volumetric_attrs(g["bulk"], g["volumetric"])))
-    return ds
+    record = RecordBuilder(scene, law)
+    record.add("plate_position", "time", rows["plate_z"], "m",
+               "plate displacement from its start (negative: down)")
+    record.add("plate_force", "time", rows["plate_force"], "N",
+               "force of the sample on the plate along z (up: compression)")
+    record.add("bottom_force", "time", rows["bottom_force"], "N",
+               "force of the sample on the bottom wall, downward positive")
+    record.add("side_wall_force", "time", rows["side_force"], "N",
+               "sum of |F_x|, |F_y| on the four side walls")
+    record.add("stress", "time", stress, "Pa", "plate stress F_z/A, compression positive")
+    record.add("strain", "time", strain, "1",
+               "imposed bond strain −u_plate/H (H: top to bottom layer centres)")
+    record.add("strain_rate", "time", np.gradient(strain, t) if len(t) > 1 else strain, "1/s",
+               "imposed strain rate")
+    record.add("sample_strain", "time", sample_strain, "1",
+               "measured strain: change of the top–bottom layer distance over H")
+    record.add("stress_predicted", "time", predicted, "Pa",
+               "exact linear-viscoelastic prediction of the imposed history: M × "
+               "Boltzmann(G_law) + K_c ε, M the uniaxial-strain factor, K_c the volumetric "
+               "term's confined share (0 without one)")
+    record.add("stress_predicted_sample", "time", predicted_sample, "Pa",
+               "the same prediction for the measured sample strain (piecewise linear between "
+               "samples)")
+    record.add("phase", "time", np.asarray(rows["phase"], np.int32), "1",
+               "0 compression, 1 hold, 2 hold with the plate lifted off",
+               flag_values=np.array([0, 1, 2], np.int32),
+               flag_meanings="compression hold lifted_off")
+    record.add("broken_bonds", "time", np.asarray(rows["broken"], np.int32), "1",
+               "bonds broken so far")
+    record.add("extruded_particles", "time", np.asarray(rows["extruded"], np.int32), "1",
+               "particles whose centre is below the bottom (through the outlet)")
+    record.add_scalars(phase_summary(law, t, stress, predicted, g, pp))
+    record.add_declared(snaps.variables(variable))
+    record.add_coord("time", t, "s", "time")
+    record.add_labels("axis", ["x", "y", "z"], "axis")
+    return record.dataset(status, wall, **record_attrs(g, snaps))
 
+
+def record_attrs(g: dict, snaps) -> dict:
+    """The record's attributes of the figures ``g`` of :func:`build_press` and the VTK files."""
+    return dict(particles=g["n"], bonds=g["nb"], material_height_m=g["h_mat"],
+                bonded_height_m=g["h_bond"], cup_area_m2=g["area"],
+                uniaxial_strain_factor=g["factor"], bulk_density_kg_m3=g["density"],
+                time_step_s=list(g["dt"]), critical_time_step_s=list(g["crit"]),
+                steps=list(g["steps"]), mass_scaling=list(g["scaling"]),
+                mass_scaling_note="compression at the real density; hold masses × "
+                                  f"{g['scaling'][1]:g}, velocities zeroed when the plate "
+                                  "stops",
+                lowest_eigenfrequency_rad_s=list(g["omega1"]),
+                outlet=(f"slot of {g['orifice']:g} m along y in the bottom: the uniaxial-strain "
+                        "prediction does not apply" if g["orifice"] else "closed cup"),
+                vtk_files=process.json_list(snaps.files),
+                **process.volumetric_attrs(g["bulk"], g["volumetric"]))
 
 
 def phase_summary(law, t, stress, predicted, g, pp) -> dict:

@@ -49,10 +49,8 @@ def run(scene: Scene, out_dir, progress: bool = True):
     """Run the scene; write ``OUT/NAME.nc`` (NAME: the scene's name); return its path. When the
     run stops early (instability, Ctrl-C) the record up to then is written, marked partial,
     and the exception is raised with its ``record_path``."""
-    import xarray as xr
-
     from tibpm.engine import Simulation
-    from tibpm.io.record import KeptRecord, provenance, record_path, variable
+    from tibpm.io.record import KeptRecord, RecordBuilder, record_path
 
     t0 = time.perf_counter()
     system, law, dt, dt_crit = build(scene)
@@ -75,13 +73,13 @@ def run(scene: Scene, out_dir, progress: bool = True):
 
     def dataset(status):
         reporter.advance(sim.step_count, f"{sim.step_count} of {n_steps} steps")
-        return xr.Dataset(
-            {"kinetic_energy": variable("time", energy, "J", "kinetic energy of the particles"),
-             "mean_bond_strain": variable("time", strain, "1", "mean bond strain (L − L0)/L0")},
-            coords={"time": variable("time", times, "s", "time")},
-            attrs=provenance(scene, law, time.perf_counter() - t0, status=status,
-                             time_step_s=dt, critical_time_step_s=dt_crit, steps=sim.step_count,
-                             particles=system.n_particles, bonds=system.n_bonds))
+        record = RecordBuilder(scene, law)
+        record.add("kinetic_energy", "time", energy, "J", "kinetic energy of the particles")
+        record.add("mean_bond_strain", "time", strain, "1", "mean bond strain (L − L0)/L0")
+        record.add_coord("time", times, "s", "time")
+        return record.dataset(status, time.perf_counter() - t0, time_step_s=dt,
+                              critical_time_step_s=dt_crit, steps=sim.step_count,
+                              particles=system.n_particles, bonds=system.n_bonds)
 
     sample(sim)
     reporter = common.Progress(n_steps, progress)

@@ -57,6 +57,7 @@ from __future__ import annotations
 
 import math
 import time
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -140,18 +141,14 @@ def reference_modulus(scene: Scene, law) -> float:
     return float(abs(complex(law.complex_modulus(2 * math.pi / scene["run"]["duration"]))))
 
 
-def run(scene: Scene, out_dir, progress: bool = True):
-    """Run the column; write ``OUT/NAME.nc`` (and VTK files under ``OUT/NAME_vtk/``); return
-    its path. A run stopped early keeps its record, marked partial."""
+def build_column(scene: Scene, out_dir) -> SimpleNamespace:
+    """The column's parts: the sample and its law, the cup's walls (with the outlet) and the
+    other terms, the top layer, the time step (s) and step count, the simulation, the
+    snapshots and the figures the record states (m, m², kg/m³, m/s², Pa)."""
     from pathlib import Path
 
-    import xarray as xr
-
-    from tibpm.mechanics import linear_prediction as pp
     from tibpm.engine import Simulation
-    from tibpm.io.record import KeptRecord, provenance, record_path, variable
 
-    t_start = time.perf_counter()
     run_cfg = scene["run"]
     system, law, lo, hi = process.build_sample(scene)
     orifice, catch = outlet(run_cfg)
@@ -171,9 +168,7 @@ def run(scene: Scene, out_dir, progress: bool = True):
     area = float((hi[0] - lo[0]) * (hi[1] - lo[1]))
     perimeter = float(2 * ((hi[0] - lo[0]) + (hi[1] - lo[1])))
     h0 = float(hi[2] - lo[2])
-    h_bond = float(z.max() - z.min())
     density = float(system.mass.sum() / (area * h0))
-    g = -float(scene["gravity"]["g"][2])
     factor, _ = process.uniaxial_strain_factor(scene)
     restoring = volumetric.linear_restoring(system) if volumetric else None
     bulk = process.confined_term_modulus(system, restoring, area) if volumetric else 0.0
@@ -188,75 +183,101 @@ def run(scene: Scene, out_dir, progress: bool = True):
                               system.position, system.radius, system.bond_i, system.bond_j,
                               (Path(out_dir) / f"{scene.name}_vtk") if run_cfg["vtk"] else None,
                               scene.name)
+    return SimpleNamespace(
+        system=system, law=law, lo=lo, index=index, wall_term=wall_term, breakage=breakage,
+        top=top, top_r=float(system.radius[top].mean()), sim=sim, snaps=snaps, dt=dt, crit=crit,
+        n_steps=n_steps, orifice=orifice, catch=catch, area=area, perimeter=perimeter, h0=h0,
+        h_bond=float(z.max() - z.min()), density=density, g=-float(scene["gravity"]["g"][2]),
+        factor=factor, bulk=bulk, vol_info=vol_info, mass_scaling=s)
+
+
+def run(scene: Scene, out_dir, progress: bool = True):
+    """Run the column; write ``OUT/NAME.nc`` (and VTK files under ``OUT/NAME_vtk/``); return
+    its path. A run stopped early keeps its record, marked partial."""
+    from tibpm.io.record import KeptRecord, record_path
+
+    t_start = time.perf_counter()
+    col = build_column(scene, out_dir)
+    system, sim, breakage = col.system, col.sim, col.breakage
     rows = {k: [] for k in ("time", "height", "bottom_force", "wall_shear", "broken",
                             "outflow", "outflow_mass", "side_force", "floor_force")}
-    mass = system.mass
-    reporter = common.Progress(n_steps, progress)
-    top_r = float(system.radius[top].mean())
-    # the equilibrium confined modulus (Pa): the law's spring × M (an elastic law: its k) + K_c
-    arms = law.as_maxwell_arms()
-    equilibrium = factor * (float(arms["k_e"]) if arms is not None else 0.0) + bulk
+    reporter = common.Progress(col.n_steps, progress)
 
     def sample(sm):
-        sample_row(rows, sm.time, sm.x.to_numpy(), wall_term.record(sm)["wall_force"][0],
-                   index, lo[2], top, top_r, mass, perimeter)
+        sample_row(rows, sm.time, sm.x.to_numpy(), col.wall_term.record(sm)["wall_force"][0],
+                   col.index, col.lo[2], col.top, col.top_r, system.mass, col.perimeter)
         rows["broken"].append(int(breakage.count[None]) if breakage else 0)
-        snaps.offer(sm, process.broken_mask(breakage, system.n_bonds))
+        col.snaps.offer(sm, process.broken_mask(breakage, system.n_bonds))
 
     def dataset(status):
-        reporter.advance(0, f"{sim.step_count} of {n_steps} steps")
-        t = np.asarray(rows["time"], float)
-        height = np.asarray(rows["height"], float)
-        settle_pred = pp.column_settlement(law, density, g, h0, t, factor, bulk)
-        summary = flow_summary(law, t, height, h0 - settle_pred, np.asarray(rows["wall_shear"]),
-                               run_cfg["window"], h0, density, g, factor, pp)
-        outflow_mass = np.asarray(rows["outflow_mass"], float)
-        height_volume = h0 * (1.0 - outflow_mass / float(mass.sum()))
-        summary.update(outflow_summary(t, height_volume, outflow_mass, run_cfg["window"], h0,
-                                       summary))
-        return xr.Dataset(
-            {"height": variable("time", height, "m", "column height H(t)"),
-             "settlement": variable("time", h0 - height, "m", "settlement H₀ − H(t)"),
-             "settlement_predicted": variable("time", settle_pred, "m",
-                                              "exact ρ g H₀²/2 × J_M(t), J_M the creep "
-                                              "compliance of M G_law(t) + K_c (frictionless "
-                                              "walls, small strain)"),
-             "settlement_predicted_layers": variable(
-                 "time", settle_pred * h_bond / h0, "m",
-                 "the prediction for a layered column (cubic): × H_bond/H₀ = (N − 1)/N, each "
-                 "bond layer carrying the layers above it"),
-             "bottom_force": variable("time", rows["bottom_force"], "N",
-                                      "force of the column on the bottom wall, down positive"),
-             "wall_shear_stress": variable("time", rows["wall_shear"], "Pa",
-                                           "τ_walls = Σ|F_z| on the side walls / (perimeter H)"),
-             "broken_bonds": variable("time", np.asarray(rows["broken"], np.int32), "1",
-                                      "bonds broken so far"),
-             **outflow_variables(rows, height, height_volume, h0, variable),
-             **{k: variable((), val, unit, doc) for k, (val, unit, doc) in summary.items()},
-             **snaps.variables(variable)},
-            coords={"time": variable("time", t, "s", "time"),
-                    "axis": ("axis", np.array(["x", "y", "z"]),
-                             {"long_name": "axis", "units": "1"})},
-            attrs=provenance(scene, law, time.perf_counter() - t_start, status=status,
-                             particles=system.n_particles, bonds=system.n_bonds,
-                             initial_height_m=h0, cup_area_m2=area,
-                             cup_perimeter_m=perimeter, bulk_density_kg_m3=density,
-                             uniaxial_strain_factor=factor, time_step_s=dt,
-                             critical_time_step_s=crit, steps=sim.step_count,
-                             mass_scaling=s, elastic_settlement_m=(
-                                 pp.elastic_column_settlement(density, g, h0, equilibrium)
-                                 if equilibrium > 0 else float("nan")),
-                             vtk_files=process.json_list(snaps.files),
-                             **outlet_attrs(orifice, catch),
-                             **process.volumetric_attrs(bulk, vol_info)))
+        reporter.advance(0, f"{sim.step_count} of {col.n_steps} steps")
+        return make_record(scene, col, rows, status, time.perf_counter() - t_start)
 
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
         sample(sim)
-        sim.run(n_steps, max(1, n_steps // run_cfg["samples"]), sample, dt_estimate=crit)
-        reporter.advance(n_steps, f"{system.n_particles} particles, {system.n_bonds} bonds, "
-                                  f"{n_steps} steps of {dt:.3g} s")
+        sim.run(col.n_steps, max(1, col.n_steps // scene["run"]["samples"]), sample,
+                dt_estimate=col.crit)
+        reporter.advance(col.n_steps, f"{system.n_particles} particles, {system.n_bonds} "
+                                      f"bonds, {col.n_steps} steps of {col.dt:.3g} s")
     return kept.path
 
+
+def make_record(scene, col: SimpleNamespace, rows: dict, status: str, wall: float):
+    """The record of the column ``col`` (:func:`build_column`) sampled in ``rows`` (dim time):
+    height and settlement (m) beside their predictions, wall forces and outflow, the window's
+    flow rates and viscosities, the snapshots."""
+    from tibpm.io.record import RecordBuilder, variable
+    from tibpm.mechanics import linear_prediction as pp
+
+    law, h0, window = col.law, col.h0, scene["run"]["window"]
+    t = np.asarray(rows["time"], float)
+    height = np.asarray(rows["height"], float)
+    settle_pred = pp.column_settlement(law, col.density, col.g, h0, t, col.factor, col.bulk)
+    summary = flow_summary(law, t, height, h0 - settle_pred, np.asarray(rows["wall_shear"]),
+                           window, h0, col.density, col.g, col.factor, pp)
+    outflow_mass = np.asarray(rows["outflow_mass"], float)
+    height_volume = h0 * (1.0 - outflow_mass / float(col.system.mass.sum()))
+    summary.update(outflow_summary(t, height_volume, outflow_mass, window, h0, summary))
+    record = RecordBuilder(scene, law)
+    record.add("height", "time", height, "m", "column height H(t)")
+    record.add("settlement", "time", h0 - height, "m", "settlement H₀ − H(t)")
+    record.add("settlement_predicted", "time", settle_pred, "m",
+               "exact ρ g H₀²/2 × J_M(t), J_M the creep compliance of M G_law(t) + K_c "
+               "(frictionless walls, small strain)")
+    record.add("settlement_predicted_layers", "time", settle_pred * col.h_bond / h0, "m",
+               "the prediction for a layered column (cubic): × H_bond/H₀ = (N − 1)/N, each "
+               "bond layer carrying the layers above it")
+    record.add("bottom_force", "time", rows["bottom_force"], "N",
+               "force of the column on the bottom wall, down positive")
+    record.add("wall_shear_stress", "time", rows["wall_shear"], "Pa",
+               "τ_walls = Σ|F_z| on the side walls / (perimeter H)")
+    record.add("broken_bonds", "time", np.asarray(rows["broken"], np.int32), "1",
+               "bonds broken so far")
+    record.add_declared(outflow_variables(rows, height, height_volume, h0, variable))
+    record.add_scalars(summary)
+    record.add_declared(col.snaps.variables(variable))
+    record.add_coord("time", t, "s", "time")
+    record.add_labels("axis", ["x", "y", "z"], "axis")
+    return record.dataset(status, wall, **record_attrs(col, pp))
+
+
+def record_attrs(col: SimpleNamespace, pp) -> dict:
+    """The record's attributes of the column ``col`` (:func:`build_column`): its geometry,
+    the run's time step and mass scaling, the elastic settlement (m), outlet and volumetric
+    term."""
+    # the equilibrium confined modulus (Pa): the law's spring × M (an elastic law: its k) + K_c
+    arms = col.law.as_maxwell_arms()
+    equilibrium = col.factor * (float(arms["k_e"]) if arms is not None else 0.0) + col.bulk
+    return dict(particles=col.system.n_particles, bonds=col.system.n_bonds,
+                initial_height_m=col.h0, cup_area_m2=col.area, cup_perimeter_m=col.perimeter,
+                bulk_density_kg_m3=col.density, uniaxial_strain_factor=col.factor,
+                time_step_s=col.dt, critical_time_step_s=col.crit, steps=col.sim.step_count,
+                mass_scaling=col.mass_scaling, elastic_settlement_m=(
+                    pp.elastic_column_settlement(col.density, col.g, col.h0, equilibrium)
+                    if equilibrium > 0 else float("nan")),
+                vtk_files=process.json_list(col.snaps.files),
+                **outlet_attrs(col.orifice, col.catch),
+                **process.volumetric_attrs(col.bulk, col.vol_info))
 
 
 def flow_summary(law, t, height, height_pred, wall_shear, window, h0, density, g, factor, pp):

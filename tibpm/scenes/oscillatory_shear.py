@@ -293,7 +293,7 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
     scene (the frequencies are then not run again, only recorded)."""
     import xarray as xr
 
-    from tibpm.io.record import KeptRecord, provenance, record_path, variable
+    from tibpm.io.record import KeptRecord, record_path
 
     t_start = time.perf_counter()
     run_cfg = scene["run"]
@@ -321,8 +321,7 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
             except Exception as exc:  # the measured rows are written whatever happens here
                 status += f"; inertia predictions not recorded: {type(exc).__name__}: {exc}"
         return make_record(scene, law, rows, omegas[:done], g_law[:done], beta, beta_wall,
-                           system, h, area, status, time.perf_counter() - t_start, xr, variable,
-                           provenance, predicted)
+                           system, h, area, status, time.perf_counter() - t_start, predicted)
 
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
         if shared is None:
@@ -353,9 +352,79 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
 
 
 def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, area, status,
-                wall, xr, variable, provenance, predicted=None):
+                wall, predicted=None):
+    """The sweep's Dataset: per frequency (dim omega, ``rows`` from :func:`measure_frequency`)
+    the moduli (Pa), the run's figures, the inertia predictions when given, and the sampled
+    signals (dims omega, sample; plate force also plate, axis)."""
+    from tibpm.io.record import RecordBuilder
+
     mode = scene["run"]["mode"]
     sym = ("G", "shear") if mode == "shear" else ("E", "uniaxial-strain")
+    record = RecordBuilder(scene, law)
+    add_moduli(record, rows, g_law, beta, sym)
+    add_run_figures(record, rows, omegas)
+    add_predictions(record, predicted, sym)
+    add_signals(record, rows)
+    record.add_coord("omega", omegas, "rad/s", "angular frequency")
+    record.add_labels("plate", ["bottom", "top"], "plate")
+    record.add_labels("axis", ["x", "y", "z"], "Cartesian axis")
+    return record.dataset(status, wall, mode=mode, particles=system.n_particles,
+                          bonds=system.n_bonds, plate_distance_m=h, plate_area_m2=area,
+                          beta_wall_time_s=beta_wall)
+
+
+def add_moduli(record, rows, g_law, beta, sym):
+    """Simulated and law moduli (Pa) per frequency, their error, β and the static β."""
+    from tibpm.io.record import column
+
+    gp, gpp = column(rows, "storage"), column(rows, "loss")
+    g_sim = (gp + 1j * gpp) / beta if rows else np.zeros(0, complex)
+    err = np.abs(g_sim - g_law) / np.abs(g_law) if rows else np.zeros(0)
+    record.add("storage_modulus", "omega", gp, "Pa", f"simulated storage modulus {sym[0]}′ "
+               f"({sym[1]}) of the bonded sample")
+    record.add("loss_modulus", "omega", gpp, "Pa", f"simulated loss modulus {sym[0]}″ "
+               f"({sym[1]}) of the bonded sample")
+    record.add("storage_modulus_law", "omega", g_law.real, "Pa",
+               "storage modulus of the bond law (analytic)")
+    record.add("loss_modulus_law", "omega", g_law.imag, "Pa",
+               "loss modulus of the bond law (analytic)")
+    record.add("relative_error", "omega", err, "1", "|G*_sim/β − G*_law| / |G*_law|")
+    record.add("micro_macro_factor", (), beta, "1",
+               "micro-macro factor β = G_sim/G_law (elastic run)")
+    record.add("static_micro_macro_factor", (), rows[0]["static_beta"] if rows else np.nan, "1",
+               "static β of the slab's linear bond-network solve (sets the mass scaling)")
+
+
+def add_run_figures(record, rows, omegas):
+    """Per frequency: mass scaling, time steps (s), steps, ω₁ (rad/s), inertia correction."""
+    from tibpm.io.record import column
+
+    def per(key):
+        return column(rows, key)
+
+    record.add("mass_scaling", "omega", per("mass_scaling"), "1",
+               "density scaling factor S of the run")
+    record.add("time_step", "omega", per("time_step"), "s", "time step Δt")
+    record.add("critical_time_step", "omega", per("critical_time_step"), "s",
+               "stable time-step estimate (no safety factor)")
+    record.add("steps", "omega", per("steps"), "1", "time steps of the run")
+    record.add("steps_per_period", "omega", per("steps_per_period"), "1",
+               "time steps per period")
+    record.add("lowest_eigenfrequency", "omega", per("omega1"), "rad/s",
+               "estimated lowest eigenfrequency ω₁ of the mass-scaled sample")
+    record.add("omega_over_eigenfrequency", "omega",
+               omegas / per("omega1") if rows else np.zeros(0), "1",
+               "ω/ω₁: inertia error is of order (ω/ω₁)²")
+    record.add("inertia_correction", "omega", per("inertia_correction"), "Pa",
+               "sample inertia ω² Σ m ψ² H/A (static mode ψ) added to the storage modulus "
+               "(0 when switched off)")
+
+
+def add_signals(record, rows):
+    """Harmonic ratios, fit residual and wall time (s) per frequency; the sampled time (s),
+    strain, stress (Pa) and plate forces (N), NaN-padded to the longest frequency."""
+    from tibpm.io.record import column
+
     n_s = max((len(r["time"]) for r in rows), default=0)
 
     def series(key, empty_shape=()):
@@ -367,96 +436,41 @@ def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, are
             out[n, :len(r[key])] = r[key]
         return out
 
-    def per(key):
-        return np.array([r[key] for r in rows], float)
-
-    gp, gpp = per("storage"), per("loss")
-    g_sim = (gp + 1j * gpp) / beta if rows else np.zeros(0, complex)
-    err = np.abs(g_sim - g_law) / np.abs(g_law) if rows else np.zeros(0)
-    ds = xr.Dataset(
-        {
-            "storage_modulus": variable("omega", gp, "Pa", f"simulated storage modulus {sym[0]}′ "
-                                        f"({sym[1]}) of the bonded sample"),
-            "loss_modulus": variable("omega", gpp, "Pa", f"simulated loss modulus {sym[0]}″ "
-                                     f"({sym[1]}) of the bonded sample"),
-            "storage_modulus_law": variable("omega", g_law.real, "Pa",
-                                            "storage modulus of the bond law (analytic)"),
-            "loss_modulus_law": variable("omega", g_law.imag, "Pa",
-                                         "loss modulus of the bond law (analytic)"),
-            "relative_error": variable("omega", err, "1",
-                                       "|G*_sim/β − G*_law| / |G*_law|"),
-            "micro_macro_factor": variable((), beta, "1",
-                                           "micro-macro factor β = G_sim/G_law (elastic run)"),
-            "static_micro_macro_factor": variable(
-                (), rows[0]["static_beta"] if rows else np.nan, "1",
-                "static β of the slab's linear bond-network solve (sets the mass scaling)"),
-            "mass_scaling": variable("omega", per("mass_scaling"), "1",
-                                     "density scaling factor S of the run"),
-            "time_step": variable("omega", per("time_step"), "s", "time step Δt"),
-            "critical_time_step": variable("omega", per("critical_time_step"), "s",
-                                           "stable time-step estimate (no safety factor)"),
-            "steps": variable("omega", per("steps"), "1", "time steps of the run"),
-            "steps_per_period": variable("omega", per("steps_per_period"), "1",
-                                         "time steps per period"),
-            "lowest_eigenfrequency": variable("omega", per("omega1"), "rad/s",
-                                              "estimated lowest eigenfrequency ω₁ of the "
-                                              "mass-scaled sample"),
-            "omega_over_eigenfrequency": variable("omega", omegas / per("omega1")
-                                                  if rows else np.zeros(0), "1",
-                                                  "ω/ω₁: inertia error is of order (ω/ω₁)²"),
-            "inertia_correction": variable("omega", per("inertia_correction"), "Pa",
-                                           "sample inertia ω² Σ m ψ² H/A (static mode ψ) added "
-                                           "to the storage modulus (0 when switched off)"),
-            **prediction_variables(predicted, variable, sym),
-            "harmonic_ratio_3": variable("omega", per("harmonic_3"), "1",
-                                         "third-harmonic intensity of the stress over the "
-                                         "first, I₃/I₁ (fitted window; nonlinearity)"),
-            "harmonic_ratio_5": variable("omega", per("harmonic_5"), "1",
-                                         "fifth-harmonic intensity of the stress over the "
-                                         "first, I₅/I₁"),
-            "fit_residual": variable("omega", per("residual"), "1",
-                                     "rms fit residual over stress amplitude"),
-            "wall_time": variable("omega", per("wall"), "s", "wall time of the frequency"),
-            "time": variable(("omega", "sample"), series("time"), "s", "time"),
-            "strain": variable(("omega", "sample"), series("strain"), "1",
-                               "imposed strain γ(t) (shear) or ε(t) (compression)"),
-            "stress": variable(("omega", "sample"), series("stress"), "Pa",
-                               "plate stress σ(t) = −F_top/A_plate (against strain: "
-                               "the Lissajous loop)"),
-            "plate_force": variable(("omega", "sample", "plate", "axis"), series("plate_force", (2, 3)),
-                                    "N", "sum of the bond forces on each plate (the negative "
-                                    "of the force the plate's drive exerts on the sample)"),
-        },
-        coords={"omega": variable("omega", omegas, "rad/s", "angular frequency"),
-                "plate": ("plate", np.array(["bottom", "top"]), {"long_name": "plate", "units": "1"}),
-                "axis": ("axis", np.array(["x", "y", "z"]), {"long_name": "Cartesian axis", "units": "1"})},
-        attrs=provenance(scene, law, wall, status=status, mode=mode, particles=system.n_particles,
-                         bonds=system.n_bonds, plate_distance_m=h, plate_area_m2=area,
-                         beta_wall_time_s=beta_wall))
-    return ds
+    record.add("harmonic_ratio_3", "omega", column(rows, "harmonic_3"), "1",
+               "third-harmonic intensity of the stress over the first, I₃/I₁ (fitted window; "
+               "nonlinearity)")
+    record.add("harmonic_ratio_5", "omega", column(rows, "harmonic_5"), "1",
+               "fifth-harmonic intensity of the stress over the first, I₅/I₁")
+    record.add("fit_residual", "omega", column(rows, "residual"), "1",
+               "rms fit residual over stress amplitude")
+    record.add("wall_time", "omega", column(rows, "wall"), "s", "wall time of the frequency")
+    record.add("time", ("omega", "sample"), series("time"), "s", "time")
+    record.add("strain", ("omega", "sample"), series("strain"), "1",
+               "imposed strain γ(t) (shear) or ε(t) (compression)")
+    record.add("stress", ("omega", "sample"), series("stress"), "Pa",
+               "plate stress σ(t) = −F_top/A_plate (against strain: the Lissajous loop)")
+    record.add("plate_force", ("omega", "sample", "plate", "axis"),
+               series("plate_force", (2, 3)), "N", "sum of the bond forces on each plate (the "
+               "negative of the force the plate's drive exerts on the sample)")
 
 
-def prediction_variables(predicted, variable, sym) -> dict:
-    """The record's inertia predictions (see :func:`inertia_predictions`); {} without them."""
+def add_predictions(record, predicted, sym):
+    """The inertia predictions (see :func:`inertia_predictions`); none without them."""
     if predicted is None:
-        return {}
+        return
     wave, lattice = predicted["wave"], predicted["lattice"]
     what = (f"apparent {sym[0]}* = σ_top/(u₀/H) with the sample's inertia at the run's density "
             "(compare with the measured modulus minus inertia_correction): ")
     wave_doc = what + "continuum standing wave, bulk factor × law, tibpm.mechanics.layer_wave"
     lattice_doc = what + "exact linear response of the packing, tibpm.mechanics.network_solver"
-    return {
-        "storage_modulus_wave": variable("omega", wave.real, "Pa",
-                                         "storage part of the " + wave_doc),
-        "loss_modulus_wave": variable("omega", wave.imag, "Pa", "loss part of the " + wave_doc),
-        "storage_modulus_lattice": variable("omega", lattice.real, "Pa",
-                                            "storage part of the " + lattice_doc),
-        "loss_modulus_lattice": variable("omega", lattice.imag, "Pa",
-                                         "loss part of the " + lattice_doc),
-        "bulk_micro_macro_factor": variable((), predicted["bulk_factor"], "1",
-                                            "bulk factor of the packing made fully periodic "
-                                            "(C55 in shear, C33 in compression, per unit law "
-                                            "modulus)"),
-        "sample_density": variable((), predicted["density"], "kg/m^3",
-                                   "particle mass over box volume, before mass scaling"),
-    }
+    record.add("storage_modulus_wave", "omega", wave.real, "Pa", "storage part of the " + wave_doc)
+    record.add("loss_modulus_wave", "omega", wave.imag, "Pa", "loss part of the " + wave_doc)
+    record.add("storage_modulus_lattice", "omega", lattice.real, "Pa",
+               "storage part of the " + lattice_doc)
+    record.add("loss_modulus_lattice", "omega", lattice.imag, "Pa",
+               "loss part of the " + lattice_doc)
+    record.add("bulk_micro_macro_factor", (), predicted["bulk_factor"], "1",
+               "bulk factor of the packing made fully periodic (C55 in shear, C33 in "
+               "compression, per unit law modulus)")
+    record.add("sample_density", (), predicted["density"], "kg/m^3",
+               "particle mass over box volume, before mass scaling")

@@ -267,9 +267,7 @@ LONG_NAMES = {
 def run(scene: Scene, out_dir, progress: bool = True, echo=print):
     """Run the scene's mode; write ``OUT/NAME.nc``; return its path (a partial record is kept
     when the run stops early)."""
-    import xarray as xr
-
-    from tibpm.io.record import KeptRecord, provenance, record_path, variable
+    from tibpm.io.record import KeptRecord, RecordBuilder, record_path
 
     t_start = time.perf_counter()
     run_cfg = scene["run"]
@@ -290,48 +288,17 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
     rows: list = []
 
     def dataset(status):
-        data = {f"{k}_oracle": variable((), v, "1" if k != "poisson_ratio" else "1",
-                                        "static homogenisation oracle: " + LONG_NAMES[k])
-                for k, v in oracle.items()}
-        data["coordination_number"] = variable((), coordination, "1", "mean bonds per particle")
-        if vinfo:
-            data["volumetric_bulk_modulus"] = variable((), vinfo["volumetric_bulk_modulus"],
-                                                       "Pa", f"bulk modulus K of the "
-                                                       f"{vinfo['volumetric_kind']} volumetric term")
-            if "poisson_ratio_target" in vinfo:
-                data["poisson_ratio_target"] = variable((), vinfo["poisson_ratio_target"], "1",
-                                                        "the [volumetric] target ν")
-        coords = {}
+        record = RecordBuilder(scene, law)
+        add_oracle(record, oracle, coordination, vinfo)
         if static:
             for k, v in done.items():
-                data[k] = variable((), v, "1", LONG_NAMES.get(k, k.replace("_", " ")))
+                record.add(k, (), v, "1", LONG_NAMES.get(k, k.replace("_", " ")))
         elif rows:
-            n = len(rows)
-            coords["omega"] = variable("omega", omegas[:n], "rad/s", "angular frequency")
-            g_pred = oracle["shear_factor"] * g_law[:n]
-            gp = np.array([r["storage"] for r in rows])
-            gpp = np.array([r["loss"] for r in rows])
-            data.update({
-                "storage_modulus": variable("omega", gp, "Pa", "G′ of the periodic cell"),
-                "loss_modulus": variable("omega", gpp, "Pa", "G″ of the periodic cell"),
-                "storage_modulus_law": variable("omega", g_law[:n].real, "Pa", "law's G′"),
-                "loss_modulus_law": variable("omega", g_law[:n].imag, "Pa", "law's G″"),
-                "storage_modulus_predicted": variable("omega", g_pred.real, "Pa",
-                                                      "C66 (oracle) × law's G′"),
-                "loss_modulus_predicted": variable("omega", g_pred.imag, "Pa",
-                                                   "C66 (oracle) × law's G″"),
-                "relative_error": variable("omega", np.abs(gp + 1j * gpp - g_pred)
-                                           / np.abs(g_pred), "1",
-                                           "|G*_cell − C66 G*_law|/|C66 G*_law|"),
-                "fit_residual": variable("omega", [r["residual"] for r in rows], "1",
-                                         "rms fit residual / amplitude"),
-                "mass_scaling": variable("omega", [r["mass_scaling"] for r in rows], "1",
-                                         "mass scaling S"),
-                "time_step": variable("omega", [r["time_step"] for r in rows], "s", "Δt"),
-                "steps": variable("omega", [r["steps"] for r in rows], "1", "steps run")})
-        return xr.Dataset(data, coords=coords, attrs=provenance(
-            scene, law, time.perf_counter() - t_start, status=status,
-            particles=system.n_particles, bonds=system.n_bonds, mode=run_cfg["mode"]))
+            add_sweep(record, rows, omegas[:len(rows)], g_law[:len(rows)],
+                      oracle["shear_factor"])
+        return record.dataset(status, time.perf_counter() - t_start,
+                              particles=system.n_particles, bonds=system.n_bonds,
+                              mode=run_cfg["mode"])
 
     reporter = common.Progress(3 if static else len(omegas), progress)
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
@@ -351,3 +318,42 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
                 reporter.advance(1, f"ω = {omega:9.4g} rad/s: G′ = {gp:10.5g} Pa, "
                                     f"G″ = {gpp:10.5g} Pa")
     return kept.path
+
+
+def add_oracle(record, oracle: dict, coordination: float, vinfo: dict):
+    """The static homogenisation oracle's factors (per unit bond modulus), the mean
+    coordination and the volumetric term's K (Pa) and target ν when there is one."""
+    for k, v in oracle.items():
+        record.add(f"{k}_oracle", (), v, "1", "static homogenisation oracle: " + LONG_NAMES[k])
+    record.add("coordination_number", (), coordination, "1", "mean bonds per particle")
+    if vinfo:
+        record.add("volumetric_bulk_modulus", (), vinfo["volumetric_bulk_modulus"], "Pa",
+                   f"bulk modulus K of the {vinfo['volumetric_kind']} volumetric term")
+        if "poisson_ratio_target" in vinfo:
+            record.add("poisson_ratio_target", (), vinfo["poisson_ratio_target"], "1",
+                       "the [volumetric] target ν")
+
+
+def add_sweep(record, rows, omegas, g_law, shear_factor: float):
+    """Per frequency (dim omega, rad/s): the cell's G′, G″ (Pa) beside the law's and the
+    oracle's C66 × law, their error and the run's figures."""
+    from tibpm.io.record import column
+
+    g_pred = shear_factor * g_law
+    gp, gpp = column(rows, "storage", None), column(rows, "loss", None)
+    record.add("storage_modulus", "omega", gp, "Pa", "G′ of the periodic cell")
+    record.add("loss_modulus", "omega", gpp, "Pa", "G″ of the periodic cell")
+    record.add("storage_modulus_law", "omega", g_law.real, "Pa", "law's G′")
+    record.add("loss_modulus_law", "omega", g_law.imag, "Pa", "law's G″")
+    record.add("storage_modulus_predicted", "omega", g_pred.real, "Pa",
+               "C66 (oracle) × law's G′")
+    record.add("loss_modulus_predicted", "omega", g_pred.imag, "Pa", "C66 (oracle) × law's G″")
+    record.add("relative_error", "omega", np.abs(gp + 1j * gpp - g_pred) / np.abs(g_pred), "1",
+               "|G*_cell − C66 G*_law|/|C66 G*_law|")
+    record.add("fit_residual", "omega", column(rows, "residual", None), "1",
+               "rms fit residual / amplitude")
+    record.add("mass_scaling", "omega", column(rows, "mass_scaling", None), "1",
+               "mass scaling S")
+    record.add("time_step", "omega", column(rows, "time_step", None), "s", "Δt")
+    record.add("steps", "omega", column(rows, "steps", None), "1", "steps run")
+    record.add_coord("omega", omegas, "rad/s", "angular frequency")

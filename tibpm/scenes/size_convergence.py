@@ -211,64 +211,59 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
 
 
 def make_record(scene, rows, status, wall):
-    import xarray as xr
-
-    from tibpm.io.record import provenance, variable
+    """The Dataset of the resolutions done (dim particles, ``rows`` from :func:`measure_one`):
+    moduli (Pa) and run figures per resolution, their changes (dim step) and the Richardson
+    limits."""
+    from tibpm.io.record import RecordBuilder, column
 
     def per(key):
-        return np.array([r[key] for r in rows], float)
+        return column(rows, key)
 
     mod, ana = per("modulus"), per("analytic")
     err = np.where(np.isfinite(ana), np.abs(mod - ana) / np.where(ana != 0, ana, 1), np.nan) \
         if rows else np.zeros(0)
     limit, order, first = richardson(per("diameter"), mod) if rows else (np.nan,) * 3
-    diff = np.diff(mod) if len(rows) > 1 else np.zeros(0)
     dim = "particles"
-    k = elastic_modulus(scene)
-    ds = xr.Dataset(
-        {
-            "modulus": variable(dim, mod, "Pa", "sample modulus σ/ε (uniaxial strain, E′ of "
-                                "the fit, inertia added back)"),
-            "modulus_analytic": variable(dim, ana, "Pa", "analytic modulus k·⟨πR_b²/L²⟩ of "
-                                         "the cubic lattice (NaN: no closed form)"),
-            "relative_error": variable(dim, err, "1", "|σ/ε − analytic| / analytic"),
-            "loss_modulus": variable(dim, per("loss"), "Pa",
-                                     "loss modulus E″ of the fit (0 for an elastic bond)"),
-            "bonds": variable(dim, per("bonds"), "1", "number of bonds"),
-            "particles_nominal": variable(dim, per("particles_nominal"), "1",
-                                          "nominal particle count asked for"),
-            "free_particles": variable(dim, per("free_particles"), "1",
-                                       "particles between the plates (not prescribed)"),
-            "diameter": variable(dim, per("diameter"), "m", "particle diameter d"),
-            "plate_distance": variable(dim, per("plate_distance"), "m",
-                                       "distance H between the plate layers"),
-            "plate_area": variable(dim, per("plate_area"), "m2", "periodic cell area A"),
-            "wall_time": variable(dim, per("wall"), "s",
-                                  "wall time of the resolution (build, compile and run)"),
-            "steps": variable(dim, per("steps"), "1", "time steps of the run"),
-            "time_step": variable(dim, per("time_step"), "s", "time step Δt"),
-            "mass_scaling": variable(dim, per("mass_scaling"), "1", "density scaling factor S"),
-            "lowest_eigenfrequency": variable(dim, per("omega1"), "rad/s",
-                                              "target lowest eigenfrequency ω₁ of the "
-                                              "mass-scaled sample"),
-            "inertia_correction": variable(dim, per("inertia"), "Pa",
-                                           "sample inertia ω² Σ m ζ² H/A added to σ/ε"),
-            "fit_residual": variable(dim, per("residual"), "1",
-                                     "rms fit residual over stress amplitude"),
-            "modulus_change": variable("step", diff, "Pa",
-                                       "change of σ/ε from one resolution to the next finer"),
-            "modulus_limit": variable((), limit, "Pa", "Richardson estimate of σ/ε at d → 0 "
-                                      "(observed order, three finest resolutions)"),
-            "richardson_order": variable((), order, "1", "observed order p of M(d) = M∞ + C d^p"),
-            "modulus_limit_first_order": variable((), first, "Pa", "Richardson estimate of σ/ε "
-                                                  "at d → 0 assuming order 1 (two finest)"),
-            "law_modulus": variable((), k, "Pa", "bond law modulus (k or k_m)"),
-        },
-        coords={dim: variable(dim, per("particles").astype(int) if rows else np.zeros(0, int),
-                              "1", "number of particles, plates included")},
-        attrs=provenance(scene, None, wall, status=status, packing=scene["packing"]["kind"],
-                         omega_rad_s=scene["run"]["omega"]))
-    return ds
+    record = RecordBuilder(scene)
+    record.add("modulus", dim, mod, "Pa", "sample modulus σ/ε (uniaxial strain, E′ of the fit, "
+               "inertia added back)")
+    record.add("modulus_analytic", dim, ana, "Pa", "analytic modulus k·⟨πR_b²/L²⟩ of the cubic "
+               "lattice (NaN: no closed form)")
+    record.add("relative_error", dim, err, "1", "|σ/ε − analytic| / analytic")
+    record.add("loss_modulus", dim, per("loss"), "Pa",
+               "loss modulus E″ of the fit (0 for an elastic bond)")
+    record.add("bonds", dim, per("bonds"), "1", "number of bonds")
+    record.add("particles_nominal", dim, per("particles_nominal"), "1",
+               "nominal particle count asked for")
+    record.add("free_particles", dim, per("free_particles"), "1",
+               "particles between the plates (not prescribed)")
+    record.add("diameter", dim, per("diameter"), "m", "particle diameter d")
+    record.add("plate_distance", dim, per("plate_distance"), "m",
+               "distance H between the plate layers")
+    record.add("plate_area", dim, per("plate_area"), "m2", "periodic cell area A")
+    record.add("wall_time", dim, per("wall"), "s",
+               "wall time of the resolution (build, compile and run)")
+    record.add("steps", dim, per("steps"), "1", "time steps of the run")
+    record.add("time_step", dim, per("time_step"), "s", "time step Δt")
+    record.add("mass_scaling", dim, per("mass_scaling"), "1", "density scaling factor S")
+    record.add("lowest_eigenfrequency", dim, per("omega1"), "rad/s",
+               "target lowest eigenfrequency ω₁ of the mass-scaled sample")
+    record.add("inertia_correction", dim, per("inertia"), "Pa",
+               "sample inertia ω² Σ m ζ² H/A added to σ/ε")
+    record.add("fit_residual", dim, per("residual"), "1",
+               "rms fit residual over stress amplitude")
+    record.add("modulus_change", "step", np.diff(mod) if len(rows) > 1 else np.zeros(0), "Pa",
+               "change of σ/ε from one resolution to the next finer")
+    record.add("modulus_limit", (), limit, "Pa", "Richardson estimate of σ/ε at d → 0 "
+               "(observed order, three finest resolutions)")
+    record.add("richardson_order", (), order, "1", "observed order p of M(d) = M∞ + C d^p")
+    record.add("modulus_limit_first_order", (), first, "Pa", "Richardson estimate of σ/ε at "
+               "d → 0 assuming order 1 (two finest)")
+    record.add("law_modulus", (), elastic_modulus(scene), "Pa", "bond law modulus (k or k_m)")
+    record.add_coord(dim, per("particles").astype(int) if rows else np.zeros(0, int), "1",
+                     "number of particles, plates included")
+    return record.dataset(status, wall, packing=scene["packing"]["kind"],
+                          omega_rad_s=scene["run"]["omega"])
 
 
 def _or_no_closed_form(value: float, fmt: str) -> str:
