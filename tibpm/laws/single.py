@@ -39,27 +39,51 @@ def _shape_key(law: BondLaw, n_coef: int):
             getattr(law, "n_arms", None), getattr(law, "has_spring", None))
 
 
-def _kernel_for(law: BondLaw, n_coef: int):
-    """(hist field, coef field, kernel(strain ndarray, out ndarray, n)) for this law shape."""
-    key = _shape_key(law, n_coef)
+def _channel_kernel(law: BondLaw, n_coef: int, stress_driven: bool = False):
+    """(hist field, coef field, kernel(series ndarray, out ndarray, n)) for this law shape:
+    strain-driven (out the stress, Pa) or, with ``stress_driven``, stress-driven (out the
+    strain: each step solves the increment that brings the stress to the target; the update
+    is linear in Δε, so two trial updates from the saved history give offset and slope)."""
+    key = (("creep",) if stress_driven else ()) + _shape_key(law, n_coef)
     entry = _KERNELS.get(key)
     if entry is not None:
         return entry
     import taichi as ti
 
-    hist = ti.field(ti.f64, (1, max(1, law.history_per_channel)))
+    hpc = max(1, law.history_per_channel)
+    hist = ti.field(ti.f64, (1, hpc))
+    saved = ti.field(ti.f64, hpc) if stress_driven else None
     coef = ti.field(ti.f64, max(1, n_coef))
     update, _stress = law.make_channel_funcs(hist, coef)
-    hpc = law.history_per_channel
+
+    @ti.func
+    def save():
+        for h in ti.static(range(hpc)):
+            saved[h] = hist[0, h]
+
+    @ti.func
+    def restore():
+        for h in ti.static(range(hpc)):
+            hist[0, h] = saved[h]
 
     @ti.kernel
-    def run(strain: ti.types.ndarray(dtype=ti.f64, ndim=1),
+    def run(series: ti.types.ndarray(dtype=ti.f64, ndim=1),
             out: ti.types.ndarray(dtype=ti.f64, ndim=1), n: ti.i32):
         for h in range(hpc):
             hist[0, h] = 0.0
         ti.loop_config(serialize=True)
         for step in range(1, n):
-            out[step] = update(0, 0, 1, strain[step] - strain[step - 1])
+            if ti.static(stress_driven):
+                save()
+                s0 = update(0, 0, 1, 0.0)
+                restore()
+                s1 = update(0, 0, 1, 1.0)
+                restore()
+                de = (series[step] - s0) / (s1 - s0)
+                update(0, 0, 1, de)
+                out[step] = out[step - 1] + de
+            else:
+                out[step] = update(0, 0, 1, series[step] - series[step - 1])
 
     entry = (hist, coef, run)
     _KERNELS[key] = entry
@@ -77,71 +101,7 @@ def bond_response(law, params, strain, dt, integrator: str = "exponential") -> n
     Between two samples the update sees one increment Δε; the exponential update is exact for
     the piecewise-linear strain history the samples define, the trapezoidal one second-order.
     """
-    from tibpm.runtime import init_taichi, _state
-
-    if not _state:
-        init_taichi()
-    obj = _law_object(law, params, integrator)
-    eps = np.ascontiguousarray(np.asarray(strain, dtype=np.float64).ravel())
-    if eps.size == 0:
-        return np.zeros(0)
-    if not np.all(np.isfinite(eps)):
-        raise ValueError("strain must be finite")
-    dt = float(dt)
-    if not (dt > 0.0 and np.isfinite(dt)):
-        raise ValueError(f"dt = {dt!r}: must be a finite step > 0 s")
-    c = np.asarray(obj.coefficients(dt), dtype=np.float64)
-    hist, coef, run = _kernel_for(obj, c.size)
-    if c.size:
-        coef.from_numpy(c)
-    out = np.zeros(eps.size, dtype=np.float64)
-    run(eps, out, int(eps.size))
-    return out
-
-
-def _creep_kernel_for(law: BondLaw, n_coef: int):
-    """(hist, coef, kernel(stress ndarray, out ndarray, n)) of the stress-controlled driver."""
-    key = ("creep",) + _shape_key(law, n_coef)
-    entry = _KERNELS.get(key)
-    if entry is not None:
-        return entry
-    import taichi as ti
-
-    hpc = max(1, law.history_per_channel)
-    hist = ti.field(ti.f64, (1, hpc))
-    saved = ti.field(ti.f64, hpc)
-    coef = ti.field(ti.f64, max(1, n_coef))
-    update, _stress = law.make_channel_funcs(hist, coef)
-
-    @ti.func
-    def save():
-        for h in ti.static(range(hpc)):
-            saved[h] = hist[0, h]
-
-    @ti.func
-    def restore():
-        for h in ti.static(range(hpc)):
-            hist[0, h] = saved[h]
-
-    @ti.kernel
-    def run(stress: ti.types.ndarray(dtype=ti.f64, ndim=1),
-            out: ti.types.ndarray(dtype=ti.f64, ndim=1), n: ti.i32):
-        for h in range(hpc):
-            hist[0, h] = 0.0
-        ti.loop_config(serialize=True)
-        for step in range(1, n):
-            save()
-            s0 = update(0, 0, 1, 0.0)
-            restore()
-            s1 = update(0, 0, 1, 1.0)
-            restore()
-            de = (stress[step] - s0) / (s1 - s0)  # the update is linear in Δε
-            update(0, 0, 1, de)
-            out[step] = out[step - 1] + de
-
-    entry = (hist, coef, run)
-    _KERNELS[key] = entry
-    return entry
+    return _run_channel(False, law, params, integrator, strain, "strain", dt)
 
 
 def bond_creep_response(law, params, stress, dt, integrator: str = "exponential") -> np.ndarray:
@@ -153,22 +113,30 @@ def bond_creep_response(law, params, stress, dt, integrator: str = "exponential"
     updates from the saved history give offset and slope). Returns (n,) strain, out[0] = 0.
     A constant stress σ₀ gives the law's discrete creep, ε ≈ σ₀ J(t).
     """
+    return _run_channel(True, law, params, integrator, stress, "stress", dt)
+
+
+def _run_channel(stress_driven: bool, law, params, integrator, series, what: str,
+                 dt) -> np.ndarray:
+    """One bond channel driven by ``series`` ((n,) ``what``, one value per step of ``dt`` s)
+    (see :func:`_channel_kernel`); returns its (n,) output."""
     from tibpm.runtime import init_taichi, _state
 
     if not _state:
         init_taichi()
     obj = _law_object(law, params, integrator)
-    sig = np.ascontiguousarray(np.asarray(stress, dtype=np.float64).ravel())
-    if sig.size == 0:
+    values = np.ascontiguousarray(np.asarray(series, dtype=np.float64).ravel())
+    if values.size == 0:
         return np.zeros(0)
-    if not np.all(np.isfinite(sig)):
-        raise ValueError("stress must be finite")
+    if not np.all(np.isfinite(values)):
+        raise ValueError(f"{what} must be finite")
     dt = float(dt)
     if not (dt > 0.0 and np.isfinite(dt)):
         raise ValueError(f"dt = {dt!r}: must be a finite step > 0 s")
     c = np.asarray(obj.coefficients(dt), dtype=np.float64)
-    hist, coef, run = _creep_kernel_for(obj, c.size)
-    coef.from_numpy(c)
-    out = np.zeros(sig.size, dtype=np.float64)
-    run(sig, out, int(sig.size))
+    hist, coef, run = _channel_kernel(obj, c.size, stress_driven)
+    if c.size:
+        coef.from_numpy(c)
+    out = np.zeros(values.size, dtype=np.float64)
+    run(values, out, int(values.size))
     return out

@@ -72,6 +72,19 @@ class ForceTerm:
         return self.name
 
 
+class LinearStiffnessTerm(ForceTerm):
+    """A term with a linearised force of its own, ``linear_restoring(system)``: u (N, 3) m ->
+    f (N, 3) N; its stable Δt is that of the bonds and the term together."""
+
+    def linear_restoring(self, system):
+        raise NotImplementedError
+
+    def stable_dt(self, sim) -> float:
+        """The stable Δt (s) of the bonds and this term together (one power iteration on both
+        stiffnesses), before any safety factor; mass-scaled masses count."""
+        return stable_dt_with(sim, self, self.linear_restoring)
+
+
 def stable_dt_with(sim, term, restoring_of) -> float:
     """The stable Δt (s) of the bonds and a term with a linear stiffness together, before any
     safety factor: one power iteration over both (:func:`tibpm.mechanics.stable_dt.critical_time_step`

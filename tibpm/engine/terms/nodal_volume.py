@@ -15,10 +15,10 @@ import numpy as np
 import taichi as ti
 
 from tibpm.mechanics import node_volumes as geometry
-from tibpm.engine.terms.base import ForceTerm, stable_dt_with
+from tibpm.engine.terms.base import LinearStiffnessTerm
 
 
-class NodalVolume(ForceTerm):
+class NodalVolume(LinearStiffnessTerm):
     """bulk_modulus: K (Pa) of the term."""
 
     name = "nodal_volume"
@@ -123,11 +123,6 @@ class NodalVolume(ForceTerm):
             self._virial_kernel = virial_kernel
         self._virial_kernel()
         return float(self.sums[None]) * np.eye(3)
-
-    def stable_dt(self, sim) -> float:
-        """The stable Δt of the bonds and this term together (one power iteration on both
-        stiffnesses), before any safety factor; mass-scaled masses count."""
-        return stable_dt_with(sim, self, self.linear_restoring)
 
     def linear_restoring(self, system):
         """u (N, 3) m -> f (N, 3) N: the term's linearised force on ``system`` at rest (numpy;

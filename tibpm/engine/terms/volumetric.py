@@ -16,10 +16,10 @@ import taichi as ti
 
 from tibpm.mechanics import bond_dilatation as geometry
 from tibpm.engine.kinematics import dot
-from tibpm.engine.terms.base import ForceTerm, stable_dt_with
+from tibpm.engine.terms.base import LinearStiffnessTerm
 
 
-class Volumetric(ForceTerm):
+class Volumetric(LinearStiffnessTerm):
     """bulk_modulus: K (Pa) of the term; volumes: each particle's volume share (N,) m³ (default:
     the box volume in proportion to r³, :func:`tibpm.mechanics.bond_dilatation.particle_volumes`); weights:
     "lps" or "exact" (:func:`tibpm.mechanics.bond_dilatation.neighbourhood`)."""
@@ -122,11 +122,6 @@ class Volumetric(ForceTerm):
             self._virial_kernel = virial_kernel
         self._virial_kernel()
         return self._virial.to_numpy()
-
-    def stable_dt(self, sim) -> float:
-        """The stable Δt of the bonds and this term together (one power iteration on both
-        stiffnesses), before any safety factor; mass-scaled masses count."""
-        return stable_dt_with(sim, self, self.linear_restoring)
 
     def linear_restoring(self, system):
         """u (N, 3) m -> f (N, 3) N: the term's linearised force on ``system`` at rest (numpy;
