@@ -82,7 +82,7 @@ def test_local_damping_settles_an_elastic_bounce(taichi):
         off = abs(overlap / static - 1)
         if damping:
             assert off < 1e-6, off
-            assert any("local non-viscous damping" in t for t in sim.force_terms())
+            assert any("local non-viscous damping" in t for t in sim.describe_terms())
         else:
             assert off > 0.5, off
 

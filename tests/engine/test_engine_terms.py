@@ -170,9 +170,9 @@ def test_scene_describe_lists_what_the_run_compiles(taichi):
     system, law, dt, _ = free_vibration.build(scene)
     sim = Simulation(system, law, dt, terms=common.scene_terms(scene),
                      **common.bond_flags(scene))
-    described = free_vibration.force_terms(scene)
-    assert described == sim.force_terms()
+    described = free_vibration.describe_terms(scene)
+    assert described == sim.describe_terms()
     assert any(line.startswith("gravity g = (0, 0, -9.81)") for line in described)
-    plain = free_vibration.force_terms(load_scene("free_vibration"))
+    plain = free_vibration.describe_terms(load_scene("free_vibration"))
     assert not any(line.startswith("gravity") for line in plain)
     assert "gravity" in plain[-1] and plain[-1].startswith("not compiled")

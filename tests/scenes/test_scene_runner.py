@@ -23,8 +23,8 @@ def test_a_runner_declares_the_keywords_its_run_takes(name):
 def test_a_hook_without_its_run_keyword_is_refused():
     osc = RUNNERS["oscillatory_shear"]
     with pytest.raises(ValueError, match="does not take measured="):
-        SceneRunner(osc.name, osc.run_schema, osc.defaults, osc.check, osc.force_terms,
+        SceneRunner(osc.name, osc.run_schema, osc.defaults, osc.check, osc.describe_terms,
                     osc.run, run_keywords={"shared"}, measure=osc.measure)
     with pytest.raises(ValueError, match="not among"):
-        SceneRunner(osc.name, osc.run_schema, osc.defaults, osc.check, osc.force_terms,
+        SceneRunner(osc.name, osc.run_schema, osc.defaults, osc.check, osc.describe_terms,
                     osc.run, run_keywords={"verbose"})

@@ -102,6 +102,6 @@ def test_free_vibration_scene_runs_with_a_floor(taichi, tmp_path):
 
     text = '[[wall]]\nkind = "plane"\npoint = [0.0, 0.0, -0.45e-3]\n'
     scene = scene_with(tmp_path, text)
-    assert "walls" in " ".join(common.force_terms(scene))
+    assert "walls" in " ".join(common.describe_terms(scene))
     path = free_vibration.run(scene, tmp_path, progress=False)
     assert path.exists()

@@ -74,6 +74,6 @@ def test_material_moduli_refuse_a_parameter_file(tmp_path):
     write_params(path, "maxwell", MATERIAL_1)
     scene = load_scene("periodic_cell", [f'law.file="{path}"', 'law.moduli="material"'])
     with pytest.raises(SceneError, match="law.moduli"):
-        common.make_law(scene)
+        common.scene_bond_law(scene)
     slab = load_scene("periodic_cell", ['law.moduli="material"', 'law.factor="slab"'])
     assert abs(common.bond_law_params(slab)["k_e"] * 0.6 / MATERIAL_1["k_e"] - 1) < 1e-9

@@ -161,7 +161,7 @@ def _scene(args) -> int:
             print(f"# warning: {text}")
         print(scene.to_toml())
         print("# force terms compiled and run:")
-        for term in runner.force_terms(scene):
+        for term in runner.describe_terms(scene):
             print(f"#   - {term}")
         return EXIT_OK
     return _run_scene(args, scene, runner)

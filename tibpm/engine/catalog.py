@@ -1,5 +1,5 @@
 """The words for what a simulation compiles: one list, used by
-:meth:`Simulation.force_terms` and by ``tibpm scene describe`` (which builds the same law and
+:meth:`Simulation.describe_terms` and by ``tibpm scene describe`` (which builds the same law and
 term objects as the run, without Taichi)."""
 
 

@@ -427,7 +427,7 @@ class Simulation:
             size += 4  # the crossing code
         return size
 
-    def force_terms(self) -> list[str]:
+    def describe_terms(self) -> list[str]:
         """The force terms compiled into the step kernels, in words."""
         from tibpm.engine.catalog import compiled_terms
 

@@ -75,5 +75,5 @@ class Space:
         return {}
 
     def describe(self) -> str | None:
-        """A line for :meth:`Simulation.force_terms` before the force terms', or None."""
+        """A line for :meth:`Simulation.describe_terms` before the force terms', or None."""
         return None

@@ -136,18 +136,18 @@ def build_slab(scene: Scene):
 
 
 # ----------------------------------------------------------------------------- the bond law
-def make_law(scene: Scene):
+def scene_bond_law(scene: Scene):
     """The scene's bond law; with ``law.moduli = "material"`` its values are the material's,
     divided by ``law.factor`` of the scene's packing (default the bulk factor:
     :func:`calibration_factor`)."""
-    from tibpm.laws import make_law as _make_law
+    from tibpm.laws import make_law
 
-    return _make_law(scene.law_name, bond_law_params(scene),
-                     scene["law"].get("integrator", "auto"))
+    return make_law(scene.law_name, bond_law_params(scene),
+                    scene["law"].get("integrator", "auto"))
 
 
 def bond_law_params(scene: Scene) -> dict:
-    """The bond law's parameters (Pa, Pa·s) of the scene (see :func:`make_law`)."""
+    """The bond law's parameters (Pa, Pa·s) of the scene (see :func:`scene_bond_law`)."""
     law = scene["law"]
     if law.get("moduli", "bond") != "material":
         return scene.law_params
@@ -287,14 +287,14 @@ def scene_wall(n: int, table: dict):
         raise SceneError(f"wall[{n}]: {exc}") from None
 
 
-def force_terms(scene: Scene, prescribed_groups=(), periodic=OPEN,
+def describe_terms(scene: Scene, prescribed_groups=(), periodic=OPEN,
                 mass_scale: float = 1.0) -> list[str]:
     """The force terms a scene compiles and runs, for ``tibpm scene describe``: the words of
-    :meth:`tibpm.engine.Simulation.force_terms` for the objects the run builds."""
+    :meth:`tibpm.engine.Simulation.describe_terms` for the objects the run builds."""
     from tibpm.engine.catalog import compiled_terms
 
     f = bond_flags(scene)
-    return compiled_terms(make_law(scene), f["alpha"], f["tangential"], f["moments"],
+    return compiled_terms(scene_bond_law(scene), f["alpha"], f["tangential"], f["moments"],
                           prescribed_groups, scene_terms(scene, mass_scale), periodic)
 
 
@@ -369,9 +369,9 @@ def bulk_law_term(scene: Scene, kind: str):
         raise SceneError(f"volumetric.{given[0]} = {vol[given[0]]}: the bulk law "
                          "[volumetric_law] sets the term's moduli; give one or the other")
     from tibpm.engine import NodalVolumeLaw
-    from tibpm.laws import make_law as _make_law
+    from tibpm.laws import make_law
 
-    law = _make_law(vlaw["name"], {k: v for k, v in vlaw.items()
+    law = make_law(vlaw["name"], {k: v for k, v in vlaw.items()
                                    if k not in VOLUMETRIC_LAW_META_KEYS},
                     vlaw.get("integrator", "auto"))
     try:

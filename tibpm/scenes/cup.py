@@ -56,7 +56,7 @@ def build_sample(scene: Scene):
     system = common.make_system(scene, x, r, box)
     lo = (system.position - system.radius[:, None]).min(axis=0)
     hi = (system.position + system.radius[:, None]).max(axis=0)
-    return system, common.make_law(scene), lo, hi
+    return system, common.scene_bond_law(scene), lo, hi
 
 
 def wall_material(run: dict):
@@ -138,7 +138,7 @@ def walls_term(walls, run: dict):
     return Walls(walls, wall_material(run), "hertz", tangential=run["wall_friction"] > 0)
 
 
-def cup_force_terms(scene: Scene, plate: bool, extra=(), mass_scale: float = 1.0,
+def cup_describe_terms(scene: Scene, plate: bool, extra=(), mass_scale: float = 1.0,
                     orifice: float = 0.0, catch_depth: float = 0.0) -> list[str]:
     """The words of what a cup scene compiles (``tibpm scene describe``): the bonds, the
     scene's gravity, the cup's walls (with ``plate``, the moving plate) and ``extra`` terms,
@@ -152,7 +152,7 @@ def cup_force_terms(scene: Scene, plate: bool, extra=(), mass_scale: float = 1.0
                          orifice, catch_depth)
     terms = common.scene_terms(scene, mass_scale) + [walls_term(walls, scene["run"])]
     f = common.bond_flags(scene)
-    return compiled_terms(common.make_law(scene), f["alpha"], f["tangential"], f["moments"], (),
+    return compiled_terms(common.scene_bond_law(scene), f["alpha"], f["tangential"], f["moments"], (),
                           terms + [t for t in extra if t is not None])
 
 

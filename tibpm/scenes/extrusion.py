@@ -92,9 +92,9 @@ def check(scene: Scene):
                          f"the bonded height {height:g} m")
 
 
-def force_terms(scene: Scene) -> list[str]:
-    term, _ = process.cup_volumetric(scene, reference_modulus(scene, common.make_law(scene)))
-    return process.cup_force_terms(scene, True, [breakage_term(scene["run"]), term],
+def describe_terms(scene: Scene) -> list[str]:
+    term, _ = process.cup_volumetric(scene, reference_modulus(scene, common.scene_bond_law(scene)))
+    return process.cup_describe_terms(scene, True, [breakage_term(scene["run"]), term],
                                    orifice=scene["run"]["orifice"])
 
 
@@ -364,4 +364,4 @@ def phase_summary(law, t, stress, predicted, g, pp) -> dict:
 
 # ----------------------------------------------------------------------------- runner
 
-RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, force_terms, run)
+RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, describe_terms, run)

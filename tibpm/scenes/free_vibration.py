@@ -30,8 +30,8 @@ def check(scene: Scene):
     common.refuse_volumetric(scene, "free_vibration takes no volumetric term (yet)")
 
 
-def force_terms(scene: Scene) -> list[str]:
-    return common.force_terms(scene)
+def describe_terms(scene: Scene) -> list[str]:
+    return common.describe_terms(scene)
 
 
 def build(scene: Scene):
@@ -40,7 +40,7 @@ def build(scene: Scene):
 
     x, r, box = common.make_packing(scene)
     system = common.make_system(scene, x, r, box)
-    law = common.make_law(scene)
+    law = common.scene_bond_law(scene)
     flags = common.bond_flags(scene)
     dt_crit = critical_time_step(system, law, **flags)
     return system, law, scene["time"]["safety_factor"] * dt_crit, dt_crit
@@ -91,4 +91,4 @@ def run(scene: Scene, out_dir, progress: bool = True):
 
 # ----------------------------------------------------------------------------- runner
 
-RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, force_terms, run)
+RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, describe_terms, run)

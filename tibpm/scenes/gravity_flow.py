@@ -130,9 +130,9 @@ def contact_time_step(terms, system, mass_scale: float) -> float:
                default=float("inf"))
 
 
-def force_terms(scene: Scene) -> list[str]:
-    term, _ = process.cup_volumetric(scene, reference_modulus(scene, common.make_law(scene)))
-    return process.cup_force_terms(scene, False, extra_terms(scene["run"]) + [term],
+def describe_terms(scene: Scene) -> list[str]:
+    term, _ = process.cup_volumetric(scene, reference_modulus(scene, common.scene_bond_law(scene)))
+    return process.cup_describe_terms(scene, False, extra_terms(scene["run"]) + [term],
                                    scene["run"]["mass_scaling"], *outlet(scene["run"]))
 
 
@@ -399,4 +399,4 @@ def outflow_summary(t, height_volume, outflow_mass, window, h0, summary) -> dict
 
 # ----------------------------------------------------------------------------- runner
 
-RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, force_terms, run)
+RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, describe_terms, run)

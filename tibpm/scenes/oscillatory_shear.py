@@ -87,8 +87,8 @@ def check(scene: Scene):
                          "(two plates and the sample)")
 
 
-def force_terms(scene: Scene) -> list[str]:
-    return common.force_terms(scene, (PLATE_BOTTOM, PLATE_TOP), (True, True, False))
+def describe_terms(scene: Scene) -> list[str]:
+    return common.describe_terms(scene, (PLATE_BOTTOM, PLATE_TOP), (True, True, False))
 
 
 # ----------------------------------------------------------------------------- building
@@ -213,7 +213,7 @@ def task_cost(scene: Scene) -> float:
         system, h, area = build_slab(scene)
         flags = common.bond_flags(scene)
         beta = static_slab_response(system, h, area, slab_axis(scene), flags).modulus
-        law = common.make_law(scene)
+        law = common.scene_bond_law(scene)
         _COST_CACHE[key] = (h, effective_density(system, h, area), beta, law,
                             scaled_critical_time_step(system, law, **flags, prescribed_groups=(
                                 PLATE_BOTTOM, PLATE_TOP)))
@@ -268,7 +268,7 @@ def measure(scene: Scene, cache: dict | None = None) -> list[dict]:
     """Every frequency of ``run.omega`` (:func:`measure_frequency`), as :func:`run` takes them
     in ``measured``: a distributed sweep runs these while another worker measures β."""
     system, h, area = build_slab(scene)
-    law = common.make_law(scene)
+    law = common.scene_bond_law(scene)
     omegas = np.asarray(scene["run"]["omega"], float)
     rheo = cached_rheometer(scene, system, h, area, law, cache)
     return [measure_frequency(rheo, float(w), g, law.relaxation_times())
@@ -292,7 +292,7 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
     omegas = np.asarray(run_cfg["omega"], float)
     sym = "G" if run_cfg["mode"] == "shear" else "E"
     system, h, area = build_slab(scene)
-    law = common.make_law(scene)
+    law = common.scene_bond_law(scene)
     taus = law.relaxation_times()
     g_law = law.complex_modulus(omegas)
     reporter = common.Progress(len(omegas) + 1, progress)
@@ -470,7 +470,7 @@ def add_predictions(record, predicted, sym):
 
 # ----------------------------------------------------------------------------- runner
 
-RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, force_terms, run,
+RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, describe_terms, run,
                      run_keywords={"echo", "shared", "measured", "cache"},
                      shared_across=SHARED_ACROSS, shared_setup=shared_setup,
                      task_cost=task_cost, measure=measure)

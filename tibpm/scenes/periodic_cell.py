@@ -70,7 +70,7 @@ def check(scene: Scene):
                          f"run.skip_periods = {run['skip_periods']}")
 
 
-def force_terms(scene: Scene) -> list[str]:
+def describe_terms(scene: Scene) -> list[str]:
     from tibpm.engine.catalog import compiled_terms
     from tibpm.engine.cell import DeformingCell
 
@@ -88,7 +88,7 @@ def scene_law(scene: Scene):
 
     if scene["run"]["mode"] == "static":
         return make_law("elastic", {"k": K_REF})
-    return common.make_law(scene)
+    return common.scene_bond_law(scene)
 
 
 def build_cell_system(scene: Scene):
@@ -362,5 +362,5 @@ def add_sweep(record, rows, omegas, g_law, shear_factor: float):
 
 # ----------------------------------------------------------------------------- runner
 
-RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, force_terms, run,
+RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, describe_terms, run,
                      run_keywords={"echo"})

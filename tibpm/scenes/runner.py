@@ -30,7 +30,7 @@ class SceneRunner:
     Required: ``name`` (the ``scene =`` value of its files), ``run_schema`` (its ``[run]`` keys:
     key → :class:`~tibpm.scenes.schema.Spec`), ``defaults`` (its packaged scene file as a dict),
     ``check(scene)`` (raises SceneError on values the schema cannot refuse alone),
-    ``force_terms(scene)`` (one line per force term it will run) and ``run(scene, out_dir,
+    ``describe_terms(scene)`` (one line per force term it will run) and ``run(scene, out_dir,
     progress=True, **hooks)`` (writes the record, returns its path).
 
     Optional: ``run_keywords``, the keys of :data:`RUN_KEYWORDS` its ``run`` accepts;
@@ -45,7 +45,7 @@ class SceneRunner:
     run_schema: dict[str, Spec]
     defaults: dict
     check: Callable[[Scene], None]
-    force_terms: Callable[[Scene], list[str]]
+    describe_terms: Callable[[Scene], list[str]]
     run: Callable[..., Path]
     run_keywords: frozenset[str] = frozenset()
     shared_across: tuple[str, ...] = ()

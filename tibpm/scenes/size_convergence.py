@@ -84,8 +84,8 @@ def check(scene: Scene):
             raise SceneError(f"run.particles = {n}: a cubic lattice needs at least 3 layers")
 
 
-def force_terms(scene: Scene) -> list[str]:
-    return common.force_terms(scene, (1, 2), (True, True, False))
+def describe_terms(scene: Scene) -> list[str]:
+    return common.describe_terms(scene, (1, 2), (True, True, False))
 
 
 # ----------------------------------------------------------------------------- resolutions
@@ -151,7 +151,7 @@ def measure_one(scene: Scene, n: int, d: float) -> dict:
     t0 = time.perf_counter()
     sub = resolution_scene(scene, n, d)
     system, h, area = build_slab(sub)
-    law = common.make_law(sub)
+    law = common.scene_bond_law(sub)
     k = elastic_modulus(scene)
     rheo = Rheometer(sub, system, h, area, law)
     omega = scene["run"]["omega"]
@@ -291,5 +291,5 @@ def table(ds) -> str:
 
 # ----------------------------------------------------------------------------- runner
 
-RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, force_terms, run,
+RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, describe_terms, run,
                      run_keywords={"echo"})
