@@ -78,7 +78,7 @@ def main():
               f"{a.imag:.4g}i | {e.real:.6g} + {e.imag:.4g}i | {err:.1e} | {steps} | "
               f"{wall:.1f} |")
     print("\nThe elastic term's loss part is the measured imaginary part of its share: "
-          "compare it with K. Tests: `tests/test_bulk_law.py` (1 % bounds).")
+          "compare it with K. Tests: `tests/engine/test_nodal_volume_bulk_law.py` (1 % bounds).")
 
 
 if __name__ == "__main__":

@@ -168,7 +168,7 @@ def markdown(rows, params, command):
         "- The trapezoidal update converges as Δt² at every ω, whatever Δt/τ_min: in steady "
         "state it is the bilinear transform of the law, G*(ω̃) at the warped frequency "
         "ω̃ = (2/Δt) tan(ωΔt/2), even while its arm with τ = 1.6e-5 s rings in transients "
-        "(see tests/test_laws.py for the ringing).",
+        "(see tests/laws/test_laws.py for the ringing).",
         "- The exponential (L-stable) update converges as Δt² once Δt < τ_min (ω = 632, the "
         "last rows: Δt/τ_min < 1), but its G′ converges only as Δt while Δt ≫ τ_min "
         "(ω = 0.6 and 10). It is exact for the piecewise-linear strain between samples, and an "
@@ -182,7 +182,7 @@ def markdown(rows, params, command):
             for sub in [[r for r in rows if r["omega"] == omega]])
         + ". G″ stays second order. At equal Δt the trapezoidal moduli are the more accurate "
         "ones here; the exponential update is the one that does not ring, and its stable Δt is "
-        "never smaller (its flip moduli k_i tanh(z/2)/(z/2) ≤ k_i; tests/test_laws_stability.py)."
+        "never smaller (its flip moduli k_i tanh(z/2)/(z/2) ≤ k_i; tests/laws/test_laws_stability.py)."
         ,
         "",
     ]

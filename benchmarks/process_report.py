@@ -301,7 +301,7 @@ def compressibility_text(rows) -> list[str]:
         "term pushes the sample onto the side walls (side/plate ≈ 3, against 0 without it), "
         "whose overlap lets it widen and so relieves the term; with stiffer walls the deviation "
         "falls as E^(−2/3) (the test cup with K = 1e5 Pa: −3.7 % at 1e9 Pa, −0.8 % at 1e10 Pa; "
-        "`tests/test_process_scenes.py::test_extrusion_with_volumetric_term_follows_the_exact_"
+        "`tests/scenes/test_process_scenes.py::test_extrusion_with_volumetric_term_follows_the_exact_"
         "prediction` runs at 1e10 Pa). On the random packing the term carries "
         f"{1 - w_b:.0%} of the predicted stress at t_c; if the bonds' share kept its "
         f"{dev_b:+.1%} (the row without the term), the term's share would be {dev_term:+.1%} "
@@ -446,7 +446,7 @@ def page(ex, ex_wall, col, col_wall, ex_rows, col_rows, load_default, load, tota
         "default is quasi-static at the real density. A law without such an arm rings: the "
         "seed's Burgers set for 11.5–34.1 rad/s on the test's 2 × 2 × 6 cup deviates by up to "
         "30 % at 1000 kg/m³, 2.6 % at 10 kg/m³ and under 2 % at 1 kg/m³ "
-        "(`tests/test_process_scenes.py::test_extrusion_takes_a_burgers_law_file`); mass "
+        "(`tests/scenes/test_process_scenes.py::test_extrusion_takes_a_burgers_law_file`); mass "
         "scaling would make this worse, which is why the compression runs unscaled.",
         "",
         "Resolution (h_mat = 7.5 mm, 6 mm wide, 1 s hold; compression viscosity and the plate "
@@ -505,7 +505,7 @@ def page(ex, ex_wall, col, col_wall, ex_rows, col_rows, load_default, load, tota
         "weight (the column shortens with no lateral flow), which an incompressible fluid "
         "cannot; with an elastic volumetric term K the column creeps to a bound instead of "
         "flowing (exact: ρgH₀²/2 × J(t) of M G_law(t) + K_c, within 0.3 % on the test column, "
-        "`tests/test_process_scenes.py::test_fluid_column_with_elastic_bulk_term_creeps_to_a_"
+        "`tests/scenes/test_process_scenes.py::test_fluid_column_with_elastic_bulk_term_creeps_to_a_"
         "bound`), and in the rough cup below.",
         "",
         "Resolution (H₀ = 20 mm, 4 mm wide):",

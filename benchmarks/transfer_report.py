@@ -6,7 +6,7 @@ factor, or with the default rheometer slab's β, and run in the fully periodic c
 
 tibpm.study.transfer_check does the work; the default slab is the packaged ``oscillatory_shear``
 scene's (cubic 4 × 4 × 6, α = 1, plate rotations held: β = α(N − 1)/(2N − 3) = 5/9, which its
-elastic β run measures within 0.1 %, tests/test_micro_macro.py).
+elastic β run measures within 0.1 %, tests/mechanics/test_micro_macro.py).
 """
 
 from __future__ import annotations
