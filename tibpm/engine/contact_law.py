@@ -1,4 +1,4 @@
-"""The contact law of touching spheres and walls (physics.md "Contact"): one home for its
+"""The contact law of touching spheres and walls: one home for its
 formulas, on the host (numpy) and on Taichi. Hertz–Mindlin, no slip (LIGGGHTS ``hertz``,
 LAMMPS ``granular hertz/material`` + ``mindlin``): overlap δ > 0, 1/R* = 1/R₁ + 1/R₂ (a wall:
 1/R = 0), effective mass m*, a = √(R*δ):
