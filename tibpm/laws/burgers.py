@@ -89,8 +89,8 @@ def burgers_coefficients(k_m, mu_m, k_k, mu_k, dt, integrator):
     Eliminating u̇_k, the state obeys ẋ = M x + β r with
         M = [[−k_m(1/μ_m + 1/μ_k), k_m k_k/μ_k], [1/μ_k, −k_k/μ_k]],  β = (k_m, 0),
     so x' = e^{MΔt} x + (∫₀^Δt e^{Mτ} dτ) β Δe/Δt. M's eigenvalues are −x_s, −x_f, the rates
-    1/τ₁, 1/τ₂ of the equivalent two Maxwell arms (G_s, G_f: burgers_to_maxwell), so e^{MΔt} → 0 as
-    Δt/τ → ∞ (no ringing). The update is computed in that modal basis: an eigenvector of M
+    1/τ₁, 1/τ₂ of the equivalent two Maxwell arms (G_s, G_f of burgers_to_maxwell), so e^{MΔt} → 0
+    as Δt/τ → ∞ (no ringing). The update is computed in that modal basis: an eigenvector of M
     has u_k = c s with c_i = 1/(k_k − μ_k x_i), c_s > 0 > c_f, and G_s c_s + G_f c_f = 0, so with
     a_i = e^{−x_iΔt}, φ_i = (1 − a_i)/(x_iΔt), y = x_f/(x_f − r_m), r_m = k_m/μ_m,
     ρ = G_f/G_s = k_m y²/k_k, w_f = G_s/k_m = 1/(1 + ρ), w_s = G_f/k_m = ρ/(1 + ρ):
