@@ -1,47 +1,22 @@
 """Scene ``extrusion``: a plate presses bonded material in a closed cup, then holds.
 
-The source's set-up (physics.md "Extrusion"): material of height h_mat in a container, a plate
-(a wall, not glued particles) moving down at v_plate for a compression phase of
-``compress_time``, then stopping and holding for ``hold_time`` (a displacement table: the
-plate only pushes, so it lifts off freely if the material lets go; ``retract_speed`` > 0 moves
-it up during the hold, faster than a viscoelastic sample springs back: the plate force falls to
-zero, never below, phase 2 "lifted off", while the imposed history's prediction turns to
-tension, which no longer describes the sample). The container is the
-closed cup of :mod:`tibpm.scenes.cup` (bottom and four side planes, frictionless by
-default).
+The material (height h_mat, m) fills the closed cup of :mod:`tibpm.scenes.cup` (bottom and four
+side planes, frictionless by default). The plate, a wall, moves down at ``run.plate_speed``
+v_plate (m/s) for ``run.compress_time`` t_c (s), then holds for ``run.hold_time`` (s); it only
+pushes, so it lifts off (phase 2) if the material lets go (``run.retract_speed`` > 0, m/s, moves
+it up during the hold). ``run.orifice`` > 0 (m) opens a slot along y through the bottom; the
+prediction columns are then only the closed cup's reference.
 
-Why the closed cup is the default: the source compares the plate's σ/ε̇ with rheometer
-viscosities, which presumes one known, homogeneous deformation mode. In a closed cup with
-frictionless walls every material point is in uniaxial strain ε(t) = u_plate(t)/H, so the
-exact linear-viscoelastic prediction is σ(t) = M × Boltzmann(G_law, ε(t)), M the confined
-(uniaxial-strain) factor of the network (tibpm.mechanics.linear_prediction). Through an
-outlet the flow is a mix of extension and shear in the die with no such prediction. The
-outlet offered is a slot of width ``run.orifice`` along y through the middle of the bottom
-(two rectangle walls): the material leaves through it, ``extruded_particles`` counts it, and
-the prediction columns are then only the closed cup's reference. An STL die (a mesh wall) is
-not wired into this scene.
-
-Strain: the bonds span the particle centres, H = h_mat − 2r (top layer to bottom layer), so
-the bond strain is ε = −u_plate/H (compression positive) and ε̇ = v_plate/H; the source's
-ε̇ = v_plate/h_mat (ω = 2π ε̇) is recorded beside it. The measured sample strain is the
-change of the distance between the top and bottom particle layers (the particles within one
-mean radius of the highest and lowest centre) over H.
-
-Stress: the plate's wall force along z over the cup's cross-section, positive in compression.
-
-Volumetric term ([volumetric], nodal or bonds kind): elastic, in parallel with the bonds, so
-the prediction is M × Boltzmann(G_law) + K_c ε(t), K_c its confined share under the affine
-uniaxial strain (:func:`tibpm.scenes.cup.confined_term_modulus`: K × the centres' hull
-cross-section over the cup's for the nodal kind, exact on a cubic lattice). A poisson_ratio
-target is taken against |G*_law(2π v_plate/h_mat)| (:func:`reference_modulus`). The term
-pushes the sample against the side walls; their Hertz compliance lets it widen a little,
-which the prediction leaves out (stiffer walls: ``run.wall_modulus``).
-
-Mass scaling: none during compression (the plate's start is a step in velocity; the
-comparison is quasi-static only at the real density, ω₁ ≫ 1/t_c). During the hold the masses
-may be scaled by ``hold_mass_scaling`` (the relaxation is slow against the scaled ω₁): the
-particles' velocities are set to zero when the plate stops (quasi-statically they stop with
-it), and the record states the factor and the estimated lowest eigenfrequency of each phase.
+Recorded against time (s): the plate stress σ = F_z/A (Pa, compression positive, A the cup's
+cross-section), the imposed bond strain ε = −u_plate/H (H = h_mat − 2r, m, between the top and
+bottom layer centres; ε̇ = v_plate/H, 1/s), the measured strain of those layers, and beside them
+the exact linear-viscoelastic prediction of uniaxial strain (every point of a frictionless
+closed cup): σ(t) = M × Boltzmann(G_law, ε(t)) + K_c ε(t), M the network's uniaxial-strain
+factor (:mod:`tibpm.mechanics.linear_prediction`), K_c a [volumetric] term's confined share (Pa,
+:func:`tibpm.scenes.cup.confined_term_modulus`; 0 without one). Phase viscosities (Pa·s):
+:func:`phase_summary`. The compression runs at the real density, ``run.hold_mass_scaling``
+scales the masses of the hold only. Keys and record variables: docs/process_scenes.md;
+measured deviations: results/process.md.
 """
 
 from __future__ import annotations

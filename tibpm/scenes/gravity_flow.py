@@ -1,56 +1,23 @@
-"""Scene ``gravity_flow``: a column of bonded material of height H₀ in a closed cup, under
+"""Scene ``gravity_flow``: a column of bonded material of height H₀ (m) in a closed cup, under
 gravity switched on at t = 0, settling (a solid) or flowing (a fluid: no equilibrium spring).
 
-Recorded against time: the height H(t) (bottom wall to the top of the top layer), the
-settlement u_top(t) = H₀ − H(t), the bottom wall's force, and the wall shear stress
-τ_walls(t) = Σ|F_z| on the four side walls / (perimeter × H(t)).
+Recorded against time (s): the height H(t) (m, bottom wall to the top of the top layer), the
+settlement u_top(t) = H₀ − H(t) (m), the bottom wall's force (N) and the wall shear stress
+τ_walls(t) = Σ|F_z| on the four side walls / (perimeter × H(t)) (Pa); over ``run.window``
+(fractions of the duration) the flow rate ε̇ (1/s) and the viscosities (Pa·s) of
+:func:`flow_summary`.
 
-Exact prediction (physics.md "Process predictions"), for frictionless walls (uniaxial strain)
-at small strain: u_top(t) = ρ g H₀²/2 × J_law(t)/M (tibpm.mechanics.linear_prediction), ρ the
-bulk density (particle mass over the cup's volume), M the network's uniaxial-strain factor;
-ρ g H₀²/(2 M k) at equilibrium for an elastic k. A cubic column of N layers carries the weight
-of the layers above each bond, so its exact settlement is m g N(N − 1)/(2y) = the continuum
-value × (N − 1)/N (``settlement_predicted_layers``): the first-order lattice error, 1/N.
+Prediction, for frictionless walls (uniaxial strain) at small strain: u_top(t) = ρ g H₀²/2 ×
+J(t), J the creep compliance of M G_law(t) + K_c (:mod:`tibpm.mechanics.linear_prediction`), ρ
+the bulk density (kg/m³, particle mass over the cup's volume), M the network's uniaxial-strain
+factor, K_c a [volumetric] term's confined share (Pa; 0 without one). A cubic column of N
+layers carries the layers above each bond: (N − 1)/N of it (``settlement_predicted_layers``).
 
-Viscosities over the window [t₀, t₁] (``run.window``, fractions of the duration), with the
-source's ε̇ = |H(t₀) − H(t₁)|/(H₀(t₁ − t₀)), H₀ the initial height (the bonds' strains are
-engineering strains of their rest lengths, and each bond layer carries the same weight however
-far the column has compacted, so in steady creep this ε̇ is constant):
-
-- ``viscosity_walls`` = τ̄_walls/ε̇: the source's μ′_sim (it saw 142.2 against μ′(2π ε̇) =
-  107.9 Pa·s for its material 2). It needs wall friction and a lateral pressure: a cubic
-  lattice (Poisson ratio 0) presses nothing on the side walls, so it is 0 there.
-- ``viscosity_axial`` = ρ g H₀/(2 ε̇ M): the mean axial stress of the column over its mean
-  strain rate, per unit factor — the law's η₀ in steady creep of a Maxwell fluid with
-  frictionless walls (× N/(N − 1) on a layered lattice); ``viscosity_axial_exact`` the same
-  from the exact prediction.
-- ``heuristic_viscosity`` = μ′(ω = 2π ε̇) of the law, the source's estimate.
-
-A volumetric term ([volumetric]; a poisson_ratio target is taken against
-|G*_law(2π/duration)|) adds its confined share K_c (Pa,
-:func:`tibpm.scenes.cup.confined_term_modulus`) in parallel: the settlement is then
-ρ g H₀²/2 × J(t) of M G_law(t) + K_c, bounded by ρ g H₀²/(2 (M k_e + K_c)) even for a fluid
-law (k_e = 0): the column no longer flows, it creeps to a rest.
-
-Outlet (``run.orifice`` > 0, m): the bottom gets the extrusion scene's slot of that width
-along y through its middle (:func:`tibpm.scenes.cup.cup_walls`), the side walls end at the
-bottom (rectangles, so what left touches none of them and τ_walls is the container's), and a
-catch floor lies ``run.catch_depth`` below the bottom: what flowed out comes to rest there, so
-its speed (and the kinetic energy the stability check watches) stays bounded; its particles
-still cost their steps (there is no removal). With an outlet H(t) is the mean top-layer height
-over the top layer's particles still inside (centres above the bottom; the top layer: the
-centres within a mean diameter of the highest), τ_walls uses it for the wetted area, and the
-record adds ``outflow_particles``, ``outflow_mass`` (kg) and ``height_volume`` = H₀ × the mass
-fraction inside (the volume inside over the area, at the initial bulk density), whose ε̇ is
-``flow_rate_volume``. The creep prediction columns are then only the closed cup's reference.
-``run.particle_contacts`` adds Hertz normal contacts between unbonded particles (the walls'
-E; off by default: the particles of a bonded network then pass through each other).
-The closed cup (orifice 0, the default) records H as before (its top layer: the highest
-centres) and nothing leaves.
-
-Mass scaling by ``run.mass_scaling`` keeps the real weight (tibpm.engine.terms.gravity), so a
-static load is right; only inertia (the transient after gravity is switched on) is scaled.
-``run.local_damping`` (PFC local damping, 0: off) settles an elastic column to rest.
+``run.orifice`` > 0 (m) opens the extrusion scene's slot in the bottom over a catch floor
+``run.catch_depth`` (m) below it; the record adds the outflow (:func:`outflow_variables`) and
+the prediction is only the closed cup's reference. ``run.mass_scaling`` scales inertia only
+(the weight stays real). Keys and record variables: docs/process_scenes.md; measured
+deviations and the source's estimates: results/process.md.
 """
 
 from __future__ import annotations
@@ -282,7 +249,18 @@ def record_attrs(col: SimpleNamespace, pp) -> dict:
 
 
 def flow_summary(law, t, height, height_pred, wall_shear, window, h0, density, g, factor, pp):
-    """The window's ε̇ (measured and exact), the viscosities of the module docstring."""
+    """The window's flow rate and viscosities: ε̇ = |H(t₀) − H(t₁)|/(H₀(t₁ − t₀)) (1/s, measured
+    and of the exact prediction; H₀ the initial height: the bonds' strains are engineering
+    strains and each bond layer carries the same weight however far the column has compacted,
+    so in steady creep this ε̇ is constant), and in Pa·s:
+
+    - ``viscosity_walls`` = τ̄_walls/ε̇, the source's μ′_sim; it needs wall friction and a
+      lateral pressure (0 on a cubic lattice, whose Poisson ratio 0 presses nothing on the
+      side walls);
+    - ``viscosity_axial`` = ρ g H₀/(2 ε̇ M), the mean axial stress over the mean strain rate per
+      unit factor: the law's η₀ in steady creep of a Maxwell fluid with frictionless walls
+      (× N/(N − 1) on a layered lattice); ``viscosity_axial_exact`` the same of the prediction;
+    - ``heuristic_viscosity`` = μ′(ω = 2π ε̇) of the law, the source's estimate."""
     nan = float("nan")
     out = {}
     if len(t) >= 3:

@@ -1,40 +1,23 @@
-"""Scene ``oscillatory_shear``: the oscillatory rheometer, G′ and G″ over a frequency sweep.
+"""Scene ``oscillatory_shear``: the oscillatory rheometer, G′ and G″ (Pa) over a frequency sweep.
 
 A slab of bonded particles between a bottom plate layer held fixed and a top plate layer moved
 as γ(t) = γ₀ sin ωt along x (``mode = "shear"``) or along z (``mode = "compression"``, giving
-E′, E″), periodic in x and y. The stress is σ(t) = −F_top/A_plate (F_top: the bond forces on
-the top plate, A_plate the periodic cell area) and the strain γ = u_top/H (H: distance between
-the plate layers).
+E′, E″), periodic in x and y, the plates' rotations held. The stress is σ(t) = −F_top/A (Pa;
+F_top the bond forces on the top plate, A the periodic cell area), the strain γ = u_top/H (H,
+m: the distance between the plate layers); G′, G″ are fitted over whole periods.
 
-For each ω the masses are scaled by a factor S so that the sample's lowest eigenfrequency ω₁
-sits at ``quasi_static_ratio`` × ω (quasi-static: inertia adds an error of order (ω/ω₁)²), with
-ω₁ = (π/H)·√(β|G*_law(ω)|/ρ_eff) the first standing shear (or compression) wave between the
-plates. S, Δt and the steps are recorded. The sample's own inertia lowers the apparent
-storage modulus by ω² S (Σ_p m_p |ψ_p|² + I_p |ϑ_p|²) H/A to second order in ω (ψ_p, ϑ_p: the
-displacement and rotation of particle p in the static response to a unit plate displacement,
-from the linear bond-network solve of ``tibpm.mechanics.network_solver``; the continuum value is
-ρω²H²/3). With ``inertia_correction`` (default) this term is added back, leaving an error of
-order (ω/ω₁)⁴ (measured: results/rheometer_error.md). The affine mode ψ = z/H used before is
-exact only in compression: in shear the plates' held rotations make the static mode
-non-affine and left an error of order (ω/ω₁)². A modest ω₁/ω keeps both the error and the
-steps per period small. The β of the mass scaling is the static one of the same bond-network
-solve (``static_micro_macro_factor`` in the record; no run needed, so every frequency can start
-at once); the micro–macro factor β that normalises the moduli is measured by an elastic run of
-the same packing. The record holds G*_sim, the law's G*, and the relative error
-|G*_sim/β − G*_law|/|G*_law|.
-
-β is a property of the slab, not of the material: on the cubic lattice β = α(N−1)/(2N−3) in
-shear (the plates' held rotations, tibpm.mechanics.micro_macro) against the bulk α/2
-(``bulk_micro_macro_factor`` in the record, from the packing made fully periodic), so bond
-parameters calibrated with β carry the plates' boundary layer (results/bulk_factors.md).
-
-With ``run.mass_scaling = false`` the sample keeps its real density (no inertia correction),
-and the sweep may pass the first resonance. The record then compares σ_top/(u₀/H) with two
-predictions that include inertia (at the density each run used, so they hold for scaled runs
-too, against the modulus minus ``inertia_correction``): ``*_modulus_wave``, the standing wave
-of tibpm.mechanics.layer_wave (bulk factor, the slab's boundary layer and plate-side mass;
-lattice dispersion (kL)²/24 not corrected), and ``*_modulus_lattice``, the exact linear
-response of the same particles (tibpm.mechanics.network_solver).
+Checked against the law's G*_law(ω): the record holds G*_sim, G*_law, the slab's micro–macro
+factor β (measured by an elastic run of the same packing) and |G*_sim/β − G*_law|/|G*_law|.
+For each ω (rad/s) the masses are scaled by S so that the first standing wave between the
+plates, ω₁ = (π/H)·√(β_s|G*_law(ω)|/ρ_eff), sits at ``run.quasi_static_ratio`` × ω (β_s the
+static β of the slab's bond-network solve, :mod:`tibpm.mechanics.network_solver`: no run
+needed, so every frequency can start at once). With ``run.inertia_correction`` the sample's
+own inertia, ω² S (Σ_p m_p |ψ_p|² + I_p |ϑ_p|²) H/A (ψ_p, ϑ_p: particle p's displacement and
+rotation in the static response to a unit plate displacement; ρω²H²/3 in the continuum), is
+added back to G′, leaving an error of order (ω/ω₁)⁴. With ``run.mass_scaling = false`` (the
+real density, through the resonances) the record adds the inertia predictions of
+:func:`inertia_predictions`. Keys: docs/scenes.md; β and inertia: docs/engine.md; measured
+errors: results/rheometer_error.md.
 """
 
 from __future__ import annotations
@@ -110,11 +93,12 @@ LATTICE_MAX_PARTICLES = 1000
 def inertia_predictions(scene: Scene, system, h, area, axis, beta, omegas, g_law, scales):
     """Predicted apparent moduli σ_top/(u₀/H) (Pa, complex, (n_ω,)) of the runs, inertia
     included, at the density each run used (S × the built one; ``scales`` (n_ω,)): "wave",
-    the continuum layer of tibpm.mechanics.layer_wave with the bulk factor, the sample density
-    and the measured slab ``beta``; "lattice", the exact linear response of this packing
-    (tibpm.mechanics.network_solver, every bond's stiffness × G*_law(ω), the particles' masses
-    and moments of inertia; NaN above :data:`LATTICE_MAX_PARTICLES`). Compare with G*_sim
-    without the inertia correction."""
+    the standing wave of the continuum layer of tibpm.mechanics.layer_wave with the bulk
+    factor, the sample density, the plate-side mass and the measured slab ``beta`` (its
+    boundary layer; the lattice dispersion (kL)²/24 is not corrected); "lattice", the exact
+    linear response of this packing (tibpm.mechanics.network_solver, every bond's stiffness ×
+    G*_law(ω), the particles' masses and moments of inertia; NaN above
+    :data:`LATTICE_MAX_PARTICLES`). Compare with G*_sim without the inertia correction."""
     from tibpm.mechanics.network_solver import bond_operators, slab_response
     from tibpm.mechanics.layer_wave import slab_wave_modulus
 

@@ -2,31 +2,21 @@
 deformation — the material's own micro–macro factors and G*(ω), with no plates.
 
 The cell H(t) = (I + E(t)) H0 deforms by a prescribed displacement gradient E(t) = ε₀ sin ωt · P
-(:class:`tibpm.engine.cell.DeformingCell`: minimum image in fractional coordinates, the image
-velocity across the boundary, particles carried affinely so no wave starts anywhere); the stress
-is the bond virial σ = (1/V) Σ f_i ⊗ d. The modes P:
-
-- simple shear, P = e_x e_yᵀ: σ_xy (symmetric part) / γ = C66, the shear factor;
-- volumetric, P = I: (tr σ/3)/(3ε) = K = Σ_{a,b ≤ 3} C_ab/9, the bulk factor;
-- uniaxial strain, P = e_z e_zᵀ: σ_zz/ε = C33, the uniaxial-strain factor, and the lateral
-  stress gives the Poisson ratio of uniaxial stress along a box axis, ν = C13/(C13 + C33) with
-  C13 the mean of σ_xx, σ_yy over ε (so the cubic lattice's is 0).
+(:class:`tibpm.engine.cell.DeformingCell`: particles carried affinely, so no wave starts
+anywhere); the stress is the bond virial σ = (1/V) Σ f_i ⊗ d (Pa). The modes P (simple shear,
+volumetric, uniaxial strain) and the factor each gives: :func:`static_factors`.
 
 ``run.mode = "static"``: the three modes with an elastic bond of ``K_REF`` (the scene's [law] is
-not used), at ``run.static_omega``, giving the factors per unit law modulus
-(``shear_factor``, ``bulk_factor``, ``uniaxial_strain_factor``, ``poisson_ratio``) beside the
-static homogenisation oracle of the same packing (tibpm.mechanics.network_solver, ``*_oracle``) and
-the coordination number. ``run.mode = "oscillatory"``: simple shear at each ``run.omega`` with
-the scene's law, G′ and G″ of the bulk material (``storage_modulus``, ``loss_modulus``) beside
-the law's G* and the oracle's C66 × G*_law (by the correspondence principle the same, to the
-cell's inertia).
-
-Inertia: the affine motion is imposed, so only the non-affine fluctuations (the lattice's
-particle rotations, a random packing's relaxation) carry inertia; the masses are scaled by S so
-that the cell's lowest eigenfrequency, √(λ_min |G*_law(ω)|/S) (λ_min of M⁻¹K per unit law modulus
-at the real density), sits at ``run.quasi_static_ratio`` × ω, which bounds the error by
-(ω/ω₁)² of the fluctuations' share. Relaxation transients are fitted out as the rheometer does
-(tibpm.analysis.oscillation.fit_moduli over whole periods after ``run.skip_periods``).
+not used) at ``run.static_omega`` (rad/s), giving the factors per unit law modulus
+(``shear_factor``, ``bulk_factor``, ``uniaxial_strain_factor``, ``poisson_ratio``), checked
+against the static homogenisation oracle of the same packing (tibpm.mechanics.network_solver,
+``*_oracle``), and the coordination number. ``run.mode = "oscillatory"``: simple shear at each
+``run.omega`` (rad/s) with the scene's law, the bulk material's G′ and G″ (Pa,
+``storage_modulus``, ``loss_modulus``) checked against the law's G* and the oracle's C66 ×
+G*_law (by the correspondence principle the same, to the cell's inertia). The masses are scaled
+to keep the non-affine fluctuations quasi-static (:meth:`CellRun.measure`); transients are
+fitted out over whole periods after ``run.skip_periods``. Factors measured on several packings:
+results/bulk_factors.md.
 """
 
 from __future__ import annotations
@@ -160,7 +150,13 @@ class CellRun:
     def measure(self, mode: str, omega: float, modulus: float) -> dict:
         """Mode ``mode`` (a key of MODES) as ε₀ sin ωt; modulus: |G*_law(ω)| (Pa, sets the
         mass scaling). Returns the times (s), the virial stress (n, 3, 3) Pa and the run's
-        numbers."""
+        numbers.
+
+        The affine motion is imposed, so only the non-affine fluctuations (the lattice's
+        particle rotations, a random packing's relaxation) carry inertia: the masses are scaled
+        by S so that the cell's lowest eigenfrequency √(λ_min |G*_law(ω)|/S) (λ_min of M⁻¹K per
+        unit law modulus at the real density) sits at ``run.quasi_static_ratio`` × ω, which
+        bounds the error by (ω/ω₁)² of the fluctuations' share."""
         run, sim, system = self.scene["run"], self.sim, self.system
         omega1 = run["quasi_static_ratio"] * omega
         scale = self.lambda_min * modulus / omega1 ** 2
@@ -204,7 +200,13 @@ def fit_amplitude(result, omega, run, taus=()):
 
 
 def static_factors(cell_run: CellRun, omega: float) -> dict:
-    """The four factors per unit law modulus from the three modes' elastic runs."""
+    """The four factors per unit law modulus from the three modes' elastic runs:
+
+    - simple shear, P = e_x e_yᵀ: σ_xy (symmetric part) / γ = C66, the shear factor;
+    - volumetric, P = I: (tr σ/3)/(3ε) = K = Σ_{a,b ≤ 3} C_ab/9, the bulk factor;
+    - uniaxial strain, P = e_z e_zᵀ: σ_zz/ε = C33, the uniaxial-strain factor; the lateral
+      stress gives the Poisson ratio of uniaxial stress along a box axis, ν = C13/(C13 + C33),
+      C13 the mean of σ_xx, σ_yy over ε (so the cubic lattice's is 0)."""
     run = cell_run.scene["run"]
     out = {}
     for mode in MODES:

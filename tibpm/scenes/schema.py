@@ -5,25 +5,14 @@ sections (:data:`COMMON_SCHEMA`, the process sections among them), the [[wall]] 
 (:data:`OSCILLATION_RUN_SCHEMA`, :data:`PLATE_RUN_SCHEMA`). Each runner adds its own [run]
 keys (its ``RUN_SCHEMA``); the loader (:mod:`tibpm.scenes.loader`) checks a scene against them.
 
-The process sections (each optional; a section left out, or without its switching key, adds
-nothing):
-
-- ``[contact_material]``: the particles' contact constants ``E`` (Pa), ``nu``,
-  ``restitution``, ``friction``, ``k_n``, ``k_t`` (N/m, the linear model's), used by
-  ``[contacts]`` and by every ``[[wall]]``;
-- ``[contacts]``: ``model`` ("hertz" or "linear") switches particle–particle contact on;
-  ``tangential``, ``skin`` (m), ``max_partners``, ``exclude_bonded``, ``max_overlap``; the
-  walls take the same ``model`` and ``tangential`` (Hertz with friction when not given);
-- ``[rolling]``: ``friction`` μ_r switches rolling resistance on (particle and wall
-  contacts); ``stiffness`` (N/m, 0: 2.25 μ_r² S_n), ``damping`` ζ_r;
-- ``[[wall]]`` (one table per wall): ``kind`` (plane, cylinder_inside, cylinder_outside, disc,
-  rectangle, mesh), ``point``, ``normal``, ``radius``, ``size``, ``edge``; a mesh's ``stl``
-  file (relative to the scene file's folder, else the working directory), ``scale`` (the
-  file's unit in m) and ``offset`` (m); the wall's own ``E``, ``nu``, ``restitution``,
-  ``friction``, ``k_n``, ``k_t``; its motion ``velocity`` (m/s), ``amplitude`` (m),
-  ``omega`` (rad/s), ``phase`` (rad);
-- ``[breakage]``: any of ``strain``, ``tensile`` (Pa), ``shear`` (Pa) switches bond breakage on;
-- ``[damping]``: ``local`` (the PFC/Yade coefficient) switches local damping on.
+Every key's meaning, unit and bounds are its :class:`Spec` below. The process sections
+(``[contact_material]``, ``[contacts]``, ``[rolling]``, ``[[wall]]``, ``[breakage]``,
+``[damping]``) are each optional: one left out, or without its switching key
+(``contacts.model``, ``rolling.friction``, any of ``breakage.strain``, ``tensile``, ``shear``,
+``damping.local``; a wall is its table), adds nothing. The walls take the contact ``model`` and
+``tangential`` of ``[contacts]`` (Hertz with friction when not given); a mesh's ``stl`` file is
+found relative to the scene file's folder, else the working directory. The sections for a user:
+docs/scenes.md ("Contacts, walls, breakage, damping").
 """
 
 from __future__ import annotations

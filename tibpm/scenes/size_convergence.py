@@ -1,26 +1,22 @@
 """Scene ``size_convergence``: the oscillating compression test at several resolutions.
 
-One sample volume V ≈ N·d³ is built at each resolution (N particles of diameter d, given by
-``run.particles`` and ``run.diameters``) and tested as in ``oscillatory_shear`` with
-``mode = "compression"``: bottom plate layer fixed, top plate layer moved along z as
-ε(t) = ε₀ sin ωt, periodic in x and y (uniaxial strain), at one low ω with the quasi-static
-mass scaling. The law is elastic (``elastic``, or ``burgers`` with μ_m = μ_k = ∞), so the
-sample's modulus σ/ε = E′ is one number per resolution.
+One sample volume V ≈ N·d³ is built at each resolution (N particles of diameter d, m, given by
+``run.particles`` and ``run.diameters``; N counts every particle, the two plate layers
+included) and tested as in ``oscillatory_shear`` with ``mode = "compression"``: bottom plate
+layer fixed, top plate layer moved along z as ε(t) = ε₀ sin ωt, periodic in x and y (uniaxial
+strain), at one low ω (rad/s) with the quasi-static mass scaling. The law is elastic
+(``elastic``, or ``burgers`` with μ_m = μ_k = ∞), so the sample's modulus σ/ε = E′ (Pa) is one
+number per resolution.
 
-Counting: N is every particle, the two plate layers included.
-
-* ``packing.kind = "cubic"``: spacing d, cells nx = ny = round(N^(1/3)), nz = round(N/nx²)
-  (172 → 6×6×5 = 180, 666 → 9×9×8 = 648, 1688 → 12×12×12 = 1728); the bottom and top z layers
-  are the plates. With area-matched bonds (πR_b² = L²) the analytic modulus is
+* ``packing.kind = "cubic"``: spacing d, cells of :func:`cubic_cells`; the bottom and top z
+  layers are the plates. With area-matched bonds (πR_b² = L²) the analytic modulus is
   k·⟨πR_b²/L²⟩ = k (k = k_m), the value the error is taken against.
 * ``packing.kind = "random"``: a cubic box of volume N·(π/6)d³/φ (= N·d³ at φ = π/6, the
   default), so it holds exactly N particles; plates are the particles within d of the bottom
   and top. No closed form: ``modulus_analytic`` is NaN and the record gives the convergence
-  with resolution and a Richardson estimate of the limit.
+  with resolution and a Richardson estimate of the limit (:func:`richardson`).
 
-Richardson (resolution h = d; M(h) = M∞ + C·h^p): from the three finest resolutions the
-observed order p solves (M₁−M₂)/(M₂−M₃) = (h₁^p−h₂^p)/(h₂^p−h₃^p); the limit follows from the
-two finest. The first-order estimate (p = 1, from the two finest) is recorded too.
+Measured convergence: results/size_convergence.md.
 """
 
 from __future__ import annotations
@@ -90,7 +86,8 @@ def describe_terms(scene: Scene) -> list[str]:
 
 # ----------------------------------------------------------------------------- resolutions
 def cubic_cells(n: int) -> list[int]:
-    """(nx, ny, nz) with nx = ny = round(n^(1/3)), nz = round(n/nx²): nx·ny·nz ≈ n."""
+    """(nx, ny, nz) with nx = ny = round(n^(1/3)), nz = round(n/nx²): nx·ny·nz ≈ n (172 →
+    6×6×5 = 180, 666 → 9×9×8 = 648, 1688 → 12×12×12 = 1728)."""
     nx = max(1, int(round(n ** (1.0 / 3.0))))
     return [nx, nx, max(1, int(round(n / nx ** 2)))]
 
@@ -113,7 +110,11 @@ def resolution_scene(scene: Scene, n: int, d: float) -> Scene:
 
 def richardson(h, m) -> tuple[float, float, float]:
     """(limit with the observed order, observed order p, first-order limit) from the three
-    finest (smallest h) of resolutions h with values m; NaN where undefined."""
+    finest (smallest h) of resolutions h with values m; NaN where undefined.
+
+    With M(h) = M∞ + C·h^p (h = d), the observed order p solves (M₁−M₂)/(M₂−M₃) =
+    (h₁^p−h₂^p)/(h₂^p−h₃^p) over the three finest; the limit follows from the two finest, as
+    does the first-order estimate (p = 1)."""
     h, m = np.asarray(h, float), np.asarray(m, float)
     order = np.argsort(h)[::-1]
     h, m = h[order], m[order]
