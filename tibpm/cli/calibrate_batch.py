@@ -1,5 +1,5 @@
-"""``tibpm calibrate FILES... --law ... [--scheduler ADDRESS]``: one fit per data file, as dask
-tasks (:mod:`tibpm.study.batch_calibrate`).
+"""``tibpm calibrate FILES... --law ... [--scheduler ADDRESS [--tls-ca-file, --tls-cert,
+--tls-key]]``: one fit per data file, as dask tasks (:mod:`tibpm.study.batch_calibrate`).
 
 Every file is fitted on a worker by the single-file ``tibpm calibrate`` with the same fit
 options; the parameter files, summaries and table go to ``--out-dir`` (STEM.toml, STEM.json,
@@ -21,10 +21,12 @@ from pathlib import Path
 from tibpm.cli.arguments import Parser, UsageError
 from tibpm.cli.calibrate import PROG, add_fit_options, build_parser
 from tibpm.cli.calibrate import main as calibrate_main
+from tibpm.cli.sweep import add_tls_options, tls_files
 from tibpm.study import batch_calibrate
 from tibpm.study.cluster import WORKER_LOCK, StudyError, connect, describe_client
 
-BATCH_OPTIONS = ("--scheduler", "--workers", "--out-dir", "--retries", "--timeout")
+BATCH_OPTIONS = ("--scheduler", "--workers", "--out-dir", "--retries", "--timeout",
+                 "--tls-ca-file", "--tls-cert", "--tls-key")
 BATCH_FLAGS = ("--quiet",)
 NOT_IN_BATCH = ("--out", "--plot", "--json")
 
@@ -35,6 +37,7 @@ def batch_parser() -> Parser:
     p.add_argument("files", nargs="*")
     add_fit_options(p)
     p.add_argument("--scheduler", metavar="ADDRESS")
+    add_tls_options(p)
     p.add_argument("--workers", type=int, metavar="N")
     p.add_argument("--out-dir", default="calibrated", metavar="DIR")
     p.add_argument("--retries", type=int, default=2, metavar="N")
@@ -124,7 +127,7 @@ def main(argv) -> int:
         fit_args[i:i + 2] = ["--beta", repr(read_micro_macro_factor(fit_args[i + 1]))]
     stream = sys.stderr
     try:
-        with connect(args.scheduler, args.workers) as client:
+        with connect(args.scheduler, args.workers, **tls_files(args)) as client:
             if not args.quiet:
                 print(describe_client(client), file=stream, flush=True)
             outcome, rows, table = run_batch(client, files, fit_args, args.out_dir,

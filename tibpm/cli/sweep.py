@@ -15,7 +15,10 @@ def add_arguments(p):
     p.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="SECTION.KEY=VALUE", help="override a scene value for every task")
     p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="a running dask scheduler (tcp://HOST:8786); default: a LocalCluster")
+                   help="a running dask scheduler (tls://HOST:8786 with the --tls-* files; "
+                        "tcp://HOST:8786 only on a trusted network); default: a LocalCluster "
+                        "on 127.0.0.1")
+    add_tls_options(p)
     p.add_argument("--workers", type=int, metavar="N",
                    help="LocalCluster worker processes (default: the CPU count)")
     p.add_argument("--out", default="out", metavar="DIR",
@@ -29,6 +32,21 @@ def add_arguments(p):
     p.add_argument("--quiet", action="store_true", help="no progress line")
 
 
+def add_tls_options(p):
+    """The client's TLS files for a ``tls://`` scheduler (default: Dask's configuration,
+    ``distributed.comm.tls.*``)."""
+    p.add_argument("--tls-ca-file", metavar="PEM",
+                   help="the CA certificate that signed the scheduler's and workers' certificates")
+    p.add_argument("--tls-cert", metavar="PEM", help="this client's certificate (signed by the CA)")
+    p.add_argument("--tls-key", metavar="PEM",
+                   help="this client's private key (when not in the --tls-cert file)")
+
+
+def tls_files(args) -> dict:
+    """The ``--tls-*`` options as :func:`tibpm.study.cluster.connect`'s keywords."""
+    return {"tls_ca_file": args.tls_ca_file, "tls_cert": args.tls_cert, "tls_key": args.tls_key}
+
+
 def main(args, stream=None) -> int:
     """Run ``tibpm sweep``: 0 when the joined record is written, 1 when tasks failed (their
     records are kept: run the same command again), 2 on bad input."""
@@ -39,7 +57,7 @@ def main(args, stream=None) -> int:
     stream = stream or sys.stderr
     try:
         plan_sweep(args.scene, args.overrides, args.over)  # bad keys stop before a cluster
-        with connect(args.scheduler, args.workers) as client:
+        with connect(args.scheduler, args.workers, **tls_files(args)) as client:
             if not args.quiet:
                 print(describe_client(client), file=stream, flush=True)
             res = run_sweep(client, args.scene, args.over, args.overrides, args.out, args.arch,

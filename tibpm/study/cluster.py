@@ -1,8 +1,9 @@
 """The dask.distributed side of a study: a client, restartable task runs, one progress line.
 
 :func:`connect` gives a ``distributed.Client``: to an existing scheduler (``dask scheduler`` /
-``dask worker`` on other machines), or to a new LocalCluster of worker processes with one
-thread each. :func:`run_tasks` runs :class:`Task` objects on it: a task whose output already
+``dask worker`` on other machines; over TLS with the client's certificates, as a plain
+``tcp://`` one on another machine lets anyone who reaches it run code on the workers), or to a
+new LocalCluster on 127.0.0.1 of worker processes with one thread each. :func:`run_tasks` runs :class:`Task` objects on it: a task whose output already
 exists is skipped, a failed one is submitted again up to ``retries`` times and then reported
 with its error, and every result is saved on the client the moment it arrives, so a dead
 worker or a killed study loses only the tasks that were running. Workers need the same tibpm
@@ -22,8 +23,9 @@ from typing import Any, Callable
 
 from tibpm.study.worker import WORKER_LOCK, dask_setup, start_taichi
 
-__all__ = ["StudyError", "Task", "Outcome", "connect", "describe_client", "run_tasks",
-           "start_taichi_on_workers", "write_bytes", "WORKER_LOCK"]
+__all__ = ["StudyError", "Task", "Outcome", "client_security", "connect", "describe_client",
+           "plain_scheduler_risk", "run_tasks", "start_taichi_on_workers", "write_bytes",
+           "WORKER_LOCK"]
 
 CONNECT_TIMEOUT_S = 30.0   # s, to reach a scheduler, start a LocalCluster or see a worker
 CLOSE_TIMEOUT_S = 20.0     # s, to close the client and the cluster
@@ -72,48 +74,161 @@ def worker_start_method() -> str:
     return "fork"
 
 
+PLAIN_SCHEMES = ("tcp", "ws")          # dask protocols that send everything in the clear
+TLS_OPTIONS = "--tls-ca-file, --tls-cert and --tls-key"
+_warned_addresses: set = set()
+
+
+def _is_loopback(host: str) -> bool:
+    """True for localhost and the loopback addresses (127.0.0.0/8, ::1); no name is looked up."""
+    import ipaddress
+
+    if host == "localhost" or host.endswith(".localhost"):
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def plain_scheduler_risk(address: str) -> str | None:
+    """The warning for a scheduler ``address`` that is unencrypted (``tcp://``, ``ws://`` or no
+    protocol) and not on loopback, else None: decided from the address alone (nothing is
+    resolved or connected)."""
+    from urllib.parse import urlsplit
+
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme.lower() not in PLAIN_SCHEMES:
+        return None
+    host = urlsplit("//" + rest).hostname or ""
+    if _is_loopback(host):
+        return None
+    return (f"--scheduler {address}: plain {scheme}:// to another machine is neither "
+            "encrypted nor authenticated: anyone who can reach that port can run any Python on "
+            "every worker, as the user who started it; give the scheduler TLS certificates and "
+            f"use tls://{rest} with {TLS_OPTIONS} (docs/sweeps.md)")
+
+
+def warn_if_plain(address: str, stream=None) -> None:
+    """Print :func:`plain_scheduler_risk`'s warning to ``stream`` (stderr), once per address."""
+    risk = plain_scheduler_risk(address)
+    if risk and address not in _warned_addresses:
+        _warned_addresses.add(address)
+        print(f"tibpm: warning: {risk}", file=stream or sys.stderr, flush=True)
+
+
+def client_security(scheduler: str | None, ca_file: str | None = None, cert: str | None = None,
+                    key: str | None = None):
+    """The ``distributed.security.Security`` of a client of ``scheduler``, or None (plain).
+
+    A ``tls://`` scheduler takes the CA file and the client's certificate (and key, unless it
+    is in the certificate's file) given here or, where not given, from Dask's configuration
+    (``distributed.comm.tls.ca-file``, ``distributed.comm.tls.client.cert`` / ``.key``); the
+    TLS context is built here, so a missing or bad file is a StudyError that names it. TLS
+    files without a ``tls://`` scheduler are a StudyError too (the LocalCluster listens on
+    127.0.0.1 only).
+    """
+    given = {"--tls-ca-file": ca_file, "--tls-cert": cert, "--tls-key": key}
+    named = " ".join(f"{k} {v}" for k, v in given.items() if v)
+    tls = bool(scheduler) and scheduler.lower().startswith("tls://")
+    if not tls:
+        if named:
+            where = f"--scheduler {scheduler} is not" if scheduler else "no --scheduler is"
+            raise StudyError(f"{named}: {where} a tls:// address (tls://HOST:8786); the "
+                             "LocalCluster listens on 127.0.0.1 only")
+        return None
+    from distributed.security import Security
+
+    files = {name: value for name, value in
+             zip(("tls_ca_file", "tls_client_cert", "tls_client_key"), (ca_file, cert, key))
+             if value}
+    security = Security(require_encryption=True, **files)
+    missing = [opt for opt, field in (("--tls-ca-file", "tls_ca_file"),
+                                      ("--tls-cert", "tls_client_cert"))
+               if not getattr(security, field)]
+    if missing:
+        raise StudyError(f"--scheduler {scheduler}: a tls:// scheduler needs "
+                         f"{' and '.join(missing)} (or distributed.comm.tls.* in Dask's "
+                         "configuration)")
+    named = " ".join(f"{k} {v}" for k, v in zip(given, (security.tls_ca_file,
+                                                         security.tls_client_cert,
+                                                         security.tls_client_key)) if v)
+    try:
+        security.get_connection_args("client")
+    except (OSError, ValueError) as exc:   # ssl.SSLError is an OSError
+        raise StudyError(f"{named}: not a usable CA file, certificate and key "
+                         f"({type(exc).__name__}: {exc})") from None
+    return security
+
+
+def _scheduler_client(distributed, scheduler: str, timeout: float, security):
+    """A client of a running scheduler, or a StudyError that says why there is none."""
+    try:
+        return distributed.Client(scheduler, timeout=timeout, security=security)
+    except (OSError, TimeoutError) as exc:
+        if security is not None:
+            raise StudyError(f"--scheduler {scheduler}: no TLS connection (waited up to "
+                             f"{timeout:g} s): the scheduler refused these certificates, or "
+                             f"none answered ({exc})") from None
+        raise StudyError(f"--scheduler {scheduler}: no scheduler answered within "
+                         f"{timeout:g} s ({exc})") from None
+    except TypeError as exc:   # a tls:// scheduler reached without a TLS context
+        raise StudyError(f"--scheduler {scheduler}: {exc}") from None
+
+
+def _local_cluster(distributed, workers: int | None, start_method: str | None):
+    """A LocalCluster on 127.0.0.1 of ``workers`` processes, one thread each (see connect)."""
+    import dask
+
+    n = workers or os.cpu_count() or 1
+    method = start_method or worker_start_method()
+    if method not in ("fork", "spawn"):
+        raise StudyError(f"start_method = {method!r}: expected 'fork' or 'spawn'")
+    if method == "fork" and worker_start_method() != "fork":
+        raise StudyError("start_method = 'fork': unsafe here (Taichi is started in "
+                         "this process, or not on Linux); use 'spawn'")
+    if method == "fork":
+        dask_setup()   # the workers inherit these imports
+    # a worker holds only the task it runs: the others wait on the scheduler for
+    # whichever worker is free first
+    with dask.config.set({"distributed.scheduler.worker-saturation": 1.0,
+                          "distributed.worker.multiprocessing-method": method}):
+        return distributed.LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+            dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL,
+            preload=[WORKER_PRELOAD])
+
+
 @contextlib.contextmanager
 def connect(scheduler: str | None = None, workers: int | None = None,
-            timeout: float | None = None, start_method: str | None = None):
+            timeout: float | None = None, start_method: str | None = None,
+            tls_ca_file: str | None = None, tls_cert: str | None = None,
+            tls_key: str | None = None):
     """Yield a ``distributed.Client``; close it (and the cluster this made) on exit.
 
-    scheduler: address of a running scheduler (``tcp://HOST:8786`` or ``HOST:8786``); None
-    starts a LocalCluster of ``workers`` worker processes (default: the CPU count), one thread
-    each, started by ``start_method`` (fork or spawn; default: :func:`worker_start_method`).
-    timeout: seconds to reach the scheduler (and to see its first worker); default
-    ``CONNECT_TIMEOUT_S``.
+    scheduler: address of a running scheduler (``tls://HOST:8786``, ``tcp://HOST:8786`` or
+    ``HOST:8786``; a plain one not on loopback is warned about, once, before connecting); None
+    starts a LocalCluster on 127.0.0.1 of ``workers`` worker processes (default: the CPU
+    count), one thread each, started by ``start_method`` (fork or spawn; default:
+    :func:`worker_start_method`). tls_ca_file, tls_cert, tls_key: the client's TLS files for
+    a ``tls://`` scheduler (:func:`client_security`). timeout: seconds to reach the scheduler
+    (and to see its first worker); default ``CONNECT_TIMEOUT_S``.
     """
     distributed = require_distributed()
     timeout = CONNECT_TIMEOUT_S if timeout is None else timeout
     if workers is not None and workers < 1:
         raise StudyError(f"--workers {workers}: expected at least 1")
+    if scheduler:
+        warn_if_plain(scheduler)
+    security = client_security(scheduler, tls_ca_file, tls_cert, tls_key)
     cluster = None
     try:
         if scheduler:
-            try:
-                client = distributed.Client(scheduler, timeout=timeout)
-            except (OSError, TimeoutError) as exc:
-                raise StudyError(f"--scheduler {scheduler}: no scheduler answered within "
-                                 f"{timeout:g} s ({exc})") from None
+            client = _scheduler_client(distributed, scheduler, timeout, security)
         else:
-            import dask
-
-            n = workers or os.cpu_count() or 1
-            method = start_method or worker_start_method()
-            if method not in ("fork", "spawn"):
-                raise StudyError(f"start_method = {method!r}: expected 'fork' or 'spawn'")
-            if method == "fork" and worker_start_method() != "fork":
-                raise StudyError("start_method = 'fork': unsafe here (Taichi is started in "
-                                 "this process, or not on Linux); use 'spawn'")
-            if method == "fork":
-                dask_setup()   # the workers inherit these imports
-            # a worker holds only the task it runs: the others wait on the scheduler for
-            # whichever worker is free first
-            with dask.config.set({"distributed.scheduler.worker-saturation": 1.0,
-                                  "distributed.worker.multiprocessing-method": method}):
-                cluster = distributed.LocalCluster(
-                    n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                    silence_logs=logging.CRITICAL, preload=[WORKER_PRELOAD])
+            cluster = _local_cluster(distributed, workers, start_method)
             client = distributed.Client(cluster, timeout=timeout)
     except StudyError:
         raise
