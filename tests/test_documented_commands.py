@@ -32,7 +32,8 @@ INSTALL = ("pip", "python3 -m venv", ". .venv/bin/activate", ".ci/run", "pytest"
 # commands that cannot run here: the start of the command -> why
 SKIP = {
     "tibpm sweep oscillatory_shear --over run.omega=0.6,3.4,19,111,632 --over packing.radius":
-        "needs a running remote Dask scheduler (--scheduler tcp://HEAD:8786)",
+        "needs a running remote Dask scheduler with TLS certificates (--scheduler "
+        "tls://HEAD:8786); tests/study/test_tls.py runs a sweep against one on 127.0.0.1",
     "tibpm sweep oscillatory_shear --over run.omega=1,10,100 --over bonds.alpha":
         "a second LocalCluster sweep (about 60 s on 2 cores); the README's sweep runs the same path",
     "tibpm scene run scenes/gravity_flow_outlet.toml":

@@ -82,6 +82,23 @@ def test_tls_sweep_equals_the_local_cluster_sweep(tls_cluster, tmp_path, capsys)
         np.testing.assert_array_equal(got[name], want[name], err_msg=name)
 
 
+def test_batch_calibrate_over_tls(tls_cluster, tmp_path, capsys):
+    """Planted fault: calibrate_batch's main without the --tls-* files exits 2."""
+    from tibpm.analysis import viscoelastic as ve
+
+    address, pem, key = tls_cluster
+    w = np.geomspace(0.6, 632.4, 12)
+    data = tmp_path / "m1.csv"
+    data.write_text("omega [rad/s], G' [Pa], G'' [Pa]\n" + "".join(
+        f"{a!r}, {b!r}, {c!r}\n" for a, b, c in zip(*map(
+            lambda v: [float(x) for x in v], (w, *ve.moduli("maxwell", ve.MATERIAL_1, w))))))
+    rc = main(["calibrate", str(data), "--law", "maxwell", "--beta", "0.5", "--quiet",
+               "--scheduler", address, "--tls-ca-file", pem, "--tls-cert", pem,
+               "--tls-key", key, "--out-dir", str(tmp_path / "cal"), "--timeout", str(TIMEOUT)])
+    assert rc == 0, capsys.readouterr().err
+    assert (tmp_path / "cal" / "m1.toml").is_file()
+
+
 @pytest.mark.parametrize("how", ["no certificates", "another CA", "plain tcp"])
 def test_a_client_without_the_certificates_is_refused(tls_cluster, how, tmp_path, capsys,
                                                       monkeypatch):
@@ -125,6 +142,25 @@ def test_bad_tls_files_are_named(tmp_path, capsys):
     rc = main([*SWEEP, "--scheduler", "tcp://127.0.0.1:1", "--tls-cert", missing,
                "--out", str(tmp_path)])
     assert rc == 2 and "--scheduler tcp://127.0.0.1:1 is not a tls://" in capsys.readouterr().err
+    rc = main(["calibrate", "a.csv", "b.csv", "--law", "maxwell", "--tls-key", missing])
+    err = capsys.readouterr().err
+    assert rc == 2 and f"--tls-key {missing}: no --scheduler is a tls:// address" in err
+
+
+def test_dask_configuration_gives_the_tls_files(tmp_path):
+    """Planted fault: client_security that reads only its arguments raises here."""
+    import dask
+
+    if shutil.which("openssl") is None:
+        pytest.skip("openssl is not installed")
+    pem, key = _certificate(tmp_path, "configured")
+    with dask.config.set({"distributed.comm.tls.ca-file": pem,
+                          "distributed.comm.tls.client.cert": pem,
+                          "distributed.comm.tls.client.key": key}):
+        security = cluster.client_security("tls://127.0.0.1:1")
+    assert (security.tls_ca_file, security.tls_client_cert, security.tls_client_key) == (
+        pem, pem, key)
+    assert security.require_encryption
 
 
 # ----------------------------------------------------------------------------- the warning
