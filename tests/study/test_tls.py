@@ -6,6 +6,7 @@ Facts checked:
   as the sweep on a plain LocalCluster;
 - a client without certificates, with another CA's certificate, or on ``tcp://`` is refused:
   ``tibpm sweep`` exits 2 with one clear line and no traceback;
+- the LocalCluster (scheduler, workers, dashboard) listens on 127.0.0.1 only;
 - missing TLS files, and TLS files without a ``tls://`` scheduler, are errors that name them;
 - a plain (``tcp://``) scheduler address that is not on loopback is warned about once, from
   the address alone, before any connection (the client is replaced: nothing is reached).
@@ -145,6 +146,17 @@ def test_bad_tls_files_are_named(tmp_path, capsys):
     rc = main(["calibrate", "a.csv", "b.csv", "--law", "maxwell", "--tls-key", missing])
     err = capsys.readouterr().err
     assert rc == 2 and f"--tls-key {missing}: no --scheduler is a tls:// address" in err
+
+
+def test_the_local_cluster_listens_on_loopback_only():
+    """Planted faults: the LocalCluster started with host="0.0.0.0", or its dashboard on
+    ":0", fails this."""
+    with cluster.connect(None, workers=1, timeout=TIMEOUT) as client:
+        info = client.scheduler_info()
+        addresses = [client.scheduler.address, *info["workers"]]
+        dashboard = client.cluster.scheduler.http_server.address
+    assert all(a.startswith("tcp://127.0.0.1:") for a in addresses), addresses
+    assert dashboard in ("127.0.0.1", "localhost"), dashboard
 
 
 def test_dask_configuration_gives_the_tls_files(tmp_path):

@@ -244,8 +244,10 @@ def connect(scheduler: str | None = None, workers: int | None = None,
             if cluster is not None:
                 raise StudyError(f"the LocalCluster's workers did not start within "
                                  f"{timeout:g} s") from None
+            tls = " --tls-ca-file PEM --tls-cert PEM --tls-key KEY" if security else ""
             raise StudyError(f"--scheduler {scheduler}: no worker joined within {timeout:g} s "
-                             f"(start some with: dask worker {scheduler} --nthreads 1)") from None
+                             f"(start some with: dask worker {scheduler} --nthreads 1{tls})"
+                             ) from None
         yield client
     finally:
         client.close(timeout=CLOSE_TIMEOUT_S)
