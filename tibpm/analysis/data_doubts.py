@@ -13,6 +13,8 @@ import numpy as np
 RMSD_DOUBT_PCT = 10.0
 #: relative tolerance below which two frequencies count as the same
 SAME_OMEGA_RTOL = 1e-9
+#: relative tolerance below which two times count as the same
+SAME_TIME_RTOL = 1e-9
 
 
 def data_doubts(data) -> list[str]:
@@ -48,3 +50,23 @@ def fit_doubt(result, label: str = "fit") -> str | None:
             f"{result.law} law does not describe these data over omega "
             f"{result.omega_range[0]:.4g}-{result.omega_range[1]:.4g} rad/s; try "
             "--law maxwell with more arms, or a narrower --omega-min/--omega-max range")
+
+
+def time_doubts(data) -> list[str]:
+    """Warnings about time-domain ``data`` (a :class:`tibpm.analysis.time_domain.TimeData`,
+    sorted by time, ``meta["lines"]``: the file's line of each row): rows out of time order
+    (sorted before the fit) and repeated times, each naming the lines."""
+    t = np.asarray(data.time, float)
+    lines = list(data.meta.get("lines") or range(1, t.size + 1))
+    out = []
+    back = [lines[n + 1] for n in range(t.size - 1) if lines[n + 1] < lines[n]]
+    if back:
+        out.append(f"{data.source}: times do not increase down the file (line(s) "
+                   f"{', '.join(map(str, back[:8]))}{' ...' if len(back) > 8 else ''}); the "
+                   "rows are sorted by time before the fit")
+    same = np.flatnonzero(np.diff(t) <= SAME_TIME_RTOL * np.abs(t[1:]))
+    if same.size:
+        pairs = ", ".join(f"{lines[n]} and {lines[n + 1]} (t = {t[n]:g} s)" for n in same[:8])
+        out.append(f"{data.source}: repeated times at lines {pairs}; repeated points weigh "
+                   "more in the fit")
+    return out

@@ -261,6 +261,9 @@ def _fit_projection(proj, t: np.ndarray, arms, fit_k_e: bool, n_starts: int, see
     lo, hi = data_lo - math.log(10), data_hi + math.log(10)
     rng = np.random.default_rng(seed)
     limit = (t.size - int(fit_k_e)) // 2
+    if arms == "auto" and limit < 1:
+        raise CalibrationError(f"{t.size} data point(s) are fewer than the {2 + int(fit_k_e)} "
+                               "parameters of one Maxwell arm" + (" and k_e" if fit_k_e else ""))
     counts = [int(arms)] if arms != "auto" else range(1, min(MAX_ARMS, limit) + 1)
     if arms != "auto" and 2 * int(arms) + int(fit_k_e) > t.size:
         raise CalibrationError(f"{t.size} data point(s) are fewer than the "

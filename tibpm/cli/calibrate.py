@@ -29,6 +29,19 @@ from tibpm.laws.registry import law_class, law_names
 from tibpm.laws.scaling import scale_params
 
 PROG = "tibpm calibrate"
+#: the factor rule every calibration command follows, written to the parameter file's [meta]
+CONVENTION = ("bond law = fitted material shear law / beta (every stiffness and viscosity); "
+              "beta from --factor (default bulk), --beta or --beta-from")
+#: the batch options (several files, tibpm.cli.calibrate_batch), listed by ``--help``
+BATCH_HELP = """several files (a batch: one fit per file as Dask tasks):
+  tibpm calibrate FILES... --law LAW [fit options] [batch options]
+  --workers N          local Dask workers
+  --scheduler ADDRESS  a running Dask scheduler instead
+  --out-dir DIR        STEM.toml, STEM.json and calibration_table.csv (default calibrated)
+  --retries N          retries of a failed file (default 2)
+  --timeout S          seconds allowed per file
+  --quiet              no progress lines
+  (--out, --plot and --json take one file only)"""
 
 
 def build_parser() -> Parser:
@@ -37,7 +50,8 @@ def build_parser() -> Parser:
                description="Fit a bond law (any registered law: generalized Maxwell and "
                            "Burgers by variable projection, the others by a least-squares fit "
                            "of their closed-form G*) to oscillatory rheometer data (G', G'' "
-                           "against omega) and write the bond-law parameters.")
+                           "against omega) and write the bond-law parameters.",
+               epilog=BATCH_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("data", metavar="DATA",
                    help="CSV/whitespace table, RepTate .tts/.osc, or a tibpm rheometer record .nc")
     add_fit_options(p)
@@ -66,21 +80,7 @@ def add_fit_options(p: argparse.ArgumentParser) -> None:
                    help="also fit K sub-ranges of consecutive points (nearly equal counts)")
     g.add_argument("--ranges", metavar="LIST",
                    help="also fit these sub-ranges [rad/s], e.g. '0.6-1.9,2.7-8.1'")
-    b = p.add_mutually_exclusive_group()
-    b.add_argument("--factor", choices=("bulk", "slab", "none"),
-                   help="micro-macro factor beta of the bond law = fitted law / beta "
-                        "(default bulk: the shear factor of --factor-scene's packing made "
-                        "fully periodic, which transfers to any geometry; slab: that "
-                        "packing's rheometer slab beta, plates' boundary layer included; "
-                        "none: beta = 1)")
-    b.add_argument("--beta", type=positive_float, metavar="B",
-                   help="micro-macro factor: the written bond law is the fitted law / B")
-    b.add_argument("--beta-from", metavar="RECORD.nc",
-                   help="read beta as micro_macro_factor (the slab beta) from a tibpm "
-                        "rheometer record")
-    p.add_argument("--factor-scene", default="oscillatory_shear", metavar="SCENE",
-                   help="scene whose packing and bonds set --factor (default "
-                        "oscillatory_shear, the packaged rheometer: cubic, alpha = 1)")
+    add_factor_options(p)
     p.add_argument("--out", metavar="PARAMS.toml",
                    help="write the bond-law parameter file (with sub-ranges also "
                         "STEM_range<i>.toml per range)")
@@ -96,6 +96,27 @@ def add_fit_options(p: argparse.ArgumentParser) -> None:
                    help="maxwell and laws without a specialised fitter: random starts besides "
                         "the deterministic ones (default 8)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random starts (default 0)")
+
+
+def add_factor_options(p: argparse.ArgumentParser) -> None:
+    """Add the micro-macro factor options (``--factor``, ``--beta``, ``--beta-from``,
+    ``--factor-scene``) that every calibration command shares: one convention, the written
+    bond law = fitted material law / β, β the bulk factor unless told otherwise."""
+    b = p.add_mutually_exclusive_group()
+    b.add_argument("--factor", choices=("bulk", "slab", "none"),
+                   help="micro-macro factor beta of the bond law = fitted law / beta "
+                        "(default bulk: the shear factor of --factor-scene's packing made "
+                        "fully periodic, which transfers to any geometry; slab: that "
+                        "packing's rheometer slab beta, plates' boundary layer included; "
+                        "none: beta = 1)")
+    b.add_argument("--beta", type=positive_float, metavar="B",
+                   help="micro-macro factor: the written bond law is the fitted law / B")
+    b.add_argument("--beta-from", metavar="RECORD.nc",
+                   help="read beta as micro_macro_factor (the slab beta) from a tibpm "
+                        "rheometer record")
+    p.add_argument("--factor-scene", default="oscillatory_shear", metavar="SCENE",
+                   help="scene whose packing and bonds set --factor (default "
+                        "oscillatory_shear, the packaged rheometer: cubic, alpha = 1)")
 
 
 # --------------------------------------------------------------------------- report text
@@ -194,6 +215,7 @@ def _write(path: str, res: FitResult, beta: float, source: str, argv: Sequence[s
         "source": os.path.abspath(source),
         "beta": beta,
         "beta_kind": beta_kind,
+        "convention": CONVENTION,
         "beta_note": ("bond-law parameters = fitted material law / beta" if beta != 1.0 else
                       "beta = 1: no micro-macro factor given, parameters are the fitted material law"),
         "omega_min": res.omega_range[0],
@@ -212,6 +234,37 @@ def _write(path: str, res: FitResult, beta: float, source: str, argv: Sequence[s
 
 
 # --------------------------------------------------------------------------- run
+
+def check_output_path(option: str, path: str | None) -> None:
+    """Refuse (CalibrationError, exit 2) an output ``path`` of ``option`` that cannot be
+    written: a folder, or a file in a folder that does not exist or is not writable. Called
+    before the fit."""
+    if path is None:
+        return
+    folder = os.path.dirname(os.path.abspath(path))
+    if os.path.isdir(path):
+        raise CalibrationError(f"{option} {path}: is a folder, expected a file name")
+    if not os.path.isdir(folder):
+        raise CalibrationError(f"{option} {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise CalibrationError(f"{option} {path}: folder {folder} is not writable")
+
+
+def refuse_time_domain(path: str) -> None:
+    """Refuse a time-domain table (time with G(t), E(t), J(t) or a force) given to
+    ``tibpm calibrate``, pointing to ``tibpm calibrate-time``."""
+    from tibpm.analysis.time_domain import read_time_data
+
+    if os.path.splitext(path)[1].lower() in (".nc", ".tts", ".osc"):
+        return
+    try:
+        data = read_time_data(path)
+    except (ValueError, OSError, UnicodeError):
+        return  # not a time-domain table: read_rheo says what it is
+    raise CalibrationError(f"{path}: time-domain data ({data.kind}, {data.time.size} rows), "
+                           f"not an oscillatory sweep: fit it with "
+                           f"tibpm calibrate-time {path} (same --factor rule)")
+
 
 def _data(args):
     """(data as read, ω, G′, G″ within the --omega-min/--omega-max limits)."""
@@ -233,8 +286,9 @@ def _data(args):
     return data, w[sel], gp[sel], gpp[sel]
 
 
-def _beta(args) -> tuple[float, str]:
-    """(β, what it is) from --beta, --beta-from or --factor."""
+def factor_of(args) -> tuple[float, str]:
+    """(β, what it is) from --beta, --beta-from or --factor (default bulk) of
+    :func:`add_factor_options`."""
     from tibpm.analysis.rheodata import read_micro_macro_factor
 
     if args.beta is not None:
@@ -317,8 +371,11 @@ def _run(args, argv: Sequence[str]) -> int:
     if "arms" not in fitter_options(args.law) and (args.arms is not None or args.no_k_e):
         raise CalibrationError(f"--arms and --no-k-e apply to a fit by Maxwell arms "
                                f"(--law maxwell), not to --law {args.law}")
+    check_output_path("--out", args.out)
+    check_output_path("--plot", args.plot)
+    refuse_time_domain(args.data)
     data, w, gp, gpp = _data(args)
-    beta, beta_kind = _beta(args)
+    beta, beta_kind = factor_of(args)
     kwargs = _fit_options(args)
     full = _fit(args, w, gp, gpp, kwargs)
     doubt = fit_doubt(full, "full-range fit")

@@ -119,6 +119,8 @@ def main(argv) -> int:
                       f"{args.out_dir} (STEM.toml, STEM.json, {batch_calibrate.TABLE})")
     if not files:
         return _usage("no data file given")
+    if os.path.exists(args.out_dir) and not os.path.isdir(args.out_dir):
+        return _usage(f"--out-dir {args.out_dir}: is a file, expected a folder")
     if "--beta-from" in fit_args:   # the record is on this machine: send its β instead
         i = fit_args.index("--beta-from")
         fit_args[i:i + 2] = ["--beta", repr(read_micro_macro_factor(fit_args[i + 1]))]

@@ -1,8 +1,9 @@
 """``tibpm calibrate-time``: fit a generalized Maxwell law to time-domain data (no Taichi).
 
 Relaxation G(t)/E(t), creep J(t)/D(t), or the force curve of a compression-then-hold test
-(:mod:`tibpm.analysis.time_domain`); writes the bond-law parameter file of the shear law
-(divided by β when given), as ``tibpm calibrate`` does for oscillatory data. Exit codes as
+(:mod:`tibpm.analysis.time_domain`); writes the bond-law parameter file by the rule
+``tibpm calibrate`` follows for oscillatory data: the shear law / β, β the bulk factor by
+default (``--factor``, ``--beta``, ``--beta-from``). Exit codes as
 every tibpm command: 0 done, 1 a file that could not be written, 2 bad data or options,
 130 interrupted.
 """
@@ -15,8 +16,10 @@ import os
 import sys
 from typing import Sequence
 
+from tibpm.analysis.data_doubts import RMSD_DOUBT_PCT
 from tibpm.analysis.fit_common import CalibrationError, _json_safe
 from tibpm.cli.arguments import Parser, arms_count, parse_args, positive_float
+from tibpm.cli.calibrate import CONVENTION, add_factor_options, check_output_path, factor_of
 from tibpm.laws.scaling import scale_params
 
 
@@ -25,7 +28,8 @@ def build_parser() -> Parser:
     p = Parser(prog="tibpm calibrate-time",
                 description="Fit a generalized Maxwell law to a stress-relaxation, creep or "
                             "compression-then-hold force curve and write the bond-law "
-                            "parameters of the shear law.")
+                            "parameters: the shear law / beta (default: the bulk factor, as "
+                            "tibpm calibrate).")
     p.add_argument("data", metavar="DATA",
                    help="table with time [s] and relaxation_modulus / G(t) / E(t) [Pa], "
                         "creep_compliance / J(t) [1/Pa], or force [N] (and distance [m])")
@@ -44,17 +48,23 @@ def build_parser() -> Parser:
                    help="plate speed of the compression [m/s] (without a distance column)")
     g.add_argument("--ramp-time", type=positive_float, metavar="S",
                    help="duration of the compression before the hold [s]")
-    p.add_argument("--beta", type=positive_float, default=1.0, metavar="B",
-                   help="micro-macro factor: the written bond law is the shear law / B")
+    add_factor_options(p)
     p.add_argument("--out", metavar="PARAMS.toml", help="write the bond-law parameter file")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     return p
 
 
+def _warn(text: str) -> None:
+    print(f"tibpm calibrate-time: warning: {text}", file=sys.stderr)
+
+
 def _fit(args):
+    from tibpm.analysis.data_doubts import time_doubts
     from tibpm.analysis.time_domain import fit_time_data, read_time_data
 
     data = read_time_data(args.data)
+    for text in time_doubts(data):
+        _warn(text)
     kwargs = {"arms": args.arms, "poisson_ratio": args.poisson}
     if data.kind != "creep":
         kwargs["fit_k_e"] = not args.no_k_e
@@ -69,10 +79,13 @@ def _fit(args):
                 raise CalibrationError(f"{args.data}: no distance column: give --plate-speed "
                                        "and --ramp-time")
             kwargs.update(plate_speed=args.plate_speed, ramp_time=args.ramp_time)
-    return data, fit_time_data(data, **kwargs)
+    try:
+        return data, fit_time_data(data, **kwargs)
+    except CalibrationError as exc:
+        raise CalibrationError(f"{args.data}: {exc}") from None
 
 
-def _report(args, data, fit, bond) -> list[str]:
+def _report(args, data, fit, beta, beta_kind) -> list[str]:
     p = fit.shear_params
     lines = [f"tibpm calibrate-time: {args.data}: {data.kind} ({data.modulus}), "
              f"{data.time.size} points, {len(p['k'])} arm(s), RMSD {fit.rmsd_pct:.3g} %",
@@ -84,8 +97,7 @@ def _report(args, data, fit, bond) -> list[str]:
     if data.modulus == "E":
         lines.append(f"  tensile data: shear law = E law / {2 * (1 + fit.poisson_ratio):g} "
                      f"(Poisson ratio {fit.poisson_ratio:g})")
-    if args.beta != 1.0:
-        lines.append(f"bond law = shear law / beta, beta = {args.beta:g}")
+    lines.append(f"bond law = shear law / beta, beta = {beta:g} ({beta_kind})")
     return lines
 
 
@@ -94,12 +106,18 @@ def _run(args, argv: Sequence[str]) -> int:
 
     if not (-1.0 < args.poisson <= 0.5):
         raise CalibrationError(f"--poisson {args.poisson}: expected -1 < NU ≤ 0.5")
+    check_output_path("--out", args.out)
     data, fit = _fit(args)
-    bond = scale_params("maxwell", fit.shear_params, args.beta)
-    lines = _report(args, data, fit, bond)
+    beta, beta_kind = factor_of(args)
+    bond = scale_params("maxwell", fit.shear_params, beta)
+    lines = _report(args, data, fit, beta, beta_kind)
+    if fit.rmsd_pct > RMSD_DOUBT_PCT:
+        _warn(f"{args.data}: RMSD {fit.rmsd_pct:.3g} % is above {RMSD_DOUBT_PCT:g} %: the "
+              "generalized Maxwell law does not describe these data")
     if args.out:
         meta = {"source": os.path.abspath(args.data), "kind": data.kind,
-                "modulus": data.modulus, "poisson_ratio": fit.poisson_ratio, "beta": args.beta,
+                "modulus": data.modulus, "poisson_ratio": fit.poisson_ratio, "beta": beta,
+                "beta_kind": beta_kind, "convention": CONVENTION,
                 "rmsd_pct": fit.rmsd_pct, "material_params": fit.shear_params}
         write_params(args.out, "maxwell", bond, meta,
                      comment="written by tibpm calibrate-time " + " ".join(argv))
@@ -108,6 +126,7 @@ def _run(args, argv: Sequence[str]) -> int:
         print(json.dumps(_json_safe({"source": args.data, "kind": data.kind,
                                      "modulus": data.modulus, "params": fit.params,
                                      "shear_params": fit.shear_params, "bond_params": bond,
+                                     "beta": beta, "beta_kind": beta_kind,
                                      "rmsd_pct": fit.rmsd_pct, "auto": fit.auto,
                                      "written": [args.out] if args.out else []}), indent=1))
     else:
