@@ -147,12 +147,32 @@ def _describe(res: FitResult, title: str) -> list[str]:
     w10 = 10.0
     lines.append(f"  eta0 = {_fmt(res.zero_shear_viscosity)} Pa s;  mu'(10 rad/s) = "
                  f"{_fmt(float(res.dynamic_viscosity(w10)))} Pa s")
+    bands = _bands(res)
+    if bands is not None:
+        e, m = bands["zero_shear_viscosity"], bands["mu_10"]
+        lines.append(f"  {100 * bands['level']:g} % intervals (Jacobian covariance): eta0 "
+                     f"{_fmt(e['low'])}-{_fmt(e['high'])} Pa s;  mu'(10) "
+                     f"{_fmt(m['low'])}-{_fmt(m['high'])} Pa s")
     for f in res.flags:
         lines.append(f"  note: {f}")
     return lines
 
 
 _RG1, _RG2 = "RMSD G'", "RMSD G''"
+
+
+def _bands(res: FitResult) -> dict[str, Any] | None:
+    """The 95 % bands of ``res`` at its data's ω (:mod:`tibpm.analysis.uncertainty`), None
+    where the data leave no degree of freedom for the noise."""
+    from tibpm.analysis.uncertainty import parameter_covariance, prediction_bands
+
+    cov = parameter_covariance(res.law, res.params, res.omega, res.storage, res.loss)
+    if cov.dof <= 0:
+        return None
+    bands = prediction_bands(cov, res.omega)
+    bands["parameters"] = {k: {"value": v, "low": lo, "high": hi} for k, (v, lo, hi)
+                           in cov.parameter_intervals().items()}
+    return bands
 
 
 def _entries(res: FitResult) -> list[tuple[str, str, float, float]]:
@@ -227,6 +247,12 @@ def _write(path: str, res: FitResult, beta: float, source: str, argv: Sequence[s
         "zero_shear_viscosity_material": res.zero_shear_viscosity,
         "material_params": res.params,
     }
+    bands = _bands(res)
+    if bands is not None:
+        meta["interval_level"] = bands["level"]
+        meta["interval_method"] = bands["method"]
+        for key in ("zero_shear_viscosity", "mu_10"):
+            meta[f"{key}_interval_material"] = [bands[key]["low"], bands[key]["high"]]
     if label:
         meta["range"] = label
     cmd = "tibpm calibrate " + " ".join(argv)
@@ -335,6 +361,7 @@ def _json_summary(args, full, subs, beta, beta_kind, written) -> str:
     d["beta"] = beta
     d["beta_kind"] = beta_kind
     d["bond_params"] = scale_params(full.law, full.params, beta)
+    d["uncertainty"] = _bands(full)
     if subs:
         d["ranges"] = []
         for label, r in subs:
