@@ -68,3 +68,29 @@ def test_bad_shift_input_is_refused():
         shift_to_master(sweeps, T_REF, model="vft")
     with pytest.raises(CalibrationError, match="1 temperature"):
         shift_to_master(sweeps[:1], T_REF)
+
+
+def test_calibrate_shift_cli_writes_shifts_and_the_master_fit(tmp_path, capsys):
+    true = wlf_log10_shift(TEMPS, T_REF, 8.86, 101.6)
+    files = []
+    for i, (temp, w, gp, gpp) in enumerate(_sweeps(true)):
+        path = tmp_path / f"sweep_{i}.csv"
+        np.savetxt(path, np.c_[w, gp, gpp], delimiter=",",
+                   header="omega [rad/s],G' [Pa],G'' [Pa]", comments="")
+        files.append(str(path))
+    celsius = ",".join(f"{t - 273.15:g}" for t in TEMPS)
+    out = tmp_path / "master.toml"
+    from tibpm.cli.main import main as tibpm
+    rc = tibpm(["calibrate", *files, "--law", "maxwell", "--arms", "4", "--shift", "wlf",
+                "--temperatures", celsius, "--t-ref", "150", "--out", str(out), "--json"])
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    d = json.loads(cap.out)
+    np.testing.assert_allclose(d["shift"]["log10_a"], true, atol=0.013)   # a_T within 3 %
+    assert d["uncertainty"]["mu_10"]["value"] == pytest.approx(MU10, rel=0.02)
+    from tibpm.io.paramfile import read_param_file
+    _, _, meta = read_param_file(out)
+    assert meta["shift"]["model"] == "wlf" and len(meta["shift"]["log10_a_sd"]) == 4
+    rc = tibpm(["calibrate", *files, "--law", "maxwell", "--shift", "free",
+                "--temperatures", "140,150", "--t-ref", "150"])
+    assert rc == 2 and "2 value(s) for 4 file(s)" in capsys.readouterr().err

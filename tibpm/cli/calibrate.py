@@ -22,6 +22,7 @@ import numpy as np
 
 from tibpm.analysis.fit_arms import MAX_ARMS
 from tibpm.analysis.fit_common import CalibrationError, FitResult, _json_safe
+from tibpm.analysis.shift import SHIFT_MODELS
 from tibpm.analysis.frequency_fit import (fit_data, fit_ranges, fitter_options, parse_ranges,
                                           split_ranges)
 from tibpm.cli.arguments import Parser, arms_count, parse_args, positive_float, positive_int
@@ -52,8 +53,9 @@ def build_parser() -> Parser:
                            "of their closed-form G*) to oscillatory rheometer data (G', G'' "
                            "against omega) and write the bond-law parameters.",
                epilog=BATCH_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("data", metavar="DATA",
-                   help="CSV/whitespace table, RepTate .tts/.osc, or a tibpm rheometer record .nc")
+    p.add_argument("data", metavar="DATA", nargs="+",
+                   help="CSV/whitespace table, RepTate .tts/.osc, or a tibpm rheometer record "
+                        ".nc; with --shift one file per temperature")
     add_fit_options(p)
     return p
 
@@ -96,6 +98,16 @@ def add_fit_options(p: argparse.ArgumentParser) -> None:
                    help="maxwell and laws without a specialised fitter: random starts besides "
                         "the deterministic ones (default 8)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random starts (default 0)")
+    m = p.add_argument_group("master curve (one file per temperature)")
+    m.add_argument("--shift", choices=SHIFT_MODELS,
+                   help="shift the files' sweeps to --t-ref: a_T free, WLF or Arrhenius; the "
+                        "law is fitted to the master curve")
+    m.add_argument("--temperatures", metavar="LIST",
+                   help="the files' temperatures, e.g. '140,150,160,170' (--temperature-unit)")
+    m.add_argument("--t-ref", type=float, metavar="T", help="reference temperature")
+    m.add_argument("--temperature-unit", choices=("C", "K"), default="C",
+                   help="unit of --temperatures and --t-ref (default C: degrees Celsius)")
+    m.add_argument("--vertical", action="store_true", help="also fit a vertical shift b_T")
 
 
 def add_factor_options(p: argparse.ArgumentParser) -> None:
@@ -227,7 +239,8 @@ def _scene_factor(kind: str, scene_name: str) -> tuple[float, str]:
 
 
 def _write(path: str, res: FitResult, beta: float, source: str, argv: Sequence[str],
-           label: str | None = None, beta_kind: str = "given") -> None:
+           label: str | None = None, beta_kind: str = "given",
+           extra: dict | None = None) -> None:
     from tibpm.io.paramfile import write_params
 
     bond = scale_params(res.law, res.params, beta)
@@ -255,6 +268,7 @@ def _write(path: str, res: FitResult, beta: float, source: str, argv: Sequence[s
             meta[f"{key}_interval_material"] = [bands[key]["low"], bands[key]["high"]]
     if label:
         meta["range"] = label
+    meta.update(extra or {})
     cmd = "tibpm calibrate " + " ".join(argv)
     write_params(path, res.law, bond, meta, comment=f"written by {cmd}")
 
@@ -292,12 +306,56 @@ def refuse_time_domain(path: str) -> None:
                            f"tibpm calibrate-time {path} (same --factor rule)")
 
 
-def _data(args):
-    """(data as read, ω, G′, G″ within the --omega-min/--omega-max limits)."""
+def _temperatures_k(args) -> tuple[list[float], float]:
+    """(--temperatures, --t-ref) in K, checked against the files given."""
+    offset = 273.15 if args.temperature_unit == "C" else 0.0
+    if args.temperatures is None or args.t_ref is None:
+        raise CalibrationError("--shift needs --temperatures (one per file) and --t-ref")
+    try:
+        temps = [float(x) + offset for x in args.temperatures.split(",") if x.strip()]
+    except ValueError:
+        raise CalibrationError(f"--temperatures {args.temperatures!r}: expected numbers "
+                               "separated by commas") from None
+    if len(temps) != len(args.data):
+        raise CalibrationError(f"--temperatures {args.temperatures!r}: {len(temps)} value(s) "
+                               f"for {len(args.data)} file(s)")
+    return temps, args.t_ref + offset
+
+
+def _master(args):
+    """(shift result, data of the first file, master ω, G′, G″) of the --shift files."""
+    from tibpm.analysis.shift import shift_to_master
+
+    temps, t_ref = _temperatures_k(args)
+    sweeps, first = [], None
+    for path, temp in zip(args.data, temps):
+        data, w, gp, gpp = _data(args, path)
+        first = first or data
+        sweeps.append((temp, w, gp, gpp))
+    res = shift_to_master(sweeps, t_ref, model=args.shift, vertical=args.vertical)
+    return res, first, res.omega, res.storage, res.loss
+
+
+def _shift_lines(res, unit: str) -> list[str]:
+    offset = 273.15 if unit == "C" else 0.0
+    lines = [f"shift to T_ref = {res.t_ref - offset:g} {unit} ({res.model}"
+             + (", " + ", ".join(f"{k} = {_fmt(v)} ± {_fmt(res.model_sd[k])}"
+                                 for k, v in res.model_params.items()) if res.model_params else "")
+             + f"; RMS of ln G {res.rms_log:.3g}):",
+             f"  {'T [' + unit + ']':>8}  {'a_T':>10} {'± %':>6}  {'b_T':>8} {'± %':>6}"]
+    for t, la, sa, lb, sb in zip(res.temperatures, res.log10_a, res.log10_a_sd, res.log10_b,
+                                 res.log10_b_sd):
+        lines.append(f"  {t - offset:8.4g}  {10 ** la:10.4g} {100 * np.log(10) * sa:6.2g}  "
+                     f"{10 ** lb:8.4g} {100 * np.log(10) * sb:6.2g}")
+    return lines
+
+
+def _data(args, path):
+    """(data as read, ω, G′, G″ within the --omega-min/--omega-max limits) of ``path``."""
     from tibpm.analysis.data_doubts import data_doubts
     from tibpm.analysis.rheodata import read_rheo
 
-    data = read_rheo(args.data, omega_unit=args.omega_unit, modulus_unit=args.modulus_unit,
+    data = read_rheo(path, omega_unit=args.omega_unit, modulus_unit=args.modulus_unit,
                      drop_bad=args.drop_bad)
     for text in data_doubts(data):
         warnings.warn(text, UserWarning, stacklevel=3)
@@ -308,7 +366,7 @@ def _data(args):
     if args.omega_max is not None:
         sel &= w <= args.omega_max
     if not np.any(sel):
-        raise CalibrationError(f"{args.data}: no data point within the omega limits")
+        raise CalibrationError(f"{path}: no data point within the omega limits")
     return data, w[sel], gp[sel], gpp[sel]
 
 
@@ -400,8 +458,18 @@ def _run(args, argv: Sequence[str]) -> int:
                                f"(--law maxwell), not to --law {args.law}")
     check_output_path("--out", args.out)
     check_output_path("--plot", args.plot)
-    refuse_time_domain(args.data)
-    data, w, gp, gpp = _data(args)
+    for path in args.data:
+        refuse_time_domain(path)
+    shift = None
+    if args.shift is not None:
+        shift, data, w, gp, gpp = _master(args)
+        args.data = f"master curve of {', '.join(args.data)}"
+    elif len(args.data) > 1:
+        raise CalibrationError(f"{len(args.data)} files: several files are a batch "
+                               "(--workers N) or a master curve (--shift)")
+    else:
+        args.data = args.data[0]
+        data, w, gp, gpp = _data(args, args.data)
     beta, beta_kind = factor_of(args)
     kwargs = _fit_options(args)
     full = _fit(args, w, gp, gpp, kwargs)
@@ -411,7 +479,8 @@ def _run(args, argv: Sequence[str]) -> int:
     subs = _sub_fits(args, w, gp, gpp, kwargs)
     written = []
     if args.out:
-        _write(args.out, full, beta, args.data, argv, beta_kind=beta_kind)
+        _write(args.out, full, beta, args.data, argv, beta_kind=beta_kind,
+               extra={"shift": _json_safe(shift.to_dict())} if shift is not None else None)
         written.append(args.out)
         for i, (label, r) in enumerate(subs, 1):
             pth = _range_path(args.out, i)
@@ -423,8 +492,13 @@ def _run(args, argv: Sequence[str]) -> int:
         plot_fit(args.plot, full, subs, f"{os.path.basename(args.data)}: {args.law}, "
                                         f"RMSD {full.rmsd_pct:.3g} %")
     if args.json:
-        print(_json_summary(args, full, subs, beta, beta_kind, written))
+        summary = json.loads(_json_summary(args, full, subs, beta, beta_kind, written))
+        if shift is not None:
+            summary["shift"] = _json_safe(shift.to_dict())
+        print(json.dumps(summary, indent=1))
     else:
+        if shift is not None:
+            print("\n".join(_shift_lines(shift, args.temperature_unit)))
         print(_text_report(args, data, full, subs, beta, beta_kind, written))
     return 0
 

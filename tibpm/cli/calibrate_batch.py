@@ -75,7 +75,9 @@ def split_argv(argv) -> tuple[list, list, list]:
 
 def is_batch(argv) -> bool:
     """True when ``tibpm calibrate ARGV`` is a batch: several files or a batch option."""
-    files, _, own = split_argv(argv)
+    files, fit, own = split_argv(argv)
+    if any(t.split("=", 1)[0] == "--shift" for t in fit):   # several files, one master curve
+        return False
     return len(files) > 1 or bool(own)
 
 
