@@ -22,6 +22,7 @@ import numpy as np
 
 from tibpm.analysis.fit_arms import MAX_ARMS
 from tibpm.analysis.fit_common import CalibrationError, FitResult, _json_safe
+from tibpm.analysis.shift import SHIFT_MODELS
 from tibpm.analysis.frequency_fit import (fit_data, fit_ranges, fitter_options, parse_ranges,
                                           split_ranges)
 from tibpm.cli.arguments import Parser, arms_count, parse_args, positive_float, positive_int
@@ -29,6 +30,19 @@ from tibpm.laws.registry import law_class, law_names
 from tibpm.laws.scaling import scale_params
 
 PROG = "tibpm calibrate"
+#: the factor rule every calibration command follows, written to the parameter file's [meta]
+CONVENTION = ("bond law = fitted material shear law / beta (every stiffness and viscosity); "
+              "beta from --factor (default bulk), --beta or --beta-from")
+#: the batch options (several files, tibpm.cli.calibrate_batch), listed by ``--help``
+BATCH_HELP = """several files (a batch: one fit per file as Dask tasks):
+  tibpm calibrate FILES... --law LAW [fit options] [batch options]
+  --workers N          local Dask workers
+  --scheduler ADDRESS  a running Dask scheduler instead
+  --out-dir DIR        STEM.toml, STEM.json and calibration_table.csv (default calibrated)
+  --retries N          retries of a failed file (default 2)
+  --timeout S          seconds allowed per file
+  --quiet              no progress lines
+  (--out, --plot and --json take one file only)"""
 
 
 def build_parser() -> Parser:
@@ -37,9 +51,11 @@ def build_parser() -> Parser:
                description="Fit a bond law (any registered law: generalized Maxwell and "
                            "Burgers by variable projection, the others by a least-squares fit "
                            "of their closed-form G*) to oscillatory rheometer data (G', G'' "
-                           "against omega) and write the bond-law parameters.")
-    p.add_argument("data", metavar="DATA",
-                   help="CSV/whitespace table, RepTate .tts/.osc, or a tibpm rheometer record .nc")
+                           "against omega) and write the bond-law parameters.",
+               epilog=BATCH_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("data", metavar="DATA", nargs="+",
+                   help="CSV/whitespace table, RepTate .tts/.osc, or a tibpm rheometer record "
+                        ".nc; with --shift one file per temperature")
     add_fit_options(p)
     return p
 
@@ -66,21 +82,7 @@ def add_fit_options(p: argparse.ArgumentParser) -> None:
                    help="also fit K sub-ranges of consecutive points (nearly equal counts)")
     g.add_argument("--ranges", metavar="LIST",
                    help="also fit these sub-ranges [rad/s], e.g. '0.6-1.9,2.7-8.1'")
-    b = p.add_mutually_exclusive_group()
-    b.add_argument("--factor", choices=("bulk", "slab", "none"),
-                   help="micro-macro factor beta of the bond law = fitted law / beta "
-                        "(default bulk: the shear factor of --factor-scene's packing made "
-                        "fully periodic, which transfers to any geometry; slab: that "
-                        "packing's rheometer slab beta, plates' boundary layer included; "
-                        "none: beta = 1)")
-    b.add_argument("--beta", type=positive_float, metavar="B",
-                   help="micro-macro factor: the written bond law is the fitted law / B")
-    b.add_argument("--beta-from", metavar="RECORD.nc",
-                   help="read beta as micro_macro_factor (the slab beta) from a tibpm "
-                        "rheometer record")
-    p.add_argument("--factor-scene", default="oscillatory_shear", metavar="SCENE",
-                   help="scene whose packing and bonds set --factor (default "
-                        "oscillatory_shear, the packaged rheometer: cubic, alpha = 1)")
+    add_factor_options(p)
     p.add_argument("--out", metavar="PARAMS.toml",
                    help="write the bond-law parameter file (with sub-ranges also "
                         "STEM_range<i>.toml per range)")
@@ -96,6 +98,37 @@ def add_fit_options(p: argparse.ArgumentParser) -> None:
                    help="maxwell and laws without a specialised fitter: random starts besides "
                         "the deterministic ones (default 8)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random starts (default 0)")
+    m = p.add_argument_group("master curve (one file per temperature)")
+    m.add_argument("--shift", choices=SHIFT_MODELS,
+                   help="shift the files' sweeps to --t-ref: a_T free, WLF or Arrhenius; the "
+                        "law is fitted to the master curve")
+    m.add_argument("--temperatures", metavar="LIST",
+                   help="the files' temperatures, e.g. '140,150,160,170' (--temperature-unit)")
+    m.add_argument("--t-ref", type=float, metavar="T", help="reference temperature")
+    m.add_argument("--temperature-unit", choices=("C", "K"), default="C",
+                   help="unit of --temperatures and --t-ref (default C: degrees Celsius)")
+    m.add_argument("--vertical", action="store_true", help="also fit a vertical shift b_T")
+
+
+def add_factor_options(p: argparse.ArgumentParser) -> None:
+    """Add the micro-macro factor options (``--factor``, ``--beta``, ``--beta-from``,
+    ``--factor-scene``) that every calibration command shares: one convention, the written
+    bond law = fitted material law / β, β the bulk factor unless told otherwise."""
+    b = p.add_mutually_exclusive_group()
+    b.add_argument("--factor", choices=("bulk", "slab", "none"),
+                   help="micro-macro factor beta of the bond law = fitted law / beta "
+                        "(default bulk: the shear factor of --factor-scene's packing made "
+                        "fully periodic, which transfers to any geometry; slab: that "
+                        "packing's rheometer slab beta, plates' boundary layer included; "
+                        "none: beta = 1)")
+    b.add_argument("--beta", type=positive_float, metavar="B",
+                   help="micro-macro factor: the written bond law is the fitted law / B")
+    b.add_argument("--beta-from", metavar="RECORD.nc",
+                   help="read beta as micro_macro_factor (the slab beta) from a tibpm "
+                        "rheometer record")
+    p.add_argument("--factor-scene", default="oscillatory_shear", metavar="SCENE",
+                   help="scene whose packing and bonds set --factor (default "
+                        "oscillatory_shear, the packaged rheometer: cubic, alpha = 1)")
 
 
 # --------------------------------------------------------------------------- report text
@@ -126,12 +159,32 @@ def _describe(res: FitResult, title: str) -> list[str]:
     w10 = 10.0
     lines.append(f"  eta0 = {_fmt(res.zero_shear_viscosity)} Pa s;  mu'(10 rad/s) = "
                  f"{_fmt(float(res.dynamic_viscosity(w10)))} Pa s")
+    bands = _bands(res)
+    if bands is not None:
+        e, m = bands["zero_shear_viscosity"], bands["mu_10"]
+        lines.append(f"  {100 * bands['level']:g} % intervals (Jacobian covariance): eta0 "
+                     f"{_fmt(e['low'])}-{_fmt(e['high'])} Pa s;  mu'(10) "
+                     f"{_fmt(m['low'])}-{_fmt(m['high'])} Pa s")
     for f in res.flags:
         lines.append(f"  note: {f}")
     return lines
 
 
 _RG1, _RG2 = "RMSD G'", "RMSD G''"
+
+
+def _bands(res: FitResult) -> dict[str, Any] | None:
+    """The 95 % bands of ``res`` at its data's ω (:mod:`tibpm.analysis.uncertainty`), None
+    where the data leave no degree of freedom for the noise."""
+    from tibpm.analysis.uncertainty import parameter_covariance, prediction_bands
+
+    cov = parameter_covariance(res.law, res.params, res.omega, res.storage, res.loss)
+    if cov.dof <= 0:
+        return None
+    bands = prediction_bands(cov, res.omega)
+    bands["parameters"] = {k: {"value": v, "low": lo, "high": hi} for k, (v, lo, hi)
+                           in cov.parameter_intervals().items()}
+    return bands
 
 
 def _entries(res: FitResult) -> list[tuple[str, str, float, float]]:
@@ -186,7 +239,8 @@ def _scene_factor(kind: str, scene_name: str) -> tuple[float, str]:
 
 
 def _write(path: str, res: FitResult, beta: float, source: str, argv: Sequence[str],
-           label: str | None = None, beta_kind: str = "given") -> None:
+           label: str | None = None, beta_kind: str = "given",
+           extra: dict | None = None) -> None:
     from tibpm.io.paramfile import write_params
 
     bond = scale_params(res.law, res.params, beta)
@@ -194,6 +248,7 @@ def _write(path: str, res: FitResult, beta: float, source: str, argv: Sequence[s
         "source": os.path.abspath(source),
         "beta": beta,
         "beta_kind": beta_kind,
+        "convention": CONVENTION,
         "beta_note": ("bond-law parameters = fitted material law / beta" if beta != 1.0 else
                       "beta = 1: no micro-macro factor given, parameters are the fitted material law"),
         "omega_min": res.omega_range[0],
@@ -205,20 +260,102 @@ def _write(path: str, res: FitResult, beta: float, source: str, argv: Sequence[s
         "zero_shear_viscosity_material": res.zero_shear_viscosity,
         "material_params": res.params,
     }
+    bands = _bands(res)
+    if bands is not None:
+        meta["interval_level"] = bands["level"]
+        meta["interval_method"] = bands["method"]
+        for key in ("zero_shear_viscosity", "mu_10"):
+            meta[f"{key}_interval_material"] = [bands[key]["low"], bands[key]["high"]]
     if label:
         meta["range"] = label
+    meta.update(extra or {})
     cmd = "tibpm calibrate " + " ".join(argv)
     write_params(path, res.law, bond, meta, comment=f"written by {cmd}")
 
 
 # --------------------------------------------------------------------------- run
 
-def _data(args):
-    """(data as read, ω, G′, G″ within the --omega-min/--omega-max limits)."""
+def check_output_path(option: str, path: str | None) -> None:
+    """Refuse (CalibrationError, exit 2) an output ``path`` of ``option`` that cannot be
+    written: a folder, or a file in a folder that does not exist or is not writable. Called
+    before the fit."""
+    if path is None:
+        return
+    folder = os.path.dirname(os.path.abspath(path))
+    if os.path.isdir(path):
+        raise CalibrationError(f"{option} {path}: is a folder, expected a file name")
+    if not os.path.isdir(folder):
+        raise CalibrationError(f"{option} {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise CalibrationError(f"{option} {path}: folder {folder} is not writable")
+
+
+def refuse_time_domain(path: str) -> None:
+    """Refuse a time-domain table (time with G(t), E(t), J(t) or a force) given to
+    ``tibpm calibrate``, pointing to ``tibpm calibrate-time``."""
+    from tibpm.analysis.time_domain import read_time_data
+
+    if os.path.splitext(path)[1].lower() in (".nc", ".tts", ".osc"):
+        return
+    try:
+        data = read_time_data(path)
+    except (ValueError, OSError, UnicodeError):
+        return  # not a time-domain table: read_rheo says what it is
+    raise CalibrationError(f"{path}: time-domain data ({data.kind}, {data.time.size} rows), "
+                           f"not an oscillatory sweep: fit it with "
+                           f"tibpm calibrate-time {path} (same --factor rule)")
+
+
+def _temperatures_k(args) -> tuple[list[float], float]:
+    """(--temperatures, --t-ref) in K, checked against the files given."""
+    offset = 273.15 if args.temperature_unit == "C" else 0.0
+    if args.temperatures is None or args.t_ref is None:
+        raise CalibrationError("--shift needs --temperatures (one per file) and --t-ref")
+    try:
+        temps = [float(x) + offset for x in args.temperatures.split(",") if x.strip()]
+    except ValueError:
+        raise CalibrationError(f"--temperatures {args.temperatures!r}: expected numbers "
+                               "separated by commas") from None
+    if len(temps) != len(args.data):
+        raise CalibrationError(f"--temperatures {args.temperatures!r}: {len(temps)} value(s) "
+                               f"for {len(args.data)} file(s)")
+    return temps, args.t_ref + offset
+
+
+def _master(args):
+    """(shift result, data of the first file, master ω, G′, G″) of the --shift files."""
+    from tibpm.analysis.shift import shift_to_master
+
+    temps, t_ref = _temperatures_k(args)
+    sweeps, first = [], None
+    for path, temp in zip(args.data, temps):
+        data, w, gp, gpp = _data(args, path)
+        first = first or data
+        sweeps.append((temp, w, gp, gpp))
+    res = shift_to_master(sweeps, t_ref, model=args.shift, vertical=args.vertical)
+    return res, first, res.omega, res.storage, res.loss
+
+
+def _shift_lines(res, unit: str) -> list[str]:
+    offset = 273.15 if unit == "C" else 0.0
+    lines = [f"shift to T_ref = {res.t_ref - offset:g} {unit} ({res.model}"
+             + (", " + ", ".join(f"{k} = {_fmt(v)} ± {_fmt(res.model_sd[k])}"
+                                 for k, v in res.model_params.items()) if res.model_params else "")
+             + f"; RMS of ln G {res.rms_log:.3g}):",
+             f"  {'T [' + unit + ']':>8}  {'a_T':>10} {'± %':>6}  {'b_T':>8} {'± %':>6}"]
+    for t, la, sa, lb, sb in zip(res.temperatures, res.log10_a, res.log10_a_sd, res.log10_b,
+                                 res.log10_b_sd):
+        lines.append(f"  {t - offset:8.4g}  {10 ** la:10.4g} {100 * np.log(10) * sa:6.2g}  "
+                     f"{10 ** lb:8.4g} {100 * np.log(10) * sb:6.2g}")
+    return lines
+
+
+def _data(args, path):
+    """(data as read, ω, G′, G″ within the --omega-min/--omega-max limits) of ``path``."""
     from tibpm.analysis.data_doubts import data_doubts
     from tibpm.analysis.rheodata import read_rheo
 
-    data = read_rheo(args.data, omega_unit=args.omega_unit, modulus_unit=args.modulus_unit,
+    data = read_rheo(path, omega_unit=args.omega_unit, modulus_unit=args.modulus_unit,
                      drop_bad=args.drop_bad)
     for text in data_doubts(data):
         warnings.warn(text, UserWarning, stacklevel=3)
@@ -229,12 +366,13 @@ def _data(args):
     if args.omega_max is not None:
         sel &= w <= args.omega_max
     if not np.any(sel):
-        raise CalibrationError(f"{args.data}: no data point within the omega limits")
+        raise CalibrationError(f"{path}: no data point within the omega limits")
     return data, w[sel], gp[sel], gpp[sel]
 
 
-def _beta(args) -> tuple[float, str]:
-    """(β, what it is) from --beta, --beta-from or --factor."""
+def factor_of(args) -> tuple[float, str]:
+    """(β, what it is) from --beta, --beta-from or --factor (default bulk) of
+    :func:`add_factor_options`."""
     from tibpm.analysis.rheodata import read_micro_macro_factor
 
     if args.beta is not None:
@@ -281,6 +419,7 @@ def _json_summary(args, full, subs, beta, beta_kind, written) -> str:
     d["beta"] = beta
     d["beta_kind"] = beta_kind
     d["bond_params"] = scale_params(full.law, full.params, beta)
+    d["uncertainty"] = _bands(full)
     if subs:
         d["ranges"] = []
         for label, r in subs:
@@ -317,8 +456,21 @@ def _run(args, argv: Sequence[str]) -> int:
     if "arms" not in fitter_options(args.law) and (args.arms is not None or args.no_k_e):
         raise CalibrationError(f"--arms and --no-k-e apply to a fit by Maxwell arms "
                                f"(--law maxwell), not to --law {args.law}")
-    data, w, gp, gpp = _data(args)
-    beta, beta_kind = _beta(args)
+    check_output_path("--out", args.out)
+    check_output_path("--plot", args.plot)
+    for path in args.data:
+        refuse_time_domain(path)
+    shift = None
+    if args.shift is not None:
+        shift, data, w, gp, gpp = _master(args)
+        args.data = f"master curve of {', '.join(args.data)}"
+    elif len(args.data) > 1:
+        raise CalibrationError(f"{len(args.data)} files: several files are a batch "
+                               "(--workers N) or a master curve (--shift)")
+    else:
+        args.data = args.data[0]
+        data, w, gp, gpp = _data(args, args.data)
+    beta, beta_kind = factor_of(args)
     kwargs = _fit_options(args)
     full = _fit(args, w, gp, gpp, kwargs)
     doubt = fit_doubt(full, "full-range fit")
@@ -327,7 +479,8 @@ def _run(args, argv: Sequence[str]) -> int:
     subs = _sub_fits(args, w, gp, gpp, kwargs)
     written = []
     if args.out:
-        _write(args.out, full, beta, args.data, argv, beta_kind=beta_kind)
+        _write(args.out, full, beta, args.data, argv, beta_kind=beta_kind,
+               extra={"shift": _json_safe(shift.to_dict())} if shift is not None else None)
         written.append(args.out)
         for i, (label, r) in enumerate(subs, 1):
             pth = _range_path(args.out, i)
@@ -339,8 +492,13 @@ def _run(args, argv: Sequence[str]) -> int:
         plot_fit(args.plot, full, subs, f"{os.path.basename(args.data)}: {args.law}, "
                                         f"RMSD {full.rmsd_pct:.3g} %")
     if args.json:
-        print(_json_summary(args, full, subs, beta, beta_kind, written))
+        summary = json.loads(_json_summary(args, full, subs, beta, beta_kind, written))
+        if shift is not None:
+            summary["shift"] = _json_safe(shift.to_dict())
+        print(json.dumps(summary, indent=1))
     else:
+        if shift is not None:
+            print("\n".join(_shift_lines(shift, args.temperature_unit)))
         print(_text_report(args, data, full, subs, beta, beta_kind, written))
     return 0
 
