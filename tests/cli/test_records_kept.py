@@ -18,14 +18,22 @@ SMALL_RHEOMETER = ["packing.cells=[3, 3, 3]", "run.omega=[10.0]", "run.periods=2
                    "run.skip_periods=1.0", "run.samples_per_period=16"]
 
 
+def _replace_run(monkeypatch, name: str, run):
+    """The registered runner ``name`` with ``run`` in place of its own (the registry holds
+    each runner's declaration, so patching the module's function would not reach it)."""
+    import dataclasses
+
+    from tibpm.scenes import RUNNERS
+
+    monkeypatch.setitem(RUNNERS, name, dataclasses.replace(RUNNERS[name], run=run))
+
+
 def _no_run(monkeypatch):
     """Make any scene run fail loudly: the checks under test must come first."""
-    from tibpm.scenes import free_vibration
-
     def refuse(*a, **k):
         raise AssertionError("the run started before the output was checked")
 
-    monkeypatch.setattr(free_vibration, "run", refuse)
+    _replace_run(monkeypatch, "free_vibration", refuse)
 
 
 @pytest.mark.parametrize("kind", ["proc", "file", "under_file"])
@@ -44,7 +52,6 @@ def test_bad_output_place_refused_before_the_run(tmp_path, capsys, monkeypatch, 
 
 def test_output_folder_created_before_the_run(tmp_path, monkeypatch, capsys):
     from tibpm.cli.main import main
-    from tibpm.scenes import free_vibration
 
     seen = {}
 
@@ -52,7 +59,7 @@ def test_output_folder_created_before_the_run(tmp_path, monkeypatch, capsys):
         seen["exists"] = (tmp_path / "new" / "deeper").is_dir()
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(free_vibration, "run", fake_run)
+    _replace_run(monkeypatch, "free_vibration", fake_run)
     rc = main(["scene", "run", "free_vibration", "--out", str(tmp_path / "new" / "deeper")])
     assert seen["exists"] and rc == 130
     assert "interrupted" in capsys.readouterr().err
