@@ -33,23 +33,25 @@ def law_parameters(ds) -> dict:
     return {k: number(v) for k, v in json.loads(ds.attrs["law_parameters"]).items()}
 
 
-def find_record(start=None, name: Path = MAIN_RECORD) -> Path:
-    """The record a notebook reads: ``$TIBPM_RECORD`` if set, else ``out/oscillatory_shear.nc``
-    in ``start`` (default: the working directory, a notebook's own folder under jupyter) or in
-    the nearest folder above it. Raises FileNotFoundError saying how to make or name one."""
+def find_record(start=None, name: Path = MAIN_RECORD, command: str | None = None) -> Path:
+    """The record a notebook reads: ``$TIBPM_RECORD`` if set, else ``name`` (default
+    ``out/oscillatory_shear.nc``) in ``start`` (default: the working directory, a notebook's own
+    folder under jupyter) or in the nearest folder above it. Raises FileNotFoundError saying
+    which ``command`` makes it (default the main job's) or how to name one."""
+    command = command or "tibpm scene run oscillatory_shear"
     env = os.environ.get("TIBPM_RECORD")
     if env:
         if not Path(env).is_file():
-            raise FileNotFoundError(f"TIBPM_RECORD = {env!r}: no such file")
+            raise FileNotFoundError(f"TIBPM_RECORD = {env!r}: no such file (`{command}` in the "
+                                    f"checkout writes {name})")
         return Path(env)
     here = Path(start or Path.cwd()).resolve()
     for folder in (here, *here.parents):
         if (folder / name).is_file():
             return folder / name
     raise FileNotFoundError(
-        f"no record {name} in {here} or any folder above it: run `tibpm scene run "
-        f"oscillatory_shear` in the checkout (it writes {name}), or set TIBPM_RECORD to a "
-        "record's path")
+        f"no record {name} in {here} or any folder above it: run `{command}` in the checkout "
+        f"(it writes {name}), or set TIBPM_RECORD to a record's path")
 
 
 def moduli_table(ds) -> str:
