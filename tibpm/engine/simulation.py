@@ -427,6 +427,30 @@ class Simulation:
             size += 4  # the crossing code
         return size
 
+    # ----------------------------------------------------------------- checkpoints
+    def save(self, path, extra: dict | None = None, arrays: dict | None = None):
+        """Write a checkpoint of the whole state to ``path`` (``.npz``, atomically; format:
+        :mod:`tibpm.engine.checkpoint`); ``extra`` (JSON-able) and ``arrays`` come back from
+        :meth:`restore`. Returns the path."""
+        from tibpm.engine import checkpoint
+
+        return checkpoint.save(self, path, extra, arrays)
+
+    def restore(self, path) -> dict:
+        """Load the checkpoint at ``path`` into this simulation (built as the saved one was);
+        returns its meta (``extra``, ``arrays``, time, step, versions)."""
+        from tibpm.engine import checkpoint
+
+        return checkpoint.restore(self, path)
+
+    @classmethod
+    def load(cls, path, *args, **kwargs) -> "Simulation":
+        """A Simulation built from ``args``, ``kwargs`` (as the saved one was) and set to the
+        checkpoint at ``path``: it goes on where the saved run stopped."""
+        sim = cls(*args, **kwargs)
+        sim.restore(path)
+        return sim
+
     def describe_terms(self) -> list[str]:
         """The force terms compiled into the step kernels, in words."""
         from tibpm.engine.catalog import compiled_terms
