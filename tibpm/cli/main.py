@@ -37,6 +37,19 @@ def _parser():
             sp.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan", "gpu"),
                             help="Taichi arch (default: cpu)")
             sp.add_argument("--quiet", action="store_true", help="no progress lines")
+            sp.add_argument("--checkpoint-every", metavar="INTERVAL",
+                            help="write OUT/NAME.checkpoint.npz at the end of a phase once "
+                                 "INTERVAL has passed: 10min, 2h (wall time), 500 (steps), "
+                                 "0.5s (simulated seconds)")
+    rs = ssub.add_parser("resume", help="go on with a run from its checkpoint",
+                         description="Resume a scene run from OUT/NAME.checkpoint.npz and write "
+                                     "the record an uninterrupted run writes (beside it).")
+    rs.add_argument("checkpoint", metavar="CHECKPOINT.npz")
+    rs.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan", "gpu"),
+                    help="Taichi arch (default: cpu)")
+    rs.add_argument("--quiet", action="store_true", help="no progress lines")
+    rs.add_argument("--checkpoint-every", metavar="INTERVAL",
+                    help="go on checkpointing (as scene run --checkpoint-every)")
 
     an = sub.add_parser("analyze", help="print the moduli table of a record and plot it",
                         description="Print ω, G′, G″ (simulated ÷ β and analytic) and the error "
@@ -154,6 +167,8 @@ def _scene(args) -> int:
         scene = _load(args)
     except SceneError as exc:
         return _err(str(exc))
+    if args.action == "resume":
+        args.out, args.from_record = str(Path(args.checkpoint).parent), None
     runner = RUNNERS[scene.runner]
     if args.action == "describe":
         print(f"# scene {scene.name} (runner {scene.runner}) from {scene.source}")
@@ -168,8 +183,14 @@ def _scene(args) -> int:
 
 
 def _load(args):
-    from tibpm.scenes.loader import SceneError, load_scene
+    from tibpm.scenes.loader import SceneError, load_scene, load_scene_text
 
+    if args.action == "resume":
+        from tibpm.scenes.checkpoints import read_scene_checkpoint
+
+        args.resumed = read_scene_checkpoint(args.checkpoint)
+        return load_scene_text(args.resumed["scene_toml"], args.checkpoint,
+                               name=args.resumed["scene_name"])
     if args.action == "run" and args.from_record:
         if args.scene:
             raise SceneError(f"give a scene ({args.scene!r}) or --from-record, not both")
@@ -206,7 +227,11 @@ def _run_scene(args, scene, runner) -> int:
     from tibpm.engine import InstabilityError
 
     try:
-        path = runner.run(scene, args.out, progress=not args.quiet)
+        hooks = _checkpoint_hooks(args, scene, runner)
+    except SceneError as exc:
+        return _err(str(exc))
+    try:
+        path = runner.run(scene, args.out, progress=not args.quiet, **hooks)
     except InstabilityError as exc:
         return _err(_kept(exc, instability_message(exc, scene)), EXIT_UNSTABLE)
     except SceneError as exc:
@@ -216,6 +241,21 @@ def _run_scene(args, scene, runner) -> int:
                     EXIT_FAILED)
     print(f"record written: {path}")
     return EXIT_OK
+
+
+def _checkpoint_hooks(args, scene, runner) -> dict:
+    """``{"checkpoints": SceneCheckpoints}`` for ``--checkpoint-every`` or a resume, else {}."""
+    from tibpm.scenes.checkpoints import Interval, SceneCheckpoints, checkpoint_path
+    from tibpm.scenes.loader import SceneError
+
+    every, resumed = args.checkpoint_every, getattr(args, "resumed", None)
+    if every is None and resumed is None:
+        return {}
+    if "checkpoints" not in runner.run_keywords:
+        raise SceneError(f"scene {scene.name} (runner {scene.runner}) takes no checkpoints yet")
+    interval = Interval.parse(every) if every is not None else None
+    return {"checkpoints": SceneCheckpoints(checkpoint_path(args.out, scene), interval, scene,
+                                            resumed)}
 
 
 def _analyze(args) -> int:

@@ -260,13 +260,15 @@ def measure(scene: Scene, cache: dict | None = None) -> list[dict]:
 
 
 def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict | None = None,
-        cache: dict | None = None, measured: list | None = None):
+        cache: dict | None = None, measured: list | None = None, checkpoints=None):
     """Run the sweep; write ``OUT/NAME.nc`` (NAME: the scene's name); return its path. When the
     run stops early (instability in the β run or a frequency, Ctrl-C) the record of what was
     done is written, marked partial, and the exception is raised with its ``record_path``.
     shared: the result of :func:`shared_setup` for this scene (β is then not measured again);
     cache: see :func:`cached_rheometer`; measured: the result of :func:`measure` for this
-    scene (the frequencies are then not run again, only recorded)."""
+    scene (the frequencies are then not run again, only recorded); checkpoints: a
+    :class:`~tibpm.scenes.checkpoints.SceneCheckpoints` (phases: the β run, each frequency;
+    its ``resumed`` state, when given, is where the run goes on from)."""
     import xarray as xr
 
     from tibpm.io.record import KeptRecord, record_path
@@ -280,8 +282,10 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
     taus = law.relaxation_times()
     g_law = law.complex_modulus(omegas)
     reporter = common.Progress(len(omegas) + 1, progress)
-    rows = []
-    beta, beta_wall = float("nan"), 0.0
+    resumed = checkpoints.resumed if checkpoints is not None else None
+    rows = list(resumed["rows"]) if resumed else []
+    beta, beta_wall = ((resumed["phase"]["beta"], resumed["phase"]["beta_wall_time"])
+                       if resumed else (float("nan"), 0.0))
 
     def dataset(status):
         if status != "complete" and not math.isfinite(beta):
@@ -300,10 +304,9 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
                            system, h, area, status, time.perf_counter() - t_start, predicted)
 
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
-        if shared is None:
-            beta, beta_wall = measure_beta(scene, system, h, area)
-        else:
-            beta, beta_wall = shared["beta"], shared["beta_wall_time"]
+        if resumed is None:
+            beta, beta_wall = (measure_beta(scene, system, h, area) if shared is None
+                               else (shared["beta"], shared["beta_wall_time"]))
         reporter.advance(1, f"micro-macro factor β = {beta:.6g} (elastic run, "
                             f"{system.n_particles} particles, {system.n_bonds} bonds)")
         if measured is None:
@@ -311,14 +314,23 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
         elif len(measured) != len(omegas):
             raise SceneError(f"measured: {len(measured)} frequencies for the scene's "
                              f"{len(omegas)} (run.omega = {list(omegas)})")
+        phase = {"beta": beta, "beta_wall_time": beta_wall}
         for n, omega in enumerate(omegas):
-            res = (measure_frequency(rheo, float(omega), g_law[n], taus) if measured is None
-                   else measured[n])
-            rows.append(res)
+            if checkpoints is not None:
+                last = rows[-1] if rows else {"steps": 0, "time": [0.0]}
+                checkpoints.phase_done(phase, rows, last["steps"], last["time"][-1])
+            if n < len(rows):
+                res = rows[n]
+            else:
+                res = (measure_frequency(rheo, float(omega), g_law[n], taus)
+                       if measured is None else measured[n])
+                rows.append(res)
             gp, gpp = res["storage"], res["loss"]
             err = abs(complex(gp, gpp) / beta - g_law[n]) / abs(g_law[n])
             reporter.advance(1, f"ω = {omega:9.4g} rad/s: {sym}′ = {gp / beta:10.5g} Pa, "
                                 f"{sym}″ = {gpp / beta:10.5g} Pa (÷β), error {err * 100:6.3f} %")
+    if checkpoints is not None:
+        checkpoints.finished()
     if echo is not None:
         from tibpm.analysis.record_summary import moduli_table
 
@@ -455,6 +467,6 @@ def add_predictions(record, predicted, sym):
 # ----------------------------------------------------------------------------- runner
 
 RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, describe_terms, run,
-                     run_keywords={"echo", "shared", "measured", "cache"},
+                     run_keywords={"echo", "shared", "measured", "cache", "checkpoints"},
                      shared_across=SHARED_ACROSS, shared_setup=shared_setup,
                      task_cost=task_cost, measure=measure)

@@ -20,6 +20,8 @@ RUN_KEYWORDS = {
     "shared": "the result of ``shared_setup(scene)``, not computed again",
     "measured": "the result of ``measure(scene, cache)``, only recorded",
     "cache": "a dict kept between runs in one process (built kernels)",
+    "checkpoints": "a SceneCheckpoints (tibpm.scenes.checkpoints): checkpoints, and the "
+                   "state a resumed run goes on from",
 }
 
 
