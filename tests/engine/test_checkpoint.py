@@ -112,6 +112,6 @@ def test_bad_checkpoints_are_refused_by_name(taichi, tmp_path):
     with pytest.raises(CheckpointError, match=f"format version {FORMAT_VERSION + 1}"):
         sim.restore(other)
 
-    with pytest.raises(CheckpointError, match="does not fit this simulation's terms"):
+    with pytest.raises(CheckpointError, match="is of another sample"):
         build("elastic").restore(good)
     assert zipfile.is_zipfile(good) and not (tmp_path / "good.npz.part").exists()

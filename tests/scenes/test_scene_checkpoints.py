@@ -17,8 +17,9 @@ from tibpm.scenes.schema import SceneError
 SETS = ["packing.cells=[3, 3, 3]", "run.omega=[10.0, 30.0]", "run.periods=2.0",
         "run.skip_periods=1.0", "run.samples_per_period=16"]
 ARGS = [a for s in SETS for a in ("--set", s)]
-#: attributes that differ between two runs of one scene
-CLOCK_ATTRS = {"created", "wall_time_s", "host"}
+#: attributes that differ between two runs of one scene (wall times; the resumed record names
+#: the checkpoint as its scene source)
+CLOCK_ATTRS = {"created", "wall_time_s", "host", "beta_wall_time_s", "scene_source"}
 
 
 def test_interval_syntax():
@@ -54,9 +55,9 @@ def test_stopped_and_resumed_sweep_writes_the_uninterrupted_record(taichi, tmp_p
 
     monkeypatch.setattr(SceneCheckpoints, "write", write_then_stop)
     out = tmp_path / "stopped"
-    with pytest.raises(KeyboardInterrupt):
-        main(["scene", "run", "oscillatory_shear", "--quiet", "--out", str(out),
-              "--checkpoint-every", "1"] + ARGS)
+    rc = main(["scene", "run", "oscillatory_shear", "--quiet", "--out", str(out),
+               "--checkpoint-every", "1"] + ARGS)
+    assert rc != 0 and "interrupted" in capsys.readouterr().err
     monkeypatch.setattr(SceneCheckpoints, "write", original)
     checkpoint = out / "oscillatory_shear.checkpoint.npz"
     with np.load(checkpoint) as npz:
