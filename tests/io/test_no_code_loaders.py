@@ -1,7 +1,7 @@
 """No file a user may have been given is read by anything that can run code.
 
 Records (netCDF), parameter files and scene files (TOML), rheometer files (CSV, text), meshes
-(STL) and the sweep's task records are read by the modules below. None of them may import
+(STL), checkpoints (npz) and the sweep's task records are read by the modules below. None of them may import
 pickle (or marshal, shelve, dill, cloudpickle, joblib), call ``eval``, ``exec``, ``compile``
 or ``__import__``, read with ``allow_pickle=True``, or call a ``read_pickle``/``unsafe_load``:
 checked by walking their syntax trees (so a call is found wherever it is, not where a test
@@ -20,7 +20,8 @@ LOADERS = [*sorted((PACKAGE / "io").glob("*.py")), *sorted((PACKAGE / "analysis"
            PACKAGE / "scenes" / "build.py", PACKAGE / "scenes" / "rerun.py",
            PACKAGE / "engine" / "stl.py", PACKAGE / "study" / "scene_sweep.py",
            PACKAGE / "study" / "batch_calibrate.py", PACKAGE / "cli" / "main.py",
-           PACKAGE / "cli" / "calibrate.py", PACKAGE / "cli" / "calibrate_batch.py"]
+           PACKAGE / "cli" / "calibrate.py", PACKAGE / "cli" / "calibrate_batch.py",
+           PACKAGE / "engine" / "checkpoint.py", PACKAGE / "scenes" / "checkpoints.py"]
 CODE_MODULES = {"pickle", "_pickle", "cPickle", "marshal", "shelve", "dill", "cloudpickle",
                 "joblib"}
 CODE_BUILTINS = {"eval", "exec", "compile", "__import__"}
