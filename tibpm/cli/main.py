@@ -160,6 +160,11 @@ def _scene(args) -> int:
         for text in scene.warnings:
             print(f"# warning: {text}")
         print(scene.to_toml())
+        from tibpm.scenes.build import network_summary
+
+        network = network_summary(scene)
+        if network is not None:
+            print(f"# bonded network: {network}")
         print("# force terms compiled and run:")
         for term in runner.describe_terms(scene):
             print(f"#   - {term}")

@@ -59,6 +59,72 @@ def check_time(scene: Scene):
             "the run will most likely go unstable; use a value ≤ 1 (default 0.7)")
 
 
+#: the slab's lowest network eigenfrequency over its first standing wave (π/H)·√(β_s k/ρ_eff)
+#: below which the network is reported nearly floppy: the mass scaling, set by that wave, then
+#: leaves network modes nearer ω than ``run.quasi_static_ratio`` asks
+SOFT_MODE_RATIO = 0.5
+
+
+def check_network(scene: Scene, system, prescribed_groups=(), standing_wave=None):
+    """Refuse a floppy bonded network (SceneError naming what is wrong and the keys to change),
+    warn about a nearly floppy one (``scene.warnings``); return its
+    :class:`~tibpm.mechanics.network_checks.NetworkCheck`. standing_wave: the first standing
+    wave ω₁ (rad/s) at unit law modulus the run's mass scaling assumes (a slab's), if any."""
+    from tibpm.mechanics.network_checks import check_network as network_check
+
+    found = network_check(system, prescribed_groups, **bond_flags(scene))
+    if found.floppy:
+        raise SceneError(f"the bonded network is floppy: {'; '.join(found.problems())}. "
+                         f"{network_advice(scene)}")
+    doubts = found.doubts()
+    if standing_wave and found.lowest < SOFT_MODE_RATIO * standing_wave:
+        q = scene["run"].get("quasi_static_ratio")
+        doubts.append(f"its lowest eigenfrequency is {found.lowest / standing_wave:.3g} × the "
+                      "slab's first standing wave, which the mass scaling places"
+                      + (f" (network modes at {q * found.lowest / standing_wave:.3g} × ω, "
+                         f"not run.quasi_static_ratio = {q:g})" if q else ""))
+    if doubts:
+        scene.warnings.append(f"the bonded network is nearly floppy: {'; '.join(doubts)}. "
+                              f"{network_advice(scene)}")
+    return found
+
+
+#: the runners whose bonded network ``tibpm scene describe`` checks, and how it is held:
+#: the rheometer slab between its plates, or the fully periodic cell
+NETWORK_OF_RUNNER = {"oscillatory_shear": "slab", "size_convergence": "slab",
+                     "periodic_cell": "periodic"}
+
+
+def network_summary(scene: Scene) -> str | None:
+    """One line on the scene's bonded network (:class:`~tibpm.mechanics.network_checks.
+    NetworkCheck`, at unit law modulus) for ``tibpm scene describe``; None for runners
+    without a checked network."""
+    from tibpm.mechanics.network_checks import check_network as network_check
+
+    kind = NETWORK_OF_RUNNER.get(scene.runner)
+    if kind is None:
+        return None
+    if kind == "slab":
+        system, groups = build_slab(scene)[0], (PLATE_BOTTOM, PLATE_TOP)
+    else:
+        system, groups = periodic_bulk(scene, min_cells=1), ()
+    return network_check(system, groups, **bond_flags(scene)).summary()
+
+
+def network_advice(scene: Scene) -> str:
+    """The keys that stiffen a bonded network, with their values."""
+    b, pk = scene["bonds"], scene["packing"]
+    text = [f"raise bonds.lambda (now {b['lambda']:g}: more bonds a particle)"]
+    if pk["kind"] == "random":
+        text.append(f"raise packing.solid_fraction (now {pk['solid_fraction']:g})")
+    if not b.get("tangential", True):
+        text.append("set bonds.tangential = true (isostatic coordination 6 → 4)")
+    if not b.get("moments", False):
+        text.append("set bonds.moments = true (a bond then holds a particle alone; "
+                    "isostatic coordination 2)")
+    return "To stiffen it: " + ", or ".join(text) + "."
+
+
 def instability_message(exc: Exception, scene: Scene) -> str:
     """The instability's message with the scene's own advice (:func:`stability_advice`) in
     place of the engine's generic one."""

@@ -68,6 +68,18 @@ def check(scene: Scene):
     if pk["kind"] != "random" and pk["cells"][2] < 3:
         raise SceneError(f"packing.cells = {pk['cells']}: need at least 3 layers along z "
                          "(two plates and the sample)")
+    check_slab(scene)
+
+
+def check_slab(scene: Scene):
+    """The slab's bonded network (refused when floppy, warned about when nearly so) and the
+    step budget of every frequency and of the β run, before any simulation work."""
+    from tibpm.scenes.rheometer_slab import check_step_budget, slab_standing_wave
+
+    system, h, area = build_slab(scene)
+    beta, wave = slab_standing_wave(scene, system, h, area)
+    common.check_network(scene, system, (PLATE_BOTTOM, PLATE_TOP), wave)
+    check_step_budget(scene, system, h, area, common.scene_bond_law(scene), beta)
 
 
 def describe_terms(scene: Scene) -> list[str]:

@@ -61,6 +61,103 @@ def steps_in_period(scene: Scene, omega: float, dt_crit: float) -> int:
     return max(spp, int(math.ceil(2 * math.pi / omega / dt / spp)) * spp)
 
 
+def step_cause(law, dt_crit: float) -> str:
+    """Which part of ``law`` sets the stable step ``dt_crit`` (s): the arm (or spring) whose
+    modulus, as the explicit step sees it (:func:`tibpm.laws.base.flip_stiffness`), carries
+    the most of the law's, and its share."""
+    from tibpm.laws.base import flip_stiffness
+
+    arms = law.as_maxwell_arms()
+    if arms is None:
+        return f"the {law.name} law's stiffness at the step sets Δt"
+    seen = flip_stiffness(arms["k"], arms["mu"], dt_crit, law.integrator)
+    total = float(np.sum(seen)) + float(arms["k_e"])
+    if len(seen) == 0 or arms["k_e"] >= float(np.max(seen)):
+        return (f"the law's spring k_e = {arms['k_e']:.4g} Pa sets Δt "
+                f"({arms['k_e'] / total * 100:.3g} % of the stiffness the step sees)")
+    n = int(np.argmax(seen))
+    k, mu = arms["k"][n], arms["mu"][n]
+    how = ("its glassy stiffness k, which the trapezoidal update sees whatever τ is"
+           if law.integrator == "trapezoidal" else "its stiffness at the step")
+    return (f"law arm {n + 1} (k = {k:.4g} Pa, mu = {mu:.4g} Pa·s, τ = {mu / k:.3g} s) sets "
+            f"Δt by {how}: {seen[n] / total * 100:.3g} % of the stiffness the step sees")
+
+
+def budget_message(scene: Scene, omega: float, steps: int, cause: str,
+                   other_steps: int | None = None, what: str = "") -> str:
+    """The refusal of a frequency over ``run.max_steps_per_period``: the frequency asked, its
+    steps per period and by how much they exceed the budget, ``cause`` (what sets Δt), and
+    what would not be limited: the other integrator (``other_steps`` per period with it), a
+    lower quasi-static ratio (the steps go as it)."""
+    run, law = scene["run"], scene["law"]
+    budget = run["max_steps_per_period"]
+    text = (f"run.max_steps_per_period = {budget}: {what or f'ω = {omega:g} rad/s'} needs "
+            f"{steps} steps per period, {steps / budget:.3g} × the budget; {cause}.")
+    if other_steps is not None and other_steps < steps:
+        other = "exponential" if law.get("integrator", "auto") == "trapezoidal" else "trapezoidal"
+        fits = "within the budget" if other_steps <= budget else "still over the budget"
+        text += (f" Not limited by it: law.integrator = '{other}' ({other_steps} steps per "
+                 f"period, {fits}).")
+    if run.get("mass_scaling", True):
+        q = run["quasi_static_ratio"]
+        text += (f" Or lower run.quasi_static_ratio to {q * budget / steps:.3g} (now {q:g}; "
+                 "the steps go as it, the inertia error as its inverse square)")
+    else:
+        text += " Or set run.mass_scaling = true (a denser sample takes a longer Δt)"
+    return text + f", or raise run.max_steps_per_period to {steps}."
+
+
+def slab_standing_wave(scene: Scene, system, h: float, area: float) -> tuple[float, float]:
+    """(static β, ω₁ rad/s): the slab's static β and its first standing wave at unit law
+    modulus (1 Pa) and the built density, (π/H)·√(β/ρ_eff); a slab whose bonds do not join
+    its plates is refused."""
+    beta = float(static_slab_response(system, h, area, slab_axis(scene),
+                                      common.bond_flags(scene)).modulus)
+    if not beta > 0:
+        raise SceneError(f"the slab's static {scene['run']['mode']} modulus per unit law "
+                         f"modulus is {beta:g}: it has no stiffness between the plates (a "
+                         "packing whose bonds do not join them)")
+    return beta, math.pi / h * math.sqrt(beta / effective_density(system, h, area))
+
+
+def check_step_budget(scene: Scene, system, h: float, area: float, law, static_beta: float):
+    """Refuse, before any run, a scene whose frequencies (or elastic β run, when
+    ``scene['run']`` has ``beta_reference_omega``) need more than ``run.max_steps_per_period``
+    steps per period with the bonds' stable step at each frequency's mass scaling (a
+    volumetric term's limit is checked when the run builds it)."""
+    from tibpm.laws import make_law
+    from tibpm.mechanics.stable_dt import scaled_critical_time_step
+
+    run = scene["run"]
+    flags = common.bond_flags(scene)
+    kw = dict(**flags, prescribed_groups=(PLATE_BOTTOM, PLATE_TOP))
+    density = effective_density(system, h, area)
+    real = not run.get("mass_scaling", True)
+    cases = [(float(w), law, static_beta * abs(g), real, "")
+             for w, g in zip(run["omega"], law.complex_modulus(np.asarray(run["omega"], float)))]
+    if "beta_reference_omega" in run:
+        w = float(run["beta_reference_omega"])
+        cases.insert(0, (w, make_law("elastic", {"k": 1.0e6}), static_beta * 1.0e6, False,
+                         f"the elastic β run at run.beta_reference_omega = {w:g} rad/s"))
+    dt_of = {}
+    for omega, case_law, modulus, real_density, what in cases:
+        scale = mass_scale(run, omega, modulus, h, density, real_density)[0]
+        if id(case_law) not in dt_of:
+            dt_of[id(case_law)] = scaled_critical_time_step(system, case_law, **kw)
+        dt = dt_of[id(case_law)](scale)
+        steps = steps_in_period(scene, omega, dt)
+        if steps <= run["max_steps_per_period"]:
+            continue
+        other_steps = None
+        if case_law.integrator in ("trapezoidal", "exponential") and not what:
+            other = type(case_law)(case_law.params, "exponential" if case_law.integrator ==
+                                   "trapezoidal" else "trapezoidal")
+            other_steps = steps_in_period(scene, omega, scaled_critical_time_step(
+                system, other, **kw)(scale))
+        raise SceneError(budget_message(scene, omega, steps, step_cause(case_law, dt),
+                                        other_steps, what))
+
+
 class Rheometer:
     """One slab and its law on Taichi; :meth:`measure` runs one frequency."""
 
@@ -112,9 +209,11 @@ class Rheometer:
         spp = run["samples_per_period"]
         steps_per_period = steps_in_period(self.scene, omega, dt_crit)
         if steps_per_period > run["max_steps_per_period"]:
-            raise SceneError(
-                f"run.max_steps_per_period = {run['max_steps_per_period']}: ω = {omega} rad/s "
-                f"needs {steps_per_period} steps per period at the quasi-static mass scaling")
+            term_dt = sim.term_stable_dt()
+            cause = (f"the [volumetric] term sets Δt (its stable step {term_dt:.3g} s, the "
+                     f"bonds' {self.critical(scaled):.3g} s)" if term_dt < self.critical(scaled)
+                     else step_cause(self.law, dt_crit))
+            raise SceneError(budget_message(self.scene, omega, steps_per_period, cause))
         dt = period / steps_per_period
         if every_step:
             spp = steps_per_period
