@@ -1,0 +1,51 @@
+"""Scenes at the edges refused or warned about at load, before any simulation, with messages
+that name the cause: a floppy random packing bonded only at contact, a nearly floppy one, and
+a stiff law arm under the trapezoidal update over the step budget. Each failed on the code
+before these checks (the first two loaded silently, the third loaded and was refused only
+after the elastic β run, naming no arm)."""
+
+import pytest
+
+from tibpm.scenes.loader import SceneError, load_scene
+
+RANDOM = ["packing.kind=random", "packing.box=[3.0e-3, 3.0e-3, 4.0e-3]",
+          "packing.radius=0.3e-3"]
+
+
+def test_random_packing_bonded_at_contact_is_refused_as_floppy():
+    with pytest.raises(SceneError) as exc:
+        load_scene("oscillatory_shear", RANDOM + ["packing.solid_fraction=0.4",
+                                                  "bonds.lambda=1.0"])
+    text = str(exc.value)
+    assert "floppy" in text and "rattlers" in text and "coordination" in text
+    assert "bonds.lambda" in text and "packing.solid_fraction" in text
+    assert "steps per period" not in text
+
+
+def test_near_isostatic_packing_is_warned_about():
+    scene = load_scene("oscillatory_shear", RANDOM + ["packing.solid_fraction=0.5",
+                                                      "bonds.lambda=1.01"])
+    text = " ".join(scene.warnings)
+    assert "nearly floppy" in text and "isostatic" in text
+
+
+def test_stiff_arm_under_trapezoidal_update_is_refused_naming_it():
+    """Material 1 with its fast arm 1000× stiffer: the trapezoidal update needs 427840 steps a
+    period at 10 rad/s; the exponential one 6720 (the issue's 20,160 for 3 periods)."""
+    with pytest.raises(SceneError) as exc:
+        load_scene("oscillatory_shear", ["law.k=[3067, 13890, 3.98e9, 4065.6]",
+                                         'law.integrator="trapezoidal"', "run.omega=[10.0]"])
+    text = str(exc.value)
+    assert "ω = 10 rad/s needs 427840 steps per period" in text
+    assert "law arm 3" in text and "trapezoidal" in text
+    assert "law.integrator = 'exponential' (6720 steps per period, within the budget)" in text
+
+
+def test_refusal_exits_2_before_taichi(capsys):
+    from tibpm.cli.main import main
+
+    code = main(["scene", "run", "oscillatory_shear", "--out", "unused", *sum(
+        (["--set", s] for s in RANDOM + ["packing.solid_fraction=0.4", "bonds.lambda=1.0"]),
+        [])])
+    assert code == 2
+    assert "floppy" in capsys.readouterr().err
