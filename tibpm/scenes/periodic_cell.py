@@ -58,6 +58,7 @@ def check(scene: Scene):
     if run["skip_periods"] + 1 > run["periods"] + 1e-9:
         raise SceneError(f"run.periods = {run['periods']}: at least one whole period after "
                          f"run.skip_periods = {run['skip_periods']}")
+    common.check_network(scene, build_cell_system(scene))
 
 
 def describe_terms(scene: Scene) -> list[str]:
