@@ -51,7 +51,7 @@ CASES = {
                RANDOM + ["packing.solid_fraction=0.4", "bonds.lambda=1.0"]),
     "near_isostatic": ("random packing, λ = 1.01, φ = 0.5 (coordination 4.9)",
                        RANDOM + ["packing.solid_fraction=0.5", "bonds.lambda=1.01"]),
-    "nu_0.49": ("nodal volumetric term, K = 24.8 × |G*_law(10)| (ν = 0.49)",
+    "nu_0.49": ("nodal volumetric term, K = 24.8 × the law's modulus at 10 rad/s (ν = 0.49)",
                 ['volumetric.kind="nodal"', "volumetric.bulk_modulus=4.7e5"]),
     "radius_1um": ("particle radius 1 µm", ["packing.radius=1.0e-6"]),
     "radius_10mm": ("particle radius 10 mm", ["packing.radius=1.0e-2"]),
@@ -137,7 +137,10 @@ The exponential update is exact for any arm, so relaxation times from 1e-12 to 1
 and a stiffness ratio of 1e12 run at the accuracy of material 1; a stiff arm under the
 trapezoidal update is refused by the step budget naming the arm and the integrator that is
 not limited by it. A floppy network is refused naming its rattlers and coordination; a
-near-isostatic one runs with a warning. The rheometer holds no contacts or walls, so the
+near-isostatic one runs with a warning. Radius, density and a shear-invisible volumetric
+term (a cubic lattice sheared changes no volume) leave the error of material 1 unchanged: the
+quasi-static mass scaling makes the run scale-free, so these rows test that nothing overflows,
+not a new accuracy. The rheometer holds no contacts or walls, so the
 friction cases are refused by name, and a wall 1e3× stiffer or softer than the material is no
 rheometer case (its plates are the slab's own layers); the other scenes (gravity_flow,
 extrusion, where contacts and walls live) are not in this table yet.
