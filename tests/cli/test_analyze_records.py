@@ -17,8 +17,8 @@ SMALL_RUNS = {
                          "run.periods=1.5", "run.skip_periods=0.5"],
     "free_vibration": ["free_vibration"],
     "extrusion": ["extrusion", "run.hold_time=0.1", "packing.cells=[4,4,5]", "run.samples=20",
-                  "run.snapshots=0"],
-    "gravity_flow": ["gravity_flow", "run.duration=0.05", "run.samples=20", "run.snapshots=0"],
+                  "run.snapshots=2"],
+    "gravity_flow": ["gravity_flow", "run.duration=0.05", "run.samples=20", "run.snapshots=2"],
 }
 
 #: what each runner's summary puts beside what (a line that must be there)

@@ -3,32 +3,16 @@ and where the notebook finds a record (no Taichi)."""
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 
+from tibpm.analysis.record_views import law_parameters, plot_record, record_status, summary
+
+__all__ = ["MAIN_RECORD", "find_record", "law_parameters", "moduli_table", "plot_moduli",
+           "record_status"]
+
 #: the record the README's main job writes (``tibpm scene run oscillatory_shear``)
 MAIN_RECORD = Path("out") / "oscillatory_shear.nc"
-
-
-def record_status(ds) -> str:
-    """One line: whether the record is whole, and if not why it stopped and what it holds."""
-    status = str(ds.attrs.get("status", "unknown (no status attribute)"))
-    name = f"{ds.attrs.get('scene_name', '?')} (runner {ds.attrs.get('scene_runner', '?')})"
-    if status == "complete":
-        return f"record of scene {name}: complete"
-    held = f"; it holds {ds.sizes['omega']} frequencies" if "omega" in ds.sizes else ""
-    return f"PARTIAL record of scene {name}: the run stopped early ({status}){held}"
-
-
-def law_parameters(ds) -> dict:
-    """The ``law_parameters`` attribute as numbers ("inf", "-inf", "nan" back to floats)."""
-    def number(v):
-        if isinstance(v, list):
-            return [number(x) for x in v]
-        return float(v) if isinstance(v, str) else v
-
-    return {k: number(v) for k, v in json.loads(ds.attrs["law_parameters"]).items()}
 
 
 def find_record(start=None, name: Path = MAIN_RECORD) -> Path:
@@ -53,13 +37,9 @@ def find_record(start=None, name: Path = MAIN_RECORD) -> Path:
 def moduli_table(ds) -> str:
     """Plain-text table of a rheometer record (a sweep's: one per combination of its swept
     keys): the status, then ω, G′ and G″ simulated (÷β) and analytic, error."""
-    from tibpm.analysis.record_views import summary
-
     return summary(ds)
 
 
 def plot_moduli(ds, path):
     """Log–log PNG of G′ and G″ (simulated ÷ β, and the law's) against ω."""
-    from tibpm.analysis.record_views import plot_record
-
     return plot_record(ds, path)

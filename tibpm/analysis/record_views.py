@@ -11,7 +11,30 @@ import math
 
 import numpy as np
 
-from tibpm.analysis.record_summary import law_parameters, record_status
+
+#: (dimension, what it counts) by which a partial record says what it holds
+HELD = (("omega", "frequencies"), ("particles", "resolutions"), ("time", "samples"))
+
+
+def record_status(ds) -> str:
+    """One line: whether the record is whole, and if not why it stopped and what it holds."""
+    status = str(ds.attrs.get("status", "unknown (no status attribute)"))
+    name = f"{ds.attrs.get('scene_name', '?')} (runner {ds.attrs.get('scene_runner', '?')})"
+    if status == "complete":
+        return f"record of scene {name}: complete"
+    held = next((f"; it holds {ds.sizes[dim]} {what}" for dim, what in HELD if dim in ds.sizes),
+                "")
+    return f"PARTIAL record of scene {name}: the run stopped early ({status}){held}"
+
+
+def law_parameters(ds) -> dict:
+    """The ``law_parameters`` attribute as numbers ("inf", "-inf", "nan" back to floats)."""
+    def number(v):
+        if isinstance(v, list):
+            return [number(x) for x in v]
+        return float(v) if isinstance(v, str) else v
+
+    return {k: number(v) for k, v in json.loads(ds.attrs["law_parameters"]).items()}
 
 
 # ----------------------------------------------------------------------------- sweeps

@@ -38,9 +38,10 @@ def _parser():
                             help="Taichi arch (default: cpu)")
             sp.add_argument("--quiet", action="store_true", help="no progress lines")
 
-    an = sub.add_parser("analyze", help="print the moduli table of a record and plot it",
-                        description="Print ω, G′, G″ (simulated ÷ β and analytic) and the error "
-                                    "of a rheometer record; write a log–log PNG.")
+    an = sub.add_parser("analyze", help="print the summary of a record and plot it",
+                        description="Print the status of a record of any scene (or sweep), "
+                                    "then its measured values beside the exact ones (a "
+                                    "rheometer's ω, G′, G″ ÷ β and the law's); write a PNG.")
     an.add_argument("record", metavar="RECORD.nc")
     an.add_argument("--plot", metavar="PNG", help="PNG path (default: RECORD.png)")
 
@@ -205,8 +206,9 @@ def _run_scene(args, scene, runner) -> int:
         return _err(f"--arch {args.arch}: {exc}")
     from tibpm.engine import InstabilityError
 
+    quiet_runner = {"echo": None} if "echo" in runner.run_keywords else {}
     try:
-        path = runner.run(scene, args.out, progress=not args.quiet)
+        path = runner.run(scene, args.out, progress=not args.quiet, **quiet_runner)
     except InstabilityError as exc:
         return _err(_kept(exc, instability_message(exc, scene)), EXIT_UNSTABLE)
     except SceneError as exc:
@@ -214,14 +216,25 @@ def _run_scene(args, scene, runner) -> int:
     if Path(path).resolve() != target.resolve():
         return _err(f"the record could not be written to {target}; it is in {path}",
                     EXIT_FAILED)
+    _print_summary(path)
     print(f"record written: {path}")
     return EXIT_OK
+
+
+def _print_summary(path):
+    """The summary ``tibpm analyze`` prints of the record at ``path``."""
+    import xarray as xr
+
+    from tibpm.analysis.record_views import summary
+
+    with xr.open_dataset(path) as ds:
+        print(summary(ds.load()), flush=True)
 
 
 def _analyze(args) -> int:
     import xarray as xr
 
-    from tibpm.analysis.record_summary import moduli_table, plot_moduli, record_status
+    from tibpm.analysis.record_views import nothing_to_plot, plot_record, summary
 
     path = Path(args.record)
     if not path.exists():
@@ -230,15 +243,16 @@ def _analyze(args) -> int:
         ds = xr.open_dataset(path).load()
     except (OSError, ValueError) as exc:
         return _err(f"{path}: not a readable netCDF record ({exc})")
-    if "storage_modulus" not in ds:
-        return _err(f"{path}: not a rheometer record (no storage_modulus variable)")
-    print(moduli_table(ds))
+    if "scene_runner" not in ds.attrs:
+        return _err(f"{path}: not a tibpm record (no scene_runner attribute)")
+    print(summary(ds), flush=True)
     png = Path(args.plot) if args.plot else path.with_suffix(".png")
-    if ds.sizes.get("omega", 0) == 0:
-        print("no frequency in the record: no plot")
+    why = nothing_to_plot(ds)
+    if why:
+        print(f"{why}: no plot")
         return EXIT_OK
     try:
-        plot_moduli(ds, png)
+        plot_record(ds, png)
     except OSError as exc:
         return _err(f"--plot {str(png)!r}: cannot write the plot ({exc.strerror or exc})",
                     EXIT_FAILED)

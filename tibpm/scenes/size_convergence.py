@@ -262,32 +262,11 @@ def make_record(scene, rows, status, wall):
                           omega_rad_s=scene["run"]["omega"])
 
 
-def _or_no_closed_form(value: float, fmt: str) -> str:
-    """``value`` formatted, or "no closed form" (padded alike) where it is NaN."""
-    width = int(fmt.split(".")[0])
-    return format(value, fmt) if math.isfinite(value) else f"{'no closed form':>{width}}"
-
-
 def table(ds) -> str:
-    """Plain-text table of a size_convergence record."""
-    lines = [f"packing {ds.attrs.get('packing', '?')}, law modulus "
-             f"{float(ds['law_modulus']):.6g} Pa, ω = {ds.attrs.get('omega_rad_s', '?')} rad/s",
-             f"{'N':>6} {'d [mm]':>7} {'bonds':>6} {'σ/ε [Pa]':>11} {'analytic':>10} "
-             f"{'error [%]':>10} {'residual':>8} {'steps':>6} {'wall [s]':>8}"]
-    for n in range(ds.sizes["particles"]):
-        lines.append(
-            f"{int(ds['particles'][n]):6d} {float(ds['diameter'][n]) * 1e3:7.3f} "
-            f"{int(ds['bonds'][n]):6d} {float(ds['modulus'][n]):11.6g} "
-            f"{_or_no_closed_form(float(ds['modulus_analytic'][n]), '10.6g')} "
-            f"{_or_no_closed_form(float(ds['relative_error'][n]) * 100, '10.4f')} "
-            f"{float(ds['fit_residual'][n]):8.4f} "
-            f"{int(ds['steps'][n]):6d} {float(ds['wall_time'][n]):8.2f}")
-    ch = ", ".join(f"{float(c):+.5g}" for c in ds["modulus_change"].values)
-    lines.append(f"change per refinement [Pa]: {ch or '-'}")
-    lines.append(f"Richardson limit: {float(ds['modulus_limit']):.6g} Pa (observed order "
-                 f"{float(ds['richardson_order']):.3g}); first order: "
-                 f"{float(ds['modulus_limit_first_order']):.6g} Pa")
-    return "\n".join(lines)
+    """Plain-text table of a size_convergence record (what ``tibpm analyze`` prints)."""
+    from tibpm.analysis.record_views import size_convergence_table
+
+    return size_convergence_table(ds)
 
 
 # ----------------------------------------------------------------------------- runner
