@@ -382,6 +382,50 @@ def bulk_law_term(scene: Scene, kind: str):
                   "volumetric_bulk_modulus": term.bulk_modulus}
 
 
+#: the dimensions (after time) of what the force terms record; those over bonds, particles or
+#: nodes are recorded once, at the last sample, the others at every sample
+TERM_DIMS = {"wall_force": ("wall", "axis"), "wall_torque": ("wall", "axis"),
+             "bond_broken_time": ("bond",), "bond_broken_at": ("bond", "axis"),
+             "dilatation": ("particle",), "volume_ratio": ("node",), "node_pressure": ("node",)}
+PER_ITEM_DIMS = ("bond", "particle", "node")
+
+
+class TermRecords:
+    """What a scene's own force terms record (each term's ``record(sim)``: a wall's force and
+    torque, the broken-bond count, ...), sampled with the scene's samples and added to its
+    record: along ``time``, or once at the last sample for values per bond, particle or node."""
+
+    def __init__(self, terms):
+        self.terms = list(terms)
+        self.series: dict = {}
+        self.last: dict = {}
+
+    def sample(self, sim):
+        for term in self.terms:
+            for name, (values, units, long_name) in term.record(sim).items():
+                dims = TERM_DIMS.get(name) or tuple(f"{name}_{k}" for k in
+                                                    range(np.ndim(values)))
+                if dims and dims[0] in PER_ITEM_DIMS:
+                    self.last[name] = (dims, np.asarray(values), units, long_name)
+                else:
+                    self.series.setdefault(name, [dims, [], units, long_name])[1].append(
+                        np.asarray(values))
+
+    def add_to(self, record, samples: int):
+        """Add the variables to ``record`` (a RecordBuilder), the series cut to ``samples``;
+        a name the record already holds keeps the record's own."""
+        for name, (dims, values, units, long_name) in self.series.items():
+            if name not in record.data_vars:
+                record.add(name, ("time", *dims), np.asarray(values[:samples]), units,
+                           f"{long_name}, at each sample")
+        for name, (dims, values, units, long_name) in self.last.items():
+            if name not in record.data_vars:
+                record.add(name, dims, values, units, f"{long_name}, at the last sample")
+        if any("axis" in v[0] for v in (*self.series.values(), *self.last.values())) \
+                and "axis" not in record.coords:
+            record.add_labels("axis", ["x", "y", "z"], "axis")
+
+
 class Progress:
     """One line per stage with elapsed time and an estimate of what is left (to stderr)."""
 

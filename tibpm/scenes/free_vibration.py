@@ -55,7 +55,8 @@ def run(scene: Scene, out_dir, progress: bool = True):
 
     t0 = time.perf_counter()
     system, law, dt, dt_crit = build(scene)
-    sim = Simulation(system, law, dt, terms=common.scene_terms(scene), **common.bond_flags(scene))
+    terms = common.TermRecords(common.scene_terms(scene))
+    sim = Simulation(system, law, dt, terms=terms.terms, **common.bond_flags(scene))
     stretch = scene["run"]["stretch"]
     x0 = system.position
     stretched = x0.copy()
@@ -67,6 +68,7 @@ def run(scene: Scene, out_dir, progress: bool = True):
     i, j, L0 = system.bond_i, system.bond_j, system.rest_length
 
     def sample(s):
+        terms.sample(s)   # first: a run stopped in between keeps no shorter series
         pos = s.x.to_numpy()
         times.append(s.time)
         energy.append(s.diagnostics()["kinetic_energy"])
@@ -77,6 +79,7 @@ def run(scene: Scene, out_dir, progress: bool = True):
         record = RecordBuilder(scene, law)
         record.add("kinetic_energy", "time", energy, "J", "kinetic energy of the particles")
         record.add("mean_bond_strain", "time", strain, "1", "mean bond strain (L − L0)/L0")
+        terms.add_to(record, len(times))
         record.add_coord("time", times, "s", "time")
         return record.dataset(status, time.perf_counter() - t0, time_step_s=dt,
                               critical_time_step_s=dt_crit, steps=sim.step_count,
