@@ -85,8 +85,8 @@ def test_refused_bulk_laws_and_sections():
     for extra, match in (([("volumetric.kind", "bonds")], "needs volumetric.kind = 'nodal'"),
                          ([("volumetric.bulk_modulus", 1e5)], "volumetric.bulk_modulus"),
                          ([], "needs a \\[volumetric\\] section")):
-        scene = load_scene("periodic_cell", base + extra)
-        with pytest.raises(SceneError, match=match):
+        with pytest.raises(SceneError, match=match):   # refused at load, before any work
+            scene = load_scene("periodic_cell", base + extra)
             common.volumetric_term(scene, pc.build_cell_system(scene), pc.K_REF,
                                    common.bond_flags(scene))
     from tibpm.scenes import cup as process

@@ -157,12 +157,16 @@ def _scene(args) -> int:
         return _err(str(exc))
     runner = RUNNERS[scene.runner]
     if args.action == "describe":
+        try:
+            terms = runner.describe_terms(scene)
+        except SceneError as exc:
+            return _err(str(exc))
         print(f"# scene {scene.name} (runner {scene.runner}) from {scene.source}")
         for text in scene.warnings:
             print(f"# warning: {text}")
         print(scene.to_toml())
         print("# force terms compiled and run:")
-        for term in runner.describe_terms(scene):
+        for term in terms:
             print(f"#   - {term}")
         return EXIT_OK
     return _run_scene(args, scene, runner)

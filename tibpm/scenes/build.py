@@ -298,6 +298,18 @@ def describe_terms(scene: Scene, prescribed_groups=(), periodic=OPEN,
                           prescribed_groups, scene_terms(scene, mass_scale), periodic)
 
 
+def check_terms(scene: Scene):
+    """Build the force terms of the scene's process sections and its bulk law (no Taichi
+    fields): a missing key, a bad value, an unreadable STL file or a bulk law the term cannot
+    take stops here, at load, for ``describe``, ``run`` and a sweep alike, before any work."""
+    process_terms(scene.sections)
+    if scene.sections.get("volumetric_law"):
+        if not scene.sections.get("volumetric"):
+            raise SceneError(f"[volumetric_law] {scene['volumetric_law']}: needs a "
+                             "[volumetric] section (kind = 'nodal')")
+        bulk_law_term(scene, scene["volumetric"].get("kind", "nodal"))
+
+
 def refuse_gravity(scene: Scene, why: str):
     """Stop a runner that cannot take gravity, naming the section."""
     if scene.sections.get("gravity", {}).get("g") is not None:
@@ -324,9 +336,6 @@ def volumetric_term(scene: Scene, system, law_modulus: float, flags: dict):
     then its glassy modulus)."""
     vol = scene.sections.get("volumetric", {})
     if not vol:
-        if scene.sections.get("volumetric_law"):
-            raise SceneError(f"[volumetric_law] {scene['volumetric_law']}: needs a "
-                             "[volumetric] section (kind = 'nodal')")
         return None, {}
     from tibpm.engine import NodalVolume, Volumetric
 

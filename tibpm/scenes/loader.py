@@ -186,6 +186,9 @@ def validate_scene(data: dict, source: str = "<dict>") -> Scene:
     _resolve_law(scene, Path(source).parent if source != "<dict>" else Path("."))
     _resolve_volumetric_law(scene)
     runner.check(scene)
+    from tibpm.scenes.build import check_terms
+
+    check_terms(scene)
     return scene
 
 
