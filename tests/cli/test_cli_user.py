@@ -149,7 +149,9 @@ def test_quiet_keeps_the_taichi_banner_off_stdout(tmp_path):
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert "[Taichi]" not in proc.stdout, proc.stdout
-    assert proc.stdout.strip() == f"record written: {tmp_path / 'free_vibration.nc'}"
+    lines = proc.stdout.strip().splitlines()   # the record's summary, then where it is
+    assert lines[0] == "record of scene free_vibration (runner free_vibration): complete"
+    assert lines[-1] == f"record written: {tmp_path / 'free_vibration.nc'}"
 
 
 def test_compression_progress_says_e_prime(taichi, tmp_path, capsys):

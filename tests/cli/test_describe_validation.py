@@ -54,3 +54,16 @@ def test_an_orifice_wider_than_the_cup_is_refused_by_both(action, tmp_path, caps
     rc = main(argv + (["--out", str(tmp_path)] if action == "run" else []))
     err = capsys.readouterr().err
     assert rc == 2 and "run.orifice = 1 m" in err and "Traceback" not in err
+
+
+def test_describe_writes_only_toml_on_stdout(tmp_path):
+    import subprocess
+    import sys
+    import tomllib
+
+    code = "import sys; from tibpm.cli.main import main; sys.exit(main())"
+    proc = subprocess.run([sys.executable, "-c", code, "scene", "describe", "free_vibration"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "[Taichi]" not in proc.stdout
+    assert tomllib.loads(proc.stdout)["scene"] == "free_vibration"

@@ -151,6 +151,7 @@ def _scene(args) -> int:
             for p in local:
                 print(f"  {p.stem}")
         return EXIT_OK
+    _import_taichi(quiet=getattr(args, "quiet", False))
     try:
         scene = _load(args)
     except SceneError as exc:
@@ -170,6 +171,32 @@ def _scene(args) -> int:
             print(f"#   - {term}")
         return EXIT_OK
     return _run_scene(args, scene, runner)
+
+
+def _import_taichi(quiet: bool):
+    """Import Taichi with its banner on stderr (nowhere when ``quiet``): stdout holds only
+    what tibpm prints (``tibpm scene describe X > my.toml`` is a valid TOML file)."""
+    import os
+
+    from tibpm.runtime import stdout_silenced
+
+    if "taichi" in sys.modules:
+        return
+    sys.stdout.flush()
+    try:
+        saved = os.dup(1)
+    except OSError:  # no descriptor 1: nothing to keep clean
+        saved = None
+    try:
+        if saved is not None:
+            os.dup2(2, 1)
+        with stdout_silenced(quiet):
+            import taichi  # noqa: F401
+    finally:
+        sys.stdout.flush()
+        if saved is not None:
+            os.dup2(saved, 1)
+            os.close(saved)
 
 
 def _load(args):
