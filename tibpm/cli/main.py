@@ -51,9 +51,10 @@ def _parser():
     rs.add_argument("--checkpoint-every", metavar="INTERVAL",
                     help="go on checkpointing (as scene run --checkpoint-every)")
 
-    an = sub.add_parser("analyze", help="print the moduli table of a record and plot it",
-                        description="Print ω, G′, G″ (simulated ÷ β and analytic) and the error "
-                                    "of a rheometer record; write a log–log PNG.")
+    an = sub.add_parser("analyze", help="print the summary of a record and plot it",
+                        description="Print the status of a record of any scene (or sweep), "
+                                    "then its measured values beside the exact ones (a "
+                                    "rheometer's ω, G′, G″ ÷ β and the law's); write a PNG.")
     an.add_argument("record", metavar="RECORD.nc")
     an.add_argument("--plot", metavar="PNG", help="PNG path (default: RECORD.png)")
 
@@ -163,6 +164,7 @@ def _scene(args) -> int:
             for p in local:
                 print(f"  {p.stem}")
         return EXIT_OK
+    _import_taichi(quiet=getattr(args, "quiet", False))
     try:
         scene = _load(args)
     except SceneError as exc:
@@ -171,6 +173,10 @@ def _scene(args) -> int:
         args.out, args.from_record = str(Path(args.checkpoint).parent), None
     runner = RUNNERS[scene.runner]
     if args.action == "describe":
+        try:
+            terms = runner.describe_terms(scene)
+        except SceneError as exc:
+            return _err(str(exc))
         print(f"# scene {scene.name} (runner {scene.runner}) from {scene.source}")
         for text in scene.warnings:
             print(f"# warning: {text}")
@@ -181,10 +187,36 @@ def _scene(args) -> int:
         if network is not None:
             print(f"# bonded network: {network}")
         print("# force terms compiled and run:")
-        for term in runner.describe_terms(scene):
+        for term in terms:
             print(f"#   - {term}")
         return EXIT_OK
     return _run_scene(args, scene, runner)
+
+
+def _import_taichi(quiet: bool):
+    """Import Taichi with its banner on stderr (nowhere when ``quiet``): stdout holds only
+    what tibpm prints (``tibpm scene describe X > my.toml`` is a valid TOML file)."""
+    import os
+
+    from tibpm.runtime import stdout_silenced
+
+    if "taichi" in sys.modules:
+        return
+    sys.stdout.flush()
+    try:
+        saved = os.dup(1)
+    except OSError:  # no descriptor 1: nothing to keep clean
+        saved = None
+    try:
+        if saved is not None:
+            os.dup2(2, 1)
+        with stdout_silenced(quiet):
+            import taichi  # noqa: F401
+    finally:
+        sys.stdout.flush()
+        if saved is not None:
+            os.dup2(saved, 1)
+            os.close(saved)
 
 
 def _load(args):
@@ -231,12 +263,13 @@ def _run_scene(args, scene, runner) -> int:
         return _err(f"--arch {args.arch}: {exc}")
     from tibpm.engine import InstabilityError
 
+    quiet_runner = {"echo": None} if "echo" in runner.run_keywords else {}
     try:
         hooks = _checkpoint_hooks(args, scene, runner)
     except SceneError as exc:
         return _err(str(exc))
     try:
-        path = runner.run(scene, args.out, progress=not args.quiet, **hooks)
+        path = runner.run(scene, args.out, progress=not args.quiet, **quiet_runner, **hooks)
     except InstabilityError as exc:
         return _err(_kept(exc, instability_message(exc, scene)), EXIT_UNSTABLE)
     except SceneError as exc:
@@ -244,6 +277,7 @@ def _run_scene(args, scene, runner) -> int:
     if Path(path).resolve() != target.resolve():
         return _err(f"the record could not be written to {target}; it is in {path}",
                     EXIT_FAILED)
+    _print_summary(path)
     print(f"record written: {path}")
     return EXIT_OK
 
@@ -263,10 +297,20 @@ def _checkpoint_hooks(args, scene, runner) -> dict:
                                             resumed)}
 
 
+def _print_summary(path):
+    """The summary ``tibpm analyze`` prints of the record at ``path``."""
+    import xarray as xr
+
+    from tibpm.analysis.record_views import summary
+
+    with xr.open_dataset(path) as ds:
+        print(summary(ds.load()), flush=True)
+
+
 def _analyze(args) -> int:
     import xarray as xr
 
-    from tibpm.analysis.record_summary import moduli_table, plot_moduli, record_status
+    from tibpm.analysis.record_views import nothing_to_plot, plot_record, summary
 
     path = Path(args.record)
     if not path.exists():
@@ -275,15 +319,16 @@ def _analyze(args) -> int:
         ds = xr.open_dataset(path).load()
     except (OSError, ValueError) as exc:
         return _err(f"{path}: not a readable netCDF record ({exc})")
-    if "storage_modulus" not in ds:
-        return _err(f"{path}: not a rheometer record (no storage_modulus variable)")
-    print(moduli_table(ds))
+    if "scene_runner" not in ds.attrs:
+        return _err(f"{path}: not a tibpm record (no scene_runner attribute)")
+    print(summary(ds), flush=True)
     png = Path(args.plot) if args.plot else path.with_suffix(".png")
-    if ds.sizes.get("omega", 0) == 0:
-        print("no frequency in the record: no plot")
+    why = nothing_to_plot(ds)
+    if why:
+        print(f"{why}: no plot")
         return EXIT_OK
     try:
-        plot_moduli(ds, png)
+        plot_record(ds, png)
     except OSError as exc:
         return _err(f"--plot {str(png)!r}: cannot write the plot ({exc.strerror or exc})",
                     EXIT_FAILED)
