@@ -50,6 +50,7 @@ def tls_files(args) -> dict:
 def main(args, stream=None) -> int:
     """Run ``tibpm sweep``: 0 when the joined record is written, 1 when tasks failed (their
     records are kept: run the same command again), 2 on bad input."""
+    from tibpm.io.record import OutputError, prepare_output
     from tibpm.scenes.loader import SceneError
     from tibpm.study.cluster import StudyError, connect, describe_client
     from tibpm.study.scene_sweep import plan_sweep, run_sweep
@@ -57,12 +58,13 @@ def main(args, stream=None) -> int:
     stream = stream or sys.stderr
     try:
         plan_sweep(args.scene, args.overrides, args.over)  # bad keys stop before a cluster
+        prepare_output(args.out)  # so does an output place that cannot take the records
         with connect(args.scheduler, args.workers, **tls_files(args)) as client:
             if not args.quiet:
                 print(describe_client(client), file=stream, flush=True)
             res = run_sweep(client, args.scene, args.over, args.overrides, args.out, args.arch,
                             args.retries, args.timeout, not args.quiet, stream)
-    except (SceneError, StudyError) as exc:
+    except (SceneError, StudyError, OutputError) as exc:
         print(f"tibpm: error: {exc}", file=sys.stderr)
         return 2
     o = res.outcome
