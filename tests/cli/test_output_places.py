@@ -34,3 +34,28 @@ def test_scene_run_out_that_cannot_take_a_record_exits_2_before_taichi(tmp_path,
     rc = main(["scene", "run", "free_vibration", "--out", out])
     err = capsys.readouterr().err
     assert rc == 2 and "--out" in err and out in err and "Traceback" not in err
+
+
+def test_scene_run_over_an_existing_record_says_so_on_one_line_first(tmp_path, capsys,
+                                                                     monkeypatch):
+    from tibpm import runtime
+
+    def stop(*a, **k):
+        raise RuntimeError("stopped before the work")
+
+    (tmp_path / "free_vibration.nc").write_bytes(b"an earlier record")
+    monkeypatch.setattr(runtime, "init_taichi", stop)
+    main(["scene", "run", "free_vibration", "--out", str(tmp_path)])
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if "replaces" in ln]
+    assert len(lines) == 1 and str(tmp_path / "free_vibration.nc") in lines[0]
+
+
+def test_scene_run_into_an_empty_folder_warns_of_no_replacement(tmp_path, capsys, monkeypatch):
+    from tibpm import runtime
+
+    def stop(*a, **k):
+        raise RuntimeError("stopped before the work")
+
+    monkeypatch.setattr(runtime, "init_taichi", stop)
+    main(["scene", "run", "free_vibration", "--out", str(tmp_path)])
+    assert "replaces" not in capsys.readouterr().err

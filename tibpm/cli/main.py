@@ -254,6 +254,8 @@ def _run_scene(args, scene, runner) -> int:
         target = record_path(args.out, scene)
     for text in scene.warnings:
         _warn(text)
+    if args.action == "run" and target.exists():
+        _warn(f"{target} exists: this run replaces it (--out DIR keeps both)")
     from tibpm.runtime import init_taichi, stdout_silenced
 
     try:
