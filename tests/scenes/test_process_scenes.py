@@ -75,6 +75,21 @@ def test_extrusion_vtk_files_hold_the_named_arrays(extrusion):
     assert np.all(bonds.cell_data["normal_force"][0][along_z] < 0)
 
 
+def test_extrusion_writes_run_snapshots_snapshots_one_at_the_end_of_compression(extrusion):
+    ds, _ = extrusion
+    t = ds.snapshot_time.values
+    assert len(t) == 4                                  # the scene's run.snapshots
+    assert t[0] == 0.0 and np.isclose(t, 0.005, rtol=1e-6).any()
+
+
+def test_gravity_flow_writes_run_snapshots_snapshots(taichi, tmp_path):
+    ds = run_scene("gravity_flow", ["packing.cells=[2,2,3]", "run.duration=0.005",
+                                    "run.samples=8", "run.snapshots=4", "run.vtk=false"],
+                   tmp_path)
+    t = ds.snapshot_time.values
+    assert len(t) == 4 and t[0] == 0.0
+
+
 def test_elastic_column_settles_by_rho_g_h2_over_2m(taichi, tmp_path):
     """A 1×1×100 elastic column (k = 1e5 Pa, cubic: M = k) in a frictionless cup, local
     damping 0.7: after 0.3 s it rests at ρ g H₀²/(2M) within 2 % (the lattice's exact

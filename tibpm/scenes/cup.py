@@ -26,8 +26,9 @@ CUP_SCHEMA = {
                                    "uniaxial-strain comparison)", ge=0),
     "wall_restitution": Spec("float", "restitution of a particle–wall impact", gt=0, le=1),
     "samples": Spec("int", "recorded samples per phase", ge=4),
-    "snapshots": Spec("int", "particle snapshots (netCDF and VTK), evenly in time, plus the "
-                             "end of compression where there is one", ge=2, le=50),
+    "snapshots": Spec("int", "particle snapshots (netCDF and VTK): the start, the end and "
+                             "evenly between (extrusion: the end of compression is one of "
+                             "them)", ge=2, le=50),
     "vtk": Spec("bool", "write VTK particle and bond files at the snapshots (meshio)"),
 }
 
@@ -233,8 +234,18 @@ def volumetric_attrs(bulk: float, info: dict) -> dict:
 
 
 def snapshot_times(t_end: float, count: int, extra=()) -> np.ndarray:
-    """``count`` instants evenly over [0, t_end] and the ``extra`` ones, sorted, unique."""
-    return np.unique(np.concatenate([np.linspace(0.0, t_end, count), np.asarray(extra, float)]))
+    """Exactly ``count`` instants over [0, t_end], sorted: 0, t_end and evenly between, except
+    that each ``extra`` instant takes the place of the nearest one between (none when
+    ``count`` is 2), so ``run.snapshots`` is the number of snapshots in every scene."""
+    times = np.linspace(0.0, t_end, count)
+    between = list(range(1, count - 1))
+    for t in extra:
+        if not between or np.isclose(times, t, rtol=1e-9, atol=0.0).any():
+            continue
+        k = min(between, key=lambda i: abs(times[i] - t))
+        times[k] = t
+        between.remove(k)
+    return np.sort(times)
 
 
 class Snapshots:
