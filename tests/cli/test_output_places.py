@@ -59,3 +59,47 @@ def test_scene_run_into_an_empty_folder_warns_of_no_replacement(tmp_path, capsys
     monkeypatch.setattr(runtime, "init_taichi", stop)
     main(["scene", "run", "free_vibration", "--out", str(tmp_path)])
     assert "replaces" not in capsys.readouterr().err
+
+
+class _StillSim:
+    """What :class:`Snapshots` reads of a simulation: the clock, positions, velocities and the
+    bond forces (two particles, one bond)."""
+
+    dt = 1e-3
+
+    def __init__(self):
+        import numpy as np
+
+        self.time = 0.0
+        self.state = np.zeros((2, 3))
+
+    @property
+    def x(self):
+        return self
+
+    v = x
+
+    def to_numpy(self):
+        return self.state.copy()
+
+    def bond_forces(self):
+        import numpy as np
+
+        return {"force": np.zeros((1, 3)), "normal": np.zeros(1)}
+
+
+def test_vtk_snapshots_that_cannot_be_written_warn_once_and_the_run_goes_on(tmp_path, capsys):
+    import numpy as np
+
+    from tibpm.scenes.cup import Snapshots
+
+    (tmp_path / "afile").write_text("not a folder\n")
+    snaps = Snapshots([0.0, 0.5, 1.0], np.zeros((2, 3)), np.ones(2), np.array([0]),
+                      np.array([1]), vtk_dir=tmp_path / "afile" / "vtk")
+    sim = _StillSim()
+    for t in (0.0, 0.5, 1.0):
+        sim.time = t
+        snaps.offer(sim)
+    err = capsys.readouterr().err
+    assert snaps.time == [0.0, 0.5, 1.0] and len(snaps.position) == 3
+    assert err.count("warning") == 1 and "VTK" in err and str(tmp_path / "afile") in err

@@ -11,6 +11,7 @@ and its stiffness is the confined modulus M = C33 × the law, :func:`uniaxial_st
 from __future__ import annotations
 
 import dataclasses
+import sys
 
 import numpy as np
 
@@ -259,6 +260,7 @@ class Snapshots:
         self.bond_i, self.bond_j = bond_i, bond_j
         self.vtk_dir, self.stem = vtk_dir, stem
         self.time, self.position, self.velocity, self.files = [], [], [], []
+        self.vtk_failed = False
 
     def offer(self, sim, broken=None):
         """Take a snapshot if the clock has reached the next wanted instant."""
@@ -272,13 +274,26 @@ class Snapshots:
         self.position.append(x)
         self.velocity.append(v)
         if self.vtk_dir is not None:
-            from tibpm.io.vtk import write_snapshot
+            self._write_vtk(sim, x, v, broken)
 
-            bf = sim.bond_forces()
+    def _write_vtk(self, sim, x, v, broken):
+        """Write the VTK files of the last snapshot; one that cannot be written warns once on
+        stderr and the run goes on (the record keeps every snapshot)."""
+        from tibpm.io.vtk import write_snapshot
+
+        bf = sim.bond_forces()
+        try:
             paths = write_snapshot(self.vtk_dir, self.stem, len(self.time) - 1, x, self.radius,
                                    v, self.reference, self.bond_i, self.bond_j, bf["force"],
                                    bf["normal"], broken)
-            self.files.extend(str(p) for p in paths)
+        except OSError as exc:
+            if not self.vtk_failed:
+                print(f"tibpm: warning: VTK snapshot {len(self.time) - 1} not written in "
+                      f"{self.vtk_dir} ({exc.strerror or exc}); the run goes on, the record "
+                      "keeps the snapshots", file=sys.stderr, flush=True)
+            self.vtk_failed = True
+            return
+        self.files.extend(str(p) for p in paths)
 
     def variables(self, variable) -> dict:
         """The record's snapshot variables (dims snapshot, particle, axis)."""
