@@ -90,6 +90,27 @@ def test_gravity_flow_writes_run_snapshots_snapshots(taichi, tmp_path):
     assert len(t) == 4 and t[0] == 0.0
 
 
+def _progress_fractions(text):
+    """The percentages of the progress lines in ``text``, in order."""
+    return [float(line[1:line.index("%")]) for line in text.splitlines()
+            if line.startswith("[") and "%]" in line]
+
+
+@pytest.mark.parametrize("name, overrides", [
+    ("extrusion", SMALL_EXTRUSION),
+    ("gravity_flow", ["packing.cells=[2,2,3]", "run.duration=0.01", "run.samples=20",
+                      "run.vtk=false"])])
+def test_process_scene_progress_moves_with_the_steps_and_says_a_finite_time_left(
+        taichi, tmp_path, capsys, name, overrides):
+    scene = load_scene(name, overrides)
+    RUNNERS[scene.runner].run(scene, tmp_path, progress=True)
+    err = capsys.readouterr().err
+    fractions = _progress_fractions(err)
+    assert len({f for f in fractions if 0 < f < 100}) >= 3, err
+    assert fractions == sorted(fractions) and fractions[-1] == 100.0
+    assert "nan" not in err
+
+
 def test_elastic_column_settles_by_rho_g_h2_over_2m(taichi, tmp_path):
     """A 1×1×100 elastic column (k = 1e5 Pa, cubic: M = k) in a frictionless cup, local
     damping 0.7: after 0.3 s it rests at ρ g H₀²/(2M) within 2 % (the lattice's exact

@@ -506,18 +506,28 @@ class Progress:
 
     def __init__(self, total_work: float, enabled: bool = True, stream=None):
         self.total = float(total_work)
-        self.done = 0.0
+        self.done = self._shown = 0.0
         self.start = time.perf_counter()
         self.enabled = enabled
         self.stream = stream or sys.stderr
 
     def advance(self, work: float, message: str):
-        self.done += work
+        """Count ``work`` more done and print a line."""
+        self.reach(self.done + work, message)
+
+    def reach(self, done: float, message: str, every: float | None = None):
+        """Set the work done to ``done`` and print a line; with ``every`` (a fraction of the
+        total), only once that much more is done since the last line (a line within a
+        stage: call it at each sample)."""
+        if every is not None and done - self._shown < every * self.total:
+            return
+        self.done = self._shown = float(done)
         elapsed = time.perf_counter() - self.start
-        left = elapsed * (self.total - self.done) / self.done if self.done > 0 else float("nan")
+        left = (f"about {elapsed * max(self.total - done, 0) / done:6.1f} s left" if done > 0
+                else "time left not known yet")
         if self.enabled:
-            print(f"[{self.done / self.total * 100:5.1f} %] {message}  elapsed {elapsed:6.1f} s,"
-                  f" about {max(left, 0):6.1f} s left", file=self.stream, flush=True)
+            print(f"[{done / self.total * 100:5.1f} %] {message}  elapsed {elapsed:6.1f} s, "
+                  f"{left}", file=self.stream, flush=True)
 
     @property
     def elapsed(self) -> float:

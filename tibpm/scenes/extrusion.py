@@ -171,7 +171,7 @@ def run(scene: Scene, out_dir, progress: bool = True):
     reporter = common.Progress(n_c + n_h, progress)
 
     def dataset(status):
-        reporter.advance(0, f"{press.sim.step_count} of {n_c + n_h} steps")
+        reporter.reach(press.sim.step_count, f"{press.sim.step_count} of {n_c + n_h} steps")
         return make_record(scene, press.law, rows, press.snaps, status,
                            time.perf_counter() - t_start, press.figures)
 
@@ -187,19 +187,23 @@ def compress_and_hold(press: SimpleNamespace, rows: dict, samples: int, reporter
     (n_c, n_h), (dt_c, dt_h) = press.figures["steps"], press.figures["dt"]
     crit_c, crit_h = press.figures["crit"]
     s_hold = press.figures["scaling"][1]
+    def sample(s, phase):
+        sample_row(rows, press, s, phase)
+        reporter.reach(s.step_count, f"{('compression', 'hold')[phase]}: step {s.step_count} "
+                                     f"of {n_c + n_h}", every=0.1)
+
     sample_row(rows, press, sim, 0)
     every = max(1, n_c // samples)
-    sim.run(n_c, every, lambda s: sample_row(rows, press, s, 0), dt_estimate=crit_c)
-    reporter.advance(n_c, f"compression: {system.n_particles} particles, "
-                          f"{system.n_bonds} bonds, {n_c} steps of {dt_c:.3g} s")
+    sim.run(n_c, every, lambda s: sample(s, 0), dt_estimate=crit_c)
+    reporter.reach(n_c, f"compression: {system.n_particles} particles, "
+                        f"{system.n_bonds} bonds, {n_c} steps of {dt_c:.3g} s")
     if n_h:
         if s_hold != 1.0:
             sim.set_masses(system.mass * s_hold, system.inertia * s_hold)
             sim.v.from_numpy(np.zeros((system.n_particles, 3)))
         sim.set_dt(dt_h)
-        sim.run(n_h, max(1, n_h // samples), lambda s: sample_row(rows, press, s, 1),
-                dt_estimate=crit_h)
-        reporter.advance(n_h, f"hold: {n_h} steps of {dt_h:.3g} s (masses × {s_hold:g})")
+        sim.run(n_h, max(1, n_h // samples), lambda s: sample(s, 1), dt_estimate=crit_h)
+        reporter.reach(n_c + n_h, f"hold: {n_h} steps of {dt_h:.3g} s (masses × {s_hold:g})")
 
 
 def sample_row(rows: dict, press: SimpleNamespace, s, phase: int):

@@ -176,16 +176,17 @@ def run(scene: Scene, out_dir, progress: bool = True):
                    col.index, col.lo[2], col.top, col.top_r, system.mass, col.perimeter)
         rows["broken"].append(int(breakage.count[None]) if breakage else 0)
         col.snaps.offer(sm, process.broken_mask(breakage, system.n_bonds))
+        reporter.reach(sm.step_count, f"step {sm.step_count} of {col.n_steps}", every=0.1)
 
     def dataset(status):
-        reporter.advance(0, f"{sim.step_count} of {col.n_steps} steps")
+        reporter.reach(sim.step_count, f"{sim.step_count} of {col.n_steps} steps")
         return make_record(scene, col, rows, status, time.perf_counter() - t_start)
 
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
         sample(sim)
         sim.run(col.n_steps, max(1, col.n_steps // scene["run"]["samples"]), sample,
                 dt_estimate=col.crit)
-        reporter.advance(col.n_steps, f"{system.n_particles} particles, {system.n_bonds} "
+        reporter.reach(col.n_steps, f"{system.n_particles} particles, {system.n_bonds} "
                                       f"bonds, {col.n_steps} steps of {col.dt:.3g} s")
     return kept.path
 
