@@ -164,9 +164,8 @@ def _scene(args) -> int:
             for p in local:
                 print(f"  {p.stem}")
         return EXIT_OK
-    _import_taichi(quiet=getattr(args, "quiet", False))
-    try:
-        scene = _load(args)
+    try:  # the scene first: a refusal (a packing beyond memory) comes before Taichi starts
+        scene = _import_taichi(getattr(args, "quiet", False), then=lambda: _load(args))
     except SceneError as exc:
         return _err(str(exc))
     if args.action == "resume":
@@ -193,15 +192,16 @@ def _scene(args) -> int:
     return _run_scene(args, scene, runner)
 
 
-def _import_taichi(quiet: bool):
-    """Import Taichi with its banner on stderr (nowhere when ``quiet``): stdout holds only
-    what tibpm prints (``tibpm scene describe X > my.toml`` is a valid TOML file)."""
+def _import_taichi(quiet: bool, then=None):
+    """Call ``then()`` (if given), then import Taichi, with its banner (wherever it is first
+    imported) on stderr (nowhere when ``quiet``): stdout holds only what tibpm prints
+    (``tibpm scene describe X > my.toml`` is a valid TOML file). Returns what ``then`` did."""
     import os
 
     from tibpm.runtime import stdout_silenced
 
     if "taichi" in sys.modules:
-        return
+        return then() if then else None
     sys.stdout.flush()
     try:
         saved = os.dup(1)
@@ -211,7 +211,9 @@ def _import_taichi(quiet: bool):
         if saved is not None:
             os.dup2(2, 1)
         with stdout_silenced(quiet):
+            done = then() if then else None
             import taichi  # noqa: F401
+        return done
     finally:
         sys.stdout.flush()
         if saved is not None:

@@ -7,6 +7,7 @@ advice and progress lines every runner shares. Lengths in m, moduli in Pa."""
 from __future__ import annotations
 
 import dataclasses
+import os
 import sys
 import time
 import tomllib
@@ -48,6 +49,48 @@ def check_packing(scene: Scene, periodic=OPEN):
             raise SceneError(f"packing.{key}: required for packing.kind = {kind!r}")
     if scene["bonds"].get("radius_mode") == "fraction" and "radius_fraction" not in scene["bonds"]:
         raise SceneError("bonds.radius_fraction: required for bonds.radius_mode = 'fraction'")
+    check_memory(scene)
+
+
+#: bytes a particle and a bond take in a run (numpy build arrays, Taichi f64 fields, neighbour
+#: and bond lists, the record's samples), rounded up
+BYTES_PER_PARTICLE, BYTES_PER_BOND = 2048, 1024
+#: bonds per particle: half the neighbours a particle bonds to in each packing
+BONDS_PER_PARTICLE = {"cubic": 3, "fcc": 6, "random": 7}
+
+
+def estimated_counts(packing: dict) -> tuple[float, float]:
+    """(particles, bonds) the [packing] section will make, from its keys alone (no allocation)."""
+    kind = packing["kind"]
+    if kind in ("cubic", "fcc"):
+        n = float(np.prod([float(c) for c in packing["cells"]])) * (4 if kind == "fcc" else 1)
+    else:
+        r = float(packing["radius"])
+        n = (float(packing["solid_fraction"]) * float(np.prod(packing["box"]))
+             / (4.0 / 3.0 * np.pi * r ** 3))
+    return n, n * BONDS_PER_PARTICLE[kind]
+
+
+def machine_memory() -> float:
+    """This machine's physical memory in bytes (inf where it cannot be read)."""
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return float("inf")
+
+
+def check_memory(scene: Scene):
+    """Refuse a scene whose particles and bonds need more memory than the machine has (before
+    anything is allocated); warn (``scene.warnings``) above half of it."""
+    n, nb = estimated_counts(scene["packing"])
+    need = n * BYTES_PER_PARTICLE + nb * BYTES_PER_BOND
+    have = machine_memory()
+    text = (f"packing: about {n:.3g} particles and {nb:.3g} bonds need about "
+            f"{need / 2**30:.3g} GiB; this machine has {have / 2**30:.3g} GiB")
+    if need > have:
+        raise SceneError(f"{text}: fewer packing.cells (or a larger packing.radius)")
+    if need > 0.5 * have:
+        scene.warnings.append(f"{text}: the run may swap or be killed")
 
 
 def check_time(scene: Scene):
