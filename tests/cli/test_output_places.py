@@ -103,3 +103,18 @@ def test_vtk_snapshots_that_cannot_be_written_warn_once_and_the_run_goes_on(tmp_
     err = capsys.readouterr().err
     assert snaps.time == [0.0, 0.5, 1.0] and len(snaps.position) == 3
     assert err.count("warning") == 1 and "VTK" in err and str(tmp_path / "afile") in err
+
+
+def test_scene_list_descriptions_end_at_a_whole_word(capsys):
+    import tomllib
+
+    from tibpm.scenes.loader import packaged_scenes
+
+    assert main(["scene", "list"]) == 0
+    lines = {ln.split()[0]: ln for ln in capsys.readouterr().out.splitlines()
+             if ln.startswith("  ")}
+    for name, path in packaged_scenes().items():
+        with open(path, "rb") as fh:
+            full = " ".join(str(tomllib.load(fh).get("description", "")).split())
+        shown = lines[name].split(None, 1)[1].removesuffix(" …") if full else ""
+        assert full.startswith(shown) and full[len(shown):len(shown) + 1] in ("", " "), name

@@ -153,12 +153,13 @@ def _scene(args) -> int:
     if args.action == "list":
         local = sorted(Path("scenes").glob("*.toml")) if Path("scenes").is_dir() else []
         print("packaged scenes:")
+        import textwrap
         import tomllib
 
         for name, path in packaged_scenes().items():
             with open(path, "rb") as fh:
                 desc = " ".join(str(tomllib.load(fh).get("description", "")).split())
-            print(f"  {name:20s} {desc[:100]}")
+            print(f"  {name:20s} {textwrap.shorten(desc, 100, placeholder=' …')}")
         if local:
             print("in ./scenes:")
             for p in local:
