@@ -41,3 +41,13 @@ def test_a_packing_near_the_machine_is_warned_about(monkeypatch):
 def test_a_small_packing_gives_no_memory_warning():
     scene = load_scene("free_vibration", ["packing.cells=[4,4,4]"])
     assert not any("this machine has" in w for w in scene.warnings)
+
+
+def test_a_text_file_named_stl_is_refused_naming_wall_0_stl(tmp_path, capsys):
+    bad = tmp_path / "bad.stl"
+    bad.write_text("solid x\n")
+    scene = tmp_path / "s.toml"
+    scene.write_text(f'scene = "free_vibration"\n[[wall]]\nkind = "mesh"\nstl = "{bad}"\n')
+    rc = main(["scene", "describe", str(scene)])
+    err = capsys.readouterr().err
+    assert rc == 2 and "wall[0].stl" in err and "Traceback" not in err

@@ -387,10 +387,14 @@ def scene_wall(n: int, table: dict):
     try:
         motion = Motion(**motion_keys) if motion_keys else None
         if table["kind"] == "mesh":
-            return Wall.from_stl(table["stl"], scale=table.get("scale", 1.0),
-                                 offset=tuple(table.get("offset", (0.0, 0.0, 0.0))),
-                                 material=material, motion=motion,
-                                 **{k: v for k, v in geometry.items() if k == "point"})
+            try:
+                return Wall.from_stl(table["stl"], scale=table.get("scale", 1.0),
+                                     offset=tuple(table.get("offset", (0.0, 0.0, 0.0))),
+                                     material=material, motion=motion,
+                                     **{k: v for k, v in geometry.items() if k == "point"})
+            except Exception as exc:  # any reader's complaint about the file's contents
+                raise SceneError(f"wall[{n}].stl = {str(table['stl'])!r}: not a readable STL "
+                                 f"file ({exc})") from None
         return Wall(table["kind"], material=material, motion=motion, **geometry)
     except ValueError as exc:
         raise SceneError(f"wall[{n}]: {exc}") from None
