@@ -8,9 +8,12 @@ import numpy as np
 from tibpm.analysis.fit_common import FitResult, residuals
 
 
-def plot_fit(path: str, full: FitResult, subs: list[tuple[str, FitResult]], title: str) -> None:
+def plot_fit(path: str, full: FitResult, subs: list[tuple[str, FitResult]], title: str,
+             bands: dict | None = None) -> None:
     """Write a PNG of the full-range fit ``full`` and the sub-range fits ``subs``
-    ((label, result) pairs, dashed) to ``path``."""
+    ((label, result) pairs, dashed) to ``path``; ``bands`` (a
+    :func:`tibpm.analysis.uncertainty.prediction_bands` dict) shades the confidence band of
+    G′ and G″ at its ω."""
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -26,6 +29,12 @@ def plot_fit(path: str, full: FitResult, subs: list[tuple[str, FitResult]], titl
     lab = "full range" if subs else f"{full.law} fit"
     ax.loglog(wd, gp, "-", color="C0", label=f"G' {lab}")
     ax.loglog(wd, gpp, "-", color="C1", label=f"G'' {lab}")
+    if bands is not None:
+        wb = np.asarray(bands["omega"], float)
+        for key, colour in (("storage", "C0"), ("loss", "C1")):
+            ax.fill_between(wb, bands[key]["low"], bands[key]["high"], color=colour, alpha=0.25,
+                            lw=0, label=f"{100 * bands['level']:g} % band" if key == "storage"
+                            else None)
     r = residuals(full.law, full.params, w, full.storage, full.loss) * 100
     ax2.semilogx(w, r[: w.size], "o-", color="C0", ms=3, label="G'")
     ax2.semilogx(w, r[w.size:], "s-", color="C1", ms=3, label="G''")
@@ -43,6 +52,33 @@ def plot_fit(path: str, full: FitResult, subs: list[tuple[str, FitResult]], titl
     ax2.axhline(0, color="0.5", lw=0.8)
     ax2.set_xlabel("omega [rad/s]")
     ax2.set_ylabel("model/data - 1 [%]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_spectrum(path: str, spectrum: dict, full: FitResult, title: str) -> None:
+    """Write a PNG of a relaxation spectrum (``Spectrum.to_dict()``: H [Pa] against τ [s],
+    log–log) with the discrete fit's arms k_i at τ_i (maxwell fits) and the data's window
+    1/ω_max … 1/ω_min shaded."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    tau, h = np.asarray(spectrum["tau_s"]), np.asarray(spectrum["H_Pa"])
+    pos = h > 0
+    ax.loglog(tau[pos], h[pos], "o-", ms=3, color="C2", label="H(tau), Tikhonov (GCV)")
+    lo, hi = spectrum["omega_range"]
+    ax.axvspan(1 / hi, 1 / lo, color="0.9", label="1/omega of the data")
+    if full.arms is not None:
+        k, mu = np.asarray(full.params["k"]), np.asarray(full.params["mu"])
+        ax.loglog(mu / k, k, "kv", label=f"{full.arms} arms: k_i at tau_i")
+    ax.set_xlabel("tau [s]")
+    ax.set_ylabel("H [Pa]")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -88,6 +88,12 @@ def add_fit_options(p: argparse.ArgumentParser) -> None:
                         "STEM_range<i>.toml per range)")
     p.add_argument("--plot", metavar="PNG", help="plot data and fit (log-log)")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    p.add_argument("--spectrum", nargs="?", const="", metavar="SPEC.json",
+                   help="also the Tikhonov-regularised relaxation spectrum H(tau) (lambda by "
+                        "GCV) and the number of Maxwell arms by --criterion: printed, written "
+                        "to SPEC.json if named, drawn to STEM_spectrum.png with --plot")
+    p.add_argument("--criterion", choices=("bic", "aic"), default="bic",
+                   help="information criterion of the arm count of --spectrum (default bic)")
     p.add_argument("--drop-bad", action="store_true",
                    help="drop bad data rows with a warning instead of failing")
     p.add_argument("--omega-unit", choices=("rad/s", "Hz"),
@@ -458,6 +464,7 @@ def _run(args, argv: Sequence[str]) -> int:
                                f"(--law maxwell), not to --law {args.law}")
     check_output_path("--out", args.out)
     check_output_path("--plot", args.plot)
+    check_output_path("--spectrum", args.spectrum or None)
     for path in args.data:
         refuse_time_domain(path)
     shift = None
@@ -478,6 +485,11 @@ def _run(args, argv: Sequence[str]) -> int:
         warnings.warn(doubt, UserWarning, stacklevel=2)
     subs = _sub_fits(args, w, gp, gpp, kwargs)
     written = []
+    spectrum = _spectrum(args, w, gp, gpp) if args.spectrum is not None else None
+    if spectrum is not None and args.spectrum:
+        with open(args.spectrum, "w") as fh:
+            json.dump(_json_safe(spectrum), fh, indent=1)
+        written.append(args.spectrum)
     if args.out:
         _write(args.out, full, beta, args.data, argv, beta_kind=beta_kind,
                extra={"shift": _json_safe(shift.to_dict())} if shift is not None else None)
@@ -490,17 +502,60 @@ def _run(args, argv: Sequence[str]) -> int:
         from tibpm.analysis.calibration_plot import plot_fit
 
         plot_fit(args.plot, full, subs, f"{os.path.basename(args.data)}: {args.law}, "
-                                        f"RMSD {full.rmsd_pct:.3g} %")
+                                        f"RMSD {full.rmsd_pct:.3g} %", bands=_bands(full))
+        if spectrum is not None:
+            from tibpm.analysis.calibration_plot import plot_spectrum
+
+            stem, ext = os.path.splitext(args.plot)
+            plot_spectrum(f"{stem}_spectrum{ext or '.png'}", spectrum, full,
+                          f"{os.path.basename(args.data)}: H(tau), lambda by GCV")
+            written.append(f"{stem}_spectrum{ext or '.png'}")
     if args.json:
         summary = json.loads(_json_summary(args, full, subs, beta, beta_kind, written))
+        if spectrum is not None:
+            summary["spectrum"] = _json_safe(spectrum)
         if shift is not None:
             summary["shift"] = _json_safe(shift.to_dict())
         print(json.dumps(summary, indent=1))
     else:
         if shift is not None:
             print("\n".join(_shift_lines(shift, args.temperature_unit)))
+        if spectrum is not None:
+            print("\n".join(_spectrum_lines(spectrum)))
         print(_text_report(args, data, full, subs, beta, beta_kind, written))
     return 0
+
+
+def _spectrum(args, w, gp, gpp) -> dict[str, Any]:
+    """The spectrum of the data and the arm count by --criterion, as one JSON-ready dict
+    (:mod:`tibpm.analysis.spectrum`)."""
+    from tibpm.analysis.spectrum import arm_count_criterion, relaxation_spectrum
+
+    d = relaxation_spectrum(w, gp, gpp, fit_g_e=not args.no_k_e).to_dict()
+    count = arm_count_criterion(w, gp, gpp, max_arms=args.max_arms, criterion=args.criterion,
+                                fit_k_e=not args.no_k_e, n_starts=min(max(args.starts, 0), 4),
+                                seed=args.seed)
+    count.pop("fits")
+    d["arm_count"] = count
+    return d
+
+
+def _spectrum_lines(spec: dict[str, Any]) -> list[str]:
+    count = spec["arm_count"]
+    crit = count["criterion"].upper()
+    lines = [f"relaxation spectrum H(tau): {len(spec['tau_s'])} relaxation times "
+             f"{spec['tau_s'][0]:.3g}-{spec['tau_s'][-1]:.3g} s, lambda = {spec['lambda']:.3g} "
+             f"(GCV), RMSD {spec['rmsd_pct']:.3g} %; peaks at tau = "
+             + (", ".join(f"{t:.4g}" for t in spec["peaks_tau_s"]) or "none") + " s",
+             f"arm count by {crit} (RSS floored at relative resolution {count['resolution']:g}):",
+             f"  {'arms':>4} {'RMSD %':>10} {'AIC':>10} {'BIC':>10}"]
+    for row in count["table"]:
+        lines.append(f"  {row['arms_tried']:>4} {row['rmsd_pct']:10.4g} {row['aic']:10.2f} "
+                     f"{row['bic']:10.2f}" + ("" if row["arms"] == row["arms_tried"] else
+                                              f"  ({row['arms']} arms left)"))
+    lines.append(f"  recommended: {count['recommended']} arm(s) (smallest {crit}); "
+                 f"--arms {count['recommended']}")
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
