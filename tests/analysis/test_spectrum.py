@@ -28,7 +28,7 @@ def _bimodal(omega, centres=(1e-2, 3.0), heights=(1e4, 3e3), width=0.5):
 
 def test_bimodal_continuous_spectrum_peaks_within_10_percent_in_tau():
     """Measured: peaks at 0.0100 and 3.000 s noise-free, within 1 % with 2 % noise. Planted
-    fault (the G″ kernel with ωτ² in place of ωτ) moves them by more than a factor 2."""
+    fault (the G″ kernel times τ) leaves one peak, at 0.006 s: fails."""
     w = np.geomspace(0.01, 1e4, 31)
     gp, gpp = _bimodal(w)
     rng = np.random.default_rng(3)

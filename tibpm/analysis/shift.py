@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -25,7 +25,7 @@ from scipy.optimize import least_squares
 from tibpm.analysis.fit_common import CalibrationError, _check_data
 
 __all__ = ["SHIFT_MODELS", "ShiftResult", "shift_to_master", "wlf_log10_shift",
-           "arrhenius_log10_shift"]
+           "arrhenius_log10_shift", "parse_temperature", "shift_factors_at"]
 
 SHIFT_MODELS = ("free", "wlf", "arrhenius")
 #: the gas constant [J/(mol K)]
@@ -207,3 +207,44 @@ def _overlap_start(sweep, ref) -> float:
     lw_ref = np.interp(level, np.log(gppr)[order_r], np.log10(wr)[order_r])
     lw = np.interp(level, np.log(gpp)[order], np.log10(w)[order])
     return float(lw_ref - lw)
+
+
+def parse_temperature(text: Any, what: str = "temperature") -> float:
+    """A temperature with its unit stated, "150 C" / "150 °C" or "423.15 K", in K
+    (CalibrationError naming ``what`` and the value otherwise, a bare number included)."""
+    parts = str(text).replace("°", " ").split()
+    units = {"C": 273.15, "K": 0.0}
+    if isinstance(text, (int, float)) or len(parts) != 2 or parts[1] not in units:
+        raise CalibrationError(f"{what} = {text!r}: expected a number and its unit, "
+                               "e.g. '150 C' or '423.15 K'")
+    try:
+        value = float(parts[0]) + units[parts[1]]
+    except ValueError:
+        raise CalibrationError(f"{what} = {text!r}: {parts[0]!r} is not a number") from None
+    if not (math.isfinite(value) and value > 0):
+        raise CalibrationError(f"{what} = {text!r}: expected a temperature above 0 K")
+    return value
+
+
+def shift_factors_at(shift: dict, temperature: float) -> tuple[float, float]:
+    """(a_T, b_T) at ``temperature`` [K] from a master-curve fit ``shift``
+    (:meth:`ShiftResult.to_dict`, as a parameter file's ``[meta] shift``): a_T by its WLF or
+    Arrhenius parameters, or (free shifts) log10 a_T interpolated linearly in T between the
+    measured temperatures; log10 b_T interpolated likewise. Only within the measured range
+    (CalibrationError naming the range otherwise)."""
+    temps = np.asarray(shift["temperatures_K"], float)
+    lo, hi = float(temps.min()), float(temps.max())
+    if not (lo - 1e-9 <= temperature <= hi + 1e-9):
+        raise CalibrationError(f"temperature {temperature:g} K ({temperature - 273.15:g} C) is "
+                               f"outside the fitted range {lo:g}-{hi:g} K "
+                               f"({lo - 273.15:g}-{hi - 273.15:g} C) of the master curve")
+    order = np.argsort(temps)
+    t_ref, model, mp = float(shift["t_ref_K"]), shift["model"], shift["model_params"]
+    if model == "wlf":
+        log_a = float(wlf_log10_shift(temperature, t_ref, mp["C1"], mp["C2 [K]"]))
+    elif model == "arrhenius":
+        log_a = float(arrhenius_log10_shift(temperature, t_ref, mp["E_a [J/mol]"]))
+    else:
+        log_a = float(np.interp(temperature, temps[order], np.asarray(shift["log10_a"])[order]))
+    log_b = float(np.interp(temperature, temps[order], np.asarray(shift["log10_b"])[order]))
+    return 10.0 ** log_a, 10.0 ** log_b

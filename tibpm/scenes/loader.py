@@ -239,23 +239,48 @@ def _checked_law_params(section: str, name: str, params: dict) -> dict:
         raise SceneError(f"{section}: {exc}") from None
 
 
+def _law_at_temperature(law: dict, name: str, params: dict, meta: dict) -> dict:
+    """``params`` of law ``name`` shifted to law.temperature by the a_T, b_T of the parameter
+    file's master curve (``meta["shift"]``; tibpm.analysis.shift, tibpm.laws.scaling)."""
+    from tibpm.analysis.fit_common import CalibrationError
+    from tibpm.analysis.shift import parse_temperature, shift_factors_at
+    from tibpm.laws.scaling import shift_params
+
+    if "shift" not in meta:
+        raise SceneError(f"law.temperature = {law['temperature']!r}: law.file = "
+                         f"{law['file']!r} holds no master curve ([meta] shift): calibrate "
+                         "with --shift to use law.temperature")
+    try:
+        a_t, b_t = shift_factors_at(meta["shift"],
+                                    parse_temperature(law["temperature"], "law.temperature"))
+        return shift_params(name, params, a_t, b_t)
+    except (CalibrationError, ValueError, KeyError) as exc:
+        raise SceneError(f"law.temperature = {law['temperature']!r}: {exc}") from None
+
+
 def _resolve_law(scene: Scene, base: Path):
     law = scene["law"]
     params = {k: v for k, v in law.items() if k not in LAW_META_KEYS}
     name = law.get("name")
     if "file" in law:
-        from tibpm.io.paramfile import read_params
+        from tibpm.io.paramfile import read_param_file
 
         p = Path(law["file"])
         if not p.is_absolute():  # the scene file's folder first, then the working directory
             p = base / p if (base / p).exists() or not p.exists() else p
         try:
-            file_law, file_params = read_params(p)
+            file_law, file_params, file_meta = read_param_file(p)
         except (OSError, ValueError) as exc:
             raise SceneError(f"law.file = {law['file']!r}: {exc}") from None
         if name is not None and name != file_law:
             raise SceneError(f"law.name = {name!r} but law.file holds law {file_law!r}")
         name, params = file_law, file_params
+        if "temperature" in law:
+            params = _law_at_temperature(law, file_law, file_params, file_meta)
+    elif "temperature" in law:
+        raise SceneError(f"law.temperature = {law['temperature']!r}: needs law.file, a "
+                         "parameter file of a master-curve calibration (tibpm calibrate "
+                         "--shift)")
     if name is None:
         raise SceneError("law.name: missing (or give law.file)")
     scene.law_params = _checked_law_params("law", name, params)

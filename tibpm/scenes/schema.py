@@ -232,6 +232,9 @@ COMMON_SCHEMA: dict[str, dict[str, Spec]] = {
         "factor": Spec("str", "micro-macro factor for moduli = material: bulk (the packing's "
                               "own, default) or slab (its rheometer slab β)",
                        choices=("bulk", "slab", "none")),
+        "temperature": Spec("str", "the scene's temperature, unit stated ('150 C' or "
+                                   "'423.15 K'): law.file's law shifted by its master curve's "
+                                   "a_T (and b_T), within the fitted range"),
     },
     "time": {
         "safety_factor": Spec("float", "Δt = safety_factor × critical estimate", gt=0),
@@ -257,7 +260,7 @@ COMMON_SCHEMA: dict[str, dict[str, Spec]] = {
     **PROCESS_SCHEMA,
 }
 #: the keys of [law] and of [volumetric_law] that are not their law's parameters
-LAW_META_KEYS = ("name", "file", "integrator", "moduli", "factor")
+LAW_META_KEYS = ("name", "file", "integrator", "moduli", "factor", "temperature")
 VOLUMETRIC_LAW_META_KEYS = ("name", "integrator")
 #: sections whose other keys are a law's parameters (checked by the law's own schema)
 LAW_SECTIONS = {"law": LAW_META_KEYS, "volumetric_law": VOLUMETRIC_LAW_META_KEYS}
