@@ -68,8 +68,8 @@ def plot_spectrum(path: str, spectrum: dict, full: FitResult, title: str) -> Non
 
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     tau, h = np.asarray(spectrum["tau_s"]), np.asarray(spectrum["H_Pa"])
-    pos = h > 0
-    ax.loglog(tau[pos], h[pos], "o-", ms=3, color="C2", label="H(tau), Tikhonov (GCV)")
+    ax.loglog(tau, np.where(h > 0, h, np.nan), "o-", ms=3, color="C2",  # H = 0: a gap
+              label="H(tau), Tikhonov (GCV)")
     lo, hi = spectrum["omega_range"]
     ax.axvspan(1 / hi, 1 / lo, color="0.9", label="1/omega of the data")
     if full.arms is not None:
