@@ -1,0 +1,359 @@
+"""A register of planted faults: each a small patch (one search/replace on one file) that
+breaks a piece of physics, the tests that must catch it, and why. Run by hand, not in CI:
+
+    python benchmarks/planted_faults.py            # every fault; prints the table
+    python benchmarks/planted_faults.py --list     # the register
+    python benchmarks/planted_faults.py --only NAME [--only NAME2 ...]
+    python benchmarks/planted_faults.py --markdown results/planted_faults.md
+
+Each fault is applied in a fresh temporary copy of the repository (tibpm/, tests/, scenes/,
+pyproject.toml), and only its tests are run there (``pytest -x -n 0``, ``PYTHONPATH`` the
+copy), so the worktree is never touched. A fault is *caught* when a test fails with the fault
+in (not when the patch does not apply: that stops the script, naming the fault). Every new
+term, law or scene adds its faults here in the same change.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+COPIED = ("tibpm", "tests", "scenes", "pyproject.toml")
+
+
+@dataclass(frozen=True)
+class Fault:
+    name: str
+    path: str          # file, relative to the repository root
+    old: str           # the text replaced (must occur exactly once)
+    new: str
+    tests: tuple       # pytest node ids that must catch it
+    why: str
+
+
+F = Fault
+LAWS, ENG, SC = "tibpm/laws/", "tibpm/engine/", "tibpm/scenes/"
+T_LAWS = "tests/laws/test_laws.py"
+FAULTS = [
+    # ------------------------------------------------------------------ laws
+    F("maxwell_exponential_tau_doubled", LAWS + "base.py",
+      "z = dt * k * inv_mu", "z = 0.5 * dt * k * inv_mu",
+      (T_LAWS + "::test_one_bond_matches_exact_piecewise_linear_response",),
+      "a Maxwell arm's τ taken as 2τ in the exponential update: the one-bond response to a "
+      "piecewise-linear strain is exact, so it moves off the closed form"),
+    F("maxwell_trapezoidal_full_step", LAWS + "base.py",
+      "h = 0.5 * dt * inv_mu  # inf", "h = dt * inv_mu  # inf",
+      (T_LAWS + "::test_one_bond_matches_exact_piecewise_linear_response",
+       T_LAWS + "::test_trapezoidal_error_is_second_order_not_rounding"),
+      "the trapezoidal (Crank–Nicolson) arm uses Δt/μ for Δt/2μ: first-order, off the exact response"),
+    F("elastic_spring_one_percent_stiff", LAWS + "maxwell.py",
+      "np.concatenate([a, b, [self.k_e]])", "np.concatenate([a, b, [1.01 * self.k_e]])",
+      (T_LAWS + "::test_no_arm_is_a_spring",),
+      "the elastic spring (and every Maxwell k_e) 1 % stiffer: σ = k ε checked to round-off"),
+    F("burgers_exponential_fast_mode_weight", LAWS + "burgers.py",
+      "g0 = k_m * (w_f * ph_s + w_s * ph_f)", "g0 = k_m * (w_f * ph_s + 0.9 * w_s * ph_f)",
+      (T_LAWS + "::test_burgers_equals_two_maxwell_arms",),
+      "the exponential Burgers update's stress gain off by 10 % in its fast mode"),
+    F("burgers_trapezoidal_kelvin_sign", LAWS + "burgers.py",
+      "p10 = (q / A) * (1.0 + p00)", "p10 = (q / A) * (1.0 - p00)",
+      (T_LAWS + "::test_burgers_trapezoidal_equals_two_trapezoidal_maxwell_arms",),
+      "the trapezoidal Burgers update's Kelvin row with a sign flipped"),
+    F("kelvin_voigt_dashpot_halved", LAWS + "kelvin_voigt.py",
+      'self.params["mu"] / float(dt)', '0.5 * self.params["mu"] / float(dt)',
+      ("tests/laws/test_kelvin_voigt.py::test_one_bond_constant_rate_and_oscillation",),
+      "the Kelvin–Voigt dashpot at half its viscosity: the constant-rate stress k ε + μ ε̇"),
+    F("arms_loss_modulus_closed_form", LAWS + "arms.py",
+      "gpp = gpp + k / (x + inv)", "gpp = gpp + 0.9 * k / (x + inv)",
+      (T_LAWS + "::test_single_bond_moduli_of_material_1",),
+      "the Maxwell arms' closed-form G″ 10 % low: the one bond's fitted G″ against it"),
+    F("scaling_keeps_k_e", LAWS + "scaling.py",
+      "out[key] = [x / factor for x in v] if isinstance(v, list) else v / factor",
+      "out[key] = [x / factor for x in v] if isinstance(v, list) else v",
+      ("tests/analysis/test_calibrate.py::test_scale_params",),
+      "the material → bond rule forgets the scalar parameters (k_e) when dividing by β"),
+    # ------------------------------------------------------------------ bonds
+    F("bending_moment_halved", ENG + "kinematics.py",
+      "n, scale(g_b, s_b))", "n, scale(0.5 * g_b, s_b))",
+      ("tests/engine/test_bond_moments.py::test_pure_bending_moment_is_stiffness_times_rotation",),
+      "I/L halved for bending, twist kept: a uniform scaling the path comparisons keep"),
+    F("twist_alpha_dropped", ENG + "kinematics.py",
+      "lv(self.alpha * 2.0 * g_b * s_tw)", "lv(2.0 * g_b * s_tw)",
+      ("tests/engine/test_bond_moments.py::test_pure_twisting_moment_is_stiffness_times_rotation",),
+      "the twisting moment without α: α k J/L θ is the closed form"),
+    F("shear_force_alpha_dropped", ENG + "kinematics.py",
+      "f_t = scale(lv(self.alpha * g_n), s_t)", "f_t = scale(lv(g_n), s_t)",
+      ("tests/engine/test_deforming_cell.py::test_simple_shear_sine_gives_alpha_over_two",),
+      "the shear force without α: the periodic cubic lattice's G = α k/2"),
+    # ------------------------------------------------------------------ contacts
+    F("hertz_normal_damping_halved", ENG + "contact_law.py",
+      "g_n = HERTZ_DAMPING * beta * ti.sqrt(s_n * m_star)",
+      "g_n = 0.5 * HERTZ_DAMPING * beta * ti.sqrt(s_n * m_star)",
+      ("tests/engine/test_contacts.py::test_hertz_impact_duration_and_restitution",),
+      "the Hertz normal damping halved: the restitution of an impact"),
+    F("hertz_force_without_four_thirds", ENG + "contact_law.py",
+      "f_elastic = 4.0 / 3.0 * e_star * a * delta", "f_elastic = e_star * a * delta",
+      ("tests/engine/test_contacts.py::test_hertz_impact_duration_and_restitution",),
+      "the Hertz force without 4/3: the impact duration 2.87 (m*²/(R* E*² v))^{1/5}"),
+    F("linear_contact_damping_halved", ENG + "contact_law.py",
+      "g_n = 2.0 * beta * ti.sqrt(k_n * m_star)", "g_n = beta * ti.sqrt(k_n * m_star)",
+      ("tests/engine/test_contacts.py::test_linear_spring_dashpot_restitution_and_duration",),
+      "the linear spring-dashpot's damping halved: its restitution"),
+    F("coulomb_cap_ten_percent_high", ENG + "contact_law.py",
+      "cap = mu * ti.max(f_n, 0.0)", "cap = 1.1 * mu * ti.max(f_n, 0.0)",
+      ("tests/engine/test_walls.py::test_sphere_slides_above_seven_halves_mu",
+       "tests/engine/test_contacts.py::test_coulomb_cap_and_history_kept_across_steps_and_rebuilds"),
+      "Coulomb's cap at 1.1 μ F_n: the sliding sphere's acceleration g (sin θ − μ cos θ)"),
+    F("sphere_inertia_half", "tibpm/sample/system.py",
+      "inertia = 0.4 * mass * radius ** 2", "inertia = 0.5 * mass * radius ** 2",
+      ("tests/engine/test_rolling_resistance.py::test_rolling_threshold",
+       "tests/engine/test_walls.py::test_sphere_rolls_down_an_incline_without_slip"),
+      "a sphere's moment of inertia 0.5 m r² (a cylinder's): the rolling acceleration 5/7 g sin θ"),
+    F("rolling_torque_halved", ENG + "contact_law.py",
+      "torque = r_star * n.cross(f_r)", "torque = 0.5 * r_star * n.cross(f_r)",
+      ("tests/engine/test_rolling_resistance.py",),
+      "the rolling-resistance torque at half its lever: the threshold slope and the decay"),
+    # ------------------------------------------------------------------ walls
+    F("plane_distance_one_percent", ENG + "wall_shapes.py",
+      "dist = r.dot(a)\n", "dist = 1.01 * r.dot(a)\n",
+      ("tests/engine/test_wall_overlap_forces.py", "tests/engine/test_walls.py"),
+      "a plane's distance 1 % long: the overlap and so the force of a resting sphere"),
+    F("cylinder_inside_radius_long", ENG + "wall_shapes.py",
+      "n, dist = -n, radius - rho", "n, dist = -n, 1.05 * radius - rho",
+      ("tests/engine/test_wall_overlap_forces.py",
+       "tests/engine/test_walls.py::test_sphere_bounces_inside_a_cylinder"),
+      "the inside cylinder 5 % wider than its radius"),
+    F("cylinder_outside_radius_long", ENG + "wall_shapes.py",
+      "dist = rho - radius", "dist = rho - 1.05 * radius",
+      ("tests/engine/test_wall_overlap_forces.py",),
+      "the outside cylinder 5 % thicker than its radius (only the path comparisons saw it before)"),
+    F("disc_rim_too_wide", ENG + "wall_shapes.py",
+      "if rho > radius:", "if rho > 1.2 * radius:",
+      ("tests/engine/test_wall_overlap_forces.py",
+       "tests/engine/test_wall_shapes.py::test_disc_face_carries_and_rim_lets_fall"),
+      "the disc's face reaching 1.2 radii: a sphere past its rim is carried"),
+    F("rectangle_half_width_doubled", ENG + "wall_shapes.py",
+      "t = r.dot(w) / w.norm_sqr()", "t = 0.5 * r.dot(w) / w.norm_sqr()",
+      ("tests/engine/test_wall_overlap_forces.py",
+       "tests/engine/test_wall_shapes.py::test_rectangle_carries_inside_and_not_beyond_its_sides"),
+      "the rectangle twice as wide along w as its size"),
+    F("triangle_barycentric_swapped", ENG + "wall_shapes.py",
+      "q = a + ab * (vb * denom) + ac * (vc * denom)",
+      "q = a + ab * (vc * denom) + ac * (vb * denom)",
+      ("tests/engine/test_wall_overlap_forces.py",
+       "tests/engine/test_wall_shapes.py::test_stl_box_carries_spheres_with_one_contact_each"),
+      "a mesh triangle's closest face point with its barycentric weights swapped"),
+    # ------------------------------------------------------------------ other terms
+    F("breakage_tensile_stress_low", ENG + "terms/breakage.py",
+      "sigma = f_n / area", "sigma = 0.9 * f_n / area",
+      ("tests/engine/test_breakage.py::test_bond_breaks_at_the_predicted_step",),
+      "the bond's tensile stress 10 % low: it breaks steps late"),
+    F("breakage_strain_limit_late", ENG + "terms/breakage.py",
+      "(dist - rest) / rest > strain", "(dist - rest) / rest > 1.01 * strain",
+      ("tests/engine/test_breakage.py::test_bond_breaks_at_the_predicted_step",),
+      "the strain criterion 1 % late: the predicted step of breakage"),
+    F("local_damping_halved", ENG + "terms/damping.py",
+      "f_out[c] -= alpha * ti.abs(force[c])", "f_out[c] -= 0.5 * alpha * ti.abs(force[c])",
+      ("tests/engine/test_local_damping.py",),
+      "local damping at α/2: the damped fall's (1 − α) g"),
+    F("gravity_weight_not_real_under_mass_scaling", ENG + "terms/gravity.py",
+      "(self.g / self.mass_scale).tolist()", "self.g.tolist()",
+      ("tests/engine/test_engine_terms.py::test_hanging_particle_is_held_by_its_real_weight",),
+      "gravity on the scaled mass: a mass-scaled hanging particle pulls S × its weight"),
+    F("gravity_one_percent_weak", ENG + "terms/gravity.py",
+      "return g[None] / inv_mass[p], ", "return 0.99 * g[None] / inv_mass[p], ",
+      ("tests/engine/test_engine_terms.py::test_gravity_free_fall_is_exact",),
+      "g 1 % weak: free fall is exact under Verlet"),
+    F("volumetric_pressure_ten_percent_low", ENG + "terms/volumetric.py",
+      "\n                tension = k[None] * (volume[i]",
+      "\n                tension = 0.9 * k[None] * (volume[i]",
+      ("tests/engine/test_volumetric_term.py::test_forces_are_minus_the_energy_gradient",
+       "tests/engine/test_volumetric_term.py::test_cubic_lattice_moduli_and_poisson_ratio"),
+      "the volumetric term's forces 10 % below its energy's gradient"),
+    F("volumetric_dilatation_wrong_weight", ENG + "terms/volumetric.py",
+      "theta[j] += bond[b][2] * ext", "theta[j] += bond[b][1] * ext",
+      ("tests/engine/test_volumetric_term.py::test_dilatation_of_an_affine_strain_is_its_trace",),
+      "the j end's dilatation with the i end's weight: an affine strain's trace"),
+    F("nodal_volume_pressure_low", ENG + "terms/nodal_volume.py",
+      "return 0.25 * k[None] * s", "return 0.2 * k[None] * s",
+      ("tests/engine/test_nodal_volume_term.py::test_forces_are_minus_the_energy_gradient_in_numpy_and_taichi",),
+      "the nodal-volume pressure 20 % low: forces against the tessellation energy's gradient"),
+    F("bulk_law_strain_low", ENG + "terms/nodal_volume_law.py",
+      "update(p, 0, 1, th - theta[p])", "update(p, 0, 1, 0.9 * (th - theta[p]))",
+      ("tests/engine/test_nodal_volume_bulk_law.py::test_bulk_law_adds_its_own_complex_modulus",),
+      "the bulk law fed 90 % of the volumetric strain: the cell's added complex modulus"),
+    # ------------------------------------------------------------------ deforming cell
+    F("cell_image_velocity_halved", ENG + "cell.py",
+      "h_rate[None] = (f_now - f_prev) @ h0[None] / dt",
+      "h_rate[None] = (f_now - f_prev) @ h0[None] / (2.0 * dt)",
+      ("tests/engine/test_deforming_cell.py::test_simple_shear_sine_gives_alpha_over_two",),
+      "the periodic image's velocity −dH/dt m halved: the viscous part of the sheared cell"),
+    F("cell_start_without_half_kick", ENG + "cell.py",
+      "start = ti.select(t_new < 0.5 * dt, 2.0, 1.0)", "start = ti.select(t_new < 0.5 * dt, 1.0, 1.0)",
+      ("tests/engine/test_deforming_cell.py",),
+      "the cell's affine acceleration not doubled at t = 0: the particles lag the cell"),
+    # ------------------------------------------------------------------ scenes
+    F("rheometer_inertia_correction_dropped", SC + "oscillatory_shear.py",
+      'storage=gp + res["inertia_correction"], loss=gpp', "storage=gp, loss=gpp",
+      ("tests/scenes/test_inertia_correction.py",),
+      "the sample's inertia not added back to G′: 0.8–1.4 % in the default scene"),
+    F("slab_beta_closed_form", "tibpm/mechanics/micro_macro.py",
+      "(n - 1) / (2 * n - 3)", "(n - 1) / (2 * n - 2)",
+      ("tests/mechanics/test_micro_macro.py::test_static_network_solve_gives_the_closed_form_slab_beta",),
+      "the cubic slab's β = α(N−1)/(2N−3) with 2N−2: the network solve against it"),
+    F("layer_wave_plate_mass_doubled", "tibpm/mechanics/layer_wave.py",
+      "w ** 2 * 0.5 * deficit * h / area", "w ** 2 * deficit * h / area",
+      ("tests/mechanics/test_layer_wave.py::test_slab_wave_model_against_exact_lattice",),
+      "the standing-wave prediction with the whole plate-side mass deficit, not half"),
+    F("linear_prediction_arm_tau_doubled", "tibpm/mechanics/linear_prediction.py",
+      "out = out - k_i * tau_i * np.expm1(-s / tau_i)",
+      "out = out - k_i * tau_i * np.expm1(-0.5 * s / tau_i)",
+      ("tests/mechanics/test_linear_prediction.py::test_one_maxwell_arm_ramp_then_hold",),
+      "the extrusion's exact prediction (Boltzmann over the ramp) with a wrong relaxation"),
+    F("confined_modulus_without_bulk", "tibpm/mechanics/linear_prediction.py",
+      '"k_e": factor * k_e + float(bulk)', '"k_e": factor * k_e',
+      ("tests/mechanics/test_linear_prediction.py::test_column_with_parallel_bulk_is_a_zener_solid",),
+      "the column's confined modulus without the volumetric term's K"),
+    F("richardson_first_order_wrong", SC + "size_convergence.py",
+      "first = float((h2 * m3 - h3 * m2) / (h2 - h3))",
+      "first = float((h2 * m2 - h3 * m3) / (h2 - h3))",
+      ("tests/scenes/test_size_convergence.py::test_richardson_recovers_a_known_limit",),
+      "the size-convergence extrapolation's first-order estimate with its weights swapped"),
+    F("cell_virial_stress_volume", ENG + "cell.py",
+      "return f.T @ d / abs(np.linalg.det(self.matrix()))",
+      "return f.T @ d / abs(1.01 * np.linalg.det(self.matrix()))",
+      ("tests/scenes/test_periodic_cell.py::test_cubic_lattice_closed_forms",),
+      "the periodic cell's read-out stress over a volume 1 % large: G = α k/2 closed form"),
+    # ------------------------------------------------------------------ readers
+    F("reader_phase_cos_sin_swapped", "tibpm/analysis/rheocolumns.py",
+      'v["complex"] * math.cos(v["phase"]), v["complex"] * math.sin(v["phase"])',
+      'v["complex"] * math.sin(v["phase"]), v["complex"] * math.cos(v["phase"])',
+      ("tests/analysis/test_rheometer_files.py::test_each_layout_reads_to_the_same_moduli",),
+      "(|G*|, δ) files read with cos and sin swapped"),
+    F("reader_tan_delta_not_squared", "tibpm/analysis/rheocolumns.py",
+      'math.sqrt(1.0 + v["tan"] ** 2)', 'math.sqrt(1.0 + v["tan"])',
+      ("tests/analysis/test_rheometer_files.py::test_each_layout_reads_to_the_same_moduli",),
+      "(|G*|, tan δ) files: G′ = |G*|/√(1 + tan δ)"),
+    F("reader_eta_swapped", "tibpm/analysis/rheocolumns.py",
+      'return w, w * v["eta2"], w * v["eta1"]', 'return w, w * v["eta1"], w * v["eta2"]',
+      ("tests/analysis/test_rheometer_files.py::test_each_layout_reads_to_the_same_moduli",),
+      "(η′, η″) files: G′ = ω η″ read as ω η′"),
+    F("reader_hz_not_converted", "tibpm/analysis/rheocolumns.py",
+      '"Hz": 2.0 * math.pi},', '"Hz": 1.0},',
+      ("tests/analysis/test_rheometer_files.py",),
+      "a frequency in Hz taken as rad/s"),
+    F("reader_kpa_factor", "tibpm/analysis/rheocolumns.py",
+      '"modulus": {"Pa": 1.0, "kPa": 1e3,', '"modulus": {"Pa": 1.0, "kPa": 1e2,',
+      ("tests/analysis/test_rheometer_files.py",),
+      "a modulus in kPa scaled by 100"),
+    F("reader_netcdf_loss_is_storage", "tibpm/analysis/rheodata.py",
+      '"G\'\'": gpp[i] * gppf}', '"G\'\'": gp[i] * gppf}',
+      ("tests/analysis/test_calibrate.py::test_read_netcdf_record",),
+      "a tibpm record's G″ read from storage_modulus"),
+    F("reader_reptate_parameter_line_as_data", "tibpm/analysis/rheodata.py",
+      "                                       if \"=\" in item)}\n        start += 1\n",
+      "                                       if \"=\" in item)}\n",
+      ("tests/analysis/test_calibrate.py::test_read_reptate",),
+      "a RepTate file's parameter line not skipped"),
+]
+
+
+def copy_tree(dst: Path):
+    for name in COPIED:
+        src = ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, dst / name, ignore=shutil.ignore_patterns(
+                "__pycache__", "*.pyc", ".pytest_cache"))
+        elif src.exists():
+            shutil.copy2(src, dst / name)
+
+
+def apply(fault: Fault, tree: Path):
+    path = tree / fault.path
+    text = path.read_text()
+    count = text.count(fault.old)
+    if count != 1:
+        raise SystemExit(f"fault {fault.name}: {fault.old!r} occurs {count} times in "
+                         f"{fault.path} (expected once): the register is out of date")
+    path.write_text(text.replace(fault.old, fault.new))
+
+
+def run_fault(fault: Fault | None, timeout: float = 900.0, tests=None) -> dict:
+    """Apply ``fault`` (None: none) in a fresh copy and run its tests; return the outcome."""
+    with tempfile.TemporaryDirectory(prefix="planted_") as tmp:
+        tree = Path(tmp)
+        copy_tree(tree)
+        if fault is not None:
+            apply(fault, tree)
+        env = {**os.environ, "PYTHONPATH": str(tree), "PYTHONDONTWRITEBYTECODE": "1"}
+        cmd = [sys.executable, "-m", "pytest", "-q", "-x", "-n", "0", "-p", "no:cacheprovider",
+               "-rfE", "--no-header", *(tests or fault.tests)]
+        t0 = time.perf_counter()
+        try:
+            proc = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True,
+                                  timeout=timeout)
+            out, rc = proc.stdout + proc.stderr, proc.returncode
+        except subprocess.TimeoutExpired:
+            out, rc = "timeout", -1
+        seconds = time.perf_counter() - t0
+    failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", out, re.M)
+    return {"rc": rc, "seconds": seconds, "failed": failed, "tail": out[-2000:]}
+
+
+def outcome(res: dict) -> str:
+    if res["rc"] == 1 and res["failed"]:
+        return "caught"
+    if res["rc"] == 0:
+        return "missed"
+    return f"error (rc {res['rc']})"
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--list", action="store_true", help="list the register and exit")
+    ap.add_argument("--only", action="append", metavar="NAME", help="run only this fault")
+    ap.add_argument("--markdown", metavar="PATH", help="also write the table to PATH")
+    ap.add_argument("--verbose", action="store_true", help="print pytest's tail per fault")
+    args = ap.parse_args(argv)
+    names = [f.name for f in FAULTS]
+    assert len(set(names)) == len(names), "fault names must be unique"
+    if args.list:
+        for f in FAULTS:
+            print(f"{f.name:45s} {f.path}\n    {f.why}\n    caught by: {', '.join(f.tests)}")
+        print(f"{len(FAULTS)} faults")
+        return 0
+    chosen = FAULTS if not args.only else [f for f in FAULTS if f.name in args.only]
+    unknown = set(args.only or ()) - set(names)
+    if unknown:
+        raise SystemExit(f"unknown fault(s): {', '.join(sorted(unknown))}")
+    rows, t_all = [], time.perf_counter()
+    for f in chosen:
+        res = run_fault(f)
+        by = res["failed"][0] if res["failed"] else "-"
+        rows.append((f.name, outcome(res), by, res["seconds"]))
+        print(f"{f.name:45s} {rows[-1][1]:8s} {res['seconds']:7.1f} s  {by}", flush=True)
+        if args.verbose or rows[-1][1] != "caught":
+            print(res["tail"][-1200:], flush=True)
+    total = time.perf_counter() - t_all
+    caught = sum(r[1] == "caught" for r in rows)
+    print(f"{caught}/{len(rows)} caught in {total:.0f} s")
+    if args.markdown:
+        lines = ["| fault | file | outcome | caught by | s |", "|---|---|---|---|---|"]
+        by_name = {f.name: f for f in FAULTS}
+        for name, res, by, sec in rows:
+            lines.append(f"| {name} | {by_name[name].path} | {res} | `{by}` | {sec:.0f} |")
+        Path(args.markdown).write_text("\n".join(lines) + f"\n\n{caught}/{len(rows)} caught; "
+                                       f"{total:.0f} s in all.\n")
+    return 0 if caught == len(rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
