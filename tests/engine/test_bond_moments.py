@@ -81,7 +81,7 @@ def test_pure_twisting_moment_is_stiffness_times_rotation(taichi):
 def test_maxwell_bending_relaxes_as_the_law(taichi):
     """A one-arm Maxwell law (k_e, k₁, τ = μ/k₁) turned at a constant relative rate ω: the
     bending stress is the law's ramp response k_e θ + k₁ τ ω (1 − e^{−t/τ}); the engine's exact
-    exponential integrator matches it to round-off at constant rate (measured 3e-14; bound 1e-10)."""
+    exponential integrator matches it to round-off at constant rate (measured 5.6e-16; bound 1e-13, round-off only)."""
     k_e, k1, mu = 2.0e5, 1.0e6, 100.0       # Pa, Pa, Pa·s: τ = 1e-4 s, half the run
     tau = mu / k1
     params = {"k_e": k_e, "k": [k1], "mu": [mu]}
@@ -91,4 +91,4 @@ def test_maxwell_bending_relaxes_as_the_law(taichi):
     t = STEPS * DT
     stress = k_e * OMEGA * t + k1 * tau * OMEGA * (1 - math.exp(-t / tau))
     want = geom * stress
-    assert abs(torque[0][2] / want - 1) <= 1e-10, (torque[0][2], want)
+    assert abs(torque[0][2] / want - 1) <= BOUND, (torque[0][2], want)
