@@ -2,10 +2,12 @@
 
 Facts checked (physics.md, "Micro to macro" and "Oscillatory test"):
 - in the quasi-static linear regime G*_sim = β · G*_law for every ω (correspondence principle),
-  so |G*_sim/β − G*_law| / |G*_law| ≤ 1 % on a small lattice, in shear and in compression,
-  for material 1 (generalized Maxwell) and the first Burgers set fitted to it (0.6–1.9 rad/s);
+  so |G*_sim/β − G*_law| / |G*_law| is small on a small lattice, in shear and in compression:
+  material 1 (generalized Maxwell) measured ≤ 7.4e-5 (shear 5.6e-5), bound 3e-4; the first
+  Burgers set fitted to it (0.6–1.9 rad/s) measured ≤ 1.04e-3 (shear at 19.5 rad/s), bound
+  3e-3. The sample-inertia correction dropped from G′ moves material 1 by 0.8–1.4 %;
 - in compression on the cubic lattice β = πR_b²/L² (1 with area-matched bonds, π/16 with
-  R_b = r/2, L = 2r) within 0.5 %;
+  R_b = r/2, L = 2r): measured 4.9e-5 off in both, bound 2e-4;
 - the mass scaling takes the static β of the bond-network solve (the closed form on the cubic
   slab), not the measured one, which agrees with it to 0.01 %;
 - the record is self-describing (units and long_name on every variable) and ``tibpm analyze``
@@ -21,8 +23,9 @@ import pytest
 
 SMALL = [4, 4, 5]
 OMEGAS = [0.6, 19.5, 632.0]          # rad/s: the ends and the middle of the default sweep
-BOUND = 0.01                          # 1 % on |G*_sim/β − G*_law| / |G*_law|
-BETA_TOL = 0.005                      # 0.5 % on β in compression
+BOUND = 3e-4                          # on |G*_sim/β − G*_law| / |G*_law|, material 1 (≤ 7.4e-5)
+BURGERS_BOUND = 3e-3                  # the same, the Burgers set (measured ≤ 1.04e-3)
+BETA_TOL = 2e-4                       # on β in compression (measured 4.9e-5)
 BURGERS_1 = {"name": "burgers", "mu_m": 1.325e5, "mu_k": 1.55e4, "k_m": 1.36e4, "k_k": 3.24e4}
 
 
@@ -67,19 +70,19 @@ def material1_shear(taichi, tmp_path_factory):
     return _run(_scene("shear"), out)
 
 
-def _check_bound(ds, label):
+def _check_bound(ds, label, bound=BOUND):
     err = _errors(ds)
     assert ds.sizes["omega"] == len(OMEGAS)
     assert np.all(np.isfinite(err)), f"{label}: non-finite moduli {err}"
     # the record's own error column is the same quantity
     np.testing.assert_allclose(ds.relative_error.values, err, rtol=1e-9, atol=1e-15)
     worst = int(np.argmax(err))
-    assert err.max() <= BOUND, (f"{label}: error {err[worst] * 100:.3f} % at ω = "
-                                f"{OMEGAS[worst]} rad/s exceeds {BOUND * 100:.1f} % "
+    assert err.max() <= bound, (f"{label}: error {err[worst] * 100:.4f} % at ω = "
+                                f"{OMEGAS[worst]} rad/s exceeds {bound * 100:.2f} % "
                                 f"(all: {np.round(err * 100, 4)} %)")
 
 
-def test_material1_shear_within_1_percent_under_60_s(material1_shear):
+def test_material1_shear_matches_the_law_under_60_s(material1_shear):
     _, ds, wall = material1_shear
     _check_bound(ds, "material 1, shear")
     assert ds.attrs["law"] == "maxwell" and ds.attrs["mode"] == "shear"
@@ -89,20 +92,20 @@ def test_material1_shear_within_1_percent_under_60_s(material1_shear):
     assert float(ds.attrs["wall_time_s"]) < 60.0
 
 
-def test_material1_compression_within_1_percent_and_beta_area_matched(taichi, tmp_path):
+def test_material1_compression_matches_the_law_and_beta_area_matched(taichi, tmp_path):
     _, ds, _ = _run(_scene("compression"), tmp_path)
     _check_bound(ds, "material 1, compression")
     assert ds.attrs["mode"] == "compression"
     # area-matched bonds on the cubic lattice: πR_b² = L², β = 1
     beta = float(ds.micro_macro_factor)
-    assert abs(beta - 1.0) <= BETA_TOL, f"β = {beta:.6f}, expected 1 within 0.5 %"
+    assert abs(beta - 1.0) <= BETA_TOL, f"β = {beta:.6f}, expected 1 within {BETA_TOL}"
 
 
 @pytest.mark.parametrize("mode", ["shear", "compression"])
-def test_burgers_first_set_within_1_percent(taichi, tmp_path, mode):
+def test_burgers_first_set_matches_the_law(taichi, tmp_path, mode):
     _, ds, _ = _run(_scene(mode, law=BURGERS_1), tmp_path)
     assert ds.attrs["law"] == "burgers"
-    _check_bound(ds, f"Burgers 0.6–1.9 set, {mode}")
+    _check_bound(ds, f"Burgers 0.6–1.9 set, {mode}", BURGERS_BOUND)
 
 
 def test_beta_in_compression_is_bond_area_over_length_squared(taichi, tmp_path):
