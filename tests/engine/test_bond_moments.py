@@ -80,8 +80,8 @@ def test_pure_twisting_moment_is_stiffness_times_rotation(taichi):
 
 def test_maxwell_bending_relaxes_as_the_law(taichi):
     """A one-arm Maxwell law (k_e, k₁, τ = μ/k₁) turned at a constant relative rate ω: the
-    bending stress is the law's ramp response k_e θ + k₁ τ ω (1 − e^{−t/τ}); the engine's exact
-    exponential integrator matches it to round-off at constant rate (measured 5.6e-16; bound 1e-13, round-off only)."""
+    bending stress is the law's ramp response k_e θ + k₁ τ ω (1 − e^{−t/τ}); the exponential
+    update is exact at a constant rate: measured 5.6e-16, bound 1e-13 (round-off only)."""
     k_e, k1, mu = 2.0e5, 1.0e6, 100.0       # Pa, Pa, Pa·s: τ = 1e-4 s, half the run
     tau = mu / k1
     params = {"k_e": k_e, "k": [k1], "mu": [mu]}

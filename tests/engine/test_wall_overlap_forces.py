@@ -4,9 +4,10 @@ R for every wall; E* of the sphere's and the wall's materials), zero for a spher
 δ away. One sphere on each face (plane, inside and outside a cylinder, disc, rectangle,
 triangle of a mesh) and one on each sheet's boundary (disc rim, rectangle side, triangle
 edge: normal from the boundary point at 45° to the face). δ = R/100. Measured error ≤ 3.3e-13
-(round-off of δ = R − |x − q| at |x| ~ 0.04 m); bound 1e-11 (round-off; room for a changed summation order). Planted faults caught: a plane's
-distance × 1.01, a cylinder's radius × 1.05 (inside or outside), the disc's rim at 1.2 radii,
-the rectangle's half-width along w doubled, the triangle's barycentric weights swapped."""
+(round-off of δ = R − |x − q| at |x| ~ 0.04 m); bound 1e-11 (round-off only: room for a
+changed order of operations). Planted faults caught: a plane's distance × 1.01, a
+cylinder's radius × 1.05 (inside or outside), the disc's rim at 1.2 radii, the rectangle's
+half-width along w doubled, the triangle's barycentric weights swapped."""
 
 import math
 
