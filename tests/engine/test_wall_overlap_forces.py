@@ -3,8 +3,8 @@ force computation, F = 4/3 E* √R δ^{3/2} along the contact normal (R* = the s
 R for every wall; E* of the sphere's and the wall's materials), zero for a sphere a gap of
 δ away. One sphere on each face (plane, inside and outside a cylinder, disc, rectangle,
 triangle of a mesh) and one on each sheet's boundary (disc rim, rectangle side, triangle
-edge: normal from the boundary point at 45° to the face). δ = R/100. Measured error ≤ 3.3e-13
-(round-off of δ = R − |x − q| at |x| ~ 0.04 m); bound 1e-11 (round-off only: room for a
+edge: normal from the boundary point; at 45° to the face, at the rim 0.3 mm past it).
+δ = R/100. Measured error ≤ 3.3e-13 (round-off of δ = R − |x − q| at |x| ~ 0.04 m); bound 1e-11 (round-off only: room for a
 changed order of operations). Planted faults caught: a plane's distance × 1.01, a
 cylinder's radius × 1.05 (inside or outside), the disc's rim at 1.2 radii, the rectangle's
 half-width along w doubled, the triangle's barycentric weights swapped."""
@@ -24,6 +24,8 @@ MAT = ContactMaterial(E=1e8, nu=0.3, restitution=0.3, friction=0.5)
 STEEL = ContactMaterial(E=2e9, nu=0.25, restitution=0.5, friction=0.2)
 BOUND = 1e-11
 S = (R - DELTA) / math.sqrt(2.0)     # each component of a 45° centre offset at distance R − δ
+H = 0.3e-3                           # the disc-rim sphere: 0.3 mm beyond the rim, V below it
+V = math.sqrt((R - DELTA) ** 2 - H * H)
 
 TRI_A = np.array([0.01, -0.015, 0.0])
 TRIANGLE = np.array([[TRI_A, TRI_A + [4e-3, 0, 0], TRI_A + [0, 4e-3, 0]]])
@@ -41,7 +43,7 @@ TOUCHING = [
     ((0.04 - R + DELTA, 0, 0), (-1, 0, 0)),                               # inside the cylinder
     ((0.01 + 2e-3 + R - DELTA, 0.02, 0), (1, 0, 0)),                      # outside the cylinder
     ((-0.01 + 1e-3, 0, R - DELTA), (0, 0, 1)),                            # disc face
-    ((-0.01 - 2e-3 - S, 0, -S), (-1, 0, -1)),                             # disc rim, below
+    ((-0.01 - 2e-3 - H, 0, -V), (-H, 0, -V)),                             # disc rim, below
     ((-0.01 + 1e-3, 0.015 + 0.5e-3, -(R - DELTA)), (0, 0, -1)),           # rectangle face, below
     ((-0.01 + 0.5e-3, 0.015 + 1e-3 + S, S), (0, 1, 1)),                   # rectangle's +w side
     (tuple(TRI_A + [1e-3, 2.5e-3, R - DELTA]), (0, 0, 1)),                # triangle face
