@@ -180,8 +180,9 @@ FAULTS = [
       "the volumetric term's forces 10 % below its energy's gradient"),
     F("volumetric_dilatation_wrong_weight", ENG + "terms/volumetric.py",
       "theta[j] += bond[b][2] * ext", "theta[j] += bond[b][1] * ext",
-      ("tests/engine/test_volumetric_term.py::test_dilatation_of_an_affine_strain_is_its_trace",),
-      "the j end's dilatation with the i end's weight: an affine strain's trace"),
+      ("tests/engine/test_volumetric_term.py::test_forces_are_minus_the_energy_gradient",),
+      "the j end's dilatation with the i end's weight: on the cubic lattice c_i = c_j (the "
+      "trace test cannot see it); on a random packing the forces leave the numpy gradient"),
     F("nodal_volume_pressure_low", ENG + "terms/nodal_volume.py",
       "return 0.25 * k[None] * s", "return 0.2 * k[None] * s",
       ("tests/engine/test_nodal_volume_term.py::test_forces_are_minus_the_energy_gradient_in_numpy_and_taichi",),
