@@ -464,6 +464,7 @@ def test_read_reptate(tmp_path):
     d = read_rheo(p)
     np.testing.assert_array_equal(d.omega, [1.9, 4.5])
     np.testing.assert_array_equal(d.storage, [73.0, 370.0])
+    np.testing.assert_array_equal(d.loss, [1.35e4, 3.1e4])   # column 3, not the 4th (-39.9)
     assert d.meta["reptate_parameters"]["Mw"] == "13.5"
     q = tmp_path / "bad.osc"
     q.write_text("1 2 3\n")
@@ -480,6 +481,7 @@ def test_read_netcdf_record(tmp_path):
     d = read_rheo(tmp_path / "r.nc")
     np.testing.assert_array_equal(d.omega, [1.0, 2.0])
     np.testing.assert_array_equal(d.storage, [1e3, 2e3])
+    np.testing.assert_array_equal(d.loss, [3.0, 4.0])        # its own variable and units
     assert d.micro_macro_factor == 0.25
     xr.Dataset({"x": ("i", [1.0])}).to_netcdf(tmp_path / "other.nc")
     with pytest.raises(RheoDataError, match="storage_modulus"):
