@@ -337,6 +337,26 @@ def outcome(res: dict) -> str:
     return f"error (rc {res['rc']})"
 
 
+def markdown(rows, caught: int, total: float) -> str:
+    """The results page: what the register is, the command, the table, the time."""
+    by_name = {f.name: f for f in FAULTS}
+    lines = [
+        "# Planted faults: what the tests catch", "",
+        "Regenerate (by hand, not in CI; one fault at a time in a temporary copy of the "
+        "repository):", "",
+        "    python benchmarks/planted_faults.py --markdown results/planted_faults.md", "",
+        "Each row is one physically meaningful fault, a one-line patch of one file "
+        "(`benchmarks/planted_faults.py --list` says what and why), run against the tests "
+        "the register names for it (`pytest -x`): *caught* when one of them fails, with the "
+        "first that failed and the seconds the run took (Taichi compilation included, on a "
+        f"machine shared with other jobs). {caught} of {len(rows)} caught; "
+        f"{total / 60:.1f} min in all.", "",
+        "| fault | file | outcome | caught by | s |", "|---|---|---|---|---|"]
+    for name, res, by, sec in rows:
+        lines.append(f"| {name} | `{by_name[name].path}` | {res} | `{by}` | {sec:.0f} |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--list", action="store_true", help="list the register and exit")
@@ -367,12 +387,7 @@ def main(argv=None):
     caught = sum(r[1] == "caught" for r in rows)
     print(f"{caught}/{len(rows)} caught in {total:.0f} s")
     if args.markdown:
-        lines = ["| fault | file | outcome | caught by | s |", "|---|---|---|---|---|"]
-        by_name = {f.name: f for f in FAULTS}
-        for name, res, by, sec in rows:
-            lines.append(f"| {name} | {by_name[name].path} | {res} | `{by}` | {sec:.0f} |")
-        Path(args.markdown).write_text("\n".join(lines) + f"\n\n{caught}/{len(rows)} caught; "
-                                       f"{total:.0f} s in all.\n")
+        Path(args.markdown).write_text(markdown(rows, caught, total))
     return 0 if caught == len(rows) else 1
 
 
