@@ -242,6 +242,11 @@ FAULTS = [
       "perimeter = float(((hi[0] - lo[0]) + (hi[1] - lo[1])))",
       ("tests/scenes/test_process_scenes.py::test_gravity_flow_friction_gives_wall_shear",),
       "the cup's wall shear read out over half its perimeter"),
+    F("free_vibration_time_axis_stretched", SC + "free_vibration.py",
+      "times.append(s.time)", "times.append(1.001 * s.time)",
+      ("tests/laws/test_kelvin_voigt.py::test_free_vibration_scene_decays_at_the_damped_oscillator_rate",),
+      "the free-vibration record's time axis 0.1 % long: the damped oscillator's rate and "
+      "frequency (the discrete ones to 1e-9)"),
     F("richardson_first_order_wrong", SC + "size_convergence.py",
       "first = float((h2 * m3 - h3 * m2) / (h2 - h3))",
       "first = float((h2 * m2 - h3 * m3) / (h2 - h3))",
