@@ -240,8 +240,9 @@ FAULTS = [
     F("gravity_flow_wall_perimeter_halved", SC + "gravity_flow.py",
       "perimeter = float(2 * ((hi[0] - lo[0]) + (hi[1] - lo[1])))",
       "perimeter = float(((hi[0] - lo[0]) + (hi[1] - lo[1])))",
-      ("tests/scenes/test_process_scenes.py::test_gravity_flow_friction_gives_wall_shear",),
-      "the cup's wall shear read out over half its perimeter"),
+      ("tests/scenes/test_gravity_flow_readout.py",),
+      "the cup's wall shear read out over half its perimeter (the scene tests ask only "
+      "τ_walls > 0)"),
     F("free_vibration_time_axis_stretched", SC + "free_vibration.py",
       "times.append(s.time)", "times.append(1.001 * s.time)",
       ("tests/laws/test_kelvin_voigt.py::test_free_vibration_scene_decays_at_the_damped_oscillator_rate",),
