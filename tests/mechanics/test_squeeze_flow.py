@@ -57,3 +57,16 @@ def test_linear_stress_is_the_boltzmann_integral_of_e_equals_2_1_plus_nu_g():
 def test_lodge_refuses_decreasing_times():
     with pytest.raises(ValueError, match="increasing"):
         sq.lodge_stress(**GRAVITY_FLOW, h0=0.01, speed=0.002, t=[0.0, 2.0, 1.0])
+
+
+def test_shelled_hull_volume_of_a_box_is_steiners_formula():
+    """Centres on a 3 × 4 × 5 box's corners and faces, shell r: a b c + 2(ab + bc + ca) r
+    + π(a + b + c) r² + (4π/3) r³ exactly (planted fault, the edge term dropped: fails)."""
+    a, b, c, r = 3e-3, 4e-3, 5e-3, 0.5e-3
+    g = np.stack(np.meshgrid(*[np.linspace(0, s, 4) for s in (a, b, c)], indexing="ij"),
+                 -1).reshape(-1, 3)
+    ref = a * b * c + 2 * (a * b + b * c + c * a) * r + np.pi * (a + b + c) * r ** 2 \
+        + 4 * np.pi / 3 * r ** 3
+    assert sq.shelled_hull_volume(g, r) == pytest.approx(ref, rel=1e-12)
+    disc = np.sqrt((a * b + 2 * (a + b) * r + np.pi * r ** 2) / np.pi)
+    assert sq.shelled_footprint_radius(g, r) == pytest.approx(disc, rel=1e-12)
