@@ -1,0 +1,241 @@
+"""Scene ``squeeze_flow``: lubricated squeeze flow of a bonded sample between two plates.
+
+A box of bonded material (the [packing]) stands on a fixed plane wall at its bottom; a plane
+wall on its top moves down at ``run.plate_speed`` v (m/s) until the gap h(t) = h₀ − v t
+reaches ``run.final_gap_ratio`` × h₀ (h₀ the material's height, m). The lateral faces are free;
+the walls are frictionless by default (``run.wall_friction`` = 0: a homogeneous biaxial
+extension, where the exact references of :mod:`tibpm.mechanics.squeeze_flow` hold).
+
+Recorded against time (s): the plate force F (N, compression positive), the gap h (m), the
+sample's volume V (m³: Steiner's parallel body of the convex hull of the particle centres at
+their mean radius) and footprint radius (m), and beside them F of an incompressible Newtonian
+fluid of the law's η₀ = Σμ_i, of the multi-mode Lodge fluid, and of the small-strain linear
+prediction at ν = 1/2 (each for the measured V₀). The law must be given as material moduli
+(``law.moduli = "material"``): the predictions take them. Keys: docs/process_scenes.md.
+"""
+
+from __future__ import annotations
+
+import time
+from types import SimpleNamespace
+
+import numpy as np
+
+from tibpm.scenes import build as common
+from tibpm.scenes import cup as process
+from tibpm.scenes.runner import SceneRunner
+from tibpm.scenes.schema import Scene, SceneError, Spec
+
+NAME = "squeeze_flow"
+RUN_SCHEMA = {
+    "plate_speed": Spec("float", "speed of the top plate, downward", "m/s", gt=0),
+    "final_gap_ratio": Spec("float", "gap at the end over the starting gap h/h₀", gt=0, lt=1),
+    "mass_scaling": Spec("float", "mass scaling S of the whole run (1: real density)", ge=1),
+    **{key: process.CUP_SCHEMA[key] for key in ("wall_modulus", "wall_friction",
+                                                "wall_restitution", "samples")},
+}
+DEFAULTS = common.packaged_defaults(NAME)
+#: the gap ratios h/h₀ at which the record's summary states the apparent viscosity
+SUMMARY_GAPS = (0.9, 0.7, 0.5, 0.4)
+
+
+def check(scene: Scene):
+    """A cubic, fcc or random packing without periodic axes or process sections, no gravity,
+    a Maxwell law given as material moduli."""
+    process.check_cup(scene)
+    common.refuse_gravity(scene, "the squeeze comparison runs without gravity (its weight "
+                                 "would add to the plate force)")
+    law = scene["law"]
+    if scene.law_name != "maxwell" or law.get("moduli", "bond") != "material":
+        raise SceneError(f"law.name = {scene.law_name!r}, law.moduli = "
+                         f"{law.get('moduli', 'bond')!r}: the squeeze predictions need a "
+                         "'maxwell' law given as material moduli (law.moduli = 'material')")
+
+
+def material_moduli(scene: Scene) -> tuple[np.ndarray, np.ndarray, float]:
+    """(k (N,) Pa, μ (N,) Pa·s, k_e Pa): the material's Maxwell arms as the scene gives them."""
+    p = scene.law_params
+    return (np.atleast_1d(np.asarray(p["k"], float)), np.atleast_1d(np.asarray(p["mu"], float)),
+            float(p.get("k_e", 0.0)))
+
+
+def plates(lo, hi, run: dict):
+    """(walls, index): the fixed bottom plane at z = lo_z ("bottom") and the top plate at
+    z = hi_z facing down ("plate"), moving down at run.plate_speed."""
+    from tibpm.engine import Motion, Wall
+
+    material = process.wall_material(run)
+    walls = [Wall("plane", (0.0, 0.0, float(lo[2])), (0, 0, 1), material=material),
+             Wall("plane", (0.0, 0.0, float(hi[2])), (0, 0, -1), material=material,
+                  motion=Motion(velocity=(0.0, 0.0, -run["plate_speed"])))]
+    return walls, {"bottom": 0, "plate": 1}
+
+
+def reference_modulus(scene: Scene, law) -> float:
+    """|G*_law(ω)| (Pa) at ω = v/h₀: the modulus a [volumetric] poisson_ratio is taken against."""
+    x, r, _ = common.make_packing(scene)
+    h0 = float((x[:, 2] + r).max() - (x[:, 2] - r).min())
+    return float(abs(complex(law.complex_modulus(scene["run"]["plate_speed"] / h0))))
+
+
+def describe_terms(scene: Scene) -> list[str]:
+    from tibpm.engine.catalog import compiled_terms
+
+    law = common.scene_bond_law(scene)
+    system, _, lo, hi = process.build_sample(scene)
+    walls, _ = plates(lo, hi, scene["run"])
+    volumetric, _ = process.cup_volumetric(scene, reference_modulus(scene, law))
+    f = common.bond_flags(scene)
+    return compiled_terms(law, f["alpha"], f["tangential"], f["moments"], (),
+                          [process.walls_term(walls, scene["run"])]
+                          + ([volumetric] if volumetric else []))
+
+
+def build_squeeze(scene: Scene) -> SimpleNamespace:
+    """The squeeze's parts: the sample and its law, the plates, the terms, Δt (s) and the step
+    count, the simulation; ``figures`` the record's geometry and run figures."""
+    from tibpm.engine import Simulation
+    from tibpm.mechanics.squeeze_flow import shelled_hull_volume
+
+    run_cfg = scene["run"]
+    system, law, lo, hi = process.build_sample(scene)
+    walls, index = plates(lo, hi, run_cfg)
+    wall_term = process.walls_term(walls, run_cfg)
+    volumetric, vol_info = process.cup_volumetric(scene, reference_modulus(scene, law))
+    terms = [wall_term] + ([volumetric] if volumetric else [])
+    restoring = volumetric.linear_restoring(system) if volumetric else None
+    s = run_cfg["mass_scaling"]
+    dt, crit = process.time_step(scene, system, law, wall_term, s, restoring)
+    h0, v = float(hi[2] - lo[2]), run_cfg["plate_speed"]
+    duration = (1.0 - run_cfg["final_gap_ratio"]) * h0 / v
+    n_steps = max(1, int(np.ceil(duration / dt)))
+    dt = duration / n_steps
+    sim = Simulation(system, law, dt, terms=terms, **common.bond_flags(scene))
+    if s != 1.0:
+        sim.set_masses(system.mass * s, system.inertia * s)
+    r_mean = float(system.radius.mean())
+    figures = dict(h0=h0, v=v, dt=dt, crit=crit, steps=n_steps, scaling=s, r_mean=r_mean,
+                   volume0=shelled_hull_volume(system.position, r_mean), n=system.n_particles,
+                   nb=system.n_bonds, volumetric=vol_info)
+    return SimpleNamespace(system=system, law=law, index=index, wall_term=wall_term, sim=sim,
+                           volumetric=volumetric, figures=figures)
+
+
+def sample_row(rows: dict, squeeze: SimpleNamespace, s):
+    """Append one sample of the simulation ``s`` to ``rows``."""
+    from tibpm.mechanics.squeeze_flow import shelled_footprint_radius, shelled_hull_volume
+
+    forces = squeeze.wall_term.record(s)["wall_force"][0]
+    x = s.x.to_numpy()
+    g = squeeze.figures
+    rows["time"].append(s.time)
+    rows["gap"].append(g["h0"] - g["v"] * s.time)
+    rows["plate_force"].append(float(forces[squeeze.index["plate"], 2]))
+    rows["bottom_force"].append(-float(forces[squeeze.index["bottom"], 2]))
+    rows["volume"].append(shelled_hull_volume(x, g["r_mean"]))
+    rows["radius"].append(shelled_footprint_radius(x, g["r_mean"]))
+
+
+def run(scene: Scene, out_dir, progress: bool = True):
+    """Squeeze to the final gap; write ``OUT/NAME.nc`` and return its path. A run stopped
+    early keeps its record, marked partial."""
+    from tibpm.io.record import KeptRecord, record_path
+
+    t_start = time.perf_counter()
+    squeeze = build_squeeze(scene)
+    n = squeeze.figures["steps"]
+    rows = {k: [] for k in ("time", "gap", "plate_force", "bottom_force", "volume", "radius")}
+    reporter = common.Progress(n, progress)
+
+    def dataset(status):
+        wall = time.perf_counter() - t_start
+        return make_record(scene, squeeze.law, rows, status, wall, squeeze.figures)
+
+    with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
+        sim = squeeze.sim
+        sample_row(rows, squeeze, sim)
+        t_steps = time.perf_counter()
+        sim.run(n, max(1, n // scene["run"]["samples"]), lambda s: sample_row(rows, squeeze, s),
+                dt_estimate=squeeze.figures["crit"])
+        squeeze.figures["step_seconds"] = (time.perf_counter() - t_steps) / n
+        reporter.advance(n, f"squeeze: {squeeze.figures['n']} particles, "
+                            f"{squeeze.figures['nb']} bonds, {n} steps of "
+                            f"{squeeze.figures['dt']:.3g} s")
+    return kept.path
+
+
+def predictions(scene: Scene, t, h, g: dict) -> dict:
+    """The exact plate forces (N) at the sampled times t (s) and gaps h (m) for the measured V₀:
+    Newtonian (η₀ = Σμ_i), Lodge, and linear (ν = 1/2)."""
+    from tibpm.mechanics import squeeze_flow as sq
+
+    k, mu, k_e = material_moduli(scene)
+    v0 = g["volume0"]
+    return {"newtonian": sq.newtonian_force(float(mu.sum()), g["v"], v0, h),
+            "lodge": sq.plate_force(sq.lodge_stress(k, mu, k_e, g["h0"], g["v"], t), v0, h),
+            "linear": sq.plate_force(sq.linear_stress(k, mu, k_e, g["h0"], g["v"], t), v0, h)}
+
+
+def make_record(scene, law, rows, status, wall, g):
+    """The record: the sampled series, the predictions beside them and the summary."""
+    from tibpm.io.record import RecordBuilder
+    from tibpm.mechanics.squeeze_flow import apparent_viscosity
+
+    t, h = np.asarray(rows["time"], float), np.asarray(rows["gap"], float)
+    force, volume = np.asarray(rows["plate_force"], float), np.asarray(rows["volume"], float)
+    pred = predictions(scene, t, h, g) if len(t) else {k: t for k in ("newtonian", "lodge",
+                                                                       "linear")}
+    record = RecordBuilder(scene, law)
+    record.add("gap", "time", h, "m", "plate gap h = h₀ − v t")
+    record.add("plate_force", "time", force, "N",
+               "force of the sample on the top plate along z (up: compression)")
+    record.add("bottom_force", "time", rows["bottom_force"], "N",
+               "force of the sample on the bottom plate, downward positive")
+    record.add("volume", "time", volume, "m3", "sample volume: the convex hull of the particle "
+               "centres dilated by their mean radius (Steiner's formula)")
+    record.add("radius", "time", rows["radius"], "m", "√(A/π), A the x–y footprint of the "
+               "centres' convex hull dilated by their mean radius")
+    record.add("apparent_viscosity", "time", apparent_viscosity(force, g["v"], g["volume0"], h),
+               "Pa s", "F h²/(3 v V₀)")
+    for key, words in (("newtonian", "incompressible Newtonian fluid of η₀ = Σμ_i: 3η₀ v V₀/h²"),
+                       ("lodge", "multi-mode Lodge (upper-convected Maxwell) fluid of the "
+                                 "material moduli, neo-Hookean k_e: σ V₀/h"),
+                       ("linear", "small-strain linear prediction ∫3G(t − s) ε̇ ds × V₀/h, "
+                                  "ε = v t/h₀")):
+        record.add(f"plate_force_{key}", "time", pred[key], "N", words)
+    record.add_scalars(summary(t, h, force, volume, pred, g))
+    record.add_coord("time", t, "s", "time")
+    return record.dataset(status, wall, **record_attrs(g))
+
+
+def summary(t, h, force, volume, pred, g) -> dict:
+    """The apparent viscosity F h²/(3 v V₀) measured and of the Lodge fluid at the gap ratios
+    :data:`SUMMARY_GAPS` (nan where not reached), and the volume's largest deviation from V₀."""
+    from tibpm.mechanics.squeeze_flow import apparent_viscosity
+
+    out = {}
+    ratio = h / g["h0"] if len(h) else h
+    for r in SUMMARY_GAPS:
+        tag = f"{round(r * 100):d}"
+        reached = len(ratio) > 1 and ratio[-1] <= r + 1e-9
+        for name, f in (("", force), ("_lodge", pred["lodge"])):
+            value = float(np.interp(-r, -ratio, apparent_viscosity(f, g["v"], g["volume0"], h))
+                          ) if reached else float("nan")
+            out[f"apparent_viscosity{name}_at_{tag}"] = (
+                value, "Pa s", f"F h²/(3 v V₀) at h/h₀ = {r:g}" + (" (Lodge)" if name else ""))
+    dev = float(np.max(np.abs(volume / g["volume0"] - 1.0))) if len(volume) else float("nan")
+    out["volume_deviation_max"] = (dev, "1", "largest |V/V₀ − 1| over the run")
+    return out
+
+
+def record_attrs(g: dict) -> dict:
+    return dict(particles=g["n"], bonds=g["nb"], initial_gap_m=g["h0"], plate_speed_m_s=g["v"],
+                initial_volume_m3=g["volume0"], time_step_s=g["dt"],
+                critical_time_step_s=g["crit"], steps=g["steps"], mass_scaling=g["scaling"],
+                seconds_per_step=g.get("step_seconds", float("nan")),
+                **process.volumetric_attrs(0.0, g["volumetric"]))
+
+
+# ----------------------------------------------------------------------------- runner
+
+RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, describe_terms, run)
