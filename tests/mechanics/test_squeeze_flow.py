@@ -6,6 +6,7 @@ Planted fault, seen to fail here: the upper-convected terms 2ε̇τ dropped from
 import numpy as np
 import pytest
 
+from tibpm.mechanics import flowing_volumes as fv
 from tibpm.mechanics import squeeze_flow as sq
 
 GRAVITY_FLOW = dict(k=[2000.0, 20000.0], mu=[80.0, 30.0], k_e=0.0)
@@ -67,6 +68,6 @@ def test_shelled_hull_volume_of_a_box_is_steiners_formula():
                  -1).reshape(-1, 3)
     ref = a * b * c + 2 * (a * b + b * c + c * a) * r + np.pi * (a + b + c) * r ** 2 \
         + 4 * np.pi / 3 * r ** 3
-    assert sq.shelled_hull_volume(g, r) == pytest.approx(ref, rel=1e-12)
+    assert fv.shelled_hull_volume(g, r) == pytest.approx(ref, rel=1e-12)
     disc = np.sqrt((a * b + 2 * (a + b) * r + np.pi * r ** 2) / np.pi)
     assert sq.shelled_footprint_radius(g, r) == pytest.approx(disc, rel=1e-12)

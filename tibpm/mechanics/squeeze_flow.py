@@ -73,28 +73,6 @@ def apparent_viscosity(force, speed: float, volume: float, h) -> np.ndarray:
     return np.asarray(force, float) * np.asarray(h, float) ** 2 / (3.0 * abs(speed) * volume)
 
 
-def shelled_hull_volume(centres, shell: float) -> float:
-    """The volume (m³) of the convex hull of the particle centres (N, 3) m dilated by ``shell``
-    (m, the mean radius): Steiner's formula V + S r + M r² + (4π/3) r³, S the hull's area, M
-    half the sum over its edges of length × exterior dihedral angle (coplanar facets: 0)."""
-    from scipy.spatial import ConvexHull
-
-    hull = ConvexHull(np.asarray(centres, float))
-    normals = hull.equations[:, :3]
-    mean_curvature = 0.0
-    for a, nbrs in enumerate(hull.neighbors):
-        for b in nbrs:
-            if b <= a:
-                continue
-            edge = np.intersect1d(hull.simplices[a], hull.simplices[b])
-            length = np.linalg.norm(hull.points[edge[0]] - hull.points[edge[1]])
-            angle = np.arccos(np.clip(normals[a] @ normals[b], -1.0, 1.0))
-            mean_curvature += 0.5 * length * angle
-    r = float(shell)
-    return float(hull.volume + hull.area * r + mean_curvature * r ** 2
-                 + 4.0 * np.pi / 3.0 * r ** 3)
-
-
 def shelled_footprint_radius(centres, shell: float) -> float:
     """√(A/π) (m): the radius of the disc of the area A of the centres' (N, 3) m convex
     footprint in the x–y plane dilated by ``shell`` (m): A = A_hull + P r + π r² (2-D Steiner)."""

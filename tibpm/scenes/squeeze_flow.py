@@ -7,8 +7,9 @@ the walls are frictionless by default (``run.wall_friction`` = 0: a homogeneous 
 extension, where the exact references of :mod:`tibpm.mechanics.squeeze_flow` hold).
 
 Recorded against time (s): the plate force F (N, compression positive), the gap h (m), the
-sample's volume V (m³: Steiner's parallel body of the convex hull of the particle centres at
-their mean radius) and footprint radius (m), and beside them F of an incompressible Newtonian
+sample's volume V (m³: the parallel body of the centres' convex hull at their mean radius,
+:func:`tibpm.mechanics.flowing_volumes.shelled_hull_volume`) and footprint radius √(A/π) (m, A
+the x–y convex hull of the centres dilated by their mean radius), and beside them F of an incompressible Newtonian
 fluid of the law's η₀ = Σμ_i, of the multi-mode Lodge fluid, and of the small-strain linear
 prediction at ν = 1/2 (each for the measured V₀). The law must be given as material moduli
 (``law.moduli = "material"``): the predictions take them. Keys: docs/process_scenes.md.
@@ -31,6 +32,9 @@ RUN_SCHEMA = {
     "plate_speed": Spec("float", "speed of the top plate, downward", "m/s", gt=0),
     "final_gap_ratio": Spec("float", "gap at the end over the starting gap h/h₀", gt=0, lt=1),
     "mass_scaling": Spec("float", "mass scaling S of the whole run (1: real density)", ge=1),
+    "retessellate_strain": Spec("float", "Hencky strain between rebuilds of the [volumetric] "
+                                         "nodal term's tetrahedra (the flowing nodal volume; "
+                                         "0: the tetrahedra of rest throughout)", ge=0),
     **{key: process.CUP_SCHEMA[key] for key in ("wall_modulus", "wall_friction",
                                                 "wall_restitution", "samples")},
 }
@@ -50,6 +54,14 @@ def check(scene: Scene):
         raise SceneError(f"law.name = {scene.law_name!r}, law.moduli = "
                          f"{law.get('moduli', 'bond')!r}: the squeeze predictions need a "
                          "'maxwell' law given as material moduli (law.moduli = 'material')")
+    vol = scene.sections.get("volumetric") or {}
+    kind = vol.get("kind", "nodal") if vol else None
+    if scene["run"]["retessellate_strain"] > 0 and (kind != "nodal"
+                                                    or scene.sections.get("volumetric_law")):
+        raise SceneError(f"run.retessellate_strain = {scene['run']['retessellate_strain']:g}: "
+                         "rebuilds the tetrahedra of a [volumetric] kind = 'nodal' term with an "
+                         f"elastic K (got [volumetric] {vol or 'absent'}); set it to 0 or "
+                         "give that section")
 
 
 def material_moduli(scene: Scene) -> tuple[np.ndarray, np.ndarray, float]:
@@ -78,13 +90,33 @@ def reference_modulus(scene: Scene, law) -> float:
     return float(abs(complex(law.complex_modulus(scene["run"]["plate_speed"] / h0))))
 
 
+def volume_term(scene: Scene, law, h0: float):
+    """(term, info): the scene's [volumetric] term (:func:`tibpm.scenes.cup.cup_volumetric`);
+    with run.retessellate_strain > 0 the nodal one made flowing, its tetrahedra rebuilt every
+    that Hencky strain at the final (highest) rate v/h_end, at the scene's Δt."""
+    from tibpm.engine.terms import FlowingNodalVolume
+
+    term, info = process.cup_volumetric(scene, reference_modulus(scene, law))
+    strain = scene["run"]["retessellate_strain"]
+    if term is None or strain <= 0:
+        return term, info
+    x, r, _ = common.make_packing(scene)
+    return (FlowingNodalVolume(term.bulk_modulus, shell=float(np.mean(r))),
+            {**info, "retessellate_strain": strain})
+
+
+def rebuild_interval(strain: float, v: float, h_end: float, dt: float) -> int:
+    """Steps (≥ 1) of Hencky strain ``strain`` at the rate v/h_end (1/s) and Δt (s)."""
+    return max(1, int(strain * h_end / (v * dt)))
+
+
 def describe_terms(scene: Scene) -> list[str]:
     from tibpm.engine.catalog import compiled_terms
 
     law = common.scene_bond_law(scene)
     system, _, lo, hi = process.build_sample(scene)
     walls, _ = plates(lo, hi, scene["run"])
-    volumetric, _ = process.cup_volumetric(scene, reference_modulus(scene, law))
+    volumetric, _ = volume_term(scene, law, float(hi[2] - lo[2]))
     f = common.bond_flags(scene)
     return compiled_terms(law, f["alpha"], f["tangential"], f["moments"], (),
                           [process.walls_term(walls, scene["run"])]
@@ -95,21 +127,26 @@ def build_squeeze(scene: Scene) -> SimpleNamespace:
     """The squeeze's parts: the sample and its law, the plates, the terms, Δt (s) and the step
     count, the simulation; ``figures`` the record's geometry and run figures."""
     from tibpm.engine import Simulation
-    from tibpm.mechanics.squeeze_flow import shelled_hull_volume
+    from tibpm.mechanics.flowing_volumes import shelled_hull_volume
+    from tibpm.mechanics.squeeze_flow import shelled_footprint_radius
 
     run_cfg = scene["run"]
     system, law, lo, hi = process.build_sample(scene)
     walls, index = plates(lo, hi, run_cfg)
     wall_term = process.walls_term(walls, run_cfg)
-    volumetric, vol_info = process.cup_volumetric(scene, reference_modulus(scene, law))
+    h0, v = float(hi[2] - lo[2]), run_cfg["plate_speed"]
+    volumetric, vol_info = volume_term(scene, law, h0)
     terms = [wall_term] + ([volumetric] if volumetric else [])
     restoring = volumetric.linear_restoring(system) if volumetric else None
     s = run_cfg["mass_scaling"]
     dt, crit = process.time_step(scene, system, law, wall_term, s, restoring)
-    h0, v = float(hi[2] - lo[2]), run_cfg["plate_speed"]
     duration = (1.0 - run_cfg["final_gap_ratio"]) * h0 / v
     n_steps = max(1, int(np.ceil(duration / dt)))
     dt = duration / n_steps
+    if "retessellate_strain" in vol_info:
+        volumetric.every = rebuild_interval(vol_info["retessellate_strain"], v,
+                                            run_cfg["final_gap_ratio"] * h0, dt)
+        vol_info["retessellate_every_steps"] = volumetric.every
     sim = Simulation(system, law, dt, terms=terms, **common.bond_flags(scene))
     if s != 1.0:
         sim.set_masses(system.mass * s, system.inertia * s)
@@ -117,13 +154,18 @@ def build_squeeze(scene: Scene) -> SimpleNamespace:
     figures = dict(h0=h0, v=v, dt=dt, crit=crit, steps=n_steps, scaling=s, r_mean=r_mean,
                    volume0=shelled_hull_volume(system.position, r_mean), n=system.n_particles,
                    nb=system.n_bonds, volumetric=vol_info)
+    if volumetric is not None and hasattr(volumetric, "rebuilds"):
+        figures["volume_term"] = volumetric
     return SimpleNamespace(system=system, law=law, index=index, wall_term=wall_term, sim=sim,
                            volumetric=volumetric, figures=figures)
 
 
 def sample_row(rows: dict, squeeze: SimpleNamespace, s):
     """Append one sample of the simulation ``s`` to ``rows``."""
-    from tibpm.mechanics.squeeze_flow import shelled_footprint_radius, shelled_hull_volume
+    from scipy.spatial import ConvexHull
+
+    from tibpm.mechanics.flowing_volumes import shelled_hull_volume
+    from tibpm.mechanics.squeeze_flow import shelled_footprint_radius
 
     forces = squeeze.wall_term.record(s)["wall_force"][0]
     x = s.x.to_numpy()
@@ -134,6 +176,7 @@ def sample_row(rows: dict, squeeze: SimpleNamespace, s):
     rows["bottom_force"].append(-float(forces[squeeze.index["bottom"], 2]))
     rows["volume"].append(shelled_hull_volume(x, g["r_mean"]))
     rows["radius"].append(shelled_footprint_radius(x, g["r_mean"]))
+    rows["centre_hull_volume"].append(ConvexHull(x).volume)
 
 
 def run(scene: Scene, out_dir, progress: bool = True):
@@ -144,7 +187,8 @@ def run(scene: Scene, out_dir, progress: bool = True):
     t_start = time.perf_counter()
     squeeze = build_squeeze(scene)
     n = squeeze.figures["steps"]
-    rows = {k: [] for k in ("time", "gap", "plate_force", "bottom_force", "volume", "radius")}
+    rows = {k: [] for k in ("time", "gap", "plate_force", "bottom_force", "volume", "radius",
+                            "centre_hull_volume")}
     reporter = common.Progress(n, progress)
 
     def dataset(status):
@@ -193,6 +237,9 @@ def make_record(scene, law, rows, status, wall, g):
                "force of the sample on the bottom plate, downward positive")
     record.add("volume", "time", volume, "m3", "sample volume: the convex hull of the particle "
                "centres dilated by their mean radius (Steiner's formula)")
+    record.add("centre_hull_volume", "time", rows["centre_hull_volume"], "m3",
+               "volume of the convex hull of the particle centres (what the nodal-volume "
+               "term's tetrahedra tile)")
     record.add("radius", "time", rows["radius"], "m", "√(A/π), A the x–y footprint of the "
                "centres' convex hull dilated by their mean radius")
     record.add("apparent_viscosity", "time", apparent_viscosity(force, g["v"], g["volume0"], h),
@@ -229,7 +276,11 @@ def summary(t, h, force, volume, pred, g) -> dict:
 
 
 def record_attrs(g: dict) -> dict:
-    return dict(particles=g["n"], bonds=g["nb"], initial_gap_m=g["h0"], plate_speed_m_s=g["v"],
+    term = g.get("volume_term")
+    rebuilds = ({} if term is None else
+                dict(tetrahedra_rebuilds=term.rebuilds,
+                     tetrahedra_rebuild_seconds=term.rebuild_seconds))
+    return dict(**rebuilds, particles=g["n"], bonds=g["nb"], initial_gap_m=g["h0"], plate_speed_m_s=g["v"],
                 initial_volume_m3=g["volume0"], time_step_s=g["dt"],
                 critical_time_step_s=g["crit"], steps=g["steps"], mass_scaling=g["scaling"],
                 seconds_per_step=g.get("step_seconds", float("nan")),

@@ -5,6 +5,7 @@ from tibpm.engine.terms.base import ForceTerm
 from tibpm.engine.terms.breakage import BondBreakage
 from tibpm.engine.terms.contacts import Contacts
 from tibpm.engine.terms.damping import LocalDamping
+from tibpm.engine.terms.flowing_volume import FlowingNodalVolume
 from tibpm.engine.terms.gravity import Gravity
 from tibpm.engine.terms.nodal_volume import NodalVolume
 from tibpm.engine.terms.nodal_volume_law import NodalVolumeLaw
@@ -14,6 +15,7 @@ from tibpm.engine.terms.walls import Wall, Walls
 #: the terms a scene can list by name
 TERMS = {"gravity": Gravity, "contacts": Contacts, "walls": Walls,
          "local_damping": LocalDamping, "bond_breakage": BondBreakage, "volumetric": Volumetric,
-         "nodal_volume": NodalVolume, "nodal_volume_law": NodalVolumeLaw}
+         "nodal_volume": NodalVolume, "nodal_volume_law": NodalVolumeLaw,
+         "flowing_nodal_volume": FlowingNodalVolume}
 
-__all__ = ["BondBreakage", "Contacts", "ForceTerm", "Gravity", "LocalDamping", "NodalVolume", "NodalVolumeLaw", "TERMS", "Volumetric", "Wall", "Walls"]
+__all__ = ["BondBreakage", "Contacts", "FlowingNodalVolume", "ForceTerm", "Gravity", "LocalDamping", "NodalVolume", "NodalVolumeLaw", "TERMS", "Volumetric", "Wall", "Walls"]
