@@ -4,7 +4,7 @@ A box of bonded material (the [packing]) stands on a fixed plane wall at its bot
 wall on its top moves down at ``run.plate_speed`` v (m/s) until the gap h(t) = h₀ − v t
 reaches ``run.final_gap_ratio`` × h₀ (h₀ the material's height, m). The lateral faces are free;
 the walls are frictionless by default (``run.wall_friction`` = 0: a homogeneous biaxial
-extension, where the exact references of :mod:`tibpm.mechanics.squeeze_flow` hold).
+extension, where the exact references of :mod:`tibpm.mechanics.squeeze_theory` hold).
 
 Recorded against time (s): the plate force F (N, compression positive), the gap h (m), the
 sample's volume V (m³: the parallel body of the centres' convex hull at their mean radius,
@@ -128,7 +128,7 @@ def build_squeeze(scene: Scene) -> SimpleNamespace:
     count, the simulation; ``figures`` the record's geometry and run figures."""
     from tibpm.engine import Simulation
     from tibpm.mechanics.flowing_volumes import shelled_hull_volume
-    from tibpm.mechanics.squeeze_flow import shelled_footprint_radius
+    from tibpm.mechanics.squeeze_theory import shelled_footprint_radius
 
     run_cfg = scene["run"]
     system, law, lo, hi = process.build_sample(scene)
@@ -165,7 +165,7 @@ def sample_row(rows: dict, squeeze: SimpleNamespace, s):
     from scipy.spatial import ConvexHull
 
     from tibpm.mechanics.flowing_volumes import shelled_hull_volume
-    from tibpm.mechanics.squeeze_flow import shelled_footprint_radius
+    from tibpm.mechanics.squeeze_theory import shelled_footprint_radius
 
     forces = squeeze.wall_term.record(s)["wall_force"][0]
     x = s.x.to_numpy()
@@ -211,7 +211,7 @@ def run(scene: Scene, out_dir, progress: bool = True):
 def predictions(scene: Scene, t, h, g: dict) -> dict:
     """The exact plate forces (N) at the sampled times t (s) and gaps h (m) for the measured V₀:
     Newtonian (η₀ = Σμ_i), Lodge, and linear (ν = 1/2)."""
-    from tibpm.mechanics import squeeze_flow as sq
+    from tibpm.mechanics import squeeze_theory as sq
 
     k, mu, k_e = material_moduli(scene)
     v0 = g["volume0"]
@@ -223,7 +223,7 @@ def predictions(scene: Scene, t, h, g: dict) -> dict:
 def make_record(scene, law, rows, status, wall, g):
     """The record: the sampled series, the predictions beside them and the summary."""
     from tibpm.io.record import RecordBuilder
-    from tibpm.mechanics.squeeze_flow import apparent_viscosity
+    from tibpm.mechanics.squeeze_theory import apparent_viscosity
 
     t, h = np.asarray(rows["time"], float), np.asarray(rows["gap"], float)
     force, volume = np.asarray(rows["plate_force"], float), np.asarray(rows["volume"], float)
@@ -258,7 +258,7 @@ def make_record(scene, law, rows, status, wall, g):
 def summary(t, h, force, volume, pred, g) -> dict:
     """The apparent viscosity F h²/(3 v V₀) measured and of the Lodge fluid at the gap ratios
     :data:`SUMMARY_GAPS` (nan where not reached), and the volume's largest deviation from V₀."""
-    from tibpm.mechanics.squeeze_flow import apparent_viscosity
+    from tibpm.mechanics.squeeze_theory import apparent_viscosity
 
     out = {}
     ratio = h / g["h0"] if len(h) else h

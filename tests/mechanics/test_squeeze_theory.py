@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tibpm.mechanics import flowing_volumes as fv
-from tibpm.mechanics import squeeze_flow as sq
+from tibpm.mechanics import squeeze_theory as sq
 
 GRAVITY_FLOW = dict(k=[2000.0, 20000.0], mu=[80.0, 30.0], k_e=0.0)
 MATERIAL_1 = dict(k=[3067.0, 13890.0, 3980000.0, 4065.6], mu=[3711.0, 108.7, 63.1, 373.4],
