@@ -284,7 +284,7 @@ def record_attrs(g: dict) -> dict:
                 initial_volume_m3=g["volume0"], time_step_s=g["dt"],
                 critical_time_step_s=g["crit"], steps=g["steps"], mass_scaling=g["scaling"],
                 seconds_per_step=g.get("step_seconds", float("nan")),
-                **process.volumetric_attrs(0.0, g["volumetric"]))
+                **g["volumetric"])
 
 
 # ----------------------------------------------------------------------------- runner

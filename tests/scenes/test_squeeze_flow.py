@@ -1,0 +1,55 @@
+"""Scene squeeze_flow, small: 216 particles of the gravity_flow fluid (material moduli, η₀ =
+110 Pa·s) squeezed between frictionless plates from h₀ = 10 mm to h/h₀ = 0.5 (about half a
+minute on 2 cores). What it achieves at this resolution: the volume within 0.35 % of V₀, and
+F h²/(3 v V₀) 11 % above η₀ at h/h₀ = 0.9, 4 % above at 0.7 (the excess shrinks with the
+particle size: results/flow.md).
+
+Planted faults, each seen to fail here: the volume term's shell off (shell = 0: the centres'
+hull held, the material's volume grows 6 %); no volume term (the sample compacts by 50 %)."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from tibpm.scenes import RUNNERS
+from tibpm.scenes.loader import SceneError, load_scene
+
+SMALL = ["packing.cells=[6, 6, 6]", "packing.radius=0.8333333e-3", "run.final_gap_ratio=0.5",
+         "run.samples=40"]
+
+
+@pytest.fixture(scope="module")
+def squeeze(taichi, tmp_path_factory):
+    scene = load_scene("squeeze_flow", SMALL)
+    path = RUNNERS[scene.runner].run(scene, tmp_path_factory.mktemp("squeeze"), progress=False)
+    with xr.open_dataset(path) as ds:
+        return ds.load()
+
+
+def test_volume_is_held_through_the_squeeze(squeeze):
+    assert squeeze.attrs["status"] == "complete"
+    assert float(squeeze.gap[-1]) / squeeze.attrs["initial_gap_m"] == pytest.approx(0.5)
+    assert float(squeeze.volume_deviation_max) < 0.012
+
+
+def test_apparent_viscosity_is_near_the_zero_shear_viscosity(squeeze):
+    eta0 = 110.0
+    for tag, bound in (("90", 0.2), ("70", 0.12)):
+        assert abs(float(squeeze[f"apparent_viscosity_at_{tag}"]) / eta0 - 1) < bound
+    # the Lodge reference beside it, as the physics reference quotes it for this fluid
+    np.testing.assert_allclose([float(squeeze.apparent_viscosity_lodge_at_90),
+                                float(squeeze.apparent_viscosity_lodge_at_70)],
+                               [108.6, 108.2], atol=0.06)
+    # the radius grows as the volume is held: R/R₀ ≈ (h₀/h)^½
+    r = squeeze.radius.values
+    assert r[-1] / r[0] == pytest.approx(np.sqrt(2.0), rel=0.05)
+
+
+def test_rebuilds_need_the_nodal_term():
+    with pytest.raises(SceneError, match="retessellate_strain"):
+        load_scene("squeeze_flow", SMALL + ['volumetric.kind="bonds"'])
+
+
+def test_predictions_need_material_moduli():
+    with pytest.raises(SceneError, match="material"):
+        load_scene("squeeze_flow", SMALL + ['law.moduli="bond"'])
