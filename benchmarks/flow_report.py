@@ -1,0 +1,151 @@
+"""Regenerate results/flow.md and results/flow.png: lubricated squeeze flow (scene
+``squeeze_flow``) of the gravity_flow Maxwell fluid (η₀ = 110 Pa·s, material moduli) from
+h₀ = 10 mm to h/h₀ = 0.4 at 2 mm/s, F h²/(3 v V₀) and the volume against the exact answers, at
+three resolutions with the flowing nodal-volume term, and at the coarsest without it.
+
+    PYTHONPATH=. python benchmarks/flow_report.py [--out DIR] [--page-only]   (repository root)
+
+Runs on Taichi's CPU arch, f64, in one process; prints the load average with the timings.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+ROOT = Path(__file__).resolve().parents[1]
+GAPS = ("90", "70", "50", "40")
+#: (label, tag, cells per side, overrides, keep the [volumetric] term)
+VARIANTS = (
+    ("flowing nodal volume, 6³", "flow6", 6, [], True),
+    ("flowing nodal volume, 8³", "flow8", 8, [], True),
+    ("flowing nodal volume, 10³ (default)", "flow10", 10, [], True),
+    ("nodal volume of the tetrahedra at rest, 6³", "rest6", 6, ["run.retessellate_strain=0"],
+     True),
+    ("no volume term, 6³", "none6", 6, ["run.retessellate_strain=0"], False),
+)
+
+
+def run_variant(tag, cells, overrides, keep_term, out: Path, page_only: bool):
+    """(record, wall time s) of the squeeze at ``cells`` particles a side (the radius that keeps
+    h₀ = 10 mm); a run that goes unstable keeps its partial record."""
+    from tibpm.scenes import RUNNERS
+    from tibpm.scenes.loader import load_scene
+
+    folder = out / tag
+    if not page_only:
+        scene = load_scene("squeeze_flow", [f"packing.cells=[{cells}, {cells}, {cells}]",
+                                            f"packing.radius={5e-3 / cells!r}"] + overrides)
+        if not keep_term:
+            scene = dataclasses.replace(scene, sections={k: v for k, v in scene.sections.items()
+                                                         if k != "volumetric"})
+        t0 = time.perf_counter()
+        try:
+            RUNNERS[scene.runner].run(scene, folder, progress=False)
+        except Exception as exc:  # an unstable run: its partial record is the result
+            if getattr(exc, "record_path", None) is None:
+                raise
+        wall = time.perf_counter() - t0
+        (folder / "wall_time").write_text(f"{wall}\n")
+    ds = xr.open_dataset(folder / "squeeze_flow.nc").load()
+    return ds, float((folder / "wall_time").read_text())
+
+
+def row(label, ds, wall) -> str:
+    eta = [f"{float(ds[f'apparent_viscosity_at_{g}']):.1f}" for g in GAPS]
+    ratio = ds.gap.values / ds.attrs["initial_gap_m"]
+    reached = "" if ds.attrs["status"] == "complete" else f" (unstable at h/h₀ = {ratio[-1]:.2f})"
+    dev = float(np.max(np.abs(ds.volume.values / ds.attrs["initial_volume_m3"] - 1)))
+    per_step = ds.attrs["seconds_per_step"]
+    rebuild = ds.attrs.get("tetrahedra_rebuild_seconds", 0.0) / max(ds.attrs["steps"], 1)
+    return (f"| {label}{reached} | {ds.attrs['particles']} | {' | '.join(eta)} | {100 * dev:.2f} | "
+            f"{ds.attrs['steps']} | {1e3 * per_step:.2f} | {1e3 * rebuild:.3f} | {wall:.0f} |")
+
+
+def plot(records, path: Path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.6))
+    for label, ds in records:
+        ratio = ds.gap.values / ds.attrs["initial_gap_m"]
+        a.plot(ratio[1:], ds.apparent_viscosity.values[1:], label=label)
+        b.plot(ratio, ds.volume.values / ds.attrs["initial_volume_m3"], label=label)
+    ds = records[0][1]
+    ratio = ds.gap.values / ds.attrs["initial_gap_m"]
+    lodge = ds.plate_force_lodge.values * ds.gap.values ** 2 / (
+        3 * ds.attrs["plate_speed_m_s"] * ds.attrs["initial_volume_m3"])
+    a.plot(ratio[1:], lodge[1:], "k--", label="Lodge (exact)")
+    a.axhline(110.0, color="k", lw=0.8, label="η₀ (incompressible Newtonian)")
+    a.set(xlabel="h/h₀", ylabel="F h²/(3 v V₀) [Pa·s]", ylim=(0, 250), xlim=(1.0, 0.4))
+    b.set(xlabel="h/h₀", ylabel="V/V₀", xlim=(1.0, 0.4))
+    a.legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default=str(ROOT / "out" / "flow_report"))
+    parser.add_argument("--page-only", action="store_true", help="read the records back")
+    args = parser.parse_args()
+    from tibpm.runtime import init_taichi
+
+    init_taichi(arch="cpu", precision="f64")
+    out = Path(args.out)
+    records, lines = [], []
+    for label, tag, cells, overrides, keep in VARIANTS:
+        ds, wall = run_variant(tag, cells, overrides, keep, out, args.page_only)
+        records.append((label, ds))
+        lines.append(row(label, ds, wall))
+        print(lines[-1], flush=True)
+    lodge = [f"{float(records[-1][1][f'apparent_viscosity_lodge_at_{g}']):.1f}" for g in GAPS]
+    load = " / ".join(f"{x:.2f}" for x in os.getloadavg())
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                            capture_output=True, text=True).stdout.strip()
+    plot(records, ROOT / "results" / "flow.png")
+    page = PAGE.format(commit=commit, load=load, rows="\n".join(lines), lodge=" | ".join(lodge))
+    (ROOT / "results" / "flow.md").write_text(page, encoding="utf-8")
+    print(page)
+
+
+PAGE = """### Lubricated squeeze flow at large strain (scene `squeeze_flow`)
+
+Regenerate: `PYTHONPATH=. python benchmarks/flow_report.py` (writes `results/flow.md`,
+`results/flow.png`; commit {commit}, load average {load} at the end, 2-core CPU shared with
+other runs, Taichi CPU f64). The gravity_flow Maxwell fluid (k = [2000, 20000] Pa,
+μ = [80, 30] Pa·s as material moduli, η₀ = 110 Pa·s), a cubic-lattice box 10 mm a side between
+frictionless Hertz plane walls, the top one moving down at 2 mm/s (τ_i ε̇ ≤ 0.02) to h/h₀ = 0.4,
+masses × 100. Volume term: K = 20 kPa on the nodal volumes of Delaunay tetrahedra of the
+centres, rebuilt every 1 % Hencky strain (at the final rate), each particle's dilatation
+carried, the material volume (the centres' hull dilated by the mean radius) held.
+
+| set-up | particles | F h²/(3vV₀) at h/h₀ = 0.9 [Pa·s] | 0.7 | 0.5 | 0.4 | max \\|V/V₀ − 1\\| [%] | steps | ms/step | of it, rebuilds [ms/step] | wall [s] |
+|---|---|---|---|---|---|---|---|---|---|---|
+{rows}
+| exact: incompressible Newtonian | | 110 | 110 | 110 | 110 | 0 | | | | |
+| exact: Lodge (upper-convected Maxwell) | | {lodge} | | | | | |
+
+V: Steiner's parallel body of the convex hull of the particle centres at their mean radius;
+V₀ its value at rest. The must-show asks F h²/(3vV₀) within 5 % of η₀ (104.5–115.5 Pa·s) from
+h/h₀ = 0.9 to 0.4 and V within 2 % of V₀. The flowing term holds the volume at every
+resolution. Without a volume term the cubic network compacts (its lateral faces barely move).
+With the tetrahedra of rest the term holds the centres' hull, not the material's volume, and
+its tetrahedra flatten with the sample and stiffen it. F h²/(3vV₀) comes nearer η₀ as the
+particles shrink, but is still above the 5 % band at h/h₀ = 0.4 at 10 particles a side, and
+below it at 0.7 at 8 and 10: the bonds are permanent (their lengths and orientations follow
+the accumulated strain); bonds that break and re-form with the present neighbours are not
+done. The rebuilds (scipy Delaunay on the host) are the largest share of the term's cost.
+"""
+
+if __name__ == "__main__":
+    main()
