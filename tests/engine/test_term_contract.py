@@ -33,7 +33,7 @@ import pytest
 
 from tibpm.engine import (BondBreakage, ContactMaterial, Contacts, Gravity, LocalDamping,
                           NodalVolume, Simulation, Volumetric, Wall, Walls)
-from tibpm.engine.terms import TERMS, NodalVolumeLaw
+from tibpm.engine.terms import TERMS, FlowingNodalVolume, NodalVolumeLaw
 from tibpm.laws import make_law
 from tibpm.laws.base import INTEGRATORS
 from tibpm.laws.registry import law_class, law_names
@@ -70,6 +70,9 @@ TERM_EXAMPLES = {
                                  ("broken_bonds", "bond_broken_time", "bond_broken_at"), False),
     "volumetric": TermExample(lambda: Volumetric(2.0e6), ("dilatation",), True, True),
     "nodal_volume": TermExample(lambda: NodalVolume(2.0e6), ("volume_ratio",), True, True),
+    "flowing_nodal_volume": TermExample(lambda: FlowingNodalVolume(2.0e6, every=10),
+                                        ("volume_ratio", "rebuilds", "rebuild_seconds"), True,
+                                        True),
     "nodal_volume_law": TermExample(
         lambda: NodalVolumeLaw(make_law("maxwell", {"k": [2.0e6], "mu": [0.5], "k_e": 1.0e6})),
         ("volume_ratio", "node_pressure"), True, True),

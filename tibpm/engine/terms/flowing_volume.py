@@ -46,15 +46,20 @@ class FlowingNodalVolume(NodalVolume):
 
         n = sim.system.n_particles
         self.capacity_tets = int(np.ceil(self.capacity * n))
-        self.tets = geometry.tetrahedra(sim.system)
-        self._check_capacity(len(self.tets.nodes))
         self.nodes = ti.Vector.field(4, ti.i32, self.capacity_tets)
         self.v0, self.v = ti.field(ti.f64, n), ti.field(ti.f64, n)
         self.k, self.sums = ti.field(ti.f64, ()), ti.field(ti.f64, ())
+        self.k[None] = self.bulk_modulus
+        self.reset(sim)
+
+    def reset(self, sim):
+        """The tetrahedra and reference volumes of the system at rest."""
+        self.tets = geometry.tetrahedra(sim.system)
+        self._check_capacity(len(self.tets.nodes))
         self.nodes.from_numpy(self._padded(self.tets.nodes))
         self.v0.from_numpy(self.tets.node_volume0)
-        self.k[None] = self.bulk_modulus
-        self.next_rebuild = self.every
+        self.next_rebuild = getattr(sim, "step_count", 0) + self.every
+        self.rebuilds, self.rebuild_seconds = 0, 0.0
         self.material_volume = (shelled_hull_volume(sim.system.position, self.shell)
                                 if self.shell > 0 else None)
 
@@ -97,8 +102,9 @@ class FlowingNodalVolume(NodalVolume):
 
     def record(self, sim) -> dict:
         return {**super().record(sim),
-                "rebuilds": (self.rebuilds, "1", "rebuilds of the tetrahedra so far"),
-                "rebuild_seconds": (self.rebuild_seconds, "s", "host time of the rebuilds")}
+                "rebuilds": (np.asarray(self.rebuilds), "1", "rebuilds of the tetrahedra so far"),
+                "rebuild_seconds": (np.asarray(self.rebuild_seconds), "s",
+                                    "host time of the rebuilds")}
 
     def describe(self) -> str:
         return (f"flowing_nodal_volume: bulk modulus K = {self.bulk_modulus:g} Pa on "
