@@ -22,27 +22,36 @@ import xarray as xr
 
 ROOT = Path(__file__).resolve().parents[1]
 GAPS = ("90", "70", "50", "40")
-#: (label, tag, cells per side, overrides, keep the [volumetric] term)
+
+
+def cubic(n: int) -> list[str]:
+    """Overrides of a cubic lattice n a side filling the 10 mm box."""
+    return [f"packing.cells=[{n}, {n}, {n}]", f"packing.radius={5e-3 / n!r}"]
+
+
+RANDOM = ['packing.kind="random"', "packing.box=[10e-3, 10e-3, 10e-3]",
+          "packing.solid_fraction=0.55", "packing.radius=0.6e-3", "bonds.lambda=1.2"]
+#: (label, tag, overrides, keep the [volumetric] term)
 VARIANTS = (
-    ("flowing nodal volume, 6³", "flow6", 6, [], True),
-    ("flowing nodal volume, 8³", "flow8", 8, [], True),
-    ("flowing nodal volume, 10³ (default)", "flow10", 10, [], True),
-    ("nodal volume of the tetrahedra at rest, 6³", "rest6", 6, ["run.retessellate_strain=0"],
-     True),
-    ("no volume term, 6³", "none6", 6, ["run.retessellate_strain=0"], False),
+    ("flowing nodal volume, cubic 6³", "flow6", cubic(6), True),
+    ("flowing nodal volume, cubic 8³", "flow8", cubic(8), True),
+    ("flowing nodal volume, cubic 10³ (default)", "flow10", cubic(10), True),
+    ("flowing nodal volume, random φ = 0.55, d = 1.2 mm, λ = 1.2", "random", RANDOM, True),
+    ("nodal volume of the tetrahedra at rest, cubic 6³", "rest6",
+     cubic(6) + ["run.retessellate_strain=0"], True),
+    ("no volume term, cubic 6³", "none6", cubic(6) + ["run.retessellate_strain=0"], False),
 )
 
 
-def run_variant(tag, cells, overrides, keep_term, out: Path, page_only: bool):
-    """(record, wall time s) of the squeeze at ``cells`` particles a side (the radius that keeps
-    h₀ = 10 mm); a run that goes unstable keeps its partial record."""
+def run_variant(tag, overrides, keep_term, out: Path, page_only: bool):
+    """(record, wall time s) of the squeeze with ``overrides``; a run that goes unstable keeps
+    its partial record."""
     from tibpm.scenes import RUNNERS
     from tibpm.scenes.loader import load_scene
 
     folder = out / tag
     if not page_only:
-        scene = load_scene("squeeze_flow", [f"packing.cells=[{cells}, {cells}, {cells}]",
-                                            f"packing.radius={5e-3 / cells!r}"] + overrides)
+        scene = load_scene("squeeze_flow", overrides)
         if not keep_term:
             scene = dataclasses.replace(scene, sections={k: v for k, v in scene.sections.items()
                                                          if k != "volumetric"})
@@ -103,8 +112,8 @@ def main():
     init_taichi(arch="cpu", precision="f64")
     out = Path(args.out)
     records, lines = [], []
-    for label, tag, cells, overrides, keep in VARIANTS:
-        ds, wall = run_variant(tag, cells, overrides, keep, out, args.page_only)
+    for label, tag, overrides, keep in VARIANTS:
+        ds, wall = run_variant(tag, overrides, keep, out, args.page_only)
         records.append((label, ds))
         lines.append(row(label, ds, wall))
         print(lines[-1], flush=True)
@@ -123,7 +132,7 @@ PAGE = """### Lubricated squeeze flow at large strain (scene `squeeze_flow`)
 Regenerate: `PYTHONPATH=. python benchmarks/flow_report.py` (writes `results/flow.md`,
 `results/flow.png`; commit {commit}, load average {load} at the end, 2-core CPU shared with
 other runs, Taichi CPU f64). The gravity_flow Maxwell fluid (k = [2000, 20000] Pa,
-μ = [80, 30] Pa·s as material moduli, η₀ = 110 Pa·s), a cubic-lattice box 10 mm a side between
+μ = [80, 30] Pa·s as material moduli, η₀ = 110 Pa·s), a box 10 mm a side between
 frictionless Hertz plane walls, the top one moving down at 2 mm/s (τ_i ε̇ ≤ 0.02) to h/h₀ = 0.4,
 masses × 100. Volume term: K = 20 kPa on the nodal volumes of Delaunay tetrahedra of the
 centres, rebuilt every 1 % Hencky strain (at the final rate), each particle's dilatation
@@ -144,7 +153,8 @@ its tetrahedra flatten with the sample and stiffen it. F h²/(3vV₀) comes near
 particles shrink, but is still above the 5 % band at h/h₀ = 0.4 at 10 particles a side, and
 below it at 0.7 at 8 and 10: the bonds are permanent (their lengths and orientations follow
 the accumulated strain); bonds that break and re-form with the present neighbours are not
-done. The rebuilds (scipy Delaunay on the host) are the largest share of the term's cost.
+done. The random packing, coarser and with its own bulk factor, lies further above η₀. The
+rebuilds (scipy Delaunay on the host) are the largest share of the term's cost.
 """
 
 if __name__ == "__main__":
