@@ -151,9 +151,9 @@ resolution. Without a volume term the cubic network compacts (its lateral faces 
 With the tetrahedra of rest the term holds the centres' hull, not the material's volume, and
 its tetrahedra flatten with the sample and stiffen it. F h²/(3vV₀) comes nearer η₀ as the
 particles shrink, but is still above the 5 % band at h/h₀ = 0.4 at 10 particles a side, and
-below it at 0.7 at 8 and 10. Not separated: what is left comes from the permanent bonds (their
+below it at 0.7 at 8 and 10. What is left comes, not separated, from the permanent bonds (their
 lengths and orientations follow the accumulated strain; bonds that break and re-form with the
-present neighbours are not done), from the plate layers (their centres stay a radius from the
+present neighbours are not done) or from the plate layers (their centres stay a radius from the
 plates while the gap closes); at 6³ and h/h₀ = 0.4, masses × 1, × 10 and × 100 give 145,
 140 and 159 Pa·s (the late force scatters by that much), K = 50 kPa gives 152 and rebuilds
 every 0.2 % strain 159. The random packing, coarser and with its own bulk factor, lies further above η₀. The
