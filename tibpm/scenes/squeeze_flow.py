@@ -113,33 +113,24 @@ def rebuild_interval(strain: float, v: float, h_end: float, dt: float) -> int:
 def describe_terms(scene: Scene) -> list[str]:
     from tibpm.engine.catalog import compiled_terms
 
-    law = common.scene_bond_law(scene)
-    system, _, lo, hi = process.build_sample(scene)
-    walls, _ = plates(lo, hi, scene["run"])
-    volumetric, _ = volume_term(scene, law, float(hi[2] - lo[2]))
+    plan = plan_squeeze(scene)
     f = common.bond_flags(scene)
-    return compiled_terms(law, f["alpha"], f["tangential"], f["moments"], (),
-                          [process.walls_term(walls, scene["run"])]
-                          + ([volumetric] if volumetric else []))
+    return compiled_terms(plan.law, f["alpha"], f["tangential"], f["moments"], (), plan.terms)
 
 
-def build_squeeze(scene: Scene) -> SimpleNamespace:
-    """The squeeze's parts: the sample and its law, the plates, the terms, Δt (s) and the step
-    count, the simulation; ``figures`` the record's geometry and run figures."""
-    from tibpm.engine import Simulation
-    from tibpm.mechanics.flowing_volumes import shelled_hull_volume
-    from tibpm.mechanics.squeeze_theory import shelled_footprint_radius
-
+def plan_squeeze(scene: Scene) -> SimpleNamespace:
+    """Everything of the squeeze but the simulation (no Taichi): the sample, its law, the plates
+    and their index, the terms (the flowing term's rebuild interval set), Δt and Δt_crit (s),
+    the step count, h₀ (m), v (m/s), the volume term's record figures."""
     run_cfg = scene["run"]
     system, law, lo, hi = process.build_sample(scene)
     walls, index = plates(lo, hi, run_cfg)
     wall_term = process.walls_term(walls, run_cfg)
     h0, v = float(hi[2] - lo[2]), run_cfg["plate_speed"]
     volumetric, vol_info = volume_term(scene, law, h0)
-    terms = [wall_term] + ([volumetric] if volumetric else [])
     restoring = volumetric.linear_restoring(system) if volumetric else None
-    s = run_cfg["mass_scaling"]
-    dt, crit = process.time_step(scene, system, law, wall_term, s, restoring)
+    dt, crit = process.time_step(scene, system, law, wall_term, run_cfg["mass_scaling"],
+                                 restoring)
     duration = (1.0 - run_cfg["final_gap_ratio"]) * h0 / v
     n_steps = max(1, int(np.ceil(duration / dt)))
     dt = duration / n_steps
@@ -147,17 +138,31 @@ def build_squeeze(scene: Scene) -> SimpleNamespace:
         volumetric.every = rebuild_interval(vol_info["retessellate_strain"], v,
                                             run_cfg["final_gap_ratio"] * h0, dt)
         vol_info["retessellate_every_steps"] = volumetric.every
-    sim = Simulation(system, law, dt, terms=terms, **common.bond_flags(scene))
+    return SimpleNamespace(system=system, law=law, index=index, wall_term=wall_term,
+                           volumetric=volumetric, vol_info=vol_info,
+                           terms=[wall_term] + ([volumetric] if volumetric else []),
+                           dt=dt, crit=crit, n_steps=n_steps, h0=h0, v=v)
+
+
+def build_squeeze(scene: Scene) -> SimpleNamespace:
+    """The squeeze's parts (:func:`plan_squeeze`) and its simulation; ``figures`` the record's
+    geometry and run figures."""
+    from tibpm.engine import Simulation
+    from tibpm.mechanics.flowing_volumes import shelled_hull_volume
+
+    p = plan_squeeze(scene)
+    system, s = p.system, scene["run"]["mass_scaling"]
+    sim = Simulation(system, p.law, p.dt, terms=p.terms, **common.bond_flags(scene))
     if s != 1.0:
         sim.set_masses(system.mass * s, system.inertia * s)
     r_mean = float(system.radius.mean())
-    figures = dict(h0=h0, v=v, dt=dt, crit=crit, steps=n_steps, scaling=s, r_mean=r_mean,
-                   volume0=shelled_hull_volume(system.position, r_mean), n=system.n_particles,
-                   nb=system.n_bonds, volumetric=vol_info)
-    if volumetric is not None and hasattr(volumetric, "rebuilds"):
-        figures["volume_term"] = volumetric
-    return SimpleNamespace(system=system, law=law, index=index, wall_term=wall_term, sim=sim,
-                           volumetric=volumetric, figures=figures)
+    figures = dict(h0=p.h0, v=p.v, dt=p.dt, crit=p.crit, steps=p.n_steps, scaling=s,
+                   r_mean=r_mean, volume0=shelled_hull_volume(system.position, r_mean),
+                   n=system.n_particles, nb=system.n_bonds, volumetric=p.vol_info)
+    if p.volumetric is not None and hasattr(p.volumetric, "rebuilds"):
+        figures["volume_term"] = p.volumetric
+    return SimpleNamespace(system=system, law=p.law, index=p.index, wall_term=p.wall_term,
+                           sim=sim, volumetric=p.volumetric, figures=figures)
 
 
 def sample_row(rows: dict, squeeze: SimpleNamespace, s):
