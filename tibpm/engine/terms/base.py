@@ -72,6 +72,21 @@ class ForceTerm:
         return self.name
 
 
+def particle_sums(acc, n: int, count: int, add):
+    """A :meth:`ForceTerm.step_begin` function ``(t_new, dt)``: ``acc[p] = 0`` for the ``n``
+    particles, then ``add(k)`` (a ti.func adding item k's share into ``acc``) for k < ``count``."""
+    import taichi as ti
+
+    @ti.func
+    def sums(t_new, dt):
+        for p in range(n):
+            acc[p] = 0.0
+        for k in range(count):
+            add(k)
+
+    return sums
+
+
 class LinearStiffnessTerm(ForceTerm):
     """A term with a linearised force of its own, ``linear_restoring(system)``: u (N, 3) m ->
     f (N, 3) N; its stable Δt is that of the bonds and the term together."""

@@ -15,7 +15,7 @@ import numpy as np
 import taichi as ti
 
 from tibpm.mechanics import node_volumes as geometry
-from tibpm.engine.terms.base import LinearStiffnessTerm
+from tibpm.engine.terms.base import LinearStiffnessTerm, particle_sums
 
 
 class NodalVolume(LinearStiffnessTerm):
@@ -69,15 +69,12 @@ class NodalVolume(LinearStiffnessTerm):
         corners = self._corners(sim)
 
         @ti.func
-        def node_volumes(t_new, dt):
-            for p in range(n):
-                v[p] = 0.0
-            for t in range(t_count):
-                vol, _, _, _ = corners(t)
-                for m in ti.static(range(4)):
-                    v[nodes[t][m]] += 0.25 * vol
+        def add_tetrahedron(t):
+            vol, _, _, _ = corners(t)
+            for m in ti.static(range(4)):
+                v[nodes[t][m]] += 0.25 * vol
 
-        return node_volumes
+        return particle_sums(v, n, t_count, add_tetrahedron)
 
     def _pressure(self):
         v, v0, k, nodes = self.v, self.v0, self.k, self.nodes

@@ -16,7 +16,7 @@ import taichi as ti
 
 from tibpm.mechanics import bond_dilatation as geometry
 from tibpm.engine.kinematics import dot
-from tibpm.engine.terms.base import LinearStiffnessTerm
+from tibpm.engine.terms.base import LinearStiffnessTerm, particle_sums
 
 
 class Volumetric(LinearStiffnessTerm):
@@ -74,16 +74,13 @@ class Volumetric(LinearStiffnessTerm):
         axis = self._axis(sim)
 
         @ti.func
-        def dilatation(t_new, dt):
-            for p in range(n):
-                theta[p] = 0.0
-            for b in range(nb):
-                i, j, _, dist = axis(b)
-                ext = dist - bond[b][0]
-                theta[i] += bond[b][1] * ext
-                theta[j] += bond[b][2] * ext
+        def add_bond(b):
+            i, j, _, dist = axis(b)
+            ext = dist - bond[b][0]
+            theta[i] += bond[b][1] * ext
+            theta[j] += bond[b][2] * ext
 
-        return dilatation
+        return particle_sums(theta, n, nb, add_bond)
 
     def pair_force(self, sim):
         theta, bond, volume, k, f = self.theta, self.bond, self.volume, self.k, sim.particles.f
