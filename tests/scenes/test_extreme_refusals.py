@@ -49,3 +49,41 @@ def test_refusal_exits_2_before_taichi(capsys):
         [])])
     assert code == 2
     assert "floppy" in capsys.readouterr().err
+
+
+RANDOM_FLOPPY = ["packing.kind=random", "packing.radius=0.3e-3", "packing.solid_fraction=0.4",
+                 "bonds.lambda=1.0"]
+
+
+@pytest.mark.parametrize("runner, box", [("extrusion", "[4e-3, 4e-3, 5e-3]"),
+                                         ("gravity_flow", "[4e-3, 4e-3, 8e-3]")])
+def test_process_scene_refuses_a_floppy_packing_at_load(runner, box):
+    """The cup scenes check their network before any work (planted: without the check in
+    their ``check`` these loaded silently; measured coordination 3.05 and 2.83 < 4)."""
+    with pytest.raises(SceneError) as exc:
+        load_scene(runner, RANDOM_FLOPPY + [f"packing.box={box}"])
+    text = str(exc.value)
+    assert "floppy" in text and "coordination" in text and "below the 4" in text
+    assert "bonds.lambda" in text and "packing.solid_fraction" in text
+
+
+def test_size_convergence_refuses_a_floppy_packing_naming_the_resolution():
+    """Planted: without the check the floppy resolutions loaded silently."""
+    with pytest.raises(SceneError) as exc:
+        load_scene("size_convergence", ["packing.solid_fraction=0.4", "bonds.lambda=1.0"])
+    assert "run.particles = 172 is floppy" in str(exc.value)
+
+
+def test_free_vibration_warns_about_a_floppy_free_body():
+    """A free body's floppy modes ring at zero frequency: warned, not refused (planted: no
+    check, no warning)."""
+    scene = load_scene("free_vibration", RANDOM_FLOPPY + ["packing.box=[2e-3, 2e-3, 2e-3]"])
+    assert any("is floppy" in w and "coordination 2.57" in w for w in scene.warnings)
+
+
+@pytest.mark.parametrize("runner", ["extrusion", "gravity_flow", "free_vibration",
+                                    "size_convergence", "oscillatory_shear", "periodic_cell"])
+def test_describe_prints_the_network_of_every_scene(runner):
+    from tibpm.scenes.build import network_summary
+
+    assert "coordination" in network_summary(load_scene(runner, []))

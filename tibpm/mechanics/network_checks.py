@@ -16,6 +16,11 @@
   particles are held, and with none one particle is pinned (a periodic cell's rigid
   translation). ω_min below 1e-4 × the highest eigenfrequency is a floppy network (a zero
   mode comes out near 1e-6 × it: the rotations carry 1e-12 of their stiffness as a floor).
+- A free body (an open sample with nothing prescribed: the cup scenes, free vibration) has
+  zero modes by construction (its rigid rotations about the pinned particle, the mechanisms of
+  its free surface: an open cubic lattice with tangential bonds shows ω_min/ω_max ≈ 4e-8), so
+  its eigenfrequencies are not computed; it is floppy when its coordination, over all its
+  particles, is below z_iso or when bonded clusters are joined to nothing.
 """
 
 from __future__ import annotations
@@ -168,6 +173,7 @@ class NetworkCheck:
     joins_groups: bool | None
     lowest: float
     highest: float
+    free_body: bool = False
 
     @property
     def frequency_ratio(self) -> float:
@@ -178,6 +184,8 @@ class NetworkCheck:
     def floppy(self) -> bool:
         """The backbone (rattlers and loose clusters left out) has no stiffness against some
         motion: a zero mode, or no bonded path joins the prescribed groups."""
+        if self.free_body:
+            return bool(self.coordination < self.isostatic or self.loose_clusters)
         return bool(self.joins_groups is False or self.frequency_ratio < FLOPPY_FREQUENCY_RATIO)
 
     def problems(self) -> list[str]:
@@ -191,14 +199,15 @@ class NetworkCheck:
         if self.joins_groups is False:
             out.append("no bonded path of held particles joins the prescribed groups (the "
                        "plates)")
-        elif self.frequency_ratio < FLOPPY_FREQUENCY_RATIO:
+        elif not self.free_body and self.frequency_ratio < FLOPPY_FREQUENCY_RATIO:
             out.append(f"its lowest eigenfrequency is {self.frequency_ratio:.2g} × the highest "
                        "(a floppy mode)")
         return out + self.doubts()
 
     def doubts(self) -> list[str]:
         """What a rigid network may still get wrong: rattlers and loose clusters (no stress,
-        their own modes free), a coordination within 1 of the isostatic one."""
+        their own modes free), a coordination within 1 of the isostatic one (not for a free
+        body: its free surface alone lowers it, to 4.9 on a 4 × 4 × 20 cubic column)."""
         out = []
         if self.rattlers:
             out.append(f"{self.rattlers} of {self.particles} particles are rattlers (held by "
@@ -206,18 +215,21 @@ class NetworkCheck:
         if self.loose_clusters:
             out.append(f"{self.loose_clusters} bonded clusters ({self.loose_particles} "
                        "particles) are joined to nothing held")
-        if self.isostatic <= self.coordination < self.isostatic + 1.0:
+        if not self.free_body and self.isostatic <= self.coordination < self.isostatic + 1.0:
             out.append(f"coordination {self.coordination:.3g} is near the isostatic "
-                       f"{self.isostatic:g} (lowest/highest eigenfrequency "
-                       f"{self.frequency_ratio:.3g})")
+                       f"{self.isostatic:g}" + ("" if self.free_body else
+                       f" (lowest/highest eigenfrequency {self.frequency_ratio:.3g})"))
         return out
 
     def summary(self) -> str:
         """One line: the counts and frequencies."""
-        return (f"{self.particles} particles, {self.bonds} bonds, coordination "
+        text = (f"{self.particles} particles, {self.bonds} bonds, coordination "
                 f"{self.coordination:.3g} (isostatic {self.isostatic:g}), {self.rattlers} "
-                f"rattlers, {self.loose_clusters} loose clusters, lowest/highest "
-                f"eigenfrequency {self.frequency_ratio:.3g}")
+                f"rattlers, {self.loose_clusters} loose clusters")
+        if self.free_body:
+            return text + " (a free body: eigenfrequencies not checked)"
+        return text + f", lowest/highest eigenfrequency {self.frequency_ratio:.3g}"
+
 
 
 def backbone(system, keep: np.ndarray):
@@ -242,10 +254,13 @@ def _components(system):
 
 
 def check_network(system, prescribed_groups=(), *, alpha: float = 1.0,
-                  tangential: bool = True, moments: bool = False) -> NetworkCheck:
+                  tangential: bool = True, moments: bool = False,
+                  free_body: bool = False) -> NetworkCheck:
     """The :class:`NetworkCheck` of ``system`` (a :class:`tibpm.sample.system.BondedSystem`),
     the particles of ``prescribed_groups`` held; its eigenfrequencies are the backbone's
-    (rattlers and loose clusters left out: their own modes are free by definition)."""
+    (rattlers and loose clusters left out: their own modes are free by definition). free_body:
+    an open sample with nothing prescribed (see the module docstring): coordination over all
+    particles, no eigenfrequencies."""
     group = system.group
     prescribed = np.isin(group, list(prescribed_groups))
     need = bonds_to_hold(tangential, moments)
@@ -266,9 +281,12 @@ def check_network(system, prescribed_groups=(), *, alpha: float = 1.0,
         joins = bool(shared)
     counted = ~core_prescribed if core_prescribed.any() else np.ones(core.n_particles, bool)
     z = float(np.mean(core.coordination()[counted])) if counted.any() else 0.0
-    lowest, highest = (eigenfrequency_range(core, core_prescribed, alpha=alpha,
-                                            tangential=tangential, moments=moments)
-                       if core.n_bonds else (0.0, 0.0))
+    if free_body:
+        z, (lowest, highest) = 2.0 * system.n_bonds / max(system.n_particles, 1), (np.nan,) * 2
+    else:
+        lowest, highest = (eigenfrequency_range(core, core_prescribed, alpha=alpha,
+                                                tangential=tangential, moments=moments)
+                           if core.n_bonds else (0.0, 0.0))
     return NetworkCheck(system.n_particles, system.n_bonds, z,
                         isostatic_coordination(tangential, moments), need,
-                        int(rattled.sum()), n_loose, p_loose, joins, lowest, highest)
+                        int(rattled.sum()), n_loose, p_loose, joins, lowest, highest, free_body)

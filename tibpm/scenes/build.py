@@ -65,17 +65,26 @@ def check_time(scene: Scene):
 SOFT_MODE_RATIO = 0.5
 
 
-def check_network(scene: Scene, system, prescribed_groups=(), standing_wave=None):
+def check_network(scene: Scene, system, prescribed_groups=(), standing_wave=None,
+                  free_body: bool = False, refuse: bool = True, label: str = ""):
     """Refuse a floppy bonded network (SceneError naming what is wrong and the keys to change),
     warn about a nearly floppy one (``scene.warnings``); return its
     :class:`~tibpm.mechanics.network_checks.NetworkCheck`. standing_wave: the first standing
-    wave ω₁ (rad/s) at unit law modulus the run's mass scaling assumes (a slab's), if any."""
+    wave ω₁ (rad/s) at unit law modulus the run's mass scaling assumes (a slab's), if any;
+    free_body: an open sample with nothing prescribed; refuse False: a floppy network is
+    warned about only (a free body whose zero modes are no wrong answer); label: which of the
+    scene's networks (e.g. one resolution), put before the message."""
     from tibpm.mechanics.network_checks import check_network as network_check
 
-    found = network_check(system, prescribed_groups, **bond_flags(scene))
-    if found.floppy:
-        raise SceneError(f"the bonded network is floppy: {'; '.join(found.problems())}. "
+    found = network_check(system, prescribed_groups, **bond_flags(scene), free_body=free_body)
+    what = f"the bonded network{f' of {label}' if label else ''}"
+    if found.floppy and refuse:
+        raise SceneError(f"{what} is floppy: {'; '.join(found.problems())}. "
                          f"{network_advice(scene)}")
+    if found.floppy:
+        scene.warnings.append(f"{what} is floppy: {'; '.join(found.problems())}: its floppy "
+                              "modes ring at zero frequency. " + network_advice(scene))
+        return found
     doubts = found.doubts()
     if standing_wave and found.lowest < SOFT_MODE_RATIO * standing_wave:
         q = scene["run"].get("quasi_static_ratio")
@@ -84,31 +93,53 @@ def check_network(scene: Scene, system, prescribed_groups=(), standing_wave=None
                       + (f" (network modes at {q * found.lowest / standing_wave:.3g} × ω, "
                          f"not run.quasi_static_ratio = {q:g})" if q else ""))
     if doubts:
-        scene.warnings.append(f"the bonded network is nearly floppy: {'; '.join(doubts)}. "
+        scene.warnings.append(f"{what} is nearly floppy: {'; '.join(doubts)}. "
                               f"{network_advice(scene)}")
     return found
 
 
-#: the runners whose bonded network ``tibpm scene describe`` checks, and how it is held:
-#: the rheometer slab between its plates, or the fully periodic cell
-NETWORK_OF_RUNNER = {"oscillatory_shear": "slab", "size_convergence": "slab",
-                     "periodic_cell": "periodic"}
+def slab_network(scene: Scene) -> list:
+    """The rheometer slab held by its plates, as :data:`NETWORKS_OF_RUNNER` lists it."""
+    return [("", build_slab(scene)[0], (PLATE_BOTTOM, PLATE_TOP), False)]
+
+
+def periodic_network(scene: Scene) -> list:
+    """The fully periodic bulk of the scene's packing (one particle pinned)."""
+    return [("", periodic_bulk(scene, min_cells=1), (), False)]
+
+
+def open_network(scene: Scene) -> list:
+    """The scene's open packing, nothing prescribed: a free body."""
+    x, r, box = make_packing(scene)
+    return [("", make_system(scene, x, r, box), (), True)]
+
+
+#: runner -> ``scene -> [(label, system, prescribed groups, free body)]``: the bonded networks
+#: :func:`check_scene_networks` checks and ``tibpm scene describe`` prints (a runner whose
+#: networks need its own pieces adds itself, e.g. size_convergence's resolutions)
+NETWORKS_OF_RUNNER = {"oscillatory_shear": slab_network, "periodic_cell": periodic_network,
+                      "free_vibration": open_network, "extrusion": open_network,
+                      "gravity_flow": open_network}
+
+
+def check_scene_networks(scene: Scene, refuse: bool = True):
+    """:func:`check_network` on each network :data:`NETWORKS_OF_RUNNER` lists for the scene."""
+    for label, system, groups, free in NETWORKS_OF_RUNNER[scene.runner](scene):
+        check_network(scene, system, groups, free_body=free, refuse=refuse, label=label)
 
 
 def network_summary(scene: Scene) -> str | None:
-    """One line on the scene's bonded network (:class:`~tibpm.mechanics.network_checks.
+    """One line on the scene's bonded networks (:class:`~tibpm.mechanics.network_checks.
     NetworkCheck`, at unit law modulus) for ``tibpm scene describe``; None for runners
     without a checked network."""
     from tibpm.mechanics.network_checks import check_network as network_check
 
-    kind = NETWORK_OF_RUNNER.get(scene.runner)
-    if kind is None:
+    networks = NETWORKS_OF_RUNNER.get(scene.runner)
+    if networks is None:
         return None
-    if kind == "slab":
-        system, groups = build_slab(scene)[0], (PLATE_BOTTOM, PLATE_TOP)
-    else:
-        system, groups = periodic_bulk(scene, min_cells=1), ()
-    return network_check(system, groups, **bond_flags(scene)).summary()
+    return "; ".join(f"{label + ': ' if label else ''}" + network_check(
+        system, groups, **bond_flags(scene), free_body=free).summary()
+        for label, system, groups, free in networks(scene))
 
 
 def network_advice(scene: Scene) -> str:

@@ -65,6 +65,7 @@ def check(scene: Scene):
     if not travel < 0.5 * height:
         raise SceneError(f"run.plate_speed × run.compress_time = {travel:g} m: at most half "
                          f"the bonded height {height:g} m")
+    common.check_scene_networks(scene)
 
 
 def describe_terms(scene: Scene) -> list[str]:

@@ -28,6 +28,7 @@ def check(scene: Scene):
     common.check_packing(scene)
     common.check_time(scene)
     common.refuse_volumetric(scene, "free_vibration takes no volumetric term (yet)")
+    common.check_scene_networks(scene, refuse=False)   # a free body: floppy modes only warned
 
 
 def describe_terms(scene: Scene) -> list[str]:

@@ -69,6 +69,7 @@ def check(scene: Scene):
         if not scene["run"]["orifice"] < width:
             raise SceneError(f"run.orifice = {scene['run']['orifice']:g} m: must be narrower "
                              f"than the cup ({width:g} m along x)")
+    common.check_scene_networks(scene)
 
 
 def outlet(run_cfg) -> tuple[float, float]:

@@ -78,6 +78,19 @@ def check(scene: Scene):
     for n, d in zip(run["particles"], run["diameters"]):
         if pk["kind"] == "cubic" and cubic_cells(n)[2] < 3:
             raise SceneError(f"run.particles = {n}: a cubic lattice needs at least 3 layers")
+    common.check_scene_networks(scene)
+
+
+def resolution_networks(scene: Scene) -> list:
+    """The smallest resolution's slab held by its plates (:data:`tibpm.scenes.build.
+    NETWORKS_OF_RUNNER`): the resolutions share φ and λ, so one floppy is all floppy, and the
+    largest slab's eigenfrequencies take 30 s at load (measured, 1688 particles)."""
+    n, d = min(zip(scene["run"]["particles"], scene["run"]["diameters"]))
+    return [(f"run.particles = {n}", build_slab(resolution_scene(scene, n, d))[0],
+             (common.PLATE_BOTTOM, common.PLATE_TOP), False)]
+
+
+common.NETWORKS_OF_RUNNER["size_convergence"] = resolution_networks
 
 
 def describe_terms(scene: Scene) -> list[str]:
