@@ -87,3 +87,25 @@ def test_describe_prints_the_network_of_every_scene(runner):
     from tibpm.scenes.build import network_summary
 
     assert "coordination" in network_summary(load_scene(runner, []))
+
+
+def test_wall_stiffer_than_the_material_is_named_as_setting_the_time_step():
+    """gravity_flow's walls at 1e3 × the law's instantaneous 2.2e4 Pa: their contact limit is
+    2.05 × shorter than the bonds' (measured); the warning names run.wall_modulus and the
+    modulus below which the bonds set Δt (planted: no check_walls, no warning)."""
+    scene = load_scene("gravity_flow", ["run.wall_modulus=2.2e7"])
+    text = " ".join(scene.warnings)
+    assert "run.wall_modulus = 2.2e+07 Pa (1e+03 ×" in text and "sets Δt" in text
+    assert "2.05 × shorter than the bonds'" in text and "run.wall_modulus ≤ 5.24e+06 Pa" in text
+
+
+@pytest.mark.parametrize("runner, modulus, share", [("extrusion", "4.0e3", "60.5%"),
+                                                    ("gravity_flow", "22.0", "72.5%")])
+def test_wall_softer_than_the_material_is_warned_with_its_share_of_the_strain(
+        runner, modulus, share):
+    """Walls 1e3 × softer than the law's instantaneous modulus take most of the strain at the
+    expected load (the plate's travel; the column's weight), from the Hertz overlap against
+    the sample's squeeze (planted: no check_walls, no warning)."""
+    scene = load_scene(runner, [f"run.wall_modulus={modulus}"])
+    assert any(f"takes {share} of the strain" in w for w in scene.warnings)
+    assert not any("strain" in w for w in load_scene("extrusion", []).warnings)

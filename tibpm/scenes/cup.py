@@ -175,6 +175,64 @@ def time_step(scene: Scene, system, law, walls, mass_scale: float,
     return scene["time"]["safety_factor"] * crit, crit
 
 
+#: the walls' share of the strain above which a soft wall is warned about
+WALL_STRAIN_SHARE = 0.01
+
+
+def glassy_modulus(law) -> float:
+    """The law's instantaneous modulus (Pa): k_e + Σ k of its Maxwell arms, else |G*| at
+    1e12 rad/s."""
+    arms = law.as_maxwell_arms()
+    if arms is None:
+        return float(abs(complex(law.complex_modulus(1.0e12))))
+    return float(arms["k_e"] + np.sum(arms["k"]))
+
+
+def check_walls(scene: Scene, expected_stress, end_walls: int, reference_modulus):
+    """Before any work, warn when the walls' contact limit sets Δt (naming ``run.wall_modulus``
+    and the modulus at which the bonds would set it), and when the walls are soft enough to take
+    more than :data:`WALL_STRAIN_SHARE` of the strain at the scene's expected load:
+    ``expected_stress(system, modulus)`` (Pa) given the bonded sample and its uniaxial modulus
+    estimate k⟨πR_b²/L²⟩ (Pa, k = ``reference_modulus(law)``: the law's |G*| at the
+    scene's time scale); ``end_walls`` walls (bottom, plate) each compressed by the
+    Hertz overlap δ = (3F/(4E*√R))^(2/3) of one column's force F = σ(2r)². Bonds alone (a
+    volumetric term shortens the bonds' Δt further)."""
+    from tibpm.engine.contact_law import contact_omega
+    from tibpm.mechanics.stable_dt import critical_time_step
+
+    system, law, lo, hi = build_sample(scene)
+    run = scene["run"]
+    walls = walls_term(cup_walls(lo, hi, wall_material(run))[0], run)
+    dt_bonds = critical_time_step(system, law, **common.bond_flags(scene))
+    p = int(np.argmin(system.mass))
+    r, m = float(system.radius[p]), float(system.mass[p])
+    dt_walls = min(2.0 / contact_omega(c, walls.model, r, m, walls.max_overlap * r)
+                   for c in walls.constants)
+    e_wall, e_law = run["wall_modulus"], glassy_modulus(law)
+    ratio = f"{e_wall / e_law:.3g} × the law's instantaneous modulus {e_law:.4g} Pa"
+    if dt_walls < dt_bonds:
+        # Hertz: ω ∝ √E* at a fixed overlap, so Δt_walls ∝ 1/√E
+        scene.warnings.append(
+            f"run.wall_modulus = {e_wall:g} Pa ({ratio}) sets Δt: the walls' contact limit at "
+            f"{walls.max_overlap:.0%} overlap is {dt_walls:.3g} s, {dt_bonds / dt_walls:.3g} × "
+            f"shorter than the bonds' {dt_bonds:.3g} s. Not limited by them: run.wall_modulus "
+            f"≤ {e_wall * (dt_walls / dt_bonds) ** 2:.3g} Pa (the bonds then set Δt)")
+    modulus = reference_modulus(law) * float(np.mean(np.pi * system.bond_radius ** 2
+                                    / system.rest_length ** 2))
+    sigma = float(expected_stress(system, modulus))
+    e_star = min(c[0] for c in walls.constants)
+    r_mean = float(system.radius.mean())
+    delta = (3 * sigma * (2 * r_mean) ** 2 / (4 * e_star * np.sqrt(r_mean))) ** (2 / 3)
+    squeeze = sigma / modulus * float(hi[2] - lo[2])
+    share = end_walls * delta / (end_walls * delta + squeeze) if sigma > 0 else 0.0
+    if share > WALL_STRAIN_SHARE:
+        scene.warnings.append(
+            f"run.wall_modulus = {e_wall:g} Pa ({ratio}): at the expected {sigma:.3g} Pa the "
+            f"walls' Hertz overlap {delta:.3g} m takes {share:.1%} of the strain (the sample "
+            f"{squeeze:.3g} m), which the prediction gives to the sample; raise "
+            "run.wall_modulus")
+
+
 def uniaxial_strain_factor(scene: Scene) -> tuple[float, np.ndarray]:
     """(M/k, C (6, 6)): the uniaxial-strain factor of the scene's packing made fully periodic
     (static homogenisation, tibpm.mechanics.network_solver) and its Voigt stiffness."""

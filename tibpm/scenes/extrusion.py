@@ -66,6 +66,8 @@ def check(scene: Scene):
         raise SceneError(f"run.plate_speed × run.compress_time = {travel:g} m: at most half "
                          f"the bonded height {height:g} m")
     common.check_scene_networks(scene)
+    process.check_walls(scene, lambda system, modulus: modulus * travel / height, end_walls=2,
+                       reference_modulus=lambda law: reference_modulus(scene, law))
 
 
 def describe_terms(scene: Scene) -> list[str]:

@@ -70,6 +70,16 @@ def check(scene: Scene):
             raise SceneError(f"run.orifice = {scene['run']['orifice']:g} m: must be narrower "
                              f"than the cup ({width:g} m along x)")
     common.check_scene_networks(scene)
+    process.check_walls(scene, lambda system, modulus: weight_stress(scene, system), end_walls=1,
+                       reference_modulus=lambda law: reference_modulus(scene, law))
+
+
+def weight_stress(scene: Scene, system) -> float:
+    """ρ_eff |g_z| H (Pa): the column's weight over its cross-section, at its base."""
+    x, r = system.position, system.radius
+    lo, hi = (x - r[:, None]).min(axis=0), (x + r[:, None]).max(axis=0)
+    area = float((hi[0] - lo[0]) * (hi[1] - lo[1]))
+    return float(system.mass.sum() * abs(scene["gravity"]["g"][2]) / area)
 
 
 def outlet(run_cfg) -> tuple[float, float]:
