@@ -109,3 +109,16 @@ def test_wall_softer_than_the_material_is_warned_with_its_share_of_the_strain(
     scene = load_scene(runner, [f"run.wall_modulus={modulus}"])
     assert any(f"takes {share} of the strain" in w for w in scene.warnings)
     assert not any("strain" in w for w in load_scene("extrusion", []).warnings)
+
+
+def test_stiff_volumetric_term_is_refused_at_load_naming_it():
+    """A nodal term of K = 1e11 Pa in the rheometer: bonds and term need 554496 steps a period
+    at 10 rad/s (measured), the bonds alone 83.3 × fewer; refused at load, before the β run
+    (planted: the term left out of the budget, the scene loaded and failed only in the run)."""
+    with pytest.raises(SceneError) as exc:
+        load_scene("oscillatory_shear", ['volumetric.kind="nodal"', "volumetric.bulk_modulus=1e11",
+                                         "run.omega=[10.0]"])
+    text = str(exc.value)
+    assert "ω = 10 rad/s needs 554496 steps per period" in text
+    assert "the [volumetric] term (nodal, K = 1e+11 Pa) sets Δt" in text
+    assert "lower volumetric.bulk_modulus" in text

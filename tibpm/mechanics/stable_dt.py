@@ -103,9 +103,10 @@ def unit_stiffness_eigenvalue(system: BondedSystem, *, alpha: float = 1.0,
     return float(lam * 1.02)
 
 
-def _critical_for_terms(lam_unit: float, spring: float, dashpot: float) -> float:
-    """2/(√(Ω² + Γ²/4) + Γ/2) with Ω² = λ·spring, Γ = λ·dashpot (s)."""
-    om2, rate = lam_unit * spring, lam_unit * dashpot
+def _critical_for_terms(lam_unit: float, spring: float, dashpot: float,
+                        extra_omega2: float = 0.0) -> float:
+    """2/(√(Ω² + Γ²/4) + Γ/2) with Ω² = λ·spring + ``extra_omega2`` (1/s²), Γ = λ·dashpot (s)."""
+    om2, rate = lam_unit * spring + extra_omega2, lam_unit * dashpot
     denom = np.sqrt(om2 + 0.25 * rate ** 2) + 0.5 * rate
     return float(2.0 / denom) if denom > 0 else float("inf")
 
@@ -133,24 +134,36 @@ def critical_time_step(system: BondedSystem, law: BondLaw, *, alpha: float = 1.0
 
 def scaled_critical_time_step(system: BondedSystem, law: BondLaw, *, alpha: float = 1.0,
                               tangential: bool = True, moments: bool = False,
-                              prescribed_groups=()):
+                              prescribed_groups=(), extra=None):
     """A function S -> :func:`critical_time_step` (s) of ``system`` with every mass and
-    inertia × S, from one power iteration now (λ scales as 1/S)."""
+    inertia × S, from one power iteration now (λ scales as 1/S). With ``extra`` (a term's
+    linear restoring force, as in :func:`unit_stiffness_eigenvalue`) the term's own λ_extra
+    (1/s²) is added to the bonds' ω²: λ_max of a sum is at most the sum, so Δt is at most √2
+    short of the pair's (:func:`extra_eigenvalue`)."""
     prescribed = np.isin(system.group, list(prescribed_groups))
-    lam = unit_stiffness_eigenvalue(system, alpha=alpha, tangential=tangential,
-                                    moments=moments, prescribed=prescribed)
-    return lambda scale: _critical_for_law(lam / float(scale), law)
+    kw = dict(alpha=alpha, tangential=tangential, moments=moments, prescribed=prescribed)
+    lam = unit_stiffness_eigenvalue(system, **kw)
+    lam_extra = extra_eigenvalue(system, extra, **kw)
+    return lambda scale: _critical_for_law(lam / float(scale), law, lam_extra / float(scale))
 
 
-def _critical_for_law(lam: float, law: BondLaw) -> float:
+def extra_eigenvalue(system: BondedSystem, extra, **kw) -> float:
+    """λ_max (1/s²) of M⁻¹K_extra alone (``extra``: u (N, 3) m -> force (N, 3) N; None: 0)."""
+    if extra is None:
+        return 0.0
+    return unit_stiffness_eigenvalue(system, **kw, spring=0.0, extra=extra)
+
+
+def _critical_for_law(lam: float, law: BondLaw, extra_omega2: float = 0.0) -> float:
     """The root of Δt/Δt_crit(terms(Δt)) = 1 for unit eigenvalue ``lam`` (bisection in log Δt,
-    the ratio grows with Δt), s."""
-    args = (lam,)
+    the ratio grows with Δt), s; ``extra_omega2`` (1/s²) added to the bonds' ω²."""
+    def critical(dt):
+        return _critical_for_terms(lam, *law.stability_terms(dt), extra_omega2)
 
     def ratio(dt):
-        return dt / _critical_for_terms(*args, *law.stability_terms(dt))
+        return dt / critical(dt)
 
-    lo = _critical_for_terms(*args, *law.stability_terms(0.0))  # glassy: a lower bound
+    lo = critical(0.0)  # glassy: a lower bound
     if not np.isfinite(lo):
         return lo
     if ratio(lo) >= 1.0:

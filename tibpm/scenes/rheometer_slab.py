@@ -120,17 +120,43 @@ def slab_standing_wave(scene: Scene, system, h: float, area: float) -> tuple[flo
     return beta, math.pi / h * math.sqrt(beta / effective_density(system, h, area))
 
 
+def volumetric_restoring(scene: Scene, system):
+    """(linear restoring force u -> f, its words) of the scene's [volumetric] term on the slab
+    (:class:`tibpm.engine.terms.base.LinearStiffnessTerm`), or (None, "")."""
+    term, info = common.volumetric_term(scene, system, 0.0, common.bond_flags(scene))
+    if term is None:
+        return None, ""
+    return term.linear_restoring(system), (
+        f"the [volumetric] term ({info['volumetric_kind']}, K = "
+        f"{info['volumetric_bulk_modulus']:.4g} Pa)")
+
+
+def term_cause(words: str, term_omega2: float, dt_bonds: float, dt: float) -> str:
+    """What sets Δt when a term's ω² (1/s², mass-scaled) joins the bonds' (whose own step is
+    ``dt_bonds`` s; together ``dt``): the term, with its share of the ω² the step sees and what
+    would not be limited, when it shortens Δt by more than 2×; else empty."""
+    if not dt < 0.5 * dt_bonds:
+        return ""
+    share = term_omega2 / (2.0 / dt) ** 2
+    return (f"{words} sets Δt: {share * 100:.3g} % of the ω² the step sees, the bonds alone "
+            f"would take a {dt_bonds / dt:.3g} × longer step (neither integrator changes it; a "
+            "lower volumetric.bulk_modulus does)")
+
+
 def check_step_budget(scene: Scene, system, h: float, area: float, law, static_beta: float):
     """Refuse, before any run, a scene whose frequencies (or elastic β run, when
     ``scene['run']`` has ``beta_reference_omega``) need more than ``run.max_steps_per_period``
-    steps per period with the bonds' stable step at each frequency's mass scaling (a
-    volumetric term's limit is checked when the run builds it)."""
+    steps per period with the stable step of the bonds (and of the [volumetric] term, bar the
+    β run, which runs without it) at each frequency's mass scaling, naming what sets Δt."""
     from tibpm.laws import make_law
-    from tibpm.mechanics.stable_dt import scaled_critical_time_step
+    from tibpm.mechanics.stable_dt import extra_eigenvalue, scaled_critical_time_step
 
     run = scene["run"]
     flags = common.bond_flags(scene)
     kw = dict(**flags, prescribed_groups=(PLATE_BOTTOM, PLATE_TOP))
+    restoring, words = volumetric_restoring(scene, system)
+    term_omega2 = extra_eigenvalue(system, restoring, **flags, prescribed=np.isin(
+        system.group, [PLATE_BOTTOM, PLATE_TOP]))
     density = effective_density(system, h, area)
     real = not run.get("mass_scaling", True)
     cases = [(float(w), law, static_beta * abs(g), real, "")
@@ -142,20 +168,24 @@ def check_step_budget(scene: Scene, system, h: float, area: float, law, static_b
     dt_of = {}
     for omega, case_law, modulus, real_density, what in cases:
         scale = mass_scale(run, omega, modulus, h, density, real_density)[0]
+        extra = None if what else restoring
         if id(case_law) not in dt_of:
-            dt_of[id(case_law)] = scaled_critical_time_step(system, case_law, **kw)
-        dt = dt_of[id(case_law)](scale)
+            dt_of[id(case_law)] = (scaled_critical_time_step(system, case_law, **kw),
+                                   scaled_critical_time_step(system, case_law, **kw,
+                                                             extra=extra))
+        dt = dt_of[id(case_law)][1](scale)
         steps = steps_in_period(scene, omega, dt)
         if steps <= run["max_steps_per_period"]:
             continue
+        cause = term_cause(words, term_omega2 / scale, dt_of[id(case_law)][0](scale), dt)
         other_steps = None
-        if case_law.integrator in ("trapezoidal", "exponential") and not what:
+        if case_law.integrator in ("trapezoidal", "exponential") and not what and not cause:
             other = type(case_law)(case_law.params, "exponential" if case_law.integrator ==
                                    "trapezoidal" else "trapezoidal")
             other_steps = steps_in_period(scene, omega, scaled_critical_time_step(
-                system, other, **kw)(scale))
-        raise SceneError(budget_message(scene, omega, steps, step_cause(case_law, dt),
-                                        other_steps, what))
+                system, other, **kw, extra=extra)(scale))
+        raise SceneError(budget_message(scene, omega, steps,
+                                        cause or step_cause(case_law, dt), other_steps, what))
 
 
 class Rheometer:
