@@ -83,3 +83,18 @@ def test_rattler_and_loose_cluster_and_cut_slab():
     found = check_network(cut_bonds(system, ~middle), (1, 2))
     assert found.joins_groups is False and found.floppy
     assert "no bonded path" in " ".join(found.problems())
+
+
+def test_free_body_is_judged_by_coordination_and_loose_clusters():
+    """An open cubic slab, nothing prescribed: coordination 2·bonds/particles over all its
+    particles, no eigenfrequencies, not floppy; cut in two halves it is (a cluster joined to
+    nothing). Planted fault: free_body ignored gave the eigenfrequency verdict instead."""
+    system, _, _ = cubic_slab(6)
+    found = check_network(system, (), free_body=True)
+    assert found.coordination == 2 * system.n_bonds / system.n_particles
+    assert np.isnan(found.lowest) and not found.floppy
+    z = system.position[:, 2]
+    mid = 0.5 * (z.min() + z.max())
+    halves = cut_bonds(system, (z[system.bond_i] < mid) == (z[system.bond_j] < mid))
+    cut = check_network(halves, (), free_body=True)
+    assert cut.loose_clusters == 1 and cut.floppy

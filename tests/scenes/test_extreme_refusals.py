@@ -2,7 +2,9 @@
 that name the cause: a floppy random packing bonded only at contact, a nearly floppy one, and
 a stiff law arm under the trapezoidal update over the step budget. Each failed on the code
 before these checks (the first two loaded silently, the third loaded and was refused only
-after the elastic β run, naming no arm)."""
+after the elastic β run, naming no arm). Then the same network check in every other scene, a
+stiff volumetric term in the rheometer's step budget, and the cup scenes' walls (too stiff:
+named as setting Δt; too soft: their share of the strain)."""
 
 import pytest
 
