@@ -124,3 +124,10 @@ def test_stiff_volumetric_term_is_refused_at_load_naming_it():
     assert "ω = 10 rad/s needs 554496 steps per period" in text
     assert "the [volumetric] term (nodal, K = 1e+11 Pa) sets Δt" in text
     assert "lower volumetric.bulk_modulus" in text
+
+
+def test_thin_lattice_column_in_the_cup_is_warned_not_refused():
+    """A 2 × 2 cubic column (coordination 3.8 < 4, the walls hold it) loads with a warning
+    (planted: lattices refused like random packings, and the process tests' columns failed)."""
+    scene = load_scene("gravity_flow", ["packing.cells=[2,2,10]"])
+    assert any("coordination 3.8" in w and "a lattice" in w for w in scene.warnings)

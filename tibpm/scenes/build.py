@@ -71,19 +71,24 @@ def check_network(scene: Scene, system, prescribed_groups=(), standing_wave=None
     warn about a nearly floppy one (``scene.warnings``); return its
     :class:`~tibpm.mechanics.network_checks.NetworkCheck`. standing_wave: the first standing
     wave ω₁ (rad/s) at unit law modulus the run's mass scaling assumes (a slab's), if any;
-    free_body: an open sample with nothing prescribed; refuse False: a floppy network is
-    warned about only (a free body whose zero modes are no wrong answer); label: which of the
-    scene's networks (e.g. one resolution), put before the message."""
+    free_body: an open sample with nothing prescribed (refused only as a random packing: a
+    lattice's floppy modes are its chosen geometry's, a chain or a thin column that the cup's
+    walls hold, and are warned about); refuse False: a floppy network is warned about only (a
+    free body whose zero modes are no wrong answer); label: which of the scene's networks (e.g.
+    one resolution), put before the message."""
     from tibpm.mechanics.network_checks import check_network as network_check
 
     found = network_check(system, prescribed_groups, **bond_flags(scene), free_body=free_body)
     what = f"the bonded network{f' of {label}' if label else ''}"
-    if found.floppy and refuse:
+    lattice = free_body and scene["packing"]["kind"] != "random"
+    if found.floppy and refuse and not lattice:
         raise SceneError(f"{what} is floppy: {'; '.join(found.problems())}. "
                          f"{network_advice(scene)}")
     if found.floppy:
-        scene.warnings.append(f"{what} is floppy: {'; '.join(found.problems())}: its floppy "
-                              "modes ring at zero frequency. " + network_advice(scene))
+        held = ("a lattice: what holds its floppy modes (the walls) sets the answer" if refuse
+                else "its floppy modes ring at zero frequency")
+        scene.warnings.append(f"{what} is floppy: {'; '.join(found.problems())}: {held}. "
+                              + network_advice(scene))
         return found
     doubts = found.doubts()
     if standing_wave and found.lowest < SOFT_MODE_RATIO * standing_wave:
