@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Extreme cases of the rheometer (scene ``oscillatory_shear``): what each one does.
+"""Extreme cases of every scene: what each one does (rheometer first, then the others).
 
 Each case is the packaged scene (material 1, cubic 4 × 4 × 6 slab) at one frequency, ω = 10
 rad/s, 2 periods (1 fitted), with a few keys set to an edge: relaxation times from 1e-12 to
@@ -10,6 +10,12 @@ plates are the slab's own layers, and [[wall]] tables cannot be set from --set).
 either refused at load (its message, exit 2 from ``tibpm scene run``) or run: its error
 |G*_sim/β − G*_law|/|G*_law| against the law's analytic G* and whether it is within the
 stated 1 % (inertia (1/quasi_static_ratio)² = 0.25 % plus the fit), warnings shown.
+
+The other scenes' cases (:data:`OTHER_CASES`): walls 1e3× stiffer and softer than the law's
+instantaneous modulus, wall friction 0 and 1, run in a short extrusion (a cubic 4 × 4 × 6
+column, compression only, about 15 s a case) whose error is the largest |σ − σ_pred|/max σ_pred
+against the exact uniaxial-strain prediction of the imposed plate history; the gravity_flow
+walls and the floppy packings of the other scenes at load only (their refusal or warning).
 
 Writes results/extreme_cases.md and prints its table. Usage::
 
@@ -64,6 +70,69 @@ CASES = {
 }
 
 
+EXTRUSION = ["packing.cells=[4, 4, 6]", "run.hold_time=0.0", "run.vtk=false",
+             "run.snapshots=2", "run.samples=50"]
+#: the law's instantaneous modulus in extrusion (4.008e6 Pa) and gravity_flow (2.2e4 Pa)
+E_EXTRUSION, E_GRAVITY = 4.008e6, 2.2e4
+FLOPPY = ["packing.kind=random", "packing.radius=0.3e-3", "packing.solid_fraction=0.4",
+          "bonds.lambda=1.0"]
+#: name -> (scene, what, --set values); extrusion runs, the others load only
+OTHER_CASES = {
+    "rheometer_stiff_volumetric": ("oscillatory_shear", "nodal volumetric term, K = 1e11 Pa",
+                                   ['volumetric.kind="nodal"', "volumetric.bulk_modulus=1e11"]),
+    "extrusion_reference": ("extrusion", "walls 1e8 Pa (25× the material), frictionless",
+                            EXTRUSION),
+    "extrusion_wall_stiffer": ("extrusion", "walls 1e3× stiffer than the material",
+                               EXTRUSION + [f"run.wall_modulus={1e3 * E_EXTRUSION:g}"]),
+    "extrusion_wall_softer": ("extrusion", "walls 1e3× softer than the material",
+                              EXTRUSION + [f"run.wall_modulus={1e-3 * E_EXTRUSION:g}"]),
+    "extrusion_friction_0": ("extrusion", "wall friction 0", EXTRUSION + ["run.wall_friction=0.0"]),
+    "extrusion_friction_1": ("extrusion", "wall friction 1", EXTRUSION + ["run.wall_friction=1.0"]),
+    "gravity_flow_wall_stiffer": ("gravity_flow", "walls 1e3× stiffer than the material",
+                                  [f"run.wall_modulus={1e3 * E_GRAVITY:g}"]),
+    "gravity_flow_wall_softer": ("gravity_flow", "walls 1e3× softer than the material",
+                                 [f"run.wall_modulus={1e-3 * E_GRAVITY:g}"]),
+    "extrusion_floppy": ("extrusion", "random packing bonded at contact (λ = 1.0, φ = 0.4)",
+                         FLOPPY + ["packing.box=[4e-3, 4e-3, 5e-3]"]),
+    "gravity_flow_floppy": ("gravity_flow", "the same", FLOPPY + ["packing.box=[4e-3, 4e-3, 8e-3]"]),
+    "size_convergence_floppy": ("size_convergence", "λ = 1.0, φ = 0.4",
+                                ["packing.solid_fraction=0.4", "bonds.lambda=1.0"]),
+    "periodic_cell_floppy": ("periodic_cell", "the same as extrusion_floppy",
+                             FLOPPY + ["packing.box=[3e-3, 3e-3, 3e-3]"]),
+    "free_vibration_floppy": ("free_vibration", "the same, a free body",
+                              FLOPPY + ["packing.box=[2e-3, 2e-3, 2e-3]"]),
+}
+
+
+def other_case(scene_name: str, sets: list[str], out: Path) -> dict:
+    """One case of :data:`OTHER_CASES`: extrusion run, the others loaded only."""
+    import json
+
+    import numpy as np
+    import xarray as xr
+
+    from tibpm.scenes import RUNNERS
+    from tibpm.scenes.loader import SceneError, load_scene
+
+    try:
+        scene = load_scene(scene_name, sets)
+    except SceneError as exc:
+        return {"outcome": "refused at load", "message": str(exc), "warnings": []}
+    warnings = list(scene.warnings)
+    if scene_name != "extrusion":
+        return {"outcome": "loaded (not run here)" + (", warned" if warnings else ""),
+                "warnings": warnings, "message": ""}
+    with xr.open_dataset(RUNNERS[scene.runner].run(scene, out, progress=False)) as ds:
+        stress, predicted = ds["stress"].values, ds["stress_predicted"].values
+        steps = ds.attrs["steps"]
+        steps = int(json.loads(steps)[0] if isinstance(steps, str) else steps[0])
+    error = float(np.max(np.abs(stress - predicted)) / np.max(np.abs(predicted)))
+    within = "within 1 %" if error <= ACCURACY else "OUTSIDE 1 %" + (
+        ", warned" if warnings else ", NOT WARNED")
+    return {"outcome": f"ran, {steps} steps, {within}", "error": error, "warnings": warnings,
+            "message": ""}
+
+
 def run_case(sets: list[str], out: Path) -> dict:
     """{"outcome", "error", "warnings", "message"} of one case."""
     import xarray as xr
@@ -90,7 +159,7 @@ def run_case(sets: list[str], out: Path) -> dict:
 
 
 def table(rows) -> str:
-    lines = ["| case | what | outcome | error of G* | message or warnings |",
+    lines = ["| case | what | outcome | error | message or warnings |",
              "|---|---|---|---|---|"]
     for name, what, r in rows:
         err = f"{r['error'] * 100:.3g} %" if "error" in r else "—"
@@ -104,15 +173,19 @@ def main():
     ap.add_argument("--only", help="comma-separated case names")
     ap.add_argument("--out", default="results/extreme_cases.md")
     args = ap.parse_args()
-    names = args.only.split(",") if args.only else list(CASES)
+    names = args.only.split(",") if args.only else list(CASES) + list(OTHER_CASES)
     from tibpm.runtime import init_taichi
 
     init_taichi(arch="cpu")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
-            what, sets = CASES[name]
-            rows.append((name, what, run_case(sets, Path(tmp))))
+            if name in CASES:
+                what, sets = CASES[name]
+                rows.append((name, what, run_case(sets, Path(tmp))))
+            else:
+                scene_name, what, sets = OTHER_CASES[name]
+                rows.append((f"{name}", what, other_case(scene_name, sets, Path(tmp))))
             print(f"{name}: {rows[-1][2]['outcome']}", flush=True)
     text = table(rows)
     print(text)
@@ -122,28 +195,37 @@ def main():
         print(f"written: {args.out}")
 
 
-PAGE = """# Extreme cases of the rheometer
+PAGE = """# Extreme cases of every scene
 
-The packaged `oscillatory_shear` scene (material 1, a cubic 4 × 4 × 6 slab) at ω = 10 rad/s,
-2 periods (the second fitted), each case with a few keys at an edge. A case is refused at load,
-before any simulation (`tibpm scene run` exits 2 with the message shown), or it runs and its
-error |G*_sim/β − G*_law|/|G*_law| against the law's analytic G* is given, with the warnings
-it printed; the stated accuracy is 1 % (the inertia left by quasi_static_ratio = 20 is about
-0.25 %, plus the fit over one period).
+The rheometer rows (the first 16): the packaged `oscillatory_shear` scene (material 1, a cubic
+4 × 4 × 6 slab) at ω = 10 rad/s, 2 periods (the second fitted), each case with a few keys at an
+edge. A case is refused at load, before any simulation (`tibpm scene run` exits 2 with the
+message shown), or it runs and its error |G*_sim/β − G*_law|/|G*_law| against the law's
+analytic G* is given, with the warnings it printed; the stated accuracy is 1 % (the inertia
+left by quasi_static_ratio = 20 is about 0.25 %, plus the fit over one period). The other rows:
+a short extrusion (a cubic 4 × 4 × 6 column, compression only) whose error is the largest
+|σ − σ_pred|/max σ_pred against the exact uniaxial-strain prediction of the imposed plate
+travel (stated accuracy 1 %), and the other scenes' cases at load only.
 
 {table}
 
 The exponential update is exact for any arm, so relaxation times from 1e-12 to 1e6 time steps
 and a stiffness ratio of 1e12 run at the accuracy of material 1; a stiff arm under the
 trapezoidal update is refused by the step budget naming the arm and the integrator that is
-not limited by it. A floppy network is refused naming its rattlers and coordination; a
-near-isostatic one runs with a warning. Radius, density and a shear-invisible volumetric
-term (a cubic lattice sheared changes no volume) leave the error of material 1 unchanged: the
-quasi-static mass scaling makes the run scale-free, so these rows test that nothing overflows,
-not a new accuracy. The rheometer holds no contacts or walls, so the
-friction cases are refused by name, and a wall 1e3× stiffer or softer than the material is no
-rheometer case (its plates are the slab's own layers); the other scenes (gravity_flow,
-extrusion, where contacts and walls live) are not in this table yet.
+not limited by it, and a stiff volumetric term is refused naming the term (the bonds alone
+would take a longer step). A floppy network is refused naming its rattlers and coordination in
+every scene but free_vibration, whose free bodies are warned about (their floppy modes ring at
+zero frequency); a near-isostatic one runs with a warning. Radius, density and a
+shear-invisible volumetric term (a cubic lattice sheared changes no volume) leave the error of
+material 1 unchanged: the quasi-static mass scaling makes the run scale-free, so these rows test
+that nothing overflows, not a new accuracy. The rheometer holds no contacts or walls, so its
+friction cases are refused by name; walls and friction are tried in the cup scenes. A wall 1e3×
+stiffer than the material runs within 1 % with a warning that it sets Δt (about 2× more steps)
+and the wall modulus below which it would not; a wall 1e3× softer is warned about before the run
+with the share of the strain its Hertz overlap takes at the expected load (an estimate: the
+run's stress then falls far below the prediction of the imposed travel, while it still matches
+the prediction of the measured sample strain). Wall friction 0 and 1 give the same answer: the
+frictionless cubic column under uniaxial strain does not slide on its side walls.
 
 Regenerate: `python benchmarks/extreme_cases.py`
 """
