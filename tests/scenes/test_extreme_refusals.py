@@ -2,7 +2,9 @@
 that name the cause: a floppy random packing bonded only at contact, a nearly floppy one, and
 a stiff law arm under the trapezoidal update over the step budget. Each failed on the code
 before these checks (the first two loaded silently, the third loaded and was refused only
-after the elastic β run, naming no arm)."""
+after the elastic β run, naming no arm). Then the same network check in every other scene, a
+stiff volumetric term in the rheometer's step budget, and the cup scenes' walls (too stiff:
+named as setting Δt; too soft: their share of the strain)."""
 
 import pytest
 
@@ -49,3 +51,83 @@ def test_refusal_exits_2_before_taichi(capsys):
         [])])
     assert code == 2
     assert "floppy" in capsys.readouterr().err
+
+
+RANDOM_FLOPPY = ["packing.kind=random", "packing.radius=0.3e-3", "packing.solid_fraction=0.4",
+                 "bonds.lambda=1.0"]
+
+
+@pytest.mark.parametrize("runner, box", [("extrusion", "[4e-3, 4e-3, 5e-3]"),
+                                         ("gravity_flow", "[4e-3, 4e-3, 8e-3]")])
+def test_process_scene_refuses_a_floppy_packing_at_load(runner, box):
+    """The cup scenes check their network before any work (planted: without the check in
+    their ``check`` these loaded silently; measured coordination 3.05 and 2.83 < 4)."""
+    with pytest.raises(SceneError) as exc:
+        load_scene(runner, RANDOM_FLOPPY + [f"packing.box={box}"])
+    text = str(exc.value)
+    assert "floppy" in text and "coordination" in text and "below the 4" in text
+    assert "bonds.lambda" in text and "packing.solid_fraction" in text
+
+
+def test_size_convergence_refuses_a_floppy_packing_naming_the_resolution():
+    """Planted: without the check the floppy resolutions loaded silently."""
+    with pytest.raises(SceneError) as exc:
+        load_scene("size_convergence", ["packing.solid_fraction=0.4", "bonds.lambda=1.0"])
+    assert "run.particles = 172 is floppy" in str(exc.value)
+
+
+def test_free_vibration_warns_about_a_floppy_free_body():
+    """A free body's floppy modes ring at zero frequency: warned, not refused (planted: no
+    check, no warning)."""
+    scene = load_scene("free_vibration", RANDOM_FLOPPY + ["packing.box=[2e-3, 2e-3, 2e-3]"])
+    assert any("is floppy" in w and "coordination 2.57" in w for w in scene.warnings)
+
+
+@pytest.mark.parametrize("runner", ["extrusion", "gravity_flow", "free_vibration",
+                                    "size_convergence", "oscillatory_shear", "periodic_cell"])
+def test_describe_prints_the_network_of_every_scene(runner):
+    from tibpm.scenes.build import network_summary
+
+    assert "coordination" in network_summary(load_scene(runner, []))
+
+
+def test_wall_stiffer_than_the_material_is_named_as_setting_the_time_step():
+    """gravity_flow's walls at 1e3 × the law's instantaneous 2.2e4 Pa: their contact limit is
+    2.05 × shorter than the bonds' (measured); the warning names run.wall_modulus and the
+    modulus below which the bonds set Δt (planted: no check_walls, no warning)."""
+    scene = load_scene("gravity_flow", ["run.wall_modulus=2.2e7"])
+    text = " ".join(scene.warnings)
+    assert "run.wall_modulus = 2.2e+07 Pa (1e+03 ×" in text and "sets Δt" in text
+    assert "2.05 × shorter than the bonds'" in text and "run.wall_modulus ≤ 5.24e+06 Pa" in text
+
+
+@pytest.mark.parametrize("runner, modulus, share", [("extrusion", "4.0e3", "60.5%"),
+                                                    ("gravity_flow", "22.0", "72.5%")])
+def test_wall_softer_than_the_material_is_warned_with_its_share_of_the_strain(
+        runner, modulus, share):
+    """Walls 1e3 × softer than the law's instantaneous modulus take most of the strain at the
+    expected load (the plate's travel; the column's weight), from the Hertz overlap against
+    the sample's squeeze (planted: no check_walls, no warning)."""
+    scene = load_scene(runner, [f"run.wall_modulus={modulus}"])
+    assert any(f"takes {share} of the strain" in w for w in scene.warnings)
+    assert not any("strain" in w for w in load_scene("extrusion", []).warnings)
+
+
+def test_stiff_volumetric_term_is_refused_at_load_naming_it():
+    """A nodal term of K = 1e11 Pa in the rheometer: bonds and term need 554496 steps a period
+    at 10 rad/s (measured), the bonds alone 83.3 × fewer; refused at load, before the β run
+    (planted: the term left out of the budget, the scene loaded and failed only in the run)."""
+    with pytest.raises(SceneError) as exc:
+        load_scene("oscillatory_shear", ['volumetric.kind="nodal"', "volumetric.bulk_modulus=1e11",
+                                         "run.omega=[10.0]"])
+    text = str(exc.value)
+    assert "ω = 10 rad/s needs 554496 steps per period" in text
+    assert "the [volumetric] term (nodal, K = 1e+11 Pa) sets Δt" in text
+    assert "lower volumetric.bulk_modulus" in text
+
+
+def test_thin_lattice_column_in_the_cup_is_warned_not_refused():
+    """A 2 × 2 cubic column (coordination 3.8 < 4, the walls hold it) loads with a warning
+    (planted: lattices refused like random packings, and the process tests' columns failed)."""
+    scene = load_scene("gravity_flow", ["packing.cells=[2,2,10]"])
+    assert any("coordination 3.8" in w and "a lattice" in w for w in scene.warnings)
