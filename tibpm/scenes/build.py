@@ -450,8 +450,10 @@ def describe_terms(scene: Scene, prescribed_groups=(), periodic=OPEN,
 def check_terms(scene: Scene):
     """Build the force terms of the scene's process sections and its bulk law (no Taichi
     fields): a missing key, a bad value, an unreadable STL file or a bulk law the term cannot
-    take stops here, at load, for ``describe``, ``run`` and a sweep alike, before any work."""
-    process_terms(scene.sections)
+    take stops here, at load, for ``describe``, ``run`` and a sweep alike, before any work.
+    A scene without process sections imports nothing of the engine here."""
+    if given_process_sections(scene.sections):
+        process_terms(scene.sections)
     if scene.sections.get("volumetric_law"):
         if not scene.sections.get("volumetric"):
             raise SceneError(f"[volumetric_law] {scene['volumetric_law']}: needs a "
