@@ -66,6 +66,9 @@ def summary(ds) -> str:
         if label:
             lines.append(f"-- {label}")
         lines.append(table(point))
+    from tibpm.analysis.ensembles import ensemble_lines
+
+    lines.extend(ensemble_lines(ds))
     return "\n".join(lines)
 
 

@@ -9,9 +9,13 @@ from pathlib import Path
 def add_arguments(p):
     """The ``tibpm sweep`` options."""
     p.add_argument("scene", metavar="NAME|PATH", help="scene name or TOML file")
-    p.add_argument("--over", action="append", required=True, metavar="SECTION.KEY=V1,V2,...",
+    p.add_argument("--over", action="append", default=[], metavar="SECTION.KEY=V1,V2,...",
                    help="a swept key and its values (TOML values: run.omega=1.0,10.0; "
                         "'packing.cells=[4,4,5],[4,4,6]'); repeatable: every combination runs")
+    p.add_argument("--seeds", type=int, metavar="N",
+                   help="an ensemble of N random packings (packing.seed from the scene's seed "
+                        "on; or --set 'packing.seed=[1,2,3]'): the record adds the mean and "
+                        "95 %% interval over the seeds of every measured value")
     p.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="SECTION.KEY=VALUE", help="override a scene value for every task")
     p.add_argument("--scheduler", metavar="ADDRESS",
@@ -56,12 +60,12 @@ def main(args, stream=None) -> int:
 
     stream = stream or sys.stderr
     try:
-        plan_sweep(args.scene, args.overrides, args.over)  # bad keys stop before a cluster
+        plan_sweep(args.scene, args.overrides, args.over, args.seeds)  # bad keys stop before a cluster
         with connect(args.scheduler, args.workers, **tls_files(args)) as client:
             if not args.quiet:
                 print(describe_client(client), file=stream, flush=True)
             res = run_sweep(client, args.scene, args.over, args.overrides, args.out, args.arch,
-                            args.retries, args.timeout, not args.quiet, stream)
+                            args.retries, args.timeout, not args.quiet, stream, args.seeds)
     except (SceneError, StudyError) as exc:
         print(f"tibpm: error: {exc}", file=sys.stderr)
         return 2

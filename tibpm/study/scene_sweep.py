@@ -40,6 +40,7 @@ from tibpm.study.cluster import Outcome, StudyError, Task, run_tasks, start_taic
 from tibpm.study.worker import local_file_locks, measure_scene, measure_setup, run_scene, \
     warm_reader
 
+SEED_KEY = "packing.seed"   # the ensemble's key (its dimension: ensembles.SEED_DIM)
 MAX_NAME = 120   # characters of a task's file name before it is shortened with a hash
 
 
@@ -134,10 +135,38 @@ def _setup_hash(scene: Scene, split_keys) -> str:
     return hashlib.sha1(blank.to_toml().encode()).hexdigest()[:16]
 
 
-def plan_sweep(scene_name: str, overrides=(), overs=()) -> tuple[Scene, list, list]:
+def seed_axis(scene_name: str, overrides=(), seeds: int | None = None):
+    """(overrides without a ``packing.seed`` list, the ``packing.seed`` over or None): the
+    ensemble of a sweep, from ``seeds`` (N seeds from the scene's ``packing.seed``, default 0,
+    on) or a list given as ``packing.seed`` among the overrides."""
+    kept, listed = [], None
+    for item in overrides:
+        key, value = parse_override(item) if isinstance(item, str) else item
+        if key == SEED_KEY and isinstance(value, list):
+            listed = value
+        else:
+            kept.append(item)
+    if seeds is not None and listed is not None:
+        raise SceneError(f"--seeds {seeds} with {SEED_KEY} = {listed}: give one of the two")
+    if seeds is not None:
+        if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 2:
+            raise SceneError(f"--seeds {seeds}: expected a whole number of at least 2 (an "
+                             "interval needs two seeds)")
+        first = load_scene(scene_name, kept)["packing"].get("seed", 0)
+        listed = list(range(first, first + seeds))
+    return kept, (None if listed is None else (SEED_KEY, listed))
+
+
+def plan_sweep(scene_name: str, overrides=(), overs=(), seeds: int | None = None
+               ) -> tuple[Scene, list, list]:
     """(base scene, axes, tasks) of a sweep; every task's scene is validated here, before
-    anything is submitted. overs: ``(key, values)`` pairs or ``key=v1,v2`` strings."""
-    overrides = list(overrides)
+    anything is submitted. overs: ``(key, values)`` pairs or ``key=v1,v2`` strings; seeds:
+    an ensemble of that many seeds, the last axis (so does a ``packing.seed`` list among
+    the overrides; :func:`seed_axis`)."""
+    overrides, seed_over = seed_axis(scene_name, overrides, seeds)
+    overs = list(overs) + ([seed_over] if seed_over else [])
+    if not overs:
+        raise SceneError("nothing to sweep: give --over SECTION.KEY=V1,V2,... or --seeds N")
     base = load_scene(scene_name, overrides)
     axes = []
     for over in overs:
@@ -308,16 +337,27 @@ def sweep_tasks(tasks: list, out: Path, arch: str) -> list[Task]:
     return jobs
 
 
+def with_ensemble(ds, axes: list):
+    """``ds`` with the mean and 95 % interval over the seeds of every float variable
+    (:func:`tibpm.analysis.ensembles.add_ensemble_statistics`) when ``packing.seed`` is an
+    axis."""
+    from tibpm.analysis.ensembles import add_ensemble_statistics
+
+    seed = [a for a in axes if a.key == SEED_KEY]
+    return add_ensemble_statistics(ds, seed[0].dim) if seed else ds
+
+
 def run_sweep(client, scene_name: str, overs, overrides=(), out="out", arch: str = "cpu",
               retries: int = 2, timeout: float | None = None, progress: bool = True,
-              stream=None) -> SweepResult:
-    """Plan, run and join a sweep on ``client``; return a :class:`SweepResult`."""
+              stream=None, seeds: int | None = None) -> SweepResult:
+    """Plan, run and join a sweep on ``client``; return a :class:`SweepResult`. seeds: an
+    ensemble of that many packings (:func:`plan_sweep`)."""
     from tibpm.io.record import write_record
 
     t0 = time.perf_counter()
     out = Path(out)
     starting = start_taichi_on_workers(client, arch)   # while the plan is made
-    base, axes, tasks = plan_sweep(scene_name, overrides, overs)
+    base, axes, tasks = plan_sweep(scene_name, overrides, overs, seeds)
     with local_file_locks():
         outcome = run_tasks(client, sweep_tasks(tasks, out, arch), retries=retries,
                             timeout=timeout, progress=progress, label="sweep", stream=stream,
@@ -326,6 +366,7 @@ def run_sweep(client, scene_name: str, overs, overrides=(), out="out", arch: str
         if not outcome.complete:
             return SweepResult(None, outcome, tasks)
         ds = join_records(axes, tasks, {t.name: out / "tasks" / f"{t.name}.nc" for t in tasks})
+        ds = with_ensemble(ds, axes)
         ds.attrs.update(
             title=f"tibpm {base.runner} sweep", status="complete", scene_toml=base.to_toml(),
             sweep_over=json.dumps({a.key: a.values for a in axes}),
