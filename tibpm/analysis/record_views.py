@@ -204,23 +204,33 @@ def _or_no_closed_form(value: float, fmt: str) -> str:
     return format(value, fmt) if math.isfinite(value) else f"{'no closed form':>{width}}"
 
 
+def _with_interval(ds, name: str, n=None) -> str:
+    """``value`` (11 wide) or ``value ± half-width`` where ``NAME_ci95`` is finite."""
+    from tibpm.analysis.ensembles import interval_text
+
+    pick = (lambda v: v) if n is None else (lambda v: v[n])
+    half = float(pick(ds[f"{name}_ci95"])) if f"{name}_ci95" in ds else float("nan")
+    return f"{interval_text(float(pick(ds[name])), half):>11}"
+
+
 def size_convergence_table(ds) -> str:
-    """Plain-text table of a size_convergence record."""
-    lines = [f"packing {ds.attrs.get('packing', '?')}, law modulus "
+    """Plain-text table of a size_convergence record (σ/ε ± the 95 % interval over seeds)."""
+    lines = [f"packing {ds.attrs.get('packing', '?')}, {ds.attrs.get('seeds', 1)} seed(s), "
+             f"{ds.attrs.get('method', 'dynamic')}, law modulus "
              f"{float(ds['law_modulus']):.6g} Pa, ω = {ds.attrs.get('omega_rad_s', '?')} rad/s",
              f"{'N':>6} {'d [mm]':>7} {'bonds':>6} {'σ/ε [Pa]':>11} {'analytic':>10} "
              f"{'error [%]':>10} {'residual':>8} {'steps':>6} {'wall [s]':>8}"]
     for n in range(ds.sizes["particles"]):
         lines.append(
             f"{int(ds['particles'][n]):6d} {float(ds['diameter'][n]) * 1e3:7.3f} "
-            f"{int(ds['bonds'][n]):6d} {float(ds['modulus'][n]):11.6g} "
+            f"{float(ds['bonds'][n]):6.0f} {_with_interval(ds, 'modulus', n)} "
             f"{_or_no_closed_form(float(ds['modulus_analytic'][n]), '10.6g')} "
             f"{_or_no_closed_form(float(ds['relative_error'][n]) * 100, '10.4f')} "
             f"{float(ds['fit_residual'][n]):8.4f} "
             f"{int(ds['steps'][n]):6d} {float(ds['wall_time'][n]):8.2f}")
     ch = ", ".join(f"{float(c):+.5g}" for c in ds["modulus_change"].values)
     lines.append(f"change per refinement [Pa]: {ch or '-'}")
-    lines.append(f"Richardson limit: {float(ds['modulus_limit']):.6g} Pa (observed order "
+    lines.append(f"Richardson limit: {_with_interval(ds, 'modulus_limit')} Pa (observed order "
                  f"{float(ds['richardson_order']):.3g}); first order: "
                  f"{float(ds['modulus_limit_first_order']):.6g} Pa")
     return "\n".join(lines)

@@ -38,6 +38,11 @@ RUN_SCHEMA = {
     "diameters": Spec("floats", "particle diameter of each resolution", "m", gt=0),
     "omega": Spec("float", "angular frequency of the test", "rad/s", gt=0),
     "strain_amplitude": Spec("float", "strain amplitude ε₀", gt=0, lt=0.1),
+    "seeds": Spec("int", "random packings per resolution (packing.seed, packing.seed + 1, …)",
+                  ge=1),
+    "method": Spec("str", "dynamic: the oscillating run; static: the slab's static network "
+                          "solve (the β the elastic runs measure within 0.1 %, no Taichi)",
+                   choices=("dynamic", "static")),
     **PLATE_RUN_SCHEMA,
 }
 DEFAULTS = common.packaged_defaults(NAME)
@@ -75,6 +80,9 @@ def check(scene: Scene):
     if elastic_modulus(scene) is None:
         raise SceneError(f"law.name = {scene.law_name!r}: this scene needs an elastic bond "
                          "(law 'elastic', or 'burgers' with mu_m = inf and mu_k = inf)")
+    if pk["kind"] == "cubic" and run.get("seeds", 1) > 1:
+        raise SceneError(f"run.seeds = {run['seeds']}: a cubic lattice has no seed; give "
+                         "packing.kind = 'random' or run.seeds = 1")
     for n, d in zip(run["particles"], run["diameters"]):
         if pk["kind"] == "cubic" and cubic_cells(n)[2] < 3:
             raise SceneError(f"run.particles = {n}: a cubic lattice needs at least 3 layers")
@@ -92,11 +100,14 @@ def cubic_cells(n: int) -> list[int]:
     return [nx, nx, max(1, int(round(n / nx ** 2)))]
 
 
-def resolution_scene(scene: Scene, n: int, d: float) -> Scene:
-    """A copy of ``scene`` with the packing of one resolution and the rheometer's run keys."""
+def resolution_scene(scene: Scene, n: int, d: float, seed_offset: int = 0) -> Scene:
+    """A copy of ``scene`` with the packing of one resolution (its seed ``packing.seed`` +
+    ``seed_offset``) and the rheometer's run keys."""
     sections = copy.deepcopy(scene.sections)
     pk = sections["packing"]
     pk["radius"] = 0.5 * d
+    if pk["kind"] == "random":
+        pk["seed"] = pk.get("seed", 0) + seed_offset
     if pk["kind"] == "cubic":
         pk["cells"] = cubic_cells(n)
     else:
@@ -143,46 +154,77 @@ def richardson(h, m) -> tuple[float, float, float]:
         else:
             lo = mid
     p = 0.5 * (lo + hi)
-    limit = m3 - (m2 - m3) * h3 ** p / (h2 ** p - h3 ** p)
-    return float(limit), float(p), first
+    return limit_at_order(h, m, p), float(p), first
 
 
-def measure_one(scene: Scene, n: int, d: float) -> dict:
-    """Build one resolution and run the compression test; a dict of its results."""
+def limit_at_order(h, m, p: float) -> float:
+    """M∞ = M₃ − (M₂ − M₃) h₃^p/(h₂^p − h₃^p) from the two finest of ``h`` (values ``m``) at
+    order ``p`` (linear in ``m``: the limit of each seed at the mean's order averages to the
+    mean's limit); NaN where p is."""
+    h, m = np.asarray(h, float), np.asarray(m, float)
+    order = np.argsort(h)[::-1]
+    (h2, h3), (m2, m3) = h[order][-2:], m[order][-2:]
+    if not math.isfinite(p):
+        return float("nan")
+    return float(m3 - (m2 - m3) * h3 ** p / (h2 ** p - h3 ** p))
+
+
+def measure_static(sub: Scene, system, h: float, area: float, k: float) -> dict:
+    """The static network solve of the slab in compression (σ/ε = k β, no run)."""
+    from tibpm.scenes.rheometer_slab import static_slab_response
+
+    beta = static_slab_response(system, h, area, 2, common.bond_flags(sub)).modulus
+    nan = float("nan")
+    return {"modulus": k * float(beta), "loss": 0.0, "residual": 0.0, "inertia": 0.0,
+            "mass_scaling": 1.0, "time_step": nan, "steps": 0, "omega1": nan}
+
+
+def measure_one(scene: Scene, n: int, d: float, seed_offset: int = 0) -> dict:
+    """Build one resolution (one seed) and run the compression test (or its static solve,
+    ``run.method = "static"``); a dict of its results."""
     t0 = time.perf_counter()
-    sub = resolution_scene(scene, n, d)
+    sub = resolution_scene(scene, n, d, seed_offset)
     system, h, area = build_slab(sub)
-    law = common.scene_bond_law(sub)
     k = elastic_modulus(scene)
+    common_row = {"particles": system.n_particles, "particles_nominal": n, "diameter": d,
+                  "bonds": system.n_bonds, "free_particles": int(np.sum(system.group == 0)),
+                  "plate_distance": h, "plate_area": area,
+                  "analytic": k * float(np.mean(np.pi * system.bond_radius ** 2
+                                                / system.rest_length ** 2))
+                  if scene["packing"]["kind"] == "cubic" else float("nan")}
+    if scene["run"].get("method", "dynamic") == "static":
+        row = measure_static(sub, system, h, area, k)
+    else:
+        row = measure_dynamic(sub, system, h, area, k)
+    return {**common_row, **row, "wall": time.perf_counter() - t0}
+
+
+def measure_dynamic(sub: Scene, system, h: float, area: float, k: float) -> dict:
+    """The oscillating compression run of one built resolution."""
+    law = common.scene_bond_law(sub)
     rheo = Rheometer(sub, system, h, area, law)
-    omega = scene["run"]["omega"]
+    omega = sub["run"]["omega"][0]
     # the mass scaling wants the sample modulus: the cubic lattice's k⟨πR_b²/L²⟩ as a guess
     beta_guess = float(np.mean(np.pi * system.bond_radius ** 2 / system.rest_length ** 2))
     res = rheo.measure(omega, beta_guess * k)
     storage, loss, resid = fit(res, omega, sub["run"], [])
-    storage += res["inertia_correction"]
-    if scene["packing"]["kind"] == "cubic":
-        analytic = k * beta_guess
-    else:
-        analytic = float("nan")
-    return {"particles": system.n_particles, "particles_nominal": n, "diameter": d,
-            "bonds": system.n_bonds, "free_particles": int(np.sum(system.group == 0)),
-            "plate_distance": h, "plate_area": area, "modulus": storage, "loss": loss,
-            "residual": resid, "analytic": analytic, "inertia": res["inertia_correction"],
-            "mass_scaling": res["mass_scaling"], "time_step": res["time_step"],
-            "steps": res["steps"], "omega1": res["omega1"], "wall": time.perf_counter() - t0}
+    return {"modulus": storage + res["inertia_correction"], "loss": loss, "residual": resid,
+            "inertia": res["inertia_correction"], "mass_scaling": res["mass_scaling"],
+            "time_step": res["time_step"], "steps": res["steps"], "omega1": res["omega1"]}
 
 
 def run(scene: Scene, out_dir, progress: bool = True, echo=print):
     """Run every resolution; write ``OUT/NAME.nc`` (NAME: the scene's name); return its path.
     When the run stops early the resolutions done are written, marked partial, and the
     exception is raised with its ``record_path``."""
+    from tibpm.analysis.ensembles import interval_text
     from tibpm.io.record import KeptRecord, record_path
 
     t_start = time.perf_counter()
     run_cfg = scene["run"]
     pairs = list(zip(run_cfg["particles"], run_cfg["diameters"]))
-    reporter = common.Progress(sum(n for n, _ in pairs), progress)
+    seeds = run_cfg.get("seeds", 1)
+    reporter = common.Progress(seeds * sum(n for n, _ in pairs), progress)
     rows = []
     records = []
 
@@ -192,18 +234,54 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
 
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
         for n, d in pairs:
-            row = measure_one(scene, n, d)
+            row = ensemble_row([measure_one(scene, n, d, k) for k in range(seeds)])
             rows.append(row)
             if math.isfinite(row["analytic"]):
                 err = f"error {(row['modulus'] / row['analytic'] - 1) * 100:.4f} %"
             else:
                 err = "no closed form"
-            reporter.advance(n, f"N = {row['particles']} (d = {d * 1e3:.4g} mm, "
-                                f"{row['bonds']} bonds): σ/ε = {row['modulus']:.6g} Pa, "
-                                f"{err}, {row['steps']} steps, {row['wall']:.1f} s")
+            reporter.advance(n, f"N = {row['particles']:.0f} (d = {d * 1e3:.4g} mm, "
+                                f"{row['bonds']:.0f} bonds, {seeds} seed(s)): σ/ε = "
+                                f"{interval_text(row['modulus'], row['modulus_ci95'])} Pa, "
+                                f"{err}, {row['steps']:.0f} steps, {row['wall']:.1f} s")
     if echo is not None:
         echo(table(records[-1]))
     return kept.path
+
+
+def ensemble_row(seed_rows: list) -> dict:
+    """One resolution's row from its seeds' rows: each number's mean over the seeds (wall:
+    the sum), ``modulus_seeds`` (each seed's σ/ε, Pa) and ``modulus_ci95`` (the 95 % interval
+    half-width of the mean, Student t; NaN with one seed)."""
+    from tibpm.analysis.ensembles import mean_interval
+
+    row = {key: float(np.mean([r[key] for r in seed_rows])) for key in seed_rows[0]}
+    row["wall"] = float(sum(r["wall"] for r in seed_rows))
+    row["modulus_seeds"] = [r["modulus"] for r in seed_rows]
+    row["modulus_ci95"] = mean_interval(row["modulus_seeds"])[1]
+    return row
+
+
+def add_ensemble(record, rows, order: float):
+    """The seeds' variables: σ/ε per seed, the interval at each resolution and that of the
+    limit (each seed's limit at the means' observed order; Student t over the seeds)."""
+    from tibpm.analysis.ensembles import mean_interval
+    from tibpm.io.record import column
+
+    seeds = np.array([r["modulus_seeds"] for r in rows], float).reshape(len(rows), -1)
+    d = column(rows, "diameter")
+    per_seed = [limit_at_order(d, seeds[:, k], order) if len(rows) > 1 else float("nan")
+                for k in range(seeds.shape[1])]
+    record.add("modulus_per_seed", ("particles", "seed"), seeds, "Pa",
+               "sample modulus σ/ε of each random packing (seed packing.seed + index)")
+    record.add("modulus_ci95", "particles", column(rows, "modulus_ci95"), "Pa",
+               "half-width of the 95 % confidence interval of the mean σ/ε over the seeds "
+               "(Student t)")
+    record.add("modulus_limit_per_seed", "seed", np.array(per_seed), "Pa",
+               "each seed's Richardson limit at the means' observed order")
+    record.add("modulus_limit_ci95", (), mean_interval(per_seed)[1], "Pa",
+               "half-width of the 95 % confidence interval of the Richardson limit over the "
+               "seeds (Student t)")
 
 
 def make_record(scene, rows, status, wall):
@@ -222,7 +300,7 @@ def make_record(scene, rows, status, wall):
     dim = "particles"
     record = RecordBuilder(scene)
     record.add("modulus", dim, mod, "Pa", "sample modulus σ/ε (uniaxial strain, E′ of the fit, "
-               "inertia added back)")
+               "inertia added back, or the static solve; mean over the seeds)")
     record.add("modulus_analytic", dim, ana, "Pa", "analytic modulus k·⟨πR_b²/L²⟩ of the cubic "
                "lattice (NaN: no closed form)")
     record.add("relative_error", dim, err, "1", "|σ/ε − analytic| / analytic")
@@ -256,10 +334,13 @@ def make_record(scene, rows, status, wall):
     record.add("modulus_limit_first_order", (), first, "Pa", "Richardson estimate of σ/ε at "
                "d → 0 assuming order 1 (two finest)")
     record.add("law_modulus", (), elastic_modulus(scene), "Pa", "bond law modulus (k or k_m)")
+    if rows:
+        add_ensemble(record, rows, order)
     record.add_coord(dim, per("particles").astype(int) if rows else np.zeros(0, int), "1",
                      "number of particles, plates included")
     return record.dataset(status, wall, packing=scene["packing"]["kind"],
-                          omega_rad_s=scene["run"]["omega"])
+                          omega_rad_s=scene["run"]["omega"], seeds=scene["run"].get("seeds", 1),
+                          method=scene["run"].get("method", "dynamic"))
 
 
 def table(ds) -> str:
