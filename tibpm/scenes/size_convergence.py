@@ -240,7 +240,7 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
                 err = f"error {(row['modulus'] / row['analytic'] - 1) * 100:.4f} %"
             else:
                 err = "no closed form"
-            reporter.advance(n, f"N = {row['particles']:.0f} (d = {d * 1e3:.4g} mm, "
+            reporter.advance(n * seeds, f"N = {row['particles']:.0f} (d = {d * 1e3:.4g} mm, "
                                 f"{row['bonds']:.0f} bonds, {seeds} seed(s)): σ/ε = "
                                 f"{interval_text(row['modulus'], row['modulus_ci95'])} Pa, "
                                 f"{err}, {row['steps']:.0f} steps, {row['wall']:.1f} s")
