@@ -1,0 +1,203 @@
+"""The boundary layer of random packings, measured by the static network solve: the slab's
+β(H) (shear and uniaxial-strain compression between plate layers, their rotations held) at
+several thicknesses × seeds against the periodic bulk's factors of the same packing kind, fitted
+as β(H) = β∞ (1 + ℓ/H) per seed; ℓ in particle diameters with its 95 % interval over the seeds.
+
+    python benchmarks/random_packings_report.py [--seeds 8] [--thickness 4,6,8,12,16]
+
+prints the tables and writes results/random_packings.md and results/random_packings.png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tibpm.analysis.ensembles import interval_text, mean_interval
+from tibpm.mechanics.network_solver import bulk_factors, slab_response
+from tibpm.scenes import build
+from tibpm.scenes.build import PLATE_BOTTOM, PLATE_TOP
+from tibpm.scenes.loader import load_scene
+
+D = 1e-3                    # m, particle diameter
+LATERAL = 6                 # periodic side of the slab and of the bulk cube, in d
+KINDS = {"phi=0.524, lambda=1.2": (np.pi / 6, 1.2), "phi=0.524, lambda=1.05": (np.pi / 6, 1.05)}
+RESULTS = Path(__file__).resolve().parents[1] / "results"
+_PACKINGS: dict = {}
+
+
+def _cached_random_packing(box, phi, radius, std=0.0, seed=0, periodic=(False,) * 3, **kw):
+    """build's random_packing, kept per arguments: the bond kinds reuse one packing."""
+    key = (tuple(box), phi, radius, std, seed, tuple(periodic), tuple(sorted(kw.items())))
+    if key not in _PACKINGS:
+        _PACKINGS[key] = _random_packing(box, phi, radius, std, seed, periodic, **kw)
+    return _PACKINGS[key]
+
+
+_random_packing, build.random_packing = build.random_packing, _cached_random_packing
+
+
+def scene(phi: float, lam: float, height: float, seed: int):
+    """The random rheometer scene of a box LATERAL d × LATERAL d × height d."""
+    return load_scene("oscillatory_shear", [
+        ("packing.kind", "random"), ("packing.radius", D / 2), ("packing.solid_fraction", phi),
+        ("packing.box", [LATERAL * D, LATERAL * D, height * D]), ("packing.seed", seed),
+        ("bonds.lambda", lam), ("run.omega", [1.0])])
+
+
+def slab_betas(sc) -> dict:
+    """Static shear and compression β of the scene's slab, its H (m), particles, wall (s)."""
+    t0 = time.perf_counter()
+    system, h, area = build.build_slab(sc)
+    flags = build.bond_flags(sc)
+    shear = slab_response(system, PLATE_BOTTOM, PLATE_TOP, 0, h, area, **flags).modulus
+    comp = slab_response(system, PLATE_BOTTOM, PLATE_TOP, 2, h, area, **flags).modulus
+    return {"shear": float(shear), "compression": float(comp), "h": h,
+            "particles": system.n_particles, "wall": time.perf_counter() - t0}
+
+
+def bulk(sc) -> dict:
+    t0 = time.perf_counter()
+    system = build.periodic_bulk(sc)
+    f = bulk_factors(system, **build.bond_flags(sc))
+    return {"shear": f.shear_factor, "compression": f.uniaxial_strain_factor,
+            "particles": system.n_particles, "wall": time.perf_counter() - t0}
+
+
+def layer_fit(h_over_d, beta):
+    """(β∞, ℓ/d) of β = β∞ (1 + ℓ/H) by least squares in 1/H (one seed's thicknesses)."""
+    b, a = np.polyfit(1.0 / np.asarray(h_over_d), np.asarray(beta), 1)
+    return a, b / a
+
+
+def measure(phi, lam, heights, seeds):
+    rows = {h: [slab_betas(scene(phi, lam, h, s)) for s in seeds] for h in heights}
+    bulks = [bulk(scene(phi, lam, LATERAL, s)) for s in seeds]
+    return rows, bulks
+
+
+def kind_tables(name, rows, bulks, heights, seeds):
+    lines = [f"### {name}", "", "| box height [d] | H [d] | particles | shear β | compression β "
+             "| wall a seed [s] |", "|---:|---:|---:|---:|---:|---:|"]
+    for h in heights:
+        r = rows[h]
+        hm = np.mean([x["h"] for x in r]) / D
+        cells = [interval_text(*mean_interval([x[m] for x in r]), ".4f")
+                 for m in ("shear", "compression")]
+        lines.append(f"| {h} | {hm:.2f} | {np.mean([x['particles'] for x in r]):.0f} | "
+                     f"{cells[0]} | {cells[1]} | {np.mean([x['wall'] for x in r]):.2f} |")
+    bulk_cells = [interval_text(*mean_interval([b[m] for b in bulks]), ".4f")
+                  for m in ("shear", "compression")]
+    lines.append(f"| periodic bulk ({LATERAL} d cube) | – | "
+                 f"{np.mean([b['particles'] for b in bulks]):.0f} | {bulk_cells[0]} | "
+                 f"{bulk_cells[1]} | {np.mean([b['wall'] for b in bulks]):.2f} |")
+    lines += ["", "| mode | β∞ of the fit | bulk factor | ℓ/d (free β∞) | ℓ/d (β∞ = bulk) |",
+              "|---|---:|---:|---:|---:|"]
+    fits = {}
+    for m in ("shear", "compression"):
+        per_seed = []
+        bulk_mean = np.mean([b[m] for b in bulks])
+        for k in range(len(seeds)):
+            hd = [rows[h][k]["h"] / D for h in heights]
+            beta = [rows[h][k][m] for h in heights]
+            a, ell = layer_fit(hd, beta)
+            ell_bulk = np.mean(np.asarray(hd) * (np.asarray(beta) / bulk_mean - 1.0))
+            per_seed.append((a, ell, ell_bulk))
+        per_seed = np.array(per_seed)
+        fits[m] = per_seed
+        cells = [interval_text(*mean_interval(per_seed[:, j]), ".4f") for j in range(3)]
+        lines.append(f"| {m} | {cells[0]} | {bulk_cells[0 if m == 'shear' else 1]} | "
+                     f"{cells[1]} | {cells[2]} |")
+    return lines, fits
+
+
+def plot(results, heights, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for (name, (rows, bulks)), color in zip(results.items(), ("C0", "C1")):
+        for ax, m in zip(axes, ("shear", "compression")):
+            hd = [np.mean([x["h"] for x in rows[h]]) / D for h in heights]
+            mean, half = mean_interval(np.array([[x[m] for x in rows[h]] for h in heights]),
+                                       axis=1)
+            ax.errorbar(hd, mean, yerr=half, fmt="o-", color=color, capsize=3, label=name)
+            b, bh = mean_interval([x[m] for x in bulks])
+            ax.axhspan(b - bh, b + bh, color=color, alpha=0.2)
+            ax.axhline(b, color=color, ls="--")
+            ax.set(xscale="log", xlabel="H / d", ylabel=f"{m} β (slab; dashed: bulk)")
+    axes[0].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--seeds", type=int, default=8)
+    p.add_argument("--thickness", default="4,6,8,12,16",
+                   help="box heights in particle diameters")
+    p.add_argument("--size-record", metavar="NC",
+                   help="a size_convergence record over seeds to append (SIZE_COMMAND)")
+    args = p.parse_args()
+    heights = [int(v) for v in args.thickness.split(",")]
+    seeds = list(range(args.seeds))
+    t0 = time.perf_counter()
+    results, body = {}, []
+    for name, (phi, lam) in KINDS.items():
+        rows, bulks = measure(phi, lam, heights, seeds)
+        results[name] = (rows, bulks)
+        lines, _ = kind_tables(name, rows, bulks, heights, seeds)
+        body += lines + [""]
+        print("\n".join(lines) + "\n", flush=True)
+    plot(results, heights, RESULTS / "random_packings.png")
+    page = ["# Random packings: the plates' boundary layer, measured", "", INTRO.format(
+        seeds=len(seeds), lateral=LATERAL, wall=time.perf_counter() - t0), "",
+        "Regenerate: `python benchmarks/random_packings_report.py` "
+        f"(--seeds {len(seeds)} --thickness {args.thickness}).", "",
+        "![slab β against H with 95 % intervals; bands: the periodic bulk](random_packings.png)",
+        ""] + body + [CONCLUSION] + size_section(args.size_record)
+    (RESULTS / "random_packings.md").write_text("\n".join(page) + "\n")
+
+
+INTRO = """Random packings (`packing.kind = "random"`, one radius, d = 1 mm, area-matched bonds,
+α = 1, tangential on, no moments), {seeds} seeds (0, 1, …) at each box height. Slab: the
+rheometer slab of the scene (`build_slab`: periodic in x and y, {lateral} d × {lateral} d,
+plates the particles within d of the bottom and the top, their rotations held); β is the static
+network solve's σ_top/(U/H) per unit law modulus (`slab_response`, the number the elastic runs
+measure within 0.1 %), in shear (x) and in compression (z: uniaxial strain). H is the distance
+between the plate layers' mean heights. Bulk: the same packing kind made fully periodic in a
+{lateral} d cube (`periodic_bulk`), C44 (shear) and C11 (uniaxial strain) of `bulk_factors`.
+Intervals: 95 % of the mean over the seeds, Student t. ℓ: per seed, β(H) = β∞ (1 + ℓ/H) fitted
+in 1/H over the heights (free β∞), or ℓ = mean of H (β/β_bulk − 1) (β∞ the bulk mean); the
+interval is over the seeds' ℓ. Wall time of the whole page: {wall:.0f} s on 2 shared CPU
+cores (one seed's build and two solves: the last column)."""
+
+CONCLUSION = ""
+
+SIZE_COMMAND = ("tibpm scene run size_convergence --set 'run.method=\"static\"' "
+                "--set run.seeds=8 --out out/")
+
+
+def size_section(path) -> list[str]:
+    """The size_convergence record's table (the static solve over seeds), if given."""
+    if not path:
+        return []
+    import xarray as xr
+
+    from tibpm.analysis.record_views import size_convergence_table
+
+    with xr.open_dataset(path) as ds:
+        text = size_convergence_table(ds.load())
+    return ["", "## size_convergence over seeds (static solve)", "", SIZE_TEXT, "",
+            f"Regenerate: `{SIZE_COMMAND}`, then this script with `--size-record "
+            "out/size_convergence.nc`.", "", "```", text, "```"]
+
+
+SIZE_TEXT = ""
+
+if __name__ == "__main__":
+    main()
