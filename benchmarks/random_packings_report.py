@@ -11,6 +11,7 @@ prints the tables and writes results/random_packings.md and results/random_packi
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from pathlib import Path
 
@@ -21,11 +22,13 @@ from tibpm.mechanics.network_solver import bulk_factors, slab_response
 from tibpm.scenes import build
 from tibpm.scenes.build import PLATE_BOTTOM, PLATE_TOP
 from tibpm.scenes.loader import load_scene
+from tibpm.scenes.size_convergence import limit_at_order, richardson
 
 D = 1e-3                    # m, particle diameter
 LATERAL = 6                 # periodic side of the slab and of the bulk cube, in d
 KINDS = {"phi=0.524, lambda=1.2": (np.pi / 6, 1.2), "phi=0.524, lambda=1.05": (np.pi / 6, 1.05)}
 RESULTS = Path(__file__).resolve().parents[1] / "results"
+DATA = RESULTS / "random_packings.json"      # each seed's β, H, particles and wall time
 _PACKINGS: dict = {}
 
 
@@ -140,6 +143,8 @@ def main():
     p.add_argument("--seeds", type=int, default=8)
     p.add_argument("--thickness", default="4,6,8,12,16",
                    help="box heights in particle diameters")
+    p.add_argument("--replot", action="store_true",
+                   help="no solves: the page from results/random_packings.json")
     p.add_argument("--size-record", metavar="NC",
                    help="a size_convergence record over seeds to append (SIZE_COMMAND)")
     args = p.parse_args()
@@ -147,15 +152,26 @@ def main():
     seeds = list(range(args.seeds))
     t0 = time.perf_counter()
     results, body = {}, []
+    saved = json.loads(DATA.read_text()) if args.replot else {}
     for name, (phi, lam) in KINDS.items():
-        rows, bulks = measure(phi, lam, heights, seeds)
+        if args.replot:
+            rows = {int(h): v for h, v in saved[name]["rows"].items()}
+            bulks = saved[name]["bulks"]
+        else:
+            rows, bulks = measure(phi, lam, heights, seeds)
         results[name] = (rows, bulks)
+        saved[name] = {"rows": rows, "bulks": bulks}
         lines, _ = kind_tables(name, rows, bulks, heights, seeds)
+        if lam == 1.2:          # the size_convergence scene's bonds
+            BULK_C11.append(float(np.mean([b["compression"] for b in bulks])))
         body += lines + [""]
         print("\n".join(lines) + "\n", flush=True)
+    if not args.replot:
+        saved["wall_s"] = time.perf_counter() - t0
+    DATA.write_text(json.dumps(saved, indent=0))
     plot(results, heights, RESULTS / "random_packings.png")
     page = ["# Random packings: the plates' boundary layer, measured", "", INTRO.format(
-        seeds=len(seeds), lateral=LATERAL, wall=time.perf_counter() - t0), "",
+        seeds=len(seeds), lateral=LATERAL, wall=saved["wall_s"]), "",
         "Regenerate: `python benchmarks/random_packings_report.py` "
         f"(--seeds {len(seeds)} --thickness {args.thickness}).", "",
         "![slab β against H with 95 % intervals; bands: the periodic bulk](random_packings.png)",
@@ -191,13 +207,29 @@ def size_section(path) -> list[str]:
     from tibpm.analysis.record_views import size_convergence_table
 
     with xr.open_dataset(path) as ds:
-        text = size_convergence_table(ds.load())
-    return ["", "## size_convergence over seeds (static solve)", "", SIZE_TEXT, "",
-            f"Regenerate: `{SIZE_COMMAND}`, then this script with `--size-record "
-            "out/size_convergence.nc`.", "", "```", text, "```"]
+        ds = ds.load()
+    lines = ["", "## size_convergence over seeds (static solve)", "", SIZE_TEXT, "",
+             f"Regenerate: `{SIZE_COMMAND}` (add `--set run.particles=[...]` "
+             "`--set run.diameters=[...]` for the finer ones), then this script with "
+             "`--size-record out/size_convergence.nc`.", "", "```",
+             size_convergence_table(ds), "```", "",
+             "| triple | N | observed p | M∞ [Pa] | M∞ / (k × bulk C11) |", "|---|---|---:|---:|---:|"]
+    d, per = ds.diameter.values, ds.modulus_per_seed.values
+    k = float(ds.law_modulus)
+    for start in range(len(d) - 2):
+        idx = slice(start, start + 3)
+        limit, p, _ = richardson(d[idx], per[idx].mean(axis=1))
+        seeds = [limit_at_order(d[idx], per[idx, j], p) for j in range(per.shape[1])]
+        cell = interval_text(*mean_interval(seeds), ".1f")
+        ratio = limit / (k * BULK_C11[0]) if BULK_C11 else float("nan")
+        lines.append(f"| {start + 1}–{start + 3} | "
+                     f"{', '.join(str(int(n)) for n in ds.particles.values[idx])} | {p:.3f} | "
+                     f"{cell} | {ratio:.4f} |")
+    return lines
 
 
 SIZE_TEXT = ""
+BULK_C11: list = []     # the periodic bulk's mean uniaxial-strain factor of the λ = 1.2 kind
 
 if __name__ == "__main__":
     main()
