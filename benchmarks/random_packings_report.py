@@ -11,6 +11,7 @@ prints the tables and writes results/random_packings.md and results/random_packi
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import time
 from pathlib import Path
@@ -26,7 +27,9 @@ from tibpm.scenes.size_convergence import limit_at_order, richardson
 
 D = 1e-3                    # m, particle diameter
 LATERAL = 6                 # periodic side of the slab and of the bulk cube, in d
-KINDS = {"phi=0.524, lambda=1.2": (np.pi / 6, 1.2), "phi=0.524, lambda=1.05": (np.pi / 6, 1.05)}
+KINDS = {"phi=0.524, lambda=1.2": (np.pi / 6, 1.2, False),
+         "phi=0.524, lambda=1.05": (np.pi / 6, 1.05, False),
+         "phi=0.524, lambda=1.2, cut from the periodic packing": (np.pi / 6, 1.2, True)}
 RESULTS = Path(__file__).resolve().parents[1] / "results"
 DATA = RESULTS / "random_packings.json"      # each seed's β, H, particles and wall time
 _PACKINGS: dict = {}
@@ -62,6 +65,18 @@ def slab_betas(sc) -> dict:
             "particles": system.n_particles, "wall": time.perf_counter() - t0}
 
 
+@contextlib.contextmanager
+def cut_from_periodic():
+    """While open, build_slab's packing is the fully periodic one, its z periodicity then cut
+    (no wall next to the plates while it packs: no layering against a wall)."""
+    original = build.make_packing
+    build.make_packing = lambda scene, periodic=None: original(scene, build.FULLY_PERIODIC)
+    try:
+        yield
+    finally:
+        build.make_packing = original
+
+
 def bulk(sc) -> dict:
     t0 = time.perf_counter()
     system = build.periodic_bulk(sc)
@@ -76,8 +91,9 @@ def layer_fit(h_over_d, beta):
     return a, b / a
 
 
-def measure(phi, lam, heights, seeds):
-    rows = {h: [slab_betas(scene(phi, lam, h, s)) for s in seeds] for h in heights}
+def measure(phi, lam, heights, seeds, cut=False):
+    with cut_from_periodic() if cut else contextlib.nullcontext():
+        rows = {h: [slab_betas(scene(phi, lam, h, s)) for s in seeds] for h in heights}
     bulks = [bulk(scene(phi, lam, LATERAL, s)) for s in seeds]
     return rows, bulks
 
@@ -123,7 +139,7 @@ def plot(results, heights, path):
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    for (name, (rows, bulks)), color in zip(results.items(), ("C0", "C1")):
+    for (name, (rows, bulks)), color in zip(results.items(), ("C0", "C1", "C2")):
         for ax, m in zip(axes, ("shear", "compression")):
             hd = [np.mean([x["h"] for x in rows[h]]) / D for h in heights]
             mean, half = mean_interval(np.array([[x[m] for x in rows[h]] for h in heights]),
@@ -153,22 +169,24 @@ def main():
     t0 = time.perf_counter()
     results, body = {}, []
     saved = json.loads(DATA.read_text()) if args.replot else {}
-    for name, (phi, lam) in KINDS.items():
-        if args.replot:
+    measured = False
+    for name, (phi, lam, cut) in KINDS.items():
+        if args.replot and name in saved:
             rows = {int(h): v for h, v in saved[name]["rows"].items()}
             bulks = saved[name]["bulks"]
         else:
-            rows, bulks = measure(phi, lam, heights, seeds)
+            rows, bulks = measure(phi, lam, heights, seeds, cut)
+            measured = True
         results[name] = (rows, bulks)
         saved[name] = {"rows": rows, "bulks": bulks}
         lines, fits = kind_tables(name, rows, bulks, heights, seeds)
-        if lam == 1.2:          # the size_convergence scene's bonds
+        if lam == 1.2 and not cut:          # the size_convergence scene's packing
             BULK_C11.append(float(np.mean([b["compression"] for b in bulks])))
             ELL_COMPRESSION.append(float(np.mean(fits["compression"][:, 2])))
         body += lines + [""]
         print("\n".join(lines) + "\n", flush=True)
-    if not args.replot:
-        saved["wall_s"] = time.perf_counter() - t0
+    if measured:
+        saved["wall_s"] = saved.get("wall_s", 0.0) + time.perf_counter() - t0
     DATA.write_text(json.dumps(saved, indent=0))
     plot(results, heights, RESULTS / "random_packings.png")
     page = ["# Random packings: the plates' boundary layer, measured", "", INTRO.format(
@@ -201,11 +219,14 @@ CONCLUSION = """What the tables show (measured at this page's commit, 8 seeds):
   slabs of 2 plate gaps, and the free fits' β∞ agree with the periodic bulk within their
   intervals (λ = 1.2 shear 0.487 ± 0.057 against 0.534 ± 0.011, compression 1.186 ± 0.070
   against 1.154 ± 0.011).
-- The layer is longer for the sparser network (λ = 1.05, near isostatic) and longer in shear
-  than in compression: consistent with rigid plates suppressing the non-affine relaxation,
-  which is larger in shear and in sparser networks. Not separated here from the packing's
-  density next to the cut boundary, nor from the bonds to the plate particles (those runs are
-  not done).
+- What makes it: mostly the packing generated against the walls. The same kind of packing
+  made fully periodic and then cut at z (the third table: no wall while it packs) has a layer
+  of 0.58 ± 0.13 d in compression and 0.99 ± 0.20 d in shear (β∞ = bulk), against 2.84 ± 0.18
+  d and 3.99 ± 0.22 d generated between walls (`random_packing` clips particles to a radius
+  from the wall, which piles the plate layers against it). The rest, about 0.6–1 d, is the
+  rigid plates (rotations held) suppressing the non-affine relaxation next to them. The layer
+  is longer for the sparser network (λ = 1.05, near isostatic) and in shear. Not measured:
+  plate rotations free, bonds to the plates removed, packings settled in the container.
 - The bulk is a 6 d periodic cube (216 particles); its own size effect was not measured."""
 
 SIZE_COMMAND = ("tibpm scene run size_convergence --set 'run.method=\"static\"' "
