@@ -191,8 +191,10 @@ def main():
     plot(results, heights, RESULTS / "random_packings.png")
     page = ["# Random packings: the plates' boundary layer, measured", "", INTRO.format(
         seeds=len(seeds), lateral=LATERAL, wall=saved["wall_s"]), "",
-        "Regenerate: `python benchmarks/random_packings_report.py` "
-        f"(--seeds {len(seeds)} --thickness {args.thickness}).", "",
+        "Regenerate: `python benchmarks/random_packings_report.py --size-record "
+        "results/size_convergence.random_seeds.nc` (defaults: --seeds 8 --thickness "
+        "4,6,8,12,16; `--replot`: the page from results/random_packings.json, no solves; the "
+        "size record's own command is in its section).", "",
         "![slab β against H with 95 % intervals; bands: the periodic bulk](random_packings.png)",
         ""] + body + [CONCLUSION] + size_section(args.size_record)
     (RESULTS / "random_packings.md").write_text("\n".join(page) + "\n")
