@@ -1,12 +1,21 @@
 """``tibpm scene run --checkpoint-every`` and ``tibpm scene resume``: a rheometer sweep stopped
-right after its first checkpoint (after the first of two frequencies) and resumed writes the
-record an uninterrupted run writes (every variable equal but the wall times); bad checkpoints
-are refused naming what is wrong (exit 2), nothing written.
+right after a checkpoint (between its two frequencies; inside its second frequency; on SIGTERM
+in a subprocess) and resumed writes the record an uninterrupted run writes (every variable
+equal but the wall times, the scene source the original's); bad checkpoints are refused naming
+what is wrong (exit 2), nothing written.
 
-Planted fault, once: the resume dropped the restored rows' stress arrays (zeros) and the
-comparison failed on ``stress`` and the moduli."""
+Planted faults, once each: the resume dropped the restored rows' stress arrays (zeros) and the
+comparison failed on ``stress`` and the moduli; the resume inside a frequency skipped the
+restore of the simulation (went on from the start state) and failed on ``stress``; the SIGTERM
+handler left unset (the default kill) and the subprocess test failed on its exit code."""
 
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,9 +26,8 @@ from tibpm.scenes.schema import SceneError
 SETS = ["packing.cells=[3, 3, 3]", "run.omega=[10.0, 30.0]", "run.periods=2.0",
         "run.skip_periods=1.0", "run.samples_per_period=16"]
 ARGS = [a for s in SETS for a in ("--set", s)]
-#: attributes that differ between two runs of one scene (wall times; the resumed record names
-#: the checkpoint as its scene source)
-CLOCK_ATTRS = {"created", "wall_time_s", "host", "beta_wall_time_s", "scene_source"}
+#: attributes that differ between two runs of one scene (wall times)
+CLOCK_ATTRS = {"created", "wall_time_s", "host", "beta_wall_time_s"}
 
 
 def test_interval_syntax():
@@ -38,20 +46,30 @@ def comparable(ds):
     return ds
 
 
-def test_stopped_and_resumed_sweep_writes_the_uninterrupted_record(taichi, tmp_path, capsys,
+@pytest.fixture(scope="module")
+def whole(taichi, tmp_path_factory):
+    """The uninterrupted run's record (a Dataset)."""
+    import xarray as xr
+
+    from tibpm.cli.main import main
+
+    out = tmp_path_factory.mktemp("whole")
+    assert main(["scene", "run", "oscillatory_shear", "--quiet", "--out", str(out)] + ARGS) == 0
+    return xr.load_dataset(out / "oscillatory_shear.nc")
+
+
+def test_stopped_and_resumed_sweep_writes_the_uninterrupted_record(whole, tmp_path, capsys,
                                                                     monkeypatch):
     import xarray as xr
 
     from tibpm.cli.main import main
 
-    assert main(["scene", "run", "oscillatory_shear", "--quiet", "--out",
-                 str(tmp_path / "whole")] + ARGS) == 0
-
     original = SceneCheckpoints.write
 
-    def write_then_stop(self, phase, rows):
-        original(self, phase, rows)
-        raise KeyboardInterrupt("stopped after the first checkpoint")
+    def write_then_stop(self, phase, rows, sim=None, *rest):
+        original(self, phase, rows, sim, *rest)
+        if sim is None:   # the first checkpoint between two frequencies
+            raise KeyboardInterrupt("stopped after the first checkpoint")
 
     monkeypatch.setattr(SceneCheckpoints, "write", write_then_stop)
     out = tmp_path / "stopped"
@@ -84,7 +102,76 @@ def test_stopped_and_resumed_sweep_writes_the_uninterrupted_record(taichi, tmp_p
 
     assert main(["scene", "resume", str(checkpoint), "--quiet"]) == 0, capsys.readouterr().err
     assert not checkpoint.exists(), "the checkpoint of a finished run is left behind"
-    whole = xr.load_dataset(tmp_path / "whole" / "oscillatory_shear.nc")
     resumed = xr.load_dataset(out / "oscillatory_shear.nc")
     assert resumed.attrs["partial"] == 0 and resumed.sizes["omega"] == 2
+    xr.testing.assert_identical(comparable(whole), comparable(resumed))
+
+
+def test_stopped_inside_a_frequency_and_resumed(whole, tmp_path, capsys, monkeypatch):
+    """A checkpoint every 8 steps; the run stopped after the first one inside the second
+    frequency (the Simulation's state and the samples so far in it) resumes to the same
+    record, its scene source the original scene's."""
+    import xarray as xr
+
+    from tibpm.cli.main import main
+    from tibpm.scenes.checkpoints import read_scene_checkpoint
+
+    original = SceneCheckpoints.write
+
+    def write_then_stop(self, phase, rows, sim=None, *rest):
+        original(self, phase, rows, sim, *rest)
+        if sim is not None and len(rows) == 1:
+            raise KeyboardInterrupt("stopped inside the second frequency")
+
+    monkeypatch.setattr(SceneCheckpoints, "write", write_then_stop)
+    out = tmp_path / "stopped"
+    assert main(["scene", "run", "oscillatory_shear", "--quiet", "--out", str(out),
+                 "--checkpoint-every", "8"] + ARGS) != 0
+    monkeypatch.setattr(SceneCheckpoints, "write", original)
+    checkpoint = out / "oscillatory_shear.checkpoint.npz"
+    state = read_scene_checkpoint(checkpoint)
+    assert len(state["rows"]) == 1 and state["within"]["key"] == {"omega": 30.0}
+    assert 1 < len(state["within"]["samples"]["stress"]) < 2 * 16
+    assert main(["scene", "resume", str(checkpoint), "--quiet"]) == 0, capsys.readouterr().err
+    resumed = xr.load_dataset(out / "oscillatory_shear.nc")
+    assert resumed.attrs["scene_source"] == whole.attrs["scene_source"]
+    xr.testing.assert_identical(comparable(whole), comparable(resumed))
+
+
+def test_sigterm_writes_a_checkpoint_and_the_partial_record(whole, tmp_path, capsys):
+    """``tibpm scene run`` in a subprocess, sent SIGTERM once its first frequency is done,
+    stops at its next step batch or phase boundary with exit 143, the checkpoint and the
+    partial record written, and a message saying how to resume; the resume gives the
+    uninterrupted record. Bounded: the subprocess is killed after 600 s."""
+    import xarray as xr
+
+    from tibpm.cli.main import main
+
+    out = tmp_path / "signalled"
+    root = Path(__file__).resolve().parents[2]
+    proc = subprocess.Popen([sys.executable, "-m", "tibpm.cli.main", "scene", "run",
+                             "oscillatory_shear", "--arch", "cpu", "--out", str(out)] + ARGS,
+                            cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env={**os.environ, "PYTHONPATH": str(root)})
+    deadline = time.monotonic() + 600
+    try:
+        for line in proc.stderr:   # the progress lines
+            if "ω =" in line:      # the first frequency is done
+                proc.send_signal(signal.SIGTERM)
+                break
+            assert time.monotonic() < deadline, "no frequency done in 600 s"
+        err = proc.stderr.read()
+        rc = proc.wait(timeout=max(1.0, deadline - time.monotonic()))
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    checkpoint = out / "oscillatory_shear.checkpoint.npz"
+    assert rc == 143, err
+    assert "stopped by SIGTERM" in err and f"tibpm scene resume {checkpoint}" in err, err
+    with xr.open_dataset(out / "oscillatory_shear.nc") as partial:
+        assert partial.attrs["partial"] == 1
+        assert partial.attrs["status"].startswith("interrupted: SIGTERM")
+    assert main(["scene", "resume", str(checkpoint), "--quiet"]) == 0, capsys.readouterr().err
+    resumed = xr.load_dataset(out / "oscillatory_shear.nc")
     xr.testing.assert_identical(comparable(whole), comparable(resumed))

@@ -226,7 +226,8 @@ def _load(args):
         from tibpm.scenes.checkpoints import read_scene_checkpoint
 
         args.resumed = read_scene_checkpoint(args.checkpoint)
-        return load_scene_text(args.resumed["scene_toml"], args.checkpoint,
+        return load_scene_text(args.resumed["scene_toml"],
+                               args.resumed.get("scene_source", args.checkpoint),
                                name=args.resumed["scene_name"])
     if args.action == "run" and args.from_record:
         if args.scene:
@@ -268,8 +269,15 @@ def _run_scene(args, scene, runner) -> int:
         hooks = _checkpoint_hooks(args, scene, runner)
     except SceneError as exc:
         return _err(str(exc))
+    from tibpm.scenes.checkpoints import SIGNAL_EXIT, StopRequested, stop_on_signals
+
     try:
-        path = runner.run(scene, args.out, progress=not args.quiet, **quiet_runner, **hooks)
+        with stop_on_signals(hooks.get("checkpoints")):
+            path = runner.run(scene, args.out, progress=not args.quiet, **quiet_runner, **hooks)
+    except StopRequested as exc:
+        return _err(_kept(exc, f"stopped by {exc.signal_name}; the checkpoint is in "
+                               f"{exc.checkpoint}; go on with: tibpm scene resume "
+                               f"{exc.checkpoint}"), SIGNAL_EXIT[exc.signal_name])
     except InstabilityError as exc:
         return _err(_kept(exc, instability_message(exc, scene)), EXIT_UNSTABLE)
     except SceneError as exc:
@@ -288,7 +296,7 @@ def _checkpoint_hooks(args, scene, runner) -> dict:
     from tibpm.scenes.loader import SceneError
 
     every, resumed = args.checkpoint_every, getattr(args, "resumed", None)
-    if every is None and resumed is None:
+    if "checkpoints" not in runner.run_keywords and every is None and resumed is None:
         return {}
     if "checkpoints" not in runner.run_keywords:
         raise SceneError(f"scene {scene.name} (runner {scene.runner}) takes no checkpoints yet")

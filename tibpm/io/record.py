@@ -196,7 +196,9 @@ def stop_status(exc: BaseException, explain=None) -> str:
     """The status of a record kept after ``exc`` stopped its run; ``explain(exc)``, when
     given, words an instability (e.g. with the scene keys to change)."""
     if isinstance(exc, KeyboardInterrupt):
-        return "interrupted: Ctrl-C (KeyboardInterrupt)"
+        signal_name = getattr(exc, "signal_name", None)   # a checkpointed stop on a signal
+        return (f"interrupted: {signal_name}, checkpoint written" if signal_name
+                else "interrupted: Ctrl-C (KeyboardInterrupt)")
     if type(exc).__name__ == "InstabilityError":
         text = explain(exc) if explain is not None else str(exc)
         return "unstable: " + " ".join(text.split("\n"))

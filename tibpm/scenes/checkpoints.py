@@ -13,8 +13,10 @@ version, tibpm and Taichi versions) holding the scene's TOML, its name, the phas
 from __future__ import annotations
 
 import json
+import math
 import re
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -56,33 +58,109 @@ def checkpoint_path(out_dir, scene) -> Path:
     return Path(out_dir) / f"{scene.name}.checkpoint.npz"
 
 
+#: steps per batch between the checks of a checkpointed phase (rounded to whole sample
+#: intervals), unless a step interval asks for fewer
+BATCH_STEPS = 1000
+#: exit codes of a run stopped by a signal after its checkpoint was written
+SIGNAL_EXIT = {"SIGINT": 130, "SIGTERM": 143}
+
+
+class StopRequested(KeyboardInterrupt):
+    """A run stopped on SIGTERM or Ctrl-C (SIGINT) at a phase boundary or step batch, after
+    its checkpoint was written (``checkpoint``: its path; ``signal_name``)."""
+
+    def __init__(self, signal_name: str, checkpoint: Path):
+        super().__init__(f"{signal_name} (checkpoint {checkpoint})")
+        self.signal_name, self.checkpoint = signal_name, checkpoint
+
+
 @dataclass
 class SceneCheckpoints:
-    """The checkpoints of one scene run: ``phase_done`` after each phase writes one when the
-    interval has passed; ``resumed`` is the state a resumed run starts from (None: from zero)."""
+    """The checkpoints of one scene run: ``phase_done`` after each phase and ``run_batches``
+    inside a long one write one when the interval has passed (``every``; None: only on a stop
+    signal); ``resumed`` is the state a resumed run starts from (None: from zero)."""
 
     path: Path
     every: Interval | None
     scene: object
     resumed: dict | None = None
+    #: the signal asking the run to stop at its next checkpoint ("SIGTERM", "SIGINT"), or None
+    stop_signal: str | None = None
     _since: dict = field(default_factory=lambda: {"wall_s": time.perf_counter(), "steps": 0,
                                                    "sim_s": 0.0})
+    _current: tuple = ({}, [])
 
-    def phase_done(self, phase: dict, rows: list, steps: int = 0, sim_time: float = 0.0):
-        """After a phase: ``phase`` (JSON-able: what is done), ``rows`` (dicts of numbers and
-        arrays), the phase's steps and simulated time (s). Writes a checkpoint when due."""
+    def _due(self, steps: int, sim_time: float) -> bool:
         since = self._since
         since["steps"] += int(steps)
         since["sim_s"] += float(sim_time)
         if self.every is None:
-            return
+            return False
         done = {"wall_s": time.perf_counter() - since["wall_s"], "steps": since["steps"],
                 "sim_s": since["sim_s"]}[self.every.unit]
-        if done >= self.every.amount:
-            self.write(phase, rows)
-            self._since = {"wall_s": time.perf_counter(), "steps": 0, "sim_s": 0.0}
+        return done >= self.every.amount
 
-    def write(self, phase: dict, rows: list) -> Path:
+    def _written(self):
+        self._since = {"wall_s": time.perf_counter(), "steps": 0, "sim_s": 0.0}
+        if self.stop_signal is not None:
+            raise StopRequested(self.stop_signal, self.path)
+
+    def phase_done(self, phase: dict, rows: list, steps: int = 0, sim_time: float = 0.0):
+        """After a phase: ``phase`` (JSON-able: what is done), ``rows`` (dicts of numbers and
+        arrays), the phase's steps and simulated time (s) when :meth:`run_batches` did not
+        count them. Writes a checkpoint when due or asked to stop (then raises
+        :class:`StopRequested`)."""
+        self._current = (phase, rows)
+        if self._due(steps, sim_time) or self.stop_signal is not None:
+            self.write(phase, rows)
+            self._written()
+
+    def run_batches(self, sim, n_steps: int, every: int, on_sample, samples: dict, key,
+                    dt_estimate=None, check_every: int = 50):
+        """``sim.run(n_steps, every, on_sample)`` in batches of whole sample intervals, with a
+        checkpoint of the simulation and ``samples`` (``{name: list}``, the series gathered so
+        far, appended to by ``on_sample``) after a batch when due or asked to stop. ``key``
+        (JSON-able) names the phase; a resumed checkpoint taken inside the phase of this key
+        restores ``sim`` and ``samples`` and the run goes on from its step (the simulation
+        must have been set up as at the phase's start).
+
+        A batch is a whole number of ``lcm(every, check_every)`` steps: the step launches then
+        start at the steps of one uninterrupted ``sim.run`` (a launch's time is its start time
+        plus k Δt), so the batched run, and one resumed from any batch, is bit-identical to
+        it on the serial path. A checkpoint is thus at most one interval and one batch late.
+        The stability checks restart with each batch (a kinetic-energy growth is measured
+        within a batch)."""
+        from tibpm.engine.checkpoint import CheckpointError
+
+        end = sim.step_count + n_steps
+        within = (self.resumed or {}).get("within")
+        if within is not None and within["key"] == key:
+            try:
+                sim.restore(self.resumed["source_path"])
+            except CheckpointError as exc:
+                raise SceneError(str(exc)) from None
+            for name, values in samples.items():
+                values[:] = list(within["samples"][name])
+            self.resumed["within"] = None
+        target = (int(self.every.amount) if self.every is not None and self.every.unit == "steps"
+                  else BATCH_STEPS)
+        aligned = math.lcm(every, check_every)
+        batch = aligned * max(1, target // aligned)
+        while sim.step_count < end:
+            chunk = min(batch, end - sim.step_count)
+            t0 = sim.time
+            sim.run(chunk, every, on_sample, check_every, dt_estimate=dt_estimate)
+            due = self._due(chunk, sim.time - t0) or self.stop_signal is not None
+            if due and sim.step_count < end:   # at the end: the phase's own checkpoint
+                phase, rows = self._current
+                self.write(phase, rows, sim, {"key": key}, samples)
+                self._written()
+
+    def write(self, phase: dict, rows: list, sim=None, within: dict | None = None,
+              samples: dict | None = None) -> Path:
+        """Write the checkpoint: the scene, ``phase``, ``rows``; with ``sim`` (inside a phase)
+        also the simulation's whole state (:func:`tibpm.engine.checkpoint.save`), ``within``
+        (JSON-able) and ``samples`` (``{name: list}``) of the phase under way."""
         from tibpm.engine.checkpoint import FORMAT, FORMAT_VERSION, write_atomically
         from tibpm.runtime import taichi_info
 
@@ -93,41 +171,90 @@ class SceneCheckpoints:
             kept = {}
             for key, value in row.items():
                 if isinstance(value, np.ndarray):
-                    arrays[f"extra/row.{n}.{key}"] = value
+                    arrays[f"row.{n}.{key}"] = value
                 else:
                     kept[key] = value.item() if isinstance(value, np.generic) else value
             scalars.append(kept)
-        meta = {"format": FORMAT, "format_version": FORMAT_VERSION, "kind": "scene",
-                "tibpm_version": tibpm.__version__,
-                "taichi_version": taichi_info().get("taichi_version", ""),
-                "runner": self.scene.runner, "scene_name": self.scene.name,
-                "scene_toml": self.scene.to_toml(), "phase": phase, "rows": scalars}
-        return write_atomically(self.path, {"meta": np.array(json.dumps(meta)), **arrays})
+        meta = {"kind": "scene", "runner": self.scene.runner, "scene_name": self.scene.name,
+                "scene_source": str(self.scene.source), "scene_toml": self.scene.to_toml(),
+                "phase": phase, "rows": scalars}
+        if sim is not None:
+            meta["within"] = {**within, "samples": sorted(samples)}
+            arrays.update({f"within.{name}": np.asarray(values)
+                           for name, values in samples.items()})
+            return sim.save(self.path, extra=meta, arrays=arrays)
+        meta.update(format=FORMAT, format_version=FORMAT_VERSION,
+                    tibpm_version=tibpm.__version__,
+                    taichi_version=taichi_info().get("taichi_version", ""))
+        return write_atomically(self.path, {"meta": np.array(json.dumps(meta)),
+                                            **{f"extra/{k}": v for k, v in arrays.items()}})
 
     def finished(self):
         """The complete record is written: the checkpoint is of no more use."""
         self.path.unlink(missing_ok=True)
 
 
+@contextmanager
+def stop_on_signals(checkpoints: SceneCheckpoints | None):
+    """While inside: SIGTERM and Ctrl-C (SIGINT) ask ``checkpoints`` to stop the run at its
+    next phase boundary or step batch, with a checkpoint (a second Ctrl-C stops at once).
+    Nothing is installed without checkpoints or outside the main thread."""
+    import signal
+    import threading
+
+    if checkpoints is None or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    saved = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT)}
+
+    def ask_to_stop(signum, frame):
+        checkpoints.stop_signal = signal.Signals(signum).name
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    try:
+        for sig in saved:
+            signal.signal(sig, ask_to_stop)
+        yield
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+
+
 def read_scene_checkpoint(path) -> dict:
     """The meta of a scene checkpoint with its rows rebuilt (``rows``: dicts of numbers and
-    arrays). Raises SceneError naming what is wrong (missing, truncated, corrupt, another
-    format version, not a scene checkpoint)."""
+    arrays), ``within`` (the phase under way, its ``samples`` as lists; None between phases)
+    and ``source_path`` (``path``). Raises SceneError naming what is wrong (missing,
+    truncated, corrupt, another format version, not a scene checkpoint)."""
     from tibpm.engine.checkpoint import CheckpointError, read
 
     try:
         meta, arrays = read(path)
     except CheckpointError as exc:
         raise SceneError(str(exc)) from None
+    if "sample" in meta:   # a Simulation's checkpoint: a scene's has its meta as the extra
+        meta = {**meta.get("extra", {}), "format_version": meta["format_version"]}
     if meta.get("kind") != "scene":
         raise SceneError(f"checkpoint {str(path)!r} is a Simulation's (Simulation.load), not "
                          "a scene run's")
     rows = [dict(r) for r in meta["rows"]]
+    within = meta.get("within")
+    samples = {}
     for key, value in arrays.items():
-        parts = key.split(".", 2)
-        if (len(parts) != 3 or parts[0] != "extra/row" or not parts[1].isdigit()
+        if not key.startswith("extra/"):
+            continue
+        name = key[len("extra/"):]
+        if within is not None and name.startswith("within.") and name[7:] in within["samples"]:
+            samples[name[7:]] = list(value)
+            continue
+        parts = name.split(".", 2)
+        if (len(parts) != 3 or parts[0] != "row" or not parts[1].isdigit()
                 or int(parts[1]) >= len(rows)):
             raise SceneError(f"checkpoint {str(path)!r}: array {key} belongs to no row")
         rows[int(parts[1])][parts[2]] = value
-    meta["rows"] = rows
+    if within is not None:
+        if set(samples) != set(within["samples"]):
+            raise SceneError(f"checkpoint {str(path)!r}: the series "
+                             f"{sorted(set(within['samples']) - set(samples))} are missing")
+        within["samples"] = samples
+    meta.update(rows=rows, within=within, source_path=str(path))
     return meta

@@ -323,13 +323,15 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
                             f"{system.n_particles} particles, {system.n_bonds} bonds)")
         if measured is None:
             rheo = cached_rheometer(scene, system, h, area, law, cache)
+            rheo.checkpoints = checkpoints   # inside each frequency, too
         elif len(measured) != len(omegas):
             raise SceneError(f"measured: {len(measured)} frequencies for the scene's "
                              f"{len(omegas)} (run.omega = {list(omegas)})")
         phase = {"beta": beta, "beta_wall_time": beta_wall}
         for n, omega in enumerate(omegas):
             if checkpoints is not None:
-                last = rows[-1] if rows else {"steps": 0, "time": [0.0]}
+                counted = measured is None   # the rheometer's batches count their steps
+                last = rows[-1] if rows and not counted else {"steps": 0, "time": [0.0]}
                 checkpoints.phase_done(phase, rows, last["steps"], last["time"][-1])
             if n < len(rows):
                 res = rows[n]

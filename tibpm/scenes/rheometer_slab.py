@@ -161,6 +161,10 @@ def check_step_budget(scene: Scene, system, h: float, area: float, law, static_b
 class Rheometer:
     """One slab and its law on Taichi; :meth:`measure` runs one frequency."""
 
+    #: a SceneCheckpoints (tibpm.scenes.checkpoints) that checkpoints inside a frequency, or
+    #: None (one uninterrupted run)
+    checkpoints = None
+
     def __init__(self, scene: Scene, system, h, area, law, volumetric: bool = True):
         """volumetric: build the scene's [volumetric] term (False: the bonds alone, as the
         elastic β run measures them)."""
@@ -232,7 +236,13 @@ class Rheometer:
             stress.append(-forces[PLATE_TOP, self.axis] / self.area)
             plate_force.append(forces[[PLATE_BOTTOM, PLATE_TOP]])
 
-        sim.run(n_samples * every, every, sample, dt_estimate=dt_crit)
+        if self.checkpoints is None:
+            sim.run(n_samples * every, every, sample, dt_estimate=dt_crit)
+        else:
+            self.checkpoints.run_batches(sim, n_samples * every, every, sample,
+                                         {"times": times, "stress": stress,
+                                          "plate_force": plate_force}, {"omega": omega},
+                                         dt_estimate=dt_crit)
         times, stress = np.array(times), np.array(stress)
         strain = run["strain_amplitude"] * np.sin(omega * times)
         inertia = omega ** 2 * scale * self.mode_mass * self.h / self.area
