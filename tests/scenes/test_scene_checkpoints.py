@@ -41,7 +41,7 @@ def test_interval_syntax():
 
 
 def comparable(ds):
-    ds = ds.drop_vars("wall_time")
+    ds = ds.drop_vars("wall_time", errors="ignore")
     ds.attrs = {k: v for k, v in ds.attrs.items() if k not in CLOCK_ATTRS}
     return ds
 
@@ -175,3 +175,56 @@ def test_sigterm_writes_a_checkpoint_and_the_partial_record(whole, tmp_path, cap
     assert main(["scene", "resume", str(checkpoint), "--quiet"]) == 0, capsys.readouterr().err
     resumed = xr.load_dataset(out / "oscillatory_shear.nc")
     xr.testing.assert_identical(comparable(whole), comparable(resumed))
+
+
+EXTRUSION = ["packing.cells=[2,2,6]", "packing.radius=0.5e-3", "run.compress_time=0.005",
+             "run.hold_time=0.02", "run.hold_mass_scaling=1.0", "run.samples=25",
+             "run.wall_modulus=1e9", "run.vtk=false"]
+
+
+EXTRUSION_ARGS = [a for s in EXTRUSION for a in ("--set", s)]
+
+
+@pytest.fixture(scope="module")
+def whole_extrusion(taichi, tmp_path_factory):
+    """The uninterrupted extrusion's record (a Dataset)."""
+    import xarray as xr
+
+    from tibpm.cli.main import main
+
+    out = tmp_path_factory.mktemp("whole_extrusion")
+    assert main(["scene", "run", "extrusion", "--quiet", "--out", str(out)]
+                + EXTRUSION_ARGS) == 0
+    return xr.load_dataset(out / "extrusion.nc")
+
+
+@pytest.mark.parametrize("stop_in", ["compression", "hold"])
+def test_extrusion_stopped_in_a_phase_and_resumed(whole_extrusion, tmp_path, capsys,
+                                                  monkeypatch, stop_in):
+    """The extrusion (compression, then hold) stopped after its first checkpoint inside each
+    phase resumes to the uninterrupted record: its rows and snapshots so far are restored with
+    the simulation."""
+    import xarray as xr
+
+    from tibpm.cli.main import main
+    from tibpm.scenes.checkpoints import read_scene_checkpoint
+
+    args = EXTRUSION_ARGS
+    original = SceneCheckpoints.write
+
+    def write_then_stop(self, phase, rows, sim=None, within=None, samples=None):
+        original(self, phase, rows, sim, within, samples)
+        if within["key"]["phase"] == stop_in:
+            raise KeyboardInterrupt(f"stopped in the {stop_in}")
+
+    monkeypatch.setattr(SceneCheckpoints, "write", write_then_stop)
+    out = tmp_path / "stopped"
+    assert main(["scene", "run", "extrusion", "--quiet", "--out", str(out),
+                 "--checkpoint-every", "50"] + args) != 0
+    monkeypatch.setattr(SceneCheckpoints, "write", original)
+    checkpoint = out / "extrusion.checkpoint.npz"
+    assert read_scene_checkpoint(checkpoint)["within"]["key"] == {"phase": stop_in}
+    assert main(["scene", "resume", str(checkpoint), "--quiet"]) == 0, capsys.readouterr().err
+    resumed = xr.load_dataset(out / "extrusion.nc")
+    assert resumed.attrs["partial"] == 0
+    xr.testing.assert_identical(comparable(whole_extrusion), comparable(resumed))

@@ -132,9 +132,10 @@ class SceneCheckpoints:
         within a batch)."""
         from tibpm.engine.checkpoint import CheckpointError
 
-        end = sim.step_count + n_steps
+        start = sim.step_count
         within = (self.resumed or {}).get("within")
         if within is not None and within["key"] == key:
+            start = within["start"]   # the step this phase began at
             try:
                 sim.restore(self.resumed["source_path"])
             except CheckpointError as exc:
@@ -146,6 +147,7 @@ class SceneCheckpoints:
                   else BATCH_STEPS)
         aligned = math.lcm(every, check_every)
         batch = aligned * max(1, target // aligned)
+        end = start + n_steps
         while sim.step_count < end:
             chunk = min(batch, end - sim.step_count)
             t0 = sim.time
@@ -153,7 +155,7 @@ class SceneCheckpoints:
             due = self._due(chunk, sim.time - t0) or self.stop_signal is not None
             if due and sim.step_count < end:   # at the end: the phase's own checkpoint
                 phase, rows = self._current
-                self.write(phase, rows, sim, {"key": key}, samples)
+                self.write(phase, rows, sim, {"key": key, "start": start}, samples)
                 self._written()
 
     def write(self, phase: dict, rows: list, sim=None, within: dict | None = None,
@@ -192,6 +194,31 @@ class SceneCheckpoints:
     def finished(self):
         """The complete record is written: the checkpoint is of no more use."""
         self.path.unlink(missing_ok=True)
+
+
+def phase_runner(checkpoints: SceneCheckpoints | None, rows: dict, snaps=None):
+    """``run(name, sim, n_steps, every, on_sample, dt_estimate)`` for a scene of phases run in
+    order (compression, hold): ``sim.run`` without ``checkpoints``; with them in checkpointed
+    batches (:meth:`SceneCheckpoints.run_batches`) whose series are the lists of ``rows``
+    (``{name: list}``) and of the snapshots ``snaps`` (a :class:`tibpm.scenes.cup.Snapshots`)
+    so far. Resumed, the phases before the checkpoint's are skipped (the restore sets the
+    state the later phase's setup would have set)."""
+    samples = {f"row.{k}": v for k, v in rows.items()}
+    if snaps is not None:
+        samples.update({f"snap.{k}": getattr(snaps, k)
+                        for k in ("wanted", "time", "position", "velocity", "files")})
+    within = ((checkpoints.resumed or {}).get("within") if checkpoints is not None else None)
+    skipping = [within["key"]["phase"]] if within is not None else []
+
+    def run(name, sim, n_steps, every, on_sample, dt_estimate=None):
+        if checkpoints is None:
+            return sim.run(n_steps, every, on_sample, dt_estimate=dt_estimate)
+        if skipping and skipping[0] != name:
+            return None   # done before the checkpoint
+        skipping.clear()
+        return checkpoints.run_batches(sim, n_steps, every, on_sample, samples,
+                                       {"phase": name}, dt_estimate=dt_estimate)
+    return run
 
 
 @contextmanager

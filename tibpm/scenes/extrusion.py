@@ -158,9 +158,12 @@ def build_press(scene: Scene, out_dir) -> SimpleNamespace:
                            h_bond=h_bond, sim=sim, snaps=snaps, figures=figures)
 
 
-def run(scene: Scene, out_dir, progress: bool = True):
+def run(scene: Scene, out_dir, progress: bool = True, checkpoints=None):
     """Run compression then hold; write ``OUT/NAME.nc`` (and VTK files under
-    ``OUT/NAME_vtk/``); return its path. A run stopped early keeps its record, marked partial."""
+    ``OUT/NAME_vtk/``); return its path. A run stopped early keeps its record, marked partial.
+    checkpoints: a :class:`~tibpm.scenes.checkpoints.SceneCheckpoints` (checkpoints inside
+    each phase, with the rows and snapshots so far; its ``resumed`` state is where the run
+    goes on from)."""
     from tibpm.io.record import KeptRecord, record_path
 
     t_start = time.perf_counter()
@@ -176,20 +179,27 @@ def run(scene: Scene, out_dir, progress: bool = True):
                            time.perf_counter() - t_start, press.figures)
 
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
-        compress_and_hold(press, rows, scene["run"]["samples"], reporter)
+        compress_and_hold(press, rows, scene["run"]["samples"], reporter, checkpoints)
+    if checkpoints is not None:
+        checkpoints.finished()
     return kept.path
 
 
-def compress_and_hold(press: SimpleNamespace, rows: dict, samples: int, reporter):
+def compress_and_hold(press: SimpleNamespace, rows: dict, samples: int, reporter,
+                      checkpoints=None):
     """Run the compression, then the hold (masses scaled, velocities zeroed), appending about
-    ``samples`` samples of each phase to ``rows`` (:func:`sample_row`)."""
+    ``samples`` samples of each phase to ``rows`` (:func:`sample_row`); with ``checkpoints``
+    in checkpointed batches (:func:`tibpm.scenes.checkpoints.phase_runner`)."""
+    from tibpm.scenes.checkpoints import phase_runner
+
     sim, system = press.sim, press.system
     (n_c, n_h), (dt_c, dt_h) = press.figures["steps"], press.figures["dt"]
     crit_c, crit_h = press.figures["crit"]
     s_hold = press.figures["scaling"][1]
     sample_row(rows, press, sim, 0)
     every = max(1, n_c // samples)
-    sim.run(n_c, every, lambda s: sample_row(rows, press, s, 0), dt_estimate=crit_c)
+    run = phase_runner(checkpoints, rows, press.snaps)
+    run("compression", sim, n_c, every, lambda s: sample_row(rows, press, s, 0), crit_c)
     reporter.advance(n_c, f"compression: {system.n_particles} particles, "
                           f"{system.n_bonds} bonds, {n_c} steps of {dt_c:.3g} s")
     if n_h:
@@ -197,8 +207,8 @@ def compress_and_hold(press: SimpleNamespace, rows: dict, samples: int, reporter
             sim.set_masses(system.mass * s_hold, system.inertia * s_hold)
             sim.v.from_numpy(np.zeros((system.n_particles, 3)))
         sim.set_dt(dt_h)
-        sim.run(n_h, max(1, n_h // samples), lambda s: sample_row(rows, press, s, 1),
-                dt_estimate=crit_h)
+        run("hold", sim, n_h, max(1, n_h // samples), lambda s: sample_row(rows, press, s, 1),
+            crit_h)
         reporter.advance(n_h, f"hold: {n_h} steps of {dt_h:.3g} s (masses × {s_hold:g})")
 
 
@@ -339,4 +349,5 @@ def phase_summary(law, t, stress, predicted, g, pp) -> dict:
 
 # ----------------------------------------------------------------------------- runner
 
-RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, describe_terms, run)
+RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, describe_terms, run,
+                     run_keywords={"checkpoints"})
