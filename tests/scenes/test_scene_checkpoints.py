@@ -46,6 +46,20 @@ def comparable(ds):
     return ds
 
 
+def stop_after_write(monkeypatch, stop_when, message):
+    """Make ``SceneCheckpoints.write`` raise KeyboardInterrupt(message) after a checkpoint
+    for which ``stop_when(rows, sim, within)`` holds; returns the original write."""
+    original = SceneCheckpoints.write
+
+    def write_then_stop(self, phase, rows, sim=None, within=None, samples=None):
+        original(self, phase, rows, sim, within, samples)
+        if stop_when(rows, sim, within):
+            raise KeyboardInterrupt(message)
+
+    monkeypatch.setattr(SceneCheckpoints, "write", write_then_stop)
+    return original
+
+
 @pytest.fixture(scope="module")
 def whole(taichi, tmp_path_factory):
     """The uninterrupted run's record (a Dataset)."""
@@ -64,14 +78,8 @@ def test_stopped_and_resumed_sweep_writes_the_uninterrupted_record(whole, tmp_pa
 
     from tibpm.cli.main import main
 
-    original = SceneCheckpoints.write
-
-    def write_then_stop(self, phase, rows, sim=None, *rest):
-        original(self, phase, rows, sim, *rest)
-        if sim is None:   # the first checkpoint between two frequencies
-            raise KeyboardInterrupt("stopped after the first checkpoint")
-
-    monkeypatch.setattr(SceneCheckpoints, "write", write_then_stop)
+    original = stop_after_write(monkeypatch, lambda rows, sim, within: sim is None,
+                                "stopped after the first checkpoint between frequencies")
     out = tmp_path / "stopped"
     rc = main(["scene", "run", "oscillatory_shear", "--quiet", "--out", str(out),
                "--checkpoint-every", "1"] + ARGS)
@@ -116,14 +124,9 @@ def test_stopped_inside_a_frequency_and_resumed(whole, tmp_path, capsys, monkeyp
     from tibpm.cli.main import main
     from tibpm.scenes.checkpoints import read_scene_checkpoint
 
-    original = SceneCheckpoints.write
-
-    def write_then_stop(self, phase, rows, sim=None, *rest):
-        original(self, phase, rows, sim, *rest)
-        if sim is not None and len(rows) == 1:
-            raise KeyboardInterrupt("stopped inside the second frequency")
-
-    monkeypatch.setattr(SceneCheckpoints, "write", write_then_stop)
+    original = stop_after_write(monkeypatch,
+                                lambda rows, sim, within: sim is not None and len(rows) == 1,
+                                "stopped inside the second frequency")
     out = tmp_path / "stopped"
     assert main(["scene", "run", "oscillatory_shear", "--quiet", "--out", str(out),
                  "--checkpoint-every", "8"] + ARGS) != 0
@@ -210,14 +213,9 @@ def test_extrusion_stopped_in_a_phase_and_resumed(whole_extrusion, tmp_path, cap
     from tibpm.scenes.checkpoints import read_scene_checkpoint
 
     args = EXTRUSION_ARGS
-    original = SceneCheckpoints.write
-
-    def write_then_stop(self, phase, rows, sim=None, within=None, samples=None):
-        original(self, phase, rows, sim, within, samples)
-        if within["key"]["phase"] == stop_in:
-            raise KeyboardInterrupt(f"stopped in the {stop_in}")
-
-    monkeypatch.setattr(SceneCheckpoints, "write", write_then_stop)
+    original = stop_after_write(monkeypatch,
+                                lambda rows, sim, within: within["key"]["phase"] == stop_in,
+                                f"stopped in the {stop_in}")
     out = tmp_path / "stopped"
     assert main(["scene", "run", "extrusion", "--quiet", "--out", str(out),
                  "--checkpoint-every", "50"] + args) != 0

@@ -1,0 +1,124 @@
+#!/usr/bin/env python3
+"""The cost of a checkpoint: its size and its write and read times at 1e4 to 1e6 bonds.
+
+The bonded block of ``benchmarks/bench_bonds.py`` (simple cubic lattice, touching spheres of
+radius 0.5 mm) with the 4-arm Maxwell law of material 1, all four bond components (normal,
+tangential, bending, twisting), after two steps. Measured, best of ``--repeat``:
+
+* size: bytes of ``Simulation.save`` (npz, uncompressed), per bond and per particle;
+* write: ``Simulation.save`` (every field's ``to_numpy``, the zip, fsync, rename), s;
+* read: ``Simulation.restore`` into the same simulation (read, CRC checks, ``from_numpy``), s;
+* share of a run checkpointed every 10 minutes: write / 600 s.
+
+Usage::
+
+    python benchmarks/bench_checkpoint.py                       # table, 1e4 1e5 1e6 bonds
+    python benchmarks/bench_checkpoint.py --sizes 1e4,1e5 --out results/checkpoint.md
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+
+from benchmarks.bench_bonds import block_system, make_law  # noqa: E402  (the shared block)
+
+INTERVAL_S = 600.0   # a checkpoint every 10 minutes
+
+
+def measure(bonds_target: int, repeat: int, folder: str) -> dict:
+    """One block of about ``bonds_target`` bonds: its checkpoint's size (bytes) and the best
+    write and read times (s)."""
+    import taichi as ti
+
+    from benchmarks import lammps_bpm as lb
+    from tibpm.engine import Simulation
+    from tibpm.runtime import restart_taichi
+
+    restart_taichi()
+    system, v0 = block_system(bonds_target, "cubic")
+    sim = Simulation(system, make_law("maxwell"), lb.DT, alpha=lb.SHEAR_MODULUS / lb.YOUNG,
+                     tangential=True, moments=True)
+    sim.v.from_numpy(v0)
+    sim.step(2)
+    ti.sync()
+    path = os.path.join(folder, f"block_{bonds_target}.checkpoint.npz")
+    write, read = [], []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        sim.save(path)
+        write.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        sim.restore(path)
+        ti.sync()
+        read.append(time.perf_counter() - t0)
+    size = os.path.getsize(path)
+    os.remove(path)
+    return {"bonds": system.n_bonds, "particles": system.n_particles, "bytes": size,
+            "per_bond": size / system.n_bonds, "per_particle": size / system.n_particles,
+            "write_s": min(write), "read_s": min(read),
+            "share": min(write) / INTERVAL_S}
+
+
+def table(rows) -> str:
+    lines = ["| bonds | particles | size (MB) | bytes per bond | bytes per particle | write (s) "
+             "| read (s) | write / 10 min |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(f"| {r['bonds']:,} | {r['particles']:,} | {r['bytes'] / 1e6:.2f} | "
+                     f"{r['per_bond']:.0f} | {r['per_particle']:.0f} | {r['write_s']:.3f} | "
+                     f"{r['read_s']:.3f} | {r['share'] * 100:.3f} % |")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--sizes", default="1e4,1e5,1e6", help="bond counts, comma separated")
+    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--out", help="write the results page (markdown) here")
+    args = p.parse_args(argv)
+    from tibpm.runtime import init_taichi
+
+    init_taichi(arch="cpu", precision="f64")
+    with tempfile.TemporaryDirectory() as folder:
+        rows = [measure(int(float(s)), args.repeat, folder) for s in args.sizes.split(",")]
+    text = table(rows)
+    print(text)
+    if args.out:
+        with open(args.out, "w") as fh:
+            fh.write(PAGE.format(table=text, sizes=args.sizes))
+    return 0
+
+
+PAGE = """# The cost of a checkpoint
+
+`Simulation.save` (the checkpoint a scene run writes with `--checkpoint-every`, plus its few
+rows) of a bonded block (simple cubic lattice, the 4-arm Maxwell law, all four bond
+components) after two steps: the file's size, and the best of three write and read
+(`Simulation.restore`) times on the CPU, in f64.
+
+{table}
+
+Bytes per bond and per particle are the file's size over the bonds and over the
+particles (each of the two includes the other's state). The
+size is nearly all bond state: per bond the history (extension, the law's arm histories,
+the vector histories in the co-rotating frame and the frame itself), the reference geometry and
+the broken flag; per particle the position, velocity, spin, orientation, mass and inertia. It
+is written uncompressed (no compression to wait for) and fsync'ed before the rename. The last
+column is the write time over a 10-minute interval: the share of the run that a checkpoint
+every 10 minutes costs.
+
+Regenerate:
+
+```sh
+python benchmarks/bench_checkpoint.py --sizes {sizes} --out results/checkpoint.md
+```
+"""
+
+if __name__ == "__main__":
+    sys.exit(main())
