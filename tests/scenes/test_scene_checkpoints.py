@@ -180,49 +180,62 @@ def test_sigterm_writes_a_checkpoint_and_the_partial_record(whole, tmp_path, cap
     xr.testing.assert_identical(comparable(whole), comparable(resumed))
 
 
-EXTRUSION = ["packing.cells=[2,2,6]", "packing.radius=0.5e-3", "run.compress_time=0.005",
-             "run.hold_time=0.02", "run.hold_mass_scaling=1.0", "run.samples=25",
-             "run.wall_modulus=1e9", "run.vtk=false"]
+PROCESS = {"extrusion": ["packing.cells=[2,2,6]", "packing.radius=0.5e-3",
+                         "run.compress_time=0.005", "run.hold_time=0.02",
+                         "run.hold_mass_scaling=1.0", "run.samples=25", "run.wall_modulus=1e9",
+                         "run.vtk=false"],
+           "gravity_flow": ["packing.cells=[2,2,10]", "run.duration=0.2", "run.samples=20",
+                            "run.vtk=false"]}
 
 
-EXTRUSION_ARGS = [a for s in EXTRUSION for a in ("--set", s)]
+def process_args(name):
+    return [a for s in PROCESS[name] for a in ("--set", s)]
 
 
 @pytest.fixture(scope="module")
-def whole_extrusion(taichi, tmp_path_factory):
-    """The uninterrupted extrusion's record (a Dataset)."""
+def whole_process(taichi, tmp_path_factory):
+    """``{scene: the uninterrupted run's record}``, each run once."""
     import xarray as xr
 
     from tibpm.cli.main import main
 
-    out = tmp_path_factory.mktemp("whole_extrusion")
-    assert main(["scene", "run", "extrusion", "--quiet", "--out", str(out)]
-                + EXTRUSION_ARGS) == 0
-    return xr.load_dataset(out / "extrusion.nc")
+    records = {}
+
+    def record(name):
+        if name not in records:
+            out = tmp_path_factory.mktemp(f"whole_{name}")
+            assert main(["scene", "run", name, "--quiet", "--out", str(out)]
+                        + process_args(name)) == 0
+            records[name] = xr.load_dataset(out / f"{name}.nc")
+        return records[name]
+    return record
 
 
-@pytest.mark.parametrize("stop_in", ["compression", "hold"])
-def test_extrusion_stopped_in_a_phase_and_resumed(whole_extrusion, tmp_path, capsys,
-                                                  monkeypatch, stop_in):
-    """The extrusion (compression, then hold) stopped after its first checkpoint inside each
-    phase resumes to the uninterrupted record: its rows and snapshots so far are restored with
-    the simulation."""
+@pytest.mark.parametrize("name, stop_in", [("extrusion", "compression"), ("extrusion", "hold"),
+                                           ("gravity_flow", "flow")])
+def test_process_scene_stopped_in_a_phase_and_resumed(whole_process, tmp_path, capsys,
+                                                      monkeypatch, name, stop_in):
+    """A process scene (extrusion: compression then hold; gravity_flow: one flow) stopped
+    after its first checkpoint inside a phase resumes to the uninterrupted record: its rows
+    and snapshots so far are restored with the simulation.
+
+    Planted fault, once: the snapshots' lists left out of the checkpoint; the extrusion
+    stopped in its hold resumed with 4 snapshots of 5 and the comparison failed."""
     import xarray as xr
 
     from tibpm.cli.main import main
     from tibpm.scenes.checkpoints import read_scene_checkpoint
 
-    args = EXTRUSION_ARGS
     original = stop_after_write(monkeypatch,
                                 lambda rows, sim, within: within["key"]["phase"] == stop_in,
                                 f"stopped in the {stop_in}")
     out = tmp_path / "stopped"
-    assert main(["scene", "run", "extrusion", "--quiet", "--out", str(out),
-                 "--checkpoint-every", "50"] + args) != 0
+    assert main(["scene", "run", name, "--quiet", "--out", str(out),
+                 "--checkpoint-every", "50"] + process_args(name)) != 0
     monkeypatch.setattr(SceneCheckpoints, "write", original)
-    checkpoint = out / "extrusion.checkpoint.npz"
+    checkpoint = out / f"{name}.checkpoint.npz"
     assert read_scene_checkpoint(checkpoint)["within"]["key"] == {"phase": stop_in}
     assert main(["scene", "resume", str(checkpoint), "--quiet"]) == 0, capsys.readouterr().err
-    resumed = xr.load_dataset(out / "extrusion.nc")
+    resumed = xr.load_dataset(out / f"{name}.nc")
     assert resumed.attrs["partial"] == 0
-    xr.testing.assert_identical(comparable(whole_extrusion), comparable(resumed))
+    xr.testing.assert_identical(comparable(whole_process(name)), comparable(resumed))

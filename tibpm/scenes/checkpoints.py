@@ -13,7 +13,6 @@ version, tibpm and Taichi versions) holding the scene's TOML, its name, the phas
 from __future__ import annotations
 
 import json
-import math
 import re
 import time
 from contextlib import contextmanager
@@ -74,6 +73,13 @@ class StopRequested(KeyboardInterrupt):
         self.signal_name, self.checkpoint = signal_name, checkpoint
 
 
+def aligned_check_every(every: int, check_every: int = 50) -> int:
+    """The stability-check interval (steps) of a checkpointable run sampled ``every`` steps:
+    ``check_every`` rounded to whole sample intervals, so that every launch of ``sim.run``
+    starts at a sample and a run in batches of samples launches as one run does."""
+    return every * max(1, check_every // every)
+
+
 @dataclass
 class SceneCheckpoints:
     """The checkpoints of one scene run: ``phase_done`` after each phase and ``run_batches``
@@ -116,7 +122,7 @@ class SceneCheckpoints:
             self._written()
 
     def run_batches(self, sim, n_steps: int, every: int, on_sample, samples: dict, key,
-                    dt_estimate=None, check_every: int = 50):
+                    dt_estimate=None):
         """``sim.run(n_steps, every, on_sample)`` in batches of whole sample intervals, with a
         checkpoint of the simulation and ``samples`` (``{name: list}``, the series gathered so
         far, appended to by ``on_sample``) after a batch when due or asked to stop. ``key``
@@ -124,12 +130,13 @@ class SceneCheckpoints:
         restores ``sim`` and ``samples`` and the run goes on from its step (the simulation
         must have been set up as at the phase's start).
 
-        A batch is a whole number of ``lcm(every, check_every)`` steps: the step launches then
-        start at the steps of one uninterrupted ``sim.run`` (a launch's time is its start time
-        plus k Δt), so the batched run, and one resumed from any batch, is bit-identical to
-        it on the serial path. A checkpoint is thus at most one interval and one batch late.
-        The stability checks restart with each batch (a kinetic-energy growth is measured
-        within a batch)."""
+        A batch is a whole number of sample intervals (at least :data:`BATCH_STEPS` steps, or
+        the step interval) and the stability checks are at samples (:func:`aligned_check_every`):
+        the step launches then start at the same steps as in one ``sim.run(n_steps, every,
+        on_sample, aligned_check_every(every))`` (a launch's time is its start time plus k Δt),
+        so the batched run, and one resumed from any batch, is bit-identical to it on the
+        serial path. A checkpoint is thus at most one interval and one batch late. The
+        kinetic-energy growth check restarts with each batch."""
         from tibpm.engine.checkpoint import CheckpointError
 
         start = sim.step_count
@@ -145,8 +152,8 @@ class SceneCheckpoints:
             self.resumed["within"] = None
         target = (int(self.every.amount) if self.every is not None and self.every.unit == "steps"
                   else BATCH_STEPS)
-        aligned = math.lcm(every, check_every)
-        batch = aligned * max(1, target // aligned)
+        batch = every * max(1, target // every)
+        check_every = aligned_check_every(every)
         end = start + n_steps
         while sim.step_count < end:
             chunk = min(batch, end - sim.step_count)
@@ -212,7 +219,7 @@ def phase_runner(checkpoints: SceneCheckpoints | None, rows: dict, snaps=None):
 
     def run(name, sim, n_steps, every, on_sample, dt_estimate=None):
         if checkpoints is None:
-            return sim.run(n_steps, every, on_sample, dt_estimate=dt_estimate)
+            return sim.run(n_steps, every, on_sample, aligned_check_every(every), dt_estimate)
         if skipping and skipping[0] != name:
             return None   # done before the checkpoint
         skipping.clear()

@@ -159,10 +159,13 @@ def build_column(scene: Scene, out_dir) -> SimpleNamespace:
         factor=factor, bulk=bulk, vol_info=vol_info, mass_scaling=s)
 
 
-def run(scene: Scene, out_dir, progress: bool = True):
+def run(scene: Scene, out_dir, progress: bool = True, checkpoints=None):
     """Run the column; write ``OUT/NAME.nc`` (and VTK files under ``OUT/NAME_vtk/``); return
-    its path. A run stopped early keeps its record, marked partial."""
+    its path. A run stopped early keeps its record, marked partial. checkpoints: a
+    :class:`~tibpm.scenes.checkpoints.SceneCheckpoints` (checkpoints in the run, with the rows
+    and snapshots so far; its ``resumed`` state is where the run goes on from)."""
     from tibpm.io.record import KeptRecord, record_path
+    from tibpm.scenes.checkpoints import phase_runner
 
     t_start = time.perf_counter()
     col = build_column(scene, out_dir)
@@ -183,10 +186,13 @@ def run(scene: Scene, out_dir, progress: bool = True):
 
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
         sample(sim)
-        sim.run(col.n_steps, max(1, col.n_steps // scene["run"]["samples"]), sample,
-                dt_estimate=col.crit)
+        phase_runner(checkpoints, rows, col.snaps)(
+            "flow", sim, col.n_steps, max(1, col.n_steps // scene["run"]["samples"]), sample,
+            col.crit)
         reporter.advance(col.n_steps, f"{system.n_particles} particles, {system.n_bonds} "
                                       f"bonds, {col.n_steps} steps of {col.dt:.3g} s")
+    if checkpoints is not None:
+        checkpoints.finished()
     return kept.path
 
 
@@ -377,4 +383,5 @@ def outflow_summary(t, height_volume, outflow_mass, window, h0, summary) -> dict
 
 # ----------------------------------------------------------------------------- runner
 
-RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, describe_terms, run)
+RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, describe_terms, run,
+                     run_keywords={"checkpoints"})

@@ -236,8 +236,10 @@ class Rheometer:
             stress.append(-forces[PLATE_TOP, self.axis] / self.area)
             plate_force.append(forces[[PLATE_BOTTOM, PLATE_TOP]])
 
-        if self.checkpoints is None:
-            sim.run(n_samples * every, every, sample, dt_estimate=dt_crit)
+        if self.checkpoints is None:   # launched as the checkpointed run is
+            from tibpm.scenes.checkpoints import aligned_check_every
+
+            sim.run(n_samples * every, every, sample, aligned_check_every(every), dt_crit)
         else:
             self.checkpoints.run_batches(sim, n_samples * every, every, sample,
                                          {"times": times, "stress": stress,
