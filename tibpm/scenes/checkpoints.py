@@ -1,13 +1,18 @@
 """Scene checkpoints: ``tibpm scene run … --checkpoint-every INTERVAL`` writes
-``OUT/NAME.checkpoint.npz`` at the end of a phase of the run (the β run, each frequency) once
-the interval has passed since the last one, and ``tibpm scene resume OUT/NAME.checkpoint.npz``
-goes on from there to the record an uninterrupted run writes.
+``OUT/NAME.checkpoint.npz`` once the interval has passed, at the end of a phase of the run (the
+β run, each frequency) or inside one after a batch of steps (:meth:`SceneCheckpoints.
+run_batches`: the Simulation's state with the series gathered so far), and ``tibpm scene resume
+OUT/NAME.checkpoint.npz`` goes on from there to the record an uninterrupted run writes.
+SIGTERM and Ctrl-C (:func:`stop_on_signals`) write one at the next batch or phase boundary and
+stop the run (:class:`StopRequested`).
 
 INTERVAL: ``10min`` or ``2h`` (wall time), ``500`` (time steps), ``0.5s`` (simulated seconds).
 A checkpoint is the engine's format (:mod:`tibpm.engine.checkpoint`: ``meta`` with the format
-version, tibpm and Taichi versions) holding the scene's TOML, its name, the phase reached (the
-β run's result, the frequencies done) and the rows gathered so far (their arrays as
-``extra/row.N.KEY``). It is removed when the complete record is written.
+version, tibpm and Taichi versions; inside a phase the Simulation's checkpoint with the scene's
+meta as its ``extra``) holding the scene's TOML, name and source, the phase reached (the β run's
+result, the frequencies done; ``within``: the phase under way and its start step) and the rows
+gathered so far (their arrays as ``extra/row.N.KEY``, the phase's series as
+``extra/within.NAME``). It is removed when the complete record is written.
 """
 
 from __future__ import annotations
