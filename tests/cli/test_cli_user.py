@@ -175,7 +175,8 @@ def test_size_convergence_says_no_closed_form():
                             "residual", "inertia", "mass_scaling", "time_step", "steps",
                             "omega1", "wall")}
     row["analytic"] = float("nan")
-    text = size_convergence.table(size_convergence.make_record(scene, [row], "complete", 1.0))
+    rows = [size_convergence.ensemble_row([row])]
+    text = size_convergence.table(size_convergence.make_record(scene, rows, "complete", 1.0))
     assert "no closed form" in text and "nan" not in text.split("\n")[2]
 
 

@@ -54,7 +54,7 @@ def tls_files(args) -> dict:
 def main(args, stream=None) -> int:
     """Run ``tibpm sweep``: 0 when the joined record is written, 1 when tasks failed (their
     records are kept: run the same command again), 2 on bad input."""
-    from tibpm.io.record import OutputError, prepare_output
+    from tibpm.io.record import OutputError, check_output
     from tibpm.scenes.loader import SceneError
     from tibpm.study.cluster import StudyError, connect, describe_client
     from tibpm.study.scene_sweep import plan_sweep, run_sweep
@@ -62,7 +62,7 @@ def main(args, stream=None) -> int:
     stream = stream or sys.stderr
     try:
         plan_sweep(args.scene, args.overrides, args.over, args.seeds)  # bad keys stop first
-        prepare_output(args.out)  # so does an output place that cannot take the records
+        check_output(args.out)  # so does an output place that cannot take the records
         with connect(args.scheduler, args.workers, **tls_files(args)) as client:
             if not args.quiet:
                 print(describe_client(client), file=stream, flush=True)

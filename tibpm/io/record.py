@@ -141,12 +141,27 @@ def record_path(out_dir, scene) -> Path:
     return Path(out_dir) / f"{scene.name}.nc"
 
 
-def prepare_output(out_dir) -> Path:
-    """Create ``out_dir`` if needed and check that a file can be written there, before any
-    work. Raises :class:`OutputError` naming the folder and the reason."""
+def check_output(out_dir) -> Path:
+    """Check, creating nothing, that ``out_dir`` is a folder or can be made one where files
+    can be written (its nearest existing ancestor a writable folder). Raises
+    :class:`OutputError` naming the folder and the reason."""
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise OutputError(f"--out {str(out)!r}: is a file, not a folder")
+    probe = out.absolute()
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise OutputError(f"--out {str(out)!r}: {str(probe)!r} is a file, not a folder")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise OutputError(f"--out {str(out)!r}: cannot write in {str(probe)!r}")
+    return out
+
+
+def prepare_output(out_dir) -> Path:
+    """Create ``out_dir`` if needed and check that a file can be written there, before any
+    work. Raises :class:`OutputError` naming the folder and the reason."""
+    out = check_output(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=out, prefix=".tibpm-probe-"):

@@ -28,7 +28,10 @@ def check(scene: Scene):
     common.check_packing(scene)
     common.check_time(scene)
     common.refuse_volumetric(scene, "free_vibration takes no volumetric term (yet)")
-    common.check_scene_networks(scene, refuse=False)   # a free body: floppy modes only warned
+    if scene["packing"].get("kind") == "random":
+        # a free body: floppy modes only warned, and only where a packing made them (a lattice
+        # pair or block is the free body the scene was asked for)
+        common.check_scene_networks(scene, refuse=False)
 
 
 def describe_terms(scene: Scene) -> list[str]:

@@ -50,10 +50,10 @@ def check(scene: Scene):
     common.refuse_gravity(scene, "the squeeze comparison runs without gravity (its weight "
                                  "would add to the plate force)")
     law = scene["law"]
-    if scene.law_name != "maxwell" or law.get("moduli", "bond") != "material":
+    if material_arms(scene) is None or law.get("moduli", "bond") != "material":
         raise SceneError(f"law.name = {scene.law_name!r}, law.moduli = "
-                         f"{law.get('moduli', 'bond')!r}: the squeeze predictions need a "
-                         "'maxwell' law given as material moduli (law.moduli = 'material')")
+                         f"{law.get('moduli', 'bond')!r}: the squeeze predictions need a law "
+                         "with Maxwell arms given as material moduli (law.moduli = 'material')")
     vol = scene.sections.get("volumetric") or {}
     kind = vol.get("kind", "nodal") if vol else None
     if scene["run"]["retessellate_strain"] > 0 and (kind != "nodal"
@@ -64,9 +64,17 @@ def check(scene: Scene):
                          "give that section")
 
 
+def material_arms(scene: Scene) -> dict | None:
+    """The scene's law as the scene gives it (the material's), as generalized Maxwell arms
+    ``{"k", "mu", "k_e"}`` (Pa, Pa·s), or None for a law that is not one."""
+    from tibpm.laws import make_law
+
+    return make_law(scene.law_name, scene.law_params).as_maxwell_arms()
+
+
 def material_moduli(scene: Scene) -> tuple[np.ndarray, np.ndarray, float]:
     """(k (N,) Pa, μ (N,) Pa·s, k_e Pa): the material's Maxwell arms as the scene gives them."""
-    p = scene.law_params
+    p = material_arms(scene)
     return (np.atleast_1d(np.asarray(p["k"], float)), np.atleast_1d(np.asarray(p["mu"], float)),
             float(p.get("k_e", 0.0)))
 
