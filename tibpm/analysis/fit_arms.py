@@ -32,6 +32,7 @@ from tibpm.analysis.fit_common import (CalibrationError, FitResult, _check_data,
 from tibpm.analysis.viscoelastic import complex_modulus, maxwell_to_burgers
 from tibpm.laws import BurgersLaw, MaxwellLaw
 from tibpm.laws.registry import check_params
+from tibpm.laws.params import plain
 
 MAX_ARMS = 8
 
@@ -264,7 +265,8 @@ def fit_maxwell(omega: Any, Gp: Any, Gpp: Any, arms: int | str = 4, *, fit_k_e: 
     total_starts = 0
     if isinstance(arms, str):
         if arms != "auto":
-            raise CalibrationError(f"arms must be a positive integer or 'auto', got {arms!r}")
+            raise CalibrationError(f"arms must be a positive integer or 'auto', got "
+                                   f"{plain(arms)!r}")
         max_n = min(int(max_arms), (m - p_e) // 2)
         if max_n < 1:
             _need_points(m, 2 + p_e, "a 1-arm maxwell law")
@@ -289,7 +291,8 @@ def fit_maxwell(omega: Any, Gp: Any, Gpp: Any, arms: int | str = 4, *, fit_k_e: 
         auto = table
     else:
         if isinstance(arms, bool) or not isinstance(arms, (int, np.integer)) or arms < 1:
-            raise CalibrationError(f"arms must be a positive integer or 'auto', got {arms!r}")
+            raise CalibrationError(f"arms must be a positive integer or 'auto', got "
+                                   f"{plain(arms)!r}")
         n = int(arms)
         _need_points(m, 2 * n + p_e, f"a {n}-arm maxwell law{' with k_e' if fit_k_e else ''}")
         theta, _, total_starts = _maxwell_fixed(proj, n, lo, hi, rng, n_starts, None, dlo, dhi)

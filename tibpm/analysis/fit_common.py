@@ -16,6 +16,7 @@ import numpy as np
 
 from tibpm.analysis.viscoelastic import (complex_modulus, dynamic_viscosity, n_parameters,
                                          zero_shear_viscosity)
+from tibpm.laws.params import plain
 
 
 class CalibrationError(ValueError):
@@ -149,7 +150,7 @@ def _check_data(omega: Any, gp: Any, gpp: Any) -> tuple[np.ndarray, np.ndarray, 
         bad = ~(np.isfinite(v) & (v > 0))
         if np.any(bad):
             i = int(np.argmax(bad))
-            raise CalibrationError(f"{name}[{i}] = {v[i]!r}: data must be finite and > 0")
+            raise CalibrationError(f"{name}[{i}] = {plain(v[i])!r}: data must be finite and > 0")
     order = np.argsort(w, kind="stable")
     return w[order], a[order], b[order]
 

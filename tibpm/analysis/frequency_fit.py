@@ -22,6 +22,7 @@ from tibpm.analysis.fit_common import CalibrationError, FitResult, _check_data
 from tibpm.analysis.fit_generic import fit_law
 from tibpm.laws import BurgersLaw, MaxwellLaw
 from tibpm.laws.registry import law_class
+from tibpm.laws.params import plain
 
 __all__ = ["fit_data", "fitter_options", "fit_ranges", "split_ranges", "parse_ranges",
            "select_range"]
@@ -66,7 +67,7 @@ def split_ranges(omega: Any, k: int) -> list[tuple[float, float]]:
     """
     w = np.sort(np.asarray(omega, dtype=float).ravel())
     if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
-        raise CalibrationError(f"split must be a positive integer, got {k!r}")
+        raise CalibrationError(f"split must be a positive integer, got {plain(k)!r}")
     if k > w.size:
         raise CalibrationError(f"cannot split {w.size} points into {k} ranges")
     return [(float(p[0]), float(p[-1])) for p in np.array_split(w, k)]

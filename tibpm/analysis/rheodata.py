@@ -41,6 +41,7 @@ import numpy as np
 from tibpm.analysis.rheocolumns import (MODULUS_UNITS, OMEGA_UNITS, Columns, RheoDataError,
                           expected_header, modulus_factor, omega_factor, parse_header,
                           read_units_row)
+from tibpm.laws.params import plain
 
 __all__ = ["RheoData", "RheoDataError", "read_rheo", "read_micro_macro_factor",
            "OMEGA_UNITS", "MODULUS_UNITS"]
@@ -125,9 +126,9 @@ class _Rows:
     def add(self, where: str, values: dict[str, float]) -> None:
         for name, v in values.items():
             if not math.isfinite(v):
-                return self.bad_row(where, f"{name} = {v!r} is not finite")
+                return self.bad_row(where, f"{name} = {plain(v)!r} is not finite")
             if v <= 0:
-                return self.bad_row(where, f"{name} = {v!r} is not positive")
+                return self.bad_row(where, f"{name} = {plain(v)!r} is not positive")
         self.w.append(values["omega"])
         self.where.append(where)
         self.gp.append(values["G'"])
@@ -346,7 +347,7 @@ def _beta_from_dataset(ds, path: str) -> float | None:
     else:
         return None
     if not (math.isfinite(beta) and beta > 0):
-        raise RheoDataError(f"{path}: micro_macro_factor = {beta!r} must be finite and > 0")
+        raise RheoDataError(f"{path}: micro_macro_factor = {plain(beta)!r} must be finite and > 0")
     return beta
 
 

@@ -28,6 +28,7 @@ import numpy as np
 from scipy.optimize import nnls
 
 from tibpm.analysis.fit_common import CalibrationError, _check_data
+from tibpm.laws.params import plain
 
 __all__ = ["Spectrum", "relaxation_spectrum", "spectrum_peaks", "arm_count_criterion",
            "INFORMATION_CRITERIA"]
@@ -115,7 +116,7 @@ def relaxation_spectrum(omega: Any, gp: Any, gpp: Any, *, n_tau: int | None = No
         raise CalibrationError(f"{w.size} point(s): a spectrum needs at least 3")
     lo, hi = tau_range or (0.01 / w.max(), 100.0 / w.min())
     if not (0 < lo < hi and np.isfinite(hi)):
-        raise CalibrationError(f"tau range {lo!r}-{hi!r} s: expected 0 < low < high")
+        raise CalibrationError(f"tau range {plain(lo)!r}-{plain(hi)!r} s: expected 0 < low < high")
     if n_tau is None:
         n_tau = int(np.ceil(20 * np.log10(hi / lo))) + 1
     if n_tau < 5:

@@ -34,6 +34,7 @@ from tibpm.analysis.fit_arms import _maxwell_fixed, _Projection
 from tibpm.analysis.fit_common import CalibrationError
 from tibpm.analysis.rheocolumns import RheoDataError, split_label, unit_factor
 from tibpm.analysis.viscoelastic import check_params, creep_compliance, dynamic_viscosity
+from tibpm.laws.params import plain
 
 __all__ = ["TimeData", "TimeFit", "read_time_data", "fit_relaxation", "fit_creep",
            "fit_force_curve", "ramp_hold_displacement", "force_of_law"]
@@ -296,7 +297,8 @@ def _checked(t, y, what: str) -> tuple[np.ndarray, np.ndarray]:
     bad = ~(np.isfinite(t) & np.isfinite(y) & (t >= 0))
     if np.any(bad):
         i = int(np.argmax(bad))
-        raise CalibrationError(f"row {i}: time = {t[i]!r}, {what} = {y[i]!r}: need finite "
+        raise CalibrationError(f"row {i}: time = {plain(t[i])!r}, {what} = {plain(y[i])!r}: "
+                               "need finite "
                                "values and time ≥ 0")
     order = np.argsort(t, kind="stable")
     return t[order], y[order]
@@ -378,7 +380,7 @@ def fit_force_curve(t, force, *, height: float, area: float, displacement=None,
     t, f = _checked(t, force, "force")
     for name, v in (("height", height), ("area", area)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise CalibrationError(f"{name} = {v!r}: expected a finite number > 0 (m, m²)")
+            raise CalibrationError(f"{name} = {plain(v)!r}: expected a finite number > 0 (m, m²)")
     if displacement is None:
         if plate_speed is None or ramp_time is None:
             raise CalibrationError("give the displacement u(t), or plate_speed and ramp_time")

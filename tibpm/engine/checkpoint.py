@@ -35,6 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tibpm.laws.params import plain
+
 #: the format's name in ``meta`` and its version; a checkpoint of another version is refused
 FORMAT = "tibpm-checkpoint"
 FORMAT_VERSION = 1
@@ -124,7 +126,7 @@ def _host_json(value):
         return {"list": [_host_json(v) for v in value]}
     if isinstance(value, (bool, int, float, str)) or value is None:
         return {"value": value}
-    raise TypeError(f"host state {value!r}: not storable in a checkpoint")
+    raise TypeError(f"host state {plain(value)!r}: not storable in a checkpoint")
 
 
 def _host_value(data):

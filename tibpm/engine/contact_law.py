@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import taichi as ti
 
+from tibpm.laws.params import plain
+
 vec = ti.types.vector(3, ti.f64)
 #: the damping prefactor 2√(5/6) of the Hertz model (LIGGGHTS, LAMMPS)
 HERTZ_DAMPING = 2.0 * math.sqrt(5.0 / 6.0)
@@ -51,7 +53,7 @@ class ContactMaterial:
         for name, ok in checks:
             value = getattr(self, name)
             if not (ok and math.isfinite(value)):
-                raise ValueError(f"contact material {name} = {value!r} is out of range")
+                raise ValueError(f"contact material {name} = {plain(value)!r} is out of range")
 
 
 @dataclass(frozen=True)
@@ -68,7 +70,7 @@ class RollingResistance:
                          ("damping", self.damping >= 0.0)):
             value = getattr(self, name)
             if not (ok and math.isfinite(value)):
-                raise ValueError(f"rolling resistance {name} = {value!r} is out of range")
+                raise ValueError(f"rolling resistance {name} = {plain(value)!r} is out of range")
 
     def constants(self) -> list[float]:
         """[μ_r, k_r, ζ_r] for the kernels."""

@@ -24,6 +24,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from tibpm.laws.params import plain
+
 #: knots a table may have (a field per group of this length)
 MAX_KNOTS = 32
 
@@ -48,10 +50,11 @@ class Motion:
         for name in ("amplitude", "velocity", "offset", "spin", "center"):
             value = np.asarray(getattr(self, name), float)
             if value.shape != (3,) or not np.all(np.isfinite(value)):
-                raise ValueError(f"motion {name} = {getattr(self, name)!r}: expected 3 finite "
-                                 "numbers")
+                raise ValueError(f"motion {name} = {plain(getattr(self, name))!r}: expected 3 "
+                                 "finite numbers")
         if not (np.isfinite(self.omega) and np.isfinite(self.phase)):
-            raise ValueError(f"motion omega = {self.omega!r}, phase = {self.phase!r}: finite")
+            raise ValueError(f"motion omega = {plain(self.omega)!r}, phase = "
+                             f"{plain(self.phase)!r}: finite")
         if self.table_kind not in ("displacement", "velocity"):
             raise ValueError(f"motion table_kind = {self.table_kind!r}: expected "
                              "'displacement' or 'velocity'")

@@ -23,6 +23,7 @@ import numpy as np
 import taichi as ti
 
 from tibpm.engine.fields import FieldGroup
+from tibpm.laws.params import plain
 
 vec = ti.types.vector(3, ti.f64)
 
@@ -37,9 +38,10 @@ class NeighbourList:
                  width: int = 3):
         n = system.n_particles
         if not (np.isfinite(skin) and skin > 0):
-            raise ValueError(f"neighbour skin = {skin!r}: expected a positive length in m")
+            raise ValueError(f"neighbour skin = {plain(skin)!r}: expected a positive length in m")
         if int(max_partners) < 1 or int(max_steps) < 1:
-            raise ValueError(f"max_partners = {max_partners!r}, max_steps = {max_steps!r}: "
+            raise ValueError(f"max_partners = {plain(max_partners)!r}, max_steps = "
+                             f"{plain(max_steps)!r}: "
                              "expected positive integers")
         self.n, self.skin, self.m = n, float(skin), int(max_partners)
         self.max_steps = int(max_steps)

@@ -23,6 +23,7 @@ from tibpm.engine.state import ParticleState
 from tibpm.engine.prescribed import PrescribedMotion
 from tibpm.engine.terms import ForceTerm
 from tibpm.engine.tuning import Tuning
+from tibpm.laws.params import plain
 
 InstabilityError = diagnostics.InstabilityError
 
@@ -268,7 +269,7 @@ class Simulation:
 
     def set_dt(self, dt: float):
         if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt = {dt!r}: expected a positive time step in s")
+            raise ValueError(f"dt = {plain(dt)!r}: expected a positive time step in s")
         self.dt = float(dt)
         self.coef.from_numpy(np.asarray(self.law.coefficients(self.dt), dtype=float))
 

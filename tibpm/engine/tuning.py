@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from tibpm.laws.params import plain
+
 
 @dataclass(frozen=True)
 class Tuning:
@@ -44,6 +46,6 @@ class Tuning:
     def __post_init__(self):
         for name in ("batch", "p_chunk", "b_chunk", "domain_chunk", "spin_explore"):
             if int(getattr(self, name)) < 1:
-                raise ValueError(f"Tuning.{name} = {getattr(self, name)!r}: must be >= 1")
+                raise ValueError(f"Tuning.{name} = {plain(getattr(self, name))!r}: must be >= 1")
         if self.simd not in (0, 1, 2, 4, 8):
-            raise ValueError(f"Tuning.simd = {self.simd!r}: expected 0, 1, 2, 4 or 8")
+            raise ValueError(f"Tuning.simd = {plain(self.simd)!r}: expected 0, 1, 2, 4 or 8")

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from tibpm.laws.base import BondLaw, held, split_arms_for_stability
-from tibpm.laws.params import Param, omega_array, time_array
+from tibpm.laws.params import Param, omega_array, time_array, plain
 
 
 _RATE_MAX = 1e306  # modal rates (1/s) stay below this: a subnormal μ gives no inf/inf
@@ -244,11 +244,11 @@ def maxwell_to_burgers(params) -> dict:
     p = MaxwellLaw.check_params(params)
     if len(p["k"]) != 2 or p["k_e"] != 0.0:
         raise ValueError("maxwell_to_burgers needs exactly 2 arms and k_e = 0, got "
-                         f"{len(p['k'])} arms and k_e = {p['k_e']!r}")
+                         f"{len(p['k'])} arms and k_e = {plain(p['k_e'])!r}")
     (g1, g2), (m1, m2) = p["k"], p["mu"]
     if any(math.isinf(m) for m in (m1, m2)):
         raise ValueError("maxwell_to_burgers needs finite mu, got mu = "
-                         f"{[m1, m2]!r}")
+                         f"{plain([m1, m2])!r}")
     x1, x2 = g1 / m1, g2 / m2
     k_m = g1 + g2
     mu_m = m1 + m2

@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from tibpm.laws.base import BondLaw, held
-from tibpm.laws.params import Param, omega_array, time_array
+from tibpm.laws.params import Param, omega_array, time_array, plain
 
 
 class KelvinVoigtLaw(BondLaw):
@@ -51,7 +51,7 @@ class KelvinVoigtLaw(BondLaw):
 
     def coefficients(self, dt):
         if not dt > 0.0:
-            raise ValueError(f"dt = {dt!r}: the Kelvin–Voigt update needs a step > 0 s")
+            raise ValueError(f"dt = {plain(dt)!r}: the Kelvin–Voigt update needs a step > 0 s")
         return np.array([self.params["k"], self.params["mu"] / float(dt)])
 
     def stability_terms(self, dt):

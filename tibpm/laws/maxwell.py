@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from tibpm.laws.base import BondLaw, held, arm_coefficients, split_arms_for_stability
-from tibpm.laws.params import Param
+from tibpm.laws.params import Param, plain
 
 
 class MaxwellLaw(BondLaw):
@@ -44,8 +44,8 @@ class MaxwellLaw(BondLaw):
     def check_consistency(cls, params):
         if len(params["k"]) != len(params["mu"]):
             raise ValueError(f"maxwell parameters 'k' and 'mu' must have the same length, got "
-                             f"len(k) = {len(params['k'])} ({params['k']!r}) and len(mu) = "
-                             f"{len(params['mu'])} ({params['mu']!r})")
+                             f"len(k) = {len(params['k'])} ({plain(params['k'])!r}) and len(mu) = "
+                             f"{len(params['mu'])} ({plain(params['mu'])!r})")
         return params
 
     def as_maxwell_arms(self):

@@ -44,6 +44,20 @@ class Param:
         return f"{kind}{self.doc} [{self.unit}], {'each ' if self.vector else ''}{bound}{inf}"
 
 
+def plain(value: Any) -> Any:
+    """``value`` with numpy scalars and arrays as Python numbers and lists (in a list, tuple
+    or dict too), for messages: ``-0.00099``, not ``np.float64(-0.00099)``."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return type(value)(plain(v) for v in value)
+    if isinstance(value, dict):
+        return {k: plain(v) for k, v in value.items()}
+    return value
+
+
 def _is_number(x: Any) -> bool:
     return isinstance(x, numbers.Real) and not isinstance(x, bool)
 
@@ -52,14 +66,15 @@ def check_scalar(law: str, key: str, value: Any, *, allow_inf: bool, allow_zero:
     """``value`` as a float after the checks of a scalar parameter ``key`` of ``law``."""
     if not _is_number(value):
         raise ValueError(
-            f"{law} parameter {key!r} must be a number, got {value!r} ({type(value).__name__})")
+            f"{law} parameter {key!r} must be a number, got {plain(value)!r} "
+            f"({type(value).__name__})")
     v = float(value)
     if math.isnan(v) or (math.isinf(v) and not (allow_inf and v > 0)):
         raise ValueError(f"{law} parameter {key!r} must be finite"
-                         f"{' or +inf' if allow_inf else ''}, got {value!r}")
+                         f"{' or +inf' if allow_inf else ''}, got {plain(value)!r}")
     if v < 0 or (v == 0 and not allow_zero):
         raise ValueError(f"{law} parameter {key!r} must be {'>= 0' if allow_zero else '> 0'}, "
-                         f"got {value!r}")
+                         f"got {plain(value)!r}")
     return v
 
 
@@ -70,7 +85,7 @@ def check_vector(law: str, key: str, value: Any, *, allow_inf: bool) -> list[flo
             raise ValueError(f"{law} parameter {key!r} must be a 1-d list, got shape {value.shape}")
         value = value.tolist()
     if not isinstance(value, (list, tuple)):
-        raise ValueError(f"{law} parameter {key!r} must be a list of numbers, got {value!r} "
+        raise ValueError(f"{law} parameter {key!r} must be a list of numbers, got {plain(value)!r} "
                          f"({type(value).__name__})")
     return [check_scalar(law, f"{key}[{i}]", v, allow_inf=allow_inf, allow_zero=False)
             for i, v in enumerate(value)]
@@ -84,7 +99,7 @@ def check_schema(law: str, schema: tuple[Param, ...], params: Mapping[str, Any])
     names = [p.name for p in schema]
     for key in params:
         if key not in names:
-            raise ValueError(f"unknown {law} parameter {key!r} (= {params[key]!r}); "
+            raise ValueError(f"unknown {law} parameter {key!r} (= {plain(params[key])!r}); "
                              f"expected keys: {', '.join(names)}")
     for key in names:
         if key not in params:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 from tibpm.laws.registry import check_params
+from tibpm.laws.params import plain
 
 
 def scale_params(law: str, params: dict, factor: float) -> dict:
@@ -16,7 +17,7 @@ def scale_params(law: str, params: dict, factor: float) -> dict:
     ``factor`` (β, finite and > 0); list parameters element by element, validated both ways
     (ValueError otherwise)."""
     if not (isinstance(factor, (int, float)) and math.isfinite(factor) and factor > 0):
-        raise ValueError(f"beta must be a finite number > 0, got {factor!r}")
+        raise ValueError(f"beta must be a finite number > 0, got {plain(factor)!r}")
     p = check_params(law, params)
     out = {}
     for key, v in p.items():
@@ -35,7 +36,7 @@ def shift_params(law: str, params: dict, a_t: float, b_t: float = 1.0) -> dict:
 
     for name, value in (("a_T", a_t), ("b_T", b_t)):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+            raise ValueError(f"{name} must be a finite number > 0, got {plain(value)!r}")
     p = check_params(law, params)
     factors = {}
     for spec in law_class(law).parameters:

@@ -20,6 +20,7 @@ import numpy as np
 
 from tibpm.laws.base import BondLaw
 from tibpm.laws.registry import make_law
+from tibpm.laws.params import plain
 
 _KERNELS: dict = {}
 
@@ -132,7 +133,7 @@ def _run_channel(stress_driven: bool, law, params, integrator, series, what: str
         raise ValueError(f"{what} must be finite")
     dt = float(dt)
     if not (dt > 0.0 and np.isfinite(dt)):
-        raise ValueError(f"dt = {dt!r}: must be a finite step > 0 s")
+        raise ValueError(f"dt = {plain(dt)!r}: must be a finite step > 0 s")
     c = np.asarray(obj.coefficients(dt), dtype=np.float64)
     hist, coef, run = _channel_kernel(obj, c.size, stress_driven)
     if c.size:

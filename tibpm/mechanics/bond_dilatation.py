@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tibpm.sample.periodic_image import bond_vectors
+from tibpm.laws.params import plain
 
 
 @dataclass(frozen=True)
@@ -55,7 +56,8 @@ def particle_volumes(system, sample_volume: float | None = None) -> np.ndarray:
     volume defaults to the box's (the cell of a periodic sample)."""
     vol = float(np.prod(system.box_size)) if sample_volume is None else float(sample_volume)
     if not (np.isfinite(vol) and vol > 0):
-        raise ValueError(f"volumetric: sample volume = {vol!r} m³: expected a positive number")
+        raise ValueError(f"volumetric: sample volume = {plain(vol)!r} m³: expected a positive "
+                         "number")
     r3 = system.radius ** 3
     return vol * r3 / np.sum(r3)
 
@@ -167,7 +169,8 @@ def bulk_modulus_for_poisson(shear_modulus: float, bonds_bulk_modulus: float,
     are already stiffer in bulk than ν asks for."""
     nu = float(poisson_ratio)
     if not (-1.0 < nu < 0.5):
-        raise ValueError(f"volumetric poisson_ratio = {poisson_ratio!r}: expected -1 < ν < 0.5")
+        raise ValueError(f"volumetric poisson_ratio = {plain(poisson_ratio)!r}: expected -1 < "
+                         "ν < 0.5")
     target = 2.0 * shear_modulus * (1.0 + nu) / (3.0 * (1.0 - 2.0 * nu))
     k = target - bonds_bulk_modulus
     if k < 0:

@@ -58,6 +58,8 @@ import math
 
 import numpy as np
 
+from tibpm.laws.params import plain
+
 __all__ = ["MODES", "mode_factor", "prony", "ramp_integral", "relaxation_modulus",
            "stress_history", "compress_hold_knots", "column_settlement",
            "elastic_column_settlement", "dynamic_viscosity", "zero_shear_viscosity",
@@ -160,7 +162,7 @@ def compress_hold_knots(rate: float, t_compress: float) -> tuple[np.ndarray, np.
     """Knots (times s, strains) of a ramp at ``rate`` (1/s) for ``t_compress`` (s) from rest,
     then held: ([0, t₁], [0, ε̇ t₁])."""
     if not t_compress > 0:
-        raise ValueError(f"t_compress = {t_compress!r}: expected a positive duration in s")
+        raise ValueError(f"t_compress = {plain(t_compress)!r}: expected a positive duration in s")
     return np.array([0.0, t_compress]), np.array([0.0, rate * t_compress])
 
 
@@ -195,7 +197,7 @@ def column_settlement(law, density: float, g: float, height: float, t,
 def elastic_column_settlement(density: float, g: float, height: float, modulus: float) -> float:
     """ρ g H₀²/(2M) (m): the equilibrium settlement of a confined elastic column."""
     if not modulus > 0:
-        raise ValueError(f"modulus = {modulus!r}: expected M > 0 Pa")
+        raise ValueError(f"modulus = {plain(modulus)!r}: expected M > 0 Pa")
     return density * g * height ** 2 / (2.0 * modulus)
 
 
@@ -235,7 +237,7 @@ def relaxation_viscosity(t, sigma, t_hold: float, strain_hold: float) -> float:
     t, sigma = np.asarray(t, float), np.asarray(sigma, float)
     keep = t >= t_hold
     if keep.sum() < 2:
-        raise ValueError(f"t_hold = {t_hold!r} s: fewer than two samples after it")
+        raise ValueError(f"t_hold = {plain(t_hold)!r} s: fewer than two samples after it")
     if strain_hold == 0:
         raise ValueError("strain_hold = 0: nothing to relax")
     ts, ss = t[keep], sigma[keep]

@@ -18,6 +18,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from tibpm.mechanics.network_solver import BulkFactors, bulk_factors
+from tibpm.laws.params import plain
 
 
 @dataclass(frozen=True)
@@ -41,7 +42,8 @@ def bulk_ratio_for_poisson(system, poisson_ratio: float, alpha: float = 1.0,
     (:attr:`BulkFactors.poisson_ratio`, uniaxial stress along the box axes)."""
     nu = float(poisson_ratio)
     if not (0.0 <= nu < 0.5):
-        raise ValueError(f"volumetric poisson_ratio = {poisson_ratio!r}: expected 0 ≤ ν < 0.5")
+        raise ValueError(f"volumetric poisson_ratio = {plain(poisson_ratio)!r}: expected 0 ≤ ν "
+                         "< 0.5")
 
     def factors(r):
         return bulk_factors(system, alpha, tangential, moments, bulk_ratio=r,

@@ -18,6 +18,7 @@ from tibpm.laws.registry import law_class, law_names
 from tibpm.scenes.schema import (COMMON_SCHEMA, LAW_META_KEYS, LAW_SECTIONS, LIST_SCHEMA,
                                  SCENE_DIR, Scene, SceneError, Spec)
 from tibpm.scenes.term_sections import check_list_section
+from tibpm.laws.params import plain
 
 __all__ = ["SCENE_DIR", "Scene", "SceneError", "Spec", "load_scene", "validate_scene",
            "find_scene", "packaged_scenes", "runner_registry", "parse_override"]
@@ -108,7 +109,7 @@ def apply_overrides(data: dict, overrides=()):
     runner = runner_registry().get(data.get("scene"))
     for text in overrides:
         key, value = parse_override(text) if isinstance(text, str) else text
-        where = f"--set {text}" if isinstance(text, str) else f"--set {key}={value!r}"
+        where = f"--set {text}" if isinstance(text, str) else f"--set {key}={plain(value)!r}"
         parts = key.split(".")
         if len(parts) != 2:
             raise SceneError(f"--set {key}: expected section.key")
@@ -177,7 +178,7 @@ def validate_scene(data: dict, source: str = "<dict>") -> Scene:
                 out[key] = value  # a law parameter: checked by the law's schema (_resolve_law)
                 continue
             if key not in spec:
-                raise SceneError(f"unknown key {name}.{key} = {value!r} in {source}; "
+                raise SceneError(f"unknown key {name}.{key} = {plain(value)!r} in {source}; "
                                  f"[{name}] takes: " + ", ".join(spec))
             out[key] = spec[key].check(f"{name}.{key}", value)
         sections[name] = out
@@ -207,7 +208,8 @@ def _law_values(law_cls, params: dict) -> dict:
             params[p.name] = [value]
         elif not p.vector and isinstance(value, list):
             if len(value) != 1:
-                raise SceneError(f"law.{p.name} = {value!r}: the {law_cls.name} law takes one "
+                raise SceneError(f"law.{p.name} = {plain(value)!r}: the {law_cls.name} law "
+                                 "takes one "
                                  f"number ({p.describe()})")
             params[p.name] = value[0]
     return params

@@ -23,6 +23,7 @@ from pathlib import Path
 
 from tibpm.io.toml_text import dumps
 from tibpm.laws.base import INTEGRATORS
+from tibpm.laws.params import plain
 
 SCENE_DIR = Path(__file__).parent
 
@@ -50,7 +51,7 @@ class Spec:
 
     def check(self, key: str, value):
         def bad(why):
-            return SceneError(f"{key} = {value!r}: {why}")
+            return SceneError(f"{key} = {plain(value)!r}: {why}")
 
         if self.kind in ("floats", "ints"):
             if not isinstance(value, list):

@@ -18,6 +18,7 @@ import taichi as ti
 
 from tibpm.engine.fields import FieldGroup
 from tibpm.engine.terms.base import ForceTerm
+from tibpm.laws.params import plain
 
 vec = ti.types.vector(3, ti.f64)
 
@@ -31,7 +32,8 @@ class BondBreakage(ForceTerm):
                  shear: float | None = None):
         for key, value in (("strain", strain), ("tensile", tensile), ("shear", shear)):
             if value is not None and not (math.isfinite(value) and value > 0):
-                raise ValueError(f"bond breakage {key} = {value!r}: expected a positive number")
+                raise ValueError(f"bond breakage {key} = {plain(value)!r}: expected a positive "
+                                 "number")
         if strain is None and tensile is None and shear is None:
             raise ValueError("bond breakage: give strain, tensile or shear")
         inf = float("inf")

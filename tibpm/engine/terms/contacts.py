@@ -18,6 +18,7 @@ from tibpm.engine.contact_law import (ContactMaterial, RollingResistance, build_
                            contact_omega, history_width, pair_constants)
 from tibpm.engine.neighbour_list import NeighbourList
 from tibpm.engine.terms.base import ForceTerm
+from tibpm.laws.params import plain
 
 vec = ti.types.vector(3, ti.f64)
 
@@ -47,7 +48,8 @@ class Contacts(ForceTerm):
         self.skin, self.max_partners = skin, int(max_partners)
         self.exclude_bonded, self.max_steps = bool(exclude_bonded), int(max_steps)
         if not (0 < max_overlap < 1):
-            raise ValueError(f"contacts max_overlap = {max_overlap!r}: expected a fraction of "
+            raise ValueError(f"contacts max_overlap = {plain(max_overlap)!r}: expected a "
+                             "fraction of "
                              "the radius in (0, 1)")
         self.max_overlap = float(max_overlap)
 

@@ -7,6 +7,7 @@ physical damping, so it is off unless a scene lists it, and ``describe`` reports
 import taichi as ti
 
 from tibpm.engine.terms.base import ForceTerm
+from tibpm.laws.params import plain
 
 
 class LocalDamping(ForceTerm):
@@ -14,7 +15,7 @@ class LocalDamping(ForceTerm):
 
     def __init__(self, alpha: float = 0.7):
         if not (0.0 <= alpha < 1.0):
-            raise ValueError(f"local damping alpha = {alpha!r}: expected 0 <= alpha < 1")
+            raise ValueError(f"local damping alpha = {plain(alpha)!r}: expected 0 <= alpha < 1")
         self.alpha = float(alpha)
 
     def force_filter(self, sim):

@@ -20,6 +20,7 @@ from tibpm.engine.terms.nodal_volume import NodalVolume
 from tibpm.mechanics import node_volumes as geometry
 from tibpm.mechanics.flowing_volumes import (carried_reference_volumes, hull_shell_volume,
                                              shelled_hull_volume)
+from tibpm.laws.params import plain
 
 
 class FlowingNodalVolume(NodalVolume):
@@ -33,10 +34,10 @@ class FlowingNodalVolume(NodalVolume):
                  shell: float = 0.0):
         super().__init__(bulk_modulus)
         if not (np.isfinite(shell) and shell >= 0):
-            raise ValueError(f"flowing_nodal_volume shell = {shell!r}: expected ≥ 0 (m)")
+            raise ValueError(f"flowing_nodal_volume shell = {plain(shell)!r}: expected ≥ 0 (m)")
         self.shell = float(shell)
         if not (isinstance(every, (int, np.integer)) and every >= 1):
-            raise ValueError(f"flowing_nodal_volume every = {every!r}: expected an integer "
+            raise ValueError(f"flowing_nodal_volume every = {plain(every)!r}: expected an integer "
                              "≥ 1 (steps)")
         self.every, self.capacity = int(every), float(capacity)
         self.rebuilds, self.rebuild_seconds = 0, 0.0

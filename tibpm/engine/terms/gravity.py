@@ -12,6 +12,7 @@ import numpy as np
 import taichi as ti
 
 from tibpm.engine.terms.base import ForceTerm
+from tibpm.laws.params import plain
 
 
 class Gravity(ForceTerm):
@@ -20,9 +21,10 @@ class Gravity(ForceTerm):
     def __init__(self, g=(0.0, 0.0, -9.81), mass_scale: float = 1.0):
         g = np.asarray(g, float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
-            raise ValueError(f"gravity g = {g!r}: expected 3 finite numbers (m/s²)")
+            raise ValueError(f"gravity g = {plain(g)!r}: expected 3 finite numbers (m/s²)")
         if not (np.isfinite(mass_scale) and mass_scale > 0):
-            raise ValueError(f"gravity mass_scale = {mass_scale!r}: expected a positive number")
+            raise ValueError(f"gravity mass_scale = {plain(mass_scale)!r}: expected a positive "
+                             "number")
         self.g, self.mass_scale = g, float(mass_scale)
 
     def allocate(self, sim):

@@ -16,6 +16,7 @@ import taichi as ti
 
 from tibpm.mechanics import node_volumes as geometry
 from tibpm.engine.terms.base import LinearStiffnessTerm, particle_sums
+from tibpm.laws.params import plain
 
 
 class NodalVolume(LinearStiffnessTerm):
@@ -27,7 +28,7 @@ class NodalVolume(LinearStiffnessTerm):
     def __init__(self, bulk_modulus: float):
         k = float(bulk_modulus)
         if not (np.isfinite(k) and k >= 0):
-            raise ValueError(f"nodal_volume bulk_modulus = {bulk_modulus!r}: expected a "
+            raise ValueError(f"nodal_volume bulk_modulus = {plain(bulk_modulus)!r}: expected a "
                              "non-negative number (Pa)")
         self.bulk_modulus = k
 

@@ -17,6 +17,7 @@ import taichi as ti
 from tibpm.mechanics import bond_dilatation as geometry
 from tibpm.engine.kinematics import dot
 from tibpm.engine.terms.base import LinearStiffnessTerm, particle_sums
+from tibpm.laws.params import plain
 
 
 class Volumetric(LinearStiffnessTerm):
@@ -30,7 +31,7 @@ class Volumetric(LinearStiffnessTerm):
     def __init__(self, bulk_modulus: float, volumes=None, weights: str = "lps"):
         k = float(bulk_modulus)
         if not (np.isfinite(k) and k >= 0):
-            raise ValueError(f"volumetric bulk_modulus = {bulk_modulus!r}: expected a "
+            raise ValueError(f"volumetric bulk_modulus = {plain(bulk_modulus)!r}: expected a "
                              "non-negative number (Pa)")
         self.bulk_modulus, self.volumes, self.weights = k, volumes, weights
 

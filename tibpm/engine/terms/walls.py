@@ -29,6 +29,7 @@ from tibpm.engine.fields import FieldGroup
 from tibpm.engine.motion import Motion, MotionFields
 from tibpm.engine.wall_shapes import TRIANGLE, element_contact, triangle_normals, wall_elements
 from tibpm.engine.terms.base import ForceTerm
+from tibpm.laws.params import plain
 
 vec = ti.types.vector(3, ti.f64)
 KINDS = ("plane", "cylinder_inside", "cylinder_outside", "disc", "rectangle", "mesh")
@@ -69,18 +70,20 @@ class Wall:
             raise ValueError(f"wall kind = {self.kind!r}: expected one of {', '.join(KINDS)}")
         normal = np.asarray(self.normal, float)
         if normal.shape != (3,) or not np.linalg.norm(normal) > 0:
-            raise ValueError(f"wall normal = {self.normal!r}: expected a non-zero 3-vector")
+            raise ValueError(f"wall normal = {plain(self.normal)!r}: expected a non-zero 3-vector")
         if self.kind in ("cylinder_inside", "cylinder_outside", "disc") and not self.radius > 0:
-            raise ValueError(f"wall radius = {self.radius!r}: a {self.kind} needs a radius > 0 m")
+            raise ValueError(f"wall radius = {plain(self.radius)!r}: a {self.kind} needs a "
+                             "radius > 0 m")
         if self.kind == "rectangle":
             size, edge = np.asarray(self.size, float), np.asarray(self.edge, float)
             if size.shape != (2,) or not np.all(size > 0):
-                raise ValueError(f"wall size = {self.size!r}: a rectangle needs two side "
+                raise ValueError(f"wall size = {plain(self.size)!r}: a rectangle needs two side "
                                  "lengths > 0 m")
             if edge.shape != (3,) or not (np.linalg.norm(np.cross(edge, normal))
                                           > 1e-9 * np.linalg.norm(edge)):
-                raise ValueError(f"wall edge = {self.edge!r}: expected a 3-vector not parallel "
-                                 f"to the normal {self.normal!r}")
+                raise ValueError(f"wall edge = {plain(self.edge)!r}: expected a 3-vector not "
+                                 "parallel "
+                                 f"to the normal {plain(self.normal)!r}")
         if self.kind == "mesh":
             tri = np.asarray(self.triangles if self.triangles is not None else [], float)
             if tri.ndim != 3 or tri.shape[1:] != (3, 3) or not len(tri):
