@@ -67,3 +67,21 @@ def test_describe_writes_only_toml_on_stdout(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "[Taichi]" not in proc.stdout
     assert tomllib.loads(proc.stdout)["scene"] == "free_vibration"
+
+
+@pytest.mark.parametrize("name", ["text named .stl", "Kelvin-Voigt bulk law"])
+def test_a_bad_stl_file_or_bulk_law_is_refused_before_taichi_is_imported(name, tmp_path):
+    """The refusal comes from the scene's load, before anything imports Taichi (no banner
+    before the message; Taichi not in the process's modules)."""
+    import subprocess
+    import sys
+
+    text, named = BAD_SCENES[name]
+    code = ("import sys; from tibpm.cli.main import main; rc = main(sys.argv[1:]); "
+            "print('taichi' in sys.modules); sys.exit(rc)")
+    proc = subprocess.run([sys.executable, "-c", code, "scene", "describe",
+                           _scene_file(tmp_path, text)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    assert named in proc.stderr and "[Taichi]" not in proc.stderr, proc.stderr
+    assert proc.stdout.strip() == "False"

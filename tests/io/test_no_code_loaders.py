@@ -18,7 +18,7 @@ PACKAGE = Path(__file__).resolve().parents[2] / "tibpm"
 LOADERS = [*sorted((PACKAGE / "io").glob("*.py")), *sorted((PACKAGE / "analysis").glob("*.py")),
            PACKAGE / "scenes" / "loader.py", PACKAGE / "scenes" / "schema.py",
            PACKAGE / "scenes" / "build.py", PACKAGE / "scenes" / "rerun.py",
-           PACKAGE / "engine" / "stl.py", PACKAGE / "study" / "scene_sweep.py",
+           PACKAGE / "sample" / "stl_mesh.py", PACKAGE / "study" / "scene_sweep.py",
            PACKAGE / "study" / "batch_calibrate.py", PACKAGE / "cli" / "main.py",
            PACKAGE / "cli" / "calibrate.py", PACKAGE / "cli" / "calibrate_batch.py",
            PACKAGE / "engine" / "checkpoint.py", PACKAGE / "scenes" / "checkpoints.py"]

@@ -159,6 +159,11 @@ class BondLaw:
         at step ``dt``: what sets the stable time step."""
         raise NotImplementedError
 
+    def free_dashpot(self) -> float:
+        """The viscosity (Pa·s) of a dashpot in parallel that no spring holds as Δt → 0 (a
+        Kelvin–Voigt law's μ; 0 for a law of springs and Maxwell arms)."""
+        return float(self.stability_terms(0.0)[1])
+
     def advance(self, h: list, de, coef) -> tuple[list, object]:
         """One step of one channel, written as plain arithmetic on Taichi values (called at
         compile time inside kernels, so the same code serves one bond or a vector of bonds):

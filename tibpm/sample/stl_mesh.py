@@ -1,5 +1,6 @@
 """Triangle meshes from STL files (ASCII or binary) for mesh walls, read with numpy-stl
-(``pip install "tibpm[mesh]"``) or, when that is missing, trimesh."""
+(``pip install "tibpm[mesh]"``) or, when that is missing, trimesh; in numpy, before Taichi
+starts (a scene's [[wall]] file is read when the scene loads)."""
 
 from __future__ import annotations
 

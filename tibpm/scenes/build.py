@@ -488,12 +488,12 @@ def volumetric_term(scene: Scene, system, law_modulus: float, flags: dict):
     vol = scene.sections.get("volumetric", {})
     if not vol:
         return None, {}
-    from tibpm.engine import NodalVolume, Volumetric
-
     kind, weights = vol.get("kind", "nodal"), vol.get("weights", "lps")
-    with_law = bulk_law_term(scene, kind)
+    with_law = bulk_law_term(scene, kind)   # a bulk law it cannot take: before the engine
     if with_law is not None:
         return with_law
+    from tibpm.engine import NodalVolume, Volumetric
+
     given = [k for k in ("poisson_ratio", "bulk_modulus") if k in vol]
     if len(given) != 1:
         raise SceneError(f"[volumetric] {vol}: give one of poisson_ratio or bulk_modulus")
@@ -528,12 +528,17 @@ def bulk_law_term(scene: Scene, kind: str):
     if given:
         raise SceneError(f"volumetric.{given[0]} = {vol[given[0]]}: the bulk law "
                          "[volumetric_law] sets the term's moduli; give one or the other")
-    from tibpm.engine import NodalVolumeLaw
     from tibpm.laws import make_law
 
     law = make_law(vlaw["name"], {k: v for k, v in vlaw.items()
                                    if k not in VOLUMETRIC_LAW_META_KEYS},
                     vlaw.get("integrator", "auto"))
+    if law.free_dashpot() > 0.0:   # refused before the engine (and Taichi) is imported
+        raise SceneError(f"[volumetric_law] name = {law.name!r}: a free dashpot "
+                         f"({law.free_dashpot():g} Pa·s) in parallel has no stable-step "
+                         "estimate in the nodal term; use a generalized Maxwell or Burgers law")
+    from tibpm.engine import NodalVolumeLaw
+
     try:
         term = NodalVolumeLaw(law)
     except ValueError as exc:

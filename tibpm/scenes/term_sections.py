@@ -1,5 +1,5 @@
 """The process sections' checks that need more than one key's spec: each [[wall]] table's
-keys (the keys its kind needs, a mesh's STL file found), and which process sections a scene
+keys (the keys its kind needs, a mesh's STL file found and read), and which process sections a scene
 switches on. Their specs are in :mod:`tibpm.scenes.schema`; the terms they make are built in
 :func:`tibpm.scenes.build.process_terms` (where a wall's geometry is checked)."""
 
@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from tibpm.sample.stl_mesh import read_stl
 from tibpm.scenes.schema import LIST_SCHEMA, SceneError
 
 
@@ -51,6 +52,13 @@ def _check_wall(n: int, wall: dict, base: Path) -> dict:
         if not path.is_file():
             raise SceneError(f"wall[{n}].stl = {wall['stl']!r}: no such file")
         wall["stl"] = str(path.resolve())
+        try:   # read now, before Taichi starts: a file that is no STL stops the load
+            read_stl(wall["stl"])
+        except ImportError as exc:   # neither reader installed: say which to install
+            raise SceneError(f"wall[{n}].stl: {exc}") from None
+        except Exception as exc:  # any reader's complaint about the file's contents
+            raise SceneError(f"wall[{n}].stl = {wall['stl']!r}: not a readable STL file "
+                             f"({exc})") from None
     elif "stl" in wall:
         raise SceneError(f"wall[{n}].stl = {wall['stl']!r}: only a mesh wall reads a file")
     return wall

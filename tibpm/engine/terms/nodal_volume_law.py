@@ -32,12 +32,13 @@ class NodalVolumeLaw(NodalVolume):
     name = "nodal_volume_law"
 
     def __init__(self, bulk_law):
-        spring, dashpot = bulk_law.stability_terms(0.0)
+        dashpot = bulk_law.free_dashpot()
         if dashpot > 0.0:
             raise ValueError(f"nodal_volume bulk law {bulk_law.name!r}: a free dashpot "
                              f"({dashpot:g} Pa·s) in parallel has no stable-step estimate "
                              "here; use a generalized Maxwell or Burgers law")
-        super().__init__(float(spring))   # the glassy modulus: the stable step's K
+        # the glassy modulus: the stable step's K
+        super().__init__(float(bulk_law.stability_terms(0.0)[0]))
         self.bulk_law = bulk_law
 
     def allocate(self, sim):

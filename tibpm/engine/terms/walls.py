@@ -60,7 +60,7 @@ class Wall:
         """A mesh wall of the triangles of the STL file ``path`` (ASCII or binary), each
         vertex times ``scale`` (the file's unit in m) plus ``offset`` (m); ``kw``: the other
         fields (point, material, motion)."""
-        from tibpm.engine.stl import read_stl
+        from tibpm.sample.stl_mesh import read_stl
 
         triangles = read_stl(path) * float(scale) + np.asarray(offset, float)
         return cls(kind="mesh", triangles=triangles, **kw)
