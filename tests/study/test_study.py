@@ -160,6 +160,73 @@ def test_rerun_runs_nothing_and_a_changed_scene_reuses_no_record(client, rheomet
     assert not any(j.exists() for j in sweep_tasks(changed, out, "cpu"))
 
 
+def test_progress_counts_records_and_the_wall_time_is_the_sweeps(client, rheometer_sweep):
+    """Three frequencies are three records on the progress line (not the 7 cluster tasks:
+    a shared β and each frequency's measurement and record; one record removed, the rerun
+    runs its two), and the joined record's wall time adds this run to the earlier runs of
+    the same sweep in the folder."""
+    import io
+
+    import xarray as xr
+
+    from tibpm.study.scene_sweep import WALL_LOG
+
+    out, first, first_wall = rheometer_sweep
+    before = json.loads((out / WALL_LOG).read_text())
+    (entry,) = [e for e in before.values()]
+    assert entry["wall_time_s"] >= 0.9 * first_wall     # the first run's (maybe a rerun's too)
+    (out / "tasks" / f"omega={json.dumps(OMEGAS[1])}.nc").unlink()   # one record to run
+    stream = io.StringIO()
+    t0 = time.perf_counter()
+    again = run_sweep(client, "oscillatory_shear", [("run.omega", OMEGAS)], TINY_RHEOMETER,
+                      out=out, timeout=TIMEOUT, progress=True, stream=stream)
+    wall = time.perf_counter() - t0
+    lines = stream.getvalue().splitlines()
+    assert lines and all("/3 done" in line for line in lines), lines
+    assert "sweep: 2/3 done (2 existed)" in lines[0] and "1 queued" in lines[0]
+    assert "sweep: 3/3 done (2 existed)" in lines[-1]
+    assert again.outcome.unit_counts()["total"] == 3
+    ds = xr.open_dataset(again.path)
+    assert ds.attrs["sweep_invocations"] == entry["invocations"] + 1
+    # this run's part: all but joining and writing the record (0.2 s of a 4.4 s rerun here)
+    assert entry["wall_time_s"] + 0.5 * wall <= ds.attrs["wall_time_s"] <= \
+        entry["wall_time_s"] + wall
+    tasks = [xr.open_dataset(out / "tasks" / f"{t.name}.nc").attrs["wall_time_s"]
+             for t in again.tasks]
+    assert abs(ds.attrs["sweep_task_wall_time_s"] - sum(tasks)) < 1e-9
+
+
+def test_an_interrupted_sweep_says_which_records_it_kept(tmp_path, capsys, monkeypatch):
+    """Ctrl-C in a sweep: exit 130, the number of records kept in OUT/tasks (the finished
+    ones of the plan) and the command that runs the rest."""
+    import contextlib
+
+    import xarray as xr
+
+    from tibpm.cli.main import main
+
+    overs = ["run.stretch=0.01,0.02,0.03"]
+    tasks = plan_sweep("free_vibration", (), overs)[2]
+
+    def interrupted(*args, **kwargs):
+        (tmp_path / "tasks").mkdir()
+        xr.Dataset(attrs={"scene_toml": tasks[1].scene.to_toml(), "status": "complete"}
+                   ).to_netcdf(tmp_path / "tasks" / f"{tasks[1].name}.nc")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("tibpm.study.cluster.connect",
+                        lambda *a, **k: contextlib.nullcontext(None))
+    monkeypatch.setattr("tibpm.study.scene_sweep.run_sweep", interrupted)
+    rc = main(["sweep", "free_vibration", "--over", overs[0], "--out", str(tmp_path),
+               "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 130, err
+    assert f"1 of 3 records are kept in {(tmp_path / 'tasks').resolve()} ({tasks[1].name})" \
+        in err
+    assert "run the same command again to run only the missing ones" in err
+    assert "Traceback" not in err
+
+
 def test_failed_task_is_retried_then_reported_and_others_kept(client, tmp_path, capsys):
     res = run_sweep(client, "free_vibration", [("time.safety_factor", [0.7, 5.0])],
                     out=tmp_path, retries=1, timeout=TIMEOUT, progress=False)

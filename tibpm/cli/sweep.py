@@ -53,33 +53,56 @@ def tls_files(args) -> dict:
 
 def main(args, stream=None) -> int:
     """Run ``tibpm sweep``: 0 when the joined record is written, 1 when tasks failed (their
-    records are kept: run the same command again), 2 on bad input."""
+    records are kept: run the same command again), 2 on bad input, 130 on Ctrl-C (saying
+    which records it kept)."""
+    import time
+
     from tibpm.io.record import OutputError, check_output
     from tibpm.scenes.loader import SceneError
     from tibpm.study.cluster import StudyError, connect, describe_client
     from tibpm.study.scene_sweep import plan_sweep, run_sweep
 
+    t_start = time.perf_counter()
     stream = stream or sys.stderr
+    planned = []
     try:
-        plan_sweep(args.scene, args.overrides, args.over, args.seeds)  # bad keys stop first
+        planned = plan_sweep(args.scene, args.overrides, args.over, args.seeds)[2]  # bad keys
         check_output(args.out)  # so does an output place that cannot take the records
         with connect(args.scheduler, args.workers, **tls_files(args)) as client:
             if not args.quiet:
                 print(describe_client(client), file=stream, flush=True)
             res = run_sweep(client, args.scene, args.over, args.overrides, args.out, args.arch,
-                            args.retries, args.timeout, not args.quiet, stream, args.seeds)
+                            args.retries, args.timeout, not args.quiet, stream, args.seeds,
+                            t_start=t_start)
     except (SceneError, StudyError, OutputError) as exc:
         print(f"tibpm: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"tibpm: error: interrupted; {kept_records(planned, args.out)}", file=sys.stderr)
+        return 130
     o = res.outcome
-    print(f"{len(o.ran)} task(s) run, {len(o.skipped)} existed, {len(o.failed)} failed; "
-          f"{o.wall_time:.1f} s", file=stream)
+    n = o.unit_counts()
+    print(f"{n['total']} record(s): {n['done'] - n['existed']} run, {n['existed']} existed, "
+          f"{n['failed']} failed; {o.wall_time:.1f} s", file=stream)
     if not o.complete:
         for key, err in o.failed.items():
             print(f"  failed: {key}: {err}", file=sys.stderr)
-        print(f"tibpm: error: {len(o.failed)} task(s) failed; the finished records are in "
-              f"{(Path(args.out) / 'tasks').resolve()}; run the same command again to run only "
-              "the missing ones", file=sys.stderr)
+        print(f"tibpm: error: {n['failed']} record(s) failed; "
+              f"{kept_records(res.tasks, args.out)}", file=sys.stderr)
         return 1
     print(f"record written: {res.path}")
     return 0
+
+
+def kept_records(tasks, out) -> str:
+    """Which of the sweep's ``tasks`` have a finished record in ``OUT/tasks`` (kept), how many
+    are missing, and the command that runs only the missing ones."""
+    from tibpm.study.scene_sweep import record_is_valid
+
+    folder = (Path(out) / "tasks").resolve()
+    kept = [t.name for t in tasks if record_is_valid(folder / f"{t.name}.nc", t.scene)]
+    text = f"{len(kept)} of {len(tasks)} records are kept in {folder}"
+    if kept:
+        text += " (" + ", ".join(kept[:6]) + (", …" if len(kept) > 6 else "") + ")"
+    return text + ("; run the same command again to run only the missing ones"
+                   if len(kept) < len(tasks) else "; run the same command again to join them")

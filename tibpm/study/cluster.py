@@ -297,6 +297,9 @@ class Task:
     ``save(result)`` runs on the client as soon as the result arrives (write it to disk) and
     returns the value that tasks needing this one receive; ``exists()`` says whether a valid
     output is already there (the task is then skipped and ``load()`` gives its value).
+    ``unit``: what the progress line counts it as part of (a sweep's combination, whose
+    measurement and record are two tasks); "" its own key; None: not counted (a setup that
+    several units share).
     """
 
     key: str
@@ -307,27 +310,55 @@ class Task:
     save: Callable[[Any], Any] = lambda result: result
     load: Callable[[], Any] = lambda: None
     priority: int = 0      # dask priority: a worker with several ready tasks runs higher first
+    unit: str | None = ""
+
+    @property
+    def counted_as(self) -> str | None:
+        return self.key if self.unit == "" else self.unit
 
 
 @dataclass
 class Outcome:
     """What :func:`run_tasks` did: keys run now, skipped (output existed), failed (key →
-    error text), attempts per key, and the wall time in s."""
+    error text), attempts per key, the wall time in s, and the units the progress line counts
+    (unit → its task keys, :attr:`Task.unit`)."""
 
     ran: list = field(default_factory=list)
     skipped: list = field(default_factory=list)
     failed: dict = field(default_factory=dict)
     attempts: dict = field(default_factory=dict)
     wall_time: float = 0.0
+    units: dict = field(default_factory=dict)
 
     @property
     def complete(self) -> bool:
         return not self.failed
 
+    def unit_counts(self, running_keys=()) -> dict:
+        """Units by state: ``done`` (every task ran or existed), ``existed`` (every task
+        existed), ``failed`` (a task failed), ``running`` (a task in ``running_keys``), and
+        ``queued`` (the rest); ``total``."""
+        ran, skipped, running = set(self.ran), set(self.skipped), set(running_keys)
+        counts = dict(total=len(self.units), done=0, existed=0, failed=0, running=0, queued=0)
+        for keys in self.units.values():
+            if all(k in skipped for k in keys):
+                counts["existed"] += 1
+                counts["done"] += 1
+            elif all(k in ran or k in skipped for k in keys):
+                counts["done"] += 1
+            elif any(k in self.failed for k in keys):
+                counts["failed"] += 1
+            elif any(k in running for k in keys):
+                counts["running"] += 1
+            else:
+                counts["queued"] += 1
+        return counts
+
 
 class ProgressLine:
-    """Done, running, failed, queued and time left on one line (rewritten in place on a
-    terminal; elsewhere a new line whenever a count changes)."""
+    """Done, running, failed, queued and time left on one line, counted in units (a sweep's
+    combinations, not its internal tasks; rewritten in place on a terminal; elsewhere a new
+    line whenever a count changes)."""
 
     def __init__(self, label: str, total: int, skipped: int, enabled: bool = True,
                  stream=None):
@@ -392,13 +423,15 @@ class _TaskRun:
                 self.waiting.remove(task)
                 self.submit(task)
 
-    def running(self) -> int:
-        """Tasks on a worker now (a finished one not yet collected counts as running)."""
+    def running(self) -> set:
+        """The keys of the tasks on a worker now (a finished one not yet collected counts as
+        running)."""
         try:
             busy = {k for keys in self.client.processing().values() for k in keys}
         except Exception:  # the scheduler is busy or gone: show what we know
             busy = set()
-        return sum(1 for key, (fut, _) in self.live.items() if key in busy or fut.done())
+        return {task.key for key, (fut, task) in self.live.items()
+                if key in busy or fut.done()}
 
     def collect(self, fut):
         """Save the result of a finished future, or submit its task again, or fail it."""
@@ -445,17 +478,21 @@ def run_tasks(client, tasks: list[Task], retries: int = 2, timeout: float | None
     out = Outcome()
     run = _TaskRun(client, out, retries)
     for task in tasks:
+        if task.counted_as is not None:
+            out.units.setdefault(task.counted_as, []).append(task.key)
         if task.exists():
             out.skipped.append(task.key)
             run.values[task.key] = task.load()
         else:
             run.waiting.append(task)
-    line = ProgressLine(label, len(tasks), len(out.skipped), progress, stream)
+    first = out.unit_counts()
+    line = ProgressLine(label, first["total"], first["existed"], progress, stream)
     last_finish = time.perf_counter()
     try:
         run.submit_ready()
         if started is not None and run.live:
             started()
+        line.show(first["done"] - first["existed"], 0, 0, first["total"] - first["done"])
         while run.live:
             futures = [fut for fut, _ in run.live.values()]
             try:  # returns as soon as one is done
@@ -470,9 +507,9 @@ def run_tasks(client, tasks: list[Task], retries: int = 2, timeout: float | None
                 run.submit_ready()
             elif timeout is not None and time.perf_counter() - last_finish > timeout:
                 run.cancel_all(f"no task finished within {timeout:g} s; cancelled")
-            busy = run.running() if progress else 0
-            line.show(len(out.ran), busy, len(out.failed),
-                      len(run.waiting) + len(run.live) - busy)
+            counts = out.unit_counts(run.running() if progress else ())
+            line.show(counts["done"] - counts["existed"], counts["running"], counts["failed"],
+                      counts["queued"])
         for task in run.waiting:  # only left when a needed task never produced a value
             out.failed.setdefault(task.key, "not run: a task it needs did not finish")
     except BaseException:  # Ctrl-C: what is saved stays saved; stop what is running

@@ -305,7 +305,8 @@ def by_cost(tasks: list) -> list:
 
 def sweep_tasks(tasks: list, out: Path, arch: str) -> list[Task]:
     """The cluster tasks of a sweep: its shared setups first, then one per combination (two,
-    its measurement and its record, for a runner with ``measure``)."""
+    its measurement and its record, for a runner with ``measure``); the progress line counts
+    the combinations (a setup is part of none)."""
     setup_dir, task_dir = out / "setup", out / "tasks"
     jobs, seen = [], set()
     for t in tasks:
@@ -323,14 +324,15 @@ def sweep_tasks(tasks: list, out: Path, arch: str) -> list[Task]:
             return result
 
         jobs.append(Task(f"setup-{t.setup}", measure_setup, (t.scene, arch), (), exists, save,
-                         lambda path=path: _read_json(path)["shared"], priority=10))
+                         lambda path=path: _read_json(path)["shared"], priority=10, unit=None))
     for t in by_cost(tasks):
         path = task_dir / f"{t.name}.nc"
         done = lambda path=path, scene=t.scene: record_is_valid(path, scene)  # noqa: E731
         needs = (f"setup-{t.setup}",) if t.setup else ()
         if needs and RUNNERS[t.scene.runner].measure is not None:
             # the measurement needs no setup: it starts at once; the record waits for both
-            jobs.append(Task(f"measure-{t.name}", measure_scene, (t.scene, arch), (), done))
+            jobs.append(Task(f"measure-{t.name}", measure_scene, (t.scene, arch), (), done,
+                             unit=t.name))
             needs += (f"measure-{t.name}",)
         jobs.append(Task(t.name, run_scene, (t.scene, arch), needs, done,
                          lambda data, path=path: str(write_bytes(path, data)), priority=5))
@@ -347,30 +349,84 @@ def with_ensemble(ds, axes: list):
     return add_ensemble_statistics(ds, seed[0].dim) if seed else ds
 
 
+WALL_LOG = "sweep_wall_time.json"   # in the output folder: each sweep's invocations so far
+
+
+def _sweep_id(base: Scene, axes: list) -> str:
+    """The identity of a sweep (its base scene and its axes) in :data:`WALL_LOG`."""
+    text = base.to_toml() + json.dumps([(a.key, a.values) for a in axes])
+    return hashlib.sha1(text.encode()).hexdigest()[:16]
+
+
+def log_wall_time(out: Path, sweep: str, seconds: float) -> dict:
+    """Add one invocation of ``sweep`` that took ``seconds`` to the output folder's
+    :data:`WALL_LOG`; return its entry ``{"invocations": n, "wall_time_s": total}``."""
+    path = out / WALL_LOG
+    log = _read_json(path)
+    log = log if isinstance(log, dict) else {}
+    entry = log.get(sweep) if isinstance(log.get(sweep), dict) else {}
+    entry = {"invocations": int(entry.get("invocations", 0)) + 1,
+             "wall_time_s": float(entry.get("wall_time_s", 0.0)) + float(seconds)}
+    log[sweep] = entry
+    try:
+        write_bytes(path, json.dumps(log, indent=1).encode())
+    except OSError:   # the log is a convenience: a folder that takes no file keeps no log
+        pass
+    return entry
+
+
+def task_wall_time(paths) -> float:
+    """Σ of the task records' own ``wall_time_s`` (s): the runs' time, whichever invocation
+    made them (workers in parallel: more than the sweep's wall time)."""
+    import xarray as xr
+
+    total = 0.0
+    for path in paths:
+        with xr.open_dataset(path) as ds:
+            total += float(ds.attrs.get("wall_time_s", 0.0))
+    return total
+
+
 def run_sweep(client, scene_name: str, overs, overrides=(), out="out", arch: str = "cpu",
               retries: int = 2, timeout: float | None = None, progress: bool = True,
-              stream=None, seeds: int | None = None) -> SweepResult:
+              stream=None, seeds: int | None = None, t_start: float | None = None
+              ) -> SweepResult:
     """Plan, run and join a sweep on ``client``; return a :class:`SweepResult`. seeds: an
-    ensemble of that many packings (:func:`plan_sweep`)."""
+    ensemble of that many packings (:func:`plan_sweep`). t_start: ``time.perf_counter()`` when
+    the command started (its cluster's start counts), default now.
+
+    The joined record's ``wall_time_s`` is the sweep's: this invocation's, from ``t_start``,
+    plus every earlier invocation of the same sweep in this folder that ended (finished,
+    failed or interrupted; :data:`WALL_LOG`), ``sweep_invocations`` how many, and
+    ``sweep_task_wall_time_s`` the task records' own wall times summed."""
     from tibpm.io.record import write_record
 
-    t0 = time.perf_counter()
+    t0 = time.perf_counter() if t_start is None else t_start
     out = Path(out)
     starting = start_taichi_on_workers(client, arch)   # while the plan is made
     base, axes, tasks = plan_sweep(scene_name, overrides, overs, seeds)
-    with local_file_locks():
-        outcome = run_tasks(client, sweep_tasks(tasks, out, arch), retries=retries,
-                            timeout=timeout, progress=progress, label="sweep", stream=stream,
-                            started=warm_reader)
-        client.cancel(starting)
-        if not outcome.complete:
-            return SweepResult(None, outcome, tasks)
-        ds = join_records(axes, tasks, {t.name: out / "tasks" / f"{t.name}.nc" for t in tasks})
-        ds = with_ensemble(ds, axes)
-        ds.attrs.update(
-            title=f"tibpm {base.runner} sweep", status="complete", scene_toml=base.to_toml(),
-            sweep_over=json.dumps({a.key: a.values for a in axes}),
-            sweep_dimensions=json.dumps({a.dim: a.key for a in axes}), sweep_tasks=len(tasks),
-            wall_time_s=time.perf_counter() - t0)
-        path = write_record(ds, out / f"{base.runner}_sweep.nc")
+    sweep, logged = _sweep_id(base, axes), None
+    try:
+        with local_file_locks():
+            outcome = run_tasks(client, sweep_tasks(tasks, out, arch), retries=retries,
+                                timeout=timeout, progress=progress, label="sweep",
+                                stream=stream, started=warm_reader)
+            client.cancel(starting)
+            if not outcome.complete:
+                return SweepResult(None, outcome, tasks)
+            paths = {t.name: out / "tasks" / f"{t.name}.nc" for t in tasks}
+            ds = join_records(axes, tasks, paths)
+            ds = with_ensemble(ds, axes)
+            logged = log_wall_time(out, sweep, time.perf_counter() - t0)
+            ds.attrs.update(
+                title=f"tibpm {base.runner} sweep", status="complete",
+                scene_toml=base.to_toml(), sweep_over=json.dumps({a.key: a.values for a in axes}),
+                sweep_dimensions=json.dumps({a.dim: a.key for a in axes}),
+                sweep_tasks=len(tasks), wall_time_s=logged["wall_time_s"],
+                sweep_invocations=logged["invocations"],
+                sweep_task_wall_time_s=task_wall_time(paths.values()))
+            path = write_record(ds, out / f"{base.runner}_sweep.nc")
+    finally:
+        if logged is None:   # failed or interrupted: its time still counts for the next one
+            log_wall_time(out, sweep, time.perf_counter() - t0)
     return SweepResult(path, outcome, tasks)
