@@ -43,3 +43,49 @@ def test_cubic_lattice_with_the_term(taichi, tmp_path):
 def test_a_target_poisson_ratio_needs_the_static_mode():
     with pytest.raises(SceneError, match="volumetric.poisson_ratio"):
         load_scene("periodic_cell", ["run.mode=oscillatory", "volumetric.poisson_ratio=0.3"])
+
+
+STIFF_TERM = ["packing.cells=[3, 3, 3]", 'volumetric.kind="nodal"']
+
+
+def test_a_stiff_volumetric_term_is_refused_at_load_naming_it(monkeypatch):
+    """Static mode, a nodal term of K = 1e13 Pa beside the 1 MPa reference bond: the bonds and
+    the term need 390912 steps a period (measured), the bonds alone 820 × fewer; refused at
+    load, before any Taichi field (planted: the term left out of the load check, the scene
+    loaded and was refused only inside the first mode's run)."""
+    def no_run(*a, **k):
+        raise AssertionError("a cell was built")
+
+    monkeypatch.setattr(pc, "CellRun", no_run)
+    with pytest.raises(SceneError) as exc:
+        load_scene("periodic_cell", STIFF_TERM + ["volumetric.bulk_modulus=1e13"])
+    text = str(exc.value)
+    assert "run.static_omega = 1 rad/s (the static modes) needs 390912 steps per period" in text
+    assert "the [volumetric] term (nodal, K = 1e+13 Pa) sets Δt" in text
+    assert "lower volumetric.bulk_modulus" in text and "quasi_static_ratio to 15.3" in text
+
+
+@pytest.mark.parametrize("mode", ["static", "oscillatory"])
+def test_the_load_check_takes_the_step_the_run_takes(taichi, mode):
+    """K = 1e11 Pa: the load check's steps a period N is the run's own (Simulation's term
+    limit, CellRun.measure): refused at load with a budget of N − 1, and with N the run's
+    first mode takes N steps a period."""
+    keys = STIFF_TERM + ["volumetric.bulk_modulus=1e11", f"run.mode={mode}",
+                         "run.omega=[10.0]"]
+    with pytest.raises(SceneError) as exc:
+        load_scene("periodic_cell", keys + ["run.max_steps_per_period=100"])
+    steps = int(str(exc.value).split(" needs ")[1].split(" steps")[0])
+    assert "[volumetric] term" in str(exc.value)
+    assert "quasi_static_ratio to" not in str(exc.value)   # below 1 there: not advised
+    with pytest.raises(SceneError, match=f"needs {steps} steps per period"):
+        load_scene("periodic_cell", keys + [f"run.max_steps_per_period={steps - 1}"])
+    scene = load_scene("periodic_cell", keys + [f"run.max_steps_per_period={steps}"])
+    system = pc.build_cell_system(scene)
+    term, _ = pc.common.volumetric_term(scene, system, pc.K_REF, pc.common.bond_flags(scene))
+    law = pc.scene_law(scene)
+    cell = pc.CellRun(scene, system, law, term)
+    cell.sim.run = lambda *a, **k: None     # the step is chosen; nothing is run
+    omega = scene["run"]["static_omega"] if mode == "static" else 10.0
+    modulus = pc.K_REF if mode == "static" else abs(law.complex_modulus(omega))
+    res = cell.measure("simple_shear", omega, modulus)
+    assert round(2 * 3.141592653589793 / omega / res["time_step"]) == steps

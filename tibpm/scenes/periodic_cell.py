@@ -58,7 +58,57 @@ def check(scene: Scene):
     if run["skip_periods"] + 1 > run["periods"] + 1e-9:
         raise SceneError(f"run.periods = {run['periods']}: at least one whole period after "
                          f"run.skip_periods = {run['skip_periods']}")
-    common.check_network(scene, build_cell_system(scene))
+    system = build_cell_system(scene)
+    common.check_network(scene, system)
+    check_step_budget(scene, system)
+
+
+def check_step_budget(scene: Scene, system):
+    """Refuse, at load, a run whose steps per period exceed ``run.max_steps_per_period`` at
+    the quasi-static mass scaling (the step :meth:`CellRun.measure` takes: the bonds' and the
+    [volumetric] term's together), naming what sets Δt: the term, with its share of the ω² the
+    step sees, when it shortens Δt over 2× (:func:`~tibpm.scenes.rheometer_slab.term_cause`),
+    else the law's arm and the integrator that would not be limited by it."""
+    from tibpm.mechanics.stable_dt import critical_time_step, extra_eigenvalue
+    from tibpm.scenes.rheometer_slab import budget_message, step_cause, steps_in_period, \
+        term_cause
+
+    run, flags = scene["run"], common.bond_flags(scene)
+    law = scene_law(scene)
+    if run["mode"] == "static":
+        cases = [(float(run["static_omega"]), K_REF,
+                  f"run.static_omega = {run['static_omega']:g} rad/s (the static modes)")]
+    else:
+        cases = [(float(w), float(abs(law.complex_modulus(float(w)))), "")
+                 for w in run["omega"]]
+    term, info = common.volumetric_term(scene, system, K_REF, flags)
+    restoring = term.linear_restoring(system) if term is not None else None
+    lam_min = None
+    for omega, modulus, what in cases:
+        if lam_min is None:
+            lam_min = lowest_eigenvalue(system, flags)
+        scaled = system.scale_density(lam_min * modulus / (run["quasi_static_ratio"] * omega) ** 2)
+        dt_bonds = critical_time_step(scaled, law, **flags)
+        dt = dt_bonds if restoring is None else min(
+            dt_bonds, critical_time_step(scaled, law, **flags, extra=restoring))
+        steps = steps_in_period(scene, omega, dt)
+        if steps <= run["max_steps_per_period"]:
+            continue
+        cause = ""
+        if restoring is not None:
+            words = (f"the [volumetric] term ({info['volumetric_kind']}, K = "
+                     f"{info['volumetric_bulk_modulus']:.4g} Pa)")
+            term_omega2 = extra_eigenvalue(scaled, restoring, **flags,
+                                           prescribed=np.zeros(system.n_particles, bool))
+            cause = term_cause(words, term_omega2, dt_bonds, dt)
+        other_steps = None
+        if not cause and not what and law.integrator in ("trapezoidal", "exponential"):
+            other = type(law)(law.params, "exponential" if law.integrator == "trapezoidal"
+                              else "trapezoidal")
+            other_steps = steps_in_period(scene, omega, critical_time_step(scaled, other,
+                                                                           **flags))
+        raise SceneError(budget_message(scene, omega, steps, cause or step_cause(law, dt),
+                                        other_steps, what))
 
 
 def describe_terms(scene: Scene) -> list[str]:

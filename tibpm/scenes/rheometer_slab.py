@@ -98,13 +98,15 @@ def budget_message(scene: Scene, omega: float, steps: int, cause: str,
         fits = "within the budget" if other_steps <= budget else "still over the budget"
         text += (f" Not limited by it: law.integrator = '{other}' ({other_steps} steps per "
                  f"period, {fits}).")
-    if run.get("mass_scaling", True):
+    if not run.get("mass_scaling", True):
+        text += " Or set run.mass_scaling = true (a denser sample takes a longer Δt), or"
+    elif run["quasi_static_ratio"] * budget / steps > 1.0:   # the ratio must stay above 1
         q = run["quasi_static_ratio"]
         text += (f" Or lower run.quasi_static_ratio to {q * budget / steps:.3g} (now {q:g}; "
-                 "the steps go as it, the inertia error as its inverse square)")
+                 "the steps go as it, the inertia error as its inverse square), or")
     else:
-        text += " Or set run.mass_scaling = true (a denser sample takes a longer Δt)"
-    return text + f", or raise run.max_steps_per_period to {steps}."
+        text += " Or"
+    return text + f" raise run.max_steps_per_period to {steps}."
 
 
 def slab_standing_wave(scene: Scene, system, h: float, area: float) -> tuple[float, float]:
