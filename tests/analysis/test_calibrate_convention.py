@@ -104,11 +104,45 @@ def test_calibrate_time_warns_about_unordered_and_repeated_times(tmp_path, capsy
     assert "repeated times at lines 11 and 12" in err
 
 
+def test_calibrate_time_warns_when_the_law_does_not_describe_the_data(tmp_path, capsys):
+    """A G(t) that rises and falls (no generalized Maxwell law does): RMSD 43 % (measured),
+    warned as above 10 %; material 1's exact G(t) is not warned about."""
+    t = np.geomspace(1e-4, 1e2, 40)
+    wavy = _relaxation_file(tmp_path / "wavy.csv", t, 1e4 * (1.0 + 0.6 * np.sin(2 * np.log(t))))
+    assert calibrate_time([wavy]) == 0
+    err = capsys.readouterr().err
+    assert "% is above 10 %: the generalized Maxwell law does not describe these data" in err
+    assert calibrate_time([_relaxation_file(tmp_path / "m1.csv")]) == 0
+    assert "warning" not in capsys.readouterr().err
+
+
 def test_calibrate_help_lists_the_batch_options(capsys):
     assert calibrate(["--help"]) == 0
     out = capsys.readouterr().out
     for option in ("--workers", "--scheduler", "--out-dir", "--retries", "--timeout"):
         assert option in out
+
+
+def test_a_repeated_batch_names_the_files_it_did_not_fit_again(tmp_path, capsys,
+                                                               monkeypatch):
+    """The batch's second run finds both parameter files there: it says so, naming the files
+    (the cluster replaced by the outcome a rerun has: every task skipped)."""
+    import contextlib
+
+    from tibpm.cli import calibrate_batch
+    from tibpm.study.cluster import Outcome
+
+    files = [_sweep_file(tmp_path / "a.csv"), _sweep_file(tmp_path / "b.csv")]
+    monkeypatch.setattr(calibrate_batch, "connect", lambda *a, **k: contextlib.nullcontext(None))
+    monkeypatch.setattr(calibrate_batch, "run_batch",
+                        lambda *a, **k: (Outcome(skipped=["a", "b"]), [], tmp_path / "t.csv"))
+    out = tmp_path / "cal"
+    from tibpm.cli.main import main
+
+    assert main(["calibrate", *files, "--law", "maxwell", "--out-dir", str(out), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert f"2 of 2 file(s) not fitted again, their parameter files in {out.resolve()}" in err
+    assert f"{files[0]}, {files[1]}" in err
 
 
 def test_data_at_one_frequency_are_warned_about(tmp_path, capsys):
