@@ -517,3 +517,34 @@ def test_batch_calibrate_one_parameter_file_and_row_per_file(client, tmp_path, c
     again = run_batch(client, files, fit, tmp_path / "cal", timeout=TIMEOUT, progress=False)[0]
     assert again.ran == [] and sorted(again.skipped) == ["b1", "m1"]
     capsys.readouterr()
+
+
+def test_batch_calibrate_keeps_each_files_warnings(client, tmp_path, capsys, monkeypatch):
+    """A file with every point at one frequency: the worker's warning reaches the batch's
+    terminal and the file's summary (it was lost on the worker before)."""
+    import contextlib
+
+    from tibpm.analysis import viscoelastic as ve
+    from tibpm.cli import calibrate_batch
+    from tibpm.cli.main import main
+    from tibpm.study.batch_calibrate import saved_summary
+
+    w = np.full(5, 10.0)
+    gp, gpp = ve.moduli("maxwell", ve.MATERIAL_1, w)
+    files = []
+    for name, (a, b) in (("one_w", (gp, gpp)), ("m1", ve.moduli("maxwell", ve.MATERIAL_1,
+                                                                np.geomspace(0.6, 600, 12)))):
+        path = tmp_path / f"{name}.csv"
+        omega = w if name == "one_w" else np.geomspace(0.6, 600, 12)
+        np.savetxt(path, np.c_[omega, a, b], delimiter=",",
+                   header="omega [rad/s],G' [Pa],G'' [Pa]", comments="")
+        files.append(str(path))
+    monkeypatch.setattr(calibrate_batch, "connect",
+                        lambda *a, **k: contextlib.nullcontext(client))
+    out = tmp_path / "cal"
+    assert main(["calibrate", *files, "--law", "maxwell", "--arms", "1", "--beta", "0.5",
+                 "--out-dir", str(out), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert f"{files[0]}: all 5 points are at one frequency" in err, err
+    assert "m1.csv" not in err
+    assert any("at one frequency" in line for line in saved_summary(out, "one_w")["warnings"])

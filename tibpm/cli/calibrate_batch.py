@@ -99,8 +99,11 @@ def fit_file(name: str, data: bytes, fit_args: list) -> dict:
         if rc != 0:
             raise StudyError(err.getvalue().strip().replace(str(src), name)
                              or f"tibpm calibrate exited with {rc}")
-        return {"summary": json.loads(out.getvalue()), "params_text": params.read_text(),
-                "temp_source": os.path.abspath(src), "temp_params": str(params)}
+        warnings = [line.replace(str(src), name) for line in err.getvalue().splitlines()
+                    if line.startswith(f"{PROG}: warning:")]
+        return {"summary": dict(json.loads(out.getvalue()), warnings=warnings),
+                "params_text": params.read_text(), "temp_source": os.path.abspath(src),
+                "temp_params": str(params)}
 
 
 #: :func:`tibpm.study.batch_calibrate.run_batch` with every file fitted by :func:`fit_file`.
@@ -139,6 +142,11 @@ def main(argv) -> int:
     except StudyError as exc:
         print(f"tibpm calibrate: error: {exc}", file=sys.stderr)
         return 2
+    for key in outcome.ran:   # the workers' warnings (one frequency, a large RMSD, ...)
+        for line in batch_calibrate.saved_summary(args.out_dir, key).get("warnings", []):
+            print(line, file=sys.stderr)
+    if outcome.skipped:
+        print(skipped_line(outcome.skipped, files, args.out_dir), file=sys.stderr)
     if not outcome.complete:
         for key, err in outcome.failed.items():
             print(f"  failed: {key}: {err}", file=sys.stderr)
@@ -147,6 +155,15 @@ def main(argv) -> int:
         return 1
     _print_table(rows, table)
     return 0
+
+
+def skipped_line(skipped, files, out_dir) -> str:
+    """The note of a repeated batch: which files it did not fit again (their STEM.toml and
+    STEM.json in ``out_dir`` came from the same file and fit options) and how to refit one."""
+    names = [f for f in files if Path(f).stem in set(skipped)]
+    return (f"tibpm calibrate: {len(names)} of {len(files)} file(s) not fitted again, their "
+            f"parameter files in {Path(out_dir).resolve()} are from the same data and options: "
+            + ", ".join(names) + " (delete STEM.json there to fit one again)")
 
 
 def _print_table(rows, table) -> None:

@@ -79,6 +79,14 @@ def calibration_tasks(files, fit_args, out_dir: Path, fit_file: FitFile) -> list
     return tasks
 
 
+def saved_summary(out_dir, stem: str) -> dict:
+    """The summary ``STEM.json`` a fit left in ``out_dir`` (its ``warnings`` among them), or {}."""
+    try:
+        return json.loads((Path(out_dir) / f"{stem}.json").read_text())
+    except (OSError, ValueError):
+        return {}
+
+
 def table_row(d: dict) -> dict:
     """One row of the batch table from a file's summary (SI units)."""
     return {"file": d["file"], "law": d["law"], "arms": d.get("arms", ""),
