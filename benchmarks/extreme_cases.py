@@ -20,11 +20,15 @@ walls and the floppy packings of the other scenes at load only (their refusal or
 Writes results/extreme_cases.md and prints its table. Usage::
 
     python benchmarks/extreme_cases.py            # every case (a few minutes on 2 cores)
-    python benchmarks/extreme_cases.py --only floppy,radius_1um
+    python benchmarks/extreme_cases.py --only floppy,radius_1um            # print those rows
+    python benchmarks/extreme_cases.py --only floppy,radius_1um --update   # and replace them
+                                                                           # in the page
 """
 from __future__ import annotations
 
 import argparse
+import re
+import subprocess
 import tempfile
 from pathlib import Path
 
@@ -97,8 +101,14 @@ OTHER_CASES = {
     "gravity_flow_floppy": ("gravity_flow", "the same", FLOPPY + ["packing.box=[4e-3, 4e-3, 8e-3]"]),
     "size_convergence_floppy": ("size_convergence", "λ = 1.0, φ = 0.4",
                                 ["packing.solid_fraction=0.4", "bonds.lambda=1.0"]),
+    "gravity_flow_default": ("gravity_flow", "the packaged scene (walls 1e8 Pa, 4.5e3× the "
+                             "material)", []),
     "periodic_cell_floppy": ("periodic_cell", "the same as extrusion_floppy",
                              FLOPPY + ["packing.box=[3e-3, 3e-3, 3e-3]"]),
+    "periodic_cell_stiff_volumetric": ("periodic_cell", "nodal volumetric term, K = 1e13 Pa "
+                                       "(1e7× the static modes' bond)",
+                                       ['volumetric.kind="nodal"',
+                                        "volumetric.bulk_modulus=1e13"]),
     "free_vibration_floppy": ("free_vibration", "the same, a free body",
                               FLOPPY + ["packing.box=[2e-3, 2e-3, 2e-3]"]),
 }
@@ -118,10 +128,11 @@ def other_case(scene_name: str, sets: list[str], out: Path) -> dict:
         scene = load_scene(scene_name, sets)
     except SceneError as exc:
         return {"outcome": "refused at load", "message": str(exc), "warnings": []}
-    warnings = list(scene.warnings)
+    warnings, notes = list(scene.warnings), list(scene.notes)
     if scene_name != "extrusion":
-        return {"outcome": "loaded (not run here)" + (", warned" if warnings else ""),
-                "warnings": warnings, "message": ""}
+        return {"outcome": "loaded (not run here)" + (", warned" if warnings else "")
+                + (", noted" if notes else ""), "warnings": warnings, "notes": notes,
+                "message": ""}
     with xr.open_dataset(RUNNERS[scene.runner].run(scene, out, progress=False)) as ds:
         stress, predicted = ds["stress"].values, ds["stress_predicted"].values
         steps = ds.attrs["steps"]
@@ -130,7 +141,7 @@ def other_case(scene_name: str, sets: list[str], out: Path) -> dict:
     within = "within 1 %" if error <= ACCURACY else "OUTSIDE 1 %" + (
         ", warned" if warnings else ", NOT WARNED")
     return {"outcome": f"ran, {steps} steps, {within}", "error": error, "warnings": warnings,
-            "message": ""}
+            "notes": notes, "message": ""}
 
 
 def run_case(sets: list[str], out: Path) -> dict:
@@ -163,7 +174,8 @@ def table(rows) -> str:
              "|---|---|---|---|---|"]
     for name, what, r in rows:
         err = f"{r['error'] * 100:.3g} %" if "error" in r else "—"
-        note = r["message"] or " ".join(f"warning: {w}" for w in r["warnings"]) or "—"
+        note = r["message"] or " ".join([f"warning: {w}" for w in r["warnings"]]
+                                        + [f"note: {n}" for n in r.get("notes", [])]) or "—"
         lines.append(f"| {name} | {what} | {r['outcome']} | {err} | {note.replace('|', '/')} |")
     return "\n".join(lines)
 
@@ -172,6 +184,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", help="comma-separated case names")
     ap.add_argument("--out", default="results/extreme_cases.md")
+    ap.add_argument("--update", action="store_true",
+                    help="with --only: replace (or add) those rows in the page --out, the "
+                         "others kept as they were measured")
     args = ap.parse_args()
     names = args.only.split(",") if args.only else list(CASES) + list(OTHER_CASES)
     from tibpm.runtime import init_taichi
@@ -189,10 +204,39 @@ def main():
             print(f"{name}: {rows[-1][2]['outcome']}", flush=True)
     text = table(rows)
     print(text)
-    page = PAGE.format(table=text)
-    if not args.only:
-        Path(args.out).write_text(page)
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                            text=True).stdout.strip() or "unknown"
+    if args.only and args.update:
+        text, updated = merged_table(Path(args.out).read_text(), text)
+        measured = (f"Rows {', '.join(names)} measured at commit {commit} "
+                    f"(`python benchmarks/extreme_cases.py --only {','.join(names)} --update`)"
+                    f"; {updated}")
+    else:
+        measured = f"Measured at commit {commit}."
+    if not args.only or args.update:
+        Path(args.out).write_text(PAGE.format(table=text, measured=measured))
         print(f"written: {args.out}")
+
+
+def merged_table(page: str, new: str) -> tuple[str, str]:
+    """(the page's table with the rows of ``new`` in place of those of the same case, new
+    cases in the order of :data:`CASES` and :data:`OTHER_CASES`; what the other rows are)."""
+    row = re.compile(r"^\| (\S+) \|")
+    old = {m.group(1): line for line in page.splitlines()
+           if (m := row.match(line)) and m.group(1) != "case"}
+    fresh = {m.group(1): line for line in new.splitlines()
+             if (m := row.match(line)) and m.group(1) != "case"}
+    order = list(CASES) + list(OTHER_CASES)
+    lines = new.splitlines()[:2] + [fresh.get(n, old.get(n)) for n in order
+                                     if n in fresh or n in old]
+    before = re.search(r"^(Measured at commit \S+?)\.?$", page, re.M)
+    if before:
+        rest = f"the other rows as before: {before.group(1)[0].lower() + before.group(1)[1:]}."
+    else:   # a page of a full run that named no commit: the last commit that wrote it
+        last = subprocess.run(["git", "log", "-1", "--format=%h", "--", "results/extreme_cases.md"],
+                              capture_output=True, text=True).stdout.strip() or "unknown"
+        rest = f"the other rows as the full run at commit {last} measured them."
+    return "\n".join(lines), rest
 
 
 PAGE = """# Extreme cases of every scene
@@ -209,19 +253,25 @@ travel (stated accuracy 1 %), and the other scenes' cases at load only.
 
 {table}
 
+{measured}
+
 The exponential update is exact for any arm, so relaxation times from 1e-12 to 1e6 time steps
 and a stiffness ratio of 1e12 run at the accuracy of material 1; a stiff arm under the
 trapezoidal update is refused by the step budget naming the arm and the integrator that is
 not limited by it, and a stiff volumetric term is refused naming the term (the bonds alone
-would take a longer step). A floppy network is refused naming its rattlers and coordination in
+would take a longer step), in the rheometer and the periodic cell alike. A floppy network is
+refused naming its rattlers and coordination in
 every scene but free_vibration, whose free bodies are warned about (their floppy modes ring at
 zero frequency); a near-isostatic one runs with a warning. Radius, density and a
 shear-invisible volumetric term (a cubic lattice sheared changes no volume) leave the error of
 material 1 unchanged: the quasi-static mass scaling makes the run scale-free, so these rows test
 that nothing overflows, not a new accuracy. The rheometer holds no contacts or walls, so its
 friction cases are refused by name; walls and friction are tried in the cup scenes. A wall 1e3×
-stiffer than the material runs within 1 % with a warning that it sets Δt (about 2× more steps)
-and the wall modulus below which it would not; a wall 1e3× softer is warned about before the run
+stiffer than the material runs within 1 % with a note that it sets Δt (about 2× more steps)
+and the wall modulus below which it would not: a cost, not an error (the packaged gravity_flow
+walls, 4.37× more steps than its bonds need, give the flow rate and axial viscosity of 5e6 Pa
+walls to 13 digits), so it is a note, not a warning; a wall 1e3× softer is warned about before
+the run
 with the share of the strain its Hertz overlap takes at the expected load (an estimate: the
 run's stress then falls far below the prediction of the imposed travel, while it still matches
 the prediction of the measured sample strain). Wall friction 0 and 1 give the same answer: the

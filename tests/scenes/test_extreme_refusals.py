@@ -93,12 +93,29 @@ def test_describe_prints_the_network_of_every_scene(runner):
 
 def test_wall_stiffer_than_the_material_is_named_as_setting_the_time_step():
     """gravity_flow's walls at 1e3 × the law's instantaneous 2.2e4 Pa: their contact limit is
-    2.05 × shorter than the bonds' (measured); the warning names run.wall_modulus and the
-    modulus below which the bonds set Δt (planted: no check_walls, no warning)."""
+    2.05 × shorter than the bonds' (measured); the note names run.wall_modulus and the
+    modulus below which the bonds set Δt (planted: no check_walls, no note)."""
     scene = load_scene("gravity_flow", ["run.wall_modulus=2.2e7"])
-    text = " ".join(scene.warnings)
+    text = " ".join(scene.notes)
     assert "run.wall_modulus = 2.2e+07 Pa (1e+03 ×" in text and "sets Δt" in text
     assert "2.05 × shorter than the bonds'" in text and "run.wall_modulus ≤ 5.24e+06 Pa" in text
+    assert not scene.warnings
+
+
+def test_the_packaged_gravity_flow_walls_are_a_note_not_a_warning(capsys):
+    """The default 1e8 Pa walls set Δt (4.37 × shorter than the bonds'), a cost in steps, not
+    in accuracy: the packaged fluid column at 1e8 and at 5e6 Pa walls (the bonds' Δt) gives
+    the same flow rate 0.443607162653 1/s and axial viscosity 115.789473684 Pa·s (measured,
+    44482 against 10180 steps), so ``scene describe`` prints it as a note and warns of
+    nothing (before: a warning)."""
+    from tibpm.cli.main import main
+
+    scene = load_scene("gravity_flow", [])
+    assert scene.warnings == [] and len(scene.notes) == 1
+    assert "4.37 × shorter than the bonds'" in scene.notes[0]
+    assert main(["scene", "describe", "gravity_flow"]) == 0
+    out = capsys.readouterr().out
+    assert "# note: run.wall_modulus = 1e+08 Pa" in out and "# warning:" not in out
 
 
 @pytest.mark.parametrize("runner, modulus, share", [("extrusion", "4.0e3", "60.5%"),

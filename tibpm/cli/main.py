@@ -180,6 +180,8 @@ def _scene(args) -> int:
         print(f"# scene {scene.name} (runner {scene.runner}) from {scene.source}")
         for text in scene.warnings:
             print(f"# warning: {text}")
+        for text in scene.notes:
+            print(f"# note: {text}")
         print(scene.to_toml())
         from tibpm.scenes.build import network_summary
 
@@ -258,6 +260,9 @@ def _run_scene(args, scene, runner) -> int:
         target = record_path(args.out, scene)
     for text in scene.warnings:
         _warn(text)
+    if not args.quiet:
+        for text in scene.notes:
+            print(f"tibpm: note: {text}", file=sys.stderr, flush=True)
     if args.action == "run" and target.exists():
         _warn(f"{target} exists: this run replaces it (--out DIR keeps both)")
     from tibpm.runtime import init_taichi, stdout_silenced

@@ -191,9 +191,11 @@ def glassy_modulus(law) -> float:
 
 
 def check_walls(scene: Scene, expected_stress, end_walls: int, reference_modulus):
-    """Before any work, warn when the walls' contact limit sets Δt (naming ``run.wall_modulus``
-    and the modulus at which the bonds would set it), and when the walls are soft enough to take
-    more than :data:`WALL_STRAIN_SHARE` of the strain at the scene's expected load:
+    """Before any work, note (``scene.notes``) when the walls' contact limit sets Δt (naming
+    ``run.wall_modulus`` and the modulus at which the bonds would set it: a cost in steps, not
+    in accuracy, stiffer walls being the more accurate), and warn when the walls are soft
+    enough to take more than :data:`WALL_STRAIN_SHARE` of the strain at the scene's expected
+    load:
     ``expected_stress(system, modulus)`` (Pa) given the bonded sample and its uniaxial modulus
     estimate k⟨πR_b²/L²⟩ (Pa, k = ``reference_modulus(law)``: the law's |G*| at the
     scene's time scale); ``end_walls`` walls (bottom, plate) each compressed by the
@@ -214,11 +216,13 @@ def check_walls(scene: Scene, expected_stress, end_walls: int, reference_modulus
     ratio = f"{e_wall / e_law:.3g} × the law's instantaneous modulus {e_law:.4g} Pa"
     if dt_walls < dt_bonds:
         # Hertz: ω ∝ √E* at a fixed overlap, so Δt_walls ∝ 1/√E
-        scene.warnings.append(
+        scene.notes.append(
             f"run.wall_modulus = {e_wall:g} Pa ({ratio}) sets Δt: the walls' contact limit at "
             f"{walls.max_overlap:.0%} overlap is {dt_walls:.3g} s, {dt_bonds / dt_walls:.3g} × "
-            f"shorter than the bonds' {dt_bonds:.3g} s. Not limited by them: run.wall_modulus "
-            f"≤ {e_wall * (dt_walls / dt_bonds) ** 2:.3g} Pa (the bonds then set Δt)")
+            f"shorter than the bonds' {dt_bonds:.3g} s, so the run takes "
+            f"{dt_bonds / dt_walls:.3g} × the steps the bonds need (stiffer walls take less of "
+            f"the strain; the answer is not less accurate). Fewer steps: run.wall_modulus ≤ "
+            f"{e_wall * (dt_walls / dt_bonds) ** 2:.3g} Pa (the bonds then set Δt)")
     modulus = reference_modulus(law) * float(np.mean(np.pi * system.bond_radius ** 2
                                     / system.rest_length ** 2))
     sigma = float(expected_stress(system, modulus))

@@ -99,7 +99,8 @@ class Scene:
 
     name: the scene's own name, which names its record (the stem of the scene file that was
     run; the runner's name when the scene has no file). warnings: doubts found while
-    validating (``tibpm scene describe`` and ``run`` print them).
+    validating (``tibpm scene describe`` and ``run`` print them); notes: what costs time
+    but not accuracy (printed as notes, not under ``--quiet``).
     """
 
     runner: str
@@ -110,6 +111,7 @@ class Scene:
     law_params: dict = field(default_factory=dict)
     name: str = ""
     warnings: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
 
     def __post_init__(self):
         if not self.name:
