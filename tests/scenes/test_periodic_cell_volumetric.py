@@ -89,3 +89,16 @@ def test_the_load_check_takes_the_step_the_run_takes(taichi, mode):
     modulus = pc.K_REF if mode == "static" else abs(law.complex_modulus(omega))
     res = cell.measure("simple_shear", omega, modulus)
     assert round(2 * 3.141592653589793 / omega / res["time_step"]) == steps
+
+
+def test_a_bulk_law_in_the_static_modes_is_refused_naming_the_mode():
+    """A Maxwell bulk law in the static modes (elastic reference bond, one K in the oracle):
+    the run measured a bulk factor of 0.333 against its oracle's 0.433 and said nothing
+    (before: loaded); refused, naming the mode; the oscillatory mode takes it."""
+    law = ['volumetric.kind="nodal"', 'volumetric_law.name="maxwell"', "volumetric_law.k=[1e6]",
+           "volumetric_law.mu=[1e3]", "volumetric_law.k_e=1e5"]
+    with pytest.raises(SceneError, match='with run.mode = "static": the static factors are '
+                                         'elastic'):
+        load_scene("periodic_cell", ["packing.cells=[3, 3, 3]"] + law)
+    load_scene("periodic_cell", ["packing.cells=[3, 3, 3]", "run.mode=oscillatory",
+                                 "run.omega=[10.0]"] + law)

@@ -60,7 +60,14 @@ def check(scene: Scene):
                          f"run.skip_periods = {run['skip_periods']}")
     system = build_cell_system(scene)
     common.check_network(scene, system)
-    check_step_budget(scene, system)
+    check_step_budget(scene, system)   # a bulk law the term cannot take stops in there
+    if run["mode"] == "static" and scene.sections.get("volumetric_law") \
+            and scene.sections.get("volumetric"):
+        raise SceneError(f"[volumetric_law] name = {scene['volumetric_law']['name']!r} with "
+                         "run.mode = \"static\": the static factors are elastic (an elastic "
+                         "reference bond; the oracle takes one K), where a bulk law has none; "
+                         "run.mode = \"oscillatory\" measures the cell with it, or give "
+                         "volumetric.bulk_modulus (Pa) for the static factors")
 
 
 def check_step_budget(scene: Scene, system):
