@@ -260,22 +260,21 @@ and a stiffness ratio of 1e12 run at the accuracy of material 1; a stiff arm und
 trapezoidal update is refused by the step budget naming the arm and the integrator that is
 not limited by it, and a stiff volumetric term is refused naming the term (the bonds alone
 would take a longer step), in the rheometer and the periodic cell alike. A floppy network is
-refused naming its rattlers and coordination in
-every scene but free_vibration, whose free bodies are warned about (their floppy modes ring at
-zero frequency); a near-isostatic one runs with a warning. Radius, density and a
-shear-invisible volumetric term (a cubic lattice sheared changes no volume) leave the error of
-material 1 unchanged: the quasi-static mass scaling makes the run scale-free, so these rows test
-that nothing overflows, not a new accuracy. The rheometer holds no contacts or walls, so its
-friction cases are refused by name; walls and friction are tried in the cup scenes. A wall 1e3×
-stiffer than the material runs within 1 % with a note that it sets Δt (about 2× more steps)
-and the wall modulus below which it would not: a cost, not an error (the packaged gravity_flow
-walls, 4.37× more steps than its bonds need, give the flow rate and axial viscosity of 5e6 Pa
-walls to 13 digits), so it is a note, not a warning; a wall 1e3× softer is warned about before
-the run
-with the share of the strain its Hertz overlap takes at the expected load (an estimate: the
-run's stress then falls far below the prediction of the imposed travel, while it still matches
-the prediction of the measured sample strain). Wall friction 0 and 1 give the same answer: the
-frictionless cubic column under uniaxial strain does not slide on its side walls.
+refused naming its rattlers and coordination in every scene but free_vibration, whose free
+bodies are warned about (their floppy modes ring at zero frequency); a near-isostatic one runs
+with a warning. Radius, density and a shear-invisible volumetric term (a cubic lattice sheared
+changes no volume) leave the error of material 1 unchanged: the quasi-static mass scaling makes
+the run scale-free, so these rows test that nothing overflows, not a new accuracy. The
+rheometer holds no contacts or walls, so its friction cases are refused by name; walls and
+friction are tried in the cup scenes. A wall 1e3× stiffer than the material runs within 1 %
+with a note that it sets Δt (about 2× more steps) and the wall modulus below which it would
+not: a cost, not an error (the packaged gravity_flow's walls, 4.37× more steps than its bonds
+need, give the flow rate and axial viscosity of 5e6 Pa walls to 13 digits), so it is a note,
+not a warning. A wall 1e3× softer is warned about before the run with the share of the strain
+its Hertz overlap takes at the expected load (an estimate: the run's stress then falls far
+below the prediction of the imposed travel, while it still matches the prediction of the
+measured sample strain). Wall friction 0 and 1 give the same answer: the frictionless cubic
+column under uniaxial strain does not slide on its side walls.
 
 Regenerate: `python benchmarks/extreme_cases.py`
 """
