@@ -148,3 +148,27 @@ def test_thin_lattice_column_in_the_cup_is_warned_not_refused():
     (planted: lattices refused like random packings, and the process tests' columns failed)."""
     scene = load_scene("gravity_flow", ["packing.cells=[2,2,10]"])
     assert any("coordination 3.8" in w and "a lattice" in w for w in scene.warnings)
+
+
+def test_walls_taking_over_half_a_percent_are_warned_on_the_terminal_and_in_the_record(
+        taichi, tmp_path):
+    """The packaged 1e8 Pa walls under a law with a slow stiff arm (k = 1e6 Pa, τ = 0.01 s:
+    the walls 97 × its instantaneous modulus): their Hertz overlap takes an estimated 0.7 % of
+    the strain (measured), above the 0.5 % warned about (before: 1 %, no warning); a run's
+    record keeps the warnings its load gave (before: none)."""
+    import json
+
+    import xarray as xr
+
+    from tibpm.scenes import RUNNERS
+
+    law = ["law.k=[3067.0, 13890.0, 1.0e6, 4065.6]", "law.mu=[3711.0, 108.7, 1.0e4, 373.4]"]
+    (warned,) = [w for w in load_scene("extrusion", law).warnings if "of the strain" in w]
+    assert "takes 0.7% of the strain" in warned, warned
+    small = ["packing.cells=[2,2,4]", "run.compress_time=0.002", "run.hold_time=0.0",
+             "run.samples=8", "run.snapshots=2", "run.vtk=false", "run.wall_modulus=1e5"]
+    scene = load_scene("extrusion", small)
+    assert any("of the strain" in w for w in scene.warnings)
+    path = RUNNERS["extrusion"].run(scene, tmp_path, progress=False)
+    with xr.open_dataset(path) as ds:
+        assert json.loads(ds.attrs["warnings"]) == scene.warnings

@@ -2,7 +2,8 @@
 
 Every variable carries ``units`` and ``long_name``; the global attributes hold the whole scene
 (TOML text that ``tomllib`` reads back), the scene's name and its runner, the law and its
-parameters (strict JSON: infinite values as the strings ``"inf"``/``"-inf"``), the tibpm and
+parameters (strict JSON: infinite values as the strings ``"inf"``/``"-inf"``), the warnings the
+scene's load gave (``warnings``, a JSON list, when there are any), the tibpm and
 Taichi versions, the arch, the wall time and the status (``complete``, or a partial record's
 ``unstable: …``, ``interrupted: …``, ``failed: …`` with ``partial = 1``).
 
@@ -83,6 +84,8 @@ def provenance(scene, law=None, wall_time: float | None = None, **extra) -> dict
     }
     if law is not None:
         attrs["law_integrator"] = law.integrator
+    if getattr(scene, "warnings", None):   # what the terminal was told before the run
+        attrs["warnings"] = json_attr(list(scene.warnings))
     if wall_time is not None:
         attrs["wall_time_s"] = float(wall_time)
     for k, v in extra.items():

@@ -178,7 +178,7 @@ def time_step(scene: Scene, system, law, walls, mass_scale: float,
 
 
 #: the walls' share of the strain above which a soft wall is warned about
-WALL_STRAIN_SHARE = 0.01
+WALL_STRAIN_SHARE = 0.005
 
 
 def glassy_modulus(law) -> float:
