@@ -12,6 +12,7 @@ import tomllib
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+import numpy as np
 import nbclient   # the test extra installs them (pyproject), as the notebook extra does
 import nbformat
 import pytest
@@ -51,6 +52,11 @@ RECORDS = {
 OSCILLATORY_CELL = ["scene", "run", "periodic_cell", "--set", "packing.cells=[3,3,3]",
                     "--set", "run.mode=oscillatory", "--set", "run.omega=[1.0, 100.0]",
                     "--out", "osc", "--quiet"]
+#: the sweep notebook's seed ensemble: two random packings (a small slab), two frequencies
+SEED_SWEEP = ["sweep", "oscillatory_shear", "--over", "run.omega=10,100", "--seeds", "2",
+              "--set", "packing.kind=random", "--set", "packing.box=[3e-3,3e-3,4e-3]",
+              "--set", "packing.solid_fraction=0.5", "--set", "run.periods=1.5",
+              "--set", "run.skip_periods=0.5", "--workers", "1", "--out", "seeds", "--quiet"]
 
 
 def _tibpm(args, cwd):
@@ -64,17 +70,20 @@ def _tibpm(args, cwd):
 @pytest.fixture(scope="module")
 def records(tmp_path_factory):
     """notebook → the folder holding its record (each where the README's command writes it);
-    the oscillatory periodic cell's record under ``"periodic_cell_oscillatory"``."""
+    the oscillatory periodic cell's record under ``"periodic_cell_oscillatory"``, the seed
+    ensemble's under ``"sweep_seeds"``."""
     base = tmp_path_factory.mktemp("records")
     jobs = {name: (base / name, args) for name, (_, args) in RECORDS.items()}
     jobs["periodic_cell_oscillatory"] = (base / "periodic_cell_oscillatory", OSCILLATORY_CELL)
+    jobs["sweep_seeds"] = (base / "sweep_seeds", SEED_SWEEP)
     for folder, _ in jobs.values():
         folder.mkdir()
     shutil.copyfile(DATA, base / "calibration" / DATA.name)   # named relative to params.toml
     # the sweep's worker beside the scenes in turn: two processes for the two cores
-    rest = [job for name, job in jobs.items() if name != "sweep"]
+    sweeps = [jobs[name] for name in ("sweep", "sweep_seeds")]
+    rest = [job for name, job in jobs.items() if name not in ("sweep", "sweep_seeds")]
     with ThreadPoolExecutor(2) as pool:
-        sweep = pool.submit(_tibpm, jobs["sweep"][1], jobs["sweep"][0])
+        sweep = pool.submit(lambda: [_tibpm(args, folder) for folder, args in sweeps])
         scenes = pool.submit(lambda: [_tibpm(args, folder) for folder, args in rest])
         sweep.result()
         scenes.result()
@@ -205,6 +214,10 @@ def test_moduli_notebook_finds_the_main_job_from_its_own_folder(records, kernel)
         assert f"{float(ds.storage_modulus[n]) / beta:14.6g}".strip() in text
         assert f"{float(ds.loss_modulus[n]) / beta:14.6g}".strip() in text
     assert "largest error" in text and images == 1
+    for n in range(2):   # each frequency's error against its run's wall time
+        assert (f"ω = {float(ds.omega[n]):.4g} rad/s: error "
+                f"{float(ds.relative_error[n]) * 100:.3g} % in {float(ds.wall_time[n]):.3g} s"
+                in text), text
 
 
 def test_extrusion_notebook(records, kernel):
@@ -258,7 +271,31 @@ def test_sweep_notebook_plots_against_every_swept_key(records, kernel):
     assert f"{float(ds.relative_error.max()) * 100:.4f} %" in text
 
 
+def test_sweep_notebook_draws_a_seed_ensemble_with_its_interval(records, kernel):
+    """The mean of G′/β over the seeds and the half-width of its 95 % interval at each
+    frequency, as the notebook prints them beside its band (planted: the notebook without
+    the interval fails here)."""
+    import xarray as xr
+
+    from tibpm.analysis.ensembles import mean_interval
+
+    record = records["sweep_seeds"] / "seeds" / "oscillatory_shear_sweep.nc"
+    text, images = execute("sweep", kernel, records["sweep_seeds"], record=record)
+    ds = xr.open_dataset(record)
+    assert ds.attrs["ensemble_dimension"] == "packing_seed" and ds.sizes["packing_seed"] == 2
+    g = ds.storage_modulus / ds.micro_macro_factor
+    mean, half = mean_interval(g.values, g.get_axis_num("packing_seed"))
+    assert np.all(half > 0)     # two packings, two answers
+    for w, m, h in zip(ds.omega.values, mean, half):
+        assert f"omega = {w:.4g}: G′/β = {m:.6g} ± {h:.3g} Pa" in text, text
+    assert "seed ensemble: 2 seeds along packing_seed" in text and images == 1
+
+
 def test_calibration_notebook_shows_data_fit_and_residuals(records, kernel):
     text, images = execute("calibration", kernel, _notebook_folder(records["calibration"]))
     assert "semicolon_decimal_comma.csv: 12 points, 12 in the fitted range" in text
     assert "largest residual" in text and "k_e" in text and images == 1
+    # the band: the same covariance as the one calibrate wrote into [meta] (η₀'s interval)
+    meta = tomllib.loads((records["calibration"] / "params.toml").read_text("utf-8"))["meta"]
+    low, high = meta["zero_shear_viscosity_interval_material"]
+    assert "95 % band drawn" in text and f"interval {low:.6g}–{high:.6g}" in text, text
