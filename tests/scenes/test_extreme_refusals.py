@@ -93,12 +93,29 @@ def test_describe_prints_the_network_of_every_scene(runner):
 
 def test_wall_stiffer_than_the_material_is_named_as_setting_the_time_step():
     """gravity_flow's walls at 1e3 × the law's instantaneous 2.2e4 Pa: their contact limit is
-    2.05 × shorter than the bonds' (measured); the warning names run.wall_modulus and the
-    modulus below which the bonds set Δt (planted: no check_walls, no warning)."""
+    2.05 × shorter than the bonds' (measured); the note names run.wall_modulus and the
+    modulus below which the bonds set Δt (planted: no check_walls, no note)."""
     scene = load_scene("gravity_flow", ["run.wall_modulus=2.2e7"])
-    text = " ".join(scene.warnings)
+    text = " ".join(scene.notes)
     assert "run.wall_modulus = 2.2e+07 Pa (1e+03 ×" in text and "sets Δt" in text
     assert "2.05 × shorter than the bonds'" in text and "run.wall_modulus ≤ 5.24e+06 Pa" in text
+    assert not scene.warnings
+
+
+def test_the_packaged_gravity_flow_walls_are_a_note_not_a_warning(capsys):
+    """The default 1e8 Pa walls set Δt (4.37 × shorter than the bonds'), a cost in steps, not
+    in accuracy: the packaged fluid column at 1e8 and at 5e6 Pa walls (the bonds' Δt) gives
+    the same flow rate 0.443607162653 1/s and axial viscosity 115.789473684 Pa·s (measured,
+    44482 against 10180 steps), so ``scene describe`` prints it as a note and warns of
+    nothing (before: a warning)."""
+    from tibpm.cli.main import main
+
+    scene = load_scene("gravity_flow", [])
+    assert scene.warnings == [] and len(scene.notes) == 1
+    assert "4.37 × shorter than the bonds'" in scene.notes[0]
+    assert main(["scene", "describe", "gravity_flow"]) == 0
+    out = capsys.readouterr().out
+    assert "# note: run.wall_modulus = 1e+08 Pa" in out and "# warning:" not in out
 
 
 @pytest.mark.parametrize("runner, modulus, share", [("extrusion", "4.0e3", "60.5%"),
@@ -131,3 +148,27 @@ def test_thin_lattice_column_in_the_cup_is_warned_not_refused():
     (planted: lattices refused like random packings, and the process tests' columns failed)."""
     scene = load_scene("gravity_flow", ["packing.cells=[2,2,10]"])
     assert any("coordination 3.8" in w and "a lattice" in w for w in scene.warnings)
+
+
+def test_walls_taking_over_half_a_percent_are_warned_on_the_terminal_and_in_the_record(
+        taichi, tmp_path):
+    """The packaged 1e8 Pa walls under a law with a slow stiff arm (k = 1e6 Pa, τ = 0.01 s:
+    the walls 97 × its instantaneous modulus): their Hertz overlap takes an estimated 0.7 % of
+    the strain (measured), above the 0.5 % warned about (before: 1 %, no warning); a run's
+    record keeps the warnings its load gave (before: none)."""
+    import json
+
+    import xarray as xr
+
+    from tibpm.scenes import RUNNERS
+
+    law = ["law.k=[3067.0, 13890.0, 1.0e6, 4065.6]", "law.mu=[3711.0, 108.7, 1.0e4, 373.4]"]
+    (warned,) = [w for w in load_scene("extrusion", law).warnings if "of the strain" in w]
+    assert "takes 0.7% of the strain" in warned, warned
+    small = ["packing.cells=[2,2,4]", "run.compress_time=0.002", "run.hold_time=0.0",
+             "run.samples=8", "run.snapshots=2", "run.vtk=false", "run.wall_modulus=1e5"]
+    scene = load_scene("extrusion", small)
+    assert any("of the strain" in w for w in scene.warnings)
+    path = RUNNERS["extrusion"].run(scene, tmp_path, progress=False)
+    with xr.open_dataset(path) as ds:
+        assert json.loads(ds.attrs["warnings"]) == scene.warnings

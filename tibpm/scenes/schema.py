@@ -23,6 +23,7 @@ from pathlib import Path
 
 from tibpm.io.toml_text import dumps
 from tibpm.laws.base import INTEGRATORS
+from tibpm.laws.params import plain
 
 SCENE_DIR = Path(__file__).parent
 
@@ -50,7 +51,7 @@ class Spec:
 
     def check(self, key: str, value):
         def bad(why):
-            return SceneError(f"{key} = {value!r}: {why}")
+            return SceneError(f"{key} = {plain(value)!r}: {why}")
 
         if self.kind in ("floats", "ints"):
             if not isinstance(value, list):
@@ -98,7 +99,8 @@ class Scene:
 
     name: the scene's own name, which names its record (the stem of the scene file that was
     run; the runner's name when the scene has no file). warnings: doubts found while
-    validating (``tibpm scene describe`` and ``run`` print them).
+    validating (``tibpm scene describe`` and ``run`` print them); notes: what costs time
+    but not accuracy (printed as notes, not under ``--quiet``).
     """
 
     runner: str
@@ -109,6 +111,7 @@ class Scene:
     law_params: dict = field(default_factory=dict)
     name: str = ""
     warnings: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
 
     def __post_init__(self):
         if not self.name:
