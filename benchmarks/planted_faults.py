@@ -290,6 +290,19 @@ FAULTS = [
       ("tests/analysis/test_calibrate.py::test_read_reptate",),
       "a header-less (RepTate) file's G″ read from its 4th column (a RepTate file's parameter "
       "line not skipped is no fault: the table reader drops it as a text line)"),
+    # ------------------------------------------------------------ squeeze of material 1
+    F("squeeze_volume_term_k_tenth", SC + "squeeze_flow.py",
+      "term, info = process.cup_volumetric(scene, reference_modulus(scene, law))",
+      "term, info = process.cup_volumetric(scene, 0.1 * reference_modulus(scene, law))",
+      ("tests/scenes/test_squeeze_material1.py::test_small_strain_plate_stress_is_three_g_boltzmann",),
+      "the squeeze's volume term at a tenth of the K its ν = 0.49 needs: the small-strain plate "
+      "stress of material 1 against 3∫G ε̇ ds"),
+    F("squeeze_linear_prediction_slow_arm_dropped", "tibpm/mechanics/squeeze_theory.py",
+      "integral = k_e * t[..., 0] + np.sum(mu * -np.expm1(-t / lam), axis=-1)",
+      "integral = k_e * t[..., 0] + np.sum((mu * -np.expm1(-t / lam))[..., 1:], axis=-1)",
+      ("tests/scenes/test_squeeze_material1.py::test_small_strain_plate_stress_is_three_g_boltzmann",),
+      "the small-strain squeeze prediction without material 1's slowest arm (τ = 1.21 s): "
+      "the measured plate stress against it"),
 ]
 
 

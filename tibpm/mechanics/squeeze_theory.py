@@ -68,6 +68,12 @@ def plate_force(stress, volume: float, h) -> np.ndarray:
     return np.asarray(stress, float) * volume / np.asarray(h, float)
 
 
+def plate_stress(force, volume: float, h) -> np.ndarray:
+    """σ = F h/V (Pa): the plate force F (N) over the present cross-section V/h (m²) of an
+    incompressible sample of volume V (m³) at gap h (m); the inverse of :func:`plate_force`."""
+    return np.asarray(force, float) * np.asarray(h, float) / float(volume)
+
+
 def apparent_viscosity(force, speed: float, volume: float, h) -> np.ndarray:
     """F h²/(3|ḣ|V) (Pa·s): the Newtonian-equivalent viscosity of a squeeze force F (N)."""
     return np.asarray(force, float) * np.asarray(h, float) ** 2 / (3.0 * abs(speed) * volume)

@@ -19,6 +19,10 @@ from tibpm.scenes.schema import (COMMON_SCHEMA, LAW_META_KEYS, LAW_SECTIONS, LIS
                                  SCENE_DIR, Scene, SceneError, Spec)
 from tibpm.scenes.term_sections import check_list_section
 
+#: the two ways a [volumetric] section gives K: a scene file (or --set) giving one drops the
+#: other from the packaged scene it is merged with
+VOLUMETRIC_ALTERNATIVES = (("poisson_ratio", "bulk_modulus"), ("bulk_modulus", "poisson_ratio"))
+
 __all__ = ["SCENE_DIR", "Scene", "SceneError", "Spec", "load_scene", "validate_scene",
            "find_scene", "packaged_scenes", "runner_registry", "parse_override"]
 
@@ -138,6 +142,10 @@ def apply_overrides(data: dict, overrides=()):
                 law.pop(k)
             if key == "law.file":
                 law.pop("name", None)
+        if parts[0] == "volumetric":  # K given the other way: this one replaces it
+            for one, other in VOLUMETRIC_ALTERNATIVES:
+                if parts[1] == one:
+                    data[parts[0]].pop(other, None)
         data[parts[0]][parts[1]] = value
 
 
@@ -170,6 +178,10 @@ def validate_scene(data: dict, source: str = "<dict>") -> Scene:
             merged = {k: v for k, v in merged.items() if k in LAW_META_KEYS}
             if "file" in given:
                 merged.pop("name", None)
+        if name == "volumetric":  # K given one way replaces the packaged scene's other way
+            for one, other in VOLUMETRIC_ALTERNATIVES:
+                if one in given and other not in given:
+                    merged.pop(other, None)
         merged.update(given)
         out = {}
         for key, value in merged.items():

@@ -35,6 +35,9 @@ RUN_SCHEMA = {
     "retessellate_strain": Spec("float", "Hencky strain between rebuilds of the [volumetric] "
                                          "nodal term's tetrahedra (the flowing nodal volume; "
                                          "0: the tetrahedra of rest throughout)", ge=0),
+    "volumetric_reference_omega": Spec("float", "ω at which the law's |G*| is the modulus a "
+                                                "[volumetric] poisson_ratio is taken against "
+                                                "(0: v/h₀)", "rad/s", ge=0),
     **{key: process.CUP_SCHEMA[key] for key in ("wall_modulus", "wall_friction",
                                                 "wall_restitution", "samples")},
 }
@@ -92,10 +95,12 @@ def plates(lo, hi, run: dict):
 
 
 def reference_modulus(scene: Scene, law) -> float:
-    """|G*_law(ω)| (Pa) at ω = v/h₀: the modulus a [volumetric] poisson_ratio is taken against."""
+    """|G*_law(ω)| (Pa) at ω = run.volumetric_reference_omega, or v/h₀ where that is 0: the
+    modulus a [volumetric] poisson_ratio is taken against."""
     x, r, _ = common.make_packing(scene)
     h0 = float((x[:, 2] + r).max() - (x[:, 2] - r).min())
-    return float(abs(complex(law.complex_modulus(scene["run"]["plate_speed"] / h0))))
+    omega = scene["run"]["volumetric_reference_omega"] or scene["run"]["plate_speed"] / h0
+    return float(abs(complex(law.complex_modulus(omega))))
 
 
 def volume_term(scene: Scene, law, h0: float):

@@ -1,0 +1,221 @@
+"""Regenerate results/flow_material1.md and results/flow_material1.png: lubricated squeeze of
+material 1 (scenes/squeeze_flow_material1.toml: material moduli, the flowing nodal-volume term
+at ν = 0.49, h₀ = 7.5 mm, v = 0.012 m/s). Small strain: the plate stress σ = F h/V₀ against the
+exact 3 ∫ G(t − s) ε̇ ds up to 3 % strain at three resolutions with their run times; large
+strain: σ beside the multi-mode Lodge prediction of the same history to h/h₀ = 0.5.
+
+    PYTHONPATH=. python benchmarks/squeeze_material1_report.py [--out DIR] [--page-only]
+                                                                (repository root)
+
+Runs on Taichi's CPU arch, f64, in one process; prints the load average with the timings.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENE = ROOT / "scenes" / "squeeze_flow_material1.toml"
+H0 = 7.5e-3
+#: engineering strain from which the small-strain deviation is taken (the plate's start sends
+#: a compression wave that the first samples carry)
+FROM_STRAIN = 0.005
+SMALL_STRAIN = 0.03
+#: the gap ratios of the large-strain table
+GAPS = (0.97, 0.9, 0.8, 0.7, 0.6, 0.5)
+
+
+def cubic(n: int) -> list[str]:
+    """Overrides of a cubic lattice n a side filling the 7.5 mm cube."""
+    return [f"packing.cells=[{n}, {n}, {n}]", f"packing.radius={H0 / (2 * n)!r}"]
+
+
+#: (label, tag, overrides): the small-strain runs (to 3 %, the tetrahedra of rest: no rebuild
+#: inside 3 %) and the large-strain ones (to h/h₀ = 0.5, the flowing term)
+SMALL = tuple((f"cubic {n}³", f"small{n}", cubic(n) + [f"run.final_gap_ratio={1 - SMALL_STRAIN}",
+                                                     "run.retessellate_strain=0"])
+              for n in (4, 8, 12))
+LARGE = (("cubic 8³ (the scene file's default)", "large8", []),
+         ("cubic 6³", "large6", cubic(6)))
+
+
+def bonded_sample(scene) -> tuple[float, float]:
+    """(A₀ m², r m): the plate area the packing's columns carry (the box the spheres fill in
+    x–y: each column of the cubic lattice (2r)²) and the radius; the bonded height is the gap
+    less 2r (the plate layers' centres stay a radius from the plates)."""
+    from tibpm.scenes.build import make_packing
+
+    x, r, _ = make_packing(scene)
+    side = (x + r[:, None]).max(axis=0) - (x - r[:, None]).min(axis=0)
+    return float(side[0] * side[1]), float(np.mean(r))
+
+
+def run_variant(tag, overrides, out: Path, page_only: bool):
+    """(record, (A₀ m², r m), wall time s, scene) of the scene file with ``overrides``."""
+    from tibpm.scenes import RUNNERS
+    from tibpm.scenes.loader import load_scene
+
+    folder = out / tag
+    scene = load_scene(str(SCENE), overrides)
+    if not page_only:
+        t0 = time.perf_counter()
+        RUNNERS[scene.runner].run(scene, folder, progress=False)
+        (folder / "wall_time").write_text(f"{time.perf_counter() - t0}\n")
+    ds = xr.open_dataset(folder / f"{scene.name}.nc").load()
+    return ds, bonded_sample(scene), float((folder / "wall_time").read_text()), scene
+
+
+def stresses(ds, sample, scene, bonded: bool = True):
+    """(strain ε = v t/H₀, σ = F H/(A₀ H₀) measured, σ linear 3∫Gε̇, σ Lodge; Pa) along the
+    record, H the bonded height h − 2r (``bonded`` False: the gap h, the continuum's height)."""
+    from tibpm.mechanics import squeeze_theory as sq
+    from tibpm.scenes.squeeze_flow import material_moduli
+
+    area, r = sample
+    k, mu, k_e = material_moduli(scene)
+    t = ds.time.values
+    v, cut = ds.attrs["plate_speed_m_s"], 2 * r if bonded else 0.0
+    height, height0 = ds.gap.values - cut, ds.attrs["initial_gap_m"] - cut
+    sigma = sq.plate_stress(ds.plate_force.values, area * height0, height)
+    return (v * t / height0, sigma, sq.linear_stress(k, mu, k_e, height0, v, t),
+            sq.lodge_stress(k, mu, k_e, height0, v, t))
+
+
+def deviation(ds, sample, scene, bonded=True):
+    """(strain, σ/σ_linear − 1, largest |σ/σ_linear − 1| from FROM_STRAIN to 3 %)."""
+    strain, sigma, linear, _ = stresses(ds, sample, scene, bonded)
+    with np.errstate(invalid="ignore"):
+        rel = sigma / linear - 1.0   # 0/0 at t = 0
+    window = (strain >= FROM_STRAIN - 1e-12) & (strain <= SMALL_STRAIN + 1e-9)
+    return strain, rel, float(np.max(np.abs(rel[window])))
+
+
+def small_row(label, ds, sample, wall, scene) -> tuple[str, float]:
+    strain, rel, worst = deviation(ds, sample, scene)
+    at = [float(np.interp(e, strain[1:], rel[1:])) for e in (FROM_STRAIN, 0.01, 0.02, 0.03)]
+    gap_worst = deviation(ds, sample, scene, bonded=False)[2]
+    a = ds.attrs
+    return (f"| {label} | {a['particles']} | {a['steps']} | {a['time_step_s']:.3g} | "
+            f"{a.get('volumetric_bulk_modulus', float('nan')):.4g} | "
+            + " | ".join(f"{100 * x:+.2f}" for x in at)
+            + f" | {100 * worst:.2f} | {100 * gap_worst:.1f} | {wall:.0f} |"), worst
+
+
+def large_rows(ds, sample, scene) -> list[str]:
+    strain, sigma, linear, lodge = stresses(ds, sample, scene)
+    ratio = ds.gap.values / ds.attrs["initial_gap_m"]
+    v_rel = ds.volume.values / ds.attrs["initial_volume_m3"] - 1.0
+    rows = []
+    for g in GAPS:
+        if ratio[-1] > g + 1e-9:
+            continue
+        pick = [float(np.interp(-g, -ratio, y)) for y in (sigma, linear, lodge, v_rel)]
+        rows.append(f"| {g:g} | {1 - g:.2f} | {pick[0]:.0f} | {pick[1]:.0f} | {pick[2]:.0f} | "
+                    f"{pick[0] / pick[2]:.3f} | {pick[2] / pick[1]:.3f} | {100 * pick[3]:+.2f} |")
+    return rows
+
+
+def plot(small, large, path: Path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(9.5, 3.8))
+    for label, (ds, sample, _, scene) in small:
+        strain, rel, _ = deviation(ds, sample, scene)
+        a.plot(100 * strain[1:], 100 * rel[1:], label=label)
+    a.axhspan(-2, 2, color="0.9", zorder=0, label="±2 %")
+    a.axvline(100 * FROM_STRAIN, color="k", lw=0.6, ls=":")
+    a.set(xlabel="strain ε = v t/H₀ [%]", ylabel="σ/(3∫G ε̇ ds) − 1 [%]",
+          ylim=(-8, 8))
+    a.legend(fontsize=7)
+    for i, (label, (ds, sample, _, scene)) in enumerate(large):
+        strain, sigma, linear, lodge = stresses(ds, sample, scene)
+        ratio = ds.gap.values / ds.attrs["initial_gap_m"]
+        b.plot(ratio, sigma / 1e3, label=f"measured, {label}")
+        if i == 0:
+            b.plot(ratio, lodge / 1e3, "k--", label="Lodge (exact)")
+            b.plot(ratio, linear / 1e3, "k:", label="linear 3∫G ε̇ ds")
+    b.set(xlabel="h/h₀", ylabel="plate stress F H/(A₀H₀) [kPa]", xlim=(1.0, 0.5))
+    b.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default=str(ROOT / "out" / "squeeze_material1_report"))
+    parser.add_argument("--page-only", action="store_true", help="read the records back")
+    args = parser.parse_args()
+    from tibpm.runtime import init_taichi
+
+    init_taichi(arch="cpu", precision="f64")
+    out = Path(args.out)
+    small, large, small_lines, large_lines = [], [], [], []
+    for label, tag, overrides in SMALL:
+        got = run_variant(tag, overrides, out, args.page_only)
+        small.append((label, got))
+        small_lines.append(small_row(label, *got)[0])
+        print(small_lines[-1], flush=True)
+    for label, tag, overrides in LARGE:
+        got = run_variant(tag, overrides, out, args.page_only)
+        large.append((label, got))
+        ds, sample, wall, scene = got
+        large_lines.append(f"\n{label}: {ds.attrs['particles']} particles, {ds.attrs['steps']} "
+                           f"steps, {wall:.0f} s wall, {ds.attrs.get('tetrahedra_rebuilds', 0)} "
+                           "rebuilds of the tetrahedra\n\n" + LARGE_HEAD
+                           + "\n".join(large_rows(ds, sample, scene)))
+        print(large_lines[-1], flush=True)
+    load = " / ".join(f"{x:.2f}" for x in os.getloadavg())
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                            capture_output=True, text=True).stdout.strip()
+    plot(small, large, ROOT / "results" / "flow_material1.png")
+    page = PAGE.format(commit=commit, load=load, small="\n".join(small_lines),
+                       large="\n".join(large_lines))
+    (ROOT / "results" / "flow_material1.md").write_text(page, encoding="utf-8")
+    print(page)
+
+
+LARGE_HEAD = ("| h/h₀ | strain | σ measured [Pa] | linear 3∫Gε̇ [Pa] | Lodge [Pa] | "
+              "measured/Lodge | Lodge/linear | V/V₀ − 1 [%] |\n|---|---|---|---|---|---|---|---|\n")
+
+PAGE = """### Lubricated squeeze of material 1 (`scenes/squeeze_flow_material1.toml`)
+
+Regenerate: `PYTHONPATH=. python benchmarks/squeeze_material1_report.py` (writes
+`results/flow_material1.md`, `results/flow_material1.png`; commit {commit}, load average {load}
+at the end, 2-core CPU shared with other runs, Taichi CPU f64). Material 1 as material moduli
+(k = [3067, 13890, 3.98e6, 4065.6] Pa, μ = [3711, 108.7, 63.1, 373.4] Pa·s, k_e = 7422.8 Pa),
+a cube h₀ = 7.5 mm of a cubic lattice between frictionless Hertz plates (E = 1 GPa), the top one
+moving down at v = 0.012 m/s (ε̇ = v/h₀ = 1.6 s⁻¹, 3 % strain at 18.75 ms), real density; the
+flowing nodal-volume term with K from ν = 0.49 against |G*_law(v/h₀)| (the periodic bulk of the
+packing), its tetrahedra rebuilt every 1 % Hencky strain.
+
+The plate stress is σ = F h/V₀ (F the force on the top plate): the force over the present
+cross-section V₀/h of an incompressible sample, V₀ the box the spheres fill (each column of the
+lattice carries (2r)² of the plate; the centres' hull dilated by r, the scene's `volume`, is 0.6–3 %
+smaller). At ν = 0.49 the volume changes by (1 − 2ν)ε = 0.06 % at 3 %, which this leaves out.
+The exact small-strain answer is σ = ∫ E(t − s) ε̇ ds with E = 3G (ν = ½), G(t) = k_e + Σ k_i
+e^{{−t/τ_i}}, ε = v t/h₀ (`tibpm.mechanics.squeeze_theory.linear_stress`).
+
+Small strain (to h/h₀ = 0.97): σ/(3∫Gε̇ ds) − 1 at the first sample, at 1, 2, 3 % strain, and its
+largest magnitude from {from_pc} % to 3 %:
+
+| packing | particles | steps | Δt [s] | K [Pa] | first sample [%] | 1 % | 2 % | 3 % | max {from_pc}–3 % [%] | wall [s] |
+|---|---|---|---|---|---|---|---|---|---|---|
+{small}
+
+Large strain: σ beside the multi-mode Lodge (upper-convected Maxwell, neo-Hookean k_e) fluid of
+the same history (`lodge_stress`), reported, not bounded.
+{large}
+""".replace("{from_pc}", f"{100 * FROM_STRAIN:g}")
+
+if __name__ == "__main__":
+    main()
