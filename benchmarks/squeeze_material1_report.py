@@ -42,8 +42,9 @@ def cubic(n: int) -> list[str]:
 SMALL = tuple((f"cubic {n}³", f"small{n}", cubic(n) + [f"run.final_gap_ratio={1 - SMALL_STRAIN}",
                                                      "run.retessellate_strain=0"])
               for n in (4, 8, 12))
-LARGE = (("cubic 8³ (the scene file's default)", "large8", []),
-         ("cubic 6³", "large6", cubic(6)))
+#: masses × 100 (Δt × 10): the inertia of the lateral flow, ρ S ε̇² R², is 0.1 % of the stress
+LARGE = (("cubic 6³", "large6", cubic(6) + ["run.mass_scaling=100"]),
+         ("cubic 8³", "large8", ["run.mass_scaling=100"]))
 
 
 def bonded_sample(scene) -> tuple[float, float]:
@@ -57,14 +58,15 @@ def bonded_sample(scene) -> tuple[float, float]:
     return float(side[0] * side[1]), float(np.mean(r))
 
 
-def run_variant(tag, overrides, out: Path, page_only: bool):
+def run_variant(tag, overrides, out: Path, page_only: bool, reuse: bool = False):
     """(record, (A₀ m², r m), wall time s, scene) of the scene file with ``overrides``."""
     from tibpm.scenes import RUNNERS
     from tibpm.scenes.loader import load_scene
 
     folder = out / tag
     scene = load_scene(str(SCENE), overrides)
-    if not page_only:
+    done = (folder / "wall_time").exists() and (folder / f"{scene.name}.nc").exists()
+    if not (page_only or (reuse and done)):
         t0 = time.perf_counter()
         RUNNERS[scene.runner].run(scene, folder, progress=False)
         (folder / "wall_time").write_text(f"{time.perf_counter() - t0}\n")
@@ -97,15 +99,39 @@ def deviation(ds, sample, scene, bonded=True):
     return strain, rel, float(np.max(np.abs(rel[window])))
 
 
+def elastic_bulk(ds, sample, scene, bulk: float):
+    """σ_K/(3∫Gε̇ ds) − 1 along the record: the exact small-strain answer of the material with
+    the elastic bulk ``bulk`` (Pa) beside G(t) and the cubic lattice's own bulk 2G/3."""
+    from tibpm.mechanics import squeeze_theory as sq
+    from tibpm.scenes.squeeze_flow import material_moduli
+
+    k, mu, k_e = material_moduli(scene)
+    t, v = ds.time.values, ds.attrs["plate_speed_m_s"]
+    height0 = ds.attrs["initial_gap_m"] - 2 * sample[1]
+    with np.errstate(invalid="ignore"):
+        return (sq.linear_stress_elastic_bulk(k, mu, k_e, bulk, height0, v, t)
+                / sq.linear_stress(k, mu, k_e, height0, v, t) - 1.0)
+
+
 def small_row(label, ds, sample, wall, scene) -> tuple[str, float]:
     strain, rel, worst = deviation(ds, sample, scene)
-    at = [float(np.interp(e, strain[1:], rel[1:])) for e in (FROM_STRAIN, 0.01, 0.02, 0.03)]
+    points = (FROM_STRAIN, 0.01, 0.02, 0.03)
+    at = [float(np.interp(e, strain[1:], rel[1:])) for e in points]
     gap_worst = deviation(ds, sample, scene, bonded=False)[2]
     a = ds.attrs
-    return (f"| {label} | {a['particles']} | {a['steps']} | {a['time_step_s']:.3g} | "
-            f"{a.get('volumetric_bulk_modulus', float('nan')):.4g} | "
+    n = scene["packing"]["cells"][0]
+    bulk = a["volumetric_bulk_modulus"]
+    cont = elastic_bulk(ds, sample, scene, bulk)
+    affine = elastic_bulk(ds, sample, scene, bulk * (1 - 1 / n) ** 2)
+    pick = [float(np.interp(e, strain[1:], c[1:])) for c in (cont, affine) for e in points[::3]]
+    window = (strain >= FROM_STRAIN - 1e-12) & (strain <= SMALL_STRAIN + 1e-9)
+    rest = float(np.max(np.abs((1 + rel[window]) / (1 + affine[window]) - 1)))
+    return (f"| {label} | {a['particles']} | {a['steps']} | {a['time_step_s']:.3g} | {bulk:.4g} | "
             + " | ".join(f"{100 * x:+.2f}" for x in at)
-            + f" | {100 * worst:.2f} | {100 * gap_worst:.1f} | {wall:.0f} |"), worst
+            + f" | **{100 * worst:.2f}** | {100 * gap_worst:.1f} | "
+            + " / ".join(f"{100 * x:+.2f}" for x in pick[:2]) + " | "
+            + " / ".join(f"{100 * x:+.2f}" for x in pick[2:])
+            + f" | {100 * rest:.2f} | {wall:.0f} |"), worst
 
 
 def large_rows(ds, sample, scene) -> list[str]:
@@ -154,6 +180,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default=str(ROOT / "out" / "squeeze_material1_report"))
     parser.add_argument("--page-only", action="store_true", help="read the records back")
+    parser.add_argument("--reuse", action="store_true", help="run only what --out lacks")
     args = parser.parse_args()
     from tibpm.runtime import init_taichi
 
@@ -161,12 +188,12 @@ def main():
     out = Path(args.out)
     small, large, small_lines, large_lines = [], [], [], []
     for label, tag, overrides in SMALL:
-        got = run_variant(tag, overrides, out, args.page_only)
+        got = run_variant(tag, overrides, out, args.page_only, args.reuse)
         small.append((label, got))
         small_lines.append(small_row(label, *got)[0])
         print(small_lines[-1], flush=True)
     for label, tag, overrides in LARGE:
-        got = run_variant(tag, overrides, out, args.page_only)
+        got = run_variant(tag, overrides, out, args.page_only, args.reuse)
         large.append((label, got))
         ds, sample, wall, scene = got
         large_lines.append(f"\n{label}: {ds.attrs['particles']} particles, {ds.attrs['steps']} "

@@ -71,3 +71,19 @@ def test_shelled_hull_volume_of_a_box_is_steiners_formula():
     assert fv.shelled_hull_volume(g, r) == pytest.approx(ref, rel=1e-12)
     disc = np.sqrt((a * b + 2 * (a + b) * r + np.pi * r ** 2) / np.pi)
     assert sq.shelled_footprint_radius(g, r) == pytest.approx(disc, rel=1e-12)
+
+
+def test_linear_stress_with_an_elastic_bulk_modulus_has_its_limits():
+    """K → ∞: 3G (ν = ½, to 1e-7); K = 0 on the cubic lattice's own bulk 2G/3: E = 2G (ν = 0);
+    an elastic solid (G = k_e, no bulk of its own): E = 9KG/(3K + G) to round-off."""
+    h0, v = 7.5e-3, 0.012
+    t = np.linspace(0.0, 0.03 * h0 / v, 41)
+    linear = sq.linear_stress(**MATERIAL_1, h0=h0, speed=v, t=t)[1:]
+    stiff = sq.linear_stress_elastic_bulk(**MATERIAL_1, bulk=1e12, h0=h0, speed=v, t=t)[1:]
+    np.testing.assert_allclose(stiff / linear, 1.0, atol=1e-7)
+    none = sq.linear_stress_elastic_bulk(**MATERIAL_1, bulk=0.0, h0=h0, speed=v, t=t)[1:]
+    np.testing.assert_allclose(none / linear, 2.0 / 3.0, rtol=1e-9)
+    g, bulk = 1e4, 2e4
+    solid = sq.linear_stress_elastic_bulk([1.0], [1e-30], g, bulk, h0, v, t, bond_bulk=0.0)
+    young = 9 * bulk * g / (3 * bulk + g)
+    np.testing.assert_allclose(solid[1:], young * v * t[1:] / h0, rtol=1e-12)

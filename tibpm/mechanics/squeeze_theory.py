@@ -34,6 +34,38 @@ def linear_stress(k, mu, k_e: float, h0: float, speed: float, t, poisson: float 
     return 2.0 * (1.0 + poisson) * speed / h0 * integral
 
 
+def linear_stress_elastic_bulk(k, mu, k_e: float, bulk: float, h0: float, speed: float, t,
+                               bond_bulk: float = 2.0 / 3.0, rtol: float = 1e-10):
+    """σ(t) (Pa, shape (len(t),), t increasing from 0) of the small-strain squeeze, ε = v t/h₀,
+    of an isotropic solid whose shear relaxes as G(t) = k_e + Σ k_i e^{−t/λ_i} and whose bulk
+    modulus is the elastic ``bulk`` K (Pa, a volume term) plus ``bond_bulk`` × G(t) (the
+    network's own: 2/3 for the cubic lattice with α = 1, ν = 0): uniaxial stress, the lateral
+    strain solved from σ_rr = 0 (Radau). K → ∞ gives :func:`linear_stress` at ν = ½."""
+    k, mu = np.asarray(k, float), np.asarray(mu, float)
+    lam, t = mu / k, np.asarray(t, float)
+    if t.ndim != 1 or np.any(np.diff(t) < 0) or t[0] < 0:
+        raise ValueError("t: a 1-D increasing array from ≥ 0 (s)")
+    n, rate, b = len(k), speed / h0, float(bond_bulk)
+    # each arm's stress per unit modulus along z and r: the strain measures 2(ε − tr/3) + b tr
+    cz, cr = (4.0 / 3.0 + b, -4.0 / 3.0 + 2.0 * b), (-2.0 / 3.0 + b, 2.0 / 3.0 + 2.0 * b)
+
+    def rhs(_, y):
+        sr = y[n:2 * n]
+        # σ_rr = Σ sr + k_e (cr · ε) + K tr ε = 0, differentiated, solved for ε̇_r
+        stiff = (np.sum(k) + k_e) * cr[1] + 2.0 * bulk
+        er = (np.sum(sr / lam) - ((np.sum(k) + k_e) * cr[0] + bulk) * rate) / stiff
+        return np.concatenate([k * (cz[0] * rate + cz[1] * er) - y[:n] / lam,
+                               k * (cr[0] * rate + cr[1] * er) - sr / lam, [rate, er]])
+
+    sol = solve_ivp(rhs, (0.0, float(t[-1])), np.zeros(2 * n + 2), method="Radau", t_eval=t,
+                    rtol=rtol, atol=1e-12)
+    if not sol.success:
+        raise RuntimeError(f"elastic-bulk integration failed: {sol.message}")
+    ez, er = sol.y[2 * n], sol.y[2 * n + 1]
+    return (np.sum(sol.y[:n], axis=0) + k_e * (cz[0] * ez + cz[1] * er)
+            + bulk * (ez + 2.0 * er))
+
+
 def lodge_stress(k, mu, k_e: float, h0: float, speed: float, t, rtol: float = 1e-10):
     """The compressive plate stress (Pa, shape (len(t),), t increasing from 0) of the
     multi-mode Lodge / upper-convected Maxwell fluid from rest: per arm (G_i = k_i,
