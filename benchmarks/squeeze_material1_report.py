@@ -28,8 +28,10 @@ H0 = 7.5e-3
 #: a compression wave that the first samples carry)
 FROM_STRAIN = 0.005
 SMALL_STRAIN = 0.03
-#: the gap ratios of the large-strain table
+#: the gap ratios of the large-strain table, and the half-width in h/h₀ of the samples whose
+#: mean and standard deviation it gives (the rebuilds of the tetrahedra kick the stress)
 GAPS = (0.97, 0.9, 0.8, 0.7, 0.6, 0.5)
+SPREAD = 0.01
 
 
 def cubic(n: int) -> list[str]:
@@ -142,9 +144,12 @@ def large_rows(ds, sample, scene) -> list[str]:
     for g in GAPS:
         if ratio[-1] > g + 1e-9:
             continue
-        pick = [float(np.interp(-g, -ratio, y)) for y in (sigma, linear, lodge, v_rel)]
-        rows.append(f"| {g:g} | {1 - g:.2f} | {pick[0]:.0f} | {pick[1]:.0f} | {pick[2]:.0f} | "
-                    f"{pick[0] / pick[2]:.3f} | {pick[2] / pick[1]:.3f} | {100 * pick[3]:+.2f} |")
+        pick = [float(np.interp(-g, -ratio, y)) for y in (sigma, linear, lodge, v_rel, strain)]
+        near = np.abs(ratio - g) <= SPREAD   # the measured stress: its mean and scatter there
+        mean, scatter = float(np.mean(sigma[near])), float(np.std(sigma[near]))
+        rows.append(f"| {g:g} | {pick[4]:.3f} | {mean:.0f} ± {scatter:.0f} | {pick[1]:.0f} | "
+                    f"{pick[2]:.0f} | {mean / pick[2]:.3f} | {pick[2] / pick[1]:.3f} | "
+                    f"{100 * pick[3]:+.2f} |")
     return rows
 
 
@@ -166,9 +171,9 @@ def plot(small, large, path: Path):
     for i, (label, (ds, sample, _, scene)) in enumerate(large):
         strain, sigma, linear, lodge = stresses(ds, sample, scene)
         ratio = ds.gap.values / ds.attrs["initial_gap_m"]
-        b.plot(ratio, sigma / 1e3, label=f"measured, {label}")
-        if i == 0:
-            b.plot(ratio, lodge / 1e3, "k--", label="Lodge (exact)")
+        b.plot(ratio, sigma / 1e3, lw=0.8, label=f"measured, {label}")
+        if i == len(large) - 1:
+            b.plot(ratio, lodge / 1e3, "k--", label=f"Lodge (exact), H₀ of {label}")
             b.plot(ratio, linear / 1e3, "k:", label="linear 3∫G ε̇ ds")
     b.set(xlabel="h/h₀", ylabel="plate stress F H/(A₀H₀) [kPa]", xlim=(1.0, 0.5))
     b.legend(fontsize=7)
@@ -211,38 +216,77 @@ def main():
     print(page)
 
 
-LARGE_HEAD = ("| h/h₀ | strain | σ measured [Pa] | linear 3∫Gε̇ [Pa] | Lodge [Pa] | "
+LARGE_HEAD = ("| h/h₀ | strain (H₀ − H)/H₀ | σ measured, mean ± sd over h/h₀ ± 0.01 [Pa] | linear 3∫Gε̇ [Pa] | Lodge [Pa] | "
               "measured/Lodge | Lodge/linear | V/V₀ − 1 [%] |\n|---|---|---|---|---|---|---|---|\n")
 
 PAGE = """### Lubricated squeeze of material 1 (`scenes/squeeze_flow_material1.toml`)
 
 Regenerate: `PYTHONPATH=. python benchmarks/squeeze_material1_report.py` (writes
 `results/flow_material1.md`, `results/flow_material1.png`; commit {commit}, load average {load}
-at the end, 2-core CPU shared with other runs, Taichi CPU f64). Material 1 as material moduli
-(k = [3067, 13890, 3.98e6, 4065.6] Pa, μ = [3711, 108.7, 63.1, 373.4] Pa·s, k_e = 7422.8 Pa),
-a cube h₀ = 7.5 mm of a cubic lattice between frictionless Hertz plates (E = 1 GPa), the top one
-moving down at v = 0.012 m/s (ε̇ = v/h₀ = 1.6 s⁻¹, 3 % strain at 18.75 ms), real density; the
-flowing nodal-volume term with K from ν = 0.49 against |G*_law(v/h₀)| (the periodic bulk of the
-packing), its tetrahedra rebuilt every 1 % Hencky strain.
+at the end, 2-core CPU shared with other runs, Taichi CPU f64; wall times are of that machine).
+Material 1 as material moduli (k = [3067, 13890, 3.98e6, 4065.6] Pa, μ = [3711, 108.7, 63.1,
+373.4] Pa·s, k_e = 7422.8 Pa), a cube h₀ = 7.5 mm of a cubic lattice (area-matched bonds,
+α = 1) between frictionless Hertz plates (E = 1 GPa), the top one moving down at v = 0.012 m/s
+(the seed's extrusion rate), real density. Volume term: the nodal one, K from ν = 0.49 of the
+periodic bulk against |G*_law| at `run.volumetric_reference_omega` = 335 rad/s = 2π/18.75 ms
+(the 3 % window): K = 1.83 MPa, so ν ≥ 0.49 at every ω below it (against |G*| at v/h₀ = 1.6
+rad/s, the scene's default rule, K would be 0.50 MPa and the material's exact answer 1.3–2.2 %
+below 3∫Gε̇ ds from 0.5 to 3 %).
 
-The plate stress is σ = F h/V₀ (F the force on the top plate): the force over the present
-cross-section V₀/h of an incompressible sample, V₀ the box the spheres fill (each column of the
-lattice carries (2r)² of the plate; the centres' hull dilated by r, the scene's `volume`, is 0.6–3 %
-smaller). At ν = 0.49 the volume changes by (1 − 2ν)ε = 0.06 % at 3 %, which this leaves out.
-The exact small-strain answer is σ = ∫ E(t − s) ε̇ ds with E = 3G (ν = ½), G(t) = k_e + Σ k_i
-e^{{−t/τ_i}}, ε = v t/h₀ (`tibpm.mechanics.squeeze_theory.linear_stress`).
+**Read-out.** σ = F H/(A₀ H₀): the top plate's force over the present cross-section of an
+incompressible sample, A₀ the plate area the lattice's columns carry (the box the spheres fill,
+(2r)² a column), H = h − 2r the bonded height (the plate layers' centres stay a radius from the
+plates; the spheres are rigid), ε = v t/H₀. At ν = 0.49 the volume changes by (1 − 2ν)ε, 0.06 %
+at 3 %, which A = A₀H₀/H leaves out. The exact answer is σ = 3∫G(t − s)ε̇ ds, G(t) = k_e + Σk_i
+e^{{−t/τ_i}} (`tibpm.mechanics.squeeze_theory.linear_stress`). Taking the gap h as the height
+instead puts the lattice 1/(n − 1) stiff (column "gap as height").
 
-Small strain (to h/h₀ = 0.97): σ/(3∫Gε̇ ds) − 1 at the first sample, at 1, 2, 3 % strain, and its
-largest magnitude from {from_pc} % to 3 %:
+Small strain (to h/h₀ = 0.97, the tetrahedra of rest): σ/(3∫Gε̇ ds) − 1 at 0.5, 1, 2, 3 %
+strain and its largest magnitude from 0.5 % to 3 % (the must-show: within 2 %); beside it the
+exact answer of an elastic K beside G(t) (`linear_stress_elastic_bulk`, the lattice's own bulk
+2G/3) as the continuum has it and as the lattice has it under an affine strain (the term tiles
+the centres' hull, (1 − 1/n)² of the columns' area: K(1 − 1/n)²), and the measured stress over
+the latter:
 
-| packing | particles | steps | Δt [s] | K [Pa] | first sample [%] | 1 % | 2 % | 3 % | max {from_pc}–3 % [%] | wall [s] |
-|---|---|---|---|---|---|---|---|---|---|---|
+| packing | particles | steps | Δt [s] | K [Pa] | 0.5 % | 1 % | 2 % | 3 % | max 0.5–3 % [%] | gap as height, max [%] | exact at K, continuum, 0.5 / 3 % | exact at K(1 − 1/n)², 0.5 / 3 % | measured / that − 1, max [%] | wall [s] |
+|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|
 {small}
 
+The plate stress is within 2 % of 3∫Gε̇ ds from 0.5 % to 3 % strain at 12³ (1.87 %), not at 8³
+(2.61 %) or 4³ (4.98 %). Of it, the elastic K leaves 0.4–0.7 % (ν < ½ at the window's time
+scales; the material's own answer), the term's share of the lattice's columns a few tenths more
+at these n, and the rest (last column but one) falls as 1/n (n × it = 15.4, 15.7, 16.8): the
+free faces' non-affine relaxation (the term's force on a face particle is its share of the
+hull's face, which the edges' particles have half and a quarter of, so the faces bulge) with the
+plates' Hertz overlap (0.4 % of it at 4³: E = 10 GPa gives −6.15 % there against −6.5 % at 1 GPa
+with K = 0.50 MPa). Below 0.5 % the plate's start at full speed sends a compression wave that the
+first samples carry (about −30 % at the first sample, 0.02 % strain; with masses × 100 it rings
+to 1.5 % strain, so these rows run at the real density). The flowing term (tetrahedra rebuilt
+every 1 % Hencky strain) shifts the small-strain stress at each rebuild: at 8³ by +0.3 points
+with a one-sample spike of up to 2.8 (at 4³ with K = 0.50 MPa by +2.5, spike 7): its rule holds
+the material volume V₀ at every rebuild (Σv₀ = V₀ − the present shell), which a compressible
+sample does not keep; the small-strain rows use the tetrahedra of rest.
+
 Large strain: σ beside the multi-mode Lodge (upper-convected Maxwell, neo-Hookean k_e) fluid of
-the same history (`lodge_stress`), reported, not bounded.
+the same history (`lodge_stress`, with H₀), reported, not bounded; the flowing term, masses × 100
+(Δt × 10; the lateral flow's inertia ρSε̇²R² is 0.1 % of the stress). V: the centres' hull
+dilated by r (Steiner), against its value at rest.
 {large}
-""".replace("{from_pc}", f"{100 * FROM_STRAIN:g}")
+
+The measured stress stays below the Lodge fluid's at every strain and parts from it as the
+strain grows: 2–3 % below at 3 % strain, 6 % at h/h₀ = 0.9, 9–10 % at 0.8, 13–15 % at 0.7,
+19–26 % at 0.6 and a third at 0.5; the two resolutions agree within 2 points to h/h₀ = 0.7, so
+the difference is the model's, not the lattice size's. The Lodge stress rises above the linear one (× 1.34 at h/h₀ = 0.5 on
+H₀ = 6.6 mm): the slowest arm's Weissenberg number λ₁ε̇ is 1.9 at the start and grows as h
+falls, so its τ_rr grows faster than it relaxes (upper-convected stretching). The bonded lattice
+stays below even the linear prediction, 1–4 % to h/h₀ = 0.8 (the small-strain deficit above)
+and 5–10 % from 0.7 to 0.5: its permanent Maxwell bonds are
+linear in their change of length, with no stretching of the stress they hold, and the bonds
+keep the memory of all the strain (the network's bonds shorten along z and lengthen in x–y
+without renewal); which of the two gives how much was not separated. The volume is held
+within 0.75 % of V₀ throughout (the flowing term). The stress scatters by 1–10 % about its
+mean (the rebuilds' kicks at masses × 100, larger towards the end: ± 1.8 kPa at h/h₀ = 0.5).
+"""
 
 if __name__ == "__main__":
     main()

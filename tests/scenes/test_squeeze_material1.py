@@ -2,8 +2,8 @@
 nodal-volume term at ν = 0.49 against |G*| at 335 rad/s) squeezed between frictionless plates to
 3 % strain (about 15 s). The plate stress F H/(A₀ H₀) (A₀ the plate area the columns carry, H
 the bonded height h − 2r) follows the exact 3 ∫ G(t − s) ε̇ ds, ε = v t/H₀: measured −4.4 to
-−4.8 % from 0.5 % to 3 % strain at 4³ (−2.4 to −2.7 % at 8³: the lattice's free faces,
-shrinking as 1/n, and ν < ½; results/flow_material1.md).
+−5.0 % from 0.5 % to 3 % strain at 4³ (−2.4 to −2.6 % at 8³, −1.7 to −1.9 % at 12³: the
+lattice's free faces, shrinking as 1/n, and ν < ½; results/flow_material1.md).
 
 Planted faults, each seen to fail here: the volume term's K a tenth; the slowest arm dropped
 from the linear prediction."""
