@@ -303,6 +303,16 @@ FAULTS = [
       ("tests/scenes/test_squeeze_material1.py::test_small_strain_plate_stress_is_three_g_boltzmann",),
       "the small-strain squeeze prediction without material 1's slowest arm (τ = 1.21 s): "
       "the measured plate stress against it"),
+    F("squeeze_reference_omega_ignored", SC + "squeeze_flow.py",
+      'omega = scene["run"]["volumetric_reference_omega"] or scene["run"]["plate_speed"] / h0',
+      'omega = scene["run"]["plate_speed"] / h0',
+      ("tests/scenes/test_squeeze_material1.py::test_the_term_takes_its_poisson_ratio_against_the_modulus_at_the_reference_omega",),
+      "run.volumetric_reference_omega ignored (|G*| at v/h₀: K 3.6 × low for material 1)"),
+    F("squeeze_elastic_bulk_z_row", "tibpm/mechanics/squeeze_theory.py",
+      "cz, cr = (4.0 / 3.0 + b, -4.0 / 3.0 + 2.0 * b)", "cz, cr = (4.0 / 3.0 + b, -2.0 / 3.0 + b)",
+      ("tests/mechanics/test_squeeze_theory.py::test_linear_stress_with_an_elastic_bulk_modulus_has_its_limits",),
+      "the elastic-bulk squeeze prediction's z-row coefficient of ε_r wrong: its limits K → ∞, "
+      "K = 0 and the elastic 9KG/(3K + G)"),
 ]
 
 

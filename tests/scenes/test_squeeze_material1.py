@@ -16,7 +16,7 @@ import xarray as xr
 
 from tibpm.mechanics import squeeze_theory as sq
 from tibpm.scenes import RUNNERS
-from tibpm.scenes.build import make_packing
+from tibpm.scenes.build import make_packing, scene_bond_law
 from tibpm.scenes.loader import load_scene
 from tibpm.scenes.squeeze_flow import material_moduli
 
@@ -37,6 +37,15 @@ def test_a_poisson_ratio_replaces_the_packaged_bulk_modulus():
     assert "bulk_modulus" not in load_scene(str(SCENE))["volumetric"]
     given = load_scene(str(SCENE), ["volumetric.bulk_modulus=1e6"])["volumetric"]
     assert given["bulk_modulus"] == 1e6 and "poisson_ratio" not in given
+
+
+def test_the_term_takes_its_poisson_ratio_against_the_modulus_at_the_reference_omega(squeeze):
+    ds, scene = squeeze
+    law = scene_bond_law(scene)
+    omega = scene["run"]["volumetric_reference_omega"]
+    assert omega == 335.0
+    assert ds.attrs["volumetric_reference_modulus"] == pytest.approx(
+        abs(complex(law.complex_modulus(omega))), rel=1e-12)
 
 
 def test_small_strain_plate_stress_is_three_g_boltzmann(squeeze):
