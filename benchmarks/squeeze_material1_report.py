@@ -46,7 +46,8 @@ SMALL = tuple((f"cubic {n}³", f"small{n}", cubic(n) + [f"run.final_gap_ratio={1
               for n in (4, 8, 12))
 #: masses × 100 (Δt × 10): the inertia of the lateral flow, ρ S ε̇² R², is 0.1 % of the stress
 LARGE = (("cubic 6³", "large6", cubic(6) + ["run.mass_scaling=100"]),
-         ("cubic 8³", "large8", ["run.mass_scaling=100"]))
+         ("cubic 8³", "large8", ["run.mass_scaling=100"]),
+         ("cubic 8³ at the real density (the scene file as it is)", "large8_real", []))
 
 
 def bonded_sample(scene) -> tuple[float, float]:
@@ -269,23 +270,27 @@ sample does not keep; the small-strain rows use the tetrahedra of rest.
 
 Large strain: σ beside the multi-mode Lodge (upper-convected Maxwell, neo-Hookean k_e) fluid of
 the same history (`lodge_stress`, with H₀), reported, not bounded; the flowing term, masses × 100
-(Δt × 10; the lateral flow's inertia ρSε̇²R² is 0.1 % of the stress). V: the centres' hull
+(Δt × 10; the lateral flow's inertia ρSε̇²R² is 0.1 % of the stress), and the scene file as it
+is at the real density. V: the centres' hull
 dilated by r (Steiner), against its value at rest.
 {large}
 
 The measured stress stays below the Lodge fluid's at every strain and parts from it as the
-strain grows: 2–3 % below at 3 % strain, 6 % at h/h₀ = 0.9, 9–10 % at 0.8, 13–15 % at 0.7,
-19–26 % at 0.6 and a third at 0.5; the two resolutions agree within 2 points to h/h₀ = 0.7, so
+strain grows: 1–3 % below at 3 % strain, 6 % at h/h₀ = 0.9, 9–10 % at 0.8, 13–15 % at 0.7,
+18–26 % at 0.6 and a third at 0.5; the two resolutions agree within 2 points to h/h₀ = 0.7, so
 the difference is the model's, not the lattice size's. The Lodge stress rises above the linear one (× 1.34 at h/h₀ = 0.5 on
 H₀ = 6.6 mm): the slowest arm's Weissenberg number λ₁ε̇ is 1.9 at the start and grows as h
 falls, so its τ_rr grows faster than it relaxes (upper-convected stretching). The bonded lattice
 stays below even the linear prediction, 1–4 % to h/h₀ = 0.8 (the small-strain deficit above)
-and 5–10 % from 0.7 to 0.5: its permanent Maxwell bonds are
+and 3–17 % from 0.7 to 0.5: its permanent Maxwell bonds are
 linear in their change of length, with no stretching of the stress they hold, and the bonds
 keep the memory of all the strain (the network's bonds shorten along z and lengthen in x–y
 without renewal); which of the two gives how much was not separated. The volume is held
-within 0.75 % of V₀ throughout (the flowing term). The stress scatters by 1–10 % about its
-mean (the rebuilds' kicks at masses × 100, larger towards the end: ± 1.8 kPa at h/h₀ = 0.5).
+within 0.75 % of V₀ throughout (the flowing term). The ± is the standard deviation over the
+window, the stress's own rise across it included (150–300 Pa); the rebuilds' kicks at masses ×
+100 add to it towards the end (± 1.8 kPa at h/h₀ = 0.5, against ± 0.4 kPa at the real density).
+The scene file as it is (real density, 254k steps) agrees with masses × 100 within 1.3 points
+of measured/Lodge to h/h₀ = 0.6, and runs in about 5 minutes here.
 """
 
 if __name__ == "__main__":
