@@ -174,7 +174,7 @@ def plot(small, large, path: Path):
         ratio = ds.gap.values / ds.attrs["initial_gap_m"]
         b.plot(ratio, sigma / 1e3, lw=0.8, label=f"measured, {label}")
         if i == len(large) - 1:
-            b.plot(ratio, lodge / 1e3, "k--", label=f"Lodge (exact), H₀ of {label}")
+            b.plot(ratio, lodge / 1e3, "k--", label="Lodge (exact)")
             b.plot(ratio, linear / 1e3, "k:", label="linear 3∫G ε̇ ds")
     b.set(xlabel="h/h₀", ylabel="plate stress F H/(A₀H₀) [kPa]", xlim=(1.0, 0.5))
     b.legend(fontsize=7)
@@ -289,7 +289,7 @@ without renewal); which of the two gives how much was not separated. The volume 
 within 0.75 % of V₀ throughout (the flowing term). The ± is the standard deviation over the
 window, the stress's own rise across it included (150–300 Pa); the rebuilds' kicks at masses ×
 100 add to it towards the end (± 1.8 kPa at h/h₀ = 0.5, against ± 0.4 kPa at the real density).
-The scene file as it is (real density, 254k steps) agrees with masses × 100 within 1.3 points
+The scene file as it is (real density, 254k steps) agrees with masses × 100 within 1.5 points
 of measured/Lodge to h/h₀ = 0.6, and runs in about 5 minutes here.
 """
 
