@@ -258,6 +258,21 @@ FAULTS = [
       "return f.T @ d / abs(1.01 * np.linalg.det(self.matrix()))",
       ("tests/scenes/test_periodic_cell.py::test_cubic_lattice_closed_forms",),
       "the periodic cell's read-out stress over a volume 1 % large: G = α k/2 closed form"),
+    # ------------------------------------------------------------------ checkpoints
+    F("checkpoint_resume_skips_restore", SC + "checkpoints.py",
+      'sim.restore(self.resumed["source_path"])', 'pass  # restore skipped',
+      ("tests/scenes/test_scene_checkpoints.py::test_sigkill_between_checkpoints_and_resumed",),
+      "a run resumed inside a phase goes on from the phase's start state, not the checkpoint's"),
+    F("checkpoint_flowing_volume_host_state", ENG + "checkpoint.py",
+      '    "FlowingNodalVolume": ("next_rebuild", "rebuilds", "rebuild_seconds"),\n', '',
+      ("tests/scenes/test_scene_checkpoints.py::test_process_scene_stopped_in_a_phase_and_resumed"
+       "[squeeze_flow-squeeze]",),
+      "the flowing nodal term's next rebuild step and count not in the checkpoint: a resumed "
+      "squeeze rebuilds its tetrahedra at other steps"),
+    F("sweep_task_checkpoint_unread", "tibpm/study/worker.py",
+      "                    resumed = state\n", "                    resumed = None\n",
+      ("tests/study/test_study.py::test_killed_worker_task_resumes_from_its_checkpoint",),
+      "a sweep task retried after its worker died starts from zero, not from its checkpoint"),
     # ------------------------------------------------------------------ readers
     F("reader_phase_cos_sin_swapped", "tibpm/analysis/rheocolumns.py",
       'v["complex"] * math.cos(v["phase"]), v["complex"] * math.sin(v["phase"])',

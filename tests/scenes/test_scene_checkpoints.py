@@ -27,7 +27,8 @@ SETS = ["packing.cells=[3, 3, 3]", "run.omega=[10.0, 30.0]", "run.periods=2.0",
         "run.skip_periods=1.0", "run.samples_per_period=16"]
 ARGS = [a for s in SETS for a in ("--set", s)]
 #: attributes that differ between two runs of one scene (wall times)
-CLOCK_ATTRS = {"created", "wall_time_s", "host", "beta_wall_time_s"}
+CLOCK_ATTRS = {"created", "wall_time_s", "host", "beta_wall_time_s", "seconds_per_step",
+               "tetrahedra_rebuild_seconds"}
 
 
 def test_interval_syntax():
@@ -185,7 +186,15 @@ PROCESS = {"extrusion": ["packing.cells=[2,2,6]", "packing.radius=0.5e-3",
                          "run.hold_mass_scaling=1.0", "run.samples=25", "run.wall_modulus=1e9",
                          "run.vtk=false"],
            "gravity_flow": ["packing.cells=[2,2,10]", "run.duration=0.2", "run.samples=20",
-                            "run.vtk=false"]}
+                            "run.vtk=false"],
+           "free_vibration": ["packing.cells=[3,2,2]", "run.samples=40"],
+           "squeeze_flow": ["packing.cells=[4,4,4]", "packing.radius=1.25e-3",
+                            "run.final_gap_ratio=0.9", "run.samples=20"]}
+
+
+#: three squeezes of 64 particles with the flowing nodal term: 30-100 s on 2 shared cores
+SLOW_SQUEEZE = pytest.mark.skipif(not os.environ.get("TIBPM_SLOW"),
+                                  reason="three squeeze runs, 30-100 s: set TIBPM_SLOW=1")
 
 
 def process_args(name):
@@ -212,15 +221,21 @@ def whole_process(taichi, tmp_path_factory):
 
 
 @pytest.mark.parametrize("name, stop_in", [("extrusion", "compression"), ("extrusion", "hold"),
-                                           ("gravity_flow", "flow")])
+                                           ("gravity_flow", "flow"),
+                                           ("free_vibration", "vibration"),
+                                           pytest.param("squeeze_flow", "squeeze",
+                                                        marks=SLOW_SQUEEZE)])
 def test_process_scene_stopped_in_a_phase_and_resumed(whole_process, tmp_path, capsys,
                                                       monkeypatch, name, stop_in):
-    """A process scene (extrusion: compression then hold; gravity_flow: one flow) stopped
+    """A scene of time-stepped phases (extrusion: compression then hold; gravity_flow: one
+    flow; free_vibration; squeeze_flow, whose tetrahedra are rebuilt every few steps) stopped
     after its first checkpoint inside a phase resumes to the uninterrupted record: its rows
     and snapshots so far are restored with the simulation.
 
-    Planted fault, once: the snapshots' lists left out of the checkpoint; the extrusion
-    stopped in its hold resumed with 4 snapshots of 5 and the comparison failed."""
+    Planted faults, once each: the snapshots' lists left out of the checkpoint; the extrusion
+    stopped in its hold resumed with 4 snapshots of 5 and the comparison failed. The flowing
+    nodal term's host state (its next rebuild's step, its rebuild count) left out of the
+    checkpoint: the squeeze failed."""
     import xarray as xr
 
     from tibpm.cli.main import main
@@ -239,3 +254,46 @@ def test_process_scene_stopped_in_a_phase_and_resumed(whole_process, tmp_path, c
     resumed = xr.load_dataset(out / f"{name}.nc")
     assert resumed.attrs["partial"] == 0
     xr.testing.assert_identical(comparable(whole_process(name)), comparable(resumed))
+
+
+def test_sigkill_between_checkpoints_and_resumed(whole, tmp_path, capsys):
+    """``tibpm scene run --checkpoint-every 8`` in a subprocess, killed with SIGKILL (no
+    handler runs: nothing but the last checkpoint is left) once it has written a checkpoint
+    inside a frequency, resumes to the uninterrupted record. Bounded: 600 s.
+
+    Planted fault, once: the resume inside a frequency went on from the frequency's start
+    (its restore skipped); the comparison failed on ``stress``."""
+    import xarray as xr
+
+    from tibpm.cli.main import main
+    from tibpm.scenes.checkpoints import read_scene_checkpoint
+
+    out = tmp_path / "killed"
+    checkpoint = out / "oscillatory_shear.checkpoint.npz"
+    root = Path(__file__).resolve().parents[2]
+    proc = subprocess.Popen([sys.executable, "-m", "tibpm.cli.main", "scene", "run",
+                             "oscillatory_shear", "--arch", "cpu", "--quiet", "--out", str(out),
+                             "--checkpoint-every", "8"] + ARGS,
+                            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env={**os.environ, "PYTHONPATH": str(root)})
+    deadline = time.monotonic() + 600
+    try:
+        while True:
+            assert proc.poll() is None, "the run ended before it was killed"
+            assert time.monotonic() < deadline, "no checkpoint inside a frequency in 600 s"
+            if checkpoint.exists() and read_scene_checkpoint(checkpoint)["within"]:
+                break
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    assert not (out / "oscillatory_shear.nc").exists()   # no handler wrote a partial record
+    state = read_scene_checkpoint(checkpoint)
+    assert state["step"] > 0 and state["within"] is not None
+    assert main(["scene", "resume", str(checkpoint), "--quiet"]) == 0, capsys.readouterr().err
+    resumed = xr.load_dataset(out / "oscillatory_shear.nc")
+    xr.testing.assert_identical(comparable(whole), comparable(resumed))

@@ -271,6 +271,124 @@ def test_killed_worker_and_sweep_lose_no_record_and_rerun_runs_only_the_missing(
     np.testing.assert_allclose(ds.mean_bond_strain.values[:, 0], STRETCHES, rtol=1e-9)
 
 
+# ----------------------------------------------------------------------------- checkpoints
+#: attributes and variables that differ between two runs of one sweep (wall times)
+CLOCK_ATTRS = {"created", "wall_time_s", "host", "beta_wall_time_s"}
+
+
+def _without_clocks(ds):
+    ds = ds.drop_vars("wall_time", errors="ignore")
+    ds.attrs = {k: v for k, v in ds.attrs.items() if k not in CLOCK_ATTRS}
+    return ds
+
+
+def _log_lines(path: Path) -> list[tuple[int, str]]:
+    """(pid, text) of each line of a task's log."""
+    import re
+
+    if not path.exists():
+        return []
+    found = [re.match(r"^\S+ \S+ pid (\d+): (.*)$", line) for line in
+             path.read_text().splitlines()]
+    return [(int(m.group(1)), m.group(2)) for m in found if m]
+
+
+def test_killed_worker_task_resumes_from_its_checkpoint(rheometer_sweep, tmp_path):
+    """``tibpm sweep --checkpoint-every 8`` (steps) on 2 workers: the worker running the
+    longest task (ω = 1 rad/s) is killed (SIGKILL) once that task has written a checkpoint
+    inside its frequency; the retry on another worker process resumes from that checkpoint's
+    step (the task's log says so) and the joined record is bit-identical to the uninterrupted
+    sweep's (``rheometer_sweep``, its tasks run without checkpoints): both run on workers of
+    one Taichi thread (the serial path), whose bond sums have a fixed order.
+
+    Planted fault, once: the task's checkpoint left unread on start (every attempt from
+    zero); the log had no resumed line and the test failed there."""
+    import re
+
+    import xarray as xr
+
+    _, reference, _ = rheometer_sweep
+    over = "run.omega=" + ",".join(map(str, OMEGAS))
+    sets = [a for key, value in TINY_RHEOMETER for a in ("--set", f"{key}={json.dumps(value)}")]
+    errors = tmp_path / "sweep.err"
+    with open(errors, "w") as err:
+        sweep = subprocess.Popen([sys.executable, "-m", "tibpm.cli.main", "sweep",
+                                  "oscillatory_shear", "--over", over, *sets, "--workers", "2",
+                                  "--out", str(tmp_path), "--quiet", "--timeout", str(TIMEOUT),
+                                  "--checkpoint-every", "8"],
+                                 cwd=REPO, stdout=subprocess.DEVNULL, stderr=err,
+                                 start_new_session=True)
+    name = f"omega={json.dumps(OMEGAS[0])}"
+    log = tmp_path / "tasks" / f"{name}.log"
+    try:
+        deadline = time.monotonic() + 4 * TIMEOUT   # the cluster starts, kernels compile
+        while not any("checkpoint written at step" in t for _, t in _log_lines(log)):
+            assert sweep.poll() is None, errors.read_text()
+            assert time.monotonic() < deadline, "no checkpoint inside a frequency in time"
+            time.sleep(0.02)
+        killed = _log_lines(log)[-1][0]
+        assert (tmp_path / "tasks" / f"{name}.checkpoint.npz").exists()
+        assert not (tmp_path / "tasks" / f"{name}.nc").exists(), "the task ended before"
+        os.kill(killed, signal.SIGKILL)               # its worker dies mid-task
+        rc = sweep.wait(timeout=4 * TIMEOUT)
+    finally:
+        _stop(sweep)
+    assert rc == 0, errors.read_text()
+    lines = _log_lines(log)
+    written = [int(m.group(1)) for pid, t in lines if pid == killed
+               for m in [re.match(r"checkpoint written at step (\d+) ", t)] if m]
+    resumed = [(pid, int(m.group(1))) for pid, t in lines
+               for m in [re.match(r"resumed from step (\d+) of phase omega = 1\.0", t)] if m]
+    assert len(resumed) == 1, lines
+    pid, step = resumed[0]
+    assert pid != killed and step >= written[-1] > 0, (lines, written)
+    assert lines[-1] == (pid, "finished; checkpoint removed")
+    assert not list((tmp_path / "tasks").glob("*.checkpoint.npz"))
+    ds = xr.load_dataset(tmp_path / "oscillatory_shear_sweep.nc")
+    xr.testing.assert_identical(_without_clocks(xr.load_dataset(reference.path)),
+                                _without_clocks(ds))
+
+
+def test_task_checkpoint_resumes_only_its_own_scene(tmp_path):
+    """A task starts from zero where its checkpoint is missing, unreadable or of another
+    scene (each logged), and resumes from one of its own scene."""
+    from tibpm.scenes.checkpoints import SceneCheckpoints
+    from tibpm.scenes.loader import load_scene
+    from tibpm.study.scene_sweep import task_checkpoint
+
+    scene = load_scene("oscillatory_shear", TINY_RHEOMETER)
+    other = load_scene("oscillatory_shear", TINY_RHEOMETER + [("run.periods", 3.0)])
+    task = task_checkpoint(tmp_path, "omega=1.0", "8")
+    assert task.open(scene).resumed is None
+    SceneCheckpoints(Path(task.path), None, other).write({"beta": 1.0, "beta_wall_time": 0.0},
+                                                         [{"storage": 2.0}])
+    assert task.open(scene).resumed is None
+    Path(task.path).write_bytes(b"not a checkpoint")
+    assert task.open(scene).resumed is None
+    SceneCheckpoints(Path(task.path), None, scene).write({"beta": 1.0, "beta_wall_time": 0.0},
+                                                         [{"storage": 2.0}])
+    state = task.open(scene).resumed
+    assert state["rows"] == [{"storage": 2.0}] and state["step"] is None
+    texts = [t for _, t in _log_lines(Path(task.log))]
+    assert texts[0] == "started from zero"
+    assert texts[1] == "checkpoint omega=1.0.checkpoint.npz is of another scene; started from zero"
+    assert texts[2].startswith("checkpoint not used (checkpoint ") and "truncated or corrupt" in texts[2]
+    assert texts[3] == ("resumed from the end of a phase (step 0 of the next), 1 row(s) done "
+                        "(checkpoint omega=1.0.checkpoint.npz)")
+
+
+@pytest.mark.parametrize("scene, every, why", [
+    ("oscillatory_shear", "ten", "--checkpoint-every 'ten': expected a positive wall time"),
+    ("size_convergence", "10min", "the size_convergence scene takes no checkpoints yet")])
+def test_sweep_checkpoint_option_refused_before_a_cluster(tmp_path, capsys, scene, every, why):
+    from tibpm.cli.main import main
+
+    rc = main(["sweep", scene, "--over", "run.strain_amplitude=1e-3,2e-3", "--checkpoint-every", every,
+               "--out", str(tmp_path / "out"), "--quiet"])
+    assert rc == 2 and why in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fork is used on Linux only")
 def test_workers_are_forked_only_where_taichi_is_not_started(taichi):
     """A process forked after ti.init hangs in its own ti.init: such a process spawns."""

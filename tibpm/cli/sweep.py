@@ -31,6 +31,12 @@ def add_arguments(p):
                    help="Taichi arch on the workers (default: cpu)")
     p.add_argument("--retries", type=int, default=2, metavar="N",
                    help="extra attempts of a failed task (default: 2)")
+    p.add_argument("--checkpoint-every", metavar="INTERVAL",
+                   help="each task checkpoints into OUT/tasks/TASK.checkpoint.npz at this "
+                        "interval (10min, 2h: wall time; 500: steps; 0.5s: simulated time) "
+                        "and logs to OUT/tasks/TASK.log; a task whose worker died resumes "
+                        "from its checkpoint on another worker, as does a task of the same "
+                        "sweep run again (OUT must be reachable from every worker)")
     p.add_argument("--timeout", type=float, metavar="S",
                    help="give up when no task finishes for S seconds (default: never)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
@@ -57,17 +63,19 @@ def main(args, stream=None) -> int:
     from tibpm.io.record import OutputError, check_output
     from tibpm.scenes.loader import SceneError
     from tibpm.study.cluster import StudyError, connect, describe_client
-    from tibpm.study.scene_sweep import plan_sweep, run_sweep
+    from tibpm.study.scene_sweep import check_checkpoints, plan_sweep, run_sweep
 
     stream = stream or sys.stderr
     try:
-        plan_sweep(args.scene, args.overrides, args.over, args.seeds)  # bad keys stop first
+        tasks = plan_sweep(args.scene, args.overrides, args.over, args.seeds)[2]
+        check_checkpoints(tasks, args.checkpoint_every)  # bad keys stop first
         check_output(args.out)  # so does an output place that cannot take the records
         with connect(args.scheduler, args.workers, **tls_files(args)) as client:
             if not args.quiet:
                 print(describe_client(client), file=stream, flush=True)
             res = run_sweep(client, args.scene, args.over, args.overrides, args.out, args.arch,
-                            args.retries, args.timeout, not args.quiet, stream, args.seeds)
+                            args.retries, args.timeout, not args.quiet, stream, args.seeds,
+                            args.checkpoint_every)
     except (SceneError, StudyError, OutputError) as exc:
         print(f"tibpm: error: {exc}", file=sys.stderr)
         return 2

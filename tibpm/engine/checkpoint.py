@@ -52,6 +52,7 @@ HOST_STATE = {
     "PrescribedMotion": ("motions",),
     "Walls": ("motions",),
     "DeformingCell": ("rows",),
+    "FlowingNodalVolume": ("next_rebuild", "rebuilds", "rebuild_seconds"),
 }
 
 

@@ -97,6 +97,9 @@ class SceneCheckpoints:
     resumed: dict | None = None
     #: the signal asking the run to stop at its next checkpoint ("SIGTERM", "SIGINT"), or None
     stop_signal: str | None = None
+    #: called with one line of text after each checkpoint written and at the run's end (a
+    #: sweep task's log), or None
+    note: object = None
     _since: dict = field(default_factory=lambda: {"wall_s": time.perf_counter(), "steps": 0,
                                                    "sim_s": 0.0})
     _current: tuple = ({}, [])
@@ -196,16 +199,29 @@ class SceneCheckpoints:
             meta["within"] = {**within, "samples": sorted(samples)}
             arrays.update({f"within.{name}": np.asarray(values)
                            for name, values in samples.items()})
-            return sim.save(self.path, extra=meta, arrays=arrays)
-        meta.update(format=FORMAT, format_version=FORMAT_VERSION,
-                    tibpm_version=tibpm.__version__,
-                    taichi_version=taichi_info().get("taichi_version", ""))
-        return write_atomically(self.path, {"meta": np.array(json.dumps(meta)),
-                                            **{f"extra/{k}": v for k, v in arrays.items()}})
+            path = sim.save(self.path, extra=meta, arrays=arrays)
+        else:
+            meta.update(format=FORMAT, format_version=FORMAT_VERSION,
+                        tibpm_version=tibpm.__version__,
+                        taichi_version=taichi_info().get("taichi_version", ""))
+            path = write_atomically(self.path, {"meta": np.array(json.dumps(meta)),
+                                                **{f"extra/{k}": v for k, v in arrays.items()}})
+        if self.note is not None:
+            where = (f"step {sim.step_count} of phase {phase_text(within['key'])}"
+                     if sim is not None else "the end of a phase")
+            self.note(f"checkpoint written at {where}, {len(rows)} row(s) done")
+        return path
 
     def finished(self):
         """The complete record is written: the checkpoint is of no more use."""
         self.path.unlink(missing_ok=True)
+        if self.note is not None:
+            self.note("finished; checkpoint removed")
+
+
+def phase_text(key) -> str:
+    """A phase's key as text: ``omega = 30.0``, ``phase = hold``."""
+    return ", ".join(f"{k} = {v}" for k, v in key.items()) if isinstance(key, dict) else str(key)
 
 
 def phase_runner(checkpoints: SceneCheckpoints | None, rows: dict, snaps=None):
@@ -261,8 +277,9 @@ def stop_on_signals(checkpoints: SceneCheckpoints | None):
 
 def read_scene_checkpoint(path) -> dict:
     """The meta of a scene checkpoint with its rows rebuilt (``rows``: dicts of numbers and
-    arrays), ``within`` (the phase under way, its ``samples`` as lists; None between phases)
-    and ``source_path`` (``path``). Raises SceneError naming what is wrong (missing,
+    arrays), ``within`` (the phase under way, its ``samples`` as lists; None between phases),
+    ``step`` (the simulation's step count inside a phase; None between phases) and
+    ``source_path`` (``path``). Raises SceneError naming what is wrong (missing,
     truncated, corrupt, another format version, not a scene checkpoint)."""
     from tibpm.engine.checkpoint import CheckpointError, read
 
@@ -270,7 +287,9 @@ def read_scene_checkpoint(path) -> dict:
         meta, arrays = read(path)
     except CheckpointError as exc:
         raise SceneError(str(exc)) from None
+    step = None
     if "sample" in meta:   # a Simulation's checkpoint: a scene's has its meta as the extra
+        step = int(meta["step"])
         meta = {**meta.get("extra", {}), "format_version": meta["format_version"]}
     if meta.get("kind") != "scene":
         raise SceneError(f"checkpoint {str(path)!r} is a Simulation's (Simulation.load), not "
@@ -295,5 +314,5 @@ def read_scene_checkpoint(path) -> dict:
             raise SceneError(f"checkpoint {str(path)!r}: the series "
                              f"{sorted(set(within['samples']) - set(samples))} are missing")
         within["samples"] = samples
-    meta.update(rows=rows, within=within, source_path=str(path))
+    meta.update(rows=rows, within=within, source_path=str(path), step=step)
     return meta

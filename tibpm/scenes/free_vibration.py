@@ -50,12 +50,15 @@ def build(scene: Scene):
     return system, law, scene["time"]["safety_factor"] * dt_crit, dt_crit
 
 
-def run(scene: Scene, out_dir, progress: bool = True):
+def run(scene: Scene, out_dir, progress: bool = True, checkpoints=None):
     """Run the scene; write ``OUT/NAME.nc`` (NAME: the scene's name); return its path. When the
     run stops early (instability, Ctrl-C) the record up to then is written, marked partial,
-    and the exception is raised with its ``record_path``."""
+    and the exception is raised with its ``record_path``. checkpoints: a
+    :class:`~tibpm.scenes.checkpoints.SceneCheckpoints` (checkpoints in the run, with the
+    series so far; its ``resumed`` state is where the run goes on from)."""
     from tibpm.engine import Simulation
     from tibpm.io.record import KeptRecord, RecordBuilder, record_path
+    from tibpm.scenes.checkpoints import phase_runner
 
     t0 = time.perf_counter()
     system, law, dt, dt_crit = build(scene)
@@ -91,11 +94,16 @@ def run(scene: Scene, out_dir, progress: bool = True):
 
     sample(sim)
     reporter = common.Progress(n_steps, progress)
+    series = {"time": times, "energy": energy, "strain": strain,
+              **{f"term.{name}": entry[1] for name, entry in terms.series.items()}}
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
-        sim.run(n_steps, every, sample, dt_estimate=dt_crit)
+        phase_runner(checkpoints, series)("vibration", sim, n_steps, every, sample, dt_crit)
+    if checkpoints is not None:
+        checkpoints.finished()
     return kept.path
 
 
 # ----------------------------------------------------------------------------- runner
 
-RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, describe_terms, run)
+RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, describe_terms, run,
+                     run_keywords={"checkpoints"})

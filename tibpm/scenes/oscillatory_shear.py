@@ -267,6 +267,7 @@ def measure(scene: Scene, cache: dict | None = None) -> list[dict]:
     law = common.scene_bond_law(scene)
     omegas = np.asarray(scene["run"]["omega"], float)
     rheo = cached_rheometer(scene, system, h, area, law, cache)
+    rheo.checkpoints = None   # a cached one may keep an earlier run's
     return [measure_frequency(rheo, float(w), g, law.relaxation_times())
             for w, g in zip(omegas, law.complex_modulus(omegas))]
 

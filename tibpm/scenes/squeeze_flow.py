@@ -192,10 +192,13 @@ def sample_row(rows: dict, squeeze: SimpleNamespace, s):
     rows["centre_hull_volume"].append(ConvexHull(x).volume)
 
 
-def run(scene: Scene, out_dir, progress: bool = True):
+def run(scene: Scene, out_dir, progress: bool = True, checkpoints=None):
     """Squeeze to the final gap; write ``OUT/NAME.nc`` and return its path. A run stopped
-    early keeps its record, marked partial."""
+    early keeps its record, marked partial. checkpoints: a
+    :class:`~tibpm.scenes.checkpoints.SceneCheckpoints` (checkpoints in the squeeze, with the
+    rows so far; its ``resumed`` state is where the run goes on from)."""
     from tibpm.io.record import KeptRecord, record_path
+    from tibpm.scenes.checkpoints import phase_runner
 
     t_start = time.perf_counter()
     squeeze = build_squeeze(scene)
@@ -212,12 +215,15 @@ def run(scene: Scene, out_dir, progress: bool = True):
         sim = squeeze.sim
         sample_row(rows, squeeze, sim)
         t_steps = time.perf_counter()
-        sim.run(n, max(1, n // scene["run"]["samples"]), lambda s: sample_row(rows, squeeze, s),
-                dt_estimate=squeeze.figures["crit"])
+        phase_runner(checkpoints, rows)("squeeze", sim, n, max(1, n // scene["run"]["samples"]),
+                                        lambda s: sample_row(rows, squeeze, s),
+                                        squeeze.figures["crit"])
         squeeze.figures["step_seconds"] = (time.perf_counter() - t_steps) / n
         reporter.advance(n, f"squeeze: {squeeze.figures['n']} particles, "
                             f"{squeeze.figures['nb']} bonds, {n} steps of "
                             f"{squeeze.figures['dt']:.3g} s")
+    if checkpoints is not None:
+        checkpoints.finished()
     return kept.path
 
 
@@ -302,4 +308,5 @@ def record_attrs(g: dict) -> dict:
 
 # ----------------------------------------------------------------------------- runner
 
-RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, describe_terms, run)
+RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, describe_terms, run,
+                     run_keywords={"checkpoints"})

@@ -17,12 +17,16 @@ measurement, which starts at once, beside the setup, and its record, which joins
 The output directory holds ``tasks/TASK.nc`` (one record per task, written on the client as it
 arrives), ``setup/HASH.json`` (the shared setups) and ``SCENE_sweep.nc`` (the joined record,
 written once every task is done). A sweep run again skips every task whose record exists, ran
-the same scene (its ``scene_toml`` attribute) and says ``status = "complete"``.
+the same scene (its ``scene_toml`` attribute) and says ``status = "complete"``. With
+``checkpoint_every`` a task also checkpoints into ``tasks/TASK.checkpoint.npz`` and logs to
+``tasks/TASK.log`` (:class:`~tibpm.study.worker.TaskCheckpoint`): retried on another worker
+after its own died, or run again, it resumes from its checkpoint.
 """
 
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import itertools
 import json
@@ -37,8 +41,8 @@ from tibpm.scenes import RUNNERS
 from tibpm.scenes.loader import Scene, SceneError, load_scene, parse_override
 from tibpm.study.cluster import Outcome, StudyError, Task, run_tasks, start_taichi_on_workers, \
     write_bytes
-from tibpm.study.worker import local_file_locks, measure_scene, measure_setup, run_scene, \
-    warm_reader
+from tibpm.study.worker import TaskCheckpoint, local_file_locks, measure_scene, measure_setup, \
+    run_scene, warm_reader
 
 SEED_KEY = "packing.seed"   # the ensemble's key (its dimension: ensembles.SEED_DIM)
 MAX_NAME = 120   # characters of a task's file name before it is shortened with a hash
@@ -303,9 +307,35 @@ def by_cost(tasks: list) -> list:
     return [tasks[k] for k in order]
 
 
-def sweep_tasks(tasks: list, out: Path, arch: str) -> list[Task]:
+def check_checkpoints(tasks: list, checkpoint_every: str | None):
+    """Refuse (SceneError) an interval that does not parse, or a scene whose runner takes no
+    checkpoints."""
+    if checkpoint_every is None:
+        return
+    from tibpm.scenes.checkpoints import Interval
+
+    Interval.parse(checkpoint_every)
+    for runner in {t.scene.runner for t in tasks}:
+        if "checkpoints" not in RUNNERS[runner].run_keywords:
+            raise SceneError(f"--checkpoint-every {checkpoint_every}: the {runner} scene takes "
+                             "no checkpoints yet")
+
+
+def task_checkpoint(task_dir: Path, name: str, every: str) -> TaskCheckpoint:
+    """The checkpoint ``TASK_DIR/NAME.checkpoint.npz`` (absolute) and log ``NAME.log`` of a
+    task."""
+    task_dir = Path(task_dir).resolve()
+    return TaskCheckpoint(str(task_dir / f"{name}.checkpoint.npz"), every,
+                          str(task_dir / f"{name}.log"))
+
+
+def sweep_tasks(tasks: list, out: Path, arch: str, checkpoint_every: str | None = None
+                ) -> list[Task]:
     """The cluster tasks of a sweep: its shared setups first, then one per combination (two,
-    its measurement and its record, for a runner with ``measure``)."""
+    its measurement and its record, for a runner with ``measure``, unless checkpointed:
+    ``checkpoint_every``, the interval of :class:`~tibpm.scenes.checkpoints.Interval`; each
+    combination then runs whole in one task that checkpoints into ``OUT/tasks/`` and, run
+    again, resumes from there)."""
     setup_dir, task_dir = out / "setup", out / "tasks"
     jobs, seen = [], set()
     for t in tasks:
@@ -328,11 +358,15 @@ def sweep_tasks(tasks: list, out: Path, arch: str) -> list[Task]:
         path = task_dir / f"{t.name}.nc"
         done = lambda path=path, scene=t.scene: record_is_valid(path, scene)  # noqa: E731
         needs = (f"setup-{t.setup}",) if t.setup else ()
-        if needs and RUNNERS[t.scene.runner].measure is not None:
+        fn = run_scene
+        if checkpoint_every is not None:
+            fn = functools.partial(run_scene,
+                                   checkpoint=task_checkpoint(task_dir, t.name, checkpoint_every))
+        elif needs and RUNNERS[t.scene.runner].measure is not None:
             # the measurement needs no setup: it starts at once; the record waits for both
             jobs.append(Task(f"measure-{t.name}", measure_scene, (t.scene, arch), (), done))
             needs += (f"measure-{t.name}",)
-        jobs.append(Task(t.name, run_scene, (t.scene, arch), needs, done,
+        jobs.append(Task(t.name, fn, (t.scene, arch), needs, done,
                          lambda data, path=path: str(write_bytes(path, data)), priority=5))
     return jobs
 
@@ -349,17 +383,23 @@ def with_ensemble(ds, axes: list):
 
 def run_sweep(client, scene_name: str, overs, overrides=(), out="out", arch: str = "cpu",
               retries: int = 2, timeout: float | None = None, progress: bool = True,
-              stream=None, seeds: int | None = None) -> SweepResult:
+              stream=None, seeds: int | None = None, checkpoint_every: str | None = None
+              ) -> SweepResult:
     """Plan, run and join a sweep on ``client``; return a :class:`SweepResult`. seeds: an
-    ensemble of that many packings (:func:`plan_sweep`)."""
+    ensemble of that many packings (:func:`plan_sweep`); checkpoint_every: each task
+    checkpoints at this interval (``10min``, ``500`` steps, ``0.5s`` simulated) into
+    ``OUT/tasks/TASK.checkpoint.npz`` and logs to ``OUT/tasks/TASK.log``; a task retried after
+    its worker died (or run again by a later sweep) resumes from its checkpoint."""
     from tibpm.io.record import write_record
 
     t0 = time.perf_counter()
     out = Path(out)
     starting = start_taichi_on_workers(client, arch)   # while the plan is made
     base, axes, tasks = plan_sweep(scene_name, overrides, overs, seeds)
+    check_checkpoints(tasks, checkpoint_every)
     with local_file_locks():
-        outcome = run_tasks(client, sweep_tasks(tasks, out, arch), retries=retries,
+        outcome = run_tasks(client, sweep_tasks(tasks, out, arch, checkpoint_every),
+                            retries=retries,
                             timeout=timeout, progress=progress, label="sweep", stream=stream,
                             started=warm_reader)
         client.cancel(starting)

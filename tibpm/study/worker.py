@@ -16,8 +16,12 @@ offline cache.
 from __future__ import annotations
 
 import contextlib
+import os
+import socket
 import tempfile
 import threading
+import time
+from dataclasses import dataclass
 from pathlib import Path
 
 # One run at a time in a worker process: Taichi's runtime and sys.stdout are process-global,
@@ -127,12 +131,17 @@ def start_taichi(arch: str = "cpu") -> str:
         return taichi_info()["arch"]
 
 
-def run_scene(scene, arch: str = "cpu", shared: dict | None = None, measured=None) -> bytes:
+def run_scene(scene, arch: str = "cpu", shared: dict | None = None, measured=None,
+              checkpoint: TaskCheckpoint | None = None) -> bytes:
     """Run one scene on this worker; return the record's bytes (netCDF). shared, measured:
-    the runner's shared setup and measurement, when they ran as tasks of their own."""
+    the runner's shared setup and measurement, when they ran as tasks of their own;
+    checkpoint: where and how often the run checkpoints, and resumes from (a task retried
+    after its worker died goes on from its last checkpoint)."""
     with _on_worker(arch):
         runner = _runner(scene)
         kwargs = {"progress": False}
+        if checkpoint is not None:
+            kwargs["checkpoints"] = checkpoint.open(scene)
         if "echo" in runner.run_keywords:
             kwargs["echo"] = None
         if shared is not None:
@@ -156,3 +165,58 @@ def measure_setup(scene, arch: str = "cpu") -> dict:
     """The runner's ``shared_setup(scene)`` on this worker."""
     with _on_worker(arch):
         return _runner(scene).shared_setup(scene)
+
+
+# ----------------------------------------------------------------------------- checkpoints
+@dataclass(frozen=True)
+class TaskCheckpoint:
+    """A sweep task's checkpoints: the file (``OUT/tasks/TASK.checkpoint.npz``, an absolute
+    path every worker must reach: the same machine, or a shared file system), the interval
+    (``--checkpoint-every``: ``10min``, ``500`` steps, ``0.5s`` simulated) and the task's log
+    (``OUT/tasks/TASK.log``), to which each attempt appends where it started from, each
+    checkpoint it wrote and its end."""
+
+    path: str
+    every: str
+    log: str
+
+    def note(self, text: str):
+        """Append one line to the task's log: UTC time, host and process, ``text``."""
+        stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+        Path(self.log).parent.mkdir(parents=True, exist_ok=True)
+        with open(self.log, "a", encoding="utf-8") as fh:
+            fh.write(f"{stamp} {socket.gethostname()} pid {os.getpid()}: {text}\n")
+
+    def open(self, scene):
+        """The run's :class:`~tibpm.scenes.checkpoints.SceneCheckpoints`, resumed from the
+        checkpoint file where one of this same scene is there. One that cannot be read, or is
+        of another scene (a sweep whose scene changed), is logged and the task starts from
+        zero (its first checkpoint replaces the file)."""
+        from tibpm.scenes.checkpoints import Interval, SceneCheckpoints, phase_text, \
+            read_scene_checkpoint
+        from tibpm.scenes.schema import SceneError
+
+        path = Path(self.path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        resumed = None
+        if path.exists():
+            try:
+                state = read_scene_checkpoint(path)
+            except SceneError as exc:
+                self.note(f"checkpoint not used ({exc}); started from zero")
+            else:
+                if state.get("scene_toml") != scene.to_toml():
+                    self.note(f"checkpoint {path.name} is of another scene; started from zero")
+                else:
+                    resumed = state
+        if resumed is None and not path.exists():
+            self.note("started from zero")
+        elif resumed is not None:
+            within = resumed.get("within")
+            where = (f"step {resumed['step']} of phase {phase_text(within['key'])}"
+                     if within is not None else "the end of a phase (step 0 of the next)")
+            self.note(f"resumed from {where}, {len(resumed['rows'])} row(s) done "
+                      f"(checkpoint {path.name})")
+        return SceneCheckpoints(path, Interval.parse(self.every), scene, resumed,
+                                note=self.note)
+

@@ -101,7 +101,11 @@ class FlowingNodalVolume(NodalVolume):
         self.rebuild_seconds += time.perf_counter() - start
 
     def record(self, sim) -> dict:
-        return {**super().record(sim),
+        base = super().record(sim)
+        # the reference volumes of the field (the host copy of a restored checkpoint's term
+        # is the start's; the field is the checkpoint's)
+        base["volume_ratio"] = (self.v.to_numpy() / self.v0.to_numpy(), *base["volume_ratio"][1:])
+        return {**base,
                 "rebuilds": (np.asarray(self.rebuilds), "1", "rebuilds of the tetrahedra so far"),
                 "rebuild_seconds": (np.asarray(self.rebuild_seconds), "s",
                                     "host time of the rebuilds")}
