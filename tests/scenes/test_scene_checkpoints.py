@@ -256,6 +256,46 @@ def test_process_scene_stopped_in_a_phase_and_resumed(whole_process, tmp_path, c
     xr.testing.assert_identical(comparable(whole_process(name)), comparable(resumed))
 
 
+PERIODIC = {"static": ["packing.cells=[3,3,3]", "run.periods=2.0"],
+            "oscillatory": ["packing.cells=[3,3,3]", "run.mode=oscillatory",
+                            "run.omega=[0.6, 632.0]", "run.periods=2.0"]}
+
+
+@pytest.mark.parametrize("mode, stop_in", [("static", "volumetric"),
+                                           ("oscillatory", 632.0)])
+def test_periodic_cell_stopped_in_a_run_and_resumed(taichi, tmp_path, capsys, monkeypatch,
+                                                    mode, stop_in):
+    """The periodic cell (static mode: three elastic runs, simple shear, volumetric, uniaxial
+    strain; oscillatory mode: one run per frequency) stopped after its first checkpoint
+    inside its second run resumes to the uninterrupted record: the first run's factors or
+    row come from the checkpoint, the second run's state and samples so far too."""
+    import xarray as xr
+
+    from tibpm.cli.main import main
+    from tibpm.scenes.checkpoints import read_scene_checkpoint
+
+    sets = [a for s in PERIODIC[mode] for a in ("--set", s)]
+    whole_out = tmp_path / "whole"
+    assert main(["scene", "run", "periodic_cell", "--quiet", "--out", str(whole_out)]
+                + sets) == 0
+    whole_ds = xr.load_dataset(whole_out / "periodic_cell.nc")
+    field = "mode" if mode == "static" else "omega"
+    original = stop_after_write(
+        monkeypatch, lambda rows, sim, within: within is not None
+        and within["key"][field] == stop_in, f"stopped in {stop_in}")
+    out = tmp_path / "stopped"
+    assert main(["scene", "run", "periodic_cell", "--quiet", "--out", str(out),
+                 "--checkpoint-every", "50"] + sets) != 0
+    monkeypatch.setattr(SceneCheckpoints, "write", original)
+    checkpoint = out / "periodic_cell.checkpoint.npz"
+    state = read_scene_checkpoint(checkpoint)
+    assert state["within"]["key"][field] == stop_in and state["step"] > 0
+    assert main(["scene", "resume", str(checkpoint), "--quiet"]) == 0, capsys.readouterr().err
+    resumed = xr.load_dataset(out / "periodic_cell.nc")
+    assert resumed.attrs["partial"] == 0
+    xr.testing.assert_identical(comparable(whole_ds), comparable(resumed))
+
+
 def test_sigkill_between_checkpoints_and_resumed(whole, tmp_path, capsys):
     """``tibpm scene run --checkpoint-every 8`` in a subprocess, killed with SIGKILL (no
     handler runs: nothing but the last checkpoint is left) once it has written a checkpoint

@@ -343,14 +343,17 @@ class Simulation:
                                "spin=False")
 
     def run(self, n_steps: int, every: int, on_sample=None, check_every: int = 50,
-            dt_estimate=None, growth_limit: float = 1e8):
+            dt_estimate=None, growth_limit: float = 1e8, ke_reference: float | None = None):
         """Advance ``n_steps``, calling ``on_sample(sim)`` every ``every`` steps (and at the
         end), and checking stability every ``check_every`` steps: raises
         :class:`InstabilityError` on a bond of zero length, non-finite state, or kinetic energy
         growing by more than ``growth_limit`` over the largest value of the first checks.
-        ``dt_estimate`` (s, for the message): default the smaller of Δt and the terms' limit."""
+        ``dt_estimate`` (s, for the message): default the smaller of Δt and the terms' limit.
+        ke_reference (J): the growth check's reference that an earlier run of the same
+        motion returned (a run in batches goes on with it); None: set by the first check.
+        Returns the reference (J) at the end."""
         dt_estimate = dt_estimate or min(self.dt, self.term_stable_dt())
-        done, ke_ref, next_sample = 0, None, every
+        done, ke_ref, next_sample = 0, ke_reference, every
         check_every = max(1, check_every)
         next_check = min(check_every, every)   # the first check early: it sets the reference
         while done < n_steps:
@@ -365,6 +368,7 @@ class Simulation:
                 if on_sample is not None:
                     on_sample(self)
                 next_sample += every
+        return ke_ref
 
     # ----------------------------------------------------------------- read-outs
     def group_forces(self) -> np.ndarray:

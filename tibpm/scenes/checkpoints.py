@@ -144,13 +144,15 @@ class SceneCheckpoints:
         on_sample, aligned_check_every(every))`` (a launch's time is its start time plus k Δt),
         so the batched run, and one resumed from any batch, is bit-identical to it on the
         serial path. A checkpoint is thus at most one interval and one batch late. The
-        kinetic-energy growth check restarts with each batch."""
+        kinetic-energy growth check goes on with its reference from batch to batch (and in
+        the checkpoint), as in one run."""
         from tibpm.engine.checkpoint import CheckpointError
 
-        start = sim.step_count
+        start, ke_ref = sim.step_count, None
         within = (self.resumed or {}).get("within")
         if within is not None and within["key"] == key:
             start = within["start"]   # the step this phase began at
+            ke_ref = within.get("ke_reference")
             try:
                 sim.restore(self.resumed["source_path"])
             except CheckpointError as exc:
@@ -166,11 +168,13 @@ class SceneCheckpoints:
         while sim.step_count < end:
             chunk = min(batch, end - sim.step_count)
             t0 = sim.time
-            sim.run(chunk, every, on_sample, check_every, dt_estimate=dt_estimate)
+            ke_ref = sim.run(chunk, every, on_sample, check_every, dt_estimate=dt_estimate,
+                             ke_reference=ke_ref)
             due = self._due(chunk, sim.time - t0) or self.stop_signal is not None
             if due and sim.step_count < end:   # at the end: the phase's own checkpoint
                 phase, rows = self._current
-                self.write(phase, rows, sim, {"key": key, "start": start}, samples)
+                self.write(phase, rows, sim, {"key": key, "start": start,
+                                              "ke_reference": ke_ref}, samples)
                 self._written()
 
     def write(self, phase: dict, rows: list, sim=None, within: dict | None = None,

@@ -106,7 +106,10 @@ def lowest_eigenvalue(system, flags) -> float:
 
             vals = scipy.linalg.eigh(k.toarray(), np.diag(m), eigvals_only=True)
         else:
-            vals = spla.eigsh(k, k=count, M=mass, sigma=-1e-6 * scale, which="LM",
+            # a fixed start vector: ARPACK's own is random, and λ_min (so the mass scaling)
+            # would differ in its last bits from run to run
+            v0 = np.random.default_rng(0).standard_normal(k.shape[0])
+            vals = spla.eigsh(k, k=count, M=mass, sigma=-1e-6 * scale, which="LM", v0=v0,
                               return_eigenvectors=False)
         stiff = np.sort(vals[vals > 1e-9 * scale])
         if len(stiff):
@@ -126,6 +129,9 @@ def _sine(entry, amplitude, omega):
 
 class CellRun:
     """One periodic packing and a law on Taichi; :meth:`measure` runs one mode at one ω."""
+
+    #: a SceneCheckpoints (tibpm.scenes.checkpoints) that checkpoints inside each run, or None
+    checkpoints = None
 
     def __init__(self, scene: Scene, system, law, volumetric=None):
         from tibpm.engine import DeformingCell, Simulation
@@ -184,7 +190,14 @@ class CellRun:
             stress.append(self.stress(s))
 
         n = int(round(run["periods"] * spp)) * every
-        sim.run(n, every, sample, dt_estimate=dt_crit)
+        if self.checkpoints is None:   # launched as the checkpointed run is
+            from tibpm.scenes.checkpoints import aligned_check_every
+
+            sim.run(n, every, sample, aligned_check_every(every), dt_crit)
+        else:
+            self.checkpoints.run_batches(sim, n, every, sample,
+                                         {"times": times, "stress": stress},
+                                         {"mode": mode, "omega": omega}, dt_estimate=dt_crit)
         return {"time": np.array(times), "stress": np.array(stress), "mass_scaling": scale,
                 "time_step": sim.dt, "steps": n, "omega1": omega1}
 
@@ -200,17 +213,25 @@ def fit_amplitude(result, omega, run, taus=()):
                                      taus, window=fit_window(omega, run))
 
 
-def static_factors(cell_run: CellRun, omega: float) -> dict:
+def static_factors(cell_run: CellRun, omega: float, out: dict | None = None,
+                   mode_done=None) -> dict:
     """The four factors per unit law modulus from the three modes' elastic runs:
 
     - simple shear, P = e_x e_yᵀ: σ_xy (symmetric part) / γ = C66, the shear factor;
     - volumetric, P = I: (tr σ/3)/(3ε) = K = Σ_{a,b ≤ 3} C_ab/9, the bulk factor;
     - uniaxial strain, P = e_z e_zᵀ: σ_zz/ε = C33, the uniaxial-strain factor; the lateral
       stress gives the Poisson ratio of uniaxial stress along a box axis, ν = C13/(C13 + C33),
-      C13 the mean of σ_xx, σ_yy over ε (so the cubic lattice's is 0)."""
+      C13 the mean of σ_xx, σ_yy over ε (so the cubic lattice's is 0).
+
+    out: the factors of modes already run (a resumed run's; their ``MODE_steps`` mark them
+    done), filled in place; mode_done: called with ``out`` before each mode still to run."""
     run = cell_run.scene["run"]
-    out = {}
+    out = {} if out is None else out
     for mode in MODES:
+        if f"{mode}_steps" in out:
+            continue
+        if mode_done is not None:
+            mode_done(out)
         res = cell_run.measure(mode, omega, K_REF)
         fit = fit_amplitude(res, omega, run)
         s = res["stress"] / K_REF
@@ -268,9 +289,12 @@ LONG_NAMES = {
     "poisson_ratio": "Poisson ratio C13/(C13 + C33) of uniaxial stress along a box axis"}
 
 
-def run(scene: Scene, out_dir, progress: bool = True, echo=print):
+def run(scene: Scene, out_dir, progress: bool = True, echo=print, checkpoints=None):
     """Run the scene's mode; write ``OUT/NAME.nc``; return its path (a partial record is kept
-    when the run stops early)."""
+    when the run stops early). checkpoints: a
+    :class:`~tibpm.scenes.checkpoints.SceneCheckpoints` (phases: each mode of the static
+    mode, each frequency of the oscillatory one; inside each, too; its ``resumed`` state is
+    where the run goes on from)."""
     from tibpm.io.record import KeptRecord, RecordBuilder, record_path
 
     t_start = time.perf_counter()
@@ -288,8 +312,9 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
     law = scene_law(scene)
     omegas = np.asarray(run_cfg["omega"], float)
     g_law = law.complex_modulus(omegas)
-    done: dict = {}
-    rows: list = []
+    resumed = checkpoints.resumed if checkpoints is not None else None
+    done: dict = dict(resumed["phase"].get("done", {})) if resumed else {}
+    rows: list = list(resumed["rows"]) if resumed else []
 
     def dataset(status):
         record = RecordBuilder(scene, law)
@@ -307,13 +332,22 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
     reporter = common.Progress(3 if static else len(omegas), progress)
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
         cell_run = CellRun(scene, system, law, term)
+        cell_run.checkpoints = checkpoints
+
+        def phase_done(out=None):
+            if checkpoints is not None:
+                checkpoints.phase_done({"done": dict(done if out is None else out)}, rows)
+
         if static:
-            done.update(static_factors(cell_run, run_cfg["static_omega"]))
+            static_factors(cell_run, run_cfg["static_omega"], done, phase_done)
             reporter.advance(3, ", ".join(f"{k} = {done[k]:.6g} (oracle {oracle[k]:.6g})"
                                           for k in oracle))
         else:
             taus = law.relaxation_times()
             for n, omega in enumerate(omegas):
+                if n < len(rows):
+                    continue
+                phase_done()
                 res = cell_run.measure("simple_shear", float(omega), abs(g_law[n]))
                 shear = 0.5 * (res["stress"][:, 0, 1] + res["stress"][:, 1, 0])
                 gp, gpp, resid = fit_amplitude(res, float(omega), run_cfg, taus)(shear)
@@ -321,6 +355,8 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
                 rows.append(res)
                 reporter.advance(1, f"ω = {omega:9.4g} rad/s: G′ = {gp:10.5g} Pa, "
                                     f"G″ = {gpp:10.5g} Pa")
+    if checkpoints is not None:
+        checkpoints.finished()
     return kept.path
 
 
@@ -366,4 +402,4 @@ def add_sweep(record, rows, omegas, g_law, shear_factor: float):
 # ----------------------------------------------------------------------------- runner
 
 RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, describe_terms, run,
-                     run_keywords={"echo"})
+                     run_keywords={"echo", "checkpoints"})
