@@ -55,7 +55,7 @@ def test_output_folder_created_before_the_run(tmp_path, monkeypatch, capsys):
 
     seen = {}
 
-    def fake_run(scene, out_dir, progress=True):
+    def fake_run(scene, out_dir, progress=True, **hooks):
         seen["exists"] = (tmp_path / "new" / "deeper").is_dir()
         raise KeyboardInterrupt
 

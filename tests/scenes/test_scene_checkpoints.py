@@ -296,6 +296,46 @@ def test_periodic_cell_stopped_in_a_run_and_resumed(taichi, tmp_path, capsys, mo
     xr.testing.assert_identical(comparable(whole_ds), comparable(resumed))
 
 
+SIZES = ['packing.kind="cubic"', "run.particles=[36, 80]", "run.diameters=[1.2e-3, 0.9e-3]",
+         "run.seeds=2", "run.periods=1.5", "run.skip_periods=0.5"]
+
+
+def test_size_convergence_stopped_in_a_run_and_resumed(taichi, tmp_path, capsys, monkeypatch):
+    """size_convergence (two resolutions × two seeds, each an oscillating compression run)
+    stopped after its first checkpoint inside the second resolution's second seed resumes to
+    the uninterrupted record: the first resolution's row and that resolution's first seed
+    come from the checkpoint, the run under way's state and samples too."""
+    import xarray as xr
+
+    from tibpm.cli.main import main
+    from tibpm.scenes.checkpoints import read_scene_checkpoint
+
+    sets = [a for s in SIZES for a in ("--set", s)]
+    whole_out = tmp_path / "whole"
+    assert main(["scene", "run", "size_convergence", "--quiet", "--out", str(whole_out)]
+                + sets) == 0
+    whole_ds = xr.load_dataset(whole_out / "size_convergence.nc")
+    original = SceneCheckpoints.write
+
+    def write_then_stop(self, phase, rows, sim=None, within=None, samples=None):
+        original(self, phase, rows, sim, within, samples)
+        if within is not None and len(rows) == 1 and len(phase["seed_rows"]) == 1:
+            raise KeyboardInterrupt("stopped in the second resolution's second seed")
+
+    monkeypatch.setattr(SceneCheckpoints, "write", write_then_stop)
+    out = tmp_path / "stopped"
+    assert main(["scene", "run", "size_convergence", "--quiet", "--out", str(out),
+                 "--checkpoint-every", "50"] + sets) != 0
+    monkeypatch.setattr(SceneCheckpoints, "write", original)
+    checkpoint = out / "size_convergence.checkpoint.npz"
+    state = read_scene_checkpoint(checkpoint)
+    assert len(state["rows"]) == 1 and len(state["phase"]["seed_rows"]) == 1 and state["step"]
+    assert main(["scene", "resume", str(checkpoint), "--quiet"]) == 0, capsys.readouterr().err
+    resumed = xr.load_dataset(out / "size_convergence.nc")
+    assert resumed.attrs["partial"] == 0
+    xr.testing.assert_identical(comparable(whole_ds), comparable(resumed))
+
+
 def test_sigkill_between_checkpoints_and_resumed(whole, tmp_path, capsys):
     """``tibpm scene run --checkpoint-every 8`` in a subprocess, killed with SIGKILL (no
     handler runs: nothing but the last checkpoint is left) once it has written a checkpoint

@@ -377,14 +377,24 @@ def test_task_checkpoint_resumes_only_its_own_scene(tmp_path):
                         "(checkpoint omega=1.0.checkpoint.npz)")
 
 
-@pytest.mark.parametrize("scene, every, why", [
-    ("oscillatory_shear", "ten", "--checkpoint-every 'ten': expected a positive wall time"),
-    ("size_convergence", "10min", "the size_convergence scene takes no checkpoints yet")])
-def test_sweep_checkpoint_option_refused_before_a_cluster(tmp_path, capsys, scene, every, why):
-    from tibpm.cli.main import main
+@pytest.mark.parametrize("every, checkpoints, why", [
+    ("ten", True, "--checkpoint-every 'ten': expected a positive wall time"),
+    ("10min", False, "the oscillatory_shear scene takes no checkpoints yet")])
+def test_sweep_checkpoint_option_refused_before_a_cluster(tmp_path, capsys, monkeypatch, every,
+                                                          checkpoints, why):
+    """A bad interval, or a runner without checkpoints (every packaged one has them: a copy
+    of the rheometer's without), stops the sweep with exit 2 before a cluster starts."""
+    import dataclasses
 
-    rc = main(["sweep", scene, "--over", "run.strain_amplitude=1e-3,2e-3", "--checkpoint-every", every,
-               "--out", str(tmp_path / "out"), "--quiet"])
+    from tibpm.cli.main import main
+    from tibpm.scenes import RUNNERS
+
+    if not checkpoints:
+        runner = RUNNERS["oscillatory_shear"]
+        monkeypatch.setitem(RUNNERS, "oscillatory_shear", dataclasses.replace(
+            runner, run_keywords=runner.run_keywords - {"checkpoints"}))
+    rc = main(["sweep", "oscillatory_shear", "--over", "run.omega=1,10", "--checkpoint-every",
+               every, "--out", str(tmp_path / "out"), "--quiet"])
     assert rc == 2 and why in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
 

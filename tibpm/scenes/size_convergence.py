@@ -192,9 +192,11 @@ def measure_static(sub: Scene, system, h: float, area: float, k: float) -> dict:
             "mass_scaling": 1.0, "time_step": nan, "steps": 0, "omega1": nan}
 
 
-def measure_one(scene: Scene, n: int, d: float, seed_offset: int = 0) -> dict:
+def measure_one(scene: Scene, n: int, d: float, seed_offset: int = 0,
+                checkpoints=None) -> dict:
     """Build one resolution (one seed) and run the compression test (or its static solve,
-    ``run.method = "static"``); a dict of its results."""
+    ``run.method = "static"``); a dict of its results. checkpoints: a SceneCheckpoints
+    (tibpm.scenes.checkpoints) that checkpoints inside the run, or None."""
     t0 = time.perf_counter()
     sub = resolution_scene(scene, n, d, seed_offset)
     system, h, area = build_slab(sub)
@@ -208,14 +210,17 @@ def measure_one(scene: Scene, n: int, d: float, seed_offset: int = 0) -> dict:
     if scene["run"].get("method", "dynamic") == "static":
         row = measure_static(sub, system, h, area, k)
     else:
-        row = measure_dynamic(sub, system, h, area, k)
+        row = measure_dynamic(sub, system, h, area, k, checkpoints)
     return {**common_row, **row, "wall": time.perf_counter() - t0}
 
 
-def measure_dynamic(sub: Scene, system, h: float, area: float, k: float) -> dict:
-    """The oscillating compression run of one built resolution."""
+def measure_dynamic(sub: Scene, system, h: float, area: float, k: float,
+                    checkpoints=None) -> dict:
+    """The oscillating compression run of one built resolution (checkpoints: as
+    :func:`measure_one`)."""
     law = common.scene_bond_law(sub)
     rheo = Rheometer(sub, system, h, area, law)
+    rheo.checkpoints = checkpoints
     omega = sub["run"]["omega"][0]
     # the mass scaling wants the sample modulus: the cubic lattice's k⟨πR_b²/L²⟩ as a guess
     beta_guess = float(np.mean(np.pi * system.bond_radius ** 2 / system.rest_length ** 2))
@@ -226,10 +231,13 @@ def measure_dynamic(sub: Scene, system, h: float, area: float, k: float) -> dict
             "time_step": res["time_step"], "steps": res["steps"], "omega1": res["omega1"]}
 
 
-def run(scene: Scene, out_dir, progress: bool = True, echo=print):
+def run(scene: Scene, out_dir, progress: bool = True, echo=print, checkpoints=None):
     """Run every resolution; write ``OUT/NAME.nc`` (NAME: the scene's name); return its path.
     When the run stops early the resolutions done are written, marked partial, and the
-    exception is raised with its ``record_path``."""
+    exception is raised with its ``record_path``. checkpoints: a
+    :class:`~tibpm.scenes.checkpoints.SceneCheckpoints` (phases: each seed of each
+    resolution; inside each dynamic run, too; its ``resumed`` state is where the run goes on
+    from)."""
     from tibpm.analysis.ensembles import interval_text
     from tibpm.io.record import KeptRecord, record_path
 
@@ -238,7 +246,9 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
     pairs = list(zip(run_cfg["particles"], run_cfg["diameters"]))
     seeds = run_cfg.get("seeds", 1)
     reporter = common.Progress(seeds * sum(n for n, _ in pairs), progress)
-    rows = []
+    resumed = checkpoints.resumed if checkpoints is not None else None
+    rows = list(resumed["rows"]) if resumed else []
+    seed_rows = list(resumed["phase"].get("seed_rows", [])) if resumed else []
     records = []
 
     def dataset(status):
@@ -246,8 +256,15 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
         return records[-1]
 
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
-        for n, d in pairs:
-            row = ensemble_row([measure_one(scene, n, d, k) for k in range(seeds)])
+        for i, (n, d) in enumerate(pairs):
+            if i < len(rows):
+                continue
+            for k in range(len(seed_rows), seeds):
+                if checkpoints is not None:   # the seeds done of this resolution
+                    checkpoints.phase_done({"seed_rows": seed_rows}, rows)
+                seed_rows.append(measure_one(scene, n, d, k, checkpoints))
+            row = ensemble_row(seed_rows)
+            seed_rows = []
             rows.append(row)
             if math.isfinite(row["analytic"]):
                 err = f"error {(row['modulus'] / row['analytic'] - 1) * 100:.4f} %"
@@ -257,6 +274,8 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print):
                                 f"{row['bonds']:.0f} bonds, {seeds} seed(s)): σ/ε = "
                                 f"{interval_text(row['modulus'], row['modulus_ci95'])} Pa, "
                                 f"{err}, {row['steps']:.0f} steps, {row['wall']:.1f} s")
+    if checkpoints is not None:
+        checkpoints.finished()
     if echo is not None:
         echo(table(records[-1]))
     return kept.path
@@ -366,4 +385,4 @@ def table(ds) -> str:
 # ----------------------------------------------------------------------------- runner
 
 RUNNER = SceneRunner(NAME, RUN_SCHEMA, DEFAULTS, check, describe_terms, run,
-                     run_keywords={"echo"})
+                     run_keywords={"echo", "checkpoints"})
