@@ -296,10 +296,12 @@ def test_periodic_cell_stopped_in_a_run_and_resumed(taichi, tmp_path, capsys, mo
     xr.testing.assert_identical(comparable(whole_ds), comparable(resumed))
 
 
-SIZES = ['packing.kind="cubic"', "run.particles=[36, 80]", "run.diameters=[1.2e-3, 0.9e-3]",
+SIZES = ["run.particles=[64, 125]", "run.diameters=[1.0e-3, 0.8e-3]",
          "run.seeds=2", "run.periods=1.5", "run.skip_periods=0.5"]
 
 
+@pytest.mark.skipif(not os.environ.get("TIBPM_SLOW"),
+                    reason="eight random-packing runs, 270 s on 2 shared cores: set TIBPM_SLOW=1")
 def test_size_convergence_stopped_in_a_run_and_resumed(taichi, tmp_path, capsys, monkeypatch):
     """size_convergence (two resolutions × two seeds, each an oscillating compression run)
     stopped after its first checkpoint inside the second resolution's second seed resumes to
