@@ -27,7 +27,8 @@ SETS = ["packing.cells=[3, 3, 3]", "run.omega=[10.0, 30.0]", "run.periods=2.0",
         "run.skip_periods=1.0", "run.samples_per_period=16"]
 ARGS = [a for s in SETS for a in ("--set", s)]
 #: attributes that differ between two runs of one scene (wall times)
-CLOCK_ATTRS = {"created", "wall_time_s", "host", "beta_wall_time_s"}
+CLOCK_ATTRS = {"created", "wall_time_s", "host", "beta_wall_time_s", "seconds_per_step",
+               "tetrahedra_rebuild_seconds"}
 
 
 def test_interval_syntax():
@@ -185,7 +186,15 @@ PROCESS = {"extrusion": ["packing.cells=[2,2,6]", "packing.radius=0.5e-3",
                          "run.hold_mass_scaling=1.0", "run.samples=25", "run.wall_modulus=1e9",
                          "run.vtk=false"],
            "gravity_flow": ["packing.cells=[2,2,10]", "run.duration=0.2", "run.samples=20",
-                            "run.vtk=false"]}
+                            "run.vtk=false"],
+           "free_vibration": ["packing.cells=[3,2,2]", "run.samples=40"],
+           "squeeze_flow": ["packing.cells=[4,4,4]", "packing.radius=1.25e-3",
+                            "run.final_gap_ratio=0.9", "run.samples=20"]}
+
+
+#: three squeezes of 64 particles with the flowing nodal term: 30-100 s on 2 shared cores
+SLOW_SQUEEZE = pytest.mark.skipif(not os.environ.get("TIBPM_SLOW"),
+                                  reason="three squeeze runs, 30-100 s: set TIBPM_SLOW=1")
 
 
 def process_args(name):
@@ -212,15 +221,21 @@ def whole_process(taichi, tmp_path_factory):
 
 
 @pytest.mark.parametrize("name, stop_in", [("extrusion", "compression"), ("extrusion", "hold"),
-                                           ("gravity_flow", "flow")])
+                                           ("gravity_flow", "flow"),
+                                           ("free_vibration", "vibration"),
+                                           pytest.param("squeeze_flow", "squeeze",
+                                                        marks=SLOW_SQUEEZE)])
 def test_process_scene_stopped_in_a_phase_and_resumed(whole_process, tmp_path, capsys,
                                                       monkeypatch, name, stop_in):
-    """A process scene (extrusion: compression then hold; gravity_flow: one flow) stopped
+    """A scene of time-stepped phases (extrusion: compression then hold; gravity_flow: one
+    flow; free_vibration; squeeze_flow, whose tetrahedra are rebuilt every few steps) stopped
     after its first checkpoint inside a phase resumes to the uninterrupted record: its rows
     and snapshots so far are restored with the simulation.
 
-    Planted fault, once: the snapshots' lists left out of the checkpoint; the extrusion
-    stopped in its hold resumed with 4 snapshots of 5 and the comparison failed."""
+    Planted faults, once each: the snapshots' lists left out of the checkpoint; the extrusion
+    stopped in its hold resumed with 4 snapshots of 5 and the comparison failed. The flowing
+    nodal term's host state (its next rebuild's step, its rebuild count) left out of the
+    checkpoint: the squeeze failed."""
     import xarray as xr
 
     from tibpm.cli.main import main
@@ -239,3 +254,128 @@ def test_process_scene_stopped_in_a_phase_and_resumed(whole_process, tmp_path, c
     resumed = xr.load_dataset(out / f"{name}.nc")
     assert resumed.attrs["partial"] == 0
     xr.testing.assert_identical(comparable(whole_process(name)), comparable(resumed))
+
+
+PERIODIC = {"static": ["packing.cells=[3,3,3]", "run.periods=2.0"],
+            "oscillatory": ["packing.cells=[3,3,3]", "run.mode=oscillatory",
+                            "run.omega=[0.6, 632.0]", "run.periods=2.0"]}
+
+
+@pytest.mark.parametrize("mode, stop_in", [("static", "volumetric"),
+                                           ("oscillatory", 632.0)])
+def test_periodic_cell_stopped_in_a_run_and_resumed(taichi, tmp_path, capsys, monkeypatch,
+                                                    mode, stop_in):
+    """The periodic cell (static mode: three elastic runs, simple shear, volumetric, uniaxial
+    strain; oscillatory mode: one run per frequency) stopped after its first checkpoint
+    inside its second run resumes to the uninterrupted record: the first run's factors or
+    row come from the checkpoint, the second run's state and samples so far too."""
+    import xarray as xr
+
+    from tibpm.cli.main import main
+    from tibpm.scenes.checkpoints import read_scene_checkpoint
+
+    sets = [a for s in PERIODIC[mode] for a in ("--set", s)]
+    whole_out = tmp_path / "whole"
+    assert main(["scene", "run", "periodic_cell", "--quiet", "--out", str(whole_out)]
+                + sets) == 0
+    whole_ds = xr.load_dataset(whole_out / "periodic_cell.nc")
+    field = "mode" if mode == "static" else "omega"
+    original = stop_after_write(
+        monkeypatch, lambda rows, sim, within: within is not None
+        and within["key"][field] == stop_in, f"stopped in {stop_in}")
+    out = tmp_path / "stopped"
+    assert main(["scene", "run", "periodic_cell", "--quiet", "--out", str(out),
+                 "--checkpoint-every", "50"] + sets) != 0
+    monkeypatch.setattr(SceneCheckpoints, "write", original)
+    checkpoint = out / "periodic_cell.checkpoint.npz"
+    state = read_scene_checkpoint(checkpoint)
+    assert state["within"]["key"][field] == stop_in and state["step"] > 0
+    assert main(["scene", "resume", str(checkpoint), "--quiet"]) == 0, capsys.readouterr().err
+    resumed = xr.load_dataset(out / "periodic_cell.nc")
+    assert resumed.attrs["partial"] == 0
+    xr.testing.assert_identical(comparable(whole_ds), comparable(resumed))
+
+
+SIZES = ["run.particles=[64, 125]", "run.diameters=[1.0e-3, 0.8e-3]",
+         "run.seeds=2", "run.periods=1.5", "run.skip_periods=0.5"]
+
+
+@pytest.mark.skipif(not os.environ.get("TIBPM_SLOW"),
+                    reason="eight random-packing runs, 270 s on 2 shared cores: set TIBPM_SLOW=1")
+def test_size_convergence_stopped_in_a_run_and_resumed(taichi, tmp_path, capsys, monkeypatch):
+    """size_convergence (two resolutions × two seeds, each an oscillating compression run)
+    stopped after its first checkpoint inside the second resolution's second seed resumes to
+    the uninterrupted record: the first resolution's row and that resolution's first seed
+    come from the checkpoint, the run under way's state and samples too."""
+    import xarray as xr
+
+    from tibpm.cli.main import main
+    from tibpm.scenes.checkpoints import read_scene_checkpoint
+
+    sets = [a for s in SIZES for a in ("--set", s)]
+    whole_out = tmp_path / "whole"
+    assert main(["scene", "run", "size_convergence", "--quiet", "--out", str(whole_out)]
+                + sets) == 0
+    whole_ds = xr.load_dataset(whole_out / "size_convergence.nc")
+    original = SceneCheckpoints.write
+
+    def write_then_stop(self, phase, rows, sim=None, within=None, samples=None):
+        original(self, phase, rows, sim, within, samples)
+        if within is not None and len(rows) == 1 and len(phase["seed_rows"]) == 1:
+            raise KeyboardInterrupt("stopped in the second resolution's second seed")
+
+    monkeypatch.setattr(SceneCheckpoints, "write", write_then_stop)
+    out = tmp_path / "stopped"
+    assert main(["scene", "run", "size_convergence", "--quiet", "--out", str(out),
+                 "--checkpoint-every", "50"] + sets) != 0
+    monkeypatch.setattr(SceneCheckpoints, "write", original)
+    checkpoint = out / "size_convergence.checkpoint.npz"
+    state = read_scene_checkpoint(checkpoint)
+    assert len(state["rows"]) == 1 and len(state["phase"]["seed_rows"]) == 1 and state["step"]
+    assert main(["scene", "resume", str(checkpoint), "--quiet"]) == 0, capsys.readouterr().err
+    resumed = xr.load_dataset(out / "size_convergence.nc")
+    assert resumed.attrs["partial"] == 0
+    xr.testing.assert_identical(comparable(whole_ds), comparable(resumed))
+
+
+def test_sigkill_between_checkpoints_and_resumed(whole, tmp_path, capsys):
+    """``tibpm scene run --checkpoint-every 8`` in a subprocess, killed with SIGKILL (no
+    handler runs: nothing but the last checkpoint is left) once it has written a checkpoint
+    inside a frequency, resumes to the uninterrupted record. Bounded: 600 s.
+
+    Planted fault, once: the resume inside a frequency went on from the frequency's start
+    (its restore skipped); the comparison failed on ``stress``."""
+    import xarray as xr
+
+    from tibpm.cli.main import main
+    from tibpm.scenes.checkpoints import read_scene_checkpoint
+
+    out = tmp_path / "killed"
+    checkpoint = out / "oscillatory_shear.checkpoint.npz"
+    root = Path(__file__).resolve().parents[2]
+    proc = subprocess.Popen([sys.executable, "-m", "tibpm.cli.main", "scene", "run",
+                             "oscillatory_shear", "--arch", "cpu", "--quiet", "--out", str(out),
+                             "--checkpoint-every", "8"] + ARGS,
+                            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env={**os.environ, "PYTHONPATH": str(root)})
+    deadline = time.monotonic() + 600
+    try:
+        while True:
+            assert proc.poll() is None, "the run ended before it was killed"
+            assert time.monotonic() < deadline, "no checkpoint inside a frequency in 600 s"
+            if checkpoint.exists() and read_scene_checkpoint(checkpoint)["within"]:
+                break
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    assert not (out / "oscillatory_shear.nc").exists()   # no handler wrote a partial record
+    state = read_scene_checkpoint(checkpoint)
+    assert state["step"] > 0 and state["within"] is not None
+    assert main(["scene", "resume", str(checkpoint), "--quiet"]) == 0, capsys.readouterr().err
+    resumed = xr.load_dataset(out / "oscillatory_shear.nc")
+    xr.testing.assert_identical(comparable(whole), comparable(resumed))

@@ -54,6 +54,7 @@ HOST_STATE = {
     "PrescribedMotion": ("motions",),
     "Walls": ("motions",),
     "DeformingCell": ("rows",),
+    "FlowingNodalVolume": ("next_rebuild", "rebuilds", "rebuild_seconds"),
 }
 
 
