@@ -62,7 +62,7 @@ __all__ = ["MODES", "mode_factor", "prony", "ramp_integral", "relaxation_modulus
            "stress_history", "compress_hold_knots", "column_settlement",
            "elastic_column_settlement", "dynamic_viscosity", "zero_shear_viscosity",
            "startup_viscosity", "ramp_relaxation_limit", "relaxation_viscosity",
-           "confined_arms"]
+           "confined_arms", "layer_corrected_factor"]
 
 #: deformation modes :func:`mode_factor` knows
 MODES = ("shear", "uniaxial_strain", "uniaxial_stress", "trouton")
@@ -241,3 +241,22 @@ def relaxation_viscosity(t, sigma, t_hold: float, strain_hold: float) -> float:
     ts, ss = t[keep], sigma[keep]
     excess = ss - ss[-1]
     return float(np.sum(0.5 * (excess[1:] + excess[:-1]) * np.diff(ts)) / strain_hold)
+
+
+def layer_corrected_factor(factor: float, height: float, area: float, perimeter: float,
+                           end_layer: float, side_layer: float = 0.0) -> float:
+    """The uniaxial-strain factor of a finite sample between walls: factor × (1 + ℓ_e/H +
+    ℓ_s P/A), the periodic bulk's ``factor`` (M/k) with the walls' boundary layers added as
+    the fractions of the sample they stiffen. ``height`` H (m): the distance the plate strain
+    is taken over (the cup's centres' extent H_bond); ``end_layer`` ℓ_e (m): the bottom's and
+    the plate's layers together, β(H) = factor (1 + ℓ_e/H) of a slab between them;
+    ``area`` A (m²) and ``perimeter`` P (m): the cross-section and its walled length;
+    ``side_layer`` ℓ_s (m): one side wall's layer, a column between two walls a width W
+    apart having factor (1 + 2ℓ_s/W). First order in the layers (their overlap at the edges
+    left out)."""
+    for name, value in (("height", height), ("area", area)):
+        if not value > 0:
+            raise ValueError(f"{name} = {value!r}: expected a positive length or area (m, m²)")
+    if perimeter < 0:
+        raise ValueError(f"perimeter = {perimeter!r}: expected ≥ 0 m")
+    return float(factor) * (1.0 + end_layer / height + side_layer * perimeter / area)

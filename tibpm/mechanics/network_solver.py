@@ -31,7 +31,7 @@ import scipy.sparse.linalg as spla
 
 __all__ = ["BondOperators", "bond_operators", "volumetric_operators", "nodal_volume_operators",
            "homogenise", "BulkFactors", "bulk_factors",
-           "slab_response", "SlabResponse"]
+           "slab_response", "SlabResponse", "walled_response", "WalledResponse"]
 
 #: Voigt order of the symmetric strains and stresses: xx, yy, zz, yz, xz, xy
 VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
@@ -335,3 +335,99 @@ def slab_response(system, bottom_group: int, top_group: int, axis: int, h: float
     sigma = force[top_dofs].sum() / area
     return SlabResponse(complex(sigma * h) if omega else float(np.real(sigma * h)),
                         q.reshape(npart, 6), mode_mass)
+
+
+@dataclass
+class WalledResponse:
+    """Static uniaxial-strain response of a packing between rigid frictionless walls.
+
+    modulus: σ/ε per unit law modulus (the plate stress over the plate strain u/H_bond when the
+    load axis is walled, the mean stress σ_aa of the periodic cell over its strain otherwise);
+    contact_particle, contact_wall: (C,) the particle and wall (2a: the lower, 2a + 1 the
+    upper wall of axis a) of each contact, held to the end; contact_force: (C,) the wall's
+    normal force on it per unit ε and law modulus (N/Pa, positive: the wall pushes);
+    released: contacts let go because they pulled; side_force: Σ of the contact forces of
+    the walls across the load axis (N/Pa); mode: (N, 6) the solution (u m, θ rad) per unit ε.
+    """
+
+    modulus: float
+    contact_particle: np.ndarray
+    contact_wall: np.ndarray
+    contact_force: np.ndarray
+    released: int
+    side_force: float
+    mode: np.ndarray
+
+
+def walled_response(system, walled_axes, lo, hi, load_axis: int = 2, alpha: float = 1.0,
+                    tangential: bool = True, moments: bool = False,
+                    touch_tol: float = 1e-6) -> WalledResponse:
+    """Static response of ``system`` to uniaxial strain ε along ``load_axis`` between rigid
+    frictionless planar walls at ``lo[a]`` and ``hi[a]`` (m) of each axis a in ``walled_axes``
+    (the other axes periodic in ``system``), as the frictionless cup holds it: a particle whose
+    surface lies within ``touch_tol`` × its radius of a wall keeps its centre's normal
+    displacement at the wall's (0, or −ε H_bond for the upper wall of a walled load axis,
+    H_bond = the centres' extent along it: the cup's plate strain); tangential displacements
+    and rotations are free (no friction). A periodic load axis takes ε through the cell's
+    affine strain. Contacts that pull (a wall cannot) are released and the solve repeated
+    (unilateral walls at zero initial gap). Compression is positive; lo, hi (3,) m."""
+    walled = sorted(set(int(a) for a in walled_axes))
+    for a in range(3):
+        if (a in walled) == bool(system.periodic[a]):
+            raise ValueError(f"axis {a}: walled_axes = {walled} with periodic = "
+                             f"{list(system.periodic)}; each axis is walled or periodic")
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    ops = bond_operators(system, alpha, tangential, moments)
+    x, r = system.position, system.radius
+    npart = system.n_particles
+    parts, walls = [], []
+    for a in walled:
+        for side, gap in ((0, x[:, a] - r - lo[a]), (1, hi[a] - x[:, a] - r)):
+            p = np.flatnonzero(gap <= touch_tol * r)
+            parts.append(p)
+            walls.append(np.full(len(p), 2 * a + side))
+    parts, walls = np.concatenate(parts), np.concatenate(walls)
+    la = load_axis
+    walled_load = la in walled
+    if walled_load:
+        h_ref = float(x[:, la].max() - x[:, la].min())    # H_bond: ε = u_plate/H_bond
+        strain_aff = h_ref / float(hi[la] - lo[la])     # the walls' strain per unit ε
+        origin = lo[la]
+    else:
+        h_ref, strain_aff, origin = float(system.box_size[la]), 1.0, 0.0
+    e = np.zeros(9)
+    e[4 * la] = -strain_aff                  # E_aa of compression, per unit ε
+    u_aff = -strain_aff * (x[:, la] - origin)
+    ge = ops.strain_coupling @ e
+    k = ops.stiffness
+    axis, upper = walls // 2, walls % 2
+    dof = 6 * parts + axis
+    target = np.where((axis == la) & (upper == 1), -h_ref, 0.0) - np.where(axis == la,
+                                                                           u_aff[parts], 0.0)
+    sign = np.where(upper == 1, -1.0, 1.0)
+    active = np.ones(len(parts), bool)
+    load = float(np.max(k.diagonal())) * float(np.linalg.norm(ops.branch))
+    while True:
+        fixed = np.zeros(6 * npart, bool)
+        q = np.zeros(6 * npart)
+        fixed[dof[active]] = True
+        q[dof[active]] = target[active]
+        free = ~fixed
+        q[free] = _solve_psd(k[free][:, free], -(ge[free] + k[free][:, fixed] @ q[fixed]),
+                             rhs_scale=load)
+        grad = k @ q + ge                    # the walls' force on each dof
+        force = np.where(active, sign * grad[dof], 0.0)
+        pulling = active & (force < -1e-9 * np.abs(force).max(initial=0.0))
+        if not pulling.any():
+            break
+        active &= ~pulling
+    energy = 0.5 * q @ (k @ q) + q @ ge + 0.5 * e @ ops.affine @ e
+    area = float(np.prod([system.box_size[a] if system.periodic[a] else hi[a] - lo[a]
+                          for a in range(3) if a != la]))
+    # the work ½ σ ε × area × H_ref (H_bond, or the periodic cell's length) at unit ε
+    modulus = 2.0 * energy / (area * h_ref)
+    mode = q.reshape(npart, 6).copy()
+    mode[:, la] += u_aff
+    keep = active
+    return WalledResponse(float(modulus), parts[keep], walls[keep], force[keep],
+                          int((~active).sum()), float(force[keep & (axis != la)].sum()), mode)
