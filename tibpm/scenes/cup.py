@@ -245,6 +245,17 @@ def uniaxial_strain_factor(scene: Scene) -> tuple[float, np.ndarray]:
     return mode_factor(c, "uniaxial_strain"), c
 
 
+def walled_strain_factor(scene: Scene) -> float:
+    """σ/ε per unit law modulus of the scene's own sample in the cup, walls rigid and
+    frictionless (:func:`tibpm.mechanics.network_solver.walled_response`; ε the plate strain
+    u/H_bond): the uniaxial-strain factor with the walls' boundary layers of this very
+    packing, where :func:`uniaxial_strain_factor` is the periodic bulk's. Bonds alone."""
+    from tibpm.mechanics.network_solver import walled_response
+
+    system, _, lo, hi = build_sample(scene)
+    return walled_response(system, (0, 1, 2), lo, hi, 2, **common.bond_flags(scene)).modulus
+
+
 def cup_volumetric(scene: Scene, reference_modulus: float):
     """(term, info) of the scene's [volumetric] section, or (None, {}): ``bulk_modulus`` K (Pa)
     as given, or ``poisson_ratio`` ν: K = r × ``reference_modulus`` (Pa; the law's |G*| at
