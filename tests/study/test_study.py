@@ -340,7 +340,7 @@ def test_killed_worker_and_sweep_lose_no_record_and_rerun_runs_only_the_missing(
 
 # ----------------------------------------------------------------------------- checkpoints
 #: attributes and variables that differ between two runs of one sweep (wall times)
-CLOCK_ATTRS = {"created", "wall_time_s", "host", "beta_wall_time_s"}
+CLOCK_ATTRS = {"created", "wall_time_s", "host", "beta_wall_time_s", "sweep_task_wall_time_s"}
 
 
 def _without_clocks(ds):
