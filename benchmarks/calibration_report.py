@@ -9,6 +9,7 @@ Pure numpy/scipy/matplotlib; no Taichi. Everything is computed from material 1 o
 from __future__ import annotations
 
 import argparse
+import re
 import os
 import platform
 import statistics
@@ -210,6 +211,13 @@ def main(argv=None) -> int:
     plt.close(fig)
 
     text = "\n".join(L)
+    if os.path.exists(args.out):   # the sections other scripts write (between their markers)
+        kept = re.findall(r"<!-- (\w+): begin -->.*?<!-- \1: end -->",
+                          open(args.out, encoding="utf-8").read(), re.S)
+        old = open(args.out, encoding="utf-8").read()
+        for name in kept:
+            m = re.search(f"<!-- {name}: begin -->.*?<!-- {name}: end -->", old, re.S)
+            text = text.rstrip("\n") + "\n\n" + m.group(0) + "\n"
     with open(args.out, "w", encoding="utf-8") as fh:
         fh.write(text)
     print(text)

@@ -290,6 +290,45 @@ FAULTS = [
       ("tests/analysis/test_calibrate.py::test_read_reptate",),
       "a header-less (RepTate) file's G″ read from its 4th column (a RepTate file's parameter "
       "line not skipped is no fault: the table reader drops it as a text line)"),
+    # ------------------------------------------------------------------ calibration intervals
+    F("interval_noise_not_estimated", "tibpm/analysis/uncertainty.py",
+      "    s2 = float(r0 @ r0) / dof\n", "    s2 = 1.0\n",
+      ("tests/analysis/test_calibrate_uncertainty.py::"
+       "test_95_percent_intervals_cover_mu10_and_eta0_at_their_rate",
+       "tests/analysis/test_calibrate_intervals.py::test_time_domain_intervals_cover_eta0_and_mu10"),
+      "the covariance's σ² taken as 1 instead of RSS/(n − p): intervals of μ′(10), η₀ far too wide"),
+    F("interval_noise_quartered", "tibpm/analysis/uncertainty.py",
+      "    s2 = float(r0 @ r0) / dof\n", "    s2 = float(r0 @ r0) / dof / 4\n",
+      ("tests/analysis/test_calibrate_uncertainty.py::"
+       "test_95_percent_intervals_cover_mu10_and_eta0_at_their_rate",),
+      "σ² a quarter of RSS/(n − p): intervals half as wide, coverage and z RMS off"),
+    F("interval_band_without_t", "tibpm/analysis/uncertainty.py",
+      "return q0, q0 - self.t_factor * sd, q0 + self.t_factor * sd",
+      "return q0, q0 - sd, q0 + sd",
+      ("tests/scenes/test_prediction_band.py::test_band_is_the_monte_carlo_spread_of_the_calibration",),
+      "the linear band of a process prediction without Student's t: 2.07× too narrow"),
+    F("time_residuals_absolute", "tibpm/analysis/time_domain.py",
+      'return model("maxwell", law(p), t) / y - 1.0', 'return model("maxwell", law(p), t) - y',
+      ("tests/analysis/test_calibrate_intervals.py::test_time_domain_intervals_cover_eta0_and_mu10",),
+      "calibrate-time's interval residuals absolute (Pa) instead of relative: σ not the noise"),
+    F("time_residuals_no_tensile_factor", "tibpm/analysis/time_domain.py",
+      'tensile = 2.0 * (1.0 + poisson_ratio) if data.modulus == "E" else 1.0', "tensile = 1.0",
+      ("tests/analysis/test_calibrate_intervals.py::test_tensile_data_give_the_shear_law_intervals",),
+      "E(t) data's intervals computed with the shear law against E: σ of order 1"),
+    F("bootstrap_residuals_not_scaled", "tibpm/analysis/uncertainty.py",
+      "return (r - r.mean()) * np.sqrt(r.size / max(r.size - p, 1))", "return r - r.mean()",
+      ("tests/analysis/test_calibrate_intervals.py::"
+       "test_residual_bootstrap_covers_and_is_as_wide_as_the_covariance",),
+      "the residual bootstrap's pool not × sqrt(n/(n − p)): intervals 15 % too narrow"),
+    F("master_file_temperature_gap", "tibpm/cli/calibrate.py",
+      "TEMPERATURE_GAP_K = 1.0", "TEMPERATURE_GAP_K = 0.1",
+      ("tests/analysis/test_calibrate_master.py::test_one_file_master_curve_recovers_the_wlf_shifts",),
+      "a temperature column's rows split at 0.1 K gaps: one sweep's ±0.2 K readings become many"),
+    F("calibrate_time_path_drops_factor", "tibpm/cli/calibrate.py",
+      "            argv += [option, str(getattr(args, attr))]", "            pass",
+      ("tests/analysis/test_calibrate_convention.py::"
+       "test_one_relaxation_file_through_both_commands_writes_the_same_bond_law",),
+      "calibrate's time-domain path without --factor/--beta: the two commands part"),
 ]
 
 

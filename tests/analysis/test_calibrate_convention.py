@@ -55,12 +55,36 @@ def test_both_commands_write_the_same_bond_law_by_the_bulk_factor(tmp_path, caps
         assert bond["k_e"] == pytest.approx(M1["k_e"] / BULK_BETA, rel=2e-3)
 
 
-def test_calibrate_refuses_a_time_domain_file_and_points_to_calibrate_time(tmp_path, capsys):
+@pytest.mark.parametrize("extra", [[], ["--factor", "none"], ["--arms", "4", "--beta", "0.7"]])
+def test_one_relaxation_file_through_both_commands_writes_the_same_bond_law(tmp_path, capsys,
+                                                                            extra):
+    """``tibpm calibrate`` recognises the time-domain columns and fits as calibrate-time does.
+    Planted: calibrate's time path without the factor options (beta = 1 written by
+    calibrate): fails on the factor 2 (bulk) and 1/0.7; planted --arms dropped: the third
+    case fails on 4 arms against auto's."""
     relax = _relaxation_file(tmp_path / "relax.csv")
-    assert calibrate([relax, "--law", "maxwell"]) == 2
+    out_c, out_t = tmp_path / "c.toml", tmp_path / "t.toml"
+    assert calibrate([relax, "--out", str(out_c), *extra]) == 0
+    assert calibrate([relax, "--law", "maxwell", "--out", str(tmp_path / "c2.toml"),
+                      *extra]) == 0
+    assert calibrate_time([relax, "--out", str(out_t), *extra]) == 0
+    capsys.readouterr()
+    law_c, bond_c, meta_c = read_param_file(out_c)
+    law_t, bond_t, meta_t = read_param_file(out_t)
+    assert law_c == law_t == "maxwell" and meta_c["beta"] == meta_t["beta"]
+    assert meta_c["convention"] == meta_t["convention"] == CONVENTION
+    assert bond_c == bond_t == read_param_file(tmp_path / "c2.toml")[1]
+
+
+def test_calibrate_refuses_what_time_domain_data_cannot_take(tmp_path, capsys):
+    relax = _relaxation_file(tmp_path / "relax.csv")
+    assert calibrate([relax, "--law", "burgers"]) == 2
+    assert "fitted by generalized Maxwell arms: --law maxwell" in capsys.readouterr().err
+    assert calibrate([relax, "--omega-min", "1"]) == 2
     err = capsys.readouterr().err
-    assert "time-domain data (relaxation, 40 rows)" in err
-    assert f"tibpm calibrate-time {relax}" in err and "Traceback" not in err
+    assert "--omega-min applies to oscillatory data" in err and "Traceback" not in err
+    assert calibrate([_sweep_file(tmp_path / "s.csv")]) == 2
+    assert "--law is required for oscillatory data" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("command", ["calibrate", "calibrate-time"])

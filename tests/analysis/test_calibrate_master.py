@@ -94,3 +94,83 @@ def test_calibrate_shift_cli_writes_shifts_and_the_master_fit(tmp_path, capsys):
     rc = tibpm(["calibrate", *files, "--law", "maxwell", "--shift", "free",
                 "--temperatures", "140,150", "--t-ref", "150"])
     assert rc == 2 and "2 value(s) for 4 file(s)" in capsys.readouterr().err
+
+
+def _one_file(path, sweeps, layout):
+    """The sweeps in one file: 'column' (a temperature column in °C, rows of all sweeps
+    interleaved by ω, the temperature read with ±0.2 K jitter) or 'blocks' (TRIOS-like
+    [step] sections, one per temperature, no temperature column)."""
+    rng = np.random.default_rng(1)
+    if layout == "column":
+        rows = np.vstack([np.c_[np.full(w.size, t - 273.15) + rng.uniform(-0.2, 0.2, w.size),
+                                w, gp, gpp] for t, w, gp, gpp in sweeps])
+        rows = rows[np.argsort(rows[:, 1], kind="stable")]
+        np.savetxt(path, rows, delimiter=",", comments="",
+                   header="Temperature [°C],omega [rad/s],G' [Pa],G'' [Pa]")
+        return str(path)
+    lines = ["Filename\tmaster.tri", ""]
+    for i, (t, w, gp, gpp) in enumerate(sweeps):
+        lines += ["[step]", f"Frequency sweep ({t - 273.15:g} °C) - {i + 1}",
+                  "Angular frequency\tStorage modulus\tLoss modulus", "rad/s\tPa\tPa"]
+        lines += [f"{a:.17g}\t{b:.17g}\t{c:.17g}" for a, b, c in zip(w, gp, gpp)]
+        lines.append("")
+    path.write_text("\n".join(lines), encoding="utf-8")
+    return str(path)
+
+
+def test_reader_takes_a_temperature_column_in_kelvin(tmp_path):
+    from tibpm.analysis.rheodata import read_rheo
+
+    sweeps = _sweeps(np.zeros(4), noise=0.0)
+    data = read_rheo(_one_file(tmp_path / "t.csv", sweeps, "column"))
+    assert data.temperature is not None and data.temperature.shape == data.omega.shape
+    assert np.all(np.abs(data.temperature[:, None] - TEMPS[None, :]).min(axis=1) < 0.21)
+    path = tmp_path / "k.csv"
+    np.savetxt(path, np.c_[np.full(3, 400.0), OMEGA[:3], np.ones(3), np.ones(3)],
+               delimiter=",", header="temp,omega,G',G''", comments="")
+    assert read_rheo(path, temperature_unit="K").temperature.tolist() == [400.0] * 3
+    assert read_rheo(path).temperature.tolist() == [673.15] * 3      # default °C
+    assert read_rheo(_one_file(tmp_path / "b.txt", sweeps, "blocks")).temperature is None
+
+
+@pytest.mark.parametrize("layout", ["column", "blocks"])
+def test_one_file_master_curve_recovers_the_wlf_shifts(tmp_path, capsys, layout):
+    """The same sweeps as one file: a temperature column (rows grouped by temperature, the
+    sweep within 0.5 K of --t-ref taken as T_ref) or one TRIOS block per temperature with
+    --temperatures. Planted: rows grouped by a 0.1 K gap (the ±0.2 K jitter splits sweeps):
+    the column case fails on the number of temperatures."""
+    from tibpm.cli.main import main as tibpm
+
+    true = wlf_log10_shift(TEMPS, T_REF, 8.86, 101.6)
+    path = _one_file(tmp_path / ("m.csv" if layout == "column" else "m.txt"), _sweeps(true),
+                     layout)
+    extra = [] if layout == "column" else ["--temperatures", "140,150,160,170"]
+    rc = tibpm(["calibrate", path, "--law", "maxwell", "--arms", "4", "--shift", "wlf",
+                "--t-ref", "150", "--json", *extra])
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    d = json.loads(cap.out)
+    assert len(d["shift"]["temperatures_K"]) == 4
+    np.testing.assert_allclose(10 ** (np.array(d["shift"]["log10_a"]) - true), 1, atol=0.03)
+    assert d["uncertainty"]["mu_10"]["value"] == pytest.approx(MU10, rel=0.02)
+    assert d["zero_shear_viscosity"] == pytest.approx(ETA0, rel=0.02)
+
+
+def test_one_file_master_curve_input_errors(tmp_path, capsys):
+    from tibpm.cli.main import main as tibpm
+
+    sweeps = _sweeps(np.zeros(4))
+    col = _one_file(tmp_path / "m.csv", sweeps, "column")
+    assert tibpm(["calibrate", col, "--law", "maxwell", "--shift", "free", "--t-ref", "150",
+                  "--temperatures", "140,150,160,170"]) == 2
+    assert "has a temperature column" in capsys.readouterr().err
+    blocks = _one_file(tmp_path / "m.txt", sweeps, "blocks")
+    assert tibpm(["calibrate", blocks, "--law", "maxwell", "--shift", "free", "--t-ref", "150",
+                  "--temperatures", "140,150"]) == 2
+    assert "2 value(s) for 4 block(s)" in capsys.readouterr().err
+    single = tmp_path / "one.csv"
+    np.savetxt(single, np.c_[OMEGA, sweeps[0][2], sweeps[0][3]], delimiter=",", comments="",
+               header="omega [rad/s],G' [Pa],G'' [Pa]")
+    assert tibpm(["calibrate", str(single), "--law", "maxwell", "--shift", "free",
+                  "--t-ref", "150"]) == 2
+    assert "one sweep (no temperature column, one block)" in capsys.readouterr().err

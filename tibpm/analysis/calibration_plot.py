@@ -13,7 +13,7 @@ def plot_fit(path: str, full: FitResult, subs: list[tuple[str, FitResult]], titl
     """Write a PNG of the full-range fit ``full`` and the sub-range fits ``subs``
     ((label, result) pairs, dashed) to ``path``; ``bands`` (a
     :func:`tibpm.analysis.uncertainty.prediction_bands` dict) shades the confidence band of
-    G′ and G″ at its ω."""
+    G′ and G″ at its ω, and its ``["bootstrap"]`` bands (when there) are drawn dotted."""
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -35,6 +35,12 @@ def plot_fit(path: str, full: FitResult, subs: list[tuple[str, FitResult]], titl
             ax.fill_between(wb, bands[key]["low"], bands[key]["high"], color=colour, alpha=0.25,
                             lw=0, label=f"{100 * bands['level']:g} % band" if key == "storage"
                             else None)
+        boot = bands.get("bootstrap")
+        for key, colour in (("storage", "C0"), ("loss", "C1")) if boot else ():
+            for side in ("low", "high"):
+                ax.loglog(wb, boot[key][side], ":", color=colour, lw=1.0,
+                          label=f"{100 * boot['level']:g} % bootstrap" if key == "storage"
+                          and side == "low" else None)
     r = residuals(full.law, full.params, w, full.storage, full.loss) * 100
     ax2.semilogx(w, r[: w.size], "o-", color="C0", ms=3, label="G'")
     ax2.semilogx(w, r[w.size:], "s-", color="C1", ms=3, label="G''")

@@ -16,7 +16,12 @@ phase      δ, delta, phase angle                               °, deg, rad (°
 tan        tan δ, tan(delta), loss factor                      1 (dimensionless)
 eta1       η', eta', dynamic viscosity                         Pa·s, mPa·s, kPa·s (Pa·s)
 eta2       η'', eta''                                          as eta1
+temp       temperature, temp, sample temperature, T [°C]       °C, C, degC, K
 =========  ==================================================  ============================
+
+A temperature column is optional (it does not make a line a header on its own): it is read
+per row, in K (:func:`temperature_kelvin`), for master curves of sweeps at several
+temperatures in one file.
 
 G′ and G″ come from the first pair present, in this order: (G′, G″); (|G*|, δ):
 G′ = |G*| cos δ, G″ = |G*| sin δ; (|G*|, tan δ): G′ = |G*|/√(1 + tan²δ), G″ = G′ tan δ;
@@ -30,7 +35,8 @@ import re
 from dataclasses import dataclass, field
 
 __all__ = ["RheoDataError", "Columns", "OMEGA_UNITS", "MODULUS_UNITS", "omega_factor",
-           "modulus_factor", "split_label", "parse_header", "read_units_row"]
+           "modulus_factor", "split_label", "parse_header", "read_units_row",
+           "temperature_kelvin"]
 
 
 class RheoDataError(ValueError):
@@ -81,6 +87,21 @@ def unit_factor(quantity: str, unit: str | None, where: str) -> float | None:
     raise RheoDataError(f"{where}: unknown {what} unit {unit!r}; use {_HINT[quantity]}")
 
 
+#: offset to K of each temperature unit (spaces ignored)
+TEMPERATURE_UNITS = {"C": 273.15, "°C": 273.15, "degC": 273.15, "degreesC": 273.15,
+                     "K": 0.0}
+
+
+def temperature_kelvin(value: float, unit: str, where: str) -> float:
+    """``value`` in ``unit`` (°C, C, degC or K) in K; RheoDataError naming ``where`` for
+    another unit."""
+    u = re.sub(r"\s", "", unit.strip().strip("[]()"))
+    for key, offset in TEMPERATURE_UNITS.items():
+        if key.lower() == u.lower():
+            return value + offset
+    raise RheoDataError(f"{where}: unknown temperature unit {unit!r}; use °C (C) or K")
+
+
 def omega_factor(unit: str | None, where: str) -> float | None:
     """Factor to rad/s of a frequency unit (None: no unit given)."""
     return unit_factor("frequency", unit, where)
@@ -108,7 +129,9 @@ _DEFAULT_UNIT = {"omega": "rad/s", "freq": "Hz", "storage": "Pa", "loss": "Pa", 
 
 
 def _is_unit(text: str) -> bool:
-    """Whether ``text`` is a unit tibpm knows (of any quantity)."""
+    """Whether ``text`` is a unit tibpm knows (of any quantity, temperatures included)."""
+    if re.sub(r"\s", "", text).lower() in {k.lower() for k in TEMPERATURE_UNITS}:
+        return True
     for quantity in _QUANTITY.values():
         try:
             unit_factor(quantity, text, "")
@@ -151,6 +174,8 @@ _NAMES = {
     "eta2": ("η''", "eta''", "etapp", "etadoubleprime", "outofphaseviscosity"),
     "omega": ("omega", "w", "ω", "angularfrequency", "angfreq", "angularfreq", "omegarad"),
     "freq": ("f", "freq", "frequency", "nu"),
+    "temperature": ("temperature", "temp", "sampletemperature", "temperaturesample",
+                    "oscillationtemperature"),
 }
 _BY_NAME = {n: kind for kind, names in _NAMES.items() for n in names}
 
@@ -226,11 +251,16 @@ def parse_header(fields: list[str], where: str) -> Columns | None:
     for i, label in enumerate(fields):
         name, unit = split_label(label)
         kind = kind_of(name)
+        if kind is None and name.strip() == "T" and unit is not None and _is_unit(unit) \
+                and re.sub(r"\s", "", unit).lower() in {k.lower() for k in TEMPERATURE_UNITS}:
+            kind = "temperature"   # 'T [°C]', 'T (K)'
         if kind is None:
             continue
         if kind == "freq" and unit is not None and omega_factor(unit, where) == 1.0:
             kind = "omega"  # 'frequency [rad/s]' is an angular frequency
         key = "omega" if kind in ("omega", "freq") else kind
+        if key == "temperature" and unit is not None and unit.lower() in ("s", "min", "h"):
+            continue  # not a temperature: e.g. 'temp. time [s]'
         if key in cols.index:
             if key == "omega":
                 raise RheoDataError(f"{where}: two frequency columns in the header: "
@@ -240,7 +270,7 @@ def parse_header(fields: list[str], where: str) -> Columns | None:
         cols.unit[key] = unit
         if key == "omega":
             cols.unit["_omega_kind"] = kind
-    known = [k for k in cols.index]
+    known = [k for k in cols.index if k != "temperature"]
     if len(known) < 2:
         return None
     cols.pair = next((p for p in PAIRS if all(k in cols.index for k in p)), ())
@@ -266,6 +296,10 @@ def read_units_row(cols: Columns, fields: list[str], where: str) -> bool:
     for kind in unknown:  # a units row with a unit tibpm does not know: say which
         quantity = cols.unit.get("_omega_kind", "omega") if kind == "omega" else kind
         unit_factor(_QUANTITY[quantity], units[kind], where)
+    if "temperature" in cols.index and cols.index["temperature"] < len(fields) \
+            and cols.unit.get("temperature") is None:
+        text = fields[cols.index["temperature"]].strip().strip("[]()").strip()
+        cols.unit["temperature"] = text or None
     for kind, unit in units.items():
         if unit is None:
             continue

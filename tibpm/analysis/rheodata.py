@@ -40,7 +40,7 @@ import numpy as np
 
 from tibpm.analysis.rheocolumns import (MODULUS_UNITS, OMEGA_UNITS, Columns, RheoDataError,
                           expected_header, modulus_factor, omega_factor, parse_header,
-                          read_units_row)
+                          read_units_row, temperature_kelvin)
 
 __all__ = ["RheoData", "RheoDataError", "read_rheo", "read_micro_macro_factor",
            "OMEGA_UNITS", "MODULUS_UNITS"]
@@ -54,7 +54,9 @@ class RheoData:
 
     omega : (m,) angular frequency [rad/s]; storage, loss : (m,) G', G'' [Pa];
     micro_macro_factor : β of a tibpm rheometer record, or None; source : the file;
-    meta : format-specific extras (RepTate parameters, column names, dropped lines).
+    meta : format-specific extras (RepTate parameters, column names, dropped lines,
+    ``row_block``: the block (0, 1, ...) of each row); temperature : (m,) [K] of each row
+    from a temperature column (NaN where a row has none), or None without one.
     """
 
     omega: np.ndarray
@@ -63,6 +65,7 @@ class RheoData:
     micro_macro_factor: float | None = None
     source: str = ""
     meta: dict[str, Any] = field(default_factory=dict)
+    temperature: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.omega.size)
@@ -115,6 +118,8 @@ class _Rows:
         self.gpp: list[float] = []
         self.bad: list[str] = []
         self.where: list[str] = []
+        self.temp: list[float] = []
+        self.block: list[int] = []
 
     def bad_row(self, where: str, why: str) -> None:
         msg = f"{self.path}: {where}: {why}"
@@ -122,7 +127,8 @@ class _Rows:
             raise RheoDataError(msg + " (use drop_bad / --drop-bad to skip bad rows)")
         self.bad.append(f"{where}: {why}")
 
-    def add(self, where: str, values: dict[str, float]) -> None:
+    def add(self, where: str, values: dict[str, float], temperature: float = math.nan,
+            block: int = 0) -> None:
         for name, v in values.items():
             if not math.isfinite(v):
                 return self.bad_row(where, f"{name} = {v!r} is not finite")
@@ -132,6 +138,8 @@ class _Rows:
         self.where.append(where)
         self.gp.append(values["G'"])
         self.gpp.append(values["G''"])
+        self.temp.append(temperature)
+        self.block.append(block)
 
     def finish(self, micro_macro_factor=None, meta=None) -> RheoData:
         if self.bad:
@@ -146,8 +154,11 @@ class _Rows:
         meta = dict(meta or {})
         meta["dropped"] = list(self.bad)
         meta["rows"] = [self.where[n] for n in order]  # where each (sorted) row came from
+        meta["row_block"] = [self.block[n] for n in order] if self.block else [0] * w.size
+        temp = np.array(self.temp, float)[order] if self.temp else np.full(w.size, np.nan)
         return RheoData(w[order], np.array(self.gp)[order], np.array(self.gpp)[order],
-                        micro_macro_factor, self.path, meta)
+                        micro_macro_factor, self.path, meta,
+                        None if np.all(np.isnan(temp)) else temp)
 
 
 def _read_lines(path: str) -> list[str]:
@@ -186,10 +197,12 @@ def _number(s: str, decimal_comma: bool) -> float | None:
 
 
 class _Block:
-    """One measurement block: its columns and their factors to SI."""
+    """One measurement block: its columns, their factors to SI, its number (0, 1, ...) and the
+    unit of its temperature column (when it has one)."""
 
-    def __init__(self, cols: Columns, line: int):
+    def __init__(self, cols: Columns, line: int, number: int = 0):
         self.cols, self.line, self.rows, self.factors = cols, line, 0, None
+        self.number = number
 
     def start(self, path, omega_unit, modulus_unit):
         """Fix the factors to SI at the block's first row (after its units row)."""
@@ -204,7 +217,7 @@ class _Block:
 
 
 def _read_table(path: str, omega_unit: str | None, modulus_unit: str | None, drop_bad: bool,
-                reptate: bool) -> RheoData:
+                reptate: bool, temperature_unit: str = "C") -> RheoData:
     """Rows of every block of a text table; see the module docstring."""
     lines = _read_lines(path)
     rows = _Rows(path, drop_bad)
@@ -246,7 +259,7 @@ def _read_table(path: str, omega_unit: str | None, modulus_unit: str | None, dro
         if not is_data:
             cols = parse_header(_split_header(line, delim), f"{path}: line {j}")
             if cols is not None:
-                block = _Block(cols, j)
+                block = _Block(cols, j, len(blocks))
                 blocks.append(block)
                 k = j
                 while k < len(lines) and not lines[k].strip():
@@ -280,18 +293,24 @@ def _read_table(path: str, omega_unit: str | None, modulus_unit: str | None, dro
                         f"{path}: no header: columns 1-3 taken as omega "
                         f"[{omega_unit or 'rad/s'}], G' and G'' [{modulus_unit or 'Pa'}]; give "
                         "a header line or --omega-unit and --modulus-unit if that is wrong")
-            block = _Block(cols, j)
+            block = _Block(cols, j, len(blocks))
             blocks.append(block)
         block.start(path, omega_unit, modulus_unit)
-        _add_row(rows, block, fields, delim, f"line {j}")
+        _add_row(rows, block, fields, delim, f"line {j}", temperature_unit)
     meta["blocks"] = [{"line": b.line, "rows": b.rows, "columns": list(b.cols.pair)}
                       for b in blocks]
+    temp_units = {b.cols.unit.get("temperature") for b in blocks
+                  if "temperature" in b.cols.index}
+    if temp_units:
+        meta["temperature_unit"] = ", ".join(sorted(u or f"{temperature_unit} (assumed)"
+                                                    for u in temp_units))
     if blocks:
         meta["units_factor"] = blocks[0].factors
     return rows.finish(None, meta)
 
 
-def _add_row(rows: _Rows, block: _Block, fields: list[str], delim, where: str):
+def _add_row(rows: _Rows, block: _Block, fields: list[str], delim, where: str,
+             temperature_unit: str = "C"):
     cols = block.cols
     if len(fields) < cols.need:
         return rows.bad_row(where, f"{len(fields)} column(s), need {cols.need}: "
@@ -305,7 +324,14 @@ def _add_row(rows: _Rows, block: _Block, fields: list[str], delim, where: str):
         values[kind] = v * block.factors[kind]
     w, gp, gpp = cols.moduli(values)
     block.rows += 1
-    rows.add(where, {"omega": w, "G'": gp, "G''": gpp})
+    temp = math.nan
+    at = cols.index.get("temperature")
+    if at is not None and at < len(fields):   # lenient: a blank or text cell is no temperature
+        v = _number(fields[at], delim != ",")
+        if v is not None and math.isfinite(v):
+            unit = cols.unit.get("temperature") or temperature_unit
+            temp = temperature_kelvin(v, unit, f"{rows.path}: {where}")
+    rows.add(where, {"omega": w, "G'": gp, "G''": gpp}, temp, block.number)
 
 
 # --------------------------------------------------------------------------- netCDF
@@ -394,7 +420,8 @@ def read_micro_macro_factor(path: str | os.PathLike) -> float:
 # --------------------------------------------------------------------------- entry point
 
 def read_rheo(path: str | os.PathLike, *, fmt: str | None = None, omega_unit: str | None = None,
-              modulus_unit: str | None = None, drop_bad: bool = False) -> RheoData:
+              modulus_unit: str | None = None, drop_bad: bool = False,
+              temperature_unit: str = "C") -> RheoData:
     """Read oscillatory data from a table, a RepTate ``.tts``/``.osc`` file or a netCDF record.
 
     Parameters
@@ -404,6 +431,7 @@ def read_rheo(path: str | os.PathLike, *, fmt: str | None = None, omega_unit: st
     omega_unit : "rad/s" or "Hz", overriding the header (the default without one: rad/s).
     modulus_unit : "Pa", "kPa", "MPa" or "GPa", overriding the header (default Pa).
     drop_bad : drop bad rows with a warning instead of raising.
+    temperature_unit : "C" or "K", of a temperature column whose header gives no unit.
 
     Returns
     -------
@@ -424,4 +452,5 @@ def read_rheo(path: str | os.PathLike, *, fmt: str | None = None, omega_unit: st
         raise RheoDataError(f"{path}: no such file")
     if fmt == "netcdf":
         return _read_netcdf(path, omega_unit, modulus_unit, drop_bad)
-    return _read_table(path, omega_unit, modulus_unit, drop_bad, reptate=(fmt == "reptate"))
+    return _read_table(path, omega_unit, modulus_unit, drop_bad, reptate=(fmt == "reptate"),
+                       temperature_unit=temperature_unit)

@@ -33,10 +33,11 @@ from scipy.signal import lfilter
 from tibpm.analysis.fit_arms import _maxwell_fixed, _Projection
 from tibpm.analysis.fit_common import CalibrationError
 from tibpm.analysis.rheocolumns import RheoDataError, split_label, unit_factor
-from tibpm.analysis.viscoelastic import check_params, creep_compliance, dynamic_viscosity
+from tibpm.analysis.viscoelastic import (check_params, creep_compliance, dynamic_viscosity,
+                                         relaxation_modulus)
 
 __all__ = ["TimeData", "TimeFit", "read_time_data", "fit_relaxation", "fit_creep",
-           "fit_force_curve", "ramp_hold_displacement", "force_of_law"]
+           "fit_force_curve", "ramp_hold_displacement", "force_of_law", "time_residuals"]
 
 MAX_ARMS = 6
 #: a force curve is fitted on at most about this many of its samples (the arm stresses are
@@ -400,3 +401,40 @@ def fit_time_data(data: TimeData, **kwargs: Any) -> TimeFit:
     if data.kind == "creep":
         return fit_creep(data.time, data.value, modulus=data.modulus, **kwargs)
     return fit_force_curve(data.time, data.value, displacement=data.displacement, **kwargs)
+
+
+def time_residuals(data: TimeData, poisson_ratio: float = 0.5, *, height: float | None = None,
+                   area: float | None = None, plate_speed: float | None = None,
+                   ramp_time: float | None = None, **_: Any):
+    """(resid, rows) of the residuals a fit of ``data`` minimises, as a function of the
+    *shear* law (maxwell params, SI; tensile data's law is 2(1 + ν) times it): G_model/G − 1
+    of a relaxation (m,), J_model/J − 1 of a creep (m,), (σ_model − σ)/max |σ| of a force
+    curve at its fitted samples (≤ about FORCE_FIT_ROWS); rows (n,) the data row of each (for
+    :func:`tibpm.analysis.uncertainty.bootstrap_fits`). The keywords are those of
+    :func:`fit_time_data` (others ignored)."""
+    tensile = 2.0 * (1.0 + poisson_ratio) if data.modulus == "E" else 1.0
+
+    def law(p):
+        return {"k": [k * tensile for k in p["k"]], "mu": [m * tensile for m in p["mu"]],
+                "k_e": p["k_e"] * tensile}
+
+    if data.kind in ("relaxation", "creep"):
+        t, y = _checked(data.time, data.value, data.kind)
+        model = relaxation_modulus if data.kind == "relaxation" else creep_compliance
+
+        def resid(p):
+            try:
+                return model("maxwell", law(p), t) / y - 1.0
+            except ValueError:   # a creep root not bracketed far from the fit: a poor point
+                return np.full(t.size, 1e3)
+        return resid, np.arange(t.size)
+    t, f = _checked(data.time, data.value, "force")
+    u = data.displacement if data.displacement is not None else \
+        ramp_hold_displacement(t, plate_speed, ramp_time)
+    rows = _spread_rows(t, FORCE_FIT_ROWS)
+    stress = f / area
+    scale = float(np.max(np.abs(stress)))
+
+    def resid(p):
+        return (force_of_law(law(p), t, u, height, area)[rows] / area - stress[rows]) / scale
+    return resid, np.arange(rows.size)

@@ -26,13 +26,13 @@ from tibpm.analysis.shift import SHIFT_MODELS
 from tibpm.analysis.frequency_fit import (fit_data, fit_ranges, fitter_options, parse_ranges,
                                           split_ranges)
 from tibpm.cli.arguments import Parser, arms_count, parse_args, positive_float, positive_int
+from tibpm.cli.calibrate_options import (CONVENTION, add_factor_options,  # noqa: F401
+                                         add_interval_options, check_output_path, factor_of,
+                                         interval_meta_entries)
 from tibpm.laws.registry import law_class, law_names
 from tibpm.laws.scaling import scale_params
 
 PROG = "tibpm calibrate"
-#: the factor rule every calibration command follows, written to the parameter file's [meta]
-CONVENTION = ("bond law = fitted material shear law / beta (every stiffness and viscosity); "
-              "beta from --factor (default bulk), --beta or --beta-from")
 #: the batch options (several files, tibpm.cli.calibrate_batch), listed by ``--help``
 BATCH_HELP = """several files (a batch: one fit per file as Dask tasks):
   tibpm calibrate FILES... --law LAW [fit options] [batch options]
@@ -62,7 +62,10 @@ def build_parser() -> Parser:
 
 def add_fit_options(p: argparse.ArgumentParser) -> None:
     """Add every option of ``tibpm calibrate`` but the data file to ``p``."""
-    p.add_argument("--law", required=True, choices=law_names())
+    p.add_argument("--law", choices=law_names(),
+                   help="the law fitted (needed for oscillatory data; time-domain data, "
+                        "recognised by their columns, are fitted by maxwell arms as "
+                        "tibpm calibrate-time does)")
     p.add_argument("--arms", type=arms_count, default=None,
                    help="maxwell: number of arms, or 'auto' (default auto)")
     p.add_argument("--max-arms", type=positive_int, default=MAX_ARMS,
@@ -83,6 +86,7 @@ def add_fit_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--ranges", metavar="LIST",
                    help="also fit these sub-ranges [rad/s], e.g. '0.6-1.9,2.7-8.1'")
     add_factor_options(p)
+    add_interval_options(p)
     p.add_argument("--out", metavar="PARAMS.toml",
                    help="write the bond-law parameter file (with sub-ranges also "
                         "STEM_range<i>.toml per range)")
@@ -104,37 +108,20 @@ def add_fit_options(p: argparse.ArgumentParser) -> None:
                    help="maxwell and laws without a specialised fitter: random starts besides "
                         "the deterministic ones (default 8)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random starts (default 0)")
-    m = p.add_argument_group("master curve (one file per temperature)")
+    m = p.add_argument_group("master curve (one file per temperature, or one file with a "
+                             "temperature column or one block per temperature)")
     m.add_argument("--shift", choices=SHIFT_MODELS,
                    help="shift the files' sweeps to --t-ref: a_T free, WLF or Arrhenius; the "
                         "law is fitted to the master curve")
     m.add_argument("--temperatures", metavar="LIST",
-                   help="the files' temperatures, e.g. '140,150,160,170' (--temperature-unit)")
+                   help="the files' (or one file's blocks') temperatures, e.g. "
+                        "'140,150,160,170' (--temperature-unit); not with a temperature "
+                        "column")
     m.add_argument("--t-ref", type=float, metavar="T", help="reference temperature")
     m.add_argument("--temperature-unit", choices=("C", "K"), default="C",
-                   help="unit of --temperatures and --t-ref (default C: degrees Celsius)")
+                   help="unit of --temperatures, --t-ref and of a temperature column "
+                        "whose header names none (default C: degrees Celsius)")
     m.add_argument("--vertical", action="store_true", help="also fit a vertical shift b_T")
-
-
-def add_factor_options(p: argparse.ArgumentParser) -> None:
-    """Add the micro-macro factor options (``--factor``, ``--beta``, ``--beta-from``,
-    ``--factor-scene``) that every calibration command shares: one convention, the written
-    bond law = fitted material law / β, β the bulk factor unless told otherwise."""
-    b = p.add_mutually_exclusive_group()
-    b.add_argument("--factor", choices=("bulk", "slab", "none"),
-                   help="micro-macro factor beta of the bond law = fitted law / beta "
-                        "(default bulk: the shear factor of --factor-scene's packing made "
-                        "fully periodic, which transfers to any geometry; slab: that "
-                        "packing's rheometer slab beta, plates' boundary layer included; "
-                        "none: beta = 1)")
-    b.add_argument("--beta", type=positive_float, metavar="B",
-                   help="micro-macro factor: the written bond law is the fitted law / B")
-    b.add_argument("--beta-from", metavar="RECORD.nc",
-                   help="read beta as micro_macro_factor (the slab beta) from a tibpm "
-                        "rheometer record")
-    p.add_argument("--factor-scene", default="oscillatory_shear", metavar="SCENE",
-                   help="scene whose packing and bonds set --factor (default "
-                        "oscillatory_shear, the packaged rheometer: cubic, alpha = 1)")
 
 
 # --------------------------------------------------------------------------- report text
@@ -166,11 +153,13 @@ def _describe(res: FitResult, title: str) -> list[str]:
     lines.append(f"  eta0 = {_fmt(res.zero_shear_viscosity)} Pa s;  mu'(10 rad/s) = "
                  f"{_fmt(float(res.dynamic_viscosity(w10)))} Pa s")
     bands = _bands(res)
-    if bands is not None:
-        e, m = bands["zero_shear_viscosity"], bands["mu_10"]
-        lines.append(f"  {100 * bands['level']:g} % intervals (Jacobian covariance): eta0 "
-                     f"{_fmt(e['low'])}-{_fmt(e['high'])} Pa s;  mu'(10) "
-                     f"{_fmt(m['low'])}-{_fmt(m['high'])} Pa s")
+    for est, label in ((bands, "Jacobian covariance"),
+                       ((bands or {}).get("bootstrap"), "bootstrap")):
+        if est:
+            e, m = est["zero_shear_viscosity"], est["mu_10"]
+            lines.append(f"  {100 * est['level']:g} % intervals ({label}): eta0 "
+                         f"{_fmt(e['low'])}-{_fmt(e['high'])} Pa s;  mu'(10) "
+                         f"{_fmt(m['low'])}-{_fmt(m['high'])} Pa s")
     for f in res.flags:
         lines.append(f"  note: {f}")
     return lines
@@ -179,17 +168,37 @@ def _describe(res: FitResult, title: str) -> list[str]:
 _RG1, _RG2 = "RMSD G'", "RMSD G''"
 
 
-def _bands(res: FitResult) -> dict[str, Any] | None:
+def _bands(res: FitResult, bootstrap: int = 0, seed: int = 0,
+           kind: str = "residuals") -> dict[str, Any] | None:
     """The 95 % bands of ``res`` at its data's ω (:mod:`tibpm.analysis.uncertainty`), None
-    where the data leave no degree of freedom for the noise."""
-    from tibpm.analysis.uncertainty import parameter_covariance, prediction_bands
+    where the data leave no degree of freedom for the noise; with ``bootstrap`` N also
+    ``["bootstrap"]``, the same from N refits to resampled data points. Computed once per fit
+    (kept on ``res``)."""
+    from tibpm.analysis.uncertainty import (frequency_bootstrap, interval_meta,
+                                            parameter_covariance, prediction_bands)
 
+    if "_bands" in res.__dict__:
+        cached = res.__dict__["_bands"]
+        if cached is None or not bootstrap or "bootstrap" in cached:
+            return cached
     cov = parameter_covariance(res.law, res.params, res.omega, res.storage, res.loss)
     if cov.dof <= 0:
+        res.__dict__["_bands"] = None
         return None
-    bands = prediction_bands(cov, res.omega)
-    bands["parameters"] = {k: {"value": v, "low": lo, "high": hi} for k, (v, lo, hi)
-                           in cov.parameter_intervals().items()}
+
+    def with_parameters(est):
+        b = prediction_bands(est, res.omega)
+        b["parameters"] = {k: {"value": v, "low": lo, "high": hi} for k, (v, lo, hi)
+                           in est.parameter_intervals().items()}
+        return b
+
+    bands = with_parameters(cov)
+    bands["covariance"] = interval_meta(cov)
+    if bootstrap:
+        bands["bootstrap"] = with_parameters(frequency_bootstrap(
+            res.law, res.params, res.omega, res.storage, res.loss, bootstrap, seed,
+            kind=kind))
+    res.__dict__["_bands"] = bands
     return bands
 
 
@@ -233,17 +242,6 @@ def _range_path(out: str, i: int) -> str:
     return f"{stem}_range{i}{ext or '.toml'}"
 
 
-def _scene_factor(kind: str, scene_name: str) -> tuple[float, str]:
-    """The micro-macro factor ``kind`` of a scene's packing (tibpm.scenes.build)."""
-    from tibpm.scenes.build import calibration_factor
-    from tibpm.scenes.loader import SceneError, load_scene
-
-    try:
-        return calibration_factor(kind, load_scene(scene_name))
-    except SceneError as exc:
-        raise CalibrationError(f"--factor-scene {scene_name}: {exc}") from None
-
-
 def _write(path: str, res: FitResult, beta: float, source: str, argv: Sequence[str],
            label: str | None = None, beta_kind: str = "given",
            extra: dict | None = None) -> None:
@@ -266,12 +264,7 @@ def _write(path: str, res: FitResult, beta: float, source: str, argv: Sequence[s
         "zero_shear_viscosity_material": res.zero_shear_viscosity,
         "material_params": res.params,
     }
-    bands = _bands(res)
-    if bands is not None:
-        meta["interval_level"] = bands["level"]
-        meta["interval_method"] = bands["method"]
-        for key in ("zero_shear_viscosity", "mu_10"):
-            meta[f"{key}_interval_material"] = [bands[key]["low"], bands[key]["high"]]
+    meta.update(interval_meta_entries(_bands(res)))
     if label:
         meta["range"] = label
     meta.update(extra or {})
@@ -281,19 +274,62 @@ def _write(path: str, res: FitResult, beta: float, source: str, argv: Sequence[s
 
 # --------------------------------------------------------------------------- run
 
-def check_output_path(option: str, path: str | None) -> None:
-    """Refuse (CalibrationError, exit 2) an output ``path`` of ``option`` that cannot be
-    written: a folder, or a file in a folder that does not exist or is not writable. Called
-    before the fit."""
-    if path is None:
-        return
-    folder = os.path.dirname(os.path.abspath(path))
-    if os.path.isdir(path):
-        raise CalibrationError(f"{option} {path}: is a folder, expected a file name")
-    if not os.path.isdir(folder):
-        raise CalibrationError(f"{option} {path}: folder {folder} does not exist")
-    if not os.access(folder, os.W_OK):
-        raise CalibrationError(f"{option} {path}: folder {folder} is not writable")
+def time_domain_data(path: str):
+    """The :class:`tibpm.analysis.time_domain.TimeData` of ``path`` when it is a time-domain
+    table (time with G(t), E(t), J(t) or a force), else None."""
+    from tibpm.analysis.time_domain import read_time_data
+
+    if os.path.splitext(path)[1].lower() in (".nc", ".tts", ".osc"):
+        return None
+    try:
+        return read_time_data(path)
+    except (ValueError, OSError, UnicodeError):
+        return None  # not a time-domain table: read_rheo says what it is
+
+
+#: calibrate's options that have no meaning for time-domain data (its attribute, its option)
+_FREQUENCY_ONLY = (("omega_min", "--omega-min"), ("omega_max", "--omega-max"),
+                   ("split", "--split"), ("ranges", "--ranges"), ("plot", "--plot"),
+                   ("spectrum", "--spectrum"), ("omega_unit", "--omega-unit"),
+                   ("modulus_unit", "--modulus-unit"), ("drop_bad", "--drop-bad"))
+
+
+def _run_time_domain(args, data) -> int:
+    """A time-domain file given to ``tibpm calibrate``: fitted by ``tibpm calibrate-time``
+    with the options both share (--arms, --no-k-e, the factor options, --bootstrap, --out,
+    --json), so the same file gives the same bond law through either command."""
+    from tibpm.cli.calibrate_time import main as calibrate_time
+
+    path = args.data[0]
+    if args.law not in (None, "maxwell"):
+        raise CalibrationError(f"{path}: time-domain data ({data.kind}) are fitted by "
+                               f"generalized Maxwell arms: --law maxwell (or no --law), not "
+                               f"--law {args.law}")
+    if data.kind == "force":
+        raise CalibrationError(f"{path}: a force curve needs the sample's geometry: fit it "
+                               f"with tibpm calibrate-time {path} --height H --area A "
+                               "(same --factor rule)")
+    for attr, option in _FREQUENCY_ONLY:
+        if getattr(args, attr) not in (None, False):
+            raise CalibrationError(f"{option} applies to oscillatory data, not to {path} "
+                                   f"(time-domain data: {data.kind})")
+    argv = [path]
+    if args.arms is not None:
+        argv += ["--arms", str(args.arms)]
+    if args.no_k_e:
+        argv.append("--no-k-e")
+    for attr, option in (("factor", "--factor"), ("beta", "--beta"),
+                         ("beta_from", "--beta-from")):
+        if getattr(args, attr) is not None:
+            argv += [option, str(getattr(args, attr))]
+    argv += ["--factor-scene", args.factor_scene]
+    if args.bootstrap:
+        argv += ["--bootstrap", str(args.bootstrap), "--bootstrap-kind", args.bootstrap_kind]
+    if args.out:
+        argv += ["--out", args.out]
+    if args.json:
+        argv.append("--json")
+    return calibrate_time(argv)
 
 
 def refuse_time_domain(path: str) -> None:
@@ -312,32 +348,89 @@ def refuse_time_domain(path: str) -> None:
                            f"tibpm calibrate-time {path} (same --factor rule)")
 
 
-def _temperatures_k(args) -> tuple[list[float], float]:
-    """(--temperatures, --t-ref) in K, checked against the files given."""
+#: rows of a temperature column within this many K of their neighbour are one sweep
+TEMPERATURE_GAP_K = 1.0
+
+
+def _temperatures_k(args, count: int, what: str) -> tuple[list[float], float]:
+    """(--temperatures, --t-ref) in K, checked against the ``count`` sweeps (``what``: "file",
+    "block")."""
     offset = 273.15 if args.temperature_unit == "C" else 0.0
-    if args.temperatures is None or args.t_ref is None:
-        raise CalibrationError("--shift needs --temperatures (one per file) and --t-ref")
+    if args.t_ref is None:
+        raise CalibrationError("--shift needs --t-ref (the reference temperature)")
+    if args.temperatures is None:
+        raise CalibrationError(f"--shift needs --temperatures (one per {what}) and --t-ref, "
+                               "or one file with a temperature column")
     try:
         temps = [float(x) + offset for x in args.temperatures.split(",") if x.strip()]
     except ValueError:
         raise CalibrationError(f"--temperatures {args.temperatures!r}: expected numbers "
                                "separated by commas") from None
-    if len(temps) != len(args.data):
+    if len(temps) != count:
         raise CalibrationError(f"--temperatures {args.temperatures!r}: {len(temps)} value(s) "
-                               f"for {len(args.data)} file(s)")
+                               f"for {count} {what}(s)")
     return temps, args.t_ref + offset
 
 
+def _group_temperatures(temp: np.ndarray, path: str) -> list[np.ndarray]:
+    """Row indices of each sweep of a temperature column [K] (m,): sorted temperatures split
+    where neighbours are more than TEMPERATURE_GAP_K apart."""
+    if np.any(np.isnan(temp)):
+        i = int(np.argmax(np.isnan(temp)))
+        raise CalibrationError(f"{path}: {int(np.isnan(temp).sum())} row(s) without a "
+                               f"temperature (the first at data row {i + 1} by omega): every "
+                               "row of a master-curve file needs one")
+    order = np.argsort(temp, kind="stable")
+    cut = np.flatnonzero(np.diff(temp[order]) > TEMPERATURE_GAP_K) + 1
+    return [np.sort(g) for g in np.split(order, cut)]
+
+
+def _one_file_sweeps(args, path):
+    """(data, [(T K, ω, G′, G″)], T_ref K) of one --shift file: a temperature column (rows
+    grouped by temperature; --t-ref within 0.5 K of a sweep's mean is that sweep), else its
+    blocks (TRIOS steps) with --temperatures one per block."""
+    data, w, gp, gpp, sel = _data(args, path, with_selection=True)
+    offset = 273.15 if args.temperature_unit == "C" else 0.0
+    if data.temperature is not None:
+        if args.temperatures is not None:
+            raise CalibrationError(f"{path} has a temperature column "
+                                   f"({data.meta.get('temperature_unit')}): drop --temperatures")
+        if args.t_ref is None:
+            raise CalibrationError("--shift needs --t-ref (the reference temperature)")
+        t_ref = args.t_ref + offset
+        temp = data.temperature[sel]
+        groups = _group_temperatures(temp, path)
+        temps = [float(np.mean(temp[g])) for g in groups]
+        near = [i for i, t in enumerate(temps) if abs(t - t_ref) <= 0.5]
+        if near:
+            temps[near[0]] = t_ref
+        return data, [(t, w[g], gp[g], gpp[g]) for t, g in zip(temps, groups)], t_ref
+    block = np.asarray(data.meta.get("row_block", np.zeros(data.omega.size)), int)[sel]
+    numbers = np.unique(block)
+    if numbers.size < 2:
+        raise CalibrationError(f"{path}: one sweep (no temperature column, one block): a "
+                               "master curve needs a temperature column, one block per "
+                               "temperature with --temperatures, or one file per temperature")
+    temps, t_ref = _temperatures_k(args, numbers.size, "block")
+    return data, [(t, w[block == b], gp[block == b], gpp[block == b])
+                  for t, b in zip(temps, numbers)], t_ref
+
+
 def _master(args):
-    """(shift result, data of the first file, master ω, G′, G″) of the --shift files."""
+    """(shift result, data of the first file, master ω, G′, G″) of the --shift files: one
+    file per temperature (--temperatures), or one file with a temperature column or one
+    block per temperature."""
     from tibpm.analysis.shift import shift_to_master
 
-    temps, t_ref = _temperatures_k(args)
-    sweeps, first = [], None
-    for path, temp in zip(args.data, temps):
-        data, w, gp, gpp = _data(args, path)
-        first = first or data
-        sweeps.append((temp, w, gp, gpp))
+    if len(args.data) == 1:
+        first, sweeps, t_ref = _one_file_sweeps(args, args.data[0])
+    else:
+        temps, t_ref = _temperatures_k(args, len(args.data), "file")
+        sweeps, first = [], None
+        for path, temp in zip(args.data, temps):
+            data, w, gp, gpp = _data(args, path)
+            first = first or data
+            sweeps.append((temp, w, gp, gpp))
     res = shift_to_master(sweeps, t_ref, model=args.shift, vertical=args.vertical)
     return res, first, res.omega, res.storage, res.loss
 
@@ -356,13 +449,14 @@ def _shift_lines(res, unit: str) -> list[str]:
     return lines
 
 
-def _data(args, path):
-    """(data as read, ω, G′, G″ within the --omega-min/--omega-max limits) of ``path``."""
+def _data(args, path, with_selection: bool = False):
+    """(data as read, ω, G′, G″ within the --omega-min/--omega-max limits) of ``path`` (and the
+    rows kept, a boolean mask, ``with_selection``)."""
     from tibpm.analysis.data_doubts import data_doubts
     from tibpm.analysis.rheodata import read_rheo
 
     data = read_rheo(path, omega_unit=args.omega_unit, modulus_unit=args.modulus_unit,
-                     drop_bad=args.drop_bad)
+                     drop_bad=args.drop_bad, temperature_unit=args.temperature_unit)
     for text in data_doubts(data):
         warnings.warn(text, UserWarning, stacklevel=3)
     w, gp, gpp = data.omega, data.storage, data.loss
@@ -373,20 +467,9 @@ def _data(args, path):
         sel &= w <= args.omega_max
     if not np.any(sel):
         raise CalibrationError(f"{path}: no data point within the omega limits")
+    if with_selection:
+        return data, w[sel], gp[sel], gpp[sel], sel
     return data, w[sel], gp[sel], gpp[sel]
-
-
-def factor_of(args) -> tuple[float, str]:
-    """(β, what it is) from --beta, --beta-from or --factor (default bulk) of
-    :func:`add_factor_options`."""
-    from tibpm.analysis.rheodata import read_micro_macro_factor
-
-    if args.beta is not None:
-        return args.beta, "given (--beta)"
-    if args.beta_from is not None:
-        return (read_micro_macro_factor(args.beta_from),
-                f"slab beta of record {args.beta_from} (--beta-from)")
-    return _scene_factor(args.factor or "bulk", args.factor_scene)
 
 
 def _fit_options(args) -> dict[str, Any]:
@@ -459,6 +542,13 @@ def _text_report(args, data, full, subs, beta, beta_kind, written) -> str:
 def _run(args, argv: Sequence[str]) -> int:
     from tibpm.analysis.data_doubts import fit_doubt
 
+    if args.shift is None and len(args.data) == 1:
+        timed = time_domain_data(args.data[0])
+        if timed is not None:
+            return _run_time_domain(args, timed)
+    if args.law is None:
+        raise CalibrationError(f"--law is required for oscillatory data (one of "
+                               f"{', '.join(law_names())})")
     if "arms" not in fitter_options(args.law) and (args.arms is not None or args.no_k_e):
         raise CalibrationError(f"--arms and --no-k-e apply to a fit by Maxwell arms "
                                f"(--law maxwell), not to --law {args.law}")
@@ -480,6 +570,7 @@ def _run(args, argv: Sequence[str]) -> int:
     beta, beta_kind = factor_of(args)
     kwargs = _fit_options(args)
     full = _fit(args, w, gp, gpp, kwargs)
+    _bands(full, args.bootstrap, args.seed, args.bootstrap_kind)
     doubt = fit_doubt(full, "full-range fit")
     if doubt:
         warnings.warn(doubt, UserWarning, stacklevel=2)

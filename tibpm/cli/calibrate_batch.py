@@ -124,6 +124,15 @@ def main(argv) -> int:
                       f"{args.out_dir} (STEM.toml, STEM.json, {batch_calibrate.TABLE})")
     if not files:
         return _usage("no data file given")
+    if args.law is None:
+        return _usage("--law is required (a batch fits oscillatory data)")
+    from tibpm.analysis.fit_common import CalibrationError
+    from tibpm.cli.calibrate import refuse_time_domain
+    for path in files:
+        try:
+            refuse_time_domain(path)
+        except CalibrationError as exc:
+            return _usage(f"{exc}; a batch fits oscillatory data only")
     if os.path.exists(args.out_dir) and not os.path.isdir(args.out_dir):
         return _usage(f"--out-dir {args.out_dir}: is a file, expected a folder")
     if "--beta-from" in fit_args:   # the record is on this machine: send its β instead

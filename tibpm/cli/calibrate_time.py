@@ -19,7 +19,8 @@ from typing import Sequence
 from tibpm.analysis.data_doubts import RMSD_DOUBT_PCT
 from tibpm.analysis.fit_common import CalibrationError, _json_safe
 from tibpm.cli.arguments import Parser, arms_count, parse_args, positive_float
-from tibpm.cli.calibrate import CONVENTION, add_factor_options, check_output_path, factor_of
+from tibpm.cli.calibrate_options import (CONVENTION, add_factor_options, add_interval_options,
+                                         check_output_path, factor_of, interval_meta_entries)
 from tibpm.laws.scaling import scale_params
 
 
@@ -49,6 +50,7 @@ def build_parser() -> Parser:
     g.add_argument("--ramp-time", type=positive_float, metavar="S",
                    help="duration of the compression before the hold [s]")
     add_factor_options(p)
+    add_interval_options(p)
     p.add_argument("--out", metavar="PARAMS.toml", help="write the bond-law parameter file")
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     return p
@@ -80,9 +82,51 @@ def _fit(args):
                                        "and --ramp-time")
             kwargs.update(plate_speed=args.plate_speed, ramp_time=args.ramp_time)
     try:
-        return data, fit_time_data(data, **kwargs)
+        return data, fit_time_data(data, **kwargs), kwargs
     except CalibrationError as exc:
         raise CalibrationError(f"{args.data}: {exc}") from None
+
+
+def intervals(args, data, fit, kwargs) -> dict | None:
+    """The 95 % intervals of the shear law's parameters, η₀, μ′(10 rad/s) and G(t) at the data's
+    times, from the linearised covariance of the time-domain fit's residuals
+    (:func:`tibpm.analysis.time_domain.time_residuals`) and, with ``--bootstrap N``, from N
+    refits to resampled data rows; None where the data leave no degree of freedom."""
+    import numpy as np
+
+    from tibpm.analysis.time_domain import time_residuals
+    from tibpm.analysis.uncertainty import (bootstrap_fits, covariance_from_residuals,
+                                            interval_meta)
+    from tibpm.analysis.viscoelastic import (dynamic_viscosity, relaxation_modulus,
+                                             zero_shear_viscosity)
+
+    resid, rows = time_residuals(data, **{**kwargs, "poisson_ratio": fit.poisson_ratio})
+    cov = covariance_from_residuals("maxwell", fit.shear_params, resid)
+    if cov.dof <= 0:
+        return None
+    times = np.asarray(data.time, float)
+
+    def bands(est):
+        out = {}
+        for key, f in (("zero_shear_viscosity", lambda p: zero_shear_viscosity("maxwell", p)),
+                       ("mu_10", lambda p: dynamic_viscosity("maxwell", p, 10.0)),
+                       ("relaxation_modulus", lambda p: relaxation_modulus("maxwell", p, times))):
+            v, lo, hi = est.interval(f)
+            out[key] = {"value": v.tolist(), "low": lo.tolist(), "high": hi.tolist()}
+        out["parameters"] = {k: {"value": v, "low": lo, "high": hi} for k, (v, lo, hi)
+                             in est.parameter_intervals().items()}
+        out["level"], out["method"] = est.level, est.method
+        return out
+
+    u = bands(cov)
+    u["time"] = times.tolist()
+    u["covariance"] = interval_meta(cov)
+    if args.bootstrap:
+        u["bootstrap"] = bands(bootstrap_fits("maxwell", fit.shear_params, resid, rows,
+                                              args.bootstrap, seed=0,
+                                              kind=args.bootstrap_kind,
+                                              relative=data.kind != "force"))
+    return u
 
 
 def _report(args, data, fit, beta, beta_kind) -> list[str]:
@@ -97,6 +141,14 @@ def _report(args, data, fit, beta, beta_kind) -> list[str]:
     if data.modulus == "E":
         lines.append(f"  tensile data: shear law = E law / {2 * (1 + fit.poisson_ratio):g} "
                      f"(Poisson ratio {fit.poisson_ratio:g})")
+    u = getattr(args, "_intervals", None)
+    for key, label in (("", "Jacobian covariance"), ("bootstrap", "bootstrap")):
+        est = (u.get(key) if key else u) if u else None
+        if est:
+            e, m = est["zero_shear_viscosity"], est["mu_10"]
+            lines.append(f"  {100 * est['level']:g} % intervals ({label}): eta0 "
+                         f"{e['low']:.5g}-{e['high']:.5g} Pa s;  mu'(10) "
+                         f"{m['low']:.5g}-{m['high']:.5g} Pa s")
     lines.append(f"bond law = shear law / beta, beta = {beta:g} ({beta_kind})")
     return lines
 
@@ -107,7 +159,8 @@ def _run(args, argv: Sequence[str]) -> int:
     if not (-1.0 < args.poisson <= 0.5):
         raise CalibrationError(f"--poisson {args.poisson}: expected -1 < NU ≤ 0.5")
     check_output_path("--out", args.out)
-    data, fit = _fit(args)
+    data, fit, kwargs = _fit(args)
+    args._intervals = intervals(args, data, fit, kwargs)
     beta, beta_kind = factor_of(args)
     bond = scale_params("maxwell", fit.shear_params, beta)
     lines = _report(args, data, fit, beta, beta_kind)
@@ -118,7 +171,8 @@ def _run(args, argv: Sequence[str]) -> int:
         meta = {"source": os.path.abspath(args.data), "kind": data.kind,
                 "modulus": data.modulus, "poisson_ratio": fit.poisson_ratio, "beta": beta,
                 "beta_kind": beta_kind, "convention": CONVENTION,
-                "rmsd_pct": fit.rmsd_pct, "material_params": fit.shear_params}
+                "rmsd_pct": fit.rmsd_pct, "material_params": fit.shear_params,
+                **interval_meta_entries(args._intervals)}
         write_params(args.out, "maxwell", bond, meta,
                      comment="written by tibpm calibrate-time " + " ".join(argv))
         lines.append(f"wrote {args.out}")
@@ -128,6 +182,7 @@ def _run(args, argv: Sequence[str]) -> int:
                                      "shear_params": fit.shear_params, "bond_params": bond,
                                      "beta": beta, "beta_kind": beta_kind,
                                      "rmsd_pct": fit.rmsd_pct, "auto": fit.auto,
+                                     "uncertainty": args._intervals,
                                      "written": [args.out] if args.out else []}), indent=1))
     else:
         print("\n".join(lines))

@@ -378,3 +378,22 @@ def json_list(items) -> str:
     from tibpm.io.record import json_attr
 
     return json_attr(list(items))
+
+
+def prediction_band(scene: Scene, prediction):
+    """(low, high, method) of the 95 % band of ``prediction(law)`` (an array, the scene's exact
+    prediction for a bond law) from law.file's ``[meta] covariance`` (tibpm calibrate): the
+    linearised covariance of the calibration carried to the prediction (q ± t · sd; the same
+    log covariance for the bond law and a temperature-shifted law); None without one."""
+    if not scene.law_covariance:
+        return None
+    from tibpm.analysis.uncertainty import covariance_from_meta
+    from tibpm.laws import make_law
+
+    try:
+        cov = covariance_from_meta(scene.law_name, common.bond_law_params(scene),
+                                   scene.law_covariance)
+    except ValueError as exc:
+        raise SceneError(f"law.file = {scene['law'].get('file')!r}: {exc}") from None
+    _, low, high = cov.interval(lambda p: prediction(make_law(scene.law_name, p)), log=False)
+    return low, high, f"{100 * cov.level:g} % band of law.file's calibration ({cov.method})"

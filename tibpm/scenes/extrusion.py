@@ -284,6 +284,13 @@ def make_record(scene, law, rows, snaps, status, wall, g):
     record.add("stress_predicted_sample", "time", predicted_sample, "Pa",
                "the same prediction for the measured sample strain (piecewise linear between "
                "samples)")
+    band = process.prediction_band(scene, lambda lw: pp.stress_history(
+        lw, knots_t, knots_e, t, g["factor"], g["bulk"]))
+    if band is not None:
+        record.add("stress_predicted_low", "time", band[0], "Pa",
+                   "low edge of stress_predicted's " + band[2])
+        record.add("stress_predicted_high", "time", band[1], "Pa",
+                   "high edge of stress_predicted's " + band[2])
     record.add("phase", "time", np.asarray(rows["phase"], np.int32), "1",
                "0 compression, 1 hold, 2 hold with the plate lifted off",
                flag_values=np.array([0, 1, 2], np.int32),

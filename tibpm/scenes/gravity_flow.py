@@ -233,6 +233,13 @@ def make_record(scene, col: SimpleNamespace, rows: dict, status: str, wall: floa
     record.add("settlement_predicted_layers", "time", settle_pred * col.h_bond / h0, "m",
                "the prediction for a layered column (cubic): × H_bond/H₀ = (N − 1)/N, each "
                "bond layer carrying the layers above it")
+    band = process.prediction_band(scene, lambda lw: pp.column_settlement(
+        lw, col.density, col.g, h0, t, col.factor, col.bulk))
+    if band is not None:
+        record.add("settlement_predicted_low", "time", band[0], "m",
+                   "low edge of settlement_predicted's " + band[2])
+        record.add("settlement_predicted_high", "time", band[1], "m",
+                   "high edge of settlement_predicted's " + band[2])
     record.add("bottom_force", "time", rows["bottom_force"], "N",
                "force of the column on the bottom wall, down positive")
     record.add("wall_shear_stress", "time", rows["wall_shear"], "Pa",

@@ -275,6 +275,7 @@ def _resolve_law(scene: Scene, base: Path):
         if name is not None and name != file_law:
             raise SceneError(f"law.name = {name!r} but law.file holds law {file_law!r}")
         name, params = file_law, file_params
+        scene.law_covariance = file_meta.get("covariance")
         if "temperature" in law:
             params = _law_at_temperature(law, file_law, file_params, file_meta)
     elif "temperature" in law:

@@ -109,6 +109,9 @@ class Scene:
     law_params: dict = field(default_factory=dict)
     name: str = ""
     warnings: list = field(default_factory=list)
+    #: the ``[meta] covariance`` of law.file (tibpm calibrate), None without one: the cup
+    #: scenes record the band of their exact prediction from it
+    law_covariance: dict | None = None
 
     def __post_init__(self):
         if not self.name:
