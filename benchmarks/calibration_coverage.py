@@ -107,10 +107,11 @@ def section(out, n_boot, elapsed, command) -> str:
     return "\n".join(lines)
 
 
-def write_section(path: str, text: str) -> None:
-    """Put ``text`` between the coverage markers of ``path`` (appended when absent)."""
+def write_section(path: str, text: str, begin: str = BEGIN, end: str = END) -> None:
+    """Put ``text`` between the markers ``begin`` … ``end`` of ``path`` (appended when
+    absent)."""
     old = open(path, encoding="utf-8").read() if os.path.exists(path) else ""
-    pat = re.compile(re.escape(BEGIN) + ".*?" + re.escape(END), re.S)
+    pat = re.compile(re.escape(begin) + ".*?" + re.escape(end), re.S)
     new = pat.sub(lambda _: text, old) if pat.search(old) else old.rstrip("\n") + "\n\n" + text
     with open(path, "w", encoding="utf-8") as fh:
         fh.write(new.rstrip("\n") + "\n")

@@ -320,10 +320,10 @@ FAULTS = [
       ("tests/analysis/test_calibrate_intervals.py::"
        "test_residual_bootstrap_covers_and_is_as_wide_as_the_covariance",),
       "the residual bootstrap's pool not × sqrt(n/(n − p)): intervals 15 % too narrow"),
-    F("master_file_temperature_gap", "tibpm/cli/calibrate.py",
-      "TEMPERATURE_GAP_K = 1.0", "TEMPERATURE_GAP_K = 0.1",
+    F("master_file_exact_temperatures", "tibpm/cli/calibrate.py",
+      "np.diff(temp[order]) > TEMPERATURE_GAP_K", "np.diff(temp[order]) > 0",
       ("tests/analysis/test_calibrate_master.py::test_one_file_master_curve_recovers_the_wlf_shifts",),
-      "a temperature column's rows split at 0.1 K gaps: one sweep's ±0.2 K readings become many"),
+      "a temperature column's rows grouped by exact value: each ±0.2 K reading its own sweep"),
     F("calibrate_time_path_drops_factor", "tibpm/cli/calibrate.py",
       "            argv += [option, str(getattr(args, attr))]", "            pass",
       ("tests/analysis/test_calibrate_convention.py::"

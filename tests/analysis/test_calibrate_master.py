@@ -137,8 +137,9 @@ def test_reader_takes_a_temperature_column_in_kelvin(tmp_path):
 def test_one_file_master_curve_recovers_the_wlf_shifts(tmp_path, capsys, layout):
     """The same sweeps as one file: a temperature column (rows grouped by temperature, the
     sweep within 0.5 K of --t-ref taken as T_ref) or one TRIOS block per temperature with
-    --temperatures. Planted: rows grouped by a 0.1 K gap (the ±0.2 K jitter splits sweeps):
-    the column case fails on the number of temperatures."""
+    --temperatures. Planted: rows grouped by exact temperature (each jittered reading its own
+    sweep): the column case fails. (A 0.1 K gap is not caught: 16 readings within ±0.2 K
+    leave no gap that wide.)"""
     from tibpm.cli.main import main as tibpm
 
     true = wlf_log10_shift(TEMPS, T_REF, 8.86, 101.6)
