@@ -5,6 +5,7 @@ linearised covariance and the two bootstraps (residuals, pairs) of tibpm.analysi
 Writes its section of results/calibration.md (between the coverage markers; no Taichi):
 
     python benchmarks/calibration_coverage.py [--sets 200] [--boot 100] [--boot-sets 200]
+        [--pairs-sets 200]
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ def quantities(p):
             ve.zero_shear_viscosity("maxwell", p))
 
 
-def coverage(n_sets: int, n_boot: int, boot_sets: int, seed: int = 2024):
+def coverage(n_sets: int, n_boot: int, boot_sets: int, pairs_sets: int, seed: int = 2024):
     """{method: (sets, hits (2,), mean relative width (2,))}, elapsed s."""
     rng = np.random.default_rng(seed)
     out = {name: [0, np.zeros(2), np.zeros(2)] for name in ("covariance", "residuals", "pairs")}
@@ -54,10 +55,13 @@ def coverage(n_sets: int, n_boot: int, boot_sets: int, seed: int = 2024):
         gp, gpp = noisy_set(rng)
         fit = fit_maxwell(OMEGA, gp, gpp, arms=4, n_starts=0)
         ests = [("covariance", parameter_covariance("maxwell", fit.params, OMEGA, gp, gpp))]
-        if i < boot_sets and n_boot:
-            for kind in ("residuals", "pairs"):
+        for kind, limit in (("residuals", boot_sets), ("pairs", pairs_sets)):
+            if i < limit and n_boot:
                 ests.append((kind, frequency_bootstrap("maxwell", fit.params, OMEGA, gp, gpp,
                                                        n_boot, seed=i, kind=kind)))
+        if (i + 1) % 20 == 0:
+            print(f"{i + 1}/{n_sets} sets, {time.perf_counter() - t0:.0f} s", file=sys.stderr,
+                  flush=True)
         for name, est in ests:
             lo = np.empty(2)
             hi = np.empty(2)
@@ -78,7 +82,7 @@ def section(out, n_boot, elapsed, command) -> str:
         commit = "?"
     lines = [BEGIN, "## 5. Coverage of the 95 % intervals", "",
              f"Regenerate with `{command}` (measured at {commit}, "
-             f"{elapsed:.0f} s on a shared 2-core machine). Material 1 sampled as the source's "
+             f"{elapsed:.0f} s on a shared 2-core machine, load about 20). Material 1 sampled as the source's "
              "data (16 points, 0.6–632 rad/s, 5 a decade), 2 % relative Gaussian noise on G′ "
              "and G″, 4-arm fit; a set is covered when its 95 % interval holds the true value "
              f"(μ′(10) = {MU10:.2f} Pa·s, η₀ = {ETA0:.1f} Pa·s). Width: the mean of "
@@ -123,13 +127,15 @@ def main(argv=None) -> int:
     ap.add_argument("--sets", type=int, default=200)
     ap.add_argument("--boot", type=int, default=100, help="bootstrap refits per set")
     ap.add_argument("--boot-sets", type=int, default=200,
-                    help="sets that also get bootstrap intervals (the first ones)")
+                    help="sets that also get residual-bootstrap intervals (the first ones)")
+    ap.add_argument("--pairs-sets", type=int, default=200,
+                    help="sets that also get pairs-bootstrap intervals (the first ones)")
     ap.add_argument("--out", default=os.path.join(HERE, "..", "results", "calibration.md"))
     args = ap.parse_args(argv)
-    out, elapsed = coverage(args.sets, args.boot, args.boot_sets)
+    out, elapsed = coverage(args.sets, args.boot, args.boot_sets, args.pairs_sets)
     text = section(out, args.boot, elapsed,
                    f"python benchmarks/calibration_coverage.py --sets {args.sets} --boot "
-                   f"{args.boot} --boot-sets {args.boot_sets}")
+                   f"{args.boot} --boot-sets {args.boot_sets} --pairs-sets {args.pairs_sets}")
     write_section(args.out, text)
     print(text)
     return 0

@@ -91,3 +91,18 @@ def test_extrusion_run_records_the_band_beside_the_measurement(taichi, calibrate
     assert np.all(lo[late] < pred[late]) and np.all(pred[late] < hi[late])
     assert np.all((lo[late] <= sigma[late]) & (sigma[late] <= hi[late]))
     assert "95 % band" in ds.stress_predicted_low.attrs["long_name"]
+
+
+def test_gravity_flow_run_records_the_settlement_band(taichi, calibrated, tmp_path):
+    """The 2×2×10 column under its own weight with the calibrated file: settlement_predicted's
+    band is recorded and brackets it after t = 0 (the measured settlement follows the layered
+    prediction, 0.9 of this one: tests/scenes/test_process_scenes.py)."""
+    scene = load_scene("gravity_flow", ["packing.cells=[2,2,10]", "run.duration=0.05",
+                                        "run.samples=10", "run.vtk=false",
+                                        f"law.file={calibrated}"])
+    ds = xr.open_dataset(RUNNERS[scene.runner].run(scene, tmp_path, progress=False))
+    lo, hi = ds.settlement_predicted_low.values, ds.settlement_predicted_high.values
+    pred = ds.settlement_predicted.values
+    later = ds.time.values > 0
+    assert np.all(lo[later] < pred[later]) and np.all(pred[later] < hi[later])
+    assert np.all((hi[later] - lo[later]) / pred[later] < 0.1)
