@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import subprocess
 import sys
 import time
@@ -104,11 +105,14 @@ def reptate_reason() -> str:
         try:
             importlib.import_module(f"RepTate.theories.{name}")
         except Exception as exc:   # noqa: BLE001
-            errors.append(f"{name}: {type(exc).__name__}: {exc}")
+            text = re.sub(r"\s*\(/[^)]*\)", "", str(exc))   # no machine paths
+            errors.append(f"{name}: {type(exc).__name__}: {text}")
     if errors:
-        return (f"RepTate {RepTate.__version__ if hasattr(RepTate, '__version__') else ''} "
-                "installs (with PySide6), but its shift and spectrum theories do not import "
-                "with this scipy (" + "; ".join(errors) + ")")
+        import scipy
+
+        return (f"RepTate {getattr(RepTate, '__version__', '')} installs from the package "
+                f"index (with PySide6), but its automatic shift and its spectrum theories do "
+                f"not import with scipy {scipy.__version__} (" + "; ".join(errors) + ")")
     return ("RepTate's shift and spectrum theories import, but are Qt theory classes of its "
             "application (a parent dataset and axes), with no call a script can make")
 
