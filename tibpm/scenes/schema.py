@@ -112,6 +112,9 @@ class Scene:
     name: str = ""
     warnings: list = field(default_factory=list)
     notes: list = field(default_factory=list)
+    #: the ``[meta] covariance`` of law.file (tibpm calibrate), None without one: the cup
+    #: scenes record the band of their exact prediction from it
+    law_covariance: dict | None = None
 
     def __post_init__(self):
         if not self.name:
