@@ -33,7 +33,7 @@ import pytest
 
 from tibpm.engine import (BondBreakage, ContactMaterial, Contacts, Gravity, LocalDamping,
                           NodalVolume, Simulation, Volumetric, Wall, Walls)
-from tibpm.engine.terms import TERMS, FlowingNodalVolume, NodalVolumeLaw
+from tibpm.engine.terms import TERMS, BondRenewal, FlowingNodalVolume, NodalVolumeLaw
 from tibpm.laws import make_law
 from tibpm.laws.base import INTEGRATORS
 from tibpm.laws.registry import law_class, law_names
@@ -73,6 +73,10 @@ TERM_EXAMPLES = {
     "flowing_nodal_volume": TermExample(lambda: FlowingNodalVolume(2.0e6, every=10),
                                         ("volume_ratio", "rebuilds", "rebuild_seconds"), True,
                                         True),
+    "bond_renewal": TermExample(lambda: BondRenewal(stretch=0.01, every=10),
+                                ("renewal_broken", "renewal_formed", "renewal_short",
+                                 "intact_bonds", "coordination", "bond_fabric", "bond_cube_sum",
+                                 "renewal_seconds"), False),
     "nodal_volume_law": TermExample(
         lambda: NodalVolumeLaw(make_law("maxwell", {"k": [2.0e6], "mu": [0.5], "k_e": 1.0e6})),
         ("volume_ratio", "node_pressure"), True, True),

@@ -53,3 +53,29 @@ def test_rebuilds_need_the_nodal_term():
 def test_predictions_need_material_moduli():
     with pytest.raises(SceneError, match="material"):
         load_scene("squeeze_flow", SMALL + ['law.moduli="bond"'])
+
+
+def test_renewal_needs_contacts_between_every_pair():
+    with pytest.raises(SceneError, match="exclude_bonded"):
+        load_scene("squeeze_flow", SMALL + ["renewal.stretch=0.1", 'contacts.model="hertz"'])
+
+
+def test_renewal_is_refused_where_no_runner_builds_it():
+    for name in ("oscillatory_shear", "periodic_cell", "free_vibration", "gravity_flow"):
+        with pytest.raises(SceneError, match="renewal"):
+            load_scene(name, ["renewal.stretch=0.1"])
+
+
+def test_without_renewal_nothing_of_it_is_built():
+    from tibpm.engine.terms.renewal import BondRenewal
+    from tibpm.scenes.squeeze_flow import describe_terms, plan_squeeze
+
+    scene = load_scene("squeeze_flow", SMALL)
+    plan = plan_squeeze(scene)
+    assert plan.renewal is None and plan.slots is plan.system
+    assert not any(isinstance(t, BondRenewal) for t in plan.terms)
+    assert not any("renewal" in line for line in describe_terms(scene))
+    renewed = plan_squeeze(load_scene("squeeze_flow", SMALL + ["renewal.stretch=0.1",
+                                                               "renewal.capacity=1.5"]))
+    assert renewed.slots.n_bonds == renewed.system.n_bonds + int(np.ceil(0.5 * renewed.system.n_bonds))
+    assert renewed.renewal.every == renewed.volumetric.every

@@ -18,11 +18,11 @@ from tibpm.engine.motion import GroupMotion, Motion
 from tibpm.engine.simulation import Simulation
 from tibpm.engine.space import Space
 from tibpm.engine.contact_law import ContactMaterial, RollingResistance
-from tibpm.engine.terms import (TERMS, BondBreakage, Contacts, ForceTerm, Gravity, LocalDamping, NodalVolume,
+from tibpm.engine.terms import (TERMS, BondBreakage, BondRenewal, Contacts, ForceTerm, Gravity, LocalDamping, NodalVolume,
                     NodalVolumeLaw, Volumetric, Wall, Walls)
 from tibpm.engine.tuning import Tuning
 
 __all__ = ["Simulation", "Space", "DeformingCell", "Motion", "GroupMotion", "InstabilityError", "Tuning",
            "ForceTerm", "Gravity", "TERMS", "Contacts", "ContactMaterial", "RollingResistance",
            "Wall", "Walls", "LocalDamping",
-           "BondBreakage", "Volumetric", "NodalVolume", "NodalVolumeLaw"]
+           "BondBreakage", "BondRenewal", "Volumetric", "NodalVolume", "NodalVolumeLaw"]

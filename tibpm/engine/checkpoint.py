@@ -49,6 +49,7 @@ _NOT_STATE = frozenset({"kit", "model", "diag", "system", "law", "tuning", "stor
 HOST_STATE = {
     "NeighbourList": ("rebuilds", "built", "rebuild_seconds", "first_build_seconds"),
     "Contacts": ("broken_seen",),
+    "BondRenewal": ("broken", "formed", "short", "renewals", "renewal_seconds", "next_renewal"),
     "PrescribedMotion": ("motions",),
     "Walls": ("motions",),
     "DeformingCell": ("rows",),

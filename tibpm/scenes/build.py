@@ -358,7 +358,8 @@ def scene_terms(scene: Scene, mass_scale: float = 1.0) -> list:
 
 def process_terms(sections: dict) -> list:
     """The force terms of the process sections of a validated scene (in the order breakage,
-    contacts, walls, damping), empty when none is switched on."""
+    contacts, walls, damping), empty when none is switched on; [renewal] is the squeeze
+    runner's to build (:data:`RENEWAL_RUNNERS`)."""
     from tibpm.engine.contact_law import RollingResistance
     from tibpm.engine.terms import BondBreakage, Contacts, LocalDamping, Walls
 
@@ -447,11 +448,19 @@ def describe_terms(scene: Scene, prescribed_groups=(), periodic=OPEN,
                           prescribed_groups, scene_terms(scene, mass_scale), periodic)
 
 
+#: the runners that build a [renewal] term (with the spare bond slots it needs)
+RENEWAL_RUNNERS = ("squeeze_flow",)
+
+
 def check_terms(scene: Scene):
     """Build the force terms of the scene's process sections and its bulk law (no Taichi
     fields): a missing key, a bad value, an unreadable STL file or a bulk law the term cannot
     take stops here, at load, for ``describe``, ``run`` and a sweep alike, before any work.
     A scene without process sections imports nothing of the engine here."""
+    renewal = scene.sections.get("renewal") or {}
+    if renewal and scene.runner not in RENEWAL_RUNNERS:
+        raise SceneError(f"[renewal] {renewal!r}: only the {', '.join(RENEWAL_RUNNERS)} scene "
+                         "takes bond renewal (it builds the spare bond slots)")
     if given_process_sections(scene.sections):
         process_terms(scene.sections)
     if scene.sections.get("volumetric_law"):

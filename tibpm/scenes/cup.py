@@ -34,15 +34,15 @@ CUP_SCHEMA = {
 }
 
 
-def check_cup(scene: Scene):
+def check_cup(scene: Scene, allowed=()):
     """The cup scenes take a cubic or fcc lattice or a random packing, no periodic axis; they
-    build their own walls (the [run] wall keys) and refuse the scene-wide process sections,
-    naming them. [volumetric] is taken (:func:`cup_volumetric`)."""
+    build their own walls (the [run] wall keys) and refuse the scene-wide process sections
+    other than ``allowed`` (names), naming them. [volumetric] is taken (:func:`cup_volumetric`)."""
     from tibpm.scenes.term_sections import given_process_sections
 
     common.check_packing(scene)
     common.check_time(scene)
-    given = given_process_sections(scene.sections)
+    given = [name for name in given_process_sections(scene.sections) if name not in allowed]
     if given:
         raise SceneError(f"[{given[0]}] {scene.sections[given[0]]!r}: the cup scenes build "
                          "their own walls; use the [run] keys wall_modulus, wall_friction, "

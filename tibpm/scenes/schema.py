@@ -7,9 +7,9 @@ keys (its ``RUN_SCHEMA``); the loader (:mod:`tibpm.scenes.loader`) checks a scen
 
 Every key's meaning, unit and bounds are its :class:`Spec` below. The process sections
 (``[contact_material]``, ``[contacts]``, ``[rolling]``, ``[[wall]]``, ``[breakage]``,
-``[damping]``) are each optional: one left out, or without its switching key
+``[damping]``, ``[renewal]``) are each optional: one left out, or without its switching key
 (``contacts.model``, ``rolling.friction``, any of ``breakage.strain``, ``tensile``, ``shear``,
-``damping.local``; a wall is its table), adds nothing. The walls take the contact ``model`` and
+``damping.local``, ``renewal.stretch``; a wall is its table), adds nothing. The walls take the contact ``model`` and
 ``tangential`` of ``[contacts]`` (Hertz with friction when not given); a mesh's ``stl`` file is
 found relative to the scene file's folder, else the working directory. The sections for a user:
 docs/scenes.md ("Contacts, walls, breakage, damping").
@@ -167,6 +167,20 @@ PROCESS_SCHEMA: dict[str, dict[str, Spec]] = {
     "damping": {
         "local": Spec("float", "local non-viscous damping coefficient (settling only)", gt=0,
                       lt=1),
+    },
+    "renewal": {  # tibpm/engine/terms/renewal.py; scene squeeze_flow only
+        "stretch": Spec("float", "tensile strain at which a bond breaks and its pair may "
+                                 "re-form stress-free; absent: no renewal", gt=0),
+        "compression": Spec("float", "compressive strain at which a bond breaks (default: "
+                                     "stretch)", gt=0),
+        "turn": Spec("float", "angle from its axis at formation at which a bond breaks "
+                              "(absent: no turn limit)", "rad", gt=0, le=math.pi),
+        "every": Spec("int", "steps between renewals (default: the flowing volume term's "
+                             "rebuild interval, else 20)", ge=1),
+        "lambda": Spec("float", "bonding distance factor of new bonds, |d| < λ (r_i + r_j) "
+                                "(default: bonds.lambda)", ge=1.0),
+        "capacity": Spec("float", "bond slots over the starting bond count (spare slots "
+                                  "for new bonds)", ge=1.0),
     },
 }
 

@@ -13,6 +13,12 @@ the x–y convex hull of the centres dilated by their mean radius), and beside t
 fluid of the law's η₀ = Σμ_i, of the multi-mode Lodge fluid, and of the small-strain linear
 prediction at ν = 1/2 (each for the measured V₀). The law must be given as material moduli
 (``law.moduli = "material"``): the predictions take them. Keys: docs/process_scenes.md.
+
+Optional: ``[contacts]`` (particle contacts; with renewal between every pair,
+``exclude_bonded = false``) and ``[renewal]`` (:class:`~tibpm.engine.terms.renewal.BondRenewal`:
+bonds past a strain or turn limit break and re-form stress-free between the present
+neighbours; ``capacity`` × the bond count slots), recorded with the network's coordination,
+fabric ⟨m_z m_z⟩ and Σ|d|³ against time.
 """
 
 from __future__ import annotations
@@ -46,9 +52,17 @@ SUMMARY_GAPS = (0.9, 0.7, 0.5, 0.4)
 def check(scene: Scene):
     """A cubic, fcc or random packing without periodic axes or process sections, no gravity,
     a Maxwell law given as material moduli."""
-    process.check_cup(scene)
-    common.refuse_gravity(scene, "the squeeze comparison runs without gravity (its weight "
-                                 "would add to the plate force)")
+    process.check_cup(scene, allowed=("contacts", "renewal"))
+    g = scene.sections.get("gravity", {}).get("g")
+    if g is not None:
+        raise SceneError(f"[gravity] g = {g}: the squeeze comparison runs without gravity (its "
+                         "weight would add to the plate force)")
+    renewal = scene.sections.get("renewal") or {}
+    contacts = scene.sections.get("contacts") or {}
+    if renewal and "model" in contacts and contacts.get("exclude_bonded", True):
+        raise SceneError(f"[contacts] {contacts!r} with [renewal]: set contacts.exclude_bonded "
+                         "= false (the bonded pairs change as bonds renew; the contacts then act "
+                         "between every pair)")
     law = scene["law"]
     if material_arms(scene) is None or law.get("moduli", "bond") != "material":
         raise SceneError(f"law.name = {scene.law_name!r}, law.moduli = "
@@ -113,6 +127,39 @@ def volume_term(scene: Scene, law, h0: float):
             {**info, "retessellate_strain": strain})
 
 
+def renewal_term(scene: Scene, system, every: int | None):
+    """(term, system with its spare bond slots) of the scene's [renewal], or (None, system):
+    :class:`~tibpm.engine.terms.renewal.BondRenewal` with renewal.every (default ``every``,
+    else 20) and renewal.lambda (default bonds.lambda), ``capacity`` × the bond count slots."""
+    from tibpm.engine.terms.renewal import BondRenewal, with_spare_bonds
+
+    keys = scene.sections.get("renewal") or {}
+    if "stretch" not in keys:
+        if keys:
+            raise SceneError(f"[renewal] {keys!r}: give renewal.stretch to switch bond renewal "
+                             "on")
+        return None, system
+    b = scene["bonds"]
+    spare = int(np.ceil((keys.get("capacity", 1.5) - 1.0) * system.n_bonds))
+    term = BondRenewal(keys["stretch"], keys.get("compression"), keys.get("turn"),
+                       keys.get("every", every or 20), keys.get("lambda", b["lambda"]),
+                       b.get("radius_mode", "area_matched"), b.get("radius_fraction", 1.0),
+                       active=system.n_bonds)
+    return term, with_spare_bonds(system, spare)
+
+
+def contact_terms(scene: Scene) -> list:
+    """The scene's [contacts] term (with [contact_material]) as a list, empty without it."""
+    return common.process_terms({k: scene.sections[k] for k in ("contacts", "contact_material")
+                                 if k in scene.sections})
+
+
+def contacts_dt(terms, system, mass_scale: float) -> float:
+    """The contacts' stable Δt (s) at masses × ``mass_scale`` (inf without contacts)."""
+    shim = SimpleNamespace(system=system, mass=system.mass * mass_scale)
+    return min((t.stable_dt(shim) for t in terms), default=float("inf"))
+
+
 def rebuild_interval(strain: float, v: float, h_end: float, dt: float) -> int:
     """Steps (≥ 1) of Hencky strain ``strain`` at the rate v/h_end (1/s) and Δt (s)."""
     return max(1, int(strain * h_end / (v * dt)))
@@ -139,16 +186,22 @@ def plan_squeeze(scene: Scene) -> SimpleNamespace:
     restoring = volumetric.linear_restoring(system) if volumetric else None
     dt, crit = process.time_step(scene, system, law, wall_term, run_cfg["mass_scaling"],
                                  restoring)
+    contacts = contact_terms(scene)
+    crit = min(crit, contacts_dt(contacts, system, run_cfg["mass_scaling"]))
+    dt = min(dt, scene["time"]["safety_factor"] * crit)
     duration = (1.0 - run_cfg["final_gap_ratio"]) * h0 / v
     n_steps = max(1, int(np.ceil(duration / dt)))
     dt = duration / n_steps
+    every = None
     if "retessellate_strain" in vol_info:
-        volumetric.every = rebuild_interval(vol_info["retessellate_strain"], v,
-                                            run_cfg["final_gap_ratio"] * h0, dt)
+        volumetric.every = every = rebuild_interval(vol_info["retessellate_strain"], v,
+                                                    run_cfg["final_gap_ratio"] * h0, dt)
         vol_info["retessellate_every_steps"] = volumetric.every
-    return SimpleNamespace(system=system, law=law, index=index, wall_term=wall_term,
-                           volumetric=volumetric, vol_info=vol_info,
-                           terms=[wall_term] + ([volumetric] if volumetric else []),
+    renewal, slots = renewal_term(scene, system, every)
+    terms = [wall_term] + ([volumetric] if volumetric else []) + contacts
+    return SimpleNamespace(system=system, slots=slots, law=law, index=index,
+                           wall_term=wall_term, volumetric=volumetric, vol_info=vol_info,
+                           renewal=renewal, terms=terms + ([renewal] if renewal else []),
                            dt=dt, crit=crit, n_steps=n_steps, h0=h0, v=v)
 
 
@@ -160,7 +213,7 @@ def build_squeeze(scene: Scene) -> SimpleNamespace:
 
     p = plan_squeeze(scene)
     system, s = p.system, scene["run"]["mass_scaling"]
-    sim = Simulation(system, p.law, p.dt, terms=p.terms, **common.bond_flags(scene))
+    sim = Simulation(p.slots, p.law, p.dt, terms=p.terms, **common.bond_flags(scene))
     if s != 1.0:
         sim.set_masses(system.mass * s, system.inertia * s)
     r_mean = float(system.radius.mean())
@@ -169,8 +222,10 @@ def build_squeeze(scene: Scene) -> SimpleNamespace:
                    n=system.n_particles, nb=system.n_bonds, volumetric=p.vol_info)
     if p.volumetric is not None and hasattr(p.volumetric, "rebuilds"):
         figures["volume_term"] = p.volumetric
+    if p.renewal is not None:
+        figures.update(renewal=p.renewal, bond_slots=p.slots.n_bonds)
     return SimpleNamespace(system=system, law=p.law, index=p.index, wall_term=p.wall_term,
-                           sim=sim, volumetric=p.volumetric, figures=figures)
+                           sim=sim, volumetric=p.volumetric, renewal=p.renewal, figures=figures)
 
 
 def sample_row(rows: dict, squeeze: SimpleNamespace, s):
@@ -190,6 +245,12 @@ def sample_row(rows: dict, squeeze: SimpleNamespace, s):
     rows["volume"].append(shelled_hull_volume(x, g["r_mean"]))
     rows["radius"].append(shelled_footprint_radius(x, g["r_mean"]))
     rows["centre_hull_volume"].append(ConvexHull(x).volume)
+    if squeeze.renewal is not None:
+        n = squeeze.renewal.structure(s)
+        rows["coordination"].append(n["coordination"])
+        rows["fabric_zz"].append(float(n["fabric"][2, 2]))
+        rows["bond_cube_sum"].append(n["cube_sum"])
+        rows["renewal_broken"].append(squeeze.renewal.broken)
 
 
 def run(scene: Scene, out_dir, progress: bool = True):
@@ -201,7 +262,7 @@ def run(scene: Scene, out_dir, progress: bool = True):
     squeeze = build_squeeze(scene)
     n = squeeze.figures["steps"]
     rows = {k: [] for k in ("time", "gap", "plate_force", "bottom_force", "volume", "radius",
-                            "centre_hull_volume")}
+                            "centre_hull_volume") + STRUCTURE_ROWS}
     reporter = common.Progress(n, progress)
 
     def dataset(status):
@@ -219,6 +280,16 @@ def run(scene: Scene, out_dir, progress: bool = True):
                             f"{squeeze.figures['nb']} bonds, {n} steps of "
                             f"{squeeze.figures['dt']:.3g} s")
     return kept.path
+
+
+#: the renewed network's structure against time, recorded with [renewal]: (name, units, words)
+STRUCTURE = (("coordination", "1", "mean intact bonds per particle 2B/N"),
+             ("fabric_zz", "1", "zz component of the bond-orientation tensor <m m> of the intact "
+                                "bonds (1/3: isotropic; a cubic lattice at rest 1/3)"),
+             ("bond_cube_sum", "m3", "sum of the intact bonds' cubed lengths (with area-matched "
+                                     "bonds the network's viscosity scales with it)"),
+             ("renewal_broken", "1", "bonds broken by renewal so far"))
+STRUCTURE_ROWS = tuple(name for name, _, _ in STRUCTURE)
 
 
 def predictions(scene: Scene, t, h, g: dict) -> dict:
@@ -263,6 +334,9 @@ def make_record(scene, law, rows, status, wall, g):
                        ("linear", "small-strain linear prediction ∫3G(t − s) ε̇ ds × V₀/h, "
                                   "ε = v t/h₀")):
         record.add(f"plate_force_{key}", "time", pred[key], "N", words)
+    for name, units, words in STRUCTURE:
+        if rows[name]:
+            record.add(name, "time", np.asarray(rows[name], float)[:len(t)], units, words)
     record.add_scalars(summary(t, h, force, volume, pred, g))
     record.add_coord("time", t, "s", "time")
     return record.dataset(status, wall, **record_attrs(g))
@@ -293,6 +367,11 @@ def record_attrs(g: dict) -> dict:
     rebuilds = ({} if term is None else
                 dict(tetrahedra_rebuilds=term.rebuilds,
                      tetrahedra_rebuild_seconds=term.rebuild_seconds))
+    renewal = g.get("renewal")
+    if renewal is not None:
+        rebuilds.update(renewals=renewal.renewals, renewal_seconds=renewal.renewal_seconds,
+                        renewal_formed=renewal.formed, renewal_short=renewal.short,
+                        renewal_every_steps=renewal.every, bond_slots=g["bond_slots"])
     return dict(**rebuilds, particles=g["n"], bonds=g["nb"], initial_gap_m=g["h0"], plate_speed_m_s=g["v"],
                 initial_volume_m3=g["volume0"], time_step_s=g["dt"],
                 critical_time_step_s=g["crit"], steps=g["steps"], mass_scaling=g["scaling"],

@@ -58,7 +58,7 @@ def _check_wall(n: int, wall: dict, base: Path) -> dict:
 
 def given_process_sections(sections: dict) -> list[str]:
     """The names of the process sections a scene switches on (for runners that refuse them)."""
-    on = {"contacts": "model", "rolling": "friction", "damping": "local"}
+    on = {"contacts": "model", "rolling": "friction", "damping": "local", "renewal": "stretch"}
     names = [name for name, key in on.items() if key in sections.get(name, {})]
     if sections.get("breakage"):
         names.append("breakage")

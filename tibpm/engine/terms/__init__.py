@@ -9,6 +9,7 @@ from tibpm.engine.terms.flowing_volume import FlowingNodalVolume
 from tibpm.engine.terms.gravity import Gravity
 from tibpm.engine.terms.nodal_volume import NodalVolume
 from tibpm.engine.terms.nodal_volume_law import NodalVolumeLaw
+from tibpm.engine.terms.renewal import BondRenewal
 from tibpm.engine.terms.volumetric import Volumetric
 from tibpm.engine.terms.walls import Wall, Walls
 
@@ -16,6 +17,6 @@ from tibpm.engine.terms.walls import Wall, Walls
 TERMS = {"gravity": Gravity, "contacts": Contacts, "walls": Walls,
          "local_damping": LocalDamping, "bond_breakage": BondBreakage, "volumetric": Volumetric,
          "nodal_volume": NodalVolume, "nodal_volume_law": NodalVolumeLaw,
-         "flowing_nodal_volume": FlowingNodalVolume}
+         "flowing_nodal_volume": FlowingNodalVolume, "bond_renewal": BondRenewal}
 
-__all__ = ["BondBreakage", "Contacts", "FlowingNodalVolume", "ForceTerm", "Gravity", "LocalDamping", "NodalVolume", "NodalVolumeLaw", "TERMS", "Volumetric", "Wall", "Walls"]
+__all__ = ["BondBreakage", "BondRenewal", "Contacts", "FlowingNodalVolume", "ForceTerm", "Gravity", "LocalDamping", "NodalVolume", "NodalVolumeLaw", "TERMS", "Volumetric", "Wall", "Walls"]
