@@ -1,7 +1,9 @@
 """Regenerate results/flow.md and results/flow.png: lubricated squeeze flow (scene
 ``squeeze_flow``) of the gravity_flow Maxwell fluid (η₀ = 110 Pa·s, material moduli) from
 h₀ = 10 mm to h/h₀ = 0.4 at 2 mm/s, F h²/(3 v V₀) and the volume against the exact answers, at
-three resolutions with the flowing nodal-volume term, and at the coarsest without it.
+three resolutions with the flowing nodal-volume term, at the coarsest without it, and with bond
+renewal (a transient network with a contact core) at three resolutions, with the renewed
+networks' structure.
 
     PYTHONPATH=. python benchmarks/flow_report.py [--out DIR] [--page-only]   (repository root)
 
@@ -31,6 +33,17 @@ def cubic(n: int) -> list[str]:
 
 RANDOM = ['packing.kind="random"', "packing.box=[10e-3, 10e-3, 10e-3]",
           "packing.solid_fraction=0.55", "packing.radius=0.6e-3", "bonds.lambda=1.2"]
+#: bond renewal with a contact core: bonds past 10 % strain or beyond the bonding distance
+#: λ (r_i + r_j) (λ = 1.2) break and re-form stress-free there; frictionless Hertz contacts
+#: between every pair touching at 0.7 (r_i + r_j), E = 100 kPa, Δt taken at 10 % overlap;
+#: time.safety_factor 0.35 (at 0.7 the renewed networks go unstable late in the squeeze)
+RENEWAL = ["renewal.stretch=0.1", "renewal.lambda=1.2", "renewal.break_beyond_reach=true",
+           'contacts.model="hertz"', "contacts.tangential=false", "contacts.exclude_bonded=false",
+           "contacts.reach=0.7", "contacts.max_overlap=0.1", "contact_material.E=1e5",
+           "contact_material.restitution=0.5", "time.safety_factor=0.35"]
+#: the same renewal with contacts at the particle surfaces (reach 1), E = 20 kPa
+SURFACE_CONTACTS = (RENEWAL[:6] + ["contact_material.E=2e4", "contact_material.restitution=0.5",
+                                   "time.safety_factor=0.35"])
 #: (label, tag, overrides, keep the [volumetric] term)
 VARIANTS = (
     ("flowing nodal volume, cubic 6³", "flow6", cubic(6), True),
@@ -40,6 +53,13 @@ VARIANTS = (
     ("nodal volume of the tetrahedra at rest, cubic 6³", "rest6",
      cubic(6) + ["run.retessellate_strain=0"], True),
     ("no volume term, cubic 6³", "none6", cubic(6) + ["run.retessellate_strain=0"], False),
+    ("renewal + contact core, cubic 6³", "renew6", cubic(6) + RENEWAL, True),
+    ("renewal + contact core, cubic 8³", "renew8", cubic(8) + RENEWAL, True),
+    ("renewal + contact core, cubic 10³", "renew10", cubic(10) + RENEWAL, True),
+    ("renewal + contact core, random φ = 0.55, d = 1.2 mm, λ = 1.2", "renew_random",
+     RANDOM + RENEWAL, True),
+    ("renewal + contacts at the surfaces (E = 20 kPa), cubic 6³", "surface6",
+     cubic(6) + SURFACE_CONTACTS, True),
 )
 
 
@@ -74,8 +94,31 @@ def row(label, ds, wall) -> str:
     dev = float(np.max(np.abs(ds.volume.values / ds.attrs["initial_volume_m3"] - 1)))
     per_step = ds.attrs["seconds_per_step"]
     rebuild = ds.attrs.get("tetrahedra_rebuild_seconds", 0.0) / max(ds.attrs["steps"], 1)
+    renewal = ds.attrs.get("renewal_seconds", 0.0) / max(ds.attrs["steps"], 1)
     return (f"| {label}{reached} | {ds.attrs['particles']} | {' | '.join(eta)} | {100 * dev:.2f} | "
-            f"{ds.attrs['steps']} | {1e3 * per_step:.2f} | {1e3 * rebuild:.3f} | {wall:.0f} |")
+            f"{ds.attrs['steps']} | {1e3 * per_step:.2f} | {1e3 * rebuild:.3f} | "
+            f"{1e3 * renewal:.3f} | {wall:.0f} |")
+
+
+#: the gap ratios of the structure table
+STRUCTURE_GAPS = (1.0, 0.7, 0.4)
+
+
+def structure_row(label, ds) -> str | None:
+    """The renewed network's coordination 2B/N, ⟨m_z²⟩, Σ|d|³ over its start and the closest
+    approach at :data:`STRUCTURE_GAPS` (None without renewal)."""
+    if "coordination" not in ds:
+        return None
+    ratio = ds.gap.values / ds.attrs["initial_gap_m"]
+    at = [int(np.argmin(np.abs(ratio - g))) for g in STRUCTURE_GAPS]
+    cube = ds.bond_cube_sum.values / ds.bond_cube_sum.values[0]
+
+    def cells(values, fmt):
+        return " / ".join(format(float(values[k]), fmt) for k in at)
+
+    return (f"| {label} | {cells(ds.coordination.values, '.2f')} | "
+            f"{cells(ds.fabric_zz.values, '.3f')} | {cells(cube, '.2f')} | "
+            f"{cells(ds.closest_approach.values, '.2f')} | {int(ds.renewal_broken.values[-1])} |")
 
 
 def plot(records, path: Path):
@@ -111,18 +154,22 @@ def main():
 
     init_taichi(arch="cpu", precision="f64")
     out = Path(args.out)
-    records, lines = [], []
+    records, lines, structure = [], [], []
     for label, tag, overrides, keep in VARIANTS:
         ds, wall = run_variant(tag, overrides, keep, out, args.page_only)
         records.append((label, ds))
         lines.append(row(label, ds, wall))
         print(lines[-1], flush=True)
+        line = structure_row(label, ds)
+        if line:
+            structure.append(line)
     lodge = [f"{float(records[-1][1][f'apparent_viscosity_lodge_at_{g}']):.1f}" for g in GAPS]
     load = " / ".join(f"{x:.2f}" for x in os.getloadavg())
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
                             capture_output=True, text=True).stdout.strip()
     plot(records, ROOT / "results" / "flow.png")
-    page = PAGE.format(commit=commit, load=load, rows="\n".join(lines), lodge=" | ".join(lodge))
+    page = PAGE.format(commit=commit, load=load, rows="\n".join(lines), lodge=" | ".join(lodge),
+                       structure="\n".join(structure))
     (ROOT / "results" / "flow.md").write_text(page, encoding="utf-8")
     print(page)
 
@@ -138,11 +185,20 @@ masses × 100. Volume term: K = 20 kPa on the nodal volumes of Delaunay tetrahed
 centres, rebuilt every 1 % Hencky strain (at the final rate), each particle's dilatation
 carried, the material volume (the centres' hull dilated by the mean radius) held.
 
-| set-up | particles | F h²/(3vV₀) at h/h₀ = 0.9 [Pa·s] | 0.7 | 0.5 | 0.4 | max \\|V/V₀ − 1\\| [%] | steps | ms/step | of it, rebuilds [ms/step] | wall [s] |
-|---|---|---|---|---|---|---|---|---|---|---|
+| set-up | particles | F h²/(3vV₀) at h/h₀ = 0.9 [Pa·s] | 0.7 | 0.5 | 0.4 | max \\|V/V₀ − 1\\| [%] | steps | ms/step | of it, rebuilds [ms/step] | of it, renewal [ms/step] | wall [s] |
+|---|---|---|---|---|---|---|---|---|---|---|---|
 {rows}
-| exact: incompressible Newtonian | | 110 | 110 | 110 | 110 | 0 | | | | |
-| exact: Lodge (upper-convected Maxwell) | | {lodge} | | | | | |
+| exact: incompressible Newtonian | | 110 | 110 | 110 | 110 | 0 | | | | | |
+| exact: Lodge (upper-convected Maxwell) | | {lodge} | | | | | | |
+
+The renewed networks' structure at h/h₀ = 1 / 0.7 / 0.4: coordination 2B/N (intact bonds),
+the bond-orientation tensor's ⟨m_z²⟩ (1/3 isotropic; the cubic lattice at rest 1/3 too, its
+bonds along the axes), Σ|d|³ over its value at rest (with area-matched bonds the network's
+viscous stress per strain rate scales with it) and the smallest centre distance over r_i + r_j:
+
+| set-up | 2B/N | ⟨m_z²⟩ | Σ\\|d\\|³/Σ₀ | closest | bonds broken |
+|---|---|---|---|---|---|
+{structure}
 
 V: Steiner's parallel body of the convex hull of the particle centres at their mean radius;
 V₀ its value at rest. The must-show asks F h²/(3vV₀) within 5 % of η₀ (104.5–115.5 Pa·s) from

@@ -140,3 +140,17 @@ def test_bad_values_are_named():
                          ({"stretch": 0.1, "bond_lambda": 0.9}, "bond_lambda")):
         with pytest.raises(ValueError, match=word):
             BondRenewal(**kwargs)
+
+
+@pytest.mark.parametrize("beyond", [True, False])
+def test_bonds_beyond_the_bonding_distance_break_when_asked(taichi, beyond):
+    """Lateral strain 0.06: the lateral pairs at 2.12 R are past λ (r_i + r_j) = 2.1 R, within
+    the stretch limit 0.1: they break (and stay unbonded) only with break_beyond_reach."""
+    term = BondRenewal(stretch=0.1, every=10 ** 9, break_beyond_reach=beyond)
+    sim, system = lattice(term)
+    d0 = system.position[system.bond_j] - system.position[system.bond_i]
+    lateral = int((np.abs(d0[:, 2]) < 0.5 * R).sum())
+    sim.x.from_numpy(strained(system, np.diag([1.06, 1.06, 1.0])))
+    term.renew(sim)
+    assert (term.broken, term.formed) == ((lateral, 0) if beyond else (0, 0))
+    assert term.structure(sim)["bonds"] == system.n_bonds - (lateral if beyond else 0)

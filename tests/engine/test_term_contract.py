@@ -74,9 +74,9 @@ TERM_EXAMPLES = {
                                         ("volume_ratio", "rebuilds", "rebuild_seconds"), True,
                                         True),
     "bond_renewal": TermExample(lambda: BondRenewal(stretch=0.01, every=10),
-                                ("renewal_broken", "renewal_formed", "renewal_short",
+                                ("renewal_broken", "renewal_formed", "renewal_dropped", "renewal_short",
                                  "intact_bonds", "coordination", "bond_fabric", "bond_cube_sum",
-                                 "renewal_seconds"), False),
+                                 "closest_approach", "renewal_seconds"), False),
     "nodal_volume_law": TermExample(
         lambda: NodalVolumeLaw(make_law("maxwell", {"k": [2.0e6], "mu": [0.5], "k_e": 1.0e6})),
         ("volume_ratio", "node_pressure"), True, True),

@@ -7,6 +7,8 @@ particle size: results/flow.md).
 Planted faults, each seen to fail here: the volume term's shell off (shell = 0: the centres'
 hull held, the material's volume grows 6 %); no volume term (the sample compacts by 50 %)."""
 
+import os
+
 import numpy as np
 import pytest
 import xarray as xr
@@ -79,3 +81,28 @@ def test_without_renewal_nothing_of_it_is_built():
                                                                "renewal.capacity=1.5"]))
     assert renewed.slots.n_bonds == renewed.system.n_bonds + int(np.ceil(0.5 * renewed.system.n_bonds))
     assert renewed.renewal.every == renewed.volumetric.every
+
+
+#: bond renewal with a contact core (the rule results/flow.md measures): bonds past 10 % strain
+#: or beyond the bonding distance break and re-form stress-free; contacts between every pair
+#: touching at 0.7 (r_i + r_j) keep pairs from passing through
+RENEWAL = ["renewal.stretch=0.1", "renewal.lambda=LAMBDA", "renewal.break_beyond_reach=true",
+           'contacts.model="hertz"', "contacts.tangential=false", "contacts.exclude_bonded=false",
+           "contacts.reach=0.7", "contact_material.E=1e5", "contact_material.restitution=0.5"]
+
+
+@pytest.mark.skipif(not os.environ.get("TIBPM_SLOW"), reason="about a minute: set TIBPM_SLOW=1")
+def test_renewed_network_squeeze_is_bounded_as_measured(taichi, tmp_path):
+    """MEASURED"""
+    scene = load_scene("squeeze_flow", SMALL + RENEWAL)
+    path = RUNNERS[scene.runner].run(scene, tmp_path, progress=False)
+    with xr.open_dataset(path) as ds:
+        ds = ds.load()
+    assert ds.attrs["status"] == "complete"
+    assert float(ds.volume_deviation_max) < VOLUME
+    for tag, (lo, hi) in ETA.items():
+        assert lo < float(ds[f"apparent_viscosity_at_{tag}"]) < hi, tag
+    assert float(ds.closest_approach.min()) > CLOSEST          # no pair passed through
+    assert int(ds.renewal_broken[-1]) > BROKEN                  # the network renewed
+    z = ds.coordination.values
+    assert np.all(np.abs(z / z[0] - 1) < COORDINATION)

@@ -153,6 +153,8 @@ PROCESS_SCHEMA: dict[str, dict[str, Spec]] = {
         "exclude_bonded": Spec("bool", "bonded pairs feel no contact (until their bond breaks)"),
         "max_overlap": Spec("float", "overlap / radius at which the contact sets the stable Δt",
                             gt=0, lt=1),
+        "reach": Spec("float", "pairs touch at reach × (r_i + r_j) (1: the surfaces; < 1: a "
+                               "core)", gt=0, le=1),
     },
     "rolling": {
         "friction": Spec("float", "rolling friction μ_r; absent: no rolling resistance", gt=0),
@@ -181,6 +183,8 @@ PROCESS_SCHEMA: dict[str, dict[str, Spec]] = {
                                 "(default: bonds.lambda)", ge=1.0),
         "capacity": Spec("float", "bond slots over the starting bond count (spare slots "
                                   "for new bonds)", ge=1.0),
+        "break_beyond_reach": Spec("bool", "bonds also break once their pair is farther apart "
+                                           "than the bonding distance of new bonds"),
     },
 }
 

@@ -144,8 +144,21 @@ def renewal_term(scene: Scene, system, every: int | None):
     term = BondRenewal(keys["stretch"], keys.get("compression"), keys.get("turn"),
                        keys.get("every", every or 20), keys.get("lambda", b["lambda"]),
                        b.get("radius_mode", "area_matched"), b.get("radius_fraction", 1.0),
-                       active=system.n_bonds)
+                       active=system.n_bonds,
+                       break_beyond_reach=keys.get("break_beyond_reach", False))
     return term, with_spare_bonds(system, spare)
+
+
+def renewal_dt_system(scene: Scene, system):
+    """The system whose stable Δt the run takes: with [renewal] and area-matched bonds, every
+    bond at the longest length renewal keeps (:func:`~tibpm.engine.terms.renewal.longest_bonds`),
+    else ``system``."""
+    from tibpm.engine.terms.renewal import longest_bonds
+
+    keys, b = scene.sections.get("renewal") or {}, scene["bonds"]
+    if "stretch" not in keys or b.get("radius_mode", "area_matched") != "area_matched":
+        return system
+    return longest_bonds(system, keys.get("lambda", b["lambda"]), keys["stretch"])
 
 
 def contact_terms(scene: Scene) -> list:
@@ -184,8 +197,8 @@ def plan_squeeze(scene: Scene) -> SimpleNamespace:
     h0, v = float(hi[2] - lo[2]), run_cfg["plate_speed"]
     volumetric, vol_info = volume_term(scene, law, h0)
     restoring = volumetric.linear_restoring(system) if volumetric else None
-    dt, crit = process.time_step(scene, system, law, wall_term, run_cfg["mass_scaling"],
-                                 restoring)
+    dt, crit = process.time_step(scene, renewal_dt_system(scene, system), law, wall_term,
+                                 run_cfg["mass_scaling"], restoring)
     contacts = contact_terms(scene)
     crit = min(crit, contacts_dt(contacts, system, run_cfg["mass_scaling"]))
     dt = min(dt, scene["time"]["safety_factor"] * crit)
@@ -238,19 +251,21 @@ def sample_row(rows: dict, squeeze: SimpleNamespace, s):
     forces = squeeze.wall_term.record(s)["wall_force"][0]
     x = s.x.to_numpy()
     g = squeeze.figures
-    rows["time"].append(s.time)
-    rows["gap"].append(g["h0"] - g["v"] * s.time)
-    rows["plate_force"].append(float(forces[squeeze.index["plate"], 2]))
-    rows["bottom_force"].append(-float(forces[squeeze.index["bottom"], 2]))
-    rows["volume"].append(shelled_hull_volume(x, g["r_mean"]))
-    rows["radius"].append(shelled_footprint_radius(x, g["r_mean"]))
-    rows["centre_hull_volume"].append(ConvexHull(x).volume)
+    if not np.all(np.isfinite(x)):   # the stability check names it; the rows stay whole
+        return
+    row = {"time": s.time, "gap": g["h0"] - g["v"] * s.time,
+           "plate_force": float(forces[squeeze.index["plate"], 2]),
+           "bottom_force": -float(forces[squeeze.index["bottom"], 2]),
+           "volume": shelled_hull_volume(x, g["r_mean"]),
+           "radius": shelled_footprint_radius(x, g["r_mean"]),
+           "centre_hull_volume": ConvexHull(x).volume}
     if squeeze.renewal is not None:
         n = squeeze.renewal.structure(s)
-        rows["coordination"].append(n["coordination"])
-        rows["fabric_zz"].append(float(n["fabric"][2, 2]))
-        rows["bond_cube_sum"].append(n["cube_sum"])
-        rows["renewal_broken"].append(squeeze.renewal.broken)
+        row.update(coordination=n["coordination"], fabric_zz=float(n["fabric"][2, 2]),
+                   bond_cube_sum=n["cube_sum"], renewal_broken=squeeze.renewal.broken,
+                   closest_approach=n["closest"])
+    for key, value in row.items():
+        rows[key].append(value)
 
 
 def run(scene: Scene, out_dir, progress: bool = True):
@@ -288,7 +303,9 @@ STRUCTURE = (("coordination", "1", "mean intact bonds per particle 2B/N"),
                                 "bonds (1/3: isotropic; a cubic lattice at rest 1/3)"),
              ("bond_cube_sum", "m3", "sum of the intact bonds' cubed lengths (with area-matched "
                                      "bonds the network's viscosity scales with it)"),
-             ("renewal_broken", "1", "bonds broken by renewal so far"))
+             ("renewal_broken", "1", "bonds broken by renewal so far"),
+             ("closest_approach", "1", "smallest centre distance over r_i + r_j of the nearest "
+                                       "neighbours (below 1: overlapping; 0: passed through)"))
 STRUCTURE_ROWS = tuple(name for name, _, _ in STRUCTURE)
 
 
@@ -371,6 +388,7 @@ def record_attrs(g: dict) -> dict:
     if renewal is not None:
         rebuilds.update(renewals=renewal.renewals, renewal_seconds=renewal.renewal_seconds,
                         renewal_formed=renewal.formed, renewal_short=renewal.short,
+                        renewal_dropped=int(renewal.dropped[None]),
                         renewal_every_steps=renewal.every, bond_slots=g["bond_slots"])
     return dict(**rebuilds, particles=g["n"], bonds=g["nb"], initial_gap_m=g["h0"], plate_speed_m_s=g["v"],
                 initial_volume_m3=g["volume0"], time_step_s=g["dt"],

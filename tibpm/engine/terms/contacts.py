@@ -29,7 +29,9 @@ class Contacts(ForceTerm):
     max_partners: neighbour slots per particle; exclude_bonded: bonded pairs feel no contact
     (unless their bond broke); max_overlap: the overlap (a fraction of the smaller radius in a
     pair) at which the Hertz stiffness sets the stable Δt; max_steps: steps per launch at most
-    between neighbour-list checks; rolling: a :class:`RollingResistance` (None: none)."""
+    between neighbour-list checks; rolling: a :class:`RollingResistance` (None: none); reach:
+    the pair touches at reach × (r_i + r_j), as spheres of reach × their radii (1: their
+    surfaces; below 1 a core, for pairs that should only be kept from passing through)."""
 
     name = "contacts"
     pair_loop = True
@@ -37,7 +39,7 @@ class Contacts(ForceTerm):
     def __init__(self, material: ContactMaterial | None = None, model: str = "hertz",
                  tangential: bool = True, skin: float | None = None, max_partners: int = 24,
                  exclude_bonded: bool = True, max_overlap: float = 0.01, max_steps: int = 200,
-                 rolling: RollingResistance | None = None):
+                 rolling: RollingResistance | None = None, reach: float = 1.0):
         self.material = material or ContactMaterial()
         self.model = model
         self.constants = pair_constants(self.material, self.material, model)
@@ -50,6 +52,9 @@ class Contacts(ForceTerm):
             raise ValueError(f"contacts max_overlap = {max_overlap!r}: expected a fraction of "
                              "the radius in (0, 1)")
         self.max_overlap = float(max_overlap)
+        if not (0 < reach <= 1):
+            raise ValueError(f"contacts reach = {reach!r}: expected a fraction in (0, 1]")
+        self.reach = float(reach)
 
     def allocate(self, sim):
         system = sim.system
@@ -70,7 +75,7 @@ class Contacts(ForceTerm):
     def pair_force(self, sim):
         nl, state = self.neighbours, sim.particles
         nl.build(state, sim.space)
-        tangential, rot = self.tangential, state.rotation
+        tangential, rot, reach = self.tangential, state.rotation, self.reach
         partner, count, hist, separation = nl.partner, nl.count, nl.hist, nl.separation
         v, w, f, torque = state.v, state.w, state.f, state.torque
         radius, inv_mass, c_field = state.radius, state.inv_mass, self.c
@@ -88,14 +93,15 @@ class Contacts(ForceTerm):
                 j = partner[i, s]
                 d = separation(i, j)
                 dist = d.norm()
-                delta = radius[i] + radius[j] - dist
+                delta = reach * (radius[i] + radius[j]) - dist
                 if delta > 0.0 and dist > 0.0:
                     n = d / dist
-                    a_i, a_j = radius[i] - 0.5 * delta, radius[j] - 0.5 * delta
+                    a_i = reach * radius[i] - 0.5 * delta
+                    a_j = reach * radius[j] - 0.5 * delta
                     v_rel = v[i] - v[j]
                     if ti.static(rot):
                         v_rel -= (a_i * w[i] + a_j * w[j]).cross(n)
-                    r_star = radius[i] * radius[j] / (radius[i] + radius[j])
+                    r_star = reach * radius[i] * radius[j] / (radius[i] + radius[j])
                     m_star = 1.0 / (inv_mass[i] + inv_mass[j])
                     w_rel = vec(0.0, 0.0, 0.0)
                     if ti.static(rolls):
@@ -147,9 +153,10 @@ class Contacts(ForceTerm):
         system = sim.system
         order = np.argsort(system.mass)
         i, j = order[0], order[min(1, len(order) - 1)]
-        r_star = system.radius[i] * system.radius[j] / (system.radius[i] + system.radius[j])
+        r_star = (self.reach * system.radius[i] * system.radius[j]
+                  / (system.radius[i] + system.radius[j]))
         m_star = 1.0 / (1.0 / sim.mass[i] + 1.0 / sim.mass[j])
-        overlap = self.max_overlap * min(system.radius[i], system.radius[j])
+        overlap = self.max_overlap * self.reach * min(system.radius[i], system.radius[j])
         return 2.0 / contact_omega(self.constants, self.model, r_star, m_star, overlap,
                                    self.rolling)
 
@@ -168,4 +175,5 @@ class Contacts(ForceTerm):
                 f"{friction}), Verlet list skin {self.skin or '0.2 r_max'} m"
                 + (f", rolling resistance μ_r = {self.rolling.friction:g}" if self.rolling
                    else "")
-                + ("" if self.exclude_bonded else ", bonded pairs too"))
+                + ("" if self.exclude_bonded else ", bonded pairs too")
+                + (f", touching at {self.reach:g} × (r_i + r_j)" if self.reach != 1 else ""))

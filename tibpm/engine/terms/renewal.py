@@ -4,14 +4,19 @@ the bond's reference geometry and re-form, stress-free, between the present neig
 Every ``every`` steps, on the host: an intact bond of reference length L and reference
 direction m (its unit axis when it formed) whose pair is now at d breaks when
 ε = |d|/L − 1 > ``stretch`` or < −``compression``, or when the angle between d and m exceeds
-``turn`` (rad). Then every pair (i, j) closer than λ (r_i + r_j) (λ = ``bond_lambda``, a
+``turn`` (rad), and with ``break_beyond_reach`` when its pair is farther apart than
+λ (r_i + r_j), the distance new bonds form within (the network is then every present pair within
+reach, as the packing's at rest: a steady coordination). Then every pair (i, j) closer than λ (r_i + r_j) (λ = ``bond_lambda``, a
 k-d tree of the present centres, scipy ``cKDTree``) that holds no intact bond gets one in a
 free slot of the bond fields (a broken bond's, or a spare one), shortest pairs first while
 slots last: reference length L = |d|, axis m = d/|d|, bond radius by ``radius_mode``
 (:func:`tibpm.sample.bonding.bond_radius`), the law history zero (no force) and the bond frame
 made anew from the axis. The bond fields have a fixed capacity: :func:`with_spare_bonds` gives
 a system ``spare`` more slots, each inactive until a bond forms there. A broken or spare slot
-exerts no force (as :class:`~tibpm.engine.terms.breakage.BondBreakage`'s broken bonds).
+exerts no force (as :class:`~tibpm.engine.terms.breakage.BondBreakage`'s broken bonds). In
+the bond loop, at every step, an intact bond whose pair has come closer than ``floor``
+(r_i + r_j) or whose force is not finite is dropped (its slot freed): a pair passing through
+each other would turn its bond's axis by π in a step, where the frame update is singular.
 
 Recorded: bonds broken and formed so far, candidates left without a slot, the intact count,
 the mean coordination 2B/N, the bond-orientation (fabric) tensor ⟨m ⊗ m⟩ of the intact bonds'
@@ -57,6 +62,21 @@ def with_spare_bonds(system, spare: int):
                                bond_radius=grown(system.bond_radius))
 
 
+def longest_bonds(system, bond_lambda: float, stretch: float, radius_mode: str = "area_matched",
+                  radius_fraction: float = 1.0):
+    """``system`` with every bond at the longest length renewal keeps, L = λ (1 + stretch)
+    (r_i + r_j), its radius by ``radius_mode``: with area-matched bonds (A/L = L) the stiffest
+    network of these pairs, whose stable Δt bounds a renewed network's (new bonds form up to
+    λ (r_i + r_j), longer and stiffer than a packing's at rest, and stretch to the limit)."""
+    from tibpm.sample.bonding import bond_radius
+
+    r_i, r_j = system.radius[system.bond_i], system.radius[system.bond_j]
+    length = np.maximum(system.rest_length, bond_lambda * (1.0 + stretch) * (r_i + r_j))
+    return dataclasses.replace(system, rest_length=length,
+                               bond_radius=bond_radius(length, r_i, r_j, radius_mode,
+                                                       radius_fraction))
+
+
 def unit_frames(n: np.ndarray) -> np.ndarray:
     """(K, 3) unit vectors t₁ normal to the unit axes n (K, 3): n crossed with the Cartesian
     axis most normal to it (as the simulation's first frame)."""
@@ -66,12 +86,25 @@ def unit_frames(n: np.ndarray) -> np.ndarray:
     return t / np.linalg.norm(t, axis=1, keepdims=True)
 
 
+def closest_approach(x: np.ndarray, radius: np.ndarray) -> float:
+    """The smallest |x_i − x_j|/(r_i + r_j) over the pairs of nearest neighbours (1: touching,
+    0: one centre on another), positions (N, 3) m, radii (N,) m."""
+    from scipy.spatial import cKDTree
+
+    if len(x) < 2:
+        return float("inf")
+    dist, nearest = cKDTree(x).query(x, k=2)
+    return float(np.min(dist[:, 1] / (radius + radius[nearest[:, 1]])))
+
+
 class BondRenewal(ForceTerm):
     """stretch, compression: the strain limits (> 0; compression default = stretch);
     turn: the angle limit (rad, in (0, π]; None: no turn criterion); every: steps between
     renewals (≥ 1); bond_lambda: the bonding distance factor λ ≥ 1 of new bonds;
     radius_mode, radius_fraction: their bond radius rule; active: how many of the system's
-    first bonds are intact at the start (None: all; the rest are spare slots)."""
+    first bonds are intact at the start (None: all; the rest are spare slots);
+    break_beyond_reach: bonds also break beyond λ (r_i + r_j); floor: the fraction of
+    r_i + r_j below which a bond is dropped at once."""
 
     name = "bond_renewal"
     pair_loop = True
@@ -80,7 +113,8 @@ class BondRenewal(ForceTerm):
     def __init__(self, stretch: float, compression: float | None = None,
                  turn: float | None = None, every: int = 20, bond_lambda: float = 1.05,
                  radius_mode: str = "area_matched", radius_fraction: float = 1.0,
-                 active: int | None = None):
+                 active: int | None = None, break_beyond_reach: bool = False,
+                 floor: float = 0.25):
         compression = stretch if compression is None else compression
         for key, value in (("stretch", stretch), ("compression", compression)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -99,6 +133,10 @@ class BondRenewal(ForceTerm):
         self.every, self.bond_lambda = int(every), float(bond_lambda)
         self.radius_mode, self.radius_fraction = radius_mode, float(radius_fraction)
         self.active = active
+        self.break_beyond_reach = bool(break_beyond_reach)
+        if not (math.isfinite(floor) and 0 <= floor < 1):
+            raise ValueError(f"bond renewal floor = {floor!r}: expected a fraction in [0, 1)")
+        self.floor = float(floor)
         self._zero_counters()
 
     def _zero_counters(self):
@@ -124,6 +162,7 @@ class BondRenewal(ForceTerm):
         group = FieldGroup()
         sim.bond_intact = self.intact = group.field(ti.i32, max(1, nb))
         self.ref_axis = group.field(ti.f64, max(1, nb), 3)
+        self.dropped = group.field(ti.i32, ())
         group.finalize()
         self.reset(sim)
 
@@ -145,6 +184,7 @@ class BondRenewal(ForceTerm):
                 [system.rest_length, system.bond_radius, r_i / (r_i + r_j),
                  np.pi * system.bond_radius ** 2 / system.rest_length], 1))
         self.ref_axis.from_numpy(axis)
+        self.dropped[None] = 0
         self._zero_counters()
         self.next_renewal = getattr(sim, "step_count", 0) + self.every
 
@@ -160,12 +200,19 @@ class BondRenewal(ForceTerm):
 
     def bond_filter(self, sim, geometry):
         """ti.func (b, i, j, force_i, torque_i, torque_j) -> the same, zero for a slot with no
-        intact bond."""
-        intact = self.intact
+        intact bond; a bond closer than the floor or with a non-finite force dropped."""
+        intact, dropped, floor = self.intact, self.dropped, self.floor
+        x, radius = sim.particles.x, sim.particles.radius
 
         @ti.func
         def held(b, i, j, force, torque_i, torque_j):
             f_out, ti_out, tj_out = force, torque_i, torque_j
+            if intact[b] == 1:
+                near = (x[j] - x[i]).norm() < floor * (radius[i] + radius[j])
+                size = force.norm_sqr() + torque_i.norm_sqr() + torque_j.norm_sqr()
+                if near or not (size < 1e300):
+                    intact[b] = 0
+                    ti.atomic_add(dropped[None], 1)
             if intact[b] == 0:
                 f_out = vec(0.0, 0.0, 0.0)
                 ti_out = vec(0.0, 0.0, 0.0)
@@ -202,6 +249,9 @@ class BondRenewal(ForceTerm):
         strain = dist / geom[:, 0] - 1.0
         on = intact == 1
         gone = on & ((strain > self.stretch) | (strain < -self.compression))
+        if self.break_beyond_reach:
+            r = sim.system.radius
+            gone |= on & (dist > self.bond_lambda * (r[ij[:, 0]] + r[ij[:, 1]]))
         if self.turn is not None:
             cos = np.einsum("bc,bc->b", d, axis) / np.where(dist > 0, dist, 1.0)
             gone |= on & (cos < math.cos(self.turn))
@@ -267,7 +317,8 @@ class BondRenewal(ForceTerm):
     # ------------------------------------------------------------------ read-outs
     def structure(self, sim) -> dict:
         """The intact network at the present positions: ``bonds`` (count), ``coordination``
-        2B/N, ``fabric`` (3, 3) ⟨m ⊗ m⟩ of the present unit axes, ``cube_sum`` Σ|d|³ (m³)."""
+        2B/N, ``fabric`` (3, 3) ⟨m ⊗ m⟩ of the present unit axes, ``cube_sum`` Σ|d|³ (m³),
+        ``closest`` (:func:`closest_approach`)."""
         ij, _, intact = self._bonds(sim)
         x = sim.x.to_numpy()
         on = ij[intact == 1]
@@ -276,12 +327,16 @@ class BondRenewal(ForceTerm):
         m = d / np.where(dist > 0, dist, 1.0)[:, None]
         fabric = m.T @ m / max(1, len(m))
         return {"bonds": len(on), "coordination": 2.0 * len(on) / max(1, len(x)),
-                "fabric": fabric, "cube_sum": float(np.sum(dist ** 3))}
+                "fabric": fabric, "cube_sum": float(np.sum(dist ** 3)),
+                "closest": closest_approach(x, sim.system.radius)}
 
     def record(self, sim) -> dict:
         s = self.structure(sim)
         return {"renewal_broken": (np.array(self.broken), "1", "bonds broken by renewal so far"),
                 "renewal_formed": (np.array(self.formed), "1", "bonds formed by renewal so far"),
+                "renewal_dropped": (np.array(int(self.dropped[None])), "1",
+                                    "bonds dropped in a step (closer than the floor, or a "
+                                    "non-finite force) so far"),
                 "renewal_short": (np.array(self.short), "1",
                                   "neighbour pairs left unbonded for want of a free slot"),
                 "intact_bonds": (np.array(s["bonds"]), "1", "intact bonds"),
@@ -291,6 +346,8 @@ class BondRenewal(ForceTerm):
                                 "bond-orientation tensor <m m> of the intact bonds"),
                 "bond_cube_sum": (np.array(s["cube_sum"]), "m3",
                                   "sum of the intact bonds' cubed lengths"),
+                "closest_approach": (np.array(s["closest"]), "1",
+                                     "smallest centre distance over r_i + r_j"),
                 "renewal_seconds": (np.array(self.renewal_seconds), "s",
                                     "host time of the renewals")}
 
@@ -299,6 +356,8 @@ class BondRenewal(ForceTerm):
             f"strain > {self.stretch:g} or < −{self.compression:g}")
         if self.turn is not None:
             limits += f" or a turn > {self.turn:g} rad"
+        if self.break_beyond_reach:
+            limits += " or beyond the bonding distance"
         return (f"bond renewal: bonds break at {limits} and re-form stress-free between "
                 f"neighbours within λ = {self.bond_lambda:g} × (r_i + r_j), every "
                 f"{self.every} steps")
