@@ -1,9 +1,10 @@
 """Bond renewal: bonds whose pair has moved past the stretch, compression or turn limit break
 and re-form stress-free between the present neighbours, in the slots of the broken ones.
 
-- A pair pulled apart at a constant speed (elastic bonds): the force is y ext until the check
-  after the strain passes the limit, then the bond re-forms at the present length L′ and its
-  force restarts from zero, k L′ ext′ (area-matched: A′/L′ = L′), to 1e-9.
+- A pair pulled apart at a constant speed v (a Maxwell bond, τ = 1 ms): the force is
+  L k τ v (1 − e^(−t/τ)) (area-matched: A/L = L) until the check after the strain passes the
+  limit, then the bond re-forms at the present length L′ and its force restarts from zero,
+  L′ k τ v (1 − e^(−t′/τ)), to 1e-9.
 - A lattice given an affine strain (no step): exactly the bonds past a limit break, the
   neighbours within λ (r_i + r_j) get new bonds of their present length, and those carry zero
   force (to 1e-12 of a unit strain's) while the bonds kept carry y ε L; a rigid turn past the
@@ -26,6 +27,7 @@ from tibpm.sample.system import build_system
 R, RHO, K = 1.0e-3, 2500.0, 1.0e6
 SPEED, DT = 0.01, 1e-6      # m/s, s: the extension grows 1e-8 m a step, the strain 5e-6
 LIMIT, EVERY = 0.0101, 100  # passed after step 2020, seen at the check of step 2100
+TAU = 1e-3                  # s, the bond's Maxwell time
 
 
 def test_pulled_pair_renews_at_the_check_and_restarts_from_zero(taichi):
@@ -33,20 +35,25 @@ def test_pulled_pair_renews_at_the_check_and_restarts_from_zero(taichi):
     system = build_system(x, [R, R], RHO, 1.05, np.array([[-8 * R] * 3, [8 * R] * 3]),
                           group=np.array([1, 2]))
     renewal = BondRenewal(stretch=LIMIT, every=EVERY)
-    sim = Simulation(system, make_law("elastic", {"k": K}), DT, tangential=False,
+    # a Maxwell arm of τ = 1 ms (exponential update: exact for this linear strain history)
+    law = make_law("maxwell", {"k": [K], "mu": [K * TAU], "k_e": 0.0}, "exponential")
+    sim = Simulation(system, law, DT, tangential=False,
                      motions={1: Motion(), 2: Motion(velocity=(SPEED, 0.0, 0.0))},
                      terms=[renewal])
     L = system.rest_length[0]
     sim.step(2100)                      # the check at 2100 has not run yet
     ext = 2100 * SPEED * DT
-    assert abs(sim.group_forces()[2][0] / (-K * L * ext) - 1) < 1e-9
+
+    def maxwell(t):                     # the arm's stress (Pa·m) after t at extension rate v
+        return K * TAU * SPEED * (1.0 - math.exp(-t / TAU))
+
+    assert abs(sim.group_forces()[2][0] / (-L * maxwell(2100 * DT)) - 1) < 1e-9
     assert renewal.broken == 0
     sim.step(EVERY)                     # renewed at 2100, then 100 steps
     assert (renewal.broken, renewal.formed) == (1, 1)
     new_length = L + ext
     assert abs(sim.bond_geom.to_numpy()[0, 0] / new_length - 1) < 1e-12
-    ext_new = EVERY * SPEED * DT
-    assert abs(sim.group_forces()[2][0] / (-K * new_length * ext_new) - 1) < 1e-9
+    assert abs(sim.group_forces()[2][0] / (-new_length * maxwell(EVERY * DT)) - 1) < 1e-9
 
 
 def lattice(term, tangential=True):
