@@ -86,23 +86,28 @@ def test_without_renewal_nothing_of_it_is_built():
 #: bond renewal with a contact core (the rule results/flow.md measures): bonds past 10 % strain
 #: or beyond the bonding distance break and re-form stress-free; contacts between every pair
 #: touching at 0.7 (r_i + r_j) keep pairs from passing through
-RENEWAL = ["renewal.stretch=0.1", "renewal.lambda=LAMBDA", "renewal.break_beyond_reach=true",
+RENEWAL = ["renewal.stretch=0.1", "renewal.lambda=1.2", "renewal.break_beyond_reach=true",
            'contacts.model="hertz"', "contacts.tangential=false", "contacts.exclude_bonded=false",
-           "contacts.reach=0.7", "contact_material.E=1e5", "contact_material.restitution=0.5"]
+           "contacts.reach=0.7", "contacts.max_overlap=0.1", "contact_material.E=1e5",
+           "contact_material.restitution=0.5", "time.safety_factor=0.35"]
 
 
 @pytest.mark.skipif(not os.environ.get("TIBPM_SLOW"), reason="about a minute: set TIBPM_SLOW=1")
 def test_renewed_network_squeeze_is_bounded_as_measured(taichi, tmp_path):
-    """MEASURED"""
+    """The 216-particle squeeze to h/h₀ = 0.5 with renewal (15887 steps): measured F h²/(3 v V₀)
+    102.8, 110.6, 72.0 Pa·s at h/h₀ = 0.9, 0.7, 0.5 (−6.5, +0.5, −35 % of η₀: the renewed
+    network is not yet the fluid the must-show asks, results/flow.md), the volume within
+    0.18 %, no pair closer than 0.63 (r_i + r_j), 1419 bonds renewed, the coordination
+    within 23 % of its start. Bounds a few times those; renewal off fails the count."""
     scene = load_scene("squeeze_flow", SMALL + RENEWAL)
     path = RUNNERS[scene.runner].run(scene, tmp_path, progress=False)
     with xr.open_dataset(path) as ds:
         ds = ds.load()
     assert ds.attrs["status"] == "complete"
-    assert float(ds.volume_deviation_max) < VOLUME
-    for tag, (lo, hi) in ETA.items():
-        assert lo < float(ds[f"apparent_viscosity_at_{tag}"]) < hi, tag
-    assert float(ds.closest_approach.min()) > CLOSEST          # no pair passed through
-    assert int(ds.renewal_broken[-1]) > BROKEN                  # the network renewed
+    assert float(ds.volume_deviation_max) < 0.006
+    for tag, bound in (("90", 0.2), ("70", 0.3), ("50", 0.5)):
+        assert abs(float(ds[f"apparent_viscosity_at_{tag}"]) / 110.0 - 1) < bound, tag
+    assert float(ds.closest_approach.min()) > 0.5               # no pair passed through
+    assert int(ds.renewal_broken[-1]) > 500                     # the network renewed
     z = ds.coordination.values
-    assert np.all(np.abs(z / z[0] - 1) < COORDINATION)
+    assert np.all(np.abs(z / z[0] - 1) < 0.4)
