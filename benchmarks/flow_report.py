@@ -214,6 +214,34 @@ plates while the gap closes); at 6³ and h/h₀ = 0.4, masses × 1, × 10 and ×
 140 and 159 Pa·s (the late force scatters by that much), K = 50 kPa gives 152 and rebuilds
 every 0.2 % strain 159. The random packing, coarser and with its own bulk factor, lies further above η₀. The
 rebuilds (scipy Delaunay on the host) are the largest share of the term's cost.
+
+Bond renewal (`[renewal]`, tibpm/engine/terms/renewal.py; rows "renewal"): every rebuild
+interval, on the host (scipy cKDTree), bonds past 10 % strain or beyond λ (r_i + r_j), λ = 1.2,
+break, and every pair within λ (r_i + r_j) without a bond gets a stress-free one (reference
+length and axis the present ones, law history zero); frictionless Hertz contacts between every
+pair touching at 0.7 (r_i + r_j) (E = 100 kPa) keep pairs from passing through; Δt at 0.35 of
+the estimate (at 0.7 the renewed runs went unstable late in the squeeze; cause not isolated).
+It holds the volume (0.2 %) and no pair passes through (closest ≥ 0.6 (r_i + r_j)), but it does
+not reach the 5 % band either: on the cubic lattice F h²/(3vV₀) is 5–16 % below η₀ while the
+lattice holds (h/h₀ = 0.9), peaks 21–40 % above it where the lattice gives way to a disordered
+renewed network (h/h₀ ≈ 0.7: the coordination dips, ⟨m_z²⟩ rises to 0.4) and settles 13–31 %
+below η₀ once disordered (h/h₀ = 0.5–0.4), at about the coordination and Σ|d|³ of rest, with no
+trend with the resolution: the bond law is the material's
+moduli over the cubic lattice's factor (0.5, its axis-aligned bonds), and a disordered network
+of as many bonds has a lower one, so the renewed network is too fluid. The factor is set by
+the renewal distance: λ = 1.3 (6³) gives 2B/N 6.7, Σ|d|³ 1.5 × and 455, 167, 188 Pa·s at
+h/h₀ = 0.7, 0.5, 0.4; λ = 1.23 gives 268 and 93 at 0.7 and 0.5 and went unstable. The random
+packing, whose disorder renewal keeps (2B/N, ⟨m_z²⟩ and Σ|d|³ within 7 % of rest down to
+h/h₀ = 0.7; at 0.4, with the sample 3 diameters thick and its surfaces' share grown, 2B/N 16 %
+and Σ|d|³ 27 % lower), is the steadiest: 148 to 123 Pa·s against 137 to 185 with permanent
+bonds, but it starts 25–35 %
+above η₀ with permanent bonds too (its bulk factor, from a periodic packing, does not give the
+open sample's viscosity at rest), so it is the start, not the drift, that misses there.
+Contacts at the particle surfaces (reach 1, row "contacts at the surfaces") jam the touching
+lattice's columns: 4.6 × η₀ at h/h₀ = 0.9 until they buckle, 50–75 % above it later; without contacts
+(not in the table: 6³, renewal λ = 1.05 or 1.2) pairs pass through each other (closest
+approach 0.01–0.4 (r_i + r_j)), the z-chains collapse and F h²/(3vV₀) falls to 10–45 Pa·s.
+The renewal's host work costs under a tenth of a step's time here.
 """
 
 if __name__ == "__main__":
