@@ -129,8 +129,8 @@ def test_beta_run_instability_keeps_the_record_and_names_the_keys(taichi, tmp_pa
 
     out = tmp_path / "sf10"
     rc = main(["scene", "run", "oscillatory_shear", "--quiet", "--out", str(out),
-               "--set", "time.safety_factor=10"] + [a for s in SMALL_RHEOMETER
-                                                     for a in ("--set", s)])
+               "--set", "time.safety_factor=10", "--set", 'run.beta_method="elastic"']
+              + [a for s in SMALL_RHEOMETER for a in ("--set", s)])
     err = capsys.readouterr().err
     assert rc == 3, err
     path = out / "oscillatory_shear.nc"

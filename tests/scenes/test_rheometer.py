@@ -9,7 +9,8 @@ Facts checked (physics.md, "Micro to macro" and "Oscillatory test"):
 - in compression on the cubic lattice β = πR_b²/L² (1 with area-matched bonds, π/16 with
   R_b = r/2, L = 2r): measured 4.9e-5 off in both, bound 2e-4;
 - the mass scaling takes the static β of the bond-network solve (the closed form on the cubic
-  slab), not the measured one, which agrees with it to 0.01 %;
+  slab), and so does the normalisation by default; the compression checks take the β of the
+  elastic run (``run.beta_method = "elastic"``), the engine's own;
 - the record is self-describing (units and long_name on every variable) and ``tibpm analyze``
   prints the table and writes the plot; the scene compiles no gravity or wall term.
 """
@@ -29,7 +30,7 @@ BETA_TOL = 2e-4                       # on β in compression (measured 4.9e-5)
 BURGERS_1 = {"name": "burgers", "mu_m": 1.325e5, "mu_k": 1.55e4, "k_m": 1.36e4, "k_k": 3.24e4}
 
 
-def _scene(mode="shear", law=None, omegas=OMEGAS, bonds=None):
+def _scene(mode="shear", law=None, omegas=OMEGAS, bonds=None, beta_method="static"):
     """The packaged scene on the small lattice. The law table is replaced as a whole (a
     ``--set law.name=burgers`` override would keep the scene file's Maxwell k and μ)."""
     from tibpm.scenes.loader import find_scene, validate_scene
@@ -39,6 +40,7 @@ def _scene(mode="shear", law=None, omegas=OMEGAS, bonds=None):
     data["packing"]["cells"] = list(SMALL)
     data["run"]["omega"] = list(omegas)
     data["run"]["mode"] = mode
+    data["run"]["beta_method"] = beta_method
     if law is not None:
         data["law"] = dict(law)
     if bonds:
@@ -93,7 +95,8 @@ def test_material1_shear_matches_the_law_under_60_s(material1_shear):
 
 
 def test_material1_compression_matches_the_law_and_beta_area_matched(taichi, tmp_path):
-    _, ds, _ = _run(_scene("compression"), tmp_path)
+    # β of the elastic run: the engine's β, not the static solve's
+    _, ds, _ = _run(_scene("compression", beta_method="elastic"), tmp_path)
     _check_bound(ds, "material 1, compression")
     assert ds.attrs["mode"] == "compression"
     # area-matched bonds on the cubic lattice: πR_b² = L², β = 1
@@ -111,7 +114,7 @@ def test_burgers_first_set_matches_the_law(taichi, tmp_path, mode):
 def test_beta_in_compression_is_bond_area_over_length_squared(taichi, tmp_path):
     # R_b = 0.5 r, L = 2r (touching spheres): β = π (r/2)² / (2r)² = π/16
     sc = _scene("compression", omegas=[19.5],
-                bonds={"radius_mode": "fraction", "radius_fraction": 0.5})
+                bonds={"radius_mode": "fraction", "radius_fraction": 0.5}, beta_method="elastic")
     _, ds, _ = _run(sc, tmp_path)
     beta = float(ds.micro_macro_factor)
     expected = math.pi * 0.5 ** 2 / 2.0 ** 2
@@ -122,8 +125,8 @@ def test_beta_in_compression_is_bond_area_over_length_squared(taichi, tmp_path):
 def test_mass_scaling_takes_the_static_beta(material1_shear):
     """S = β_static |G*_law(ω)| (π/(H ω₁))² / ρ_eff with ω₁ = quasi_static_ratio × ω: the
     static β of the slab's bond-network solve, here the closed form α(N−1)/(2N−3), needs no
-    elastic run (a distributed sweep starts every frequency at once); the measured β that
-    normalises G*_sim agrees with it to 0.01 %."""
+    elastic run (a distributed sweep starts every frequency at once); by default it is also
+    the β that normalises G*_sim (``run.beta_method = "static"``)."""
     from tibpm.mechanics.micro_macro import cubic_slab_beta
     from tibpm.scenes.rheometer_slab import build_slab
 
@@ -138,7 +141,8 @@ def test_mass_scaling_takes_the_static_beta(material1_shear):
     omega1 = scene["run"]["quasi_static_ratio"] * omega
     expected = static * g_law * (math.pi / (h * omega1)) ** 2 / rho_eff
     np.testing.assert_allclose(ds.mass_scaling.values, expected, rtol=1e-12)
-    assert abs(float(ds.micro_macro_factor) / static - 1) <= 1e-4
+    assert float(ds.micro_macro_factor) == static
+    assert ds.attrs["beta_method"] == "static"
 
 
 def test_record_units_long_names_and_analyze(material1_shear, tmp_path, capsys):

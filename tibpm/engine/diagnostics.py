@@ -11,6 +11,10 @@ from tibpm.engine.bond_loop import pack
 from tibpm.engine.kinematics import dot, inverse_length, lv, scale, sub
 
 
+#: below this many particles and bonds together :meth:`Diagnostics.probe` runs on one thread
+SERIAL_PROBE_BELOW = 20000
+
+
 class InstabilityError(RuntimeError):
     """The run went unstable: non-finite state, kinetic energy growing without bound, or a
     bond of zero length. ``bond`` names the bond when one is to blame."""
@@ -102,7 +106,69 @@ class Diagnostics:
                     torque_i[b, c] = out["torque_i"][c]
                     torque_j[b, c] = out["torque_j"][c]
 
+        f, group, g_force = state.f, state.group, kit.g_force
+        n_groups, n_p = g_force.shape[0], kit.n_particles
+        #: a small sample probes on the launching thread alone (no thread-pool hand-off)
+        serial = nb + n_p < SERIAL_PROBE_BELOW
+        sums = ti.field(ti.f64, 3)
+
+        @ti.kernel
+        def probe(out: ti.types.ndarray()):
+            # one launch for a stability check and a sample, written into ``out``: kinetic
+            # energy, largest speed, non-finite count, first bond of zero length (nb if none),
+            # then the group force sums (n_groups × 3; in particle order on one thread)
+            ti.loop_config(serialize=True)
+            for k in range(4 + 3 * n_groups):
+                out[k] = 0.0
+            first_bad[None] = nb
+            for k in ti.static(range(3)):
+                sums[k] = 0.0
+            ti.loop_config(serialize=serial)
+            for p in range(n_p):
+                if is_free(p):
+                    ke = 0.5 * v[p].norm_sqr() / inv_mass[p]
+                    if ti.static(rot):
+                        ke += 0.5 * w[p].norm_sqr() / inv_inertia[p]
+                    sums[0] += ke
+                    ti.atomic_max(sums[1], v[p].norm())
+                    if not (ke >= 0.0 and ke < 1e300):
+                        sums[2] += 1.0
+            ti.loop_config(serialize=serial)
+            for b in range(nb):
+                if is_intact(b):
+                    i, j = ends(b)
+                    box_v = [box[None][a] for a in ti.static(range(3))]
+                    d = space.minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))],
+                                            box_v)
+                    if ti.sqrt(dot(d, d)) == 0.0:
+                        ti.atomic_min(first_bad[None], b)
+            ti.loop_config(serialize=True)
+            for gi in range(n_groups):
+                g_force[gi] = ti.Vector([0.0, 0.0, 0.0], dt=ti.f64)
+            ti.loop_config(serialize=True)
+            for p in range(n_p):
+                g_force[group[p]] += f[p]
+            ti.loop_config(serialize=True)
+            for k in range(1):
+                for c in ti.static(range(3)):
+                    out[c] = sums[c]
+                out[3] = ti.cast(first_bad[None], ti.f64)
+                for gi in range(n_groups):
+                    for c in ti.static(range(3)):
+                        out[4 + 3 * gi + c] = g_force[gi][c]
+
         self._particles, self._zero_length, self._readout = particles, zero_length, readout
+        self._probe, self.n_groups = probe, n_groups
+
+    def probe(self) -> tuple:
+        """One launch and one read: (first zero-length bond or None, the particle summary of
+        :meth:`particle_summary`, the group force sums (n_groups, 3) N)."""
+        s = np.zeros(4 + 3 * self.n_groups)
+        self._probe(s)
+        bad = int(s[3])
+        return (None if bad >= self.n_bonds else bad,
+                {"kinetic_energy": float(s[0]), "max_speed": float(s[1]),
+                 "non_finite": int(s[2])}, s[4:].reshape(self.n_groups, 3))
 
     def particle_summary(self) -> dict:
         """Kinetic energy (J) and largest speed (m/s) of the free particles, non-finite count."""
@@ -129,16 +195,16 @@ class Diagnostics:
         return out
 
 
-def check_stability(sim, diag, ke_ref, dt_estimate, growth_limit):
+def check_stability(sim, diag, ke_ref, dt_estimate, growth_limit, probed=None):
     """Raise :class:`InstabilityError` on a zero-length bond, non-finite state or kinetic
-    energy growth beyond ``growth_limit`` × ``ke_ref``; return the updated reference."""
-    bad = diag.first_zero_length_bond()
+    energy growth beyond ``growth_limit`` × ``ke_ref``; return the updated reference.
+    probed: what :meth:`Diagnostics.probe` gave at this state (None: read it now)."""
+    bad, d, _ = probed if probed is not None else diag.probe()
     if bad is not None:
         i, j = int(sim.system.bond_i[bad]), int(sim.system.bond_j[bad])
         raise InstabilityError(sim.step_count, sim.time, sim.dt, dt_estimate,
                                f"bond {bad} (particles {i} and {j}) has zero length: its "
                                "direction, and so its force, is undefined", bond=bad)
-    d = diag.particle_summary()
     ke = d["kinetic_energy"]
     if d["non_finite"] or not math.isfinite(ke):
         raise InstabilityError(sim.step_count, sim.time, sim.dt, dt_estimate,

@@ -104,6 +104,7 @@ class Simulation:
             self._sync.fill(0)
             self._sync_err[None] = 0
         self._barriers = self._phases = 0
+        self._probed_forces = None   # group forces read by run()'s last check, for its sample
         self._timer = PathTimer(tuning.spin_explore)
         self.reset()
 
@@ -228,6 +229,7 @@ class Simulation:
     def compute_forces(self):
         """The forces of the present state (nothing moved; histories advanced by Δt)."""
         self._steps_allowed(1)
+        self._probed_forces = None
         self.kit.compute_forces(self.dt, self.time)
 
     def term_stable_dt(self) -> float:
@@ -286,6 +288,7 @@ class Simulation:
         """Back to the reference configuration at rest, t = 0, all bond history zero (motions
         lose the offsets of earlier changes)."""
         self.step_count, self.time = 0, 0.0
+        self._probed_forces = None
         self.particles.reset()
         self.hist.fill(0.0)
         for term in [self.space] + self.terms:
@@ -311,6 +314,7 @@ class Simulation:
             n -= m
 
     def _launch(self, n: int):
+        self._probed_forces = None
         kit, dt, t0 = self.kit, self.dt, self.time
         domains = self.accumulate == "domains"
         path = self._timer.choose() if (self.spin_ok and not self.serial and not domains) else None
@@ -357,19 +361,28 @@ class Simulation:
             chunk = min(next_check - done, n_steps - done, next_sample - done)
             self.step(chunk)
             done += chunk
+            probed = None
             if done == next_check or done == n_steps:   # not at every sample: a check costs
+                probed = self.diag.probe()   # the check and the sample's group forces at once
                 ke_ref = diagnostics.check_stability(self, self.diag, ke_ref, dt_estimate,
-                                                     growth_limit)
+                                                     growth_limit, probed)
                 next_check = done + check_every
             if done == next_sample or done == n_steps:
                 if on_sample is not None:
-                    on_sample(self)
+                    self._probed_forces = None if probed is None else probed[2]
+                    try:
+                        on_sample(self)
+                    finally:
+                        self._probed_forces = None
                 next_sample += every
 
     # ----------------------------------------------------------------- read-outs
     def group_forces(self) -> np.ndarray:
         """(n_groups, 3) N: the sum of bond forces on each group's particles at the last step
-        (for a prescribed group, minus the force its drive exerts on the sample)."""
+        (for a prescribed group, minus the force its drive exerts on the sample). Inside
+        :meth:`run`'s ``on_sample`` after a stability check, the sums that check read."""
+        if self._probed_forces is not None:
+            return self._probed_forces.copy()
         self.kit.sum_group_forces()
         return self.g_force.to_numpy()
 
@@ -441,6 +454,7 @@ class Simulation:
         returns its meta (``extra``, ``arrays``, time, step, versions)."""
         from tibpm.engine import checkpoint
 
+        self._probed_forces = None
         return checkpoint.restore(self, path)
 
     @classmethod

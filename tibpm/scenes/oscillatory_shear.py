@@ -7,7 +7,9 @@ F_top the bond forces on the top plate, A the periodic cell area), the strain γ
 m: the distance between the plate layers); G′, G″ are fitted over whole periods.
 
 Checked against the law's G*_law(ω): the record holds G*_sim, G*_law, the slab's micro–macro
-factor β (measured by an elastic run of the same packing) and |G*_sim/β − G*_law|/|G*_law|.
+factor β and |G*_sim/β − G*_law|/|G*_law|. β is the static β of the slab's bond-network solve
+(``run.beta_method = "static"``, no run) or G′/k of an elastic run of the same packing
+(``"elastic"``, :func:`measure_beta`; the two agree to 4e-5 on the default slab).
 For each ω (rad/s) the masses are scaled by S so that the first standing wave between the
 plates, ω₁ = (π/H)·√(β_s|G*_law(ω)|/ρ_eff), sits at ``run.quasi_static_ratio`` × ω (β_s the
 static β of the slab's bond-network solve, :mod:`tibpm.mechanics.network_solver`: no run
@@ -33,13 +35,20 @@ from tibpm.scenes.rheometer_slab import PLATE_BOTTOM, PLATE_TOP, Rheometer, buil
 from tibpm.scenes.runner import SceneRunner
 
 NAME = "oscillatory_shear"
+#: run.beta_method: "static", the static β of the slab's bond-network solve (no run); "elastic",
+#: G′/k of an elastic run of the packing (:func:`measure_beta`)
+BETA_METHODS = ("static", "elastic")
 RUN_SCHEMA = {
     "mode": Spec("str", "plate motion", choices=("shear", "compression")),
     "omega": Spec("floats", "angular frequencies of the sweep", "rad/s", gt=0),
     "strain_amplitude": Spec("float", "strain amplitude γ₀ (above about 0.01 the response is "
                                       "nonlinear: see harmonic_ratio_3, _5)", gt=0, le=1.0),
     **PLATE_RUN_SCHEMA,
-    "beta_reference_omega": Spec("float", "frequency of the elastic β run", "rad/s", gt=0),
+    "beta_method": Spec("str", "where β comes from: static (the slab's bond-network solve, "
+                               "no run) or elastic (an elastic run of the same packing at "
+                               "beta_reference_omega)", choices=BETA_METHODS),
+    "beta_reference_omega": Spec("float", "frequency of the elastic β run (beta_method = "
+                                          "'elastic')", "rad/s", gt=0),
     "mass_scaling": Spec("bool", "scale the density so that ω₁ = quasi_static_ratio × ω "
                                  "(false: the real density, no inertia correction; compare "
                                  "with the record's *_wave and *_lattice moduli)"),
@@ -223,11 +232,32 @@ def task_cost(scene: Scene) -> float:
     return float(steps)
 
 
+def static_beta(scene: Scene, system, h, area) -> tuple[float, float]:
+    """(β, wall time s) of the slab's static bond-network solve (the β of ``run.beta_method =
+    "static"``; :func:`tibpm.scenes.rheometer_slab.static_slab_response`)."""
+    from tibpm.scenes.rheometer_slab import slab_axis, static_slab_response
+
+    t0 = time.perf_counter()
+    beta = float(static_slab_response(system, h, area, slab_axis(scene),
+                                      common.bond_flags(scene)).modulus)
+    return beta, time.perf_counter() - t0
+
+
+def find_beta(scene: Scene, system, h, area, rheo: Rheometer | None = None):
+    """(β, wall time s) as ``run.beta_method`` says: the static solve (``rheo``'s, when one is
+    given: it holds it already) or the elastic run (:func:`measure_beta`)."""
+    if scene["run"].get("beta_method", "static") == "elastic":
+        return measure_beta(scene, system, h, area)
+    if rheo is not None:
+        return rheo.static_beta, rheo.static_wall
+    return static_beta(scene, system, h, area)
+
+
 def shared_setup(scene: Scene) -> dict:
     """What every frequency of the sweep shares: β and its wall time (s), as :func:`run`
-    takes them in ``shared`` (a distributed sweep measures them once for all frequencies)."""
+    takes them in ``shared`` (a distributed sweep finds them once for all frequencies)."""
     system, h, area = build_slab(scene)
-    beta, beta_wall = measure_beta(scene, system, h, area)
+    beta, beta_wall = find_beta(scene, system, h, area)
     return {"beta": beta, "beta_wall_time": beta_wall}
 
 
@@ -299,8 +329,10 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
     beta, beta_wall = ((resumed["phase"]["beta"], resumed["phase"]["beta_wall_time"])
                        if resumed else (float("nan"), 0.0))
 
+    elastic = run_cfg.get("beta_method", "static") == "elastic"
+
     def dataset(status):
-        if status != "complete" and not math.isfinite(beta):
+        if status != "complete" and not math.isfinite(beta) and elastic:
             status = status.replace(": ", ": in the elastic β run: ", 1)
         done = len(rows)
         predicted = None
@@ -316,15 +348,17 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
                            system, h, area, status, time.perf_counter() - t_start, predicted)
 
     with KeptRecord(record_path(out_dir, scene), dataset, common.explainer(scene)) as kept:
-        if resumed is None:
-            beta, beta_wall = (measure_beta(scene, system, h, area) if shared is None
-                               else (shared["beta"], shared["beta_wall_time"]))
-        reporter.advance(1, f"micro-macro factor β = {beta:.6g} (elastic run, "
-                            f"{system.n_particles} particles, {system.n_bonds} bonds)")
+        rheo = None
         if measured is None:
             rheo = cached_rheometer(scene, system, h, area, law, cache)
             rheo.checkpoints = checkpoints   # inside each frequency, too
-        elif len(measured) != len(omegas):
+        if resumed is None:
+            beta, beta_wall = (find_beta(scene, system, h, area, rheo) if shared is None
+                               else (shared["beta"], shared["beta_wall_time"]))
+        how = "elastic run" if elastic else "static network solve"
+        reporter.advance(1, f"micro-macro factor β = {beta:.6g} ({how}, "
+                            f"{system.n_particles} particles, {system.n_bonds} bonds)")
+        if measured is not None and len(measured) != len(omegas):
             raise SceneError(f"measured: {len(measured)} frequencies for the scene's "
                              f"{len(omegas)} (run.omega = {list(omegas)})")
         phase = {"beta": beta, "beta_wall_time": beta_wall}
@@ -363,7 +397,8 @@ def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, are
     mode = scene["run"]["mode"]
     sym = ("G", "shear") if mode == "shear" else ("E", "uniaxial-strain")
     record = RecordBuilder(scene, law)
-    add_moduli(record, rows, g_law, beta, sym)
+    method = scene["run"].get("beta_method", "static")
+    add_moduli(record, rows, g_law, beta, sym, method)
     add_run_figures(record, rows, omegas)
     add_predictions(record, predicted, sym)
     add_signals(record, rows)
@@ -372,11 +407,15 @@ def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, are
     record.add_labels("axis", ["x", "y", "z"], "Cartesian axis")
     return record.dataset(status, wall, mode=mode, particles=system.n_particles,
                           bonds=system.n_bonds, plate_distance_m=h, plate_area_m2=area,
-                          beta_wall_time_s=beta_wall)
+                          beta_wall_time_s=beta_wall, beta_method=method)
 
 
-def add_moduli(record, rows, g_law, beta, sym):
-    """Simulated and law moduli (Pa) per frequency, their error, β and the static β."""
+BETA_WORDS = {"static": "static network solve", "elastic": "elastic run"}
+
+
+def add_moduli(record, rows, g_law, beta, sym, method="static"):
+    """Simulated and law moduli (Pa) per frequency, their error, β (found by ``method``, one
+    of :data:`BETA_METHODS`) and the static β."""
     from tibpm.io.record import column
 
     gp, gpp = column(rows, "storage"), column(rows, "loss")
@@ -392,7 +431,7 @@ def add_moduli(record, rows, g_law, beta, sym):
                "loss modulus of the bond law (analytic)")
     record.add("relative_error", "omega", err, "1", "|G*_sim/β − G*_law| / |G*_law|")
     record.add("micro_macro_factor", (), beta, "1",
-               "micro-macro factor β = G_sim/G_law (elastic run)")
+               f"micro-macro factor β = G_sim/G_law ({BETA_WORDS[method]})")
     record.add("static_micro_macro_factor", (), rows[0]["static_beta"] if rows else np.nan, "1",
                "static β of the slab's linear bond-network solve (sets the mass scaling)")
 

@@ -161,7 +161,7 @@ def check_step_budget(scene: Scene, system, h: float, area: float, law, static_b
     real = not run.get("mass_scaling", True)
     cases = [(float(w), law, static_beta * abs(g), real, "")
              for w, g in zip(run["omega"], law.complex_modulus(np.asarray(run["omega"], float)))]
-    if "beta_reference_omega" in run:
+    if "beta_reference_omega" in run and run.get("beta_method", "elastic") == "elastic":
         w = float(run["beta_reference_omega"])
         cases.insert(0, (w, make_law("elastic", {"k": 1.0e6}), static_beta * 1.0e6, False,
                          f"the elastic β run at run.beta_reference_omega = {w:g} rad/s"))
@@ -170,7 +170,8 @@ def check_step_budget(scene: Scene, system, h: float, area: float, law, static_b
         scale = mass_scale(run, omega, modulus, h, density, real_density)[0]
         extra = None if what else restoring
         if id(case_law) not in dt_of:
-            dt_of[id(case_law)] = (scaled_critical_time_step(system, case_law, **kw),
+            bonds = scaled_critical_time_step(system, case_law, **kw)
+            dt_of[id(case_law)] = (bonds, bonds if extra is None else
                                    scaled_critical_time_step(system, case_law, **kw,
                                                              extra=extra))
         dt = dt_of[id(case_law)][1](scale)
@@ -198,22 +199,28 @@ class Rheometer:
     def __init__(self, scene: Scene, system, h, area, law, volumetric: bool = True):
         """volumetric: build the scene's [volumetric] term (False: the bonds alone, as the
         elastic β run measures them)."""
+        import time
+
         from tibpm.engine import GroupMotion, Simulation
-        from tibpm.mechanics.stable_dt import critical_time_step
+        from tibpm.mechanics.stable_dt import scaled_critical_time_step
 
         self.scene, self.system, self.h, self.area, self.law = scene, system, h, area, law
         self.flags = common.bond_flags(scene)
         self.axis = slab_axis(scene)
-        self.critical = lambda sys_: critical_time_step(
-            sys_, law, prescribed_groups=(PLATE_BOTTOM, PLATE_TOP), **self.flags)
-        dt0 = scene["time"]["safety_factor"] * self.critical(system)
+        #: S -> the bonds' stable step (s) at mass scaling S: one power iteration per slab
+        self.critical_of_scale = scaled_critical_time_step(
+            system, law, prescribed_groups=(PLATE_BOTTOM, PLATE_TOP), **self.flags)
+        dt0 = scene["time"]["safety_factor"] * self.critical_of_scale(1.0)
         term, self.volumetric_info = (common.volumetric_term(scene, system, 0.0, self.flags)
                                       if volumetric else (None, {}))
         self.sim = Simulation(system, law, dt0, motions={PLATE_BOTTOM: GroupMotion(),
                                                           PLATE_TOP: GroupMotion()},
                               terms=[term] if term is not None else [], **self.flags)
         self.density_eff = effective_density(system, h, area)
+        t0 = time.perf_counter()
         static = static_slab_response(system, h, area, self.axis, self.flags)
+        #: wall time (s) of the static solve
+        self.static_wall = time.perf_counter() - t0
         self.mode_mass = static.mode_mass
         #: β of the static bond-network solve: a mass scaling that needs no elastic run
         self.static_beta = float(static.modulus)
@@ -238,14 +245,15 @@ class Rheometer:
                                           real_density)
         scaled = system.scale_density(scale)
         sim.set_masses(scaled.mass, scaled.inertia)
-        dt_crit = min(self.critical(scaled), sim.term_stable_dt())
+        bonds_dt = self.critical_of_scale(scale)
+        dt_crit = min(bonds_dt, sim.term_stable_dt())
         period = 2 * math.pi / omega
         spp = run["samples_per_period"]
         steps_per_period = steps_in_period(self.scene, omega, dt_crit)
         if steps_per_period > run["max_steps_per_period"]:
             term_dt = sim.term_stable_dt()
             cause = (f"the [volumetric] term sets Δt (its stable step {term_dt:.3g} s, the "
-                     f"bonds' {self.critical(scaled):.3g} s)" if term_dt < self.critical(scaled)
+                     f"bonds' {bonds_dt:.3g} s)" if term_dt < bonds_dt
                      else step_cause(self.law, dt_crit))
             raise SceneError(budget_message(self.scene, omega, steps_per_period, cause))
         dt = period / steps_per_period
