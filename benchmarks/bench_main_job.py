@@ -32,6 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -67,6 +68,10 @@ TIMED = [
 ]
 
 
+#: phases timed as a whole (what they call is not split out)
+INCLUSIVE = {"elastic β run"}
+
+
 def load() -> str:
     return "%.2f %.2f %.2f" % os.getloadavg()
 
@@ -89,18 +94,22 @@ def command(out: str) -> list[str]:
 
 
 def one_run(tree: str | None) -> dict:
-    """Wall time (s) of one fresh-process run, and the record's own wall time (s)."""
+    """Wall time (s) of one fresh-process run, its CPU time (user + system, s: on a shared
+    machine nearer to what a quiet one would take) and the record's own wall time (s)."""
     with tempfile.TemporaryDirectory() as out:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         proc = subprocess.run(command(out), env=tree_env(tree), capture_output=True, text=True,
                               cwd=ROOT)
         wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
         if proc.returncode != 0:
             raise RuntimeError(f"{tree or ROOT}: exit {proc.returncode}\n{proc.stderr[-2000:]}")
         line = next(ln for ln in proc.stdout.splitlines() if "wall time" in ln)
         scene_wall = float(line.split("wall time")[1].split()[0])
         beta = line.split("β =")[1].split(";")[0].strip()
-    return {"wall_s": wall, "record_wall_s": scene_wall, "beta": beta}
+    return {"wall_s": wall, "cpu_s": cpu, "record_wall_s": scene_wall, "beta": beta}
 
 
 def phases_run(tree: str | None) -> dict:
@@ -119,29 +128,34 @@ def worker() -> None:
 
     start = time.perf_counter()
     own: dict[str, float] = {}
+    cpu: dict[str, float] = {}
     stack: list[list] = []
 
-    def add(label, seconds):
+    def add(label, seconds, cpu_seconds=0.0):
         own[label] = own.get(label, 0.0) + seconds
+        cpu[label] = cpu.get(label, 0.0) + cpu_seconds
 
     for label, mod in (("imports: numpy", "numpy"), ("imports: Taichi", "taichi"),
                        ("imports: tibpm CLI and scenes", "tibpm.scenes")):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         importlib.import_module(mod)
-        add(label, time.perf_counter() - t)
+        add(label, time.perf_counter() - t, time.process_time() - c)
     cli = importlib.import_module("tibpm.cli.main")
 
     def timed(label, fn):
         def wrapper(*a, **k):
-            stack.append([label, time.perf_counter(), 0.0])
+            if stack and stack[-1][0] in INCLUSIVE:   # inside a phase timed as a whole
+                return fn(*a, **k)
+            stack.append([label, time.perf_counter(), 0.0, time.process_time(), 0.0])
             try:
                 return fn(*a, **k)
             finally:
-                lab, t0, inner = stack.pop()
-                total = time.perf_counter() - t0
-                add(lab, total - inner)
+                lab, t0, inner, c0, inner_cpu = stack.pop()
+                total, total_cpu = time.perf_counter() - t0, time.process_time() - c0
+                add(lab, total - inner, total_cpu - inner_cpu)
                 if stack:
                     stack[-1][2] += total
+                    stack[-1][4] += total_cpu
         return wrapper
 
     for label, modname, attr in TIMED:
@@ -164,12 +178,13 @@ def worker() -> None:
                         and getattr(other, name, None) is original):
                     setattr(other, name, wrapped)
     with tempfile.TemporaryDirectory() as out:
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         rc = cli.main([*COMMAND, "--out", out])
-        job = time.perf_counter() - t
-    inside = sum(v for k, v in own.items() if not k.startswith("imports"))
-    own["main: the rest"] = job - inside
-    print(json.dumps({"rc": rc, "in_process_s": time.perf_counter() - start, "own": own}))
+        job, job_cpu = time.perf_counter() - t, time.process_time() - c
+    own["main: the rest"] = job - sum(v for k, v in own.items() if not k.startswith("imports"))
+    cpu["main: the rest"] = job_cpu - sum(v for k, v in cpu.items() if not k.startswith("imports"))
+    print(json.dumps({"rc": rc, "in_process_s": time.perf_counter() - start,
+                      "in_process_cpu_s": time.process_time(), "own": own, "cpu": cpu}))
 
 
 def median(xs):
@@ -189,31 +204,39 @@ def main(argv=None) -> int:
     trees = [("this", None)] + ([("peer", args.peer_tree)] if args.peer_tree else [])
     print(f"load average before: {load()}")
     for name, tree in trees:   # warm Taichi's offline cache, not counted
-        one_run(tree)
+        if args.runs:
+            one_run(tree)
     runs = {name: [] for name, _ in trees}
     for _ in range(args.runs):
         for name, tree in trees:
             runs[name].append(one_run(tree))
     print(f"load average after the timed runs: {load()}")
-    for name, tree in trees:
+    for name, tree in trees if args.runs else ():
         walls = [r["wall_s"] for r in runs[name]]
+        cpus = [r["cpu_s"] for r in runs[name]]
         rec = [r["record_wall_s"] for r in runs[name]]
         print(f"{name} ({tree or ROOT}): β = {runs[name][0]['beta']}; wall [s] "
               + " ".join(f"{w:.2f}" for w in walls)
-              + f"; median {median(walls):.2f} (record's wall time median {median(rec):.2f})")
-    if args.peer_tree:
-        print(f"peer / this, medians: "
-              f"{median([r['wall_s'] for r in runs['peer']]) / median([r['wall_s'] for r in runs['this']]):.2f}")
+              + f"; median {median(walls):.2f} (record's wall time median {median(rec):.2f}); "
+              f"CPU [s] " + " ".join(f"{c:.2f}" for c in cpus) + f"; median {median(cpus):.2f}")
+    if args.peer_tree and args.runs:
+        for what in ("wall_s", "cpu_s"):
+            ratio = (median([r[what] for r in runs["peer"]])
+                     / median([r[what] for r in runs["this"]]))
+            print(f"peer / this, medians of {what[:-2]} time: {ratio:.2f}")
     if args.phases:
         found = {name: phases_run(tree) for name, tree in trees}
         labels = list(dict.fromkeys([k for f in found.values() for k in f["own"]]))
-        print("\n| phase | " + " | ".join(f"{n} [s]" for n, _ in trees) + " |")
-        print("|---|" + "---:|" * len(trees))
+        print("\n| phase | " + " | ".join(f"{n}: wall [s] | {n}: CPU [s]" for n, _ in trees)
+              + " |")
+        print("|---|" + "---:|---:|" * len(trees))
         for label in labels:
-            print(f"| {label} | " + " | ".join(f"{found[n]['own'].get(label, 0.0):.2f}"
-                                               for n, _ in trees) + " |")
-        print("| in-process total | " + " | ".join(f"{found[n]['in_process_s']:.2f}"
-                                                  for n, _ in trees) + " |")
+            print(f"| {label} | " + " | ".join(
+                f"{found[n]['own'].get(label, 0.0):.2f} | {found[n]['cpu'].get(label, 0.0):.2f}"
+                for n, _ in trees) + " |")
+        print("| in-process total | " + " | ".join(
+            f"{found[n]['in_process_s']:.2f} | {found[n]['in_process_cpu_s']:.2f}"
+            for n, _ in trees) + " |")
         print(f"load average after the phase runs: {load()}")
     return 0
 
