@@ -7,8 +7,8 @@ breaks a piece of physics, the tests that must catch it, and why. Run by hand, n
     python benchmarks/planted_faults.py --markdown results/planted_faults.md
 
 Each fault is applied in a fresh temporary copy of the repository (tibpm/, tests/, scenes/,
-pyproject.toml), and only its tests are run there (``pytest -x -n 0``, ``PYTHONPATH`` the
-copy), so the worktree is never touched. A fault is *caught* when a test fails with the fault
+results/, pyproject.toml), and only its tests are run there (``pytest -x -n 0``,
+``PYTHONPATH`` the copy), so the worktree is never touched. A fault is *caught* when a test fails with the fault
 in (not when the patch does not apply: that stops the script, naming the fault). Every new
 term, law or scene adds its faults here in the same change.
 """
@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-COPIED = ("tibpm", "tests", "scenes", "pyproject.toml")
+COPIED = ("tibpm", "tests", "scenes", "results", "pyproject.toml")
 
 
 @dataclass(frozen=True)
@@ -290,6 +290,30 @@ FAULTS = [
       ("tests/analysis/test_calibrate.py::test_read_reptate",),
       "a header-less (RepTate) file's G″ read from its 4th column (a RepTate file's parameter "
       "line not skipped is no fault: the table reader drops it as a text line)"),
+    # ------------------------------------------------------------------ the main job's path
+    F("probe_zero_length_never_found", ENG + "diagnostics.py",
+      "                    if ti.sqrt(dot(d, d)) == 0.0:\n                        "
+      "ti.atomic_min(first_bad[None], b)\n            ti.loop_config(serialize=True)",
+      "                    if ti.sqrt(dot(d, d)) < 0.0:\n                        "
+      "ti.atomic_min(first_bad[None], b)\n            ti.loop_config(serialize=True)",
+      ("tests/engine/test_engine_terms.py::test_a_bond_of_zero_length_stops_the_run_naming_it",),
+      "the fused stability probe never finds a bond of zero length: the run goes on with an "
+      "undefined bond direction"),
+    F("probe_group_forces_halved", ENG + "diagnostics.py",
+      "g_force[group[p]] += f[p]\n            ti.loop_config(serialize=True)\n            "
+      "for k in range(1):",
+      "g_force[group[p]] += 0.5 * f[p]\n            ti.loop_config(serialize=True)\n"
+      "            for k in range(1):",
+      ("tests/scenes/test_rheometer_default_record.py"
+       "::test_lowest_and_highest_rows_print_the_page_digits",),
+      "the plate forces a sample reads after a stability check (one probe launch) are half "
+      "the bond forces: every stress and modulus halves"),
+    F("rheometer_default_beta_elastic", SC + "oscillatory_shear.toml",
+      'beta_method = "static"', 'beta_method = "elastic"',
+      ("tests/scenes/test_rheometer_default_record.py"
+       "::test_lowest_and_highest_rows_print_the_page_digits",),
+      "the main job divides by the elastic run's β (3.8e-5 below the exact static one): the "
+      "printed β and every G/β move off results/rheometer_default.md"),
 ]
 
 
