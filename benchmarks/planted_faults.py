@@ -233,6 +233,11 @@ FAULTS = [
       'stress = np.asarray(rows["plate_force"], float) / (1.05 * g["area"])',
       ("tests/scenes/test_process_scenes.py::test_extrusion_plate_stress_follows_the_exact_prediction",),
       "the extrusion's plate stress over a cup area × 1.05: against M × Boltzmann(G_law)"),
+    F("cup_default_walls_fixed", SC + "cup.py",
+      "e = max(float(floor), scaled)", "e = float(floor)",
+      ("tests/scenes/test_extreme_refusals.py::test_default_walls_follow_the_laws_glassy_modulus",),
+      "the cup's default walls back at a fixed 1e8 Pa whatever the law: a glassy modulus of "
+      "1e8 Pa gets walls as soft as itself (warned, 2.1 % off the imposed prediction)"),
     F("walled_contacts_never_released", "tibpm/mechanics/network_solver.py",
       "        if not pulling.any():\n            break", "        if True:\n            break",
       ("tests/mechanics/test_walled_response.py::test_random_cup_energy_equals_the_contact_forces_and_no_wall_pulls",),

@@ -4,7 +4,8 @@ a stiff law arm under the trapezoidal update over the step budget. Each failed o
 before these checks (the first two loaded silently, the third loaded and was refused only
 after the elastic β run, naming no arm). Then the same network check in every other scene, a
 stiff volumetric term in the rheometer's step budget, and the cup scenes' walls (too stiff:
-named as setting Δt; too soft: their share of the strain)."""
+named as setting Δt; too soft: their share of the strain; by default as stiff as the law's
+glassy modulus asks)."""
 
 import pytest
 
@@ -111,11 +112,13 @@ def test_the_packaged_gravity_flow_walls_are_a_note_not_a_warning(capsys):
     from tibpm.cli.main import main
 
     scene = load_scene("gravity_flow", [])
-    assert scene.warnings == [] and len(scene.notes) == 1
-    assert "4.37 × shorter than the bonds'" in scene.notes[0]
+    assert scene.warnings == [] and len(scene.notes) == 2
+    assert scene.notes[0].startswith("the walls' E = 1e+08 Pa, derived (run.wall_modulus = 0)")
+    assert "4.37 × shorter than the bonds'" in scene.notes[1]
     assert main(["scene", "describe", "gravity_flow"]) == 0
     out = capsys.readouterr().out
-    assert "# note: run.wall_modulus = 1e+08 Pa" in out and "# warning:" not in out
+    assert "# note: the derived walls' E (run.wall_modulus = 0) = 1e+08 Pa" in out
+    assert "# warning:" not in out
 
 
 @pytest.mark.parametrize("runner, modulus, share", [("extrusion", "4.0e3", "60.5%"),
@@ -172,3 +175,33 @@ def test_walls_taking_over_half_a_percent_are_warned_on_the_terminal_and_in_the_
     path = RUNNERS["extrusion"].run(scene, tmp_path, progress=False)
     with xr.open_dataset(path) as ds:
         assert json.loads(ds.attrs["warnings"]) == scene.warnings
+
+
+#: an EPDM-like law: a glassy arm, k_e + Σk = 1e8 Pa, relaxed within 0.1 ms
+GLASSY_LAW = ["law.k=[9.9e7, 9.5e5]", "law.mu=[990.0, 95.0]", "law.k_e=5.0e4"]
+
+
+def test_default_walls_follow_the_laws_glassy_modulus(taichi, tmp_path):
+    """run.wall_modulus = 0 (the packaged default): walls of max(1e8 Pa, 20 × the glassy
+    modulus), 2e9 Pa for a glassy modulus of 1e8 Pa, noted and recorded as derived; no
+    wall-share warning, where run.wall_modulus = 1e8 (the fixed default before) is warned
+    (2.4 %, estimated). Run (2 × 2 × 4 cubic, 1.07 % strain in 2 ms, compression only, 3296
+    steps at both moduli: the bonds set Δt), the plate stress at the end of compression is
+    0.28 % under M × Boltzmann(G_law) of the imposed strain (measured; 2.1 % at 1e8 Pa walls)
+    (planted: the default a fixed 1e8 Pa)."""
+    import xarray as xr
+
+    from tibpm.scenes import RUNNERS
+
+    short = ["packing.cells=[2,2,4]", "run.compress_time=0.002", "run.hold_time=0.0",
+             "run.samples=8", "run.snapshots=2", "run.vtk=false"]
+    soft = load_scene("extrusion", short + GLASSY_LAW + ["run.wall_modulus=1e8"])
+    assert any("takes 2.4% of the strain" in w for w in soft.warnings), soft.warnings
+    scene = load_scene("extrusion", short + GLASSY_LAW)
+    assert not any("of the strain" in w for w in scene.warnings), scene.warnings
+    assert any(n.startswith("the walls' E = 2e+09 Pa, derived") for n in scene.notes)
+    with xr.open_dataset(RUNNERS["extrusion"].run(scene, tmp_path, progress=False)) as ds:
+        assert ds.attrs["wall_modulus_Pa"] == 2.0e9
+        assert ds.attrs["wall_modulus_source"].startswith("derived (run.wall_modulus = 0)")
+        err = float(ds.stress.values[-1] / ds.stress_predicted.values[-1] - 1)
+    assert abs(err) < 0.006, err

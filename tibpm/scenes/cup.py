@@ -22,7 +22,8 @@ from tibpm.scenes import build as common
 CUP_SCHEMA = {
     "wall_modulus": Spec("float", "Young's modulus E of the walls and of the particles' "
                                   "contact with them (Hertz; stiffer: less contact "
-                                  "compliance, smaller Δt)", "Pa", gt=0),
+                                  "compliance, smaller Δt); 0: derived, max(1e8 Pa, 20 × the "
+                                  "bond law's glassy modulus)", "Pa", ge=0),
     "wall_friction": Spec("float", "Coulomb friction of the walls (0: frictionless, the "
                                    "uniaxial-strain comparison)", ge=0),
     "wall_restitution": Spec("float", "restitution of a particle–wall impact", gt=0, le=1),
@@ -61,9 +62,59 @@ def build_sample(scene: Scene):
     return system, common.scene_bond_law(scene), lo, hi
 
 
+#: derived walls (``run.wall_modulus`` = 0): E = this × the bond law's glassy modulus, at
+#: least the scene's floor. The walls' share of the strain depends on E/modulus and the strain
+#: alone (Hertz δ ∝ (σ/E)^(2/3), σ ∝ modulus × strain), so a fixed ratio keeps it whatever the
+#: material. 20: under the packaged scenes' own ratios (extrusion 1e8/4.008e6 = 24.9,
+#: squeeze_flow 1e6/4.4e4 = 22.7), whose walls thus stay at their floors
+WALL_GLASSY_RATIO = 20.0
+#: the floor of derived walls in the cup scenes (Pa)
+WALL_MODULUS_FLOOR = 1.0e8
+
+
+def wall_modulus(run: dict, law, floor: float = WALL_MODULUS_FLOOR) -> tuple[float, str]:
+    """(E Pa, how): ``run.wall_modulus`` where it is > 0, else the derived
+    max(``floor``, :data:`WALL_GLASSY_RATIO` × :func:`glassy_modulus` of ``law``, the bond
+    law), with the words of how it was taken."""
+    given = run["wall_modulus"]
+    if given > 0:
+        return float(given), "run.wall_modulus"
+    e_law = glassy_modulus(law)
+    scaled = WALL_GLASSY_RATIO * e_law
+    e = max(float(floor), scaled)
+    which = (f"{WALL_GLASSY_RATIO:g} × the law's glassy modulus {e_law:.4g} Pa, above the "
+             f"floor {floor:g} Pa" if scaled > floor else
+             f"the floor {floor:g} Pa ({WALL_GLASSY_RATIO:g} × the law's glassy modulus "
+             f"{e_law:.4g} Pa is {scaled:.3g} Pa)")
+    return e, f"derived (run.wall_modulus = 0): {which}"
+
+
+def resolved_run(run: dict, law, floor: float = WALL_MODULUS_FLOOR) -> dict:
+    """A copy of the [run] section with ``wall_modulus`` the walls' E (:func:`wall_modulus`)."""
+    return {**run, "wall_modulus": wall_modulus(run, law, floor)[0]}
+
+
+def note_wall_modulus(scene: Scene, law, floor: float = WALL_MODULUS_FLOOR):
+    """Note (``scene.notes``) the derived walls' E and how it was taken; nothing where
+    ``run.wall_modulus`` is given."""
+    e, how = wall_modulus(scene["run"], law, floor)
+    if scene["run"]["wall_modulus"] <= 0:
+        scene.notes.append(f"the walls' E = {e:.4g} Pa, {how}")
+
+
+def wall_attrs(run: dict, law, floor: float = WALL_MODULUS_FLOOR) -> dict:
+    """The record's attributes of the walls' E: ``wall_modulus_Pa`` and how it was taken."""
+    e, how = wall_modulus(run, law, floor)
+    return {"wall_modulus_Pa": e, "wall_modulus_source": how}
+
+
 def wall_material(run: dict):
+    """The walls' contact material; ``run`` resolved (:func:`resolved_run`: E > 0)."""
     from tibpm.engine import ContactMaterial
 
+    if not run["wall_modulus"] > 0:
+        raise ValueError(f"run.wall_modulus = {run['wall_modulus']!r}: resolve it first "
+                         "(resolved_run)")
     return ContactMaterial(E=run["wall_modulus"], nu=0.3, restitution=run["wall_restitution"],
                            friction=run["wall_friction"])
 
@@ -150,11 +201,13 @@ def cup_describe_terms(scene: Scene, plate: bool, extra=(), mass_scale: float = 
 
     x, r, _ = common.make_packing(scene)
     lo, hi = (x - r[:, None]).min(axis=0), (x + r[:, None]).max(axis=0)
-    walls, _ = cup_walls(lo, hi, wall_material(scene["run"]), Motion() if plate else None,
+    law = common.scene_bond_law(scene)
+    run = resolved_run(scene["run"], law)
+    walls, _ = cup_walls(lo, hi, wall_material(run), Motion() if plate else None,
                          orifice, catch_depth)
-    terms = common.scene_terms(scene, mass_scale) + [walls_term(walls, scene["run"])]
+    terms = common.scene_terms(scene, mass_scale) + [walls_term(walls, run)]
     f = common.bond_flags(scene)
-    return compiled_terms(common.scene_bond_law(scene), f["alpha"], f["tangential"], f["moments"], (),
+    return compiled_terms(law, f["alpha"], f["tangential"], f["moments"], (),
                           terms + [t for t in extra if t is not None])
 
 
@@ -191,7 +244,8 @@ def glassy_modulus(law) -> float:
 
 
 def check_walls(scene: Scene, expected_stress, end_walls: int, reference_modulus):
-    """Before any work, note (``scene.notes``) when the walls' contact limit sets Δt (naming
+    """Before any work, note (``scene.notes``) the derived walls' E (:func:`note_wall_modulus`)
+    and when the walls' contact limit sets Δt (naming
     ``run.wall_modulus`` and the modulus at which the bonds would set it: a cost in steps, not
     in accuracy, stiffer walls being the more accurate), and warn when the walls are soft
     enough to take more than :data:`WALL_STRAIN_SHARE` of the strain at the scene's expected
@@ -205,7 +259,8 @@ def check_walls(scene: Scene, expected_stress, end_walls: int, reference_modulus
     from tibpm.mechanics.stable_dt import critical_time_step
 
     system, law, lo, hi = build_sample(scene)
-    run = scene["run"]
+    note_wall_modulus(scene, law)
+    run = resolved_run(scene["run"], law)
     walls = walls_term(cup_walls(lo, hi, wall_material(run))[0], run)
     dt_bonds = critical_time_step(system, law, **common.bond_flags(scene))
     p = int(np.argmin(system.mass))
@@ -214,10 +269,12 @@ def check_walls(scene: Scene, expected_stress, end_walls: int, reference_modulus
                    for c in walls.constants)
     e_wall, e_law = run["wall_modulus"], glassy_modulus(law)
     ratio = f"{e_wall / e_law:.3g} × the law's instantaneous modulus {e_law:.4g} Pa"
+    named = ("run.wall_modulus" if scene["run"]["wall_modulus"] > 0
+             else "the derived walls' E (run.wall_modulus = 0)")
     if dt_walls < dt_bonds:
         # Hertz: ω ∝ √E* at a fixed overlap, so Δt_walls ∝ 1/√E
         scene.notes.append(
-            f"run.wall_modulus = {e_wall:g} Pa ({ratio}) sets Δt: the walls' contact limit at "
+            f"{named} = {e_wall:g} Pa ({ratio}) sets Δt: the walls' contact limit at "
             f"{walls.max_overlap:.0%} overlap is {dt_walls:.3g} s, {dt_bonds / dt_walls:.3g} × "
             f"shorter than the bonds' {dt_bonds:.3g} s, so the run takes "
             f"{dt_bonds / dt_walls:.3g} × the steps the bonds need (stiffer walls take less of "
@@ -233,7 +290,7 @@ def check_walls(scene: Scene, expected_stress, end_walls: int, reference_modulus
     share = end_walls * delta / (end_walls * delta + squeeze) if sigma > 0 else 0.0
     if share > WALL_STRAIN_SHARE:
         scene.warnings.append(
-            f"run.wall_modulus = {e_wall:g} Pa ({ratio}): at the expected {sigma:.3g} Pa the "
+            f"{named} = {e_wall:g} Pa ({ratio}): at the expected {sigma:.3g} Pa the "
             f"walls' Hertz overlap {delta:.3g} m takes {share:.1%} of the strain (the sample "
             f"{squeeze:.3g} m), which the prediction gives to the sample; raise "
             "run.wall_modulus")

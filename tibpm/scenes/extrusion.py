@@ -121,9 +121,10 @@ def build_press(scene: Scene, out_dir) -> SimpleNamespace:
     system, law, lo, hi = process.build_sample(scene)
     v, t_c, t_h = run_cfg["plate_speed"], run_cfg["compress_time"], run_cfg["hold_time"]
     plate = plate_motion(v, t_c, t_h, run_cfg["retract_speed"])
-    walls, index = process.cup_walls(lo, hi, process.wall_material(run_cfg), plate,
+    wall_run = process.resolved_run(run_cfg, law)
+    walls, index = process.cup_walls(lo, hi, process.wall_material(wall_run), plate,
                                      run_cfg["orifice"])
-    wall_term = process.walls_term(walls, run_cfg)
+    wall_term = process.walls_term(walls, wall_run)
     breakage = breakage_term(run_cfg)
     volumetric, vol_info = process.cup_volumetric(scene, reference_modulus(scene, law))
     terms = [wall_term] + ([breakage] if breakage else []) + ([volumetric] if volumetric else [])
@@ -155,7 +156,8 @@ def build_press(scene: Scene, out_dir) -> SimpleNamespace:
                    density=density, dt=(dt_c, dt_h), crit=(crit_c, crit_h), steps=(n_c, n_h),
                    scaling=(1.0, s_hold), omega1=omega1, n=system.n_particles,
                    nb=system.n_bonds, orifice=run_cfg["orifice"], bulk=bulk,
-                   volumetric=vol_info, v_up=run_cfg["retract_speed"], t_h=n_h * dt_h)
+                   volumetric=vol_info, v_up=run_cfg["retract_speed"], t_h=n_h * dt_h,
+                   walls=process.wall_attrs(run_cfg, law))
     return SimpleNamespace(system=system, law=law, lo=lo, plate=plate, index=index,
                            wall_term=wall_term, breakage=breakage, top=top, bottom=bottom,
                            h_bond=h_bond, sim=sim, snaps=snaps, figures=figures)
@@ -312,7 +314,7 @@ def record_attrs(g: dict, snaps) -> dict:
                 lowest_eigenfrequency_rad_s=list(g["omega1"]),
                 outlet=(f"slot of {g['orifice']:g} m along y in the bottom: the uniaxial-strain "
                         "prediction does not apply" if g["orifice"] else "closed cup"),
-                vtk_files=process.json_list(snaps.files),
+                vtk_files=process.json_list(snaps.files), **g["walls"],
                 **process.volumetric_attrs(g["bulk"], g["volumetric"]))
 
 

@@ -89,7 +89,8 @@ def outlet(run_cfg) -> tuple[float, float]:
 
 
 def extra_terms(run_cfg) -> list:
-    """Breakage, local damping and particle contacts when [run] asks for them."""
+    """Breakage, local damping and particle contacts when [run] asks for them (``run_cfg``
+    resolved, :func:`tibpm.scenes.cup.resolved_run`: the contacts take the walls' E)."""
     from tibpm.engine import BondBreakage, Contacts, LocalDamping
 
     return ([BondBreakage(strain=run_cfg["break_strain"])] if run_cfg["break_strain"] else []) + (
@@ -109,8 +110,10 @@ def contact_time_step(terms, system, mass_scale: float) -> float:
 
 
 def describe_terms(scene: Scene) -> list[str]:
-    term, _ = process.cup_volumetric(scene, reference_modulus(scene, common.scene_bond_law(scene)))
-    return process.cup_describe_terms(scene, False, extra_terms(scene["run"]) + [term],
+    law = common.scene_bond_law(scene)
+    term, _ = process.cup_volumetric(scene, reference_modulus(scene, law))
+    run = process.resolved_run(scene["run"], law)
+    return process.cup_describe_terms(scene, False, extra_terms(run) + [term],
                                    scene["run"]["mass_scaling"], *outlet(scene["run"]))
 
 
@@ -131,11 +134,12 @@ def build_column(scene: Scene, out_dir) -> SimpleNamespace:
     run_cfg = scene["run"]
     system, law, lo, hi = process.build_sample(scene)
     orifice, catch = outlet(run_cfg)
-    walls, index = process.cup_walls(lo, hi, process.wall_material(run_cfg), None, orifice,
+    wall_run = process.resolved_run(run_cfg, law)
+    walls, index = process.cup_walls(lo, hi, process.wall_material(wall_run), None, orifice,
                                      catch)
-    wall_term = process.walls_term(walls, run_cfg)
+    wall_term = process.walls_term(walls, wall_run)
     s = run_cfg["mass_scaling"]
-    extra = extra_terms(run_cfg)
+    extra = extra_terms(wall_run)
     volumetric, vol_info = process.cup_volumetric(scene, reference_modulus(scene, law))
     terms = (common.scene_terms(scene, s) + [wall_term] + extra
              + ([volumetric] if volumetric else []))
@@ -167,7 +171,8 @@ def build_column(scene: Scene, out_dir) -> SimpleNamespace:
         top=top, top_r=float(system.radius[top].mean()), sim=sim, snaps=snaps, dt=dt, crit=crit,
         n_steps=n_steps, orifice=orifice, catch=catch, area=area, perimeter=perimeter, h0=h0,
         h_bond=float(z.max() - z.min()), density=density, g=-float(scene["gravity"]["g"][2]),
-        factor=factor, bulk=bulk, vol_info=vol_info, mass_scaling=s)
+        factor=factor, bulk=bulk, vol_info=vol_info, mass_scaling=s,
+        walls=process.wall_attrs(run_cfg, law))
 
 
 def run(scene: Scene, out_dir, progress: bool = True, checkpoints=None):
@@ -261,7 +266,7 @@ def record_attrs(col: SimpleNamespace, pp) -> dict:
                 mass_scaling=col.mass_scaling, elastic_settlement_m=(
                     pp.elastic_column_settlement(col.density, col.g, col.h0, equilibrium)
                     if equilibrium > 0 else float("nan")),
-                vtk_files=process.json_list(col.snaps.files),
+                vtk_files=process.json_list(col.snaps.files), **col.walls,
                 **outlet_attrs(col.orifice, col.catch),
                 **process.volumetric_attrs(col.bulk, col.vol_info))
 

@@ -38,9 +38,15 @@ RUN_SCHEMA = {
     "volumetric_reference_omega": Spec("float", "ω at which the law's |G*| is the modulus a "
                                                 "[volumetric] poisson_ratio is taken against "
                                                 "(0: v/h₀)", "rad/s", ge=0),
-    **{key: process.CUP_SCHEMA[key] for key in ("wall_modulus", "wall_friction",
-                                                "wall_restitution", "samples")},
+    "wall_modulus": Spec("float", "Young's modulus E of the plates and of the particles' "
+                                  "contact with them (Hertz; stiffer: less contact "
+                                  "compliance, smaller Δt); 0: derived, max(1e6 Pa, 20 × the "
+                                  "bond law's glassy modulus)", "Pa", ge=0),
+    **{key: process.CUP_SCHEMA[key] for key in ("wall_friction", "wall_restitution",
+                                                "samples")},
 }
+#: the floor of derived plates (run.wall_modulus = 0), Pa: the packaged squeeze's 1e6 Pa
+WALL_MODULUS_FLOOR = 1.0e6
 DEFAULTS = common.packaged_defaults(NAME)
 #: the gap ratios h/h₀ at which the record's summary states the apparent viscosity
 SUMMARY_GAPS = (0.9, 0.7, 0.5, 0.4)
@@ -84,7 +90,8 @@ def material_moduli(scene: Scene) -> tuple[np.ndarray, np.ndarray, float]:
 
 def plates(lo, hi, run: dict):
     """(walls, index): the fixed bottom plane at z = lo_z ("bottom") and the top plate at
-    z = hi_z facing down ("plate"), moving down at run.plate_speed."""
+    z = hi_z facing down ("plate"), moving down at run.plate_speed (``run`` resolved,
+    :func:`tibpm.scenes.cup.resolved_run`)."""
     from tibpm.engine import Motion, Wall
 
     material = process.wall_material(run)
@@ -137,8 +144,11 @@ def plan_squeeze(scene: Scene) -> SimpleNamespace:
     the step count, h₀ (m), v (m/s), the volume term's record figures."""
     run_cfg = scene["run"]
     system, law, lo, hi = process.build_sample(scene)
-    walls, index = plates(lo, hi, run_cfg)
-    wall_term = process.walls_term(walls, run_cfg)
+    if not any(n.startswith("the walls' E") for n in scene.notes):
+        process.note_wall_modulus(scene, law, WALL_MODULUS_FLOOR)
+    wall_run = process.resolved_run(run_cfg, law, WALL_MODULUS_FLOOR)
+    walls, index = plates(lo, hi, wall_run)
+    wall_term = process.walls_term(walls, wall_run)
     h0, v = float(hi[2] - lo[2]), run_cfg["plate_speed"]
     volumetric, vol_info = volume_term(scene, law, h0)
     restoring = volumetric.linear_restoring(system) if volumetric else None
@@ -154,7 +164,8 @@ def plan_squeeze(scene: Scene) -> SimpleNamespace:
     return SimpleNamespace(system=system, law=law, index=index, wall_term=wall_term,
                            volumetric=volumetric, vol_info=vol_info,
                            terms=[wall_term] + ([volumetric] if volumetric else []),
-                           dt=dt, crit=crit, n_steps=n_steps, h0=h0, v=v)
+                           dt=dt, crit=crit, n_steps=n_steps, h0=h0, v=v,
+                           walls=process.wall_attrs(run_cfg, law, WALL_MODULUS_FLOOR))
 
 
 def build_squeeze(scene: Scene) -> SimpleNamespace:
@@ -171,7 +182,8 @@ def build_squeeze(scene: Scene) -> SimpleNamespace:
     r_mean = float(system.radius.mean())
     figures = dict(h0=p.h0, v=p.v, dt=p.dt, crit=p.crit, steps=p.n_steps, scaling=s,
                    r_mean=r_mean, volume0=shelled_hull_volume(system.position, r_mean),
-                   n=system.n_particles, nb=system.n_bonds, volumetric=p.vol_info)
+                   n=system.n_particles, nb=system.n_bonds, volumetric=p.vol_info,
+                   walls=p.walls)
     if p.volumetric is not None and hasattr(p.volumetric, "rebuilds"):
         figures["volume_term"] = p.volumetric
     return SimpleNamespace(system=system, law=p.law, index=p.index, wall_term=p.wall_term,
@@ -307,7 +319,7 @@ def record_attrs(g: dict) -> dict:
     return dict(**rebuilds, particles=g["n"], bonds=g["nb"], initial_gap_m=g["h0"], plate_speed_m_s=g["v"],
                 initial_volume_m3=g["volume0"], time_step_s=g["dt"],
                 critical_time_step_s=g["crit"], steps=g["steps"], mass_scaling=g["scaling"],
-                seconds_per_step=g.get("step_seconds", float("nan")),
+                seconds_per_step=g.get("step_seconds", float("nan")), **g["walls"],
                 **g["volumetric"])
 
 
