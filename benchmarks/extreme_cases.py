@@ -80,12 +80,21 @@ EXTRUSION = ["packing.cells=[4, 4, 6]", "run.hold_time=0.0", "run.vtk=false",
 E_EXTRUSION, E_GRAVITY = 4.008e6, 2.2e4
 FLOPPY = ["packing.kind=random", "packing.radius=0.3e-3", "packing.solid_fraction=0.4",
           "bonds.lambda=1.0"]
+#: an EPDM-like law: k_e + Σk = 1e8 Pa, its glassy arms relaxed within 0.1 ms (compressed 10 ms)
+GLASSY = ["law.k=[9.9e7, 9.5e5]", "law.mu=[990.0, 95.0]", "law.k_e=5.0e4",
+          "run.compress_time=0.01"]
 #: name -> (scene, what, --set values); extrusion runs, the others load only
 OTHER_CASES = {
     "rheometer_stiff_volumetric": ("oscillatory_shear", "nodal volumetric term, K = 1e11 Pa",
                                    ['volumetric.kind="nodal"', "volumetric.bulk_modulus=1e11"]),
     "extrusion_reference": ("extrusion", "walls 1e8 Pa (25× the material), frictionless",
                             EXTRUSION),
+    "extrusion_glassy_default": ("extrusion", "a glassy modulus of 1e8 Pa relaxed in 0.1 ms "
+                                 "(EPDM-like), default walls (derived: 2e9 Pa), 10 ms",
+                                 EXTRUSION + GLASSY),
+    "extrusion_glassy_walls_1e8": ("extrusion", "the same at walls of 1e8 Pa (the fixed "
+                                   "default before)",
+                                   EXTRUSION + GLASSY + ["run.wall_modulus=1e8"]),
     "extrusion_wall_stiffer": ("extrusion", "walls 1e3× stiffer than the material",
                                EXTRUSION + [f"run.wall_modulus={1e3 * E_EXTRUSION:g}"]),
     "extrusion_wall_softer": ("extrusion", "walls 1e3× softer than the material",
