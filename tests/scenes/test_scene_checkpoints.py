@@ -116,6 +116,42 @@ def test_stopped_and_resumed_sweep_writes_the_uninterrupted_record(whole, tmp_pa
     xr.testing.assert_identical(comparable(whole), comparable(resumed))
 
 
+@pytest.mark.parametrize("override, why", [
+    ("packing.cells=[4, 4, 4]", "alters the sample ([packing])"),
+    ("law.k_e=1000.0", "alters the sample ([law])"),
+    ("bonds.lambda=1.1", "alters the sample ([bonds])"),
+    ("run.omega=[10.0, 100.0]", "changes the run")])
+def test_resume_refuses_a_set_that_changes_the_scene(tmp_path, capsys, override, why):
+    """``tibpm scene resume CKPT --set KEY=VALUE``: a key that changes the checkpoint's scene
+    (one that alters the sample, or the run whose rows and state it holds) is refused naming
+    the key and why, exit 2, before Taichi starts, nothing written; a --set that leaves the
+    scene as it was passes, and an unknown key is named.
+
+    Planted fault, once: the refusal left out of ``scene resume``; the test failed (the
+    resume went on into the runner, which raised on this checkpoint's made-up phase)."""
+    from tibpm.cli.main import main
+    from tibpm.scenes.checkpoints import read_scene_checkpoint, refuse_changing_overrides
+    from tibpm.scenes.loader import load_scene
+
+    scene = load_scene("oscillatory_shear", SETS)
+    checkpoint = SceneCheckpoints(tmp_path / "oscillatory_shear.checkpoint.npz", None,
+                                  scene).write({"beta": None, "done": []}, [])
+    before = checkpoint.read_bytes()
+    assert main(["scene", "resume", str(checkpoint), "--quiet", "--set", override]) == 2
+    err = capsys.readouterr().err
+    key = override.split("=")[0]
+    assert f"--set {override}: {key} {why}" in err and "cannot honour" in err, err
+    assert f"tibpm scene run oscillatory_shear --set {override}" in err, err
+    assert "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == [checkpoint.name]
+    assert checkpoint.read_bytes() == before
+
+    state = read_scene_checkpoint(checkpoint)
+    refuse_changing_overrides(state, ["run.periods=2.0", "packing.cells=[3, 3, 3]"])  # as saved
+    with pytest.raises(SceneError, match="unknown key packing.colour"):
+        refuse_changing_overrides(state, ["packing.colour=1"])
+
+
 def test_stopped_inside_a_frequency_and_resumed(whole, tmp_path, capsys, monkeypatch):
     """A checkpoint every 8 steps; the run stopped after the first one inside the second
     frequency (the Simulation's state and the samples so far in it) resumes to the same

@@ -50,6 +50,10 @@ def _parser():
     rs.add_argument("--quiet", action="store_true", help="no progress lines")
     rs.add_argument("--checkpoint-every", metavar="INTERVAL",
                     help="go on checkpointing (as scene run --checkpoint-every)")
+    rs.add_argument("--set", dest="overrides", action="append", default=[],
+                    metavar="SECTION.KEY=VALUE",
+                    help="refused when it changes the checkpoint's scene (the checkpoint holds "
+                         "the sample and the run so far as they were): start a new run instead")
 
     an = sub.add_parser("analyze", help="print the summary of a record and plot it",
                         description="Print the status of a record of any scene (or sweep), "
@@ -228,9 +232,10 @@ def _load(args):
     from tibpm.scenes.loader import SceneError, load_scene, load_scene_text
 
     if args.action == "resume":
-        from tibpm.scenes.checkpoints import read_scene_checkpoint
+        from tibpm.scenes.checkpoints import read_scene_checkpoint, refuse_changing_overrides
 
         args.resumed = read_scene_checkpoint(args.checkpoint)
+        refuse_changing_overrides(args.resumed, args.overrides)
         return load_scene_text(args.resumed["scene_toml"],
                                args.resumed.get("scene_source", args.checkpoint),
                                name=args.resumed["scene_name"])
