@@ -415,3 +415,49 @@ def test_sigkill_between_checkpoints_and_resumed(whole, tmp_path, capsys):
     assert main(["scene", "resume", str(checkpoint), "--quiet"]) == 0, capsys.readouterr().err
     resumed = xr.load_dataset(out / "oscillatory_shear.nc")
     xr.testing.assert_identical(comparable(whole), comparable(resumed))
+
+
+def test_process_scene_killed_between_checkpoints_and_resumed(whole_process, tmp_path, capsys):
+    """The extrusion (two phases, walls, a Maxwell law) run with ``--checkpoint-every 50`` in a
+    subprocess, killed with SIGKILL once its first checkpoint is on disk, resumes to the
+    uninterrupted record. Why this stands for every scene: a SIGKILL runs no handler, so what
+    it leaves is the last checkpoint written (a ``.part`` file renamed over the previous one:
+    a kill while writing leaves the previous one whole) and no record; its resume is the
+    resume from that checkpoint, which the tests above check for every scene, stopped right
+    after it. Bounded: 600 s (the run takes ~10 s here).
+
+    Planted fault, once: the flowing phases' resume went on from the phase's start (the
+    restore in ``run_batches`` skipped): the comparison failed (54 rows for 53)."""
+    import xarray as xr
+
+    from tibpm.cli.main import main
+    from tibpm.scenes.checkpoints import read_scene_checkpoint
+
+    out = tmp_path / "killed"
+    checkpoint = out / "extrusion.checkpoint.npz"
+    root = Path(__file__).resolve().parents[2]
+    proc = subprocess.Popen([sys.executable, "-m", "tibpm.cli.main", "scene", "run",
+                             "extrusion", "--arch", "cpu", "--quiet", "--out", str(out),
+                             "--checkpoint-every", "50"] + process_args("extrusion"),
+                            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            env={**os.environ, "PYTHONPATH": str(root)})
+    deadline = time.monotonic() + 600
+    try:
+        while not checkpoint.exists():
+            assert proc.poll() is None, "the run ended before it was killed"
+            assert time.monotonic() < deadline, "no checkpoint in 600 s"
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    assert not (out / "extrusion.nc").exists()   # no handler wrote a partial record
+    state = read_scene_checkpoint(checkpoint)
+    assert state["step"] > 0 and state["within"] is not None
+    assert main(["scene", "resume", str(checkpoint), "--quiet"]) == 0, capsys.readouterr().err
+    resumed = xr.load_dataset(out / "extrusion.nc")
+    assert resumed.attrs["partial"] == 0
+    xr.testing.assert_identical(comparable(whole_process("extrusion")), comparable(resumed))
