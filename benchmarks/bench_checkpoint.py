@@ -90,8 +90,13 @@ def main(argv=None) -> int:
     text = table(rows)
     print(text)
     if args.out:
+        import subprocess
+
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=os.path.dirname(HERE),
+                                capture_output=True, text=True).stdout.strip() or "unknown"
+        load = " / ".join(f"{x:.2f}" for x in os.getloadavg())
         with open(args.out, "w") as fh:
-            fh.write(PAGE.format(table=text, sizes=args.sizes))
+            fh.write(PAGE.format(table=text, sizes=args.sizes, commit=commit, load=load))
     return 0
 
 
@@ -111,7 +116,21 @@ the vector histories in the co-rotating frame and the frame itself), the referen
 the broken flag; per particle the position, velocity, spin, orientation, mass and inertia. It
 is written uncompressed (no compression to wait for) and fsync'ed before the rename. The last
 column is the write time over a 10-minute interval: the share of the run that a checkpoint
-every 10 minutes costs.
+every 10 minutes costs. Measured at commit {commit}, load average {load} (1, 5, 15 min) on 2
+shared cores.
+
+## Which paths resume bit for bit, and why
+
+A checkpoint holds every field exactly (f64, uncompressed), so a resume loses nothing; whether
+the resumed run then equals the uninterrupted one bit for bit depends only on whether the step
+path sums each particle's forces in a fixed order, which a resume does not change (the scene
+runs' batches also start their step launches at the same steps: `SceneCheckpoints.run_batches`).
+
+| path (`tibpm/engine/step_paths/choice.py`) | taken | order of the force sums | resumed run |
+|---|---|---|---|
+| serial | CPU, under `serial_below` (4000) bonds: every test and small scene | one thread, bonds in index order | bit-identical: `tests/engine/test_checkpoint.py` (field for field), `tests/scenes/test_scene_checkpoints.py` and `tests/study/test_study.py` (records `assert_identical`, SIGKILL included) |
+| domains, gather (pool or spin threads) | CPU, larger samples with no pair-loop term | fixed: a thread owns its domain's particles (halo particles after a barrier), or each particle sums its bonds' buffers in CSR order | bit-identical where measured (1022-bond random packing, Burgers law, all four components, 2 threads, 100 + 100 steps: a rerun and the resume both equal to the bit); not in the test suite |
+| atomic adds on threads | a pair-loop term (contacts, walls, volumetric terms) or a deforming cell above `serial_below` bonds (below it they run on the serial path), every GPU | the order the threads reach a particle: not fixed, so two uninterrupted runs differ too | equal to rounding: the paths agree to 1e-12 relative (`tests/engine/test_step_paths.py`); on 2 CPU threads at 1022 bonds the resume was bit-identical (concurrent adds to one particle rare); on a GPU not measured |
 
 Regenerate:
 
