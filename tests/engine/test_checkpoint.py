@@ -115,3 +115,60 @@ def test_bad_checkpoints_are_refused_by_name(taichi, tmp_path):
     with pytest.raises(CheckpointError, match="is of another sample"):
         build("elastic").restore(good)
     assert zipfile.is_zipfile(good) and not (tmp_path / "good.npz.part").exists()
+
+
+#: the threaded CPU paths: two with a fixed order of the force sums, one without
+THREADED = {"domains": dict(serial_below=0),
+            "gather, pool": dict(serial_below=0, accumulate="gather", spin=False),
+            "atomic adds, pool": dict(serial_below=0, accumulate="atomic", spin=False)}
+
+
+@pytest.mark.skipif(not __import__("os").environ.get("TIBPM_SLOW"),
+                    reason="six simulations compiled, ~4 min on 2 shared cores: set TIBPM_SLOW=1")
+@pytest.mark.parametrize("path_name", list(THREADED))
+def test_resume_on_the_threaded_paths(taichi, tmp_path, path_name):
+    """A 1022-bond random packing (Burgers law, all four components, a prescribed plate),
+    200 steps on a threaded path against 100, a checkpoint, a fresh Simulation loaded from it
+    and 100 more. The domains and gather paths sum each particle's forces in a fixed order
+    (a thread owns a domain's particles; a CSR list of a particle's bonds): the resumed run is
+    bit-identical. Atomic adds follow the threads' order, so only rounding is asked (1e-12 of
+    each field's largest value; measured on 2 threads: bit-identical, the concurrent adds to
+    one particle being rare).
+
+    Planted fault, once: restore() left the spins as built; the domains case failed on
+    ``particles.x`` and five more fields."""
+    from tibpm.engine import Motion
+    from tibpm.sample.packing import random_packing
+
+    size = np.array([0.0061, 0.004, 0.004])
+    x, r, _ = random_packing(size, 0.45, 0.3e-3, 0.05e-3, seed=11,
+                             periodic=(True, False, False))
+    group = (x[:, 2] > size[2] - 0.6e-3).astype(np.int32)
+    system = build_system(x, r, 1000.0, 1.1, np.array([[0.0, 0.0, 0.0], size]),
+                          periodic=(True, False, False), group=group)
+    rng = np.random.default_rng(5)
+    v0, w0 = (rng.normal(0.0, s, (system.n_particles, 3)) for s in (0.01, 10.0))
+
+    def law():
+        return make_law("burgers", {"k_m": 1.0e6, "mu_m": 50.0, "k_k": 2.0e6, "mu_k": 5.0})
+
+    kwargs = dict(alpha=0.4, tangential=True, moments=True,
+                  motions={1: Motion(amplitude=(2e-6, 0.0, 1e-6), omega=2000.0)},
+                  **THREADED[path_name])
+    first = Simulation(system, law(), 2e-7, **kwargs)
+    assert not first.serial and system.n_bonds > 1000
+    first.v.from_numpy(v0)
+    first.w.from_numpy(w0)
+    first.step(100)
+    checkpoint = first.save(tmp_path / "run.checkpoint.npz")
+    first.step(100)
+    reference = state_of(first)
+    resumed = Simulation.load(checkpoint, system, law(), 2e-7, **kwargs)
+    resumed.step(100)
+    got = state_of(resumed)
+    if path_name.startswith("atomic"):
+        for key, want in reference.items():
+            scale = np.abs(want).max()
+            assert np.abs(got[key] - want).max() <= 1e-12 * scale, key
+    else:
+        assert differing(reference, got) == []
