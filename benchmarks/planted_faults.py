@@ -83,8 +83,14 @@ FAULTS = [
     # ------------------------------------------------------------------ bonds
     F("bending_moment_halved", ENG + "kinematics.py",
       "n, scale(g_b, s_b))", "n, scale(0.5 * g_b, s_b))",
-      ("tests/engine/test_bond_moments.py::test_pure_bending_moment_is_stiffness_times_rotation",),
+      ("tests/engine/test_bond_moments.py::test_pure_bending_moment_is_stiffness_times_rotation",
+       "tests/engine/test_cantilever.py::test_engine_cantilever_settles_to_the_closed_form"),
       "I/L halved for bending, twist kept: a uniform scaling the path comparisons keep"),
+    F("shear_torque_lever_short", ENG + "kinematics.py",
+      "torque_i = scale(levers[0], arm)", "torque_i = scale(0.9 * levers[0], arm)",
+      ("tests/engine/test_cantilever.py::test_engine_cantilever_settles_to_the_closed_form",),
+      "the shear force's torque on i at 0.9 of its lever arm: the cantilever's joints turn "
+      "off the closed form of the discrete chain"),
     F("twist_alpha_dropped", ENG + "kinematics.py",
       "lv(self.alpha * 2.0 * g_b * s_tw)", "lv(2.0 * g_b * s_tw)",
       ("tests/engine/test_bond_moments.py::test_pure_twisting_moment_is_stiffness_times_rotation",),
@@ -206,6 +212,17 @@ FAULTS = [
       'storage=gp + res["inertia_correction"], loss=gpp', "storage=gp, loss=gpp",
       ("tests/scenes/test_inertia_correction.py",),
       "the sample's inertia not added back to G′: 0.8–1.4 % in the default scene"),
+    F("network_bending_stiffness_halved", "tibpm/mechanics/network_solver.py",
+      "g_b = g_n * 0.25 * system.bond_radius ** 2", "g_b = g_n * 0.125 * system.bond_radius ** 2",
+      ("tests/engine/test_cantilever.py::test_network_cantilever_is_the_discrete_closed_form",),
+      "the static solver's bending stiffness I/L halved: the cantilever's solve against the "
+      "joint sums of the discrete chain"),
+    F("chain_beam_shear_gap_dropped", "tibpm/mechanics/chain_beam.py",
+      "    du = 0.5 * length * (theta[:-1] + theta[1:]) + force * length / (alpha * k * area)",
+      "    du = 0.5 * length * (theta[:-1] + theta[1:])",
+      ("tests/engine/test_cantilever.py::test_network_cantilever_is_the_discrete_closed_form",),
+      "the chain's closed form without its shear gap (pure Euler–Bernoulli joints): off the "
+      "tip polynomial and the network solve"),
     F("slab_beta_closed_form", "tibpm/mechanics/micro_macro.py",
       "(n - 1) / (2 * n - 3)", "(n - 1) / (2 * n - 2)",
       ("tests/mechanics/test_micro_macro.py::test_static_network_solve_gives_the_closed_form_slab_beta",),
