@@ -167,6 +167,7 @@ def test_two_particles_stable_just_below_and_caught_just_above(taichi):
     start(0.99)
     sim.run(20_000, every=100, check_every=50, dt_estimate=dt_c, on_sample=lambda s: ext.append(
         np.linalg.norm(np.diff(s.x.to_numpy(), axis=0)) - system.rest_length[0]))
+    # bound: stability (no growth past the initial stretch), not an accuracy
     assert sim.step_count == 20_000 and np.max(np.abs(ext)) <= stretch
     start(1.01)
     with pytest.raises(InstabilityError) as err:

@@ -109,6 +109,7 @@ def test_registered_law_runs_a_scene(taichi, zener, tmp_path):
     assert ds.attrs["status"] == "complete" and ds.attrs["law"] == zener
     assert json.loads(ds.attrs["law_parameters"]) == ZENER
     u = ds.mean_bond_strain.values
+    # bound: decays at all (the scene's decay rate is checked in test_kelvin_voigt), not an accuracy
     assert np.all(np.isfinite(u)) and np.max(np.abs(u[-len(u) // 5:])) < 0.5 * abs(u[0])
 
 

@@ -196,9 +196,10 @@ def test_trapezoidal_error_is_second_order_not_rounding(taichi):
 @pytest.mark.parametrize("integrator", INTEGRATORS)
 def test_order_of_convergence_on_the_smooth_sinusoid(taichi, law, params, omega, integrator):
     """Error against the exact response to the smooth ε₀ sin ωt from rest (over 1.5 periods),
-    for Δt = τ_min/4 … τ_min/64: the measured order is 2 ± 0.2 for both updates (the
+    for Δt = τ_min/4 … τ_min/64: the measured order is 2 ± 0.02 for both updates (the
     exponential one is exact only for the piecewise-linear interpolant, which is second-order
-    accurate)."""
+    accurate): fitted order off 2 by ≤ 2.2e-3; the local orders between successive Δt within
+    ± 0.3 (they approach 2 from the coarse end)."""
     from tibpm.laws import bond_response
 
     eps0 = 1e-3
@@ -212,7 +213,7 @@ def test_order_of_convergence_on_the_smooth_sinusoid(taichi, law, params, omega,
         errs.append(rel_err(s, exact_smooth_sine(law, params, eps0, omega, t)))
         dts.append(dt)
     order = np.polyfit(np.log(dts), np.log(errs), 1)[0]
-    assert abs(order - 2.0) < 0.2, (order, errs)
+    assert abs(order - 2.0) < 0.02, (order, errs)     # measured ≤ 2.2e-3
     local = np.diff(np.log(errs)) / np.diff(np.log(dts))
     assert np.all(np.abs(local - 2.0) < 0.3), local
 
@@ -281,7 +282,7 @@ def test_burgers_creep_follows_compliance(taichi):
             strain = bond_creep_response("burgers", p, np.full(n, sigma0), dt, integrator)
             assert strain[0] == 0.0
             assert rel_err(strain[1:], ref) < 1e-3, integrator
-            assert rel_err(strain[1:], ref_mid) < 1e-5, integrator
+            assert rel_err(strain[1:], ref_mid) < 3e-7, integrator   # measured 9.6e-8
 
 
 # ----------------------------------------------------------------------------- extremes
@@ -289,7 +290,8 @@ def test_burgers_creep_follows_compliance(taichi):
 def test_stiff_arm_trapezoidal_rings_exponential_is_a_dashpot(taichi):
     """τ/Δt = 1e-3: after a step strain the trapezoidal arm's stress flips sign every step
     (amplification → −1) instead of relaxing; the L-stable arm follows σ = μ ε̇, with ε̇ the
-    strain rate of each step, to 1e-6."""
+    strain rate of each step, to round-off (measured 2.3e-16 of the largest stress; bound
+    1e-13)."""
     from tibpm.laws import bond_response
 
     k, mu = 1e6, 1e-3
@@ -303,7 +305,7 @@ def test_stiff_arm_trapezoidal_rings_exponential_is_a_dashpot(taichi):
     for strain in hist.values():
         s = bond_response("maxwell", params, strain, dt, "exponential")
         dashpot = np.concatenate([[0.0], mu * np.diff(strain) / dt])
-        assert np.max(np.abs(s - dashpot)) <= 1e-6 * np.max(np.abs(dashpot))
+        assert np.max(np.abs(s - dashpot)) <= 1e-13 * np.max(np.abs(dashpot))
 
 
 @pytest.mark.parametrize("integrator", INTEGRATORS)
@@ -339,6 +341,7 @@ def test_arm_vanishes_as_mu_to_zero(taichi, integrator):
         assert rel_err(s, ref) < 1e-12
         s = bond_response("burgers", {"k_m": 1e4, "mu_m": mu0, "k_k": 1e3, "mu_k": 1.0},
                           strain, dt, integrator)
+        # bound: an underflow check (the stress of μ → 0 is 1e-301), not an accuracy
         assert np.all(np.isfinite(s)) and np.max(np.abs(s)) < 1e-290
         s = bond_response("burgers", {"k_m": 1e4, "mu_m": 30.0, "k_k": 1e3, "mu_k": mu0},
                           strain, dt, integrator)
@@ -418,8 +421,9 @@ def test_bond_response_compiles_once_per_law_shape(taichi):
 @pytest.mark.parametrize("integrator", INTEGRATORS)
 def test_single_bond_moduli_of_material_1(taichi, integrator):
     """The steady oscillation of one bond gives material 1's G′, G″ at ω = 10 rad/s within
-    1e-3 at 2000 steps per period (started from the steady-state history is not needed: the
-    transient is fitted out by running 10 τ_max first)."""
+    2e-4 (G′, measured 7.3e-5) and 3e-6 (G″, measured 9.7e-7) at 2000 steps per period
+    (started from the steady-state history is not needed: the transient is fitted out by
+    running 10 τ_max first)."""
     from tibpm.laws import bond_response
 
     omega = 10.0
@@ -435,5 +439,5 @@ def test_single_bond_moduli_of_material_1(taichi, integrator):
     a = np.column_stack([np.sin(omega * t[sel]), np.cos(omega * t[sel]), np.ones(n - n_skip * 2000)])
     coef = np.linalg.lstsq(a, s[sel], rcond=None)[0]
     g1, g2 = moduli("maxwell", MATERIAL_1, omega)
-    assert abs(coef[0] / eps0 / g1 - 1) < 1e-3
-    assert abs(coef[1] / eps0 / g2 - 1) < 1e-3
+    assert abs(coef[0] / eps0 / g1 - 1) < 2e-4      # measured 7.3e-5
+    assert abs(coef[1] / eps0 / g2 - 1) < 3e-6      # measured 9.7e-7

@@ -84,10 +84,10 @@ def law_cases():
 @pytest.mark.parametrize("integrator", INTEGRATORS)
 def test_estimate_is_the_exact_two_particle_limit(integrator):
     """critical_time_step on two particles equals the Δt where the step map's spectral radius
-    passes 1, to 1e-6, for maxwell, elastic and burgers bonds whose fastest τ lies below, at
-    and above the limit (with the exponential update an arm with τ ≪ Δt counts as 2μ/Δt,
-    and one with τ ~ Δt in between: the old spring/dashpot split was 2× too small for
-    material 1)."""
+    passes 1, to 2e-8 (measured 4.0e-9: the bisections' stopping rules), for maxwell, elastic
+    and burgers bonds whose fastest τ lies below, at and above the limit (with the exponential
+    update an arm with τ ≪ Δt counts as 2μ/Δt, and one with τ ~ Δt in between: the old
+    spring/dashpot split was 2× too small for material 1)."""
     from tibpm.laws import make_law
     from tibpm.mechanics.stable_dt import critical_time_step
 
@@ -96,7 +96,7 @@ def test_estimate_is_the_exact_two_particle_limit(integrator):
         law = make_law(name, params, integrator)
         est = critical_time_step(system, law, tangential=False)
         exact = true_limit(law, system, est)
-        assert abs(est / exact - 1) < 1e-6, (name, params, est, exact)
+        assert abs(est / exact - 1) < 2e-8, (name, params, est, exact)   # measured 4.0e-9
 
 
 @pytest.mark.parametrize("integrator", INTEGRATORS)
@@ -132,6 +132,7 @@ def test_two_particles_stable_below_and_caught_above_the_estimate(taichi, integr
     sim.run(100_000, every=200, on_sample=sample, check_every=50, dt_estimate=dt_c)
     ext = np.asarray(ext)
     assert sim.step_count == 100_000
+    # bound: stability (no growth past the initial stretch), not an accuracy
     assert np.all(np.isfinite(ext)) and np.max(np.abs(ext)) <= stretch
     d = sim.diagnostics()
     assert d["non_finite"] == 0 and np.isfinite(d["kinetic_energy"])
@@ -140,5 +141,5 @@ def test_two_particles_stable_below_and_caught_above_the_estimate(taichi, integr
         start(factor)
         with pytest.raises(InstabilityError) as err:
             sim.run(100_000, every=200, check_every=50, dt_estimate=dt_c)
-        assert err.value.step < 20_000
+        assert err.value.step < 20_000   # bound: how soon the instability is caught, not an accuracy
         assert err.value.dt == pytest.approx(factor * dt_c)
