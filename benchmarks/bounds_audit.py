@@ -44,7 +44,7 @@ HELPER = re.compile(r"(rel|err|dev|diff|close|ratio|norm|mismatch|spread|scatter
                     re.I)
 NOT_REPEATED = re.compile(r"^(main|run|simulate|settle|measure|bond_response|bond_creep|_run|"
                           r"_scene|scene|subprocess|check_output|fit|calibrate)", re.I)
-RELATIVE = re.compile(r"(- 1\)|rel_err|relative|/ *\w+\S* *- *1\b)")
+RELATIVE = re.compile(r"(- 1\)|rel_err|relative|/ *\w+\S* *- *1\b|rmsd|_pct)")
 WHY = re.compile(r"#\s*bound:\s*(.*)")
 
 
@@ -189,7 +189,16 @@ def measure(node, env, module_name):
         return [("skipped", None, None, None, why)]
     if isinstance(node, ast.Compare):
         values = [_ev(node.left, env)] + [_ev(c, env) for c in node.comparators]
-        return _fold(_compare_values(node.ops, values, ApproxBase))[:1] or [("none", None, None, None, None)]
+        rows = _fold(_compare_values(node.ops, values, ApproxBase))[:1]
+        if rows and rows[0][0] == "upper":
+            side = (node.comparators[0] if isinstance(node.ops[0], (ast.Lt, ast.LtE))
+                    else node.left)
+            kind, r, e, b, rel = rows[0]
+            if not _has_constant(side):
+                kind = "compare"             # one measured value against another: no bound
+            rel = rel if rel is not None else _coefficient(side)
+            rows = [(kind, r, e, b, rel)]
+        return rows or [("none", None, None, None, None)]
     if isinstance(node, ast.Call):
         name = ast.unparse(node.func).split(".")[-1]
         if name in ("isclose", "allclose"):
@@ -204,6 +213,22 @@ def measure(node, env, module_name):
             w = _worst(_isclose_pairs(args[0], args[1], rtol, atol, not is_math))
             return [("isclose",) + w] if w else [("none", None, None, None, None)]
     return [("none", None, None, None, None)]
+
+
+def _has_constant(node) -> bool:
+    """A number or an UPPER-CASE name (a module constant) in the expression ``node``."""
+    return any((isinstance(n, ast.Constant) and isinstance(n.value, (int, float)))
+               or (isinstance(n, ast.Name) and n.id.isupper() and len(n.id) > 1)
+               for n in ast.walk(node))
+
+
+def _coefficient(node):
+    """c of a bound written c × scale (the bound relative to that scale), else None."""
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Mult):
+        for side in (node.left, node.right):
+            if isinstance(side, ast.Constant) and isinstance(side.value, float):
+                return float(side.value)
+    return None
 
 
 def _fold(rows):
@@ -368,6 +393,8 @@ FLOOR = 1e-8   # a relative bound at or below this is the round-off floor: not t
 def status(site) -> str:
     """ok (ratio ≤ 10), stated (a ``# bound:`` reason), floor (a relative bound ≤ FLOOR),
     or LOOSE."""
+    if site["kind"] == "compare":
+        return "compare"
     if site["ratio"] <= 10:
         return "ok"
     if site["why"]:
@@ -381,7 +408,8 @@ def status(site) -> str:
 def markdown(sites, command, commit):
     rows = sorted((s for s in sites if s["ratio"] is not None),
                   key=lambda s: (s["file"], s["line"]))
-    counts = {k: sum(status(s) == k for s in rows) for k in ("ok", "stated", "floor", "LOOSE")}
+    counts = {k: sum(status(s) == k for s in rows)
+              for k in ("ok", "stated", "floor", "compare", "LOOSE")}
     skipped = sum(1 for s in sites if s["ratio"] is None and s.get("skipped"))
     out = ["# Test bounds against the errors they measure", "",
            "Regenerate (runs the named test files once, -n 0, and rewrites this page):", "",
@@ -392,7 +420,8 @@ def markdown(sites, command, commit):
            "(ratio ≤ 10), *stated* (the test says why its bound is looser, in a `# bound:` "
            "comment, quoted in the last column), *floor* (a relative bound of "
            f"{FLOOR:g} or less: the round-off floor, bit-level differences between machines "
-           "and summation orders, not tightened), *LOOSE* (none of these). Exact comparisons "
+           "and summation orders, not tightened), *compare* (one measured value against another, "
+           "no constant bound: e.g. a fit better than another), *LOOSE* (none of these). Exact comparisons "
            "(`==` without approx) are not rows. The audit repeats an assert's comparison in "
            "its frame only when every call in it is cheap (numpy, math, approx, the test "
            "module's helpers, tibpm's closed forms and readers): asserts that would run a "
@@ -400,7 +429,8 @@ def markdown(sites, command, commit):
            "band (a < x < b, error from the middle), approx / isclose / allclose "
            "(tolerance over |actual − expected|).", "",
            f"{len(rows)} rows: {counts['ok']} ok, {counts['stated']} stated, "
-           f"{counts['floor']} floor, {counts['LOOSE']} LOOSE; {skipped} assert lines not "
+           f"{counts['floor']} floor, {counts['compare']} compare, {counts['LOOSE']} LOOSE; "
+           f"{skipped} assert lines not "
            "repeated (they call a simulation or the CLI).", "",
            "| test line | assert | kind | error | bound | ratio | status | why |",
            "|---|---|---|---|---|---|---|---|"]

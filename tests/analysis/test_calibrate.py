@@ -50,23 +50,24 @@ def write_table(path, w, gp, gpp, header="omega [rad/s], G' [Pa], G'' [Pa]"):
 def test_material1_four_arms():
     w, gp, gpp = material1(20)
     res = fit_maxwell(w, gp, gpp, arms=4)
-    assert res.rmsd_pct <= 0.1
-    assert res.rmsd_storage_pct <= 0.1 and res.rmsd_loss_pct <= 0.1
+    # the law's own curve fitted back: measured 1.8e-14 % and 4e-16 of Σμ (bounds 1e-9)
+    assert res.rmsd_pct <= 1e-9
+    assert res.rmsd_storage_pct <= 1e-9 and res.rmsd_loss_pct <= 1e-9
     assert float(res.dynamic_viscosity(10.0)) == pytest.approx(399.0, abs=1.0)
-    assert sum(res.params["mu"]) == pytest.approx(4256.0, rel=0.01)
-    assert res.zero_shear_viscosity == pytest.approx(4256.0, rel=0.01)
+    assert sum(res.params["mu"]) == pytest.approx(sum(M1["mu"]), rel=1e-9)
+    assert res.zero_shear_viscosity == pytest.approx(sum(M1["mu"]), rel=1e-9)
     assert res["params"] is res.params  # also usable as a mapping
     # the tau = 1.6e-5 s arm lies below 1/omega_max = 1.6e-3 s: flagged, mu still right
     taus = [mu / k for k, mu in zip(res.params["k"], res.params["mu"])]
     i = int(np.argmin(taus))
     assert "tau_below_data" in res.arm_flags[i]
-    assert res.params["mu"][i] == pytest.approx(63.1, rel=1e-3)
+    assert res.params["mu"][i] == pytest.approx(63.1, rel=1e-9)     # measured 3e-16
     for fl, t in zip(res.arm_flags, taus):
         if 1 / w.max() <= t <= 1 / w.min():
             assert "tau_below_data" not in fl and "tau_above_data" not in fl
     # the derived viscosity at the data's omega
     np.testing.assert_allclose(res.dynamic_viscosity(), ve.dynamic_viscosity("maxwell", M1, w),
-                               rtol=1e-3)
+                               rtol=1e-9)                       # measured 4e-16
 
 
 def test_auto_arms_chooses_four_on_material1():
@@ -97,6 +98,7 @@ def test_global_stage_spectrum_start_finds_the_relaxation_times():
     start = np.exp(cal._spectrum_start(proj, 4, lo, hi))
     true = np.sort(np.array(M1["mu"]) / np.array(M1["k"]))
     for t in true[1:]:
+        # bound: a starting guess within a factor 2 of each τ (a heuristic), not an accuracy
         assert np.min(np.abs(np.log(start / t))) < math.log(2.0), (start, t)
 
 
@@ -150,7 +152,7 @@ def test_four_arm_fit_of_50_points_is_fast():
     res = fit_maxwell(w, a, b, arms=4)
     elapsed = time.perf_counter() - t0
     print(f"4-arm fit of 50 points: {elapsed:.3f} s")
-    assert elapsed < 5.0
+    assert elapsed < 5.0    # bound: a time limit on a shared machine, not an accuracy
     assert res.rmsd_pct < 3.0
 
 
@@ -163,9 +165,9 @@ def test_burgers_recovers_its_own_parameters():
         gp, gpp = ve.moduli("burgers", s["params"], w)
         res = fit_burgers(w, gp, gpp)
         assert res.rmsd_pct < 1e-8
-        for key, val in s["params"].items():
-            assert res.params[key] == pytest.approx(val, rel=1e-6), key
-        assert res.zero_shear_viscosity == pytest.approx(s["params"]["mu_m"], rel=1e-6)
+        for key, val in s["params"].items():     # measured ≤ 4e-13 (bounds 1e-9)
+            assert res.params[key] == pytest.approx(val, rel=1e-9), key
+        assert res.zero_shear_viscosity == pytest.approx(s["params"]["mu_m"], rel=1e-9)
 
 
 def test_burgers_subranges_of_material1():
@@ -274,12 +276,12 @@ def test_cli_maxwell_json_out_plot_beta(tmp_path, capsys):
     for key in ("law", "params", "rmsd_storage_pct", "rmsd_loss_pct", "rmsd_pct",
                 "dynamic_viscosity", "zero_shear_viscosity", "standard_errors", "flags"):
         assert key in d
-    assert d["law"] == "maxwell" and d["rmsd_pct"] <= 0.1
+    assert d["law"] == "maxwell" and d["rmsd_pct"] <= 1e-9     # measured 1.8e-14 %
     np.testing.assert_allclose(d["dynamic_viscosity"]["omega"], w, rtol=1e-12)
     i10 = int(np.argmin(abs(w - 10)))
     assert d["dynamic_viscosity"]["value"][i10] == pytest.approx(
         float(ve.dynamic_viscosity("maxwell", M1, w[i10])), rel=1e-3)
-    assert d["zero_shear_viscosity"] == pytest.approx(4256.2, rel=0.01)
+    assert d["zero_shear_viscosity"] == pytest.approx(4256.2, rel=1e-9)     # measured 4e-16
     # the file holds the bond law: every k and mu of the material law / beta
     law, bond = read_params(out)
     assert law == "maxwell"
@@ -310,7 +312,7 @@ def test_cli_beta_from_record(tmp_path, capsys):
     assert rc == 0, cap.err
     assert "beta = 0.8" in cap.out
     _, bond = read_params(out)
-    assert sum(bond["mu"]) == pytest.approx(4256.2 / 0.8, rel=0.01)
+    assert sum(bond["mu"]) == pytest.approx(4256.2 / 0.8, rel=1e-9)     # measured 5e-16
 
 
 def test_cli_burgers_split_table(tmp_path, capsys):
@@ -408,7 +410,7 @@ def test_cli_text_output_and_units(tmp_path, capsys):
     data = write_table(tmp_path / "plain.txt", w, gp / 1e3, gpp / 1e3, header="w G' G''")
     rc = main([data, "--law", "maxwell", "--arms", "4", "--modulus-unit", "kPa", "--json"])
     d = json.loads(capsys.readouterr().out)
-    assert rc == 0 and d["zero_shear_viscosity"] == pytest.approx(4256.2, rel=0.01)
+    assert rc == 0 and d["zero_shear_viscosity"] == pytest.approx(4256.2, rel=1e-9)
 
 
 # --------------------------------------------------------------------------- data readers

@@ -46,13 +46,14 @@ def test_both_commands_write_the_same_bond_law_by_the_bulk_factor(tmp_path, caps
     for meta in (meta_t, meta_f):
         assert meta["beta"] == pytest.approx(BULK_BETA, rel=1e-9)
         assert meta["convention"] == CONVENTION and meta["beta_kind"].startswith("bulk")
-    # each is material 1 / β (the exact law fitted back: within the fits' 0.1 %)
+    # each is material 1 / β (the exact law fitted back: measured ≤ 4.6e-15, the time fit's
+    # round-off; bounds 1e-9)
     for bond in (bond_t, bond_f):
         np.testing.assert_allclose(sorted(bond["k"]), sorted(np.array(M1["k"]) / BULK_BETA),
-                                   rtol=2e-3)
+                                   rtol=1e-9)
         np.testing.assert_allclose(sorted(bond["mu"]), sorted(np.array(M1["mu"]) / BULK_BETA),
-                                   rtol=2e-3)
-        assert bond["k_e"] == pytest.approx(M1["k_e"] / BULK_BETA, rel=2e-3)
+                                   rtol=1e-9)
+        assert bond["k_e"] == pytest.approx(M1["k_e"] / BULK_BETA, rel=1e-9)
 
 
 def test_calibrate_refuses_a_time_domain_file_and_points_to_calibrate_time(tmp_path, capsys):

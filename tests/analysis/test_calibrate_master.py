@@ -41,7 +41,9 @@ def test_wlf_shifts_recovered_and_master_curve_refits_material_1(model):
     err = 10 ** (res.log10_a - true) - 1
     assert np.all(np.abs(err) < 0.03), err
     assert np.all(np.abs(res.log10_a - true) < 3 * res.log10_a_sd + 1e-12)
-    assert res.rms_log == pytest.approx(0.02, rel=0.25)          # the noise put in
+    # the noise put in: measured 0.44 % off it at seed 3; bound 5 % (bound: a seed's rms of
+    # 2n samples scatters ~1/√(2n) ≈ 5 % about the noise level)
+    assert res.rms_log == pytest.approx(0.02, rel=0.05)
     fit = fit_data("maxwell", res.omega, res.storage, res.loss, arms=4, n_starts=0)
     assert float(fit.dynamic_viscosity(10.0)) == pytest.approx(MU10, rel=0.02)
     assert fit.zero_shear_viscosity == pytest.approx(ETA0, rel=0.02)

@@ -67,7 +67,7 @@ def test_calibrate_prints_and_writes_the_intervals(tmp_path, capsys):
     d = json.loads(capsys.readouterr().out)
     u = d["uncertainty"]
     assert u["level"] == 0.95 and "Jacobian" in u["method"]
-    assert u["mu_10"]["low"] < u["mu_10"]["value"] < u["mu_10"]["high"]
+    assert u["mu_10"]["low"] < u["mu_10"]["value"] < u["mu_10"]["high"]  # bound: an ordering
     assert set(u["parameters"]) == {"k[0]", "k[1]", "k[2]", "k[3]", "mu[0]", "mu[1]", "mu[2]",
                                     "mu[3]", "k_e"}
     assert calibrate([str(data), "--law", "maxwell", "--arms", "4"]) == 0

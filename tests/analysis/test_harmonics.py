@@ -33,4 +33,4 @@ def test_a_decaying_arm_does_not_leak_into_the_harmonics():
     with_tau = harmonic_intensities(t, s, w, (t[0], t[-1]), relaxation_times=[tau])
     without = harmonic_intensities(t, s, w, (t[0], t[-1]))
     assert with_tau[3] == pytest.approx(0.01, rel=1e-9)
-    assert abs(without[3] - 0.01) > 1e-4
+    assert abs(without[3] - 0.01) > 1e-4    # bound: must differ (the relaxation leaks in)

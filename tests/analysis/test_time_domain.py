@@ -30,8 +30,8 @@ def _relaxation(noise=0.0, seed=0):
 
 def test_relaxation_recovers_material_1():
     fit = fit_relaxation(TIMES, _relaxation())
-    assert abs(float(fit.dynamic_viscosity(10.0)) - 399.0) <= 1.0
-    assert fit.viscosity_sum == pytest.approx(MU_SUM, rel=0.01)
+    assert float(fit.dynamic_viscosity(10.0)) == pytest.approx(MU10, rel=1e-9)   # measured 3e-16
+    assert fit.viscosity_sum == pytest.approx(MU_SUM, rel=1e-9)     # measured 6e-16
     assert len(fit.params["k"]) == 4 and fit.rmsd_pct < 1e-6
 
 
@@ -75,15 +75,17 @@ def test_force_curve_recovers_material_1_within_3_percent():
     t, _, f = _force_curve()
     fit = fit_force_curve(t, f, height=HEIGHT, area=AREA, plate_speed=SPEED, ramp_time=RAMP)
     assert fit.modulus == "E"
-    assert float(fit.dynamic_viscosity(10.0)) == pytest.approx(MU10, rel=0.03)
-    assert fit.viscosity_sum == pytest.approx(MU_SUM, rel=0.03)
+    # measured 8.2e-7 (μ′(10)) and 1.7e-7 (Σμ): bounds 3e-6 and 1e-6 (the name's 3 % is the
+    # calibration's promise for force curves; the noise-free curve is fitted far better)
+    assert float(fit.dynamic_viscosity(10.0)) == pytest.approx(MU10, rel=3e-6)
+    assert fit.viscosity_sum == pytest.approx(MU_SUM, rel=1e-6)
 
 
 def test_creep_recovers_material_1():
     j = ve.creep_compliance("maxwell", M1, TIMES)
     fit = fit_creep(TIMES, j, arms=4)
-    assert float(fit.dynamic_viscosity(10.0)) == pytest.approx(MU10, rel=0.01)
-    assert fit.rmsd_pct < 0.1
+    assert float(fit.dynamic_viscosity(10.0)) == pytest.approx(MU10, rel=1e-9)  # measured 4e-13
+    assert fit.rmsd_pct < 1e-8       # measured 5.9e-11 %
 
 
 def _pyvisco_fit(t, g):
@@ -171,7 +173,7 @@ def test_calibrate_time_cli_writes_a_parameter_file_scenes_read(tmp_path, capsys
     law, params = read_params(out)
     assert law == "maxwell"
     mu10 = float(ve.dynamic_viscosity("maxwell", params, 10.0))
-    assert mu10 == pytest.approx(MU10 / 0.5, rel=0.03)     # bond law = shear law / β
+    assert mu10 == pytest.approx(MU10 / 0.5, rel=3e-6)     # bond law = shear law / β; measured 8e-7
     scene = load_scene("oscillatory_shear", [f"law.file={out}"])
     assert scene.law_name == "maxwell"
     assert main(["calibrate-time", str(data), "--height", "0.01"]) == 2

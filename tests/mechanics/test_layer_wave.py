@@ -62,8 +62,9 @@ def test_slab_wave_model_against_exact_lattice(mode, axis):
         worst_model = max(worst_model, abs(model - exact) / abs(exact))
         worst_naive = max(worst_naive, abs(naive - exact) / abs(exact))
         if f == 1e-4:
-            assert abs(model / (beta * g_law) - 1) < 1e-6
+            assert abs(model / (beta * g_law) - 1) < 1e-7     # measured 3.1e-8
     assert worst_model < 5e-3, worst_model
+    # bound: the model beats the naive layer by 2× at least, a comparison, not an accuracy
     assert worst_naive > 2 * worst_model, (worst_naive, worst_model)
     assert dispersion_bound(1.0, layers - 1) == pytest.approx(np.pi ** 2 / 24 / 15 ** 2)
 
@@ -100,7 +101,7 @@ def test_static_mode_inertia_correction_leaves_fourth_order(mode, axis):
         errs[q] = [abs(g + w ** 2 * m * h / area - g0) / g0 for m in (static.mode_mass, affine)]
     order_static = np.log2(errs[20.0][0] / errs[40.0][0])
     order_affine = np.log2(errs[20.0][1] / errs[40.0][1])
-    assert abs(order_static - 4) < 0.1, order_static
+    assert abs(order_static - 4) < 0.01, order_static      # measured 3.3e-3
     if mode == "shear":
         assert abs(order_affine - 2) < 0.2, order_affine
     assert errs[20.0][0] < 3e-5

@@ -39,7 +39,8 @@ def test_elastic_law_follows_the_strain():
 
 def test_superposition_against_quadrature():
     """Material 1 under a zig-zag history: the exact sum against a fine midpoint quadrature of
-    ∫ M(t − s) ε̇(s) ds (a check of the segment bookkeeping; 1e-5 relative)."""
+    ∫ M(t − s) ε̇(s) ds (a check of the segment bookkeeping): measured 2.2e-13 relative, the
+    quadrature's round-off over 4e5 terms; bound 1e-12."""
     law = make_law("maxwell", MATERIAL_1)
     tk, ek = np.array([0.0, 0.05, 0.2, 0.3]), np.array([0.0, 0.02, 0.005, 0.005])
     t_end = 0.4
@@ -48,7 +49,7 @@ def test_superposition_against_quadrature():
     rate = np.where(s < tk[-1], (np.diff(ek) / np.diff(tk))[np.minimum(seg, 2)], 0.0)
     want = np.sum(pp.relaxation_modulus(law, t_end - s) * rate) * (t_end / 400000)
     got = pp.stress_history(law, tk, ek, [t_end])[0]
-    assert abs(got / want - 1) < 1e-5, (got, want)
+    assert abs(got / want - 1) < 1e-12, (got, want)
 
 
 def test_mode_factors_of_an_isotropic_solid():
@@ -93,7 +94,7 @@ def test_seed_heuristics_and_relaxation_viscosity():
     tau = mu / k
     want = np.sum(mu * tau * (1 - np.exp(-t1 / tau))) / t1
     got = pp.relaxation_viscosity(t, sigma, t1, rate * t1)
-    assert got == pytest.approx(want, rel=1e-4)
+    assert got == pytest.approx(want, rel=1e-8)     # measured 1.6e-9
     assert pp.ramp_relaxation_limit(law, t1) == pytest.approx(want, rel=1e-12)
 
 
@@ -125,7 +126,7 @@ def test_column_with_parallel_bulk_is_a_zener_solid():
     tau_c = mu / k * (kc + factor * k) / kc
     j = 1 / kc - (1 / kc - 1 / (kc + factor * k)) * np.exp(-t / tau_c)
     got = pp.column_settlement(law, rho, g, h, t, factor, bulk=kc)
-    assert np.allclose(got, rho * g * h * h / 2 * j, rtol=1e-10)
+    assert np.allclose(got, rho * g * h * h / 2 * j, rtol=1e-10, atol=0)   # values ~1e-3 m
     assert pp.confined_arms(law, factor, kc) == {"k_e": kc, "k": [factor * k],
                                                  "mu": [factor * mu]}
 

@@ -54,7 +54,8 @@ def test_one_bond_highest_frequency_and_floppy():
     lowest, highest = eigenfrequency_range(system, system.group == 1)
     area, length = np.pi * system.bond_radius[0] ** 2, system.rest_length[0]
     assert abs(highest / np.sqrt(area / length / system.mass[1]) - 1) < 1e-9
-    assert lowest < 1e-4 * highest
+    # bound: a zero mode, its frequency √(round-off) of ω_max (measured 1e-6 of it)
+    assert lowest < 1e-5 * highest
     found = check_network(system, (1,))
     assert found.rattlers == 1
 

@@ -35,13 +35,14 @@ def test_lodge_over_linear_material_1_matches_the_quoted_ratios():
 
 
 def test_lodge_newtonian_limit_is_the_incompressible_squeeze_force():
-    """λ = 1 µs at η = 110 Pa·s: Wi ≤ 1e-6 here, so F = 3η|ḣ|V/h² to ~1e-5 at every gap."""
+    """λ = 1 µs at η = 110 Pa·s: Wi ≤ 1e-6 here, so F = 3η|ḣ|V/h² at every gap (measured
+    1.9e-6 relative from the fifth gap on; bound 6e-6)."""
     eta, h0, v, volume = 110.0, 0.01, 0.002, 1e-6
     t = np.linspace(0.0, 3.0, 31)
     stress = sq.lodge_stress([eta / 1e-6], [eta], 0.0, h0, v, t)
     h = sq.gap(h0, v, t)
     ref = sq.newtonian_force(eta, v, volume, h)
-    np.testing.assert_allclose(sq.plate_force(stress, volume, h)[5:], ref[5:], rtol=2e-5)
+    np.testing.assert_allclose(sq.plate_force(stress, volume, h)[5:], ref[5:], rtol=6e-6)
 
 
 def test_linear_stress_is_the_boltzmann_integral_of_e_equals_2_1_plus_nu_g():
