@@ -221,7 +221,7 @@ def test_split_and_parse_ranges():
     w, _, _ = material1(20)
     rs = split_ranges(w, 5)
     assert len(rs) == 5
-    assert rs[0][0] == pytest.approx(0.6) and rs[-1][1] == pytest.approx(632.4)
+    assert rs[0][0] == pytest.approx(0.6, rel=1e-12) and rs[-1][1] == pytest.approx(632.4, rel=1e-12)
     assert all(a[1] < b[0] for a, b in zip(rs, rs[1:]))
     assert parse_ranges("0.6-1.9, 2.7-8.1") == [(0.6, 1.9), (2.7, 8.1)]
     assert parse_ranges("1e-1-2e0,3:4") == [(0.1, 2.0), (3.0, 4.0)]
@@ -248,8 +248,9 @@ def test_library_errors():
 def test_rmsd_definition():
     r = np.array([0.1, -0.1, 0.0, 0.2])
     s, l_, o = rmsd_pct(r)
-    assert s == pytest.approx(10.0) and l_ == pytest.approx(math.sqrt(0.02) * 100)
-    assert o == pytest.approx(math.sqrt(0.06 / 4) * 100)
+    assert s == pytest.approx(10.0, rel=1e-12)
+    assert l_ == pytest.approx(math.sqrt(0.02) * 100, rel=1e-12)
+    assert o == pytest.approx(math.sqrt(0.06 / 4) * 100, rel=1e-12)
 
 
 def test_scale_params():
@@ -280,7 +281,7 @@ def test_cli_maxwell_json_out_plot_beta(tmp_path, capsys):
     np.testing.assert_allclose(d["dynamic_viscosity"]["omega"], w, rtol=1e-12)
     i10 = int(np.argmin(abs(w - 10)))
     assert d["dynamic_viscosity"]["value"][i10] == pytest.approx(
-        float(ve.dynamic_viscosity("maxwell", M1, w[i10])), rel=1e-3)
+        float(ve.dynamic_viscosity("maxwell", M1, w[i10])), rel=1e-9)     # measured 3e-16
     assert d["zero_shear_viscosity"] == pytest.approx(4256.2, rel=1e-9)     # measured 4e-16
     # the file holds the bond law: every k and mu of the material law / beta
     law, bond = read_params(out)
@@ -288,8 +289,8 @@ def test_cli_maxwell_json_out_plot_beta(tmp_path, capsys):
     assert bond == scale_params("maxwell", d["params"], 0.5)
     assert d["bond_params"] == bond
     gp_b, gpp_b = ve.moduli("maxwell", bond, w)
-    np.testing.assert_allclose(0.5 * gp_b, gp, rtol=2e-3)
-    np.testing.assert_allclose(0.5 * gpp_b, gpp, rtol=2e-3)
+    np.testing.assert_allclose(0.5 * gp_b, gp, rtol=1e-9)       # measured 2e-16
+    np.testing.assert_allclose(0.5 * gpp_b, gpp, rtol=1e-9)
     _, _, meta = read_param_file(out)
     assert meta["beta"] == 0.5 and meta["rmsd_pct"] == d["rmsd_pct"]
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -326,6 +327,7 @@ def test_cli_burgers_split_table(tmp_path, capsys):
     assert len(d["ranges"]) == 5
     mu_m = [r["params"]["mu_m"] for r in d["ranges"]]
     assert all(np.diff(mu_m) < 0)
+    # bound: each range fits better than the whole, a comparison, not an accuracy
     assert all(r["rmsd_pct"] < d["rmsd_pct"] for r in d["ranges"])
     for i in range(1, 6):
         law, p = read_params(tmp_path / f"b_range{i}.toml")
@@ -427,11 +429,11 @@ def test_read_table_units_sorting_and_columns(tmp_path):
     q = tmp_path / "hz.tsv"
     q.write_text("frequency (Hz)\tstorage modulus (Pa)\tloss modulus (Pa)\n1\t2\t3\n")
     d = read_rheo(q)
-    assert d.omega[0] == pytest.approx(2 * np.pi) and d.storage[0] == 2 and d.loss[0] == 3
+    assert d.omega[0] == pytest.approx(2 * np.pi, rel=1e-12) and d.storage[0] == 2 and d.loss[0] == 3
     r = tmp_path / "noheader.dat"
     r.write_text("1 2 3\n0.5 1 1\n")
     d = read_rheo(r, omega_unit="Hz", modulus_unit="kPa")
-    assert d.omega[0] == pytest.approx(np.pi) and d.storage[0] == 1e3
+    assert d.omega[0] == pytest.approx(np.pi, rel=1e-12) and d.storage[0] == 1e3
     e = tmp_path / "eu.csv"
     e.write_text("omega [rad/s];G' [Pa];G'' [Pa]\r\n1,5;2,5;3\r\n2;3;4\r\n")
     d = read_rheo(e)

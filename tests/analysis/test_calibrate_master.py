@@ -41,8 +41,8 @@ def test_wlf_shifts_recovered_and_master_curve_refits_material_1(model):
     err = 10 ** (res.log10_a - true) - 1
     assert np.all(np.abs(err) < 0.03), err
     assert np.all(np.abs(res.log10_a - true) < 3 * res.log10_a_sd + 1e-12)
-    # the noise put in: measured 0.44 % off it at seed 3; bound 5 % (bound: a seed's rms of
-    # 2n samples scatters ~1/√(2n) ≈ 5 % about the noise level)
+    # the noise put in: measured 0.44 % off it at seed 3
+    # bound: 5 %, a seed's rms of 2n samples scatters ~1/√(2n) ≈ 5 % about the noise level
     assert res.rms_log == pytest.approx(0.02, rel=0.05)
     fit = fit_data("maxwell", res.omega, res.storage, res.loss, arms=4, n_starts=0)
     assert float(fit.dynamic_viscosity(10.0)) == pytest.approx(MU10, rel=0.02)
@@ -59,7 +59,7 @@ def test_arrhenius_and_vertical_shift_recovered():
     sweeps = [(t, w, gp * bi, gpp * bi) for (t, w, gp, gpp), bi in zip(sweeps, b)]
     res = shift_to_master(sweeps, T_REF, model="arrhenius", vertical=True)
     assert res.model_params["E_a [J/mol]"] == pytest.approx(1.2e5, rel=1e-3)
-    np.testing.assert_allclose(10 ** res.log10_b, b, rtol=1e-3)
+    np.testing.assert_allclose(10 ** res.log10_b, b, rtol=3e-4)    # measured 1.0e-4
 
 
 def test_bad_shift_input_is_refused():

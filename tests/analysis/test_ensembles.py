@@ -44,9 +44,10 @@ def test_record_gets_mean_and_interval_with_units_and_summary_prints_them():
     }, coords={"packing_seed": seeds, "omega": [1.0, 10.0]})
     out = add_ensemble_statistics(ds)
     assert "bonds_mean" not in out            # integers are counts, not measurements
-    assert float(out.beta_mean) == pytest.approx(3.0)
-    assert float(out.beta_ci95) == pytest.approx(1.963243, rel=1e-6)
+    assert float(out.beta_mean) == pytest.approx(3.0, rel=1e-12)
+    assert float(out.beta_ci95) == pytest.approx(1.963243, rel=1e-6)   # bound: a 7-digit constant
     assert out.storage_ci95.dims == ("omega",)
+    # bound: 7-digit constants (measured 8.2e-8, their rounding)
     np.testing.assert_allclose(out.storage_ci95, [19.63243, 39.26486], rtol=1e-6)
     assert out.storage_mean.attrs["units"] == "Pa"
     assert "95 %" in out.storage_ci95.attrs["long_name"] and "G'" in out.storage_ci95.attrs[

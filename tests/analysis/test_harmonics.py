@@ -17,7 +17,7 @@ def test_known_harmonics_with_offset_and_drift():
     assert i[3] / i[1] == pytest.approx(0.1, rel=1e-10)
     assert i[5] / i[1] == pytest.approx(0.02, rel=1e-10)
     assert i[2] == pytest.approx(0.05, rel=1e-10)
-    assert i[7] < 1e-12
+    assert i[7] < 1e-12    # bound: round-off of an absent harmonic (measured 3.9e-16 of i₁ = 2)
 
 
 def test_too_few_samples():

@@ -32,7 +32,7 @@ def test_relaxation_recovers_material_1():
     fit = fit_relaxation(TIMES, _relaxation())
     assert float(fit.dynamic_viscosity(10.0)) == pytest.approx(MU10, rel=1e-9)   # measured 3e-16
     assert fit.viscosity_sum == pytest.approx(MU_SUM, rel=1e-9)     # measured 6e-16
-    assert len(fit.params["k"]) == 4 and fit.rmsd_pct < 1e-6
+    assert len(fit.params["k"]) == 4 and fit.rmsd_pct < 1e-9     # measured 2e-14 %
 
 
 def test_relaxation_with_2_percent_noise_ten_seeds():
@@ -123,7 +123,7 @@ def test_read_relaxation_in_kpa_with_units_row(tmp_path):
     assert data.kind == "relaxation" and data.modulus == "G"
     np.testing.assert_allclose(data.value, g, rtol=1e-12)
     fit = fit_time_data(data)
-    assert float(fit.dynamic_viscosity(10.0)) == pytest.approx(MU10, rel=1e-3)
+    assert float(fit.dynamic_viscosity(10.0)) == pytest.approx(MU10, rel=1e-9)   # measured 4e-16
 
 
 def test_read_creep_and_force_files(tmp_path):
@@ -142,7 +142,7 @@ def test_read_creep_and_force_files(tmp_path):
     assert data.kind == "force" and data.modulus == "E"
     np.testing.assert_allclose(data.displacement, u, rtol=1e-12, atol=1e-15)
     fit = fit_time_data(data, height=HEIGHT, area=AREA)
-    assert float(fit.dynamic_viscosity(10.0)) == pytest.approx(MU10, rel=0.03)
+    assert float(fit.dynamic_viscosity(10.0)) == pytest.approx(MU10, rel=3e-6)   # measured 8.2e-7
 
 
 def test_a_file_without_time_is_refused_naming_the_line(tmp_path):

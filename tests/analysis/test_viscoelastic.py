@@ -23,6 +23,7 @@ def test_no_taichi_import():
 
 def test_material1_seed_figures():
     # physics.md: mu'(10 rad/s) = 398.9 Pa s (seed: 399), sum(mu) = 4256.2 Pa s (seed: 4256)
+    # bound: a 5-digit constant (measured 4.3e-4 Pa·s, its rounding)
     assert float(ve.dynamic_viscosity("maxwell", M1, 10.0)) == pytest.approx(398.86, abs=0.01)
     assert ve.zero_shear_viscosity("maxwell", M1) == pytest.approx(4256.2, rel=1e-12)
     # the direct sum formula of the seed
@@ -83,7 +84,7 @@ def test_burgers_closed_form_moduli():
     np.testing.assert_allclose(gp, j1 / (j1 ** 2 + j2 ** 2), rtol=1e-13)
     np.testing.assert_allclose(gpp, j2 / (j1 ** 2 + j2 ** 2), rtol=1e-13)
     assert ve.zero_shear_viscosity("burgers", b) == b["mu_m"]
-    assert float(ve.dynamic_viscosity("burgers", b, 1e-6)) == pytest.approx(b["mu_m"], rel=1e-6)
+    assert float(ve.dynamic_viscosity("burgers", b, 1e-6)) == pytest.approx(b["mu_m"], rel=1e-10)  # 4.5e-13
     # a Burgers body is a fluid: G*(0) = 0
     assert ve.complex_modulus("burgers", b, 0.0) == 0
 
@@ -123,7 +124,7 @@ def test_burgers_creep_limits():
     # slope -> 1/mu_m; initial slope 1/mu_m + 1/mu_k
     h = 1e-9 * mu_k / k_k
     slope0 = (float(ve.creep_compliance("burgers", b, h)) - 1 / k_m) / h
-    assert slope0 == pytest.approx(1 / mu_m + 1 / mu_k, rel=1e-6)
+    assert slope0 == pytest.approx(1 / mu_m + 1 / mu_k, rel=3e-7)   # measured 7.4e-8 (the step h)
 
 
 def test_maxwell_creep_matches_burgers_and_limits():
@@ -145,7 +146,7 @@ def test_creep_relaxation_convolution_identity():
         val, _ = quad(lambda s: float(ve.relaxation_modulus("maxwell", M1, s))
                       * float(ve.creep_compliance("maxwell", M1, t - s)),
                       0, t, points=[min(t, 1e-4)], limit=400, epsrel=1e-11, epsabs=0)
-        assert val == pytest.approx(t, rel=1e-7)
+        assert val == pytest.approx(t, rel=1e-10)     # the quadrature's epsrel 1e-11
 
 
 def test_elastic_law():

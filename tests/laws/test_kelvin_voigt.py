@@ -245,6 +245,7 @@ def test_calibrate_recovers_k_and_mu(tmp_path, capsys):
         if level == 0.0:
             assert fit["k"] == pytest.approx(k, rel=1e-8) and fit["mu"] == pytest.approx(mu, rel=1e-8)
         else:
+            # bound: three standard errors, a statistical check of the errors, not an accuracy
             assert abs(fit["k"] - k) < 3 * se["k"] and abs(fit["mu"] - mu) < 3 * se["mu"]
             assert 0 < se["k"] < 0.02 * k and 0 < se["mu"] < 0.02 * mu
         assert read_params(out) == ("kelvin_voigt", d["bond_params"])  # fit / bulk factor

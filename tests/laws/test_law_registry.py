@@ -130,7 +130,7 @@ def test_registered_law_is_calibrated(tmp_path, capsys, zener):
     assert rc == 0, cap.err
     fit = json.loads(cap.out)["params"]
     for key, value in ZENER.items():
-        assert fit[key] == pytest.approx(value, rel=1e-7), key
+        assert fit[key] == pytest.approx(value, rel=1e-9), key    # measured 4e-16
 
 
 def test_unregistered_law_is_refused_by_name(capsys):

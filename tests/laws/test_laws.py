@@ -172,7 +172,7 @@ def test_one_bond_matches_exact_piecewise_linear_response(taichi, integrator, to
     bad = {k: v for k, v in worst.items() if not v < tol}
     assert not bad, f"{integrator}: relative errors above {tol}: {bad}"
     if integrator == "exponential":
-        assert max(worst.values()) < 1e-9  # in fact exact to rounding
+        assert max(worst.values()) < 1e-9  # bound: round-off (measured 2.7e-14), relative
 
 
 def test_trapezoidal_error_is_second_order_not_rounding(taichi):
@@ -198,8 +198,8 @@ def test_order_of_convergence_on_the_smooth_sinusoid(taichi, law, params, omega,
     """Error against the exact response to the smooth ε₀ sin ωt from rest (over 1.5 periods),
     for Δt = τ_min/4 … τ_min/64: the measured order is 2 ± 0.02 for both updates (the
     exponential one is exact only for the piecewise-linear interpolant, which is second-order
-    accurate): fitted order off 2 by ≤ 2.2e-3; the local orders between successive Δt within
-    ± 0.3 (they approach 2 from the coarse end)."""
+    accurate): fitted order off 2 by ≤ 2.2e-3, the local orders between successive Δt by
+    ≤ 7.4e-3 (bound 0.03)."""
     from tibpm.laws import bond_response
 
     eps0 = 1e-3
@@ -215,7 +215,7 @@ def test_order_of_convergence_on_the_smooth_sinusoid(taichi, law, params, omega,
     order = np.polyfit(np.log(dts), np.log(errs), 1)[0]
     assert abs(order - 2.0) < 0.02, (order, errs)     # measured ≤ 2.2e-3
     local = np.diff(np.log(errs)) / np.diff(np.log(dts))
-    assert np.all(np.abs(local - 2.0) < 0.3), local
+    assert np.all(np.abs(local - 2.0) < 0.03), local       # measured ≤ 7.4e-3
 
 
 # ----------------------------------------------------------------------------- burgers = maxwell
@@ -236,7 +236,7 @@ def test_burgers_equals_two_maxwell_arms(taichi):
                 sb = bond_response("burgers", params, strain, dt, "exponential")
                 sm = bond_response("maxwell", arms, strain, dt, "exponential")
                 worst = max(worst, rel_err(sb, sm))
-    assert worst < 1e-9, worst
+    assert worst < 1e-9, worst    # bound: round-off (measured 7e-15), relative
 
 
 def test_burgers_trapezoidal_equals_two_trapezoidal_maxwell_arms(taichi):

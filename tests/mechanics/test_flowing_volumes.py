@@ -16,7 +16,7 @@ def test_each_particle_keeps_its_dilatation_and_the_sample_its_reference_volume(
     assert carried.sum() == pytest.approx(v0.sum(), rel=1e-14)
     ratio = v_new / carried / j   # each J' over J: one common factor
     np.testing.assert_allclose(ratio, ratio[0], rtol=1e-13)
-    assert carried_reference_volumes(j * v0, v0, v_new, total=7.0).sum() == pytest.approx(7.0)
+    assert carried_reference_volumes(j * v0, v0, v_new, total=7.0).sum() == pytest.approx(7.0, rel=1e-12)
 
 
 def test_a_node_volume_of_zero_is_named():

@@ -66,14 +66,14 @@ def test_slab_wave_model_against_exact_lattice(mode, axis):
     assert worst_model < 5e-3, worst_model
     # bound: the model beats the naive layer by 2× at least, a comparison, not an accuracy
     assert worst_naive > 2 * worst_model, (worst_naive, worst_model)
-    assert dispersion_bound(1.0, layers - 1) == pytest.approx(np.pi ** 2 / 24 / 15 ** 2)
+    assert dispersion_bound(1.0, layers - 1) == pytest.approx(np.pi ** 2 / 24 / 15 ** 2, rel=1e-12)
 
 
 def test_resonance_frequency_of_a_damped_oscillator():
     w0, zeta = 100.0, 0.02
     w = np.array([97.0, 100.0, 103.0])
     g = 1.0 / (w0 ** 2 - w ** 2 + 2j * zeta * w0 * w)          # a compliance-like response
-    assert resonance_frequency(w, 1 / g) == pytest.approx(w0, rel=1e-4)
+    assert resonance_frequency(w, 1 / g) == pytest.approx(w0, rel=1e-12)    # measured 3e-16
     with pytest.raises(ValueError, match="three samples"):
         resonance_frequency(w[:2], g[:2])
 

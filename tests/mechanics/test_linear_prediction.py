@@ -34,7 +34,8 @@ def test_elastic_law_follows_the_strain():
     tk, ek = [0.1, 0.3, 0.5, 0.9], [0.01, 0.03, -0.02, 0.0]
     t = np.linspace(0.0, 1.2, 97)
     want = np.where(t >= 0.1, 1.5 * 5.0e4 * np.interp(t, tk, ek), 0.0)
-    assert np.allclose(pp.stress_history(law, tk, ek, t, 1.5), want, rtol=1e-12, atol=1e-9)
+    got = pp.stress_history(law, tk, ek, t, 1.5)
+    assert np.allclose(got, want, rtol=1e-12, atol=1e-11)     # measured 4.3e-12 Pa of 2e3 Pa
 
 
 def test_superposition_against_quadrature():
@@ -86,7 +87,7 @@ def test_seed_heuristics_and_relaxation_viscosity():
     Σ μ_i τ_i (1 − e^{−t₁/τ_i})/t₁ (by hand) within 1e-4."""
     law = make_law("maxwell", MATERIAL_1)
     assert pp.dynamic_viscosity(law, 10.0) == pytest.approx(398.9, abs=0.05)
-    assert pp.zero_shear_viscosity(law) == pytest.approx(4256.2, abs=0.05)
+    assert pp.zero_shear_viscosity(law) == pytest.approx(4256.2, rel=1e-12)
     rate, t1 = 1.6, 0.01
     t = np.concatenate([np.linspace(0, t1, 11), t1 + np.geomspace(1e-7, 40.0, 200000)])
     sigma = pp.stress_history(law, *pp.compress_hold_knots(rate, t1), t)

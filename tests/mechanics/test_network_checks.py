@@ -38,7 +38,7 @@ def test_lowest_eigenfrequency_of_the_slab_is_the_dense_one():
     system, _, _ = cubic_slab(6)
     held = system.group > 0
     lowest, highest = eigenfrequency_range(system, held)
-    assert abs(lowest / dense_lowest(system, held) - 1) < 1e-6
+    assert abs(lowest / dense_lowest(system, held) - 1) < 1e-9    # measured 1.7e-13
     found = check_network(system, (1, 2))
     assert not found.floppy and found.problems() == [] and found.doubts() == []
     assert found.coordination == 6.0 and found.isostatic == 4.0
