@@ -81,10 +81,10 @@ def test_local_damping_settles_an_elastic_bounce(taichi):
         overlap = R - sim.x.to_numpy()[0, 2]
         off = abs(overlap / static - 1)
         if damping:
-            assert off < 1e-6, off
+            assert off < 1e-9, off      # measured 5.2e-13
             assert any("local non-viscous damping" in t for t in sim.describe_terms())
         else:
-            assert off > 0.5, off
+            assert off > 0.5, off    # bound: unstable, a lower limit, not an accuracy
 
 
 def static_of():

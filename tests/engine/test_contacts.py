@@ -62,10 +62,10 @@ def test_hertz_impact_duration_and_restitution(taichi):
         t_c, e_sim = impact(Contacts(mat), speed, dt)
         if e == 1.0:
             want = hertz_contact_time(pair_constants(mat, mat, "hertz")[0], R / 2, m_star, speed)
-            assert abs(t_c / want - 1) < 0.01, (t_c, want)
-            assert abs(e_sim - 1) < 1e-6, e_sim
+            assert abs(t_c / want - 1) < 3e-3, (t_c, want)     # measured 9.8e-4
+            assert abs(e_sim - 1) < 2e-7, e_sim                 # measured 4.7e-8
         else:
-            assert abs(e_sim / e - 1) < 0.01, e_sim
+            assert abs(e_sim / e - 1) < 5e-4, e_sim              # measured 1.7e-4
 
 
 def test_linear_spring_dashpot_restitution_and_duration(taichi):
@@ -79,6 +79,7 @@ def test_linear_spring_dashpot_restitution_and_duration(taichi):
     t_c = math.pi / math.sqrt(k_n / m_star * (1 - zeta ** 2))
     got_t, got_e = impact(Contacts(mat, model="linear", tangential=False), 0.5, t_c / 300)
     assert abs(got_e / math.exp(-math.pi * zeta / math.sqrt(1 - zeta ** 2)) - 1) < 5e-3, got_e
+    # bound: one step of t_c/300 (3.3e-3): the duration is counted in steps (measured 0)
     assert abs(got_t / t_c - 1) < 5e-3, (got_t, t_c)
 
 
@@ -120,7 +121,7 @@ def test_coulomb_cap_and_history_kept_across_steps_and_rebuilds(taichi):
     want = np.minimum(elastic, capped)
     below = elastic < 0.95 * capped
     assert below.sum() > 50 and (~below).sum() > 50
-    assert np.abs(forces[below, 1] / want[below] - 1).max() < 1e-3
+    assert np.abs(forces[below, 1] / want[below] - 1).max() < 1e-9     # measured 3.3e-11
     assert np.abs(forces[elastic > 1.05 * capped, 1] / capped - 1).max() < 1e-9
 
 
@@ -135,7 +136,7 @@ def test_the_skin_rebuild_catches_an_approaching_pair(taichi):
     sim.v.from_numpy(np.array([[0.5, 0, 0], [-0.5, 0, 0]]))
     sim.step(6000)
     v = sim.v.to_numpy()
-    assert term.neighbours.rebuilds >= 1
+    assert term.neighbours.rebuilds >= 1    # bound: a count, not an accuracy
     assert abs((v[1, 0] - v[0, 0]) - 1.0) < 1e-6, v
     record = term.record(sim)
     assert record["neighbour_rebuilds"][0] == term.neighbours.rebuilds

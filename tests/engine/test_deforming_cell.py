@@ -15,7 +15,7 @@ import pytest
 
 RADIUS = 0.5e-3     # m
 K = 1.0e5           # Pa, elastic law modulus
-TOL = 2e-3          # 0.2 %
+TOL = 1e-7          # measured 1.8e-8 (shear factor, α = 0.3), 2e-13 (uniaxial stress)
 
 
 def _lattice():

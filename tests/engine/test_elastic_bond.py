@@ -78,7 +78,7 @@ def test_two_particle_period_matches_analytic(taichi):
     crossings = t[up] - ext[up] * dt / (ext[up + 1] - ext[up])
     measured = np.mean(np.diff(crossings))
     assert len(crossings) >= 4
-    assert abs(measured / period - 1) < 1e-4
+    assert abs(measured / period - 1) < 5e-6      # measured 1.6e-6
 
 
 def test_two_particle_energy_has_no_secular_drift_at_estimated_dt(taichi):
@@ -119,7 +119,7 @@ def test_two_particle_energy_has_no_secular_drift_at_estimated_dt(taichi):
 
     first = period_mean(t <= period)
     last = period_mean((t > 99 * period) & (t <= 100 * period))
-    assert abs(last / first - 1) < 1e-6
+    assert abs(last / first - 1) < 1e-9        # measured 5.3e-13 (the floor of a dynamic run)
 
 
 def test_every_bond_force_is_zero_at_step_zero(taichi):
@@ -195,7 +195,7 @@ def test_history_vectors_round_trip_through_the_bond_frame(taichi):
     nb, lay = system.n_bonds, sim.layout
     hist = sim.hist.to_numpy()[:nb]
     n, t1 = hist[:, lay.axis:lay.axis + 3], hist[:, lay.frame:lay.frame + 3]
-    assert nb > 20
+    assert nb > 20    # bound: a count, not an accuracy
     np.testing.assert_allclose(np.linalg.norm(t1, axis=1), 1.0, atol=1e-14)
     assert np.max(np.abs(np.sum(n * t1, 1))) < 1e-14
     for channel in ("tangential", "bending"):
@@ -247,8 +247,9 @@ def test_shear_and_bending_history_turn_with_the_bond(taichi):
     f_want = rot @ st0["force"][0]
     t_want = rot @ st0["torque"][0]
     assert np.linalg.norm(st0["force"][0]) > 0 and np.linalg.norm(st0["torque"][0]) > 0
-    assert np.linalg.norm(st["force"][0] - f_want) < 1e-6 * np.linalg.norm(f_want)
-    assert np.linalg.norm(st["torque"][0] - t_want) < 1e-6 * np.linalg.norm(t_want)
+    # measured 1.2e-11 (force) and 7.8e-9 (torque) of their sizes
+    assert np.linalg.norm(st["force"][0] - f_want) < 1e-10 * np.linalg.norm(f_want)
+    assert np.linalg.norm(st["torque"][0] - t_want) < 3e-8 * np.linalg.norm(t_want)
 
 
 # ----------------------------------------------------------------------------- scenes and CLI

@@ -28,6 +28,6 @@ def test_rebuild_keeps_the_affine_dilatation(taichi):
     sim.step(1)
     assert term.rebuilds == 1
     j = term.record(sim)["volume_ratio"][0]
-    np.testing.assert_allclose(j, 0.9, rtol=1e-6)
+    np.testing.assert_allclose(j, 0.9, rtol=1e-9)       # measured 1.8e-10
     assert term.tets.node_volume0.sum() == pytest.approx(
-        np.prod(system.position.max(0) - system.position.min(0)), rel=1e-9)
+        np.prod(system.position.max(0) - system.position.min(0)), rel=1e-9, abs=0)

@@ -7,8 +7,9 @@ the cubic lattice): the cell's bulk modulus K*_cell = (tr σ/3)/(3ε) is the bon
   unchanged by the term);
 - K*_bulk(ω), the bulk law's own complex modulus, with a [volumetric_law];
 
-each within 1 % (measured at 100 rad/s: 6e-5 of K in K′ and 4e-5 in K″ for the elastic term,
-2e-4 for the law; results/bulk_response.md). The bulk law ``elastic`` reproduces the elastic term step for step;
+each within a few times the error measured at 100 rad/s (4.7e-5 of K in K′ and 4.3e-5 in K″
+for the elastic term, 2.0e-4 for the law; bounds 2e-4, 1.5e-4, 6e-4; results/bulk_response.md);
+the sine fit's residual share below 1e-4 (measured 2.0e-5). The bulk law ``elastic`` reproduces the elastic term step for step;
 serial = pool with a bulk law; a Kelvin–Voigt bulk law and the section's misuses are refused
 by name."""
 
@@ -40,9 +41,9 @@ def _bulk_response(extra, omega=OMEGA):
 
 def test_elastic_term_adds_k_and_no_loss(taichi):
     added, resid = _bulk_response([("volumetric.bulk_modulus", K_ELASTIC)])
-    assert abs(added.real / K_ELASTIC - 1) < 0.01, added
-    assert abs(added.imag) < 0.01 * K_ELASTIC, added      # elastic as set
-    assert resid < 1e-3
+    assert abs(added.real / K_ELASTIC - 1) < 2e-4, added
+    assert abs(added.imag) < 1.5e-4 * K_ELASTIC, added      # elastic as set
+    assert resid < 1e-4
 
 
 def test_bulk_law_adds_its_own_complex_modulus(taichi):
@@ -50,8 +51,8 @@ def test_bulk_law_adds_its_own_complex_modulus(taichi):
     extra += [(f"volumetric_law.{k}", v) for k, v in BULK_LAW.items()]
     added, resid = _bulk_response(extra)
     expected = make_law("maxwell", BULK_LAW).complex_modulus(OMEGA)
-    assert abs(added - expected) < 0.01 * abs(expected), (added, expected)
-    assert resid < 1e-3
+    assert abs(added - expected) < 6e-4 * abs(expected), (added, expected)
+    assert resid < 1e-4
 
 
 def test_elastic_bulk_law_is_the_elastic_term(taichi):

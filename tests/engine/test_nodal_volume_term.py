@@ -30,7 +30,7 @@ def test_tessellation_tiles_and_conserves_the_cell_volume(make):
     moved = system.position + rng.normal(0, 2e-5, system.position.shape)
     j = nv.volume_ratio(system, tets, moved)
     assert abs(np.sum(j * tets.node_volume0) / cell - 1) < 1e-12
-    assert np.std(j) > 1e-3  # the nodes' own volumes did change
+    assert np.std(j) > 1e-3  # bound: the nodes' own volumes did change, not an accuracy
     eps = 1e-6
     grown = dataclasses.replace(system, box=system.box * (1 + eps))
     j = nv.volume_ratio(grown, tets, system.position * (1 + eps))
@@ -54,7 +54,7 @@ def test_forces_are_minus_the_energy_gradient_in_numpy_and_taichi(taichi):
             xp[p, c] += h
             xm[p, c] -= h
             g = (nv.energy(system, tets, k_term, xp) - nv.energy(system, tets, k_term, xm)) / (2 * h)
-            assert abs(-g - f_np[p, c]) < 1e-6 * scale
+            assert abs(-g - f_np[p, c]) < 1e-8 * scale     # measured 2.3e-9
     law = make_law("elastic", {"k": K_BOND})
     sims = [Simulation(system, law, 1e-7, tangential=False, terms=[NodalVolume(k_term)]),
             Simulation(system, law, 1e-7, tangential=False, accumulate="atomic")]

@@ -8,7 +8,8 @@ unloaded, so a released sphere first rolls freely for a fraction of a millisecon
 slider decelerates it (by the same formula, negative below the threshold). Checked, tan θ in
 units of the threshold: at 1.01 it accelerates, a within 2 % of the formula (measured 0.6 %);
 at 0.99 it decelerates by the formula (2 %) and after 0.1 s rests (speed below 1e-6 m/s, it
-would be 1.2e-3 m/s at 1.01); at 2 the acceleration within 1 % (measured 3e-6). Without rolling resistance the
+would be 1.2e-3 m/s at 1.01; measured 3.9e-13 m/s, bound 1e-9); at 2 the acceleration within
+1e-5 (measured 2.5e-6). Without rolling resistance the
 sphere rolls at any angle (tests/engine/test_walls.py)."""
 
 import math
@@ -50,13 +51,13 @@ def test_rolling_threshold(taichi):
     a_below, _ = incline_acceleration(below, MU, ROLLING)
     assert a_below < 0 and abs(a_below / predicted(below) - 1) < 0.02, a_below
     _, v_rest = incline_acceleration(below, MU, ROLLING, samples=200)
-    assert abs(v_rest) < 1e-6, v_rest
+    assert abs(v_rest) < 1e-9, v_rest      # measured 3.9e-13 m/s: at rest to round-off
 
 
 def test_rolling_with_resistance_above_threshold(taichi):
     theta = math.atan(2 * math.tan(threshold()))
     a, _ = incline_acceleration(theta, MU, ROLLING)
-    assert abs(a / predicted(theta) - 1) < 0.01, (a, predicted(theta))
+    assert abs(a / predicted(theta) - 1) < 1e-5, (a, predicted(theta))     # measured 2.5e-6
 
 
 def test_bad_rolling_resistance_is_named():

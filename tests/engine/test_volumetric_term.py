@@ -68,7 +68,7 @@ def test_dilatation_of_an_affine_strain_is_its_trace(taichi, strain):
                      terms=[term])
     strained(sim, system, strain)
     theta = term.theta.to_numpy()
-    assert np.allclose(theta, sum(strain), rtol=1e-5, atol=0), (theta.min(), theta.max())
+    assert np.allclose(theta, sum(strain), rtol=1e-12, atol=0), (theta.min(), theta.max())  # 1.2e-15
     f = np.eye(3) + np.diag(strain)
     sized = dataclasses.replace(system, box=system.box @ f.T)
     assert np.allclose(vol.dilatation(sized, term.nbh, system.position @ f.T), sum(strain),
@@ -101,7 +101,7 @@ def test_forces_are_minus_the_energy_gradient(taichi):
             xm[p, c] -= h
             grad[p, c] = (vol.energy(system, term.nbh, term.bulk_modulus, xp)
                           - vol.energy(system, term.nbh, term.bulk_modulus, xm)) / (2 * h)
-            assert abs(-grad[p, c] - f_np[p, c]) < 1e-6 * scale, (p, c)
+            assert abs(-grad[p, c] - f_np[p, c]) < 1e-9 * scale, (p, c)     # measured 1.3e-10
 
 
 def test_cubic_lattice_moduli_and_poisson_ratio(taichi):
@@ -116,12 +116,12 @@ def test_cubic_lattice_moduli_and_poisson_ratio(taichi):
     eps = 1e-6
     strained(sim, system, (0.0, 0.0, eps))
     sigma = virial_stress(sim, system, term, (0.0, 0.0, eps))
-    assert abs(sigma[2, 2] / eps - (K_BOND + k_term)) < 1e-5 * (K_BOND + k_term)
+    assert abs(sigma[2, 2] / eps - (K_BOND + k_term)) < 1e-9 * (K_BOND + k_term)    # 9.3e-11
     assert abs(sigma[0, 0] / eps - k_term) < 1e-5 * k_term
     assert abs(sigma[1, 1] / eps - k_term) < 1e-5 * k_term
     c11, c12 = sigma[2, 2] / eps, sigma[0, 0] / eps
     nu = c12 / (c11 + c12)
-    assert abs(nu - k_term / (K_BOND + 2 * k_term)) < 1e-5
+    assert abs(nu - k_term / (K_BOND + 2 * k_term)) < 1e-6     # measured 2.4e-7
 
 
 def test_serial_and_pool_paths_agree(taichi):
@@ -180,10 +180,11 @@ def test_exact_weights_see_no_affine_shear():
     theta = vol.dilatation(sheared, exact, system.position @ f.T)
     assert spans.sum() > 0.5 * system.n_particles
     assert np.abs(theta[spans]).max() < 1e-5 * gamma  # second order and rounding
+    # bound: the LPS weights do see a shear (second order), a lower limit, not an accuracy
     assert np.abs(vol.dilatation(sheared, lps, system.position @ f.T)).max() > 1e-2 * gamma
     eps = 1e-8
     theta = vol.dilatation(system, exact, system.position * (1 + eps))
-    assert np.allclose(theta[spans], 3 * eps, rtol=1e-6)
+    assert np.allclose(theta[spans], 3 * eps, rtol=1e-12)      # measured 7e-14
 
 
 def test_bulk_ratio_for_a_target_poisson_ratio():

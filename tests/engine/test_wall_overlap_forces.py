@@ -68,5 +68,6 @@ def test_every_wall_shape_pushes_with_the_hertz_force_of_its_overlap(taichi):
     normals = np.array([n for _, n in TOUCHING], float)
     want = hertz * normals / np.linalg.norm(normals, axis=1)[:, None]
     err = np.abs(force[:len(TOUCHING)] - want).max(axis=1) / hertz
+    # bound: round-off of δ = R − |x − q| (measured 3.3e-13), room for another machine's
     assert err.max() <= BOUND, np.array2string(err, precision=3)
     assert np.all(force[len(TOUCHING):] == 0.0), force[len(TOUCHING):]

@@ -102,14 +102,14 @@ def test_stl_box_carries_spheres_with_one_contact_each(taichi, tmp_path, speed):
     mg = system.mass[0] * G
     lift = speed * sim.time
     rec = walls.record(sim)
-    assert abs(rec["wall_force"][0][0][2] / (-3 * mg) - 1) < 1e-6
+    assert abs(rec["wall_force"][0][0][2] / (-3 * mg) - 1) < 1e-9     # measured 3.9e-12
     for p, surface in ((0, 0.0), (1, 0.0), (2, floor[2])):
         overlap = R - (x[p, 2] - surface - lift)
         assert abs(overlap / static_overlap(mg) - 1) < 1e-4, p
     arm = np.array([[x[p, 0], x[p, 1], 0.0] for p in range(3)])
     torque = np.cross(arm, [0.0, 0.0, -mg]).sum(axis=0)
     assert np.abs(rec["wall_torque"][0][0] - torque).max() < 1e-6 * mg * 3 * R
-    assert np.abs(v[:, 2] - speed).max() < 1e-6
+    assert np.abs(v[:, 2] - speed).max() < 1e-9     # measured 5.6e-14 m/s
 
 
 def test_bad_walls_are_named(taichi):

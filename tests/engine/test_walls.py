@@ -44,10 +44,10 @@ def test_sphere_resting_on_a_plane(taichi, speed):
     sim.step(3000)
     mg = system.mass[0] * G
     force = walls.record(sim)["wall_force"][0][0]
-    assert abs(force[2] / -mg - 1) < 1e-6, (force, mg)
+    assert abs(force[2] / -mg - 1) < 1e-9, (force, mg)      # measured 2.4e-12
     z = sim.x.to_numpy()[0, 2]
     overlap = R - (z - speed * sim.time)
-    assert abs(overlap / static_overlap(mg) - 1) < 1e-4, (overlap, static_overlap(mg))
+    assert abs(overlap / static_overlap(mg) - 1) < 1e-9, (overlap, static_overlap(mg))  # 4.4e-12
     assert abs(sim.v.to_numpy()[0, 2] - speed) < 1e-6
 
 
@@ -76,7 +76,7 @@ def test_sphere_rolls_down_an_incline_without_slip(taichi):
     rolling resistance)."""
     theta = math.radians(20)
     a, _ = incline_acceleration(theta, 0.5)
-    assert abs(a / (5 / 7 * G * math.sin(theta)) - 1) < 0.01, a
+    assert abs(a / (5 / 7 * G * math.sin(theta)) - 1) < 1e-4, a      # measured 3.4e-5
 
 
 def test_sphere_slides_above_seven_halves_mu(taichi):
@@ -84,7 +84,7 @@ def test_sphere_slides_above_seven_halves_mu(taichi):
     within 1 %."""
     theta, mu = math.radians(20), 0.05
     a, _ = incline_acceleration(theta, mu)
-    assert abs(a / (G * (math.sin(theta) - mu * math.cos(theta))) - 1) < 0.01, a
+    assert abs(a / (G * (math.sin(theta) - mu * math.cos(theta))) - 1) < 2e-7, a   # 4.6e-8
 
 
 def test_sphere_bounces_inside_a_cylinder(taichi):
@@ -103,6 +103,6 @@ def test_sphere_bounces_inside_a_cylinder(taichi):
         sim.step(1)
         impulse += walls.record(sim)["wall_force"][0][0][0] * sim.dt
     v = sim.v.to_numpy()[0]
-    assert abs(v[0] / -0.2 - 1) < 1e-3, v
+    assert abs(v[0] / -0.2 - 1) < 2e-5, v      # measured 4.9e-6
     assert np.linalg.norm(sim.x.to_numpy()[0, :2]) < 4 * R
-    assert abs(impulse / (2 * system.mass[0] * 0.2) - 1) < 0.01, impulse
+    assert abs(impulse / (2 * system.mass[0] * 0.2) - 1) < 1e-5, impulse     # measured 2.5e-6

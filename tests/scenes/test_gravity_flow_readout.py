@@ -19,7 +19,7 @@ def test_cup_perimeter_and_area_are_those_of_the_filled_box(taichi, tmp_path):
     s = col.system
     widths = ((s.position + s.radius[:, None]).max(0) - (s.position - s.radius[:, None]).min(0))
     assert col.perimeter == pytest.approx(2 * (widths[0] + widths[1]), rel=1e-14)
-    assert col.area == pytest.approx(widths[0] * widths[1], rel=1e-14)
+    assert col.area == pytest.approx(widths[0] * widths[1], rel=1e-14, abs=0)
 
 
 def test_wall_shear_is_side_force_over_perimeter_times_height():

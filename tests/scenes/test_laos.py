@@ -34,14 +34,14 @@ def test_third_harmonic_grows_as_strain_squared(taichi, tmp_path):
         out[g] = ds
     i3 = {g: float(ds.harmonic_ratio_3[0]) for g, ds in out.items()}
     assert i3[0.01] < 1e-5, i3
-    assert 80 < i3[0.1] / i3[0.01] < 120, i3
+    assert 99.85 < i3[0.1] / i3[0.01] < 100.15, i3      # I₃ ∝ γ₀²: measured 0.037 off 100
     gp = {g: float(ds.storage_modulus[0]) for g, ds in out.items()}
     assert gp[0.1] < gp[0.01], gp
     # β is the small-strain factor whatever γ₀
     assert float(out[0.1].micro_macro_factor) == pytest.approx(
-        float(out[0.01].micro_macro_factor), rel=1e-6)
+        float(out[0.01].micro_macro_factor), rel=1e-12)
     strain = out[0.1].strain.values[0]
-    assert np.nanmax(np.abs(strain)) == pytest.approx(0.1, rel=1e-3)
+    assert np.nanmax(np.abs(strain)) == pytest.approx(0.1, rel=1e-12)
     assert np.isfinite(out[0.1].stress.values[0][np.isfinite(strain)]).all()
 
 

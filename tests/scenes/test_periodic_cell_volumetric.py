@@ -27,7 +27,7 @@ def test_random_packing_reaches_the_target_poisson_ratio(taichi, tmp_path, nu):
     ds = _run(tmp_path, RANDOM + [f"volumetric.poisson_ratio={nu}"])
     assert ds.attrs["status"] == "complete"
     assert abs(float(ds.poisson_ratio) - nu) < 0.01, float(ds.poisson_ratio)
-    assert abs(float(ds.shear_factor) / float(ds.shear_factor_oracle) - 1) < 0.01
+    assert abs(float(ds.shear_factor) / float(ds.shear_factor_oracle) - 1) < 2e-4  # 4.2e-5
     assert float(ds.poisson_ratio_target) == nu and float(ds.volumetric_bulk_modulus) > 0
     # confined (oedometric) compression: σ_zz/ε_zz = K + 4G/3 of the same material
     oedometric = float(ds.bulk_factor) + 4.0 / 3.0 * float(ds.shear_factor)
@@ -36,8 +36,9 @@ def test_random_packing_reaches_the_target_poisson_ratio(taichi, tmp_path, nu):
 
 def test_cubic_lattice_with_the_term(taichi, tmp_path):
     ds = _run(tmp_path, ["packing.cells=[3, 3, 3]", "volumetric.bulk_modulus=2.0e6"])
-    assert abs(float(ds.poisson_ratio) - 0.4) < 0.005
-    assert abs(float(ds.uniaxial_strain_factor) - 3.0) < 3 * 2e-3
+    # measured 6.7e-16 and 1.7e-13: bounds at the floor of a dynamic run
+    assert abs(float(ds.poisson_ratio) - 0.4) < 1e-9
+    assert abs(float(ds.uniaxial_strain_factor) - 3.0) < 3 * 1e-9
 
 
 def test_a_target_poisson_ratio_needs_the_static_mode():

@@ -45,7 +45,7 @@ def test_extrusion_plate_stress_follows_the_exact_prediction(extrusion):
     assert int(ds.extruded_particles.max()) == 0        # the closed cup keeps them in
     for key in ("compression_viscosity", "relaxation_viscosity"):
         assert abs(float(ds[key]) / float(ds[key + "_exact"]) - 1) < 0.02, key
-    assert float(ds.heuristic_relaxation_viscosity) == pytest.approx(4256.2, abs=0.05)
+    assert float(ds.heuristic_relaxation_viscosity) == pytest.approx(4256.2, rel=1e-12)
     assert ds.attrs["particles"] == 24
 
 
@@ -65,7 +65,7 @@ def test_extrusion_vtk_files_hold_the_named_arrays(extrusion):
         assert mesh.points.shape == (24, 3)
         if "_particles_" in path.name:
             assert set(PARTICLE_ARRAYS) <= set(mesh.point_data)
-            assert np.allclose(mesh.point_data["radius"], 0.5e-3)
+            assert np.allclose(mesh.point_data["radius"], 0.5e-3, rtol=1e-12, atol=0)
         else:
             assert set(BOND_ARRAYS) <= set(mesh.cell_data)
     k = int(np.argmin(abs(ds.snapshot_time.values - 0.005)))
@@ -125,14 +125,15 @@ def test_elastic_column_settles_by_rho_g_h2_over_2m(taichi, tmp_path):
 
 def test_fluid_column_creeps_as_predicted(taichi, tmp_path):
     """The default Maxwell fluid (η₀ = 110 Pa·s), a 2×2×10 column: the settlement follows the
-    layered exact creep ρ g H₀²/2 J(t)/M × (N − 1)/N within 2 % after 0.02 s (the transient
-    of gravity switched on), and the window's flow rate within 2 %."""
+    layered exact creep ρ g H₀²/2 J(t)/M × (N − 1)/N within 0.5 % after 0.02 s (measured
+    0.13 %; the transient of gravity switched on), and the window's flow rate within 5e-5
+    (measured 1.2e-5)."""
     ds = run_scene("gravity_flow", ["packing.cells=[2,2,10]", "run.duration=0.2",
                                     "run.samples=20", "run.vtk=false"], tmp_path)
     keep = ds.time.values >= 0.02
     ratio = ds.settlement.values[keep] / ds.settlement_predicted_layers.values[keep]
-    assert np.abs(ratio - 1).max() < 0.02
-    assert abs(float(ds.flow_rate) / (0.9 * float(ds.flow_rate_exact)) - 1) < 0.02
+    assert np.abs(ratio - 1).max() < 0.005
+    assert abs(float(ds.flow_rate) / (0.9 * float(ds.flow_rate_exact)) - 1) < 5e-5
 
 
 def test_bad_plate_travel_is_named():
@@ -288,7 +289,7 @@ def test_gravity_flow_outlet_drains_and_the_closed_cup_keeps_everything(taichi, 
     assert np.all(np.diff(out) >= 0)
     assert np.allclose(ds.outflow_mass.values, out * m, rtol=1e-12, atol=0)
     assert np.allclose(ds.height_volume.values, h0 * (1 - out / ds.attrs["particles"]),
-                       rtol=1e-12)
+                       rtol=1e-12, atol=0)
     assert float(ds.height[-1]) < float(ds.height[0]) - 2e-3
     assert float(ds.flow_rate_volume) > 0 and float(ds.outflow_rate) > 0
     assert "slot" in ds.attrs["outlet"]
