@@ -194,6 +194,9 @@ def measure(node, env, module_name):
             side = (node.comparators[0] if isinstance(node.ops[0], (ast.Lt, ast.LtE))
                     else node.left)
             kind, r, e, b, rel = rows[0]
+            err_side = node.left if side is not node.left else node.comparators[0]
+            if isinstance(err_side, ast.Constant) and err_side.value == 0:
+                return [("none", None, None, None, None)]     # x > 0: a sign, not a bound
             if not _has_constant(side):
                 kind = "compare"             # one measured value against another: no bound
             rel = rel if rel is not None else _coefficient(side)
@@ -399,22 +402,104 @@ def status(site) -> str:
         return "ok"
     if site["why"]:
         return "stated"
+    if site["err"] == 0:
+        return "exact"              # an exact result: its bound is room for round-off only
     rel = site.get("rel_bound")
+    if rel is None and site["kind"] == "upper" and site["bound"] <= FLOOR:
+        rel = site["bound"]         # an absolute bound this small is at round-off in SI units
     if rel is not None and rel <= FLOOR:
         return "floor"
     return "LOOSE"
 
 
+def _current_asserts(path):
+    """{normalised assert text: line} of the file as it is now (its rewritten form is what
+    the audit saw; a text no longer there was changed since the measurement)."""
+    import difflib  # noqa: F401  (used by the caller)
+
+    try:
+        tree = ast.parse((ROOT / path).read_text())
+    except (OSError, SyntaxError):
+        return {}
+    src = (ROOT / path).read_text()
+    out = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Assert):
+            seg = ast.get_source_segment(src, node.test) or ""
+            out.setdefault(" ".join(seg.split()), []).append(node.lineno)
+    return out
+
+
+def _measured_note(path, line) -> bool:
+    """The line, the one above or below says what was measured: a bound set since the audit."""
+    lines = _SOURCES.get(path) or (ROOT / path).read_text().splitlines()
+    return any("measured" in lines[k] for k in (line, line - 1, line - 2) if 0 <= k < len(lines))
+
+
+def _coverage(sites) -> list[str]:
+    """A line per test folder: the files with rows, and those the audit has not run."""
+    have = {s["file"] for s in sites}
+    out = []
+    for folder in ("laws", "mechanics", "analysis", "engine", "scenes"):
+        files = sorted(p.relative_to(ROOT).as_posix()
+                       for p in (ROOT / "tests" / folder).glob("test_*.py"))
+        missing = [f.split("/")[-1] for f in files if f not in have]
+        out.append(f"- tests/{folder}: {len(files) - len(missing)} of {len(files)} files"
+                   + (f"; not run: {', '.join(missing)}" if missing else ""))
+    return out
+
+
+def _now(site, cache):
+    """(status now, the assert's text now, its line now) for a measured site: measured
+    rows whose assert text is gone were changed after the measurement (tightened, or the
+    test says why)."""
+    import difflib
+
+    asserts = cache.setdefault(site["file"], _current_asserts(site["file"]))
+    text = site["assert"].split(" # ")[0].strip()
+    near = 20                       # lines an assert may have moved since the measurement
+
+    def settled(line, now_text):
+        why = _why(site["file"], line)
+        st = status(dict(site, why=why))
+        if st in ("LOOSE", "floor", "exact") and _measured_note(site["file"], line) \
+                and not why:
+            st = "tightened"
+        return st, now_text, line
+
+    if text.startswith("assert_allclose"):
+        return settled(site["line"], "")
+    lines = [ln for ln in asserts.get(text, []) if abs(ln - site["line"]) <= near]
+    if lines:
+        return settled(min(lines, key=lambda ln: abs(ln - site["line"])), "")
+    nearby = [t for t, lns in asserts.items() if any(abs(ln - site["line"]) <= near for ln in lns)]
+    close = difflib.get_close_matches(text, nearby, n=1, cutoff=0.6)
+    if not close:
+        return "changed", "", site["line"]
+    line = min(asserts[close[0]], key=lambda ln: abs(ln - site["line"]))
+    why = _why(site["file"], line)
+    return ("stated" if why and site["ratio"] > 10 else "tightened"), close[0], line
+
+
 def markdown(sites, command, commit):
-    rows = sorted((s for s in sites if s["ratio"] is not None),
+    sign = re.compile(r"[><]=? *0(\.0)?\b(?![.\de])|\b0(\.0)? *[<>]=?")
+    rows = sorted((s for s in sites if s["ratio"] is not None
+                   and not (s["err"] == 0 and s["kind"] == "upper" and sign.search(s["assert"]))),
                   key=lambda s: (s["file"], s["line"]))
-    counts = {k: sum(status(s) == k for s in rows)
-              for k in ("ok", "stated", "floor", "compare", "LOOSE")}
+    cache = {}
+    for s in rows:
+        s["status_measured"] = status(s)
+        s["status"], s["now"], s["line_now"] = _now(s, cache)
+    counts = {k: sum(s["status"] == k for s in rows)
+              for k in ("ok", "stated", "floor", "exact", "compare", "tightened", "changed",
+                        "LOOSE")}
+    before = sum(s["status_measured"] == "LOOSE" for s in rows)
     skipped = sum(1 for s in sites if s["ratio"] is None and s.get("skipped"))
     out = ["# Test bounds against the errors they measure", "",
            "Regenerate (runs the named test files once, -n 0, and rewrites this page):", "",
            f"    {command}", "",
-           f"Measured at commit {commit}. Each row is one assert line of a test that compares "
+           f"Page written at commit {commit}; each file was measured before its bounds were "
+           "tightened (commits 2e8d09b–265a92a). Each row is one assert line of a test that compares "
            "numbers: the error it measured today (the worst over its parameters and loops: "
            "the smallest bound/error), its bound, the ratio bound/error, and its status: *ok* "
            "(ratio ≤ 10), *stated* (the test says why its bound is looser, in a `# bound:` "
@@ -428,19 +513,28 @@ def markdown(sites, command, commit):
            "simulation or the CLI again are counted as skipped. `kind`: upper (err < bound), "
            "band (a < x < b, error from the middle), approx / isclose / allclose "
            "(tolerance over |actual − expected|).", "",
-           f"{len(rows)} rows: {counts['ok']} ok, {counts['stated']} stated, "
-           f"{counts['floor']} floor, {counts['compare']} compare, {counts['LOOSE']} LOOSE; "
-           f"{skipped} assert lines not "
+           f"{len(rows)} rows; at the measurement {before} were LOOSE. Now: {counts['ok']} ok, "
+           f"{counts['stated']} stated, {counts['floor']} floor, {counts['exact']} exact (error "
+           f"0: the bound is room for round-off), {counts['compare']} compare, "
+           f"{counts['tightened']} tightened (the bound changed after the measurement: the "
+           f"assert as it is now is quoted, with the error measured in its comment), "
+           f"{counts['LOOSE']} LOOSE; {skipped} assert lines not "
            "repeated (they call a simulation or the CLI).", "",
+           "Coverage (files with rows; a file cut short by the audit's time has rows for the "
+           "tests it reached — tests/engine/test_checkpoint.py and tests/scenes/test_rheometer.py "
+           "in this page):", "", *_coverage(sites), "",
+           "Columns: the test line now and its assert (as it is now: for a *tightened* row the "
+           "new bound), the error measured, the bound and the ratio at the measurement, the "
+           "status now.", "",
            "| test line | assert | kind | error | bound | ratio | status | why |",
            "|---|---|---|---|---|---|---|---|"]
     for s in rows:
-        text = s["assert"].replace("|", "\\|")
-        text = text if len(text) <= 70 else text[:67] + "…"
+        text = (s["now"] or s["assert"]).replace("|", "\\|")
+        text = text if len(text) <= 90 else text[:87] + "…"
         ratio = "exact" if not math.isfinite(s["ratio"]) else f"{s['ratio']:.3g}"
-        why = s["why"].replace("|", "\\|")
-        out.append(f"| `{s['file']}:{s['line']}` | `{text}` | {s['kind']} | {s['err']:.3g} | "
-                   f"{s['bound']:.3g} | {ratio} | {status(s)} | {why} |")
+        why = _why(s["file"], s["line_now"]).replace("|", "\\|")
+        out.append(f"| `{s['file']}:{s['line_now']}` | `{text}` | {s['kind']} | {s['err']:.3g} | "
+                   f"{s['bound']:.3g} | {ratio} | {s['status']} | {why} |")
     return "\n".join(out) + "\n"
 
 

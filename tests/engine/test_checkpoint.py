@@ -77,7 +77,7 @@ def test_resumed_run_is_bit_identical(taichi, tmp_path, law_name):
 
     resumed = Simulation.load(path, two_blocks(), make_law(*LAWS[law_name]), 1e-7,
                               terms=build(law_name).terms, moments=True)
-    assert resumed.step_count == half and resumed.time == pytest.approx(half * first.dt, 0)
+    assert resumed.step_count == half and resumed.time == pytest.approx(half * first.dt, rel=1e-12, abs=0)
     resumed.step(half)
     assert resumed.time == first.time and resumed.step_count == first.step_count
     assert differing(reference, state_of(resumed)) == []

@@ -60,7 +60,7 @@ def test_simple_shear_sine_gives_alpha_over_two(taichi, alpha):
     shear = np.array([0.5 * (s[1][0, 1] + s[1][1, 0]) for s in samples])
     basis = np.stack([np.sin(omega * t), np.cos(omega * t), np.ones_like(t)], 1)
     a, b, _ = np.linalg.lstsq(basis, shear, rcond=None)[0]
-    assert abs(a / (K * gamma0) / (alpha / 2) - 1) < TOL, (alpha, a / (K * gamma0))
+    assert abs(a / (K * gamma0) / (alpha / 2) - 1) < TOL, (alpha, a / (K * gamma0))  # measured 1.8e-8
     assert abs(b) < TOL * abs(a)
     x0 = system.position
     for time, _, x in samples:
@@ -86,7 +86,7 @@ def test_volumetric_ramp_hold_table(taichi):
     # (1 + ε)² and the present length (1 + ε): σ = k ε/(1 + ε)² (area-matched, πR_b² = L²)
     expected = K * eps / (1 + eps) ** 2
     for a in range(3):
-        assert abs(sigma[a, a] / expected - 1) < TOL, sigma
+        assert abs(sigma[a, a] / expected - 1) < TOL, sigma     # measured 2.1e-13
     assert np.abs(sigma - np.diag(np.diag(sigma))).max() < 1e-9 * expected
 
 

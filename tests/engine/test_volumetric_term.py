@@ -72,7 +72,7 @@ def test_dilatation_of_an_affine_strain_is_its_trace(taichi, strain):
     f = np.eye(3) + np.diag(strain)
     sized = dataclasses.replace(system, box=system.box @ f.T)
     assert np.allclose(vol.dilatation(sized, term.nbh, system.position @ f.T), sum(strain),
-                       rtol=1e-5, atol=0)
+                       rtol=1e-9, atol=0)     # measured 1.2e-10
 
 
 def test_forces_are_minus_the_energy_gradient(taichi):

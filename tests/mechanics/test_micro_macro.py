@@ -82,7 +82,7 @@ def test_periodic_cubic_lattice_bulk_factors(alpha):
     assert got.coordination == 6.0
     c = got.stiffness
     np.testing.assert_allclose(c, np.diag([1, 1, 1, alpha / 2, alpha / 2, alpha / 2]),
-                               atol=1e-9)
+                               atol=1e-12)     # measured 1.7e-16
 
 
 def _scene(layers, alpha, mode):
