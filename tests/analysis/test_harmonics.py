@@ -17,7 +17,7 @@ def test_known_harmonics_with_offset_and_drift():
     assert i[3] / i[1] == pytest.approx(0.1, rel=1e-10)
     assert i[5] / i[1] == pytest.approx(0.02, rel=1e-10)
     assert i[2] == pytest.approx(0.05, rel=1e-10)
-    assert i[7] < 1e-12
+    assert i[7] < 1e-12    # bound: round-off of an absent harmonic (measured 3.9e-16 of i₁ = 2)
 
 
 def test_too_few_samples():
@@ -33,4 +33,4 @@ def test_a_decaying_arm_does_not_leak_into_the_harmonics():
     with_tau = harmonic_intensities(t, s, w, (t[0], t[-1]), relaxation_times=[tau])
     without = harmonic_intensities(t, s, w, (t[0], t[-1]))
     assert with_tau[3] == pytest.approx(0.01, rel=1e-9)
-    assert abs(without[3] - 0.01) > 1e-4
+    assert abs(without[3] - 0.01) > 1e-4    # bound: must differ (the relaxation leaks in)

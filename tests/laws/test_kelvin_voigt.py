@@ -167,6 +167,7 @@ def test_two_particles_stable_just_below_and_caught_just_above(taichi):
     start(0.99)
     sim.run(20_000, every=100, check_every=50, dt_estimate=dt_c, on_sample=lambda s: ext.append(
         np.linalg.norm(np.diff(s.x.to_numpy(), axis=0)) - system.rest_length[0]))
+    # bound: stability (no growth past the initial stretch), not an accuracy
     assert sim.step_count == 20_000 and np.max(np.abs(ext)) <= stretch
     start(1.01)
     with pytest.raises(InstabilityError) as err:
@@ -244,6 +245,7 @@ def test_calibrate_recovers_k_and_mu(tmp_path, capsys):
         if level == 0.0:
             assert fit["k"] == pytest.approx(k, rel=1e-8) and fit["mu"] == pytest.approx(mu, rel=1e-8)
         else:
+            # bound: three standard errors, a statistical check of the errors, not an accuracy
             assert abs(fit["k"] - k) < 3 * se["k"] and abs(fit["mu"] - mu) < 3 * se["mu"]
             assert 0 < se["k"] < 0.02 * k and 0 < se["mu"] < 0.02 * mu
         assert read_params(out) == ("kelvin_voigt", d["bond_params"])  # fit / bulk factor

@@ -109,6 +109,7 @@ def test_registered_law_runs_a_scene(taichi, zener, tmp_path):
     assert ds.attrs["status"] == "complete" and ds.attrs["law"] == zener
     assert json.loads(ds.attrs["law_parameters"]) == ZENER
     u = ds.mean_bond_strain.values
+    # bound: decays at all (the scene's decay rate is checked in test_kelvin_voigt), not an accuracy
     assert np.all(np.isfinite(u)) and np.max(np.abs(u[-len(u) // 5:])) < 0.5 * abs(u[0])
 
 
@@ -129,7 +130,7 @@ def test_registered_law_is_calibrated(tmp_path, capsys, zener):
     assert rc == 0, cap.err
     fit = json.loads(cap.out)["params"]
     for key, value in ZENER.items():
-        assert fit[key] == pytest.approx(value, rel=1e-7), key
+        assert fit[key] == pytest.approx(value, rel=1e-9), key    # measured 4e-16
 
 
 def test_unregistered_law_is_refused_by_name(capsys):
