@@ -85,7 +85,9 @@ def test_creep_recovers_material_1():
     j = ve.creep_compliance("maxwell", M1, TIMES)
     fit = fit_creep(TIMES, j, arms=4)
     assert float(fit.dynamic_viscosity(10.0)) == pytest.approx(MU10, rel=1e-9)  # measured 4e-13
-    assert fit.rmsd_pct < 1e-8       # measured 5.9e-11 %
+    # bound: the optimiser's stopping point on exact data, machine-dependent (measured
+    # 5.9e-11 % and 1.7e-8 % on two 2-core machines)
+    assert fit.rmsd_pct < 1e-7
 
 
 def _pyvisco_fit(t, g):

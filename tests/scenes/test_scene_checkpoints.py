@@ -130,7 +130,8 @@ def test_resume_refuses_a_set_that_changes_the_scene(tmp_path, capsys, override,
     Planted fault, once: the refusal left out of ``scene resume``; the test failed (the
     resume went on into the runner, which raised on this checkpoint's made-up phase)."""
     from tibpm.cli.main import main
-    from tibpm.scenes.checkpoints import read_scene_checkpoint, refuse_changing_overrides
+    from tibpm.scenes.checkpoints import read_scene_checkpoint
+    from tibpm.scenes.rerun import refuse_changing_overrides
     from tibpm.scenes.loader import load_scene
 
     scene = load_scene("oscillatory_shear", SETS)

@@ -339,8 +339,10 @@ def test_killed_worker_and_sweep_lose_no_record_and_rerun_runs_only_the_missing(
 
 
 # ----------------------------------------------------------------------------- checkpoints
-#: attributes and variables that differ between two runs of one sweep (wall times)
-CLOCK_ATTRS = {"created", "wall_time_s", "host", "beta_wall_time_s", "sweep_task_wall_time_s"}
+#: attributes and variables that differ between two runs of one sweep (wall times, and how
+#: many invocations of the sweep its folder has seen)
+CLOCK_ATTRS = {"created", "wall_time_s", "host", "beta_wall_time_s", "sweep_task_wall_time_s",
+               "sweep_invocations"}
 
 
 def _without_clocks(ds):

@@ -41,6 +41,8 @@ __all__ = ["TimeData", "TimeFit", "read_time_data", "fit_relaxation", "fit_creep
            "fit_force_curve", "ramp_hold_displacement", "force_of_law", "time_residuals"]
 
 MAX_ARMS = 6
+#: the law every time-domain fit writes (generalized Maxwell arms)
+FITTED_LAW = "maxwell"
 #: a force curve is fitted on at most about this many of its samples (the arm stresses are
 #: computed on every sample; the residuals taken at these)
 FORCE_FIT_ROWS = 800

@@ -350,7 +350,8 @@ def frequency_bootstrap(law: str, params: Mapping[str, Any], omega: Any, gp: Any
         e = e_pool[rng.integers(0, e_pool.size, 2 * m)]
         return w, model_gp / (1 + e[:m]), model_gpp / (1 + e[m:])
 
-    if law != "maxwell" or not params.get("k"):
+    arms = isinstance(params.get("k"), (list, tuple, np.ndarray)) and len(params["k"]) > 0
+    if not (arms and "mu" in params and "k_e" in params):   # not Maxwell arms: refit them all
         out, failed = [], 0
         for _ in range(int(n_boot)):
             ws, gs1, gs2 = resample()

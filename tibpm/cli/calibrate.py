@@ -298,10 +298,11 @@ def _run_time_domain(args, data) -> int:
     """A time-domain file given to ``tibpm calibrate``: fitted by ``tibpm calibrate-time``
     with the options both share (--arms, --no-k-e, the factor options, --bootstrap, --out,
     --json), so the same file gives the same bond law through either command."""
+    from tibpm.analysis.time_domain import FITTED_LAW
     from tibpm.cli.calibrate_time import main as calibrate_time
 
     path = args.data[0]
-    if args.law not in (None, "maxwell"):
+    if args.law not in (None, FITTED_LAW):
         raise CalibrationError(f"{path}: time-domain data ({data.kind}) are fitted by "
                                f"generalized Maxwell arms: --law maxwell (or no --law), not "
                                f"--law {args.law}")

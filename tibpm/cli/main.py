@@ -232,7 +232,8 @@ def _load(args):
     from tibpm.scenes.loader import SceneError, load_scene, load_scene_text
 
     if args.action == "resume":
-        from tibpm.scenes.checkpoints import read_scene_checkpoint, refuse_changing_overrides
+        from tibpm.scenes.checkpoints import read_scene_checkpoint
+        from tibpm.scenes.rerun import refuse_changing_overrides
 
         args.resumed = read_scene_checkpoint(args.checkpoint)
         refuse_changing_overrides(args.resumed, args.overrides)

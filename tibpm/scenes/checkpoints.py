@@ -279,35 +279,6 @@ def stop_on_signals(checkpoints: SceneCheckpoints | None):
             signal.signal(sig, handler)
 
 
-#: the sections that build the sample a checkpoint holds: its particles, bonds, their laws
-#: and histories, the volumetric term's state
-SAMPLE_SECTIONS = ("packing", "material", "bonds", "law", "volumetric", "volumetric_law")
-
-
-def refuse_changing_overrides(resumed: dict, overrides) -> None:
-    """Refuse (SceneError) the first ``--set`` of ``overrides`` (``section.key=value`` texts)
-    that changes the scene of the checkpoint ``resumed`` (:func:`read_scene_checkpoint`):
-    the checkpoint holds the sample as it was built and the rows and state of the run as it
-    went, so a resume can honour no change; the message names the key and why, and says to
-    start a new run. An override that leaves the scene as it is passes."""
-    from tibpm.scenes.loader import load_scene_text, parse_override
-
-    text, source, name = (resumed["scene_toml"], resumed.get("scene_source", "checkpoint"),
-                          resumed["scene_name"])
-    base = load_scene_text(text, source, name=name).to_toml()
-    for override in overrides:
-        if load_scene_text(text, source, [override], name=name).to_toml() == base:
-            continue
-        key = parse_override(override)[0]
-        why = (f"alters the sample ([{key.split('.')[0]}]), which the checkpoint holds as it "
-               "was built" if key.split(".")[0] in SAMPLE_SECTIONS else
-               "changes the run, whose rows and state so far the checkpoint holds as they were "
-               "made without it")
-        raise SceneError(f"--set {override}: {key} {why}; a resume cannot honour it: resume "
-                         f"without --set, or start a new run: tibpm scene run {name} --set "
-                         f"{override}")
-
-
 def read_scene_checkpoint(path) -> dict:
     """The meta of a scene checkpoint with its rows rebuilt (``rows``: dicts of numbers and
     arrays), ``within`` (the phase under way, its ``samples`` as lists; None between phases),

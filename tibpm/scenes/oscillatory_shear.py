@@ -86,7 +86,11 @@ def check_slab(scene: Scene):
     from tibpm.scenes.rheometer_slab import check_step_budget, slab_standing_wave
 
     system, h, area = build_slab(scene)
-    beta, wave = slab_standing_wave(scene, system, h, area)
+    try:
+        beta, wave = slab_standing_wave(scene, system, h, area)
+    except SceneError:   # a slab without stiffness: a floppy network says why first
+        common.check_network(scene, system, (PLATE_BOTTOM, PLATE_TOP))
+        raise
     common.check_network(scene, system, (PLATE_BOTTOM, PLATE_TOP), wave)
     check_step_budget(scene, system, h, area, common.scene_bond_law(scene), beta)
 
@@ -246,7 +250,7 @@ def static_beta(scene: Scene, system, h, area) -> tuple[float, float]:
 def find_beta(scene: Scene, system, h, area, rheo: Rheometer | None = None):
     """(β, wall time s) as ``run.beta_method`` says: the static solve (``rheo``'s, when one is
     given: it holds it already) or the elastic run (:func:`measure_beta`)."""
-    if scene["run"].get("beta_method", "static") == "elastic":
+    if scene["run"].get("beta_method", "static") != "static":
         return measure_beta(scene, system, h, area)
     if rheo is not None:
         return rheo.static_beta, rheo.static_wall
@@ -330,7 +334,7 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
     beta, beta_wall = ((resumed["phase"]["beta"], resumed["phase"]["beta_wall_time"])
                        if resumed else (float("nan"), 0.0))
 
-    elastic = run_cfg.get("beta_method", "static") == "elastic"
+    elastic = run_cfg.get("beta_method", "static") != "static"
 
     def dataset(status):
         if status != "complete" and not math.isfinite(beta) and elastic:

@@ -163,7 +163,7 @@ def check_step_budget(scene: Scene, system, h: float, area: float, law, static_b
     real = not run.get("mass_scaling", True)
     cases = [(float(w), law, static_beta * abs(g), real, "")
              for w, g in zip(run["omega"], law.complex_modulus(np.asarray(run["omega"], float)))]
-    if "beta_reference_omega" in run and run.get("beta_method", "elastic") == "elastic":
+    if "beta_reference_omega" in run and run.get("beta_method") != "static":
         w = float(run["beta_reference_omega"])
         cases.insert(0, (w, make_law("elastic", {"k": 1.0e6}), static_beta * 1.0e6, False,
                          f"the elastic β run at run.beta_reference_omega = {w:g} rad/s"))
