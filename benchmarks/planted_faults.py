@@ -271,6 +271,18 @@ FAULTS = [
       ("tests/scenes/test_extreme_refusals.py::test_default_walls_follow_the_laws_glassy_modulus",),
       "the cup's default walls back at a fixed 1e8 Pa whatever the law: a glassy modulus of "
       "1e8 Pa gets walls as soft as itself (warned, 2.1 % off the imposed prediction)"),
+    F("wall_compliance_one_wall", "tibpm/mechanics/wall_compliance.py",
+      "n_c = n_walls * c_wall", "n_c = c_wall",
+      ("tests/mechanics/test_wall_compliance.py::test_elastic_law_meets_the_travel_equations_root",),
+      "the walled ramp counts one wall's overlap where the plate and the bottom both indent: "
+      "the travel equation's root of an elastic law missed"),
+    F("wall_check_ramp_ignored", SC + "cup.py",
+      "    if ramp is not None:\n        speed, times", "    if False:\n        speed, times",
+      ("tests/scenes/test_extreme_refusals.py::test_walls_taking_over_half_a_percent_are_warned_on_the_terminal_and_in_the_record",
+       "tests/scenes/test_extreme_refusals.py::test_default_walls_follow_the_laws_glassy_modulus"),
+      "the extrusion's wall check back at the share of the strain at the end of the "
+      "compression: the lag of the first samples (2.8 % measured) estimated at 0.7 %, a glassy "
+      "law's 1.2 % not warned about"),
     F("walled_contacts_never_released", "tibpm/mechanics/network_solver.py",
       "        if not pulling.any():\n            break", "        if True:\n            break",
       ("tests/mechanics/test_walled_response.py::test_random_cup_energy_equals_the_contact_forces_and_no_wall_pulls",),

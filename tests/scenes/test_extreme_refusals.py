@@ -121,16 +121,19 @@ def test_the_packaged_gravity_flow_walls_are_a_note_not_a_warning(capsys):
     assert "# warning:" not in out
 
 
-@pytest.mark.parametrize("runner, modulus, share", [("extrusion", "4.0e3", "60.5%"),
-                                                    ("gravity_flow", "22.0", "72.5%")])
+@pytest.mark.parametrize("runner, modulus, share", [
+    ("extrusion", "4.0e3", "take 76.7% of the plate's travel"),
+    ("gravity_flow", "22.0", "takes 72.5% of the strain")])
 def test_wall_softer_than_the_material_is_warned_with_its_share_of_the_strain(
         runner, modulus, share):
     """Walls 1e3 × softer than the law's instantaneous modulus take most of the strain at the
-    expected load (the plate's travel; the column's weight), from the Hertz overlap against
-    the sample's squeeze (planted: no check_walls, no warning)."""
+    expected load (the plate's travel through the walls' Hertz overlaps; the column's weight,
+    the overlap against the sample's squeeze), and the warning names the E that would do
+    (planted: no check_walls, no warning)."""
     scene = load_scene(runner, [f"run.wall_modulus={modulus}"])
-    assert any(f"takes {share} of the strain" in w for w in scene.warnings)
-    assert not any("strain" in w for w in load_scene("extrusion", []).warnings)
+    (warned,) = [w for w in scene.warnings if "raise run.wall_modulus" in w]
+    assert share in warned and "for under 0.5%" in warned, warned
+    assert not any("raise run.wall_modulus" in w for w in load_scene(runner, []).warnings)
 
 
 def test_stiff_volumetric_term_is_refused_at_load_naming_it():
@@ -156,8 +159,10 @@ def test_thin_lattice_column_in_the_cup_is_warned_not_refused():
 def test_walls_taking_over_half_a_percent_are_warned_on_the_terminal_and_in_the_record(
         taichi, tmp_path):
     """The packaged 1e8 Pa walls under a law with a slow stiff arm (k = 1e6 Pa, τ = 0.01 s:
-    the walls 97 × its instantaneous modulus): their Hertz overlap takes an estimated 0.7 % of
-    the strain (measured), above the 0.5 % warned about (before: 1 %, no warning); a run's
+    the walls 97 × its instantaneous modulus): the plate stress through the walls' overlaps
+    lags the prediction by an estimated 2.26 % of the largest stress, at sample 30 of 200
+    (measured in the run: 2.78 % at sample 26), above the 0.5 % warned about (the estimate
+    from the share of the strain at the end of the compression, before: 0.7 %); a run's
     record keeps the warnings its load gave (before: none)."""
     import json
 
@@ -166,12 +171,13 @@ def test_walls_taking_over_half_a_percent_are_warned_on_the_terminal_and_in_the_
     from tibpm.scenes import RUNNERS
 
     law = ["law.k=[3067.0, 13890.0, 1.0e6, 4065.6]", "law.mu=[3711.0, 108.7, 1.0e4, 373.4]"]
-    (warned,) = [w for w in load_scene("extrusion", law).warnings if "of the strain" in w]
-    assert "takes 0.7% of the strain" in warned, warned
+    (warned,) = [w for w in load_scene("extrusion", law).warnings if "run.wall_modulus" in w]
+    assert "by about 2.26% of the largest expected stress" in warned, warned
+    assert "of sample 30 of 200" in warned, warned
     small = ["packing.cells=[2,2,4]", "run.compress_time=0.002", "run.hold_time=0.0",
              "run.samples=8", "run.snapshots=2", "run.vtk=false", "run.wall_modulus=1e5"]
     scene = load_scene("extrusion", small)
-    assert any("of the strain" in w for w in scene.warnings)
+    assert any("raise run.wall_modulus" in w for w in scene.warnings)
     path = RUNNERS["extrusion"].run(scene, tmp_path, progress=False)
     with xr.open_dataset(path) as ds:
         assert json.loads(ds.attrs["warnings"]) == scene.warnings
@@ -183,12 +189,14 @@ GLASSY_LAW = ["law.k=[9.9e7, 9.5e5]", "law.mu=[990.0, 95.0]", "law.k_e=5.0e4"]
 
 def test_default_walls_follow_the_laws_glassy_modulus(taichi, tmp_path):
     """run.wall_modulus = 0 (the packaged default): walls of max(1e8 Pa, 20 × the glassy
-    modulus), 2e9 Pa for a glassy modulus of 1e8 Pa, noted and recorded as derived; no
-    wall-share warning, where run.wall_modulus = 1e8 (the fixed default before) is warned
-    (2.4 %, estimated). Run (2 × 2 × 4 cubic, 1.07 % strain in 2 ms, compression only, 3296
-    steps at both moduli: the bonds set Δt), the plate stress at the end of compression is
-    0.28 % under M × Boltzmann(G_law) of the imposed strain (measured; 2.1 % at 1e8 Pa walls)
-    (planted: the default a fixed 1e8 Pa)."""
+    modulus), 2e9 Pa for a glassy modulus of 1e8 Pa, noted and recorded as derived. Run
+    (2 × 2 × 4 cubic, 1.07 % strain in 2 ms, compression only, 3296 steps at both moduli:
+    the bonds set Δt), the plate stress at the end of compression is 0.28 % under
+    M × Boltzmann(G_law) of the imposed strain (measured; 2.1 % at 1e8 Pa walls). At the
+    first sample (0.25 ms) the glassy stress builds on overlaps that are still steep in the
+    load, and the walls are warned about: 0.86 % estimated (measured 1.2 % of the largest
+    stress), 37.7 % at 1e8 Pa (measured 45.1 %), both naming 4.9e9 Pa (planted: the default
+    a fixed 1e8 Pa)."""
     import xarray as xr
 
     from tibpm.scenes import RUNNERS
@@ -196,9 +204,11 @@ def test_default_walls_follow_the_laws_glassy_modulus(taichi, tmp_path):
     short = ["packing.cells=[2,2,4]", "run.compress_time=0.002", "run.hold_time=0.0",
              "run.samples=8", "run.snapshots=2", "run.vtk=false"]
     soft = load_scene("extrusion", short + GLASSY_LAW + ["run.wall_modulus=1e8"])
-    assert any("takes 2.4% of the strain" in w for w in soft.warnings), soft.warnings
+    (warned,) = [w for w in soft.warnings if "raise run.wall_modulus" in w]
+    assert "by about 37.66% of the largest" in warned and "about 4.9e+09 Pa" in warned, warned
     scene = load_scene("extrusion", short + GLASSY_LAW)
-    assert not any("of the strain" in w for w in scene.warnings), scene.warnings
+    (warned,) = [w for w in scene.warnings if "raise run.wall_modulus" in w]
+    assert "by about 0.86% of the largest" in warned and "about 4.9e+09 Pa" in warned, warned
     assert any(n.startswith("the walls' E = 2e+09 Pa, derived") for n in scene.notes)
     with xr.open_dataset(RUNNERS["extrusion"].run(scene, tmp_path, progress=False)) as ds:
         assert ds.attrs["wall_modulus_Pa"] == 2.0e9

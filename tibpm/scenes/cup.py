@@ -230,7 +230,8 @@ def time_step(scene: Scene, system, law, walls, mass_scale: float,
     return scene["time"]["safety_factor"] * crit, crit
 
 
-#: the walls' share of the strain above which a soft wall is warned about
+#: the walls' estimated error of the stress (a share of the largest expected stress) above
+#: which a soft wall is warned about
 WALL_STRAIN_SHARE = 0.005
 
 
@@ -243,20 +244,29 @@ def glassy_modulus(law) -> float:
     return float(arms["k_e"] + np.sum(arms["k"]))
 
 
-def check_walls(scene: Scene, expected_stress, end_walls: int, reference_modulus):
+def check_walls(scene: Scene, expected_stress, end_walls: int, reference_modulus, ramp=None):
     """Before any work, note (``scene.notes``) the derived walls' E (:func:`note_wall_modulus`)
     and when the walls' contact limit sets Δt (naming
     ``run.wall_modulus`` and the modulus at which the bonds would set it: a cost in steps, not
     in accuracy, stiffer walls being the more accurate), and warn when the walls are soft
-    enough to take more than :data:`WALL_STRAIN_SHARE` of the strain at the scene's expected
-    load:
-    ``expected_stress(system, modulus)`` (Pa) given the bonded sample and its uniaxial modulus
-    estimate k⟨πR_b²/L²⟩ (Pa, k = ``reference_modulus(law)``: the law's |G*| at the
-    scene's time scale); ``end_walls`` walls (bottom, plate) each compressed by the
-    Hertz overlap δ = (3F/(4E*√R))^(2/3) of one column's force F = σ(2r)². Bonds alone (a
+    enough to err the stress by more than :data:`WALL_STRAIN_SHARE` of the largest expected
+    stress. ``end_walls`` walls (bottom, plate) each indented by the Hertz overlap of one
+    column's force (:func:`~tibpm.mechanics.wall_compliance.hertz_column_coefficient`), the
+    sample's modulus estimated as k⟨πR_b²/L²⟩ × the law.
+    ``ramp`` = (v_plate m/s, sample times (n,) s), where the scene compresses at a constant
+    speed from rest and the law has Maxwell arms: the plate stress through the walls against
+    rigid walls at each sample (:func:`~tibpm.mechanics.wall_compliance.walled_ramp_stress`,
+    quasi-static; the walls take the most at the start, where their overlap is steep in the
+    load). Else ``expected_stress(system, modulus)`` (Pa), the load at the strain σ/modulus,
+    modulus = k⟨πR_b²/L²⟩ with k = ``reference_modulus(law)`` (the law's |G*| at the scene's
+    time scale): the walls' share of the strain n δ/(n δ + ε h) there. Bonds alone (a
     volumetric term shortens the bonds' Δt further)."""
     from tibpm.engine.contact_law import contact_omega
+    from scipy.optimize import brentq
+
+    from tibpm.mechanics.linear_prediction import prony, ramp_integral
     from tibpm.mechanics.stable_dt import critical_time_step
+    from tibpm.mechanics.wall_compliance import hertz_column_coefficient, walled_ramp_stress
 
     system, law, lo, hi = build_sample(scene)
     note_wall_modulus(scene, law)
@@ -280,20 +290,59 @@ def check_walls(scene: Scene, expected_stress, end_walls: int, reference_modulus
             f"{dt_bonds / dt_walls:.3g} × the steps the bonds need (stiffer walls take less of "
             f"the strain; the answer is not less accurate). Fewer steps: run.wall_modulus ≤ "
             f"{e_wall * (dt_walls / dt_bonds) ** 2:.3g} Pa (the bonds then set Δt)")
-    modulus = reference_modulus(law) * float(np.mean(np.pi * system.bond_radius ** 2
-                                    / system.rest_length ** 2))
-    sigma = float(expected_stress(system, modulus))
-    e_star = min(c[0] for c in walls.constants)
-    r_mean = float(system.radius.mean())
-    delta = (3 * sigma * (2 * r_mean) ** 2 / (4 * e_star * np.sqrt(r_mean))) ** (2 / 3)
-    squeeze = sigma / modulus * float(hi[2] - lo[2])
-    share = end_walls * delta / (end_walls * delta + squeeze) if sigma > 0 else 0.0
-    if share > WALL_STRAIN_SHARE:
+    geometry = float(np.mean(np.pi * system.bond_radius ** 2 / system.rest_length ** 2))
+    c_wall = hertz_column_coefficient(min(c[0] for c in walls.constants),
+                                      float(system.radius.mean()))
+    height = float(hi[2] - lo[2])
+    try:
+        prony(law)
+    except ValueError:
+        ramp = None
+    if ramp is not None:
+        speed, times = ramp[0], np.asarray(ramp[1], float)
+        rigid = ramp_integral(law, times, geometry) * speed / height
+
+        def walled_error(c):
+            walled, strain = walled_ramp_stress(law, geometry, speed, height, end_walls, c,
+                                                times)
+            return np.abs(rigid - walled) / rigid.max(), strain
+
+        error, strain = walled_error(c_wall)
+        w = int(np.argmax(error))
+        if error[w] > WALL_STRAIN_SHARE:   # the E of 0.8 × the bound: c ∝ E^(−2/3) (E* ∝ E)
+            def excess(log_e):
+                c = c_wall * (e_wall / np.exp(log_e)) ** (2 / 3)
+                return float(walled_error(c)[0].max()) - 0.8 * WALL_STRAIN_SHARE
+
+            lo_e = np.log(e_wall)
+            hi_e = lo_e + np.log(error[w] / (0.8 * WALL_STRAIN_SHARE)) * 1.5
+            while excess(hi_e) > 0:       # a share near 1 falls slower than E^(−2/3)
+                lo_e, hi_e = hi_e, hi_e + np.log(10.0)
+            stiffer = float(np.exp(brentq(excess, lo_e, hi_e, xtol=0.01)))
+        share = 1.0 - strain[w] * height / (speed * times[w])
+        at = (f"at the expected {rigid[w]:.3g} Pa of sample {w + 1} of {len(times)} "
+              f"(t = {times[w]:.3g} s) the walls' Hertz overlaps take {share:.1%} of the "
+              f"plate's travel, so the stress lags the prediction, which gives the whole "
+              f"travel to the sample, by about {error[w]:.2%} of the largest expected stress "
+              f"{rigid.max():.3g} Pa")
+    else:
+        modulus = reference_modulus(law) * geometry
+        sigma = float(expected_stress(system, modulus))
+        if not sigma > 0:
+            return
+        delta = c_wall * sigma ** (2 / 3)
+        squeeze = sigma / modulus * height
+        w, error = 0, [end_walls * delta / (end_walls * delta + squeeze)]
+        # the E of the share 0.8 × the bound: the overlap's ratio to the squeeze, δ ∝ E^(−2/3)
+        target = 0.8 * WALL_STRAIN_SHARE
+        stiffer = e_wall * ((error[0] / (1 - error[0])) / (target / (1 - target))) ** 1.5
+        at = (f"at the expected {sigma:.3g} Pa the walls' Hertz overlap {delta:.3g} m takes "
+              f"{error[0]:.1%} of the strain (the sample {squeeze:.3g} m), which the "
+              "prediction gives to the sample")
+    if error[w] > WALL_STRAIN_SHARE:
         scene.warnings.append(
-            f"{named} = {e_wall:g} Pa ({ratio}): at the expected {sigma:.3g} Pa the "
-            f"walls' Hertz overlap {delta:.3g} m takes {share:.1%} of the strain (the sample "
-            f"{squeeze:.3g} m), which the prediction gives to the sample; raise "
-            "run.wall_modulus")
+            f"{named} = {e_wall:g} Pa ({ratio}): {at}; raise run.wall_modulus (about "
+            f"{stiffer:.2g} Pa for under {WALL_STRAIN_SHARE:.1%})")
 
 
 def uniaxial_strain_factor(scene: Scene) -> tuple[float, np.ndarray]:

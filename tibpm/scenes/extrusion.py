@@ -67,7 +67,9 @@ def check(scene: Scene):
                          f"the bonded height {height:g} m")
     common.check_scene_networks(scene)
     process.check_walls(scene, lambda system, modulus: modulus * travel / height, end_walls=2,
-                       reference_modulus=lambda law: reference_modulus(scene, law))
+                       reference_modulus=lambda law: reference_modulus(scene, law),
+                       ramp=(run["plate_speed"], run["compress_time"]
+                             * np.arange(1, run["samples"] + 1) / run["samples"]))
 
 
 def describe_terms(scene: Scene) -> list[str]:
