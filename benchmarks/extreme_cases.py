@@ -239,8 +239,18 @@ def merged_table(page: str, new: str) -> tuple[str, str]:
     lines = new.splitlines()[:2] + [fresh.get(n, old.get(n)) for n in order
                                      if n in fresh or n in old]
     before = re.search(r"^(Measured at commit \S+?)\.?$", page, re.M)
+    earlier = re.search(r"^Rows .*$", page, re.M)
     if before:
         rest = f"the other rows as before: {before.group(1)[0].lower() + before.group(1)[1:]}."
+    elif earlier:   # carry the earlier updates' rows that this one did not rerun
+        parts = earlier.group(0).split("; ")
+        kept = []
+        for part in parts[:-1]:
+            m = re.match(r"[Rr]ows (.+?) (?:measured )?at commit (\S+) (\(`[^`]*`\))$", part)
+            names = [n for n in m.group(1).split(", ") if n not in fresh] if m else []
+            if names:
+                kept.append(f"rows {', '.join(names)} at commit {m.group(2)} {m.group(3)}")
+        rest = "; ".join(kept + [parts[-1]])
     else:   # a page of a full run that named no commit: the last commit that wrote it
         last = subprocess.run(["git", "log", "-1", "--format=%h", "--", "results/extreme_cases.md"],
                               capture_output=True, text=True).stdout.strip() or "unknown"
@@ -279,10 +289,18 @@ friction are tried in the cup scenes. A wall 1e3× stiffer than the material run
 with a note that it sets Δt (about 2× more steps) and the wall modulus below which it would
 not: a cost, not an error (the packaged gravity_flow's walls, 4.37× more steps than its bonds
 need, give the flow rate and axial viscosity of 5e6 Pa walls to 13 digits), so it is a note,
-not a warning. A wall 1e3× softer is warned about before the run with the share of the strain
-its Hertz overlap takes at the expected load (an estimate: the run's stress then falls far
-below the prediction of the imposed travel, while it still matches the prediction of the
-measured sample strain). Wall friction 0 and 1 give the same answer: the frictionless cubic
+not a warning. The default walls (`run.wall_modulus` = 0) are max(1e8 Pa, 20 × the law's
+glassy modulus): material 1 keeps 1e8 Pa, and an EPDM-like law of glassy modulus 1e8 Pa gets
+2e9 Pa, 1.1 % off at the first sample (0.2 ms) and 0.15–0.17 % after it, where the fixed 1e8 Pa
+walls of before are 29.9 % off; both are warned about, at the same steps (the bonds set Δt).
+Walls soft enough to err the stress by more than 0.5 % of the largest are warned
+about before the run, with the estimate and the E that would do: in extrusion the plate's
+travel stepped between the sample and the walls' Hertz overlaps at every sample
+(`tibpm.mechanics.wall_compliance`; the estimates in the rows above are 60–100 % of the
+errors measured, the most at the first sample, where the overlap is steep in the load and a
+glassy law's stress is large at a small strain: so a glassy law at its derived walls is
+warned about), in gravity_flow the overlap's share of the strain under the column's weight.
+The soft walls' run matches the prediction of the measured sample strain. Wall friction 0 and 1 give the same answer: the frictionless cubic
 column under uniaxial strain does not slide on its side walls.
 
 Regenerate: `python benchmarks/extreme_cases.py`
