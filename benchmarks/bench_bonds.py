@@ -277,8 +277,16 @@ def worker(args) -> list[dict]:
             "loadavg_1min": os.getloadavg()[0],
             "volumetric": any(getattr(t, "name", "") == "volumetric" for t in sim.terms),
             "kinetic_energy_end": diag["kinetic_energy"],
+            "peak_rss_mib": peak_rss_mib(),
         })
     return rows
+
+
+def peak_rss_mib() -> float:
+    """This process's memory high-water mark (MiB): the build, Taichi's fields and the steps."""
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def run_worker(bonds: int, law: str, args, tree: str | None = None) -> list[dict]:
