@@ -499,9 +499,10 @@ def markdown(sites, command, commit):
     out = ["# Test bounds against the errors they measure", "",
            "Regenerate (runs the named test files once, -n 0, and rewrites this page):", "",
            f"    {command}", "",
-           f"Page written at commit {commit}; each file was measured before its bounds were "
-           "tightened (commits 2e8d09b–265a92a). Each row is one assert line of a test that compares "
-           "numbers: the error it measured today (the worst over its parameters and loops: "
+           f"Page written at commit {commit}; each file's rows as its last audit measured them "
+           "(the store keeps a file's rows until the file is audited again: a bound tightened "
+           "since is a *tightened* row). Each row is one assert line of a test that compares "
+           "numbers: the error it measured (the worst over its parameters and loops: "
            "the smallest bound/error), its bound, the ratio bound/error, and its status: *ok* "
            "(ratio ≤ 10), *stated* (the test says why its bound is looser, in a `# bound:` "
            "comment, quoted in the last column), *floor* (a relative bound of "
@@ -521,9 +522,8 @@ def markdown(sites, command, commit):
            f"assert as it is now is quoted, with the error measured in its comment), "
            f"{counts['LOOSE']} LOOSE; {skipped} assert lines not "
            "repeated (they call a simulation or the CLI).", "",
-           "Coverage (files with rows; a file cut short by the audit's time has rows for the "
-           "tests it reached — tests/engine/test_checkpoint.py and tests/scenes/test_rheometer.py "
-           "in this page):", "", *_coverage(sites), "",
+           "Coverage (files with rows; the slow tests, skipped without TIBPM_SLOW=1, have "
+           "none):", "", *_coverage(sites), "",
            "Columns: the test line now and its assert (as it is now: for a *tightened* row the "
            "new bound), the error measured, the bound and the ratio at the measurement, the "
            "status now.", "",
@@ -539,13 +539,19 @@ def markdown(sites, command, commit):
     return "\n".join(out) + "\n"
 
 
+#: the command that audits every test file the page covers
+FULL_COMMAND = ("python benchmarks/bounds_audit.py --json results/test_bounds.json.gz --markdown "
+                "results/test_bounds.md tests/laws tests/mechanics tests/analysis tests/engine "
+                "tests/scenes")
+
+
 def main(argv=None):
     import pytest
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--json", type=Path, help="write the sites, gzipped JSON (or merge into this file)")
     ap.add_argument("--markdown", type=Path, help="write the results page from --json")
-    ap.add_argument("--command", default="", help="the regenerate command for the page")
+    ap.add_argument("--command", default=FULL_COMMAND, help="the regenerate command for the page")
     args, rest = ap.parse_known_args(argv)
     audit = Audit()
     if rest:

@@ -484,7 +484,9 @@ def run_fault(fault: Fault | None, timeout: float = 900.0, tests=None) -> dict:
         copy_tree(tree)
         if fault is not None:
             apply(fault, tree)
-        env = {**os.environ, "PYTHONPATH": str(tree), "PYTHONDONTWRITEBYTECODE": "1"}
+        # the slow tests too: a fault named for one must not pass by its skip
+        env = {**os.environ, "PYTHONPATH": str(tree), "PYTHONDONTWRITEBYTECODE": "1",
+               "TIBPM_SLOW": "1"}
         cmd = [sys.executable, "-m", "pytest", "-q", "-x", "-n", "0", "-p", "no:cacheprovider",
                "-rfE", "--no-header", *(tests or fault.tests)]
         t0 = time.perf_counter()
@@ -503,8 +505,16 @@ def outcome(res: dict) -> str:
     if res["rc"] == 1 and res["failed"]:
         return "caught"
     if res["rc"] == 0:
-        return "missed"
+        ran = re.search(r"\b\d+ passed\b", res["tail"])
+        return "missed" if ran else "missed (its tests skipped)"
     return f"error (rc {res['rc']})"
+
+
+def _commit() -> str:
+    """The short commit of the checkout the faults were planted in (its working tree)."""
+    out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
+                         text=True).stdout.strip()
+    return out or "unknown"
 
 
 def markdown(rows, caught: int, total: float) -> str:
@@ -519,8 +529,9 @@ def markdown(rows, caught: int, total: float) -> str:
         "(`benchmarks/planted_faults.py --list` says what and why), run against the tests "
         "the register names for it (`pytest -x`): *caught* when one of them fails, with the "
         "first that failed and the seconds the run took (Taichi compilation included, on a "
-        f"machine shared with other jobs). {caught} of {len(rows)} caught; "
-        f"{total / 60:.1f} min in all.", "",
+        f"machine shared with other jobs; the slow tests included, TIBPM_SLOW=1). {caught} of "
+        f"{len(rows)} caught; {total / 60:.1f} min in all, at commit {_commit()} (load "
+        f"average {os.getloadavg()[0]:.2f} at the end).", "",
         "| fault | file | outcome | caught by | s |", "|---|---|---|---|---|"]
     for name, res, by, sec in rows:
         lines.append(f"| {name} | `{by_name[name].path}` | {res} | `{by}` | {sec:.0f} |")

@@ -71,7 +71,7 @@ def test_tensile_data_give_the_shear_law_intervals():
         resid, _ = time_residuals(TimeData("relaxation", modulus, TIMES, factor * g))
         cov = covariance_from_residuals("maxwell", fit.shear_params, resid)
         out.append(cov.interval(_eta0))
-    np.testing.assert_allclose(np.ravel(out[0]), np.ravel(out[1]), rtol=1e-4)
+    np.testing.assert_allclose(np.ravel(out[0]), np.ravel(out[1]), rtol=1e-9)   # 7e-11
 
 
 def test_calibrate_time_writes_the_intervals(tmp_path, capsys):

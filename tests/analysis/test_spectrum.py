@@ -75,8 +75,9 @@ def test_bic_picks_four_arms_for_material_1_and_recovers_it():
     assert r["recommended"] == 4
     fit = r["fits"][4]
     mu10 = float(ve.dynamic_viscosity("maxwell", M1, 10.0))
-    assert abs(float(fit.dynamic_viscosity(10.0)) / mu10 - 1) < 0.005
-    assert abs(fit.zero_shear_viscosity / ve.zero_shear_viscosity("maxwell", M1) - 1) < 0.005
+    # the issue asks 0.5 %; exact data are fitted back to round-off (measured 4.4e-16)
+    assert abs(float(fit.dynamic_viscosity(10.0)) / mu10 - 1) < 1e-12
+    assert abs(fit.zero_shear_viscosity / ve.zero_shear_viscosity("maxwell", M1) - 1) < 1e-12
     rng = np.random.default_rng(7)
     for _ in range(5):
         a = gp * (1 + 0.02 * rng.standard_normal(gp.size))

@@ -86,7 +86,10 @@ def test_pair_spun_about_its_axis_keeps_its_preload_in_the_turning_frame(taichi)
     sim = preloaded(system, spin, x.mean(0), np.random.default_rng(1))
     drift, energy = co_rotating_drift(sim, rotation(spin, theta), lambda: sim.step(n))
     print(f"co-rotating drift {drift:.3g}, energy change {energy:.3g}")
-    assert drift < 1e-6 and energy < 1e-6, (drift, energy)
+    # bound: round-off over the rotation's steps (measured drift 2.6e-9 and 1.2e-8, energy
+    # change 8.1e-12 and 5.7e-11)
+    assert drift < 5e-8, (drift, energy)
+    assert energy < 5e-10, (drift, energy)
 
 
 def test_tumbling_cluster_keeps_every_bond_preload_in_the_turning_frame(taichi):
@@ -106,4 +109,7 @@ def test_tumbling_cluster_keeps_every_bond_preload_in_the_turning_frame(taichi):
     sim = preloaded(system, spin, x.mean(0), rng)
     drift, energy = co_rotating_drift(sim, rotation(axis, n * per_step), lambda: sim.step(n))
     print(f"co-rotating drift {drift:.3g}, energy change {energy:.3g}")
-    assert drift < 1e-6 and energy < 1e-6, (drift, energy)
+    # bound: round-off over the rotation's steps (measured drift 2.6e-9 and 1.2e-8, energy
+    # change 8.1e-12 and 5.7e-11)
+    assert drift < 5e-8, (drift, energy)
+    assert energy < 5e-10, (drift, energy)

@@ -59,8 +59,8 @@ def test_disc_face_carries_and_rim_lets_fall(taichi):
     sim.step(STEPS)
     x = sim.x.to_numpy()
     mg = system.mass[0] * G
-    assert abs(walls.record(sim)["wall_force"][0][0][2] / -mg - 1) < 1e-6
-    assert abs((R - x[0, 2]) / static_overlap(mg) - 1) < 1e-4
+    assert abs(walls.record(sim)["wall_force"][0][0][2] / -mg - 1) < 1e-12   # measured 0
+    assert abs((R - x[0, 2]) / static_overlap(mg) - 1) < 1e-9   # measured 4.4e-12
     assert x[1, 2] < -2 * R and sim.v.to_numpy()[1, 1] > 0
     assert abs(x[2, 2] - free_fall(R, sim.time)) < 1e-12
 
@@ -75,8 +75,8 @@ def test_rectangle_carries_inside_and_not_beyond_its_sides(taichi):
     sim.step(STEPS)
     x = sim.x.to_numpy()
     mg = system.mass[0] * G
-    assert abs(walls.record(sim)["wall_force"][0][0][2] / -mg - 1) < 1e-6
-    assert abs((R - x[0, 2]) / static_overlap(mg) - 1) < 1e-4
+    assert abs(walls.record(sim)["wall_force"][0][0][2] / -mg - 1) < 1e-12   # measured 0
+    assert abs((R - x[0, 2]) / static_overlap(mg) - 1) < 1e-9   # measured 4.4e-12
     for p in (1, 2):
         assert abs(x[p, 2] - free_fall(R, sim.time)) < 1e-12
 
@@ -105,7 +105,7 @@ def test_stl_box_carries_spheres_with_one_contact_each(taichi, tmp_path, speed):
     assert abs(rec["wall_force"][0][0][2] / (-3 * mg) - 1) < 1e-9     # measured 3.9e-12
     for p, surface in ((0, 0.0), (1, 0.0), (2, floor[2])):
         overlap = R - (x[p, 2] - surface - lift)
-        assert abs(overlap / static_overlap(mg) - 1) < 1e-4, p
+        assert abs(overlap / static_overlap(mg) - 1) < 1e-9, p   # measured 2.7e-11
     arm = np.array([[x[p, 0], x[p, 1], 0.0] for p in range(3)])
     torque = np.cross(arm, [0.0, 0.0, -mg]).sum(axis=0)
     assert np.abs(rec["wall_torque"][0][0] - torque).max() < 1e-6 * mg * 3 * R

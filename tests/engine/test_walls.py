@@ -48,7 +48,7 @@ def test_sphere_resting_on_a_plane(taichi, speed):
     z = sim.x.to_numpy()[0, 2]
     overlap = R - (z - speed * sim.time)
     assert abs(overlap / static_overlap(mg) - 1) < 1e-9, (overlap, static_overlap(mg))  # 4.4e-12
-    assert abs(sim.v.to_numpy()[0, 2] - speed) < 1e-6
+    assert abs(sim.v.to_numpy()[0, 2] - speed) < 1e-12   # measured 9.1e-15 m/s
 
 
 def incline_acceleration(theta, mu, rolling=None, samples=40):

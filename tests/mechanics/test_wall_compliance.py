@@ -53,7 +53,7 @@ def test_maxwell_arm_reaches_the_viscous_stress_once_the_overlaps_stop_growing()
     t = np.concatenate([[2e-6, 1e-5], np.linspace(1e-4, 0.01, 100)])
     sigma, _ = walled_ramp_stress(law, factor, SPEED, HEIGHT, 2, 50 * C_WALL, t)
     rigid = pp.ramp_integral(law, t, factor) * SPEED / HEIGHT
-    assert sigma[0] < 0.5 * rigid[0]
+    assert sigma[0] < 0.02 * rigid[0]      # measured 0.0061: the walls take nearly all
     assert sigma[-1] == pytest.approx(mu * SPEED / HEIGHT, rel=3e-14)   # measured 3.7e-15
 
 

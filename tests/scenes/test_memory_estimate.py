@@ -25,7 +25,7 @@ def test_a_packing_beyond_the_machine_is_refused_before_any_allocation(tmp_path,
     err = capsys.readouterr().err
     assert rc == 2 and "Traceback" not in err
     assert "1e+09 particles" in err and "GiB" in err and "this machine has" in err
-    assert seconds < 1.0, seconds
+    assert seconds < 1.0, seconds   # bound: a time limit (refused before any work), not an accuracy
     assert not list(tmp_path.iterdir())
 
 

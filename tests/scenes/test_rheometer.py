@@ -90,8 +90,9 @@ def test_material1_shear_matches_the_law_under_60_s(material1_shear):
     assert ds.attrs["law"] == "maxwell" and ds.attrs["mode"] == "shear"
     # the time budget of one small run: three frequencies on a small lattice, Taichi
     # compilation included
+    # bound: a time limit on a shared machine, not an accuracy
     assert wall < 60.0, f"run took {wall:.1f} s (limit 60 s)"
-    assert float(ds.attrs["wall_time_s"]) < 60.0
+    assert float(ds.attrs["wall_time_s"]) < 60.0   # bound: a time limit, not an accuracy
 
 
 def test_material1_compression_matches_the_law_and_beta_area_matched(taichi, tmp_path):

@@ -27,7 +27,7 @@ def test_shear_moduli_unchanged_by_the_bulk_term(taichi, tmp_path):
     stiff = _run(tmp_path / "stiff", ["volumetric.bulk_modulus=1.0e8"])
     for name in ("storage_modulus", "loss_modulus"):
         a, b = plain[name].values, stiff[name].values
-        assert abs(b / a - 1).max() < 5e-3, (name, a, b)
+        assert abs(b / a - 1).max() < 5e-5, (name, a, b)   # measured 1.0e-5
     assert (stiff.time_step.values < plain.time_step.values).all()
 
 
@@ -41,9 +41,9 @@ def test_compression_bulk_response_is_elastic_as_set(taichi, tmp_path):
     stiff = _run(tmp_path / "stiff", small + [f"volumetric.bulk_modulus={k_term}"])
     assert float(stiff.micro_macro_factor) == float(plain.micro_macro_factor)
     added = stiff.storage_modulus.values - plain.storage_modulus.values
-    assert abs(added / k_term - 1).max() < 1e-6, added
+    assert abs(added / k_term - 1).max() < 1e-8, added   # measured 1.5e-9
     lost = stiff.loss_modulus.values - plain.loss_modulus.values
-    assert abs(lost / k_term).max() < 1e-6, lost
+    assert abs(lost / k_term).max() < 1e-7, lost   # measured 1.1e-8
 
 
 def test_what_the_rheometer_refuses():

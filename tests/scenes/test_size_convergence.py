@@ -23,7 +23,7 @@ def test_richardson_recovers_a_known_limit():
     h = np.array([0.946, 0.614, 0.454])
     limit, p, first = sc.richardson(h, 5.0 + 3.0 * h ** 1.5)
     assert limit == pytest.approx(5.0, rel=1e-9)
-    assert p == pytest.approx(1.5, rel=1e-6)
+    assert p == pytest.approx(1.5, rel=1e-12)   # measured 2.7e-15
     limit, p, first = sc.richardson(h, 5.0 + 3.0 * h)
     assert first == pytest.approx(5.0, rel=1e-12) and limit == pytest.approx(5.0, rel=1e-9)
     assert math.isnan(sc.richardson(h, [1.0, 2.0, 1.5])[0])   # not monotone: no limit
@@ -52,7 +52,7 @@ def test_cubic_lattice_matches_k_m_at_all_resolutions(tmp_path, taichi):
     assert list(ds["particles"].values) == [180, 648, 1728]
     k_m = 13600.0
     np.testing.assert_allclose(ds["modulus_analytic"], k_m, rtol=1e-12)
-    assert np.all(ds["relative_error"].values < 5e-3), ds["relative_error"].values
+    assert np.all(ds["relative_error"].values < 5e-4), ds["relative_error"].values  # 1.1e-4
     assert np.all(np.abs(ds["loss_modulus"].values) < 5e-3 * k_m)
 
 

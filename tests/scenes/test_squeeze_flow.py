@@ -30,7 +30,7 @@ def squeeze(taichi, tmp_path_factory):
 
 def test_volume_is_held_through_the_squeeze(squeeze):
     assert squeeze.attrs["status"] == "complete"
-    assert float(squeeze.gap[-1]) / squeeze.attrs["initial_gap_m"] == pytest.approx(0.5)
+    assert float(squeeze.gap[-1]) / squeeze.attrs["initial_gap_m"] == pytest.approx(0.5, rel=1e-12)
     assert float(squeeze.volume_deviation_max) < 0.012
 
 

@@ -61,6 +61,6 @@ def test_small_strain_plate_stress_is_three_g_boltzmann(squeeze):
     window = strain >= 0.005 - 1e-12
     sigma = sq.plate_stress(ds.plate_force.values, side[0] * side[1] * height0, height)
     rel = sigma[window] / sq.linear_stress(k, mu, k_e, height0, v, t[window]) - 1
-    assert strain[-1] == pytest.approx(0.03 * 7.5 / (7.5 - cut * 1e3))
+    assert strain[-1] == pytest.approx(0.03 * 7.5 / (7.5 - cut * 1e3), rel=1e-12)
     # measured −4.4 … −5.0 %: the bound leaves about a point either way
     assert np.all((rel > -0.06) & (rel < -0.034)), rel

@@ -24,7 +24,7 @@ def test_bulk_factor_transfers_and_slab_beta_misses_by_its_boundary_layer(taichi
                                     OMEGAS, CELL)
         assert abs(cell["shear_factor"] - bulk) < 1e-12
         ratio = cell["complex_modulus"] / g_material
-        assert np.all(np.abs(ratio - expected) < 5e-3 * expected), (factor, ratio)
+        assert np.all(np.abs(ratio - expected) < 1e-4 * expected), (factor, ratio)  # 2.2e-5
 
 
 def test_scene_takes_material_moduli_with_the_bulk_factor(taichi, tmp_path):
@@ -39,8 +39,9 @@ def test_scene_takes_material_moduli_with_the_bulk_factor(taichi, tmp_path):
     with xr.open_dataset(periodic_cell.run(load_scene("periodic_cell", sets), tmp_path,
                                            progress=False)) as ds:
         g = ds.storage_modulus.values + 1j * ds.loss_modulus.values
-        assert np.allclose(ds.storage_modulus_law.values, 2 * g_material.real)  # bond = 2 × mat
-    assert np.all(np.abs(g / g_material - 1) < 5e-3), g / g_material
+        # bond = 2 × mat (measured 2.2e-11 absolute on 5.6e4 Pa)
+        assert np.allclose(ds.storage_modulus_law.values, 2 * g_material.real, rtol=1e-12, atol=0)
+    assert np.all(np.abs(g / g_material - 1) < 1e-4), g / g_material   # measured 2.2e-5
 
 
 def test_calibrate_writes_bond_parameters_with_the_bulk_factor_by_default(tmp_path, capsys):
@@ -60,7 +61,7 @@ def test_calibrate_writes_bond_parameters_with_the_bulk_factor_by_default(tmp_pa
         assert main([str(data), "--law", "maxwell", "--arms", "4", "--json", *extra]) == 0
         d = json.loads(capsys.readouterr().out)
         assert abs(d["beta"] / beta - 1) < 1e-9, (extra, d["beta"], d["beta_kind"])
-        assert abs(d["bond_params"]["k_e"] * beta / MATERIAL_1["k_e"] - 1) < 1e-6
+        assert abs(d["bond_params"]["k_e"] * beta / MATERIAL_1["k_e"] - 1) < 1e-12  # 4.2e-15
 
 
 def test_material_moduli_refuse_a_parameter_file(tmp_path):
