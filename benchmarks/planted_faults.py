@@ -277,7 +277,7 @@ FAULTS = [
       "the walled ramp counts one wall's overlap where the plate and the bottom both indent: "
       "the travel equation's root of an elastic law missed"),
     F("wall_check_ramp_ignored", SC + "cup.py",
-      "    if ramp is not None:\n        speed, times", "    if False:\n        speed, times",
+      "    if ramp is not None:\n        error, at, stiffer", "    if False:\n        error, at, stiffer",
       ("tests/scenes/test_extreme_refusals.py::test_walls_taking_over_half_a_percent_are_warned_on_the_terminal_and_in_the_record",
        "tests/scenes/test_extreme_refusals.py::test_default_walls_follow_the_laws_glassy_modulus"),
       "the extrusion's wall check back at the share of the strain at the end of the "

@@ -123,6 +123,25 @@ def test_no_two_modules_share_a_file_name():
     assert not twice, twice
 
 
+#: the longest function the floors above the engine may hold (lines, docstring included)
+MAX_FUNCTION_LINES = 80
+
+
+def test_no_function_over_80_lines_in_scenes_or_study():
+    """The scene runners and the study layer read as short steps (planted: the rheometer's
+    frequency loop inlined into its run again, 84 lines, fails)."""
+    long = []
+    for layer in ("scenes", "study"):
+        for path in sorted((PACKAGE / layer).rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    lines = node.end_lineno - node.lineno + 1
+                    if lines > MAX_FUNCTION_LINES:
+                        long.append(f"{path.relative_to(PACKAGE)}:{node.lineno} {node.name} "
+                                    f"({lines} lines)")
+    assert not long, long
+
+
 def test_imports_go_down_the_layers():
     assert wrong_way(import_graph()) == []
 

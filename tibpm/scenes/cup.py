@@ -246,50 +246,30 @@ def glassy_modulus(law) -> float:
 
 def check_walls(scene: Scene, expected_stress, end_walls: int, reference_modulus, ramp=None):
     """Before any work, note (``scene.notes``) the derived walls' E (:func:`note_wall_modulus`)
-    and when the walls' contact limit sets Δt (naming
-    ``run.wall_modulus`` and the modulus at which the bonds would set it: a cost in steps, not
-    in accuracy, stiffer walls being the more accurate), and warn when the walls are soft
-    enough to err the stress by more than :data:`WALL_STRAIN_SHARE` of the largest expected
-    stress. ``end_walls`` walls (bottom, plate) each indented by the Hertz overlap of one
-    column's force (:func:`~tibpm.mechanics.wall_compliance.hertz_column_coefficient`), the
-    sample's modulus estimated as k⟨πR_b²/L²⟩ × the law.
+    and when the walls' contact limit sets Δt (:func:`_note_walls_set_dt`), and warn when the
+    walls are soft enough to err the stress by more than :data:`WALL_STRAIN_SHARE` of the
+    largest expected stress, naming the E that would do. ``end_walls`` walls (bottom, plate)
+    each indented by the Hertz overlap of one column's force
+    (:func:`~tibpm.mechanics.wall_compliance.hertz_column_coefficient`), the sample's modulus
+    k⟨πR_b²/L²⟩ × the law.
     ``ramp`` = (v_plate m/s, sample times (n,) s), where the scene compresses at a constant
-    speed from rest and the law has Maxwell arms: the plate stress through the walls against
-    rigid walls at each sample (:func:`~tibpm.mechanics.wall_compliance.walled_ramp_stress`,
-    quasi-static; the walls take the most at the start, where their overlap is steep in the
-    load). Else ``expected_stress(system, modulus)`` (Pa), the load at the strain σ/modulus,
-    modulus = k⟨πR_b²/L²⟩ with k = ``reference_modulus(law)`` (the law's |G*| at the scene's
-    time scale): the walls' share of the strain n δ/(n δ + ε h) there. Bonds alone (a
-    volumetric term shortens the bonds' Δt further)."""
-    from tibpm.engine.contact_law import contact_omega
-    from scipy.optimize import brentq
-
-    from tibpm.mechanics.linear_prediction import prony, ramp_integral
-    from tibpm.mechanics.stable_dt import critical_time_step
-    from tibpm.mechanics.wall_compliance import hertz_column_coefficient, walled_ramp_stress
+    speed from rest and the law has Maxwell arms: :func:`_ramp_lag`. Else
+    ``expected_stress(system, modulus)`` (Pa), the load at the strain σ/modulus, modulus =
+    k⟨πR_b²/L²⟩ with k = ``reference_modulus(law)`` (the law's |G*| at the scene's time
+    scale): :func:`_static_share`. Bonds alone (a volumetric term shortens the bonds' Δt
+    further)."""
+    from tibpm.mechanics.linear_prediction import prony
+    from tibpm.mechanics.wall_compliance import hertz_column_coefficient
 
     system, law, lo, hi = build_sample(scene)
     note_wall_modulus(scene, law)
     run = resolved_run(scene["run"], law)
     walls = walls_term(cup_walls(lo, hi, wall_material(run))[0], run)
-    dt_bonds = critical_time_step(system, law, **common.bond_flags(scene))
-    p = int(np.argmin(system.mass))
-    r, m = float(system.radius[p]), float(system.mass[p])
-    dt_walls = min(2.0 / contact_omega(c, walls.model, r, m, walls.max_overlap * r)
-                   for c in walls.constants)
     e_wall, e_law = run["wall_modulus"], glassy_modulus(law)
     ratio = f"{e_wall / e_law:.3g} × the law's instantaneous modulus {e_law:.4g} Pa"
     named = ("run.wall_modulus" if scene["run"]["wall_modulus"] > 0
              else "the derived walls' E (run.wall_modulus = 0)")
-    if dt_walls < dt_bonds:
-        # Hertz: ω ∝ √E* at a fixed overlap, so Δt_walls ∝ 1/√E
-        scene.notes.append(
-            f"{named} = {e_wall:g} Pa ({ratio}) sets Δt: the walls' contact limit at "
-            f"{walls.max_overlap:.0%} overlap is {dt_walls:.3g} s, {dt_bonds / dt_walls:.3g} × "
-            f"shorter than the bonds' {dt_bonds:.3g} s, so the run takes "
-            f"{dt_bonds / dt_walls:.3g} × the steps the bonds need (stiffer walls take less of "
-            f"the strain; the answer is not less accurate). Fewer steps: run.wall_modulus ≤ "
-            f"{e_wall * (dt_walls / dt_bonds) ** 2:.3g} Pa (the bonds then set Δt)")
+    _note_walls_set_dt(scene, system, law, walls, f"{named} = {e_wall:g} Pa ({ratio})", e_wall)
     geometry = float(np.mean(np.pi * system.bond_radius ** 2 / system.rest_length ** 2))
     c_wall = hertz_column_coefficient(min(c[0] for c in walls.constants),
                                       float(system.radius.mean()))
@@ -299,50 +279,94 @@ def check_walls(scene: Scene, expected_stress, end_walls: int, reference_modulus
     except ValueError:
         ramp = None
     if ramp is not None:
-        speed, times = ramp[0], np.asarray(ramp[1], float)
-        rigid = ramp_integral(law, times, geometry) * speed / height
-
-        def walled_error(c):
-            walled, strain = walled_ramp_stress(law, geometry, speed, height, end_walls, c,
-                                                times)
-            return np.abs(rigid - walled) / rigid.max(), strain
-
-        error, strain = walled_error(c_wall)
-        w = int(np.argmax(error))
-        if error[w] > WALL_STRAIN_SHARE:   # the E of 0.8 × the bound: c ∝ E^(−2/3) (E* ∝ E)
-            def excess(log_e):
-                c = c_wall * (e_wall / np.exp(log_e)) ** (2 / 3)
-                return float(walled_error(c)[0].max()) - 0.8 * WALL_STRAIN_SHARE
-
-            lo_e = np.log(e_wall)
-            hi_e = lo_e + np.log(error[w] / (0.8 * WALL_STRAIN_SHARE)) * 1.5
-            while excess(hi_e) > 0:       # a share near 1 falls slower than E^(−2/3)
-                lo_e, hi_e = hi_e, hi_e + np.log(10.0)
-            stiffer = float(np.exp(brentq(excess, lo_e, hi_e, xtol=0.01)))
-        share = 1.0 - strain[w] * height / (speed * times[w])
-        at = (f"at the expected {rigid[w]:.3g} Pa of sample {w + 1} of {len(times)} "
-              f"(t = {times[w]:.3g} s) the walls' Hertz overlaps take {share:.1%} of the "
-              f"plate's travel, so the stress lags the prediction, which gives the whole "
-              f"travel to the sample, by about {error[w]:.2%} of the largest expected stress "
-              f"{rigid.max():.3g} Pa")
+        error, at, stiffer = _ramp_lag(law, geometry, height, end_walls, c_wall, e_wall, *ramp)
     else:
         modulus = reference_modulus(law) * geometry
         sigma = float(expected_stress(system, modulus))
         if not sigma > 0:
             return
-        delta = c_wall * sigma ** (2 / 3)
-        squeeze = sigma / modulus * height
-        w, error = 0, [end_walls * delta / (end_walls * delta + squeeze)]
-        # the E of the share 0.8 × the bound: the overlap's ratio to the squeeze, δ ∝ E^(−2/3)
-        target = 0.8 * WALL_STRAIN_SHARE
-        stiffer = e_wall * ((error[0] / (1 - error[0])) / (target / (1 - target))) ** 1.5
-        at = (f"at the expected {sigma:.3g} Pa the walls' Hertz overlap {delta:.3g} m takes "
-              f"{error[0]:.1%} of the strain (the sample {squeeze:.3g} m), which the "
-              "prediction gives to the sample")
-    if error[w] > WALL_STRAIN_SHARE:
+        error, at, stiffer = _static_share(sigma, modulus, height, end_walls, c_wall, e_wall)
+    if error > WALL_STRAIN_SHARE:
         scene.warnings.append(
             f"{named} = {e_wall:g} Pa ({ratio}): {at}; raise run.wall_modulus (about "
             f"{stiffer:.2g} Pa for under {WALL_STRAIN_SHARE:.1%})")
+
+
+def _note_walls_set_dt(scene: Scene, system, law, walls, named: str, e_wall: float):
+    """Note when the walls' contact limit at their largest overlap sets Δt: a cost in steps,
+    not in accuracy (stiffer walls are the more accurate), with the modulus at which the
+    bonds would set it (Hertz: ω ∝ √E* at a fixed overlap, so Δt_walls ∝ 1/√E)."""
+    from tibpm.engine.contact_law import contact_omega
+    from tibpm.mechanics.stable_dt import critical_time_step
+
+    dt_bonds = critical_time_step(system, law, **common.bond_flags(scene))
+    p = int(np.argmin(system.mass))
+    r, m = float(system.radius[p]), float(system.mass[p])
+    dt_walls = min(2.0 / contact_omega(c, walls.model, r, m, walls.max_overlap * r)
+                   for c in walls.constants)
+    if dt_walls < dt_bonds:
+        scene.notes.append(
+            f"{named} sets Δt: the walls' contact limit at "
+            f"{walls.max_overlap:.0%} overlap is {dt_walls:.3g} s, {dt_bonds / dt_walls:.3g} × "
+            f"shorter than the bonds' {dt_bonds:.3g} s, so the run takes "
+            f"{dt_bonds / dt_walls:.3g} × the steps the bonds need (stiffer walls take less of "
+            f"the strain; the answer is not less accurate). Fewer steps: run.wall_modulus ≤ "
+            f"{e_wall * (dt_walls / dt_bonds) ** 2:.3g} Pa (the bonds then set Δt)")
+
+
+def _ramp_lag(law, geometry, height, end_walls, c_wall, e_wall, speed, times):
+    """(error, words, E Pa) of a ramp at ``speed`` (m/s) sampled at ``times`` (s): the plate
+    stress through the walls against rigid walls
+    (:func:`~tibpm.mechanics.wall_compliance.walled_ramp_stress`, quasi-static: the walls take
+    the most at the start, where their overlap is steep in the load), its largest lag as a
+    share of the largest stress, and the E (c ∝ E^(−2/3), E* ∝ E taken) that gives 0.8 × the
+    bound (``e_wall`` when within it)."""
+    from scipy.optimize import brentq
+
+    from tibpm.mechanics.linear_prediction import ramp_integral
+    from tibpm.mechanics.wall_compliance import walled_ramp_stress
+
+    times = np.asarray(times, float)
+    rigid = ramp_integral(law, times, geometry) * speed / height
+
+    def walled_error(c):
+        walled, strain = walled_ramp_stress(law, geometry, speed, height, end_walls, c, times)
+        return np.abs(rigid - walled) / rigid.max(), strain
+
+    error, strain = walled_error(c_wall)
+    w, stiffer = int(np.argmax(error)), e_wall
+    if error[w] > WALL_STRAIN_SHARE:
+        def excess(log_e):
+            c = c_wall * (e_wall / np.exp(log_e)) ** (2 / 3)
+            return float(walled_error(c)[0].max()) - 0.8 * WALL_STRAIN_SHARE
+
+        lo_e = np.log(e_wall)
+        hi_e = lo_e + np.log(error[w] / (0.8 * WALL_STRAIN_SHARE)) * 1.5
+        while excess(hi_e) > 0:       # a share near 1 falls slower than E^(−2/3)
+            lo_e, hi_e = hi_e, hi_e + np.log(10.0)
+        stiffer = float(np.exp(brentq(excess, lo_e, hi_e, xtol=0.01)))
+    share = 1.0 - strain[w] * height / (speed * times[w])
+    at = (f"at the expected {rigid[w]:.3g} Pa of sample {w + 1} of {len(times)} "
+          f"(t = {times[w]:.3g} s) the walls' Hertz overlaps take {share:.1%} of the "
+          f"plate's travel, so the stress lags the prediction, which gives the whole "
+          f"travel to the sample, by about {error[w]:.2%} of the largest expected stress "
+          f"{rigid.max():.3g} Pa")
+    return float(error[w]), at, stiffer
+
+
+def _static_share(sigma, modulus, height, end_walls, c_wall, e_wall):
+    """(share, words, E Pa) of a static load ``sigma`` (Pa) on a sample of ``modulus`` (Pa):
+    the walls' overlaps' share of the strain n δ/(n δ + ε h), and the E of the share 0.8 ×
+    the bound (the overlap's ratio to the squeeze, δ ∝ E^(−2/3))."""
+    delta = c_wall * sigma ** (2 / 3)
+    squeeze = sigma / modulus * height
+    share = end_walls * delta / (end_walls * delta + squeeze)
+    target = 0.8 * WALL_STRAIN_SHARE
+    stiffer = e_wall * ((share / (1 - share)) / (target / (1 - target))) ** 1.5
+    at = (f"at the expected {sigma:.3g} Pa the walls' Hertz overlap {delta:.3g} m takes "
+          f"{share:.1%} of the strain (the sample {squeeze:.3g} m), which the "
+          "prediction gives to the sample")
+    return share, at, stiffer
 
 
 def uniaxial_strain_factor(scene: Scene) -> tuple[float, np.ndarray]:

@@ -366,22 +366,8 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
         if measured is not None and len(measured) != len(omegas):
             raise SceneError(f"measured: {len(measured)} frequencies for the scene's "
                              f"{len(omegas)} (run.omega = {list(omegas)})")
-        phase = {"beta": beta, "beta_wall_time": beta_wall}
-        for n, omega in enumerate(omegas):
-            if checkpoints is not None:
-                counted = measured is None   # the rheometer's batches count their steps
-                last = rows[-1] if rows and not counted else {"steps": 0, "time": [0.0]}
-                checkpoints.phase_done(phase, rows, last["steps"], last["time"][-1])
-            if n < len(rows):
-                res = rows[n]
-            else:
-                res = (measure_frequency(rheo, float(omega), g_law[n], taus)
-                       if measured is None else measured[n])
-                rows.append(res)
-            gp, gpp = res["storage"], res["loss"]
-            err = abs(complex(gp, gpp) / beta - g_law[n]) / abs(g_law[n])
-            reporter.advance(1, f"ω = {omega:9.4g} rad/s: {sym}′ = {gp / beta:10.5g} Pa, "
-                                f"{sym}″ = {gpp / beta:10.5g} Pa (÷β), error {err * 100:6.3f} %")
+        sweep_frequencies(rheo, omegas, g_law, taus, beta, rows, measured, checkpoints,
+                          {"beta": beta, "beta_wall_time": beta_wall}, reporter, sym)
     if checkpoints is not None:
         checkpoints.finished()
     if echo is not None:
@@ -390,6 +376,29 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
         with xr.open_dataset(kept.path) as ds:
             echo(moduli_table(ds.load()))
     return kept.path
+
+
+def sweep_frequencies(rheo, omegas, g_law, taus, beta, rows: list, measured, checkpoints,
+                      phase: dict, reporter, sym: str):
+    """Append to ``rows`` each frequency of ``omegas`` (rad/s) not yet in it: measured by
+    ``rheo`` (:func:`measure_frequency`), or taken from ``measured``; a checkpoint's phase
+    (``phase``: β and its wall time) before each, and a progress line with the error against
+    ``g_law`` (Pa, the law's G* at ``omegas``) after it."""
+    for n, omega in enumerate(omegas):
+        if checkpoints is not None:
+            counted = measured is None   # the rheometer's batches count their steps
+            last = rows[-1] if rows and not counted else {"steps": 0, "time": [0.0]}
+            checkpoints.phase_done(phase, rows, last["steps"], last["time"][-1])
+        if n < len(rows):
+            res = rows[n]
+        else:
+            res = (measure_frequency(rheo, float(omega), g_law[n], taus)
+                   if measured is None else measured[n])
+            rows.append(res)
+        gp, gpp = res["storage"], res["loss"]
+        err = abs(complex(gp, gpp) / beta - g_law[n]) / abs(g_law[n])
+        reporter.advance(1, f"ω = {omega:9.4g} rad/s: {sym}′ = {gp / beta:10.5g} Pa, "
+                            f"{sym}″ = {gpp / beta:10.5g} Pa (÷β), error {err * 100:6.3f} %")
 
 
 def make_record(scene, law, rows, omegas, g_law, beta, beta_wall, system, h, area, status,
