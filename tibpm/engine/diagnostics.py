@@ -47,6 +47,25 @@ class Diagnostics:
         breaks = intact is not None
 
         @ti.func
+        def add_particle(p, acc: ti.template()):
+            # a free particle's kinetic energy into acc[0], its speed's maximum into acc[1],
+            # a non-finite energy counted in acc[2]
+            ke = 0.5 * v[p].norm_sqr() / inv_mass[p]
+            if ti.static(rot):
+                ke += 0.5 * w[p].norm_sqr() / inv_inertia[p]
+            acc[0] += ke
+            ti.atomic_max(acc[1], v[p].norm())
+            if not (ke >= 0.0 and ke < 1e300):
+                acc[2] += 1.0
+
+        @ti.func
+        def bond_vector(b):
+            # x_j − x_i of bond b (its minimum image), a list of 3
+            i, j = ends(b)
+            box_v = [box[None][a] for a in ti.static(range(3))]
+            return space.minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))], box_v)
+
+        @ti.func
         def is_intact(b):
             ok = True
             if ti.static(breaks):
@@ -59,13 +78,7 @@ class Diagnostics:
                 scalars[k] = 0.0
             for p in x:
                 if is_free(p):
-                    ke = 0.5 * v[p].norm_sqr() / inv_mass[p]
-                    if ti.static(rot):
-                        ke += 0.5 * w[p].norm_sqr() / inv_inertia[p]
-                    scalars[0] += ke
-                    ti.atomic_max(scalars[1], v[p].norm())
-                    if not (ke >= 0.0 and ke < 1e300):
-                        scalars[2] += 1.0
+                    add_particle(p, scalars)
 
         @ti.kernel
         def zero_length():
@@ -73,10 +86,7 @@ class Diagnostics:
             first_bad[None] = nb
             for b in range(nb):
                 if is_intact(b):
-                    i, j = ends(b)
-                    box_v = [box[None][a] for a in ti.static(range(3))]
-                    d = space.minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))],
-                                            box_v)
+                    d = bond_vector(b)
                     dist = ti.sqrt(dot(d, d))
                     if dist == 0.0:
                         ti.atomic_min(first_bad[None], b)
@@ -126,20 +136,11 @@ class Diagnostics:
             ti.loop_config(serialize=serial)
             for p in range(n_p):
                 if is_free(p):
-                    ke = 0.5 * v[p].norm_sqr() / inv_mass[p]
-                    if ti.static(rot):
-                        ke += 0.5 * w[p].norm_sqr() / inv_inertia[p]
-                    sums[0] += ke
-                    ti.atomic_max(sums[1], v[p].norm())
-                    if not (ke >= 0.0 and ke < 1e300):
-                        sums[2] += 1.0
+                    add_particle(p, sums)
             ti.loop_config(serialize=serial)
             for b in range(nb):
                 if is_intact(b):
-                    i, j = ends(b)
-                    box_v = [box[None][a] for a in ti.static(range(3))]
-                    d = space.minimum_image([x[j][c] - x[i][c] for c in ti.static(range(3))],
-                                            box_v)
+                    d = bond_vector(b)
                     if ti.sqrt(dot(d, d)) == 0.0:
                         ti.atomic_min(first_bad[None], b)
             ti.loop_config(serialize=True)

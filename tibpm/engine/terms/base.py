@@ -21,6 +21,18 @@ compiled into its step path (nothing of a term not given is compiled). It declar
 
 
 
+def no_pair_force():
+    """A pair force ``(k, dt)`` that adds nothing: that of a pair-loop term with no pairs of
+    its own (``pair_count`` 0), which takes the loop for its step hooks."""
+    import taichi as ti
+
+    @ti.func
+    def nothing(k, dt):
+        pass
+
+    return nothing
+
+
 class ForceTerm:
     name = "?"
     pair_loop = False

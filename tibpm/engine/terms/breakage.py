@@ -17,7 +17,7 @@ import numpy as np
 import taichi as ti
 
 from tibpm.engine.fields import FieldGroup
-from tibpm.engine.terms.base import ForceTerm
+from tibpm.engine.terms.base import ForceTerm, no_pair_force
 from tibpm.laws.params import plain
 
 vec = ti.types.vector(3, ti.f64)
@@ -63,11 +63,7 @@ class BondBreakage(ForceTerm):
         return 0
 
     def pair_force(self, sim):
-        @ti.func
-        def nothing(k, dt):
-            pass
-
-        return nothing
+        return no_pair_force()
 
     def step_begin(self, sim):
         now = self.now

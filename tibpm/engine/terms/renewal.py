@@ -38,7 +38,7 @@ import numpy as np
 import taichi as ti
 
 from tibpm.engine.fields import FieldGroup
-from tibpm.engine.terms.base import ForceTerm
+from tibpm.engine.terms.base import ForceTerm, no_pair_force
 
 vec = ti.types.vector(3, ti.f64)
 
@@ -192,11 +192,7 @@ class BondRenewal(ForceTerm):
         return 0
 
     def pair_force(self, sim):
-        @ti.func
-        def nothing(k, dt):
-            pass
-
-        return nothing
+        return no_pair_force()
 
     def bond_filter(self, sim, geometry):
         """ti.func (b, i, j, force_i, torque_i, torque_j) -> the same, zero for a slot with no
