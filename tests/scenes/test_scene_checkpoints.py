@@ -375,6 +375,30 @@ def test_size_convergence_stopped_in_a_run_and_resumed(taichi, tmp_path, capsys,
     xr.testing.assert_identical(comparable(whole_ds), comparable(resumed))
 
 
+def _killed_run(scene: str, args: list, tmp_path: Path, ready, late: str) -> int:
+    """``tibpm scene run SCENE --out tmp_path/killed ARGS`` in a subprocess, killed with
+    SIGKILL as soon as ``ready()`` (polled every 10 ms; ``late`` the message past 600 s);
+    its return code."""
+    root = Path(__file__).resolve().parents[2]
+    proc = subprocess.Popen([sys.executable, "-m", "tibpm.cli.main", "scene", "run", scene,
+                             "--arch", "cpu", "--quiet", "--out", str(tmp_path / "killed")]
+                            + args, cwd=tmp_path, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(root)})
+    deadline = time.monotonic() + 600
+    try:
+        while not ready():
+            assert proc.poll() is None, "the run ended before it was killed"
+            assert time.monotonic() < deadline, late
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return proc.returncode
+
+
 def test_sigkill_between_checkpoints_and_resumed(whole, tmp_path, capsys):
     """``tibpm scene run --checkpoint-every 8`` in a subprocess, killed with SIGKILL (no
     handler runs: nothing but the last checkpoint is left) once it has written a checkpoint
@@ -389,27 +413,11 @@ def test_sigkill_between_checkpoints_and_resumed(whole, tmp_path, capsys):
 
     out = tmp_path / "killed"
     checkpoint = out / "oscillatory_shear.checkpoint.npz"
-    root = Path(__file__).resolve().parents[2]
-    proc = subprocess.Popen([sys.executable, "-m", "tibpm.cli.main", "scene", "run",
-                             "oscillatory_shear", "--arch", "cpu", "--quiet", "--out", str(out),
-                             "--checkpoint-every", "8"] + ARGS,
-                            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            env={**os.environ, "PYTHONPATH": str(root)})
-    deadline = time.monotonic() + 600
-    try:
-        while True:
-            assert proc.poll() is None, "the run ended before it was killed"
-            assert time.monotonic() < deadline, "no checkpoint inside a frequency in 600 s"
-            if checkpoint.exists() and read_scene_checkpoint(checkpoint)["within"]:
-                break
-            time.sleep(0.01)
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == -signal.SIGKILL
+    returncode = _killed_run("oscillatory_shear", ["--checkpoint-every", "8"] + ARGS, tmp_path,
+                             lambda: checkpoint.exists()
+                             and read_scene_checkpoint(checkpoint)["within"],
+                             "no checkpoint inside a frequency in 600 s")
+    assert returncode == -signal.SIGKILL
     assert not (out / "oscillatory_shear.nc").exists()   # no handler wrote a partial record
     state = read_scene_checkpoint(checkpoint)
     assert state["step"] > 0 and state["within"] is not None
@@ -436,25 +444,10 @@ def test_process_scene_killed_between_checkpoints_and_resumed(whole_process, tmp
 
     out = tmp_path / "killed"
     checkpoint = out / "extrusion.checkpoint.npz"
-    root = Path(__file__).resolve().parents[2]
-    proc = subprocess.Popen([sys.executable, "-m", "tibpm.cli.main", "scene", "run",
-                             "extrusion", "--arch", "cpu", "--quiet", "--out", str(out),
-                             "--checkpoint-every", "50"] + process_args("extrusion"),
-                            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            env={**os.environ, "PYTHONPATH": str(root)})
-    deadline = time.monotonic() + 600
-    try:
-        while not checkpoint.exists():
-            assert proc.poll() is None, "the run ended before it was killed"
-            assert time.monotonic() < deadline, "no checkpoint in 600 s"
-            time.sleep(0.01)
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == -signal.SIGKILL
+    returncode = _killed_run("extrusion", ["--checkpoint-every", "50"]
+                             + process_args("extrusion"), tmp_path, checkpoint.exists,
+                             "no checkpoint in 600 s")
+    assert returncode == -signal.SIGKILL
     assert not (out / "extrusion.nc").exists()   # no handler wrote a partial record
     state = read_scene_checkpoint(checkpoint)
     assert state["step"] > 0 and state["within"] is not None
