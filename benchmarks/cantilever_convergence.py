@@ -11,44 +11,22 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
-
 from tibpm.mechanics import chain_beam
-from tibpm.mechanics.network_solver import bond_operators
-from tibpm.sample.system import build_system
 
 ROOT = Path(__file__).resolve().parents[1]
 R, K, ALPHA, FORCE = 0.5e-3, 1.0e6, 0.4, 1.0e-6
 SIZES = (2, 3, 5, 10, 20, 40, 80)
 
 
-def chain(n):
-    x = np.zeros((n + 1, 3))
-    x[:, 0] = 2 * R * np.arange(n + 1)
-    box = np.array([[-R, -R, -R], [(2 * n + 1) * R, R, R]])
-    group = np.zeros(n + 1, np.int32)
-    group[0] = 1
-    return build_system(x, np.full(n + 1, R), 1000.0, 1.05, box, (False,) * 3, group)
-
-
 def network_tip(system):
-    """u_N (m) of the Jacobi-scaled direct solve, sphere 0's dofs held, F ŷ on sphere N."""
-    stiff = K * bond_operators(system, ALPHA, tangential=True, moments=True).stiffness
-    ndof = stiff.shape[0]
-    free = np.arange(6, ndof)
-    k_free = stiff[free][:, free]
-    scale = sp.diags(1 / np.sqrt(k_free.diagonal()))
-    rhs = np.zeros(ndof - 6)
-    rhs[-5] = FORCE
-    q = scale @ spla.spsolve((scale @ k_free @ scale).tocsc(), scale @ rhs)
-    return float(q[-5])
+    """u_N (m) of the network solve, sphere 0's dofs held, F ŷ on sphere N."""
+    return float(chain_beam.network_cantilever(system, K, ALPHA, FORCE)[0][-1])
 
 
 def rows():
     out = []
     for n in SIZES:
-        system = chain(n)
+        system = chain_beam.chain_system(n, R, 1000.0)
         length, rb = system.rest_length[0], system.bond_radius[0]
         u_chain, _ = chain_beam.tip(n, FORCE, length, rb, K, ALPHA)
         u_eb = chain_beam.euler_bernoulli_tip(n, FORCE, length, rb, K)

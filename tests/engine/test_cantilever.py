@@ -24,38 +24,15 @@ DENSITY = 1000.0   # kg/m³
 
 def chain(n):
     """N + 1 touching spheres along x (bonds 0–1, …, (N−1)–N), sphere 0 in group 1."""
-    from tibpm.sample.system import build_system
-
-    x = np.zeros((n + 1, 3))
-    x[:, 0] = 2 * R * np.arange(n + 1)
-    box = np.array([[-R, -R, -R], [(2 * n + 1) * R, R, R]])
-    group = np.zeros(n + 1, np.int32)
-    group[0] = 1
-    system = build_system(x, np.full(n + 1, R), DENSITY, 1.05, box, (False,) * 3, group)
+    system = chain_beam.chain_system(n, R, DENSITY)
     assert system.n_bonds == n
     return system
 
 
 def network_solve(system, force):
-    """(u_y (N+1,) m, θ_z (N+1,) rad) of the linear network (tibpm.mechanics.network_solver's
-    stiffness, law modulus K) with sphere 0's six dofs held and F ŷ on the last sphere: a
-    direct sparse solve of the Jacobi-scaled system (translations and rotations differ by L²)."""
-    import scipy.sparse as sp
-    import scipy.sparse.linalg as spla
-
-    from tibpm.mechanics.network_solver import bond_operators
-
-    stiff = K * bond_operators(system, ALPHA, tangential=True, moments=True).stiffness
-    ndof = stiff.shape[0]
-    free = np.arange(6, ndof)
-    k_free = stiff[free][:, free]
-    scale = sp.diags(1 / np.sqrt(k_free.diagonal()))
-    rhs = np.zeros(ndof)
-    rhs[ndof - 6 + 1] = force
-    q = np.zeros(ndof)
-    q[free] = scale @ spla.spsolve((scale @ k_free @ scale).tocsc(), scale @ rhs[free])
-    q = q.reshape(-1, 6)
-    return q[:, 1], q[:, 5]
+    """(u_y (N+1,) m, θ_z (N+1,) rad) of the linear network, sphere 0 held, F ŷ on sphere N
+    (:func:`tibpm.mechanics.chain_beam.network_cantilever`)."""
+    return chain_beam.network_cantilever(system, K, ALPHA, force)
 
 
 @pytest.mark.parametrize("n", [4, 12, 40])

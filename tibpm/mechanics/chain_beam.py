@@ -58,3 +58,43 @@ def excess_constant(length: float, bond_radius: float, alpha: float) -> float:
     """c of u_N / u_EB − 1 = c / N²: 3I/(αAL²) − 1/4 (1)."""
     inertia, area = _geometry(bond_radius)
     return float(3 * inertia / (alpha * area * length ** 2) - 0.25)
+
+
+def chain_system(n: int, radius: float, density: float):
+    """The cantilever's sample: N + 1 touching spheres of ``radius`` (m) and ``density``
+    (kg/m³) along x, bonded 0–1, …, (N−1)–N (area-matched, L = 2r), sphere 0 in group 1
+    (the clamp)."""
+    from tibpm.sample.system import build_system
+
+    x = np.zeros((n + 1, 3))
+    x[:, 0] = 2 * radius * np.arange(n + 1)
+    box = np.array([[-radius] * 3, [(2 * n + 1) * radius, radius, radius]])
+    group = np.zeros(n + 1, np.int32)
+    group[0] = 1
+    return build_system(x, np.full(n + 1, radius), density, 1.05, box, (False,) * 3, group)
+
+
+def network_cantilever(system, k: float, alpha: float, force: float
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """(u_y (N+1,) m, θ_z (N+1,) rad) of the linear bond network of ``system``
+    (:func:`chain_system`; :func:`tibpm.mechanics.network_solver.bond_operators`, law modulus
+    ``k`` Pa, tangential factor ``alpha``, moments on) with sphere 0's six dofs held and
+    ``force`` (N) along y on the last sphere: a direct sparse solve of the Jacobi-scaled
+    system (translations and rotations differ by L²; the chain's condition number grows as
+    N⁴, which conjugate gradients would not resolve to round-off)."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from tibpm.mechanics.network_solver import bond_operators
+
+    stiff = k * bond_operators(system, alpha, tangential=True, moments=True).stiffness
+    ndof = stiff.shape[0]
+    free = np.arange(6, ndof)
+    k_free = stiff[free][:, free]
+    scale = sp.diags(1 / np.sqrt(k_free.diagonal()))
+    rhs = np.zeros(ndof)
+    rhs[ndof - 6 + 1] = force
+    q = np.zeros(ndof)
+    q[free] = scale @ spla.spsolve((scale @ k_free @ scale).tocsc(), scale @ rhs[free])
+    q = q.reshape(-1, 6)
+    return q[:, 1], q[:, 5]
