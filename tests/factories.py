@@ -87,3 +87,18 @@ def write_stl(path, triangles):
     box.save(str(path))
 
 
+
+
+# ----------------------------------------------------------------------------- data files
+def noisy_sweep_csv(path, omega, seed: int, noise: float = 0.02):
+    """Write material 1's G′, G″ at ``omega`` (rad/s) with ``noise`` relative Gaussian noise
+    (``numpy.random.default_rng(seed)``, G′ then G″) as a rheometer CSV; return ``path``."""
+    from tibpm.analysis import viscoelastic as ve
+
+    rng = np.random.default_rng(seed)
+    gp, gpp = ve.moduli("maxwell", ve.MATERIAL_1, omega)
+    n = len(omega)
+    np.savetxt(path, np.c_[omega, gp * (1 + noise * rng.standard_normal(n)),
+                           gpp * (1 + noise * rng.standard_normal(n))], delimiter=",",
+               header="omega [rad/s],G' [Pa],G'' [Pa]", comments="")
+    return path

@@ -15,6 +15,8 @@ from tibpm.cli.calibrate_time import main as calibrate_time
 from tibpm.cli.calibrate import main as calibrate
 from tibpm.io.paramfile import read_param_file
 
+from factories import noisy_sweep_csv
+
 M1 = ve.MATERIAL_1
 OMEGA = np.geomspace(0.6, 632.4, 16)
 TIMES = np.geomspace(1e-6, 1e2, 40)
@@ -148,12 +150,7 @@ def test_pairs_bootstrap_resamples_the_data_rows():
 
 
 def test_calibrate_bootstrap_option(tmp_path, capsys):
-    rng = np.random.default_rng(8)
-    gp, gpp = ve.moduli("maxwell", M1, OMEGA)
-    data = tmp_path / "m1.csv"
-    np.savetxt(data, np.c_[OMEGA, gp * (1 + 0.02 * rng.standard_normal(16)),
-                           gpp * (1 + 0.02 * rng.standard_normal(16))], delimiter=",",
-               header="omega [rad/s],G' [Pa],G'' [Pa]", comments="")
+    data = noisy_sweep_csv(tmp_path / "m1.csv", OMEGA, seed=8)
     out = tmp_path / "p.toml"
     assert calibrate([str(data), "--law", "maxwell", "--arms", "4", "--bootstrap", "20",
                       "--json", "--out", str(out)]) == 0

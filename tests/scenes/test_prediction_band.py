@@ -16,6 +16,8 @@ from tibpm.scenes import RUNNERS
 from tibpm.scenes.cup import prediction_band
 from tibpm.scenes.loader import load_scene
 
+from factories import noisy_sweep_csv
+
 M1 = ve.MATERIAL_1
 OMEGA = np.geomspace(0.6, 632.4, 16)
 SMALL_EXTRUSION = ["packing.cells=[2,2,6]", "packing.radius=0.5e-3", "run.compress_time=0.005",
@@ -28,12 +30,7 @@ def calibrated(tmp_path_factory):
     """A parameter file of material 1's sweep with 2 % noise (4 arms, bond law = material law,
     --factor none), holding its covariance."""
     folder = tmp_path_factory.mktemp("calibrated")
-    rng = np.random.default_rng(21)
-    gp, gpp = ve.moduli("maxwell", M1, OMEGA)
-    data = folder / "m1.csv"
-    np.savetxt(data, np.c_[OMEGA, gp * (1 + 0.02 * rng.standard_normal(16)),
-                           gpp * (1 + 0.02 * rng.standard_normal(16))], delimiter=",",
-               header="omega [rad/s],G' [Pa],G'' [Pa]", comments="")
+    data = noisy_sweep_csv(folder / "m1.csv", OMEGA, seed=21)
     out = folder / "m1.toml"
     assert calibrate([str(data), "--law", "maxwell", "--arms", "4", "--factor", "none",
                       "--out", str(out)]) == 0
