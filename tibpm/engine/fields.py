@@ -13,10 +13,15 @@ class FieldGroup:
     def __init__(self):
         self.builder = ti.FieldsBuilder()
 
-    def field(self, dtype, shape=(), n: int | None = None):
-        """A scalar field (n None) or an n-vector field of ``shape`` (int or tuple; () a
-        0-d field), placed in this group's tree."""
-        f = ti.field(dtype) if n is None else ti.Vector.field(n, dtype)
+    def field(self, dtype, shape=(), n: int | tuple | None = None):
+        """A scalar field (n None), an n-vector field (n an int) or an (r, c) matrix field (n a
+        pair) of ``shape`` (int or tuple; () a 0-d field), placed in this group's tree."""
+        if n is None:
+            f = ti.field(dtype)
+        elif isinstance(n, tuple):
+            f = ti.Matrix.field(n[0], n[1], dtype)
+        else:
+            f = ti.Vector.field(n, dtype)
         shape = (shape,) if isinstance(shape, int) else tuple(shape)
         if shape:
             self.builder.dense(ti.axes(*range(len(shape))), shape).place(f)

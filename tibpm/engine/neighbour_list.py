@@ -1,7 +1,7 @@
 """The contact neighbour list on Taichi: a cell list with a Verlet skin.
 
-Each particle i keeps up to ``max_partners`` partners j > i closer than r_i + r_j + skin at the
-last build, and a ``width``-vector of contact history per partner slot (the tangential
+Each particle i keeps up to ``max_partners`` partners j > i closer than r_i + r_j + skin (or,
+given ``cutoff`` c, m, closer than c + skin) at the last build, and a ``width``-vector of contact history per partner slot (the tangential
 displacement ξ, m, and with rolling resistance the rolling displacement ξ_r), carried over to the new slot of the same pair at a rebuild. The list stays valid while no
 particle has moved more than half the skin since the build; :meth:`NeighbourList.steps_allowed`
 (called on the host before each launch) rebuilds it when that could happen within the next
@@ -35,8 +35,12 @@ class NeighbourListFull(RuntimeError):
 class NeighbourList:
     def __init__(self, system, skin: float, max_partners: int = 24, max_steps: int = 200,
                  exclude_bonds: bool = True, intact=None, max_cells: int | None = None,
-                 width: int = 3):
+                 width: int = 3, cutoff: float | None = None):
         n = system.n_particles
+        if cutoff is not None and not (np.isfinite(cutoff) and cutoff > 0):
+            raise ValueError(f"neighbour cutoff = {plain(cutoff)!r}: expected a positive length "
+                             "in m (or None: r_i + r_j)")
+        self.cutoff = None if cutoff is None else float(cutoff)
         if not (np.isfinite(skin) and skin > 0):
             raise ValueError(f"neighbour skin = {plain(skin)!r}: expected a positive length in m")
         if int(max_partners) < 1 or int(max_steps) < 1:
@@ -46,7 +50,8 @@ class NeighbourList:
         self.n, self.skin, self.m = n, float(skin), int(max_partners)
         self.max_steps = int(max_steps)
         self.periodic = tuple(bool(p) for p in system.periodic)
-        cutoff = 2.0 * float(system.radius.max()) + self.skin
+        cutoff = (2.0 * float(system.radius.max()) if self.cutoff is None
+                  else self.cutoff) + self.skin
         lo, size = system.box[0].astype(float), system.box_size.astype(float)
         cap = max_cells or max(8 * n, 4096)
         cells = np.maximum(1, np.floor(size / cutoff)).astype(int)
@@ -55,7 +60,7 @@ class NeighbourList:
         for a in range(3):
             if self.periodic[a] and cells[a] < 3:
                 raise ValueError(f"periodic axis {a}: box {size[a]} m holds fewer than three "
-                                 f"neighbour cells of {cutoff} m (2 r_max + skin)")
+                                 f"neighbour cells of {cutoff} m (the cutoff + skin)")
         self.cells = cells
         self.n_cells = int(np.prod(cells))
         # rebuilds after the first build, their wall time (s); the first build's (compile)
@@ -111,6 +116,8 @@ class NeighbourList:
         excluding, intact = self.excluding, self.intact
         has_intact = intact is not None
         width = self.width
+        fixed = self.cutoff is not None
+        fixed_cutoff = self.cutoff or 0.0
 
         @ti.func
         def cell_coords(p):
@@ -187,6 +194,8 @@ class NeighbourList:
                             j = cell_items[e]
                             if j > i:
                                 reach = radius[i] + radius[j] + skin
+                                if ti.static(fixed):
+                                    reach = fixed_cutoff + skin
                                 if separation(i, j).norm_sqr() < reach * reach:
                                     if not bonded(i, j):
                                         if found < m:

@@ -7,6 +7,7 @@ from tibpm.engine.terms.contacts import Contacts
 from tibpm.engine.terms.damping import LocalDamping
 from tibpm.engine.terms.flowing_volume import FlowingNodalVolume
 from tibpm.engine.terms.gravity import Gravity
+from tibpm.engine.terms.kernel_stress import KernelStress
 from tibpm.engine.terms.nodal_volume import NodalVolume
 from tibpm.engine.terms.nodal_volume_law import NodalVolumeLaw
 from tibpm.engine.terms.renewal import BondRenewal
@@ -17,6 +18,7 @@ from tibpm.engine.terms.walls import Wall, Walls
 TERMS = {"gravity": Gravity, "contacts": Contacts, "walls": Walls,
          "local_damping": LocalDamping, "bond_breakage": BondBreakage, "volumetric": Volumetric,
          "nodal_volume": NodalVolume, "nodal_volume_law": NodalVolumeLaw,
-         "flowing_nodal_volume": FlowingNodalVolume, "bond_renewal": BondRenewal}
+         "flowing_nodal_volume": FlowingNodalVolume, "bond_renewal": BondRenewal,
+         "kernel_stress": KernelStress}
 
-__all__ = ["BondBreakage", "BondRenewal", "Contacts", "FlowingNodalVolume", "ForceTerm", "Gravity", "LocalDamping", "NodalVolume", "NodalVolumeLaw", "TERMS", "Volumetric", "Wall", "Walls"]
+__all__ = ["BondBreakage", "BondRenewal", "Contacts", "FlowingNodalVolume", "ForceTerm", "Gravity", "KernelStress", "LocalDamping", "NodalVolume", "NodalVolumeLaw", "TERMS", "Volumetric", "Wall", "Walls"]

@@ -1,0 +1,308 @@
+"""The kernel-stress term: the material's stress carried by the particles, on neighbourhoods
+that change with them (a continuum closure for flow at large strain; formulas in
+:mod:`tibpm.mechanics.kernel_stress`).
+
+Every step, each particle i measures its velocity gradient L_i on its present neighbours j
+within the support R (the Verlet list of :mod:`tibpm.engine.neighbour_list` with a fixed
+cutoff), with the corrected kernel gradient (exact for a linear velocity field):
+
+    L_i = [Σ_j V_j (v_j − v_i) ⊗ ∇_i W_ij] B_i,   B_i = [Σ_j V_j (x_j − x_i) ⊗ ∇_i W_ij]⁻¹,
+
+W the Wendland C2 kernel of support R. It carries its volume ratio J_i (dJ/dt = J tr L) and,
+per Maxwell arm a of the law (shear modulus G_a, Pa, relaxation time λ_a = μ_a/G_a, s; an
+elastic arm λ = ∞), an upper-convected Maxwell extra stress τ_a (Pa):
+
+    τ̇_a = L τ_a + τ_a Lᵀ − τ_a/λ_a + 2 G_a D′,   D′ the deviatoric rate of deformation,
+
+and its stress is σ_i = K ln J_i I + Σ_a τ_a (K the bulk modulus, Pa). Pair i, j (both ways)
+then carries the force f_i = V_i V_j (σ_i B_i + σ_j B_j) ∇_i W_ij (−f_i on j): the forces
+whose power is minus the stress power Σ V_i σ_i : L_i, equal and opposite, exact for a
+uniform stress. Neighbourhoods are the present ones, so particles may change neighbours
+freely; no bond is needed.
+
+``mirrors``: frictionless plane walls (lubricated plates) as symmetry planes: every particle
+near one sees the mirror images of itself and of its neighbours (position, velocity, stress
+reflected), so the material reaches the plane; the plane's force (N, on the wall) is the sum of
+the image pairs' forces, recorded as ``mirror_force`` (M, 3). Each moves by its
+:class:`~tibpm.engine.motion.Motion`.
+
+Particles whose neighbourhood does not span three dimensions (fewer than four neighbours, e.g.
+a particle flying alone) carry no stress until it does again.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import taichi as ti
+
+from tibpm.engine.fields import FieldGroup
+from tibpm.engine.motion import Motion, MotionFields
+from tibpm.engine.neighbour_list import NeighbourList
+from tibpm.engine.terms.base import ForceTerm
+from tibpm.laws.params import plain
+from tibpm.mechanics import kernel_stress as formulas
+
+vec = ti.types.vector(3, ti.f64)
+mat = ti.types.matrix(3, 3, ti.f64)
+
+
+class KernelStress(ForceTerm):
+    """shear_moduli (A,) Pa and relaxation_times (A,) s of the Maxwell arms (inf: an elastic
+    arm); bulk_modulus K (Pa); support: the kernel's support radius R (m); reference_volume
+    (N,) or scalar m³: each particle's share of the material's volume at rest; mirrors: a list
+    of (point (3,) m, normal (3,) pointing into the material, Motion or None) symmetry
+    planes; skin (m): the Verlet skin (default R/10); max_partners: neighbour slots a particle
+    (its partners j > i)."""
+
+    name = "kernel_stress"
+    pair_loop = True
+
+    def __init__(self, shear_moduli, relaxation_times, bulk_modulus: float, support: float,
+                 reference_volume, mirrors=(), skin: float | None = None,
+                 max_partners: int = 64, max_steps: int = 50):
+        g = np.atleast_1d(np.asarray(shear_moduli, float))
+        lam = np.atleast_1d(np.asarray(relaxation_times, float))
+        if g.shape != lam.shape or g.size == 0:
+            raise ValueError(f"kernel_stress: shear_moduli {g.tolist()} and relaxation_times "
+                             f"{lam.tolist()}: expected one relaxation time per arm")
+        if np.any(~np.isfinite(g)) or np.any(g < 0) or np.any(~(lam > 0)):
+            raise ValueError(f"kernel_stress: shear_moduli {g.tolist()} Pa (expected ≥ 0) and "
+                             f"relaxation_times {lam.tolist()} s (expected > 0, inf: elastic)")
+        for name, value in (("bulk_modulus", bulk_modulus), ("support", support)):
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"kernel_stress {name} = {plain(value)!r}: expected a positive "
+                                 "number (Pa, m)")
+        self.shear_moduli, self.relaxation_times = g, lam
+        self.bulk_modulus, self.support = float(bulk_modulus), float(support)
+        self.reference_volume = np.asarray(reference_volume, float)
+        self.mirrors = [(np.asarray(p, float), np.asarray(n, float) / np.linalg.norm(n),
+                         m or Motion()) for p, n, m in mirrors]
+        self.skin = float(skin) if skin is not None else 0.1 * self.support
+        self.max_partners, self.max_steps = int(max_partners), int(max_steps)
+
+    # ------------------------------------------------------------------ fields
+    def allocate(self, sim):
+        system = sim.system
+        n, a, m = system.n_particles, len(self.shear_moduli), max(1, len(self.mirrors))
+        v0 = np.broadcast_to(self.reference_volume, (n,)).astype(float)
+        if np.any(~(v0 > 0)):
+            raise ValueError(f"kernel_stress reference_volume: {int(np.sum(~(v0 > 0)))} "
+                             "particles with a volume ≤ 0 m³")
+        self.v0_host = v0.copy()
+        self.neighbours = NeighbourList(system, self.skin, self.max_partners, self.max_steps,
+                                        exclude_bonds=False, cutoff=self.support, width=1)
+        group = FieldGroup()
+        self.v0 = group.field(ti.f64, n)
+        self.log_j = group.field(ti.f64, n)          # ln J_i
+        self.grad = group.field(ti.f64, n, (3, 3))   # Σ V_j (v_j − v_i) ⊗ ∇W, then L_i
+        self.moment = group.field(ti.f64, n, (3, 3))  # Σ V_j (x_j − x_i) ⊗ ∇W, then B_i
+        self.sb = group.field(ti.f64, n, (3, 3))     # σ_i B_i
+        self.tau = group.field(ti.f64, (n, a), (3, 3))
+        self.arms = group.field(ti.f64, (a, 2))      # G_a, λ_a
+        self.k = group.field(ti.f64, ())
+        self.point0 = group.field(ti.f64, m, 3)
+        self.normal = group.field(ti.f64, m, 3)
+        self.at = group.field(ti.f64, m, 3)
+        self.velocity = group.field(ti.f64, m, 3)
+        self.force = group.field(ti.f64, m, 3)
+        group.finalize()
+        self.store = MotionFields(m, any(mo.has_table for _, _, mo in self.mirrors)).allocate()
+        for k, (p, nrm, motion) in enumerate(self.mirrors):
+            self.point0[k], self.normal[k] = p.tolist(), nrm.tolist()
+            self.store.write(k, motion)
+        self.arms.from_numpy(np.stack([self.shear_moduli,
+                                       np.where(np.isinf(self.relaxation_times), 0.0,
+                                                self.relaxation_times)], axis=1))
+        self.k[None] = self.bulk_modulus
+        self.v0.from_numpy(v0)
+        self.reset(sim)
+
+    def reset(self, sim):
+        self.log_j.fill(0.0)
+        self.tau.fill(0.0)
+        self.sb.fill(0.0)
+        self.force.fill(0.0)
+        self.neighbours.clear()
+
+    def pair_count(self) -> int:
+        return self.neighbours.n
+
+    # ------------------------------------------------------------------ kernels
+    def _geometry(self, sim):
+        """The Taichi functions the two passes share: the kernel gradient and the images."""
+        support = self.support
+        n_m = len(self.mirrors)
+        at, normal, velocity = self.at, self.normal, self.velocity
+
+        @ti.func
+        def kernel_gradient(d):
+            """∇_i W(x_i − x_j) for d = x_i − x_j (unnormalised Wendland C2; the constant
+            cancels against B)."""
+            q = d.norm() / support
+            g = vec(0.0, 0.0, 0.0)
+            if q < 1.0:
+                g = -20.0 * (1.0 - q) ** 3 / (support * support) * d
+            return g
+
+        @ti.func
+        def image(k, x, v):
+            """(x′, v′, M): the mirror image in plane k of a particle at x moving at v, and the
+            reflection M = I − 2 n nᵀ."""
+            nrm = normal[k]
+            refl = ti.Matrix.identity(ti.f64, 3) - 2.0 * nrm.outer_product(nrm)
+            x_img = x - 2.0 * (x - at[k]).dot(nrm) * nrm
+            v_img = v - 2.0 * (v - velocity[k]).dot(nrm) * nrm
+            return x_img, v_img, refl
+
+        @ti.func
+        def near(k, x):
+            return (x - at[k]).dot(normal[k]) < support
+
+        return kernel_gradient, image, near, n_m
+
+    def _built_neighbours(self, sim):
+        if not hasattr(self.neighbours, "separation"):
+            self.neighbours.build(sim.particles, sim.space)
+        return self.neighbours
+
+    def step_begin(self, sim):
+        state, nl = sim.particles, self._built_neighbours(sim)
+        n = sim.system.n_particles
+        x, v = state.x, state.v
+        partner, count, separation = nl.partner, nl.count, nl.separation
+        v0, log_j, grad, moment, sb, tau, arms, kf = (self.v0, self.log_j, self.grad,
+                                                     self.moment, self.sb, self.tau, self.arms,
+                                                     self.k)
+        n_arms = len(self.shear_moduli)
+        kernel_gradient, image, near, n_m = self._geometry(sim)
+        displacement, point0, at, velocity, force = (self.store.displacement_func(),
+                                                     self.point0, self.at, self.velocity,
+                                                     self.force)
+        update = formulas.taichi_arm_update()
+
+        @ti.func
+        def add_image_sums(i, j):
+            # the images in every mirror of j, seen by i
+            for k in ti.static(range(n_m)):
+                if near(k, x[i]) and near(k, x[j]):
+                    xj, vj, _ = image(k, x[j], v[j])
+                    g = kernel_gradient(x[i] - xj)
+                    vol = v0[j] * ti.exp(log_j[j])
+                    moment[i] += vol * (xj - x[i]).outer_product(g)
+                    grad[i] += vol * (vj - v[i]).outer_product(g)
+
+        @ti.func
+        def begin(t_new, dt):
+            for k in range(n_m):
+                d_new = displacement(k, t_new)
+                at[k] = point0[k] + d_new
+                velocity[k] = (d_new - displacement(k, t_new - dt)) / dt
+                force[k] = vec(0.0, 0.0, 0.0)
+            for i in range(n):
+                grad[i] = mat(0.0)
+                moment[i] = mat(0.0)
+            for i in range(n):
+                vol_i = v0[i] * ti.exp(log_j[i])
+                for s in range(count[i]):
+                    j = partner[i, s]
+                    d = separation(i, j)           # x_i − x_j
+                    g = kernel_gradient(d)
+                    vol_j = v0[j] * ti.exp(log_j[j])
+                    dx, dv = -d, v[j] - v[i]
+                    moment[i] += vol_j * dx.outer_product(g)
+                    moment[j] += vol_i * dx.outer_product(g)
+                    grad[i] += vol_j * dv.outer_product(g)
+                    grad[j] += vol_i * dv.outer_product(g)
+                    if ti.static(n_m > 0):
+                        add_image_sums(i, j)
+                        add_image_sums(j, i)
+                if ti.static(n_m > 0):
+                    add_image_sums(i, i)
+            for i in range(n):
+                a = moment[i]
+                scale = (a[0, 0] + a[1, 1] + a[2, 2]) / 3.0
+                b = mat(0.0)
+                lg = mat(0.0)
+                if scale > 0.0 and ti.abs(a.determinant()) > 1e-6 * scale ** 3:
+                    b = a.inverse()
+                    lg = grad[i] @ b
+                log_j[i] += (lg[0, 0] + lg[1, 1] + lg[2, 2]) * dt
+                stress = kf[None] * log_j[i] * ti.Matrix.identity(ti.f64, 3)
+                for q in range(n_arms):
+                    tau[i, q] = update(tau[i, q], lg, arms[q, 0], arms[q, 1], dt)
+                    stress += tau[i, q]
+                sb[i] = stress @ b
+                grad[i] = lg
+                moment[i] = b
+
+        return begin
+
+    def pair_force(self, sim):
+        state, nl = sim.particles, self._built_neighbours(sim)
+        x, f = state.x, state.f
+        partner, count, separation = nl.partner, nl.count, nl.separation
+        v0, log_j, sb, force = self.v0, self.log_j, self.sb, self.force
+        kernel_gradient, image, near, n_m = self._geometry(sim)
+
+        @ti.func
+        def image_force(i, j):
+            # on i from the images of j; the walls take the reaction
+            f_i = vec(0.0, 0.0, 0.0)
+            for k in ti.static(range(n_m)):
+                if near(k, x[i]) and near(k, x[j]):
+                    xj, _, refl = image(k, x[j], state.v[j])
+                    g = kernel_gradient(x[i] - xj)
+                    vv = v0[i] * ti.exp(log_j[i]) * v0[j] * ti.exp(log_j[j])
+                    fk = vv * (sb[i] + refl @ sb[j] @ refl) @ g
+                    f_i += fk
+                    force[k] -= fk
+            return f_i
+
+        @ti.func
+        def pair(i, dt):
+            vol_i = v0[i] * ti.exp(log_j[i])
+            f_i = vec(0.0, 0.0, 0.0)
+            for s in range(count[i]):
+                j = partner[i, s]
+                d = separation(i, j)
+                g = kernel_gradient(d)
+                fij = vol_i * v0[j] * ti.exp(log_j[j]) * (sb[i] + sb[j]) @ g
+                f_i += fij
+                f[j] -= fij
+                if ti.static(n_m > 0):
+                    f_i += image_force(i, j)
+                    f[j] += image_force(j, i)
+            if ti.static(n_m > 0):
+                f_i += image_force(i, i)
+            f[i] += f_i
+
+        return pair
+
+    def before_launch(self, sim, n: int) -> int:
+        return self.neighbours.steps_allowed(n, sim.dt)
+
+    # ------------------------------------------------------------------ host
+    def stable_dt(self, sim) -> float:
+        """Δt (s) at which a longitudinal wave crosses the smallest particle spacing
+        (:func:`tibpm.mechanics.kernel_stress.stable_dt`), the present (maybe scaled) masses."""
+        density = np.asarray(sim.mass, float) / self.v0_host
+        return formulas.stable_dt(self.bulk_modulus, self.shear_moduli,
+                                  self.relaxation_times, density, self.v0_host)
+
+    def volume_ratio(self) -> np.ndarray:
+        """J_i (N,): each particle's volume over its volume at rest."""
+        return np.exp(self.log_j.to_numpy())
+
+    def record(self, sim) -> dict:
+        return {"mirror_force": (self.force.to_numpy()[:len(self.mirrors)], "N",
+                                 "force of the material on each mirror plane"),
+                "volume_ratio": (self.volume_ratio(), "1", "particle volume over its volume at "
+                                                          "rest J")}
+
+    def describe(self) -> str:
+        arms = ", ".join(f"G = {g:g} Pa, λ = {t:g} s" for g, t in
+                         zip(self.shear_moduli, self.relaxation_times))
+        return (f"kernel_stress: upper-convected Maxwell arms ({arms}), K = "
+                f"{self.bulk_modulus:g} Pa, on neighbours within {self.support:g} m (Wendland "
+                f"C2, corrected gradient)"
+                + (f", {len(self.mirrors)} mirror planes" if self.mirrors else ""))
