@@ -226,7 +226,8 @@ PROCESS = {"extrusion": ["packing.cells=[2,2,6]", "packing.radius=0.5e-3",
                             "run.vtk=false"],
            "free_vibration": ["packing.cells=[3,2,2]", "run.samples=40"],
            "squeeze_flow": ["packing.cells=[4,4,4]", "packing.radius=1.25e-3",
-                            "run.final_gap_ratio=0.9", "run.samples=20"]}
+                            "run.final_gap_ratio=0.9", "run.samples=20",
+                            'run.material="bonds"']}
 
 
 #: three squeezes of 64 particles with the flowing nodal term: 30-100 s on 2 shared cores

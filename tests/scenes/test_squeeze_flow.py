@@ -1,4 +1,4 @@
-"""Scene squeeze_flow, small: 216 particles of the gravity_flow fluid (material moduli, η₀ =
+"""Scene squeeze_flow with the bonded network (run.material = "bonds"), small: 216 particles of the gravity_flow fluid (material moduli, η₀ =
 110 Pa·s) squeezed between frictionless plates from h₀ = 10 mm to h/h₀ = 0.5 (about half a
 minute on 2 cores). What it achieves at this resolution: the volume within 0.35 % of V₀, and
 F h²/(3 v V₀) 11 % above η₀ at h/h₀ = 0.9, 4 % above at 0.7 (the excess shrinks with the
@@ -17,7 +17,7 @@ from tibpm.scenes import RUNNERS
 from tibpm.scenes.loader import SceneError, load_scene
 
 SMALL = ["packing.cells=[6, 6, 6]", "packing.radius=0.8333333e-3", "run.final_gap_ratio=0.5",
-         "run.samples=40"]
+         "run.samples=40", 'run.material="bonds"']
 
 
 @pytest.fixture(scope="module")

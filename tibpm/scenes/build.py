@@ -457,6 +457,9 @@ def check_terms(scene: Scene):
     fields): a missing key, a bad value, an unreadable STL file or a bulk law the term cannot
     take stops here, at load, for ``describe``, ``run`` and a sweep alike, before any work.
     A scene without process sections imports nothing of the engine here."""
+    from tibpm.scenes import kernel_material
+
+    kernel_material.check(scene)
     renewal = scene.sections.get("renewal") or {}
     if renewal and scene.runner not in RENEWAL_RUNNERS:
         raise SceneError(f"[renewal] {renewal!r}: only the {', '.join(RENEWAL_RUNNERS)} scene "

@@ -23,6 +23,8 @@ from tibpm.laws.params import plain
 #: the two ways a [volumetric] section gives K: a scene file (or --set) giving one drops the
 #: other from the packaged scene it is merged with
 VOLUMETRIC_ALTERNATIVES = (("poisson_ratio", "bulk_modulus"), ("bulk_modulus", "poisson_ratio"))
+#: the sections whose K may be given either way (the other way's packaged value then goes)
+BULK_SECTIONS = ("volumetric", "kernel_stress")
 
 __all__ = ["SCENE_DIR", "Scene", "SceneError", "Spec", "load_scene", "validate_scene",
            "find_scene", "packaged_scenes", "runner_registry", "parse_override"]
@@ -143,7 +145,7 @@ def apply_overrides(data: dict, overrides=()):
                 law.pop(k)
             if key == "law.file":
                 law.pop("name", None)
-        if parts[0] == "volumetric":  # K given the other way: this one replaces it
+        if parts[0] in BULK_SECTIONS:  # K given the other way: this one replaces it
             for one, other in VOLUMETRIC_ALTERNATIVES:
                 if parts[1] == one:
                     data[parts[0]].pop(other, None)
@@ -179,7 +181,7 @@ def validate_scene(data: dict, source: str = "<dict>") -> Scene:
             merged = {k: v for k, v in merged.items() if k in LAW_META_KEYS}
             if "file" in given:
                 merged.pop("name", None)
-        if name == "volumetric":  # K given one way replaces the packaged scene's other way
+        if name in BULK_SECTIONS:  # K given one way replaces the packaged scene's other way
             for one, other in VOLUMETRIC_ALTERNATIVES:
                 if one in given and other not in given:
                     merged.pop(other, None)

@@ -176,6 +176,13 @@ PROCESS_SCHEMA: dict[str, dict[str, Spec]] = {
         "local": Spec("float", "local non-viscous damping coefficient (settling only)", gt=0,
                       lt=1),
     },
+    "kernel_stress": {  # tibpm/scenes/kernel_material.py; scene squeeze_flow only
+        "support": Spec("float", "kernel support radius over the particle spacing (default 2)",
+                        gt=1.0),
+        "bulk_modulus": Spec("float", "bulk modulus K of the material", "Pa", gt=0),
+        "poisson_ratio": Spec("float", "Poisson ratio at the law's |G*| of the scene's time "
+                                       "scale (K from it)", gt=-1.0, lt=0.5),
+    },
     "renewal": {  # tibpm/engine/terms/renewal.py; scene squeeze_flow only
         "stretch": Spec("float", "tensile strain at which a bond breaks and its pair may "
                                  "re-form stress-free; absent: no renewal", gt=0),

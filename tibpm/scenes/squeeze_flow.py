@@ -30,11 +30,17 @@ import numpy as np
 
 from tibpm.scenes import build as common
 from tibpm.scenes import cup as process
+from tibpm.scenes import kernel_material
 from tibpm.scenes.runner import SceneRunner
+from tibpm.laws.params import plain
 from tibpm.scenes.schema import Scene, SceneError, Spec
 
 NAME = "squeeze_flow"
 RUN_SCHEMA = {
+    "material": Spec("str", "what carries the material: 'kernel_stress' (the particles' own "
+                            "stress on their present neighbours, [kernel_stress]) or 'bonds' "
+                            "(the bonded network, with [volumetric] and [renewal])",
+                     choices=("kernel_stress", "bonds")),
     "plate_speed": Spec("float", "speed of the top plate, downward", "m/s", gt=0),
     "final_gap_ratio": Spec("float", "gap at the end over the starting gap h/h₀", gt=0, lt=1),
     "mass_scaling": Spec("float", "mass scaling S of the whole run (1: real density)", ge=1),
@@ -77,6 +83,9 @@ def check(scene: Scene):
         raise SceneError(f"law.name = {scene.law_name!r}, law.moduli = "
                          f"{law.get('moduli', 'bond')!r}: the squeeze predictions need a law "
                          "with Maxwell arms given as material moduli (law.moduli = 'material')")
+    if kernel_material.given(scene):
+        check_kernel(scene)
+        return
     vol = scene.sections.get("volumetric") or {}
     kind = vol.get("kind", "nodal") if vol else None
     if scene["run"]["retessellate_strain"] > 0 and (kind != "nodal"
@@ -85,6 +94,24 @@ def check(scene: Scene):
                          "rebuilds the tetrahedra of a [volumetric] kind = 'nodal' term with an "
                          f"elastic K (got [volumetric] {vol or 'absent'}); set it to 0 or "
                          "give that section")
+
+
+def check_kernel(scene: Scene):
+    """run.material = 'kernel_stress': frictionless plates (its mirror planes), and none of
+    the bonded network's settings beyond the packaged ones (they would be ignored)."""
+    run_cfg = scene["run"]
+    if run_cfg["wall_friction"] > 0:
+        raise SceneError(f"run.wall_friction = {run_cfg['wall_friction']:g} with run.material "
+                         "= 'kernel_stress': its plates are frictionless mirror planes; set 0 "
+                         "(or run.material = 'bonds')")
+    for section, keys in (("volumetric", scene.sections.get("volumetric") or {}),
+                          ("run", {"retessellate_strain": run_cfg["retessellate_strain"]})):
+        for key, value in keys.items():
+            if value != DEFAULTS.get(section, {}).get(key):
+                raise SceneError(f"{section}.{key} = {plain(value)!r} with run.material = "
+                                 "'kernel_stress': a setting of the bonded network "
+                                 "(run.material = 'bonds'); the kernel stress takes its K "
+                                 "from [kernel_stress]")
 
 
 def material_arms(scene: Scene) -> dict | None:
@@ -201,7 +228,10 @@ def describe_terms(scene: Scene) -> list[str]:
 def plan_squeeze(scene: Scene) -> SimpleNamespace:
     """Everything of the squeeze but the simulation (no Taichi): the sample, its law, the plates
     and their index, the terms (the flowing term's rebuild interval set), Δt and Δt_crit (s),
-    the step count, h₀ (m), v (m/s), the volume term's record figures."""
+    the step count, h₀ (m), v (m/s), the volume term's record figures; with [kernel_stress]
+    :func:`plan_kernel_squeeze`."""
+    if kernel_material.given(scene):
+        return plan_kernel_squeeze(scene)
     run_cfg = scene["run"]
     system, law, lo, hi = process.build_sample(scene)
     if not any(n.startswith("the walls' E") for n in scene.notes):
@@ -228,10 +258,37 @@ def plan_squeeze(scene: Scene) -> SimpleNamespace:
     renewal, slots = renewal_term(scene, system, every)
     terms = [wall_term] + ([volumetric] if volumetric else []) + contacts
     return SimpleNamespace(system=system, slots=slots, law=law, index=index,
+                           plate_forces=lambda s: wall_term.record(s)["wall_force"][0],
                            wall_term=wall_term, volumetric=volumetric, vol_info=vol_info,
                            renewal=renewal, terms=terms + ([renewal] if renewal else []),
                            dt=dt, crit=crit, n_steps=n_steps, h0=h0, v=v,
                            walls=process.wall_attrs(run_cfg, law, WALL_MODULUS_FLOOR))
+
+
+def plan_kernel_squeeze(scene: Scene) -> SimpleNamespace:
+    """:func:`plan_squeeze` of a material carried by the kernel stress (no bonds): the plates
+    are the term's mirror planes at the packing box's z faces (the material reaches them),
+    Δt the safety factor × the term's stable step."""
+    from tibpm.engine import Motion
+
+    run_cfg = scene["run"]
+    x, r, box = common.make_packing(scene)
+    system = kernel_material.unbonded(common.make_system(scene, x, r, box))
+    lo, hi = np.asarray(box, float)
+    h0, v = float(hi[2] - lo[2]), run_cfg["plate_speed"]
+    mirrors = [((0.0, 0.0, lo[2]), (0.0, 0.0, 1.0), None),
+               ((0.0, 0.0, hi[2]), (0.0, 0.0, -1.0), Motion(velocity=(0.0, 0.0, -v)))]
+    omega = run_cfg["volumetric_reference_omega"] or v / h0
+    term, info = kernel_material.term(scene, system, box, omega, mirrors)
+    crit = kernel_material.stable_dt(term, system, run_cfg["mass_scaling"])
+    duration = (1.0 - run_cfg["final_gap_ratio"]) * h0 / v
+    n_steps = max(1, int(np.ceil(duration / (scene["time"]["safety_factor"] * crit))))
+    return SimpleNamespace(system=system, slots=system, law=common.scene_bond_law(scene),
+                           index={"bottom": 0, "plate": 1},
+                           plate_forces=lambda s: term.record(s)["mirror_force"][0],
+                           wall_term=None, volumetric=None, vol_info=info, renewal=None,
+                           kernel=term, terms=[term], dt=duration / n_steps, crit=crit,
+                           n_steps=n_steps, h0=h0, v=v, walls={"plates": "mirror planes"})
 
 
 def build_squeeze(scene: Scene) -> SimpleNamespace:
@@ -254,8 +311,12 @@ def build_squeeze(scene: Scene) -> SimpleNamespace:
         figures["volume_term"] = p.volumetric
     if p.renewal is not None:
         figures.update(renewal=p.renewal, bond_slots=p.slots.n_bonds)
+    if getattr(p, "kernel", None) is not None:
+        # the material's volume: its particles' shares of the packing box
+        figures.update(kernel=p.kernel, volume0=float(np.sum(p.kernel.v0_host)))
     return SimpleNamespace(system=system, law=p.law, index=p.index, wall_term=p.wall_term,
-                           sim=sim, volumetric=p.volumetric, renewal=p.renewal, figures=figures)
+                           plate_forces=p.plate_forces, sim=sim, volumetric=p.volumetric,
+                           renewal=p.renewal, figures=figures)
 
 
 def sample_row(rows: dict, squeeze: SimpleNamespace, s):
@@ -265,7 +326,7 @@ def sample_row(rows: dict, squeeze: SimpleNamespace, s):
     from tibpm.mechanics.flowing_volumes import shelled_hull_volume
     from tibpm.mechanics.squeeze_theory import shelled_footprint_radius
 
-    forces = squeeze.wall_term.record(s)["wall_force"][0]
+    forces = squeeze.plate_forces(s)
     x = s.x.to_numpy()
     g = squeeze.figures
     if not np.all(np.isfinite(x)):   # the stability check names it; the rows stay whole
@@ -276,6 +337,9 @@ def sample_row(rows: dict, squeeze: SimpleNamespace, s):
            "volume": shelled_hull_volume(x, g["r_mean"]),
            "radius": shelled_footprint_radius(x, g["r_mean"]),
            "centre_hull_volume": ConvexHull(x).volume}
+    kernel = squeeze.figures.get("kernel")
+    if kernel is not None:
+        row["kernel_volume"] = float(np.sum(kernel.v0_host * kernel.volume_ratio()))
     if squeeze.renewal is not None:
         n = squeeze.renewal.structure(s)
         row.update(coordination=n["coordination"], fabric_zz=float(n["fabric"][2, 2]),
@@ -297,7 +361,7 @@ def run(scene: Scene, out_dir, progress: bool = True, checkpoints=None):
     squeeze = build_squeeze(scene)
     n = squeeze.figures["steps"]
     rows = {k: [] for k in ("time", "gap", "plate_force", "bottom_force", "volume", "radius",
-                            "centre_hull_volume") + STRUCTURE_ROWS}
+                            "centre_hull_volume", "kernel_volume") + STRUCTURE_ROWS}
     reporter = common.Progress(n, progress)
 
     def dataset(status):
@@ -364,6 +428,10 @@ def make_record(scene, law, rows, status, wall, g):
     record.add("centre_hull_volume", "time", rows["centre_hull_volume"], "m3",
                "volume of the convex hull of the particle centres (what the nodal-volume "
                "term's tetrahedra tile)")
+    if rows["kernel_volume"]:
+        record.add("kernel_volume", "time", rows["kernel_volume"], "m3", "the material's "
+                   "volume Σ V0_i J_i of the kernel stress (each particle's share of the box at "
+                   "rest times its volume ratio, carried by dJ/dt = J tr L)")
     record.add("radius", "time", rows["radius"], "m", "√(A/π), A the x–y footprint of the "
                "centres' convex hull dilated by their mean radius")
     record.add("apparent_viscosity", "time", apparent_viscosity(force, g["v"], g["volume0"], h),
@@ -377,7 +445,8 @@ def make_record(scene, law, rows, status, wall, g):
     for name, units, words in STRUCTURE:
         if rows[name]:
             record.add(name, "time", np.asarray(rows[name], float)[:len(t)], units, words)
-    record.add_scalars(summary(t, h, force, volume, pred, g))
+    held = np.asarray(rows["kernel_volume"], float) if rows["kernel_volume"] else volume
+    record.add_scalars(summary(t, h, force, held, pred, g))
     record.add_coord("time", t, "s", "time")
     return record.dataset(status, wall, **record_attrs(g))
 
@@ -398,7 +467,8 @@ def summary(t, h, force, volume, pred, g) -> dict:
             out[f"apparent_viscosity{name}_at_{tag}"] = (
                 value, "Pa s", f"F h²/(3 v V₀) at h/h₀ = {r:g}" + (" (Lodge)" if name else ""))
     dev = float(np.max(np.abs(volume / g["volume0"] - 1.0))) if len(volume) else float("nan")
-    out["volume_deviation_max"] = (dev, "1", "largest |V/V₀ − 1| over the run")
+    out["volume_deviation_max"] = (dev, "1", "largest |V/V₀ − 1| over the run (V: kernel_volume "
+                                             "where recorded, else volume)")
     return out
 
 
