@@ -33,7 +33,7 @@ import pytest
 
 from tibpm.engine import (BondBreakage, ContactMaterial, Contacts, Gravity, LocalDamping,
                           NodalVolume, Simulation, Volumetric, Wall, Walls)
-from tibpm.engine.terms import TERMS, BondRenewal, FlowingNodalVolume, NodalVolumeLaw
+from tibpm.engine.terms import TERMS, BondRenewal, FlowingNodalVolume, KernelStress, NodalVolumeLaw
 from tibpm.laws import make_law
 from tibpm.laws.base import INTEGRATORS
 from tibpm.laws.registry import law_class, law_names
@@ -77,6 +77,10 @@ TERM_EXAMPLES = {
                                 ("renewal_broken", "renewal_formed", "renewal_dropped", "renewal_short",
                                  "intact_bonds", "coordination", "bond_fabric", "bond_cube_sum",
                                  "closest_approach", "renewal_seconds"), False),
+    "kernel_stress": TermExample(
+        lambda: KernelStress([2.0e4, 1.0e4], [1e-3, np.inf], 2.0e5, 1.2e-3, (0.6e-3) ** 3,
+                             mirrors=[((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), None)]),
+        ("mirror_force", "volume_ratio"), True),
     "nodal_volume_law": TermExample(
         lambda: NodalVolumeLaw(make_law("maxwell", {"k": [2.0e6], "mu": [0.5], "k_e": 1.0e6})),
         ("volume_ratio", "node_pressure"), True, True),
