@@ -1,5 +1,5 @@
-"""Regenerate results/flow.md and results/flow.png: lubricated squeeze flow (scene
-``squeeze_flow``) of the gravity_flow Maxwell fluid (η₀ = 110 Pa·s, material moduli) from
+"""Regenerate results/flow_bonds.md and results/flow_bonds.png: lubricated squeeze flow (scene
+``squeeze_flow``, run.material = "bonds": the bonded network) of the gravity_flow Maxwell fluid (η₀ = 110 Pa·s, material moduli) from
 h₀ = 10 mm to h/h₀ = 0.4 at 2 mm/s, F h²/(3 v V₀) and the volume against the exact answers, at
 three resolutions with the flowing nodal-volume term, at the coarsest without it, and with bond
 renewal (a transient network with a contact core) at three resolutions, with the renewed
@@ -27,11 +27,12 @@ GAPS = ("90", "70", "50", "40")
 
 
 def cubic(n: int) -> list[str]:
-    """Overrides of a cubic lattice n a side filling the 10 mm box."""
-    return [f"packing.cells=[{n}, {n}, {n}]", f"packing.radius={5e-3 / n!r}"]
+    """Overrides of the bonded network on a cubic lattice n a side filling the 10 mm box."""
+    return ['run.material="bonds"', f"packing.cells=[{n}, {n}, {n}]",
+            f"packing.radius={5e-3 / n!r}"]
 
 
-RANDOM = ['packing.kind="random"', "packing.box=[10e-3, 10e-3, 10e-3]",
+RANDOM = ['run.material="bonds"', 'packing.kind="random"', "packing.box=[10e-3, 10e-3, 10e-3]",
           "packing.solid_fraction=0.55", "packing.radius=0.6e-3", "bonds.lambda=1.2"]
 #: bond renewal with a contact core: bonds past 10 % strain or beyond the bonding distance
 #: λ (r_i + r_j) (λ = 1.2) break and re-form stress-free there; frictionless Hertz contacts
@@ -167,17 +168,17 @@ def main():
     load = " / ".join(f"{x:.2f}" for x in os.getloadavg())
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
                             capture_output=True, text=True).stdout.strip()
-    plot(records, ROOT / "results" / "flow.png")
+    plot(records, ROOT / "results" / "flow_bonds.png")
     page = PAGE.format(commit=commit, load=load, rows="\n".join(lines), lodge=" | ".join(lodge),
                        structure="\n".join(structure))
-    (ROOT / "results" / "flow.md").write_text(page, encoding="utf-8")
+    (ROOT / "results" / "flow_bonds.md").write_text(page, encoding="utf-8")
     print(page)
 
 
-PAGE = """### Lubricated squeeze flow at large strain (scene `squeeze_flow`)
+PAGE = """### Lubricated squeeze flow at large strain: the bonded network (scene `squeeze_flow`, run.material = "bonds")
 
-Regenerate: `PYTHONPATH=. python benchmarks/flow_report.py` (writes `results/flow.md`,
-`results/flow.png`; commit {commit}, load average {load} at the end, 2-core CPU shared with
+Regenerate: `PYTHONPATH=. python benchmarks/flow_report.py` (writes `results/flow_bonds.md`,
+`results/flow_bonds.png`; commit {commit}, load average {load} at the end, 2-core CPU shared with
 other runs, Taichi CPU f64). The gravity_flow Maxwell fluid (k = [2000, 20000] Pa,
 μ = [80, 30] Pa·s as material moduli, η₀ = 110 Pa·s), a box 10 mm a side between
 frictionless Hertz plane walls, the top one moving down at 2 mm/s (τ_i ε̇ ≤ 0.02) to h/h₀ = 0.4,

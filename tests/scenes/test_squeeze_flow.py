@@ -2,7 +2,7 @@
 110 Pa·s) squeezed between frictionless plates from h₀ = 10 mm to h/h₀ = 0.5 (about half a
 minute on 2 cores). What it achieves at this resolution: the volume within 0.35 % of V₀, and
 F h²/(3 v V₀) 11 % above η₀ at h/h₀ = 0.9, 4 % above at 0.7 (the excess shrinks with the
-particle size: results/flow.md).
+particle size: results/flow_bonds.md).
 
 Planted faults, each seen to fail here: the volume term's shell off (shell = 0: the centres'
 hull held, the material's volume grows 6 %); no volume term (the sample compacts by 50 %)."""
@@ -83,7 +83,7 @@ def test_without_renewal_nothing_of_it_is_built():
     assert renewed.renewal.every == renewed.volumetric.every
 
 
-#: bond renewal with a contact core (the rule results/flow.md measures): bonds past 10 % strain
+#: bond renewal with a contact core (the rule results/flow_bonds.md measures): bonds past 10 % strain
 #: or beyond the bonding distance break and re-form stress-free; contacts between every pair
 #: touching at 0.7 (r_i + r_j) keep pairs from passing through
 RENEWAL = ["renewal.stretch=0.1", "renewal.lambda=1.2", "renewal.break_beyond_reach=true",
@@ -96,7 +96,7 @@ RENEWAL = ["renewal.stretch=0.1", "renewal.lambda=1.2", "renewal.break_beyond_re
 def test_renewed_network_squeeze_is_bounded_as_measured(taichi, tmp_path):
     """The 216-particle squeeze to h/h₀ = 0.5 with renewal (15887 steps): measured F h²/(3 v V₀)
     102.8, 110.6, 72.0 Pa·s at h/h₀ = 0.9, 0.7, 0.5 (−6.5, +0.5, −35 % of η₀: the renewed
-    network is not yet the fluid the must-show asks, results/flow.md), the volume within
+    network is not yet the fluid the must-show asks, results/flow_bonds.md), the volume within
     0.18 %, no pair closer than 0.63 (r_i + r_j), 1419 bonds renewed, the coordination
     within 23 % of its start. Bounds a few times those; renewal off fails the count."""
     scene = load_scene("squeeze_flow", SMALL + RENEWAL)

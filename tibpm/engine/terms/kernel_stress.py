@@ -245,35 +245,40 @@ class KernelStress(ForceTerm):
         kernel_gradient, image, near, n_m = self._geometry(sim)
 
         @ti.func
-        def image_force(i, j):
-            # on i from the images of j; the walls take the reaction
-            f_i = vec(0.0, 0.0, 0.0)
-            for k in ti.static(range(n_m)):
-                if near(k, x[i]) and near(k, x[j]):
-                    xj, _, refl = image(k, x[j], state.v[j])
-                    g = kernel_gradient(x[i] - xj)
-                    vv = v0[i] * ti.exp(log_j[i]) * v0[j] * ti.exp(log_j[j])
-                    fk = vv * (sb[i] + refl @ sb[j] @ refl) @ g
-                    f_i += fk
-                    force[k] -= fk
-            return f_i
+        def image_force(i, j, k):
+            # on i from the image of j in plane k (the plane takes the reaction)
+            fk = vec(0.0, 0.0, 0.0)
+            if near(k, x[i]) and near(k, x[j]):
+                xj, _, refl = image(k, x[j], state.v[j])
+                g = kernel_gradient(x[i] - xj)
+                vv = v0[i] * ti.exp(log_j[i]) * v0[j] * ti.exp(log_j[j])
+                fk = vv * (sb[i] + refl @ sb[j] @ refl) @ g
+            return fk
 
         @ti.func
         def pair(i, dt):
             vol_i = v0[i] * ti.exp(log_j[i])
             f_i = vec(0.0, 0.0, 0.0)
+            react = ti.Matrix.zero(ti.f64, max(n_m, 1), 3)   # the planes' reactions, row k
             for s in range(count[i]):
                 j = partner[i, s]
                 d = separation(i, j)
                 g = kernel_gradient(d)
                 fij = vol_i * v0[j] * ti.exp(log_j[j]) * (sb[i] + sb[j]) @ g
                 f_i += fij
-                f[j] -= fij
-                if ti.static(n_m > 0):
-                    f_i += image_force(i, j)
-                    f[j] += image_force(j, i)
-            if ti.static(n_m > 0):
-                f_i += image_force(i, i)
+                f_j = -fij
+                for k in ti.static(range(n_m)):
+                    a, b = image_force(i, j, k), image_force(j, i, k)
+                    f_i += a
+                    f_j += b
+                    for c in ti.static(range(3)):
+                        react[k, c] += a[c] + b[c]
+                f[j] += f_j
+            for k in ti.static(range(n_m)):
+                a = image_force(i, i, k)
+                f_i += a
+                for c in ti.static(range(3)):
+                    force[k][c] -= react[k, c] + a[c]
             f[i] += f_i
 
         return pair
