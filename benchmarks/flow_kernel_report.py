@@ -3,7 +3,10 @@
 (η₀ = 110 Pa·s, material moduli) from h₀ = 10 mm to h/h₀ = 0.4 at 2 mm/s: F h²/(3 v V₀) against
 the Lodge fluid of the same history and η₀, the volume, at four resolutions of the cubic lattice
 and on a random packing, with the error against run time; and the same at 6³ with a ten times
-softer bulk modulus and with masses × 10 instead of × 100.
+softer bulk modulus and with masses × 10 instead of × 100. Then material 1
+(scenes/squeeze_flow_material1_kernel.toml, ν = 0.49, real density): the plate stress against
+the exact 3∫G(t − s) ε̇ ds to 3 % strain at three resolutions, and beside the multi-mode Lodge
+fluid to h/h₀ = 0.5.
 
     PYTHONPATH=. python benchmarks/flow_kernel_report.py [--out DIR] [--page-only] [--only TAG,..]
 
@@ -47,18 +50,37 @@ VARIANTS = (
 )
 
 
-def run_variant(tag, overrides, out: Path, page_only: bool):
+MATERIAL1 = str(ROOT / "scenes" / "squeeze_flow_material1_kernel.toml")
+H0_MATERIAL1 = 7.5e-3
+#: engineering strains of the small-strain columns; the large-strain gap ratios
+STRAINS = (0.005, 0.01, 0.02, 0.03)
+LARGE_GAPS = (0.97, 0.9, 0.8, 0.7, 0.6, 0.5)
+
+
+def material1(n: int, gap: float) -> list[str]:
+    """Overrides of material 1's cube n a side (h₀ = 7.5 mm) squeezed to h/h₀ = gap."""
+    return [f"packing.cells=[{n}, {n}, {n}]", f"packing.radius={H0_MATERIAL1 / (2 * n)!r}",
+            f"run.final_gap_ratio={gap!r}"]
+
+
+#: (label, tag, overrides) of material 1: small strain to 3 %, large to h/h₀ = 0.5
+MATERIAL1_VARIANTS = tuple((f"cubic {n}³", f"m1small{n}", material1(n, 0.97))
+                           for n in (4, 8, 12)) + (
+    ("cubic 8³, to h/h₀ = 0.5", "m1large8", material1(8, 0.5)),)
+
+
+def run_variant(tag, overrides, out: Path, page_only: bool, scene_file="squeeze_flow"):
     """(record, wall time s) of the squeeze with ``overrides``."""
     from tibpm.scenes import RUNNERS
     from tibpm.scenes.loader import load_scene
 
     folder = out / tag
     if not page_only:
-        scene = load_scene("squeeze_flow", overrides)
+        scene = load_scene(scene_file, overrides)
         t0 = time.perf_counter()
         RUNNERS[scene.runner].run(scene, folder, progress=False)
         (folder / "wall_time").write_text(f"{time.perf_counter() - t0}\n")
-    ds = xr.open_dataset(folder / "squeeze_flow.nc").load()
+    ds = xr.open_dataset(next(folder.glob("*.nc"))).load()
     return ds, float((folder / "wall_time").read_text())
 
 
@@ -79,6 +101,49 @@ def row(label, ds, wall) -> str:
     return (f"| {label} | {ds.attrs['particles']} | {' | '.join(eta)} | {100 * lodge:.2f} | "
             f"{100 * newton:.2f} | {100 * volume:.3f} | {ds.attrs['steps']} | "
             f"{1e3 * ds.attrs['seconds_per_step']:.2f} | {wall:.0f} |")
+
+
+def material1_stresses(ds):
+    """(ε (S,), σ (S,) Pa measured, 3∫Gε̇ ds, the exact answer at the run's K, the Lodge
+    fluid's): σ = F h/V₀, ε = v t/h₀."""
+    from tibpm.mechanics import squeeze_theory as sq
+    from tibpm.scenes.loader import load_scene
+    from tibpm.scenes.squeeze_flow import material_moduli
+
+    k, mu, k_e = material_moduli(load_scene(MATERIAL1))
+    t, h = ds.time.values, ds.gap.values
+    v, h0 = ds.attrs["plate_speed_m_s"], ds.attrs["initial_gap_m"]
+    sigma = ds.plate_force.values * h / ds.attrs["initial_volume_m3"]
+    bulk = ds.attrs["kernel_bulk_modulus_Pa"]
+    return (v * t / h0, sigma, sq.linear_stress(k, mu, k_e, h0, v, t),
+            sq.linear_stress_elastic_bulk(k, mu, k_e, bulk, h0, v, t, bond_bulk=0.0),
+            sq.lodge_stress(k, mu, k_e, h0, v, t))
+
+
+def material1_small_row(label, ds, wall) -> str:
+    eps, sigma, linear, at_k, _ = material1_stresses(ds)
+    cells, worst = [], 0.0
+    for e in STRAINS:
+        cells.append(f"{100 * (np.interp(e, eps, sigma) / np.interp(e, eps, linear) - 1):+.2f}")
+    window = (eps >= STRAINS[0] - 1e-12) & (eps <= STRAINS[-1] + 1e-12)
+    worst = float(np.max(np.abs(sigma[window] / linear[window] - 1)))
+    exact = [f"{100 * (np.interp(e, eps, at_k) / np.interp(e, eps, linear) - 1):+.2f}"
+             for e in (STRAINS[0], STRAINS[-1])]
+    return (f"| {label} | {ds.attrs['particles']} | {ds.attrs['steps']} | "
+            f"{ds.attrs['time_step_s']:.3g} | {ds.attrs['kernel_bulk_modulus_Pa']:.4g} | "
+            f"{' | '.join(cells)} | {100 * worst:.2f} | {' / '.join(exact)} | "
+            f"{100 * float(ds.volume_deviation_max):.3f} | {wall:.0f} |")
+
+
+def material1_large_row(label, ds, wall) -> str:
+    eps, sigma, linear, _, lodge = material1_stresses(ds)
+    ratio = ds.gap.values / ds.attrs["initial_gap_m"]
+    cells = []
+    for g in LARGE_GAPS:
+        k = int(np.argmin(np.abs(ratio - g)))
+        cells.append(f"{sigma[k]:.0f} / {lodge[k]:.0f} ({100 * (sigma[k] / lodge[k] - 1):+.1f} %)")
+    return (f"| {label} | {ds.attrs['particles']} | {ds.attrs['steps']} | {' | '.join(cells)} | "
+            f"{100 * float(ds.volume_deviation_max):.3f} | {wall:.0f} |")
 
 
 def plot(records, path: Path):
@@ -125,12 +190,23 @@ def main():
         records.append((label, ds, wall))
         lines.append(row(label, ds, wall))
         print(lines[-1], flush=True)
+    small, large = [], []
+    for label, tag, overrides in MATERIAL1_VARIANTS:
+        ds, wall = run_variant(tag, overrides, out, args.page_only or (only and tag not in only),
+                               MATERIAL1)
+        line = (material1_large_row if "large" in tag else material1_small_row)(label, ds, wall)
+        (large if "large" in tag else small).append(line)
+        print(line, flush=True)
     lodge = [f"{float(records[0][1][f'apparent_viscosity_lodge_at_{g}']):.2f}" for g in GAPS]
     load = " / ".join(f"{x:.2f}" for x in os.getloadavg())
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
                             capture_output=True, text=True).stdout.strip()
     plot(records, ROOT / "results" / "flow.png")
-    page = PAGE.format(commit=commit, load=load, rows="\n".join(lines), lodge=" | ".join(lodge))
+    page = PAGE.format(commit=commit, load=load, rows="\n".join(lines), lodge=" | ".join(lodge),
+                       small="\n".join(small), large="\n".join(large),
+                       strains=" | ".join(f"{100 * e:g} %" for e in STRAINS),
+                       gaps=" | ".join(f"h/h₀ = {g:g}" for g in LARGE_GAPS),
+                       rule="|---" * (7 + len(LARGE_GAPS)))
     (ROOT / "results" / "flow.md").write_text(page, encoding="utf-8")
     print(page)
 
@@ -159,6 +235,24 @@ the incompressible Newtonian fluid of η₀ (which the Lodge fluid approaches as
 times the volume ratio it carries (dJ/dt = J tr L_i). The must-show asks F h²/(3vV₀) within 5 %
 of η₀ from h/h₀ = 0.9 to 0.4 and V within 2 % of V₀. The plot's right panel is the error
 against the run's wall time at the four lattice resolutions.
+
+**Material 1** (`scenes/squeeze_flow_material1_kernel.toml`: k = [3067, 13890, 3.98e6,
+4065.6] Pa, μ = [3711, 108.7, 63.1, 373.4] Pa·s, k_e = 7422.8 Pa as the kernel material's arms,
+K from ν = 0.49 at |G*| of 335 rad/s = 2π/18.75 ms, the 3 % window), a cube h₀ = 7.5 mm, the
+top mirror plane moving down at 0.012 m/s, real density. σ = F h/V₀ (the material reaches the
+planes; V held), ε = v t/h₀. Small strain: σ/(3∫G(t − s) ε̇ ds) − 1 in per cent (the must-show:
+within 2 % up to 3 %), its largest magnitude from 0.5 to 3 %, and beside it the exact linear
+answer at the run's K (`linear_stress_elastic_bulk`, no shear share in the bulk) over 3∫Gε̇ ds:
+
+| packing | particles | steps | Δt [s] | K [Pa] | {strains} | max 0.5–3 % [%] | exact at K, 0.5 / 3 % [%] | max \|V/V₀ − 1\| [%] | wall [s] |
+|---|---|---|---|---|---|---|---|---|---|---|---|---|
+{small}
+
+Large strain, reported: σ measured / the multi-mode Lodge (upper-convected Maxwell) fluid's, Pa:
+
+| packing | particles | steps | {gaps} | max \|V/V₀ − 1\| [%] | wall [s] |
+{rule}|
+{large}
 """
 
 

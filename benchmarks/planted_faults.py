@@ -368,6 +368,34 @@ FAULTS = [
       ("tests/analysis/test_calibrate.py::test_read_reptate",),
       "a header-less (RepTate) file's G″ read from its 4th column (a RepTate file's parameter "
       "line not skipped is no fault: the table reader drops it as a text line)"),
+    # ------------------------------------------------------------ the kernel-stress material
+    F("kernel_neighbours_frozen", ENG + "terms/kernel_stress.py",
+      "return self.neighbours.steps_allowed(n, sim.dt)",
+      "return self.neighbours.steps_allowed(n, sim.dt) if not self.neighbours.built else n",
+      ("tests/engine/test_kernel_stress.py::test_neighbours_follow_the_particles",),
+      "the kernel's neighbour list built once and never again: the particles keep the "
+      "neighbours of the start (in a homogeneous squeeze any non-degenerate neighbourhood "
+      "gives the exact gradient, so the sheared lattice's list is what sees it)"),
+    F("kernel_bulk_off", ENG + "terms/kernel_stress.py",
+      "stress = kf[None] * log_j[i] * ti.Matrix.identity(ti.f64, 3)",
+      "stress = 0.0 * kf[None] * log_j[i] * ti.Matrix.identity(ti.f64, 3)",
+      ("tests/engine/test_kernel_stress.py::test_squeeze_follows_the_lodge_fluid_at_large_strain",
+       "tests/scenes/test_squeeze_kernel.py::test_volume_is_held"),
+      "the kernel material's bulk term off: nothing holds the volume"),
+    F("kernel_mirror_self_image_dropped", ENG + "terms/kernel_stress.py",
+      "a = image_force(i, i, k)", "a = 0.0 * image_force(i, i, k)",
+      ("tests/engine/test_kernel_stress.py::test_squeeze_follows_the_lodge_fluid_at_large_strain",),
+      "a particle's force from its own image in a mirror plane left out: the plate force"),
+    F("kernel_arms_not_convected", "tibpm/mechanics/kernel_stress.py",
+      "convected = tau + dt * (grad @ tau + tau @ grad.transpose())", "convected = tau",
+      ("tests/engine/test_kernel_stress.py::test_squeeze_follows_the_lodge_fluid_at_large_strain",),
+      "the arms' upper-convected terms dropped (a linear Maxwell stress of D′): 1–3 % off the "
+      "Lodge fluid at Wi ≤ 0.02"),
+    F("kernel_gradient_uncorrected", ENG + "terms/kernel_stress.py",
+      "b = a.inverse()", "b = 3.0 / (a[0, 0] + a[1, 1] + a[2, 2]) * ti.Matrix.identity(ti.f64, 3)",
+      ("tests/engine/test_kernel_stress.py::test_velocity_gradient_is_exact_for_a_linear_field",),
+      "the kernel gradient not corrected (B an isotropic normalisation): L wrong at the free "
+      "surface and on a jittered lattice"),
     # ------------------------------------------------------------ squeeze of material 1
     F("squeeze_volume_term_k_tenth", SC + "squeeze_flow.py",
       "term, info = process.cup_volumetric(scene, reference_modulus(scene, law))",

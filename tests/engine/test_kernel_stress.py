@@ -122,3 +122,30 @@ def test_arm_update_limits():
     assert np.allclose(out, 2 * 100.0 * 1e-3 * d_dev, rtol=1e-14)
     out = formulas.arm_update(np.zeros((3, 3)), grad, 100.0, 1e-9, 1.0)
     assert np.allclose(out, 2 * 100.0 * 1e-9 * d_dev, rtol=1e-12)
+
+
+def test_neighbours_follow_the_particles(taichi):
+    """A lattice sheared ballistically (no stiffness: G = 0, K tiny) to a strain of 3: every
+    particle's kernel neighbours are then those of the present positions within the support
+    (a brute-force count), not those of the start."""
+    from scipy.spatial import cKDTree
+
+    system, d = lattice(5, 5e-3)
+    support = 2.0 * d
+    term = KernelStress([0.0], [1.0], 1e-12, support, d ** 3)
+    sim = simulation(system, term, dt=1e-3)
+    rate = 1.0   # 1/s
+    sim.v.from_numpy(np.stack([rate * system.position[:, 2], 0 * system.position[:, 0],
+                               0 * system.position[:, 0]], axis=1))
+    sim.step(3000)   # γ = 3
+    x = sim.x.to_numpy()
+    nl = term.neighbours
+    counts, partners = nl.count.to_numpy(), nl.partner.to_numpy()
+    listed = {(i, int(partners[i, s])) for i in range(len(x)) for s in range(counts[i])
+              if np.linalg.norm(x[i] - x[partners[i, s]]) < support}
+    reach = support * (1 - 1e-9)   # pairs at the support itself (the lattice's 2d) have W = 0
+    listed = {pair for pair in listed if np.linalg.norm(x[pair[0]] - x[pair[1]]) < reach}
+    present = {(min(i, j), max(i, j)) for i, j in cKDTree(x).query_pairs(reach)}
+    assert listed == present and len(present) > 0
+    start = {(min(i, j), max(i, j)) for i, j in cKDTree(system.position).query_pairs(reach)}
+    assert present != start
