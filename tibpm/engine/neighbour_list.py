@@ -145,9 +145,9 @@ class NeighbourList:
 
         @ti.kernel
         def rebuild():
-            for i in range(n):
+            for i in range(n):  # only the filled slots: the carry below reads no others
                 count_old[i] = count[i]
-                for s in range(m):
+                for s in range(count[i]):
                     partner_old[i, s] = partner[i, s]
                     hist_old[i, s] = hist[i, s]
                 x_build[i] = x[i]
@@ -204,14 +204,24 @@ class NeighbourList:
                             carried = hist_old[i, t]
                     hist[i, s] = carried
 
+        block = 1024
+        n_blocks = (n + block - 1) // block
+
         @ti.kernel
         def measure():
+            # the maxima over blocks of particles, then over the blocks: three atomics per
+            # block, not per particle (the same maxima)
             for k in range(3):
                 scalars[k] = 0.0
-            for p in range(n):
-                ti.atomic_max(scalars[0], (x[p] - x_build[p]).norm_sqr())
-                ti.atomic_max(scalars[1], v[p].norm())
-                ti.atomic_max(scalars[2], f[p].norm() * inv_mass[p])
+            for b in range(n_blocks):
+                moved, speed, accel = 0.0, 0.0, 0.0
+                for p in range(b * block, ti.min(n, (b + 1) * block)):
+                    moved = ti.max(moved, (x[p] - x_build[p]).norm_sqr())
+                    speed = ti.max(speed, v[p].norm())
+                    accel = ti.max(accel, f[p].norm() * inv_mass[p])
+                ti.atomic_max(scalars[0], moved)
+                ti.atomic_max(scalars[1], speed)
+                ti.atomic_max(scalars[2], accel)
 
         self._rebuild, self._measure = rebuild, measure
         self.separation = separation
@@ -244,8 +254,9 @@ class NeighbourList:
         if not self.built:
             self.rebuild()
         self._measure()
-        moved = math.sqrt(max(float(self.scalars[0]), 0.0))
-        speed, accel = float(self.scalars[1]), float(self.scalars[2]) + extra_accel
+        measured = self.scalars.to_numpy()  # one read of the three maxima
+        moved = math.sqrt(max(float(measured[0]), 0.0))
+        speed, accel = float(measured[1]), float(measured[2]) + extra_accel
 
         def reach(k):  # the most a particle can move in k steps at this speed and acceleration
             return speed * k * dt + 0.5 * accel * (k * dt) ** 2
