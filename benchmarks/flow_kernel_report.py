@@ -44,7 +44,8 @@ VARIANTS = (
     ("cubic 8³", "k8", cubic(8)),
     ("cubic 10³ (default)", "k10", cubic(10)),
     ("cubic 12³", "k12", cubic(12)),
-    ("random φ = 0.55, d = 1.2 mm", "krandom", RANDOM),
+    ("random φ = 0.55, d = 1.2 mm, Δt 0.35 of the estimate", "krandom",
+     RANDOM + ["time.safety_factor=0.35"]),
     ("cubic 6³, K = 2e4 Pa", "k6soft", cubic(6) + ["kernel_stress.bulk_modulus=2e4"]),
     ("cubic 6³, masses × 10", "k6mass10", cubic(6) + ["run.mass_scaling=10"]),
 )
@@ -66,7 +67,8 @@ def material1(n: int, gap: float) -> list[str]:
 #: (label, tag, overrides) of material 1: small strain to 3 %, large to h/h₀ = 0.5
 MATERIAL1_VARIANTS = tuple((f"cubic {n}³", f"m1small{n}", material1(n, 0.97))
                            for n in (4, 8, 12)) + (
-    ("cubic 8³, to h/h₀ = 0.5", "m1large8", material1(8, 0.5)),)
+    ("cubic 8³, to h/h₀ = 0.5, masses × 100", "m1large8",
+     material1(8, 0.5) + ["run.mass_scaling=100"]),)
 
 
 def run_variant(tag, overrides, out: Path, page_only: bool, scene_file="squeeze_flow"):
@@ -220,7 +222,11 @@ other runs, Taichi CPU f64). The gravity_flow Maxwell fluid (G = [2000, 20000] P
 (`run.material = "kernel_stress"`, the default: each particle's upper-convected Maxwell stress
 per arm and volume ratio on its neighbours within 2 spacings, K = 2e5 Pa; no bonds), a box
 10 mm a side between the term's two mirror planes (frictionless plates), the top one moving
-down at 2 mm/s (τ_i ε̇ ≤ 0.02) to h/h₀ = 0.4, masses × 100, Δt 0.7 of the term's stable step.
+down at 2 mm/s (τ_i ε̇ ≤ 0.02) to h/h₀ = 0.4, masses × 100, Δt 0.7 of the term's stable step
+(the random packing at 0.35: at 0.7 a particle where the lateral surface meets a plate, with 15
+neighbours, rings in its volume ratio from the start and goes unstable at h/h₀ = 0.47; its
+corrected gradient, larger than in the bulk, makes its own stable step shorter than the
+estimate, which takes the bulk's).
 
 | set-up | particles | F h²/(3vV₀) at h/h₀ = 0.9 [Pa·s] | 0.7 | 0.5 | 0.4 | max \\|F/F_Lodge − 1\\| [%] | max \\|F/F_Newton − 1\\| [%] | max \\|V/V₀ − 1\\| [%] | steps | ms/step | wall [s] |
 |---|---|---|---|---|---|---|---|---|---|---|---|
