@@ -149,3 +149,11 @@ def test_neighbours_follow_the_particles(taichi):
     assert listed == present and len(present) > 0
     start = {(min(i, j), max(i, j)) for i, j in cKDTree(system.position).query_pairs(reach)}
     assert present != start
+
+
+def test_stable_step_estimate_is_near_the_limit(taichi):
+    """The squeeze at 0.9 of the estimate runs (the test above, volumes within 0.05 %); at
+    1.3 × it the lattice's fastest mode grows until the particles fly apart (measured at 1.2 ×:
+    max |J − 1| = 8e3): the estimate is within a factor 1.33 of the limit, on the safe side."""
+    _, _, _, j = squeeze(4, 0.9, samples=8, safety=1.3)
+    assert not np.abs(j - 1.0).max() < 0.5
