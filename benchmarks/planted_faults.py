@@ -396,6 +396,10 @@ FAULTS = [
       ("tests/engine/test_kernel_stress.py::test_velocity_gradient_is_exact_for_a_linear_field",),
       "the kernel gradient not corrected (B an isotropic normalisation): L wrong at the free "
       "surface and on a jittered lattice"),
+    F("kernel_arm_source_one_percent_low", "tibpm/mechanics/kernel_stress.py",
+      "return e, lam * (1.0 - e)", "return e, 0.99 * lam * (1.0 - e)",
+      ("tests/mechanics/test_kernel_stress_arms.py::test_oscillatory_shear_gives_the_laws_complex_modulus",),
+      "each relaxing arm's source 1 % low: the kernel material's G*(ω) off the law's"),
     # ------------------------------------------------------------ squeeze of material 1
     F("squeeze_volume_term_k_tenth", SC + "squeeze_flow.py",
       "term, info = process.cup_volumetric(scene, reference_modulus(scene, law))",
