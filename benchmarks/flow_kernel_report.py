@@ -82,8 +82,15 @@ def run_variant(tag, overrides, out: Path, page_only: bool, scene_file="squeeze_
         t0 = time.perf_counter()
         RUNNERS[scene.runner].run(scene, folder, progress=False)
         (folder / "wall_time").write_text(f"{time.perf_counter() - t0}\n")
+        (folder / "commit").write_text(head_commit() + "\n")
     ds = xr.open_dataset(next(folder.glob("*.nc"))).load()
+    ds.attrs["measured_at_commit"] = (folder / "commit").read_text().strip()
     return ds, float((folder / "wall_time").read_text())
+
+
+def head_commit() -> str:
+    return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                          capture_output=True, text=True).stdout.strip()
 
 
 def errors(ds) -> tuple[float, float, float]:
@@ -102,7 +109,8 @@ def row(label, ds, wall) -> str:
     lodge, newton, volume = errors(ds)
     return (f"| {label} | {ds.attrs['particles']} | {' | '.join(eta)} | {100 * lodge:.2f} | "
             f"{100 * newton:.2f} | {100 * volume:.3f} | {ds.attrs['steps']} | "
-            f"{1e3 * ds.attrs['seconds_per_step']:.2f} | {wall:.0f} |")
+            f"{1e3 * ds.attrs['seconds_per_step']:.2f} | {wall:.0f} | "
+            f"{ds.attrs['measured_at_commit']} |")
 
 
 def material1_stresses(ds):
@@ -134,7 +142,8 @@ def material1_small_row(label, ds, wall) -> str:
     return (f"| {label} | {ds.attrs['particles']} | {ds.attrs['steps']} | "
             f"{ds.attrs['time_step_s']:.3g} | {ds.attrs['kernel_bulk_modulus_Pa']:.4g} | "
             f"{' | '.join(cells)} | {100 * worst:.2f} | {' / '.join(exact)} | "
-            f"{100 * float(ds.volume_deviation_max):.3f} | {wall:.0f} |")
+            f"{100 * float(ds.volume_deviation_max):.3f} | {wall:.0f} | "
+            f"{ds.attrs['measured_at_commit']} |")
 
 
 def material1_large_row(label, ds, wall) -> str:
@@ -145,7 +154,8 @@ def material1_large_row(label, ds, wall) -> str:
         k = int(np.argmin(np.abs(ratio - g)))
         cells.append(f"{sigma[k]:.0f} / {lodge[k]:.0f} ({100 * (sigma[k] / lodge[k] - 1):+.1f} %)")
     return (f"| {label} | {ds.attrs['particles']} | {ds.attrs['steps']} | {' | '.join(cells)} | "
-            f"{100 * float(ds.volume_deviation_max):.3f} | {wall:.0f} |")
+            f"{100 * float(ds.volume_deviation_max):.3f} | {wall:.0f} | "
+            f"{ds.attrs['measured_at_commit']} |")
 
 
 def plot(records, path: Path):
@@ -201,14 +211,13 @@ def main():
         print(line, flush=True)
     lodge = [f"{float(records[0][1][f'apparent_viscosity_lodge_at_{g}']):.2f}" for g in GAPS]
     load = " / ".join(f"{x:.2f}" for x in os.getloadavg())
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
-                            capture_output=True, text=True).stdout.strip()
+    commit = head_commit()
     plot(records, ROOT / "results" / "flow.png")
     page = PAGE.format(commit=commit, load=load, rows="\n".join(lines), lodge=" | ".join(lodge),
                        small="\n".join(small), large="\n".join(large),
                        strains=" | ".join(f"{100 * e:g} %" for e in STRAINS),
                        gaps=" | ".join(f"h/h₀ = {g:g}" for g in LARGE_GAPS),
-                       rule="|---" * (7 + len(LARGE_GAPS)))
+                       rule="|---" * (6 + len(LARGE_GAPS)))
     (ROOT / "results" / "flow.md").write_text(page, encoding="utf-8")
     print(page)
 
@@ -216,8 +225,9 @@ def main():
 PAGE = """### Lubricated squeeze flow at large strain (scene `squeeze_flow`, the kernel-stress material)
 
 Regenerate: `PYTHONPATH=. python benchmarks/flow_kernel_report.py` (writes `results/flow.md`,
-`results/flow.png`; commit {commit}, load average {load} at the end, 2-core CPU shared with
-other runs, Taichi CPU f64). The gravity_flow Maxwell fluid (G = [2000, 20000] Pa,
+`results/flow.png`; page at commit {commit}, each row's run at the commit in its last column,
+load average {load} at the end, 2-core CPU shared with other runs (load 3–7 during the runs),
+Taichi CPU f64). The gravity_flow Maxwell fluid (G = [2000, 20000] Pa,
 μ = [80, 30] Pa·s as material moduli, η₀ = 110 Pa·s) as the kernel-stress material
 (`run.material = "kernel_stress"`, the default: each particle's upper-convected Maxwell stress
 per arm and volume ratio on its neighbours within 2 spacings, K = 2e5 Pa; no bonds), a box
@@ -228,8 +238,8 @@ neighbours, rings in its volume ratio from the start and goes unstable at h/h₀
 corrected gradient, larger than in the bulk, makes its own stable step shorter than the
 estimate, which takes the bulk's).
 
-| set-up | particles | F h²/(3vV₀) at h/h₀ = 0.9 [Pa·s] | 0.7 | 0.5 | 0.4 | max \\|F/F_Lodge − 1\\| [%] | max \\|F/F_Newton − 1\\| [%] | max \\|V/V₀ − 1\\| [%] | steps | ms/step | wall [s] |
-|---|---|---|---|---|---|---|---|---|---|---|---|
+| set-up | particles | F h²/(3vV₀) at h/h₀ = 0.9 [Pa·s] | 0.7 | 0.5 | 0.4 | max \\|F/F_Lodge − 1\\| [%] | max \\|F/F_Newton − 1\\| [%] | max \\|V/V₀ − 1\\| [%] | steps | ms/step | wall [s] | run at |
+|---|---|---|---|---|---|---|---|---|---|---|---|---|
 {rows}
 | exact: Lodge (upper-convected Maxwell) | | {lodge} | | | | | | | |
 | exact: incompressible Newtonian | | 110 | 110 | 110 | 110 | | | | | | |
@@ -242,6 +252,16 @@ times the volume ratio it carries (dJ/dt = J tr L_i). The must-show asks F h²/(
 of η₀ from h/h₀ = 0.9 to 0.4 and V within 2 % of V₀. The plot's right panel is the error
 against the run's wall time at the four lattice resolutions.
 
+What the rows show (at the commits named): on the cubic lattice the material is the Lodge
+fluid to 0.35, 0.22, 0.11 and 0.10 % at 6³ to 12³, and so within 2.7 % of η₀; what is left at
+6³ is the plate's start ringing at masses × 100 (0.02 % at masses × 10, ten times the steps),
+and a ten times softer K moves the volume ten times (0.28 %) and the force 0.3 %. The random
+packing misses: 6–14 % below the Lodge fluid, with its volume held (0.02 %); the cause is not
+isolated here (on an irregular packing a uniform stress leaves the interior particles a
+residual force, Σ_j V_j (B_i + B_j)∇W_ij ≠ 0, so the flow is not affine; pairs that close up,
+which J, a rate, does not see, are the other candidate). The ms/step column ran beside other
+jobs (load 3–7).
+
 **Material 1** (`scenes/squeeze_flow_material1_kernel.toml`: k = [3067, 13890, 3.98e6,
 4065.6] Pa, μ = [3711, 108.7, 63.1, 373.4] Pa·s, k_e = 7422.8 Pa as the kernel material's arms,
 K from ν = 0.49 at |G*| of 335 rad/s = 2π/18.75 ms, the 3 % window), a cube h₀ = 7.5 mm, the
@@ -250,13 +270,18 @@ planes; V held), ε = v t/h₀. Small strain: σ/(3∫G(t − s) ε̇ ds) − 1 
 within 2 % up to 3 %), its largest magnitude from 0.5 to 3 %, and beside it the exact linear
 answer at the run's K (`linear_stress_elastic_bulk`, no shear share in the bulk) over 3∫Gε̇ ds:
 
-| packing | particles | steps | Δt [s] | K [Pa] | {strains} | max 0.5–3 % [%] | exact at K, 0.5 / 3 % [%] | max \|V/V₀ − 1\| [%] | wall [s] |
-|---|---|---|---|---|---|---|---|---|---|---|---|---|
+| packing | particles | steps | Δt [s] | K [Pa] | {strains} | max 0.5–3 % [%] | exact at K, 0.5 / 3 % [%] | max \|V/V₀ − 1\| [%] | wall [s] | run at |
+|---|---|---|---|---|---|---|---|---|---|---|---|---|---|
 {small}
 
-Large strain, reported: σ measured / the multi-mode Lodge (upper-convected Maxwell) fluid's, Pa:
+Within 0.47 % of 3∫Gε̇ ds from 0.5 to 3 % strain at every resolution (the must-show: 2 %);
+the exact answer at the run's finite K lies 0.37–0.63 % below 3∫Gε̇ ds, and the measured
+stress climbs above it by 3 % strain as the Lodge fluid does (+0.75 % over the linear answer at
+3 %). Large strain, reported: σ measured / the multi-mode Lodge (upper-convected Maxwell)
+fluid's, Pa (the Lodge fluid incompressible; ν = 0.49 lets the volume change by 0.6 % and the
+stress falls to 1.1 % below it by h/h₀ = 0.5):
 
-| packing | particles | steps | {gaps} | max \|V/V₀ − 1\| [%] | wall [s] |
+| packing | particles | steps | {gaps} | max \|V/V₀ − 1\| [%] | wall [s] | run at |
 {rule}|
 {large}
 """
