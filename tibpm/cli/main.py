@@ -323,12 +323,11 @@ def _checkpoint_hooks(args, scene, runner) -> dict:
 
 def _print_summary(path):
     """The summary ``tibpm analyze`` prints of the record at ``path``."""
-    import xarray as xr
-
     from tibpm.analysis.record_views import summary
+    from tibpm.io.record import dask_unimported, load_record
 
-    with xr.open_dataset(path) as ds:
-        print(summary(ds.load()), flush=True)
+    with dask_unimported():
+        print(summary(load_record(path)), flush=True)
 
 
 def _analyze(args) -> int:

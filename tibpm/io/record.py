@@ -17,6 +17,7 @@ writes whatever a scene has when it stops early.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -29,6 +30,46 @@ from pathlib import Path
 import numpy as np
 
 PARTIAL_STATES = ("unstable", "interrupted", "failed")
+
+
+@contextlib.contextmanager
+def dask_unimported():
+    """Keep xarray from importing dask in the block while this process has not imported it.
+
+    xarray looks for dask arrays in every array a Dataset is made of (importing ``dask.array``)
+    and ``to_netcdf`` asks dask for its scheduler (importing ``dask.distributed``) and a load
+    checks each array again, also when no array is a dask one: 0.7 s of CPU of the 5.8 s main
+    job, and 0.2 s more at the process's exit. While dask has not been imported, no array of a
+    record can be a dask array, so for the block dask reads as not installed (xarray then
+    takes the path it takes without dask, writing the same file), and afterwards xarray's
+    caches of that answer are emptied: a later use of dask in the process finds it as usual.
+    A no-op when dask is imported already (a sweep's process, a dask worker) or inside another
+    such block."""
+    if "dask" in sys.modules:
+        yield
+        return
+    sys.modules["dask"] = None   # importing dask now raises ImportError; find_spec gives None
+    _forget_no_dask()            # and xarray asks find_spec again
+    try:
+        yield
+    finally:
+        if "dask" in sys.modules and sys.modules["dask"] is None:
+            del sys.modules["dask"]
+        _forget_no_dask()
+
+
+def _forget_no_dask():
+    """Empty xarray's caches of whether dask is installed (each skipped where xarray has
+    none)."""
+    pycompat = sys.modules.get("xarray.namedarray.pycompat")
+    cached = getattr(pycompat, "_cached_duck_array_modules", None)
+    if isinstance(cached, dict):
+        cached.pop("dask", None)
+    for module, name in (("xarray.namedarray.utils", "module_available"),
+                         ("xarray.namedarray.parallelcompat", "list_chunkmanagers")):
+        clear = getattr(getattr(sys.modules.get(module), name, None), "cache_clear", None)
+        if clear is not None:
+            clear()
 
 
 class OutputError(ValueError):
@@ -134,9 +175,10 @@ class RecordBuilder:
         with ``status``, ``wall_time`` (s) and the extra attributes ``attrs``."""
         import xarray as xr
 
-        return xr.Dataset(self.data_vars, coords=self.coords,
-                          attrs=provenance(self.scene, self.law, wall_time, status=status,
-                                           **attrs))
+        with dask_unimported():
+            return xr.Dataset(self.data_vars, coords=self.coords,
+                              attrs=provenance(self.scene, self.law, wall_time, status=status,
+                                               **attrs))
 
 
 def record_path(out_dir, scene) -> Path:
@@ -186,7 +228,8 @@ def fallback_path(path) -> Path:
 def _write_atomic(ds, path: Path) -> Path:
     tmp = path.with_name(path.name + ".part")
     try:
-        ds.to_netcdf(tmp, engine="netcdf4")
+        with dask_unimported():
+            ds.to_netcdf(tmp, engine="netcdf4")
         os.replace(tmp, path)
     finally:
         if tmp.exists():
@@ -208,6 +251,15 @@ def write_record(ds, path) -> Path:
         print(f"tibpm: warning: could not write {path} ({exc}); the record is in {spare}",
               file=sys.stderr, flush=True)
         return spare
+
+
+def load_record(path):
+    """The record at ``path`` read into memory (an ``xarray.Dataset``, the file closed), dask
+    left unimported (:func:`dask_unimported`)."""
+    import xarray as xr
+
+    with dask_unimported(), xr.open_dataset(path) as ds:
+        return ds.load()
 
 
 def stop_status(exc: BaseException, explain=None) -> str:

@@ -316,8 +316,6 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
     scene (the frequencies are then not run again, only recorded); checkpoints: a
     :class:`~tibpm.scenes.checkpoints.SceneCheckpoints` (phases: the β run, each frequency;
     its ``resumed`` state, when given, is where the run goes on from)."""
-    import xarray as xr
-
     from tibpm.io.record import KeptRecord, record_path
 
     t_start = time.perf_counter()
@@ -372,9 +370,10 @@ def run(scene: Scene, out_dir, progress: bool = True, echo=print, shared: dict |
         checkpoints.finished()
     if echo is not None:
         from tibpm.analysis.record_summary import moduli_table
+        from tibpm.io.record import dask_unimported, load_record
 
-        with xr.open_dataset(kept.path) as ds:
-            echo(moduli_table(ds.load()))
+        with dask_unimported():
+            echo(moduli_table(load_record(kept.path)))
     return kept.path
 
 
