@@ -38,7 +38,9 @@ def differences(a_path, b_path) -> list[str]:
             x, y = va.values, vb.values
             equal = (np.array_equal(x, y, equal_nan=True) if x.dtype.kind in "fc"
                      else np.array_equal(x, y))
-            if not equal:
+            if not equal and x.shape != y.shape:
+                out.append(f"{name}: shapes differ: {x.shape} vs {y.shape}")
+            elif not equal:
                 diff = (np.nanmax(np.abs(x - y)) if x.dtype.kind in "fc" else "n/a")
                 out.append(f"{name}: values differ (largest difference {diff})")
             if va.attrs != vb.attrs:

@@ -89,11 +89,16 @@ class BondStorage:
             return hist
         return self.block_field(ti.f64, size)
 
-    def fill(self, arr, values: np.ndarray):
-        """Copy (B, width) values into a bond array (blocks padded to a multiple of 8)."""
+    def padded(self, arr, values: np.ndarray) -> np.ndarray:
+        """(B, width) values shaped as the bond array ``arr`` holds them (blocks padded with
+        zeros to a multiple of 8)."""
         if self.blocks:
             padded = np.zeros((arr.shape[0],) + values.shape[1:], values.dtype)
             padded[:len(values)] = values
-            arr.from_numpy(padded)
-        elif len(values):
-            arr.from_numpy(values)
+            return padded
+        return values
+
+    def fill(self, arr, values: np.ndarray):
+        """Copy (B, width) values into a bond array (blocks padded to a multiple of 8)."""
+        if self.blocks or len(values):
+            arr.from_numpy(self.padded(arr, values))

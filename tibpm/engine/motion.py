@@ -153,20 +153,21 @@ class MotionFields:
         return self
 
     def write(self, group: int, motion: Motion):
-        f = self.fields
-        f["prescribed"][group] = 1
-        f["amp"][group] = list(map(float, motion.amplitude))
-        f["vel"][group] = list(map(float, motion.velocity))
-        f["omega"][group] = float(motion.omega)
-        f["phase"][group] = float(motion.phase)
-        f["offset"][group] = list(map(float, motion.offset))
+        """Group ``group``'s row of the fields from ``motion``, in one launch of
+        :meth:`_row_writer`'s kernel (not a Python-scope store per value, each a kernel of its
+        own at its first use)."""
+        row = [1.0, *map(float, motion.amplitude), *map(float, motion.velocity),
+               float(motion.omega), float(motion.phase), *map(float, motion.offset)]
         if self.turning:
-            f["spin"][group] = list(map(float, motion.spin))
-            f["center"][group] = list(map(float, motion.center))
+            row += [*map(float, motion.spin), *map(float, motion.center)]
         elif motion.turns:
             raise ValueError("this Simulation was built without turning motions: pass the "
                              "turning motion to the constructor")
+        if not hasattr(self, "_put_row"):
+            self._put_row = self._row_writer()
+        self._put_row(int(group), np.array(row, float))
         if self.tables:
+            f = self.fields
             k = motion.knots()
             f["n_knots"][group] = len(k)
             for i in range(len(k)):
@@ -175,6 +176,34 @@ class MotionFields:
         elif motion.has_table:
             raise ValueError("this Simulation was built without motion tables: pass "
                              "motions with their tables to the constructor")
+
+    def _row_writer(self):
+        """A kernel put_row(g, row): row g of prescribed (1), amp, vel, omega, phase, offset
+        (and spin, center when turning) from the f64 values ``row`` in that order (exact:
+        the flag 1 and every f64 pass unchanged)."""
+        import taichi as ti
+
+        names = ["prescribed", "amp", "vel", "omega", "phase", "offset"]
+        names += ["spin", "center"] if self.turning else []
+        specs, offset = [], 0
+        for name in names:
+            fld = self.fields[name]
+            width = fld.n if hasattr(fld, "n") else 0
+            specs.append((fld, offset, width))
+            offset += max(1, width)
+
+        def put_row(g, row):
+            for m in ti.static(range(len(specs))):
+                fld, at, width = ti.static(specs[m][0], specs[m][1], specs[m][2])
+                if ti.static(width == 0):
+                    fld[g] = ti.cast(row[at], fld.dtype)
+                else:
+                    for c in ti.static(range(width)):
+                        fld[g][c] = row[at + c]
+
+        # the annotations as objects (this module's are strings: from __future__ annotations)
+        put_row.__annotations__ = {"g": ti.i32, "row": ti.types.ndarray(dtype=ti.f64, ndim=1)}
+        return ti.kernel(put_row)
 
     def displacement_func(self):
         """A Taichi function displacement(g, t) -> (3,) m: the formula of

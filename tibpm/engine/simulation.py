@@ -14,6 +14,7 @@ from tibpm.engine.step_paths import serial_pool as paths
 from tibpm.engine.step_paths import spin
 from tibpm.engine.step_paths import domain_step
 from tibpm.engine.step_paths.choice import PathTimer, choose_paths
+from tibpm.engine.fields import Uploader
 from tibpm.engine.kernel_kit import KernelKit
 from tibpm.engine.kinematics import BondModel
 from tibpm.engine.layout import BondStorage, HistoryLayout
@@ -118,10 +119,14 @@ class Simulation:
         self.bond_geom = storage.array(ti.f64, 4)
         self.hist = storage.history(self.history_size, self.hist_layout)
         r_i, r_j = system.radius[system.bond_i], system.radius[system.bond_j]
-        storage.fill(self.bond_ij, np.stack([system.bond_i, system.bond_j], 1).astype(np.int32))
-        storage.fill(self.bond_geom, np.stack(
-            [system.rest_length, system.bond_radius, r_i / (r_i + r_j),
-             np.pi * system.bond_radius ** 2 / system.rest_length], 1))
+        # every bond and domain index array in one launch (Uploader), not one kernel a field
+        uploads = []
+        if nb:
+            uploads += [(self.bond_ij, storage.padded(self.bond_ij, np.stack(
+                            [system.bond_i, system.bond_j], 1).astype(np.int32))),
+                        (self.bond_geom, storage.padded(self.bond_geom, np.stack(
+                            [system.rest_length, system.bond_radius, r_i / (r_i + r_j),
+                             np.pi * system.bond_radius ** 2 / system.rest_length], 1)))]
         rot = self.particles.rotation
         self.gather = None
         if self.accumulate == "gather":
@@ -135,7 +140,7 @@ class Simulation:
                 fld = (ti.field(ti.i32, max(1, len(values))) if width == 1 else
                        ti.Vector.field(width, ti.i32, max(1, len(values))))
                 if len(values):
-                    fld.from_numpy(values)
+                    uploads.append((fld, np.asarray(values, np.int32)))
                 return fld
 
             slots = max(1, plan.n_slots)
@@ -147,6 +152,8 @@ class Simulation:
                 "cross_slots": index_field(plan.cross_slots, 2),
                 "cross_f": ti.Vector.field(3, ti.f64, slots),
                 "cross_t": ti.Vector.field(3, ti.f64, slots) if rot else None}
+        if uploads:
+            Uploader([fld for fld, _ in uploads]).load([values for _, values in uploads])
 
     def _build(self, pair_terms):
         system, state = self.system, self.particles
@@ -290,8 +297,7 @@ class Simulation:
         lose the offsets of earlier changes)."""
         self.step_count, self.time = 0, 0.0
         self._probed_forces = None
-        self.particles.reset()
-        self.hist.fill(0.0)
+        self.particles.reset(also=(self.hist,))   # the histories zero in the same launch
         for term in [self.space] + self.terms:
             term.reset(self)
         if self.prescribed is not None:

@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 import taichi as ti
 
+from tibpm.engine.fields import Uploader
+
 
 class ParticleState:
     def __init__(self, system, rotation: bool):
@@ -27,9 +29,11 @@ class ParticleState:
             self.w = ti.Vector.field(3, ti.f64, n)
             self.torque = ti.Vector.field(3, ti.f64, n)
             self.inv_inertia = ti.field(ti.f64, n)
-        self.x_ref.from_numpy(system.position)
-        self.radius.from_numpy(system.radius)
-        self.group.from_numpy(system.group.astype(np.int32))
+        # one launch each (Uploader), not a from_numpy kernel per field
+        Uploader([self.x_ref, self.radius, self.group]).load(
+            [system.position, system.radius, system.group.astype(np.int32)])
+        self._masses = Uploader([self.inv_mass] + ([self.inv_inertia] if rotation else []))
+        self._reset, self._reset_also = None, None
 
     def set_masses(self, mass, inertia):
         """Masses (N,) kg and moments of inertia (N,) kg·m²."""
@@ -38,18 +42,35 @@ class ParticleState:
             if value.shape != (self.system.n_particles,) or not np.all(value > 0):
                 raise ValueError(f"{name}: expected {self.system.n_particles} positive values")
         self.mass, self.inertia = mass, inertia
-        self.inv_mass.from_numpy(1.0 / mass)
-        if self.rotation:
-            self.inv_inertia.from_numpy(1.0 / inertia)
+        self._masses.load([1.0 / mass] + ([1.0 / inertia] if self.rotation else []))
 
-    def reset(self):
-        """The reference positions, at rest, no force."""
-        self.x.from_numpy(self.system.position)
-        self.v.fill(0.0)
-        self.f.fill(0.0)
-        if self.rotation:
-            self.w.fill(0.0)
-            self.torque.fill(0.0)
+    def reset(self, also=()):
+        """The reference positions, at rest, no force; the fields ``also`` (e.g. the bond
+        histories) set to zero in the same launch."""
+        also = tuple(also)
+        if self._reset is None or self._reset_also != tuple(map(id, also)):
+            self._reset, self._reset_also = self._build_reset(also), tuple(map(id, also))
+        self._reset()
+
+    def _build_reset(self, also):
+        x, x_ref, v, f, w, torque, rot = (self.x, self.x_ref, self.v, self.f, self.w,
+                                          self.torque, self.rotation)
+        zero3 = ti.types.vector(3, ti.f64)(0.0, 0.0, 0.0)
+
+        @ti.kernel
+        def reset():
+            for p in x:
+                x[p] = x_ref[p]   # x_ref holds the system's positions, as they were copied
+                v[p] = zero3
+                f[p] = zero3
+                if ti.static(rot):
+                    w[p] = zero3
+                    torque[p] = zero3
+            for k in ti.static(range(len(also))):
+                for I in ti.grouped(also[k]):
+                    also[k][I] = 0.0
+
+        return reset
 
     def to_numpy(self) -> dict:
         """Copies: position, velocity, force (N, 3), and with rotation angular_velocity and
