@@ -42,6 +42,8 @@ class Uploader:
         for fld in self.fields:
             if fld.dtype not in (ti.f64, ti.i32):
                 raise TypeError(f"Uploader: a {fld.dtype} field (f64 or i32 only)")
+            if hasattr(fld, "m") and fld.m != 1:
+                raise TypeError("Uploader: a matrix field (scalar and vector fields only)")
         self.shapes = [tuple(fld.shape) + ((fld.n,) if _is_vector(fld) else ())
                        for fld in self.fields]
         self._kernel = None
