@@ -4,7 +4,7 @@
 Compares every variable and coordinate of two netCDF records (dims, dtype, values with
 ``np.array_equal(..., equal_nan=True)``, attributes, the netCDF encoding) and the global
 attributes, leaving out what a rerun changes by itself: the ``wall_time`` variable and the
-``created``, ``wall_time_s``, ``beta_wall_time_s`` and ``host`` attributes. Exit 0 when equal,
+``created``, ``wall_time_s``, ``beta_wall_time_s``, ``host`` and ``scene_source`` (the checkout's path) attributes. Exit 0 when equal,
 1 with the differences listed.
 
 Usage::
@@ -18,7 +18,7 @@ import sys
 import numpy as np
 
 SKIP_VARS = {"wall_time"}
-SKIP_ATTRS = {"created", "wall_time_s", "beta_wall_time_s", "host"}
+SKIP_ATTRS = {"created", "wall_time_s", "beta_wall_time_s", "host", "scene_source"}
 
 
 def differences(a_path, b_path) -> list[str]:

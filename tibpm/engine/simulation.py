@@ -119,14 +119,16 @@ class Simulation:
         self.bond_geom = storage.array(ti.f64, 4)
         self.hist = storage.history(self.history_size, self.hist_layout)
         r_i, r_j = system.radius[system.bond_i], system.radius[system.bond_j]
-        # every bond and domain index array in one launch (Uploader), not one kernel a field
-        uploads = []
-        if nb:
-            uploads += [(self.bond_ij, storage.padded(self.bond_ij, np.stack(
-                            [system.bond_i, system.bond_j], 1).astype(np.int32))),
-                        (self.bond_geom, storage.padded(self.bond_geom, np.stack(
-                            [system.rest_length, system.bond_radius, r_i / (r_i + r_j),
-                             np.pi * system.bond_radius ** 2 / system.rest_length], 1)))]
+        # one launch (Uploader) for both bond arrays, where the first from_numpy was: Taichi
+        # puts the fields made since the last launch in one SNode tree, and the trees the
+        # step kernels see are those they saw (another grouping can change their last bits)
+        if nb or storage.blocks:
+            Uploader([self.bond_ij, self.bond_geom]).load([
+                storage.padded(self.bond_ij, np.stack([system.bond_i, system.bond_j],
+                                                      1).astype(np.int32)),
+                storage.padded(self.bond_geom, np.stack(
+                    [system.rest_length, system.bond_radius, r_i / (r_i + r_j),
+                     np.pi * system.bond_radius ** 2 / system.rest_length], 1))])
         rot = self.particles.rotation
         self.gather = None
         if self.accumulate == "gather":
@@ -135,6 +137,7 @@ class Simulation:
         self.domain_fields = None
         if self.accumulate == "domains":
             plan = self.domain_plan
+            uploads = []
 
             def index_field(values, width=1):
                 fld = (ti.field(ti.i32, max(1, len(values))) if width == 1 else
@@ -149,11 +152,15 @@ class Simulation:
                 "done_start": index_field(plan.done_start), "done": index_field(plan.done),
                 "halo": index_field(plan.halo), "halo_start": index_field(plan.halo_start),
                 "cross_code": index_field(plan.cross_code),
-                "cross_slots": index_field(plan.cross_slots, 2),
-                "cross_f": ti.Vector.field(3, ti.f64, slots),
-                "cross_t": ti.Vector.field(3, ti.f64, slots) if rot else None}
-        if uploads:
-            Uploader([fld for fld, _ in uploads]).load([values for _, values in uploads])
+                "cross_slots": index_field(plan.cross_slots, 2)}
+            # the index arrays in one launch (their i32 fields share a tree now, one each
+            # before); the crossing buffers after it, in the tree of the fields that follow
+            # them, as before
+            if uploads:
+                Uploader([fld for fld, _ in uploads]).load([v for _, v in uploads])
+            self.domain_fields.update(
+                cross_f=ti.Vector.field(3, ti.f64, slots),
+                cross_t=ti.Vector.field(3, ti.f64, slots) if rot else None)
 
     def _build(self, pair_terms):
         system, state = self.system, self.particles
