@@ -14,6 +14,7 @@ from tibpm.engine.step_paths import serial_pool as paths
 from tibpm.engine.step_paths import spin
 from tibpm.engine.step_paths import domain_step
 from tibpm.engine.step_paths.choice import PathTimer, choose_paths
+from tibpm.engine.fields import Uploader
 from tibpm.engine.kernel_kit import KernelKit
 from tibpm.engine.kinematics import BondModel
 from tibpm.engine.layout import BondStorage, HistoryLayout
@@ -118,10 +119,16 @@ class Simulation:
         self.bond_geom = storage.array(ti.f64, 4)
         self.hist = storage.history(self.history_size, self.hist_layout)
         r_i, r_j = system.radius[system.bond_i], system.radius[system.bond_j]
-        storage.fill(self.bond_ij, np.stack([system.bond_i, system.bond_j], 1).astype(np.int32))
-        storage.fill(self.bond_geom, np.stack(
-            [system.rest_length, system.bond_radius, r_i / (r_i + r_j),
-             np.pi * system.bond_radius ** 2 / system.rest_length], 1))
+        # one launch (Uploader) for both bond arrays, where the first from_numpy was: Taichi
+        # puts the fields made since the last launch in one SNode tree, and the trees the
+        # step kernels see are those they saw (another grouping can change their last bits)
+        if nb or storage.blocks:
+            Uploader([self.bond_ij, self.bond_geom]).load([
+                storage.padded(self.bond_ij, np.stack([system.bond_i, system.bond_j],
+                                                      1).astype(np.int32)),
+                storage.padded(self.bond_geom, np.stack(
+                    [system.rest_length, system.bond_radius, r_i / (r_i + r_j),
+                     np.pi * system.bond_radius ** 2 / system.rest_length], 1))])
         rot = self.particles.rotation
         self.gather = None
         if self.accumulate == "gather":
@@ -130,12 +137,13 @@ class Simulation:
         self.domain_fields = None
         if self.accumulate == "domains":
             plan = self.domain_plan
+            uploads = []
 
             def index_field(values, width=1):
                 fld = (ti.field(ti.i32, max(1, len(values))) if width == 1 else
                        ti.Vector.field(width, ti.i32, max(1, len(values))))
                 if len(values):
-                    fld.from_numpy(values)
+                    uploads.append((fld, np.asarray(values, np.int32)))
                 return fld
 
             slots = max(1, plan.n_slots)
@@ -144,9 +152,15 @@ class Simulation:
                 "done_start": index_field(plan.done_start), "done": index_field(plan.done),
                 "halo": index_field(plan.halo), "halo_start": index_field(plan.halo_start),
                 "cross_code": index_field(plan.cross_code),
-                "cross_slots": index_field(plan.cross_slots, 2),
-                "cross_f": ti.Vector.field(3, ti.f64, slots),
-                "cross_t": ti.Vector.field(3, ti.f64, slots) if rot else None}
+                "cross_slots": index_field(plan.cross_slots, 2)}
+            # the index arrays in one launch (their i32 fields share a tree now, one each
+            # before); the crossing buffers after it, in the tree of the fields that follow
+            # them, as before
+            if uploads:
+                Uploader([fld for fld, _ in uploads]).load([v for _, v in uploads])
+            self.domain_fields.update(
+                cross_f=ti.Vector.field(3, ti.f64, slots),
+                cross_t=ti.Vector.field(3, ti.f64, slots) if rot else None)
 
     def _build(self, pair_terms):
         system, state = self.system, self.particles
@@ -290,8 +304,7 @@ class Simulation:
         lose the offsets of earlier changes)."""
         self.step_count, self.time = 0, 0.0
         self._probed_forces = None
-        self.particles.reset()
-        self.hist.fill(0.0)
+        self.particles.reset(also=(self.hist,))   # the histories zero in the same launch
         for term in [self.space] + self.terms:
             term.reset(self)
         if self.prescribed is not None:
