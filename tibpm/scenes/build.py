@@ -162,12 +162,20 @@ def open_network(scene: Scene) -> list:
     return [("", make_system(scene, x, r, box), (), True)]
 
 
+def open_or_no_network(scene: Scene) -> list:
+    """:func:`open_network`, or none where the kernel stress carries the material
+    (run.material = 'kernel_stress': no bonds)."""
+    from tibpm.scenes import kernel_material
+
+    return [] if kernel_material.given(scene) else open_network(scene)
+
+
 #: runner -> ``scene -> [(label, system, prescribed groups, free body)]``: the bonded networks
 #: :func:`check_scene_networks` checks and ``tibpm scene describe`` prints (a runner whose
 #: networks need its own pieces adds itself, e.g. size_convergence's resolutions)
 NETWORKS_OF_RUNNER = {"oscillatory_shear": slab_network, "periodic_cell": periodic_network,
                       "free_vibration": open_network, "extrusion": open_network,
-                      "gravity_flow": open_network}
+                      "gravity_flow": open_or_no_network}
 
 
 def check_scene_networks(scene: Scene, refuse: bool = True):
@@ -183,11 +191,12 @@ def network_summary(scene: Scene) -> str | None:
     from tibpm.mechanics.network_checks import check_network as network_check
 
     networks = NETWORKS_OF_RUNNER.get(scene.runner)
-    if networks is None:
+    listed = networks(scene) if networks is not None else []
+    if not listed:
         return None
     return "; ".join(f"{label + ': ' if label else ''}" + network_check(
         system, groups, **bond_flags(scene), free_body=free).summary()
-        for label, system, groups, free in networks(scene))
+        for label, system, groups, free in listed)
 
 
 def network_advice(scene: Scene) -> str:

@@ -216,18 +216,24 @@ def time_step(scene: Scene, system, law, walls, mass_scale: float,
     """(Δt, Δt_crit) s: the safety factor × the smaller of the bonds' limit (masses × S; with
     ``restoring``, a volumetric term's linear force u -> f (N, 3), bonds and term together) and
     the walls' contact limit at 1 % overlap (which also grows as √S)."""
-    from tibpm.engine.contact_law import contact_omega
     from tibpm.mechanics.stable_dt import critical_time_step
 
     scaled = dataclasses.replace(system, mass=system.mass * mass_scale,
                                  inertia=system.inertia * mass_scale)
     dt_bonds = critical_time_step(scaled, law, **common.bond_flags(scene), extra=restoring)
+    crit = min(dt_bonds, walls_time_step(system, walls, mass_scale))
+    return scene["time"]["safety_factor"] * crit, crit
+
+
+def walls_time_step(system, walls, mass_scale: float) -> float:
+    """2/ω (s) of the walls' contact with the lightest particle (masses × ``mass_scale``) at
+    the walls' largest overlap, before the safety factor."""
+    from tibpm.engine.contact_law import contact_omega
+
     p = int(np.argmin(system.mass))
     r, m = float(system.radius[p]), float(system.mass[p]) * mass_scale
-    dt_walls = min(2.0 / contact_omega(c, walls.model, r, m, walls.max_overlap * r)
-                   for c in walls.constants)
-    crit = min(dt_bonds, dt_walls)
-    return scene["time"]["safety_factor"] * crit, crit
+    return min(2.0 / contact_omega(c, walls.model, r, m, walls.max_overlap * r)
+               for c in walls.constants)
 
 
 #: the walls' estimated error of the stress (a share of the largest expected stress) above

@@ -31,10 +31,16 @@ import numpy as np
 from tibpm.scenes.schema import Scene, SceneError, Spec
 from tibpm.scenes import build as common
 from tibpm.scenes import cup as process
+from tibpm.scenes import kernel_material
+from tibpm.laws.params import plain
 from tibpm.scenes.runner import SceneRunner
 
 NAME = "gravity_flow"
 RUN_SCHEMA = {
+    "material": Spec("str", "what carries the material: 'bonds' (the bonded network, with "
+                            "[volumetric], breakage and particle contacts) or 'kernel_stress' "
+                            "(the particles' own stress on their present neighbours, "
+                            "[kernel_stress]; no bonds)", choices=("kernel_stress", "bonds")),
     "duration": Spec("float", "simulated time", "s", gt=0),
     "mass_scaling": Spec("float", "mass scaling S (the weight stays real)", ge=1),
     "local_damping": Spec("float", "local damping α (0: off; settles an elastic column)",
@@ -69,9 +75,39 @@ def check(scene: Scene):
         if not scene["run"]["orifice"] < width:
             raise SceneError(f"run.orifice = {scene['run']['orifice']:g} m: must be narrower "
                              f"than the cup ({width:g} m along x)")
+    if kernel_material.given(scene):
+        check_kernel(scene)
+        process.note_wall_modulus(scene, material_law(scene))
+        return
     common.check_scene_networks(scene)
     process.check_walls(scene, lambda system, modulus: weight_stress(scene, system), end_walls=1,
                        reference_modulus=lambda law: reference_modulus(scene, law))
+
+
+def check_kernel(scene: Scene):
+    """run.material = 'kernel_stress': none of the bonded network's settings ([volumetric],
+    bond breakage, particle contacts between unbonded particles), naming the key; the
+    kernel's own section is checked by :func:`tibpm.scenes.kernel_material.check`."""
+    run_cfg = scene["run"]
+    for key, value in (scene.sections.get("volumetric") or {}).items():
+        raise SceneError(f"volumetric.{key} = {plain(value)!r} with run.material = "
+                         "'kernel_stress': the kernel stress holds the volume itself (its K "
+                         "from [kernel_stress]); leave [volumetric] out (or run.material = "
+                         "'bonds')")
+    for key, off in (("break_strain", 0.0), ("particle_contacts", False)):
+        if run_cfg[key] != off:
+            raise SceneError(f"run.{key} = {plain(run_cfg[key])!r} with run.material = "
+                             "'kernel_stress': a setting of the bonded network (there are no "
+                             f"bonds; the kernel stress acts between neighbours); set "
+                             f"{plain(off)!r} (or run.material = 'bonds')")
+
+
+def material_law(scene: Scene):
+    """The scene's law as given (with run.material = 'kernel_stress' the material's own:
+    law.moduli = 'material', not divided by a bulk factor)."""
+    from tibpm.laws import make_law
+
+    return make_law(scene.law_name, scene.law_params, scene["law"].get("integrator", "auto"))
 
 
 def weight_stress(scene: Scene, system) -> float:
@@ -110,6 +146,12 @@ def contact_time_step(terms, system, mass_scale: float) -> float:
 
 
 def describe_terms(scene: Scene) -> list[str]:
+    if kernel_material.given(scene):
+        from tibpm.engine.catalog import compiled_terms
+
+        p = plan_kernel_column(scene)
+        f = common.bond_flags(scene)
+        return compiled_terms(p.law, f["alpha"], f["tangential"], f["moments"], (), p.terms)
     law = common.scene_bond_law(scene)
     term, _ = process.cup_volumetric(scene, reference_modulus(scene, law))
     run = process.resolved_run(scene["run"], law)
@@ -123,6 +165,36 @@ def reference_modulus(scene: Scene, law) -> float:
     return float(abs(complex(law.complex_modulus(2 * math.pi / scene["run"]["duration"]))))
 
 
+def plan_kernel_column(scene: Scene) -> SimpleNamespace:
+    """The column of a material carried by the kernel stress (run.material = 'kernel_stress'),
+    everything but the simulation: the packing's system without bonds, the material law, the
+    cup's walls (Hertz/Coulomb, touching the particles at their radius) and gravity, the
+    kernel term (no mirrors: the walls hold the material), Δt_crit = min(the walls' limit, the
+    term's stable Δt) at the scene's mass scaling (s)."""
+    run_cfg = scene["run"]
+    x, r, box = common.make_packing(scene)
+    system = kernel_material.unbonded(common.make_system(scene, x, r, box))
+    lo = (system.position - system.radius[:, None]).min(axis=0)
+    hi = (system.position + system.radius[:, None]).max(axis=0)
+    law = material_law(scene)
+    orifice, catch = outlet(run_cfg)
+    wall_run = process.resolved_run(run_cfg, law)
+    walls, index = process.cup_walls(lo, hi, process.wall_material(wall_run), None, orifice,
+                                     catch)
+    wall_term = process.walls_term(walls, wall_run)
+    s = run_cfg["mass_scaling"]
+    kernel, info = kernel_material.term(scene, system, box, 2 * math.pi / run_cfg["duration"])
+    dt_walls = process.walls_time_step(system, wall_term, s)
+    dt_kernel = kernel_material.stable_dt(kernel, system, s)
+    info.update(kernel_stable_time_step_s=dt_kernel, walls_time_step_s=dt_walls)
+    extra = extra_terms(process.resolved_run(run_cfg, law))
+    terms = common.scene_terms(scene, s) + [wall_term, kernel] + extra
+    return SimpleNamespace(system=system, law=law, lo=lo, hi=hi, index=index,
+                           wall_term=wall_term, kernel=kernel, info=info, terms=terms,
+                           crit=min(dt_walls, dt_kernel), orifice=orifice, catch=catch,
+                           wall_run=wall_run)
+
+
 def build_column(scene: Scene, out_dir) -> SimpleNamespace:
     """The column's parts: the sample and its law, the cup's walls (with the outlet) and the
     other terms, the top layer, the time step (s) and step count, the simulation, the
@@ -132,6 +204,8 @@ def build_column(scene: Scene, out_dir) -> SimpleNamespace:
     from tibpm.engine import Simulation
 
     run_cfg = scene["run"]
+    if kernel_material.given(scene):
+        return build_kernel_column(scene, out_dir)
     system, law, lo, hi = process.build_sample(scene)
     orifice, catch = outlet(run_cfg)
     wall_run = process.resolved_run(run_cfg, law)
@@ -175,6 +249,61 @@ def build_column(scene: Scene, out_dir) -> SimpleNamespace:
         walls=process.wall_attrs(run_cfg, law))
 
 
+def build_kernel_column(scene: Scene, out_dir) -> SimpleNamespace:
+    """:func:`build_column` of a material carried by the kernel stress
+    (:func:`plan_kernel_column`): Δt = safety × Δt_crit; the closed cup's reference takes the
+    material's uniaxial-strain modulus K + 4/3 G(t) (factor 4/3, K_c = K)."""
+    from pathlib import Path
+
+    from tibpm.engine import Simulation
+
+    run_cfg = scene["run"]
+    p = plan_kernel_column(scene)
+    system, lo, hi, s = p.system, p.lo, p.hi, run_cfg["mass_scaling"]
+    z = system.position[:, 2]
+    top = ((z >= z.max() - 2 * float(system.radius.mean())) if p.orifice
+           else np.isclose(z, z.max()))
+    area = float((hi[0] - lo[0]) * (hi[1] - lo[1]))
+    perimeter = float(2 * ((hi[0] - lo[0]) + (hi[1] - lo[1])))
+    h0 = float(hi[2] - lo[2])
+    dt = scene["time"]["safety_factor"] * p.crit
+    n_steps = max(1, int(round(run_cfg["duration"] / dt)))
+    sim = Simulation(system, p.law, dt, terms=p.terms, **common.bond_flags(scene))
+    if s != 1.0:
+        sim.set_masses(system.mass * s, system.inertia * s)
+    snaps = process.Snapshots(process.snapshot_times(n_steps * dt, run_cfg["snapshots"]),
+                              system.position, system.radius, system.bond_i, system.bond_j,
+                              (Path(out_dir) / f"{scene.name}_vtk") if run_cfg["vtk"] else None,
+                              scene.name)
+    return SimpleNamespace(
+        system=system, law=p.law, lo=lo, index=p.index, wall_term=p.wall_term, breakage=None,
+        kernel=p.kernel, top=top, top_r=float(system.radius[top].mean()), sim=sim, snaps=snaps,
+        dt=dt, crit=p.crit, n_steps=n_steps, orifice=p.orifice, catch=p.catch, area=area,
+        perimeter=perimeter, h0=h0, h_bond=float(z.max() - z.min()),
+        density=float(system.mass.sum() / (area * h0)), g=-float(scene["gravity"]["g"][2]),
+        factor=4.0 / 3.0, bulk=p.kernel.bulk_modulus, vol_info=p.info, mass_scaling=s,
+        walls=process.wall_attrs(run_cfg, p.law))
+
+
+def kernel_row(rows: dict, col: SimpleNamespace, x):
+    """Append the kernel material's state of the particles inside the cup (centres x (N, 3)
+    m): Σ V0_i J_i (m³) and the smallest, mean and largest J_i."""
+    j = col.kernel.volume_ratio()
+    inside = x[:, 2] > col.lo[2]
+    ji = j[inside] if inside.any() else np.full(1, np.nan)
+    rows["kernel_volume"].append(float(np.sum(col.kernel.v0_host[inside] * j[inside])))
+    rows["volume_ratio_min"].append(float(ji.min()))
+    rows["volume_ratio_mean"].append(float(ji.mean()))
+    rows["volume_ratio_max"].append(float(ji.max()))
+
+
+KERNEL_ROWS = (("kernel_volume", "m3", "the kernel material's volume inside the cup, Σ V0_i J_i "
+                                       "over the particles above the bottom"),
+               ("volume_ratio_min", "1", "smallest J_i of the particles inside"),
+               ("volume_ratio_mean", "1", "mean J_i of the particles inside"),
+               ("volume_ratio_max", "1", "largest J_i of the particles inside"))
+
+
 def run(scene: Scene, out_dir, progress: bool = True, checkpoints=None):
     """Run the column; write ``OUT/NAME.nc`` (and VTK files under ``OUT/NAME_vtk/``); return
     its path. A run stopped early keeps its record, marked partial. checkpoints: a
@@ -186,14 +315,18 @@ def run(scene: Scene, out_dir, progress: bool = True, checkpoints=None):
     t_start = time.perf_counter()
     col = build_column(scene, out_dir)
     system, sim, breakage = col.system, col.sim, col.breakage
+    kernel = getattr(col, "kernel", None)
     rows = {k: [] for k in ("time", "height", "bottom_force", "wall_shear", "broken",
-                            "outflow", "outflow_mass", "side_force", "floor_force")}
+                            "outflow", "outflow_mass", "side_force", "floor_force")
+            + (tuple(name for name, _, _ in KERNEL_ROWS) if kernel is not None else ())}
     reporter = common.Progress(col.n_steps, progress)
 
     def sample(sm):
         sample_row(rows, sm.time, sm.x.to_numpy(), col.wall_term.record(sm)["wall_force"][0],
                    col.index, col.lo[2], col.top, col.top_r, system.mass, col.perimeter)
         rows["broken"].append(int(breakage.count[None]) if breakage else 0)
+        if kernel is not None:
+            kernel_row(rows, col, sm.x.to_numpy())
         col.snaps.offer(sm, process.broken_mask(breakage, system.n_bonds))
         reporter.reach(sm.step_count, f"step {sm.step_count} of {col.n_steps}", every=0.1)
 
@@ -252,6 +385,9 @@ def make_record(scene, col: SimpleNamespace, rows: dict, status: str, wall: floa
     record.add("broken_bonds", "time", np.asarray(rows["broken"], np.int32), "1",
                "bonds broken so far")
     record.add_declared(outflow_variables(rows, height, height_volume, h0, variable))
+    if getattr(col, "kernel", None) is not None:
+        for name, units, words in KERNEL_ROWS:
+            record.add(name, "time", np.asarray(rows[name], float)[:len(t)], units, words)
     record.add_scalars(summary)
     record.add_declared(col.snaps.variables(variable))
     record.add_coord("time", t, "s", "time")
@@ -275,7 +411,9 @@ def record_attrs(col: SimpleNamespace, pp) -> dict:
                     if equilibrium > 0 else float("nan")),
                 vtk_files=process.json_list(col.snaps.files), **col.walls,
                 **outlet_attrs(col.orifice, col.catch),
-                **process.volumetric_attrs(col.bulk, col.vol_info))
+                **(dict(material="kernel_stress", **col.vol_info)
+                   if getattr(col, "kernel", None) is not None
+                   else process.volumetric_attrs(col.bulk, col.vol_info)))
 
 
 def flow_summary(law, t, height, height_pred, wall_shear, window, h0, density, g, factor, pp):

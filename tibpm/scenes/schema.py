@@ -176,7 +176,7 @@ PROCESS_SCHEMA: dict[str, dict[str, Spec]] = {
         "local": Spec("float", "local non-viscous damping coefficient (settling only)", gt=0,
                       lt=1),
     },
-    "kernel_stress": {  # tibpm/scenes/kernel_material.py; scene squeeze_flow only
+    "kernel_stress": {  # tibpm/scenes/kernel_material.py; scenes squeeze_flow, gravity_flow
         "support": Spec("float", "kernel support radius over the particle spacing (default 2)",
                         gt=1.0),
         "bulk_modulus": Spec("float", "bulk modulus K of the material", "Pa", gt=0),
