@@ -6,7 +6,8 @@ The law must be given as material moduli (``law.moduli = "material"``): its Maxw
 the material's shear relaxation (G_i = k_i, λ_i = μ_i/k_i; k_e an elastic arm). Keys:
 ``support`` (the kernel's support radius over the particle spacing, default 2), and the bulk
 modulus as ``bulk_modulus`` K (Pa) or ``poisson_ratio`` ν at the law's |G*(ω)| of the scene's
-time scale, K = 2|G*|(1 + ν)/(3(1 − 2ν)). Each particle's share of the material's volume at
+time scale, K = 2|G*|(1 + ν)/(3(1 − 2ν)); ``number_density`` (default false) bounds J by the
+particles' number density (:class:`~tibpm.engine.terms.kernel_stress.KernelStress`). Each particle's share of the material's volume at
 rest is the packing's box volume over the particle count (the spacing its cube root).
 """
 
@@ -109,7 +110,9 @@ def term(scene: Scene, system, box, omega: float, mirrors=()):
     v0 = reference_volume(box, system.n_particles)
     support = scene["kernel_stress"].get("support", DEFAULT_SUPPORT) * v0 ** (1.0 / 3.0)
     info.update(kernel_support_m=support, kernel_reference_volume_m3=v0)
-    return KernelStress(g, lam, k, support, v0, mirrors=mirrors), info
+    bound = bool(scene["kernel_stress"].get("number_density", False))
+    info.update(kernel_number_density=int(bound))
+    return KernelStress(g, lam, k, support, v0, mirrors=mirrors, number_density=bound), info
 
 
 def stable_dt(term, system, mass_scale: float) -> float:

@@ -179,6 +179,9 @@ PROCESS_SCHEMA: dict[str, dict[str, Spec]] = {
     "kernel_stress": {  # tibpm/scenes/kernel_material.py; scenes squeeze_flow, gravity_flow
         "support": Spec("float", "kernel support radius over the particle spacing (default 2)",
                         gt=1.0),
+        "number_density": Spec("bool", "the pressure also sees the particles' number density: "
+                                       "K min(ln J, ln(S⁰/S)), S the kernel sum of the present "
+                                       "neighbours (default false: K ln J alone)"),
         "bulk_modulus": Spec("float", "bulk modulus K of the material", "Pa", gt=0),
         "poisson_ratio": Spec("float", "Poisson ratio at the law's |G*| of the scene's time "
                                        "scale (K from it)", gt=-1.0, lt=0.5),

@@ -26,6 +26,14 @@ reflected), so the material reaches the plane; the plane's force (N, on the wall
 the image pairs' forces, recorded as ``mirror_force`` (M, 3). Each moves by its
 :class:`~tibpm.engine.motion.Motion`.
 
+``number_density``: J_i also bounded by the particles' number density, J_i ← min(J_i, S_i⁰/S_i)
+every step, S_i = Σ_j V0_j W_ij (self included) on the present neighbours and S_i⁰ its value at
+the first step. The rate J alone does not see particles that pair up or fill the gaps between
+them (a non-affine rearrangement with tr L ≈ 0: a random column draining under gravity
+compacts 5 % at unchanged J); the bound lets the pressure see it. One-sided, so a particle
+whose neighbourhood thins (a free surface, a drop) keeps its rate J; the lower envelope of
+S⁰/S fluctuating in the flow dilates the material by about 1 %.
+
 Particles whose neighbourhood does not span three dimensions (fewer than four neighbours, e.g.
 a particle flying alone) carry no stress until it does again.
 """
@@ -52,14 +60,14 @@ class KernelStress(ForceTerm):
     (N,) or scalar m³: each particle's share of the material's volume at rest; mirrors: a list
     of (point (3,) m, normal (3,) pointing into the material, Motion or None) symmetry
     planes; skin (m): the Verlet skin (default R/10); max_partners: neighbour slots a particle
-    (its partners j > i)."""
+    (its partners j > i); number_density: bound J by the number density (module text)."""
 
     name = "kernel_stress"
     pair_loop = True
 
     def __init__(self, shear_moduli, relaxation_times, bulk_modulus: float, support: float,
                  reference_volume, mirrors=(), skin: float | None = None,
-                 max_partners: int = 64, max_steps: int = 50):
+                 max_partners: int = 64, max_steps: int = 50, number_density: bool = False):
         g = np.atleast_1d(np.asarray(shear_moduli, float))
         lam = np.atleast_1d(np.asarray(relaxation_times, float))
         if g.shape != lam.shape or g.size == 0:
@@ -79,6 +87,7 @@ class KernelStress(ForceTerm):
                          m or Motion()) for p, n, m in mirrors]
         self.skin = float(skin) if skin is not None else 0.1 * self.support
         self.max_partners, self.max_steps = int(max_partners), int(max_steps)
+        self.number_density = bool(number_density)
 
     # ------------------------------------------------------------------ fields
     def allocate(self, sim):
@@ -97,6 +106,8 @@ class KernelStress(ForceTerm):
         self.grad = group.field(ti.f64, n, (3, 3))   # Σ V_j (v_j − v_i) ⊗ ∇W, then L_i
         self.moment = group.field(ti.f64, n, (3, 3))  # Σ V_j (x_j − x_i) ⊗ ∇W, then B_i
         self.sb = group.field(ti.f64, n, (3, 3))     # σ_i B_i
+        self.density_sum = group.field(ti.f64, n)    # S_i = Σ_j V0_j W_ij (self included)
+        self.density_sum0 = group.field(ti.f64, n)   # S_i at the first step (0: not yet)
         self.tau = group.field(ti.f64, (n, a), (3, 3))
         self.arms = group.field(ti.f64, (a, 2))      # G_a, λ_a
         self.k = group.field(ti.f64, ())
@@ -122,6 +133,8 @@ class KernelStress(ForceTerm):
         self.tau.fill(0.0)
         self.sb.fill(0.0)
         self.force.fill(0.0)
+        self.density_sum.fill(0.0)
+        self.density_sum0.fill(0.0)
         self.neighbours.clear()
 
     def pair_count(self) -> int:
@@ -145,6 +158,15 @@ class KernelStress(ForceTerm):
             return g
 
         @ti.func
+        def kernel_value(d):
+            """W(x_i − x_j) (unnormalised Wendland C2, W(0) = 1)."""
+            q = d.norm() / support
+            w = 0.0
+            if q < 1.0:
+                w = (1.0 - q) ** 4 * (1.0 + 4.0 * q)
+            return w
+
+        @ti.func
         def image(k, x, v):
             """(x′, v′, M): the mirror image in plane k of a particle at x moving at v, and the
             reflection M = I − 2 n nᵀ."""
@@ -158,6 +180,7 @@ class KernelStress(ForceTerm):
         def near(k, x):
             return (x - at[k]).dot(normal[k]) < support
 
+        self._kernel_value = kernel_value
         return kernel_gradient, image, near, n_m
 
     def _built_neighbours(self, sim):
@@ -179,6 +202,9 @@ class KernelStress(ForceTerm):
                                                      self.point0, self.at, self.velocity,
                                                      self.force)
         update = formulas.taichi_arm_update()
+        kernel_value = self._kernel_value
+        dsum, dsum0 = self.density_sum, self.density_sum0
+        bound = self.number_density
 
         @ti.func
         def add_image_sums(i, j):
@@ -201,6 +227,7 @@ class KernelStress(ForceTerm):
             for i in range(n):
                 grad[i] = mat(0.0)
                 moment[i] = mat(0.0)
+                dsum[i] = v0[i]
             for i in range(n):
                 vol_i = v0[i] * ti.exp(log_j[i])
                 for s in range(count[i]):
@@ -213,6 +240,10 @@ class KernelStress(ForceTerm):
                     moment[j] += vol_i * dx.outer_product(g)
                     grad[i] += vol_j * dv.outer_product(g)
                     grad[j] += vol_i * dv.outer_product(g)
+                    if ti.static(bound):
+                        w = kernel_value(d)
+                        dsum[i] += v0[j] * w
+                        dsum[j] += v0[i] * w
                     if ti.static(n_m > 0):
                         add_image_sums(i, j)
                         add_image_sums(j, i)
@@ -227,7 +258,13 @@ class KernelStress(ForceTerm):
                     b = a.inverse()
                     lg = grad[i] @ b
                 log_j[i] += (lg[0, 0] + lg[1, 1] + lg[2, 2]) * dt
-                stress = kf[None] * log_j[i] * ti.Matrix.identity(ti.f64, 3)
+                log_p = log_j[i]
+                if ti.static(bound):
+                    if dsum0[i] == 0.0:
+                        dsum0[i] = dsum[i]
+                    log_p = ti.min(log_p, ti.log(dsum0[i] / dsum[i]))
+                    log_j[i] = log_p
+                stress = kf[None] * log_p * ti.Matrix.identity(ti.f64, 3)
                 for q in range(n_arms):
                     tau[i, q] = update(tau[i, q], lg, arms[q, 0], arms[q, 1], dt)
                     stress += tau[i, q]
