@@ -391,6 +391,19 @@ FAULTS = [
       ("tests/mechanics/test_squeeze_theory.py::test_linear_stress_with_an_elastic_bulk_modulus_has_its_limits",),
       "the elastic-bulk squeeze prediction's z-row coefficient of ε_r wrong: its limits K → ∞, "
       "K = 0 and the elastic 9KG/(3K + G)"),
+    # ------------------------------------------------------------ gravity discharge, kernel stress
+    F("gravity_kernel_bulk_off", ENG + "terms/kernel_stress.py",
+      "self.k[None] = self.bulk_modulus", "self.k[None] = 1e-6 * self.bulk_modulus",
+      ("tests/scenes/test_gravity_flow_kernel.py::test_density_inside_is_held",),
+      "the kernel stress's bulk term off (K × 1e-6): nothing holds the volume of the draining "
+      "column"),
+    F("gravity_kernel_neighbours_never_rebuilt", ENG + "terms/kernel_stress.py",
+      "        return self.neighbours.steps_allowed(n, sim.dt)",
+      "        if not self.neighbours.built:\n            self.neighbours.rebuild()\n"
+      "        return min(n, self.max_steps)",
+      ("tests/scenes/test_gravity_flow_kernel.py::test_density_inside_is_held",),
+      "the kernel stress's neighbour list built once and never rebuilt: the draining column's "
+      "particles keep their neighbours of rest"),
     # ------------------------------------------------------------------ calibration intervals
     F("interval_noise_not_estimated", "tibpm/analysis/uncertainty.py",
       "    s2 = float(r0 @ r0) / dof\n", "    s2 = 1.0\n",
