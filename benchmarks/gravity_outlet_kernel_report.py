@@ -63,8 +63,23 @@ def run_one(radius_mm, overrides, out, page_only):
     scene = load_scene(SCENE, overrides + [f"packing.radius={radius_mm * 1e-3!r}",
                                            "run.vtk=false"])
     t0 = time.perf_counter()
-    ds = xr.load_dataset(RUNNERS[scene.runner].run(scene, out, progress=False))
-    return ds, time.perf_counter() - t0
+    try:
+        RUNNERS[scene.runner].run(scene, out, progress=False)
+    except Exception as exc:   # the partial record is kept; its row says so
+        print(f"{radius_mm} mm {overrides}: {str(exc)[:200]}", flush=True)
+    wall = time.perf_counter() - t0
+    return xr.load_dataset(path), wall
+
+
+def health(ds) -> str:
+    """'' for a whole run with finite particles inside the scene's reach, else what is wrong."""
+    x = ds.snapshot_position.values
+    reach = float(ds.attrs["initial_height_m"]) + float(ds.attrs["catch_depth_m"])
+    if ds.attrs["status"] != "complete":
+        return f" ({ds.attrs['status'][:60]})"
+    if not np.all(np.isfinite(x)) or float(np.abs(x).max()) > 10 * reach:
+        return " (particles thrown out: unstable)"
+    return ""
 
 
 def f(x, digits=4):
@@ -85,7 +100,7 @@ def table(rows) -> list[str]:
                       * ds.attrs["initial_height_m"])
         rho = float(ds.density_ratio.values[i])
         at = f"{float(ds.time.values[i]):.2f}" + ("" if reached else " (end: not reached)")
-        out.append(f"| {label} | {radius:g} | {n} | {int(ds.attrs['steps'])} | {rho:.4f} | "
+        out.append(f"| {label}{health(ds)} | {radius:g} | {n} | {int(ds.attrs['steps'])} | {rho:.4f} | "
                    f"{rho - 1:+.4f} | {at} | {float(ds.volume_ratio_min.values[i]):.4f}–"
                    f"{float(ds.volume_ratio_max.values[i]):.4f} | {f(ds.flow_rate)} | "
                    f"{f(ds.flow_rate_volume)} | {f(ds.wall_shear_stress_mean)} | "
@@ -108,6 +123,8 @@ def fragment(rows, load, commit) -> list[str]:
         "end, 2-core CPU shared with other runs, Taichi CPU f64). Scene "
         "`scenes/gravity_flow_outlet_kernel.toml`: the cup, slot, walls (Coulomb friction 0.1, "
         "Hertz, E = 1e8 Pa) and fluid (η₀ = 110 Pa·s, as material moduli) of the table above, "
+        "the catch floor 0.2 m below (out of the drop's reach; at 40 mm the drop lands at 3.2 s "
+        "with 1 mm particles and the 0.8 mm run blew up as it landed), "
         "the material carried by the kernel stress (`run.material = \"kernel_stress\"`: each "
         "particle's upper-convected Maxwell stress and volume ratio J on its present "
         "neighbours within 2 particle spacings, pressure −K ln J, no bonds), "

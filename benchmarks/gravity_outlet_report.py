@@ -2,7 +2,8 @@
 a container (scenes/gravity_flow_outlet.toml), the source's μ′_sim = τ_walls/ε̇ with ε̇ =
 |H₀ − H₁|/(H₀(t₁ − t₀)) beside μ′(2πε̇) and η₀, with the bond-based volumetric term (the
 scene's default) and without it, and with frictionless walls. benchmarks/process_report.py
-appends the fragment to results/process.md.
+appends the fragment to results/process.md. The page's kernel-stress section (from its marker
+on) is benchmarks/gravity_outlet_kernel_report.py's and is kept.
 
     PYTHONPATH=. python benchmarks/gravity_outlet_report.py [--out DIR]   (repository root)
 
@@ -321,7 +322,13 @@ def main():
                             capture_output=True, text=True).stdout.strip()
     plot(rows, ROOT / "results" / "process_outlet.png")
     lines = fragment(rows, load, commit)
-    (ROOT / "results" / "process_outlet.md").write_text("\n".join(lines) + "\n", "utf-8")
+    page = ROOT / "results" / "process_outlet.md"
+    # the kernel-stress section below its marker is benchmarks/gravity_outlet_kernel_report.py's
+    from gravity_outlet_kernel_report import MARKER
+
+    kept = page.read_text("utf-8").split(MARKER, 1) if page.exists() else [""]
+    tail = ("\n" + MARKER + kept[1]) if len(kept) == 2 else ""
+    page.write_text("\n".join(lines) + "\n" + tail, "utf-8")
     print("\n".join(lines))
 
 
