@@ -34,12 +34,22 @@ BOUNDS = (("J bounded by the number density (default)", []),
           ("rate J alone", ["kernel_stress.number_density=false"]))
 
 
+def sound(ds) -> int:
+    """Samples before the run went wrong: the first with the top layer above 1.2 H₀ or a J
+    inside below 0.5 (particles thrown about), else all."""
+    bad = np.flatnonzero((ds.height.values > 1.2 * float(ds.attrs["initial_height_m"]))
+                         | (ds.volume_ratio_min.values < 0.5))
+    return int(bad[0]) if len(bad) else len(ds.time)
+
+
 def quarter_out(ds, fraction=0.25):
-    """(index, reached) of the first sample with ``fraction`` of the mass out, else the end."""
+    """(index, reached) of the first sound sample with ``fraction`` of the mass out, else
+    the last sound one."""
     total = float(ds.attrs["bulk_density_kg_m3"] * ds.attrs["cup_area_m2"]
                   * ds.attrs["initial_height_m"])
-    hit = np.flatnonzero(ds.outflow_mass.values >= fraction * total)
-    return (int(hit[0]), True) if len(hit) else (len(ds.time) - 1, False)
+    n = sound(ds)
+    hit = np.flatnonzero(ds.outflow_mass.values[:n] >= fraction * total)
+    return (int(hit[0]), True) if len(hit) else (n - 1, False)
 
 
 def pairing(ds) -> float:
@@ -76,7 +86,7 @@ def health(ds) -> str:
     x = ds.snapshot_position.values
     reach = float(ds.attrs["initial_height_m"]) + float(ds.attrs["catch_depth_m"])
     if ds.attrs["status"] != "complete":
-        return f" ({ds.attrs['status'][:60]})"
+        return f" ({ds.attrs['status'].split(':')[0]} at t = {float(ds.time.values[-1]):.2f} s)"
     if not np.all(np.isfinite(x)) or float(np.abs(x).max()) > 10 * reach:
         return " (particles thrown out: unstable)"
     return ""
@@ -87,26 +97,33 @@ def f(x, digits=4):
 
 
 def table(rows) -> list[str]:
-    out = ["| J | radius [mm] | particles | steps | ρ/ρ₀ at 25 % out | error ρ/ρ₀ − 1 | "
-           "t at 25 % out [s] | J min–max inside there | ε̇ top layer [1/s] | "
+    out = ["| J | radius [mm] | particles | steps | ρ/ρ₀ at 15 % out | ρ/ρ₀ at 25 % out | "
+           "error ρ/ρ₀ − 1 at 25 % | t at 25 % out [s] | J min–max inside there | "
+           "ε̇ top layer [1/s] | "
            "ε̇ volume inside [1/s] | τ_walls [Pa] | μ′_sim = τ/ε̇ [Pa·s] | μ′(2πε̇) [Pa·s] | "
            "out at the end | nearest-neighbour 5 % quantile / spacing at the end | "
            "wall time [s] |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, radius, ds, wall in rows:
         i, reached = quarter_out(ds)
         n = int(ds.attrs["particles"])
         total = float(ds.attrs["bulk_density_kg_m3"] * ds.attrs["cup_area_m2"]
                       * ds.attrs["initial_height_m"])
         rho = float(ds.density_ratio.values[i])
-        at = f"{float(ds.time.values[i]):.2f}" + ("" if reached else " (end: not reached)")
-        out.append(f"| {label}{health(ds)} | {radius:g} | {n} | {int(ds.attrs['steps'])} | {rho:.4f} | "
-                   f"{rho - 1:+.4f} | {at} | {float(ds.volume_ratio_min.values[i]):.4f}–"
+        i15, reached15 = quarter_out(ds, 0.15)
+        rho15 = f"{float(ds.density_ratio.values[i15]):.4f}" if reached15 else "not reached"
+        rho25 = f"{rho:.4f}" if reached else (f"not reached ({rho:.4f} at t = "
+                                              f"{float(ds.time.values[i]):.2f} s)")
+        error = f"{rho - 1:+.4f}" if reached else "–"
+        at = f"{float(ds.time.values[i]):.2f}" if reached else "–"
+        pairs = f"{pairing(ds):.2f}" if not health(ds) else "–"
+        out.append(f"| {label}{health(ds)} | {radius:g} | {n} | {int(ds.attrs['steps'])} | "
+                   f"{rho15} | {rho25} | {error} | {at} | {float(ds.volume_ratio_min.values[i]):.4f}–"
                    f"{float(ds.volume_ratio_max.values[i]):.4f} | {f(ds.flow_rate)} | "
                    f"{f(ds.flow_rate_volume)} | {f(ds.wall_shear_stress_mean)} | "
                    f"{f(ds.viscosity_walls)} | {f(ds.heuristic_viscosity)} | "
                    f"{int(ds.outflow_particles[-1])} of {n} "
-                   f"({float(ds.outflow_mass[-1]) / total:.1%}) | {pairing(ds):.2f} | "
+                   f"({float(ds.outflow_mass[-1]) / total:.1%}) | {pairs} | "
                    f"{wall:.1f} |")
     return out
 
@@ -120,7 +137,8 @@ def fragment(rows, load, commit) -> list[str]:
         "",
         "Regenerate: `PYTHONPATH=. python benchmarks/gravity_outlet_kernel_report.py` "
         f"(commit {commit}, load average {load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f} at the "
-        "end, 2-core CPU shared with other runs, Taichi CPU f64). Scene "
+        "end, 2-core CPU shared with other runs, Taichi CPU f64; the wall times are the "
+        "runs' own, under that load). Scene "
         "`scenes/gravity_flow_outlet_kernel.toml`: the cup, slot, walls (Coulomb friction 0.1, "
         "Hertz, E = 1e8 Pa) and fluid (η₀ = 110 Pa·s, as material moduli) of the table above, "
         "the catch floor 0.2 m below (out of the drop's reach; at 40 mm the drop lands at 3.2 s "
@@ -139,32 +157,64 @@ def fragment(rows, load, commit) -> list[str]:
         *table(rows),
         "",
         "ρ/ρ₀ is the runner's density_ratio, (H₀ × the mass fraction inside)/H over its value "
-        "at t = 0, H the top layer's height, at the first sample with a quarter of the mass "
-        "out. The surface stays level and the top layer on top in every run (checked on the "
-        "snapshots), so ρ/ρ₀ − 1 is the compaction (positive) or dilation (negative) of the "
-        "material inside.",
+        "at t = 0, H the top layer's height, at the first sample (every 0.05 s) with 15 % and "
+        "25 % of the mass out. The surface stays level (the top layer's mean height in five x "
+        "bins within 0.4 mm at 1 mm particles) and the top layer on top, so ρ/ρ₀ − 1 is the "
+        "compaction (positive) or dilation (negative) of the material inside; from sample to "
+        "sample it scatters by about ±1 % (the top layer's particles move about).",
         "",
-        "With the rate J alone (dJ/dt = J tr L, the term as the squeeze uses it) the column "
-        "compacts although every particle's J stays within half a percent of 1: the particles "
-        "pair up and fill the gaps between them (the nearest-neighbour distance's 5 % quantile "
-        "falls from 0.97 spacing at rest), a rearrangement whose velocity field the corrected "
-        "kernel gradient fits with tr L ≈ 0, so the pressure −K ln J does not resist it. Wall "
-        "gaps are not the cause (the particles next to the walls stay at their radius from "
-        "them, within 0.1 %), nor particles leaving the kernel neighbourhood (none inside has "
-        "fewer than 6 neighbours within the support). The closed cup shows the same at rest: "
-        "its column creeps down 0.8 mm in 2 s at mean J 0.9995 (1 mm particles). With "
-        "`kernel_stress.number_density = true` (the scene's default) each particle's J is "
-        "bounded every step by its number density, J ← min(J, S⁰/S), S = Σ V0_j W_ij on the "
-        "present neighbours: the pressure sees the compaction and the density is held; the "
-        "bound is one-sided (a thinning neighbourhood at the surface or in the drop keeps its "
-        "rate J), and the lower envelope of S⁰/S fluctuating in the flow leaves the material "
-        "dilated by about 1 %. The pairing itself is not removed (the nearest-neighbour "
-        "column), only its compaction.",
+        "**With the rate J alone** (dJ/dt = J tr L, the term as the squeeze uses it) the "
+        "column compacts 5 % by a quarter out, at every resolution (1.050, 1.053), although "
+        "every particle's J inside stays within 0.5 % of 1 and the kernel volume Σ V0 J inside "
+        "follows the mass inside within 0.1 %: the particles pair up and fill the gaps between "
+        "them (the nearest-neighbour distance's 5 % quantile falls from 0.97 spacing at rest to "
+        "0.34–0.39), a rearrangement whose velocity field the corrected kernel gradient fits "
+        "with tr L ≈ 0, so the pressure −K ln J does not resist it (the interior's number "
+        "density rises 6 % by 4 s at 1 mm). Not the cause (measured at 1 mm): wall gaps (the "
+        "particles next to the walls stay at their radius from them, within 0.1 %) and "
+        "particles leaving the kernel neighbourhood (none inside has fewer than 6 neighbours "
+        "within the support). The closed cup (no slot) creeps too: its top falls 0.8 mm in 2 s "
+        "at mean J 0.9995, where a volume-holding fluid would stop.",
+        "",
+        "**With `kernel_stress.number_density = true`** (the scene's default) each particle's "
+        "J is bounded every step by its number density, J ← min(J, S⁰/S), S = Σ V0_j W_ij on "
+        "the present neighbours: the pressure sees the compaction, and ρ/ρ₀ stays within "
+        "about 2 % (at 1 mm 0.979 at 25 % out: dilated 2.1 %, just outside the issue's 2 %, "
+        "from 0.989 at 24 % out in a 4 s run; 0.999, 0.997 and 1.009 at 15 % out at 1, 0.8 and "
+        "0.65 mm, against 1.034, 1.032 and 1.041 with the rate J alone). The bound is one-sided (a thinning neighbourhood at the surface or in the "
+        "drop keeps its rate J), and the lower envelope of S⁰/S fluctuating in the flow "
+        "dilates the material slowly (≈ 1 % per 10 % out). The pairing itself is not removed "
+        "(the nearest-neighbour column), only its compaction. It drains 27 % slower than the "
+        "rate J alone (ε̇ volume 0.062 against 0.075 at 1 mm).",
+        "",
+        "**Not resolved: the finer runs blow up at about 20 % out.** At 0.8 mm (with the bound) "
+        "and at 0.65 mm (either way) the run goes unstable at t ≈ 3.05–3.25 s, when about a "
+        "fifth of the mass is out and the drop's thread below the slot is long and thin: at "
+        "0.65 mm both variants at the same step (20862, the stability check), at 0.8 mm with "
+        "the bound particles are thrown metres away while the kinetic-energy check, whose "
+        "reference may rise 10× a check, lets the record end 'complete' (the report marks it). "
+        "Δt is 0.23 of the kernel's own estimate there (the walls set it), so it is not that "
+        "step limit. Dropping the stress of particles whose neighbour moment is ill-conditioned "
+        "(‖A‖‖A⁻¹‖ > 30, tried at 0.65 mm, not kept) only delays it to 3.3 s. With 0.04 m to "
+        "the catch floor (gravity_flow_outlet.toml's) the 1 mm drop lands at 3.24 s and the "
+        "0.8 mm run blew up at 3.25 s as it landed; the kernel scene's floor is 0.2 m down. So "
+        "the 25 % column has the 1 mm runs and the 0.8 mm rate-J run; the 15 % column all six.",
+        "",
+        "The test (tests/scenes/test_gravity_flow_kernel.py: the 1 mm scene for 2.5 s, 15.6 % "
+        "out, about 25 s) asserts the mean ρ/ρ₀ over the run's last third within 1 % "
+        "(measured 1.0006; the rate J alone 1.034), every sample within 3 % (1.4 %), and Σ V0 J "
+        "inside against the mass inside within 1 % (0.06 %). Planted by hand "
+        "(benchmarks/planted_faults.py): the bulk term off (K × 1e-6) is caught, the column "
+        "collapses (ρ/ρ₀ 1.14 and J down to 0.009 by 0.35 s) and overflows the neighbour list "
+        "at 0.36 s; the neighbour list never rebuilt is caught, the column compacting to a "
+        "mean 1.016 (the kernel volume still following the mass: the neighbourhoods thin "
+        "without any J seeing it).",
         "",
         "μ′_sim = τ_walls/ε̇ is, as for the bonded network above, set by the friction and the "
-        "lateral pressure, not by the fluid: the kernel material's lateral pressure is nearly "
-        "hydrostatic (ν → 1/2), so τ_walls = 0.1 × that pressure, and its ε̇ is the drainage of "
-        "a volume-holding material.",
+        "lateral pressure, not by the fluid: τ_walls is 0.1 × the lateral pressure of a nearly "
+        "incompressible material (0.2–0.4 Pa here, against 5.3 Pa for the bonded network, whose "
+        "walls carry 36 % of the weight), and ε̇ is the drainage; μ′_sim = 2–5 Pa·s against "
+        "μ′(2πε̇) = 110 Pa·s.",
     ]
 
 
@@ -182,6 +232,9 @@ def main():
                     help="rebuild the section from the records already in --out")
     ap.add_argument("--radii", type=float, nargs="+", default=list(RADII_MM),
                     help="particle radii (mm)")
+    ap.add_argument("--runs-commit", help="with --page-only: the commit the runs were made at")
+    ap.add_argument("--runs-load", type=float, nargs=3,
+                    help="with --page-only: the load average at the end of the runs")
     args = ap.parse_args()
     from tibpm.runtime import init_taichi
 
@@ -194,9 +247,10 @@ def main():
             rows.append((label, radius, ds, wall))
             print(label, radius, "mm", f"{wall:.1f} s", f"{int(ds.attrs['particles'])} "
                   f"particles", flush=True)
-    load = os.getloadavg()
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
-                            capture_output=True, text=True).stdout.strip()
+    load = args.runs_load or os.getloadavg()
+    commit = args.runs_commit or subprocess.run(["git", "rev-parse", "--short", "HEAD"],
+                                                cwd=ROOT, capture_output=True,
+                                                text=True).stdout.strip()
     lines = fragment(rows, load, commit)
     write_page(lines)
     print("\n".join(lines))
