@@ -183,7 +183,9 @@ def fragment(rows, load, commit) -> list[str]:
         "from 0.989 at 24 % out in a 4 s run; 0.999, 0.997 and 1.009 at 15 % out at 1, 0.8 and "
         "0.65 mm, against 1.034, 1.032 and 1.041 with the rate J alone). The bound is one-sided (a thinning neighbourhood at the surface or in the "
         "drop keeps its rate J), and the lower envelope of S⁰/S fluctuating in the flow "
-        "dilates the material slowly (≈ 1 % per 10 % out). The pairing itself is not removed "
+        "dilates the material slowly (≈ 1 % per 10 % out; a tolerance of 1 % on the bound, "
+        "J ← min(J, 1.01 S⁰/S), tried at 1 mm and not kept, gave 0.982 at 25 % out, no better, "
+        "and 2 % went unstable at 3.2 s). The pairing itself is not removed "
         "(the nearest-neighbour column), only its compaction. It drains 27 % slower than the "
         "rate J alone (ε̇ volume 0.062 against 0.075 at 1 mm).",
         "",
