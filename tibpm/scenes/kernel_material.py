@@ -19,7 +19,7 @@ import numpy as np
 from tibpm.scenes.schema import Scene, SceneError
 
 #: the runners that build a [kernel_stress] material
-KERNEL_RUNNERS = ("squeeze_flow",)
+KERNEL_RUNNERS = ("squeeze_flow", "extrusion")
 #: the support over the particle spacing, when the section does not give it
 DEFAULT_SUPPORT = 2.0
 
