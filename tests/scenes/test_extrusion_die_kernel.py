@@ -4,7 +4,8 @@ the side walls the kernel's mirror planes), the plate at 2 mm/s for 1.5 s. Measu
 extrudate's volume flow ṁ/ρ₀ over the piston's swept rate A_p v_p over 0.5–1.5 s, and the
 barrel's bulk density against ρ₀; the refusals of the bonded network's keys name the key.
 
-Planted by hand (results/extrusion_die.md): the kernel's bulk term off (K = 1 Pa)."""
+Planted (results/extrusion_die.md): the kernel's bulk term off, by hand as K = 1 Pa and as the
+register's kernel_bulk_off (benchmarks/planted_faults.py): both tests fail."""
 
 from pathlib import Path
 
