@@ -15,8 +15,14 @@ closed cup): σ(t) = M × Boltzmann(G_law, ε(t)) + K_c ε(t), M the network's u
 factor (:mod:`tibpm.mechanics.linear_prediction`), K_c a [volumetric] term's confined share (Pa,
 :func:`tibpm.scenes.cup.confined_term_modulus`; 0 without one). Phase viscosities (Pa·s):
 :func:`phase_summary`. The compression runs at the real density, ``run.hold_mass_scaling``
-scales the masses of the hold only. Keys and record variables: docs/process_scenes.md;
-measured deviations: results/process.md.
+scales the masses of the hold only (``run.compress_mass_scaling`` those of the compression).
+Keys and record variables: docs/process_scenes.md; measured deviations: results/process.md.
+
+``run.material = "kernel_stress"``: the material carried by the kernel stress
+(:mod:`tibpm.scenes.kernel_material`, no bonds) in the same cup (:func:`plan_kernel_press`).
+With an orifice the record adds the mass balance (:func:`balance_series`,
+:func:`balance_summary`): the extrudate's volume flow ṁ/ρ₀ against the piston's swept rate
+A_p v_p and the barrel's bulk density over ``run.balance_window``; results/extrusion_die.md.
 """
 
 from __future__ import annotations
