@@ -387,7 +387,7 @@ FAULTS = [
       "a = image_force(i, i, k)", "a = 0.0 * image_force(i, i, k)",
       ("tests/engine/test_kernel_stress.py::test_squeeze_follows_the_lodge_fluid_at_large_strain",),
       "a particle's force from its own image in a mirror plane left out: the plate force"),
-    F("kernel_arms_not_convected", "tibpm/mechanics/kernel_stress.py",
+    F("kernel_arms_not_convected", "tibpm/mechanics/kernel_formulas.py",
       "convected = tau + dt * (grad @ tau + tau @ grad.transpose())", "convected = tau",
       ("tests/engine/test_kernel_stress.py::test_squeeze_follows_the_lodge_fluid_at_large_strain",),
       "the arms' upper-convected terms dropped (a linear Maxwell stress of D′): 1–3 % off the "
@@ -397,7 +397,7 @@ FAULTS = [
       ("tests/engine/test_kernel_stress.py::test_velocity_gradient_is_exact_for_a_linear_field",),
       "the kernel gradient not corrected (B an isotropic normalisation): L wrong at the free "
       "surface and on a jittered lattice"),
-    F("kernel_arm_source_one_percent_low", "tibpm/mechanics/kernel_stress.py",
+    F("kernel_arm_source_one_percent_low", "tibpm/mechanics/kernel_formulas.py",
       "return e, lam * (1.0 - e)", "return e, 0.99 * lam * (1.0 - e)",
       ("tests/mechanics/test_kernel_stress_arms.py::test_oscillatory_shear_gives_the_laws_complex_modulus",),
       "each relaxing arm's source 1 % low: the kernel material's G*(ω) off the law's"),

@@ -12,7 +12,7 @@ import pytest
 from tibpm.engine import Motion, Simulation
 from tibpm.engine.terms.kernel_stress import KernelStress
 from tibpm.laws import make_law
-from tibpm.mechanics import kernel_stress as formulas
+from tibpm.mechanics import kernel_formulas as formulas
 from tibpm.mechanics import squeeze_theory as sq
 from tibpm.sample.system import build_system
 

@@ -1,4 +1,4 @@
-"""The kernel-stress material's arm update (tibpm.mechanics.kernel_stress.arm_update) under a
+"""The kernel-stress material's arm update (tibpm.mechanics.kernel_formulas.arm_update) under a
 small oscillatory simple shear reproduces the law's G*(ω): material 1's four arms and k_e at
 0.6–632 rad/s, 400 steps a period (coarser than any scene's Δt), G′ and G″ fitted over two
 periods after two. Together with the velocity gradient, exact in a linear velocity field
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tibpm.laws import make_law
-from tibpm.mechanics.kernel_stress import arm_update
+from tibpm.mechanics.kernel_formulas import arm_update
 
 K = np.array([3067.0, 13890.0, 3980000.0, 4065.6])
 MU = np.array([3711.0, 108.7, 63.1, 373.4])

@@ -117,7 +117,7 @@ def term(scene: Scene, system, box, omega: float, mirrors=()):
 
 def stable_dt(term, system, mass_scale: float) -> float:
     """The term's stable Δt (s) at masses × ``mass_scale``, before the safety factor."""
-    from tibpm.mechanics.kernel_stress import stable_dt as formula
+    from tibpm.mechanics.kernel_formulas import stable_dt as formula
 
     v0 = np.broadcast_to(term.reference_volume, (system.n_particles,))
     return formula(term.bulk_modulus, term.shear_moduli, term.relaxation_times,

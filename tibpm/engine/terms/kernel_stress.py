@@ -1,6 +1,6 @@
 """The kernel-stress term: the material's stress carried by the particles, on neighbourhoods
 that change with them (a continuum closure for flow at large strain; formulas in
-:mod:`tibpm.mechanics.kernel_stress`).
+:mod:`tibpm.mechanics.kernel_formulas`).
 
 Every step, each particle i measures its velocity gradient L_i on its present neighbours j
 within the support R (the Verlet list of :mod:`tibpm.engine.neighbour_list` with a fixed
@@ -48,7 +48,7 @@ from tibpm.engine.motion import Motion, MotionFields
 from tibpm.engine.neighbour_list import NeighbourList
 from tibpm.engine.terms.base import ForceTerm
 from tibpm.laws.params import plain
-from tibpm.mechanics import kernel_stress as formulas
+from tibpm.mechanics import kernel_formulas as formulas
 
 vec = ti.types.vector(3, ti.f64)
 mat = ti.types.matrix(3, 3, ti.f64)
@@ -326,7 +326,7 @@ class KernelStress(ForceTerm):
     # ------------------------------------------------------------------ host
     def stable_dt(self, sim) -> float:
         """Δt (s) at which a longitudinal wave crosses the smallest particle spacing
-        (:func:`tibpm.mechanics.kernel_stress.stable_dt`), the present (maybe scaled) masses."""
+        (:func:`tibpm.mechanics.kernel_formulas.stable_dt`), the present (maybe scaled) masses."""
         density = np.asarray(sim.mass, float) / self.v0_host
         return formulas.stable_dt(self.bulk_modulus, self.shear_moduli,
                                   self.relaxation_times, density, self.v0_host)
