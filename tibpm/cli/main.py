@@ -187,9 +187,10 @@ def _scene(args) -> int:
         for text in scene.notes:
             print(f"# note: {text}")
         print(scene.to_toml())
+        from tibpm.scenes import kernel_material
         from tibpm.scenes.build import network_summary
 
-        network = network_summary(scene)
+        network = None if kernel_material.given(scene) else network_summary(scene)
         if network is not None:
             print(f"# bonded network: {network}")
         print("# force terms compiled and run:")

@@ -4,10 +4,15 @@ term objects as the run, without Taichi)."""
 
 
 def compiled_terms(law, alpha: float, tangential: bool, moments: bool, prescribed_groups=(),
-                   terms=(), periodic=(False, False, False), space=None) -> list[str]:
+                   terms=(), periodic=(False, False, False), space=None,
+                   bonds: bool = True) -> list[str]:
     """One line per force term compiled into the step kernels, then one naming what is not;
-    ``space``: a deforming cell's line comes before the terms'."""
-    out = [f"bond normal force ({law.describe()})"]
+    ``space``: a deforming cell's line comes before the terms'; ``bonds`` False: a sample
+    without bonds (its bond loop runs over none; the law's words are left out)."""
+    out = []
+    if bonds:
+        out.append(f"bond normal force ({law.describe()})")
+    tangential, moments = tangential and bonds, moments and bonds
     if tangential:
         out.append(f"bond tangential force (same law, every k and μ × α = {alpha})")
     if moments:
@@ -21,7 +26,7 @@ def compiled_terms(law, alpha: float, tangential: bool, moments: bool, prescribe
     if axes:
         out.append(f"periodic minimum image along {axes}")
     names = {t.name for t in terms}
-    missing = [what for what, on in (("gravity", "gravity" in names),
+    missing = [what for what, on in (("bonds", bonds), ("gravity", "gravity" in names),
                                      ("wall and particle contacts",
                                       bool(names & {"contacts", "walls"})),
                                      ("tangential force", tangential),

@@ -489,4 +489,5 @@ class Simulation:
 
         groups = self.prescribed.motions if self.prescribed else ()
         return compiled_terms(self.law, self.alpha, self.tangential, self.moments, groups,
-                              self.terms, self.space.periodic, self.space)
+                              self.terms, self.space.periodic, self.space,
+                              bonds=self.system.n_bonds > 0)

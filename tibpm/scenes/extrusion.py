@@ -136,7 +136,7 @@ def describe_terms(scene: Scene) -> list[str]:
         plan = plan_kernel_press(scene)
         f = common.bond_flags(scene)
         return compiled_terms(plan.law, f["alpha"], f["tangential"], f["moments"], (),
-                              plan.terms)
+                              plan.terms, bonds=False)
     term, _ = process.cup_volumetric(scene, reference_modulus(scene, common.scene_bond_law(scene)))
     return process.cup_describe_terms(scene, True, [breakage_term(scene["run"]), term],
                                    orifice=scene["run"]["orifice"])

@@ -151,7 +151,8 @@ def describe_terms(scene: Scene) -> list[str]:
 
         p = plan_kernel_column(scene)
         f = common.bond_flags(scene)
-        return compiled_terms(p.law, f["alpha"], f["tangential"], f["moments"], (), p.terms)
+        return compiled_terms(p.law, f["alpha"], f["tangential"], f["moments"], (), p.terms,
+                              bonds=False)
     law = common.scene_bond_law(scene)
     term, _ = process.cup_volumetric(scene, reference_modulus(scene, law))
     run = process.resolved_run(scene["run"], law)

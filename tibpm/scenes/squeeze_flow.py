@@ -222,7 +222,8 @@ def describe_terms(scene: Scene) -> list[str]:
 
     plan = plan_squeeze(scene)
     f = common.bond_flags(scene)
-    return compiled_terms(plan.law, f["alpha"], f["tangential"], f["moments"], (), plan.terms)
+    return compiled_terms(plan.law, f["alpha"], f["tangential"], f["moments"], (), plan.terms,
+                          bonds=plan.system.n_bonds > 0)
 
 
 def plan_squeeze(scene: Scene) -> SimpleNamespace:
