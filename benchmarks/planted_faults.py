@@ -301,8 +301,10 @@ FAULTS = [
       ("tests/mechanics/test_linear_prediction.py::test_column_settlement",),
       "the gravity column's settlement ρ g H²/2 J(t) taken as ρ g H²/3 J(t)"),
     F("gravity_flow_wall_perimeter_halved", SC + "gravity_flow.py",
-      "perimeter = float(2 * ((hi[0] - lo[0]) + (hi[1] - lo[1])))",
-      "perimeter = float(((hi[0] - lo[0]) + (hi[1] - lo[1])))",
+      "perimeter = float(2 * ((hi[0] - lo[0]) + (hi[1] - lo[1])))\n    h0 = float(hi[2] - lo[2])\n"
+      "    density",
+      "perimeter = float(((hi[0] - lo[0]) + (hi[1] - lo[1])))\n    h0 = float(hi[2] - lo[2])\n"
+      "    density",
       ("tests/scenes/test_gravity_flow_readout.py",),
       "the cup's wall shear read out over half its perimeter (the scene tests ask only "
       "τ_walls > 0)"),
@@ -377,8 +379,8 @@ FAULTS = [
       "neighbours of the start (in a homogeneous squeeze any non-degenerate neighbourhood "
       "gives the exact gradient, so the sheared lattice's list is what sees it)"),
     F("kernel_bulk_off", ENG + "terms/kernel_stress.py",
-      "stress = kf[None] * log_j[i] * ti.Matrix.identity(ti.f64, 3)",
-      "stress = 0.0 * kf[None] * log_j[i] * ti.Matrix.identity(ti.f64, 3)",
+      "stress = kf[None] * log_p * ti.Matrix.identity(ti.f64, 3)",
+      "stress = 0.0 * kf[None] * log_p * ti.Matrix.identity(ti.f64, 3)",
       ("tests/engine/test_kernel_stress.py::test_squeeze_follows_the_lodge_fluid_at_large_strain",
        "tests/scenes/test_squeeze_kernel.py::test_volume_is_held",
        "tests/scenes/test_extrusion_die_kernel.py::test_barrel_density_is_held"),
