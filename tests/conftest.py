@@ -1,7 +1,23 @@
 """Test-suite set-up: Taichi is started once per session, on the CPU in f64, through the one
 function that owns ``ti.init``. Tests that need Taichi take the ``taichi`` fixture."""
 
+import os
+from pathlib import Path
+
 import pytest
+
+#: Taichi's offline cache of the test suite, apart from the user's (~/.cache/taichi): the suite
+#: compiles some thousands of kernel variants, more than Taichi's default cache size (100 MB,
+#: least recently used evicted), so sharing the user's cache would evict the kernels of the
+#: user's own scenes and sweeps and make their next runs compile again. Set
+#: TI_OFFLINE_CACHE_FILE_PATH to choose another place.
+TEST_KERNEL_CACHE = Path.home() / ".cache" / "tibpm" / "test-ticache"
+TEST_KERNEL_CACHE_BYTES = 1 << 30
+
+
+def pytest_configure(config):
+    os.environ.setdefault("TI_OFFLINE_CACHE_FILE_PATH", str(TEST_KERNEL_CACHE))
+    os.environ.setdefault("TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES", str(TEST_KERNEL_CACHE_BYTES))
 
 
 @pytest.fixture(scope="session")
