@@ -72,7 +72,8 @@ def main(args, stream=None) -> int:
     stream = stream or sys.stderr
     planned = []
     try:
-        planned = plan_sweep(args.scene, args.overrides, args.over, args.seeds)[2]  # bad keys
+        plan = plan_sweep(args.scene, args.overrides, args.over, args.seeds)  # bad keys
+        planned = plan[2]
         check_checkpoints(planned, args.checkpoint_every)  # stop first
         check_output(args.out)  # so does an output place that cannot take the records
         with connect(args.scheduler, args.workers, **tls_files(args)) as client:
@@ -80,7 +81,8 @@ def main(args, stream=None) -> int:
                 print(describe_client(client), file=stream, flush=True)
             res = run_sweep(client, args.scene, args.over, args.overrides, args.out, args.arch,
                             args.retries, args.timeout, not args.quiet, stream, args.seeds,
-                            t_start=t_start, checkpoint_every=args.checkpoint_every)
+                            t_start=t_start, checkpoint_every=args.checkpoint_every,
+                            plan=plan)
     except (SceneError, StudyError, OutputError) as exc:
         print(f"tibpm: error: {exc}", file=sys.stderr)
         return 2

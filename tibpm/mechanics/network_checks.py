@@ -32,6 +32,8 @@ import scipy.sparse as sp
 import scipy.sparse.csgraph as csgraph
 import scipy.sparse.linalg as spla
 
+from tibpm.mechanics.content_memo import ContentMemo, content_key
+
 #: ω_min/ω_max below which the network counts as floppy (a zero mode at round-off)
 FLOPPY_FREQUENCY_RATIO = 1.0e-4
 
@@ -253,6 +255,10 @@ def _components(system):
     return csgraph.connected_components(graph, directed=False)[1]
 
 
+#: the checks by the content of the network and the arguments (a sweep's tasks share a sample)
+_CHECKS = ContentMemo()
+
+
 def check_network(system, prescribed_groups=(), *, alpha: float = 1.0,
                   tangential: bool = True, moments: bool = False,
                   free_body: bool = False) -> NetworkCheck:
@@ -261,6 +267,13 @@ def check_network(system, prescribed_groups=(), *, alpha: float = 1.0,
     (rattlers and loose clusters left out: their own modes are free by definition). free_body:
     an open sample with nothing prescribed (see the module docstring): coordination over all
     particles, no eigenfrequencies."""
+    key = content_key(system, tuple(prescribed_groups), alpha, tangential, moments, free_body)
+    return _CHECKS.get(key, lambda: _check_network(system, prescribed_groups, alpha, tangential,
+                                                   moments, free_body))
+
+
+def _check_network(system, prescribed_groups, alpha, tangential, moments, free_body
+                   ) -> NetworkCheck:
     group = system.group
     prescribed = np.isin(group, list(prescribed_groups))
     need = bonds_to_hold(tangential, moments)

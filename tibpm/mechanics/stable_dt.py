@@ -11,33 +11,18 @@ as 2/(√(Ω² + Γ²/4) + Γ/2).
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
-
 import numpy as np
 
 from tibpm.laws.base import BondLaw
+from tibpm.mechanics.content_memo import ContentMemo, content_key
 from tibpm.sample.periodic_image import bond_vectors
 from tibpm.sample.system import BondedSystem
 
 
-#: the last few λ_max of :func:`unit_stiffness_eigenvalue` without ``extra``, by the content of
-#: the system and the arguments: a scene asks for its sample's several times (its checks,
-#: each run's mass scaling), and the answer is the same
-_EIGENVALUES: dict = {}
-_KEEP = 8
-
-
-def _content_key(system: BondedSystem, *args) -> str:
-    digest = hashlib.sha1()
-    for f in dataclasses.fields(system):
-        value = np.ascontiguousarray(getattr(system, f.name))
-        digest.update(f"{f.name}{value.dtype}{value.shape}".encode())
-        digest.update(value.tobytes())
-    for a in args:
-        a = np.ascontiguousarray(a) if isinstance(a, np.ndarray) else a
-        digest.update(a.tobytes() if isinstance(a, np.ndarray) else repr(a).encode())
-    return digest.hexdigest()
+#: λ_max of :func:`unit_stiffness_eigenvalue` without ``extra``, by the content of the system and
+#: the arguments: a scene asks for its sample's several times (its checks, each run's mass
+#: scaling), and the answer is the same
+_EIGENVALUES = ContentMemo()
 
 
 def unit_stiffness_eigenvalue(system: BondedSystem, *, alpha: float = 1.0,
@@ -59,15 +44,11 @@ def unit_stiffness_eigenvalue(system: BondedSystem, *, alpha: float = 1.0,
     if extra is not None:
         return _power_iteration(system, alpha, tangential, moments, prescribed, iterations,
                                 seed, spring, extra)
-    key = _content_key(system, alpha, tangential, moments,
-                       np.zeros(0, bool) if prescribed is None else np.asarray(prescribed, bool),
-                       iterations, seed, spring)
-    if key not in _EIGENVALUES:
-        if len(_EIGENVALUES) >= _KEEP:
-            _EIGENVALUES.pop(next(iter(_EIGENVALUES)))
-        _EIGENVALUES[key] = _power_iteration(system, alpha, tangential, moments, prescribed,
-                                             iterations, seed, spring, None)
-    return _EIGENVALUES[key]
+    key = content_key(system, alpha, tangential, moments,
+                      np.zeros(0, bool) if prescribed is None else np.asarray(prescribed, bool),
+                      iterations, seed, spring)
+    return _EIGENVALUES.get(key, lambda: _power_iteration(
+        system, alpha, tangential, moments, prescribed, iterations, seed, spring, None))
 
 
 def _power_iteration(system: BondedSystem, alpha, tangential, moments, prescribed,

@@ -17,8 +17,14 @@ import math
 import numpy as np
 
 from tibpm.scenes.schema import Scene, SceneError
+from tibpm.mechanics.content_memo import ContentMemo, content_key
 from tibpm.scenes import build as common
 from tibpm.scenes.build import PLATE_BOTTOM, PLATE_TOP, build_slab  # noqa: F401 (the slab's)
+
+
+#: the static responses by the content of the slab: each task of a frequency sweep checks and
+#: runs the same slab
+_STATIC_RESPONSES = ContentMemo()
 
 
 def static_slab_response(system, h, area, axis, flags):
@@ -29,7 +35,9 @@ def static_slab_response(system, h, area, axis, flags):
     order in ω."""
     from tibpm.mechanics.network_solver import slab_response
 
-    return slab_response(system, PLATE_BOTTOM, PLATE_TOP, axis, h, area, **flags)
+    key = content_key(system, h, area, axis, sorted(flags.items()))
+    return _STATIC_RESPONSES.get(key, lambda: slab_response(system, PLATE_BOTTOM, PLATE_TOP,
+                                                            axis, h, area, **flags))
 
 
 def slab_axis(scene: Scene) -> int:

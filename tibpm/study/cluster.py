@@ -189,8 +189,6 @@ def _local_cluster(distributed, workers: int | None, start_method: str | None):
     if method == "fork" and worker_start_method() != "fork":
         raise StudyError("start_method = 'fork': unsafe here (Taichi is started in "
                          "this process, or not on Linux); use 'spawn'")
-    if method == "fork":
-        dask_setup()   # the workers inherit these imports
     # a worker holds only the task it runs: the others wait on the scheduler for
     # whichever worker is free first
     with dask.config.set({"distributed.scheduler.worker-saturation": 1.0,
@@ -216,6 +214,10 @@ def connect(scheduler: str | None = None, workers: int | None = None,
     a ``tls://`` scheduler (:func:`client_security`). timeout: seconds to reach the scheduler
     (and to see its first worker); default ``CONNECT_TIMEOUT_S``.
     """
+    if not scheduler and (start_method or worker_start_method()) == "fork":
+        # the forked workers inherit these imports; Taichi's kernel decorators, which look up
+        # their caller's module among every module imported, run before dask's 1000 modules
+        dask_setup()
     distributed = require_distributed()
     timeout = CONNECT_TIMEOUT_S if timeout is None else timeout
     if workers is not None and workers < 1:

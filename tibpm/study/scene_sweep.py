@@ -241,12 +241,17 @@ def _read_json(path: Path):
 
 def join_records(axes: list, tasks: list, paths: dict):
     """One Dataset from the task records: a dimension per axis (split axes along the record's
-    own dimension), in the order the values were given."""
+    own dimension), in the order the values were given; its ``sweep_task_wall_time_s`` is
+    Σ of the task records' own ``wall_time_s`` (s: the runs' time, whichever invocation made
+    them; workers in parallel: more than the sweep's wall time)."""
     import xarray as xr
+
+    wall = []
 
     def one(task):
         with xr.open_dataset(paths[task.name]) as ds:
             ds = ds.load()
+        wall.append(float(ds.attrs.get("wall_time_s", 0.0)))
         new = {}
         for a in axes:
             if a.split and a.dim not in ds.dims:
@@ -267,6 +272,7 @@ def join_records(axes: list, tasks: list, paths: dict):
     flat = [one(t) for t in tasks]
     nested = np.empty(shape, dtype=object) if axes else None
     if not axes:
+        flat[0].attrs["sweep_task_wall_time_s"] = sum(wall)
         return flat[0]
     for idx, ds in zip(itertools.product(*[range(n) for n in shape]), flat):
         nested[idx] = ds
@@ -277,7 +283,9 @@ def join_records(axes: list, tasks: list, paths: dict):
     except (ValueError, xr.MergeError):
         # a variable without the split dimension differs between tasks: give it the dimension
         ds = xr.combine_nested(nested.tolist(), data_vars="all", compat="equals", **kwargs)
-    return ds.transpose(*[a.dim for a in axes], ...)
+    ds = ds.transpose(*[a.dim for a in axes], ...)
+    ds.attrs["sweep_task_wall_time_s"] = sum(wall)
+    return ds
 
 
 def _unit(axis: SweepAxis, runner: str) -> str:
@@ -409,28 +417,17 @@ def log_wall_time(out: Path, sweep: str, seconds: float) -> dict:
     return entry
 
 
-def task_wall_time(paths) -> float:
-    """Σ of the task records' own ``wall_time_s`` (s): the runs' time, whichever invocation
-    made them (workers in parallel: more than the sweep's wall time)."""
-    import xarray as xr
-
-    total = 0.0
-    for path in paths:
-        with xr.open_dataset(path) as ds:
-            total += float(ds.attrs.get("wall_time_s", 0.0))
-    return total
-
-
 def run_sweep(client, scene_name: str, overs, overrides=(), out="out", arch: str = "cpu",
               retries: int = 2, timeout: float | None = None, progress: bool = True,
               stream=None, seeds: int | None = None, t_start: float | None = None,
-              checkpoint_every: str | None = None) -> SweepResult:
+              checkpoint_every: str | None = None, plan=None) -> SweepResult:
     """Plan, run and join a sweep on ``client``; return a :class:`SweepResult`. seeds: an
     ensemble of that many packings (:func:`plan_sweep`). t_start: ``time.perf_counter()`` when
     the command started (its cluster's start counts), default now. checkpoint_every: each task
     checkpoints at this interval (``10min``, ``500`` steps, ``0.5s`` simulated) into
     ``OUT/tasks/TASK.checkpoint.npz`` and logs to ``OUT/tasks/TASK.log``; a task retried after
-    its worker died (or run again by a later sweep) resumes from its checkpoint.
+    its worker died (or run again by a later sweep) resumes from its checkpoint. plan: what
+    :func:`plan_sweep` gave for these arguments, if the caller has it (not planned again).
 
     The joined record's ``wall_time_s`` is the sweep's: this invocation's, from ``t_start``,
     plus every earlier invocation of the same sweep in this folder that ended (finished,
@@ -441,7 +438,7 @@ def run_sweep(client, scene_name: str, overs, overrides=(), out="out", arch: str
     t0 = time.perf_counter() if t_start is None else t_start
     out = Path(out)
     starting = start_taichi_on_workers(client, arch)   # while the plan is made
-    base, axes, tasks = plan_sweep(scene_name, overrides, overs, seeds)
+    base, axes, tasks = plan or plan_sweep(scene_name, overrides, overs, seeds)
     check_checkpoints(tasks, checkpoint_every)
     sweep, logged = _sweep_id(base, axes), None
     try:
@@ -461,8 +458,7 @@ def run_sweep(client, scene_name: str, overs, overrides=(), out="out", arch: str
                 scene_toml=base.to_toml(), sweep_over=json.dumps({a.key: a.values for a in axes}),
                 sweep_dimensions=json.dumps({a.dim: a.key for a in axes}),
                 sweep_tasks=len(tasks), wall_time_s=logged["wall_time_s"],
-                sweep_invocations=logged["invocations"],
-                sweep_task_wall_time_s=task_wall_time(paths.values()))
+                sweep_invocations=logged["invocations"])
             path = write_record(ds, out / f"{base.runner}_sweep.nc")
     finally:
         if logged is None:   # failed or interrupted: its time still counts for the next one
