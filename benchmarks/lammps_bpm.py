@@ -16,10 +16,10 @@ LAMMPS runs in a subprocess (the ``lmp`` executable shipped in the PyPI
 wheel for several ranks), so the caller need not have lammps installed.
 The lammps-capable interpreter is found as: ``$TIBPM_LAMMPS_PYTHON``,
 else ``sys.executable`` if it can import lammps, else
-``/work/lmp-venv/bin/python``.  Set it up with::
+``.lmp-venv/bin/python`` in the repository root (ignored by git).  Set it up with::
 
-    python3 -m venv /work/lmp-venv
-    /work/lmp-venv/bin/pip install lammps mpich numpy
+    python3 -m venv .lmp-venv
+    .lmp-venv/bin/pip install lammps mpich numpy
 
 Usage::
 
@@ -107,7 +107,8 @@ BOLTZMANN_SI = 1.380649e-23
 LAWS = {"rotational": "bpm/rotational", "spring": "bpm/spring"}
 # the matching tibpm law label, for the comparison table
 TIBPM_LAW = {"rotational": "bpm-rotational", "spring": "elastic-normal"}
-DEFAULT_VENV_PYTHON = "/work/lmp-venv/bin/python"
+DEFAULT_VENV_PYTHON = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                   ".lmp-venv", "bin", "python")
 
 
 # ---------------------------------------------------------------- sizes
@@ -298,9 +299,9 @@ def locate_lammps() -> dict:
                 "libdirs": libdirs, "mpiexec": mpiexec}
     raise RuntimeError("no LAMMPS found for the BPM benchmark; tried: "
                        + "; ".join(tried)
-                       + ". Install with: python3 -m venv /work/lmp-venv && "
-                       "/work/lmp-venv/bin/pip install lammps mpich numpy, "
-                       "or set TIBPM_LAMMPS_PYTHON")
+                       + ". Install with (repository root): python3 -m venv .lmp-venv && "
+                       ".lmp-venv/bin/pip install lammps mpich numpy, "
+                       "or set TIBPM_LAMMPS_PYTHON to a python that imports lammps")
 
 
 # ---------------------------------------------------------------- parse

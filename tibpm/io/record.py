@@ -32,6 +32,20 @@ import numpy as np
 PARTIAL_STATES = ("unstable", "interrupted", "failed")
 
 
+def source_text(source) -> str:
+    """A scene's source as a record states it: a packaged scene's file relative to the
+    installed package's parent (``tibpm/scenes/NAME.toml``, the same on every machine), any
+    other as given."""
+    import tibpm
+
+    path = Path(str(source))
+    package = Path(tibpm.__file__).resolve().parent
+    try:
+        return path.resolve().relative_to(package.parent).as_posix()
+    except (ValueError, OSError):
+        return str(source)
+
+
 @contextlib.contextmanager
 def dask_unimported():
     """Keep xarray from importing dask in the block while this process has not imported it.
@@ -116,7 +130,7 @@ def provenance(scene, law=None, wall_time: float | None = None, **extra) -> dict
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "scene_name": scene.name,
         "scene_runner": scene.runner,
-        "scene_source": str(scene.source),
+        "scene_source": source_text(scene.source),
         "scene_toml": scene.to_toml(),
         "law": scene.law_name,
         "law_parameters": json_attr(scene.law_params),
