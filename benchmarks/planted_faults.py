@@ -502,6 +502,17 @@ FAULTS = [
        "::test_lowest_and_highest_rows_print_the_page_digits",),
       "the main job divides by the elastic run's β (3.8e-5 below the exact static one): the "
       "printed β and every G/β move off results/rheometer_default.md"),
+    # ------------------------------------------------------------------ packing size distributions
+    F("size_table_volume_read_as_number", "tibpm/sample/size_distributions.py",
+      'p = f / r ** 3 if self.basis == "volume" else f', "p = f",
+      ("tests/scenes/test_size_distributions.py::"
+       "test_a_size_table_by_volume_gives_its_volume_fractions",),
+      "a sieve table's volume fractions taken as number fractions: far too many large particles"),
+    F("lognormal_std_as_log_std", "tibpm/sample/size_distributions.py",
+      "s2 = math.log1p((self.std / self.mean) ** 2)", "s2 = (self.std / self.mean) ** 2 + 0.05",
+      ("tests/scenes/test_size_distributions.py::"
+       "test_drawn_radii_have_the_named_mean_and_spread",),
+      "the lognormal radii's log-variance off: mean and spread not the named ones"),
 ]
 
 

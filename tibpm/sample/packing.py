@@ -39,9 +39,11 @@ def fcc_lattice(cells, radius: float):
 
 def random_packing(box_size, solid_fraction: float, radius_mean: float,
                    radius_std: float = 0.0, seed: int = 0, periodic=(False, False, False),
-                   relax_iterations: int = 400):
+                   relax_iterations: int = 400, sizes=None):
     """Random packing of spheres with radii ~ Normal(radius_mean, radius_std) (truncated to
-    ±2σ), filling a box of ``box_size`` (3,) m at the target ``solid_fraction``.
+    ±2σ), or drawn from ``sizes`` (a distribution of :mod:`tibpm.sample.size_distributions`,
+    which then replaces radius_mean and radius_std), filling a box of ``box_size`` (3,) m at
+    the target ``solid_fraction`` (the drawn radii scaled by one factor to meet it exactly).
 
     Particles are placed uniformly at random and then pushed apart by repeated overlap removal
     (a soft-sphere relaxation on a cell list) until the largest overlap is below 1 % of the
@@ -51,16 +53,17 @@ def random_packing(box_size, solid_fraction: float, radius_mean: float,
     (tibpm/engine/step_paths/domain_plan.py).
     """
     from tibpm.sample.bonding import candidate_pairs
+    from tibpm.sample.size_distributions import NormalRadii
 
+    sizes = NormalRadii(radius_mean, radius_std) if sizes is None else sizes
+    radius_mean = sizes.mean
     rng = np.random.default_rng(seed)
     size = np.asarray(box_size, dtype=float)
     volume = float(np.prod(size))
     if not 0.0 < solid_fraction < 0.74:
         raise ValueError(f"solid_fraction = {solid_fraction}: expected 0 < φ < 0.74")
-    mean_vol = 4.0 / 3.0 * np.pi * (radius_mean ** 3 + 3 * radius_mean * radius_std ** 2)
-    n = max(2, int(round(solid_fraction * volume / mean_vol)))
-    r = radius_mean + radius_std * rng.standard_normal(n)
-    r = np.clip(r, radius_mean - 2 * radius_std, radius_mean + 2 * radius_std)
+    n = max(2, int(round(solid_fraction * volume / sizes.mean_volume())))
+    r = sizes.draw(rng, n)
     r *= (solid_fraction * volume / np.sum(4.0 / 3.0 * np.pi * r ** 3)) ** (1.0 / 3.0)
     periodic = np.asarray(periodic, dtype=bool)
     lo = np.where(periodic, 0.0, r.max())

@@ -42,14 +42,61 @@ def check_packing(scene: Scene, periodic=OPEN):
     """Cross-key checks of [packing] and [bonds] that need more than one key."""
     pk = scene["packing"]
     kind = pk["kind"]
+    table = pk.get("radius_distribution") == "table"
     need = {"cubic": ("cells", "radius"), "fcc": ("cells", "radius"),
-            "random": ("box", "radius", "solid_fraction")}[kind]
+            "random": ("box", "solid_fraction") + (
+                ("radius_classes", "class_fractions") if table else ("radius",))}[kind]
     for key in need:
         if key not in pk:
             raise SceneError(f"packing.{key}: required for packing.kind = {kind!r}")
     if scene["bonds"].get("radius_mode") == "fraction" and "radius_fraction" not in scene["bonds"]:
         raise SceneError("bonds.radius_fraction: required for bonds.radius_mode = 'fraction'")
     check_memory(scene)
+
+
+SIZE_KEYS = ("radius_distribution", "radius_classes", "class_fractions", "fraction_basis")
+
+
+def packing_sizes(pk: dict):
+    """The radius distribution of a random [packing] (tibpm.sample.size_distributions)."""
+    from tibpm.sample.size_distributions import size_distribution
+
+    return size_distribution(pk.get("radius_distribution", "normal"), pk.get("radius"),
+                             pk.get("radius_std", 0.0), pk.get("radius_classes", ()),
+                             pk.get("class_fractions", ()), pk.get("fraction_basis", "volume"))
+
+
+def check_sizes(pk: dict):
+    """Refuse size keys a lattice does not take and a distribution that cannot be drawn; a
+    size table's ``radius`` (the number-mean radius, m, which the scenes' plate layers and
+    estimates use) is set from the table (a packaged scene's own radius is replaced)."""
+    if pk["kind"] != "random":
+        given = [k for k in SIZE_KEYS if k in pk]
+        if given:
+            raise SceneError(f"packing.{given[0]}: only a random packing takes it (packing.kind "
+                             f"= {pk['kind']!r} has one radius, packing.radius)")
+        return
+    table = pk.get("radius_distribution") == "table"
+    for key in ("radius_classes", "class_fractions") if table else ():
+        if key not in pk:
+            raise SceneError(f"packing.{key}: required for packing.radius_distribution = "
+                             "'table'")
+    if not table and "radius" not in pk:
+        return   # a scene that sets the radius itself (size_convergence: from run.diameters)
+    try:
+        sizes = packing_sizes(pk)
+    except ValueError as exc:
+        raise SceneError(f"packing.{exc}") from None
+    if not table:
+        unused = [k for k in ("radius_classes", "class_fractions", "fraction_basis") if k in pk]
+        if unused:
+            raise SceneError(f"packing.{unused[0]}: a size table's key; set "
+                             "packing.radius_distribution = 'table' to use it")
+        return
+    if "radius_std" in pk:
+        raise SceneError("packing.radius_std: not taken with radius_distribution = 'table' "
+                         "(the table gives the spread)")
+    pk["radius"] = sizes.mean
 
 
 #: bytes a particle and a bond take in a run (numpy build arrays, Taichi f64 fields, neighbour
@@ -243,7 +290,8 @@ def make_packing(scene: Scene, periodic=OPEN):
     if pk["kind"] == "fcc":
         return fcc_lattice(pk["cells"], pk["radius"])
     return random_packing(pk["box"], pk["solid_fraction"], pk["radius"],
-                          pk.get("radius_std", 0.0), pk.get("seed", 0), periodic)
+                          pk.get("radius_std", 0.0), pk.get("seed", 0), periodic,
+                          sizes=packing_sizes(pk))
 
 
 def make_system(scene: Scene, position, radius, box, group=None,

@@ -200,9 +200,11 @@ def validate_scene(data: dict, source: str = "<dict>") -> Scene:
     scene = Scene(runner_name, description, sections, source)
     _resolve_law(scene, Path(source).parent if source != "<dict>" else Path("."))
     _resolve_volumetric_law(scene)
-    runner.check(scene)
-    from tibpm.scenes.build import check_terms
+    from tibpm.scenes.build import check_sizes, check_terms
 
+    if "kind" in sections.get("packing", {}):
+        check_sizes(sections["packing"])
+    runner.check(scene)
     check_terms(scene)
     return scene
 

@@ -238,9 +238,20 @@ COMMON_SCHEMA: dict[str, dict[str, Spec]] = {
         "kind": Spec("str", "lattice or random packing", choices=("cubic", "fcc", "random")),
         "cells": Spec("ints", "particles (cubic) or unit cells (fcc) along x, y, z", ge=1,
                       length=3),
-        "radius": Spec("float", "particle radius (mean, for random packings)", "m", gt=0),
+        "radius": Spec("float", "particle radius (number mean, for random packings; with a "
+                                  "size table set from it)", "m", gt=0),
         "radius_std": Spec("float", "standard deviation of the radius (random packing)", "m",
                            ge=0),
+        "radius_distribution": Spec("str", "the radii's distribution (random packing; "
+                                           "tibpm.sample.size_distributions)",
+                                    choices=("normal", "lognormal", "uniform", "table")),
+        "radius_classes": Spec("floats", "a size table's radius classes (radius_distribution "
+                                         "= 'table')", "m", gt=0),
+        "class_fractions": Spec("floats", "a size table's fraction of each radius class, by "
+                                          "fraction_basis", ge=0),
+        "fraction_basis": Spec("str", "what a size table's fractions count (volume: a sieve "
+                                      "or laser-diffraction table; number: particle counts)",
+                               choices=("volume", "number")),
         "box": Spec("floats", "box size of a random packing", "m", gt=0, length=3),
         "solid_fraction": Spec("float", "target solid fraction (random packing)", gt=0,
                                lt=0.74),
