@@ -27,9 +27,13 @@ from tibpm.scenes.size_convergence import limit_at_order, richardson
 
 D = 1e-3                    # m, particle diameter
 LATERAL = 6                 # periodic side of the slab and of the bulk cube, in d
-KINDS = {"phi=0.524, lambda=1.2": (np.pi / 6, 1.2, False),
-         "phi=0.524, lambda=1.05": (np.pi / 6, 1.05, False),
-         "phi=0.524, lambda=1.2, cut from the periodic packing": (np.pi / 6, 1.2, True)}
+#: name -> (φ, λ, cut from the periodic packing, further [packing] keys)
+KINDS = {"phi=0.524, lambda=1.2": (np.pi / 6, 1.2, False, ()),
+         "phi=0.524, lambda=1.05": (np.pi / 6, 1.05, False, ()),
+         "phi=0.524, lambda=1.2, cut from the periodic packing": (np.pi / 6, 1.2, True, ()),
+         "phi=0.524, lambda=1.2, lognormal radii, std/mean = 0.25":
+             (np.pi / 6, 1.2, False, (("packing.radius_distribution", "lognormal"),
+                                      ("packing.radius_std", 0.25 * D / 2)))}
 RESULTS = Path(__file__).resolve().parents[1] / "results"
 DATA = RESULTS / "random_packings.json"      # each seed's β, H, particles and wall time
 _PACKINGS: dict = {}
@@ -46,12 +50,13 @@ def _cached_random_packing(box, phi, radius, std=0.0, seed=0, periodic=(False,) 
 _random_packing, build.random_packing = build.random_packing, _cached_random_packing
 
 
-def scene(phi: float, lam: float, height: float, seed: int):
-    """The random rheometer scene of a box LATERAL d × LATERAL d × height d."""
+def scene(phi: float, lam: float, height: float, seed: int, sets=()):
+    """The random rheometer scene of a box LATERAL d × LATERAL d × height d (d the mean
+    diameter), with the further overrides ``sets``."""
     return load_scene("oscillatory_shear", [
         ("packing.kind", "random"), ("packing.radius", D / 2), ("packing.solid_fraction", phi),
         ("packing.box", [LATERAL * D, LATERAL * D, height * D]), ("packing.seed", seed),
-        ("bonds.lambda", lam), ("run.omega", [1.0])])
+        ("bonds.lambda", lam), ("run.omega", [1.0])] + list(sets))
 
 
 def slab_betas(sc) -> dict:
@@ -91,10 +96,10 @@ def layer_fit(h_over_d, beta):
     return a, b / a
 
 
-def measure(phi, lam, heights, seeds, cut=False):
+def measure(phi, lam, heights, seeds, cut=False, sets=()):
     with cut_from_periodic() if cut else contextlib.nullcontext():
-        rows = {h: [slab_betas(scene(phi, lam, h, s)) for s in seeds] for h in heights}
-    bulks = [bulk(scene(phi, lam, LATERAL, s)) for s in seeds]
+        rows = {h: [slab_betas(scene(phi, lam, h, s, sets)) for s in seeds] for h in heights}
+    bulks = [bulk(scene(phi, lam, LATERAL, s, sets)) for s in seeds]
     return rows, bulks
 
 
@@ -138,8 +143,8 @@ def plot(results, heights, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    for (name, (rows, bulks)), color in zip(results.items(), ("C0", "C1", "C2")):
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.6))
+    for (name, (rows, bulks)), color in zip(results.items(), ("C0", "C1", "C2", "C3")):
         for ax, m in zip(axes, ("shear", "compression")):
             hd = [np.mean([x["h"] for x in rows[h]]) / D for h in heights]
             mean, half = mean_interval(np.array([[x[m] for x in rows[h]] for h in heights]),
@@ -149,8 +154,9 @@ def plot(results, heights, path):
             ax.axhspan(b - bh, b + bh, color=color, alpha=0.2)
             ax.axhline(b, color=color, ls="--")
             ax.set(xscale="log", xlabel="H / d", ylabel=f"{m} β (slab; dashed: bulk)")
-    axes[0].legend()
-    fig.tight_layout()
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=8)
+    fig.tight_layout(rect=(0, 0.13, 1, 1))
     fig.savefig(path, dpi=90)
 
 
@@ -170,17 +176,17 @@ def main():
     results, body = {}, []
     saved = json.loads(DATA.read_text()) if args.replot else {}
     measured = False
-    for name, (phi, lam, cut) in KINDS.items():
+    for name, (phi, lam, cut, sets) in KINDS.items():
         if args.replot and name in saved:
             rows = {int(h): v for h, v in saved[name]["rows"].items()}
             bulks = saved[name]["bulks"]
         else:
-            rows, bulks = measure(phi, lam, heights, seeds, cut)
+            rows, bulks = measure(phi, lam, heights, seeds, cut, sets)
             measured = True
         results[name] = (rows, bulks)
         saved[name] = {"rows": rows, "bulks": bulks}
         lines, fits = kind_tables(name, rows, bulks, heights, seeds)
-        if lam == 1.2 and not cut:          # the size_convergence scene's packing
+        if lam == 1.2 and not cut and not sets:   # the size_convergence scene's packing
             BULK_C11.append(float(np.mean([b["compression"] for b in bulks])))
             ELL_COMPRESSION.append(float(np.mean(fits["compression"][:, 2])))
         body += lines + [""]
@@ -200,7 +206,7 @@ def main():
     (RESULTS / "random_packings.md").write_text("\n".join(page) + "\n")
 
 
-INTRO = """Random packings (`packing.kind = "random"`, one radius, d = 1 mm, area-matched bonds,
+INTRO = """Random packings (`packing.kind = "random"`, one radius but in the lognormal section, d = 1 mm (the mean), area-matched bonds,
 α = 1, tangential on, no moments), {seeds} seeds (0, 1, …) at each box height. Slab: the
 rheometer slab of the scene (`build_slab`: periodic in x and y, {lateral} d × {lateral} d,
 plates the particles within d of the bottom and the top, their rotations held); β is the static
@@ -229,6 +235,14 @@ CONCLUSION = """What the tables show (measured at this page's commit, 8 seeds):
   rigid plates (rotations held) suppressing the non-affine relaxation next to them. The layer
   is longer for the sparser network (λ = 1.05, near isostatic) and in shear. Not measured:
   plate rotations free, bonds to the plates removed, packings settled in the container.
+- Polydisperse radii (the fourth table: lognormal, standard deviation 0.25 of the mean
+  radius, the same φ and λ; d the mean diameter) lengthen the layer and make it reach
+  further: H (β/β_bulk − 1) rises from 2.0 d at H = 2.4 d to 3.6–3.7 d at H = 10–14 d in
+  compression, and from 3.4 d to 5.0 d in shear, against a constant 2.7–3.0 d and 3.8–4.4 d
+  for one radius. So β(H) = β_bulk (1 + ℓ/H) holds for the thick slabs only (H ≥ 10 d, ℓ ≈
+  3.7 d and 5.0 d), and the free fits' β∞ over all the heights lie 22–23 % above the bulk
+  factors (compression 1.45 ± 0.08 against 1.18 ± 0.04). The bulk cube holds 180 particles
+  of this packing; its own size effect was not measured.
 - The bulk is a 6 d periodic cube (216 particles); its own size effect was not measured."""
 
 SIZE_COMMAND = ("tibpm scene run size_convergence --set 'run.method=\"static\"' "
