@@ -41,17 +41,20 @@ def simulation(system, term, dt=1e-6, mass_scale=1.0):
     return sim
 
 
-@pytest.mark.parametrize("mirror", [False, True])
-def test_velocity_gradient_is_exact_for_a_linear_field(taichi, mirror):
+@pytest.mark.parametrize("mirror, floor", [(False, 0.0), (True, 0.0), (False, 0.05),
+                                           (True, 0.05)])
+def test_velocity_gradient_is_exact_for_a_linear_field(taichi, mirror, floor):
     """v = L x on a jittered lattice: every particle's L_i equals L to round-off, the surface
     particles' too (the corrected gradient); with a fixed mirror plane at z = 0 a field
-    symmetric about it (L_xz = L_zx = L_yz = L_zy = 0)."""
+    symmetric about it (L_xz = L_zx = L_yz = L_zy = 0). With the moment floor θ = 0.05 too:
+    the lattice's smallest moment eigenvalue is 0.097 A₀ (a jittered corner), so nothing is
+    lifted and B is the plain inverse."""
     system, d = lattice(5, 5e-3, jitter=0.2)
     grad = np.array([[0.3, -1.1, 0.4], [0.7, 0.2, -0.5], [-0.6, 0.9, -0.8]])
     if mirror:
         grad[0, 2] = grad[2, 0] = grad[1, 2] = grad[2, 1] = 0.0
     mirrors = [((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), None)] if mirror else []
-    term = KernelStress(G, MU / G, 1e5, 2.0 * d, d ** 3, mirrors=mirrors)
+    term = KernelStress(G, MU / G, 1e5, 2.0 * d, d ** 3, mirrors=mirrors, moment_floor=floor)
     sim = simulation(system, term)
     sim.v.from_numpy(system.position @ grad.T)
     sim.compute_forces()
@@ -111,6 +114,8 @@ def test_stable_dt_is_the_formula(taichi):
     m = 1e5 + 4.0 / 3.0 * (1e3 + 1e7 * 1e-9 / dt)
     assert dt * dt * m == pytest.approx(rho * d * d, rel=1e-12)
     assert dt == pytest.approx(formulas.stable_dt(1e5, [1e3, 1e7], [1.0, 1e-9], [rho], [d ** 3]))
+    stiff = formulas.stable_dt(1e5, [1e3, 1e7], [1.0, 1e-9], [rho], [d ** 3], 4.0)
+    assert stiff == pytest.approx(np.sqrt(rho * d * d / (8.0 * 1e5)), rel=1e-12)
 
 
 def test_arm_update_limits():
@@ -157,3 +162,104 @@ def test_stable_step_estimate_is_near_the_limit(taichi):
     max |J − 1| = 8e3): the estimate is within a factor 1.33 of the limit, on the safe side."""
     _, _, _, j = squeeze(4, 0.9, samples=8, safety=1.3)
     assert not np.abs(j - 1.0).max() < 0.5
+
+
+def test_full_moment_is_the_lattice_sum():
+    """A₀ = (2π/21) R³: the neighbour moment of a cubic lattice's inner particle (spacing d,
+    R = 2d, V = d³) is 0.982 A₀ I, of a flat face's 0.49 A₀ across it."""
+    d, support = 1.0, 2.0
+    g = np.arange(-4, 5) * d
+    x = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+
+    def moment(points):
+        r = np.linalg.norm(points, axis=1)
+        near = (r > 0) & (r < support)
+        w = 20.0 * (1.0 - r[near] / support) ** 3 / support ** 2
+        return np.einsum("k,ka,kb->ab", w, points[near], points[near])
+
+    full = formulas.full_moment(support)
+    assert np.allclose(moment(x) / full, 0.9823 * np.eye(3), atol=1e-4)
+    face = np.linalg.eigvalsh(moment(x[x[:, 2] >= 0]) / full)
+    assert face[0] == pytest.approx(0.4912, abs=1e-4)
+
+
+def thread(n: int = 10, spacing: float = 1e-3, wobble: float = 0.1, seed: int = 1):
+    """n particles 0.6 spacing apart on a line along x (a thread), each moved across it by up
+    to wobble × spacing: a neighbour moment nearly singular across the line."""
+    x = np.zeros((n, 3))
+    x[:, 0] = np.arange(n) * 0.6 * spacing
+    x[:, 1:] = wobble * spacing * np.random.default_rng(seed).uniform(-1, 1, (n, 2))
+    box = np.array([[-5e-3] * 3, [n * spacing + 5e-3] + [5e-3] * 2])
+    system = build_system(x, np.full(n, spacing / 2), 1000.0, 1.0, box)
+    empty = np.zeros(0, int)
+    return dataclasses.replace(system, bond_i=empty, bond_j=empty, rest_length=np.zeros(0),
+                               bond_radius=np.zeros(0))
+
+
+def test_moment_floor_bounds_a_threads_corrected_gradient(taichi):
+    """A wobbly thread (A_i nearly singular across it): with θ = 0.1 every B_i is symmetric and
+    at most 1/(θ A₀) (the plain inverse of the same thread reaches 3.7e4/A₀), and a
+    stretch along the thread, v = a x e_x, is still measured, L_xx within 2 % of a."""
+    d = 1e-3
+    system = thread(spacing=d)
+    full = formulas.full_moment(2.0 * d)
+    norms = {}
+    for floor in (0.0, 0.1):
+        term = KernelStress(G, MU / G, 1e5, 2.0 * d, d ** 3, moment_floor=floor)
+        sim = simulation(system, term)
+        v = np.zeros((system.n_particles, 3))
+        v[:, 0] = 0.5 * system.position[:, 0]
+        sim.v.from_numpy(v)
+        sim.compute_forces()
+        b = term.moment.to_numpy()
+        norms[floor] = np.abs(np.linalg.eigvalsh(0.5 * (b + b.transpose(0, 2, 1)))).max() * full
+        if floor:
+            assert np.abs(b - b.transpose(0, 2, 1)).max() < 1e-12 * np.abs(b).max()
+            assert np.allclose(term.grad.to_numpy()[:, 0, 0], 0.5, rtol=0.02)
+    assert norms[0.1] <= 10.0 * (1 + 1e-9), norms
+    assert norms[0.0] > 1e3, norms
+
+
+def test_core_repels_a_close_pair_elastically(taichi):
+    """Two particles (no kernel stress: a pair does not span three dimensions) meeting head on
+    at relative speed u from 0.6 spacing, core c = 0.5, κ = 0.5: they turn at c Δx − u √(μ/k)
+    (μ = m/2, k = κ K Δx; u set for 0.3 Δx) and part at u (within 0.5 %)."""
+    d, bulk = 1e-3, 1e5
+    x = np.array([[0.0, 0.0, 0.0], [0.6 * d, 0.0, 0.0]])
+    box = np.array([[-5e-3] * 3, [5e-3] * 3])
+    system = dataclasses.replace(build_system(x, np.full(2, d / 2), 1000.0, 1.0, box),
+                                 bond_i=np.zeros(0, int), bond_j=np.zeros(0, int),
+                                 rest_length=np.zeros(0), bond_radius=np.zeros(0))
+    term = KernelStress([0.0], [1.0], bulk, 2.0 * d, d ** 3, core=0.5)
+    k, mu = 0.5 * bulk * d, 0.5 * float(system.mass[0])
+    period = 2 * np.pi * np.sqrt(mu / k)
+    u = 0.2 * d / np.sqrt(mu / k)
+    sim = simulation(system, term, dt=period / 2000)
+    sim.v.from_numpy(np.array([[u / 2, 0, 0], [-u / 2, 0, 0]]))
+    gaps = []
+    for _ in range(2500):
+        sim.step(1)
+        p = sim.x.to_numpy()
+        gaps.append(p[1, 0] - p[0, 0])
+    assert min(gaps) == pytest.approx(0.3 * d, rel=5e-3)
+    assert gaps[-1] > 0.5 * d
+    vel = sim.v.to_numpy()
+    assert vel[1, 0] - vel[0, 0] == pytest.approx(u, rel=5e-3)
+
+
+def test_core_does_nothing_while_the_particles_stay_apart(taichi):
+    """On the jittered lattice (pairs at least 0.6 spacing apart) the forces with the core
+    (c = 0.5) are those without it, to the last bit; its step limit at κ = 1/2 is the K-alone
+    one, above the term's."""
+    system, d = lattice(5, 5e-3, jitter=0.2)
+    grad = np.array([[0.3, -1.1, 0.4], [0.7, 0.2, -0.5], [-0.6, 0.9, -0.8]])
+    forces, steps = [], []
+    for core in (0.0, 0.5):
+        term = KernelStress(G, MU / G, 1e5, 2.0 * d, d ** 3, core=core)
+        sim = simulation(system, term)
+        sim.v.from_numpy(system.position @ grad.T)
+        sim.compute_forces()
+        forces.append(sim.f.to_numpy())
+        steps.append(term.stable_dt(sim))
+    assert np.array_equal(forces[0], forces[1]) and np.abs(forces[0]).max() > 0
+    assert steps[0] == steps[1]

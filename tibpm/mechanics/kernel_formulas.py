@@ -64,14 +64,23 @@ def taichi_arm_update():
     return update
 
 
+def full_moment(support: float) -> float:
+    """A₀ = (2π/21) R³ (m³): the neighbour moment Σ_j V_j (x_j − x_i) ⊗ ∇_i W_ij of a full
+    neighbourhood, A₀ I, for the term's unnormalised Wendland C2 gradient ∇_i W = −20 (1 − q)³
+    (x_i − x_j)/R² (q = r/R): ∫₀^R 20 (1 − r/R)³/R² r²/3 4π r² dr; R the support (m)."""
+    return 2.0 * np.pi / 21.0 * support ** 3
+
+
 def stable_dt(bulk_modulus: float, shear_moduli, relaxation_times, density,
-              reference_volume) -> float:
+              reference_volume, core_stiffness: float = 0.0) -> float:
     """Δt (s) in which the longitudinal wave crosses the smallest particle spacing Δx (the cube
     root of the smallest reference volume, m³): the root of Δt² M(Δt) = ρ Δx², M = K + 4/3
     Σ_a G_a min(1, λ_a/Δt), so that an arm faster than the step counts as its dashpot
     (Δt ≤ 3ρΔx²/(4η_a), the explicit viscous limit) and a slow one as its spring; density (N,)
-    kg/m³ the particles' mass over their reference volume; λ_a = inf or 0: elastic. Before any
-    safety factor."""
+    kg/m³ the particles' mass over their reference volume; λ_a = inf or 0: elastic; with a
+    repulsive core of stiffness κ K Δx (core_stiffness κ > 0) also at most √(ρ Δx²/(2 κ K)),
+    √(m/(2k)) for the pair spring k (equal to the K-alone root at κ = 1/2). Before any safety
+    factor."""
     g = np.asarray(shear_moduli, float)
     lam = np.where(np.asarray(relaxation_times, float) <= 0, np.inf, relaxation_times)
     rho_dx2 = float(np.min(density)) * float(np.min(reference_volume)) ** (2.0 / 3.0)
@@ -85,4 +94,6 @@ def stable_dt(bulk_modulus: float, shear_moduli, relaxation_times, density,
     for _ in range(200):                       # excess rises with Δt: bisection
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if excess(mid) < 0 else (lo, mid)
+    if core_stiffness > 0:
+        lo = min(lo, np.sqrt(rho_dx2 / (2.0 * core_stiffness * bulk_modulus)))
     return lo

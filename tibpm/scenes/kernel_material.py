@@ -7,8 +7,13 @@ the material's shear relaxation (G_i = k_i, λ_i = μ_i/k_i; k_e an elastic arm)
 ``support`` (the kernel's support radius over the particle spacing, default 2), and the bulk
 modulus as ``bulk_modulus`` K (Pa) or ``poisson_ratio`` ν at the law's |G*(ω)| of the scene's
 time scale, K = 2|G*|(1 + ν)/(3(1 − 2ν)); ``number_density`` (default false) bounds J by the
-particles' number density (:class:`~tibpm.engine.terms.kernel_stress.KernelStress`). Each particle's share of the material's volume at
-rest is the packing's box volume over the particle count (the spacing its cube root).
+particles' number density; ``moment_floor`` θ (default 0) lifts the neighbour moment's
+eigenvalues to at least θ (2π/21) R³ before inverting it (the regularised corrected gradient);
+``core`` c (default 0: none) and ``core_stiffness`` κ (default 0.5) add a repulsion below c
+particle spacings, stiffness κ K Δx (all three dimensionless; the term's text:
+:class:`~tibpm.engine.terms.kernel_stress.KernelStress`). Each particle's share of the
+material's volume at rest is the packing's box volume over the particle count (the spacing its
+cube root).
 """
 
 from __future__ import annotations
@@ -23,6 +28,8 @@ from tibpm.scenes.schema import Scene, SceneError
 KERNEL_RUNNERS = ("squeeze_flow", "gravity_flow", "extrusion")
 #: the support over the particle spacing, when the section does not give it
 DEFAULT_SUPPORT = 2.0
+#: the repulsive core's stiffness over K Δx, when the section does not give it
+DEFAULT_CORE_STIFFNESS = 0.5
 
 
 def given(scene: Scene) -> bool:
@@ -110,9 +117,19 @@ def term(scene: Scene, system, box, omega: float, mirrors=()):
     v0 = reference_volume(box, system.n_particles)
     support = scene["kernel_stress"].get("support", DEFAULT_SUPPORT) * v0 ** (1.0 / 3.0)
     info.update(kernel_support_m=support, kernel_reference_volume_m3=v0)
-    bound = bool(scene["kernel_stress"].get("number_density", False))
-    info.update(kernel_number_density=int(bound))
-    return KernelStress(g, lam, k, support, v0, mirrors=mirrors, number_density=bound), info
+    keys = scene["kernel_stress"]
+    bound = bool(keys.get("number_density", False))
+    floor = float(keys.get("moment_floor", 0.0))
+    core = float(keys.get("core", 0.0))
+    core_k = float(keys.get("core_stiffness", DEFAULT_CORE_STIFFNESS))
+    info.update(kernel_number_density=int(bound), kernel_moment_floor=floor, kernel_core=core,
+                kernel_core_stiffness=core_k)
+    try:
+        made = KernelStress(g, lam, k, support, v0, mirrors=mirrors, number_density=bound,
+                            moment_floor=floor, core=core, core_stiffness=core_k)
+    except ValueError as exc:
+        raise SceneError(f"[kernel_stress] {dict(keys)!r}: {exc}") from None
+    return made, info
 
 
 def stable_dt(term, system, mass_scale: float) -> float:
@@ -121,4 +138,5 @@ def stable_dt(term, system, mass_scale: float) -> float:
 
     v0 = np.broadcast_to(term.reference_volume, (system.n_particles,))
     return formula(term.bulk_modulus, term.shear_moduli, term.relaxation_times,
-                   system.mass * mass_scale / v0, v0)
+                   system.mass * mass_scale / v0, v0,
+                   term.core_stiffness if term.core > 0 else 0.0)

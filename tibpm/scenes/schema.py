@@ -185,6 +185,14 @@ PROCESS_SCHEMA: dict[str, dict[str, Spec]] = {
         "bulk_modulus": Spec("float", "bulk modulus K of the material", "Pa", gt=0),
         "poisson_ratio": Spec("float", "Poisson ratio at the law's |G*| of the scene's time "
                                        "scale (K from it)", gt=-1.0, lt=0.5),
+        "moment_floor": Spec("float", "the neighbour moment's eigenvalues lifted to at least "
+                                      "this fraction of the full neighbourhood's (2π/21) R³ "
+                                      "before it is inverted (default 0: the plain inverse)",
+                             ge=0.0, lt=1.0),
+        "core": Spec("float", "repulsive core between the particles below this fraction of "
+                              "the particle spacing (default 0: none)", ge=0.0, lt=1.0),
+        "core_stiffness": Spec("float", "the core's stiffness over K Δx (default 0.5: its "
+                                        "step limit the K-alone one)", gt=0.0),
     },
     "renewal": {  # tibpm/engine/terms/renewal.py; scene squeeze_flow only
         "stretch": Spec("float", "tensile strain at which a bond breaks and its pair may "

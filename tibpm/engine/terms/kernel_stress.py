@@ -34,8 +34,22 @@ compacts 5 % at unchanged J); the bound lets the pressure see it. One-sided, so 
 whose neighbourhood thins (a free surface, a drop) keeps its rate J; the lower envelope of
 S⁰/S fluctuating in the flow dilates the material by about 1 %.
 
+``moment_floor`` θ (default 0: the plain inverse): B_i the inverse of A_i = Σ_j V_j
+(x_j − x_i) ⊗ ∇_i W_ij with A_i's eigenvalues lifted to at least θ A₀, A₀ = (2π/21) R³ the
+moment of a full neighbourhood (A = A₀ I in the continuum). A is symmetric positive
+semi-definite; a flat free surface has eigenvalues ≈ 0.5 A₀, an edge ≈ 0.37, a lattice corner
+≈ 0.31, so with θ below those the gradient stays exact there, while a thread of particles (A
+nearly singular) no longer amplifies its stress without bound (‖B‖ ≤ 1/(θ A₀)). B stays
+symmetric, so the forces stay equal and opposite and their power minus the stress power.
+
+``core`` c (default 0: none), ``core_stiffness`` κ: a short-range repulsion between the
+term's particles, f = k (c Δx − r) on each along the pair's line when r < c Δx (Δx the pair's
+mean spacing V0^(1/3), k = κ K Δx, N/m; energy ½ k (c Δx − r)²), so that particles cannot
+pair up or pass through each other; it does nothing while they stay c Δx apart.
+
 Particles whose neighbourhood does not span three dimensions (fewer than four neighbours, e.g.
-a particle flying alone) carry no stress until it does again.
+a particle flying alone) carry no stress until it does again; with ``moment_floor`` > 0 they
+carry it with the lifted B (every particle with a neighbour).
 """
 
 from __future__ import annotations
@@ -60,14 +74,17 @@ class KernelStress(ForceTerm):
     (N,) or scalar m³: each particle's share of the material's volume at rest; mirrors: a list
     of (point (3,) m, normal (3,) pointing into the material, Motion or None) symmetry
     planes; skin (m): the Verlet skin (default R/10); max_partners: neighbour slots a particle
-    (its partners j > i); number_density: bound J by the number density (module text)."""
+    (its partners j > i); number_density: bound J by the number density; moment_floor θ (1,
+    of the full-neighbourhood moment), core c (1, of the spacing) and core_stiffness κ (1, of
+    K Δx): the regularised gradient and the repulsive core (module text)."""
 
     name = "kernel_stress"
     pair_loop = True
 
     def __init__(self, shear_moduli, relaxation_times, bulk_modulus: float, support: float,
                  reference_volume, mirrors=(), skin: float | None = None,
-                 max_partners: int = 64, max_steps: int = 50, number_density: bool = False):
+                 max_partners: int = 64, max_steps: int = 50, number_density: bool = False,
+                 moment_floor: float = 0.0, core: float = 0.0, core_stiffness: float = 0.5):
         g = np.atleast_1d(np.asarray(shear_moduli, float))
         lam = np.atleast_1d(np.asarray(relaxation_times, float))
         if g.shape != lam.shape or g.size == 0:
@@ -88,6 +105,16 @@ class KernelStress(ForceTerm):
         self.skin = float(skin) if skin is not None else 0.1 * self.support
         self.max_partners, self.max_steps = int(max_partners), int(max_steps)
         self.number_density = bool(number_density)
+        for name, value, hi in (("moment_floor", moment_floor, 1.0), ("core", core, 1.0),
+                                ("core_stiffness", core_stiffness, np.inf)):
+            if not 0 <= value < hi:
+                raise ValueError(f"kernel_stress {name} = {plain(value)!r}: expected a number "
+                                 f"in [0, {hi:g}) (dimensionless)")
+        if core > 0 and not core_stiffness > 0:
+            raise ValueError(f"kernel_stress core_stiffness = {plain(core_stiffness)!r} with "
+                             f"core = {plain(core)!r}: expected a positive number (of K Δx)")
+        self.moment_floor, self.core = float(moment_floor), float(core)
+        self.core_stiffness = float(core_stiffness)
 
     # ------------------------------------------------------------------ fields
     def allocate(self, sim):
@@ -205,6 +232,20 @@ class KernelStress(ForceTerm):
         kernel_value = self._kernel_value
         dsum, dsum0 = self.density_sum, self.density_sum0
         bound = self.number_density
+        floor = self.moment_floor
+        full = formulas.full_moment(self.support)
+
+        @ti.func
+        def lifted_inverse(a):
+            """B = (A + Σ_k max(0, θ − λ_k) q_k q_kᵀ)⁻¹ on A/A₀ (eigenvalues λ_k, vectors q_k),
+            so exactly A⁻¹ where no eigenvalue is below θ A₀."""
+            s = 0.5 * (a + a.transpose()) / full
+            ev, q = ti.sym_eig(s, ti.f64)
+            for k in ti.static(range(3)):
+                lift = ti.max(0.0, floor - ev[k])
+                qk = vec(q[0, k], q[1, k], q[2, k])
+                s += lift * qk.outer_product(qk)
+            return s.inverse() / full
 
         @ti.func
         def add_image_sums(i, j):
@@ -254,7 +295,11 @@ class KernelStress(ForceTerm):
                 scale = (a[0, 0] + a[1, 1] + a[2, 2]) / 3.0
                 b = mat(0.0)
                 lg = mat(0.0)
-                if scale > 0.0 and ti.abs(a.determinant()) > 1e-6 * scale ** 3:
+                if ti.static(floor > 0.0):
+                    if scale > 0.0:
+                        b = lifted_inverse(a)
+                        lg = grad[i] @ b
+                elif scale > 0.0 and ti.abs(a.determinant()) > 1e-6 * scale ** 3:
                     b = a.inverse()
                     lg = grad[i] @ b
                 log_j[i] += (lg[0, 0] + lg[1, 1] + lg[2, 2]) * dt
@@ -280,6 +325,18 @@ class KernelStress(ForceTerm):
         partner, count, separation = nl.partner, nl.count, nl.separation
         v0, log_j, sb, force = self.v0, self.log_j, self.sb, self.force
         kernel_gradient, image, near, n_m = self._geometry(sim)
+        core, kf = self.core, self.k
+        core_k = self.core_stiffness
+
+        @ti.func
+        def core_force(i, j, d):
+            """The repulsive core's force on i from j (d = x_i − x_j), zero beyond c Δx."""
+            dx = 0.5 * (v0[i] ** (1.0 / 3.0) + v0[j] ** (1.0 / 3.0))
+            r = d.norm()
+            fc = vec(0.0, 0.0, 0.0)
+            if r < core * dx and r > 0.0:
+                fc = core_k * kf[None] * dx * (core * dx - r) / r * d
+            return fc
 
         @ti.func
         def image_force(i, j, k):
@@ -302,6 +359,8 @@ class KernelStress(ForceTerm):
                 d = separation(i, j)
                 g = kernel_gradient(d)
                 fij = vol_i * v0[j] * ti.exp(log_j[j]) * (sb[i] + sb[j]) @ g
+                if ti.static(core > 0.0):
+                    fij += core_force(i, j, d)
                 f_i += fij
                 f_j = -fij
                 for k in ti.static(range(n_m)):
@@ -329,7 +388,8 @@ class KernelStress(ForceTerm):
         (:func:`tibpm.mechanics.kernel_formulas.stable_dt`), the present (maybe scaled) masses."""
         density = np.asarray(sim.mass, float) / self.v0_host
         return formulas.stable_dt(self.bulk_modulus, self.shear_moduli,
-                                  self.relaxation_times, density, self.v0_host)
+                                  self.relaxation_times, density, self.v0_host,
+                                  self.core_stiffness if self.core > 0 else 0.0)
 
     def volume_ratio(self) -> np.ndarray:
         """J_i (N,): each particle's volume over its volume at rest."""
@@ -347,4 +407,9 @@ class KernelStress(ForceTerm):
         return (f"kernel_stress: upper-convected Maxwell arms ({arms}), K = "
                 f"{self.bulk_modulus:g} Pa, on neighbours within {self.support:g} m (Wendland "
                 f"C2, corrected gradient)"
-                + (f", {len(self.mirrors)} mirror planes" if self.mirrors else ""))
+                + (f", {len(self.mirrors)} mirror planes" if self.mirrors else "")
+                + (", J bounded by the number density" if self.number_density else "")
+                + (f", moment eigenvalues ≥ {self.moment_floor:g} × (2π/21) R³"
+                   if self.moment_floor > 0 else "")
+                + (f", repulsive core below {self.core:g} × the spacing (k = "
+                   f"{self.core_stiffness:g} K Δx)" if self.core > 0 else ""))
