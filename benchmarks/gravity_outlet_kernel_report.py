@@ -1,13 +1,18 @@
 """The kernel-stress rows of results/process_outlet.md: scenes/gravity_flow_outlet_kernel.toml
 (the outlet cup of scenes/gravity_flow_outlet.toml with the material carried by the kernel
-stress, no bonds) at three particle radii, with J bounded by the number density (the scene's
-default) and with the rate J alone; the bulk density inside when a quarter of the mass has
-left (the runner's density_ratio), the outflow, ε̇, μ′_sim and the wall time. Writes the
+stress, no bonds) at three particle radii: the scene's default (the regularised corrected
+gradient, moment_floor 0.1, and the pressure bounded by the number density without memory),
+then each mechanism taken back in turn (the bound with memory, J itself set to it; no moment
+floor either, the term as it was before; the rate J alone); the bulk density inside when a
+quarter of the mass has left (the runner's density_ratio), the outflow, ε̇, μ′_sim and the
+wall time. Writes the
 section after the marker below in results/process_outlet.md (benchmarks/gravity_outlet_report.py
 keeps it when it rewrites the page above it).
 
     PYTHONPATH=. python benchmarks/gravity_outlet_kernel_report.py [--out DIR] [--page-only]
-        [--radii 1.0 0.8 0.65]   (repository root; radii in mm)
+        [--radii 1.0 0.8 0.65] [--variants default memory plain rate]
+        (repository root; radii in mm; --page-only --runs-commit C --runs-load L1 L5 L15
+        rebuilds the section from runs made in parts)
 
 Runs on Taichi's CPU arch, f64, in one process; prints the load average with the timings.
 """
@@ -29,9 +34,15 @@ PAGE = ROOT / "results" / "process_outlet.md"
 #: the line from which this script owns the page
 MARKER = "<!-- kernel-stress rows: benchmarks/gravity_outlet_kernel_report.py writes below -->"
 RADII_MM = (1.0, 0.8, 0.65)
-#: (label, overrides)
-BOUNDS = (("J bounded by the number density (default)", []),
-          ("rate J alone", ["kernel_stress.number_density=false"]))
+#: (tag, label, overrides)
+VARIANTS = (("default", "default: moment floor 0.1, the pressure bounded by the number density",
+             []),
+            ("memory", "moment floor 0.1, J bounded by the number density (with memory)",
+             ["kernel_stress.density_memory=true"]),
+            ("plain", "no moment floor, J bounded by the number density (with memory)",
+             ["kernel_stress.density_memory=true", "kernel_stress.moment_floor=0"]),
+            ("rate", "moment floor 0.1, the rate J alone",
+             ["kernel_stress.number_density=false"]))
 
 
 def sound(ds) -> int:
@@ -241,6 +252,8 @@ def main():
                     help="rebuild the section from the records already in --out")
     ap.add_argument("--radii", type=float, nargs="+", default=list(RADII_MM),
                     help="particle radii (mm)")
+    ap.add_argument("--variants", nargs="+", default=[v[0] for v in VARIANTS],
+                    choices=[v[0] for v in VARIANTS], help="which rows (tags)")
     ap.add_argument("--runs-commit", help="with --page-only: the commit the runs were made at")
     ap.add_argument("--runs-load", type=float, nargs=3,
                     help="with --page-only: the load average at the end of the runs")
@@ -249,9 +262,11 @@ def main():
 
     init_taichi(arch="cpu", precision="f64")
     rows = []
-    for label, over in BOUNDS:
+    for tag, label, over in VARIANTS:
+        if tag not in args.variants:
+            continue
         for radius in args.radii:
-            out = Path(args.out) / f"{'bound' if not over else 'rate'}_{radius:g}mm"
+            out = Path(args.out) / f"{tag}_{radius:g}mm"
             ds, wall = run_one(radius, over, out, args.page_only)
             rows.append((label, radius, ds, wall))
             print(label, radius, "mm", f"{wall:.1f} s", f"{int(ds.attrs['particles'])} "

@@ -403,6 +403,30 @@ FAULTS = [
       "return e, lam * (1.0 - e)", "return e, 0.99 * lam * (1.0 - e)",
       ("tests/mechanics/test_kernel_stress_arms.py::test_oscillatory_shear_gives_the_laws_complex_modulus",),
       "each relaxing arm's source 1 % low: the kernel material's G*(ω) off the law's"),
+    F("kernel_moment_floor_not_lifted", ENG + "terms/kernel_stress.py",
+      "lift = ti.max(0.0, floor - ev[k])", "lift = 0.0 * ti.max(0.0, floor - ev[k])",
+      ("tests/engine/test_kernel_stress.py::test_moment_floor_bounds_a_threads_corrected_gradient",),
+      "the moment floor's eigenvalues not lifted (B the plain inverse of a nearly singular "
+      "moment): a thread's corrected gradient unbounded again"),
+    F("kernel_moment_floor_lifts_every_eigenvalue", ENG + "terms/kernel_stress.py",
+      "lift = ti.max(0.0, floor - ev[k])", "lift = floor + 0.0 * ev[k]",
+      ("tests/engine/test_kernel_stress.py::test_velocity_gradient_is_exact_for_a_linear_field",),
+      "the moment floor added to every eigenvalue, B = (A + θ A₀ I)⁻¹: the gradient no longer "
+      "exact where nothing needs lifting"),
+    F("kernel_core_attractive", ENG + "terms/kernel_stress.py",
+      "fij += core_force(i, j, d)", "fij -= core_force(i, j, d)",
+      ("tests/engine/test_kernel_stress.py::test_core_repels_a_close_pair_elastically",),
+      "the repulsive core's force with its sign flipped: a close pair pulled together"),
+    F("kernel_density_memory_always", ENG + "terms/kernel_stress.py",
+      "if ti.static(memory):", "if ti.static(True):",
+      ("tests/engine/test_kernel_stress.py::test_number_density_bound_with_and_without_memory",),
+      "density_memory = false ignored (J always set to the number-density bound): a particle "
+      "compressed by a passing neighbour keeps the lower J after it has left"),
+    F("kernel_density_volumes_from_rate_j", ENG + "terms/kernel_stress.py",
+      "log_v[i] = log_p", "log_v[i] = log_j[i]",
+      ("tests/engine/test_kernel_stress.py::test_number_density_bound_with_and_without_memory",),
+      "without memory, the volumes (and the recorded J) from the rate J instead of the bounded "
+      "J_p: they drift with it above what the number density allows"),
     # ------------------------------------------------------------ squeeze of material 1
     F("squeeze_volume_term_k_tenth", SC + "squeeze_flow.py",
       "term, info = process.cup_volumetric(scene, reference_modulus(scene, law))",
@@ -439,6 +463,16 @@ FAULTS = [
       ("tests/scenes/test_gravity_flow_kernel.py::test_density_inside_is_held",),
       "the kernel stress's neighbour list built once and never rebuilt: the draining column's "
       "particles keep their neighbours of rest"),
+    F("gravity_kernel_moment_floor_dropped", SC + "kernel_material.py",
+      'floor = float(keys.get("moment_floor", 0.0))', "floor = 0.0",
+      ("tests/scenes/test_gravity_flow_kernel.py::test_the_scenes_mechanisms_reach_the_term",),
+      "[kernel_stress] moment_floor not passed to the term (the gravity scene's default 0.1 "
+      "lost: finer than 1 mm the run blows up at about 20 % out, too slow for the test)"),
+    F("gravity_kernel_density_memory_dropped", SC + "kernel_material.py",
+      'memory = bool(keys.get("density_memory", True))', "memory = True",
+      ("tests/scenes/test_gravity_flow_kernel.py::test_the_scenes_mechanisms_reach_the_term",),
+      "[kernel_stress] density_memory not passed to the term (the gravity scene's pressure-only "
+      "bound lost: at 1 mm the column dilates 2.2 % by a quarter out)"),
     # ------------------------------------------------------------------ calibration intervals
     F("interval_noise_not_estimated", "tibpm/analysis/uncertainty.py",
       "    s2 = float(r0 @ r0) / dof\n", "    s2 = 1.0\n",

@@ -263,3 +263,36 @@ def test_core_does_nothing_while_the_particles_stay_apart(taichi):
         steps.append(term.stable_dt(sim))
     assert np.array_equal(forces[0], forces[1]) and np.abs(forces[0]).max() > 0
     assert steps[0] == steps[1]
+
+
+@pytest.mark.parametrize("memory", [True, False])
+def test_number_density_bound_with_and_without_memory(taichi, memory):
+    """A lattice at rest, number_density on: one inner particle moved 0.15 spacing towards a
+    neighbour raises its number density, so its pressure rises (J ≤ S⁰/S); moved back, with
+    density_memory J keeps the lower value (the rate J does not move at rest), without it J
+    is the rate's, 1, and the stress is zero again; and under an expanding velocity field at
+    rest (tr L > 0, the number density unchanged) the rate J rises, ln J = tr L Δt, while the
+    J the pressure and the volumes take stays S⁰/S = 1."""
+    system, d = lattice(5, 5e-3)
+    term = KernelStress(G, MU / G, 1e5, 2.0 * d, d ** 3, number_density=True,
+                        density_memory=memory)
+    sim = simulation(system, term)
+    sim.compute_forces()
+    x = system.position.copy()
+    p = int(np.argmin(np.linalg.norm(x - x.mean(axis=0), axis=1)))
+    moved = x.copy()
+    moved[p, 0] += 0.15 * d
+    sim.x.from_numpy(moved)
+    sim.compute_forces()
+    assert np.trace(term.sb.to_numpy()[p]) < 0          # compressed: σ = K ln(S⁰/S) I < 0
+    sim.x.from_numpy(x)
+    sim.compute_forces()
+    log_j, sb = term.log_j.to_numpy(), term.sb.to_numpy()
+    if memory:
+        assert log_j[p] < -1e-3 and np.trace(sb[p]) < 0
+    else:
+        assert np.abs(log_j).max() == 0.0 and np.abs(sb).max() == 0.0
+        sim.v.from_numpy(0.3 * (x - x.mean(axis=0)))
+        sim.compute_forces()
+        assert term.log_j.to_numpy()[p] == pytest.approx(0.9 * sim.dt, rel=1e-9)
+        assert np.abs(term.volume_ratio() - 1.0).max() == 0.0

@@ -78,6 +78,23 @@ def test_the_bonded_default_is_kept():
     assert scene["run"]["material"] == "bonds" and not kernel_material.given(scene)
 
 
+def test_the_scenes_mechanisms_reach_the_term(column):
+    """The scene's moment floor (0.1) and the pressure-only number-density bound reach the
+    term and the record; a bad value is refused naming the key."""
+    from tibpm.scenes.gravity_flow import plan_kernel_column
+
+    kernel = plan_kernel_column(load_scene(SCENE)).kernel
+    assert kernel.moment_floor == 0.1 and kernel.number_density and not kernel.density_memory
+    assert kernel.core == 0.0
+    assert column.attrs["kernel_moment_floor"] == 0.1
+    assert column.attrs["kernel_density_memory"] == 0
+    for bad, key in (("kernel_stress.moment_floor=1.5", "moment_floor"),
+                     ("kernel_stress.core=-0.1", "core"),
+                     ("kernel_stress.core_stiffness=0", "core_stiffness")):
+        with pytest.raises(SceneError, match=key):
+            load_scene(SCENE, [bad])
+
+
 def test_describe_names_the_kernel_and_no_bonds():
     from tibpm.scenes.build import network_summary
     from tibpm.scenes.gravity_flow import describe_terms, plan_kernel_column

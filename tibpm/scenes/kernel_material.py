@@ -7,7 +7,8 @@ the material's shear relaxation (G_i = k_i, λ_i = μ_i/k_i; k_e an elastic arm)
 ``support`` (the kernel's support radius over the particle spacing, default 2), and the bulk
 modulus as ``bulk_modulus`` K (Pa) or ``poisson_ratio`` ν at the law's |G*(ω)| of the scene's
 time scale, K = 2|G*|(1 + ν)/(3(1 − 2ν)); ``number_density`` (default false) bounds J by the
-particles' number density; ``moment_floor`` θ (default 0) lifts the neighbour moment's
+particles' number density, ``density_memory`` (default true) sets J itself to that bound (false:
+the bound enters the pressure only, J stays the rate's); ``moment_floor`` θ (default 0) lifts the neighbour moment's
 eigenvalues to at least θ (2π/21) R³ before inverting it (the regularised corrected gradient);
 ``core`` c (default 0: none) and ``core_stiffness`` κ (default 0.5) add a repulsion below c
 particle spacings, stiffness κ K Δx (all three dimensionless; the term's text:
@@ -119,14 +120,16 @@ def term(scene: Scene, system, box, omega: float, mirrors=()):
     info.update(kernel_support_m=support, kernel_reference_volume_m3=v0)
     keys = scene["kernel_stress"]
     bound = bool(keys.get("number_density", False))
+    memory = bool(keys.get("density_memory", True))
     floor = float(keys.get("moment_floor", 0.0))
     core = float(keys.get("core", 0.0))
     core_k = float(keys.get("core_stiffness", DEFAULT_CORE_STIFFNESS))
-    info.update(kernel_number_density=int(bound), kernel_moment_floor=floor, kernel_core=core,
-                kernel_core_stiffness=core_k)
+    info.update(kernel_number_density=int(bound), kernel_density_memory=int(memory),
+                kernel_moment_floor=floor, kernel_core=core, kernel_core_stiffness=core_k)
     try:
         made = KernelStress(g, lam, k, support, v0, mirrors=mirrors, number_density=bound,
-                            moment_floor=floor, core=core, core_stiffness=core_k)
+                            density_memory=memory, moment_floor=floor, core=core,
+                            core_stiffness=core_k)
     except ValueError as exc:
         raise SceneError(f"[kernel_stress] {dict(keys)!r}: {exc}") from None
     return made, info

@@ -182,6 +182,9 @@ PROCESS_SCHEMA: dict[str, dict[str, Spec]] = {
         "number_density": Spec("bool", "the pressure also sees the particles' number density: "
                                        "K min(ln J, ln(S⁰/S)), S the kernel sum of the present "
                                        "neighbours (default false: K ln J alone)"),
+        "density_memory": Spec("bool", "with number_density: J itself set to the bound "
+                                       "(default true); false: the bound in the pressure only, "
+                                       "J the rate's"),
         "bulk_modulus": Spec("float", "bulk modulus K of the material", "Pa", gt=0),
         "poisson_ratio": Spec("float", "Poisson ratio at the law's |G*| of the scene's time "
                                        "scale (K from it)", gt=-1.0, lt=0.5),

@@ -32,7 +32,14 @@ the first step. The rate J alone does not see particles that pair up or fill the
 them (a non-affine rearrangement with tr L ≈ 0: a random column draining under gravity
 compacts 5 % at unchanged J); the bound lets the pressure see it. One-sided, so a particle
 whose neighbourhood thins (a free surface, a drop) keeps its rate J; the lower envelope of
-S⁰/S fluctuating in the flow dilates the material by about 1 %.
+S⁰/S fluctuating in the flow dilates the material by about 1 %. ``density_memory`` False:
+J_i itself stays the rate's and the bounded J_p = min(J_i, S⁰/S) is the step's only: the
+pressure K ln J_p, the volumes V0 J_p the sums weigh with and the recorded volume ratio. A
+neighbour passing close then compresses a particle only while it is close (with the memory,
+the default, J keeps the lower value after it has left: a ratchet that dilates the material);
+where the rate J of a rearranging packing rises above S⁰/S (by ~5 % in the gravity discharge)
+the pressure is the number density's, K ln(S⁰/S), both ways; where the neighbourhood thins (a
+free surface) it stays the rate J's.
 
 ``moment_floor`` θ (default 0: the plain inverse): B_i the inverse of A_i = Σ_j V_j
 (x_j − x_i) ⊗ ∇_i W_ij with A_i's eigenvalues lifted to at least θ A₀, A₀ = (2π/21) R³ the
@@ -74,7 +81,8 @@ class KernelStress(ForceTerm):
     (N,) or scalar m³: each particle's share of the material's volume at rest; mirrors: a list
     of (point (3,) m, normal (3,) pointing into the material, Motion or None) symmetry
     planes; skin (m): the Verlet skin (default R/10); max_partners: neighbour slots a particle
-    (its partners j > i); number_density: bound J by the number density; moment_floor θ (1,
+    (its partners j > i); number_density: bound J by the number density, density_memory: J
+    set to the bound (True) or the bounded J_p the step's only (False); moment_floor θ (1,
     of the full-neighbourhood moment), core c (1, of the spacing) and core_stiffness κ (1, of
     K Δx): the regularised gradient and the repulsive core (module text)."""
 
@@ -84,7 +92,8 @@ class KernelStress(ForceTerm):
     def __init__(self, shear_moduli, relaxation_times, bulk_modulus: float, support: float,
                  reference_volume, mirrors=(), skin: float | None = None,
                  max_partners: int = 64, max_steps: int = 50, number_density: bool = False,
-                 moment_floor: float = 0.0, core: float = 0.0, core_stiffness: float = 0.5):
+                 density_memory: bool = True, moment_floor: float = 0.0, core: float = 0.0,
+                 core_stiffness: float = 0.5):
         g = np.atleast_1d(np.asarray(shear_moduli, float))
         lam = np.atleast_1d(np.asarray(relaxation_times, float))
         if g.shape != lam.shape or g.size == 0:
@@ -104,7 +113,7 @@ class KernelStress(ForceTerm):
                          m or Motion()) for p, n, m in mirrors]
         self.skin = float(skin) if skin is not None else 0.1 * self.support
         self.max_partners, self.max_steps = int(max_partners), int(max_steps)
-        self.number_density = bool(number_density)
+        self.number_density, self.density_memory = bool(number_density), bool(density_memory)
         for name, value, hi in (("moment_floor", moment_floor, 1.0), ("core", core, 1.0),
                                 ("core_stiffness", core_stiffness, np.inf)):
             if not 0 <= value < hi:
@@ -130,6 +139,7 @@ class KernelStress(ForceTerm):
         group = FieldGroup()
         self.v0 = group.field(ti.f64, n)
         self.log_j = group.field(ti.f64, n)          # ln J_i
+        self.log_v = group.field(ti.f64, n)          # ln J_p: the pressure's and volumes' J
         self.grad = group.field(ti.f64, n, (3, 3))   # Σ V_j (v_j − v_i) ⊗ ∇W, then L_i
         self.moment = group.field(ti.f64, n, (3, 3))  # Σ V_j (x_j − x_i) ⊗ ∇W, then B_i
         self.sb = group.field(ti.f64, n, (3, 3))     # σ_i B_i
@@ -157,6 +167,7 @@ class KernelStress(ForceTerm):
 
     def reset(self, sim):
         self.log_j.fill(0.0)
+        self.log_v.fill(0.0)
         self.tau.fill(0.0)
         self.sb.fill(0.0)
         self.force.fill(0.0)
@@ -223,6 +234,7 @@ class KernelStress(ForceTerm):
         v0, log_j, grad, moment, sb, tau, arms, kf = (self.v0, self.log_j, self.grad,
                                                      self.moment, self.sb, self.tau, self.arms,
                                                      self.k)
+        log_v = self.log_v
         n_arms = len(self.shear_moduli)
         kernel_gradient, image, near, n_m = self._geometry(sim)
         displacement, point0, at, velocity, force = (self.store.displacement_func(),
@@ -231,7 +243,7 @@ class KernelStress(ForceTerm):
         update = formulas.taichi_arm_update()
         kernel_value = self._kernel_value
         dsum, dsum0 = self.density_sum, self.density_sum0
-        bound = self.number_density
+        bound, memory = self.number_density, self.density_memory
         floor = self.moment_floor
         full = formulas.full_moment(self.support)
 
@@ -254,7 +266,7 @@ class KernelStress(ForceTerm):
                 if near(k, x[i]) and near(k, x[j]):
                     xj, vj, _ = image(k, x[j], v[j])
                     g = kernel_gradient(x[i] - xj)
-                    vol = v0[j] * ti.exp(log_j[j])
+                    vol = v0[j] * ti.exp(log_v[j])
                     moment[i] += vol * (xj - x[i]).outer_product(g)
                     grad[i] += vol * (vj - v[i]).outer_product(g)
 
@@ -270,12 +282,12 @@ class KernelStress(ForceTerm):
                 moment[i] = mat(0.0)
                 dsum[i] = v0[i]
             for i in range(n):
-                vol_i = v0[i] * ti.exp(log_j[i])
+                vol_i = v0[i] * ti.exp(log_v[i])
                 for s in range(count[i]):
                     j = partner[i, s]
                     d = separation(i, j)           # x_i − x_j
                     g = kernel_gradient(d)
-                    vol_j = v0[j] * ti.exp(log_j[j])
+                    vol_j = v0[j] * ti.exp(log_v[j])
                     dx, dv = -d, v[j] - v[i]
                     moment[i] += vol_j * dx.outer_product(g)
                     moment[j] += vol_i * dx.outer_product(g)
@@ -308,7 +320,9 @@ class KernelStress(ForceTerm):
                     if dsum0[i] == 0.0:
                         dsum0[i] = dsum[i]
                     log_p = ti.min(log_p, ti.log(dsum0[i] / dsum[i]))
-                    log_j[i] = log_p
+                    if ti.static(memory):
+                        log_j[i] = log_p
+                log_v[i] = log_p
                 stress = kf[None] * log_p * ti.Matrix.identity(ti.f64, 3)
                 for q in range(n_arms):
                     tau[i, q] = update(tau[i, q], lg, arms[q, 0], arms[q, 1], dt)
@@ -323,7 +337,7 @@ class KernelStress(ForceTerm):
         state, nl = sim.particles, self._built_neighbours(sim)
         x, f = state.x, state.f
         partner, count, separation = nl.partner, nl.count, nl.separation
-        v0, log_j, sb, force = self.v0, self.log_j, self.sb, self.force
+        v0, log_j, sb, force = self.v0, self.log_v, self.sb, self.force   # ln J of the volumes
         kernel_gradient, image, near, n_m = self._geometry(sim)
         core, kf = self.core, self.k
         core_k = self.core_stiffness
@@ -392,8 +406,9 @@ class KernelStress(ForceTerm):
                                   self.core_stiffness if self.core > 0 else 0.0)
 
     def volume_ratio(self) -> np.ndarray:
-        """J_i (N,): each particle's volume over its volume at rest."""
-        return np.exp(self.log_j.to_numpy())
+        """J_i (N,): each particle's volume over its volume at rest (with number_density and
+        no density_memory the bounded J_p, the one its volume and pressure take)."""
+        return np.exp(self.log_v.to_numpy())
 
     def record(self, sim) -> dict:
         return {"mirror_force": (self.force.to_numpy()[:len(self.mirrors)], "N",
@@ -408,7 +423,9 @@ class KernelStress(ForceTerm):
                 f"{self.bulk_modulus:g} Pa, on neighbours within {self.support:g} m (Wendland "
                 f"C2, corrected gradient)"
                 + (f", {len(self.mirrors)} mirror planes" if self.mirrors else "")
-                + (", J bounded by the number density" if self.number_density else "")
+                + ((", J bounded by the number density" if self.density_memory else
+                    ", the pressure bounded by the number density") if self.number_density
+                   else "")
                 + (f", moment eigenvalues ≥ {self.moment_floor:g} × (2π/21) R³"
                    if self.moment_floor > 0 else "")
                 + (f", repulsive core below {self.core:g} × the spacing (k = "
