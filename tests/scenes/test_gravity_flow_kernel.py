@@ -1,14 +1,17 @@
 """Scene gravity_flow with the material carried by the kernel stress (run.material =
 "kernel_stress"): scenes/gravity_flow_outlet_kernel.toml (the outlet cup, 1 mm particles, 525 of
-them, no bonds, J bounded by the number density) run for 2.5 s instead of 5 s (15.6 % of the mass
-out; the run about 25 s). Measured here: the density ratio (the bulk density inside over the
-initial one) over the last third of the run averages 1.0006 (every sample within 1.4 %), the
-kernel volume Σ V0 J inside follows the mass inside within 0.06 %; with the rate J alone
-(number_density = false) the mean is 1.034 (the column compacts at unchanged J). The refusals
-name the key.
+them, no bonds, the moment floor 0.1, the pressure bounded by the number density without memory)
+run for 2.5 s instead of 6 s (14.3 % of the mass out; the run about 30 s). Measured here: the
+density ratio (the bulk density inside over the initial one) over the last third of the run
+averages 1.0038 (every sample within 1.5 %), the kernel volume Σ V0 J inside follows the mass
+inside within 0.06 %; with the rate J alone (number_density = false) the mean is 1.035 (the
+column compacts at unchanged J). The scene's mechanisms reach the term; the refusals name the
+key.
 
-Planted faults (benchmarks/planted_faults.py): gravity_kernel_bulk_off (K × 1e-6) and
-gravity_kernel_neighbours_never_rebuilt; results/process_outlet.md says what each did."""
+Planted faults (benchmarks/planted_faults.py): gravity_kernel_bulk_off (K × 1e-6),
+gravity_kernel_neighbours_never_rebuilt, gravity_kernel_moment_floor_dropped and
+gravity_kernel_density_memory_dropped; results/process_outlet.md says what each did (the
+mechanisms' own tests: tests/engine/test_kernel_stress.py)."""
 
 import numpy as np
 import pytest
@@ -36,14 +39,13 @@ def test_column_drains_without_bonds(column):
     total = float(column.attrs["bulk_density_kg_m3"] * column.attrs["cup_area_m2"]
                   * column.attrs["initial_height_m"])
     out = float(column.outflow_mass[-1]) / total
-    assert 0.08 < out < 0.3, out          # measured 15.6 %
+    assert 0.08 < out < 0.3, out          # measured 14.3 %
 
 
 def test_density_inside_is_held(column):
-    """Mean density ratio over the last third: measured 1.0006 (the rate J alone: 1.034; the
-    planted faults: the neighbour list never rebuilt 1.016, K × 1e-6 collapses and overflows
-    the neighbour list at 0.36 s); bound 1 % (the samples scatter by about ±1 %), every
-    sample within 3 % (measured 1.4 %)."""
+    """Mean density ratio over the last third: measured 1.0038 (the rate J alone: 1.035; the
+    planted faults: the neighbour list never rebuilt and K × 1e-6, results/process_outlet.md);
+    bound 1 % (the samples scatter by about ±1 %), every sample within 3 % (measured 1.5 %)."""
     rho = column.density_ratio.values
     late = rho[2 * len(rho) // 3:]
     assert abs(float(np.mean(late)) - 1.0) < 0.01, late
@@ -51,8 +53,9 @@ def test_density_inside_is_held(column):
 
 
 def test_kernel_volume_follows_the_mass_inside(column):
-    """Σ V0 J inside over its start against the mass fraction inside: measured within 0.06 %;
-    bound 1 %."""
+    """Σ V0 J inside over its start against the mass fraction inside: measured within 0.06 %
+    (J the bounded J_p = min(J, S⁰/S), the one the volumes and the pressure take); bound
+    1 %."""
     total = float(column.attrs["bulk_density_kg_m3"] * column.attrs["cup_area_m2"]
                   * column.attrs["initial_height_m"])
     inside = 1.0 - column.outflow_mass.values / total
