@@ -7,7 +7,8 @@ floor either, the term as it was before; the rate J alone); the bulk density ins
 quarter of the mass has left (the runner's density_ratio), the outflow, ε̇, μ′_sim and the
 wall time. Writes the
 section after the marker below in results/process_outlet.md (benchmarks/gravity_outlet_report.py
-keeps it when it rewrites the page above it).
+keeps it when it rewrites the page above it), and results/process_outlet_kernel.png: ρ/ρ₀
+against the mass out, a panel per variant.
 
     PYTHONPATH=. python benchmarks/gravity_outlet_kernel_report.py [--out DIR] [--page-only]
         [--radii 1.0 0.8 0.65] [--variants default memory plain rate]
@@ -31,6 +32,7 @@ import xarray as xr
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = str(ROOT / "scenes" / "gravity_flow_outlet_kernel.toml")
 PAGE = ROOT / "results" / "process_outlet.md"
+PLOT = ROOT / "results" / "process_outlet_kernel.png"
 #: the line from which this script owns the page
 MARKER = "<!-- kernel-stress rows: benchmarks/gravity_outlet_kernel_report.py writes below -->"
 RADII_MM = (1.0, 0.8, 0.65)
@@ -113,8 +115,8 @@ def table(rows) -> list[str]:
            "ε̇ top layer [1/s] | "
            "ε̇ volume inside [1/s] | τ_walls [Pa] | μ′_sim = τ/ε̇ [Pa·s] | μ′(2πε̇) [Pa·s] | "
            "out at the end | nearest-neighbour 5 % quantile / spacing at the end | "
-           "wall time [s] |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           "wall time [s] | ms/step |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, radius, ds, wall in rows:
         i, reached = quarter_out(ds)
         n = int(ds.attrs["particles"])
@@ -135,8 +137,47 @@ def table(rows) -> list[str]:
                    f"{f(ds.viscosity_walls)} | {f(ds.heuristic_viscosity)} | "
                    f"{int(ds.outflow_particles[-1])} of {n} "
                    f"({float(ds.outflow_mass[-1]) / total:.1%}) | {pairs} | "
-                   f"{wall:.1f} |")
+                   f"{wall:.1f} | {1e3 * wall / int(ds.attrs['steps']):.2f} |")
     return out
+
+
+def out_fraction(ds) -> np.ndarray:
+    """The mass fraction out of the cup at each sample (1)."""
+    total = float(ds.attrs["bulk_density_kg_m3"] * ds.attrs["cup_area_m2"]
+                  * ds.attrs["initial_height_m"])
+    return ds.outflow_mass.values / total
+
+
+def plot(rows, path=PLOT):
+    """ρ/ρ₀ inside against the mass fraction out, one panel per variant, a line per radius
+    (the sound samples only), the issue's ±2 % band and the quarter-out line."""
+    import textwrap
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = list(dict.fromkeys(label for label, *_ in rows))
+    fig, axes = plt.subplots(1, len(labels), figsize=(3.4 * len(labels), 3.6), sharey=True,
+                             squeeze=False)
+    for ax, label in zip(axes[0], labels):
+        for lab, radius, ds, _ in rows:
+            if lab != label:
+                continue
+            n = sound(ds)
+            ax.plot(100 * out_fraction(ds)[:n], ds.density_ratio.values[:n],
+                    label=f"{radius:g} mm{' (unstable)' if health(ds) else ''}")
+        ax.axhspan(0.98, 1.02, color="0.9", zorder=0)
+        ax.axvline(25, color="0.6", lw=0.8, ls="--")
+        ax.set_title(textwrap.fill(label, 42), fontsize=8)
+        ax.set_xlabel("mass out [%]")
+        ax.set_ylim(0.9, 1.1)
+        ax.legend(fontsize=7, loc="upper left")
+    axes[0][0].set_ylabel("ρ/ρ₀ inside")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def fragment(rows, load, commit) -> list[str]:
@@ -174,66 +215,58 @@ def fragment(rows, load, commit) -> list[str]:
         "compaction (positive) or dilation (negative) of the material inside; from sample to "
         "sample it scatters by about ±1 % (the top layer's particles move about).",
         "",
-        "**With the rate J alone** (dJ/dt = J tr L, the term as the squeeze uses it) the "
-        "column compacts 5 % by a quarter out, at every resolution (1.050, 1.053), although "
-        "every particle's J inside stays within 0.5 % of 1 and the kernel volume Σ V0 J inside "
-        "follows the mass inside within 0.1 %: the particles pair up and fill the gaps between "
-        "them (the nearest-neighbour distance's 5 % quantile falls from 0.97 spacing at rest to "
-        "0.34–0.39), a rearrangement whose velocity field the corrected kernel gradient fits "
-        "with tr L ≈ 0, so the pressure −K ln J does not resist it (the interior's number "
-        "density rises 6 % by 4 s at 1 mm). Not the cause (measured at 1 mm): wall gaps (the "
-        "particles next to the walls stay at their radius from them, within 0.1 %) and "
-        "particles leaving the kernel neighbourhood (none inside has fewer than 6 neighbours "
-        "within the support). The closed cup (no slot) creeps too: its top falls 0.8 mm in 2 s "
-        "at mean J 0.9995, where a volume-holding fluid would stop.",
+        "**The scene's default holds the density within 2 % at three resolutions**: at a "
+        "quarter out ρ/ρ₀ = 0.984, 0.999 and 1.009 at 1, 0.8 and 0.65 mm (the issue's bound "
+        "2 %; the bonded network 1.48), every run stable to the end with a third of the mass "
+        "out, in 55, 80 and 156 s (the first row's time includes the scene's compile, about "
+        "10 s: the next 1 mm rows took 36–44 s). The error does not fall with the resolution "
+        "(−1.6, −0.06, +0.9 %): it is of the size of the sample-to-sample scatter, ±1 %, so "
+        "these three runs bound it, they do not show an order. Past a quarter out the 1 mm "
+        "column goes on dilating (0.97 at a third out), the finer ones less (0.99 and 1.005; "
+        "results/process_outlet_kernel.png, ρ/ρ₀ against the mass out, a panel per row "
+        "kind). Its two mechanisms:",
         "",
-        "**With `kernel_stress.number_density = true`** (the scene's default) each particle's "
-        "J is bounded every step by its number density, J ← min(J, S⁰/S), S = Σ V0_j W_ij on "
-        "the present neighbours: the pressure sees the compaction, and ρ/ρ₀ stays within "
-        "about 2 % (at 1 mm 0.979 at 25 % out: dilated 2.1 %, just outside the issue's 2 %, "
-        "from 0.989 at 24 % out in a 4 s run; 0.999, 0.997 and 1.009 at 15 % out at 1, 0.8 and "
-        "0.65 mm, against 1.034, 1.032 and 1.041 with the rate J alone). The bound is one-sided (a thinning neighbourhood at the surface or in the "
-        "drop keeps its rate J), and the lower envelope of S⁰/S fluctuating in the flow "
-        "dilates the material slowly (≈ 1 % per 10 % out; a tolerance of 1 % on the bound, "
-        "J ← min(J, 1.01 S⁰/S), tried at 1 mm and not kept, gave 0.982 at 25 % out, no better, "
-        "and 2 % went unstable at 3.2 s). The pairing itself is not removed "
-        "(the nearest-neighbour column), only its compaction. It drains 27 % slower than the "
-        "rate J alone (ε̇ volume 0.062 against 0.075 at 1 mm).",
+        "- *the pressure bounded by the number density* (`number_density = true`): each "
+        "particle's pressure is −K ln J_p, J_p = min(J, S⁰/S), S = Σ V0_j W_ij on its present "
+        "neighbours, so the pressure sees particles that pair up and fill the gaps between "
+        "them, which the rate J (dJ/dt = J tr L) does not: with the rate J alone the column "
+        "compacts 5.3–5.4 % by a quarter out at every resolution (1.053, 1.054, 1.054), though "
+        "every J inside stays within 0.5 % of 1 and the nearest-neighbour distance's 5 % "
+        "quantile falls from 0.97 spacing at rest to 0.31–0.38. Without memory "
+        "(`density_memory = false`, the default) J_p is the step's only and J stays the rate's; "
+        "with memory J itself is set to J_p, a ratchet (a neighbour passing close lowers J for "
+        "good) that dilates the column a little more (0.981, 0.997, 1.005).",
+        "- *the neighbour moment's eigenvalues floored at 0.1 of a full neighbourhood's* "
+        "(`moment_floor = 0.1`): the corrected gradient B = A⁻¹, A = Σ V (x_j − x_i) ⊗ ∇W, "
+        "with A's eigenvalues lifted to at least 0.1 × (2π/21) R³ (a flat free surface has "
+        "0.5, an edge 0.37, so the gradient stays exact there). Without it (the rows 'no "
+        "moment floor', the term as it was) the finer runs blow up at about a fifth out "
+        "(0.8 mm at 3.17 s, 0.65 mm at 3.00 s with the neighbour list full): the drop below "
+        "the slot thins into threads whose A is nearly singular (condition number 3257 at "
+        "2.85 s in an earlier 0.65 mm run, 3–12 in the bulk), so B amplifies their stress "
+        "without bound and pairs are thrown together; with the floor ‖B‖ ≤ 1/(0.1 A₀) and "
+        "every run ends sound.",
         "",
-        "**Not resolved: the finer runs blow up at about 20 % out.** At 0.8 mm (with the bound) "
-        "and at 0.65 mm (either way) the run goes unstable at t ≈ 3.05–3.25 s, when about a "
-        "fifth of the mass is out and the drop's thread below the slot is long and thin: at "
-        "0.65 mm both variants at the same step (20862, the stability check), at 0.8 mm with "
-        "the bound particles are thrown metres away while the kinetic-energy check, whose "
-        "reference may rise 10× a check, lets the record end 'complete' (the report marks it). "
-        "Δt is 0.23 of the kernel's own estimate there (the walls set it), so it is not that "
-        "step limit. Measured at 0.65 mm (50 snapshots up to the blow-up at 3.02 s): before it "
-        "the fastest particles are in the drop 20 mm below the bottom, near the slot's edges, "
-        "with 6 neighbours within the support and falling at nearly g/S; there the drop thins "
-        "into threads whose particles' neighbour moment A = Σ V (x_j − x_i) ⊗ ∇W is nearly "
-        "singular (condition number 3257 at 2.85 s, singular at 2.98 s; 3–12 in the bulk, "
-        "under 50 elsewhere), so the corrected gradient B = A⁻¹ amplifies their stress, and "
-        "pairs come as close as 0.06 spacing; in the next 0.01 s 30 particles cross the "
-        "bottom at once. Dropping the stress of particles whose neighbour moment is "
-        "ill-conditioned (‖A‖‖A⁻¹‖ > 30, tried at 0.65 mm, not kept) only delays it to 3.3 s. With 0.04 m to "
-        "the catch floor (gravity_flow_outlet.toml's) the 1 mm drop lands at 3.24 s and the "
-        "0.8 mm run blew up at 3.25 s as it landed; the kernel scene's floor is 0.2 m down. So "
-        "the 25 % column has the 1 mm runs and the 0.8 mm rate-J run; the 15 % column all six.",
+        "What each costs per step (the ms/step column; the variants of one radius take the "
+        "same steps): nothing that this shared machine resolves. At 0.8 mm the default's "
+        "2.40 ms/step against 2.31 with memory and 2.60 with the rate J alone (no number-"
+        "density sum), at 0.65 mm 3.80 against 3.86 and 3.76: the differences change sign and "
+        "stay within 10 %, the runs' own wall times under the load stated above.",
         "",
-        "The test (tests/scenes/test_gravity_flow_kernel.py: the 1 mm scene for 2.5 s, 15.6 % "
-        "out, about 25 s) asserts the mean ρ/ρ₀ over the run's last third within 1 % "
-        "(measured 1.0006; the rate J alone 1.034), every sample within 3 % (1.4 %), and Σ V0 J "
-        "inside against the mass inside within 1 % (0.06 %). Planted by hand "
-        "(benchmarks/planted_faults.py): the bulk term off (K × 1e-6) is caught, the column "
-        "collapses (ρ/ρ₀ 1.14 and J down to 0.009 by 0.35 s) and overflows the neighbour list "
-        "at 0.36 s; the neighbour list never rebuilt is caught, the column compacting to a "
-        "mean 1.016 (the kernel volume still following the mass: the neighbourhoods thin "
-        "without any J seeing it).",
+        "The test (tests/scenes/test_gravity_flow_kernel.py: the 1 mm scene for 2.5 s, about "
+        "14 % out, about 30 s) asserts the mean ρ/ρ₀ over the run's last third within 1 % "
+        "(measured 1.0038; the rate J alone 1.035), every sample within 3 % (1.5 %), and Σ V0 J "
+        "inside against the mass inside within 1 % (0.06 %), and that the scene's moment floor "
+        "and density_memory reach the term. Planted (benchmarks/planted_faults.py, "
+        "results/planted_faults.md): the bulk term off (K × 1e-6), the neighbour list never "
+        "rebuilt, the moment floor or density_memory not passed to the term, and in the term "
+        "itself the floor not lifted, lifted on every eigenvalue, the memory always on and the "
+        "volumes taken from the rate J.",
         "",
         "μ′_sim = τ_walls/ε̇ is, as for the bonded network above, set by the friction and the "
         "lateral pressure, not by the fluid: τ_walls is 0.1 × the lateral pressure of a nearly "
-        "incompressible material (0.2–0.4 Pa here, against 5.3 Pa for the bonded network, whose "
-        "walls carry 36 % of the weight), and ε̇ is the drainage; μ′_sim = 2–5 Pa·s against "
+        "incompressible material (0.16–0.86 Pa here, against 5.3 Pa for the bonded network, whose "
+        "walls carry 36 % of the weight), and ε̇ is the drainage; μ′_sim = 2.6–12 Pa·s against "
         "μ′(2πε̇) = 110 Pa·s.",
     ]
 
@@ -277,6 +310,7 @@ def main():
                                                 text=True).stdout.strip()
     lines = fragment(rows, load, commit)
     write_page(lines)
+    plot(rows)
     print("\n".join(lines))
 
 
