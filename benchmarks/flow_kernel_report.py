@@ -284,6 +284,20 @@ stress falls to 1.1 % below it by h/h₀ = 0.5):
 | packing | particles | steps | {gaps} | max \|V/V₀ − 1\| [%] | wall [s] | run at |
 {rule}|
 {large}
+
+### The other flows at constant volume
+
+- Gravity discharge (`scenes/gravity_flow_outlet_kernel.toml`): the bulk density inside
+  against the mass out at three particle radii, each mechanism of the term taken back in turn,
+  with run times and ms/step: the last section of [process_outlet.md](process_outlet.md) and
+  the figure below.
+- Die extrusion (`scenes/extrusion_die_kernel.toml`): the extrudate's volume flow against the
+  piston's swept rate and the barrel's density at three resolutions:
+  [extrusion_die.md](extrusion_die.md).
+- The bonded network in squeeze flow (the flowing nodal-volume term, bond renewal) and what each
+  mechanism costs per step: [flow_bonds.md](flow_bonds.md).
+
+![The bulk density inside the cup against the mass out](process_outlet_kernel.png)
 """
 
 
