@@ -301,10 +301,8 @@ FAULTS = [
       ("tests/mechanics/test_linear_prediction.py::test_column_settlement",),
       "the gravity column's settlement ρ g H²/2 J(t) taken as ρ g H²/3 J(t)"),
     F("gravity_flow_wall_perimeter_halved", SC + "gravity_flow.py",
-      "perimeter = float(2 * ((hi[0] - lo[0]) + (hi[1] - lo[1])))\n    h0 = float(hi[2] - lo[2])\n"
-      "    density",
-      "perimeter = float(((hi[0] - lo[0]) + (hi[1] - lo[1])))\n    h0 = float(hi[2] - lo[2])\n"
-      "    density",
+      "perimeter = float(2 * ((hi[0] - lo[0]) + (hi[1] - lo[1])))",
+      "perimeter = float(((hi[0] - lo[0]) + (hi[1] - lo[1])))",
       ("tests/scenes/test_gravity_flow_readout.py",),
       "the cup's wall shear read out over half its perimeter (the scene tests ask only "
       "τ_walls > 0)"),

@@ -166,12 +166,44 @@ def reference_modulus(scene: Scene, law) -> float:
     return float(abs(complex(law.complex_modulus(2 * math.pi / scene["run"]["duration"]))))
 
 
+def plan_bonded_column(scene: Scene) -> SimpleNamespace:
+    """The bonded network's column, everything but the simulation: the sample and its bond
+    law, the cup's walls (with the outlet) and the other terms (breakage, [volumetric]),
+    (Δt, Δt_crit) (s) at the scene's mass scaling, and the closed cup's reference: the
+    uniaxial-strain factor M and the volumetric term's confined modulus K_c (Pa)."""
+    run_cfg = scene["run"]
+    system, law, lo, hi = process.build_sample(scene)
+    orifice, catch = outlet(run_cfg)
+    wall_run = process.resolved_run(run_cfg, law)
+    walls, index = process.cup_walls(lo, hi, process.wall_material(wall_run), None, orifice,
+                                     catch)
+    wall_term = process.walls_term(walls, wall_run)
+    s = run_cfg["mass_scaling"]
+    extra = extra_terms(wall_run)
+    volumetric, vol_info = process.cup_volumetric(scene, reference_modulus(scene, law))
+    terms = (common.scene_terms(scene, s) + [wall_term] + extra
+             + ([volumetric] if volumetric else []))
+    factor, _ = process.uniaxial_strain_factor(scene)
+    restoring = volumetric.linear_restoring(system) if volumetric else None
+    area = float((hi[0] - lo[0]) * (hi[1] - lo[1]))
+    bulk = process.confined_term_modulus(system, restoring, area) if volumetric else 0.0
+    dt, crit = process.time_step(scene, system, law, wall_term, s, restoring)
+    crit = min(crit, contact_time_step(extra, system, s))
+    return SimpleNamespace(system=system, law=law, lo=lo, hi=hi, index=index,
+                           wall_term=wall_term, terms=terms, kernel=None,
+                           breakage=next((t for t in extra if t.name == "bond breakage"), None),
+                           dt=min(dt, scene["time"]["safety_factor"] * crit), crit=crit,
+                           orifice=orifice, catch=catch, factor=factor, bulk=bulk,
+                           info=vol_info)
+
+
 def plan_kernel_column(scene: Scene) -> SimpleNamespace:
-    """The column of a material carried by the kernel stress (run.material = 'kernel_stress'),
-    everything but the simulation: the packing's system without bonds, the material law, the
-    cup's walls (Hertz/Coulomb, touching the particles at their radius) and gravity, the
-    kernel term (no mirrors: the walls hold the material), Δt_crit = min(the walls' limit, the
-    term's stable Δt) at the scene's mass scaling (s)."""
+    """:func:`plan_bonded_column` of a material carried by the kernel stress
+    (run.material = 'kernel_stress'): the packing's system without bonds, the material law,
+    the cup's walls (Hertz/Coulomb, touching the particles at their radius) and gravity, the
+    kernel term (no mirrors: the walls hold the material), Δt = safety × Δt_crit, Δt_crit =
+    min(the walls' limit, the term's stable Δt) at the scene's mass scaling (s); the closed
+    cup's reference the material's uniaxial-strain modulus K + 4/3 G(t) (M = 4/3, K_c = K)."""
     run_cfg = scene["run"]
     x, r, box = common.make_packing(scene)
     system = kernel_material.unbonded(common.make_system(scene, x, r, box))
@@ -188,101 +220,50 @@ def plan_kernel_column(scene: Scene) -> SimpleNamespace:
     dt_walls = process.walls_time_step(system, wall_term, s)
     dt_kernel = kernel_material.stable_dt(kernel, system, s)
     info.update(kernel_stable_time_step_s=dt_kernel, walls_time_step_s=dt_walls)
-    extra = extra_terms(process.resolved_run(run_cfg, law))
-    terms = common.scene_terms(scene, s) + [wall_term, kernel] + extra
+    terms = common.scene_terms(scene, s) + [wall_term, kernel] + extra_terms(wall_run)
+    crit = min(dt_walls, dt_kernel)
     return SimpleNamespace(system=system, law=law, lo=lo, hi=hi, index=index,
-                           wall_term=wall_term, kernel=kernel, info=info, terms=terms,
-                           crit=min(dt_walls, dt_kernel), orifice=orifice, catch=catch,
-                           wall_run=wall_run)
+                           wall_term=wall_term, terms=terms, kernel=kernel, breakage=None,
+                           dt=scene["time"]["safety_factor"] * crit, crit=crit,
+                           orifice=orifice, catch=catch, factor=4.0 / 3.0,
+                           bulk=kernel.bulk_modulus, info=info)
 
 
 def build_column(scene: Scene, out_dir) -> SimpleNamespace:
-    """The column's parts: the sample and its law, the cup's walls (with the outlet) and the
-    other terms, the top layer, the time step (s) and step count, the simulation, the
+    """The column's parts (:func:`plan_bonded_column` or, run.material = 'kernel_stress',
+    :func:`plan_kernel_column`): the sample and its law, the cup's walls (with the outlet) and
+    the other terms, the top layer, the time step (s) and step count, the simulation, the
     snapshots and the figures the record states (m, m², kg/m³, m/s², Pa)."""
     from pathlib import Path
 
     from tibpm.engine import Simulation
 
     run_cfg = scene["run"]
-    if kernel_material.given(scene):
-        return build_kernel_column(scene, out_dir)
-    system, law, lo, hi = process.build_sample(scene)
-    orifice, catch = outlet(run_cfg)
-    wall_run = process.resolved_run(run_cfg, law)
-    walls, index = process.cup_walls(lo, hi, process.wall_material(wall_run), None, orifice,
-                                     catch)
-    wall_term = process.walls_term(walls, wall_run)
-    s = run_cfg["mass_scaling"]
-    extra = extra_terms(wall_run)
-    volumetric, vol_info = process.cup_volumetric(scene, reference_modulus(scene, law))
-    terms = (common.scene_terms(scene, s) + [wall_term] + extra
-             + ([volumetric] if volumetric else []))
-    breakage = next((t for t in extra if t.name == "bond breakage"), None)
+    p = plan_kernel_column(scene) if kernel_material.given(scene) else plan_bonded_column(scene)
+    system, lo, hi, s = p.system, p.lo, p.hi, run_cfg["mass_scaling"]
     z = system.position[:, 2]
     # the top layer: the highest centres (with an outlet: those within a mean diameter of the
     # highest, so the surface of a random packing is a layer, not one particle)
-    top = (z >= z.max() - 2 * float(system.radius.mean())) if orifice else np.isclose(z, z.max())
-    area = float((hi[0] - lo[0]) * (hi[1] - lo[1]))
-    perimeter = float(2 * ((hi[0] - lo[0]) + (hi[1] - lo[1])))
-    h0 = float(hi[2] - lo[2])
-    density = float(system.mass.sum() / (area * h0))
-    factor, _ = process.uniaxial_strain_factor(scene)
-    restoring = volumetric.linear_restoring(system) if volumetric else None
-    bulk = process.confined_term_modulus(system, restoring, area) if volumetric else 0.0
-    dt, crit = process.time_step(scene, system, law, wall_term, s, restoring)
-    crit = min(crit, contact_time_step(extra, system, s))
-    dt = min(dt, scene["time"]["safety_factor"] * crit)
-    n_steps = max(1, int(round(run_cfg["duration"] / dt)))
-    sim = Simulation(system, law, dt, terms=terms, **common.bond_flags(scene))
-    if s != 1.0:
-        sim.set_masses(system.mass * s, system.inertia * s)
-    snaps = process.Snapshots(process.snapshot_times(n_steps * dt, run_cfg["snapshots"]),
-                              system.position, system.radius, system.bond_i, system.bond_j,
-                              (Path(out_dir) / f"{scene.name}_vtk") if run_cfg["vtk"] else None,
-                              scene.name)
-    return SimpleNamespace(
-        system=system, law=law, lo=lo, index=index, wall_term=wall_term, breakage=breakage,
-        top=top, top_r=float(system.radius[top].mean()), sim=sim, snaps=snaps, dt=dt, crit=crit,
-        n_steps=n_steps, orifice=orifice, catch=catch, area=area, perimeter=perimeter, h0=h0,
-        h_bond=float(z.max() - z.min()), density=density, g=-float(scene["gravity"]["g"][2]),
-        factor=factor, bulk=bulk, vol_info=vol_info, mass_scaling=s,
-        walls=process.wall_attrs(run_cfg, law))
-
-
-def build_kernel_column(scene: Scene, out_dir) -> SimpleNamespace:
-    """:func:`build_column` of a material carried by the kernel stress
-    (:func:`plan_kernel_column`): Δt = safety × Δt_crit; the closed cup's reference takes the
-    material's uniaxial-strain modulus K + 4/3 G(t) (factor 4/3, K_c = K)."""
-    from pathlib import Path
-
-    from tibpm.engine import Simulation
-
-    run_cfg = scene["run"]
-    p = plan_kernel_column(scene)
-    system, lo, hi, s = p.system, p.lo, p.hi, run_cfg["mass_scaling"]
-    z = system.position[:, 2]
     top = ((z >= z.max() - 2 * float(system.radius.mean())) if p.orifice
            else np.isclose(z, z.max()))
     area = float((hi[0] - lo[0]) * (hi[1] - lo[1]))
     perimeter = float(2 * ((hi[0] - lo[0]) + (hi[1] - lo[1])))
     h0 = float(hi[2] - lo[2])
-    dt = scene["time"]["safety_factor"] * p.crit
-    n_steps = max(1, int(round(run_cfg["duration"] / dt)))
-    sim = Simulation(system, p.law, dt, terms=p.terms, **common.bond_flags(scene))
+    n_steps = max(1, int(round(run_cfg["duration"] / p.dt)))
+    sim = Simulation(system, p.law, p.dt, terms=p.terms, **common.bond_flags(scene))
     if s != 1.0:
         sim.set_masses(system.mass * s, system.inertia * s)
-    snaps = process.Snapshots(process.snapshot_times(n_steps * dt, run_cfg["snapshots"]),
+    snaps = process.Snapshots(process.snapshot_times(n_steps * p.dt, run_cfg["snapshots"]),
                               system.position, system.radius, system.bond_i, system.bond_j,
                               (Path(out_dir) / f"{scene.name}_vtk") if run_cfg["vtk"] else None,
                               scene.name)
     return SimpleNamespace(
-        system=system, law=p.law, lo=lo, index=p.index, wall_term=p.wall_term, breakage=None,
-        kernel=p.kernel, top=top, top_r=float(system.radius[top].mean()), sim=sim, snaps=snaps,
-        dt=dt, crit=p.crit, n_steps=n_steps, orifice=p.orifice, catch=p.catch, area=area,
-        perimeter=perimeter, h0=h0, h_bond=float(z.max() - z.min()),
+        system=system, law=p.law, lo=lo, index=p.index, wall_term=p.wall_term,
+        breakage=p.breakage, kernel=p.kernel, top=top, top_r=float(system.radius[top].mean()),
+        sim=sim, snaps=snaps, dt=p.dt, crit=p.crit, n_steps=n_steps, orifice=p.orifice,
+        catch=p.catch, area=area, perimeter=perimeter, h0=h0, h_bond=float(z.max() - z.min()),
         density=float(system.mass.sum() / (area * h0)), g=-float(scene["gravity"]["g"][2]),
-        factor=4.0 / 3.0, bulk=p.kernel.bulk_modulus, vol_info=p.info, mass_scaling=s,
+        factor=p.factor, bulk=p.bulk, vol_info=p.info, mass_scaling=s,
         walls=process.wall_attrs(run_cfg, p.law))
 
 
@@ -316,7 +297,7 @@ def run(scene: Scene, out_dir, progress: bool = True, checkpoints=None):
     t_start = time.perf_counter()
     col = build_column(scene, out_dir)
     system, sim, breakage = col.system, col.sim, col.breakage
-    kernel = getattr(col, "kernel", None)
+    kernel = col.kernel
     rows = {k: [] for k in ("time", "height", "bottom_force", "wall_shear", "broken",
                             "outflow", "outflow_mass", "side_force", "floor_force")
             + (tuple(name for name, _, _ in KERNEL_ROWS) if kernel is not None else ())}
@@ -386,7 +367,7 @@ def make_record(scene, col: SimpleNamespace, rows: dict, status: str, wall: floa
     record.add("broken_bonds", "time", np.asarray(rows["broken"], np.int32), "1",
                "bonds broken so far")
     record.add_declared(outflow_variables(rows, height, height_volume, h0, variable))
-    if getattr(col, "kernel", None) is not None:
+    if col.kernel is not None:
         for name, units, words in KERNEL_ROWS:
             record.add(name, "time", np.asarray(rows[name], float)[:len(t)], units, words)
     record.add_scalars(summary)
@@ -413,7 +394,7 @@ def record_attrs(col: SimpleNamespace, pp) -> dict:
                 vtk_files=process.json_list(col.snaps.files), **col.walls,
                 **outlet_attrs(col.orifice, col.catch),
                 **(dict(material="kernel_stress", **col.vol_info)
-                   if getattr(col, "kernel", None) is not None
+                   if col.kernel is not None
                    else process.volumetric_attrs(col.bulk, col.vol_info)))
 
 
