@@ -239,3 +239,19 @@ class MotionFields:
             return d
 
         return displacement
+
+    def placement_func(self, point0, at, velocity):
+        """A Taichi function place(g, t_new, dt) that moves group g's point to t_new: at[g] =
+        point0[g] + d(t_new) (m) and velocity[g] = (d(t_new) − d(t_new − dt))/dt (m/s), the
+        step's mean velocity; point0, at, velocity: (G,) fields of 3-vectors."""
+        import taichi as ti
+
+        displacement = self.displacement_func()
+
+        @ti.func
+        def place(g, t_new, dt):
+            d_new = displacement(g, t_new)
+            at[g] = point0[g] + d_new
+            velocity[g] = (d_new - displacement(g, t_new - dt)) / dt
+
+        return place

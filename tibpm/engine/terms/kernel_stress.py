@@ -237,9 +237,8 @@ class KernelStress(ForceTerm):
         log_v = self.log_v
         n_arms = len(self.shear_moduli)
         kernel_gradient, image, near, n_m = self._geometry(sim)
-        displacement, point0, at, velocity, force = (self.store.displacement_func(),
-                                                     self.point0, self.at, self.velocity,
-                                                     self.force)
+        place = self.store.placement_func(self.point0, self.at, self.velocity)
+        force = self.force
         update = formulas.taichi_arm_update()
         kernel_value = self._kernel_value
         dsum, dsum0 = self.density_sum, self.density_sum0
@@ -273,9 +272,7 @@ class KernelStress(ForceTerm):
         @ti.func
         def begin(t_new, dt):
             for k in range(n_m):
-                d_new = displacement(k, t_new)
-                at[k] = point0[k] + d_new
-                velocity[k] = (d_new - displacement(k, t_new - dt)) / dt
+                place(k, t_new, dt)
                 force[k] = vec(0.0, 0.0, 0.0)
             for i in range(n):
                 grad[i] = mat(0.0)

@@ -172,16 +172,14 @@ class Walls(ForceTerm):
         self.store.write(k, motion)
 
     def step_begin(self, sim):
-        n_w, displacement = len(self.walls), self.store.displacement_func()
-        at, velocity, point0, force, torque = (self.at, self.velocity, self.point0, self.force,
-                                               self.torque)
+        n_w = len(self.walls)
+        place = self.store.placement_func(self.point0, self.at, self.velocity)
+        force, torque = self.force, self.torque
 
         @ti.func
         def begin(t_new, dt):
             for k in range(n_w):
-                d_new = displacement(k, t_new)
-                at[k] = point0[k] + d_new
-                velocity[k] = (d_new - displacement(k, t_new - dt)) / dt
+                place(k, t_new, dt)
                 force[k] = vec(0.0, 0.0, 0.0)
                 torque[k] = vec(0.0, 0.0, 0.0)
 
