@@ -166,6 +166,17 @@ def reference_modulus(scene: Scene, law) -> float:
     return float(abs(complex(law.complex_modulus(2 * math.pi / scene["run"]["duration"]))))
 
 
+def outlet_cup(run_cfg: dict, law, lo, hi):
+    """(orifice m, catch depth m, the walls' resolved run section, their index,
+    the walls' term): the cup around the box lo–hi (m) with the run's outlet and catch floor,
+    the walls' contact model and friction from the run section and the law."""
+    orifice, catch = outlet(run_cfg)
+    wall_run = process.resolved_run(run_cfg, law)
+    walls, index = process.cup_walls(lo, hi, process.wall_material(wall_run), None, orifice,
+                                     catch)
+    return orifice, catch, wall_run, index, process.walls_term(walls, wall_run)
+
+
 def plan_bonded_column(scene: Scene) -> SimpleNamespace:
     """The bonded network's column, everything but the simulation: the sample and its bond
     law, the cup's walls (with the outlet) and the other terms (breakage, [volumetric]),
@@ -173,11 +184,7 @@ def plan_bonded_column(scene: Scene) -> SimpleNamespace:
     uniaxial-strain factor M and the volumetric term's confined modulus K_c (Pa)."""
     run_cfg = scene["run"]
     system, law, lo, hi = process.build_sample(scene)
-    orifice, catch = outlet(run_cfg)
-    wall_run = process.resolved_run(run_cfg, law)
-    walls, index = process.cup_walls(lo, hi, process.wall_material(wall_run), None, orifice,
-                                     catch)
-    wall_term = process.walls_term(walls, wall_run)
+    orifice, catch, wall_run, index, wall_term = outlet_cup(run_cfg, law, lo, hi)
     s = run_cfg["mass_scaling"]
     extra = extra_terms(wall_run)
     volumetric, vol_info = process.cup_volumetric(scene, reference_modulus(scene, law))
@@ -210,11 +217,7 @@ def plan_kernel_column(scene: Scene) -> SimpleNamespace:
     lo = (system.position - system.radius[:, None]).min(axis=0)
     hi = (system.position + system.radius[:, None]).max(axis=0)
     law = material_law(scene)
-    orifice, catch = outlet(run_cfg)
-    wall_run = process.resolved_run(run_cfg, law)
-    walls, index = process.cup_walls(lo, hi, process.wall_material(wall_run), None, orifice,
-                                     catch)
-    wall_term = process.walls_term(walls, wall_run)
+    orifice, catch, wall_run, index, wall_term = outlet_cup(run_cfg, law, lo, hi)
     s = run_cfg["mass_scaling"]
     kernel, info = kernel_material.term(scene, system, box, 2 * math.pi / run_cfg["duration"])
     dt_walls = process.walls_time_step(system, wall_term, s)
