@@ -334,7 +334,7 @@ class KernelStress(ForceTerm):
         state, nl = sim.particles, self._built_neighbours(sim)
         x, f = state.x, state.f
         partner, count, separation = nl.partner, nl.count, nl.separation
-        v0, log_j, sb, force = self.v0, self.log_v, self.sb, self.force   # ln J of the volumes
+        v0, log_v, sb, force = self.v0, self.log_v, self.sb, self.force   # ln J of the volumes
         kernel_gradient, image, near, n_m = self._geometry(sim)
         core, kf = self.core, self.k
         core_k = self.core_stiffness
@@ -356,20 +356,20 @@ class KernelStress(ForceTerm):
             if near(k, x[i]) and near(k, x[j]):
                 xj, _, refl = image(k, x[j], state.v[j])
                 g = kernel_gradient(x[i] - xj)
-                vv = v0[i] * ti.exp(log_j[i]) * v0[j] * ti.exp(log_j[j])
+                vv = v0[i] * ti.exp(log_v[i]) * v0[j] * ti.exp(log_v[j])
                 fk = vv * (sb[i] + refl @ sb[j] @ refl) @ g
             return fk
 
         @ti.func
         def pair(i, dt):
-            vol_i = v0[i] * ti.exp(log_j[i])
+            vol_i = v0[i] * ti.exp(log_v[i])
             f_i = vec(0.0, 0.0, 0.0)
             react = ti.Matrix.zero(ti.f64, max(n_m, 1), 3)   # the planes' reactions, row k
             for s in range(count[i]):
                 j = partner[i, s]
                 d = separation(i, j)
                 g = kernel_gradient(d)
-                fij = vol_i * v0[j] * ti.exp(log_j[j]) * (sb[i] + sb[j]) @ g
+                fij = vol_i * v0[j] * ti.exp(log_v[j]) * (sb[i] + sb[j]) @ g
                 if ti.static(core > 0.0):
                     fij += core_force(i, j, d)
                 f_i += fij
