@@ -10,7 +10,7 @@ key.
 
 Planted faults (benchmarks/planted_faults.py): gravity_kernel_bulk_off (K × 1e-6),
 gravity_kernel_neighbours_never_rebuilt, gravity_kernel_moment_floor_dropped and
-gravity_kernel_density_memory_dropped; results/process_outlet.md says what each did (the
+gravity_kernel_density_memory_dropped; results/planted_faults.md says which test caught each (the
 mechanisms' own tests: tests/engine/test_kernel_stress.py)."""
 
 import numpy as np
@@ -44,7 +44,7 @@ def test_column_drains_without_bonds(column):
 
 def test_density_inside_is_held(column):
     """Mean density ratio over the last third: measured 1.0038 (the rate J alone: 1.035; the
-    planted faults: the neighbour list never rebuilt and K × 1e-6, results/process_outlet.md);
+    planted faults: the neighbour list never rebuilt and K × 1e-6, results/planted_faults.md);
     bound 1 % (the samples scatter by about ±1 %), every sample within 3 % (measured 1.5 %)."""
     rho = column.density_ratio.values
     late = rho[2 * len(rho) // 3:]
